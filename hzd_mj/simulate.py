@@ -1,0 +1,370 @@
+"""Full-order hybrid simulation of the closed loop (seed section 4.1): swing phases integrated
+with the feedback-linearizing PD controller, impacts through the rigid impact map.
+
+A step begins with an impact at a pre-impact state and ends at the next pre-impact state, when
+the step-ending guard fires:
+
+* ``"foot_height"`` (default, physically correct): the swing foot's height crosses zero going
+  down after the swing foot has passed the stance foot. The straight legs make the swing foot
+  touch the ground exactly when the legs are aligned (mid-stance); that scuff is not an impact.
+* ``"phase"``: the seed's guard, ``s = 1``. The swing foot need not be on the ground then;
+  the drop of the new stance foot below the old one is recorded at every step (the seed's
+  "sinking", section 4.4).
+
+Falls end a run with a named reason instead of an exception.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from . import dynamics, impact, kinematics
+from .controller import DECOUPLING_MIN_DET, ControlLaw, ControllerParams, control
+from .errors import SpecError
+from .gait import BezierGait
+from .params import BipedParams
+
+RTOL = 1e-10
+"""Relative tolerance of the swing-phase integrator (DOP853): the run is then accurate to ~1e-9,
+far below anything compared with MuJoCo, and steps still take tens of milliseconds."""
+ATOL = 1e-11
+"""Absolute tolerance of the integrator [rad, rad/s]."""
+
+HIP_MIN_HEIGHT_FRACTION = 0.5
+"""Fall when the hip is lower than this fraction of the leg length above the stance foot."""
+STANCE_ANGLE_MAX = 1.2
+"""Fall when |q1| exceeds this [rad] (about 69 degrees from vertical)."""
+TORSO_TILT_MAX = 0.5 * math.pi
+"""Fall when the torso is further than this from upright [rad] (below horizontal)."""
+
+MIN_STEP_FRACTION = 0.05
+"""A step that ends with the swing foot less than this fraction of r ahead of the stance foot
+is a fall: the foot struck the ground at mid-stance instead of stepping."""
+
+GUARDS = ("foot_height", "phase")
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    """Settings of one full-order simulation.
+
+    steps: number of steps (impact plus swing phase).
+    guard: ``"foot_height"`` or ``"phase"``.
+    start: ``"fixed_point"`` or a pre-impact velocity dq1- [rad/s] on the manifold.
+    contact_violation: ``"stop"`` ends the run as a fall when the stance foot would pull on the
+      ground or slip (normal force < 0, friction cone left, impulse outside the cone);
+      ``"record"`` only records it (to reproduce the seed, whose model is pinned).
+    mu: friction coefficient used by those checks.
+    max_step_time: a step longer than this [s] ends the run ("time limit").
+    sample_dt: spacing of the recorded trajectory samples [s].
+    """
+
+    steps: int = 10
+    guard: str = "foot_height"
+    start: str | float = "fixed_point"
+    contact_violation: str = "stop"
+    mu: float = 0.6
+    max_step_time: float = 3.0
+    sample_dt: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
+            raise SpecError(f"simulation.steps: must be a positive integer, got {self.steps!r}")
+        if self.guard not in GUARDS:
+            raise SpecError(f"simulation.guard: must be one of {', '.join(GUARDS)}, got {self.guard!r}")
+        if self.contact_violation not in ("stop", "record"):
+            raise SpecError(f"simulation.contact_violation: must be 'stop' or 'record', got {self.contact_violation!r}")
+        for name in ("mu", "max_step_time", "sample_dt"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise SpecError(f"simulation.{name}: must be a positive number, got {value!r}")
+        if self.start != "fixed_point" and not (
+            isinstance(self.start, (int, float)) and math.isfinite(self.start) and self.start != 0
+        ):
+            raise SpecError(
+                f"simulation.start: must be \"fixed_point\" or {{\"dq1_minus\": non-zero number}}, got {self.start!r}"
+            )
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One step: the impact that starts it and the swing phase that follows (SI units)."""
+
+    index: int
+    t_start: float
+    q_minus_before: np.ndarray  # pre-impact state that started the step
+    dq_minus_before: np.ndarray
+    impulse: np.ndarray  # (2,) [N s] on the new stance foot
+    energy_loss_J: float
+    old_foot_lift_velocity: float  # [m/s] vertical velocity of the trailing foot after impact
+    stance_foot_world: np.ndarray  # (2,) [m] new stance foot position in the world
+    stance_foot_drop_m: float  # how far the new stance foot is below the old one [m]
+    duration: float  # [s] nan if the step did not finish
+    q_minus: np.ndarray | None  # pre-impact state that ends it, None if it did not finish
+    dq_minus: np.ndarray | None
+    cost_u2: float  # int ||u||^2 dt over the swing phase [N^2 m^2 s]
+    peak_motor_torque: np.ndarray  # (2,) [N m] (stance hip, swing hip)
+    min_normal_force: float  # [N]
+    max_friction_ratio: float  # max |Ft| / Fn
+    scuff_depth_m: float  # deepest swing-foot penetration before it passes the stance foot [m]
+
+
+@dataclass(frozen=True)
+class HybridResult:
+    """A full-order run: per-step records, a sampled trajectory, and how it ended."""
+
+    steps: list[StepRecord]
+    t: np.ndarray  # (n,) [s]
+    q: np.ndarray  # (n, 3)
+    dq: np.ndarray  # (n, 3)
+    u: np.ndarray  # (n, 2) [N m] on (q2, q3)
+    motor_torque: np.ndarray  # (n, 2) [N m] (stance hip, swing hip)
+    y: np.ndarray  # (n, 2) [rad]
+    dy: np.ndarray  # (n, 2)
+    ground_force: np.ndarray  # (n, 2) [N]
+    stance_foot_world: np.ndarray  # (n, 2) [m]
+    step_index: np.ndarray  # (n,) int
+    fell: bool
+    fall_reason: str | None
+    violations: list[str] = field(default_factory=list)
+
+    @property
+    def steps_completed(self) -> int:
+        return sum(1 for s in self.steps if s.q_minus is not None)
+
+
+class _Singular(Exception):
+    pass
+
+
+def closed_loop_rhs(law: ControlLaw):
+    """f(t, x) of the closed loop, x = (q, dq) (6,), on the fast scalar control path."""
+
+    def rhs(_t, x):
+        out = law.evaluate(x[0], x[1], x[2], x[3], x[4], x[5])
+        if abs(out[9]) < DECOUPLING_MIN_DET:
+            raise _Singular
+        return [x[3], x[4], x[5], out[2], out[3], out[4]]
+
+    return rhs
+
+
+def _event(fn, terminal=True, direction=0.0):
+    fn.terminal = terminal
+    fn.direction = direction
+    return fn
+
+
+def _fall_events(gait: BezierGait):
+    """(event, reason) pairs that end a swing phase as a fall."""
+    sgn = math.copysign(1.0, gait.delta_theta)
+    return [
+        (_event(lambda t, x: math.cos(x[0]) - HIP_MIN_HEIGHT_FRACTION, direction=-1), "hip too low"),
+        (_event(lambda t, x: STANCE_ANGLE_MAX - abs(x[0]), direction=-1), "stance leg angle out of range"),
+        (_event(lambda t, x: TORSO_TILT_MAX - abs(x[0] + x[2] - math.pi), direction=-1), "torso fell over"),
+        (_event(lambda t, x: sgn * x[3], direction=-1), "stance leg stopped and fell back"),
+    ]
+
+
+def pre_impact_start(gait: BezierGait, dq1_minus: float) -> tuple[np.ndarray, np.ndarray]:
+    """A pre-impact state on the manifold at theta-: q = Phi(theta-), dq = Phi'(theta-) dq1-."""
+    theta = np.asarray(gait.theta_minus)
+    return gait.configuration(theta), gait.configuration_derivative(theta) * dq1_minus
+
+
+def swing_phase(
+    gait: BezierGait,
+    gains: ControllerParams,
+    params: BipedParams,
+    sim: SimulationParams,
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    t0: float = 0.0,
+) -> dict:
+    """Integrate one swing phase from (q0, dq0) until the guard or a fall.
+
+    Returns a dict with ``t``, ``x`` samples (including both end points), ``end`` ("guard",
+    "fall" or "time limit"), ``reason`` and ``scuff_depth``.
+    """
+    rhs = closed_loop_rhs(ControlLaw(gait, gains, params))
+    falls = _fall_events(gait)
+    fall_fns = [e for e, _ in falls]
+    t_end = t0 + sim.max_step_time
+    x = np.concatenate([q0, dq0])
+    segments = []
+    if sim.guard == "foot_height":
+        passed = _event(lambda t, x: kinematics.swing_foot(x[:3], params)[0], direction=1)
+        land = _event(lambda t, x: kinematics.swing_foot(x[:3], params)[1], direction=-1)
+        segments = [("pass", passed), ("land", land)]
+        if kinematics.swing_foot(q0, params)[0] > 0:  # already ahead (off-nominal start)
+            segments = [("land", land)]
+    else:
+        segments = [("land", _event(lambda t, x: gait.phase(x[0]) - 1.0, direction=1))]
+
+    ts, xs = [np.array([t0])], [x[:, None]]
+    for fn, reason in falls:
+        if fn(t0, x) < 0:
+            return _phase_result(ts, xs, "fall", reason, 0.0)
+    scuff = 0.0
+    t = t0
+    for name, guard in segments:
+        grid = np.arange(t + sim.sample_dt, t_end, sim.sample_dt)
+        try:
+            sol = solve_ivp(
+                rhs, (t, t_end), x, method="DOP853", rtol=RTOL, atol=ATOL, events=[guard, *fall_fns], t_eval=grid
+            )
+        except _Singular:
+            return _phase_result(ts, xs, "fall", "decoupling matrix singular", scuff)
+        ts.append(np.asarray(sol.t, dtype=float).reshape(-1))
+        xs.append(np.asarray(sol.y, dtype=float).reshape(6, -1))
+        if name == "pass":
+            depth = -kinematics.swing_foot(xs[-1][:3].T, params)[:, 1]
+            scuff = max(scuff, float(np.max(depth, initial=0.0)))
+        if sol.status == -1:
+            return _phase_result(ts, xs, "fall", f"integrator failed: {sol.message}", scuff)
+        if sol.status == 0:
+            return _phase_result(ts, xs, "time limit", f"step longer than {sim.max_step_time} s", scuff)
+        # which terminal event fired
+        fired = next(k for k, t_ev in enumerate(sol.t_events) if len(t_ev))
+        t, x = float(sol.t_events[fired][-1]), sol.y_events[fired][-1]
+        ts.append(np.array([t]))
+        xs.append(x[:, None])
+        if fired != 0:
+            return _phase_result(ts, xs, "fall", falls[fired - 1][1], scuff)
+    return _phase_result(ts, xs, "guard", None, scuff)
+
+
+def _phase_result(ts, xs, end, reason, scuff):
+    t = np.concatenate(ts)
+    x = np.concatenate(xs, axis=1).T
+    keep = np.concatenate([[True], np.diff(t) > 0])  # drop duplicated event points
+    return {"t": t[keep], "x": x[keep], "end": end, "reason": reason, "scuff_depth": scuff}
+
+
+def _contact_violation(grf: np.ndarray, mu: float) -> tuple[int, str] | None:
+    """First sample index where the ground force pulls or leaves the friction cone, with why."""
+    pulls = grf[:, 1] < 0
+    slips = np.abs(grf[:, 0]) > mu * grf[:, 1]
+    bad = pulls | slips
+    if not np.any(bad):
+        return None
+    i = int(np.argmax(bad))
+    if pulls[i]:
+        return i, f"negative normal force {grf[i, 1]:.1f} N (the stance foot would lift off)"
+    return i, f"ground force outside the friction cone, |Ft|/Fn = {abs(grf[i, 0]) / grf[i, 1]:.2f} > mu = {mu:g}"
+
+
+def simulate(
+    gait: BezierGait,
+    params: BipedParams,
+    gains: ControllerParams,
+    sim: SimulationParams,
+    q_minus: np.ndarray,
+    dq_minus: np.ndarray,
+    progress=None,
+) -> HybridResult:
+    """Walk ``sim.steps`` steps starting with an impact at the pre-impact state (q-, dq-).
+
+    Contact is checked on the recorded samples (every ``sim.sample_dt``): a negative normal
+    force or a force outside the friction cone is a violation, and with
+    ``contact_violation="stop"`` it ends the run as a fall at the first violating sample.
+    ``progress(k, n)``, if given, is called after each step.
+    """
+    q_minus = np.asarray(q_minus, dtype=float)
+    dq_minus = np.asarray(dq_minus, dtype=float)
+    steps: list[StepRecord] = []
+    t_all, x_all, k_all, foot_all = [], [], [], []
+    violations: list[str] = []
+    foot_world = np.zeros(2)
+    t = 0.0
+    fell, reason = False, None
+    stop = sim.contact_violation == "stop"
+    min_step = MIN_STEP_FRACTION * params.r
+    for k in range(sim.steps):
+        det = impact.impact_details(q_minus, dq_minus, params)
+        foot_rel = kinematics.swing_foot(q_minus, params)
+        foot_world = foot_world + foot_rel
+        end_reason = None
+        if not (det.impulse[1] > 0 and abs(det.impulse[0]) <= sim.mu * det.impulse[1]):
+            end_reason = f"impact impulse outside the friction cone (F = {det.impulse.round(3).tolist()} N s)"
+        phase = swing_phase(gait, gains, params, sim, det.q_plus, det.dq_plus, t)
+        ts, xs = phase["t"], phase["x"]
+        out = control(gait, gains, xs[:, :3], xs[:, 3:], params)
+        ddq = dynamics.forward_dynamics(xs[:, :3], xs[:, 3:], out.u, params)
+        grf = dynamics.ground_reaction_force(xs[:, :3], xs[:, 3:], ddq, params)
+        finished = phase["end"] == "guard"
+        if end_reason is not None:
+            violations.append(f"step {k + 1}: {end_reason}")
+        bad = _contact_violation(grf, sim.mu)
+        if bad is not None:
+            violations.append(f"step {k + 1} at t = {ts[bad[0]]:.3f} s: {bad[1]}")
+            if stop:
+                end_reason = end_reason or bad[1]
+                cut = max(bad[0], 1) + 1
+                ts, xs, grf, out_u = ts[:cut], xs[:cut], grf[:cut], out.u[:cut]
+                finished = False
+        if stop and end_reason is not None:
+            finished = False
+        if finished and kinematics.swing_foot(xs[-1, :3], params)[0] < min_step:
+            end_reason = (
+                f"the swing foot struck the ground {kinematics.swing_foot(xs[-1, :3], params)[0]:.3f} m ahead of the"
+                " stance foot: the gait puts it below the ground after mid-stance"
+            )
+            finished = False
+        u_used = out.u[: len(ts)]
+        steps.append(
+            StepRecord(
+                index=k + 1,
+                t_start=t,
+                q_minus_before=q_minus,
+                dq_minus_before=dq_minus,
+                impulse=det.impulse,
+                energy_loss_J=det.energy_loss,
+                old_foot_lift_velocity=float(det.old_stance_foot_velocity[1]),
+                stance_foot_world=foot_world.copy(),
+                stance_foot_drop_m=float(-foot_rel[1]),
+                duration=float(ts[-1] - ts[0]) if finished else math.nan,
+                q_minus=xs[-1, :3] if finished else None,
+                dq_minus=xs[-1, 3:] if finished else None,
+                cost_u2=float(np.trapezoid(np.sum(u_used**2, axis=1), ts)) if len(ts) > 1 else 0.0,
+                peak_motor_torque=np.max(np.abs(u_used @ dynamics.MOTOR_FROM_U.T), axis=0),
+                min_normal_force=float(np.min(grf[:, 1])),
+                max_friction_ratio=float(np.max(np.abs(grf[:, 0]) / np.maximum(grf[:, 1], 1e-12))),
+                scuff_depth_m=phase["scuff_depth"],
+            )
+        )
+        t_all.append(ts)
+        x_all.append(xs)
+        k_all.append(np.full(len(ts), k + 1))
+        foot_all.append(np.tile(foot_world, (len(ts), 1)))
+        if progress is not None:
+            progress(k + 1, sim.steps)
+        if not finished:
+            fell, reason = True, f"step {k + 1}: {end_reason or phase['reason']}"
+            break
+        t = float(ts[-1])
+        q_minus, dq_minus = xs[-1, :3], xs[-1, 3:]
+    t_arr = np.concatenate(t_all)
+    x_arr = np.concatenate(x_all)
+    out = control(gait, gains, x_arr[:, :3], x_arr[:, 3:], params)
+    ddq = dynamics.forward_dynamics(x_arr[:, :3], x_arr[:, 3:], out.u, params)
+    return HybridResult(
+        steps=steps,
+        t=t_arr,
+        q=x_arr[:, :3],
+        dq=x_arr[:, 3:],
+        u=out.u,
+        motor_torque=out.motor_torque,
+        y=out.y,
+        dy=out.dy,
+        ground_force=dynamics.ground_reaction_force(x_arr[:, :3], x_arr[:, 3:], ddq, params),
+        stance_foot_world=np.concatenate(foot_all),
+        step_index=np.concatenate(k_all),
+        fell=fell,
+        fall_reason=reason,
+        violations=violations,
+    )
