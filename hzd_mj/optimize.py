@@ -12,7 +12,9 @@ collocation of the one-dimensional zero dynamics instead of shooting).
 Constraints, at Gauss-Legendre nodes in s plus both ends:
   periodic:      (1 - delta_zero^2) zeta- + V_zero(theta-) = 0
   stable:        delta_zero^2 <= 1 - STABILITY_MARGIN
-  moving:        zeta(s) >= ZETA_MIN (the stance leg never stops)
+  moving:        |sigma(s)| >= min_momentum_ratio |sigma-|: the stance leg keeps a margin of
+                 speed over mid-stance (without it the cheapest gait all but stalls there
+                 and the smallest push makes it fall back)
   contact:       Fn >= NORMAL_FORCE_MARGIN * M g and |Ft| <= mu Fn through the stance
   impact:        impulse inside the friction cone, pushing
   lift-off:      the trailing foot leaves the ground after impact (vertical speed >= LIFT_MIN)
@@ -39,8 +41,6 @@ from .params import BipedParams
 
 STABILITY_MARGIN = 0.05
 """Required margin of delta_zero^2 below 1, so the optimum is robustly stable."""
-ZETA_MIN_FRACTION = 0.05
-"""zeta(s) must stay above this fraction of zeta- (the stance leg keeps a margin of speed)."""
 NORMAL_FORCE_MARGIN = 0.05
 """Normal force must stay above this fraction of the weight M g."""
 LIFT_MIN = 0.05
@@ -57,10 +57,13 @@ class OptimizeSpec:
     clearance_m: float = 0.02  # swing-foot height required at s = 3/4 [m], profile sin^2(2 pi s)
     torque_limit_Nm: float | None = None  # |hip motor torque| bound [N m]
     target_speed_mps: float | None = None  # walking speed [m/s]
+    min_momentum_ratio: float = 0.5  # |sigma(s)| >= this * |sigma-| all along the step
     nodes: int = 24  # Gauss-Legendre nodes in s
     max_iter: int = 200
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.min_momentum_ratio, (int, float)) and 0.0 <= self.min_momentum_ratio < 1.0):
+            raise SpecError(f"gait.optimize.min_momentum_ratio: must be in [0, 1), got {self.min_momentum_ratio!r}")
         for name in ("mu", "clearance_m", "torque_limit_Nm", "target_speed_mps"):
             value = getattr(self, name)
             if value is None and name in ("torque_limit_Nm", "target_speed_mps"):
@@ -166,7 +169,7 @@ class _Problem:
         lift = (delta_e @ dq_minus)[4]
         ineq = [
             [1.0 - STABILITY_MARGIN - dz**2],
-            zeta / max(zeta_minus, 1e-9) - ZETA_MIN_FRACTION,
+            zeta / max(zeta_minus, 1e-9) - spec.min_momentum_ratio**2,
             inert[sl] / inert[-1] - 0.1,  # I keeps its sign along the step
             fn / mg - NORMAL_FORCE_MARGIN,
             (spec.mu * fn - ft) / mg,
@@ -203,19 +206,40 @@ def _violation(val: dict) -> float:
     return float(np.sum(np.minimum(val["ineq"], 0.0) ** 2) + np.sum(val["eq"] ** 2))
 
 
-def _restore_feasibility(problem: _Problem, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Phase 1: move x0 to a feasible point by least squares on the constraint violations.
+def _slsqp(problem: _Problem, x0, lo, hi, spec: OptimizeSpec, scale: float):
+    return minimize(
+        lambda x: problem.evaluate(x)["cost"] * scale,
+        x0,
+        method="SLSQP",
+        bounds=list(zip(lo, hi)),
+        constraints=[
+            {"type": "ineq", "fun": lambda x: problem.evaluate(x)["ineq"]},
+            {"type": "eq", "fun": lambda x: problem.evaluate(x)["eq"]},
+        ],
+        options={"maxiter": spec.max_iter, "ftol": 1e-10},
+    )
 
-    SLSQP cannot start where its linearized constraints are incompatible (the seed's vector
-    is such a point: its stance foot pulls on the ground), so first minimize the squared
-    violation with a tiny pull toward lower cost.
+
+def _scan_speed(problem: _Problem, x0: np.ndarray) -> np.ndarray:
+    """Replace the pre-impact speed of x0 by the one of 16 trial speeds that violates least.
+
+    The speed is the least certain entry of a hand-made start (the seed's dq1- = -3.08 rad/s
+    is fast enough to make the stance foot pull on the ground).
     """
     if _violation(problem.evaluate(x0)) == 0.0:
         return x0
-    # the pre-impact speed is the least certain entry of a hand-made start: scan it first
-    speeds = -np.geomspace(0.3, 4.0, 16)
-    trial = [np.concatenate([[x0[0], v], x0[2:]]) for v in speeds]
-    x0 = min(trial, key=lambda x: _violation(problem.evaluate(x)))
+    trial = [x0] + [np.concatenate([[x0[0], v], x0[2:]]) for v in -np.geomspace(0.3, 4.0, 16)]
+    return min(trial, key=lambda x: _violation(problem.evaluate(x)))
+
+
+def _restore_feasibility(problem: _Problem, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Move x0 to a feasible point by least squares on the constraint violations.
+
+    SLSQP cannot leave a start where its linearized constraints are incompatible; this slow
+    fallback (L-BFGS-B, finite differences) runs only when SLSQP has failed once.
+    """
+    if _violation(problem.evaluate(x0)) == 0.0:
+        return x0
     res = minimize(
         lambda x: _violation(problem.evaluate(x)),
         x0,
@@ -242,20 +266,13 @@ def optimize_gait(
     lo, hi = np.array(bounds(degree)).T
     x0 = np.clip(x0, lo, hi)
     t0 = time.perf_counter()
-    x0 = _restore_feasibility(problem, x0, lo, hi)
+    x0 = _scan_speed(problem, x0)
     cost0 = problem.evaluate(x0)["cost"]
-    scale = 1.0 / max(cost0, 1e-9)
-    res = minimize(
-        lambda x: problem.evaluate(x)["cost"] * scale,
-        x0,
-        method="SLSQP",
-        bounds=list(zip(lo, hi)),
-        constraints=[
-            {"type": "ineq", "fun": lambda x: problem.evaluate(x)["ineq"]},
-            {"type": "eq", "fun": lambda x: problem.evaluate(x)["eq"]},
-        ],
-        options={"maxiter": spec.max_iter, "ftol": 1e-10},
-    )
+    res = _slsqp(problem, x0, lo, hi, spec, scale=1.0 / max(cost0, 1e-9))
+    if not res.success:  # an infeasible start SLSQP cannot leave: restore feasibility, retry
+        x0 = _restore_feasibility(problem, x0, lo, hi)
+        cost0 = problem.evaluate(x0)["cost"]
+        res = _slsqp(problem, x0, lo, hi, spec, scale=1.0 / max(cost0, 1e-9))
     wall = time.perf_counter() - t0
     val = problem.evaluate(res.x)
     violation = float(max(0.0, -np.min(val["ineq"]), np.max(np.abs(val["eq"]))))

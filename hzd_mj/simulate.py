@@ -212,7 +212,8 @@ def swing_phase(
     scuff = 0.0
     t = t0
     for name, guard in segments:
-        grid = np.arange(t + sim.sample_dt, t_end, sim.sample_dt)
+        grid = t + sim.sample_dt * np.arange(1, int((t_end - t) / sim.sample_dt))
+        grid = grid[(grid > t) & (grid < t_end)]
         try:
             sol = solve_ivp(
                 rhs, (t, t_end), x, method="DOP853", rtol=RTOL, atol=ATOL, events=[guard, *fall_fns], t_eval=grid

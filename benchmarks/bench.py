@@ -1,0 +1,177 @@
+"""hzd_mj speed benchmarks. Each figure is printed next to a baseline measured in the same run.
+
+usage: python benchmarks/bench.py [--quick]
+
+Not a test: timings depend on the machine and its load; compare the ratios, not the seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from hzd_mj import dynamics, kinematics, simulate, zero_dynamics
+from hzd_mj.controller import ControllerParams, ControlLaw, control
+from hzd_mj.gait import from_seed_f
+from hzd_mj.optimize import OptimizeSpec, _Problem, bounds, gait_from_vector, optimize_gait, vector_from_gait
+from hzd_mj.params import BipedParams
+from hzd_mj.spec import SEED_F
+
+
+def timed(fn, repeat=1):
+    best = math.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+class ShootingProblem(_Problem):
+    """The same optimization, but cost and constraints from the full-order closed-loop
+    simulation of one step (ode45-style shooting, as the seed did) instead of the collocated
+    zero dynamics. Same decision vector, same constraint list, sampled at the same phases."""
+
+    def evaluate(self, x):
+        if self._x is not None and np.array_equal(x, self._x):
+            return self._val
+        self.evaluations += 1
+        p, spec = self.params, self.spec
+        mg = p.total_mass * p.g
+        gait = gait_from_vector(x, self.degree, p)
+        gains = ControllerParams()
+        q0, dq0 = simulate.pre_impact_start(gait, x[1])
+        from hzd_mj import impact
+
+        det = impact.impact_details(q0, dq0, p)
+        sim = simulate.SimulationParams(steps=1, guard="phase", max_step_time=5.0, sample_dt=2e-3)
+        phase = simulate.swing_phase(gait, gains, p, sim, det.q_plus, det.dq_plus)
+        ts, xs = phase["t"], phase["x"]
+        if phase["end"] != "guard" or len(ts) < 4:
+            bad = -np.ones(len(self._val["ineq"])) if self._val else -np.ones(10)
+            self._x, self._val = np.array(x), {"gait": gait, "cost": 1e6, "ineq": bad, "eq": np.ones(2)}
+            return self._val
+        out = control(gait, gains, xs[:, :3], xs[:, 3:], p)
+        ddq = dynamics.forward_dynamics(xs[:, :3], xs[:, 3:], out.u, p)
+        grf = dynamics.ground_reaction_force(xs[:, :3], xs[:, 3:], ddq, p)
+        s_traj = gait.phase(xs[:, 0])
+        order = np.argsort(s_traj)
+        fn = np.interp(self.s_all, s_traj[order], grf[order, 1])
+        ft = np.interp(self.s_all, s_traj[order], grf[order, 0])
+        sigma = dynamics.angular_momentum_about_stance_foot(xs[:, :3], xs[:, 3:], p)
+        sig = np.interp(self.s_all, s_traj[order], sigma[order])
+        cost = float(np.trapezoid(np.sum(out.u**2, axis=1), ts))
+        sigma_minus = sigma[-1]
+        dz = float(dynamics.angular_momentum_about_stance_foot(det.q_plus, det.dq_plus, p)) / float(
+            dynamics.angular_momentum_about_stance_foot(q0, dq0, p)
+        )
+        height = kinematics.swing_foot(xs[:, :3], p)[:, 1]
+        h = np.interp(self.s_all[1:-1], s_traj[order], height[order])
+        s_in = self.s_all[1:-1]
+        profile = np.where(s_in >= 0.5, spec.clearance_m * np.sin(2 * np.pi * s_in) ** 2, 0.0)
+        ineq = np.concatenate(
+            [
+                [1.0 - 0.05 - dz**2],
+                (sig / sigma_minus) ** 2 - spec.min_momentum_ratio**2,
+                fn / mg - 0.05,
+                (spec.mu * fn - ft) / mg,
+                (spec.mu * fn + ft) / mg,
+                np.array([det.impulse[1], spec.mu * det.impulse[1] - det.impulse[0], spec.mu * det.impulse[1] + det.impulse[0]])
+                / (p.total_mass * abs(x[1]) * p.r),
+                [det.old_stance_foot_velocity[1] - 0.05],
+                (h - profile) / p.r,
+            ]
+        )
+        eq = np.array([(xs[-1, 3] - x[1]) / abs(x[1]), float(gait.desired(np.asarray(0.0))[0])])
+        self._x, self._val = np.array(x), {"gait": gait, "cost": cost, "ineq": ineq, "eq": eq}
+        return self._val
+
+
+def bench_optimization(quick: bool) -> None:
+    from scipy.optimize import minimize
+
+    p = BipedParams()
+    gait, dq1 = from_seed_f(np.array(SEED_F), p)
+    t_colloc, res = timed(lambda: optimize_gait(gait, dq1, p), repeat=1 if quick else 3)
+    # baseline: the same SLSQP problem by shooting, from the same scanned start
+    spec = OptimizeSpec()
+    prob = ShootingProblem(gait.degree, p, spec)
+    colloc = _Problem(gait.degree, p, spec)
+    x0 = vector_from_gait(gait, dq1)
+    from hzd_mj.optimize import _scan_speed
+
+    x0 = _scan_speed(colloc, x0)
+    lo, hi = np.array(bounds(gait.degree)).T
+    max_iter = 15 if quick else 60
+    t0 = time.perf_counter()
+    c0 = prob.evaluate(x0)["cost"]
+    shoot = minimize(
+        lambda x: prob.evaluate(x)["cost"] / c0,
+        x0,
+        method="SLSQP",
+        bounds=list(zip(lo, hi)),
+        constraints=[{"type": "ineq", "fun": lambda x: prob.evaluate(x)["ineq"]}, {"type": "eq", "fun": lambda x: prob.evaluate(x)["eq"]}],
+        options={"maxiter": max_iter, "ftol": 1e-10},
+    )
+    t_shoot = time.perf_counter() - t0
+    print("gait optimization from the seed's vector f")
+    print(f"  collocated zero dynamics (hzd_mj): {t_colloc:8.2f} s   J = {res.cost_u2:.2f}, {res.iterations} iterations")
+    status = "converged" if shoot.success else f"stopped: {shoot.message}"
+    print(
+        f"  naive full-order shooting (baseline): {t_shoot:8.2f} s   J = {prob.evaluate(shoot.x)['cost']:.2f}, "
+        f"{shoot.nit} iterations ({status}), {prob.evaluations} simulations"
+    )
+    print(f"  speed-up: {t_shoot / t_colloc:.1f}x (target: collocated under 2 s)")
+
+
+def bench_simulation(quick: bool) -> None:
+    p = BipedParams()
+    gait, dq1 = from_seed_f(np.array(SEED_F), p)
+    res = optimize_gait(gait, dq1, p)
+    zd = zero_dynamics.analyze(res.gait, p)
+    gains = ControllerParams()
+    q0, dq0 = simulate.pre_impact_start(res.gait, zd.dtheta_minus)
+    steps = 3 if quick else 10
+    sim = simulate.SimulationParams(steps=steps)
+    t_fast, _ = timed(lambda: simulate.simulate(res.gait, p, gains, sim, q0, dq0), repeat=1 if quick else 3)
+
+    # baseline: the same simulation with the vectorized numpy control law in the right-hand side
+    def slow_rhs(law):
+        def rhs(_t, x):
+            out = control(law.gait, law.gains, x[:3], x[3:], law.params)
+            return np.concatenate([x[3:], dynamics.forward_dynamics(x[:3], x[3:], out.u, law.params)])
+
+        return rhs
+
+    original = simulate.closed_loop_rhs
+    simulate.closed_loop_rhs = slow_rhs
+    try:
+        t_slow, _ = timed(lambda: simulate.simulate(res.gait, p, gains, sim, q0, dq0))
+    finally:
+        simulate.closed_loop_rhs = original
+    print("full-order closed-loop simulation")
+    print(f"  scalar ControlLaw path (hzd_mj):  {steps / t_fast:8.1f} steps/s")
+    print(f"  vectorized numpy path (baseline): {steps / t_slow:8.1f} steps/s")
+    print(f"  speed-up: {t_slow / t_fast:.1f}x")
+    law = ControlLaw(res.gait, gains, p)
+    x = np.concatenate([q0, dq0])
+    n = 2000
+    t_law, _ = timed(lambda: [law.evaluate(*x) for _ in range(n)])
+    t_vec, _ = timed(lambda: [control(res.gait, gains, x[:3], x[3:], p) for _ in range(n)])
+    print(f"  one control evaluation: {t_law / n * 1e6:.1f} us (scalar) vs {t_vec / n * 1e6:.1f} us (numpy)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
+    args = parser.parse_args()
+    bench_optimization(args.quick)
+    bench_simulation(args.quick)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,304 @@
+"""Run a gait file through the hzd_mj pipeline and write a self-contained run folder.
+
+usage: python -m hzd_mj.run GAIT.json [--out DIR] [--steps N] [--no-mujoco] [--no-video]
+                                      [--quiet] [--force]
+
+Stages: gait design or optimization, zero dynamics, full-order analytic simulation,
+Poincaré analysis, figures. The run folder (default runs/<name>/) holds gait.json (the input),
+gait_resolved.json (the explicit gait, runnable on its own), metrics.json (docs/metrics.md),
+trajectory_analytic.npz and the figures. The folder is written under a temporary name and
+renamed at the end, so a failed or interrupted run leaves nothing half-written.
+
+Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
+"checks" says which); 2 bad input (a one-line message names the field).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, kinematics, metrics, plots, poincare, zero_dynamics
+from .errors import HzdError, NoFixedPointError, SpecError
+from .simulate import pre_impact_start, simulate
+from .spec import RunSpec, load_spec, resolve_gait
+
+RUNS_DIR = Path("runs")
+
+
+@dataclass
+class Options:
+    steps: int | None = None
+    mujoco: bool = True
+    video: bool = True
+    quiet: bool = False
+
+
+@dataclass
+class Progress:
+    """Stage and loop progress on stderr (silent with --quiet)."""
+
+    quiet: bool = False
+    t0: float = field(default_factory=time.perf_counter)
+
+    def stage(self, text: str) -> None:
+        if not self.quiet:
+            print(f"[{time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr, flush=True)
+
+    def loop(self, label: str):
+        tty = sys.stderr.isatty()
+
+        def report(k: int, n: int) -> None:
+            if self.quiet:
+                return
+            if tty:
+                self._open = k < n
+                print(f"\r           {label} {k}/{n}", end="\n" if k == n else "", file=sys.stderr, flush=True)
+            elif k == n or k % max(1, n // 10) == 0:
+                print(f"           {label} {k}/{n}", file=sys.stderr, flush=True)
+
+        return report
+
+    def end_loop(self) -> None:
+        if not self.quiet and getattr(self, "_open", False):
+            self._open = False
+            print(file=sys.stderr, flush=True)
+
+
+@dataclass
+class RunOutcome:
+    metrics: dict
+    exit_code: int
+
+
+def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
+    """The explicit gait file of a run: every coefficient, model and controller spelled out."""
+    sim = spec.simulation
+    out = {
+        "name": f"{spec.name}_resolved",
+        "description": f"Explicit gait resolved from '{spec.name}' ({spec.gait.form}) by hzd_mj {__version__}",
+        "model": spec.model.as_dict(),
+        "gait": {"bezier": gait.to_json()},
+        "controller": {"kp": list(spec.controller.kp), "kd": list(spec.controller.kd)},
+        "simulation": {
+            "steps": sim.steps,
+            "guard": sim.guard,
+            "start": sim.start if sim.start == "fixed_point" else {"dq1_minus": sim.start},
+            "contact_violation": sim.contact_violation,
+            "mu": sim.mu,
+            "max_step_time": sim.max_step_time,
+            "sample_dt": sim.sample_dt,
+        },
+    }
+    return out
+
+
+def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | None = None) -> RunOutcome:
+    """Run every stage for ``spec`` and write the run folder's files into ``out_dir``."""
+    progress = progress or Progress(quiet=True)
+    params = spec.model
+    sim = spec.simulation if options.steps is None else replace(spec.simulation, steps=options.steps)
+    checks: list[dict] = []
+
+    progress.stage(f"gait design ({spec.gait.form})")
+    resolved = resolve_gait(spec.gait, params)
+    gait = resolved.gait
+    resolved_file = resolved_gait_file(spec, gait, resolved.dq1_minus_nominal)
+    (out_dir / "gait_resolved.json").write_text(json.dumps(metrics.json_safe(resolved_file), indent=2) + "\n")
+    opt_metrics = None
+    if resolved.optimization is not None:
+        r = resolved.optimization
+        opt_metrics = {
+            "cost_u2": r.cost_u2,
+            "start_cost_u2": r.initial_cost_u2,
+            "iterations": r.iterations,
+            "evaluations": r.evaluations,
+            "message": r.message,
+            "max_constraint_violation": r.max_violation,
+            "dtheta_minus": r.dtheta_minus,
+        }
+        (out_dir / "gait_optimized.json").write_text(json.dumps(metrics.json_safe(resolved_file), indent=2) + "\n")
+        progress.stage(f"  optimized in {r.wall_time_s:.2f} s ({r.iterations} iterations): J = {r.cost_u2:.1f} N^2 m^2 s")
+
+    progress.stage("zero dynamics")
+    zd = zero_dynamics.analyze(gait, params)
+    zd_metrics = zero_dynamics_section = metrics.zero_dynamics_metrics(zd, sim.mu)
+    checks.append({"name": "zero-dynamics fixed point exists", "passed": zd.fixed_point_exists})
+    checks.append({"name": "zero-dynamics fixed point stable", "passed": zd.stable})
+    if zd.fixed_point_exists:
+        checks.append({"name": "physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "passed": zd_metrics["physical"]})
+
+    if sim.start == "fixed_point":
+        if not zd.fixed_point_exists:
+            raise NoFixedPointError(
+                "gait: the zero dynamics have no periodic orbit, so there is no fixed point to start from; "
+                'set simulation.start to {"dq1_minus": value} to simulate anyway'
+            )
+        dq1_minus = zd.dtheta_minus
+    else:
+        dq1_minus = float(sim.start)
+    q0, dq0 = pre_impact_start(gait, dq1_minus)
+
+    progress.stage(f"full-order simulation ({sim.steps} steps, guard {sim.guard})")
+    result = simulate(gait, params, spec.controller, sim, q0, dq0, progress=progress.loop("step"))
+    if result.fell:
+        progress.end_loop()
+        progress.stage(f"  fell: {result.fall_reason}")
+    checks.append({"name": f"analytic walk completes {sim.steps} steps", "passed": not result.fell, "detail": result.fall_reason})
+
+    fp = None
+    distances = None
+    if not result.fell and zd.fixed_point_exists:
+        progress.stage("Poincaré analysis of the full-order map")
+        start = result.steps[-1]
+        try:
+            fp = poincare.fixed_point(gait, spec.controller, params, sim, start.q_minus, start.dq_minus)
+            delta = np.array([0.0, 0.05, 0.1 * abs(fp.z[2]), 0.0, 0.0])  # torso +0.05 rad, dq1 10% slower
+            distances = poincare.perturbation_test(gait, spec.controller, params, sim, fp, delta, steps=10)
+            checks.append({"name": "full-order Poincaré map stable", "passed": fp.stable})
+        except NoFixedPointError as err:
+            checks.append({"name": "full-order Poincaré fixed point", "passed": False, "detail": str(err)})
+
+    progress.stage("figures")
+    world_y = result.stance_foot_world[:, 1]
+    swing_height = kinematics.swing_foot(result.q, params)[:, 1]
+    hip_world = result.stance_foot_world + kinematics.points(result.q, params)["hip"]
+    np.savez_compressed(
+        out_dir / "trajectory_analytic.npz",
+        t=result.t,
+        q=result.q,
+        dq=result.dq,
+        u=result.u,
+        motor_torque=result.motor_torque,
+        y=result.y,
+        dy=result.dy,
+        ground_force=result.ground_force,
+        stance_foot_world=result.stance_foot_world,
+        hip_world=hip_world,
+        step_index=result.step_index,
+    )
+    plots.zero_dynamics_cycle(zd, out_dir / "zero_dynamics_limit_cycle.png")
+    plots.phase_portrait(result.t, result.q, result.dq, result.step_index, zd, out_dir / "phase_portrait_q1.png")
+    plots.joints_and_torques(result.t, result.q, result.motor_torque, result.step_index, out_dir / "joints_and_torques.png")
+    plots.ground_force(result.t, result.ground_force, sim.mu, out_dir / "ground_force_analytic.png")
+    plots.foot_height_and_drop(result.t, swing_height, world_y, out_dir / "feet_heights_analytic.png")
+    if fp is not None:
+        plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png")
+
+    out = {
+        "hzd_mj_version": __version__,
+        "name": spec.name,
+        "gait_form": spec.gait.form,
+        "model": params.as_dict(),
+        "controller": {"kp": spec.controller.kp, "kd": spec.controller.kd},
+        "start": {"dq1_minus": dq1_minus, "from": "fixed_point" if sim.start == "fixed_point" else "file"},
+        "gait": {**metrics.gait_metrics(gait, params), "dq1_minus_nominal": resolved.dq1_minus_nominal},
+        "optimization": opt_metrics,
+        "zero_dynamics": zero_dynamics_section,
+        "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances),
+        "checks": checks,
+        "environment": environment(),
+    }
+    exit_code = 0 if all(c["passed"] for c in checks) else 1
+    return RunOutcome(metrics=metrics.json_safe(out), exit_code=exit_code)
+
+
+def environment() -> dict:
+    """Versions and platform, so a run can be reproduced."""
+    import scipy
+
+    env = {"python": platform.python_version(), "platform": platform.platform(), "numpy": np.__version__, "scipy": scipy.__version__, "hzd_mj": __version__}
+    try:
+        import mujoco
+
+        env["mujoco"] = mujoco.__version__
+    except ImportError:  # pragma: no cover - mujoco is a dependency
+        env["mujoco"] = None
+    return env
+
+
+def summary_table(m: dict) -> str:
+    """A short human-readable table of the main results."""
+    zd, an = m["zero_dynamics"], m["analytic"]
+
+    def fmt(v, spec=".4g"):
+        return "n/a" if v is None else format(v, spec) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+    rows = [
+        ("zero-dynamics fixed point", f"{zd['fixed_point_exists']} (stable: {zd['stable']}, delta_zero^2 = {fmt(zd['poincare_eigenvalue'])})"),
+        ("period / step / speed", f"{fmt(zd['period_s'])} s / {fmt(zd['step_length_m'])} m / {fmt(zd['speed_mps'])} m/s"),
+        ("swing foot at s = 1", f"{fmt(m['gait']['swing_foot_at_s1_m'][0])} m ahead, {fmt(m['gait']['swing_foot_at_s1_m'][1])} m high"),
+        ("analytic walk", f"{an['steps_completed']} steps, fell: {an['fell']}" + (f" ({an['fall_reason']})" if an["fell"] else "")),
+        ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an["poincare_eigenvalues"]) if an["poincare_eigenvalues"] else "n/a"),
+        ("stance-foot drop per step", f"{fmt(np.mean(an['stance_foot_drop_per_step_m']) if an['stance_foot_drop_per_step_m'] else None)} m"),
+    ]
+    failed = [c["name"] for c in m["checks"] if not c["passed"]]
+    rows.append(("checks", "all passed" if not failed else "FAILED: " + "; ".join(failed)))
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"  {k.ljust(width)}  {v}" for k, v in rows)
+
+
+def _out_dir(spec: RunSpec, out: str | None) -> Path:
+    if out is not None:
+        return Path(out)
+    return RUNS_DIR / spec.name
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hzd_mj.run", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("gait", help="gait file (JSON), e.g. gaits/seed_phase_guard.json")
+    parser.add_argument("--out", help="run folder (default runs/<name>/)")
+    parser.add_argument("--steps", type=int, help="override simulation.steps")
+    parser.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo stages")
+    parser.add_argument("--no-video", action="store_true", help="skip the videos")
+    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    parser.add_argument("--force", action="store_true", help="replace an existing run folder")
+    args = parser.parse_args(argv)
+    progress = Progress(quiet=args.quiet)
+    try:
+        if args.steps is not None and args.steps < 1:
+            raise SpecError(f"--steps: must be a positive integer, got {args.steps}")
+        spec = load_spec(args.gait)
+        out_dir = _out_dir(spec, args.out)
+        if out_dir.exists() and not args.force:
+            raise SpecError(f"--out: {out_dir} already exists; choose another folder or add --force to replace it")
+    except HzdError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        shutil.copyfile(args.gait, tmp / "gait.json")
+        outcome = run(spec, tmp, Options(steps=args.steps, mujoco=not args.no_mujoco, video=not args.no_video, quiet=args.quiet), progress)
+        (tmp / "metrics.json").write_text(json.dumps(outcome.metrics, indent=2) + "\n")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except HzdError as err:
+        shutil.rmtree(tmp, ignore_errors=True)
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        shutil.rmtree(tmp, ignore_errors=True)
+        print("interrupted: no run folder written", file=sys.stderr)
+        return 130
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if not args.quiet:
+        progress.stage(f"done: {out_dir}/")
+        print(summary_table(outcome.metrics))
+    return outcome.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,338 @@
+"""Gait files: JSON -> validated frozen dataclasses (the only place user input is parsed).
+
+Every error is a ``SpecError`` whose one-line message names the field (``gait.bezier.q2``)
+and says how to fix it; unknown keys get the nearest valid key suggested.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controller import ControllerParams
+from .errors import SpecError
+from .gait import BezierGait, from_seed_f, from_step_length
+from .optimize import OptimizeSpec
+from .params import BipedParams
+from .simulate import SimulationParams
+
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+GAIT_FORMS = ("bezier", "seed_f", "step_length", "optimize")
+SEED_F = (-0.3478, -3.0765, 0.1520, 0.3604, 0.5711, 2.8535, 2.8806, 3.2398)
+"""The seed's provided parameter vector f (seed section 4.1)."""
+
+
+@dataclass(frozen=True)
+class GaitSource:
+    """The ``gait`` section as given: its form and validated content."""
+
+    form: str
+    data: Any  # BezierGait | tuple (seed_f) | dict (step_length) | (GaitSource, OptimizeSpec)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """A whole gait file."""
+
+    name: str
+    description: str
+    model: BipedParams
+    gait: GaitSource
+    controller: ControllerParams
+    simulation: SimulationParams
+    raw: dict = field(repr=False, default_factory=dict)
+
+
+class _Section:
+    """A JSON object at a dotted path, read key by key with type checks."""
+
+    def __init__(self, value: Any, path: str, allowed: tuple[str, ...]):
+        if not isinstance(value, dict):
+            raise SpecError(f"{path}: expected a JSON object {{...}}, got {_kind(value)}")
+        for key in value:
+            if key not in allowed:
+                near = difflib.get_close_matches(key, allowed, n=1)
+                hint = f"did you mean '{near[0]}'?" if near else f"valid keys: {', '.join(allowed)}"
+                raise SpecError(f"{_join(path, key)}: unknown key; {hint}")
+        self.value, self.path = value, path
+
+    def has(self, key: str) -> bool:
+        return key in self.value
+
+    def number(self, key: str, default: float | None = None, *, positive=False, nonzero=False) -> float | None:
+        if key not in self.value:
+            return default
+        return _number(self.value[key], f"{_join(self.path, key)}", positive=positive, nonzero=nonzero)
+
+    def integer(self, key: str, default: int, minimum: int) -> int:
+        if key not in self.value:
+            return default
+        value = self.value[key]
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            else:
+                raise SpecError(f"{_join(self.path, key)}: expected an integer, got {_kind(value)}")
+        if value < minimum:
+            raise SpecError(f"{_join(self.path, key)}: must be at least {minimum}, got {value}")
+        return value
+
+    def string(self, key: str, default: str, choices: tuple[str, ...] | None = None) -> str:
+        if key not in self.value:
+            return default
+        value = self.value[key]
+        if not isinstance(value, str):
+            raise SpecError(f"{_join(self.path, key)}: expected a string, got {_kind(value)}")
+        if choices is not None and value not in choices:
+            near = difflib.get_close_matches(value, choices, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise SpecError(f"{_join(self.path, key)}: must be one of {', '.join(choices)}, got '{value}'{hint}")
+        return value
+
+    def numbers(self, key: str, length: int | None = None, min_length: int = 1) -> tuple[float, ...]:
+        if key not in self.value:
+            raise SpecError(f"{_join(self.path, key)}: missing; give a list of numbers")
+        return _numbers(self.value[key], f"{_join(self.path, key)}", length, min_length)
+
+    def require(self, key: str, what: str) -> Any:
+        if key not in self.value:
+            raise SpecError(f"{_join(self.path, key)}: missing; {what}")
+        return self.value[key]
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"a boolean ({json.dumps(value)})"
+    if value is None:
+        return "null"
+    if isinstance(value, (int, float)):
+        return f"a number ({value!r})"
+    if isinstance(value, str):
+        return f"a string ({value!r})"
+    if isinstance(value, list):
+        return "a list"
+    return "an object"
+
+
+def _number(value: Any, path: str, *, positive=False, nonzero=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SpecError(f"{path}: expected a number, got {_kind(value)}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise SpecError(f"{path}: must be a finite number, got {value}")
+    if positive and value <= 0:
+        raise SpecError(f"{path}: must be positive, got {value:g}")
+    if nonzero and value == 0:
+        raise SpecError(f"{path}: must be non-zero")
+    return value
+
+
+def _numbers(value: Any, path: str, length: int | None = None, min_length: int = 1) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        raise SpecError(f"{path}: expected a list of numbers, got {_kind(value)}")
+    if length is not None and len(value) != length:
+        raise SpecError(f"{path}: expected exactly {length} numbers, got {len(value)}")
+    if len(value) < min_length:
+        raise SpecError(f"{path}: expected at least {min_length} numbers, got {len(value)}")
+    return tuple(_number(v, f"{path}[{i}]") for i, v in enumerate(value))
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def parse_model(value: Any) -> BipedParams:
+    sec = _Section(value, "model", ("r", "l", "m", "Mh", "Mt", "g"))
+    defaults = BipedParams()
+    kwargs = {k: sec.number(k, getattr(defaults, k), positive=True) for k in ("r", "l", "m", "Mh", "Mt", "g")}
+    return BipedParams(**kwargs)
+
+
+def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> GaitSource:
+    forms = GAIT_FORMS if allow_optimize else GAIT_FORMS[:-1]
+    if not isinstance(value, dict) or len(value) != 1:
+        raise SpecError(f"{path}: must be an object with exactly one of the keys {', '.join(forms)}")
+    (form, body), = value.items()
+    if form not in forms:
+        near = difflib.get_close_matches(form, forms, n=1)
+        hint = f"did you mean '{near[0]}'?" if near else f"use one of {', '.join(forms)}"
+        if form == "optimize":
+            hint = "'optimize' cannot be nested inside optimize.from"
+        raise SpecError(f"{path}.{form}: unknown gait form; {hint}")
+    p = f"{path}.{form}"
+    if form == "bezier":
+        sec = _Section(body, p, ("theta_plus", "theta_minus", "q2", "q3"))
+        tp = _number(sec.require("theta_plus", "q1 at s = 0 [rad]"), f"{p}.theta_plus")
+        tm = _number(sec.require("theta_minus", "q1 at s = 1 [rad]"), f"{p}.theta_minus")
+        a2 = sec.numbers("q2", min_length=1)
+        a3 = sec.numbers("q3", min_length=1)
+        if len(a2) < 4:
+            raise SpecError(f"{p}.q2: Bézier degree must be at least 3 (4 coefficients), got {len(a2)} coefficients")
+        if len(a3) != len(a2):
+            raise SpecError(f"{p}.q3: needs as many coefficients as q2 ({len(a2)}), got {len(a3)}")
+        if abs(tm - tp) < 1e-6:
+            raise SpecError(f"{p}.theta_minus: must differ from theta_plus (s divides by their difference)")
+        return GaitSource(form, BezierGait(tp, tm, np.array([a2, a3])))
+    if form == "seed_f":
+        f = _numbers(body, p, length=8)
+        if f[4] == 0:
+            raise SpecError(f"{p}[4]: q2 at the end of the step must be non-zero (a step needs the legs apart)")
+        if f[1] == 0:
+            raise SpecError(f"{p}[1]: dq1- must be non-zero (negative to walk forward) [rad/s]")
+        return GaitSource(form, f)
+    if form == "step_length":
+        keys = ("step_length", "q3_minus", "dq1_minus", "dq2_minus", "dq3_minus", "q2_mid", "q3_mid")
+        sec = _Section(body, p, keys)
+        data = {
+            "step_length": _number(sec.require("step_length", "distance between the feet at impact [m]"), f"{p}.step_length", positive=True),
+            "q3_minus": _number(sec.require("q3_minus", "torso angle relative to the stance leg at impact [rad]"), f"{p}.q3_minus"),
+            "dq1_minus": _number(sec.require("dq1_minus", "stance-leg velocity at impact [rad/s], negative"), f"{p}.dq1_minus", nonzero=True),
+            "dq2_minus": sec.number("dq2_minus", 0.0),
+            "dq3_minus": sec.number("dq3_minus", 0.0),
+            "q2_mid": sec.numbers("q2_mid"),
+            "q3_mid": sec.numbers("q3_mid"),
+        }
+        if len(data["q3_mid"]) != len(data["q2_mid"]):
+            raise SpecError(f"{p}.q3_mid: needs as many numbers as q2_mid ({len(data['q2_mid'])})")
+        return GaitSource(form, data)
+    sec = _Section(body, p, ("from", "mu", "clearance_m", "torque_limit_Nm", "target_speed_mps", "min_momentum_ratio", "nodes", "max_iter"))
+    start = parse_gait(sec.require("from", "the starting gait, e.g. {\"seed_f\": [...]}"), f"{p}.from", allow_optimize=False)
+    d = OptimizeSpec()
+    opt = OptimizeSpec(
+        mu=sec.number("mu", d.mu, positive=True),
+        clearance_m=sec.number("clearance_m", d.clearance_m),
+        torque_limit_Nm=sec.number("torque_limit_Nm", None, positive=True),
+        target_speed_mps=sec.number("target_speed_mps", None, positive=True),
+        min_momentum_ratio=sec.number("min_momentum_ratio", d.min_momentum_ratio),
+        nodes=sec.integer("nodes", d.nodes, 6),
+        max_iter=sec.integer("max_iter", d.max_iter, 1),
+    )
+    return GaitSource(form, (start, opt))
+
+
+def parse_controller(value: Any) -> ControllerParams:
+    sec = _Section(value, "controller", ("kp", "kd"))
+    out = {}
+    for key, default in (("kp", 250.0), ("kd", 25.0)):
+        if not sec.has(key):
+            out[key] = (default, default)
+            continue
+        raw = sec.value[key]
+        values = _numbers(raw, f"controller.{key}", length=2) if isinstance(raw, list) else (_number(raw, f"controller.{key}"),) * 2
+        if any(v < 0 for v in values):
+            raise SpecError(f"controller.{key}: gains must be non-negative, got {list(values)}")
+        out[key] = values
+    return ControllerParams(**out)
+
+
+def parse_simulation(value: Any) -> SimulationParams:
+    keys = ("steps", "guard", "start", "contact_violation", "mu", "max_step_time", "sample_dt")
+    sec = _Section(value, "simulation", keys)
+    d = SimulationParams()
+    start: str | float = d.start
+    if sec.has("start"):
+        raw = sec.value["start"]
+        if raw == "fixed_point":
+            start = raw
+        elif isinstance(raw, dict):
+            st = _Section(raw, "simulation.start", ("dq1_minus",))
+            start = _number(st.require("dq1_minus", "pre-impact stance-leg velocity [rad/s]"), "simulation.start.dq1_minus", nonzero=True)
+        else:
+            raise SpecError('simulation.start: must be "fixed_point" or {"dq1_minus": value}')
+    return SimulationParams(
+        steps=sec.integer("steps", d.steps, 1),
+        guard=sec.string("guard", d.guard, ("foot_height", "phase")),
+        start=start,
+        contact_violation=sec.string("contact_violation", d.contact_violation, ("stop", "record")),
+        mu=sec.number("mu", d.mu, positive=True),
+        max_step_time=sec.number("max_step_time", d.max_step_time, positive=True),
+        sample_dt=sec.number("sample_dt", d.sample_dt, positive=True),
+    )
+
+
+TOP_KEYS = ("name", "description", "model", "gait", "controller", "simulation")
+
+
+def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
+    """Validate a decoded gait file."""
+    if not isinstance(raw, dict):
+        raise SpecError(f"gait file: the top level must be a JSON object {{...}}, got {_kind(raw)}")
+    sec = _Section(raw, "", TOP_KEYS)
+    name = sec.string("name", default_name)
+    if not NAME_PATTERN.match(name):
+        raise SpecError(f"name: use 1-64 letters, digits, '-' or '_' (it names the run folder), got '{name}'")
+    if "gait" not in raw:
+        raise SpecError('gait: missing; add e.g. "gait": {"seed_f": [...]} (forms: ' + ", ".join(GAIT_FORMS) + ")")
+    return RunSpec(
+        name=name,
+        description=sec.string("description", ""),
+        model=parse_model(raw.get("model", {})),
+        gait=parse_gait(raw["gait"]),
+        controller=parse_controller(raw.get("controller", {})),
+        simulation=parse_simulation(raw.get("simulation", {})),
+        raw=raw,
+    )
+
+
+def load_spec(path: str | Path) -> RunSpec:
+    """Read and validate a gait file; every failure is a one-line ``SpecError``."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"{path}: no such gait file (give the path to a .json gait file, e.g. gaits/seed_phase_guard.json)")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise SpecError(f"{path}: cannot read the file ({err})") from None
+    try:
+        raw = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise SpecError(f"{path}: invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
+    stem = re.sub(r"[^A-Za-z0-9_-]", "_", path.stem)[:64] or "run"
+    return parse_spec(raw, default_name=stem)
+
+
+@dataclass(frozen=True)
+class ResolvedGait:
+    """The explicit gait a run simulates, with where it came from."""
+
+    gait: BezierGait
+    dq1_minus_nominal: float | None  # the file's nominal pre-impact velocity, if it has one
+    optimization: Any = None  # optimize.OptimizationResult when the form was "optimize"
+
+
+def resolve_gait(source: GaitSource, params: BipedParams) -> ResolvedGait:
+    """Turn any gait form into explicit Bézier coefficients (running the optimizer if asked)."""
+    from .optimize import optimize_gait
+
+    if source.form == "bezier":
+        return ResolvedGait(source.data, None)
+    if source.form == "seed_f":
+        gait, dq1 = from_seed_f(np.array(source.data), params)
+        return ResolvedGait(gait, dq1)
+    if source.form == "step_length":
+        d = source.data
+        gait = from_step_length(
+            d["step_length"], d["q3_minus"], d["dq1_minus"], d["dq2_minus"], d["dq3_minus"], d["q2_mid"], d["q3_mid"], params
+        )
+        return ResolvedGait(gait, d["dq1_minus"])
+    start_source, opt = source.data
+    start = resolve_gait(start_source, params)
+    if start.dq1_minus_nominal is not None:
+        dq1 = start.dq1_minus_nominal
+    else:
+        from . import zero_dynamics
+
+        zd = zero_dynamics.analyze(start.gait, params)
+        dq1 = zd.dtheta_minus if zd.fixed_point_exists else -1.0
+    result = optimize_gait(start.gait, dq1, params, opt)
+    return ResolvedGait(result.gait, result.dtheta_minus, result)
