@@ -83,7 +83,8 @@ class OptimizationResult:
     gait: BezierGait
     dtheta_minus: float
     cost_u2: float
-    initial_cost_u2: float
+    start_cost_u2: float  # J at the start point (after the speed scan), feasible or not
+    start_violation: float  # max constraint violation there (0: the start was feasible)
     iterations: int
     evaluations: int
     wall_time_s: float
@@ -131,37 +132,23 @@ class _Problem:
         mg = p.total_mass * p.g
         gait, (delta_dq, delta_f, delta_e) = _gait_and_impact(x, self.degree, p)
         n_cheb = OPT_CHEB_DEGREE + 1
-        s = np.concatenate([self._s_cheb, self.s_all])
-        theta = gait.theta(s)
-        q = gait.configuration(theta)
-        dphi = gait.configuration_derivative(theta, 1)
-        ddphi = gait.configuration_derivative(theta, 2)
-        d = dynamics.mass_matrix(q, p)
-        inert = np.einsum("...j,...j->...", d[..., 0, :], dphi)
-        g1 = dynamics.gravity_vector(q[:n_cheb], p)[:, 0]
-        v = Chebyshev.fit(self._s_cheb, inert[:n_cheb] * g1 * gait.delta_theta, OPT_CHEB_DEGREE, domain=[0, 1])
+        terms = zero_dynamics.manifold_terms(gait, p, np.concatenate([self._s_cheb, self.s_all]))
+        cheb, at = terms.take(slice(None, n_cheb)), terms.take(slice(n_cheb, None))
+        g1 = dynamics.gravity_vector(cheb.q, p)[:, 0]
+        v = Chebyshev.fit(self._s_cheb, cheb.inertia * g1 * gait.delta_theta, OPT_CHEB_DEGREE, domain=[0, 1])
         v = v.integ(lbnd=0.0)
-        # the impact at q- with dq- = Phi'(theta-) dtheta-, from one solve
-        q_minus, dphi_minus = q[-1], dphi[-1]
-        dq_minus = dphi_minus * x[1]
-        dq_plus = delta_dq @ dq_minus
-        sigma_minus = inert[-1] * x[1]
-        dz = float(dynamics.mass_matrix(q[n_cheb], p)[0] @ dq_plus) / sigma_minus
+        # the impact at q- with dq- = Phi'(theta-) dtheta-, from the matrices of the completion
+        q_minus = at.q[-1]
+        dq_minus = at.dphi[-1] * x[1]
+        sigma_minus = at.inertia[-1] * x[1]
+        dz = float(at.d[0, 0] @ (delta_dq @ dq_minus)) / sigma_minus
         zeta_minus = 0.5 * sigma_minus**2
         zeta_plus = dz**2 * zeta_minus
-        # orbit samples at s_all
-        sl = slice(n_cheb, None)
         zeta = zeta_plus - v(self.s_all)
-        dtheta = np.sign(gait.delta_theta) * np.sqrt(2.0 * np.maximum(zeta, 0.0)) / np.abs(inert[sl])
-        dq = dphi[sl] * dtheta[:, None]
-        bias = dynamics.bias(q[sl], dq, p)
-        ddtheta = -(np.einsum("...j,...j->...", d[sl, 0, :], ddphi[sl]) * dtheta**2 + bias[:, 0]) / inert[sl]
-        ddq = dphi[sl] * ddtheta[:, None] + ddphi[sl] * (dtheta**2)[:, None]
-        u = (np.einsum("...ij,...j->...i", d[sl], ddq) + bias)[:, 1:]
-        grf = dynamics.ground_reaction_force(q[sl], dq, ddq, p)
-        motor = u @ dynamics.MOTOR_FROM_U.T
+        orb = zero_dynamics.orbit_from_terms(at, p, np.sign(gait.delta_theta), zeta)
+        u, grf, motor = orb.u, orb.ground_force, orb.motor_torque
         inner = slice(1, -1)
-        dt_ds = abs(gait.delta_theta) / np.maximum(np.abs(dtheta[inner]), zero_dynamics.DTHETA_FLOOR)
+        dt_ds = abs(gait.delta_theta) / np.maximum(np.abs(orb.dq[inner, 0]), zero_dynamics.DTHETA_FLOOR)
         cost = float(np.sum(self.w * dt_ds * np.sum(u[inner] ** 2, axis=-1)))
         period = float(np.sum(self.w * dt_ds))
         fn, ft = grf[:, 1], grf[:, 0]
@@ -170,7 +157,7 @@ class _Problem:
         ineq = [
             [1.0 - STABILITY_MARGIN - dz**2],
             zeta / max(zeta_minus, 1e-9) - spec.min_momentum_ratio**2,
-            inert[sl] / inert[-1] - 0.1,  # I keeps its sign along the step
+            at.inertia / at.inertia[-1] - 0.1,  # I keeps its sign along the step
             fn / mg - NORMAL_FORCE_MARGIN,
             (spec.mu * fn - ft) / mg,
             (spec.mu * fn + ft) / mg,
@@ -178,7 +165,7 @@ class _Problem:
             / (p.total_mass * abs(x[1]) * p.r),
             [lift - LIFT_MIN],
         ]
-        height = kinematics.swing_foot(q[sl][inner], p)[:, 1]
+        height = orb.swing_foot[inner, 1]
         s_in = self.s_all[inner]
         profile = np.where(s_in >= 0.5, spec.clearance_m * np.sin(2.0 * np.pi * s_in) ** 2, 0.0)
         ineq.append((height - profile) / p.r)
@@ -200,6 +187,10 @@ class _Problem:
             "eq": np.concatenate([np.atleast_1d(np.asarray(c, dtype=float)) for c in eq]),
         }
         return self._val
+
+
+def _max_violation(val: dict) -> float:
+    return float(max(0.0, -np.min(val["ineq"]), np.max(np.abs(val["eq"]))))
 
 
 def _violation(val: dict) -> float:
@@ -267,7 +258,9 @@ def optimize_gait(
     x0 = np.clip(x0, lo, hi)
     t0 = time.perf_counter()
     x0 = _scan_speed(problem, x0)
-    cost0 = problem.evaluate(x0)["cost"]
+    start = problem.evaluate(x0)
+    start_cost, start_violation = start["cost"], _max_violation(start)
+    cost0 = start_cost
     res = _slsqp(problem, x0, lo, hi, spec, scale=1.0 / max(cost0, 1e-9))
     if not res.success:  # an infeasible start SLSQP cannot leave: restore feasibility, retry
         x0 = _restore_feasibility(problem, x0, lo, hi)
@@ -275,7 +268,7 @@ def optimize_gait(
         res = _slsqp(problem, x0, lo, hi, spec, scale=1.0 / max(cost0, 1e-9))
     wall = time.perf_counter() - t0
     val = problem.evaluate(res.x)
-    violation = float(max(0.0, -np.min(val["ineq"]), np.max(np.abs(val["eq"]))))
+    violation = _max_violation(val)
     if not res.success or violation > 1e-6:
         raise OptimizationError(
             f"gait optimization failed after {res.nit} iterations: {res.message} (max constraint violation {violation:.2e})"
@@ -284,7 +277,8 @@ def optimize_gait(
         gait=val["gait"],
         dtheta_minus=float(res.x[1]),
         cost_u2=val["cost"],
-        initial_cost_u2=cost0,
+        start_cost_u2=start_cost,
+        start_violation=start_violation,
         iterations=int(res.nit),
         evaluations=problem.evaluations,
         wall_time_s=wall,

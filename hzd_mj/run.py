@@ -119,7 +119,8 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         r = resolved.optimization
         opt_metrics = {
             "cost_u2": r.cost_u2,
-            "start_cost_u2": r.initial_cost_u2,
+            "start_cost_u2": r.start_cost_u2,
+            "start_violation": r.start_violation,
             "iterations": r.iterations,
             "evaluations": r.evaluations,
             "message": r.message,

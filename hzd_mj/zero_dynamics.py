@@ -238,39 +238,66 @@ def v_series(gait: BezierGait, params: BipedParams, degree: int = CHEB_DEGREE) -
     return Chebyshev.interpolate(ig1, degree, domain=[0.0, 1.0]).integ(lbnd=0.0)
 
 
-def sample_orbit(
-    gait: BezierGait, params: BipedParams, v: Chebyshev, zeta_plus: float, s: np.ndarray
-) -> OrbitSamples:
-    """State, inputs and ground force on the zero-dynamics solution with ``zeta(s) = zeta+ - V(s)``.
+@dataclass(frozen=True)
+class ManifoldTerms:
+    """Configuration-dependent terms on the manifold at phases s (leading axis len(s))."""
 
-    ``t`` is left as nan (it needs the whole solution); ``orbit_at`` fills it on the periodic orbit.
-    """
+    s: np.ndarray
+    q: np.ndarray  # Phi(theta(s)) (n, 3)
+    dphi: np.ndarray  # Phi' (n, 3)
+    ddphi: np.ndarray  # Phi'' (n, 3)
+    d: np.ndarray  # D(q) (n, 3, 3)
+    inertia: np.ndarray  # I = D[0, :] Phi' (n,)
+
+    def take(self, index) -> "ManifoldTerms":
+        """The terms at a subset of the phases (a slice or an index array)."""
+        return ManifoldTerms(*(getattr(self, k)[index] for k in ("s", "q", "dphi", "ddphi", "d", "inertia")))
+
+
+def manifold_terms(gait: BezierGait, params: BipedParams, s: np.ndarray) -> ManifoldTerms:
+    """Evaluate Phi, its derivatives, D and I at phases s in one batched pass."""
     s = np.asarray(s, dtype=float)
     theta = gait.theta(s)
     q = gait.configuration(theta)
     dphi = gait.configuration_derivative(theta, 1)
-    ddphi = gait.configuration_derivative(theta, 2)
     d = dynamics.mass_matrix(q, params)
     inert = np.einsum("...j,...j->...", d[..., 0, :], dphi)
-    zeta = np.maximum(zeta_plus - v(s), 0.0)
-    dtheta = np.sign(gait.delta_theta) * np.sqrt(2.0 * zeta) / np.abs(inert)
+    return ManifoldTerms(s, q, dphi, gait.configuration_derivative(theta, 2), d, inert)
+
+
+def orbit_from_terms(
+    terms: ManifoldTerms, params: BipedParams, direction: float, zeta: np.ndarray
+) -> OrbitSamples:
+    """State, inputs and ground force on the manifold where ``sigma^2 / 2 = zeta`` (negative
+    zeta, off the solution's domain, is clipped to a standstill). ``direction``: sign of the
+    motion of theta. ``t`` is nan (it needs the whole solution)."""
+    zeta = np.maximum(np.asarray(zeta, dtype=float), 0.0)
+    dphi, ddphi, d, inert = terms.dphi, terms.ddphi, terms.d, terms.inertia
+    dtheta = direction * np.sqrt(2.0 * zeta) / np.abs(inert)
     dq = dphi * dtheta[..., None]
-    bias = dynamics.bias(q, dq, params)
+    bias = dynamics.bias(terms.q, dq, params)
     ddtheta = -(np.einsum("...j,...j->...", d[..., 0, :], ddphi) * dtheta**2 + bias[..., 0]) / inert
     ddq = dphi * ddtheta[..., None] + ddphi * (dtheta**2)[..., None]
-    tau = np.einsum("...ij,...j->...i", d, ddq) + bias
-    u = tau[..., 1:]
+    u = (np.einsum("...ij,...j->...i", d, ddq) + bias)[..., 1:]
     return OrbitSamples(
-        s=s,
-        t=np.full_like(s, np.nan),
-        q=q,
+        s=terms.s,
+        t=np.full_like(terms.s, np.nan),
+        q=terms.q,
         dq=dq,
         ddq=ddq,
         u=u,
         motor_torque=u @ dynamics.MOTOR_FROM_U.T,
-        ground_force=dynamics.ground_reaction_force(q, dq, ddq, params),
-        swing_foot=kinematics.swing_foot(q, params),
+        ground_force=dynamics.ground_reaction_force(terms.q, dq, ddq, params),
+        swing_foot=kinematics.swing_foot(terms.q, params),
     )
+
+
+def sample_orbit(
+    gait: BezierGait, params: BipedParams, v: Chebyshev, zeta_plus: float, s: np.ndarray
+) -> OrbitSamples:
+    """State, inputs and ground force on the zero-dynamics solution with ``zeta(s) = zeta+ - V(s)``."""
+    s = np.asarray(s, dtype=float)
+    return orbit_from_terms(manifold_terms(gait, params, s), params, np.sign(gait.delta_theta), zeta_plus - v(s))
 
 
 def orbit_at(zd: ZeroDynamics, s: np.ndarray) -> OrbitSamples:
@@ -308,7 +335,11 @@ def gauss_nodes(nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (x + 1.0), 0.5 * w
 
 
-def step_cost(zd: ZeroDynamics, nodes: int = 32) -> dict[str, float]:
-    """Costs of one step on the periodic orbit (see ``orbit_cost``)."""
+def step_cost(zd: ZeroDynamics, nodes: int = 256) -> dict[str, float]:
+    """Costs of one step on the periodic orbit (see ``orbit_cost``).
+
+    256 nodes: ``u2_integral`` is smooth and converges with a few dozen, but the |tau omega| of
+    the cost of transport has kinks, where Gauss quadrature converges only algebraically.
+    """
     s, w = gauss_nodes(nodes)
     return orbit_cost(orbit_at(zd, s), zd.gait, zd.params, w)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -122,11 +123,16 @@ def test_run_samples_match_orbit_in_time(opt, nominal_run):
 
 
 def test_perturbed_start_follows_restricted_poincare_map_and_converges(opt):
-    """Start on the manifold with dq1- scaled by 1.1: the seed's Figure 11 recovery."""
+    """Start on the manifold with dq1- scaled by 1.1: the seed's Figure 11 recovery.
+
+    The optimum sits on its friction-cone constraint (|Ft|/Fn = mu somewhere in the step), so
+    the faster first steps slightly exceed it: contact violations are recorded, not stopped.
+    """
     gait, zd = opt
     n = 5
     q0, dq0 = simulate.pre_impact_start(gait, 1.1 * zd.dtheta_minus)
-    res = simulate.simulate(gait, P, GAINS, simulate.SimulationParams(steps=n), q0, dq0)
+    sim = simulate.SimulationParams(steps=n, contact_violation="record")
+    res = simulate.simulate(gait, P, GAINS, sim, q0, dq0)
     assert not res.fell and res.steps_completed == n
     q_star, dq_star = simulate.pre_impact_start(gait, zd.dtheta_minus)
     dist = [distance_to(q0, dq0, q_star, dq_star)] + [distance_to(s.q_minus, s.dq_minus, q_star, dq_star) for s in res.steps]
@@ -277,22 +283,50 @@ def test_optimized_gait_swing_foot_geometry(opt):
 
 def test_optimization_lowers_cost(opt, opt_result):
     _, zd = opt
-    assert opt_result.cost_u2 < opt_result.initial_cost_u2
+    # the seed's vector is infeasible (its stance foot pulls), so the start has a violation
+    assert opt_result.start_violation > 1e-3
+    # from a feasible start (the optimum itself, perturbed inside the feasible set) the cost cannot rise
+    again = optimize.optimize_gait(opt_result.gait, opt_result.dtheta_minus * 1.02, BipedParams())
+    if again.start_violation == 0.0:
+        assert again.cost_u2 <= again.start_cost_u2 + 1e-9
+    assert again.cost_u2 == pytest.approx(opt_result.cost_u2, rel=1e-5)
     # the reported cost is the cost of the returned orbit (search at lower resolution)
     assert opt_result.cost_u2 == pytest.approx(zdyn.step_cost(zd)["u2_integral"], rel=1e-4)
 
 
-def test_unreachable_speed_raises_optimization_error(seed):
-    gait, dq1 = seed
-    with pytest.raises(OptimizationError):
-        optimize.optimize_gait(gait, dq1, P, optimize.OptimizeSpec(target_speed_mps=50.0, max_iter=40))
+def _assert_fails_on_constraints(info) -> None:
+    """The error is the constraints' (a large violation), not a mere iteration limit."""
+    found = re.search(r"violation ([0-9.eE+-]+)", str(info.value))
+    assert found and float(found.group(1)) > 1e-3, str(info.value)
+
+
+def test_unreachable_speed_raises_optimization_error(opt_result):
+    """5 m/s on 1 m legs (Froude number 2.5): the hip's centripetal acceleration would exceed g."""
+    with pytest.raises(OptimizationError) as info:
+        optimize.optimize_gait(
+            opt_result.gait, opt_result.dtheta_minus, P, optimize.OptimizeSpec(target_speed_mps=5.0)
+        )
+    _assert_fails_on_constraints(info)
 
 
 @pytest.mark.slow
-def test_unreachable_speed_raises_optimization_error_default_iterations(seed):
+def test_unreachable_speed_from_seed_raises_optimization_error(seed):
     gait, dq1 = seed
-    with pytest.raises(OptimizationError):
+    with pytest.raises(OptimizationError) as info:
         optimize.optimize_gait(gait, dq1, P, optimize.OptimizeSpec(target_speed_mps=50.0))
+    _assert_fails_on_constraints(info)
+
+
+def test_reachable_target_speed_is_met(opt, opt_result):
+    _, zd = opt
+    target = round(1.1 * zd.speed_mps, 3)
+    res = optimize.optimize_gait(opt_result.gait, opt_result.dtheta_minus, P, optimize.OptimizeSpec(target_speed_mps=target))
+    zd2 = zdyn.analyze(res.gait, P)
+    assert zd2.fixed_point_exists and zd2.stable
+    assert zd2.speed_mps == pytest.approx(target, rel=1e-6)
+    assert own_swing_foot(res.gait.configuration(np.asarray(res.gait.theta_minus)))[1] == pytest.approx(0.0, abs=1e-12)
+    orb = zdyn.orbit_at(zd2, np.linspace(0.0, 1.0, 401))
+    assert np.min(orb.ground_force[:, 1]) > 0
 
 
 @pytest.mark.parametrize(
