@@ -165,12 +165,55 @@ def bench_simulation(quick: bool) -> None:
     print(f"  one control evaluation: {t_law / n * 1e6:.1f} us (scalar) vs {t_vec / n * 1e6:.1f} us (numpy)")
 
 
+def bench_mujoco(quick: bool) -> None:
+    """The closed-loop MuJoCo walk against bare mj_step on the same model and torques."""
+    import mujoco
+
+    from hzd_mj import mjcf, twin
+    from hzd_mj.mujoco_settings import PRESETS
+
+    p = BipedParams()
+    gait, dq1 = from_seed_f(np.array(SEED_F), p)
+    res = optimize_gait(gait, dq1, p)
+    zd = zero_dynamics.analyze(res.gait, p)
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    steps = 4 if quick else 10
+    for name in ("validation", "mujoco_default"):
+        settings = PRESETS[name]
+        model = mjcf.build_model(p, settings)
+        t_walk, walk = timed(
+            lambda: twin.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], steps, zd.period_s),
+            repeat=1 if quick else 3,
+        )
+        # baseline: the same model from the same state, the same recorded torques, bare mj_step per tick
+        idx = mjcf.Indices.of(model)
+        data = mujoco.MjData(model)
+        qpos0, qvel0 = twin.mujoco_state(orb.q[0], orb.dq[0], 0, np.zeros(2), idx, p)
+        ctrl = walk.log["ctrl"]
+        n_sub = settings.substeps
+
+        def bare():
+            data.qpos[:], data.qvel[:] = qpos0, qvel0
+            data.time = 0.0
+            for c in ctrl:
+                data.ctrl[:] = c
+                mujoco.mj_step(model, data, n_sub)
+
+        t_bare, _ = timed(bare, repeat=1 if quick else 3)
+        sim_s = walk.simulated_s
+        print(f"MuJoCo closed loop, {name} preset ({steps} footstrikes, {sim_s:.2f} s simulated)")
+        print(f"  closed loop (hzd_mj twin): {t_walk / sim_s:8.3f} s wall per simulated s")
+        print(f"  bare mj_step, same torques:  {t_bare / sim_s:8.3f} s wall per simulated s")
+        print(f"  ratio: {t_walk / t_bare:.2f}x (target: at most 2x at the default settings)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
     args = parser.parse_args()
     bench_optimization(args.quick)
     bench_simulation(args.quick)
+    bench_mujoco(args.quick)
 
 
 if __name__ == "__main__":

@@ -138,9 +138,26 @@ class ControlLaw:
             p = p * s + c
         return p, dp, ddp
 
+    def _pinned(self, q1, q2, q3, w1, w2, w3):
+        """Entries of D^-1 (symmetric: i11 i12 i13 i22 i23 i33) and f = D^-1 (-C dq - G)."""
+        sin, cos, params = math.sin, math.cos, self.params
+        a, b, c, d, e = dynamics.mass_matrix_entries(cos(q2), cos(q3), params)
+        n1, n2, n3 = dynamics.bias_entries(sin(q1), sin(q1 + q2), sin(q1 + q3), sin(q2), sin(q3), w1, w2, w3, params)
+        det = a * d * e - b * b * e - c * c * d
+        i11, i12, i13 = d * e / det, -b * e / det, -c * d / det
+        i22, i23, i33 = (a * e - c * c) / det, b * c / det, (a * d - b * b) / det
+        f1 = -(i11 * n1 + i12 * n2 + i13 * n3)
+        f2 = -(i12 * n1 + i22 * n2 + i23 * n3)
+        f3 = -(i13 * n1 + i23 * n2 + i33 * n3)
+        return (i12, i13, i22, i23, i33), (f1, f2, f3)
+
+    def accelerations(self, q1, q2, q3, w1, w2, w3, u2, u3):
+        """ddq (3 floats) of the pinned model under a given input (u2, u3) (zero-order hold)."""
+        (i12, i13, i22, i23, i33), (f1, f2, f3) = self._pinned(q1, q2, q3, w1, w2, w3)
+        return f1 + i12 * u2 + i13 * u3, f2 + i22 * u2 + i23 * u3, f3 + i23 * u2 + i33 * u3
+
     def evaluate(self, q1, q2, q3, w1, w2, w3):
         """``(u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, det)`` at one state (floats, SI units)."""
-        sin, cos, params = math.sin, math.cos, self.params
         s = (q1 - self._tp) * self._inv_dt
         k = self._inv_dt
         h2, dh2, ddh2 = self._horner(self._c2, s)
@@ -148,16 +165,7 @@ class ControlLaw:
         dh2, dh3, ddh2, ddh3 = dh2 * k, dh3 * k, ddh2 * k * k, ddh3 * k * k
         y2, y3 = q2 - h2, q3 - h3
         dy2, dy3 = w2 - dh2 * w1, w3 - dh3 * w1
-        a, b, c, d, e = dynamics.mass_matrix_entries(cos(q2), cos(q3), params)
-        n1, n2, n3 = dynamics.bias_entries(
-            sin(q1), sin(q1 + q2), sin(q1 + q3), sin(q2), sin(q3), w1, w2, w3, params
-        )
-        det = a * d * e - b * b * e - c * c * d
-        i11, i12, i13 = d * e / det, -b * e / det, -c * d / det
-        i22, i23, i33 = (a * e - c * c) / det, b * c / det, (a * d - b * b) / det
-        f1 = -(i11 * n1 + i12 * n2 + i13 * n3)  # D^-1 (-C dq - G)
-        f2 = -(i12 * n1 + i22 * n2 + i23 * n3)
-        f3 = -(i13 * n1 + i23 * n2 + i33 * n3)
+        (i12, i13, i22, i23, i33), (f1, f2, f3) = self._pinned(q1, q2, q3, w1, w2, w3)
         # L_g L_f h = H D^-1 B with H = [-dh, I]; D^-1 B = columns 2, 3 of D^-1
         m11, m12 = i22 - dh2 * i12, i23 - dh2 * i13
         m21, m22 = i23 - dh3 * i12, i33 - dh3 * i13

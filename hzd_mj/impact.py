@@ -105,3 +105,104 @@ def impact_details(q_minus: np.ndarray, dq_minus: np.ndarray, params: BipedParam
         kinetic_energy_minus=float(dynamics.kinetic_energy(q_minus, dq_minus, params)),
         kinetic_energy_plus=float(dynamics.kinetic_energy(q_plus, dq_plus, params)),
     )
+
+
+# ---------------------------------------------------------------------------------------
+# A second ideal reference: both feet as unilateral Coulomb contacts
+
+MODES = ("free", "stick", "slide+", "slide-")
+"""Contact modes of one foot through a rigid impact: no impulse and separating (free), no
+velocity (stick), or sliding forward/backward with the impulse on the friction cone's edge."""
+
+LCP_TOL = 1e-10
+"""Slack [m/s, N s] allowed in the complementarity inequalities (round-off of a 9x9 solve)."""
+
+
+@dataclass(frozen=True)
+class TwoContactImpact:
+    """Rigid impact with the old stance foot and the swing foot both unilateral Coulomb contacts."""
+
+    dq_plus: np.ndarray  # (3,) [rad/s] relabeled (new stance coordinates)
+    impulse_new: np.ndarray  # (2,) [N s] on the new stance foot (tangential, normal)
+    impulse_old: np.ndarray  # (2,) [N s] on the old stance foot
+    mode_new: str
+    mode_old: str
+    velocity_new: np.ndarray  # (2,) [m/s] after impact
+    velocity_old: np.ndarray  # (2,) [m/s] after impact
+    solutions: int  # how many mode combinations are consistent (1: unique)
+
+
+def impact_two_contacts(
+    q_minus: np.ndarray, dq_minus: np.ndarray, params: BipedParams, mu: float, mu_old: float | None = None
+) -> TwoContactImpact:
+    """Solve the rigid impact as a linear complementarity problem by enumerating contact modes.
+
+    Unknowns: dqe+ (5) and the impulses on both feet (2 + 2). Momentum
+    ``De (dqe+ - dqe-) = E1' L1 + E2' L2`` with ``dqe- = (dq-, 0, 0)``; each foot is free
+    (L = 0, v_n >= 0), sticking (v = 0, |L_t| <= mu L_n) or sliding (v_n = 0,
+    L_t = -/+ mu L_n against v_t). The plastic impact map is the mode (new foot sticks, old foot
+    free); when the map's old-foot velocity points up it is a solution of this problem too.
+    ``mu_old`` (default ``mu``) is the old stance foot's friction. Raises
+    ``InfeasibleImpactError`` if no mode combination is consistent.
+    """
+    from .errors import InfeasibleImpactError
+
+    mu_of = {"new": mu, "old": mu if mu_old is None else mu_old}
+    q_minus = np.asarray(q_minus, dtype=float)
+    dqe_minus = np.concatenate([np.asarray(dq_minus, dtype=float), [0.0, 0.0]])
+    de = dynamics.extended_mass_matrix(q_minus, params)
+    jac = {
+        "old": dynamics.extended_foot_jacobian(q_minus, params, "stance_foot"),
+        "new": dynamics.extended_foot_jacobian(q_minus, params, "swing_foot"),
+    }
+    found = []
+    order = [("stick", "free")] + [(a, b) for a in MODES for b in MODES if (a, b) != ("stick", "free")]
+    for mode_new, mode_old in order:
+        a = np.zeros((9, 9))
+        b = np.zeros(9)
+        a[:5, :5] = de
+        a[:5, 5:7] = -jac["old"].T
+        a[:5, 7:9] = -jac["new"].T
+        b[:5] = de @ dqe_minus
+        row = 5
+        for foot, mode, col in (("old", mode_old, 5), ("new", mode_new, 7)):
+            e = jac[foot]
+            if mode == "free":
+                a[row, col], a[row + 1, col + 1] = 1.0, 1.0
+            elif mode == "stick":
+                a[row : row + 2, :5] = e
+            else:  # sliding: normal velocity zero, tangential impulse on the cone edge
+                a[row, :5] = e[1]
+                a[row + 1, col] = 1.0
+                a[row + 1, col + 1] = mu_of[foot] if mode == "slide+" else -mu_of[foot]
+            row += 2
+        try:
+            x = np.linalg.solve(a, b)
+        except np.linalg.LinAlgError:
+            continue
+        dqe, l_old, l_new = x[:5], x[5:7], x[7:9]
+        ok = True
+        for foot, mode, lam in (("old", mode_old, l_old), ("new", mode_new, l_new)):
+            v = jac[foot] @ dqe
+            if mode == "free":
+                ok &= v[1] >= -LCP_TOL
+            elif mode == "stick":
+                ok &= lam[1] >= -LCP_TOL and abs(lam[0]) <= mu_of[foot] * lam[1] + LCP_TOL
+            else:
+                sign = 1.0 if mode == "slide+" else -1.0
+                ok &= lam[1] >= -LCP_TOL and sign * v[0] >= -LCP_TOL
+        if ok:
+            found.append((mode_new, mode_old, dqe, l_new, l_old))
+    if not found:
+        raise InfeasibleImpactError("the two-contact rigid impact has no consistent contact mode")
+    mode_new, mode_old, dqe, l_new, l_old = found[0]
+    return TwoContactImpact(
+        dq_plus=R @ dqe[:3],
+        impulse_new=l_new,
+        impulse_old=l_old,
+        mode_new=mode_new,
+        mode_old=mode_old,
+        velocity_new=jac["new"] @ dqe,
+        velocity_old=jac["old"] @ dqe,
+        solutions=len(found),
+    )

@@ -195,6 +195,10 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     if fp is not None:
         plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png")
 
+    mujoco_section = None
+    if options.mujoco:
+        mujoco_section = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks)
+
     out = {
         "hzd_mj_version": __version__,
         "name": spec.name,
@@ -206,11 +210,111 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "optimization": opt_metrics,
         "zero_dynamics": zero_dynamics_section,
         "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances),
+        "mujoco": mujoco_section,
         "checks": checks,
         "environment": environment(),
     }
     exit_code = 0 if all(c["passed"] for c in checks) else 1
     return RunOutcome(metrics=metrics.json_safe(out), exit_code=exit_code)
+
+
+IMPACT_TOLERANCE = 0.01
+"""The per-footstrike velocity error (kinetic-energy metric) a run's verdict calls 'matches'."""
+
+
+def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress: Progress, checks: list) -> dict:
+    """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal."""
+    from . import comparison, mjcf, twin
+
+    params, settings = spec.model, spec.mujoco
+    steps = spec.mujoco_steps or sim.steps
+    if not zd.fixed_point_exists:
+        progress.stage("MuJoCo twin skipped: the gait has no periodic orbit to start from")
+        return {"skipped": "the gait has no periodic orbit to start from"}
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    q_plus, dq_plus = orb.q[0], orb.dq[0]
+    spec_model = mjcf.build_spec(params, settings)
+    model = spec_model.compile()
+    idx = mjcf.Indices.of(model)
+    qpos0, qvel0 = twin.mujoco_state(q_plus, dq_plus, 0, np.zeros(2), idx, params)
+    spec_model.key("post_impact").qpos = list(map(float, qpos0))
+    spec_model.key("post_impact").qvel = list(map(float, qvel0))
+    model = spec_model.compile()
+    (out_dir / "biped3_run.xml").write_text(spec_model.to_xml())
+    progress.stage(f"MuJoCo model ({settings.preset} preset): consistency check")
+    consistency = twin.model_consistency(model, params)
+    effective = mjcf.effective_contact(model)
+    ok = max(consistency["mass_matrix"], consistency["bias"], consistency["foot_jacobian"]) < 1e-6
+    checks.append({"name": "MuJoCo model matches the analytic model (1e-6)", "passed": ok, "detail": None if ok else str(consistency)})
+    progress.stage(f"MuJoCo walk ({steps} footstrikes, timestep {settings.timestep:g} s, control every {settings.control_dt:g} s)")
+    result = twin.walk(model, gait, spec.controller, params, settings, q_plus, dq_plus, steps, zd.period_s, progress=progress.loop("footstrike"))
+    if result.fell:
+        progress.end_loop()
+        progress.stage(f"  MuJoCo walk fell: {result.fall_reason}")
+    checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason})
+    progress.stage("comparison with the ideal impact map")
+    cmp = comparison.compare(result, zd, spec.controller, settings, idx, model.opt.timestep)
+    log = result.log
+    q_seed, dq_seed = twin.seed_state(log["qpos"], log["qvel"], idx, log["stance"])
+    np.savez_compressed(
+        out_dir / "trajectory_mujoco.npz",
+        **{k: log[k] for k in ("t", "qpos", "qvel", "ctrl", "stance", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b", "y", "dy")},
+        q=q_seed,
+        dq=dq_seed,
+        qpos_names=np.array(mjcf.JOINTS),
+    )
+    # figures
+    strikes = [s for s in result.strikes if s.done]
+    step_index = np.searchsorted([s.t_contact for s in strikes], log["t"], side="right") + 1
+    plots.phase_portrait(
+        analytic.t, analytic.q, analytic.dq, analytic.step_index, zd, out_dir / "phase_portrait_q1_mujoco.png",
+        others=[("MuJoCo (gaps: footstrikes)", *_break_at_strikes(log["t"], q_seed[:, 0], dq_seed[:, 0], strikes))],
+    )
+    motor = np.column_stack([np.where(log["stance"] == 0, log["ctrl"][:, 0], log["ctrl"][:, 1]), np.where(log["stance"] == 0, log["ctrl"][:, 1], log["ctrl"][:, 0])])
+    plots.joints_and_torques(
+        log["t"], q_seed, motor, step_index, out_dir / "joints_and_torques_mujoco.png",
+        overlay={"t": analytic.t, "q": analytic.q, "motor_torque": analytic.motor_torque, "label": "analytic"},
+    )
+    if cmp["impacts"]:
+        plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")
+        plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png")
+    pen_stance = np.where(log["stance"] == 0, log["pen_a"], log["pen_b"])
+    hip_z = log["qpos"][:, idx.qpos[1]] + idx.hip_offset[1]
+    hip_an = analytic.stance_foot_world[:, 1] + params.r * np.cos(analytic.q[:, 0])
+    plots.penetration_and_hip(log["t"], pen_stance, hip_z, [s.t_contact for s in strikes], out_dir / "penetration_and_hip.png", analytic=(analytic.t, hip_an))
+    force_stance = np.where((log["stance"] == 0)[:, None], log["force_a"], log["force_b"])
+    plots.ground_force(log["t"], force_stance, sim.mu, out_dir / "ground_force_mujoco.png", title="MuJoCo stance-foot contact force (dashed: analytic)",
+                       overlay={"t": analytic.t, "force": analytic.ground_force, "label": "analytic"})
+    summary = cmp["summary"]
+    within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
+    return {
+        "preset": settings.preset,
+        "settings": settings.as_dict(),
+        "effective_contact": effective,
+        "steps_requested": steps,
+        "model_consistency": consistency,
+        "steps_completed": result.steps_completed,
+        "fell": result.fell,
+        "fall_reason": result.fall_reason,
+        "warnings": result.warnings,
+        "grazes": result.grazes,
+        "simulated_s": result.simulated_s,
+        "physics_steps": result.physics_steps,
+        "impact_tolerance": IMPACT_TOLERANCE,
+        "impacts_within_tolerance": within,
+        "impacts": cmp["impacts"],
+        "stances": cmp["stances"],
+        "summary": summary,
+    }
+
+
+def _break_at_strikes(t, x, y, strikes):
+    """x, y with NaN from each first contact to the end of its transient (a line per stance)."""
+    x, y = x.astype(float).copy(), y.astype(float).copy()
+    for s in strikes:
+        gap = (t >= s.t_contact) & (t <= s.t_transient_end)
+        x[gap], y[gap] = np.nan, np.nan
+    return x, y
 
 
 def environment() -> dict:

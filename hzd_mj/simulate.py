@@ -369,3 +369,50 @@ def simulate(
         fall_reason=reason,
         violations=violations,
     )
+
+
+def propagate_zoh(
+    law: ControlLaw,
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    t0: float,
+    t1: float,
+    tick_times: np.ndarray,
+    u0,
+    tick_inputs: np.ndarray | None = None,
+) -> dict:
+    """The pinned closed loop from (q0, dq0) at t0 to t1 with the control held between ticks.
+
+    ``u0`` (2,) is the input held from t0 to the first tick; at each of ``tick_times`` in
+    (t0, t1) the law is evaluated on the state and held, or, with ``tick_inputs`` (one (2,)
+    row per tick time), that recorded input is held instead (open loop). This is the analytic counterpart of a
+    sampled-data controller (used to carry an ideal post-impact state through the same control
+    updates as the MuJoCo twin). Returns ``{"t", "q", "dq", "u"}`` sampled at t0, every tick, t1.
+    """
+    tick_times = np.asarray(tick_times, dtype=float)
+    keep = (tick_times > t0) & (tick_times < t1)
+    ticks = list(tick_times[keep])
+    recorded = None if tick_inputs is None else np.asarray(tick_inputs, dtype=float)[keep]
+    bounds_ = [t0, *ticks, t1]
+    x = np.concatenate([q0, dq0]).astype(float)
+    u = (float(u0[0]), float(u0[1]))
+    ts, xs, us = [t0], [x.copy()], [u]
+    for k in range(len(bounds_) - 1):
+        if k > 0 and recorded is not None:
+            u = (float(recorded[k - 1, 0]), float(recorded[k - 1, 1]))
+        elif k > 0:
+            out = law.evaluate(*x)
+            u = (out[0], out[1])
+
+        def rhs(_t, y, u=u):
+            return [y[3], y[4], y[5], *law.accelerations(*y, *u)]
+
+        a, b = bounds_[k], bounds_[k + 1]
+        if b > a:
+            sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=RTOL, atol=ATOL)
+            x = sol.y[:, -1]
+        ts.append(b)
+        xs.append(x.copy())
+        us.append(u)
+    xs = np.array(xs)
+    return {"t": np.array(ts), "q": xs[:, :3], "dq": xs[:, 3:], "u": np.array(us)}

@@ -19,6 +19,7 @@ import numpy as np
 from .controller import ControllerParams
 from .errors import SpecError
 from .gait import BezierGait, from_seed_f, from_step_length
+from .mujoco_settings import PRESETS, MujocoSettings, settings_from
 from .optimize import OptimizeSpec
 from .params import BipedParams
 from .simulate import SimulationParams
@@ -47,6 +48,8 @@ class RunSpec:
     gait: GaitSource
     controller: ControllerParams
     simulation: SimulationParams
+    mujoco: MujocoSettings = field(default_factory=MujocoSettings)
+    mujoco_steps: int | None = None  # footstrikes to walk in MuJoCo (default: simulation.steps)
     raw: dict = field(repr=False, default_factory=dict)
 
 
@@ -260,7 +263,42 @@ def parse_simulation(value: Any) -> SimulationParams:
     )
 
 
-TOP_KEYS = ("name", "description", "model", "gait", "controller", "simulation")
+MUJOCO_KEYS = (
+    "preset", "steps", "timestep", "integrator", "solref", "solimp", "cone", "impratio", "friction",
+    "foot_radius", "control_dt", "old_foot_frictionless",
+)
+
+
+def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
+    """The ``mujoco`` section: a preset and any setting overridden beside it."""
+    sec = _Section(value, "mujoco", MUJOCO_KEYS)
+    preset = sec.string("preset", "validation", tuple(PRESETS))
+    over: dict[str, Any] = {}
+    for key in ("timestep", "impratio", "foot_radius", "control_dt"):
+        if sec.has(key):
+            over[key] = sec.number(key, positive=True)
+    if sec.has("friction"):
+        over["friction"] = sec.number("friction")
+        if over["friction"] < 0:
+            raise SpecError(f"mujoco.friction: must be non-negative, got {over['friction']:g}")
+    if sec.has("integrator"):
+        over["integrator"] = sec.string("integrator", "", ("Euler", "implicit", "implicitfast", "RK4"))
+    if sec.has("cone"):
+        over["cone"] = sec.string("cone", "", ("pyramidal", "elliptic"))
+    if sec.has("solref"):
+        over["solref"] = sec.numbers("solref", length=2)
+    if sec.has("solimp"):
+        over["solimp"] = sec.numbers("solimp", length=5)
+    if sec.has("old_foot_frictionless"):
+        flag = sec.value["old_foot_frictionless"]
+        if not isinstance(flag, bool):
+            raise SpecError(f"mujoco.old_foot_frictionless: expected true or false, got {_kind(flag)}")
+        over["old_foot_frictionless"] = flag
+    steps = sec.integer("steps", None, 1) if sec.has("steps") else None
+    return settings_from(preset, **over), steps
+
+
+TOP_KEYS = ("name", "description", "model", "gait", "controller", "simulation", "mujoco")
 
 
 def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
@@ -273,6 +311,7 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         raise SpecError(f"name: use 1-64 letters, digits, '-' or '_' (it names the run folder), got '{name}'")
     if "gait" not in raw:
         raise SpecError('gait: missing; add e.g. "gait": {"seed_f": [...]} (forms: ' + ", ".join(GAIT_FORMS) + ")")
+    mujoco_settings, mujoco_steps = parse_mujoco(raw.get("mujoco", {}))
     return RunSpec(
         name=name,
         description=sec.string("description", ""),
@@ -280,6 +319,8 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         gait=parse_gait(raw["gait"]),
         controller=parse_controller(raw.get("controller", {})),
         simulation=parse_simulation(raw.get("simulation", {})),
+        mujoco=mujoco_settings,
+        mujoco_steps=mujoco_steps,
         raw=raw,
     )
 

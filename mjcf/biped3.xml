@@ -5,8 +5,9 @@
   Mh at the hip (body "hip"), Mt at distance l above it (body "torso"), m at the middle of each
   leg. Each point mass has a tiny explicit inertia (1e-8 kg m^2, 1e-8 relative to the legs'
   inertia about the hip) so that mass matrices equal the analytic ones to ~1e-8. All other geoms
-  are massless visuals. A sphere foot of radius rho ends each leg, centred r - rho from the hip
-  so that its lowest point is at leg length r when the leg is vertical.
+  are massless visuals. A sphere foot of radius rho (2 mm) ends each leg, centred r - rho from the
+  hip so that its lowest point is at leg length r when the leg is vertical; a larger massless
+  sphere (foot_*_visual) only shows it.
 
   Angles (all hinge axes are -y, so a positive angle is anticlockwise seen from the camera):
     root_pitch  torso angle from upright       (seed: q1 + q3 = pi + root_pitch)
@@ -20,7 +21,7 @@
 <mujoco model="biped3">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.0001" integrator="implicitfast" cone="elliptic" impratio="1">
+  <option timestep="0.000025" integrator="implicitfast" cone="elliptic" impratio="1">
     <flag energy="enable"/>
   </option>
 
@@ -34,12 +35,12 @@
       <geom contype="0" conaffinity="0" group="1" mass="0" density="0"/>
     </default>
     <default class="collision">
-      <geom condim="3" group="3" solref="0.002 5" solimp="0.99 0.99 0.001 0.5 2" margin="0"/>
+      <geom condim="3" group="3" solref="0.001 10" solimp="0.99 0.99 0.001 0.5 2" margin="0"/>
       <default class="floor">
         <geom contype="1" conaffinity="2" friction="0 0.005 0.0001"/>
       </default>
       <default class="foot">
-        <geom type="sphere" contype="2" conaffinity="1" friction="1 0.005 0.0001" size="0.01"/>
+        <geom type="sphere" contype="2" conaffinity="1" friction="1 0.005 0.0001" size="0.002"/>
       </default>
     </default>
     <joint damping="0" armature="0" frictionloss="0"/>
@@ -72,17 +73,19 @@
       <body name="leg_a">
         <joint name="hip_a" type="hinge" axis="0 -1 0"/>
         <inertial pos="0 0 -0.5" mass="5" diaginertia="1e-8 1e-8 1e-8"/>
-        <geom name="leg_a_link" class="visual" type="capsule" fromto="0 0 0 0 0 -0.99" size="0.02" material="leg_a"/>
+        <geom name="leg_a_link" class="visual" type="capsule" fromto="0 0 0 0 0 -0.998" size="0.02" material="leg_a"/>
         <geom name="leg_a_mass_visual" class="visual" type="sphere" pos="0 0 -0.5" size="0.04" material="leg_a"/>
-        <geom name="foot_a" class="foot" pos="0 0 -0.99" material="leg_a"/>
+        <geom name="foot_a" class="foot" pos="0 0 -0.998" material="leg_a"/>
+        <geom name="foot_a_visual" class="visual" type="sphere" pos="0 0 -0.98" size="0.02" material="leg_a"/>
         <site name="foot_a_tip" pos="0 0 -1" size="0.005"/>
       </body>
       <body name="leg_b">
         <joint name="hip_b" type="hinge" axis="0 -1 0"/>
         <inertial pos="0 0 -0.5" mass="5" diaginertia="1e-8 1e-8 1e-8"/>
-        <geom name="leg_b_link" class="visual" type="capsule" fromto="0 0 0 0 0 -0.99" size="0.02" material="leg_b"/>
+        <geom name="leg_b_link" class="visual" type="capsule" fromto="0 0 0 0 0 -0.998" size="0.02" material="leg_b"/>
         <geom name="leg_b_mass_visual" class="visual" type="sphere" pos="0 0 -0.5" size="0.04" material="leg_b"/>
-        <geom name="foot_b" class="foot" pos="0 0 -0.99" material="leg_b"/>
+        <geom name="foot_b" class="foot" pos="0 0 -0.998" material="leg_b"/>
+        <geom name="foot_b_visual" class="visual" type="sphere" pos="0 0 -0.98" size="0.02" material="leg_b"/>
         <site name="foot_b_tip" pos="0 0 -1" size="0.005"/>
       </body>
     </body>
@@ -94,7 +97,8 @@
   </actuator>
 
   <keyframe>
-    <!-- post-impact state of the optimized example gait (gaits/optimized.json): leg a stance -->
-    <key name="post_impact" qpos="0 0.968 0 0 0" qvel="0 0 0 0 0"/>
+    <!-- the hip body sits at height r, so qpos = 0 stands upright on both feet; hzd_mj writes the
+         gait's post-impact state here when it builds a run's model (hip z = r + root_z) -->
+    <key name="post_impact" qpos="0 0 0 0 0" qvel="0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -1,0 +1,598 @@
+"""The MuJoCo twin: the same biped with real ground contact, walked by the same controller.
+
+MuJoCo's generalized coordinates are ``p = (root_x, root_z, root_pitch, hip_a, hip_b)``.
+The hip is at ``hip_offset + (root_x, root_z)``. root_pitch is the torso angle from upright,
+and hip_* is each leg's angle relative to the torso; every hinge turns about -y, so angles are
+anticlockwise as seen by the camera. With leg ``k`` in stance, the seed coordinates are
+
+    q1 = pitch + hip_k,  q2 = hip_other - hip_k,  q3 = pi - hip_k
+
+and the stance foot (leg end, at distance r) is at ``hip + r (sin q1, -cos q1)``. The
+control law is ``controller.ControlLaw``, the same object the analytic simulation
+integrates. It is evaluated every ``control_dt`` on the seed state of the current stance leg,
+and its output goes to the two hip motors through ``dynamics.MOTOR_FROM_U``.
+
+Stepping alternates between two modes:
+* cruise: one ``mj_step1``/``mj_step2`` pair at each control tick, so that logged contact
+  forces belong to the logged state, then ``mj_step(nstep = substeps - 1)``;
+* fine: every physics step is logged. Fine mode runs from when the swing foot comes within
+  ``APPROACH_HEIGHT`` of the ground until the footstrike's transient is over and the old
+  stance foot has left the ground.
+
+Stance switches on MuJoCo's own contacts. The swing foot's contact is switched off
+(contype = conaffinity = 0) until it has passed the stance foot and is above the ground. This
+is how the analytic model ignores the straight-legged mid-stance scuff; every time that
+disabled foot dips below the ground is counted as a graze.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from . import dynamics
+from .controller import ControlLaw, ControllerParams
+from .gait import BezierGait
+from .mjcf import Indices
+from .mujoco_settings import MujocoSettings
+from .params import BipedParams
+
+APPROACH_HEIGHT = 5e-4
+"""Swing-foot sphere height [m] below which every physics step is logged (fine mode)."""
+LOOKAHEAD_S = 0.003
+"""... or when the swing foot would reach the ground within this time at its descent speed [s]
+(three control periods, so the last state before contact is always in the fine log)."""
+REBOUND_HEIGHT = 1e-4
+"""A stance foot whose sphere rises more than this [m] above the ground has rebounded (the
+micrometre flicker of a resting soft contact is not a rebound)."""
+TRANSIENT_SPEED_FRACTION = 0.001
+"""A footstrike transient is over at the latest when the new foot's contact point moves slower
+than this fraction of its approach speed (see ``_advance_strike`` and docs/metrics.md)."""
+TRANSIENT_MIN_S = 2e-4
+"""Earliest end of a transient after first contact [s] (a few physics steps)."""
+TRANSIENT_MAX_TIMECONSTS = 25.0
+"""Latest end of a transient, in solref time constants (then compared as it is, flagged)."""
+OLD_FOOT_TIMEOUT_S = 0.05
+"""The old stance foot must leave the ground within this time after the strike [s]."""
+FLIGHT_MAX_S = 0.05
+"""No foot in contact for this long [s] is a fall (loss of contact)."""
+HIP_MIN_FRACTION = 0.5
+"""Fall when the hip is below this fraction of r above the ground."""
+TORSO_TILT_MAX = 0.5 * math.pi
+"""Fall when the torso is further than this from upright [rad]."""
+STEP_TIME_FACTOR = 3.0
+"""A step longer than this many analytic periods is a fall (time limit)."""
+
+
+# ---------------------------------------------------------------------------------------
+# coordinates
+
+
+def seed_state(qpos: np.ndarray, qvel: np.ndarray, idx: Indices, stance) -> tuple[np.ndarray, np.ndarray]:
+    """Seed coordinates (q, dq) of MuJoCo's state with leg ``stance`` (0 = a, 1 = b) in stance.
+
+    Broadcasts: qpos, qvel of shape (..., nq) with stance a scalar or of shape (...).
+    """
+    qpos, qvel = np.asarray(qpos), np.asarray(qvel)
+    b = np.asarray(stance) == 1
+    pitch, dpitch = qpos[..., idx.qpos[2]], qvel[..., idx.dof[2]]
+    ha, hb = qpos[..., idx.qpos[3]], qpos[..., idx.qpos[4]]
+    dha, dhb = qvel[..., idx.dof[3]], qvel[..., idx.dof[4]]
+    hs, hw = np.where(b, hb, ha), np.where(b, ha, hb)
+    dhs, dhw = np.where(b, dhb, dha), np.where(b, dha, dhb)
+    q = np.stack([pitch + hs, hw - hs, math.pi - hs], axis=-1)
+    dq = np.stack([dpitch + dhs, dhw - dhs, -dhs], axis=-1)
+    return q, dq
+
+
+def mujoco_state(
+    q: np.ndarray,
+    dq: np.ndarray,
+    stance: int,
+    foot: np.ndarray,
+    idx: Indices,
+    params: BipedParams,
+    foot_velocity=(0.0, 0.0),
+    nq: int = 5,
+) -> tuple[np.ndarray, np.ndarray]:
+    """MuJoCo (qpos, qvel) of seed state (q, dq) with the stance leg-end at world ``foot`` (x, z)."""
+    r = params.r
+    hs, dhs = math.pi - q[2], -dq[2]
+    pitch, dpitch = q[0] - hs, dq[0] - dhs
+    hw, dhw = q[1] + hs, dq[1] + dhs
+    hip = np.array([foot[0] - r * math.sin(q[0]), foot[1] + r * math.cos(q[0])])
+    vhip = np.array(foot_velocity) + r * np.array([-math.cos(q[0]), -math.sin(q[0])]) * dq[0]
+    qpos, qvel = np.zeros(nq), np.zeros(nq)
+    qpos[idx.qpos[0]], qpos[idx.qpos[1]] = hip[0] - idx.hip_offset[0], hip[1] - idx.hip_offset[1]
+    qpos[idx.qpos[2]], qpos[idx.qpos[3 + stance]], qpos[idx.qpos[4 - stance]] = pitch, hs, hw
+    qvel[idx.dof[0]], qvel[idx.dof[1]] = vhip
+    qvel[idx.dof[2]], qvel[idx.dof[3 + stance]], qvel[idx.dof[4 - stance]] = dpitch, dhs, dhw
+    return qpos, qvel
+
+
+def coordinate_jacobian(q: np.ndarray, dq: np.ndarray, idx: Indices, stance: int, params: BipedParams):
+    """``J = d qe / d p`` (5, 5) and ``dJ/dt dp`` (5,): analytic extended coordinates
+    ``qe = (q1, q2, q3, x_e, y_e)`` from MuJoCo's p (columns in MuJoCo's dof order)."""
+    r = params.r
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    x, z, pitch, hs, hw = idx.dof[0], idx.dof[1], idx.dof[2], idx.dof[3 + stance], idx.dof[4 - stance]
+    jac = np.zeros((5, 5))
+    jac[0, [pitch, hs]] = 1.0
+    jac[1, hw], jac[1, hs] = 1.0, -1.0
+    jac[2, hs] = -1.0
+    jac[3, x], jac[3, pitch], jac[3, hs] = 1.0, r * c1, r * c1  # x_e = x_hip + r sin q1
+    jac[4, z], jac[4, pitch], jac[4, hs] = 1.0, r * s1, r * s1  # y_e = z_hip - r cos q1
+    jd = np.array([0.0, 0.0, 0.0, -r * s1 * dq[0] ** 2, r * c1 * dq[0] ** 2])
+    return jac, jd
+
+
+def model_consistency(model: mujoco.MjModel, params: BipedParams, samples: int = 20, seed: int = 0) -> dict:
+    """MuJoCo's mass matrix, bias forces and foot Jacobian, mapped to the seed's extended
+    coordinates, against the analytic De, Ce dqe + Ge and E2 over random states.
+
+    Returns the max relative errors ``{"mass_matrix", "bias", "foot_jacobian"}`` (each
+    max |A - B| / max |B| over the samples) and the number of samples.
+    """
+    rng = np.random.default_rng(seed)
+    idx = Indices.of(model)
+    data = mujoco.MjData(model)
+    saved = (model.geom_contype.copy(), model.geom_conaffinity.copy())
+    model.geom_contype[:] = 0  # bias forces without contacts
+    model.geom_conaffinity[:] = 0
+    err = {"mass_matrix": 0.0, "bias": 0.0, "foot_jacobian": 0.0}
+    m_full = np.zeros((model.nv, model.nv))
+    jacp = np.zeros((3, model.nv))
+    try:
+        for i in range(samples):
+            stance = i % 2
+            q = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-1.0, 1.0), math.pi + rng.uniform(-0.8, 0.8)])
+            dq = rng.normal(size=3)
+            foot, vfoot = rng.normal(size=2), rng.normal(size=2)
+            data.qpos[:], data.qvel[:] = mujoco_state(q, dq, stance, foot, idx, params, vfoot, model.nq)
+            mujoco.mj_forward(model, data)
+            mujoco.mj_fullM(model, data, m_full)
+            jac, jd = coordinate_jacobian(q, dq, idx, stance, params)
+            jinv = np.linalg.inv(jac)
+            de_mj = jinv.T @ m_full @ jinv
+            h_mj = jinv.T @ data.qfrc_bias - de_mj @ jd
+            mujoco.mj_jacSite(model, data, jacp, None, idx.foot_site[1 - stance])
+            e_mj = jacp[[0, 2]] @ jinv
+            de = dynamics.extended_mass_matrix(q, params)
+            he = dynamics.extended_bias(q, dq, params)
+            e2 = dynamics.extended_foot_jacobian(q, params, "swing_foot")
+            err["mass_matrix"] = max(err["mass_matrix"], float(np.max(np.abs(de_mj - de)) / np.max(np.abs(de))))
+            err["bias"] = max(err["bias"], float(np.max(np.abs(h_mj - he)) / np.max(np.abs(he))))
+            err["foot_jacobian"] = max(err["foot_jacobian"], float(np.max(np.abs(e_mj - e2)) / np.max(np.abs(e2))))
+    finally:
+        model.geom_contype[:], model.geom_conaffinity[:] = saved
+    err["samples"] = samples
+    return err
+
+
+# ---------------------------------------------------------------------------------------
+# the walk
+
+
+@dataclass
+class Recorder:
+    """Growable column store of per-sample logs (numpy arrays at the end)."""
+
+    columns: dict[str, list] = field(default_factory=dict)
+
+    def add(self, **values) -> None:
+        for key, value in values.items():
+            self.columns.setdefault(key, []).append(value)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.columns.items()}
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+
+@dataclass
+class FootStrike:
+    """One footstrike in MuJoCo, with the fine log around it (every physics step)."""
+
+    index: int
+    new_leg: int  # 0 = a, 1 = b
+    t_pre: float  # last state before the new foot's first contact [s]
+    qpos_pre: np.ndarray
+    qvel_pre: np.ndarray
+    ctrl_pre: np.ndarray
+    t_contact: float  # first state with the contact
+    fine: Recorder = field(default_factory=Recorder)
+    t_transient_end: float | None = None
+    transient_capped: bool = False
+    t_old_liftoff: float | None = None
+    old_liftoff_velocity: float | None = None  # [m/s] vertical velocity of the old foot's tip then
+    approach_speed: float = 0.0  # [m/s] new foot contact-point speed just before contact
+    rebounds: int = 0  # times the new stance foot left the ground again during its stance
+    done: bool = False
+    last_speed: tuple[float, float] | None = None  # (t, contact-point speed) of the previous fine sample
+
+
+@dataclass
+class TwinResult:
+    """A MuJoCo walk: tick log (every control update), footstrikes and how it ended."""
+
+    log: dict[str, np.ndarray]
+    strikes: list[FootStrike]
+    fell: bool
+    fall_reason: str | None
+    grazes: list[dict]  # each: step, t_start, depth_m
+    warnings: dict[str, int]
+    wall_time_s: float
+    simulated_s: float
+    physics_steps: int
+
+    @property
+    def steps_completed(self) -> int:
+        return sum(1 for s in self.strikes if s.done)
+
+
+_WARNINGS = {int(w): name for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"}
+
+
+class _Feet:
+    """Contact state of both feet at the current physics state (after mj_step1 or mj_forward)."""
+
+    __slots__ = ("contact", "dist", "force", "cid")
+
+    def __init__(self):
+        self.contact = [False, False]
+        self.dist = [math.inf, math.inf]
+        self.force = [(0.0, 0.0), (0.0, 0.0)]
+        self.cid = [-1, -1]
+
+
+def _scan(model, data, idx: Indices, feet: _Feet) -> None:
+    feet.contact[0] = feet.contact[1] = False
+    feet.dist[0] = feet.dist[1] = math.inf
+    feet.cid[0] = feet.cid[1] = -1
+    g0, g1 = idx.foot_geom
+    for i in range(data.ncon):
+        c = data.contact[i]
+        leg = 0 if (c.geom1 == g0 or c.geom2 == g0) else 1 if (c.geom1 == g1 or c.geom2 == g1) else -1
+        if leg >= 0 and c.dist < feet.dist[leg]:
+            feet.contact[leg], feet.dist[leg], feet.cid[leg] = True, float(c.dist), i
+
+
+_F6 = np.zeros(6)
+
+
+def _forces(model, data, feet: _Feet) -> None:
+    """World (x, z) force of the ground on each foot, from the solved contacts."""
+    for leg in (0, 1):
+        i = feet.cid[leg]
+        if i < 0:
+            feet.force[leg] = (0.0, 0.0)
+            continue
+        mujoco.mj_contactForce(model, data, i, _F6)
+        frame = data.contact[i].frame.reshape(3, 3)
+        f = _F6[:3] @ frame  # in world coordinates, acting on geom2
+        sign = 1.0 if data.contact[i].geom2 != 0 else -1.0
+        # the floor is geom 0 in this model; the force on the foot is +f when the foot is geom2
+        feet.force[leg] = (sign * float(f[0]), sign * float(f[2]))
+
+
+def foot_kinematics(qpos, qvel, idx: Indices, params: BipedParams, rho: float):
+    """Per leg: sphere-bottom height [m], leg-end x [m], and the contact point's material
+    velocity (vx, vz) [m/s] (sphere of radius rho centred r - rho from the hip).
+
+    Works on one state (floats) or on arrays of states (qpos, qvel of shape (n, nq)).
+    """
+    r = params.r
+    scalar = np.ndim(qpos) == 1
+    cos, sin = (math.cos, math.sin) if scalar else (np.cos, np.sin)
+    hx = qpos[..., idx.qpos[0]] + idx.hip_offset[0]
+    hz = qpos[..., idx.qpos[1]] + idx.hip_offset[1]
+    vx, vz = qvel[..., idx.dof[0]], qvel[..., idx.dof[1]]
+    out = []
+    for leg in (0, 1):
+        a = qpos[..., idx.qpos[2]] + qpos[..., idx.qpos[3 + leg]]
+        da = qvel[..., idx.dof[2]] + qvel[..., idx.dof[3 + leg]]
+        sa, ca = sin(a), cos(a)
+        bottom = hz - (r - rho) * ca - rho
+        tip_x = hx + r * sa
+        cvx = vx + (r - rho) * ca * da + rho * da
+        cvz = vz + (r - rho) * sa * da
+        out.append((bottom, tip_x, cvx, cvz))
+    return out
+
+
+def walk(
+    model: mujoco.MjModel,
+    gait: BezierGait,
+    gains: ControllerParams,
+    params: BipedParams,
+    settings: MujocoSettings,
+    q_plus: np.ndarray,
+    dq_plus: np.ndarray,
+    steps: int,
+    period_s: float,
+    progress=None,
+) -> TwinResult:
+    """Walk ``steps`` footstrikes from the post-impact seed state (q+, dq+), leg a in stance.
+
+    The stance foot's sphere starts resting on the ground at x = 0; the swing foot's contact
+    is off until it passes the stance foot.
+    """
+    import time
+
+    wall0 = time.perf_counter()
+    data = mujoco.MjData(model)
+    idx = Indices.of(model)
+    rho = settings.foot_radius
+    law = ControlLaw(gait, gains, params)
+    motor_from_u = dynamics.MOTOR_FROM_U
+    n_sub = settings.substeps
+    h = model.opt.timestep
+    rk4 = settings.integrator == "RK4"
+    tau_c = settings.solref[0] if settings.solref[0] > 0 else 2.0 / max(-settings.solref[1], 1e-9)
+    transient_max = max(TRANSIENT_MAX_TIMECONSTS * tau_c, 20 * h)
+
+    # start: stance sphere bottom on the ground
+    r = params.r
+    tip_z = -(rho - rho * math.cos(q_plus[0]))  # leg end is below the sphere bottom by rho (1 - cos q1)
+    qpos0, qvel0 = mujoco_state(q_plus, dq_plus, 0, np.array([0.0, tip_z]), idx, params, (0.0, 0.0), model.nq)
+    data.qpos[:], data.qvel[:] = qpos0, qvel0
+    contype0 = model.geom_contype.copy()
+    conaff0 = model.geom_conaffinity.copy()
+    friction0 = model.geom_friction.copy()
+
+    def enable(leg: int, on: bool) -> None:
+        g = idx.foot_geom[leg]
+        model.geom_contype[g] = contype0[g] if on else 0
+        model.geom_conaffinity[g] = conaff0[g] if on else 0
+
+    stance, swing = 0, 1
+    enabled = [True, False]
+    enable(0, True)
+    enable(1, False)
+    releasing: int | None = None  # old stance foot still allowed contact after a strike
+    strikes: list[FootStrike] = []
+    strike: FootStrike | None = None
+    grazes: list[dict] = []
+    graze_open: dict | None = None
+    log = Recorder()
+    feet = _Feet()
+    k_phys = 0
+    last_contact_t = 0.0
+    step_start_t = 0.0
+    fell, reason = False, None
+    prev_fine = None
+    stance_contact_seen = True
+    ctrl = np.zeros(2)
+
+    ip, jp = idx.qpos, idx.dof
+
+    def control_now():
+        # seed_state on Python floats (the hot path: once per control tick)
+        qp, qv = data.qpos, data.qvel
+        hs, hw, dhs, dhw = qp[ip[3 + stance]], qp[ip[4 - stance]], qv[jp[3 + stance]], qv[jp[4 - stance]]
+        out = law.evaluate(qp[ip[2]] + hs, hw - hs, math.pi - hs, qv[jp[2]] + dhs, dhw - dhs, -dhs)
+        tau_st = motor_from_u[0, 0] * out[0] + motor_from_u[0, 1] * out[1]
+        tau_sw = motor_from_u[1, 0] * out[0] + motor_from_u[1, 1] * out[1]
+        data.ctrl[idx.motor[stance]] = tau_st
+        data.ctrl[idx.motor[swing]] = tau_sw
+        ctrl[0], ctrl[1] = data.ctrl[idx.motor[0]], data.ctrl[idx.motor[1]]
+        return out
+
+    def pre_step():
+        if rk4:
+            mujoco.mj_forward(model, data)
+        else:
+            mujoco.mj_step1(model, data)
+        _scan(model, data, idx, feet)
+
+    def post_step():
+        if rk4:
+            _forces(model, data, feet)
+            mujoco.mj_step(model, data)
+        else:
+            mujoco.mj_step2(model, data)
+            _forces(model, data, feet)
+
+    def snapshot(out):
+        """The tick's state, taken before mj_step2 integrates it."""
+        return dict(
+            t=data.time,
+            qpos=data.qpos.copy(),
+            qvel=data.qvel.copy(),
+            ctrl=ctrl.copy(),
+            stance=stance,
+            y=(out[5], out[6]),
+            dy=(out[7], out[8]),
+        )
+
+    def record_tick(snap):
+        """Add the tick with the contact forces solved for its state."""
+        log.add(
+            **snap,
+            force_a=feet.force[0],
+            force_b=feet.force[1],
+            pen_a=max(0.0, -feet.dist[0]) if feet.contact[0] else 0.0,
+            pen_b=max(0.0, -feet.dist[1]) if feet.contact[1] else 0.0,
+            contact_a=feet.contact[0],
+            contact_b=feet.contact[1],
+        )
+
+    warning_numbers = data.warning.number
+    while True:
+        # bookkeeping at the current state (contact flags are those of the last scan)
+        t = data.time
+        fk = foot_kinematics(data.qpos, data.qvel, idx, params, rho)
+        if feet.contact[0] or feet.contact[1]:
+            last_contact_t = t
+        if feet.contact[stance]:
+            stance_contact_seen = True
+        elif (
+            stance_contact_seen
+            and strike is None
+            and releasing is None
+            and t - step_start_t > 0.01
+            and fk[stance][0] > REBOUND_HEIGHT
+        ):
+            stance_contact_seen = False  # the stance foot left the ground: a rebound / hop
+            if strikes:
+                strikes[-1].rebounds += 1
+        if not enabled[swing] and releasing is None:
+            below = fk[swing][0] < 0.0
+            if below:
+                depth = -fk[swing][0]
+                if graze_open is None:
+                    graze_open = {"step": len(strikes) + 1, "t_start": t, "depth_m": depth}
+                    grazes.append(graze_open)
+                graze_open["depth_m"] = max(graze_open["depth_m"], depth)
+            else:
+                graze_open = None
+            if fk[swing][1] > fk[stance][1] and not below:
+                enable(swing, True)
+                enabled[swing] = True
+        # falls
+        hip_z = data.qpos[idx.qpos[1]] + idx.hip_offset[1]
+        pitch = data.qpos[idx.qpos[2]]
+        if not (math.isfinite(hip_z) and math.isfinite(pitch) and math.isfinite(data.qvel[idx.dof[2]])):
+            fell, reason = True, "MuJoCo state is not finite"
+        elif warning_numbers.any():
+            names = [n for w, n in _WARNINGS.items() if data.warning[w].number > 0]
+            fell, reason = True, f"MuJoCo instability warning: {', '.join(names)}"
+        elif hip_z < HIP_MIN_FRACTION * r:
+            fell, reason = True, "hip too low"
+        elif abs(pitch) > TORSO_TILT_MAX:
+            fell, reason = True, "torso fell over"
+        elif t - last_contact_t > FLIGHT_MAX_S:
+            fell, reason = True, "loss of contact (no foot on the ground)"
+        elif t - step_start_t > STEP_TIME_FACTOR * period_s:
+            fell, reason = True, f"time limit: no footstrike within {STEP_TIME_FACTOR:g} analytic periods"
+        if fell:
+            reason = f"step {len(strikes) + 1}: {reason}"
+            break
+        if len(strikes) >= steps and strike is None:
+            break
+
+        tick = k_phys % n_sub == 0
+        height, descent = fk[swing][0], -fk[swing][3]
+        near = enabled[swing] and releasing is None and height < max(APPROACH_HEIGHT, LOOKAHEAD_S * descent)
+        fine = strike is not None or near
+        if tick and not fine:
+            pre_step()
+            snap = snapshot(control_now())
+            post_step()
+            record_tick(snap)
+            if n_sub > 1:
+                mujoco.mj_step(model, data, n_sub - 1)
+            k_phys += n_sub
+            prev_fine = None
+        else:
+            pre_step()
+            out = control_now() if tick else None
+            sample = dict(
+                tick=tick,
+                t=data.time,
+                qpos=data.qpos.copy(),
+                qvel=data.qvel.copy(),
+                ctrl=ctrl.copy(),
+                contact=(feet.contact[0], feet.contact[1]),
+                dist=(feet.dist[0], feet.dist[1]),
+                cvel=((fk[0][2], fk[0][3]), (fk[1][2], fk[1][3])),
+                energy=(float(data.energy[0]), float(data.energy[1])),
+            )
+            if strike is None and enabled[swing] and feet.contact[swing]:
+                # first contact of the swing foot: a footstrike; the pre-impact state is the last one
+                pre = prev_fine if prev_fine is not None else sample
+                strike = FootStrike(
+                    index=len(strikes) + 1,
+                    new_leg=swing,
+                    t_pre=pre["t"],
+                    qpos_pre=pre["qpos"],
+                    qvel_pre=pre["qvel"],
+                    ctrl_pre=pre["ctrl"],
+                    t_contact=data.time,
+                    approach_speed=math.hypot(*pre["cvel"][swing]),
+                )
+                if prev_fine is not None:
+                    strike.fine.add(**prev_fine)
+                strikes.append(strike)
+                releasing = stance
+                stance, swing = swing, stance
+                step_start_t = data.time
+                stance_contact_seen = True
+                if settings.old_foot_frictionless:
+                    model.geom_friction[idx.foot_geom[releasing], 0] = 0.0
+                if tick:  # the control law must see the new stance leg at once
+                    out = control_now()
+            snap = snapshot(out) if out is not None else None
+            sample["ctrl"] = ctrl.copy()
+            post_step()
+            sample["force"] = (feet.force[0], feet.force[1])
+            if snap is not None:
+                record_tick(snap)
+            if strike is not None:
+                strike.fine.add(**sample)
+                _advance_strike(strike, sample, releasing, transient_max, settings)
+                if strike.t_old_liftoff is None and releasing is not None and not sample["contact"][releasing]:
+                    strike.t_old_liftoff = sample["t"]
+                    q_old_v = sample["cvel"][releasing]
+                    strike.old_liftoff_velocity = float(q_old_v[1])
+                if releasing is not None and (
+                    strike.t_old_liftoff is not None or data.time - strike.t_contact > OLD_FOOT_TIMEOUT_S
+                ):
+                    enable(releasing, False)
+                    enabled[releasing] = False
+                    model.geom_friction[idx.foot_geom[releasing], 0] = friction0[idx.foot_geom[releasing], 0]
+                    releasing = None
+                if strike.t_transient_end is not None and releasing is None:
+                    strike.done = True
+                    strike = None
+                    if progress is not None:
+                        progress(len(strikes), steps)
+            prev_fine = sample
+            k_phys += 1
+
+
+    model.geom_contype[:], model.geom_conaffinity[:] = contype0, conaff0
+    model.geom_friction[:] = friction0
+    warnings = {n: int(data.warning[w].number) for w, n in _WARNINGS.items() if data.warning[w].number > 0}
+    return TwinResult(
+        log=log.arrays(),
+        strikes=strikes,
+        fell=fell,
+        fall_reason=reason,
+        grazes=grazes,
+        warnings=warnings,
+        wall_time_s=time.perf_counter() - wall0,
+        simulated_s=float(data.time),
+        physics_steps=k_phys,
+    )
+
+
+def _advance_strike(strike: FootStrike, sample: dict, releasing, transient_max: float, settings) -> None:
+    """Decide when the transient of a footstrike is over.
+
+    It ends at the first local minimum of the new foot's contact-point speed after first
+    contact, the instant the foot comes to rest. This is the moment a plastic impact idealizes.
+    A soft contact comes back out of its penetration afterwards, slowly when overdamped and as
+    a rebound when underdamped. The transient also ends if the speed falls below
+    TRANSIENT_SPEED_FRACTION of the approach speed, or at the cap ``transient_max``.
+    """
+    if strike.t_transient_end is not None:
+        return
+    leg = strike.new_leg
+    elapsed = sample["t"] - strike.t_contact
+    speed = math.hypot(*sample["cvel"][leg])
+    prev = strike.last_speed
+    strike.last_speed = (sample["t"], speed)
+    if elapsed < TRANSIENT_MIN_S or not sample["contact"][leg]:
+        return
+    if prev is not None and speed > prev[1]:
+        strike.t_transient_end = prev[0]
+    elif speed <= TRANSIENT_SPEED_FRACTION * max(strike.approach_speed, 1e-6):
+        strike.t_transient_end = sample["t"]
+    elif elapsed >= transient_max:
+        strike.t_transient_end = sample["t"]
+        strike.transient_capped = True
