@@ -84,7 +84,7 @@ def compare_strike(
     ctrl = strike.ctrl_pre
     u0 = dynamics.U_FROM_MOTOR @ np.array([ctrl[new], ctrl[old]])
 
-    def carried(dq_plus, closed_loop=False):
+    def carried(dq_plus, closed_loop=False):  # may raise FloatingPointError if the model diverges
         inputs = None if closed_loop else u_ticks
         return propagate_zoh(law, det.q_plus, dq_plus, strike.t_pre, t_end, ticks, u0, inputs)
 
@@ -100,7 +100,10 @@ def compare_strike(
         return ke, rel
 
     ke_err, rel_err = error_against(ideal)
-    closed_err = error_against(carried(det.dq_plus, closed_loop=True))[0]
+    try:
+        closed_err = error_against(carried(det.dq_plus, closed_loop=True))[0]
+    except FloatingPointError:  # the control law on the ideal state diverged: no closed-loop figure
+        closed_err = None
     lcp_err = None
     if lcp is not None:
         lcp_err = error_against(carried(lcp.dq_plus))[0]

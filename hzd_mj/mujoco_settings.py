@@ -6,7 +6,8 @@ Pure data (no mujoco import), so gait files can be validated without the engine.
   by measurement (docs/mujoco.md) so that every footstrike of the optimized example matches
   the rigid plastic impact map within 1 %. The contact is solref (0.001, 10): a 1 ms time
   constant, forty timesteps of 2.5e-5 s, with damping ratio 10. solimp has d0 = dw = 0.99
-  (constant impedance), so MuJoCo's steady-penetration formula applies as written. The cone
+  (constant impedance), so MuJoCo's steady-penetration formula applies to a single contact (a
+  dropped foot: tests/test_mjcf.py). The cone
   is elliptic with friction 1, the solver Newton at tolerance 1e-10, the integrator
   implicitfast. A soft contact comes back out of its impact penetration at about
   approach speed / (4 dampratio^2). That residual motion sets the floor of the comparison, and

@@ -237,7 +237,7 @@ def impact_comparison(impacts: list[dict], path: Path) -> Path:
     k = np.array([i["index"] for i in impacts])
     err = np.array([i["velocity_error"] for i in impacts]) * 100
     lcp = np.array([np.nan if i["velocity_error_two_contact"] is None else i["velocity_error_two_contact"] for i in impacts]) * 100
-    closed = np.array([i["velocity_error_closed_loop"] for i in impacts]) * 100
+    closed = np.array([np.nan if i["velocity_error_closed_loop"] is None else i["velocity_error_closed_loop"] for i in impacts]) * 100
     ax1.plot(k, err, "o-", label="vs rigid plastic impact map")
     ax1.plot(k, lcp, "x--", label="vs two-contact rigid impact (LCP)")
     ax1.plot(k, closed, "s:", ms=4, label="closed loop (ideal carried by the control law)")

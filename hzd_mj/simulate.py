@@ -41,6 +41,10 @@ STANCE_ANGLE_MAX = 1.2
 TORSO_TILT_MAX = 0.5 * math.pi
 """Fall when the torso is further than this from upright [rad] (below horizontal)."""
 
+PROPAGATE_MAX_CALLS = 20000
+"""Right-hand-side evaluations allowed per control interval in ``propagate_zoh`` (a healthy
+millisecond takes ~50): more means the state diverged and the integrator is stalling."""
+
 MIN_STEP_FRACTION = 0.05
 """A step that ends with the swing foot less than this fraction of r ahead of the stance foot
 is a fall: the foot struck the ground at mid-stance instead of stepping."""
@@ -404,12 +408,22 @@ def propagate_zoh(
             out = law.evaluate(*x)
             u = (out[0], out[1])
 
+        calls = [0]
+
         def rhs(_t, y, u=u):
+            calls[0] += 1
+            if calls[0] > PROPAGATE_MAX_CALLS:
+                raise _Singular
             return [y[3], y[4], y[5], *law.accelerations(*y, *u)]
 
         a, b = bounds_[k], bounds_[k + 1]
         if b > a:
-            sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=RTOL, atol=ATOL)
+            try:
+                sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=RTOL, atol=ATOL)
+            except _Singular:
+                raise FloatingPointError("propagate_zoh: the pinned model diverged (integrator stalled)") from None
+            if sol.status < 0 or not np.all(np.isfinite(sol.y[:, -1])):
+                raise FloatingPointError(f"propagate_zoh: {sol.message}")
             x = sol.y[:, -1]
         ts.append(b)
         xs.append(x.copy())

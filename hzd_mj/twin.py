@@ -337,12 +337,12 @@ def walk(
 
     # start: stance sphere bottom on the ground
     r = params.r
-    tip_z = -(rho - rho * math.cos(q_plus[0]))  # leg end is below the sphere bottom by rho (1 - cos q1)
+    tip_z = rho * (1.0 - math.cos(q_plus[0]))  # sphere bottom = tip_z + rho cos q1 - rho = 0
     qpos0, qvel0 = mujoco_state(q_plus, dq_plus, 0, np.array([0.0, tip_z]), idx, params, (0.0, 0.0), model.nq)
     data.qpos[:], data.qvel[:] = qpos0, qvel0
     contype0 = model.geom_contype.copy()
     conaff0 = model.geom_conaffinity.copy()
-    friction0 = model.geom_friction.copy()
+    condim0 = model.geom_condim.copy()
 
     def enable(leg: int, on: bool) -> None:
         g = idx.foot_geom[leg]
@@ -469,6 +469,8 @@ def walk(
             fell, reason = True, "loss of contact (no foot on the ground)"
         elif t - step_start_t > STEP_TIME_FACTOR * period_s:
             fell, reason = True, f"time limit: no footstrike within {STEP_TIME_FACTOR:g} analytic periods"
+            if not enabled[swing] and fk[swing][0] < 0:
+                reason += " (the swing foot stayed below the ground after passing the stance foot)"
         if fell:
             reason = f"step {len(strikes) + 1}: {reason}"
             break
@@ -523,7 +525,13 @@ def walk(
                 step_start_t = data.time
                 stance_contact_seen = True
                 if settings.old_foot_frictionless:
-                    model.geom_friction[idx.foot_geom[releasing], 0] = 0.0
+                    # a normal-only contact (condim 1; the floor has condim 1, MuJoCo takes the max):
+                    # zero friction in a condim-3 elliptic cone is degenerate and unloads the foot
+                    model.geom_condim[idx.foot_geom[releasing]] = 1
+                    if not rk4:  # rebuild this step's contacts and constraints with the new friction
+                        mujoco.mj_fwdPosition(model, data)
+                        mujoco.mj_fwdVelocity(model, data)
+                        _scan(model, data, idx, feet)
                 if tick:  # the control law must see the new stance leg at once
                     out = control_now()
             snap = snapshot(out) if out is not None else None
@@ -544,7 +552,7 @@ def walk(
                 ):
                     enable(releasing, False)
                     enabled[releasing] = False
-                    model.geom_friction[idx.foot_geom[releasing], 0] = friction0[idx.foot_geom[releasing], 0]
+                    model.geom_condim[idx.foot_geom[releasing]] = condim0[idx.foot_geom[releasing]]
                     releasing = None
                 if strike.t_transient_end is not None and releasing is None:
                     strike.done = True
@@ -556,7 +564,7 @@ def walk(
 
 
     model.geom_contype[:], model.geom_conaffinity[:] = contype0, conaff0
-    model.geom_friction[:] = friction0
+    model.geom_condim[:] = condim0
     warnings = {n: int(data.warning[w].number) for w, n in _WARNINGS.items() if data.warning[w].number > 0}
     return TwinResult(
         log=log.arrays(),

@@ -13,8 +13,9 @@
     root_pitch  torso angle from upright       (seed: q1 + q3 = pi + root_pitch)
     hip_a/b     leg angle relative to the torso (seed stance leg: q1 = root_pitch + hip_stance)
 
-  Contact: the floor has zero sliding friction and the feet carry it, because MuJoCo takes
-  the larger friction of the two geoms; solref/solimp are the same on floor and feet (default
+  Contact: the floor has zero sliding friction and condim 1, and the feet carry friction and
+  condim 3, because MuJoCo takes the larger friction and condim of the two geoms (so one
+  foot can be made frictionless at run time by its condim alone); solref/solimp are the same on floor and feet (default
   class "collision"), so MuJoCo's averaging of the two geoms leaves them as written.
   hzd_mj edits this file with mujoco.MjSpec for other parameters and contact settings.
 -->
@@ -37,7 +38,7 @@
     <default class="collision">
       <geom condim="3" group="3" solref="0.001 10" solimp="0.99 0.99 0.001 0.5 2" margin="0"/>
       <default class="floor">
-        <geom contype="1" conaffinity="2" friction="0 0.005 0.0001"/>
+        <geom contype="1" conaffinity="2" condim="1" friction="0 0.005 0.0001"/>
       </default>
       <default class="foot">
         <geom type="sphere" contype="2" conaffinity="1" friction="1 0.005 0.0001" size="0.002"/>
