@@ -324,6 +324,18 @@ def walk(
     import time
 
     wall0 = time.perf_counter()
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)  # MuJoCo's warnings become results, not stderr/log files
+    try:
+        return _walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, period_s, progress, wall0, messages)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, period_s, progress, wall0, messages):
+    import time
+
     data = mujoco.MjData(model)
     idx = Indices.of(model)
     rho = settings.foot_radius
@@ -460,7 +472,8 @@ def walk(
             fell, reason = True, "MuJoCo state is not finite"
         elif warning_numbers.any():
             names = [n for w, n in _WARNINGS.items() if data.warning[w].number > 0]
-            fell, reason = True, f"MuJoCo instability warning: {', '.join(names)}"
+            detail = f" ({messages[0].strip()})" if messages else ""
+            fell, reason = True, f"MuJoCo instability warning: {', '.join(names)}{detail}"
         elif hip_z < HIP_MIN_FRACTION * r:
             fell, reason = True, "hip too low"
         elif abs(pitch) > TORSO_TILT_MAX:
