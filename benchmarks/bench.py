@@ -207,6 +207,73 @@ def bench_mujoco(quick: bool) -> None:
         print(f"  ratio: {t_walk / t_bare:.2f}x (target: at most 2x at the default settings)")
 
 
+def bench_render(quick: bool) -> None:
+    """Frames per second of the fast render preset against MuJoCo's default rendering."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    from hzd_mj import mjcf, render
+    from hzd_mj.mujoco_settings import PRESETS, RenderSettings
+
+    p = BipedParams()
+    model = mjcf.build_model(p, PRESETS["validation"])
+    data = mujoco.MjData(model)
+    qpos = np.zeros(model.nq)
+    n = 30 if quick else 120
+    renderer = mujoco.Renderer(model, 480, 640)  # MuJoCo's defaults: shadows, reflections, 4x MSAA
+    data.qpos[:] = qpos
+    mujoco.mj_forward(model, data)
+
+    def default():
+        for _ in range(n):
+            renderer.update_scene(data, camera="track")
+            renderer.render()
+
+    default()  # warm up
+    t_default, _ = timed(default)
+    renderer.close()
+    with render.VideoRenderer(model, RenderSettings(preset="fast")) as video:
+        video.frame(qpos)
+        t_fast, _ = timed(lambda: [video.frame(qpos) for _ in range(n)])
+        t_full, _ = timed(lambda: [video.frame(qpos, qpos, [((0.0, 0.0), (0.0, 300.0))], "t = 0 s") for _ in range(n)])
+    print("offscreen rendering, 640x480 (EGL)")
+    print(f"  fast preset (hzd_mj):              {n / t_fast:8.1f} frames/s")
+    print(f"  MuJoCo default rendering:          {n / t_default:8.1f} frames/s")
+    print(f"  ratio: {t_default / t_fast:.1f}x (target: at least 4x)")
+    print(f"  a full video frame (ghost, arrows, readout): {n / t_full:.1f} frames/s")
+
+
+def bench_end_to_end(quick: bool) -> None:
+    """The whole product on the default example, 10 steps analytic and MuJoCo, video, report."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = json.loads((root / "gaits" / "optimized.json").read_text())
+    spec["simulation"]["steps"] = 10
+    spec["mujoco"]["steps"] = 10
+    with tempfile.TemporaryDirectory() as tmp:
+        gait = Path(tmp) / "bench.json"
+        gait.write_text(json.dumps(spec))
+
+        def run(*extra):
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(Path(tmp) / f"r{len(extra)}"), "--force", "--quiet", *extra], cwd=root)
+            return time.perf_counter() - t0, proc.returncode
+
+        t_full, rc = run()
+        t_analytic, _ = run("--no-mujoco", "--no-video")
+    print("end to end: python -m hzd_mj.run (optimized example, 10 steps analytic and MuJoCo, 640x480 video, report)")
+    print(f"  whole product:            {t_full:8.1f} s (exit code {rc}; target: within 60 s)")
+    print(f"  analytic stages only:     {t_analytic:8.1f} s")
+    print(f"  ratio: {t_full / t_analytic:.1f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
@@ -214,6 +281,8 @@ def main() -> None:
     bench_optimization(args.quick)
     bench_simulation(args.quick)
     bench_mujoco(args.quick)
+    bench_render(args.quick)
+    bench_end_to_end(args.quick)
 
 
 if __name__ == "__main__":

@@ -90,16 +90,21 @@ def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
                 },
                 "min_swing_height_after_midstance_m": float(np.min(height[after])) if np.any(after) else None,
                 "max_swing_penetration_before_midstance_m": float(max(0.0, -np.min(height[~after]))),
-                "physical": bool(
-                    np.min(fn) > 0
-                    and np.max(np.where(fn > 0, ratio, np.inf)) <= mu
-                    and det.impulse[1] > 0
-                    and abs(det.impulse[0]) <= mu * det.impulse[1]
-                    and det.old_stance_foot_velocity[1] > 0
-                    and abs(zd.swing_foot_at_s1_m[1]) < 1e-9
-                ),
             }
         )
+        reasons = []
+        if np.min(fn) <= 0:
+            reasons.append(f"the normal force falls to {np.min(fn):.1f} N (the stance foot would pull on the ground)")
+        elif np.max(ratio) > mu:
+            reasons.append(f"the ground force leaves the friction cone (|Ft|/Fn up to {np.max(ratio):.2f} > mu = {mu:g})")
+        if not (det.impulse[1] > 0 and abs(det.impulse[0]) <= mu * det.impulse[1]):
+            reasons.append("the impact impulse is outside the friction cone")
+        if det.old_stance_foot_velocity[1] <= 0:
+            reasons.append("the trailing foot does not lift off after the impact")
+        if abs(zd.swing_foot_at_s1_m[1]) >= 1e-9:
+            reasons.append(f"the swing foot is {100 * zd.swing_foot_at_s1_m[1]:+.2f} cm off the ground at s = 1")
+        out["physical"] = not reasons
+        out["physical_reasons"] = reasons
     return out
 
 
@@ -112,6 +117,7 @@ def analytic_metrics(result: HybridResult, guard: str, poincare=None, perturbati
         "fall_reason": result.fall_reason,
         "contact_violations": result.violations,
         "poincare_eigenvalues": None if poincare is None else poincare.magnitudes,
+        "poincare_stable": None if poincare is None else poincare.stable,
         "poincare_eigenvalues_complex": None if poincare is None else [[e.real, e.imag] for e in poincare.eigenvalues],
         "poincare_fixed_point_residual": None if poincare is None else poincare.residual,
         "poincare_fixed_point": None

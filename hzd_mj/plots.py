@@ -230,7 +230,7 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
     return _save(fig, path)
 
 
-def impact_comparison(impacts: list[dict], path: Path) -> Path:
+def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) -> Path:
     """Per footstrike: velocity error (kinetic-energy metric) against both ideal references,
     and the kinetic-energy loss ratio MuJoCo / ideal."""
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
@@ -241,7 +241,7 @@ def impact_comparison(impacts: list[dict], path: Path) -> Path:
     ax1.plot(k, err, "o-", label="vs rigid plastic impact map")
     ax1.plot(k, lcp, "x--", label="vs two-contact rigid impact (LCP)")
     ax1.plot(k, closed, "s:", ms=4, label="closed loop (ideal carried by the control law)")
-    ax1.axhline(1.0, color="r", lw=0.8, ls=":", label="1 %")
+    ax1.axhline(100 * tolerance, color="r", lw=0.8, ls=":", label=f"tolerance {100 * tolerance:g} %")
     ax1.set_xlabel("footstrike")
     ax1.set_ylabel("post-impact velocity error [%]")
     ax1.set_yscale("log")

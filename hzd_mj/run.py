@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import shutil
 import sys
@@ -26,6 +27,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede the first mujoco import
+import mujoco  # noqa: E402
 
 from . import __version__, kinematics, metrics, plots, poincare, zero_dynamics
 from .errors import HzdError, NoFixedPointError, SpecError
@@ -40,6 +44,7 @@ class Options:
     steps: int | None = None
     mujoco: bool = True
     video: bool = True
+    video_required: bool = False
     quiet: bool = False
 
 
@@ -98,6 +103,8 @@ def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
             "max_step_time": sim.max_step_time,
             "sample_dt": sim.sample_dt,
         },
+        "mujoco": {**{k: v for k, v in spec.mujoco.as_dict().items()}, **({"steps": spec.mujoco_steps} if spec.mujoco_steps else {})},
+        "render": {k: getattr(spec.render, k) for k in spec.render.__dataclass_fields__ if getattr(spec.render, k) is not None},
     }
     return out
 
@@ -106,7 +113,9 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     """Run every stage for ``spec`` and write the run folder's files into ``out_dir``."""
     progress = progress or Progress(quiet=True)
     params = spec.model
-    sim = spec.simulation if options.steps is None else replace(spec.simulation, steps=options.steps)
+    if options.steps is not None:  # --steps caps both walks
+        spec = replace(spec, simulation=replace(spec.simulation, steps=options.steps), mujoco_steps=options.steps)
+    sim = spec.simulation
     checks: list[dict] = []
 
     progress.stage(f"gait design ({spec.gait.form})")
@@ -196,8 +205,11 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png")
 
     mujoco_section = None
+    video_section = None
     if options.mujoco:
-        mujoco_section = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks)
+        mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks)
+        if options.video and twin_run is not None:
+            video_section = video_stage(spec, twin_run, result, out_dir, progress, checks, options.video_required)
 
     out = {
         "hzd_mj_version": __version__,
@@ -206,11 +218,13 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "model": params.as_dict(),
         "controller": {"kp": spec.controller.kp, "kd": spec.controller.kd},
         "start": {"dq1_minus": dq1_minus, "from": "fixed_point" if sim.start == "fixed_point" else "file"},
+        "simulation": resolved_file["simulation"],
         "gait": {**metrics.gait_metrics(gait, params), "dq1_minus_nominal": resolved.dq1_minus_nominal},
         "optimization": opt_metrics,
         "zero_dynamics": zero_dynamics_section,
         "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances),
         "mujoco": mujoco_section,
+        "video": video_section,
         "checks": checks,
         "environment": environment(),
     }
@@ -230,7 +244,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     steps = spec.mujoco_steps or sim.steps
     if not zd.fixed_point_exists:
         progress.stage("MuJoCo twin skipped: the gait has no periodic orbit to start from")
-        return {"skipped": "the gait has no periodic orbit to start from"}
+        return {"skipped": "the gait has no periodic orbit to start from"}, None
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     q_plus, dq_plus = orb.q[0], orb.dq[0]
     spec_model = mjcf.build_spec(params, settings)
@@ -277,7 +291,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     )
     if cmp["impacts"]:
         plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")
-        plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png")
+        plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png", IMPACT_TOLERANCE)
     pen_stance = np.where(log["stance"] == 0, log["pen_a"], log["pen_b"])
     hip_z = log["qpos"][:, idx.qpos[1]] + idx.hip_offset[1]
     hip_an = analytic.stance_foot_world[:, 1] + params.r * np.cos(analytic.q[:, 0])
@@ -287,7 +301,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
                        overlay={"t": analytic.t, "force": analytic.ground_force, "label": "analytic"})
     summary = cmp["summary"]
     within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
-    return {
+    section = {
         "preset": settings.preset,
         "settings": settings.as_dict(),
         "effective_contact": effective,
@@ -306,6 +320,27 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
         "stances": cmp["stances"],
         "summary": summary,
     }
+    return section, (model, result)
+
+
+def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress: Progress, checks: list, required: bool):
+    """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
+    without video and says so, unless video was explicitly asked for (--video)."""
+    model, result = twin_run
+    settings = spec.render
+    progress.stage(f"video ({settings.width}x{settings.height}, {settings.fps} fps, {settings.preset} preset)")
+    try:
+        from . import render
+
+        out = render.render_walk(model, result, analytic, spec.model, settings, out_dir, progress=progress.loop("frame"))
+    except (mujoco.FatalError, RuntimeError, OSError, ImportError, AttributeError) as err:  # no EGL, display or ffmpeg
+        message = f"no video: offscreen rendering is not available here ({str(err).splitlines()[0]})"
+        progress.stage(message)
+        if required:
+            checks.append({"name": "video rendered", "passed": False, "detail": message})
+        return {"skipped": message}
+    checks.append({"name": "video rendered", "passed": True})
+    return out
 
 
 def _break_at_strikes(t, x, y, strikes):
@@ -346,6 +381,16 @@ def summary_table(m: dict) -> str:
         ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an["poincare_eigenvalues"]) if an["poincare_eigenvalues"] else "n/a"),
         ("stance-foot drop per step", f"{fmt(np.mean(an['stance_foot_drop_per_step_m']) if an['stance_foot_drop_per_step_m'] else None)} m"),
     ]
+    mj = m.get("mujoco")
+    if mj and "summary" in mj:
+        s = mj["summary"]
+        rows.append(("MuJoCo walk", f"{mj['preset']} preset: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
+        if s["median_velocity_error"] is not None:
+            rows.append(("MuJoCo vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
+        rows.append(("MuJoCo sinking", f"steady {fmt((s['steady_penetration_m'] or 0) * 1e3)} mm, peak {fmt(s['max_penetration_m'] * 1e3)} mm, hip drift {fmt(s['hip_drift_per_step_m'])} m/step"))
+    video = m.get("video")
+    if video:
+        rows.append(("video", video.get("skipped") or f"mujoco.mp4 ({video['mujoco_mp4']['frames']} frames)" + (", impact_slowmo.mp4" if "impact_slowmo_mp4" in video else "")))
     failed = [c["name"] for c in m["checks"] if not c["passed"]]
     rows.append(("checks", "all passed" if not failed else "FAILED: " + "; ".join(failed)))
     width = max(len(r[0]) for r in rows)
@@ -365,6 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, help="override simulation.steps")
     parser.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo stages")
     parser.add_argument("--no-video", action="store_true", help="skip the videos")
+    parser.add_argument("--video", action="store_true", help="require the videos: a run without offscreen rendering fails a check")
     parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
     parser.add_argument("--force", action="store_true", help="replace an existing run folder")
     args = parser.parse_args(argv)
@@ -383,8 +429,21 @@ def main(argv: list[str] | None = None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
     try:
         shutil.copyfile(args.gait, tmp / "gait.json")
-        outcome = run(spec, tmp, Options(steps=args.steps, mujoco=not args.no_mujoco, video=not args.no_video, quiet=args.quiet), progress)
+        if args.video and (args.no_video or args.no_mujoco):
+            raise SpecError("--video: cannot be combined with --no-video or --no-mujoco (the video shows the MuJoCo walk)")
+        options = Options(
+            steps=args.steps,
+            mujoco=not args.no_mujoco,
+            video=not args.no_video,
+            video_required=args.video or "render" in spec.raw,
+            quiet=args.quiet,
+        )
+        outcome = run(spec, tmp, options, progress)
         (tmp / "metrics.json").write_text(json.dumps(outcome.metrics, indent=2) + "\n")
+        from . import report
+
+        progress.stage("report")
+        report.write_report(tmp, folder_name=out_dir.name)
         if out_dir.exists():
             shutil.rmtree(out_dir)
         tmp.rename(out_dir)

@@ -316,8 +316,8 @@ def simulate(
             finished = False
         if finished and kinematics.swing_foot(xs[-1, :3], params)[0] < min_step:
             end_reason = (
-                f"the swing foot struck the ground {kinematics.swing_foot(xs[-1, :3], params)[0] * 1000:.1f} mm from the"
-                " stance foot, at mid-stance: the gait puts it below the ground once the legs have passed"
+                f"the swing foot struck the ground at mid-stance, {abs(kinematics.swing_foot(xs[-1, :3], params)[0]) * 1000:.1f} mm"
+                " from the stance foot: the gait puts it below the ground once the legs have passed"
             )
             finished = False
         u_used = out.u[: len(ts)]

@@ -19,7 +19,7 @@ import numpy as np
 from .controller import ControllerParams
 from .errors import SpecError
 from .gait import BezierGait, from_seed_f, from_step_length
-from .mujoco_settings import PRESETS, MujocoSettings, settings_from
+from .mujoco_settings import PRESETS, MujocoSettings, RenderSettings, settings_from
 from .optimize import OptimizeSpec
 from .params import BipedParams
 from .simulate import SimulationParams
@@ -50,6 +50,7 @@ class RunSpec:
     simulation: SimulationParams
     mujoco: MujocoSettings = field(default_factory=MujocoSettings)
     mujoco_steps: int | None = None  # footstrikes to walk in MuJoCo (default: simulation.steps)
+    render: RenderSettings = field(default_factory=RenderSettings)
     raw: dict = field(repr=False, default_factory=dict)
 
 
@@ -298,7 +299,32 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
     return settings_from(preset, **over), steps
 
 
-TOP_KEYS = ("name", "description", "model", "gait", "controller", "simulation", "mujoco")
+RENDER_KEYS = ("width", "height", "fps", "duration_s", "preset", "slowmo", "slowmo_factor", "slowmo_strike", "ghost", "forces")
+
+
+def parse_render(value: Any) -> RenderSettings:
+    """The ``render`` section: video size, rate, length and preset."""
+    sec = _Section(value, "render", RENDER_KEYS)
+    d = RenderSettings()
+    flags = {}
+    for key in ("slowmo", "ghost", "forces"):
+        if sec.has(key):
+            if not isinstance(sec.value[key], bool):
+                raise SpecError(f"render.{key}: expected true or false, got {_kind(sec.value[key])}")
+            flags[key] = sec.value[key]
+    return RenderSettings(
+        width=sec.integer("width", d.width, 64),
+        height=sec.integer("height", d.height, 64),
+        fps=sec.integer("fps", d.fps, 1),
+        duration_s=sec.number("duration_s", None, positive=True),
+        preset=sec.string("preset", d.preset, ("fast", "quality")),
+        slowmo_factor=sec.number("slowmo_factor", d.slowmo_factor, positive=True),
+        slowmo_strike=sec.integer("slowmo_strike", None, 1) if sec.has("slowmo_strike") else None,
+        **flags,
+    )
+
+
+TOP_KEYS = ("name", "description", "model", "gait", "controller", "simulation", "mujoco", "render")
 
 
 def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
@@ -321,6 +347,7 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         simulation=parse_simulation(raw.get("simulation", {})),
         mujoco=mujoco_settings,
         mujoco_steps=mujoco_steps,
+        render=parse_render(raw.get("render", {})),
         raw=raw,
     )
 

@@ -49,6 +49,7 @@
   </default>
 
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.85 0.95" rgb2="0.35 0.45 0.6" width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.68 0.70 0.73" width="512" height="512"/>
     <material name="grid" texture="grid" texrepeat="2 2" texuniform="true" reflectance="0"/>
     <material name="leg_a" rgba="0.85 0.35 0.25 1"/>
@@ -58,7 +59,7 @@
 
   <worldbody>
     <light name="sun" pos="0 -3 5" dir="0 0.5 -1" directional="true"/>
-    <geom name="floor" class="floor" type="plane" size="0 0 0.05" material="grid"/>
+    <geom name="floor" class="floor" type="plane" size="0 0 0.05" material="grid" group="0"/>
     <body name="hip" pos="0 0 1">
       <joint name="root_x" type="slide" axis="1 0 0"/>
       <joint name="root_z" type="slide" axis="0 0 1"/>

@@ -1,0 +1,284 @@
+"""Put several run folders side by side in one report.
+
+usage: python -m hzd_mj.compare RUN_DIR RUN_DIR [RUN_DIR ...] [--out DIR] [--force]
+
+Each RUN_DIR is a folder written by python -m hzd_mj.run (it must hold metrics.json). The
+output folder (default runs/compare_<name1>_<name2>...) gets compare.html (one
+self-contained file, figures embedded), compare.md, and the figures:
+velocity_errors.png (the post-impact velocity error of every MuJoCo footstrike of every run,
+log scale) and penetration_sinking.png (MuJoCo penetration and analytic sinking per run).
+The table has one column per run: preset, guard, walks or falls, steps, zero-dynamics
+stability, period and speed (analytic and MuJoCo), velocity errors, energy loss,
+restitution, penetration, hip drift and sinking per step.
+
+The folder is written under a temporary name and renamed at the end. An existing output
+folder is refused unless --force.
+
+Exit codes: 0 written; 2 bad input (fewer than two runs, a folder without metrics.json, an
+existing output folder without --force), with a one-line message and nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from . import report as rp
+from .errors import HzdError, SpecError
+
+RUNS_DIR = Path("runs")
+MAX_NAME = 80
+"""Longest default output folder name (characters after 'compare_')."""
+
+FIGURES = {
+    "velocity_errors.png": (
+        "Post-impact velocity error of every MuJoCo footstrike",
+        "Post-impact velocity error of every MuJoCo footstrike [%] (kinetic-energy metric, against the "
+        "plastic impact map), one line per run, log scale; the dotted line is the impact tolerance.",
+    ),
+    "penetration_sinking.png": (
+        "Penetration and sinking per run",
+        "Per run [mm, log scale]: MuJoCo's deepest penetration of any foot, MuJoCo's median steady "
+        "stance penetration, and the analytic stance-foot drop per step (the seed's sinking). Missing "
+        "bars: not available (no MuJoCo walk, no footstrike) or 0.",
+    ),
+}
+
+
+def default_out(names: list[str]) -> Path:
+    """runs/compare_<name1>_<name2>...: each name cut to 24 characters; names that would make it
+    longer than MAX_NAME characters are replaced by _and_<k>_more."""
+    clean = [re.sub(r"[^A-Za-z0-9_-]+", "_", n)[:24].strip("_") or "run" for n in names]
+    parts: list[str] = []
+    for k, n in enumerate(clean):
+        after = len(clean) - k - 1
+        suffix = f"_and_{after}_more" if after else ""
+        if parts and len("_".join(parts + [n])) + len(suffix) > MAX_NAME:
+            return RUNS_DIR / ("compare_" + "_".join(parts) + f"_and_{len(clean) - k}_more")
+        parts.append(n)
+    return RUNS_DIR / ("compare_" + "_".join(parts))
+
+
+def _labels(runs: list[rp.RunFolder]) -> list[str]:
+    names = [r.name for r in runs]
+    return [f"{n} ({r.path.name})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
+
+
+def _walk(v: rp.Verdict) -> str:
+    return v.text if v.status != "ok" else v.text.split(" (")[0]
+
+
+def _table(runs: list[rp.RunFolder], labels: list[str]) -> tuple[list[str], list[list[str]]]:
+    def s(run, *keys):
+        return rp.get(run.mujoco, "summary", *keys)
+
+    def row(label, fn):
+        return [label] + [fn(r) for r in runs]
+
+    def zd_text(r):
+        zd = r.metrics.get("zero_dynamics") or {}
+        if not zd.get("fixed_point_exists"):
+            return "no fixed point"
+        return f"{'stable' if zd.get('stable') else 'unstable'}, delta_zero² = {rp.num(zd.get('poincare_eigenvalue'))}"
+
+    def preset(r):
+        mj = r.metrics.get("mujoco")
+        if mj is None:
+            return "not run"
+        if isinstance(mj, dict) and "skipped" in mj:
+            return "skipped"
+        return str(rp.get(mj, "preset", default="n/a"))
+
+    def failed(r):
+        bad = [c.get("name", "?") for c in (r.metrics.get("checks") or []) if isinstance(c, dict) and not c.get("passed")]
+        return "all passed" if not bad else f"{len(bad)} failed: " + "; ".join(bad)
+
+    rows = [
+        row("run folder", lambda r: str(r.path)),
+        row("gait form", lambda r: str(r.metrics.get("gait_form", "n/a"))),
+        row("MuJoCo preset", preset),
+        row("guard", lambda r: str(rp.get(r.metrics, "analytic", "guard", default="n/a"))),
+        row("analytic walk", lambda r: _walk(rp.analytic_walk_verdict(r))),
+        row("MuJoCo walk", lambda r: _walk(rp.mujoco_walk_verdict(r))),
+        row("analytic steps", lambda r: f"{rp.num(rp.get(r.metrics, 'analytic', 'steps_completed'))} of {rp.num(rp.steps_requested(r))}"),
+        row("MuJoCo footstrikes", lambda r: f"{rp.num(rp.get(r.mujoco, 'steps_completed'))} of {rp.num(rp.get(r.mujoco, 'steps_requested'))}" if r.mujoco else "n/a"),
+        row("zero dynamics", zd_text),
+        row("full-order Poincaré, largest |eigenvalue|", lambda r: rp.num(rp.largest_eigenvalue(r))),
+        row("physical gait", lambda r: rp.num(rp.get(r.metrics, "zero_dynamics", "physical"))),
+        row("period, analytic / MuJoCo", lambda r: f"{rp.num(rp.get(r.metrics, 'zero_dynamics', 'period_s'), 's')} / {rp.num(s(r, 'period_s'), 's')}"),
+        row("speed, analytic / MuJoCo", lambda r: f"{rp.num(rp.get(r.metrics, 'zero_dynamics', 'speed_mps'), 'm/s')} / {rp.num(s(r, 'speed_mps'), 'm/s')}"),
+        row("velocity error, median / worst", lambda r: f"{rp.pct(s(r, 'median_velocity_error'))} / {rp.pct(s(r, 'worst_velocity_error'))}"),
+        row("impacts within tolerance", lambda r: f"{rp.num(rp.get(r.mujoco, 'impacts_within_tolerance'))} ({rp.pct(rp.get(r.mujoco, 'impact_tolerance'))})" if r.mujoco else "n/a"),
+        row("energy loss MuJoCo / ideal", lambda r: rp.num(s(r, "energy_loss_ratio"))),
+        row("restitution, median", lambda r: rp.num(s(r, "median_restitution"), sig=3)),
+        row("impact duration, median", lambda r: rp.msec(s(r, "median_impact_duration_s"))),
+        row("max penetration", lambda r: rp.mm(s(r, "max_penetration_m"))),
+        row("steady penetration", lambda r: rp.mm(s(r, "steady_penetration_m"))),
+        row("hip drift per step", lambda r: rp.mm(s(r, "hip_drift_per_step_m"))),
+        row("sinking per step (analytic, mean)", lambda r: rp.mm(rp.mean(rp.get(r.metrics, "analytic", "stance_foot_drop_per_step_m")), 4)),
+        row("checks", failed),
+    ]
+    return ["quantity"] + labels, rows
+
+
+def _velocity_figure(runs: list[rp.RunFolder], labels: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    tols, plotted = set(), False
+    markers = "osd^v<>PX*"
+    for k, (run, label) in enumerate(zip(runs, labels)):
+        impacts = [i for i in (rp.get(run.mujoco, "impacts", default=[]) or []) if isinstance(i, dict)]
+        pts = [(i.get("index"), i.get("velocity_error")) for i in impacts]
+        pts = [(x, 100 * y) for x, y in pts if rp._real(x) is not None and rp._real(y) is not None and y > 0]
+        if run.mujoco is not None and rp._real(run.mujoco.get("impact_tolerance")):
+            tols.add(run.mujoco["impact_tolerance"])
+        if pts:
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=markers[k % len(markers)], ls="-", lw=1, ms=5, label=label)
+            plotted = True
+        else:
+            ax.plot([], [], ls="none", marker="x", color="0.5", label=f"{label} (no footstrike)")
+    for tol in sorted(tols or {rp.TOLERANCE_DEFAULT}):
+        ax.axhline(100 * tol, color="r", ls=":", lw=1, label=f"tolerance {100 * tol:g} %")
+    ax.set_yscale("log")
+    if not plotted:
+        ax.set_ylim(0.1, 100)
+        ax.text(0.5, 0.5, "no MuJoCo footstrike in any run", ha="center", va="center", transform=ax.transAxes)
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax.set_xlabel("footstrike")
+    ax.set_ylabel("post-impact velocity error [%]")
+    ax.set_title("MuJoCo vs ideal impact map, every footstrike")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _sinking_figure(runs: list[rp.RunFolder], labels: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    series = [
+        ("MuJoCo max penetration", lambda r: rp.get(r.mujoco, "summary", "max_penetration_m")),
+        ("MuJoCo steady penetration", lambda r: rp.get(r.mujoco, "summary", "steady_penetration_m")),
+        ("analytic sinking per step", lambda r: rp.mean(rp.get(r.metrics, "analytic", "stance_foot_drop_per_step_m"))),
+    ]
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.9 * len(runs) + 3), 4.5))
+    x = np.arange(len(runs))
+    width = 0.8 / len(series)
+    values_all = []
+    for j, (name, fn) in enumerate(series):
+        vals = [rp._real(fn(r)) for r in runs]
+        mmv = [v * 1e3 if v is not None and v > rp.TINY_M else np.nan for v in vals]
+        values_all += [v for v in mmv if np.isfinite(v)]
+        pos = x + (j - (len(series) - 1) / 2) * width
+        ax.bar(pos, mmv, width, label=name)
+        for p, v, raw in zip(pos, mmv, vals):
+            text = "n/a" if raw is None else f"{v:.3g}" if np.isfinite(v) else "0"
+            ax.annotate(text, (p, v if np.isfinite(v) else 0), xytext=(0, 2), textcoords="offset points",
+                        ha="center", va="bottom", fontsize=7, rotation=90, annotation_clip=False)
+    ax.set_yscale("log")
+    lo = min(values_all) if values_all else 1e-3
+    hi = max(values_all) if values_all else 1.0
+    ax.set_ylim(lo / 10, hi * 30)
+    # bars without a value sit on the bottom edge, where their label is drawn
+    for txt in ax.texts:
+        if txt.xy[1] == 0:
+            txt.xy = (txt.xy[0], lo / 10)
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels, rotation=15 if len(runs) > 3 else 0, ha="right" if len(runs) > 3 else "center", fontsize=8)
+    ax.set_ylabel("depth [mm]")
+    ax.set_title("Penetration (MuJoCo) and sinking per step (analytic)")
+    ax.grid(alpha=0.3, which="both", axis="y")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def build(runs: list[rp.RunFolder], out_dir: Path, fig_dir: Path) -> rp.Doc:
+    """The comparison document; figures are read from ``fig_dir``, links are relative to ``out_dir``."""
+    labels = _labels(runs)
+    doc = rp.Doc(title="hzd_mj comparison: " + ", ".join(labels))
+    doc.h(1, "hzd_mj comparison: " + ", ".join(labels))
+    doc.p(f"{len(runs)} runs side by side. Velocity errors are post-impact errors in the kinetic-energy metric; lengths in mm.")
+    doc.h(2, "Verdicts", "verdicts")
+    items = []
+    for label, run in zip(labels, runs):
+        vs = rp.verdicts(run)
+        worst = "bad" if any(v.status == "bad" for v in vs) else "warn" if any(v.status == "warn" for v in vs) else "ok"
+        bad = [v.label for v in vs if v.status == "bad"]
+        text = "; ".join([_walk(rp.analytic_walk_verdict(run)).replace("walks", "analytic walks").replace("falls", "analytic falls", 1),
+                          _walk(rp.mujoco_walk_verdict(run)).replace("walks", "MuJoCo walks", 1).replace("falls", "MuJoCo falls", 1)])
+        if bad:
+            text += "; failing: " + ", ".join(dict.fromkeys(bad))
+        items.append(rp.Verdict(worst, label, text))
+    doc.verdicts(items)
+    doc.h(2, "Side by side", "table")
+    headers, rows = _table(runs, labels)
+    doc.table(headers, rows)
+    doc.h(2, "Figures", "figures")
+    for name, (title, caption) in FIGURES.items():
+        doc.figure(fig_dir / name, name, caption, title)
+    doc.h(2, "Run reports", "runs")
+    for label, run in zip(labels, runs):
+        target = run.path / ("report.html" if (run.path / "report.html").exists() else "metrics.json")
+        rel = Path(os.path.relpath(target.resolve(), out_dir.resolve())).as_posix()
+        doc.link(rel, f"{label}: {rel}")
+    return doc
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hzd_mj.compare", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("runs", nargs="*", metavar="RUN_DIR", help="run folders written by python -m hzd_mj.run (at least two)")
+    parser.add_argument("--out", help="output folder (default runs/compare_<name1>_<name2>...)")
+    parser.add_argument("--force", action="store_true", help="replace an existing output folder")
+    args = parser.parse_args(argv)
+    try:
+        if len(args.runs) < 2:
+            raise SpecError(f"compare: give at least two run folders, got {len(args.runs)}")
+        runs = [rp.load_run(Path(d), what="compare") for d in args.runs]
+        out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
+        if out_dir.exists() and not args.force:
+            raise SpecError(f"--out: {out_dir} already exists; choose another folder or add --force to replace it")
+        if out_dir.exists() and not out_dir.is_dir():
+            raise SpecError(f"--out: {out_dir} exists and is not a folder")
+        if any(out_dir.resolve() == r.path.resolve() for r in runs):
+            raise SpecError(f"--out: {out_dir} is one of the run folders")
+    except HzdError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        labels = _labels(runs)
+        _velocity_figure(runs, labels, tmp / "velocity_errors.png")
+        _sinking_figure(runs, labels, tmp / "penetration_sinking.png")
+        doc = build(runs, out_dir, tmp)
+        (tmp / "compare.html").write_text(rp.render_html(doc), encoding="utf-8")
+        (tmp / "compare.md").write_text(rp.render_md(doc), encoding="utf-8")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""Videos: rendered offscreen through EGL, decodable, the expected length, not blank; and a run
+on a machine without offscreen rendering finishes without video unless video was asked for."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RENDER = {"width": 160, "height": 120, "fps": 10, "slowmo_factor": 5}
+FOOTSTRIKES = 2
+BLANK_STD = 5.0
+"""A frame whose pixel standard deviation is below this (of 255) is blank: a rendered biped on the
+checkered floor under a gradient sky measures 40-70."""
+
+
+def _read(path: Path) -> np.ndarray:
+    frames = imageio_ffmpeg.read_frames(str(path))
+    meta = next(frames)
+    width, height = meta["size"]
+    return np.array([np.frombuffer(f, dtype=np.uint8).reshape(height, width, 3) for f in frames])
+
+
+def _run(gait: Path, out: Path, *extra, env=None):
+    return subprocess.run(
+        [sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(out), "--quiet", *extra],
+        cwd=ROOT, capture_output=True, text=True, timeout=600, env=env,
+    )
+
+
+@pytest.fixture(scope="module")
+def explicit_gait(tmp_path_factory):
+    """The optimized example as an explicit Bézier gait (optimized once), short walks, small video."""
+    tmp = tmp_path_factory.mktemp("render")
+    proc = _run(ROOT / "gaits" / "optimized.json", tmp / "opt", "--no-mujoco", "--no-video", "--steps", "1")
+    assert proc.returncode == 0, proc.stderr
+    spec = json.loads((tmp / "opt" / "gait_resolved.json").read_text())
+    spec["simulation"]["steps"] = FOOTSTRIKES
+    spec["mujoco"]["steps"] = FOOTSTRIKES
+    spec.pop("render")
+    path = tmp / "explicit.json"
+    path.write_text(json.dumps(spec))
+    with_render = tmp / "explicit_render.json"
+    with_render.write_text(json.dumps({**spec, "render": RENDER}))
+    return tmp, path, with_render
+
+
+def test_videos_decode_with_the_expected_frames(explicit_gait):
+    tmp, _, gait = explicit_gait
+    out = tmp / "video"
+    proc = _run(gait, out)
+    assert proc.returncode == 0, proc.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    video = metrics["video"]
+    walk = _read(out / "mujoco.mp4")
+    assert walk.shape[1:] == (RENDER["height"], RENDER["width"], 3)
+    simulated = metrics["mujoco"]["simulated_s"]
+    assert len(walk) == video["mujoco_mp4"]["frames"] == len(np.arange(0.0, simulated, 1.0 / RENDER["fps"]))
+    stds = walk.reshape(len(walk), -1).std(axis=1)
+    assert np.all(stds > BLANK_STD), stds.min()
+    assert np.any(np.abs(np.diff(walk.astype(float), axis=0)).mean(axis=(1, 2, 3)) > 0.1)  # it moves
+    slow = _read(out / "impact_slowmo.mp4")
+    expected = int(round(0.1 * RENDER["slowmo_factor"] * RENDER["fps"]))  # 0.03 s before + 0.07 s after
+    assert len(slow) == video["impact_slowmo_mp4"]["frames"] == expected
+    assert np.all(slow.reshape(len(slow), -1).std(axis=1) > BLANK_STD)
+
+
+def _no_gl_env():
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    env["MUJOCO_GL"] = "glx"  # no X display here: MuJoCo cannot make an OpenGL context
+    return env
+
+
+def test_without_offscreen_rendering_the_run_finishes_without_video(explicit_gait):
+    tmp, gait, _ = explicit_gait
+    out = tmp / "novideo"
+    proc = _run(gait, out, env=_no_gl_env())
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["video"]["skipped"].startswith("no video:")
+    assert not (out / "mujoco.mp4").exists()
+    assert metrics["mujoco"]["steps_completed"] == FOOTSTRIKES
+
+
+def test_video_explicitly_requested_fails_a_check_without_rendering(explicit_gait):
+    tmp, gait, _ = explicit_gait
+    out = tmp / "required"
+    proc = _run(gait, out, "--video", env=_no_gl_env())
+    assert proc.returncode == 1, proc.stderr
+    failed = [c for c in json.loads((out / "metrics.json").read_text())["checks"] if not c["passed"]]
+    assert [c["name"] for c in failed] == ["video rendered"]
