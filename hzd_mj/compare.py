@@ -23,12 +23,11 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 from . import report as rp
+from .outdir import atomic_folder, check_out_dir
 from .errors import HzdError, SpecError
 
 RUNS_DIR = Path("runs")
@@ -252,30 +251,19 @@ def main(argv: list[str] | None = None) -> int:
             raise SpecError(f"compare: give at least two run folders, got {len(args.runs)}")
         runs = [rp.load_run(Path(d), what="compare") for d in args.runs]
         out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
-        if out_dir.exists() and not args.force:
-            raise SpecError(f"--out: {out_dir} already exists; choose another folder or add --force to replace it")
-        if out_dir.exists() and not out_dir.is_dir():
-            raise SpecError(f"--out: {out_dir} exists and is not a folder")
+        check_out_dir(out_dir, args.force)
         if any(out_dir.resolve() == r.path.resolve() for r in runs):
             raise SpecError(f"--out: {out_dir} is one of the run folders")
     except HzdError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with atomic_folder(out_dir) as tmp:
         labels = _labels(runs)
         _velocity_figure(runs, labels, tmp / "velocity_errors.png")
         _sinking_figure(runs, labels, tmp / "penetration_sinking.png")
         doc = build(runs, out_dir, tmp)
         (tmp / "compare.html").write_text(rp.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(rp.render_md(doc), encoding="utf-8")
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
     return 0
 

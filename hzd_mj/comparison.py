@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from . import controller, dynamics, impact, kinematics, zero_dynamics
+from . import controller, dynamics, impact, zero_dynamics
 from .controller import ControlLaw
 from .gait import BezierGait
 from .mjcf import Indices

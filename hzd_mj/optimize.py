@@ -34,7 +34,7 @@ import numpy as np
 from numpy.polynomial import Chebyshev
 from scipy.optimize import minimize
 
-from . import dynamics, impact, kinematics, zero_dynamics
+from . import dynamics, kinematics, zero_dynamics
 from .errors import OptimizationError, SpecError
 from .gait import BezierGait, complete_with_impact
 from .params import BipedParams

@@ -21,7 +21,6 @@ import os
 import platform
 import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -33,6 +32,7 @@ import mujoco  # noqa: E402
 
 from . import __version__, kinematics, metrics, plots, poincare, zero_dynamics
 from .errors import HzdError, NoFixedPointError, SpecError
+from .outdir import atomic_folder, check_out_dir
 from .simulate import pre_impact_start, simulate
 from .spec import RunSpec, load_spec, resolve_gait
 
@@ -420,44 +420,34 @@ def main(argv: list[str] | None = None) -> int:
             raise SpecError(f"--steps: must be a positive integer, got {args.steps}")
         spec = load_spec(args.gait)
         out_dir = _out_dir(spec, args.out)
-        if out_dir.exists() and not args.force:
-            raise SpecError(f"--out: {out_dir} already exists; choose another folder or add --force to replace it")
+        check_out_dir(out_dir, args.force)
+        if args.video and (args.no_video or args.no_mujoco):
+            raise SpecError("--video: cannot be combined with --no-video or --no-mujoco (the video shows the MuJoCo walk)")
     except HzdError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    options = Options(
+        steps=args.steps,
+        mujoco=not args.no_mujoco,
+        video=not args.no_video,
+        video_required=args.video or "render" in spec.raw,
+        quiet=args.quiet,
+    )
     try:
-        shutil.copyfile(args.gait, tmp / "gait.json")
-        if args.video and (args.no_video or args.no_mujoco):
-            raise SpecError("--video: cannot be combined with --no-video or --no-mujoco (the video shows the MuJoCo walk)")
-        options = Options(
-            steps=args.steps,
-            mujoco=not args.no_mujoco,
-            video=not args.no_video,
-            video_required=args.video or "render" in spec.raw,
-            quiet=args.quiet,
-        )
-        outcome = run(spec, tmp, options, progress)
-        (tmp / "metrics.json").write_text(json.dumps(outcome.metrics, indent=2) + "\n")
-        from . import report
+        with atomic_folder(out_dir) as tmp:
+            shutil.copyfile(args.gait, tmp / "gait.json")
+            outcome = run(spec, tmp, options, progress)
+            (tmp / "metrics.json").write_text(json.dumps(outcome.metrics, indent=2) + "\n")
+            from . import report
 
-        progress.stage("report")
-        report.write_report(tmp, folder_name=out_dir.name)
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        tmp.rename(out_dir)
+            progress.stage("report")
+            report.write_report(tmp, folder_name=out_dir.name)
     except HzdError as err:
-        shutil.rmtree(tmp, ignore_errors=True)
         print(f"error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        shutil.rmtree(tmp, ignore_errors=True)
         print("interrupted: no run folder written", file=sys.stderr)
         return 130
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     if not args.quiet:
         progress.stage(f"done: {out_dir}/")
         print(summary_table(outcome.metrics))

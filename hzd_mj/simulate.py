@@ -310,7 +310,7 @@ def simulate(
             if stop:
                 end_reason = end_reason or bad[1]
                 cut = max(bad[0], 1) + 1
-                ts, xs, grf, out_u = ts[:cut], xs[:cut], grf[:cut], out.u[:cut]
+                ts, xs, grf = ts[:cut], xs[:cut], grf[:cut]
                 finished = False
         if stop and end_reason is not None:
             finished = False

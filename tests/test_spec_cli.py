@@ -152,3 +152,25 @@ def test_run_function_optimized_walks(tmp_path):
     assert eig[0] == pytest.approx(m["zero_dynamics"]["poincare_eigenvalue"], rel=1e-4)
     assert max(eig[1:]) < 1e-2
     assert json.loads((tmp_path / "gait_optimized.json").read_text())["gait"]["bezier"]["q2"]
+
+
+def test_interrupted_run_leaves_no_folder(tmp_path):
+    """Ctrl-C in the middle of a run: exit 130, no run folder and no temporary folder left."""
+    import signal
+    import time
+
+    out = tmp_path / "runs" / "interrupted"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hzd_mj.run", str(ROOT / "gaits" / "optimized.json"), "--out", str(out), "--no-video"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not any(out.parent.glob(".interrupted.*")) and time.monotonic() < deadline:
+        time.sleep(0.1)  # wait until the temporary folder exists: the run is under way
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert not out.exists()
+    assert list(out.parent.iterdir()) == []
