@@ -1,0 +1,95 @@
+"""End to end: every shipped gait file in gaits/ runs through the command line.
+
+Each file is run with ``--steps 2`` (the analytic walk) and, because ``--steps`` does not
+override a file's own ``mujoco.steps``, from a copy whose ``mujoco.steps`` is 2 as well. The
+runs are started together in a module fixture (two at a time) and each test checks one run.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+GAIT_FILES = sorted((ROOT / "gaits").glob("*.json"))
+STEPS = 2
+REQUIRED_FILES = ("gait.json", "gait_resolved.json", "metrics.json", "trajectory_analytic.npz")
+MIN_FIGURES = 4
+TIMEOUT_S = 600
+
+
+def _cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hzd_mj.run", *args], cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT_S
+    )
+
+
+def _short_copy(path: Path, folder: Path) -> Path:
+    """The gait file with ``mujoco.steps`` cut to STEPS (``--steps`` only sets simulation.steps)."""
+    raw = json.loads(path.read_text())
+    if isinstance(raw.get("mujoco"), dict):
+        raw["mujoco"]["steps"] = STEPS
+    copy = folder / path.name
+    copy.write_text(json.dumps(raw, indent=2) + "\n")
+    return copy
+
+
+@pytest.fixture(scope="module")
+def example_runs(tmp_path_factory) -> dict[str, tuple[subprocess.CompletedProcess, Path]]:
+    base = tmp_path_factory.mktemp("examples")
+    inputs = base / "inputs"
+    inputs.mkdir()
+
+    def one(path: Path):
+        out = base / "runs" / path.stem
+        args = [str(_short_copy(path, inputs)), "--out", str(out), "--steps", str(STEPS), "--no-video", "--quiet"]
+        return path.stem, (_cli(args, cwd=base), out)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return dict(pool.map(one, GAIT_FILES))
+
+
+def test_gait_files_are_shipped():
+    names = {p.stem for p in GAIT_FILES}
+    assert {"optimized", "step_length", "seed_phase_guard"} <= names, names
+
+
+@pytest.mark.parametrize("path", GAIT_FILES, ids=[p.stem for p in GAIT_FILES])
+def test_example_runs_end_to_end(path: Path, example_runs):
+    proc, out = example_runs[path.stem]
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert proc.returncode in (0, 1), f"exit code {proc.returncode}: {proc.stderr}"
+    for name in REQUIRED_FILES:
+        assert (out / name).is_file(), f"{path.name}: {name} missing from {sorted(p.name for p in out.iterdir())}"
+    figures = sorted(out.glob("*.png"))
+    assert len(figures) >= MIN_FIGURES, f"{path.name}: only {[p.name for p in figures]}"
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["name"] == json.loads(path.read_text())["name"]
+    assert m["analytic"]["steps_completed"] <= STEPS
+    expected = 0 if all(c["passed"] for c in m["checks"]) else 1
+    assert proc.returncode == expected, [c for c in m["checks"] if not c["passed"]]
+    if path.stem.startswith("optimized") or path.stem == "step_length":
+        assert m["zero_dynamics"]["fixed_point_exists"], m["zero_dynamics"]
+    if path.name == "optimized.json":
+        assert proc.returncode == 0, [c for c in m["checks"] if not c["passed"]]
+        assert m["mujoco"]["steps_requested"] == STEPS
+
+
+def test_seed_phase_guard_run_is_deterministic(tmp_path):
+    gait = ROOT / "gaits" / "seed_phase_guard.json"
+    results = []
+    for k in range(2):
+        out = tmp_path / f"run{k}"
+        proc = _cli([str(gait), "--out", str(out), "--no-mujoco", "--no-video", "--quiet"], cwd=tmp_path)
+        assert proc.returncode in (0, 1), proc.stderr
+        assert "Traceback" not in proc.stderr, proc.stderr
+        m = json.loads((out / "metrics.json").read_text())
+        assert "environment" in m
+        m.pop("environment")
+        results.append(m)
+    assert results[0] == results[1]
