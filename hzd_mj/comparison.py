@@ -29,6 +29,7 @@ import numpy as np
 
 from . import controller, dynamics, impact, zero_dynamics
 from .controller import ControlLaw
+from .errors import InfeasibleImpactError
 from .gait import BezierGait
 from .mjcf import Indices
 from .mujoco_settings import MujocoSettings
@@ -71,7 +72,7 @@ def compare_strike(
     mu_old = 0.0 if settings.old_foot_frictionless else settings.friction
     try:
         lcp = impact.impact_two_contacts(q_pre, dq_pre, params, settings.friction, mu_old)
-    except Exception:  # noqa: BLE001 - an inconsistent LCP is a result, reported as null
+    except InfeasibleImpactError:  # no consistent contact mode: reported as null
         lcp = None
     t_end = strike.t_transient_end
     i_end = int(np.searchsorted(fine["t"], t_end - 0.5 * h))

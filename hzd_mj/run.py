@@ -141,7 +141,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
 
     progress.stage("zero dynamics")
     zd = zero_dynamics.analyze(gait, params)
-    zd_metrics = zero_dynamics_section = metrics.zero_dynamics_metrics(zd, sim.mu)
+    zd_metrics = metrics.zero_dynamics_metrics(zd, sim.mu)
     checks.append({"name": "zero-dynamics fixed point exists", "passed": zd.fixed_point_exists})
     checks.append({"name": "zero-dynamics fixed point stable", "passed": zd.stable})
     if zd.fixed_point_exists:
@@ -221,7 +221,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "simulation": resolved_file["simulation"],
         "gait": {**metrics.gait_metrics(gait, params), "dq1_minus_nominal": resolved.dq1_minus_nominal},
         "optimization": opt_metrics,
-        "zero_dynamics": zero_dynamics_section,
+        "zero_dynamics": zd_metrics,
         "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances),
         "mujoco": mujoco_section,
         "video": video_section,
