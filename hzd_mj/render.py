@@ -1,5 +1,6 @@
 """Headless video of the MuJoCo walk: the analytic reference as a translucent ghost, contact
-force arrows and an on-screen readout; and a slow-motion footstrike.
+force bars (from the contact point along the force, 1 m per body weight) and an on-screen
+readout; and a slow-motion footstrike.
 
 Rendering is offscreen through EGL. ``MUJOCO_GL=egl`` must be in the environment before mujoco
 is first imported, and ``hzd_mj.run`` sets it at start-up. This works on a CPU-only machine
@@ -87,11 +88,14 @@ class VideoRenderer:
                 if scn.ngeom >= scn.maxgeom or np.hypot(*force) < 1e-6:
                     continue
                 g = scn.geoms[scn.ngeom]
-                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.55, 0.0, 0.9], dtype=np.float32))
+                # a capsule from the contact point along the force: MuJoCo 4 draws arrow geoms at
+                # about a quarter of the length mjv_connector gives them, capsules at the true length
+                bar = mujoco.mjtGeom.mjGEOM_CAPSULE
+                mujoco.mjv_initGeom(g, bar, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.55, 0.0, 0.9], dtype=np.float32))
                 start = np.array([point[0], ARROW_Y, point[1]])
                 vec = FORCE_SCALE * np.array([force[0], 0.0, force[1]])
                 end = start + vec * min(1.0, ARROW_MAX / max(np.linalg.norm(vec), 1e-12))
-                mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.018, start, end)
+                mujoco.mjv_connector(g, bar, 0.012, start, end)
                 scn.ngeom += 1
         pixels = self.renderer.render()
         return _draw_text(pixels, text) if text else pixels
@@ -195,7 +199,7 @@ def render_walk(
     out: dict = {"preset": settings.preset, "width": settings.width, "height": settings.height, "fps": settings.fps}
     with VideoRenderer(model, settings) as video:
         ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
-        label = "MuJoCo (solid), analytic reference (ghost), contact forces (orange)"
+        label = "MuJoCo (solid), analytic reference (ghost), contact forces (orange, 1 m = body weight)"
         frames = _frames_from(times, log, video, ghost, params, label, progress)
         _write(out_dir / "mujoco.mp4", frames, settings.fps)
         out["mujoco_mp4"] = {"file": "mujoco.mp4", "frames": len(frames), "simulated_s": duration}
