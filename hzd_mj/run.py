@@ -1,16 +1,24 @@
 """Run a gait file through the hzd_mj pipeline and write a self-contained run folder.
 
 usage: python -m hzd_mj.run GAIT.json [--out DIR] [--steps N] [--no-mujoco] [--no-video]
-                                      [--quiet] [--force]
+                                      [--video] [--quiet] [--force]
 
-Stages: gait design or optimization, zero dynamics, full-order analytic simulation,
-Poincaré analysis, figures. The run folder (default runs/<name>/) holds gait.json (the input),
+Stages, in order: gait design or optimization, zero dynamics, the full-order analytic
+simulation and its Poincaré analysis, the MuJoCo model check and walk, the footstrike
+comparison with the ideal impact map, figures, videos (offscreen, EGL) and the report.
+
+The run folder (default runs/<name>/) holds report.html and report.md, gait.json (the input),
 gait_resolved.json (the explicit gait, runnable on its own), metrics.json (docs/metrics.md),
-trajectory_analytic.npz and the figures. The folder is written under a temporary name and
-renamed at the end, so a failed or interrupted run leaves nothing half-written.
+trajectory_analytic.npz, trajectory_mujoco.npz, biped3_run.xml, mujoco.mp4,
+impact_slowmo.mp4 and the figures. The folder is written under a temporary name and renamed
+at the end, so a failed or interrupted run leaves nothing half-written.
+
+--steps N caps both walks. Without offscreen rendering the run finishes without video;
+--video (or a "render" section in the gait file) makes that a failed check.
 
 Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
-"checks" says which); 2 bad input (a one-line message names the field).
+"checks" and the report's verdicts say which); 2 bad input (a one-line message names the
+field).
 """
 
 from __future__ import annotations
