@@ -8,6 +8,7 @@ Not a test: timings depend on the machine and its load; compare the ratios, not 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import time
 
@@ -128,11 +129,17 @@ def bench_optimization(quick: bool) -> None:
     print(f"  speed-up: {t_shoot / t_colloc:.1f}x (target: collocated under 2 s)")
 
 
-def bench_simulation(quick: bool) -> None:
+@functools.lru_cache(maxsize=1)
+def _optimized():
+    """The optimized example gait and its zero dynamics, computed once for all benchmarks."""
     p = BipedParams()
     gait, dq1 = from_seed_f(np.array(SEED_F), p)
     res = optimize_gait(gait, dq1, p)
-    zd = zero_dynamics.analyze(res.gait, p)
+    return p, res, zero_dynamics.analyze(res.gait, p)
+
+
+def bench_simulation(quick: bool) -> None:
+    p, res, zd = _optimized()
     gains = ControllerParams()
     q0, dq0 = simulate.pre_impact_start(res.gait, zd.dtheta_minus)
     steps = 3 if quick else 10
@@ -172,10 +179,7 @@ def bench_mujoco(quick: bool) -> None:
     from hzd_mj import mjcf, twin
     from hzd_mj.mujoco_settings import PRESETS
 
-    p = BipedParams()
-    gait, dq1 = from_seed_f(np.array(SEED_F), p)
-    res = optimize_gait(gait, dq1, p)
-    zd = zero_dynamics.analyze(res.gait, p)
+    p, res, zd = _optimized()
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     steps = 4 if quick else 10
     for name in ("validation", "mujoco_default"):

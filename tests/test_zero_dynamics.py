@@ -50,9 +50,9 @@ TOL_VEL = 1e-7
 TOL_PHASE = 1e-12
 # Trapezoid with 20001 points of a smooth function over one step: ~1e-9 relative.
 TOL_TRAPZ_REL = 1e-6
-# Positive work integrates |tau omega|, which has kinks where a joint power changes sign: the
-# package's 32-node Gauss rule is then only O(1/n^2) ~ 1e-3 accurate (measured 2e-3 on the
-# optimized gait), and so is the comparison.
+# Positive work integrates |tau omega|, which has kinks where a joint power changes sign: Gauss
+# quadrature then converges only algebraically (the package uses 256 nodes; 32 nodes were off by
+# 2e-3 on the optimized gait), so the comparison keeps a margin for that.
 TOL_WORK_REL = 5e-3
 # Seed gait: the printed numbers give delta_zero = 0.82.
 SEED_DELTA_ZERO = 0.82
