@@ -138,9 +138,9 @@ class ControlLaw:
             p = p * s + c
         return p, dp, ddp
 
-    def _pinned(self, q1, q2, q3, w1, w2, w3):
+    def _pinned(self, q1, q2, q3, w1, w2, w3, sin=math.sin, cos=math.cos):
         """Entries of D^-1 (symmetric: i11 i12 i13 i22 i23 i33) and f = D^-1 (-C dq - G)."""
-        sin, cos, params = math.sin, math.cos, self.params
+        params = self.params
         a, b, c, d, e = dynamics.mass_matrix_entries(cos(q2), cos(q3), params)
         n1, n2, n3 = dynamics.bias_entries(sin(q1), sin(q1 + q2), sin(q1 + q3), sin(q2), sin(q3), w1, w2, w3, params)
         det = a * d * e - b * b * e - c * c * d
@@ -156,8 +156,12 @@ class ControlLaw:
         (i12, i13, i22, i23, i33), (f1, f2, f3) = self._pinned(q1, q2, q3, w1, w2, w3)
         return f1 + i12 * u2 + i13 * u3, f2 + i22 * u2 + i23 * u3, f3 + i23 * u2 + i33 * u3
 
-    def evaluate(self, q1, q2, q3, w1, w2, w3):
-        """``(u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, det)`` at one state (floats, SI units)."""
+    def evaluate(self, q1, q2, q3, w1, w2, w3, sin=math.sin, cos=math.cos):
+        """``(u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, det)`` at one state (floats, SI units).
+
+        With ``sin=np.sin, cos=np.cos`` the same formulas run elementwise on arrays of states
+        (``evaluate_many``): the batched MuJoCo walker evaluates every simulation at once.
+        """
         s = (q1 - self._tp) * self._inv_dt
         k = self._inv_dt
         h2, dh2, ddh2 = self._horner(self._c2, s)
@@ -165,7 +169,7 @@ class ControlLaw:
         dh2, dh3, ddh2, ddh3 = dh2 * k, dh3 * k, ddh2 * k * k, ddh3 * k * k
         y2, y3 = q2 - h2, q3 - h3
         dy2, dy3 = w2 - dh2 * w1, w3 - dh3 * w1
-        (i12, i13, i22, i23, i33), (f1, f2, f3) = self._pinned(q1, q2, q3, w1, w2, w3)
+        (i12, i13, i22, i23, i33), (f1, f2, f3) = self._pinned(q1, q2, q3, w1, w2, w3, sin, cos)
         # L_g L_f h = H D^-1 B with H = [-dh, I]; D^-1 B = columns 2, 3 of D^-1
         m11, m12 = i22 - dh2 * i12, i23 - dh2 * i13
         m21, m22 = i23 - dh3 * i12, i33 - dh3 * i13
@@ -180,6 +184,12 @@ class ControlLaw:
         ddq2 = f2 + i22 * u2 + i23 * u3
         ddq3 = f3 + i23 * u2 + i33 * u3
         return u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, ddet
+
+    def evaluate_many(self, q1, q2, q3, w1, w2, w3):
+        """``evaluate`` on arrays (n,) of states: elementwise IEEE arithmetic, so each entry is
+        bit-identical to ``evaluate`` on that state alone (numpy's sin/cos equal math's here;
+        tests/test_fleet.py checks it)."""
+        return self.evaluate(q1, q2, q3, w1, w2, w3, np.sin, np.cos)
 
     def __call__(self, q, dq) -> tuple[float, float]:
         """(u2, u3) [N m] at one state (q (3,), dq (3,))."""

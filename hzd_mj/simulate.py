@@ -145,13 +145,36 @@ class _Singular(Exception):
     pass
 
 
-def closed_loop_rhs(law: ControlLaw):
-    """f(t, x) of the closed loop, x = (q, dq) (6,), on the fast scalar control path."""
+def push_terms(t: np.ndarray, q: np.ndarray, push, params: BipedParams) -> tuple[np.ndarray, np.ndarray]:
+    """A horizontal push on the torso's point mass: ``push = (t_start [s], duration [s], force [N])``.
 
-    def rhs(_t, x):
+    Returns, per sample (t (n,), q (n, 3)), the acceleration it adds to the pinned model,
+    ``D^-1 J_torso' (F, 0)`` (n, 3), and the force itself (n, 2) (zero outside the window). The
+    control law does not know about it: it is a disturbance.
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    q = np.asarray(q, dtype=float).reshape(len(t), 3)
+    force = np.zeros((len(t), 2))
+    if push is not None:
+        t0, dur, fx = push
+        force[(t >= t0) & (t < t0 + dur), 0] = fx
+    jt = kinematics.jacobians(q, params)["torso"]  # (n, 2, 3)
+    gen = np.einsum("nij,ni->nj", jt, force)
+    return np.linalg.solve(dynamics.mass_matrix(q, params), gen[..., None])[..., 0], force
+
+
+def closed_loop_rhs(law: ControlLaw, push=None):
+    """f(t, x) of the closed loop, x = (q, dq) (6,), on the fast scalar control path
+    (with an optional push on the torso, see ``push_terms``)."""
+    params = law.params
+
+    def rhs(t, x):
         out = law.evaluate(x[0], x[1], x[2], x[3], x[4], x[5])
         if abs(out[9]) < DECOUPLING_MIN_DET:
             raise _Singular
+        if push is not None and push[0] <= t < push[0] + push[1]:
+            extra = push_terms(np.array([t]), np.asarray(x[:3]), push, params)[0][0]
+            return [x[3], x[4], x[5], out[2] + extra[0], out[3] + extra[1], out[4] + extra[2]]
         return [x[3], x[4], x[5], out[2], out[3], out[4]]
 
     return rhs
@@ -188,13 +211,16 @@ def swing_phase(
     q0: np.ndarray,
     dq0: np.ndarray,
     t0: float = 0.0,
+    push=None,
 ) -> dict:
-    """Integrate one swing phase from (q0, dq0) until the guard or a fall.
+    """Integrate one swing phase from (q0, dq0) until the guard or a fall (``push``: see
+    ``push_terms``; the integration restarts at its start and end, where the force jumps).
 
     Returns a dict with ``t``, ``x`` samples (including both end points), ``end`` ("guard",
     "fall" or "time limit"), ``reason`` and ``scuff_depth``.
     """
-    rhs = closed_loop_rhs(ControlLaw(gait, gains, params))
+    rhs = closed_loop_rhs(ControlLaw(gait, gains, params), push)
+    edges = [] if push is None else [push[0], push[0] + push[1]]
     falls = _fall_events(gait)
     fall_fns = [e for e, _ in falls]
     t_end = t0 + sim.max_step_time
@@ -216,18 +242,29 @@ def swing_phase(
     scuff = 0.0
     t = t0
     for name, guard in segments:
-        grid = t + sim.sample_dt * np.arange(1, int((t_end - t) / sim.sample_dt))
-        grid = grid[(grid > t) & (grid < t_end)]
-        try:
-            sol = solve_ivp(
-                rhs, (t, t_end), x, method="DOP853", rtol=RTOL, atol=ATOL, events=[guard, *fall_fns], t_eval=grid
-            )
-        except _Singular:
-            return _phase_result(ts, xs, "fall", "decoupling matrix singular", scuff)
+        first = len(xs)
+        while True:  # up to the next push edge, if the force jumps before the event
+            stop = min([e for e in edges if e > t] + [t_end])
+            grid = t + sim.sample_dt * np.arange(1, int((stop - t) / sim.sample_dt))
+            grid = grid[(grid > t) & (grid < stop)]
+            try:
+                sol = solve_ivp(
+                    rhs, (t, stop), x, method="DOP853", rtol=RTOL, atol=ATOL, events=[guard, *fall_fns], t_eval=grid
+                )
+            except _Singular:
+                return _phase_result(ts, xs, "fall", "decoupling matrix singular", scuff)
+            if sol.status == 0 and stop < t_end:  # reached the push edge: continue from there
+                ts.append(np.asarray(sol.t, dtype=float).reshape(-1))
+                xs.append(np.asarray(sol.y, dtype=float).reshape(6, -1))
+                t, x = stop, sol.y[:, -1]
+                ts.append(np.array([t]))
+                xs.append(x[:, None])
+                continue
+            break
         ts.append(np.asarray(sol.t, dtype=float).reshape(-1))
         xs.append(np.asarray(sol.y, dtype=float).reshape(6, -1))
         if name == "pass":
-            depth = -kinematics.swing_foot(xs[-1][:3].T, params)[:, 1]
+            depth = -kinematics.swing_foot(np.concatenate(xs[first:], axis=1)[:3].T, params)[:, 1]
             scuff = max(scuff, float(np.max(depth, initial=0.0)))
         if sol.status == -1:
             return _phase_result(ts, xs, "fall", f"integrator failed: {sol.message}", scuff)
@@ -271,8 +308,12 @@ def simulate(
     q_minus: np.ndarray,
     dq_minus: np.ndarray,
     progress=None,
+    push=None,
 ) -> HybridResult:
     """Walk ``sim.steps`` steps starting with an impact at the pre-impact state (q-, dq-).
+
+    ``push``: an optional disturbance on the torso, ``(t_start [s], duration [s], force_x [N])``
+    (``push_terms``); the recorded ground force accounts for it.
 
     Contact is checked on the recorded samples (every ``sim.sample_dt``): a negative normal
     force or a force outside the friction cone is a violation, and with
@@ -296,11 +337,16 @@ def simulate(
         end_reason = None
         if not (det.impulse[1] > 0 and abs(det.impulse[0]) <= sim.mu * det.impulse[1]):
             end_reason = f"impact impulse outside the friction cone (F = {det.impulse.round(3).tolist()} N s)"
-        phase = swing_phase(gait, gains, params, sim, det.q_plus, det.dq_plus, t)
+        phase = swing_phase(gait, gains, params, sim, det.q_plus, det.dq_plus, t, push)
         ts, xs = phase["t"], phase["x"]
         out = control(gait, gains, xs[:, :3], xs[:, 3:], params)
         ddq = dynamics.forward_dynamics(xs[:, :3], xs[:, 3:], out.u, params)
+        if push is not None:
+            extra, force = push_terms(ts, xs[:, :3], push, params)
+            ddq = ddq + extra
         grf = dynamics.ground_reaction_force(xs[:, :3], xs[:, 3:], ddq, params)
+        if push is not None:
+            grf = grf - force
         finished = phase["end"] == "guard"
         if end_reason is not None:
             violations.append(f"step {k + 1}: {end_reason}")
@@ -357,6 +403,10 @@ def simulate(
     x_arr = np.concatenate(x_all)
     out = control(gait, gains, x_arr[:, :3], x_arr[:, 3:], params)
     ddq = dynamics.forward_dynamics(x_arr[:, :3], x_arr[:, 3:], out.u, params)
+    push_force = np.zeros((len(t_arr), 2))
+    if push is not None:
+        extra, push_force = push_terms(t_arr, x_arr[:, :3], push, params)
+        ddq = ddq + extra
     return HybridResult(
         steps=steps,
         t=t_arr,
@@ -366,7 +416,7 @@ def simulate(
         motor_torque=out.motor_torque,
         y=out.y,
         dy=out.dy,
-        ground_force=dynamics.ground_reaction_force(x_arr[:, :3], x_arr[:, 3:], ddq, params),
+        ground_force=dynamics.ground_reaction_force(x_arr[:, :3], x_arr[:, 3:], ddq, params) - push_force,
         stance_foot_world=np.concatenate(foot_all),
         step_index=np.concatenate(k_all),
         fell=fell,

@@ -113,6 +113,13 @@ def mujoco_state(
     return qpos, qvel
 
 
+def start_state(q, dq, idx: Indices, params: BipedParams, rho: float, nq: int = 5):
+    """MuJoCo (qpos, qvel) of seed state (q, dq), leg a in stance, its sphere resting on the
+    ground at x = 0 (sphere bottom = tip_z + rho cos q1 - rho = 0)."""
+    tip_z = rho * (1.0 - math.cos(q[0]))
+    return mujoco_state(q, dq, 0, np.array([0.0, tip_z]), idx, params, (0.0, 0.0), nq)
+
+
 def coordinate_jacobian(q: np.ndarray, dq: np.ndarray, idx: Indices, stance: int, params: BipedParams):
     """``J = d qe / d p`` (5, 5) and ``dJ/dt dp`` (5,): analytic extended coordinates
     ``qe = (q1, q2, q3, x_e, y_e)`` from MuJoCo's p (columns in MuJoCo's dof order)."""
@@ -213,6 +220,8 @@ class FootStrike:
     rebounds: int = 0  # times the new stance foot left the ground again during its stance
     done: bool = False
     last_speed: tuple[float, float] | None = None  # (t, contact-point speed) of the previous fine sample
+    qpos_guard: np.ndarray | None = None  # state interpolated to the instant the new foot reaches the
+    qvel_guard: np.ndarray | None = None  # ground (hzd_mj.fleet only: the Poincaré section)
 
 
 @dataclass
@@ -286,15 +295,20 @@ def foot_kinematics(qpos, qvel, idx: Indices, params: BipedParams, rho: float):
     Works on one state (floats) or on arrays of states (qpos, qvel of shape (n, nq)).
     """
     r = params.r
-    scalar = np.ndim(qpos) == 1
-    cos, sin = (math.cos, math.sin) if scalar else (np.cos, np.sin)
-    hx = qpos[..., idx.qpos[0]] + idx.hip_offset[0]
-    hz = qpos[..., idx.qpos[1]] + idx.hip_offset[1]
-    vx, vz = qvel[..., idx.dof[0]], qvel[..., idx.dof[1]]
+    if isinstance(qpos, (list, tuple)) or np.ndim(qpos) == 1:  # one state: Python floats
+        cos, sin = math.cos, math.sin
+        p = [float(qpos[i]) for i in idx.qpos]
+        v = [float(qvel[i]) for i in idx.dof]
+    else:
+        cos, sin = np.cos, np.sin
+        p = [qpos[..., i] for i in idx.qpos]
+        v = [qvel[..., i] for i in idx.dof]
+    hx, hz = p[0] + idx.hip_offset[0], p[1] + idx.hip_offset[1]
+    vx, vz = v[0], v[1]
     out = []
     for leg in (0, 1):
-        a = qpos[..., idx.qpos[2]] + qpos[..., idx.qpos[3 + leg]]
-        da = qvel[..., idx.dof[2]] + qvel[..., idx.dof[3 + leg]]
+        a = p[2] + p[3 + leg]
+        da = v[2] + v[3 + leg]
         sa, ca = sin(a), cos(a)
         bottom = hz - (r - rho) * ca - rho
         tip_x = hx + r * sa
@@ -347,10 +361,8 @@ def _walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, period_s
     tau_c = settings.solref[0] if settings.solref[0] > 0 else 2.0 / max(-settings.solref[1], 1e-9)
     transient_max = max(TRANSIENT_MAX_TIMECONSTS * tau_c, 20 * h)
 
-    # start: stance sphere bottom on the ground
     r = params.r
-    tip_z = rho * (1.0 - math.cos(q_plus[0]))  # sphere bottom = tip_z + rho cos q1 - rho = 0
-    qpos0, qvel0 = mujoco_state(q_plus, dq_plus, 0, np.array([0.0, tip_z]), idx, params, (0.0, 0.0), model.nq)
+    qpos0, qvel0 = start_state(q_plus, dq_plus, idx, params, rho, model.nq)
     data.qpos[:], data.qvel[:] = qpos0, qvel0
     contype0 = model.geom_contype.copy()
     conaff0 = model.geom_conaffinity.copy()

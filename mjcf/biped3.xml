@@ -98,6 +98,13 @@
     <motor name="hip_b_motor" joint="hip_b" gear="1"/>
   </actuator>
 
+  <sensor>
+    <!-- net ground force on each foot, world frame, fixed-size (read by the batched walker,
+         hzd_mj.fleet, where mjData.contact is not available); no effect on the dynamics -->
+    <contact name="grf_a" geom1="floor" geom2="foot_a" data="found force" reduce="netforce"/>
+    <contact name="grf_b" geom1="floor" geom2="foot_b" data="found force" reduce="netforce"/>
+  </sensor>
+
   <keyframe>
     <!-- the hip body sits at height r, so qpos = 0 stands upright on both feet; hzd_mj writes the
          gait's post-impact state here when it builds a run's model (hip z = r + root_z) -->

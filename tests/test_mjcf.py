@@ -44,7 +44,7 @@ SETTLE_S = 2.0
 DROP_HEIGHT = 1e-3  # [m] sphere bottom above the plane at release
 STAND_S = 0.5  # [s] standing still from the keyframe
 
-TOP_ORDER = ["compiler", "option", "visual", "default", "asset", "worldbody", "actuator", "keyframe"]
+TOP_ORDER = ["compiler", "option", "visual", "default", "asset", "worldbody", "actuator", "sensor", "keyframe"]
 NAMED_TAGS = ("body", "joint", "geom", "site", "motor", "camera", "light", "key")
 
 

@@ -1,0 +1,410 @@
+"""The three sweep experiments, evaluated for a list of points at once (one fleet per call).
+
+* ``footstrike``: isolated footstrikes. Each simulation starts on the periodic orbit
+  ``lead_s`` before the impact, leg a in stance and resting on the ground, and is walked by
+  the control law through one footstrike; ``comparison.compare_strike`` scores it against the
+  impact map at MuJoCo's own pre-impact state. ``random_states`` more start from random
+  perturbations of that state (the same ones for every point).
+* ``walk``: ``steps`` footstrikes from the fixed point's post-impact state (after the point's
+  start perturbation and with its push), scored by ``comparison.compare``; with ``analytic``
+  the analytic hybrid model walks from the same start (``simulate.simulate``).
+* ``poincare``: the MuJoCo walk's Poincaré map P at the pre-impact section, in the analytic
+  section coordinates ``z = (q2, q3, dq1, dq2, dq3)`` (``poincare.project``). P(z) is one stride
+  of MuJoCo started at the lifted pre-impact state (both feet on the ground, the swing foot's
+  contact on): its second footstrike's state at the instant the foot reaches the ground.
+  The walk first settles for ``steps`` footstrikes from the analytic fixed point; then
+  ``iterations`` Newton steps with the central-difference Jacobian find P's fixed point, and
+  the Jacobian is evaluated there for every step in ``eps`` (the repeats). A second estimate
+  of the dominant eigenvalue comes from the settling walk itself: the ratio of successive
+  distances to the fixed point.
+
+Everything here is deterministic given the points (the wall-time columns aside), whichever
+executor runs it and however the points are chunked.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+
+from . import comparison, impact, poincare, zero_dynamics
+from .errors import NoFixedPointError
+from .fleet import Start, run_fleet
+from .mjcf import Indices, build_model
+from .simulate import simulate
+from .spec import load_spec, resolve_gait
+from .sweep_spec import Point, SweepSpec
+from .twin import seed_state
+
+COST_WINDOW_S = 0.02
+"""Simulated time [s] over which each point's bare mj_step cost is timed (at least 200 steps)."""
+
+
+@dataclass(frozen=True)
+class Context:
+    """What every point of a sweep shares: the gait, its zero dynamics and reference states."""
+
+    run: object  # spec.RunSpec of the gait file
+    gait: object
+    zd: object
+    q_minus: np.ndarray  # fixed point, pre-impact (analytic)
+    dq_minus: np.ndarray
+    analytic_eigenvalues: np.ndarray | None  # full-order Poincaré eigenvalues (poincare experiment)
+
+
+@lru_cache(maxsize=4)
+def _context(gait_path: str, need_poincare: bool) -> Context:
+    run = load_spec(gait_path)
+    gait = resolve_gait(run.gait, run.model).gait
+    zd = zero_dynamics.analyze(gait, run.model)
+    if not zd.fixed_point_exists:
+        from .errors import SpecError
+
+        raise SpecError(f"gait: {gait_path}: the gait has no periodic orbit; a sweep needs a walking gait")
+    orb = zero_dynamics.orbit_at(zd, np.array([1.0]))
+    eig = None
+    q_m, dq_m = orb.q[0], orb.dq[0]
+    if need_poincare:
+        fp = poincare.fixed_point(gait, run.controller, run.model, run.simulation, q_m, dq_m)
+        eig = fp.eigenvalues
+        q_m, dq_m = fp.q_minus, fp.dq_minus
+    return Context(run, gait, zd, q_m, dq_m, eig)
+
+
+def context(spec: SweepSpec) -> Context:
+    return _context(str(spec.gait_path), spec.experiment.kind == "poincare")
+
+
+def _cost(model) -> float:
+    """Wall seconds of bare mj_step per simulated second, one thread, from a standing start."""
+    import mujoco
+
+    m = copy.copy(model)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetData(m, d)
+    n = max(200, int(round(COST_WINDOW_S / m.opt.timestep)))
+    t0 = time.perf_counter()
+    mujoco.mj_step(m, d, n)
+    return (time.perf_counter() - t0) / (n * m.opt.timestep)
+
+
+def _settings_columns(p: Point) -> dict:
+    s = p.settings
+    return {
+        "preset": s.preset,
+        "timestep_s": s.timestep,
+        "integrator": s.integrator,
+        "solref_0": s.solref[0],
+        "solref_1": s.solref[1],
+        "solimp": " ".join(f"{v:g}" for v in s.solimp),
+        "cone": s.cone,
+        "impratio": s.impratio,
+        "friction": s.friction,
+        "foot_radius_m": s.foot_radius,
+        "control_dt_s": s.control_dt,
+        "old_foot_frictionless": s.old_foot_frictionless,
+    }
+
+
+def steady_penetration_formula(settings, a_u: float) -> float | None:
+    """MuJoCo's documented resting penetration of one contact with constant impedance
+    d = d0 = dwidth (modeling.rst, solref): ``(1 - d) a_u timeconst^2 dampratio^2`` in the
+    standard form, ``(1 - d) a_u / stiffness`` in the direct form; a_u [m/s^2] is the
+    contact's unconstrained normal acceleration. None if the impedance is not constant."""
+    d0, dw = settings.solimp[0], settings.solimp[1]
+    if abs(d0 - dw) > 1e-12:
+        return None
+    tc, dr = settings.solref
+    if tc > 0:
+        return (1 - d0) * a_u * tc * tc * dr * dr
+    return (1 - d0) * a_u / (-tc)
+
+
+@lru_cache(maxsize=4)
+def _stance_unforced_acceleration(gait_path: str) -> float:
+    """Median over mid-stance (s in [0.25, 0.75]) of the periodic orbit of the stance foot's
+    downward acceleration with the ground removed, under the orbit's torques [m/s^2] (the a_u
+    of MuJoCo's penetration formula, from the analytic unpinned model)."""
+    from . import dynamics
+
+    ctx = _context(gait_path, False)
+    params = ctx.run.model
+    orb = zero_dynamics.orbit_at(ctx.zd, np.linspace(0.25, 0.75, 41))
+    out = []
+    for q, dq, u in zip(orb.q, orb.dq, orb.u):
+        de = dynamics.extended_mass_matrix(q, params)
+        rhs = np.concatenate([dynamics.B @ u, [0.0, 0.0]]) - dynamics.extended_bias(q, np.asarray(dq), params)
+        dde = np.linalg.solve(de, rhs)
+        out.append(-dde[4])  # y_e acceleration, downward positive
+    return float(np.median(out))
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def _models(points: list[Point], params, per_point: list[int]):
+    models, settings, owner = [], [], []
+    for p, n in zip(points, per_point):
+        base = build_model(params, p.settings)
+        for _ in range(n):
+            models.append(copy.copy(base))
+            settings.append(p.settings)
+            owner.append(p.id)
+    return models, settings, owner
+
+
+def _random_approach_states(ctx: Context, spec: SweepSpec):
+    ex = spec.experiment
+    t_a = ctx.zd.period_s - ex.lead_s
+    s_a = float(ctx.zd.phase_at_time(np.array([t_a]))[0])
+    orb = zero_dynamics.orbit_at(ctx.zd, np.array([s_a]))
+    q0, dq0 = orb.q[0], orb.dq[0]
+    states = [(q0, dq0)]
+    rng = np.random.default_rng(ex.seed)
+    for _ in range(ex.random_states):
+        q = q0.copy()
+        q[2] += ex.torso_spread * rng.uniform(-1, 1)
+        dq = dq0 * (1.0 + ex.dq_spread * rng.uniform(-1, 1, 3))
+        states.append((q, dq))
+    return states
+
+
+def _footstrike_row(imp: dict) -> dict:
+    keys = ("velocity_error", "velocity_error_two_contact", "velocity_error_closed_loop", "restitution", "peak_penetration_m",
+            "impact_duration_s", "energy_loss_ratio", "slip_transient_m", "impulse_total_error", "old_foot_liftoff_after_s",
+            "transient_capped", "approach_speed_mps")
+    return {k: imp.get(k) for k in keys}
+
+
+def evaluate(spec: SweepSpec, points: list[Point], executor: str = "batch", nthread: int = 2) -> list[dict]:
+    """One result row per point (see docs/validation.md for the columns)."""
+    ctx = context(spec)
+    kind = spec.experiment.kind
+    if kind == "footstrike":
+        return _footstrikes(spec, ctx, points, executor, nthread)
+    if kind == "walk":
+        return _walks(spec, ctx, points, executor, nthread)
+    return _poincare(spec, ctx, points, executor, nthread)
+
+
+def _finish_rows(rows, points, results, owner, wall):
+    for row, p in zip(rows, points):
+        mine = [r for r, o in zip(results, owner) if o == p.id]
+        sim_s = sum(r.simulated_s for r in mine)
+        share = sum(r.wall_time_s for r in mine)
+        row["simulated_s"] = sim_s
+        row["physics_steps"] = sum(r.physics_steps for r in mine)
+        row["wall_share_s"] = share
+        row["wall_per_sim_s"] = share / sim_s if sim_s > 0 else None
+        warn = sorted({k for r in mine for k in r.warnings})
+        row["mujoco_warnings"] = " ".join(warn)
+    return rows
+
+
+def _footstrikes(spec, ctx, points, executor, nthread):
+    run, params = ctx.run, ctx.run.model
+    states = _random_approach_states(ctx, spec)
+    per = [len(states)] * len(points)
+    models, settings, owner = _models(points, params, per)
+    starts = [Start(tuple(q), tuple(dq), 1, swing_enabled=True) for _ in points for (q, dq) in states]
+    t0 = time.perf_counter()
+    results = run_fleet(models, settings, starts, ctx.gait, run.controller, params, ctx.zd.period_s, executor, nthread)
+    wall = time.perf_counter() - t0
+    rows = []
+    k = 0
+    for p in points:
+        mine = results[k : k + len(states)]
+        model = models[k]
+        k += len(states)
+        idx = Indices.of(model)
+        row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
+        scored = []
+        for r in mine:
+            strikes = [s for s in r.strikes if s.done]
+            if strikes and not r.fell:
+                scored.append(comparison.compare_strike(strikes[0], ctx.gait, run.controller, params, p.settings, idx, model.opt.timestep))
+            else:
+                scored.append(None)
+        nominal = scored[0]
+        row["status"] = "ok" if nominal is not None else "failed"
+        row["failure"] = mine[0].fall_reason or ("" if nominal is not None else "no completed footstrike")
+        row.update(_footstrike_row(nominal) if nominal is not None else {})
+        errs = [s["velocity_error"] for s in scored[1:] if s is not None]
+        row["random_states"] = len(states) - 1
+        row["random_completed"] = len(errs)
+        row["random_velocity_error_median"] = float(np.median(errs)) if errs else None
+        row["random_velocity_error_max"] = float(np.max(errs)) if errs else None
+        row["cost_s_per_sim_s"] = _cost(model)
+        rows.append(row)
+    return _finish_rows(rows, points, results, owner, wall)
+
+
+def _perturbed_start(ctx: Context, p: Point):
+    """Pre-impact state of the fixed point with the point's perturbation, and its impact."""
+    q, dq = ctx.q_minus.copy(), ctx.dq_minus.copy() * p.start_dq_scale
+    q[2] += p.start_torso_offset
+    q_plus, dq_plus, _ = impact.impact_map(q, dq, ctx.run.model)
+    return q, dq, q_plus, dq_plus
+
+
+def _walks(spec, ctx, points, executor, nthread):
+    run, params = ctx.run, ctx.run.model
+    steps = spec.experiment.steps
+    models, settings, owner = _models(points, params, [1] * len(points))
+    starts, pre = [], []
+    for p in points:
+        q, dq, q_plus, dq_plus = _perturbed_start(ctx, p)
+        pre.append((q, dq))
+        push = None
+        if p.push is not None:
+            phase, dur, force = p.push
+            push = (float(ctx.zd.time(np.array([phase]))[0]), dur, force)
+        starts.append(Start(tuple(q_plus), tuple(dq_plus), steps, push))
+    t0 = time.perf_counter()
+    results = run_fleet(models, settings, starts, ctx.gait, run.controller, params, ctx.zd.period_s, executor, nthread)
+    wall = time.perf_counter() - t0
+    a_u = _stance_unforced_acceleration(str(spec.gait_path))
+    rows = []
+    for p, r, model, (q, dq), start in zip(points, results, models, pre, starts):
+        idx = Indices.of(model)
+        row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
+        cmp = comparison.compare(r, ctx.zd, run.controller, p.settings, idx, model.opt.timestep)
+        s = cmp["summary"]
+        row["status"] = "ok"
+        row["walked"] = not r.fell and r.steps_completed >= steps
+        row["steps_completed"] = r.steps_completed
+        row["failure"] = r.fall_reason or ""
+        for key in ("median_velocity_error", "worst_velocity_error", "median_restitution", "max_penetration_m", "steady_penetration_m",
+                    "hip_drift_per_step_m", "period_s", "speed_mps", "step_length_m", "median_impact_duration_s", "rebounds", "grazes",
+                    "energy_loss_ratio", "pre_impact_state_error"):
+            row[key] = s.get(key)
+        row["speed_error"] = (s["speed_mps"] / ctx.zd.speed_mps - 1.0) if s.get("speed_mps") else None
+        slips = [abs(x["slip_m"]) for x in cmp["stances"] if x.get("slip_m") is not None]
+        row["stance_slip_median_m"] = float(np.median(slips)) if slips else None
+        row["stance_slip_max_m"] = float(np.max(slips)) if slips else None
+        row["steady_penetration_formula_m"] = steady_penetration_formula(p.settings, a_u)
+        if spec.experiment.analytic:
+            sim = replace(run.simulation, steps=steps)
+            push = None if start.push is None else start.push
+            a = simulate(ctx.gait, params, run.controller, sim, q, dq, push=push)
+            row["analytic_walked"] = not a.fell
+            row["analytic_steps_completed"] = a.steps_completed
+            row["analytic_failure"] = a.fall_reason or ""
+        row["cost_s_per_sim_s"] = _cost(model)
+        rows.append(row)
+    return _finish_rows(rows, points, results, [p.id for p in points], wall)
+
+
+# ---------------------------------------------------------------------------------------
+# the MuJoCo walk's Poincaré map
+
+
+def _section(strike, idx) -> np.ndarray:
+    q, dq = seed_state(strike.qpos_guard, strike.qvel_guard, idx, 1 - strike.new_leg)
+    return poincare.project(q, dq)
+
+
+def _stride_map(ctx, p: Point, zs: list[np.ndarray], executor, nthread):
+    """P(z) for each z (nan where the stride fails), all in one fleet."""
+    run, params = ctx.run, ctx.run.model
+    models, settings, _ = _models([p], params, [len(zs)])
+    starts = []
+    for z in zs:
+        q, dq = poincare.lift(z, ctx.gait, "foot_height")
+        starts.append(Start(tuple(q), tuple(dq), 2, swing_enabled=True))
+    results = run_fleet(models, settings, starts, ctx.gait, run.controller, params, ctx.zd.period_s, executor, nthread)
+    idx = Indices.of(models[0])
+    out = []
+    for r in results:
+        done = [s for s in r.strikes if s.done or s.qpos_guard is not None]
+        out.append(_section(done[1], idx) if len(done) >= 2 and r.strikes[1].qpos_guard is not None else np.full(5, np.nan))
+    return out, results
+
+
+def _fd_jacobian(ctx, p, z, eps_list, executor, nthread):
+    zs = [z]
+    for eps in eps_list:
+        for i in range(5):
+            e = np.zeros(5)
+            e[i] = eps
+            zs += [z + e, z - e]
+    out, results = _stride_map(ctx, p, zs, executor, nthread)
+    jacs = []
+    k = 1
+    for eps in eps_list:
+        cols = []
+        for i in range(5):
+            cols.append((out[k] - out[k + 1]) / (2 * eps))
+            k += 2
+        jacs.append(np.column_stack(cols))
+    return out[0], jacs, results
+
+
+def _eigs(jac):
+    ev = np.linalg.eigvals(jac)
+    return ev[np.argsort(-np.abs(ev))]
+
+
+def _poincare(spec, ctx, points, executor, nthread):
+    run, params = ctx.run, ctx.run.model
+    ex = spec.experiment
+    rows = []
+    z_an = poincare.project(ctx.q_minus, ctx.dq_minus)
+    all_results, owner = [], []
+    t0 = time.perf_counter()
+    for p in points:
+        row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
+        models, settings, _ = _models([p], params, [1])
+        q, dq, q_plus, dq_plus = _perturbed_start(ctx, p)
+        settle = run_fleet(models, settings, [Start(tuple(q_plus), tuple(dq_plus), ex.steps)], ctx.gait, run.controller, params,
+                           ctx.zd.period_s, executor, nthread)[0]
+        all_results.append(settle)
+        owner.append(p.id)
+        idx = Indices.of(models[0])
+        zs = [_section(s, idx) for s in settle.strikes if s.qpos_guard is not None]
+        row["settle_steps_completed"] = settle.steps_completed
+        row["settle_failure"] = settle.fall_reason or ""
+        lam_walk = None
+        if len(zs) >= 4:
+            dist = [np.linalg.norm(zk - zs[-1]) for zk in zs[:-1]]
+            ratios = [dist[k + 1] / dist[k] for k in range(len(dist) - 2) if dist[k] > 0 and dist[k + 1] > 0]
+            lam_walk = float(np.median(ratios[: max(1, len(ratios) // 2)])) if ratios else None
+        row["dominant_eigenvalue_settling_walk"] = lam_walk
+        z = zs[-1] if (zs and not settle.fell) else z_an
+        row["start_from"] = "settled walk" if (zs and not settle.fell) else "analytic fixed point"
+        status, residual, jacs = "ok", None, None
+        try:
+            for it in range(ex.iterations + 1):
+                fz, jacs, res = _fd_jacobian(ctx, p, z, ex.eps, executor, nthread)
+                all_results += res
+                owner += [p.id] * len(res)
+                if not np.all(np.isfinite(fz)) or not all(np.all(np.isfinite(j)) for j in jacs):
+                    raise NoFixedPointError("a stride from the section failed (fell)")
+                residual = float(np.max(np.abs(fz - z)))
+                if it == ex.iterations:
+                    break
+                z = z - np.linalg.solve(jacs[0] - np.eye(5), fz - z)
+        except (NoFixedPointError, np.linalg.LinAlgError) as err:
+            status = f"failed: {err}"
+        row["status"] = "ok" if status == "ok" else "failed"
+        row["failure"] = "" if status == "ok" else status
+        row["fixed_point_residual"] = residual
+        if jacs is not None and status == "ok":
+            eigs = [_eigs(j) for j in jacs]
+            mags = np.array([np.abs(e) for e in eigs])
+            for i in range(5):
+                row[f"eig{i + 1}_abs"] = float(np.mean(mags[:, i]))
+                row[f"eig{i + 1}_spread"] = float(np.max(mags[:, i]) - np.min(mags[:, i]))
+            row["eig1"] = complex(eigs[0][0]).real
+            row["fixed_point_z"] = " ".join(f"{v:.6g}" for v in z)
+            row["fixed_point_offset_from_analytic"] = float(np.max(np.abs(z - z_an)))
+        for i in range(5):
+            row[f"analytic_eig{i + 1}_abs"] = float(abs(ctx.analytic_eigenvalues[i]))
+        row["cost_s_per_sim_s"] = _cost(models[0])
+        rows.append(row)
+    return _finish_rows(rows, points, all_results, owner, time.perf_counter() - t0)
+

@@ -1,0 +1,301 @@
+"""Sweep files: JSON -> a validated list of points (no mujoco import).
+
+A sweep file names a base gait file, an experiment and the settings to vary::
+
+    {
+      "name": "timeconst_timestep",
+      "description": "...",
+      "gait": "../gaits/optimized.json",          relative to the sweep file
+      "experiment": {"kind": "footstrike", "random_states": 4},
+      "base": {"preset": "validation"},           optional: the gait file's mujoco section
+      "grid": {"timeconst": [0.001, 0.004], "timestep": [2.5e-5, 1e-4]},
+      "points": [{"preset": "mujoco_default"}],    optional: extra points after the grid
+      "chunk": 16                                  points per batch (and per Ray task)
+    }
+
+The grid is the Cartesian product of its axes, in the order written (the last varies
+fastest); ``points`` are appended. Axes (``AXES``): the contact and integration settings
+of ``mujoco_settings.MujocoSettings`` (``timeconst``/``dampratio`` for solref's standard form,
+``stiffness``/``damping`` for its direct form, ``solimp``, or ``solimp_d`` for d0 = dwidth), a
+base ``preset`` per point, and the start perturbations ``start_dq_scale`` (the pre-impact
+velocity of the fixed point times this), ``start_torso_offset`` [rad] (added to the torso
+angle before the impact), ``push_force`` [N] on the torso, starting at phase ``push_phase``
+of the first step for ``push_duration`` [s].
+
+Experiments (``experiment.kind``):
+
+* ``footstrike``: one footstrike from the periodic orbit ``lead_s`` before impact, plus
+  ``random_states`` random pre-impact states (torso angle and joint rates perturbed, the same
+  states for every point), each compared with the impact map;
+* ``walk``: ``steps`` footstrikes from the fixed point (perturbed as the point says), with
+  the analytic walk from the same start when ``analytic`` is true (survival maps);
+* ``poincare``: the Poincaré map of the MuJoCo walk at the pre-impact section: its fixed
+  point and the eigenvalues of its Jacobian by central differences (``stability.py``).
+
+When a point sets ``timestep`` and not ``control_dt``, the control period is the base one if
+it is a whole number of timesteps, else the next whole multiple of the timestep.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import SpecError
+from .mujoco_settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
+from .spec import NAME_PATTERN, _kind, _number, _numbers, _Section
+
+SETTING_AXES = (
+    "preset",
+    "timeconst",
+    "dampratio",
+    "stiffness",
+    "damping",
+    "timestep",
+    "integrator",
+    "cone",
+    "impratio",
+    "friction",
+    "solimp",
+    "solimp_d",
+    "foot_radius",
+    "control_dt",
+    "old_foot_frictionless",
+)
+START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
+AXES = SETTING_AXES + START_AXES
+KINDS = ("footstrike", "walk", "poincare")
+TOP_KEYS = ("name", "description", "gait", "experiment", "base", "grid", "points", "chunk")
+DEFAULT_PUSH_DURATION_S = 0.1
+
+
+@dataclass(frozen=True)
+class Experiment:
+    kind: str
+    steps: int = 10  # walk: footstrikes; poincare: steps to settle
+    analytic: bool = False  # walk: also walk the analytic model from the same start
+    random_states: int = 0  # footstrike
+    seed: int = 0
+    dq_spread: float = 0.1  # footstrike: relative spread of the joint rates of random states
+    torso_spread: float = 0.05  # footstrike: spread of the torso angle [rad]
+    lead_s: float = 0.1  # footstrike: start this long before the impact on the orbit [s] (the stance contact settles)
+    eps: tuple[float, ...] = (1e-3, 3e-3)  # poincare: finite-difference steps (repeats)
+    iterations: int = 3  # poincare: fixed-point iterations of the MuJoCo stride map
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep: its id, the axis values it sets, its MuJoCo settings and start."""
+
+    id: int
+    values: dict  # axis -> value, as written (JSON types)
+    settings: MujocoSettings
+    start_dq_scale: float = 1.0
+    start_torso_offset: float = 0.0
+    push: tuple[float, float, float] | None = None  # (phase, duration [s], force [N])
+
+    @property
+    def key(self) -> str:
+        """A stable text key of the point's values (resume checks it)."""
+        return json.dumps(self.values, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    name: str
+    description: str
+    gait_path: Path
+    experiment: Experiment
+    base: dict
+    points: tuple[Point, ...]
+    chunk: int
+    raw: dict
+
+    @property
+    def digest(self) -> str:
+        """Hash of the resolved points and experiment: a resumed sweep must have the same."""
+        text = json.dumps({"experiment": self.experiment.__dict__, "points": [p.key for p in self.points],
+                           "gait": self.raw.get("gait")}, sort_keys=True, default=list)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def varied(self) -> list[str]:
+        """Axes that take more than one value across the points."""
+        out = []
+        for axis in AXES:
+            vals = {json.dumps(p.values.get(axis)) for p in self.points}
+            if len(vals) > 1:
+                out.append(axis)
+        return out
+
+
+def _axis_value(axis: str, value: Any, path: str) -> Any:
+    if axis == "preset":
+        if value not in PRESETS:
+            raise SpecError(f"{path}: must be one of {', '.join(PRESETS)}, got {_kind(value)}")
+        return value
+    if axis == "integrator":
+        if value not in INTEGRATORS:
+            raise SpecError(f"{path}: must be one of {', '.join(INTEGRATORS)}, got {_kind(value)}")
+        return value
+    if axis == "cone":
+        if value not in CONES:
+            raise SpecError(f"{path}: must be one of {', '.join(CONES)}, got {_kind(value)}")
+        return value
+    if axis == "old_foot_frictionless":
+        if not isinstance(value, bool):
+            raise SpecError(f"{path}: expected true or false, got {_kind(value)}")
+        return value
+    if axis == "solimp":
+        return list(_numbers(value, path, length=5))
+    if axis in ("start_torso_offset", "push_force"):
+        return _number(value, path)
+    if axis == "push_phase":
+        v = _number(value, path)
+        if not 0.0 <= v < 1.0:
+            raise SpecError(f"{path}: a phase of the first step, in [0, 1), got {v:g}")
+        return v
+    return _number(value, path, positive=True)
+
+
+def _settings(values: dict, base: MujocoSettings, path: str) -> MujocoSettings:
+    s = settings_from(values["preset"]) if "preset" in values else base
+    over: dict[str, Any] = {}
+    for axis in ("timestep", "integrator", "cone", "impratio", "friction", "foot_radius", "control_dt", "old_foot_frictionless"):
+        if axis in values:
+            over[axis] = values[axis]
+    if "solimp" in values:
+        over["solimp"] = tuple(values["solimp"])
+    if "solimp_d" in values:
+        d = values["solimp_d"]
+        imp = over.get("solimp", s.solimp)
+        over["solimp"] = (d, d, *imp[2:])
+    standard = "timeconst" in values or "dampratio" in values
+    direct = "stiffness" in values or "damping" in values
+    if standard and direct:
+        raise SpecError(f"{path}: give solref as timeconst/dampratio or as stiffness/damping, not both")
+    if standard:
+        tc, dr = (s.solref if s.solref[0] > 0 else PRESETS["validation"].solref)
+        over["solref"] = (values.get("timeconst", tc), values.get("dampratio", dr))
+    if direct:
+        if s.solref[0] > 0 and not ("stiffness" in values and "damping" in values):
+            raise SpecError(f"{path}: the base solref is in standard form; give both stiffness and damping")
+        k, b = -s.solref[0], -s.solref[1]
+        over["solref"] = (-values.get("stiffness", k), -values.get("damping", b))
+    if "timestep" in values and "control_dt" not in values:
+        h, cdt = values["timestep"], s.control_dt
+        ratio = cdt / h
+        if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+            over["control_dt"] = math.ceil(ratio - 1e-9) * h
+    try:
+        return replace(s, **over)
+    except SpecError as err:
+        raise SpecError(f"{path}: {err}") from None
+
+
+def _describe(values: dict) -> str:
+    return ", ".join(f"{k}={json.dumps(v)}" for k, v in values.items()) or "the base settings"
+
+
+def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
+    """Validate a sweep file's content; every failure is a one-line SpecError naming the field."""
+    from .spec import load_spec
+
+    sec = _Section(raw, "", TOP_KEYS)
+    name = sec.string("name", sweep_path.stem)
+    if not NAME_PATTERN.match(name):
+        raise SpecError(f"name: use 1-64 letters, digits, '_' or '-', got {name!r}")
+    description = sec.string("description", "")
+    gait_rel = sec.require("gait", "give the path of a gait file, relative to the sweep file")
+    if not isinstance(gait_rel, str):
+        raise SpecError(f"gait: expected a path (string), got {_kind(gait_rel)}")
+    gait_path = (sweep_path.parent / gait_rel).resolve()
+    try:
+        gait_spec = load_spec(gait_path)
+    except SpecError as err:
+        raise SpecError(f"gait: {err}") from None
+    ex = _Section(sec.require("experiment", f"an object with kind: one of {', '.join(KINDS)}"), "experiment",
+                  ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "iterations"))
+    kind = ex.string("kind", "", KINDS)
+    if not kind:
+        raise SpecError(f"experiment.kind: missing; one of {', '.join(KINDS)}")
+    analytic = ex.value.get("analytic", False)
+    if not isinstance(analytic, bool):
+        raise SpecError(f"experiment.analytic: expected true or false, got {_kind(analytic)}")
+    experiment = Experiment(
+        kind=kind,
+        steps=ex.integer("steps", 10, 1),
+        analytic=analytic,
+        random_states=ex.integer("random_states", 0, 0),
+        seed=ex.integer("seed", 0, 0),
+        dq_spread=ex.number("dq_spread", 0.1, positive=True),
+        torso_spread=ex.number("torso_spread", 0.05, positive=True),
+        lead_s=ex.number("lead_s", 0.1, positive=True),
+        eps=ex.numbers("eps") if ex.has("eps") else (1e-3, 3e-3),
+        iterations=ex.integer("iterations", 3, 0),
+    )
+    if any(e <= 0 for e in experiment.eps):
+        raise SpecError("experiment.eps: finite-difference steps must be positive")
+    base_raw = sec.value.get("base")
+    if base_raw is None:
+        base = gait_spec.mujoco
+    else:
+        from .spec import parse_mujoco
+
+        try:
+            base, _ = parse_mujoco(base_raw)
+        except SpecError as err:
+            raise SpecError(f"base{str(err)[len('mujoco'):]}" if str(err).startswith("mujoco") else f"base: {err}") from None
+    chunk = sec.integer("chunk", 16, 1)
+
+    combos: list[dict] = []
+    grid = sec.value.get("grid", {})
+    if not isinstance(grid, dict):
+        raise SpecError(f"grid: expected an object of axis: [values], got {_kind(grid)}")
+    gsec = _Section(grid, "grid", AXES)
+    axes = []
+    for axis, values in gsec.value.items():
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"grid.{axis}: expected a non-empty list of values")
+        axes.append((axis, [_axis_value(axis, v, f"grid.{axis}[{i}]") for i, v in enumerate(values)]))
+    if axes:
+        for combo in itertools.product(*[vals for _, vals in axes]):
+            combos.append({axis: v for (axis, _), v in zip(axes, combo)})
+    extra = sec.value.get("points", [])
+    if not isinstance(extra, list):
+        raise SpecError(f"points: expected a list of objects, got {_kind(extra)}")
+    for i, item in enumerate(extra):
+        psec = _Section(item, f"points[{i}]", AXES)
+        combos.append({axis: _axis_value(axis, v, f"points[{i}].{axis}") for axis, v in psec.value.items()})
+    if not combos:
+        combos = [{}]
+    points = []
+    for k, values in enumerate(combos):
+        where = f"point {k} ({_describe(values)})"
+        settings = _settings(values, base, where)
+        push = None
+        if "push_force" in values:
+            push = (values.get("push_phase", 0.5), values.get("push_duration", DEFAULT_PUSH_DURATION_S), values["push_force"])
+        elif "push_phase" in values or "push_duration" in values:
+            raise SpecError(f"{where}: push_phase and push_duration need push_force")
+        points.append(Point(k, values, settings, values.get("start_dq_scale", 1.0), values.get("start_torso_offset", 0.0), push))
+    if kind == "footstrike" and any(p.push is not None or p.start_dq_scale != 1.0 or p.start_torso_offset != 0.0 for p in points):
+        raise SpecError("grid: start perturbations and pushes apply to walk and poincare experiments; footstrike uses random_states")
+    return SweepSpec(name, description, gait_path, experiment, base.as_dict(), tuple(points), chunk, raw)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"{path}: no such sweep file (give the path to a .json sweep file, e.g. sweeps/timeconst_timestep.json)")
+    try:
+        raw = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as err:
+        raise SpecError(f"{path}: cannot read the file ({err})") from None
+    except json.JSONDecodeError as err:
+        raise SpecError(f"{path}: invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
+    return parse_sweep(raw, path)
