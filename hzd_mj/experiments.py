@@ -13,8 +13,9 @@
   of MuJoCo started at the lifted pre-impact state (both feet on the ground, the swing foot's
   contact on): its second footstrike's state at the instant the foot reaches the ground.
   The walk first settles for ``steps`` footstrikes from the analytic fixed point; then
-  ``iterations`` Newton steps with the central-difference Jacobian find P's fixed point, and
-  the Jacobian is evaluated there for every step in ``eps`` (the repeats). A second estimate
+  ``iterations`` Newton steps with a finite-difference Jacobian find P's fixed point, and
+  the Jacobian is evaluated there for every half-span in ``eps`` (the repeats; each column
+  is the least-squares slope of ``samples`` strides, see ``_fd_jacobian``). A second estimate
   of the dominant eigenvalue comes from the settling walk itself: the ratio of successive
   distances to the fixed point.
 
@@ -180,9 +181,14 @@ def _footstrike_row(imp: dict) -> dict:
     return {k: imp.get(k) for k in keys}
 
 
-def evaluate(spec: SweepSpec, points: list[Point], executor: str = "batch", nthread: int = 2) -> list[dict]:
-    """One result row per point (see docs/validation.md for the columns)."""
-    ctx = context(spec)
+def evaluate(spec: SweepSpec, points: list[Point], executor: str = "batch", nthread: int = 2, ctx: Context | None = None) -> list[dict]:
+    """One result row per point (see docs/validation.md for the columns).
+
+    ``ctx``: the sweep's context, resolved once by the driver and shipped to workers (Ray), so
+    that every process walks the same gait to the last bit (an optimized gait resolved again in
+    another process, with another BLAS thread count, can differ in its last digits).
+    """
+    ctx = ctx or context(spec)
     kind = spec.experiment.kind
     if kind == "footstrike":
         return _footstrikes(spec, ctx, points, executor, nthread)
@@ -325,21 +331,27 @@ def _stride_map(ctx, p: Point, zs: list[np.ndarray], executor, nthread):
     return out, results
 
 
-def _fd_jacobian(ctx, p, z, eps_list, executor, nthread):
+def _fd_jacobian(ctx, p, z, spans, samples, executor, nthread):
+    """P(z) and one Jacobian per half-span in ``spans``: along each coordinate, P is evaluated at
+    ``samples`` offsets spread evenly over [-span, span] and the column is their least-squares
+    slope. The MuJoCo walk is a sampled-data system with contact found at physics-step
+    resolution, so P is only piecewise smooth (jitter ~1e-3 rad/s, tests/test_fleet.py): a
+    slope fitted over a span averages the jitter out where a two-point difference would not."""
+    offsets = [np.linspace(-span, span, samples) for span in spans]
     zs = [z]
-    for eps in eps_list:
+    for offs in offsets:
         for i in range(5):
-            e = np.zeros(5)
-            e[i] = eps
-            zs += [z + e, z - e]
+            zs += [z + t * np.eye(5)[i] for t in offs]
     out, results = _stride_map(ctx, p, zs, executor, nthread)
     jacs = []
     k = 1
-    for eps in eps_list:
+    for offs in offsets:
         cols = []
         for i in range(5):
-            cols.append((out[k] - out[k + 1]) / (2 * eps))
-            k += 2
+            f = np.array(out[k : k + len(offs)])
+            k += len(offs)
+            design = np.column_stack([offs, np.ones_like(offs)])
+            cols.append(np.linalg.lstsq(design, f, rcond=None)[0][0])
         jacs.append(np.column_stack(cols))
     return out[0], jacs, results
 
@@ -379,7 +391,7 @@ def _poincare(spec, ctx, points, executor, nthread):
         status, residual, jacs = "ok", None, None
         try:
             for it in range(ex.iterations + 1):
-                fz, jacs, res = _fd_jacobian(ctx, p, z, ex.eps, executor, nthread)
+                fz, jacs, res = _fd_jacobian(ctx, p, z, ex.eps, ex.samples, executor, nthread)
                 all_results += res
                 owner += [p.id] * len(res)
                 if not np.all(np.isfinite(fz)) or not all(np.all(np.isfinite(j)) for j in jacs):

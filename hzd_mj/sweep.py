@@ -166,12 +166,12 @@ def run_sweep(
     if parts:
         progress(f"sweep {spec.name}: {len(todo)} points to run ({spec.experiment.kind}), {len(parts)} chunks of up to {size}, "
                  f"executor {executor}" + ("" if executor == "ray" else f", {threads} threads"))
-    experiments.context(spec)  # resolve the gait once (optimization) before timing chunks
+    ctx = experiments.context(spec) if parts else None  # the gait, resolved once (optimization) for every worker
     if executor == "ray":
-        rows_iter = _ray_chunks(spec, parts, threads, address)
+        rows_iter = _ray_chunks(spec, ctx, parts, threads, address)
     else:
         mode = "serial" if executor == "serial" else "batch"
-        rows_iter = ((part, experiments.evaluate(spec, part, mode, threads)) for part in parts)
+        rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx)) for part in parts)
     for k, (part, rows) in enumerate(rows_iter):
         done = _append(results_csv, done, rows)
         n_done += len(rows)
@@ -188,7 +188,7 @@ def run_sweep(
     return done
 
 
-def _ray_chunks(spec: SweepSpec, parts, threads: int, address: str | None):
+def _ray_chunks(spec: SweepSpec, ctx, parts, threads: int, address: str | None):
     """Each chunk is one Ray task; rows come back in the order the tasks finish."""
     try:
         import ray
@@ -201,7 +201,8 @@ def _ray_chunks(spec: SweepSpec, parts, threads: int, address: str | None):
         started = True
     try:
         task = ray.remote(num_cpus=1)(_ray_task)
-        pending = {task.remote(spec, part, 1): part for part in parts}
+        ctx_ref = ray.put(ctx)
+        pending = {task.remote(spec, ctx_ref, part, 1): part for part in parts}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             part = pending.pop(ready[0])
@@ -211,10 +212,10 @@ def _ray_chunks(spec: SweepSpec, parts, threads: int, address: str | None):
             ray.shutdown()
 
 
-def _ray_task(spec, part, threads):
+def _ray_task(spec, ctx, part, threads):
     from . import experiments
 
-    return experiments.evaluate(spec, part, "batch", threads)
+    return experiments.evaluate(spec, part, "batch", threads, ctx)
 
 
 # ---------------------------------------------------------------------------------------

@@ -30,7 +30,7 @@ Experiments (``experiment.kind``):
 * ``walk``: ``steps`` footstrikes from the fixed point (perturbed as the point says), with
   the analytic walk from the same start when ``analytic`` is true (survival maps);
 * ``poincare``: the Poincaré map of the MuJoCo walk at the pre-impact section: its fixed
-  point and the eigenvalues of its Jacobian by central differences (``stability.py``).
+  point and the eigenvalues of its Jacobian by finite differences (``experiments.py``).
 
 When a point sets ``timestep`` and not ``control_dt``, the control period is the base one if
 it is a whole number of timesteps, else the next whole multiple of the timestep.
@@ -84,7 +84,8 @@ class Experiment:
     dq_spread: float = 0.1  # footstrike: relative spread of the joint rates of random states
     torso_spread: float = 0.05  # footstrike: spread of the torso angle [rad]
     lead_s: float = 0.1  # footstrike: start this long before the impact on the orbit [s] (the stance contact settles)
-    eps: tuple[float, ...] = (1e-3, 3e-3)  # poincare: finite-difference steps (repeats)
+    eps: tuple[float, ...] = (0.05, 0.1)  # poincare: half-spans of the fitted slopes (repeats)
+    samples: int = 8  # poincare: strides per coordinate and span
     iterations: int = 3  # poincare: fixed-point iterations of the MuJoCo stride map
 
 
@@ -219,7 +220,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
     except SpecError as err:
         raise SpecError(f"gait: {err}") from None
     ex = _Section(sec.require("experiment", f"an object with kind: one of {', '.join(KINDS)}"), "experiment",
-                  ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "iterations"))
+                  ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "samples", "iterations"))
     kind = ex.string("kind", "", KINDS)
     if not kind:
         raise SpecError(f"experiment.kind: missing; one of {', '.join(KINDS)}")
@@ -235,7 +236,8 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
         dq_spread=ex.number("dq_spread", 0.1, positive=True),
         torso_spread=ex.number("torso_spread", 0.05, positive=True),
         lead_s=ex.number("lead_s", 0.1, positive=True),
-        eps=ex.numbers("eps") if ex.has("eps") else (1e-3, 3e-3),
+        eps=ex.numbers("eps") if ex.has("eps") else (0.05, 0.1),
+        samples=ex.integer("samples", 8, 2),
         iterations=ex.integer("iterations", 3, 0),
     )
     if any(e <= 0 for e in experiment.eps):

@@ -1,0 +1,192 @@
+"""Tests of the batched walker (``hzd_mj.fleet``) and the pieces it adds.
+
+Oracles: the serial path (one MjData per simulation, mj_step, the control law on one state)
+for bit identity of the mujoco.batch path; ``twin.walk`` (mjData.contact, mj_contactForce)
+for the footstrikes; MuJoCo's ``mj_contactForce`` for the contact sensors; the geometry of
+the section; the scalar control law for its elementwise form; virtual work for the torso
+push of the analytic model; and momentum balance for the analytic ground force under a push.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from hzd_mj import comparison, fleet, kinematics, mjcf, optimize, simulate, twin, zero_dynamics
+from hzd_mj import gait as gait_mod
+from hzd_mj.controller import ControllerParams, ControlLaw
+from hzd_mj.mujoco_settings import settings_from
+from hzd_mj.params import BipedParams
+from hzd_mj.spec import SEED_F
+
+P = BipedParams()
+GAINS = ControllerParams()
+# fleet and twin find the same footstrikes and score them alike: they differ only in how
+# contact is detected (geometry vs mjData.contact) and where forces come from (sensor vs
+# mj_contactForce); measured 1e-9 relative on the velocity errors
+TOL_TWIN_REL = 1e-6
+TOL_SENSOR_N = 1e-9  # the contact sensor against mj_contactForce: the same solved force
+TOL_GUARD_M = 1e-8  # the interpolated section state has the new foot on the ground (linear
+# interpolation over one 2.5e-5 s step: error ~ h^2 |acceleration| / 8, measured 1.3e-9 m)
+
+
+@pytest.fixture(scope="module")
+def opt():
+    g0, d = gait_mod.from_seed_f(np.array(SEED_F), P)
+    res = optimize.optimize_gait(g0, d, P)
+    zd = zero_dynamics.analyze(res.gait, P)
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    return res.gait, zd, orb.q[0], orb.dq[0]
+
+
+def test_evaluate_many_is_the_scalar_law_bit_for_bit(opt):
+    gait = opt[0]
+    law = ControlLaw(gait, GAINS, P)
+    rng = np.random.default_rng(3)
+    x = np.column_stack([rng.uniform(-0.3, 0.3, 200), rng.uniform(-0.6, 0.6, 200), rng.uniform(2.8, 3.4, 200),
+                         rng.uniform(-2, 2, (200, 3))])
+    many = law.evaluate_many(*x.T)
+    for k in range(0, 200, 7):
+        one = law.evaluate(*x[k])
+        assert all(m[k] == o for m, o in zip(many, one)), k
+
+
+def _fleet(opt, settings_list, starts, executor):
+    gait, zd = opt[0], opt[1]
+    models = [mjcf.build_model(P, s) for s in settings_list]
+    return fleet.run_fleet(models, settings_list, starts, gait, GAINS, P, zd.period_s, executor, nthread=2), models
+
+
+def test_batch_is_bit_identical_to_serial(opt):
+    gait, zd, q0, dq0 = opt
+    settings = [
+        settings_from("validation"),
+        settings_from("validation", timestep=5e-5, integrator="Euler", cone="pyramidal", foot_radius=0.005),
+        settings_from("validation", old_foot_frictionless=True, solref=(0.002, 4.0)),
+    ]
+    orb = zero_dynamics.orbit_at(zd, zd.phase_at_time(np.array([zd.period_s - 0.02])))
+    starts = [
+        fleet.Start(tuple(q0), tuple(dq0), 2),
+        fleet.Start(tuple(q0), tuple(dq0), 2, push=(0.2, 0.05, 40.0)),
+        fleet.Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True),
+    ]
+    batch, _ = _fleet(opt, settings, starts, "batch")
+    serial, _ = _fleet(opt, settings, starts, "serial")
+    for b, s in zip(batch, serial):
+        assert b.fell == s.fell and b.fall_reason == s.fall_reason
+        assert b.physics_steps == s.physics_steps and b.simulated_s == s.simulated_s
+        assert set(b.log) == set(s.log)
+        for key in b.log:
+            assert np.array_equal(b.log[key], s.log[key]), key
+        assert len(b.strikes) == len(s.strikes) > 0
+        for x, y in zip(b.strikes, s.strikes):
+            assert x.t_contact == y.t_contact and x.t_transient_end == y.t_transient_end
+            assert np.array_equal(x.qvel_guard, y.qvel_guard)
+            fx, fy = x.fine.arrays(), y.fine.arrays()
+            for key in fx:
+                assert np.array_equal(fx[key], fy[key]), key
+    assert batch[0].steps_completed == 2 and not batch[0].fell
+    # the push changed the walk (same settings otherwise would give the same log as sim 0)
+    assert batch[1].log["qpos"].shape != batch[0].log["qpos"].shape or not np.array_equal(batch[1].log["qpos"], batch[0].log["qpos"])
+
+
+def test_fleet_footstrikes_agree_with_the_twin(opt):
+    gait, zd, q0, dq0 = opt
+    s = settings_from("validation")
+    steps = 3
+    model = mjcf.build_model(P, s)
+    ref = twin.walk(model, gait, GAINS, P, s, q0, dq0, steps, zd.period_s)
+    (res,), (fmodel,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), steps)], "batch")
+    idx = mjcf.Indices.of(model)
+    a = comparison.compare(ref, zd, GAINS, s, idx, model.opt.timestep)
+    b = comparison.compare(res, zd, GAINS, s, idx, model.opt.timestep)
+    assert res.steps_completed == ref.steps_completed == steps
+    assert [x.t_contact for x in res.strikes] == [x.t_contact for x in ref.strikes]
+    for ia, ib in zip(a["impacts"], b["impacts"]):
+        assert ib["velocity_error"] == pytest.approx(ia["velocity_error"], rel=TOL_TWIN_REL)
+        assert ib["impulse_total_error"] == pytest.approx(ia["impulse_total_error"], rel=1e-3, abs=1e-6)
+        assert ib["restitution"] == pytest.approx(ia["restitution"], rel=1e-3, abs=1e-9)
+    # the models are restored after the walk (contact switches undone)
+    assert np.array_equal(fmodel.geom_contype, model.geom_contype)
+    assert np.array_equal(fmodel.geom_conaffinity, model.geom_conaffinity)
+
+
+def test_section_state_has_the_new_foot_on_the_ground(opt):
+    gait, zd, q0, dq0 = opt
+    s = settings_from("validation")
+    (res,), (model,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), 2)], "batch")
+    idx = mjcf.Indices.of(model)
+    for strike in res.strikes:
+        fk = twin.foot_kinematics(strike.qpos_guard, strike.qvel_guard, idx, P, s.foot_radius)
+        assert abs(fk[strike.new_leg][0]) < TOL_GUARD_M
+        # and it lies between the last state without contact and the first with it
+        assert strike.t_pre < strike.t_contact
+
+
+def test_contact_sensor_is_the_solved_contact_force():
+    s = settings_from("validation")
+    model = mjcf.build_model(P, s)
+    idx = mjcf.Indices.of(model)
+    data = mujoco.MjData(model)
+    a, rho = 0.1, s.foot_radius
+    data.qpos[idx.qpos[1]] = (P.r - rho) * math.cos(a) + rho - P.r - 2e-4  # both feet 0.2 mm into the floor
+    data.qpos[idx.qpos[3]], data.qpos[idx.qpos[4]] = a, -a
+    data.qvel[idx.dof[0]] = 0.3
+    mujoco.mj_forward(model, data)
+    f6 = np.zeros(6)
+    found = 0
+    for i in range(data.ncon):
+        c = data.contact[i]
+        leg = 0 if idx.foot_geom[0] in (c.geom1, c.geom2) else 1
+        mujoco.mj_contactForce(model, data, i, f6)
+        world = f6[:3] @ c.frame.reshape(3, 3)
+        adr = model.sensor(f"grf_{'ab'[leg]}").adr[0]
+        assert data.sensordata[adr] == 1
+        np.testing.assert_allclose(data.sensordata[adr + 1 : adr + 4], world, atol=TOL_SENSOR_N)
+        found += 1
+    assert found == 2
+
+
+def test_push_is_virtual_work_on_the_torso():
+    rng = np.random.default_rng(0)
+    q = np.column_stack([rng.uniform(-0.3, 0.3, 5), rng.uniform(-0.5, 0.5, 5), rng.uniform(2.9, 3.3, 5)])
+    t = np.full(5, 0.5)
+    acc, force = simulate.push_terms(t, q, (0.4, 0.2, 30.0), P)
+    assert np.all(force[:, 0] == 30.0) and np.all(force[:, 1] == 0.0)
+    h = 1e-6
+    for k in range(5):
+        gen = np.zeros(3)
+        for j in range(3):
+            e = np.zeros(3)
+            e[j] = h
+            dp = kinematics.points(q[k] + e, P)["torso"] - kinematics.points(q[k] - e, P)["torso"]
+            gen[j] = force[k] @ dp / (2 * h)
+        from hzd_mj import dynamics
+
+        np.testing.assert_allclose(dynamics.mass_matrix(q[k], P) @ acc[k], gen, rtol=1e-7, atol=1e-9)
+    none, _ = simulate.push_terms(np.array([0.1]), q[:1], (0.4, 0.2, 30.0), P)
+    assert np.all(none == 0.0)
+
+
+def test_analytic_push_ground_force_balances_momentum(opt):
+    gait, zd = opt[0], opt[1]
+    orb = zero_dynamics.orbit_at(zd, np.array([1.0]))
+    sim = simulate.SimulationParams(steps=1, sample_dt=1e-3, contact_violation="record")
+    push = (0.2, 0.1, 30.0)
+    r = simulate.simulate(gait, P, GAINS, sim, orb.q[0], orb.dq[0], push=push)
+    free = simulate.simulate(gait, P, GAINS, sim, orb.q[0], orb.dq[0])
+    assert not r.fell and not free.fell
+    # total mass x COM acceleration = ground + push - weight, by finite differences of the COM
+    com = kinematics.center_of_mass(r.q, P)
+    dt = np.diff(r.t)
+    inside = np.flatnonzero((r.t[1:-1] > push[0] + 0.01) & (r.t[1:-1] < push[0] + push[1] - 0.01)) + 1
+    k = inside[len(inside) // 2]
+    a = ((com[k + 1] - com[k]) / dt[k] - (com[k] - com[k - 1]) / dt[k - 1]) / (0.5 * (dt[k] + dt[k - 1]))
+    m = P.total_mass
+    expected = r.ground_force[k] + np.array([push[2], 0.0]) - np.array([0.0, m * P.g])
+    np.testing.assert_allclose(m * a, expected, rtol=1e-3, atol=0.5)
+    assert r.steps[0].duration != free.steps[0].duration  # the push changed the step
