@@ -1,6 +1,6 @@
 """hzd_mj speed benchmarks. Each figure is printed next to a baseline measured in the same run.
 
-usage: python benchmarks/bench.py [--quick]
+usage: python benchmarks/bench.py [--quick] [--only NAME ...]
 
 Not a test: timings depend on the machine and its load; compare the ratios, not the seconds.
 """
@@ -211,6 +211,63 @@ def bench_mujoco(quick: bool) -> None:
         print(f"  ratio: {t_walk / t_bare:.2f}x (target: at most 2x at the default settings)")
 
 
+def bench_sweep(quick: bool) -> None:
+    """Sweep throughput: the same walk points on mujoco.batch (2 threads, and 1) against the
+    serial loop a user would write (twin.walk per point) and the fleet's own serial path."""
+    import copy
+    from pathlib import Path
+
+    from hzd_mj import experiments, twin
+    from hzd_mj.mjcf import build_model
+    from hzd_mj.sweep_spec import parse_sweep
+
+    root = Path(__file__).resolve().parent.parent
+    raw = {
+        "name": "bench",
+        "gait": str(root / "gaits" / "optimized_resolved.json"),
+        "experiment": {"kind": "walk", "steps": 2 if quick else 4},
+        "base": {"preset": "validation"},
+        "grid": {"timeconst": [0.001, 0.002], "dampratio": [5.0, 10.0], "friction": [0.8, 1.0]},
+    }
+    spec = parse_sweep(raw, root / "benchmarks" / "bench_sweep.json")
+    ctx = experiments.context(spec)
+    points = list(spec.points)
+
+    def batch(threads):
+        rows = experiments.evaluate(spec, points, "batch", threads, ctx)
+        return sum(r["simulated_s"] for r in rows)
+
+    def fleet_serial():
+        rows = experiments.evaluate(spec, points, "serial", 1, ctx)
+        return sum(r["simulated_s"] for r in rows)
+
+    def twin_loop():  # one twin.walk per point, then the same comparison
+        from hzd_mj import comparison
+        from hzd_mj.mjcf import Indices
+
+        total = 0.0
+        for p in points:
+            model = build_model(ctx.run.model, p.settings)
+            _, _, q_plus, dq_plus = experiments._perturbed_start(ctx, p)
+            r = twin.walk(model, ctx.gait, ctx.run.controller, ctx.run.model, p.settings, q_plus, dq_plus, spec.experiment.steps, ctx.zd.period_s)
+            comparison.compare(r, ctx.zd, ctx.run.controller, p.settings, Indices.of(model), model.opt.timestep)
+            total += r.simulated_s
+        return total
+
+    repeat = 1 if quick else 2
+    t2, sim2 = timed(lambda: batch(2), repeat)
+    t1, sim1 = timed(lambda: batch(1), repeat)
+    tt, simt = timed(twin_loop, repeat)
+    ts, sims = timed(fleet_serial, repeat)
+    print(f"sweep throughput ({len(points)} walk points x {spec.experiment.steps} footstrikes, validation-like contacts, "
+          f"{sim2:.1f} s simulated)")
+    print(f"  mujoco.batch, 2 threads (hzd_mj):   {sim2 / t2:8.2f} simulated s per wall s")
+    print(f"  mujoco.batch, 1 thread:             {sim1 / t1:8.2f} simulated s per wall s")
+    print(f"  serial loop of twin.walk:           {simt / tt:8.2f} simulated s per wall s (baseline)")
+    print(f"  fleet's serial reference path:      {sims / ts:8.2f} simulated s per wall s")
+    print(f"  ratio batch 2 threads / serial loop: {(sim2 / t2) / (simt / tt):.2f}x (target: at least 1.7x on 2 cores)")
+
+
 def bench_render(quick: bool) -> None:
     """Frames per second of the fast render preset against MuJoCo's default rendering."""
     import os
@@ -281,12 +338,19 @@ def bench_end_to_end(quick: bool) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
+    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "sweep", "render", "end_to_end"],
+                        help="run only these benchmarks")
     args = parser.parse_args()
-    bench_optimization(args.quick)
-    bench_simulation(args.quick)
-    bench_mujoco(args.quick)
-    bench_render(args.quick)
-    bench_end_to_end(args.quick)
+    benches = {
+        "optimization": bench_optimization,
+        "simulation": bench_simulation,
+        "mujoco": bench_mujoco,
+        "sweep": bench_sweep,
+        "render": bench_render,
+        "end_to_end": bench_end_to_end,
+    }
+    for name in args.only or benches:
+        benches[name](args.quick)
 
 
 if __name__ == "__main__":

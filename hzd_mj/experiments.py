@@ -32,7 +32,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import comparison, impact, poincare, zero_dynamics
+from . import comparison, contact_theory, impact, poincare, zero_dynamics
 from .errors import NoFixedPointError
 from .fleet import Start, run_fleet
 from .mjcf import Indices, build_model
@@ -80,17 +80,29 @@ def context(spec: SweepSpec) -> Context:
     return _context(str(spec.gait_path), spec.experiment.kind == "poincare")
 
 
-def _cost(model) -> float:
-    """Wall seconds of bare mj_step per simulated second, one thread, from a standing start."""
+def _cost(model, start: Start | None = None, params=None) -> float:
+    """Wall seconds of bare mj_step per simulated second on one thread: the best of three
+    timings of COST_WINDOW_S (at least 400 steps) from the point's start state (standing on
+    both feet from qpos = 0 without one), under zero torque. A measure of what the settings
+    cost, apart from the batch and the controller (which cost the same for every setting)."""
     import mujoco
 
     m = copy.copy(model)
     d = mujoco.MjData(m)
-    mujoco.mj_resetData(m, d)
-    n = max(200, int(round(COST_WINDOW_S / m.opt.timestep)))
-    t0 = time.perf_counter()
-    mujoco.mj_step(m, d, n)
-    return (time.perf_counter() - t0) / (n * m.opt.timestep)
+    n = max(400, int(round(COST_WINDOW_S / m.opt.timestep)))
+    best = float("inf")
+    for _ in range(3):
+        mujoco.mj_resetData(m, d)
+        if start is not None:
+            idx = Indices.of(m)
+            from .twin import start_state
+
+            qpos, qvel = start_state(np.asarray(start.q), np.asarray(start.dq), idx, params, float(m.geom_size[idx.foot_geom[0], 0]), m.nq)
+            d.qpos[:], d.qvel[:] = qpos, qvel
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, n)
+        best = min(best, time.perf_counter() - t0)
+    return best / (n * m.opt.timestep)
 
 
 def _settings_columns(p: Point) -> dict:
@@ -109,20 +121,6 @@ def _settings_columns(p: Point) -> dict:
         "control_dt_s": s.control_dt,
         "old_foot_frictionless": s.old_foot_frictionless,
     }
-
-
-def steady_penetration_formula(settings, a_u: float) -> float | None:
-    """MuJoCo's documented resting penetration of one contact with constant impedance
-    d = d0 = dwidth (modeling.rst, solref): ``(1 - d) a_u timeconst^2 dampratio^2`` in the
-    standard form, ``(1 - d) a_u / stiffness`` in the direct form; a_u [m/s^2] is the
-    contact's unconstrained normal acceleration. None if the impedance is not constant."""
-    d0, dw = settings.solimp[0], settings.solimp[1]
-    if abs(d0 - dw) > 1e-12:
-        return None
-    tc, dr = settings.solref
-    if tc > 0:
-        return (1 - d0) * a_u * tc * tc * dr * dr
-    return (1 - d0) * a_u / (-tc)
 
 
 @lru_cache(maxsize=4)
@@ -244,7 +242,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
         row["random_completed"] = len(errs)
         row["random_velocity_error_median"] = float(np.median(errs)) if errs else None
         row["random_velocity_error_max"] = float(np.max(errs)) if errs else None
-        row["cost_s_per_sim_s"] = _cost(model)
+        row["cost_s_per_sim_s"] = _cost(model, Start(tuple(states[0][0]), tuple(states[0][1]), 1), params)
         rows.append(row)
     return _finish_rows(rows, points, results, owner, wall)
 
@@ -292,7 +290,8 @@ def _walks(spec, ctx, points, executor, nthread):
         slips = [abs(x["slip_m"]) for x in cmp["stances"] if x.get("slip_m") is not None]
         row["stance_slip_median_m"] = float(np.median(slips)) if slips else None
         row["stance_slip_max_m"] = float(np.max(slips)) if slips else None
-        row["steady_penetration_formula_m"] = steady_penetration_formula(p.settings, a_u)
+        row["steady_penetration_formula_m"] = contact_theory.steady_penetration(p.settings, a_u)
+        row["recovery_time_s"] = contact_theory.recovery_time(p.settings)
         if spec.experiment.analytic:
             sim = replace(run.simulation, steps=steps)
             push = None if start.push is None else start.push
@@ -300,7 +299,7 @@ def _walks(spec, ctx, points, executor, nthread):
             row["analytic_walked"] = not a.fell
             row["analytic_steps_completed"] = a.steps_completed
             row["analytic_failure"] = a.fall_reason or ""
-        row["cost_s_per_sim_s"] = _cost(model)
+        row["cost_s_per_sim_s"] = _cost(model, start, params)
         rows.append(row)
     return _finish_rows(rows, points, results, [p.id for p in points], wall)
 
@@ -416,7 +415,7 @@ def _poincare(spec, ctx, points, executor, nthread):
             row["fixed_point_offset_from_analytic"] = float(np.max(np.abs(z - z_an)))
         for i in range(5):
             row[f"analytic_eig{i + 1}_abs"] = float(abs(ctx.analytic_eigenvalues[i]))
-        row["cost_s_per_sim_s"] = _cost(models[0])
+        row["cost_s_per_sim_s"] = _cost(models[0], Start(tuple(q_plus), tuple(dq_plus), 1), params)
         rows.append(row)
     return _finish_rows(rows, points, all_results, owner, time.perf_counter() - t0)
 

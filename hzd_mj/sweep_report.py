@@ -116,35 +116,54 @@ def _positive(v):
     return v if isinstance(v, float) and v > 0 and math.isfinite(v) else None
 
 
+def _panels(rows, axes, x_axis):
+    """Split rows into panels by the varied axis (other than x) with the fewest values, when
+    two or more others vary; one panel otherwise."""
+    others = [a for a in axes if a != x_axis]
+    if len(others) < 2:
+        return [(None, rows, others)]
+    key = min(others, key=lambda a: len({json.dumps(r["values"].get(a)) for r in rows}))
+    vals = []
+    for r in rows:
+        if r["values"].get(key) not in vals:
+            vals.append(r["values"].get(key))
+    return [(f"{key} {v}", [r for r in rows if r["values"].get(key) == v], [a for a in others if a != key]) for v in vals]
+
+
 def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
     col = AXIS_COLUMNS[x_axis]
     err = _err_col(kind)
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    panels = _panels(rows, axes, x_axis)
+    fig, axs = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.8), squeeze=False, sharey=True)
     drawn = False
-    for label, g in _groups(rows, x_axis, axes).items():
-        pts = [(r[col], _positive(r.get(err)), r) for r in g if _positive(r.get(err))]
-        if not pts:
-            continue
-        x, y, rs = zip(*pts)
-        line, = ax.loglog(x, y, "o-", label=label, ms=4)
-        drawn = True
-        for xi, yi, r in pts:  # ring where timeconst = 2 timestep (or the nearest point)
-            ratio = r["solref_0"] / r["timestep_s"] if r.get("solref_0", 0) > 0 else None
-            if ratio is not None and abs(math.log(ratio / 2.0)) < 0.2:
-                ax.plot([xi], [yi], "o", ms=11, mfc="none", mec=line.get_color(), mew=1.5)
-        if x_axis == "timeconst" and "timestep_s" in rs[0]:
-            ax.axvline(2 * rs[0]["timestep_s"], color=line.get_color(), ls=":", lw=1)
-        if x_axis == "timestep" and rs[0].get("solref_0", 0) > 0:
-            ax.axvline(rs[0]["solref_0"] / 2, color=line.get_color(), ls=":", lw=1)
+    for ax, (title, prow, others) in zip(axs[0], panels):
+        groups = _groups(prow, x_axis, [x_axis] + others)
+        colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(groups), 1)))
+        for color, (label, g) in zip(colors, groups.items()):
+            pts = [(r[col], _positive(r.get(err)), r) for r in g if _positive(r.get(err))]
+            if not pts:
+                continue
+            x, y, rs = zip(*pts)
+            ax.loglog(x, y, "o-", label=label, ms=4, color=color)
+            drawn = True
+            for xi, yi, r in pts:  # ring where timeconst = 2 timestep
+                ratio = r["solref_0"] / r["timestep_s"] if r.get("solref_0", 0) > 0 else None
+                if ratio is not None and abs(math.log(ratio / 2.0)) < 0.2:
+                    ax.plot([xi], [yi], "o", ms=11, mfc="none", mec=color, mew=1.5)
+            if x_axis == "timeconst":
+                ax.axvline(2 * rs[0]["timestep_s"], color=color, ls=":", lw=1)
+            elif rs[0].get("solref_0", 0) > 0:
+                ax.axvline(rs[0]["solref_0"] / 2, color=color, ls=":", lw=1)
+        ax.axhline(TOLERANCE, color="k", ls="--", lw=1, label="1 %")
+        ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
+        ax.set_title(title or f"velocity error vs {x_axis}", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
     if not drawn:
         plt.close(fig)
         return None
-    ax.axhline(TOLERANCE, color="k", ls="--", lw=1, label="1 %")
-    ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
-    ax.set_ylabel("post-impact velocity error (KE metric)")
-    ax.set_title(f"Velocity error vs {x_axis} (dotted / ring: timeconst = 2 timestep)")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
+    axs[0][0].set_ylabel("post-impact velocity error (KE metric)")
+    fig.suptitle(f"Velocity error vs {x_axis} (dotted line, ring: timeconst = 2 timestep; below it MuJoCo uses 2 timestep)", fontsize=10)
     return _save(fig, path)
 
 
@@ -161,6 +180,10 @@ def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
     if not drawn:
         plt.close(fig)
         return None
+    from .contact_theory import restitution
+
+    zs = np.geomspace(min(r["solref_1"] for r in rows), max(r["solref_1"] for r in rows), 60)
+    ax.semilogx(zs, [restitution(z) for z in zs], "k--", lw=1, label="linear soft contact, force-free exit (contact_theory)")
     ax.set_xlabel("solref damping ratio")
     ax.set_ylabel("restitution (rebound / approach speed)")
     ax.set_title("Footstrike rebound vs damping ratio")
@@ -187,7 +210,7 @@ def fig_penetration(rows, path: Path) -> Path | None:
     ax.loglog(k, meas, "o", label="MuJoCo: median stance penetration, mid-stance")
     fk = [(a, b) for a, b in zip(k, form) if _positive(b)]
     if fk:
-        ax.loglog(*zip(*fk), "-", color="k", lw=1, label="MuJoCo's formula (1-d) a_u / stiffness")
+        ax.loglog(*zip(*fk), "-", color="k", lw=1, label="MuJoCo's single-contact formula (1-d) a_u / stiffness")
     ax.set_xlabel("effective stiffness 1/(timeconst^2 dampratio^2), or -solref[0] [1/s^2]")
     ax.set_ylabel("steady penetration [m]")
     ax.set_title("Stance-foot sinking vs contact stiffness")
@@ -221,11 +244,17 @@ def fig_slip(rows, axes, kind, path: Path) -> Path | None:
     return _save(fig, path)
 
 
+def _tick(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
 def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
     grid_axes = [a for a in axes if a != "preset"][:2]
     if len(grid_axes) != 2:
         return None
     ax_x, ax_y = grid_axes
+    if not all(ax_x in r["values"] and ax_y in r["values"] for r in rows):
+        return None  # not a grid over these two axes (extra points beside it)
     presets = sorted({r["values"].get("preset", r.get("preset")) for r in rows})
     panels = [("MuJoCo " + str(p), "steps_completed", p) for p in presets]
     if any("analytic_steps_completed" in r and r["analytic_steps_completed"] is not None for r in rows):
@@ -242,8 +271,8 @@ def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
             if isinstance(v, float):
                 img[ys.index(r["values"][ax_y]), xs.index(r["values"][ax_x])] = v
         im = ax.imshow(img, origin="lower", cmap="RdYlGn", vmin=0, vmax=steps, aspect="auto")
-        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs], rotation=45, fontsize=7)
-        ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys], fontsize=7)
+        ax.set_xticks(range(len(xs)), [_tick(v) for v in xs], rotation=45, fontsize=7)
+        ax.set_yticks(range(len(ys)), [_tick(v) for v in ys], fontsize=7)
         ax.set_xlabel(ax_x)
         ax.set_ylabel(ax_y)
         ax.set_title(f"{title}: steps walked (of {steps})", fontsize=9)
