@@ -7,7 +7,8 @@
   perturbations of that state (the same ones for every point).
 * ``walk``: ``steps`` footstrikes from the fixed point's post-impact state (after the point's
   start perturbation and with its push), scored by ``comparison.compare``; with ``analytic``
-  the analytic hybrid model walks from the same start (``simulate.simulate``).
+  the analytic hybrid model walks from the same start (``simulate.simulate``, with the same
+  push, and its contact checks at MuJoCo's foot friction).
 * ``poincare``: the MuJoCo walk's Poincaré map P at the pre-impact section, in the analytic
   section coordinates ``z = (q2, q3, dq1, dq2, dq3)`` (``poincare.project``). P(z) is one stride
   of MuJoCo started at the lifted pre-impact state (both feet on the ground, the swing foot's
@@ -293,7 +294,7 @@ def _walks(spec, ctx, points, executor, nthread):
         row["steady_penetration_formula_m"] = contact_theory.steady_penetration(p.settings, a_u)
         row["recovery_time_s"] = contact_theory.recovery_time(p.settings)
         if spec.experiment.analytic:
-            sim = replace(run.simulation, steps=steps)
+            sim = replace(run.simulation, steps=steps, mu=p.settings.friction)  # the same friction as MuJoCo's feet
             push = None if start.push is None else start.push
             a = simulate(ctx.gait, params, run.controller, sim, q, dq, push=push)
             row["analytic_walked"] = not a.fell

@@ -165,7 +165,8 @@ class _Sim:
         self.strike: FootStrike | None = None
         self.grazes: list[dict] = []
         self.graze_open: dict | None = None
-        self.log = Recorder()
+        self.ticks: list[tuple] = []  # tick log rows (TICK_KEYS), arrays at the end
+        self.fine_rows: dict[int, list[dict]] = {}  # strike index -> fine samples
         self.k_phys = 0
         self.last_contact_t = 0.0
         self.step_start_t = 0.0
@@ -173,7 +174,7 @@ class _Sim:
         self.finished = False
         self.prev_fine: dict | None = None
         self.stance_contact_seen = True
-        self.ctrl = np.zeros(2)
+        self.ctrl = (0.0, 0.0)
         self.out = None  # control output of the current tick
         self.fk = None
         self.wall_s = 0.0
@@ -256,9 +257,9 @@ class _Sim:
         return dict(
             tick=tick,
             t=t,
-            qpos=np.array(qpos),
-            qvel=np.array(qvel),
-            ctrl=self.ctrl.copy(),
+            qpos=qpos,  # lists of floats: arrays when the walk is over
+            qvel=qvel,
+            ctrl=self.ctrl,
             contact=(self.contact(0), self.contact(1)),
             dist=tuple(fk[leg][0] if self.contact(leg) else math.inf for leg in (0, 1)),
             cvel=((fk[0][2], fk[0][3]), (fk[1][2], fk[1][3])),
@@ -274,18 +275,20 @@ class _Sim:
             index=len(self.strikes) + 1,
             new_leg=swing,
             t_pre=pre["t"],
-            qpos_pre=pre["qpos"],
-            qvel_pre=pre["qvel"],
-            ctrl_pre=pre["ctrl"],
+            qpos_pre=np.array(pre["qpos"]),
+            qvel_pre=np.array(pre["qvel"]),
+            ctrl_pre=np.array(pre["ctrl"]),
             t_contact=sample["t"],
             approach_speed=math.hypot(*pre["cvel"][swing]),
         )
-        b0, b1 = (pre["dist_swing"] if "dist_swing" in pre else math.nan), self.fk[swing][0]
+        b0, b1 = pre["dist_swing"], self.fk[swing][0]
         lam = b0 / (b0 - b1) if pre is not sample and b0 > 0 else 1.0
-        strike.qpos_guard = pre["qpos"] + lam * (sample["qpos"] - pre["qpos"])
-        strike.qvel_guard = pre["qvel"] + lam * (sample["qvel"] - pre["qvel"])
+        q0, q1, v0, v1 = strike.qpos_pre, np.array(sample["qpos"]), strike.qvel_pre, np.array(sample["qvel"])
+        strike.qpos_guard = q0 + lam * (q1 - q0)
+        strike.qvel_guard = v0 + lam * (v1 - v0)
+        rows = self.fine_rows[strike.index] = []
         if self.prev_fine is not None:
-            strike.fine.add(**_fine_fields(self.prev_fine))
+            rows.append(_fine_fields(self.prev_fine))
         self.strikes.append(strike)
         self.strike = strike
         self.releasing = self.stance
@@ -315,7 +318,7 @@ class _Sim:
         sample["energy"] = (float(energy[0]), float(energy[1]))
         strike = self.strike
         if strike is not None:
-            strike.fine.add(**_fine_fields(sample))
+            self.fine_rows[strike.index].append(_fine_fields(sample))
             _advance_strike(strike, sample, self.releasing, self.transient_max, self.settings)
             rel = self.releasing
             if strike.t_old_liftoff is None and rel is not None and not sample["contact"][rel]:
@@ -331,36 +334,26 @@ class _Sim:
                 self.strike = None
         self.prev_fine = sample
 
-    def record_tick(self, snap: dict, sensordata) -> None:
+    def record_tick(self, snap: tuple, sensordata) -> None:
         fa, fb = self.forces(sensordata)
-        ca, cb = snap.pop("contact")
-        da, db = snap.pop("dist")
-        self.log.add(
-            **snap,
-            force_a=fa,
-            force_b=fb,
-            pen_a=max(0.0, -da) if ca else 0.0,
-            pen_b=max(0.0, -db) if cb else 0.0,
-            contact_a=ca,
-            contact_b=cb,
-        )
+        t, qpos, qvel, ctrl, stance, y, dy, ca, cb, da, db = snap
+        self.ticks.append((t, qpos, qvel, ctrl, stance, y, dy, fa, fb, max(0.0, -da) if ca else 0.0, max(0.0, -db) if cb else 0.0, ca, cb))
 
-    def tick_snapshot(self, t, qpos, qvel) -> dict:
-        out = self.out
-        return dict(
-            t=t,
-            qpos=np.array(qpos),
-            qvel=np.array(qvel),
-            ctrl=self.ctrl.copy(),
-            stance=self.stance,
-            y=(out[5], out[6]),
-            dy=(out[7], out[8]),
-            contact=(self.contact(0), self.contact(1)),
-            dist=(self.fk[0][0], self.fk[1][0]),
-        )
+    def tick_snapshot(self, t, qpos, qvel) -> tuple:
+        out, fk = self.out, self.fk
+        return (t, qpos, qvel, self.ctrl, self.stance, (out[5], out[6]), (out[7], out[8]),
+                self.contact(0), self.contact(1), fk[0][0], fk[1][0])
+
+    def finish(self) -> dict[str, np.ndarray]:
+        """The tick log as arrays (twin.walk's keys), and each footstrike's fine log."""
+        for strike in self.strikes:
+            strike.fine = Recorder.from_rows(self.fine_rows.get(strike.index, []))
+        cols = list(zip(*self.ticks)) if self.ticks else [[] for _ in TICK_KEYS]
+        return {k: np.asarray(c) for k, c in zip(TICK_KEYS, cols)}
 
 
 _FINE_KEYS = ("tick", "t", "qpos", "qvel", "ctrl", "contact", "dist", "cvel", "energy", "force")
+TICK_KEYS = ("t", "qpos", "qvel", "ctrl", "stance", "y", "dy", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b")
 
 
 def _fine_fields(sample: dict) -> dict:
@@ -412,7 +405,7 @@ def run_fleet(
         warnings = {name: int(c) for name, c in zip(_WARNING_NAMES, counts) if c > 0}
         results.append(
             TwinResult(
-                log=s.log.arrays(),
+                log=s.finish(),
                 strikes=s.strikes,
                 fell=s.fell,
                 fall_reason=s.reason,
@@ -471,14 +464,15 @@ def _drive(stepper, sims: list[_Sim], law: ControlLaw, ids: list[int], progress)
             tau_sw = motor[1, 0] * u2 + motor[1, 1] * u3
             stepper.ctrl[i][s.idx.motor[s.stance]] = tau_st
             stepper.ctrl[i][s.idx.motor[s.swing]] = tau_sw
-            s.ctrl[0], s.ctrl[1] = stepper.ctrl[i][s.idx.motor[0]], stepper.ctrl[i][s.idx.motor[1]]
+            row = stepper.ctrl[i]
+            s.ctrl = (float(row[s.idx.motor[0]]), float(row[s.idx.motor[1]]))
             s.out = tuple(o[k] for o in out)
             push = s.start.push
             t = time_all[i]
             stepper.xfrc_applied[i][s.torso, 0] = push[2] if push is not None and push[0] <= t < push[0] + push[1] else 0.0
         snaps = {i: sims[i].tick_snapshot(time_all[i], qpos_all[i], qvel_all[i]) for i in alive}
         for i in fine:
-            sims[i].current["ctrl"] = sims[i].ctrl.copy()
+            sims[i].current["ctrl"] = sims[i].ctrl
         # 3. cruise: the tick's first physics step (its contact forces), then the rest
         ids_c = np.array(cruise, dtype=np.int32)
         stepper.step(ids_c, 1)

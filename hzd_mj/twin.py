@@ -196,6 +196,14 @@ class Recorder:
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.columns.items()}
 
+    @staticmethod
+    def from_rows(rows: list[dict]) -> "Recorder":
+        """A recorder holding ``rows`` (dicts with the same keys), added in order."""
+        rec = Recorder()
+        if rows:
+            rec.columns = {k: [r[k] for r in rows] for k in rows[0]}
+        return rec
+
     def __len__(self) -> int:
         return len(next(iter(self.columns.values()))) if self.columns else 0
 
