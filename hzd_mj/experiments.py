@@ -42,8 +42,10 @@ from .spec import load_spec, resolve_gait
 from .sweep_spec import Point, SweepSpec
 from .twin import seed_state
 
-COST_WINDOW_S = 0.02
-"""Simulated time [s] over which each point's bare mj_step cost is timed (at least 200 steps)."""
+COST_WINDOW_S = 0.05
+"""Simulated time [s] over which each point's bare mj_step cost is timed (at least 400 steps,
+best of COST_REPEATS: a shared machine's load only ever adds time)."""
+COST_REPEATS = 5
 
 
 @dataclass(frozen=True)
@@ -82,8 +84,8 @@ def context(spec: SweepSpec) -> Context:
 
 
 def _cost(model, start: Start | None = None, params=None) -> float:
-    """Wall seconds of bare mj_step per simulated second on one thread: the best of three
-    timings of COST_WINDOW_S (at least 400 steps) from the point's start state (standing on
+    """Wall seconds of bare mj_step per simulated second on one thread: the best of
+    COST_REPEATS timings of COST_WINDOW_S (at least 400 steps) from the point's start state (standing on
     both feet from qpos = 0 without one), under zero torque. A measure of what the settings
     cost, apart from the batch and the controller (which cost the same for every setting)."""
     import mujoco
@@ -92,7 +94,7 @@ def _cost(model, start: Start | None = None, params=None) -> float:
     d = mujoco.MjData(m)
     n = max(400, int(round(COST_WINDOW_S / m.opt.timestep)))
     best = float("inf")
-    for _ in range(3):
+    for _ in range(COST_REPEATS):
         mujoco.mj_resetData(m, d)
         if start is not None:
             idx = Indices.of(m)

@@ -140,8 +140,8 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
         groups = _groups(prow, x_axis, [x_axis] + others)
         colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(groups), 1)))
         for color, (label, g) in zip(colors, groups.items()):
-            pts = [(r[col], _positive(r.get(err)), r) for r in g if _positive(r.get(err))]
-            if not pts:
+            pts = [(r[col], _positive(r.get(err)), r) for r in g if _positive(r.get(err)) and _positive(r.get(col))]
+            if not pts:  # (the direct form of solref has no time constant)
                 continue
             x, y, rs = zip(*pts)
             ax.loglog(x, y, "o-", label=label, ms=4, color=color)
@@ -202,7 +202,7 @@ def _effective_stiffness(r) -> float | None:
 def fig_penetration(rows, path: Path) -> Path | None:
     pts = [(_effective_stiffness(r), r.get("steady_penetration_m"), r.get("steady_penetration_formula_m"), r) for r in rows]
     pts = [p for p in pts if p[0] and _positive(p[1])]
-    if len(pts) < 2:
+    if len({p[0] for p in pts}) < 2:  # the stiffness does not vary
         return None
     pts.sort(key=lambda p: p[0])
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
@@ -255,13 +255,13 @@ def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
     ax_x, ax_y = grid_axes
     if not all(ax_x in r["values"] and ax_y in r["values"] for r in rows):
         return None  # not a grid over these two axes (extra points beside it)
-    presets = sorted({r["values"].get("preset", r.get("preset")) for r in rows})
+    presets = list(dict.fromkeys(r["values"].get("preset", r.get("preset")) for r in rows))  # in sweep order
     panels = [("MuJoCo " + str(p), "steps_completed", p) for p in presets]
     if any("analytic_steps_completed" in r and r["analytic_steps_completed"] is not None for r in rows):
         panels.insert(0, ("analytic model", "analytic_steps_completed", None))
     xs = sorted({r["values"][ax_x] for r in rows})
     ys = sorted({r["values"][ax_y] for r in rows})
-    fig, axs = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4), squeeze=False)
+    fig, axs = plt.subplots(1, len(panels), figsize=(4.0 * len(panels) + 1.0, 4.2), squeeze=False, layout="constrained")
     for ax, (title, col, preset) in zip(axs[0], panels):
         img = np.full((len(ys), len(xs)), np.nan)
         for r in rows:
@@ -275,24 +275,31 @@ def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
         ax.set_yticks(range(len(ys)), [_tick(v) for v in ys], fontsize=7)
         ax.set_xlabel(ax_x)
         ax.set_ylabel(ax_y)
-        ax.set_title(f"{title}: steps walked (of {steps})", fontsize=9)
-    fig.colorbar(im, ax=axs[0].tolist(), shrink=0.8)
+        ax.set_title(f"{title}\nsteps walked (of {steps})", fontsize=9)
+    fig.colorbar(im, ax=axs[0].tolist(), shrink=0.8, label="steps walked")
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 
 
+def _worst(r, kind):
+    """The error a setting is judged by: the worst footstrike of a walk, or the worse of the
+    nominal footstrike and the random pre-impact states."""
+    if kind == "walk":
+        return r.get("worst_velocity_error") if isinstance(r.get("worst_velocity_error"), float) else None
+    vals = [v for v in (r.get("velocity_error"), r.get("random_velocity_error_max")) if isinstance(v, float)]
+    return max(vals) if isinstance(r.get("velocity_error"), float) else None
+
+
 def best_within(rows, kind) -> dict | None:
-    """The cheapest point (cost_s_per_sim_s) whose error is within TOLERANCE."""
-    err = "worst_velocity_error" if kind == "walk" else "velocity_error"
-    ok = [r for r in rows if isinstance(r.get(err), float) and r[err] <= TOLERANCE and isinstance(r.get("cost_s_per_sim_s"), float)
-          and (kind != "walk" or r.get("walked"))]
+    """The cheapest point (cost_s_per_sim_s) whose error (``_worst``) is within TOLERANCE."""
+    ok = [r for r in rows if _worst(r, kind) is not None and _worst(r, kind) <= TOLERANCE
+          and isinstance(r.get("cost_s_per_sim_s"), float) and (kind != "walk" or r.get("walked"))]
     return min(ok, key=lambda r: r["cost_s_per_sim_s"]) if ok else None
 
 
 def fig_cost(rows, kind, path: Path) -> Path | None:
-    err = "worst_velocity_error" if kind == "walk" else "velocity_error"
-    pts = [(r["cost_s_per_sim_s"], r[err], r) for r in rows if _positive(r.get(err)) and _positive(r.get("cost_s_per_sim_s"))]
+    pts = [(r["cost_s_per_sim_s"], _worst(r, kind), r) for r in rows if _positive(_worst(r, kind)) and _positive(r.get("cost_s_per_sim_s"))]
     if len(pts) < 2:
         return None
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
@@ -301,10 +308,11 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
         ax.loglog(c, e, "o", color="tab:green" if ok else "tab:gray", mfc="tab:green" if ok else "none")
     best = best_within(rows, kind)
     if best is not None:
-        ax.loglog(best["cost_s_per_sim_s"], best[err], "*", ms=16, color="tab:red", label=f"cheapest within 1 %: {_label(best['values'], list(best['values']))}")
+        ax.loglog(best["cost_s_per_sim_s"], _worst(best, kind), "*", ms=16, color="tab:red",
+                  label=f"cheapest within 1 %: {_label(best['values'], list(best['values']))}")
     ax.axhline(TOLERANCE, color="k", ls="--", lw=1)
     ax.set_xlabel("cost: wall seconds of mj_step per simulated second (1 thread)")
-    ax.set_ylabel("worst" if kind == "walk" else "" + " post-impact velocity error")
+    ax.set_ylabel("worst footstrike velocity error" if kind == "walk" else "velocity error, worst of nominal and random states")
     ax.set_title("Cost vs accuracy (filled: within 1 %)")
     ax.grid(alpha=0.3, which="both")
     if best is not None:
@@ -325,7 +333,10 @@ def fig_eigenvalues(rows, path: Path) -> Path | None:
     for k, r in enumerate(rows):
         vals = [r.get(f"eig{i + 1}_abs") or 0.0 for i in range(5)]
         err = [r.get(f"eig{i + 1}_spread") or 0.0 for i in range(5)]
-        ax.bar(x - 0.4 + width * (k + 1.5), vals, width, yerr=err, label=f"MuJoCo {r.get('preset')} ({_label(r['values'], list(r['values']))})")
+        label = f"MuJoCo {_label(r['values'], list(r['values']))}"
+        if r.get("status") != "ok":
+            label += f": no map ({r.get('settle_failure') or r.get('failure')})"
+        ax.bar(x - 0.4 + width * (k + 1.5), vals, width, yerr=err, label=label)
     ax.set_yscale("log")
     ax.set_xticks(x, [f"|lambda_{i + 1}|" for i in range(5)])
     ax.set_ylabel("eigenvalue magnitude")
@@ -381,7 +392,7 @@ def build(folder: Path) -> Doc:
         best = best_within(rows, kind)
         if best is not None:
             verdicts.append(Verdict("ok", "cheapest setting within 1 %", f"{_label(best['values'], list(best['values']))}: error "
-                                    f"{_fmt(best.get(_err_col(kind)))}, cost {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s"))
+                                    f"{_fmt(_worst(best, kind))} (worst), cost {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s"))
         else:
             verdicts.append(Verdict("bad", "within 1 %", "no point reproduces the impact map within 1 %"))
     if kind == "walk":
@@ -408,7 +419,10 @@ def build(folder: Path) -> Doc:
             figs.append((fig_survival(rows, axes, int(ex.get("steps", 10)), folder / "survival.png"), "Survival map"))
         if "friction" in axes:
             figs.append((fig_slip(rows, axes, kind, folder / "slip_vs_friction.png"), "Slip vs friction"))
-        figs.append((fig_cost(rows, kind, folder / "cost_vs_accuracy.png"), "Cost vs accuracy"))
+        from .sweep_spec import SETTING_AXES
+
+        if any(a in SETTING_AXES for a in axes):  # the settings (not just the start) vary
+            figs.append((fig_cost(rows, kind, folder / "cost_vs_accuracy.png"), "Cost vs accuracy"))
     else:
         figs.append((fig_eigenvalues(rows, folder / "eigenvalues.png"), "Poincaré eigenvalues"))
     doc.h(2, "Figures")
