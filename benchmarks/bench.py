@@ -254,18 +254,41 @@ def bench_sweep(quick: bool) -> None:
             total += r.simulated_s
         return total
 
-    repeat = 1 if quick else 2
-    t2, sim2 = timed(lambda: batch(2), repeat)
-    t1, sim1 = timed(lambda: batch(1), repeat)
-    tt, simt = timed(twin_loop, repeat)
-    ts, sims = timed(fleet_serial, repeat)
+    # interleaved rounds, best of each: a shared machine's load drifts over a run
+    runs = {"batch2": lambda: batch(2), "batch1": lambda: batch(1), "twin": twin_loop, "serial": fleet_serial}
+    best = {k: (math.inf, 0.0) for k in runs}
+    for _ in range(2 if quick else 3):
+        for k, fn in runs.items():
+            experiments._COSTS.clear()  # every run measures its settings' cost again
+            t, sim = timed(fn)
+            best[k] = min(best[k], (t, sim))
+    (t2, sim2), (t1, sim1), (tt, simt), (ts, sims) = best["batch2"], best["batch1"], best["twin"], best["serial"]
     print(f"sweep throughput ({len(points)} walk points x {spec.experiment.steps} footstrikes, validation-like contacts, "
           f"{sim2:.1f} s simulated)")
     print(f"  mujoco.batch, 2 threads (hzd_mj):   {sim2 / t2:8.2f} simulated s per wall s")
     print(f"  mujoco.batch, 1 thread:             {sim1 / t1:8.2f} simulated s per wall s")
     print(f"  serial loop of twin.walk:           {simt / tt:8.2f} simulated s per wall s (baseline)")
     print(f"  fleet's serial reference path:      {sims / ts:8.2f} simulated s per wall s")
-    print(f"  ratio batch 2 threads / serial loop: {(sim2 / t2) / (simt / tt):.2f}x (target: at least 1.7x on 2 cores)")
+    print(f"  ratio batch 2 threads / fleet serial path: {(sim2 / t2) / (sims / ts):.2f}x (target: at least 1.7x on 2 cores)")
+    print(f"  ratio batch 2 threads / loop of twin.walk: {(sim2 / t2) / (simt / tt):.2f}x")
+
+    # the physics alone: bare mj_step of the same model, 8 simulations, on 1 and 2 threads
+    import mujoco
+    from mujoco import batch as mjbatch
+
+    model = build_model(ctx.run.model, points[0].settings)
+
+    def bare(threads):
+        b = mjbatch.Batch(model, len(points), threads)
+        b.reset()
+        for _ in range(50 if quick else 200):
+            b.step(nstep=40)
+
+    tb1 = tb2 = math.inf
+    for _ in range(5):  # interleaved, best of five
+        tb1 = min(tb1, timed(lambda: bare(1))[0])
+        tb2 = min(tb2, timed(lambda: bare(2))[0])
+    print(f"  bare mujoco.batch stepping, 2 threads against 1: {tb1 / tb2:.2f}x (the most threads can give)")
 
 
 def bench_render(quick: bool) -> None:

@@ -42,10 +42,11 @@ from .spec import load_spec, resolve_gait
 from .sweep_spec import Point, SweepSpec
 from .twin import seed_state
 
-COST_WINDOW_S = 0.05
-"""Simulated time [s] over which each point's bare mj_step cost is timed (at least 400 steps,
-best of COST_REPEATS: a shared machine's load only ever adds time)."""
-COST_REPEATS = 5
+COST_WINDOW_S = 0.02
+"""Simulated time [s] over which each setting's bare mj_step cost is timed (at least 400
+steps, best of COST_REPEATS: a shared machine's load only ever adds time)."""
+COST_REPEATS = 3
+_COSTS: dict[str, float] = {}  # settings -> cost, measured once per process
 
 
 @dataclass(frozen=True)
@@ -85,11 +86,16 @@ def context(spec: SweepSpec) -> Context:
 
 def _cost(model, start: Start | None = None, params=None) -> float:
     """Wall seconds of bare mj_step per simulated second on one thread: the best of
-    COST_REPEATS timings of COST_WINDOW_S (at least 400 steps) from the point's start state (standing on
-    both feet from qpos = 0 without one), under zero torque. A measure of what the settings
-    cost, apart from the batch and the controller (which cost the same for every setting)."""
+    COST_REPEATS timings of COST_WINDOW_S (at least 400 steps) from the first start state
+    seen with these settings (standing on both feet from qpos = 0 without one), under zero
+    torque; measured once per setting in a process. A measure of what the settings cost,
+    apart from the batch and the controller (which cost the same for every setting)."""
     import mujoco
 
+    key = repr((model.opt.timestep, model.opt.integrator, model.opt.cone, model.geom_solref.tolist(), model.geom_solimp.tolist(),
+                model.geom_friction.tolist(), model.geom_size.tolist()))
+    if key in _COSTS:
+        return _COSTS[key]
     m = copy.copy(model)
     d = mujoco.MjData(m)
     n = max(400, int(round(COST_WINDOW_S / m.opt.timestep)))
@@ -105,7 +111,8 @@ def _cost(model, start: Start | None = None, params=None) -> float:
         t0 = time.perf_counter()
         mujoco.mj_step(m, d, n)
         best = min(best, time.perf_counter() - t0)
-    return best / (n * m.opt.timestep)
+    _COSTS[key] = best / (n * m.opt.timestep)
+    return _COSTS[key]
 
 
 def _settings_columns(p: Point) -> dict:
@@ -337,8 +344,9 @@ def _fd_jacobian(ctx, p, z, spans, samples, executor, nthread):
     """P(z) and one Jacobian per half-span in ``spans``: along each coordinate, P is evaluated at
     ``samples`` offsets spread evenly over [-span, span] and the column is their least-squares
     slope. The MuJoCo walk is a sampled-data system with contact found at physics-step
-    resolution, so P is only piecewise smooth (jitter ~1e-3 rad/s, tests/test_fleet.py): a
-    slope fitted over a span averages the jitter out where a two-point difference would not."""
+    resolution, so P jitters from one stride to the next at small offsets: a slope fitted over
+    a span averages the jitter out where a two-point difference would not
+    (tests/test_sweep.py checks the dominant eigenvalue against the analytic one)."""
     offsets = [np.linspace(-span, span, samples) for span in spans]
     zs = [z]
     for offs in offsets:

@@ -383,6 +383,16 @@ def run_fleet(
     n = len(models)
     if not (len(settings) == len(starts) == n) or n == 0:
         raise ValueError("run_fleet: one model, settings and start per simulation")
+    layouts = [_layout(m) for m in models]
+    if executor == "batch" and len(set(layouts)) > 1:  # one batch per MjData layout
+        results: list[TwinResult | None] = [None] * n
+        for layout in dict.fromkeys(layouts):
+            ids = [i for i in range(n) if layouts[i] == layout]
+            sub = run_fleet([models[i] for i in ids], [settings[i] for i in ids], [starts[i] for i in ids], gait, gains,
+                            params, period_s, executor, nthread, progress)
+            for i, r in zip(ids, sub):
+                results[i] = r
+        return results
     sims = [_Sim(i, models[i], settings[i], starts[i], params, period_s) for i in range(n)]
     law = ControlLaw(gait, gains, params)
     wall0 = time.perf_counter()
@@ -417,6 +427,14 @@ def run_fleet(
             )
         )
     return results
+
+
+def _layout(model: mujoco.MjModel) -> tuple:
+    """What mujoco.batch.set_models needs equal across simulations: the sizes of MjData. No
+    setting a sweep can vary changes them (they are all contact and integration parameters),
+    so a sweep's fleet is one batch; models of other sizes would get one batch each."""
+    names = ("nq", "nv", "nu", "na", "nbody", "njnt", "ngeom", "nsite", "nsensor", "nsensordata", "nmocap", "neq", "narena", "nbuffer")
+    return tuple(int(getattr(model, k)) for k in names if hasattr(model, k))
 
 
 def _drive(stepper, sims: list[_Sim], law: ControlLaw, ids: list[int], progress) -> None:

@@ -134,7 +134,7 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
     col = AXIS_COLUMNS[x_axis]
     err = _err_col(kind)
     panels = _panels(rows, axes, x_axis)
-    fig, axs = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.8), squeeze=False, sharey=True)
+    fig, axs = plt.subplots(1, len(panels), figsize=(max(7.5, 6.2 * len(panels)), 4.8), squeeze=False, sharey=True)
     drawn = False
     for ax, (title, prow, others) in zip(axs[0], panels):
         groups = _groups(prow, x_axis, [x_axis] + others)
@@ -156,14 +156,16 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
                 ax.axvline(rs[0]["solref_0"] / 2, color=color, ls=":", lw=1)
         ax.axhline(TOLERANCE, color="k", ls="--", lw=1, label="1 %")
         ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
-        ax.set_title(title or f"velocity error vs {x_axis}", fontsize=10)
+        if title:
+            ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3, which="both")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.legend(fontsize=7)
     if not drawn:
         plt.close(fig)
         return None
     axs[0][0].set_ylabel("post-impact velocity error (KE metric)")
-    fig.suptitle(f"Velocity error vs {x_axis} (dotted line, ring: timeconst = 2 timestep; below it MuJoCo uses 2 timestep)", fontsize=10)
+    fig.suptitle(f"Velocity error vs {x_axis}\n(dotted line and ring: timeconst = 2 timestep; below it MuJoCo uses 2 timestep)", fontsize=10)
     return _save(fig, path)
 
 
@@ -291,11 +293,20 @@ def _worst(r, kind):
     return max(vals) if isinstance(r.get("velocity_error"), float) else None
 
 
+COST_TIE = 1.1
+"""Costs within this factor of the cheapest count as equal (wall time on a shared machine):
+among them the most accurate point is the 'cheapest within 1 %'."""
+
+
 def best_within(rows, kind) -> dict | None:
-    """The cheapest point (cost_s_per_sim_s) whose error (``_worst``) is within TOLERANCE."""
+    """The cheapest point (cost_s_per_sim_s) whose error (``_worst``) is within TOLERANCE;
+    among points of equal cost (COST_TIE) the most accurate."""
     ok = [r for r in rows if _worst(r, kind) is not None and _worst(r, kind) <= TOLERANCE
           and isinstance(r.get("cost_s_per_sim_s"), float) and (kind != "walk" or r.get("walked"))]
-    return min(ok, key=lambda r: r["cost_s_per_sim_s"]) if ok else None
+    if not ok:
+        return None
+    cheapest = min(r["cost_s_per_sim_s"] for r in ok)
+    return min((r for r in ok if r["cost_s_per_sim_s"] <= COST_TIE * cheapest), key=lambda r: _worst(r, kind))
 
 
 def fig_cost(rows, kind, path: Path) -> Path | None:

@@ -75,3 +75,29 @@ def test_steady_penetration_forms():
     direct = settings_from("validation", solref=(-1e5, -600.0))
     assert contact_theory.steady_penetration(direct, 9.81) == pytest.approx(0.01 * 9.81 / 1e5)
     assert contact_theory.steady_penetration(settings_from("mujoco_default"), 9.81) is None  # d varies
+
+
+@pytest.mark.parametrize("condim", [1, 3])
+@pytest.mark.parametrize("cone", [mujoco.mjtCone.mjCONE_PYRAMIDAL, mujoco.mjtCone.mjCONE_ELLIPTIC])
+@pytest.mark.parametrize("solref", [(0.001, 10.0), (-1e5, -600.0)])
+def test_a_resting_sphere_sinks_as_the_formula_says(condim, cone, solref):
+    """One free sphere resting on a plane, under gravity: the steady penetration is
+    (1 - d) g / stiffness for either solref form, whatever the condim and the cone."""
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 2.5e-5
+    spec.option.tolerance = 1e-10
+    spec.option.cone = cone
+    contact = dict(solref=list(solref), solimp=[0.99, 0.99, 0.001, 0.5, 2.0], condim=condim)
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.1], **contact)
+    body = spec.worldbody.add_body(pos=[0, 0, 0.01 + 1e-4])
+    body.add_freejoint()
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], mass=1.0, **contact)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    settings = settings_from("validation", solref=solref)
+    settle = 0.3 + 12 * (contact_theory.recovery_time(settings) or 0.0)  # the slow mode decays to 1e-5
+    mujoco.mj_step(model, data, int(round(settle / model.opt.timestep)))
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 1
+    expected = contact_theory.steady_penetration(settings, 9.81)
+    assert -data.contact[0].dist == pytest.approx(expected, rel=1e-3)

@@ -190,3 +190,16 @@ def test_analytic_push_ground_force_balances_momentum(opt):
     expected = r.ground_force[k] + np.array([push[2], 0.0]) - np.array([0.0, m * P.g])
     np.testing.assert_allclose(m * a, expected, rtol=1e-3, atol=0.5)
     assert r.steps[0].duration != free.steps[0].duration  # the push changed the step
+
+
+def test_models_of_another_layout_get_their_own_batch(opt):
+    gait, zd, q0, dq0 = opt
+    s = settings_from("validation")
+    spec = mjcf.build_spec(P, s)
+    spec.worldbody.add_site(name="marker", pos=[0, 0.5, 0])  # one more site: another MjData layout
+    other = spec.compile()
+    start = fleet.Start(tuple(q0), tuple(dq0), 1)
+    mixed = fleet.run_fleet([mjcf.build_model(P, s), other], [s, s], [start, start], gait, GAINS, P, zd.period_s)
+    alone = fleet.run_fleet([mjcf.build_model(P, s)], [s], [start], gait, GAINS, P, zd.period_s, "serial")
+    for r in mixed:  # a site changes nothing physical: both walk as the serial reference
+        assert np.array_equal(r.log["qvel"], alone[0].log["qvel"])
