@@ -43,8 +43,9 @@ from .sweep_spec import Point, SweepSpec
 from .twin import seed_state
 
 COST_WINDOW_S = 0.02
-"""Simulated time [s] over which each setting's bare mj_step cost is timed (at least 400
-steps, best of COST_REPEATS: a shared machine's load only ever adds time)."""
+"""Simulated time [s] over which each setting's bare mj_step cost is timed (at least
+COST_MIN_STEPS steps, best of COST_REPEATS: a shared machine's load only ever adds time)."""
+COST_MIN_STEPS = 2000
 COST_REPEATS = 3
 _COSTS: dict[str, float] = {}  # settings -> cost, measured once per process
 
@@ -86,7 +87,7 @@ def context(spec: SweepSpec) -> Context:
 
 def _cost(model, start: Start | None = None, params=None) -> float:
     """Wall seconds of bare mj_step per simulated second on one thread: the best of
-    COST_REPEATS timings of COST_WINDOW_S (at least 400 steps) from the first start state
+    COST_REPEATS timings of COST_WINDOW_S (at least COST_MIN_STEPS steps) from the first start state
     seen with these settings (standing on both feet from qpos = 0 without one), under zero
     torque; measured once per setting in a process. A measure of what the settings cost,
     apart from the batch and the controller (which cost the same for every setting)."""
@@ -98,7 +99,7 @@ def _cost(model, start: Start | None = None, params=None) -> float:
         return _COSTS[key]
     m = copy.copy(model)
     d = mujoco.MjData(m)
-    n = max(400, int(round(COST_WINDOW_S / m.opt.timestep)))
+    n = max(COST_MIN_STEPS, int(round(COST_WINDOW_S / m.opt.timestep)))
     best = float("inf")
     for _ in range(COST_REPEATS):
         mujoco.mj_resetData(m, d)
@@ -225,6 +226,8 @@ def _footstrikes(spec, ctx, points, executor, nthread):
     per = [len(states)] * len(points)
     models, settings, owner = _models(points, params, per)
     starts = [Start(tuple(q), tuple(dq), 1, swing_enabled=True) for _ in points for (q, dq) in states]
+    for k in range(0, len(models), len(states)):  # timed before the batch's threads exist
+        _cost(models[k], starts[k], params)
     t0 = time.perf_counter()
     results = run_fleet(models, settings, starts, ctx.gait, run.controller, params, ctx.zd.period_s, executor, nthread)
     wall = time.perf_counter() - t0
@@ -278,6 +281,8 @@ def _walks(spec, ctx, points, executor, nthread):
             phase, dur, force = p.push
             push = (float(ctx.zd.time(np.array([phase]))[0]), dur, force)
         starts.append(Start(tuple(q_plus), tuple(dq_plus), steps, push))
+    for model, start in zip(models, starts):  # timed before the batch's threads exist
+        _cost(model, start, params)
     t0 = time.perf_counter()
     results = run_fleet(models, settings, starts, ctx.gait, run.controller, params, ctx.zd.period_s, executor, nthread)
     wall = time.perf_counter() - t0
@@ -382,6 +387,7 @@ def _poincare(spec, ctx, points, executor, nthread):
         row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
         models, settings, _ = _models([p], params, [1])
         q, dq, q_plus, dq_plus = _perturbed_start(ctx, p)
+        row["cost_s_per_sim_s"] = _cost(models[0], Start(tuple(q_plus), tuple(dq_plus), 1), params)  # before the batch
         settle = run_fleet(models, settings, [Start(tuple(q_plus), tuple(dq_plus), ex.steps)], ctx.gait, run.controller, params,
                            ctx.zd.period_s, executor, nthread)[0]
         all_results.append(settle)
@@ -426,7 +432,6 @@ def _poincare(spec, ctx, points, executor, nthread):
             row["fixed_point_offset_from_analytic"] = float(np.max(np.abs(z - z_an)))
         for i in range(5):
             row[f"analytic_eig{i + 1}_abs"] = float(abs(ctx.analytic_eigenvalues[i]))
-        row["cost_s_per_sim_s"] = _cost(models[0], Start(tuple(q_plus), tuple(dq_plus), 1), params)
         rows.append(row)
     return _finish_rows(rows, points, all_results, owner, time.perf_counter() - t0)
 

@@ -101,7 +101,10 @@ class _BatchStepper:
             self.b.step(ids, nstep)
 
     def close(self) -> None:
-        pass
+        """Release the batch and its thread pool now (not whenever it is collected)."""
+        self.time, self.warning = np.array(self.time), np.array(self.warning)  # copies stay readable
+        self.state = None
+        self.b = self.qpos = self.qvel = self.ctrl = self.xfrc_applied = self.sensordata = self.energy = None
 
 
 class _SerialStepper:

@@ -399,7 +399,10 @@ def build(folder: Path) -> Doc:
     if failed:
         verdicts.append(Verdict("warn", "failures", f"{len(failed)} points failed: " + "; ".join(
             f"point {int(r['point_id'])}: {r.get('failure')}" for r in failed[:5])))
-    if kind in ("footstrike", "walk"):
+    from .sweep_spec import SETTING_AXES
+
+    settings_vary = any(a in SETTING_AXES for a in axes)
+    if kind in ("footstrike", "walk") and settings_vary:
         best = best_within(rows, kind)
         if best is not None:
             verdicts.append(Verdict("ok", "cheapest setting within 1 %", f"{_label(best['values'], list(best['values']))}: error "
@@ -407,11 +410,15 @@ def build(folder: Path) -> Doc:
         else:
             verdicts.append(Verdict("bad", "within 1 %", "no point reproduces the impact map within 1 %"))
     if kind == "walk":
-        walked = sum(1 for r in rows if r.get("walked"))
-        verdicts.append(Verdict("ok" if walked == len(rows) else "warn", "MuJoCo walks", f"{walked} of {len(rows)} points walked all steps"))
+        groups = {None: rows} if "preset" not in axes else {p: [r for r in rows if r.get("preset") == p] for p in dict.fromkeys(r.get("preset") for r in rows)}
+        for preset, rs in groups.items():
+            walked = sum(1 for r in rs if r.get("walked"))
+            label = "MuJoCo walks" + ("" if preset is None else f" ({preset})")
+            verdicts.append(Verdict("ok" if walked == len(rs) else "warn", label, f"{walked} of {len(rs)} points walked all steps"))
         if any(r.get("analytic_walked") is not None for r in rows):
-            aw = sum(1 for r in rows if r.get("analytic_walked"))
-            verdicts.append(Verdict("na", "analytic walks", f"{aw} of {len(rows)} starts walked all steps in the analytic model"))
+            rs = groups[next(iter(groups))]  # the analytic model does not depend on MuJoCo's settings
+            aw = sum(1 for r in rs if r.get("analytic_walked"))
+            verdicts.append(Verdict("na", "analytic walks", f"{aw} of {len(rs)} starts walked all steps in the analytic model"))
     doc.verdicts(verdicts)
     doc.h(2, "What was run")
     ex = sweep["experiment"]

@@ -205,3 +205,35 @@ def test_shipped_sweep_files_are_valid():
     for f in files:
         spec = sweep_spec.load_sweep(f)
         assert spec.points, f
+
+
+def test_ctrl_c_keeps_the_finished_points_and_the_rerun_completes(tmp_path):
+    """SIGINT after the first chunk is written: exit 130, one line, results.csv intact; the
+    same command then finishes the sweep without recomputing that chunk."""
+    import signal
+    import time
+
+    content = {**FOOTSTRIKE, "name": "ctrlc", "experiment": {"kind": "footstrike", "random_states": 0, "lead_s": 0.3},
+               "points": [{"dampratio": d} for d in (5.0, 10.0, 20.0, 40.0)]}
+    path = _write(tmp_path, content)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "hzd_mj.sweep", str(path), "--out", str(out), "--threads", "1"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    while not (out / "results.csv").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    done = _rows(out)
+    if proc.returncode == 0:  # the sweep finished before the signal arrived: nothing to resume
+        assert len(done) == 4
+        return
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "rerun the same command" in err
+    assert 1 <= len(done) < 4
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"resuming: {len(done)} of 4 points" in again.stderr
+    rows = _rows(out)
+    assert [r["point_id"] for r in rows] == ["0", "1", "2", "3"]
+    assert rows[: len(done)] == done
