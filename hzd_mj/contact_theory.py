@@ -19,6 +19,13 @@ while the contact pushes (``b x' + k x > 0``), plus the unconstrained accelerati
   ``x = (1 - d) a_u tau^2 zeta^2`` (direct form: ``(1 - d) a_u / stiffness``).
 * ``recovery_time``: an overdamped contact comes back out of its impact penetration on its
   slow mode, time constant ``1 / (w (zeta - sqrt(zeta^2 - 1)))``, about ``2 zeta^2 tau``.
+* ``pivot_acceleration``: MuJoCo writes the contact constraint on ``J dv/dt`` and leaves out
+  the ``(dJ/dt) v`` term for contacts (computation/index.rst: "For contacts, the term remains
+  omitted"). On a stance leg pivoting at rate w about its foot, that term is the contact
+  point's centripetal acceleration towards the hip, ``w^2 ((r - rho) cos a + rho)``. The
+  static balance ``k x = R f`` behind ``steady_penetration`` becomes ``k x = R f - that``: where
+  the pivot term is larger than R f (MuJoCo's regularization times the normal force) the
+  foot has no resting penetration and hovers at the edge of contact.
 """
 
 from __future__ import annotations
@@ -71,3 +78,10 @@ def recovery_time(settings) -> float | None:
         return None
     w = 1.0 / (tau * zeta)
     return 1.0 / (w * (zeta - math.sqrt(zeta * zeta - 1.0)))
+
+
+def pivot_acceleration(rate: float, angle: float, r: float, rho: float) -> float:
+    """Normal (upward) component [m/s^2] of the (dJ/dt) v that MuJoCo omits for the contact of a
+    leg of length r, rotating at ``rate`` [rad/s] at ``angle`` from vertical, on a sphere foot of
+    radius rho: the centripetal acceleration of the contact point about the hip."""
+    return rate * rate * ((r - rho) * math.cos(angle) + rho)

@@ -307,6 +307,7 @@ def _walks(spec, ctx, points, executor, nthread):
         row["stance_slip_max_m"] = float(np.max(slips)) if slips else None
         row["steady_penetration_formula_m"] = contact_theory.steady_penetration(p.settings, a_u)
         row["recovery_time_s"] = contact_theory.recovery_time(p.settings)
+        row.update(_stance_contact_terms(model, r.log, idx, ctx.gait, params, p.settings.foot_radius))
         if spec.experiment.analytic:
             sim = replace(run.simulation, steps=steps, mu=p.settings.friction)  # the same friction as MuJoCo's feet
             push = None if start.push is None else start.push
@@ -317,6 +318,40 @@ def _walks(spec, ctx, points, executor, nthread):
         row["cost_s_per_sim_s"] = _cost(model, start, params)
         rows.append(row)
     return _finish_rows(rows, points, results, [p.id for p in points], wall)
+
+
+def _stance_contact_terms(model, log, idx, gait, params, rho, every: int = 10) -> dict:
+    """Medians over mid-stance (phase 0.25-0.75) ticks of the two accelerations that set a
+    rolling stance foot's penetration in MuJoCo (contact_theory.pivot_acceleration):
+    ``stance_regularization_mps2`` = R f of the stance contact's normal row, which the static
+    formula balances against the stiffness, and ``stance_pivot_mps2``, the J'v term MuJoCo
+    omits for contacts. Where the second exceeds the first the static formula cannot hold."""
+    import mujoco
+
+    from .twin import seed_state
+
+    data = mujoco.MjData(model)
+    q, _ = seed_state(log["qpos"], log["qvel"], idx, log["stance"])
+    s = gait.phase(q[:, 0])
+    ticks = np.flatnonzero((s >= 0.25) & (s <= 0.75))[::every]
+    reg, piv = [], []
+    for k in ticks:
+        leg = int(log["stance"][k])
+        data.qpos[:], data.qvel[:], data.ctrl[:] = log["qpos"][k], log["qvel"][k], log["ctrl"][k]
+        mujoco.mj_forward(model, data)
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if idx.foot_geom[leg] in (c.geom1, c.geom2):
+                adr = c.efc_address
+                reg.append(float(data.efc_R[adr] * data.efc_force[adr]))
+                w = log["qvel"][k][idx.dof[2]] + log["qvel"][k][idx.dof[3 + leg]]
+                a = log["qpos"][k][idx.qpos[2]] + log["qpos"][k][idx.qpos[3 + leg]]
+                piv.append(contact_theory.pivot_acceleration(w, a, params.r, rho))
+                break
+    return {
+        "stance_regularization_mps2": float(np.median(reg)) if reg else None,
+        "stance_pivot_mps2": float(np.median(piv)) if piv else None,
+    }
 
 
 # ---------------------------------------------------------------------------------------

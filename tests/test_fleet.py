@@ -203,3 +203,44 @@ def test_models_of_another_layout_get_their_own_batch(opt):
     alone = fleet.run_fleet([mjcf.build_model(P, s)], [s], [start], gait, GAINS, P, zd.period_s, "serial")
     for r in mixed:  # a site changes nothing physical: both walk as the serial reference
         assert np.array_equal(r.log["qvel"], alone[0].log["qvel"])
+
+
+def test_mujoco_contact_leaves_out_the_jdot_term(opt):
+    """computation/index.rst: for contacts MuJoCo omits (dJ/dt) v. On the pivoting stance leg,
+    the contact point's real acceleration (finite difference of its velocity over one physics
+    step) exceeds MuJoCo's constraint acceleration J dv/dt by contact_theory.pivot_acceleration,
+    and J dv/dt itself obeys the soft-constraint law a1 = aref - R f of the normal row."""
+    from hzd_mj import contact_theory
+
+    gait, zd, q0, dq0 = opt
+    s = settings_from("validation")
+    (res,), (model,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), 1)], "batch")
+    idx = mjcf.Indices.of(model)
+    log = res.log
+    k = int(np.searchsorted(log["t"], 0.3))  # mid-stance of leg a
+    assert log["stance"][k] == 0 and log["contact_a"][k]
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:], data.ctrl[:] = log["qpos"][k], log["qvel"][k], log["ctrl"][k]
+    mujoco.mj_forward(model, data)
+    (c,) = [data.contact[i] for i in range(data.ncon) if idx.foot_geom[0] in (data.contact[i].geom1, data.contact[i].geom2)]
+    adr = c.efc_address
+    normal = c.frame[:3]
+    a1 = float((data.efc_J.reshape(data.nefc, model.nv) @ data.qacc)[adr])
+    assert a1 == pytest.approx(data.efc_aref[adr] - data.efc_R[adr] * data.efc_force[adr], rel=1e-6, abs=1e-9)
+    # the same material point of the leg, before and after one step
+    body = idx.leg_body[0]
+    local = data.xmat[body].reshape(3, 3).T @ (c.pos - data.xpos[body])
+    jac0 = np.zeros((3, model.nv))
+    mujoco.mj_jac(model, data, jac0, None, data.xpos[body] + data.xmat[body].reshape(3, 3) @ local, body)
+    v0 = jac0 @ data.qvel
+    mujoco.mj_step(model, data)
+    mujoco.mj_forward(model, data)
+    jac1 = np.zeros((3, model.nv))
+    mujoco.mj_jac(model, data, jac1, None, data.xpos[body] + data.xmat[body].reshape(3, 3) @ local, body)
+    accel = float(normal @ (jac1 @ data.qvel - v0)) / model.opt.timestep
+    w = log["qvel"][k][idx.dof[2]] + log["qvel"][k][idx.dof[3]]
+    angle = log["qpos"][k][idx.qpos[2]] + log["qpos"][k][idx.qpos[3]]
+    pivot = contact_theory.pivot_acceleration(w, angle, P.r, s.foot_radius)
+    assert pivot > 0.1  # [m/s^2] a real term at walking speed
+    # one-step finite difference: first order in the timestep (measured 1e-4 relative)
+    assert accel - a1 == pytest.approx(pivot, rel=5e-3)
