@@ -12,7 +12,8 @@ Pure data (no mujoco import), so gait files can be validated without the engine.
   implicitfast. A soft contact comes back out of its impact penetration at about
   approach speed / (4 dampratio^2). That residual motion sets the floor of the comparison, and
   the large damping ratio keeps it small. The short time constant keeps the steady
-  penetration (~10 um) small, so the old stance foot lets go within a step or two. The foot
+  penetration small (~10 um by MuJoCo's resting formula; a walking foot rests shallower,
+  docs/validation.md section 3), so the old stance foot lets go within a step or two. The foot
   sphere has radius 2 mm: a rolling foot moves the pivot forward by radius x the swing of the
   stance leg. With the 1 cm foot tried first, the twin walked 6 % faster than the point-foot
   model; with 2 mm it walks 3.5 % faster.
