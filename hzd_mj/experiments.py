@@ -308,6 +308,7 @@ def _walks(spec, ctx, points, executor, nthread):
         row["steady_penetration_formula_m"] = contact_theory.steady_penetration(p.settings, a_u)
         row["recovery_time_s"] = contact_theory.recovery_time(p.settings)
         row.update(_stance_contact_terms(model, r.log, idx, ctx.gait, params, p.settings.foot_radius))
+        row.update(_contact_work(model, r, idx, ctx))
         if spec.experiment.analytic:
             sim = replace(run.simulation, steps=steps, mu=p.settings.friction)  # the same friction as MuJoCo's feet
             push = None if start.push is None else start.push
@@ -318,6 +319,38 @@ def _walks(spec, ctx, points, executor, nthread):
         row["cost_s_per_sim_s"] = _cost(model, start, params)
         rows.append(row)
     return _finish_rows(rows, points, results, [p.id for p in points], wall)
+
+
+def _contact_work(model, result, idx, ctx: Context) -> dict:
+    """Energy budget of each MuJoCo stance phase, from the end of one footstrike's transient to
+    the last tick before the next: the ground's work = change of mechanical energy (MuJoCo's
+    own, mj_forward) - motor work. The motor work is exact under zero-order hold: each tick's
+    torque times the hip angle travelled until the next tick. A pinned foot does no work, so in
+    the analytic model this is zero; ``contact_work_fraction`` compares the median with the
+    energy the rigid impact map dissipates per step at the analytic fixed point."""
+    import mujoco
+
+    log, t = result.log, result.log["t"]
+    data = mujoco.MjData(model)
+    hip_q = log["qpos"][:, [idx.qpos[3], idx.qpos[4]]]
+
+    def energy(k):
+        data.qpos[:], data.qvel[:] = log["qpos"][k], log["qvel"][k]
+        mujoco.mj_forward(model, data)
+        return float(data.energy.sum())
+
+    done = [s for s in result.strikes if s.done]
+    works = []
+    for a, b in zip(done[:-1], done[1:]):
+        k0 = int(np.searchsorted(t, a.t_transient_end))
+        k1 = int(np.searchsorted(t, b.t_pre)) - 1
+        if k1 <= k0:
+            continue
+        motor = float(np.sum(log["ctrl"][k0:k1] * np.diff(hip_q[k0 : k1 + 1], axis=0)))
+        works.append(energy(k1) - energy(k0) - motor)
+    loss = impact.impact_details(ctx.q_minus, ctx.dq_minus, ctx.run.model).energy_loss
+    w = float(np.median(works)) if works else None
+    return {"contact_work_per_step_J": w, "contact_work_fraction": None if w is None else w / loss}
 
 
 def _stance_contact_terms(model, log, idx, gait, params, rho, every: int = 10) -> dict:
