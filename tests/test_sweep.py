@@ -154,6 +154,11 @@ def test_walk_sweep_with_analytic_survival(tmp_path):
     assert nominal["walked"] == "true" and nominal["analytic_walked"] == "true"
     assert float(nominal["worst_velocity_error"]) < TOL
     assert float(nominal["steady_penetration_m"]) > 0
+    # the soft ground gives back a little of the impact's loss during the stance (docs/validation.md
+    # section 3: 1.9 % of the impact map's loss at the validation contact), never more than the loss
+    assert 0.0 < float(nominal["contact_work_fraction"]) < 0.05
+    # MuJoCo omits (dJ/dt)v for contacts: on the pivoting leg it exceeds R f (section 3)
+    assert float(nominal["stance_pivot_mps2"]) > float(nominal["stance_regularization_mps2"]) > 0
     shoved = next(r for r in _rows(out) if json.loads(r["key"]) == {"start_dq_scale": 1.0, "push_force": 400.0})
     assert shoved["walked"] == "false" and shoved["analytic_walked"] == "false"  # 400 N for 0.1 s: 40 N s on a 35 kg robot
     assert (out / "survival.png").is_file()
