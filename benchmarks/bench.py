@@ -214,7 +214,6 @@ def bench_mujoco(quick: bool) -> None:
 def bench_sweep(quick: bool) -> None:
     """Sweep throughput: the same walk points on mujoco.batch (2 threads, and 1) against the
     serial loop a user would write (twin.walk per point) and the fleet's own serial path."""
-    import copy
     from pathlib import Path
 
     from hzd_mj import experiments, twin
@@ -273,7 +272,6 @@ def bench_sweep(quick: bool) -> None:
     print(f"  ratio batch 2 threads / loop of twin.walk: {(sim2 / t2) / (simt / tt):.2f}x")
 
     # the physics alone: bare mj_step of the same model, 8 simulations, on 1 and 2 threads
-    import mujoco
     from mujoco import batch as mjbatch
 
     model = build_model(ctx.run.model, points[0].settings)

@@ -206,7 +206,7 @@ def evaluate(spec: SweepSpec, points: list[Point], executor: str = "batch", nthr
     return _poincare(spec, ctx, points, executor, nthread)
 
 
-def _finish_rows(rows, points, results, owner, wall):
+def _finish_rows(rows, points, results, owner):
     for row, p in zip(rows, points):
         mine = [r for r, o in zip(results, owner) if o == p.id]
         sim_s = sum(r.simulated_s for r in mine)
@@ -228,9 +228,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
     starts = [Start(tuple(q), tuple(dq), 1, swing_enabled=True) for _ in points for (q, dq) in states]
     for k in range(0, len(models), len(states)):  # timed before the batch's threads exist
         _cost(models[k], starts[k], params)
-    t0 = time.perf_counter()
     results = run_fleet(models, settings, starts, ctx.gait, run.controller, params, ctx.zd.period_s, executor, nthread)
-    wall = time.perf_counter() - t0
     rows = []
     k = 0
     for p in points:
@@ -257,7 +255,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
         row["random_velocity_error_max"] = float(np.max(errs)) if errs else None
         row["cost_s_per_sim_s"] = _cost(model, Start(tuple(states[0][0]), tuple(states[0][1]), 1), params)
         rows.append(row)
-    return _finish_rows(rows, points, results, owner, wall)
+    return _finish_rows(rows, points, results, owner)
 
 
 def _perturbed_start(ctx: Context, p: Point):
@@ -283,9 +281,7 @@ def _walks(spec, ctx, points, executor, nthread):
         starts.append(Start(tuple(q_plus), tuple(dq_plus), steps, push))
     for model, start in zip(models, starts):  # timed before the batch's threads exist
         _cost(model, start, params)
-    t0 = time.perf_counter()
     results = run_fleet(models, settings, starts, ctx.gait, run.controller, params, ctx.zd.period_s, executor, nthread)
-    wall = time.perf_counter() - t0
     a_u = _stance_unforced_acceleration(str(spec.gait_path))
     rows = []
     for p, r, model, (q, dq), start in zip(points, results, models, pre, starts):
@@ -318,7 +314,7 @@ def _walks(spec, ctx, points, executor, nthread):
             row["analytic_failure"] = a.fall_reason or ""
         row["cost_s_per_sim_s"] = _cost(model, start, params)
         rows.append(row)
-    return _finish_rows(rows, points, results, [p.id for p in points], wall)
+    return _finish_rows(rows, points, results, [p.id for p in points])
 
 
 def _contact_work(model, result, idx, ctx: Context) -> dict:
@@ -450,7 +446,6 @@ def _poincare(spec, ctx, points, executor, nthread):
     rows = []
     z_an = poincare.project(ctx.q_minus, ctx.dq_minus)
     all_results, owner = [], []
-    t0 = time.perf_counter()
     for p in points:
         row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
         models, settings, _ = _models([p], params, [1])
@@ -501,5 +496,5 @@ def _poincare(spec, ctx, points, executor, nthread):
         for i in range(5):
             row[f"analytic_eig{i + 1}_abs"] = float(abs(ctx.analytic_eigenvalues[i]))
         rows.append(row)
-    return _finish_rows(rows, points, all_results, owner, time.perf_counter() - t0)
+    return _finish_rows(rows, points, all_results, owner)
 

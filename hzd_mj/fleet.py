@@ -147,7 +147,7 @@ class _Sim:
 
     def __init__(self, i, model, settings: MujocoSettings, start: Start, params: BipedParams, period_s: float):
         self.i, self.model, self.settings, self.start = i, model, settings, start
-        self.idx = idx = Indices.of(model)
+        self.idx = Indices.of(model)
         self.params, self.period_s = params, period_s
         self.rho = settings.foot_radius
         self.n_sub = settings.substeps

@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         path = Path(args.sweep)
         spec = load_sweep(path)
         out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
-        rows = run_sweep(spec, path, out, args.executor, args.threads, args.address, args.chunk, args.limit, say)
+        run_sweep(spec, path, out, args.executor, args.threads, args.address, args.chunk, args.limit, say)
     except HzdError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -9,7 +9,6 @@ push of the analytic model; and momentum balance for the analytic ground force u
 
 from __future__ import annotations
 
-import copy
 import math
 
 import mujoco
