@@ -1,4 +1,4 @@
-"""Many MuJoCo walks at once: the twin's walk, batched with ``mujoco.batch``.
+"""Many MuJoCo walks at once, batched with ``mujoco.batch``: the walk's one implementation.
 
 A fleet is a list of simulations of the biped, each with its own compiled model (any contact
 or integration setting: ``mujoco.batch.Batch.set_models``), its own start state and an
@@ -8,19 +8,19 @@ optional push on the torso. All of them advance together, one control tick per r
   (``ControlLaw.evaluate_many``, elementwise, so each entry is the scalar law's value);
 * cruising simulations step one physics step (to read the contact forces of the tick's
   state from the ``grf_*`` contact sensors) and then the rest of the tick, in two batch calls;
-* simulations near a footstrike step one physics step per call (fine mode), as in
-  ``twin.walk``, with every step logged for the footstrike comparison.
+* simulations near a footstrike step one physics step per call (fine mode), with every step
+  logged for the footstrike comparison.
 
-The walk's logic is ``twin.walk``'s: stance switches when the enabled swing foot touches the
+The walk (``twin`` describes it): stance switches when the enabled swing foot touches the
 ground, the swing foot's contact is off until it has passed the stance foot, the transient
 ends at the first minimum of the new foot's contact-point speed (``twin._advance_strike``)
-and the old foot is released when it lifts off. Two differences, both from having no
-``mjData.contact`` in a batch: a foot is in contact when its sphere is below the ground
-(sphere-plane contact with margin 0: the condition under which MuJoCo generates it), which is
-decided before the physics step, so ``old_foot_frictionless`` needs no contact rebuild; and
-the ground forces come from the contact sensors. Each result is a ``twin.TwinResult``, so
-``comparison.compare`` scores it like a single walk; ``tests/test_fleet.py`` checks that the
-footstrike errors agree with ``twin.walk``'s.
+and the old foot is released when it lifts off. There is no ``mjData.contact`` in a batch, so
+a foot is in contact when its sphere is below the ground (sphere-plane contact with margin 0:
+the condition under which MuJoCo generates it, checked against mjData.contact in
+tests/test_fleet.py). That is decided before the physics step, so ``old_foot_frictionless``
+needs no contact rebuild; the ground forces come from the contact sensors. Each result is a
+``twin.TwinResult``, which ``comparison.compare`` scores; ``twin.walk`` is one simulation of a
+fleet.
 
 ``executor="serial"`` runs the same fleet with one ``MjData`` per simulation and ``mj_step``,
 one simulation at a time with the control law on one state: the results are bit-identical
@@ -143,7 +143,7 @@ class _SerialStepper:
 
 
 class _Sim:
-    """One simulation's walk state (the scalar logic of ``twin._walk``)."""
+    """One simulation's walk state and its per-state logic."""
 
     def __init__(self, i, model, settings: MujocoSettings, start: Start, params: BipedParams, period_s: float):
         self.i, self.model, self.settings, self.start = i, model, settings, start
@@ -180,7 +180,7 @@ class _Sim:
         self.ctrl = (0.0, 0.0)
         self.out = None  # control output of the current tick
         self.fk = None
-        self.wall_s = 0.0
+        self.on_strike = None  # called with (footstrikes done, footstrikes asked) after each one
 
     def _enable(self, leg: int, on: bool) -> None:
         g = self.idx.foot_geom[leg]
@@ -335,6 +335,8 @@ class _Sim:
             if strike.t_transient_end is not None and self.releasing is None:
                 strike.done = True
                 self.strike = None
+                if self.on_strike is not None:
+                    self.on_strike(len(self.strikes), self.start.steps)
         self.prev_fine = sample
 
     def record_tick(self, snap: tuple, sensordata) -> None:
@@ -377,9 +379,9 @@ def run_fleet(
 ) -> list[TwinResult]:
     """Walk every simulation of the fleet to its end; one ``TwinResult`` each.
 
-    ``models[i]`` is simulation i's model (``mjcf.build_model`` of ``settings[i]``; all with
-    the biped's layout) and is edited during the walk (contact switches), then restored.
-    ``progress(done, total)`` is called when a simulation finishes.
+    ``models[i]`` is simulation i's model (``mjcf.build_model`` of ``settings[i]``) and is
+    edited during the walk (contact switches), then restored. ``progress(i, done, steps)`` is
+    called whenever simulation i completes a footstrike.
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
@@ -391,24 +393,28 @@ def run_fleet(
         results: list[TwinResult | None] = [None] * n
         for layout in dict.fromkeys(layouts):
             ids = [i for i in range(n) if layouts[i] == layout]
+            sub_progress = None if progress is None else (lambda j, done, steps, ids=ids: progress(ids[j], done, steps))
             sub = run_fleet([models[i] for i in ids], [settings[i] for i in ids], [starts[i] for i in ids], gait, gains,
-                            params, period_s, executor, nthread, progress)
+                            params, period_s, executor, nthread, sub_progress)
             for i, r in zip(ids, sub):
                 results[i] = r
         return results
     sims = [_Sim(i, models[i], settings[i], starts[i], params, period_s) for i in range(n)]
+    if progress is not None:
+        for s in sims:
+            s.on_strike = lambda done, steps, i=s.i: progress(i, done, steps)
     law = ControlLaw(gait, gains, params)
     wall0 = time.perf_counter()
     if executor == "batch":
         stepper = _BatchStepper(models, nthread)
         try:
-            _drive(stepper, sims, law, list(range(n)), progress)
+            _drive(stepper, sims, law, list(range(n)))
         finally:
             stepper.close()
     else:  # one simulation at a time, from start to end
         stepper = _SerialStepper(models)
         for i in range(n):
-            _drive(stepper, sims, law, [i], progress)
+            _drive(stepper, sims, law, [i])
     wall = time.perf_counter() - wall0
     total_steps = sum(s.k_phys for s in sims) or 1
     results = []
@@ -440,7 +446,7 @@ def _layout(model: mujoco.MjModel) -> tuple:
     return tuple(int(getattr(model, k)) for k in names if hasattr(model, k))
 
 
-def _drive(stepper, sims: list[_Sim], law: ControlLaw, ids: list[int], progress) -> None:
+def _drive(stepper, sims: list[_Sim], law: ControlLaw, ids: list[int]) -> None:
     """Advance simulations ``ids`` round by round (one control tick each) until all are over."""
     motor = dynamics.MOTOR_FROM_U
     for i in ids:
@@ -448,7 +454,6 @@ def _drive(stepper, sims: list[_Sim], law: ControlLaw, ids: list[int], progress)
         qpos0, qvel0 = start_state(np.asarray(s.start.q), np.asarray(s.start.dq), s.idx, s.params, s.rho, s.model.nq)
         stepper.qpos[i], stepper.qvel[i], stepper.time[i] = qpos0, qvel0, 0.0
     alive = list(ids)
-    total = len(sims)
     while alive:
         # 1. bookkeeping at the tick's state; fine-mode sims check for a footstrike before control
         active, fine, cruise = [], [], []
@@ -459,8 +464,6 @@ def _drive(stepper, sims: list[_Sim], law: ControlLaw, ids: list[int], progress)
             t = time_all[i]
             if not s.bookkeeping(t, qpos_all[i], qvel_all[i], warned[i]):
                 s.finished = True
-                if progress is not None:
-                    progress(sum(x.finished for x in sims), total)
                 continue
             active.append(i)
             if s.strike is not None or s.near():
@@ -475,9 +478,11 @@ def _drive(stepper, sims: list[_Sim], law: ControlLaw, ids: list[int], progress)
         if not alive:
             break
         # 2. the control law for all of them at once
-        arr = np.array([sims[i].seed(qpos_all[i], qvel_all[i]) for i in alive])
-        out = law.evaluate_many(*arr.T)
-        out = [o.tolist() for o in out]
+        if len(alive) == 1:  # the scalar law: bit-identical to evaluate_many (tested), 10x cheaper alone
+            out = [[v] for v in law.evaluate(*sims[alive[0]].seed(qpos_all[alive[0]], qvel_all[alive[0]]))]
+        else:
+            arr = np.array([sims[i].seed(qpos_all[i], qvel_all[i]) for i in alive])
+            out = [o.tolist() for o in law.evaluate_many(*arr.T)]
         for k, i in enumerate(alive):
             s = sims[i]
             u2, u3 = out[0][k], out[1][k]

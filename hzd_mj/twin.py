@@ -12,17 +12,21 @@ control law is ``controller.ControlLaw``, the same object the analytic simulatio
 integrates. It is evaluated every ``control_dt`` on the seed state of the current stance leg,
 and its output goes to the two hip motors through ``dynamics.MOTOR_FROM_U``.
 
-Stepping alternates between two modes:
-* cruise: one ``mj_step1``/``mj_step2`` pair at each control tick, so that logged contact
-  forces belong to the logged state, then ``mj_step(nstep = substeps - 1)``;
+The walk itself is ``fleet.run_fleet`` (``walk`` here is one simulation of it). Stepping
+alternates between two modes:
+* cruise: at each control tick one physics step, so that the logged contact forces belong to
+  the logged state, then the rest of the tick in one call;
 * fine: every physics step is logged. Fine mode runs from when the swing foot comes within
-  ``APPROACH_HEIGHT`` of the ground until the footstrike's transient is over and the old
-  stance foot has left the ground.
+  ``APPROACH_HEIGHT`` of the ground (or ``LOOKAHEAD_S`` of reaching it) until the footstrike's
+  transient is over and the old stance foot has left the ground.
 
-Stance switches on MuJoCo's own contacts. The swing foot's contact is switched off
-(contype = conaffinity = 0) until it has passed the stance foot and is above the ground. This
-is how the analytic model ignores the straight-legged mid-stance scuff; every time that
-disabled foot dips below the ground is counted as a graze.
+Stance switches when the enabled swing foot's sphere is below the ground: the condition under
+which MuJoCo generates the contact (tests/test_fleet.py checks it against mjData.contact). The
+swing foot's contact is switched off (contype = conaffinity = 0) until it has passed the
+stance foot and is above the ground. This is how the analytic model ignores the
+straight-legged mid-stance scuff; every time that disabled foot dips below the ground is
+counted as a graze. This module keeps the coordinates, the footstrike records and the
+constants of the walk.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ import mujoco
 import numpy as np
 
 from . import dynamics
-from .controller import ControlLaw, ControllerParams
+from .controller import ControllerParams
 from .gait import BezierGait
 from .mjcf import Indices
 from .mujoco_settings import MujocoSettings
@@ -251,51 +255,6 @@ class TwinResult:
         return sum(1 for s in self.strikes if s.done)
 
 
-_WARNINGS = {int(w): name for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"}
-
-
-class _Feet:
-    """Contact state of both feet at the current physics state (after mj_step1 or mj_forward)."""
-
-    __slots__ = ("contact", "dist", "force", "cid")
-
-    def __init__(self):
-        self.contact = [False, False]
-        self.dist = [math.inf, math.inf]
-        self.force = [(0.0, 0.0), (0.0, 0.0)]
-        self.cid = [-1, -1]
-
-
-def _scan(model, data, idx: Indices, feet: _Feet) -> None:
-    feet.contact[0] = feet.contact[1] = False
-    feet.dist[0] = feet.dist[1] = math.inf
-    feet.cid[0] = feet.cid[1] = -1
-    g0, g1 = idx.foot_geom
-    for i in range(data.ncon):
-        c = data.contact[i]
-        leg = 0 if (c.geom1 == g0 or c.geom2 == g0) else 1 if (c.geom1 == g1 or c.geom2 == g1) else -1
-        if leg >= 0 and c.dist < feet.dist[leg]:
-            feet.contact[leg], feet.dist[leg], feet.cid[leg] = True, float(c.dist), i
-
-
-_F6 = np.zeros(6)
-
-
-def _forces(model, data, feet: _Feet) -> None:
-    """World (x, z) force of the ground on each foot, from the solved contacts."""
-    for leg in (0, 1):
-        i = feet.cid[leg]
-        if i < 0:
-            feet.force[leg] = (0.0, 0.0)
-            continue
-        mujoco.mj_contactForce(model, data, i, _F6)
-        frame = data.contact[i].frame.reshape(3, 3)
-        f = _F6[:3] @ frame  # in world coordinates, acting on geom2
-        sign = 1.0 if data.contact[i].geom2 != 0 else -1.0
-        # the floor is geom 0 in this model; the force on the foot is +f when the foot is geom2
-        feet.force[leg] = (sign * float(f[0]), sign * float(f[2]))
-
-
 def foot_kinematics(qpos, qvel, idx: Indices, params: BipedParams, rho: float):
     """Per leg: sphere-bottom height [m], leg-end x [m], and the contact point's material
     velocity (vx, vz) [m/s] (sphere of radius rho centred r - rho from the hip).
@@ -341,275 +300,28 @@ def walk(
     """Walk ``steps`` footstrikes from the post-impact seed state (q+, dq+), leg a in stance.
 
     The stance foot's sphere starts resting on the ground at x = 0; the swing foot's contact
-    is off until it passes the stance foot.
+    is off until it passes the stance foot. This is one simulation of ``fleet.run_fleet`` on
+    the serial path (the walk's one implementation); ``progress(k, steps)`` is called after
+    each footstrike. MuJoCo's warning messages are captured into the fall reason instead of
+    going to stderr or a log file.
     """
-    import time
+    from .fleet import Start, run_fleet
 
-    wall0 = time.perf_counter()
     messages: list[str] = []
     previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(messages.append)  # MuJoCo's warnings become results, not stderr/log files
+    mujoco.set_mju_user_warning(messages.append)
     try:
-        return _walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, period_s, progress, wall0, messages)
+        start = Start(tuple(float(v) for v in q_plus), tuple(float(v) for v in dq_plus), steps)
+        report = None if progress is None else (lambda _i, done, n: progress(done, n))
+        (result,) = run_fleet([model], [settings], [start], gait, gains, params, period_s, "serial", 1, report)
     finally:
         mujoco.set_mju_user_warning(previous)
-
-
-def _walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, period_s, progress, wall0, messages):
-    import time
-
-    data = mujoco.MjData(model)
-    idx = Indices.of(model)
-    rho = settings.foot_radius
-    law = ControlLaw(gait, gains, params)
-    motor_from_u = dynamics.MOTOR_FROM_U
-    n_sub = settings.substeps
-    h = model.opt.timestep
-    rk4 = settings.integrator == "RK4"
-    tau_c = settings.solref[0] if settings.solref[0] > 0 else 2.0 / max(-settings.solref[1], 1e-9)
-    transient_max = max(TRANSIENT_MAX_TIMECONSTS * tau_c, 20 * h)
-
-    r = params.r
-    qpos0, qvel0 = start_state(q_plus, dq_plus, idx, params, rho, model.nq)
-    data.qpos[:], data.qvel[:] = qpos0, qvel0
-    contype0 = model.geom_contype.copy()
-    conaff0 = model.geom_conaffinity.copy()
-    condim0 = model.geom_condim.copy()
-
-    def enable(leg: int, on: bool) -> None:
-        g = idx.foot_geom[leg]
-        model.geom_contype[g] = contype0[g] if on else 0
-        model.geom_conaffinity[g] = conaff0[g] if on else 0
-
-    stance, swing = 0, 1
-    enabled = [True, False]
-    enable(0, True)
-    enable(1, False)
-    releasing: int | None = None  # old stance foot still allowed contact after a strike
-    strikes: list[FootStrike] = []
-    strike: FootStrike | None = None
-    grazes: list[dict] = []
-    graze_open: dict | None = None
-    log = Recorder()
-    feet = _Feet()
-    k_phys = 0
-    last_contact_t = 0.0
-    step_start_t = 0.0
-    fell, reason = False, None
-    prev_fine = None
-    stance_contact_seen = True
-    ctrl = np.zeros(2)
-
-    ip, jp = idx.qpos, idx.dof
-
-    def control_now():
-        # seed_state on Python floats (the hot path: once per control tick)
-        qp, qv = data.qpos, data.qvel
-        hs, hw, dhs, dhw = qp[ip[3 + stance]], qp[ip[4 - stance]], qv[jp[3 + stance]], qv[jp[4 - stance]]
-        out = law.evaluate(qp[ip[2]] + hs, hw - hs, math.pi - hs, qv[jp[2]] + dhs, dhw - dhs, -dhs)
-        tau_st = motor_from_u[0, 0] * out[0] + motor_from_u[0, 1] * out[1]
-        tau_sw = motor_from_u[1, 0] * out[0] + motor_from_u[1, 1] * out[1]
-        data.ctrl[idx.motor[stance]] = tau_st
-        data.ctrl[idx.motor[swing]] = tau_sw
-        ctrl[0], ctrl[1] = data.ctrl[idx.motor[0]], data.ctrl[idx.motor[1]]
-        return out
-
-    def pre_step():
-        if rk4:
-            mujoco.mj_forward(model, data)
-        else:
-            mujoco.mj_step1(model, data)
-        _scan(model, data, idx, feet)
-
-    def post_step():
-        if rk4:
-            _forces(model, data, feet)
-            mujoco.mj_step(model, data)
-        else:
-            mujoco.mj_step2(model, data)
-            _forces(model, data, feet)
-
-    def snapshot(out):
-        """The tick's state, taken before mj_step2 integrates it."""
-        return dict(
-            t=data.time,
-            qpos=data.qpos.copy(),
-            qvel=data.qvel.copy(),
-            ctrl=ctrl.copy(),
-            stance=stance,
-            y=(out[5], out[6]),
-            dy=(out[7], out[8]),
+    if result.fall_reason and "MuJoCo instability warning" in result.fall_reason:
+        detail = f" ({messages[0].strip()})" if messages else ""
+        result.fall_reason = result.fall_reason.replace(
+            "MuJoCo instability warning", f"MuJoCo instability warning: {', '.join(result.warnings)}{detail}"
         )
-
-    def record_tick(snap):
-        """Add the tick with the contact forces solved for its state."""
-        log.add(
-            **snap,
-            force_a=feet.force[0],
-            force_b=feet.force[1],
-            pen_a=max(0.0, -feet.dist[0]) if feet.contact[0] else 0.0,
-            pen_b=max(0.0, -feet.dist[1]) if feet.contact[1] else 0.0,
-            contact_a=feet.contact[0],
-            contact_b=feet.contact[1],
-        )
-
-    warning_numbers = data.warning.number
-    while True:
-        # bookkeeping at the current state (contact flags are those of the last scan)
-        t = data.time
-        fk = foot_kinematics(data.qpos, data.qvel, idx, params, rho)
-        if feet.contact[0] or feet.contact[1]:
-            last_contact_t = t
-        if feet.contact[stance]:
-            stance_contact_seen = True
-        elif (
-            stance_contact_seen
-            and strike is None
-            and releasing is None
-            and t - step_start_t > 0.01
-            and fk[stance][0] > REBOUND_HEIGHT
-        ):
-            stance_contact_seen = False  # the stance foot left the ground: a rebound / hop
-            if strikes:
-                strikes[-1].rebounds += 1
-        if not enabled[swing] and releasing is None:
-            below = fk[swing][0] < 0.0
-            if below:
-                depth = -fk[swing][0]
-                if graze_open is None:
-                    graze_open = {"step": len(strikes) + 1, "t_start": t, "depth_m": depth}
-                    grazes.append(graze_open)
-                graze_open["depth_m"] = max(graze_open["depth_m"], depth)
-            else:
-                graze_open = None
-            if fk[swing][1] > fk[stance][1] and not below:
-                enable(swing, True)
-                enabled[swing] = True
-        # falls
-        hip_z = data.qpos[idx.qpos[1]] + idx.hip_offset[1]
-        pitch = data.qpos[idx.qpos[2]]
-        if not (math.isfinite(hip_z) and math.isfinite(pitch) and math.isfinite(data.qvel[idx.dof[2]])):
-            fell, reason = True, "MuJoCo state is not finite"
-        elif warning_numbers.any():
-            names = [n for w, n in _WARNINGS.items() if data.warning[w].number > 0]
-            detail = f" ({messages[0].strip()})" if messages else ""
-            fell, reason = True, f"MuJoCo instability warning: {', '.join(names)}{detail}"
-        elif hip_z < HIP_MIN_FRACTION * r:
-            fell, reason = True, "hip too low"
-        elif abs(pitch) > TORSO_TILT_MAX:
-            fell, reason = True, "torso fell over"
-        elif t - last_contact_t > FLIGHT_MAX_S:
-            fell, reason = True, "loss of contact (no foot on the ground)"
-        elif t - step_start_t > STEP_TIME_FACTOR * period_s:
-            fell, reason = True, f"time limit: no footstrike within {STEP_TIME_FACTOR:g} analytic periods"
-            if not enabled[swing] and fk[swing][0] < 0:
-                reason += " (the swing foot stayed below the ground after passing the stance foot)"
-        if fell:
-            reason = f"step {len(strikes) + 1}: {reason}"
-            break
-        if len(strikes) >= steps and strike is None:
-            break
-
-        tick = k_phys % n_sub == 0
-        height, descent = fk[swing][0], -fk[swing][3]
-        near = enabled[swing] and releasing is None and height < max(APPROACH_HEIGHT, LOOKAHEAD_S * descent)
-        fine = strike is not None or near
-        if tick and not fine:
-            pre_step()
-            snap = snapshot(control_now())
-            post_step()
-            record_tick(snap)
-            if n_sub > 1:
-                mujoco.mj_step(model, data, n_sub - 1)
-            k_phys += n_sub
-            prev_fine = None
-        else:
-            pre_step()
-            out = control_now() if tick else None
-            sample = dict(
-                tick=tick,
-                t=data.time,
-                qpos=data.qpos.copy(),
-                qvel=data.qvel.copy(),
-                ctrl=ctrl.copy(),
-                contact=(feet.contact[0], feet.contact[1]),
-                dist=(feet.dist[0], feet.dist[1]),
-                cvel=((fk[0][2], fk[0][3]), (fk[1][2], fk[1][3])),
-                energy=(float(data.energy[0]), float(data.energy[1])),
-            )
-            if strike is None and enabled[swing] and feet.contact[swing]:
-                # first contact of the swing foot: a footstrike; the pre-impact state is the last one
-                pre = prev_fine if prev_fine is not None else sample
-                strike = FootStrike(
-                    index=len(strikes) + 1,
-                    new_leg=swing,
-                    t_pre=pre["t"],
-                    qpos_pre=pre["qpos"],
-                    qvel_pre=pre["qvel"],
-                    ctrl_pre=pre["ctrl"],
-                    t_contact=data.time,
-                    approach_speed=math.hypot(*pre["cvel"][swing]),
-                )
-                if prev_fine is not None:
-                    strike.fine.add(**prev_fine)
-                strikes.append(strike)
-                releasing = stance
-                stance, swing = swing, stance
-                step_start_t = data.time
-                stance_contact_seen = True
-                if settings.old_foot_frictionless:
-                    # a normal-only contact (condim 1; the floor has condim 1, MuJoCo takes the max):
-                    # zero friction in a condim-3 elliptic cone is degenerate and unloads the foot
-                    model.geom_condim[idx.foot_geom[releasing]] = 1
-                    if not rk4:  # rebuild this step's contacts and constraints with the new friction
-                        mujoco.mj_fwdPosition(model, data)
-                        mujoco.mj_fwdVelocity(model, data)
-                        _scan(model, data, idx, feet)
-                if tick:  # the control law must see the new stance leg at once
-                    out = control_now()
-            snap = snapshot(out) if out is not None else None
-            sample["ctrl"] = ctrl.copy()
-            post_step()
-            sample["force"] = (feet.force[0], feet.force[1])
-            if snap is not None:
-                record_tick(snap)
-            if strike is not None:
-                strike.fine.add(**sample)
-                _advance_strike(strike, sample, releasing, transient_max, settings)
-                if strike.t_old_liftoff is None and releasing is not None and not sample["contact"][releasing]:
-                    strike.t_old_liftoff = sample["t"]
-                    q_old_v = sample["cvel"][releasing]
-                    strike.old_liftoff_velocity = float(q_old_v[1])
-                if releasing is not None and (
-                    strike.t_old_liftoff is not None or data.time - strike.t_contact > OLD_FOOT_TIMEOUT_S
-                ):
-                    enable(releasing, False)
-                    enabled[releasing] = False
-                    model.geom_condim[idx.foot_geom[releasing]] = condim0[idx.foot_geom[releasing]]
-                    releasing = None
-                if strike.t_transient_end is not None and releasing is None:
-                    strike.done = True
-                    strike = None
-                    if progress is not None:
-                        progress(len(strikes), steps)
-            prev_fine = sample
-            k_phys += 1
-
-
-    model.geom_contype[:], model.geom_conaffinity[:] = contype0, conaff0
-    model.geom_condim[:] = condim0
-    warnings = {n: int(data.warning[w].number) for w, n in _WARNINGS.items() if data.warning[w].number > 0}
-    return TwinResult(
-        log=log.arrays(),
-        strikes=strikes,
-        fell=fell,
-        fall_reason=reason,
-        grazes=grazes,
-        warnings=warnings,
-        wall_time_s=time.perf_counter() - wall0,
-        simulated_s=float(data.time),
-        physics_steps=k_phys,
-    )
+    return result
 
 
 def _advance_strike(strike: FootStrike, sample: dict, releasing, transient_max: float, settings) -> None:

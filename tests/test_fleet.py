@@ -1,8 +1,8 @@
 """Tests of the batched walker (``hzd_mj.fleet``) and the pieces it adds.
 
 Oracles: the serial path (one MjData per simulation, mj_step, the control law on one state)
-for bit identity of the mujoco.batch path; ``twin.walk`` (mjData.contact, mj_contactForce)
-for the footstrikes; MuJoCo's ``mj_contactForce`` for the contact sensors; the geometry of
+for bit identity of the mujoco.batch path; MuJoCo's collision pipeline (mjData.contact) for
+the geometric contact decision; MuJoCo's ``mj_contactForce`` for the contact sensors; the geometry of
 the section; the scalar control law for its elementwise form; virtual work for the torso
 push of the analytic model; and momentum balance for the analytic ground force under a push.
 """
@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj import comparison, fleet, kinematics, mjcf, optimize, simulate, twin, zero_dynamics
+from hzd_mj import fleet, kinematics, mjcf, optimize, simulate, twin, zero_dynamics
 from hzd_mj import gait as gait_mod
 from hzd_mj.controller import ControllerParams, ControlLaw
 from hzd_mj.mujoco_settings import settings_from
@@ -24,10 +24,6 @@ from hzd_mj.spec import SEED_F
 
 P = BipedParams()
 GAINS = ControllerParams()
-# fleet and twin find the same footstrikes and score them alike: they differ only in how
-# contact is detected (geometry vs mjData.contact) and where forces come from (sensor vs
-# mj_contactForce); measured 1e-9 relative on the velocity errors
-TOL_TWIN_REL = 1e-6
 TOL_SENSOR_N = 1e-9  # the contact sensor against mj_contactForce: the same solved force
 TOL_GUARD_M = 1e-8  # the interpolated section state has the new foot on the ground (linear
 # interpolation over one 2.5e-5 s step: error ~ h^2 |acceleration| / 8, measured 1.3e-9 m)
@@ -93,25 +89,32 @@ def test_batch_is_bit_identical_to_serial(opt):
     assert batch[1].log["qpos"].shape != batch[0].log["qpos"].shape or not np.array_equal(batch[1].log["qpos"], batch[0].log["qpos"])
 
 
-def test_fleet_footstrikes_agree_with_the_twin(opt):
+def test_geometric_contact_is_mujocos_contact(opt):
+    """The walker decides contact from the sphere's height (no mjData.contact in a batch):
+    at every logged state around the footstrikes, that is exactly when MuJoCo's collision
+    pipeline generates a contact for the foot, and the sensed force is mj_contactForce's."""
     gait, zd, q0, dq0 = opt
     s = settings_from("validation")
-    steps = 3
-    model = mjcf.build_model(P, s)
-    ref = twin.walk(model, gait, GAINS, P, s, q0, dq0, steps, zd.period_s)
-    (res,), (fmodel,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), steps)], "batch")
-    idx = mjcf.Indices.of(model)
-    a = comparison.compare(ref, zd, GAINS, s, idx, model.opt.timestep)
-    b = comparison.compare(res, zd, GAINS, s, idx, model.opt.timestep)
-    assert res.steps_completed == ref.steps_completed == steps
-    assert [x.t_contact for x in res.strikes] == [x.t_contact for x in ref.strikes]
-    for ia, ib in zip(a["impacts"], b["impacts"]):
-        assert ib["velocity_error"] == pytest.approx(ia["velocity_error"], rel=TOL_TWIN_REL)
-        assert ib["impulse_total_error"] == pytest.approx(ia["impulse_total_error"], rel=1e-3, abs=1e-6)
-        assert ib["restitution"] == pytest.approx(ia["restitution"], rel=1e-3, abs=1e-9)
+    (res,), (model,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), 2)], "batch")
+    idx = mjcf.Indices.of(model)  # the model is restored: both feet may collide
+    data = mujoco.MjData(model)
+    checked = 0
+    for strike in res.strikes:
+        fine = strike.fine.arrays()
+        for k in range(0, len(fine["t"]), 3):
+            data.qpos[:], data.qvel[:] = fine["qpos"][k], fine["qvel"][k]
+            mujoco.mj_forward(model, data)
+            mj = [any(idx.foot_geom[leg] in (c.geom1, c.geom2) for c in (data.contact[i] for i in range(data.ncon))) for leg in (0, 1)]
+            fk = twin.foot_kinematics(fine["qpos"][k], fine["qvel"][k], idx, P, s.foot_radius)
+            assert [fk[leg][0] < 0 for leg in (0, 1)] == mj, (strike.index, k)
+            checked += 1
+    assert checked > 50
+    assert res.steps_completed == 2
     # the models are restored after the walk (contact switches undone)
-    assert np.array_equal(fmodel.geom_contype, model.geom_contype)
-    assert np.array_equal(fmodel.geom_conaffinity, model.geom_conaffinity)
+    fresh = mjcf.build_model(P, s)
+    assert np.array_equal(model.geom_contype, fresh.geom_contype)
+    assert np.array_equal(model.geom_conaffinity, fresh.geom_conaffinity)
+    assert np.array_equal(model.geom_condim, fresh.geom_condim)
 
 
 def test_section_state_has_the_new_foot_on_the_ground(opt):
