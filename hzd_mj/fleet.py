@@ -252,8 +252,11 @@ class _Sim:
         return True
 
     def near(self) -> bool:
+        """The swing foot is coming down onto the ground: log every physics step. A foot that is
+        rising (just enabled after mid-stance, micrometres above the floor) is not."""
         height, descent = self.fk[self.swing][0], -self.fk[self.swing][3]
-        return self.enabled[self.swing] and self.releasing is None and height < max(APPROACH_HEIGHT, LOOKAHEAD_S * descent)
+        return (self.enabled[self.swing] and self.releasing is None and descent > 0.0
+                and height < max(APPROACH_HEIGHT, LOOKAHEAD_S * descent))
 
     def sample(self, tick: bool, t: float, qpos, qvel) -> dict:
         fk = self.fk
