@@ -58,7 +58,11 @@ def restitution(dampratio: float) -> float:
 def stiffness(settings) -> float:
     """Effective stiffness d k [1/s^2] of a constant-impedance contact: 1/(tau zeta)^2, or the
     direct form's stiffness."""
-    a, b = settings.solref
+    return solref_stiffness(*settings.solref)
+
+
+def solref_stiffness(a: float, b: float) -> float:
+    """``stiffness`` from solref's two numbers (standard form when a > 0, else direct)."""
     return 1.0 / (a * a * b * b) if a > 0 else -a
 
 

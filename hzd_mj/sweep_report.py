@@ -28,12 +28,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .contact_theory import solref_stiffness  # noqa: E402
 from .errors import SpecError  # noqa: E402
+from .plots import DPI, _save  # noqa: E402
 from .report import Doc, Verdict, _write, render_html, render_md  # noqa: E402
 
 TOLERANCE = 0.01
 """Velocity error a setting must reach to count as 'reproduces the impact map'."""
-DPI = 110
 AXIS_COLUMNS = {
     "timeconst": "solref_0",
     "dampratio": "solref_1",
@@ -103,13 +104,6 @@ def _groups(rows, x_axis, axes):
     for g in out.values():
         g.sort(key=lambda r: r[AXIS_COLUMNS.get(x_axis, x_axis)] if isinstance(r.get(AXIS_COLUMNS.get(x_axis, x_axis)), float) else 0)
     return out
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
 
 
 def _positive(v):
@@ -198,7 +192,7 @@ def _effective_stiffness(r) -> float | None:
     a, b = r.get("solref_0"), r.get("solref_1")
     if not isinstance(a, float) or not isinstance(b, float):
         return None
-    return 1.0 / (a * a * b * b) if a > 0 else -a
+    return solref_stiffness(a, b)
 
 
 def fig_penetration(rows, path: Path) -> Path | None:

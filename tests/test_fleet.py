@@ -15,27 +15,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj import fleet, kinematics, mjcf, optimize, simulate, twin, zero_dynamics
-from hzd_mj import gait as gait_mod
+from hzd_mj import fleet, kinematics, mjcf, simulate, twin, zero_dynamics
 from hzd_mj.controller import ControllerParams, ControlLaw
 from hzd_mj.mujoco_settings import settings_from
 from hzd_mj.params import BipedParams
-from hzd_mj.spec import SEED_F
 
 P = BipedParams()
 GAINS = ControllerParams()
 TOL_SENSOR_N = 1e-9  # the contact sensor against mj_contactForce: the same solved force
 TOL_GUARD_M = 1e-8  # the interpolated section state has the new foot on the ground (linear
 # interpolation over one 2.5e-5 s step: error ~ h^2 |acceleration| / 8, measured 1.3e-9 m)
-
-
-@pytest.fixture(scope="module")
-def opt():
-    g0, d = gait_mod.from_seed_f(np.array(SEED_F), P)
-    res = optimize.optimize_gait(g0, d, P)
-    zd = zero_dynamics.analyze(res.gait, P)
-    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
-    return res.gait, zd, orb.q[0], orb.dq[0]
 
 
 def test_evaluate_many_is_the_scalar_law_bit_for_bit(opt):

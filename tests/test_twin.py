@@ -15,13 +15,11 @@ import math
 import numpy as np
 import pytest
 
-from hzd_mj import controller, mjcf, optimize, twin, zero_dynamics
-from hzd_mj import gait as gait_mod
+from hzd_mj import controller, mjcf, twin
 from hzd_mj.comparison import compare
 from hzd_mj.controller import ControllerParams
 from hzd_mj.mujoco_settings import settings_from
 from hzd_mj.params import BipedParams
-from hzd_mj.spec import SEED_F
 
 P = BipedParams()
 GAINS = ControllerParams()
@@ -54,15 +52,6 @@ TOL_CONTROL_REL = 1e-9
 # penetration g (1 - d0) timeconst^2 dampratio^2 (~10 um; 4/3 of it measured on two feet).
 # The straight-legged scuff of the disabled swing foot is micrometres to a millimetre deep.
 MAX_GRAZE_DEPTH_M = 0.02
-
-
-@pytest.fixture(scope="module")
-def opt():
-    g0, d = gait_mod.from_seed_f(np.array(SEED_F), P)
-    res = optimize.optimize_gait(g0, d, P)
-    zd = zero_dynamics.analyze(res.gait, P)
-    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
-    return res.gait, zd, orb.q[0], orb.dq[0]
 
 
 def _walk(opt, settings, steps, gains=GAINS, dq_scale=1.0):

@@ -1,0 +1,22 @@
+"""Shared fixtures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hzd_mj import gait as gait_mod
+from hzd_mj import optimize, zero_dynamics
+from hzd_mj.params import BipedParams
+from hzd_mj.spec import SEED_F
+
+
+@pytest.fixture(scope="session")
+def opt():
+    """The optimized example gait from the seed's vector f: (gait, zero dynamics, q+, dq+)."""
+    p = BipedParams()
+    g0, d = gait_mod.from_seed_f(np.array(SEED_F), p)
+    res = optimize.optimize_gait(g0, d, p)
+    zd = zero_dynamics.analyze(res.gait, p)
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    return res.gait, zd, orb.q[0], orb.dq[0]
