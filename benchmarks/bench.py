@@ -1,25 +1,54 @@
 """hzd_mj speed benchmarks. Each figure is printed next to a baseline measured in the same run.
 
-usage: python benchmarks/bench.py [--quick] [--only NAME ...]
+usage: python benchmarks/bench.py [--quick | --smoke] [--only NAME ...]
 
 Not a test: timings depend on the machine and its load; compare the ratios, not the seconds.
+--quick uses fewer repeats and shorter walks; --smoke runs every benchmark at its smallest
+size, once, only to show that it runs through (tests/test_bench.py; its figures mean nothing).
 """
 
 from __future__ import annotations
 
-import argparse
-import functools
-import math
-import time
+import os
 
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering: must precede the first mujoco import
+
+import argparse  # noqa: E402
+import functools  # noqa: E402
+import math  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 from hzd_mj import dynamics, kinematics, simulate, zero_dynamics
 from hzd_mj.controller import ControllerParams, ControlLaw, control
 from hzd_mj.gait import from_seed_f
 from hzd_mj.optimize import OptimizeSpec, _Problem, bounds, gait_from_vector, optimize_gait, vector_from_gait
 from hzd_mj.params import BipedParams
-from hzd_mj.spec import SEED_F
+from hzd_mj.spec import SEED_F  # noqa: E402
+
+
+@dataclass(frozen=True)
+class Size:
+    """How much each benchmark does: repeats (best of), interleaved rounds, and problem sizes."""
+
+    repeat: int
+    rounds: int
+    shooting_iter: int  # SLSQP iterations of the shooting baseline
+    sim_steps: int  # analytic closed-loop steps
+    mujoco_steps: int  # footstrikes per MuJoCo walk
+    sweep_steps: int  # footstrikes per sweep point
+    bare_ticks: int  # bare batch stepping: rounds of 40 physics steps
+    frames: int  # rendered frames per contender
+    e2e_steps: int  # steps of the end-to-end run (analytic and MuJoCo)
+
+
+SIZES = {
+    "full": Size(repeat=3, rounds=3, shooting_iter=60, sim_steps=10, mujoco_steps=10, sweep_steps=4, bare_ticks=200, frames=120, e2e_steps=10),
+    "quick": Size(repeat=1, rounds=2, shooting_iter=15, sim_steps=3, mujoco_steps=4, sweep_steps=2, bare_ticks=50, frames=30, e2e_steps=10),
+    "smoke": Size(repeat=1, rounds=1, shooting_iter=1, sim_steps=1, mujoco_steps=1, sweep_steps=1, bare_ticks=2, frames=2, e2e_steps=1),
+}
 
 
 def timed(fn, repeat=1):
@@ -92,12 +121,12 @@ class ShootingProblem(_Problem):
         return self._val
 
 
-def bench_optimization(quick: bool) -> None:
+def bench_optimization(size: Size) -> None:
     from scipy.optimize import minimize
 
     p = BipedParams()
     gait, dq1 = from_seed_f(np.array(SEED_F), p)
-    t_colloc, res = timed(lambda: optimize_gait(gait, dq1, p), repeat=1 if quick else 3)
+    t_colloc, res = timed(lambda: optimize_gait(gait, dq1, p), repeat=size.repeat)
     # baseline: the same SLSQP problem by shooting, from the same scanned start
     spec = OptimizeSpec()
     prob = ShootingProblem(gait.degree, p, spec)
@@ -107,7 +136,7 @@ def bench_optimization(quick: bool) -> None:
 
     x0 = _scan_speed(colloc, x0)
     lo, hi = np.array(bounds(gait.degree)).T
-    max_iter = 15 if quick else 60
+    max_iter = size.shooting_iter
     t0 = time.perf_counter()
     c0 = prob.evaluate(x0)["cost"]
     shoot = minimize(
@@ -138,16 +167,19 @@ def _optimized():
     return p, res, zero_dynamics.analyze(res.gait, p)
 
 
-def bench_simulation(quick: bool) -> None:
+def bench_simulation(size: Size) -> None:
     p, res, zd = _optimized()
     gains = ControllerParams()
     q0, dq0 = simulate.pre_impact_start(res.gait, zd.dtheta_minus)
-    steps = 3 if quick else 10
+    steps = size.sim_steps
     sim = simulate.SimulationParams(steps=steps)
-    t_fast, _ = timed(lambda: simulate.simulate(res.gait, p, gains, sim, q0, dq0), repeat=1 if quick else 3)
+    t_fast, _ = timed(lambda: simulate.simulate(res.gait, p, gains, sim, q0, dq0), repeat=size.repeat)
 
     # baseline: the same simulation with the vectorized numpy control law in the right-hand side
-    def slow_rhs(law):
+    # (no push in this benchmark; the signature is simulate.closed_loop_rhs's)
+    def slow_rhs(law, push=None):
+        assert push is None
+
         def rhs(_t, x):
             out = control(law.gait, law.gains, x[:3], x[3:], law.params)
             return np.concatenate([x[3:], dynamics.forward_dynamics(x[:3], x[3:], out.u, law.params)])
@@ -166,52 +198,150 @@ def bench_simulation(quick: bool) -> None:
     print(f"  speed-up: {t_slow / t_fast:.1f}x")
     law = ControlLaw(res.gait, gains, p)
     x = np.concatenate([q0, dq0])
-    n = 2000
+    n = 2000 if size.repeat > 1 or size.rounds > 1 else 20
     t_law, _ = timed(lambda: [law.evaluate(*x) for _ in range(n)])
     t_vec, _ = timed(lambda: [control(res.gait, gains, x[:3], x[3:], p) for _ in range(n)])
     print(f"  one control evaluation: {t_law / n * 1e6:.1f} us (scalar) vs {t_vec / n * 1e6:.1f} us (numpy)")
 
 
-def bench_mujoco(quick: bool) -> None:
-    """The closed-loop MuJoCo walk against bare mj_step on the same model and torques."""
+def interleaved(contenders: dict, rounds: int) -> dict[str, list[float]]:
+    """Wall times [s] of each contender over ``rounds`` interleaved rounds (a shared machine's
+    load drifts over a run, so contenders alternate instead of running back to back)."""
+    times = {k: [] for k in contenders}
+    for _ in range(rounds):
+        for k, fn in contenders.items():
+            times[k].append(timed(fn)[0])
+    return times
+
+
+def min_median(values) -> str:
+    return f"min {min(values):.3f}, median {float(np.median(values)):.3f}"
+
+
+def contact_rich_bare(model, log, n_sub: int):
+    """The bare-stepping baseline of a logged walk: at every tick, the walk's logged state,
+    torques and foot contacts are restored and MuJoCo steps the tick's ``n_sub`` physics steps
+    with nothing else (no control law, no bookkeeping). So the baseline does the walk's own
+    contact-rich physics, where replaying the torques open loop would let the biped fall through
+    the floor. Returns (the stepping function, the fraction of ticks with a contact)."""
     import mujoco
 
+    from hzd_mj import mjcf
+
+    idx = mjcf.Indices.of(model)
+    data = mujoco.MjData(model)
+    geoms = idx.foot_geom
+    contype0 = model.geom_contype.copy()
+    conaff0 = model.geom_conaffinity.copy()
+    rows = list(zip(log["qpos"], log["qvel"], log["ctrl"], log["contact_a"], log["contact_b"]))
+    seen = []
+
+    def bare(count=False):
+        try:
+            for qpos, qvel, ctrl, ca, cb in rows:
+                data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, qvel, ctrl
+                for g, on in zip(geoms, (ca, cb)):
+                    model.geom_contype[g] = contype0[g] if on else 0
+                    model.geom_conaffinity[g] = conaff0[g] if on else 0
+                mujoco.mj_step(model, data, n_sub)
+                if count:
+                    seen.append(data.ncon > 0)  # contacts of the tick's (restored) state
+        finally:
+            model.geom_contype[:], model.geom_conaffinity[:] = contype0, conaff0
+
+    bare(count=True)
+    return bare, float(np.mean(seen)) if seen else 0.0
+
+
+def bench_mujoco(size: Size) -> None:
+    """The closed-loop MuJoCo walk against bare mj_step doing the same contact-rich physics."""
     from hzd_mj import mjcf, twin
     from hzd_mj.mujoco_settings import PRESETS
 
     p, res, zd = _optimized()
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
-    steps = 4 if quick else 10
+    steps = size.mujoco_steps
     for name in ("validation", "mujoco_default"):
         settings = PRESETS[name]
         model = mjcf.build_model(p, settings)
-        t_walk, walk = timed(
-            lambda: twin.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], steps, zd.period_s),
-            repeat=1 if quick else 3,
-        )
-        # baseline: the same model from the same state, the same recorded torques, bare mj_step per tick
-        idx = mjcf.Indices.of(model)
-        data = mujoco.MjData(model)
-        qpos0, qvel0 = twin.mujoco_state(orb.q[0], orb.dq[0], 0, np.zeros(2), idx, p)
-        ctrl = walk.log["ctrl"]
-        n_sub = settings.substeps
 
-        def bare():
-            data.qpos[:], data.qvel[:] = qpos0, qvel0
-            data.time = 0.0
-            for c in ctrl:
-                data.ctrl[:] = c
-                mujoco.mj_step(model, data, n_sub)
+        def closed_loop():
+            return twin.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], steps, zd.period_s)
 
-        t_bare, _ = timed(bare, repeat=1 if quick else 3)
+        walk = closed_loop()
+        bare, bare_contact = contact_rich_bare(model, walk.log, settings.substeps)
+        walk_contact = float(np.mean(walk.log["contact_a"] | walk.log["contact_b"])) if len(walk.log["t"]) else 0.0
+        times = interleaved({"walk": closed_loop, "bare": bare}, size.rounds * size.repeat)
         sim_s = walk.simulated_s
-        print(f"MuJoCo closed loop, {name} preset ({steps} footstrikes, {sim_s:.2f} s simulated)")
-        print(f"  closed loop (hzd_mj twin): {t_walk / sim_s:8.3f} s wall per simulated s")
-        print(f"  bare mj_step, same torques:  {t_bare / sim_s:8.3f} s wall per simulated s")
-        print(f"  ratio: {t_walk / t_bare:.2f}x (target: at most 2x at the default settings)")
+        ratios = [w / b for w, b in zip(times["walk"], times["bare"])]
+        print(f"MuJoCo closed loop, {name} preset ({walk.steps_completed} footstrikes, {sim_s:.2f} s simulated,"
+              f" {len(ratios)} interleaved rounds)")
+        print(f"  closed loop (hzd_mj twin):  {min(times['walk']) / sim_s:8.3f} s wall per simulated s"
+              f" (ticks with contact: {100 * walk_contact:.0f} %)")
+        print(f"  bare mj_step, same states:  {min(times['bare']) / sim_s:8.3f} s wall per simulated s"
+              f" (ticks with contact: {100 * bare_contact:.0f} %; the logged state, torques and contacts restored each tick)")
+        print(f"  ratio closed loop / bare: {min_median(ratios)} (target: at most 1.15x)")
 
 
-def bench_sweep(quick: bool) -> None:
+_ENGINE_PROBE = """
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import mujoco
+from bench import _optimized, contact_rich_bare
+from hzd_mj import mjcf, twin, zero_dynamics
+from hzd_mj.controller import ControllerParams
+from hzd_mj.mujoco_settings import PRESETS
+p, res, zd = _optimized()
+orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+settings = PRESETS["validation"]
+model = mjcf.build_model(p, settings)
+t0 = time.perf_counter()
+walk = twin.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], int(sys.argv[2]), zd.period_s)
+t_walk = time.perf_counter() - t0
+bare, _ = contact_rich_bare(model, walk.log, settings.substeps)
+t0 = time.perf_counter()
+bare()
+t_bare = time.perf_counter() - t0
+print(json.dumps({"mujoco": mujoco.__version__, "walk": t_walk / walk.simulated_s, "bare": t_bare / walk.simulated_s}))
+"""
+
+
+def bench_engines(size: Size, other_python: str | None) -> None:
+    """The same closed-loop walk on two MuJoCo versions: this interpreter's and ``--other-python``'s
+    (a venv with another MuJoCo; hzd_mj is imported from this checkout), in interleaved rounds."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    if not other_python:
+        print("engine versions: skipped (give --other-python PATH, the python of a venv with another MuJoCo)")
+        return
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{root / 'benchmarks'}"}
+    steps = str(size.mujoco_steps)
+    out: dict[str, dict[str, list[float]]] = {}
+    for _ in range(max(2, size.rounds * size.repeat)):
+        for py in (sys.executable, other_python):
+            proc = subprocess.run([py, "-c", _ENGINE_PROBE, str(root / "benchmarks"), steps], env=env, cwd=root,
+                                  capture_output=True, text=True, check=True)
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+            entry = out.setdefault(r["mujoco"], {"walk": [], "bare": []})
+            entry["walk"].append(r["walk"])
+            entry["bare"].append(r["bare"])
+    print(f"MuJoCo versions, validation preset ({steps} footstrikes per walk, interleaved subprocesses)")
+    for version, t in out.items():
+        print(f"  MuJoCo {version}: closed loop {min_median(t['walk'])} s wall per simulated s;"
+              f" bare contact-rich stepping {min_median(t['bare'])}")
+    if len(out) == 2:
+        (va, ta), (vb, tb) = sorted(out.items())
+        print(f"  {vb} against {va}: closed loop {min(ta['walk']) / min(tb['walk']):.2f}x faster (min),"
+              f" {float(np.median(ta['walk'])) / float(np.median(tb['walk'])):.2f}x (median);"
+              f" bare stepping {min(ta['bare']) / min(tb['bare']):.2f}x (min)")
+
+
+def bench_sweep(size: Size) -> None:
     """Sweep throughput: the same walk points on mujoco.batch (2 threads, and 1) against the
     serial loop a user would write (twin.walk per point) and the fleet's own serial path."""
     from pathlib import Path
@@ -224,7 +354,7 @@ def bench_sweep(quick: bool) -> None:
     raw = {
         "name": "bench",
         "gait": str(root / "gaits" / "optimized_resolved.json"),
-        "experiment": {"kind": "walk", "steps": 2 if quick else 4},
+        "experiment": {"kind": "walk", "steps": size.sweep_steps},
         "base": {"preset": "validation"},
         "grid": {"timeconst": [0.001, 0.002], "dampratio": [5.0, 10.0], "friction": [0.8, 1.0]},
     }
@@ -256,7 +386,7 @@ def bench_sweep(quick: bool) -> None:
     # interleaved rounds, best of each: a shared machine's load drifts over a run
     runs = {"batch2": lambda: batch(2), "batch1": lambda: batch(1), "twin": twin_loop, "serial": fleet_serial}
     best = {k: (math.inf, 0.0) for k in runs}
-    for _ in range(2 if quick else 3):
+    for _ in range(size.rounds):
         for k, fn in runs.items():
             experiments._COSTS.clear()  # every run measures its settings' cost again
             t, sim = timed(fn)
@@ -279,21 +409,18 @@ def bench_sweep(quick: bool) -> None:
     def bare(threads):
         b = mjbatch.Batch(model, len(points), threads)
         b.reset()
-        for _ in range(50 if quick else 200):
+        for _ in range(size.bare_ticks):
             b.step(nstep=40)
 
     tb1 = tb2 = math.inf
-    for _ in range(5):  # interleaved, best of five
+    for _ in range(max(size.rounds, 5 if size.repeat > 1 or size.rounds > 1 else 1)):  # interleaved, best of
         tb1 = min(tb1, timed(lambda: bare(1))[0])
         tb2 = min(tb2, timed(lambda: bare(2))[0])
     print(f"  bare mujoco.batch stepping, 2 threads against 1: {tb1 / tb2:.2f}x (the most threads can give)")
 
 
-def bench_render(quick: bool) -> None:
+def bench_render(size: Size) -> None:
     """Frames per second of the fast render preset against MuJoCo's default rendering."""
-    import os
-
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
     from hzd_mj import mjcf, render
@@ -303,7 +430,7 @@ def bench_render(quick: bool) -> None:
     model = mjcf.build_model(p, PRESETS["validation"])
     data = mujoco.MjData(model)
     qpos = np.zeros(model.nq)
-    n = 30 if quick else 120
+    n = size.frames
     renderer = mujoco.Renderer(model, 480, 640)  # MuJoCo's defaults: shadows, reflections, 4x MSAA
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
@@ -327,7 +454,7 @@ def bench_render(quick: bool) -> None:
     print(f"  a full video frame (ghost, arrows, readout): {n / t_full:.1f} frames/s")
 
 
-def bench_end_to_end(quick: bool) -> None:
+def bench_end_to_end(size: Size) -> None:
     """The whole product on the default example, 10 steps analytic and MuJoCo, video, report."""
     import json
     import subprocess
@@ -337,8 +464,8 @@ def bench_end_to_end(quick: bool) -> None:
 
     root = Path(__file__).resolve().parents[1]
     spec = json.loads((root / "gaits" / "optimized.json").read_text())
-    spec["simulation"]["steps"] = 10
-    spec["mujoco"]["steps"] = 10
+    spec["simulation"]["steps"] = size.e2e_steps
+    spec["mujoco"]["steps"] = size.e2e_steps
     with tempfile.TemporaryDirectory() as tmp:
         gait = Path(tmp) / "bench.json"
         gait.write_text(json.dumps(spec))
@@ -350,7 +477,7 @@ def bench_end_to_end(quick: bool) -> None:
 
         t_full, rc = run()
         t_analytic, _ = run("--no-mujoco", "--no-video")
-    print("end to end: python -m hzd_mj.run (optimized example, 10 steps analytic and MuJoCo, 640x480 video, report)")
+    print(f"end to end: python -m hzd_mj.run (optimized example, {size.e2e_steps} steps analytic and MuJoCo, 640x480 video, report)")
     print(f"  whole product:            {t_full:8.1f} s (exit code {rc}; target: within 60 s)")
     print(f"  analytic stages only:     {t_analytic:8.1f} s")
     print(f"  ratio: {t_full / t_analytic:.1f}x")
@@ -358,20 +485,26 @@ def bench_end_to_end(quick: bool) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
-    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "sweep", "render", "end_to_end"],
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
+    mode.add_argument("--smoke", action="store_true", help="every benchmark at its smallest size, once (a test that it runs)")
+    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "engines", "sweep", "render", "end_to_end"],
                         help="run only these benchmarks")
+    parser.add_argument("--other-python", metavar="PATH",
+                        help="engines: the python of a venv with another MuJoCo version to time against this one")
     args = parser.parse_args()
     benches = {
         "optimization": bench_optimization,
         "simulation": bench_simulation,
         "mujoco": bench_mujoco,
+        "engines": lambda size: bench_engines(size, args.other_python),
         "sweep": bench_sweep,
         "render": bench_render,
         "end_to_end": bench_end_to_end,
     }
+    size = SIZES["smoke" if args.smoke else "quick" if args.quick else "full"]
     for name in args.only or benches:
-        benches[name](args.quick)
+        benches[name](size)
 
 
 if __name__ == "__main__":

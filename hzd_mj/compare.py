@@ -68,6 +68,126 @@ def _labels(runs: list[rp.RunFolder]) -> list[str]:
     return [f"{n} ({r.path.name})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
 
 
+ENVIRONMENT_KEYS = ("mujoco", "numpy", "scipy", "python", "platform", "hzd_mj")
+"""Versions a comparison shows as fields of their own (metrics.json ``environment``)."""
+NOT_COMPARED = ("environment", "name")
+"""metrics.json keys left out of the moved-metrics count: the versions are shown as fields of
+their own, and a run's name is not a result."""
+TIMING_WORDS = ("wall",)
+"""A metric whose key holds one of these words is a timing: it moves between any two runs."""
+METRIC_GROUPS = ("gait", "optimization", "zero_dynamics", "analytic", "mujoco.summary", "mujoco.impacts",
+                 "mujoco.stances", "mujoco.grazes", "mujoco", "video")
+"""Groups of metrics.json numbers reported apart, most specific prefix first."""
+
+
+def flatten(obj, prefix: str = "") -> dict[str, object]:
+    """Leaves of a JSON value by path: ``{"a": {"b": [1, 2]}}`` -> ``{"a.b[0]": 1, "a.b[1]": 2}``."""
+    if isinstance(obj, dict):
+        out = {}
+        for k, v in obj.items():
+            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    if isinstance(obj, list):
+        out = {}
+        for i, v in enumerate(obj):
+            out.update(flatten(v, f"{prefix}[{i}]"))
+        return out
+    return {prefix: obj}
+
+
+def _relative(a, b) -> float | None:
+    if isinstance(a, bool) or isinstance(b, bool) or not isinstance(a, (int, float)) or not isinstance(b, (int, float)):
+        return None
+    scale = max(abs(a), abs(b))
+    return abs(a - b) / scale if scale > 0 else 0.0
+
+
+def _group(key: str) -> str:
+    for g in sorted(METRIC_GROUPS, key=len, reverse=True):
+        if key == g or key.startswith(g + ".") or key.startswith(g + "["):
+            return g
+    return "inputs and checks"
+
+
+def metric_changes(ref: dict, other: dict) -> dict:
+    """Which numbers of two metrics.json moved, group by group (``METRIC_GROUPS``).
+
+    Returns ``{"groups": {group: {"compared", "identical", "moved", "largest": (rel, key, a, b)}},
+    "only_in_one": [keys], "compared", "identical", "timings"}``. Identical means equal to the
+    last bit (JSON round-trips floats exactly); timings (``TIMING_WORDS``) are counted apart.
+    """
+    fa = {k: v for k, v in flatten(ref).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
+    fb = {k: v for k, v in flatten(other).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
+    groups: dict[str, dict] = {}
+    timings = 0
+    for key in [k for k in fa if k in fb]:
+        if any(w in key for w in TIMING_WORDS):
+            timings += 1
+            continue
+        g = groups.setdefault(_group(key), {"compared": 0, "identical": 0, "moved": 0, "largest": None})
+        g["compared"] += 1
+        a, b = fa[key], fb[key]
+        if a == b or (a != a and b != b):  # NaN written as null: equal as None
+            g["identical"] += 1
+            continue
+        g["moved"] += 1
+        rel = _relative(a, b)
+        if g["largest"] is None or (rel if rel is not None else float("inf")) > (g["largest"][0] if g["largest"][0] is not None else float("inf")):
+            g["largest"] = (rel, key, a, b)
+    only = sorted(set(fa) ^ set(fb))
+    return {
+        "groups": dict(sorted(groups.items(), key=lambda kv: METRIC_GROUPS.index(kv[0]) if kv[0] in METRIC_GROUPS else -1)),
+        "only_in_one": only,
+        "compared": sum(g["compared"] for g in groups.values()),
+        "identical": sum(g["identical"] for g in groups.values()),
+        "timings": timings,
+    }
+
+
+def input_changes(ref: rp.RunFolder, other: rp.RunFolder) -> list[str]:
+    """The fields of the explicit gait file (gait_resolved.json) that differ, name and
+    description aside; the gait file as given when a run has no resolved file."""
+    a = ref.resolved or ref.gait_file
+    b = other.resolved or other.gait_file
+    fa = {k: v for k, v in flatten(a).items() if k not in ("name", "description")}
+    fb = {k: v for k, v in flatten(b).items() if k not in ("name", "description")}
+    return sorted(k for k in set(fa) | set(fb) if fa.get(k, "(absent)") != fb.get(k, "(absent)"))
+
+
+def environment_changes(ref: rp.RunFolder, other: rp.RunFolder) -> list[tuple[str, str, str]]:
+    ea, eb = ref.metrics.get("environment") or {}, other.metrics.get("environment") or {}
+    return [(k, str(ea.get(k, "n/a")), str(eb.get(k, "n/a"))) for k in ENVIRONMENT_KEYS if ea.get(k) != eb.get(k)]
+
+
+def _change_text(largest) -> str:
+    if largest is None:
+        return "none"
+    rel, key, a, b = largest
+    size = "not a number" if rel is None else f"{rel:.2g} relative"
+    return f"{key}: {rp.num(a, sig=6) if rel is not None else a} → {rp.num(b, sig=6) if rel is not None else b} ({size})"
+
+
+def section_what_moved(doc: rp.Doc, runs: list[rp.RunFolder], labels: list[str]) -> None:
+    """Against the first run: which inputs and versions differ, and which results moved."""
+    doc.h(2, "What differs, and what moved", "moved")
+    ref, ref_label = runs[0], labels[0]
+    for run, label in zip(runs[1:], labels[1:]):
+        inputs = input_changes(ref, run)
+        env = environment_changes(ref, run)
+        ch = metric_changes(ref.metrics, run.metrics)
+        moved = ch["compared"] - ch["identical"]
+        env_text = "; ".join(f"{k} {a} → {b}" for k, a, b in env) or "none"
+        input_text = "identical" if not inputs else f"{len(inputs)} fields differ: " + ", ".join(inputs[:12]) + (" ..." if len(inputs) > 12 else "")
+        verdict = (f"no metric moved: all {ch['compared']} numbers are identical to the last bit"
+                   if moved == 0 else f"{moved} of {ch['compared']} numbers moved")
+        doc.p(f"{label} against {ref_label}. Inputs (gait_resolved.json): {input_text}. Versions: {env_text}. "
+              f"Metrics (metrics.json, timings aside): {verdict}.")
+        rows = [[g, str(v["compared"]), str(v["identical"]), str(v["moved"]), _change_text(v["largest"])]
+                for g, v in ch["groups"].items()]
+        doc.table(["metrics", "numbers", "identical", "moved", "largest change"], rows,
+                  note=f"{ch['timings']} timings not compared; {len(ch['only_in_one'])} numbers in one run only.")
+
+
 def _walk(v: rp.Verdict) -> str:
     return v.text if v.status != "ok" else v.text.split(" (")[0]
 
@@ -97,8 +217,13 @@ def _table(runs: list[rp.RunFolder], labels: list[str]) -> tuple[list[str], list
         bad = [c.get("name", "?") for c in (r.metrics.get("checks") or []) if isinstance(c, dict) and not c.get("passed")]
         return "all passed" if not bad else f"{len(bad)} failed: " + "; ".join(bad)
 
+    def env(key):
+        return lambda r: str(rp.get(r.metrics, "environment", key, default="n/a"))
+
     rows = [
         row("run folder", lambda r: str(r.path)),
+        row("MuJoCo version", env("mujoco")),
+        row("hzd_mj / numpy / scipy", lambda r: " / ".join(env(k)(r) for k in ("hzd_mj", "numpy", "scipy"))),
         row("gait form", lambda r: str(r.metrics.get("gait_form", "n/a"))),
         row("MuJoCo preset", preset),
         row("guard", lambda r: str(rp.get(r.metrics, "analytic", "guard", default="n/a"))),
@@ -213,7 +338,9 @@ def build(runs: list[rp.RunFolder], out_dir: Path, fig_dir: Path) -> rp.Doc:
     labels = _labels(runs)
     doc = rp.Doc(title="hzd_mj comparison: " + ", ".join(labels))
     doc.h(1, "hzd_mj comparison: " + ", ".join(labels))
-    doc.p(f"{len(runs)} runs side by side. Velocity errors are post-impact errors in the kinetic-energy metric; lengths in mm.")
+    engines = ", ".join(dict.fromkeys(str(rp.get(r.metrics, "environment", "mujoco", default="n/a")) for r in runs))
+    doc.p(f"{len(runs)} runs side by side · MuJoCo {engines}. Velocity errors are post-impact errors in the kinetic-energy "
+          "metric; lengths in mm.")
     doc.h(2, "Verdicts", "verdicts")
     items = []
     for label, run in zip(labels, runs):
@@ -226,6 +353,7 @@ def build(runs: list[rp.RunFolder], out_dir: Path, fig_dir: Path) -> rp.Doc:
             text += "; failing: " + ", ".join(dict.fromkeys(bad))
         items.append(rp.Verdict(worst, label, text))
     doc.verdicts(items)
+    section_what_moved(doc, runs, labels)
     doc.h(2, "Side by side", "table")
     headers, rows = _table(runs, labels)
     doc.table(headers, rows)

@@ -22,3 +22,7 @@ class OptimizationError(HzdError):
 
 class InfeasibleImpactError(HzdError):
     """The impact map has no physical solution (singular contact, pulling impulse)."""
+
+
+class UnsupportedEngineError(HzdError):
+    """The installed MuJoCo is missing or outside the supported range (hzd_mj.versions)."""

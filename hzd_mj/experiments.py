@@ -207,6 +207,8 @@ def evaluate(spec: SweepSpec, points: list[Point], executor: str = "batch", nthr
 
 
 def _finish_rows(rows, points, results, owner):
+    import mujoco
+
     for row, p in zip(rows, points):
         mine = [r for r, o in zip(results, owner) if o == p.id]
         sim_s = sum(r.simulated_s for r in mine)
@@ -217,6 +219,7 @@ def _finish_rows(rows, points, results, owner):
         row["wall_per_sim_s"] = share / sim_s if sim_s > 0 else None
         warn = sorted({k for r in mine for k in r.warnings})
         row["mujoco_warnings"] = " ".join(warn)
+        row["mujoco_version"] = mujoco.__version__  # the engine that computed this row (a Ray worker's own)
     return rows
 
 

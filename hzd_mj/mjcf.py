@@ -82,13 +82,32 @@ def build_spec(
         geom = spec.geom(name)
         geom.solref = list(settings.solref)
         geom.solimp = list(settings.solimp)
-        geom.solmix = 1.0
         geom.priority = 0
+    set_mixing_rules(spec)
     spec.geom("floor").friction = [0.0, 0.005, 0.0001]
     key = spec.key("post_impact")
     key.qpos = list(map(float, key_qpos)) if key_qpos is not None else [0.0] * 5
     key.qvel = list(map(float, key_qvel)) if key_qvel is not None else [0.0] * 5
     return spec
+
+
+def set_mixing_rules(spec: mujoco.MjSpec) -> None:
+    """The same contact-parameter mixing on every supported MuJoCo version, written explicitly.
+
+    MuJoCo 4.0.1 weights the average of the two geoms' solref/solimp by per-geom ``solmix``
+    (default 1: the plain average) and takes the larger friction. MuJoCo 4.1.0 removed
+    ``MjsGeom.solmix`` and added the global ``option.solmix`` (``average``, the same plain
+    average, or ``series``) and ``option.fricmix`` (``max``, ``geometric``, ``min``). Both
+    versions get the plain average and the maximum (docs/mujoco.md, "MuJoCo versions"). With
+    solref/solimp equal on the floor and the feet, every one of these rules returns them
+    unchanged; the rules matter for the tests that mix unequal geoms on purpose.
+    """
+    if hasattr(spec.option, "solmix"):  # MuJoCo >= 4.1
+        spec.option.solmix = mujoco.mjtSolMix.mjSOLMIX_AVERAGE
+        spec.option.fricmix = mujoco.mjtFricMix.mjFRICMIX_MAX
+    else:  # MuJoCo 4.0.x: per-geom weights
+        for name in ("floor", "foot_a", "foot_b"):
+            spec.geom(name).solmix = 1.0
 
 
 def build_model(params: BipedParams, settings: MujocoSettings, key_qpos=None, key_qvel=None) -> mujoco.MjModel:

@@ -893,7 +893,9 @@ def build(run: RunFolder, folder_name: str | None = None) -> Doc:
     m = run.metrics
     doc = Doc(title=f"hzd_mj report: {run.name}")
     doc.h(1, f"hzd_mj run report: {run.name}")
-    sub = f"Gait form: {m.get('gait_form', 'n/a')} · run folder: {folder_name} · hzd_mj {m.get('hzd_mj_version', 'n/a')}"
+    engine = get(m, "environment", "mujoco")
+    sub = (f"Gait form: {m.get('gait_form', 'n/a')} · run folder: {folder_name} · hzd_mj {m.get('hzd_mj_version', 'n/a')}"
+           f" · MuJoCo {engine or 'n/a'}" + ("" if m.get("mujoco") else " (installed; no MuJoCo stage ran)"))
     doc.p(sub)
     desc = run.gait_file.get("description")
     if isinstance(desc, str) and desc.strip():

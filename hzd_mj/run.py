@@ -18,7 +18,7 @@ at the end, so a failed or interrupted run leaves nothing half-written.
 
 Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
 "checks" and the report's verdicts say which); 2 bad input (a one-line message names the
-field).
+field); 3 the installed MuJoCo is outside the supported range (hzd_mj/versions.py).
 """
 
 from __future__ import annotations
@@ -36,10 +36,9 @@ from pathlib import Path
 import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede the first mujoco import
-import mujoco  # noqa: E402
 
-from . import __version__, kinematics, metrics, plots, poincare, zero_dynamics
-from .errors import HzdError, NoFixedPointError, SpecError
+from . import __version__, kinematics, metrics, plots, poincare, versions, zero_dynamics  # noqa: E402
+from .errors import HzdError, NoFixedPointError, SpecError, UnsupportedEngineError  # noqa: E402
 from .outdir import atomic_folder, check_out_dir
 from .simulate import pre_impact_start, simulate
 from .spec import RunSpec, load_spec, resolve_gait
@@ -334,6 +333,8 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
 def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress: Progress, checks: list, required: bool):
     """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
     without video and says so, unless video was explicitly asked for (--video)."""
+    import mujoco
+
     model, result = twin_run
     settings = spec.render
     progress.stage(f"video ({settings.width}x{settings.height}, {settings.fps} fps, {settings.preset} preset)")
@@ -365,12 +366,8 @@ def environment() -> dict:
     import scipy
 
     env = {"python": platform.python_version(), "platform": platform.platform(), "numpy": np.__version__, "scipy": scipy.__version__, "hzd_mj": __version__}
-    try:
-        import mujoco
-
-        env["mujoco"] = mujoco.__version__
-    except ImportError:  # pragma: no cover - mujoco is a dependency
-        env["mujoco"] = None
+    mj = sys.modules.get("mujoco")  # the engine this process ran, else the installed one
+    env["mujoco"] = getattr(mj, "__version__", None) or versions.installed_mujoco()
     return env
 
 
@@ -423,6 +420,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force", action="store_true", help="replace an existing run folder")
     args = parser.parse_args(argv)
     progress = Progress(quiet=args.quiet)
+    try:
+        if not args.no_mujoco:
+            versions.check_mujoco()
+    except UnsupportedEngineError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 3
     try:
         if args.steps is not None and args.steps < 1:
             raise SpecError(f"--steps: must be a positive integer, got {args.steps}")

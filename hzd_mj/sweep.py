@@ -19,7 +19,8 @@ The sweep folder (default runs/sweeps/<name>) holds:
   *.png          figures for the axes the sweep varies
   report.html    the figures and tables, self-contained; report.md the same in Markdown
 
-Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted (finished points kept).
+Exit status: 0 done, 2 bad input (one line on stderr), 3 the installed MuJoCo is outside the
+supported range, 130 interrupted (finished points kept).
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import HzdError, SpecError
+from . import versions
+from .errors import HzdError, SpecError, UnsupportedEngineError
 from .sweep_spec import SweepSpec, load_sweep
 
 EXECUTORS = ("local", "serial", "ray")
@@ -116,6 +118,7 @@ def _prepare(spec: SweepSpec, sweep_file: Path, out: Path, progress) -> list[dic
         done = read_results(out / "results.csv")
         keys = {p.id: p.key for p in spec.points}
         done = [r for r in done if keys.get(int(r["point_id"])) == r.get("key")]
+        _check_same_engine(out, done)
         if done:
             progress(f"resuming: {len(done)} of {len(spec.points)} points already in {out / 'results.csv'}")
         return done
@@ -126,6 +129,18 @@ def _prepare(spec: SweepSpec, sweep_file: Path, out: Path, progress) -> list[dic
     tmp.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
     os.replace(tmp, meta)
     return []
+
+
+def _check_same_engine(out: Path, done: list[dict]) -> None:
+    """A sweep's points all come from one MuJoCo version: resuming on another is refused."""
+    import mujoco
+
+    engines = sorted({r.get("mujoco_version") or "unknown" for r in done})
+    if done and engines != [mujoco.__version__]:
+        raise SpecError(
+            f"--out {out}: its {len(done)} finished points were computed with MuJoCo {', '.join(engines)}, and this is"
+            f" MuJoCo {mujoco.__version__}; resume it with that version, or choose another --out"
+        )
 
 
 def _chunks(points, size):
@@ -249,10 +264,14 @@ def main(argv: list[str] | None = None) -> int:
                 raise SpecError(f"--{name}: must be {'non-negative' if name == 'threads' else 'at least 1'}, got {v}")
         if args.address and args.executor != "ray":
             raise SpecError("--address: only with --executor ray")
+        versions.check_mujoco()
         path = Path(args.sweep)
         spec = load_sweep(path)
         out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
         run_sweep(spec, path, out, args.executor, args.threads, args.address, args.chunk, args.limit, say)
+    except UnsupportedEngineError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 3
     except HzdError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -385,6 +385,9 @@ def build(folder: Path) -> Doc:
     sweep = meta["sweep"]
     axes = _varied(rows)
     doc = Doc(f"hzd_mj sweep: {sweep.get('name', folder.name)}")
+    doc.h(1, f"hzd_mj sweep: {sweep.get('name', folder.name)}")
+    engines = sorted({r.get("mujoco_version") or "unknown" for r in rows})
+    doc.p(f"MuJoCo {', '.join(engines) or 'n/a'} · {len(rows)} points · sweep folder: {folder.name}")
     doc.p(sweep.get("description", ""))
     total = meta.get("points", len(rows))
     verdicts = []

@@ -224,6 +224,30 @@ def test_compare_two_runs(runs, tmp_path, capsys):
     assert not list(tmp_path.glob(".cmp.*")), "temporary folder left behind"
 
 
+def test_compare_shows_the_engine_version_and_what_moved(runs, tmp_path):
+    """A copy of a run with another MuJoCo version and one moved metric: the comparison shows
+    the version as a compared field, and says that exactly that metric moved, and by how much."""
+    src = runs["optimized"]
+    m = json.loads((src / "metrics.json").read_text())
+    a = _copy_run(src, tmp_path / "a", m)
+    m2 = json.loads(json.dumps(m))
+    m2["environment"]["mujoco"] = "9.9.9"
+    m2["mujoco"]["summary"]["period_s"] *= 1.001
+    b = _copy_run(src, tmp_path / "b", m2)
+    out = tmp_path / "cmp"
+    assert compare.main([str(a), str(b), "--out", str(out)]) == 0
+    md = (out / "compare.md").read_text()
+    row = next(line for line in md.splitlines() if line.startswith("| MuJoCo version |"))
+    assert m["environment"]["mujoco"] in row and "9.9.9" in row
+    assert f"mujoco {m['environment']['mujoco']} → 9.9.9" in md
+    assert "Inputs (gait_resolved.json): identical" in md
+    assert "1 of " in md and "numbers moved" in md
+    summary = next(line for line in md.splitlines() if line.startswith("| mujoco.summary |"))
+    assert "mujoco.summary.period_s" in summary and "0.001 relative" in summary
+    same = compare.metric_changes(m, json.loads(json.dumps(m)))
+    assert same["compared"] == same["identical"] > 100
+
+
 def test_compare_bad_input_writes_nothing(runs, tmp_path, capsys):
     out = tmp_path / "cmp_one"
     assert compare.main([str(runs["optimized"]), "--out", str(out)]) == 2
