@@ -20,15 +20,15 @@ existing output folder without --force), with a one-line message and nothing wri
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 import sys
 from pathlib import Path
 
+from . import cli
 from . import report as rp
-from .outdir import atomic_folder, check_out_dir
-from .errors import HzdError, SpecError
+from .errors import SpecError
+from .outdir import OutputFolder, writing
 
 RUNS_DIR = Path("runs")
 MAX_NAME = 80
@@ -369,26 +369,32 @@ def build(runs: list[rp.RunFolder], out_dir: Path, fig_dir: Path) -> rp.Doc:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hzd_mj.compare", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.OneLineParser(prog="python -m hzd_mj.compare", description=__doc__, usage=cli.SUPPRESS_USAGE,
+                               formatter_class=cli.RawDescription)
     parser.add_argument("runs", nargs="*", metavar="RUN_DIR", help="run folders written by python -m hzd_mj.run (at least two)")
     parser.add_argument("--out", help="output folder (default runs/compare_<name1>_<name2>...)")
-    parser.add_argument("--force", action="store_true", help="replace an existing output folder")
+    parser.add_argument("--force", action="store_true", help="replace an existing comparison folder (only one hzd_mj wrote)")
     args = parser.parse_args(argv)
-    try:
-        if len(args.runs) < 2:
-            raise SpecError(f"compare: give at least two run folders, got {len(args.runs)}")
-        runs = [rp.load_run(Path(d), what="compare") for d in args.runs]
-        out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
-        check_out_dir(out_dir, args.force)
-        if any(out_dir.resolve() == r.path.resolve() for r in runs):
-            raise SpecError(f"--out: {out_dir} is one of the run folders")
-    except HzdError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    with atomic_folder(out_dir) as tmp:
+    return cli.guarded("compare", lambda stage: _main(args, stage), "interrupted: no comparison folder written")
+
+
+def _main(args, stage: cli.Stage) -> int:
+    stage("run folders")
+    if len(args.runs) < 2:
+        raise SpecError(f"compare: give at least two run folders, got {len(args.runs)}")
+    runs = [rp.load_run(Path(d), what="compare") for d in args.runs]
+    out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
+    for r in runs:
+        real, out_real = r.path.resolve(), out_dir.resolve()
+        if out_real == real or real in out_real.parents or out_real in real.parents:
+            raise SpecError(f"--out: {out_dir} is, holds or lies inside the run folder {r.path}; choose another folder")
+    folder = OutputFolder.claim(out_dir, "compare", args.force)
+    stage("figures")
+    with writing(folder) as tmp:
         labels = _labels(runs)
         _velocity_figure(runs, labels, tmp / "velocity_errors.png")
         _sinking_figure(runs, labels, tmp / "penetration_sinking.png")
+        stage("report")
         doc = build(runs, out_dir, tmp)
         (tmp / "compare.html").write_text(rp.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(rp.render_md(doc), encoding="utf-8")

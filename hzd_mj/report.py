@@ -15,18 +15,18 @@ Exit codes: 0 written; 2 bad input (a one-line message names the path).
 
 from __future__ import annotations
 
-import argparse
 import base64
 import html
 import json
 import math
 import os
+import stat
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from .errors import HzdError, SpecError
+from .errors import SpecError
 
 # ---------------------------------------------------------------------------------------------
 # Known files of a run folder
@@ -308,7 +308,7 @@ def render_html(doc: Doc) -> str:
                 out.append(f'<p class="note">{e(note)}</p>')
         elif kind == "figure":
             _, path, rel, caption, title = b
-            data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+            data = base64.b64encode(read_regular_file(Path(path))).decode("ascii")
             out.append(
                 f'<figure><img src="data:image/png;base64,{data}" alt="{e(title)}">'
                 f"<figcaption><code>{e(rel)}</code>: {e(caption)}</figcaption></figure>"
@@ -393,10 +393,49 @@ class RunFolder:
         return mj if isinstance(mj, dict) and "skipped" not in mj else None
 
 
+MAX_FIGURE_BYTES = 50_000_000
+"""Largest figure embedded in a report [bytes] (the run's own are well under 1 MB)."""
+
+
+def read_regular_file(path: Path) -> bytes:
+    """The bytes of a regular file, opened without following a symbolic link (O_NOFOLLOW): a
+    link planted in a run folder is never read through. SpecError otherwise."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+    except OSError as err:
+        raise SpecError(f"report: cannot read {path} ({err.strerror}); it must be a regular file, not a link") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_FIGURE_BYTES:
+            raise SpecError(f"report: {path} is not a regular file under {MAX_FIGURE_BYTES} bytes")
+        return f.read()
+
+
+def _own_files(run_dir: Path) -> list[str]:
+    """The files of a run folder a report may show: those its marker says the run wrote, else
+    (a folder written before the marker) the run stage's own figure and video names; regular
+    files only, never a symbolic link."""
+    from .outdir import written_files
+
+    listed = written_files(run_dir)
+    names = listed if listed is not None else [*FIGURE_CAPTIONS, *VIDEO_CAPTIONS]
+    out = []
+    for name in names:
+        if "/" in name or name.startswith("."):
+            continue
+        try:
+            st = os.lstat(run_dir / name)
+        except OSError:
+            continue
+        if stat.S_ISREG(st.st_mode):
+            out.append(name)
+    return out
+
+
 def _read_json(path: Path) -> Any:
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
+        return json.loads(read_regular_file(path).decode("utf-8"))
+    except (OSError, ValueError, SpecError):
         return None
 
 
@@ -416,14 +455,14 @@ def load_run(run_dir: Path | str, what: str = "report") -> RunFolder:
     if not metrics_path.is_file():
         raise SpecError(f"{what}: {metrics_path} not found; is {run_dir} a run folder written by python -m hzd_mj.run?")
     try:
-        metrics = json.loads(metrics_path.read_text())
+        metrics = json.loads(read_regular_file(metrics_path).decode("utf-8"))
     except (OSError, ValueError) as err:
         raise SpecError(f"{what}: {metrics_path} is not valid JSON ({str(err).splitlines()[0]})") from None
     if not isinstance(metrics, dict):
         raise SpecError(f"{what}: {metrics_path} does not hold a JSON object")
     gait_file = _read_json(run_dir / "gait.json")
     resolved = _read_json(run_dir / "gait_resolved.json")
-    files = [p.name for p in run_dir.iterdir() if p.is_file()]
+    files = _own_files(run_dir)
     return RunFolder(
         path=run_dir,
         metrics=metrics,
@@ -932,16 +971,26 @@ def write_report(run_dir: Path | str, folder_name: str | None = None) -> tuple[P
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hzd_mj.report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from . import cli
+
+    parser = cli.OneLineParser(prog="python -m hzd_mj.report", description=__doc__, formatter_class=cli.RawDescription)
     parser.add_argument("run_dir", help="run folder written by python -m hzd_mj.run")
     args = parser.parse_args(argv)
-    try:
-        html_path, md_path = write_report(Path(args.run_dir))
-    except HzdError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    print(f"{html_path}\n{md_path}")
-    return 0
+
+    def body(stage) -> int:
+        from .outdir import folder_kind
+
+        stage("report")
+        run_dir = Path(args.run_dir)
+        load_run(run_dir)  # one-line errors for a missing folder or metrics.json
+        if folder_kind(run_dir) != "run":
+            raise SpecError(f"report: {run_dir} is not a run folder hzd_mj wrote (no .hzd_mj marker, or other files in it);"
+                            " the report is only written into a run folder")
+        html_path, md_path = write_report(run_dir)
+        print(f"{html_path}\n{md_path}")
+        return 0
+
+    return cli.guarded("report", body, "interrupted: the report files are unchanged")
 
 
 if __name__ == "__main__":
