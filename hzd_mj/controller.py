@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import dynamics
+from . import dynamics, limits
 from .errors import SpecError
 from .gait import BezierGait
 from .params import BipedParams
@@ -44,6 +44,8 @@ class ControllerParams:
             value = (value, value) if np.isscalar(value) else tuple(value)
             if len(value) != 2 or not all(np.isfinite(v) and v >= 0 for v in value):
                 raise SpecError(f"controller.{name}: must be a non-negative number or a list of two, got {value!r}")
+            for v in value:
+                limits.check(float(v), f"controller.{name}")
             object.__setattr__(self, name, tuple(float(v) for v in value))
 
 

@@ -89,7 +89,7 @@ def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
                     "swing": float(np.max(np.abs(orb.motor_torque[:, 1]))),
                 },
                 "min_swing_height_after_midstance_m": float(np.min(height[after])) if np.any(after) else None,
-                "max_swing_penetration_before_midstance_m": float(max(0.0, -np.min(height[~after]))),
+                "max_swing_penetration_before_midstance_m": float(max(0.0, -np.min(height[~after]))) if np.any(~after) else None,
             }
         )
         reasons = []

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, replace
 
+from . import limits
 from .errors import SpecError
 
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
@@ -62,8 +63,11 @@ class MujocoSettings:
         p = "mujoco"
         for name in ("timestep", "impratio", "foot_radius", "control_dt"):
             _positive(getattr(self, name), f"{p}.{name}")
+        for name in ("timestep", "control_dt", "impratio"):  # the timestep first: control_dt is checked against it
+            limits.check(getattr(self, name), f"{p}.{name}")
         if not (isinstance(self.friction, (int, float)) and math.isfinite(self.friction) and self.friction >= 0):
             raise SpecError(f"{p}.friction: must be a non-negative number, got {self.friction!r}")
+        limits.check(self.friction, f"{p}.friction")
         if self.integrator not in INTEGRATORS:
             raise SpecError(f"{p}.integrator: must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
         if self.cone not in CONES:
@@ -76,11 +80,19 @@ class MujocoSettings:
                 f"{p}.solref: two positive numbers (timeconst [s], dampratio) or two negative numbers"
                 f" (-stiffness, -damping), got {list(self.solref)}"
             )
+        if ref[0] > 0:
+            limits.check(ref[0], "mujoco.timeconst", f"{p}.solref[0] (timeconst)")
+            limits.check(ref[1], "mujoco.dampratio", f"{p}.solref[1] (dampratio)")
+        else:
+            limits.check(-ref[0], "mujoco.stiffness", f"{p}.solref[0] (-stiffness)")
+            limits.check(-ref[1], "mujoco.damping", f"{p}.solref[1] (-damping)")
         imp = tuple(float(v) for v in self.solimp)
         if len(imp) != 5 or not all(math.isfinite(v) for v in imp):
             raise SpecError(f"{p}.solimp: five numbers (d0, dwidth, width, midpoint, power), got {list(self.solimp)}")
         if not (0 < imp[0] < 1 and 0 < imp[1] < 1 and imp[2] > 0 and 0 < imp[3] < 1 and imp[4] >= 1):
             raise SpecError(f"{p}.solimp: need 0 < d0, dwidth < 1, width > 0, 0 < midpoint < 1, power >= 1, got {list(imp)}")
+        limits.check(imp[2], "mujoco.solimp_width", f"{p}.solimp[2] (width)")
+        limits.check(imp[4], "mujoco.solimp_power", f"{p}.solimp[4] (power)")
         if self.foot_radius >= 0.2:
             raise SpecError(f"{p}.foot_radius: must be small against the leg (< 0.2 m), got {self.foot_radius}")
         ratio = self.control_dt / self.timestep
@@ -88,6 +100,9 @@ class MujocoSettings:
             raise SpecError(
                 f"{p}.control_dt: must be a whole number of timesteps ({self.timestep:g} s), got {self.control_dt:g} s"
             )
+        if round(ratio) > limits.MAX_SUBSTEPS:
+            raise SpecError(f"{p}.control_dt: {round(ratio)} timesteps per control period; the limit is {limits.MAX_SUBSTEPS}"
+                            f" (a larger mujoco.timestep or a shorter control_dt)")
         object.__setattr__(self, "solref", ref)
         object.__setattr__(self, "solimp", imp)
 
@@ -157,3 +172,6 @@ class RenderSettings:
             raise SpecError(f"render.duration_s: must be a positive number of seconds, got {self.duration_s!r}")
         if not (math.isfinite(self.slowmo_factor) and self.slowmo_factor >= 1):
             raise SpecError(f"render.slowmo_factor: must be at least 1, got {self.slowmo_factor!r}")
+        limits.check(self.slowmo_factor, "render.slowmo_factor")
+        if self.duration_s is not None:
+            limits.check(self.duration_s, "render.duration_s")

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.polynomial import Chebyshev
 from scipy.optimize import minimize
 
-from . import dynamics, kinematics, zero_dynamics
+from . import dynamics, kinematics, limits, zero_dynamics
 from .errors import OptimizationError, SpecError
 from .gait import BezierGait, complete_with_impact
 from .params import BipedParams
@@ -72,10 +72,12 @@ class OptimizeSpec:
                 raise SpecError(f"gait.optimize.{name}: must be a finite number, got {value!r}")
             if value < 0 or (value == 0 and name != "clearance_m"):
                 raise SpecError(f"gait.optimize.{name}: must be positive, got {value!r}")
+            limits.check(value, f"gait.optimize.{name}")
         for name, low in (("nodes", 6), ("max_iter", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise SpecError(f"gait.optimize.{name}: must be an integer >= {low}, got {value!r}")
+            limits.check(value, f"gait.optimize.{name}")
 
 
 @dataclass(frozen=True)

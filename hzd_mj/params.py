@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from . import limits
 from .errors import SpecError
 
 PARAM_DOC = {
@@ -41,6 +42,7 @@ class BipedParams:
                 raise SpecError(
                     f"model.{f.name}: must be a positive finite number ({PARAM_DOC[f.name]}), got {value!r}"
                 )
+            limits.check(value, f"model.{f.name}")
             object.__setattr__(self, f.name, float(value))
 
     @property

@@ -11,7 +11,7 @@ one eigenvalue equals the zero dynamics' delta_zero^2 (Westervelt et al. 2003, T
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,7 +47,7 @@ def step_map(
     """P(z): impact, then one swing phase to the guard. Raises NoFixedPointError on a fall."""
     q, dq = lift(z, gait, sim.guard)
     q_plus, dq_plus, _ = impact.impact_map(q, dq, params)
-    phase = swing_phase(gait, gains, params, replace(sim, sample_dt=10.0), q_plus, dq_plus)
+    phase = swing_phase(gait, gains, params, sim, q_plus, dq_plus, sample_dt=10.0)
     if phase["end"] != "guard":
         raise NoFixedPointError(f"the step from this state does not end at the guard: {phase['reason']}")
     x = phase["x"][-1]

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import dynamics, impact, kinematics
+from . import dynamics, impact, kinematics, limits
 from .controller import DECOUPLING_MIN_DET, ControlLaw, ControllerParams, control
 from .errors import SpecError
 from .gait import BezierGait
@@ -78,6 +78,7 @@ class SimulationParams:
     def __post_init__(self) -> None:
         if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
             raise SpecError(f"simulation.steps: must be a positive integer, got {self.steps!r}")
+        limits.check(self.steps, "simulation.steps")
         if self.guard not in GUARDS:
             raise SpecError(f"simulation.guard: must be one of {', '.join(GUARDS)}, got {self.guard!r}")
         if self.contact_violation not in ("stop", "record"):
@@ -86,12 +87,15 @@ class SimulationParams:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise SpecError(f"simulation.{name}: must be a positive number, got {value!r}")
+            limits.check(value, f"simulation.{name}")
         if self.start != "fixed_point" and not (
             isinstance(self.start, (int, float)) and math.isfinite(self.start) and self.start != 0
         ):
             raise SpecError(
                 f"simulation.start: must be \"fixed_point\" or {{\"dq1_minus\": non-zero number}}, got {self.start!r}"
             )
+        if self.start != "fixed_point":
+            limits.check(self.start, "rate", "simulation.start.dq1_minus")
 
 
 @dataclass(frozen=True)
@@ -212,9 +216,11 @@ def swing_phase(
     dq0: np.ndarray,
     t0: float = 0.0,
     push=None,
+    sample_dt: float | None = None,
 ) -> dict:
     """Integrate one swing phase from (q0, dq0) until the guard or a fall (``push``: see
     ``push_terms``; the integration restarts at its start and end, where the force jumps).
+    ``sample_dt`` overrides ``sim.sample_dt`` (the Poincaré map records no samples: 10 s).
 
     Returns a dict with ``t``, ``x`` samples (including both end points), ``end`` ("guard",
     "fall" or "time limit"), ``reason`` and ``scuff_depth``.
@@ -245,7 +251,8 @@ def swing_phase(
         first = len(xs)
         while True:  # up to the next push edge, if the force jumps before the event
             stop = min([e for e in edges if e > t] + [t_end])
-            grid = t + sim.sample_dt * np.arange(1, int((stop - t) / sim.sample_dt))
+            dt = sim.sample_dt if sample_dt is None else sample_dt
+            grid = t + dt * np.arange(1, int((stop - t) / dt))
             grid = grid[(grid > t) & (grid < stop)]
             try:
                 sol = solve_ivp(

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .controller import ControllerParams
+from . import limits
 from .errors import SpecError
 from .gait import BezierGait, from_seed_f, from_step_length
 from .mujoco_settings import PRESETS, MujocoSettings, RenderSettings, settings_from
@@ -24,7 +25,8 @@ from .optimize import OptimizeSpec
 from .params import BipedParams
 from .simulate import SimulationParams
 
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]{1,64}")
+"""A run or sweep name (it names a folder): matched with ``fullmatch``, so no trailing newline."""
 GAIT_FORMS = ("bezier", "seed_f", "step_length", "optimize")
 SEED_F = (-0.3478, -3.0765, 0.1520, 0.3604, 0.5711, 2.8535, 2.8806, 3.2398)
 """The seed's provided parameter vector f (seed section 4.1)."""
@@ -184,11 +186,20 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
             raise SpecError(f"{p}.q2: Bézier degree must be at least 3 (4 coefficients), got {len(a2)} coefficients")
         if len(a3) != len(a2):
             raise SpecError(f"{p}.q3: needs as many coefficients as q2 ({len(a2)}), got {len(a3)}")
+        limits.check(tp, "stance_angle", f"{p}.theta_plus")
+        limits.check(tm, "stance_angle", f"{p}.theta_minus")
+        for key, coeffs in (("q2", a2), ("q3", a3)):
+            for i, c in enumerate(coeffs):
+                limits.check(c, "angle", f"{p}.{key}[{i}]")
         if abs(tm - tp) < 1e-6:
             raise SpecError(f"{p}.theta_minus: must differ from theta_plus (s divides by their difference)")
         return GaitSource(form, BezierGait(tp, tm, np.array([a2, a3])))
     if form == "seed_f":
         f = _numbers(body, p, length=8)
+        limits.check(f[0], "stance_angle", f"{p}[0] (q1-)")
+        limits.check(f[1], "rate", f"{p}[1] (dq1-)")
+        for i in range(2, 8):
+            limits.check(f[i], "angle", f"{p}[{i}]")
         if f[4] == 0:
             raise SpecError(f"{p}[4]: q2 at the end of the step must be non-zero (a step needs the legs apart)")
         if f[1] == 0:
@@ -206,6 +217,13 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
             "q2_mid": sec.numbers("q2_mid"),
             "q3_mid": sec.numbers("q3_mid"),
         }
+        limits.check(data["step_length"], "step_length", f"{p}.step_length")
+        limits.check(data["q3_minus"], "angle", f"{p}.q3_minus")
+        for key in ("dq1_minus", "dq2_minus", "dq3_minus"):
+            limits.check(data[key], "rate", f"{p}.{key}")
+        for key in ("q2_mid", "q3_mid"):
+            for i, c in enumerate(data[key]):
+                limits.check(c, "angle", f"{p}.{key}[{i}]")
         if len(data["q3_mid"]) != len(data["q2_mid"]):
             raise SpecError(f"{p}.q3_mid: needs as many numbers as q2_mid ({len(data['q2_mid'])})")
         return GaitSource(form, data)
@@ -333,8 +351,8 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         raise SpecError(f"gait file: the top level must be a JSON object {{...}}, got {_kind(raw)}")
     sec = _Section(raw, "", TOP_KEYS)
     name = sec.string("name", default_name)
-    if not NAME_PATTERN.match(name):
-        raise SpecError(f"name: use 1-64 letters, digits, '-' or '_' (it names the run folder), got '{name}'")
+    if not NAME_PATTERN.fullmatch(name):
+        raise SpecError(f"name: use 1-64 letters, digits, '-' or '_' (it names the run folder), got {name[:80]!r}")
     if "gait" not in raw:
         raise SpecError('gait: missing; add e.g. "gait": {"seed_f": [...]} (forms: ' + ", ".join(GAIT_FORMS) + ")")
     mujoco_settings, mujoco_steps = parse_mujoco(raw.get("mujoco", {}))
@@ -352,21 +370,113 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
     )
 
 
-def load_spec(path: str | Path) -> RunSpec:
-    """Read and validate a gait file; every failure is a one-line ``SpecError``."""
+class _Pairs(dict):
+    """A JSON object that remembers the keys given more than once (json's object_pairs_hook)."""
+
+    duplicates: tuple[str, ...] = ()
+
+
+def _pairs(pairs: list[tuple[str, Any]]) -> dict:
+    out = _Pairs()
+    dup = []
+    for k, v in pairs:
+        if k in out:
+            dup.append(k)
+        out[k] = v
+    out.duplicates = tuple(dup)
+    return out
+
+
+def _int(text: str) -> int:
+    if len(text.lstrip("-")) > limits.MAX_INT_DIGITS:
+        raise SpecError(f"an integer of {len(text.lstrip('-'))} digits; numbers here have at most {limits.MAX_INT_DIGITS}")
+    return int(text)
+
+
+_STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"')
+_BRACKETS = re.compile(r"[\[\]{}]")
+
+
+def _depth(text: str) -> int:
+    """The deepest nesting of JSON arrays and objects in ``text`` (strings skipped)."""
+    depth = deepest = 0
+    for m in _BRACKETS.finditer(_STRINGS.sub('""', text)):
+        depth += 1 if m.group() in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
+def _first_duplicate(value: Any, path: str = "") -> str | None:
+    if isinstance(value, dict):
+        for k in getattr(value, "duplicates", ()):
+            return _join(path, k)
+        for k, v in value.items():
+            found = _first_duplicate(v, _join(path, k))
+            if found:
+                return found
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            found = _first_duplicate(v, f"{path}[{i}]")
+            if found:
+                return found
+    return None
+
+
+def read_json_file(path: str | Path, what: str, example: str) -> tuple[str, Any]:
+    """Read a JSON input file: (its text, the decoded value). Every failure is one line naming
+    the file: missing, not a regular file, larger than limits.MAX_FILE_BYTES, not UTF-8, not
+    JSON, nested deeper than limits.MAX_JSON_DEPTH, an integer literal longer than
+    limits.MAX_INT_DIGITS digits, or a key given twice in one object (JSON would silently
+    keep the last; the message names the key's path)."""
     path = Path(path)
+    if not path.exists():
+        raise SpecError(f"{path}: no such {what} (give the path to a .json {what}, e.g. {example})")
     if not path.is_file():
-        raise SpecError(f"{path}: no such gait file (give the path to a .json gait file, e.g. gaits/seed_phase_guard.json)")
+        raise SpecError(f"{path}: not a regular file; give the path to a .json {what}")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise SpecError(f"{path}: cannot read the file ({err})") from None
+        size = path.stat().st_size
+        if size > limits.MAX_FILE_BYTES:
+            raise SpecError(f"{path}: {size} bytes; a {what} is at most {limits.MAX_FILE_BYTES} bytes")
+        data = path.read_bytes()[: limits.MAX_FILE_BYTES + 1]
+    except OSError as err:
+        raise SpecError(f"{path}: cannot read the file ({err.strerror})") from None
     try:
-        raw = json.loads(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise SpecError(f"{path}: not UTF-8 text (byte {err.start}); save the file as UTF-8") from None
+    deepest = _depth(text)
+    if deepest > limits.MAX_JSON_DEPTH:
+        raise SpecError(f"{path}: JSON nested {deepest} levels deep; a {what} nests at most {limits.MAX_JSON_DEPTH}")
+    try:
+        raw = json.loads(text, object_pairs_hook=_pairs, parse_int=_int)
     except json.JSONDecodeError as err:
         raise SpecError(f"{path}: invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
-    stem = re.sub(r"[^A-Za-z0-9_-]", "_", path.stem)[:64] or "run"
+    except SpecError as err:
+        raise SpecError(f"{path}: {err}") from None
+    except (RecursionError, ValueError) as err:  # belt and braces: the checks above should catch these
+        raise SpecError(f"{path}: cannot decode the JSON ({type(err).__name__})") from None
+    dup = _first_duplicate(raw)
+    if dup:
+        raise SpecError(f"{dup}: given twice in {path}; JSON keeps only the last one, so remove one of them")
+    return text, raw
+
+
+def read_gait_file(path: str | Path) -> str:
+    """The text of a gait file, checked to be a readable, well-formed JSON file."""
+    return read_json_file(path, "gait file", "gaits/optimized.json")[0]
+
+
+def parse_text(text: str, path: str | Path) -> RunSpec:
+    """Validate the text of a gait file read by ``read_gait_file``."""
+    raw = json.loads(text, object_pairs_hook=_pairs, parse_int=_int)
+    stem = re.sub(r"[^A-Za-z0-9_-]", "_", Path(path).stem)[:64] or "run"
     return parse_spec(raw, default_name=stem)
+
+
+def load_spec(path: str | Path) -> RunSpec:
+    """Read and validate a gait file; every failure is a one-line ``SpecError``."""
+    text = read_gait_file(path)
+    return parse_text(text, path)
 
 
 @dataclass(frozen=True)

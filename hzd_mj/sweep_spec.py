@@ -46,6 +46,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from . import limits
 from .errors import SpecError
 from .mujoco_settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
 from .spec import NAME_PATTERN, _kind, _number, _numbers, _Section
@@ -153,8 +154,26 @@ def _axis_value(axis: str, value: Any, path: str) -> Any:
         return value
     if axis == "solimp":
         return list(_numbers(value, path, length=5))
-    if axis in ("start_torso_offset", "push_force"):
-        return _number(value, path)
+    if axis == "start_torso_offset":
+        v = _number(value, path)
+        if abs(v) > 1.0:
+            raise SpecError(f"{path}: a torso offset within +-1 rad, got {v:g}")
+        return v
+    if axis == "push_force":
+        v = _number(value, path)
+        if abs(v) > 1e5:
+            raise SpecError(f"{path}: a push within +-1e5 N, got {v:g}")
+        return v
+    if axis == "start_dq_scale":
+        v = _number(value, path, positive=True)
+        if v > 10:
+            raise SpecError(f"{path}: a scale of the fixed point's velocity up to 10, got {v:g}")
+        return v
+    if axis == "push_duration":
+        v = _number(value, path, positive=True)
+        if v > 10:
+            raise SpecError(f"{path}: a push of at most 10 s, got {v:g}")
+        return v
     if axis == "push_phase":
         v = _number(value, path)
         if not 0.0 <= v < 1.0:
@@ -208,7 +227,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
 
     sec = _Section(raw, "", TOP_KEYS)
     name = sec.string("name", sweep_path.stem)
-    if not NAME_PATTERN.match(name):
+    if not NAME_PATTERN.fullmatch(name):
         raise SpecError(f"name: use 1-64 letters, digits, '_' or '-', got {name!r}")
     description = sec.string("description", "")
     gait_rel = sec.require("gait", "give the path of a gait file, relative to the sweep file")
@@ -227,6 +246,9 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
     analytic = ex.value.get("analytic", False)
     if not isinstance(analytic, bool):
         raise SpecError(f"experiment.analytic: expected true or false, got {_kind(analytic)}")
+    for key, high in (("steps", limits.MAX_STEPS), ("random_states", 10000), ("samples", 1000), ("iterations", 100)):
+        if ex.has(key) and ex.integer(key, 0, 0) > high:
+            raise SpecError(f"experiment.{key}: at most {high}, got {ex.value[key]}")
     experiment = Experiment(
         kind=kind,
         steps=ex.integer("steps", 10, 1),
@@ -264,6 +286,10 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
         if not isinstance(values, list) or not values:
             raise SpecError(f"grid.{axis}: expected a non-empty list of values")
         axes.append((axis, [_axis_value(axis, v, f"grid.{axis}[{i}]") for i, v in enumerate(values)]))
+    size = math.prod(len(vals) for _, vals in axes) if axes else 0
+    extra_n = len(sec.value.get("points", [])) if isinstance(sec.value.get("points", []), list) else 0
+    if size + extra_n > limits.MAX_SWEEP_POINTS:
+        raise SpecError(f"grid: {size + extra_n} points; a sweep file gives at most {limits.MAX_SWEEP_POINTS} (split it into several)")
     if axes:
         for combo in itertools.product(*[vals for _, vals in axes]):
             combos.append({axis: v for (axis, _), v in zip(axes, combo)})
@@ -291,13 +317,9 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file; every failure is a one-line ``SpecError``."""
+    from .spec import read_json_file
+
     path = Path(path)
-    if not path.is_file():
-        raise SpecError(f"{path}: no such sweep file (give the path to a .json sweep file, e.g. sweeps/timeconst_timestep.json)")
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as err:
-        raise SpecError(f"{path}: cannot read the file ({err})") from None
-    except json.JSONDecodeError as err:
-        raise SpecError(f"{path}: invalid JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
+    _, raw = read_json_file(path, "sweep file", "sweeps/timeconst_timestep.json")
     return parse_sweep(raw, path)
