@@ -116,7 +116,34 @@ def _cost(model, start: Start | None = None, params=None) -> float:
     return _COSTS[key]
 
 
-def _settings_columns(p: Point) -> dict:
+SETTINGS_COLUMNS = ("preset", "timestep_s", "integrator", "solref_0", "solref_1", "solimp", "cone", "impratio", "friction",
+                    "foot_radius_m", "control_dt_s", "old_foot_frictionless")
+"""The resolved settings of a point, as results.csv columns (``_settings_columns``)."""
+FOOTSTRIKE_METRICS = ("velocity_error", "velocity_error_two_contact", "velocity_error_closed_loop", "restitution",
+                      "peak_penetration_m", "impact_duration_s", "energy_loss_ratio", "slip_transient_m", "impulse_total_error",
+                      "old_foot_liftoff_after_s", "transient_capped", "approach_speed_mps")
+WALK_SUMMARY = ("median_velocity_error", "worst_velocity_error", "median_restitution", "max_penetration_m", "steady_penetration_m",
+                "hip_drift_per_step_m", "period_s", "speed_mps", "step_length_m", "median_impact_duration_s", "rebounds", "grazes",
+                "energy_loss_ratio", "pre_impact_state_error")
+FINISH_COLUMNS = ("simulated_s", "physics_steps", "wall_share_s", "wall_per_sim_s", "mujoco_warnings", "mujoco_version")
+COLUMNS = {
+    "footstrike": ("point_id", "key", *SETTINGS_COLUMNS, "status", "failure", *FOOTSTRIKE_METRICS, "random_states",
+                   "random_completed", "random_velocity_error_median", "random_velocity_error_max", "cost_s_per_sim_s",
+                   *FINISH_COLUMNS),
+    "walk": ("point_id", "key", *SETTINGS_COLUMNS, "status", "walked", "steps_completed", "failure", *WALK_SUMMARY,
+             "speed_error", "stance_slip_median_m", "stance_slip_max_m", "steady_penetration_formula_m", "recovery_time_s",
+             "stance_regularization_mps2", "stance_pivot_mps2", "contact_work_per_step_J", "contact_work_fraction",
+             "analytic_walked", "analytic_steps_completed", "analytic_failure", "cost_s_per_sim_s", *FINISH_COLUMNS),
+    "poincare": ("point_id", "key", *SETTINGS_COLUMNS, "cost_s_per_sim_s", "settle_steps_completed", "settle_failure",
+                 "dominant_eigenvalue_settling_walk", "start_from", "status", "failure", "fixed_point_residual",
+                 *(f"eig{i}_{w}" for i in range(1, 6) for w in ("abs", "spread")), "eig1", "fixed_point_z",
+                 "fixed_point_offset_from_analytic", *(f"analytic_eig{i}_abs" for i in range(1, 6)), *FINISH_COLUMNS),
+}
+"""results.csv's declared schema: every column each experiment writes, in the order written
+(a row may leave some out; tests/test_sweep.py keeps the rows to this declaration)."""
+
+
+def settings_columns(p: Point) -> dict:
     s = p.settings
     return {
         "preset": s.preset,
@@ -184,10 +211,7 @@ def _random_approach_states(ctx: Context, spec: SweepSpec):
 
 
 def _footstrike_row(imp: dict) -> dict:
-    keys = ("velocity_error", "velocity_error_two_contact", "velocity_error_closed_loop", "restitution", "peak_penetration_m",
-            "impact_duration_s", "energy_loss_ratio", "slip_transient_m", "impulse_total_error", "old_foot_liftoff_after_s",
-            "transient_capped", "approach_speed_mps")
-    return {k: imp.get(k) for k in keys}
+    return {k: imp.get(k) for k in FOOTSTRIKE_METRICS}
 
 
 def evaluate(spec: SweepSpec, points: list[Point], executor: str = "batch", nthread: int = 2, ctx: Context | None = None) -> list[dict]:
@@ -239,7 +263,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
         model = models[k]
         k += len(states)
         idx = Indices.of(model)
-        row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
+        row = {"point_id": p.id, "key": p.key, **settings_columns(p)}
         scored = []
         for r in mine:
             strikes = [s for s in r.strikes if s.done]
@@ -289,16 +313,14 @@ def _walks(spec, ctx, points, executor, nthread):
     rows = []
     for p, r, model, (q, dq), start in zip(points, results, models, pre, starts):
         idx = Indices.of(model)
-        row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
+        row = {"point_id": p.id, "key": p.key, **settings_columns(p)}
         cmp = comparison.compare(r, ctx.zd, run.controller, p.settings, idx, model.opt.timestep)
         s = cmp["summary"]
         row["status"] = "ok"
         row["walked"] = not r.fell and r.steps_completed >= steps
         row["steps_completed"] = r.steps_completed
         row["failure"] = r.fall_reason or ""
-        for key in ("median_velocity_error", "worst_velocity_error", "median_restitution", "max_penetration_m", "steady_penetration_m",
-                    "hip_drift_per_step_m", "period_s", "speed_mps", "step_length_m", "median_impact_duration_s", "rebounds", "grazes",
-                    "energy_loss_ratio", "pre_impact_state_error"):
+        for key in WALK_SUMMARY:
             row[key] = s.get(key)
         row["speed_error"] = (s["speed_mps"] / ctx.zd.speed_mps - 1.0) if s.get("speed_mps") else None
         slips = [abs(x["slip_m"]) for x in cmp["stances"] if x.get("slip_m") is not None]
@@ -450,7 +472,7 @@ def _poincare(spec, ctx, points, executor, nthread):
     z_an = poincare.project(ctx.q_minus, ctx.dq_minus)
     all_results, owner = [], []
     for p in points:
-        row = {"point_id": p.id, "key": p.key, **_settings_columns(p)}
+        row = {"point_id": p.id, "key": p.key, **settings_columns(p)}
         models, settings, _ = _models([p], params, [1])
         q, dq, q_plus, dq_plus = _perturbed_start(ctx, p)
         row["cost_s_per_sim_s"] = _cost(models[0], Start(tuple(q_plus), tuple(dq_plus), 1), params)  # before the batch

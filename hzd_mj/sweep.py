@@ -25,122 +25,40 @@ supported range, 130 interrupted (finished points kept).
 
 from __future__ import annotations
 
-import argparse
-import csv
-import io
-import json
-import math
 import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import versions
-from .errors import HzdError, SpecError, UnsupportedEngineError
-from .sweep_spec import SweepSpec, load_sweep
+from .errors import SpecError
+
+if TYPE_CHECKING:
+    from .sweep_spec import SweepSpec
 
 EXECUTORS = ("local", "serial", "ray")
-
-
-# ---------------------------------------------------------------------------------------
-# results.csv
-
-
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return "" if math.isnan(v) else repr(v)
-    return str(v)
-
-
-def read_results(path: Path) -> list[dict]:
-    """Rows of a results.csv as strings; a torn last line (interrupted write) is dropped."""
-    if not path.is_file():
-        return []
-    text = path.read_text(encoding="utf-8")
-    if not text.endswith("\n"):
-        text = text[: text.rfind("\n") + 1]
-    rows = list(csv.DictReader(io.StringIO(text)))
-    return [r for r in rows if r.get("point_id", "").isdigit() and None not in r.values()]
-
-
-def _columns(rows: list[dict], existing: list[str]) -> list[str]:
-    cols = list(existing)
-    for r in rows:
-        for k in r:
-            if k not in cols:
-                cols.append(k)
-    return cols
-
-
-def _write_all(path: Path, rows: list[dict]) -> None:
-    cols = _columns(rows, ["point_id"])
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
-    w.writeheader()
-    for r in sorted(rows, key=lambda r: int(r["point_id"])):
-        w.writerow({k: (r.get(k, "") if isinstance(r.get(k, ""), str) else _cell(r.get(k))) for k in cols})
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(buf.getvalue(), encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _append(path: Path, done: list[dict], new: list[dict]) -> list[dict]:
-    """Add finished rows: the whole file is rewritten atomically (never a half-written file)."""
-    rows = done + [{k: _cell(v) for k, v in r.items()} for r in new]
-    _write_all(path, rows)
-    return rows
 
 
 # ---------------------------------------------------------------------------------------
 # the folder
 
 
-def _prepare(spec: SweepSpec, sweep_file: Path, out: Path, progress) -> list[dict]:
-    """Create or reopen the sweep folder; return the rows already finished."""
+def _open_folder(spec: SweepSpec, sweep_file: Path, out: Path, progress):
+    """Create or reopen the sweep folder (locked); say what opening it found."""
+    from .experiments import settings_columns
+    from .sweep_store import SweepFolder, cell
+
     record = {"sweep_file": str(sweep_file), "gait_path": str(spec.gait_path), "digest": spec.digest,
               "points": len(spec.points), "sweep": spec.raw}
-    meta = out / "sweep.json"
-    if out.exists() and not out.is_dir():
-        raise SpecError(f"--out {out}: exists and is not a folder; choose another path")
-    if meta.is_file():
-        try:
-            old = json.loads(meta.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
-            raise SpecError(f"--out {out}: its sweep.json is unreadable; remove the folder or choose another --out") from None
-        if old.get("digest") != spec.digest:
-            raise SpecError(
-                f"--out {out}: holds a different sweep ({old.get('sweep_file')}); choose another --out or remove that folder"
-            )
-        done = read_results(out / "results.csv")
-        keys = {p.id: p.key for p in spec.points}
-        done = [r for r in done if keys.get(int(r["point_id"])) == r.get("key")]
-        _check_same_engine(out, done)
-        if done:
-            progress(f"resuming: {len(done)} of {len(spec.points)} points already in {out / 'results.csv'}")
-        return done
-    if out.is_dir() and any(out.iterdir()):
-        raise SpecError(f"--out {out}: exists and is not a sweep folder; choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = meta.with_name(".sweep.json.tmp")
-    tmp.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
-    os.replace(tmp, meta)
-    return []
-
-
-def _check_same_engine(out: Path, done: list[dict]) -> None:
-    """A sweep's points all come from one MuJoCo version: resuming on another is refused."""
+    points = {p.id: p.key for p in spec.points}
+    settings = {p.id: {k: cell(v) for k, v in settings_columns(p).items()} for p in spec.points}
     import mujoco
 
-    engines = sorted({r.get("mujoco_version") or "unknown" for r in done})
-    if done and engines != [mujoco.__version__]:
-        raise SpecError(
-            f"--out {out}: its {len(done)} finished points were computed with MuJoCo {', '.join(engines)}, and this is"
-            f" MuJoCo {mujoco.__version__}; resume it with that version, or choose another --out"
-        )
+    folder = SweepFolder.open(out, record, spec.experiment.kind, points, settings, engine=mujoco.__version__)
+    for note in folder.notes:
+        progress(note)
+    return folder
 
 
 def _chunks(points, size):
@@ -163,18 +81,29 @@ def run_sweep(
     ``limit`` stops after that many new points (the rest stay for a later resume).
     Returns all rows (strings, as in results.csv).
     """
-    from . import experiments
-
     progress = progress or (lambda msg: None)
     threads = threads or os.cpu_count() or 1
-    done = _prepare(spec, sweep_file, out, progress)
+    folder = _open_folder(spec, sweep_file, out, progress)
+    try:
+        return _run_in(folder, spec, executor, threads, address, chunk, limit, progress)
+    except BaseException:
+        folder.close(keep=False)
+        raise
+
+
+def _run_in(folder, spec: SweepSpec, executor, threads, address, chunk, limit, progress) -> list[dict]:
+    from . import experiments
+
+    out = folder.path
+    done = folder.rows()
+    if done:
+        progress(f"resuming: {len(done)} of {len(spec.points)} points already stored in {out}")
     finished = {int(r["point_id"]) for r in done}
     todo = [p for p in spec.points if p.id not in finished]
     if limit is not None:
         todo = todo[:limit]
     size = chunk or spec.chunk
     parts = _chunks(todo, size)
-    results_csv = out / "results.csv"
     t_start = time.perf_counter()
     n_done = len(finished)
     total = len(spec.points)
@@ -188,7 +117,8 @@ def run_sweep(
         mode = "serial" if executor == "serial" else "batch"
         rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx)) for part in parts)
     for k, (part, rows) in enumerate(rows_iter):
-        done = _append(results_csv, done, rows)
+        folder.add(rows)
+        done = folder.rows()
         n_done += len(rows)
         el = time.perf_counter() - t_start
         progress(f"  chunk {k + 1}/{len(parts)}: points {part[0].id}-{part[-1].id} done, {n_done}/{total} in results.csv"
@@ -200,6 +130,7 @@ def run_sweep(
         progress(f"report: {out / 'report.html'}")
     else:
         progress(f"{len(done)}/{total} points done; rerun the same command to continue")
+    folder.close()
     return done
 
 
@@ -237,7 +168,10 @@ def _ray_task(spec, ctx, part, threads):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hzd_mj.sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from . import cli
+
+    parser = cli.OneLineParser(prog="python -m hzd_mj.sweep", description=__doc__, usage=cli.SUPPRESS_USAGE,
+                               formatter_class=cli.RawDescription)
     parser.add_argument("sweep", nargs="?", help="sweep file (.json)")
     parser.add_argument("--out", help="sweep folder (default runs/sweeps/<name>)")
     parser.add_argument("--executor", default="local", choices=EXECUTORS)
@@ -248,38 +182,50 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report", metavar="DIR", help="only rewrite the figures and report of a sweep folder")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
-    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
-    try:
-        if args.report:
-            from .sweep_report import write_sweep_report
+    out: list[Path] = []
 
-            html = write_sweep_report(Path(args.report))
-            print(html)
+    def body(stage) -> int:
+        say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+        if args.report:
+            from .outdir import folder_kind, lock_file, unlock_file
+            from .sweep_report import write_sweep_report
+            from .sweep_store import LOCK
+
+            stage("report")
+            folder = Path(args.report)
+            if folder_kind(folder) != "sweep":
+                raise SpecError(f"--report: {folder} is not a sweep folder hzd_mj wrote; give a folder written by python -m hzd_mj.sweep")
+            fd = lock_file(folder / LOCK)
+            if fd < 0:
+                raise SpecError(f"--report: a sweep is working in {folder}; rewrite its report when it is done")
+            try:
+                print(write_sweep_report(folder))
+            finally:
+                unlock_file(folder / LOCK, fd)
             return 0
         if not args.sweep:
             raise SpecError("give a sweep file (e.g. sweeps/timeconst_timestep.json), or --report DIR")
-        for name in ("threads", "chunk", "limit"):
+        limits = {"threads": (0, 256), "chunk": (1, 100000), "limit": (1, 10**9)}
+        for name, (low, high) in limits.items():
             v = getattr(args, name)
-            if v is not None and v < (0 if name == "threads" else 1):
-                raise SpecError(f"--{name}: must be {'non-negative' if name == 'threads' else 'at least 1'}, got {v}")
+            if v is not None and not low <= v <= high:
+                raise SpecError(f"--{name}: must be an integer from {low} to {high}, got {v}")
         if args.address and args.executor != "ray":
             raise SpecError("--address: only with --executor ray")
+        stage("checks")
         versions.check_mujoco()
+        stage("sweep file")
+        from .sweep_spec import load_sweep
+
         path = Path(args.sweep)
         spec = load_sweep(path)
-        out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
-        run_sweep(spec, path, out, args.executor, args.threads, args.address, args.chunk, args.limit, say)
-    except UnsupportedEngineError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 3
-    except HzdError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted: the finished points are in results.csv; rerun the same command to continue", file=sys.stderr)
-        return 130
-    print(out)
-    return 0
+        out.append(Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name)
+        stage("points")
+        run_sweep(spec, path, out[0], args.executor, args.threads, args.address, args.chunk, args.limit, say)
+        print(out[0])
+        return 0
+
+    return cli.guarded("sweep", body, "interrupted: the finished points are stored; rerun the same command to continue")
 
 
 if __name__ == "__main__":

@@ -63,13 +63,17 @@ def _num(v):
 
 
 def load(folder: Path) -> tuple[dict, list[dict]]:
-    from .sweep import read_results
+    from .sweep_store import stored_rows
 
     meta_path = folder / "sweep.json"
-    if not meta_path.is_file():
+    if not folder.is_dir() or not meta_path.is_file() or meta_path.is_symlink():
         raise SpecError(f"{folder}: not a sweep folder (no sweep.json); give a folder written by python -m hzd_mj.sweep")
-    meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    rows = [{k: _num(v) for k, v in r.items()} for r in read_results(folder / "results.csv")]
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        meta["sweep"]["experiment"]["kind"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise SpecError(f"{meta_path}: unreadable or not a sweep folder's sweep.json; rerun the sweep into a new --out") from None
+    rows = [{k: _num(v) for k, v in r.items()} for r in stored_rows(folder)]
     for r in rows:
         r["values"] = json.loads(r["key"]) if isinstance(r.get("key"), str) else {}
     return meta, rows
