@@ -264,6 +264,8 @@ def test_compare_bad_input_writes_nothing(runs, tmp_path, capsys):
 
 
 def test_compare_refuses_existing_folder_unless_force(runs, tmp_path, capsys):
+    """An existing folder is refused; --force replaces a comparison folder hzd_mj wrote, and
+    never a folder of someone else's files (issue 10: --force deleted a thesis.tex)."""
     out = tmp_path / "cmp_exists"
     out.mkdir()
     (out / "keep.txt").write_text("x")
@@ -272,9 +274,18 @@ def test_compare_refuses_existing_folder_unless_force(runs, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1 and "--force" in err
     assert (out / "keep.txt").exists() and not (out / "compare.html").exists()
+    assert compare.main(args + ["--force"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a folder hzd_mj wrote" in err
+    assert (out / "keep.txt").read_text() == "x" and not (out / "compare.html").exists()
+    ours = tmp_path / "cmp_ours"
+    args = [str(runs["optimized"]), str(runs["seed_phase_guard"]), "--out", str(ours)]
+    assert compare.main(args) == 0
+    first = (ours / "compare.html").stat().st_ino
     assert compare.main(args + ["--force"]) == 0
-    assert (out / "compare.html").is_file() and not (out / "keep.txt").exists()
-    assert "seed_phase_guard" in (out / "compare.html").read_text()
+    assert (ours / "compare.html").is_file() and (ours / "compare.html").stat().st_ino != first
+    assert "seed_phase_guard" in (ours / "compare.html").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp_exists", "cmp_ours"]  # nothing left beside them
 
 
 def test_compare_cli_default_folder_and_browser(runs, tmp_path):

@@ -155,7 +155,8 @@ def test_run_function_optimized_walks(tmp_path):
 
 
 def test_interrupted_run_leaves_no_folder(tmp_path):
-    """Ctrl-C in the middle of a run: exit 130, no run folder and no temporary folder left."""
+    """Ctrl-C in the middle of a run: exit 130, no run folder, no temporary folder, and not the
+    runs/ parent the run created either."""
     import signal
     import time
 
@@ -173,4 +174,4 @@ def test_interrupted_run_leaves_no_folder(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert not out.exists()
-    assert list(out.parent.iterdir()) == []
+    assert not out.parent.exists(), "the runs/ parent the run made is removed too"

@@ -152,6 +152,7 @@ def test_sweep_resume_on_another_mujoco_is_refused(tmp_path, capsys):
     """Every row records the MuJoCo that computed it; a folder is never resumed on another."""
     import csv
     import json
+    import sqlite3
 
     content = {"name": "engine", "gait": str(ROOT / "gaits" / "optimized_resolved.json"),
                "experiment": {"kind": "footstrike", "random_states": 0, "lead_s": 0.05},
@@ -162,13 +163,14 @@ def test_sweep_resume_on_another_mujoco_is_refused(tmp_path, capsys):
     assert sweep_mod.main([str(path), "--out", str(out), "--limit", "1", "--quiet"]) == 0
     rows = list(csv.DictReader(open(out / "results.csv", newline="")))
     assert [r["mujoco_version"] for r in rows] == [mujoco.__version__]
-    rows[0]["mujoco_version"] = "4.0.0"
-    with open(out / "results.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]), lineterminator="\n")
-        w.writeheader()
-        w.writerows(rows)
+    db = sqlite3.connect(out / "results.sqlite")  # as if an older MuJoCo had computed it
+    (row,) = db.execute("SELECT row FROM points").fetchone()
+    db.execute("UPDATE points SET row = ?, mujoco_version = '4.0.0'", (json.dumps({**json.loads(row), "mujoco_version": "4.0.0"}),))
+    db.commit()
+    db.close()
     capsys.readouterr()
     assert sweep_mod.main([str(path), "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "computed with MuJoCo 4.0.0" in err[0] and mujoco.__version__ in err[0]
-    assert len(list(csv.DictReader(open(out / "results.csv", newline="")))) == 1  # nothing added
+    db = sqlite3.connect(out / "results.sqlite")
+    assert db.execute("SELECT COUNT(*) FROM points").fetchone()[0] == 1  # nothing added
