@@ -15,7 +15,9 @@ The folder is written under a temporary name and renamed at the end. An existing
 folder is refused unless --force.
 
 Exit codes: 0 written; 2 bad input (fewer than two runs, a folder without metrics.json, an
-existing output folder without --force), with a one-line message and nothing written.
+existing output folder without --force, or one hzd_mj did not write), with a one-line message
+and nothing written; 4 internal error; 5 output not writable; 130/143/129 interrupted (the
+README's table).
 """
 
 from __future__ import annotations

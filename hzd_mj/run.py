@@ -18,7 +18,10 @@ at the end, so a failed or interrupted run leaves nothing half-written.
 
 Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
 "checks" and the report's verdicts say which); 2 bad input (a one-line message names the
-field); 3 the installed MuJoCo is outside the supported range (hzd_mj/versions.py).
+field); 3 the installed MuJoCo is outside the supported range (hzd_mj/versions.py); 4 internal
+error (one line, the traceback saved to a file it names); 5 the output could not be written
+(disk full, read-only); 130, 143, 129 interrupted by SIGINT, SIGTERM, SIGHUP. Nothing
+half-written is ever left, and --force only replaces a folder hzd_mj wrote.
 """
 
 from __future__ import annotations

@@ -14,13 +14,18 @@ install "hzd_mj[ray]"; --address of a running cluster, default: start a local on
 
 The sweep folder (default runs/sweeps/<name>) holds:
   sweep.json     the sweep file as given, with its resolved gait path and digest
-  results.csv    one row per point: every setting and metric a column, written as each
-                 chunk finishes (an interrupted sweep continues from it: rerun the same command)
+  results.sqlite the result store: one row per point (an interrupted sweep continues from
+                 it: rerun the same command)
+  results.csv    the same rows, every setting and metric a column, exported after each chunk
   *.png          figures for the axes the sweep varies
   report.html    the figures and tables, self-contained; report.md the same in Markdown
 
+The results live in results.sqlite; results.csv is exported from it after every chunk
+(hzd_mj/sweep_store.py says why). One driver works in a folder at a time.
+
 Exit status: 0 done, 2 bad input (one line on stderr), 3 the installed MuJoCo is outside the
-supported range, 130 interrupted (finished points kept).
+supported range, 4 internal error, 5 output not writable, 130/143/129 interrupted (finished
+points kept).
 """
 
 from __future__ import annotations
