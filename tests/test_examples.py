@@ -21,6 +21,9 @@ STEPS = 2
 REQUIRED_FILES = ("gait.json", "gait_resolved.json", "metrics.json", "trajectory_analytic.npz")
 MIN_FIGURES = 4
 TIMEOUT_S = 600
+RECORDED = ROOT / "tests" / "recorded"
+"""metrics.json of every shipped gait as this module runs it (tests/record_metrics.py writes them)."""
+VERSIONS = ("mujoco", "numpy", "scipy", "python")
 
 
 def _cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
@@ -93,3 +96,38 @@ def test_seed_phase_guard_run_is_deterministic(tmp_path):
         m.pop("environment")
         results.append(m)
     assert results[0] == results[1]
+
+
+def _numbers(obj, path=""):
+    """Leaves of a metrics.json by path, wall times and the environment aside."""
+    if isinstance(obj, dict):
+        out = {}
+        for k, v in obj.items():
+            if k != "environment" and "wall" not in k:
+                out.update(_numbers(v, f"{path}.{k}" if path else k))
+        return out
+    if isinstance(obj, list):
+        out = {}
+        for i, v in enumerate(obj):
+            out.update(_numbers(v, f"{path}[{i}]"))
+        return out
+    return {path: obj}
+
+
+@pytest.mark.parametrize("path", GAIT_FILES, ids=[p.stem for p in GAIT_FILES])
+def test_metrics_are_bit_identical_to_the_recording(path: Path, example_runs):
+    """A refactoring changes no number: every value of metrics.json equals the recorded one to
+    the last bit, on the versions it was recorded with (other versions round differently)."""
+    recorded_path = RECORDED / f"{path.stem}.metrics.json"
+    assert recorded_path.is_file(), f"no recording for {path.name}: run python tests/record_metrics.py"
+    recorded = json.loads(recorded_path.read_text())
+    _, out = example_runs[path.stem]
+    fresh = json.loads((out / "metrics.json").read_text())
+    env_r, env_f = recorded.get("environment", {}), fresh.get("environment", {})
+    differ = [f"{k} {env_r.get(k)} (recorded) vs {env_f.get(k)}" for k in VERSIONS if env_r.get(k) != env_f.get(k)]
+    if differ:
+        pytest.skip("recorded on other versions: " + "; ".join(differ))
+    a, b = _numbers(recorded), _numbers(fresh)
+    assert a.keys() == b.keys(), sorted(a.keys() ^ b.keys())[:10]
+    moved = [(k, a[k], b[k]) for k in a if a[k] != b[k]]
+    assert not moved, moved[:10]
