@@ -21,12 +21,15 @@ from dataclasses import dataclass  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from hzd_mj import dynamics, kinematics, simulate, zero_dynamics
-from hzd_mj.controller import ControllerParams, ControlLaw, control
-from hzd_mj.gait import from_seed_f
-from hzd_mj.optimize import OptimizeSpec, _Problem, bounds, gait_from_vector, optimize_gait, vector_from_gait
-from hzd_mj.params import BipedParams
-from hzd_mj.spec import SEED_F  # noqa: E402
+from hzd_mj.engine import analysis, walker
+from hzd_mj.hzd import simulate, zero_dynamics
+from hzd_mj.hzd.controller import ControlLaw, ControllerParams, control
+from hzd_mj.hzd.gait import from_seed_f
+from hzd_mj.hzd.optimize import OptimizeSpec, _Problem, bounds, gait_from_vector, optimize_gait, vector_from_gait
+from hzd_mj.model import dynamics, kinematics
+from hzd_mj.model.params import BipedParams
+from hzd_mj.product import sweep_file
+from hzd_mj.product.gait_file import SEED_F
 
 
 @dataclass(frozen=True)
@@ -75,7 +78,7 @@ class ShootingProblem(_Problem):
         gait = gait_from_vector(x, self.degree, p)
         gains = ControllerParams()
         q0, dq0 = simulate.pre_impact_start(gait, x[1])
-        from hzd_mj import impact
+        from hzd_mj.model import impact
 
         det = impact.impact_details(q0, dq0, p)
         sim = simulate.SimulationParams(steps=1, guard="phase", max_step_time=5.0, sample_dt=2e-3)
@@ -132,7 +135,7 @@ def bench_optimization(size: Size) -> None:
     prob = ShootingProblem(gait.degree, p, spec)
     colloc = _Problem(gait.degree, p, spec)
     x0 = vector_from_gait(gait, dq1)
-    from hzd_mj.optimize import _scan_speed
+    from hzd_mj.hzd.optimize import _scan_speed
 
     x0 = _scan_speed(colloc, x0)
     lo, hi = np.array(bounds(gait.degree)).T
@@ -226,7 +229,7 @@ def contact_rich_bare(model, log, n_sub: int):
     the floor. Returns (the stepping function, the fraction of ticks with a contact)."""
     import mujoco
 
-    from hzd_mj import mjcf
+    from hzd_mj.engine import mjcf
 
     idx = mjcf.Indices.of(model)
     data = mujoco.MjData(model)
@@ -255,8 +258,8 @@ def contact_rich_bare(model, log, n_sub: int):
 
 def bench_mujoco(size: Size) -> None:
     """The closed-loop MuJoCo walk against bare mj_step doing the same contact-rich physics."""
-    from hzd_mj import mjcf, twin
-    from hzd_mj.mujoco_settings import PRESETS
+    from hzd_mj.engine import mjcf
+    from hzd_mj.engine.settings import PRESETS
 
     p, res, zd = _optimized()
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
@@ -266,7 +269,7 @@ def bench_mujoco(size: Size) -> None:
         model = mjcf.build_model(p, settings)
 
         def closed_loop():
-            return twin.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], steps, zd.period_s)
+            return walker.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], steps, zd.period_s)
 
         walk = closed_loop()
         bare, bare_contact = contact_rich_bare(model, walk.log, settings.substeps)
@@ -297,7 +300,7 @@ orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
 settings = PRESETS["validation"]
 model = mjcf.build_model(p, settings)
 t0 = time.perf_counter()
-walk = twin.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], int(sys.argv[2]), zd.period_s)
+walk = walker.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], int(sys.argv[2]), zd.period_s)
 t_walk = time.perf_counter() - t0
 bare, _ = contact_rich_bare(model, walk.log, settings.substeps)
 t0 = time.perf_counter()
@@ -343,12 +346,12 @@ def bench_engines(size: Size, other_python: str | None) -> None:
 
 def bench_sweep(size: Size) -> None:
     """Sweep throughput: the same walk points on mujoco.batch (2 threads, and 1) against the
-    serial loop a user would write (twin.walk per point) and the fleet's own serial path."""
+    serial loop a user would write (walker.walk per point) and the fleet's own serial path."""
     from pathlib import Path
 
-    from hzd_mj import experiments, twin
-    from hzd_mj.mjcf import build_model
-    from hzd_mj.sweep_spec import parse_sweep
+    from hzd_mj.engine.mjcf import build_model
+    from hzd_mj.product.sweep_file import parse_sweep
+    from hzd_mj.study import experiments
 
     root = Path(__file__).resolve().parent.parent
     raw = {
@@ -359,7 +362,7 @@ def bench_sweep(size: Size) -> None:
         "grid": {"timeconst": [0.001, 0.002], "dampratio": [5.0, 10.0], "friction": [0.8, 1.0]},
     }
     spec = parse_sweep(raw, root / "benchmarks" / "bench_sweep.json")
-    ctx = experiments.context(spec)
+    ctx = sweep_file.sweep_context(spec)
     points = list(spec.points)
 
     def batch(threads):
@@ -370,16 +373,16 @@ def bench_sweep(size: Size) -> None:
         rows = experiments.evaluate(spec, points, "serial", 1, ctx)
         return sum(r["simulated_s"] for r in rows)
 
-    def twin_loop():  # one twin.walk per point, then the same comparison
-        from hzd_mj import comparison
-        from hzd_mj.mjcf import Indices
+    def twin_loop():  # one walker.walk per point, then the same comparison
+        from hzd_mj.engine import comparison
+        from hzd_mj.engine.mjcf import Indices
 
         total = 0.0
         for p in points:
-            model = build_model(ctx.run.model, p.settings)
-            _, _, q_plus, dq_plus = experiments._perturbed_start(ctx, p)
-            r = twin.walk(model, ctx.gait, ctx.run.controller, ctx.run.model, p.settings, q_plus, dq_plus, spec.experiment.steps, ctx.zd.period_s)
-            comparison.compare(r, ctx.zd, ctx.run.controller, p.settings, Indices.of(model), model.opt.timestep)
+            model = build_model(ctx.params, p.settings)
+            _, _, q_plus, dq_plus = experiments.perturbed_start(ctx, p)
+            r = walker.walk(model, ctx.gait, ctx.gains, ctx.params, p.settings, q_plus, dq_plus, spec.experiment.steps, ctx.zd.period_s)
+            comparison.compare(r, ctx.zd, ctx.gains, p.settings, Indices.of(model), model.opt.timestep)
             total += r.simulated_s
         return total
 
@@ -388,7 +391,7 @@ def bench_sweep(size: Size) -> None:
     best = {k: (math.inf, 0.0) for k in runs}
     for _ in range(size.rounds):
         for k, fn in runs.items():
-            experiments._COSTS.clear()  # every run measures its settings' cost again
+            analysis.forget_costs()  # every run measures its settings' cost again
             t, sim = timed(fn)
             best[k] = min(best[k], (t, sim))
     (t2, sim2), (t1, sim1), (tt, simt), (ts, sims) = best["batch2"], best["batch1"], best["twin"], best["serial"]
@@ -396,15 +399,15 @@ def bench_sweep(size: Size) -> None:
           f"{sim2:.1f} s simulated)")
     print(f"  mujoco.batch, 2 threads (hzd_mj):   {sim2 / t2:8.2f} simulated s per wall s")
     print(f"  mujoco.batch, 1 thread:             {sim1 / t1:8.2f} simulated s per wall s")
-    print(f"  serial loop of twin.walk:           {simt / tt:8.2f} simulated s per wall s (baseline)")
+    print(f"  serial loop of walker.walk:           {simt / tt:8.2f} simulated s per wall s (baseline)")
     print(f"  fleet's serial reference path:      {sims / ts:8.2f} simulated s per wall s")
     print(f"  ratio batch 2 threads / fleet serial path: {(sim2 / t2) / (sims / ts):.2f}x (target: at least 1.7x on 2 cores)")
-    print(f"  ratio batch 2 threads / loop of twin.walk: {(sim2 / t2) / (simt / tt):.2f}x")
+    print(f"  ratio batch 2 threads / loop of walker.walk: {(sim2 / t2) / (simt / tt):.2f}x")
 
     # the physics alone: bare mj_step of the same model, 8 simulations, on 1 and 2 threads
     from mujoco import batch as mjbatch
 
-    model = build_model(ctx.run.model, points[0].settings)
+    model = build_model(ctx.params, points[0].settings)
 
     def bare(threads):
         b = mjbatch.Batch(model, len(points), threads)
@@ -423,8 +426,10 @@ def bench_render(size: Size) -> None:
     """Frames per second of the fast render preset against MuJoCo's default rendering."""
     import mujoco
 
-    from hzd_mj import mjcf, render
-    from hzd_mj.mujoco_settings import PRESETS, RenderSettings
+    from hzd_mj.engine import mjcf
+    from hzd_mj.engine.settings import PRESETS
+    from hzd_mj.product import render
+    from hzd_mj.product.render_settings import RenderSettings
 
     p = BipedParams()
     model = mjcf.build_model(p, PRESETS["validation"])

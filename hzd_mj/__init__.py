@@ -12,16 +12,16 @@ interruption like any other, not a traceback.
 __version__ = "0.1.0"
 
 _PUBLIC = {
-    "controller": ("ControlLaw", "ControllerParams", "control"),
-    "dynamics": ("B", "MOTOR_FROM_U", "U_FROM_MOTOR", "angular_momentum_about_stance_foot", "coriolis_matrix",
+    "hzd.controller": ("ControlLaw", "ControllerParams", "control"),
+    "model.dynamics": ("B", "MOTOR_FROM_U", "U_FROM_MOTOR", "angular_momentum_about_stance_foot", "coriolis_matrix",
                  "extended_foot_jacobian", "extended_mass_matrix", "forward_dynamics", "gravity_vector",
                  "ground_reaction_force", "kinetic_energy", "mass_matrix", "potential_energy"),
     "errors": ("HzdError", "InfeasibleImpactError", "NoFixedPointError", "OptimizationError", "SpecError"),
-    "gait": ("BezierGait", "complete_impact_invariant", "from_seed_f", "from_step_length"),
-    "impact": ("R", "impact_details", "impact_map", "impact_matrices", "relabel"),
-    "kinematics": ("center_of_mass", "jacobians", "points", "swing_foot"),
-    "params": ("BipedParams",),
-    "zero_dynamics": ("ZeroDynamics", "analyze"),
+    "hzd.gait": ("BezierGait", "complete_impact_invariant", "from_seed_f", "from_step_length"),
+    "model.impact": ("R", "impact_details", "impact_map", "impact_matrices", "relabel"),
+    "model.kinematics": ("center_of_mass", "jacobians", "points", "swing_foot"),
+    "model.params": ("BipedParams",),
+    "hzd.zero_dynamics": ("ZeroDynamics", "analyze"),
 }
 _WHERE = {name: module for module, names in _PUBLIC.items() for name in names}
 

@@ -3,6 +3,11 @@
 The CLI turns any ``HzdError`` into one line on stderr; anything else is a bug.
 """
 
+__all__ = [
+    "HzdError", "InfeasibleImpactError", "NoFixedPointError", "OptimizationError", "SpecError",
+    "UnsupportedEngineError",
+]
+
 
 class HzdError(Exception):
     """Root of every error hzd_mj raises on purpose."""

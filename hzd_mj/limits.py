@@ -8,6 +8,12 @@ library is imported (the command line checks ``--steps`` before its heavy import
 
 from __future__ import annotations
 
+__all__ = [
+    "BOUNDS", "MAX_ANALYTIC_SAMPLES", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "MAX_JSON_DEPTH",
+    "MAX_PHYSICS_STEPS", "MAX_STEPS", "MAX_SUBSTEPS", "MAX_SWEEP_POINTS", "MAX_VIDEO_FRAMES", "check",
+    "describe",
+]
+
 MAX_STEPS = 1000
 """Steps of one walk (analytic or MuJoCo): about 12 simulated minutes of the example gait."""
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hzd_mj import gait as gait_mod
-from hzd_mj import optimize, zero_dynamics
-from hzd_mj.params import BipedParams
-from hzd_mj.spec import SEED_F
+from hzd_mj.hzd import gait as gait_mod, optimize, zero_dynamics
+from hzd_mj.model.params import BipedParams
+from hzd_mj.product.gait_file import SEED_F
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,6 @@ recording's (others round differently; ci/lock.txt gives the recorded ones).
 
 from __future__ import annotations
 
-import json
 import shutil
 import sys
 import tempfile

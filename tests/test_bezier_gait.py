@@ -12,10 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from hzd_mj import bezier, controller, dynamics, impact
 from hzd_mj.errors import SpecError
-from hzd_mj.gait import BezierGait, from_seed_f, from_step_length, impact_invariance_residual
-from hzd_mj.params import BipedParams
+from hzd_mj.hzd import bezier, controller
+from hzd_mj.hzd.gait import BezierGait, from_seed_f, from_step_length, impact_invariance_residual
+from hzd_mj.model import dynamics, impact
+from hzd_mj.model.params import BipedParams
 
 # Bernstein sums of O(1) coefficients: only float rounding separates the two evaluations.
 TOL_SUM = 1e-12

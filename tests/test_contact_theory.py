@@ -14,8 +14,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj import contact_theory
-from hzd_mj.mujoco_settings import settings_from
+from hzd_mj.engine import contact_theory
+from hzd_mj.engine.settings import settings_from
 
 # MuJoCo against the linear law: implicit integration at timestep/timeconst = 1/100 and the
 # constant impedance d = 0.99 make their rebound speeds differ by 0.08-0.5 % relative (measured)

@@ -15,9 +15,9 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from hzd_mj import dynamics, kinematics
 from hzd_mj.errors import SpecError
-from hzd_mj.params import BipedParams
+from hzd_mj.model import dynamics, kinematics
+from hzd_mj.model.params import BipedParams
 
 # Closed forms vs lambdified sympy of O(100) magnitudes: only float rounding separates them.
 RTOL_SYM = 1e-12

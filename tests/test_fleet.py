@@ -15,10 +15,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj import fleet, kinematics, mjcf, simulate, twin, zero_dynamics
-from hzd_mj.controller import ControllerParams, ControlLaw
-from hzd_mj.mujoco_settings import settings_from
-from hzd_mj.params import BipedParams
+from hzd_mj.engine import coordinates, mjcf, walker
+from hzd_mj.engine.settings import settings_from
+from hzd_mj.hzd import simulate, zero_dynamics
+from hzd_mj.hzd.controller import ControlLaw, ControllerParams
+from hzd_mj.model import kinematics
+from hzd_mj.model.params import BipedParams
 
 P = BipedParams()
 GAINS = ControllerParams()
@@ -42,7 +44,7 @@ def test_evaluate_many_is_the_scalar_law_bit_for_bit(opt):
 def _fleet(opt, settings_list, starts, executor):
     gait, zd = opt[0], opt[1]
     models = [mjcf.build_model(P, s) for s in settings_list]
-    return fleet.run_fleet(models, settings_list, starts, gait, GAINS, P, zd.period_s, executor, nthread=2), models
+    return walker.run_fleet(models, settings_list, starts, gait, GAINS, P, zd.period_s, executor, nthread=2), models
 
 
 def test_batch_is_bit_identical_to_serial(opt):
@@ -54,9 +56,9 @@ def test_batch_is_bit_identical_to_serial(opt):
     ]
     orb = zero_dynamics.orbit_at(zd, zd.phase_at_time(np.array([zd.period_s - 0.02])))
     starts = [
-        fleet.Start(tuple(q0), tuple(dq0), 2),
-        fleet.Start(tuple(q0), tuple(dq0), 2, push=(0.2, 0.05, 40.0)),
-        fleet.Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True),
+        walker.Start(tuple(q0), tuple(dq0), 2),
+        walker.Start(tuple(q0), tuple(dq0), 2, push=(0.2, 0.05, 40.0)),
+        walker.Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True),
     ]
     batch, _ = _fleet(opt, settings, starts, "batch")
     serial, _ = _fleet(opt, settings, starts, "serial")
@@ -84,7 +86,7 @@ def test_geometric_contact_is_mujocos_contact(opt):
     pipeline generates a contact for the foot, and the sensed force is mj_contactForce's."""
     gait, zd, q0, dq0 = opt
     s = settings_from("validation")
-    (res,), (model,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), 2)], "batch")
+    (res,), (model,) = _fleet(opt, [s], [walker.Start(tuple(q0), tuple(dq0), 2)], "batch")
     idx = mjcf.Indices.of(model)  # the model is restored: both feet may collide
     data = mujoco.MjData(model)
     checked = 0
@@ -94,7 +96,7 @@ def test_geometric_contact_is_mujocos_contact(opt):
             data.qpos[:], data.qvel[:] = fine["qpos"][k], fine["qvel"][k]
             mujoco.mj_forward(model, data)
             mj = [any(idx.foot_geom[leg] in (c.geom1, c.geom2) for c in (data.contact[i] for i in range(data.ncon))) for leg in (0, 1)]
-            fk = twin.foot_kinematics(fine["qpos"][k], fine["qvel"][k], idx, P, s.foot_radius)
+            fk = coordinates.foot_kinematics(fine["qpos"][k], fine["qvel"][k], idx, P, s.foot_radius)
             assert [fk[leg][0] < 0 for leg in (0, 1)] == mj, (strike.index, k)
             checked += 1
     assert checked > 50
@@ -109,10 +111,10 @@ def test_geometric_contact_is_mujocos_contact(opt):
 def test_section_state_has_the_new_foot_on_the_ground(opt):
     gait, zd, q0, dq0 = opt
     s = settings_from("validation")
-    (res,), (model,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), 2)], "batch")
+    (res,), (model,) = _fleet(opt, [s], [walker.Start(tuple(q0), tuple(dq0), 2)], "batch")
     idx = mjcf.Indices.of(model)
     for strike in res.strikes:
-        fk = twin.foot_kinematics(strike.qpos_guard, strike.qvel_guard, idx, P, s.foot_radius)
+        fk = coordinates.foot_kinematics(strike.qpos_guard, strike.qvel_guard, idx, P, s.foot_radius)
         assert abs(fk[strike.new_leg][0]) < TOL_GUARD_M
         # and it lies between the last state without contact and the first with it
         assert strike.t_pre < strike.t_contact
@@ -156,7 +158,7 @@ def test_push_is_virtual_work_on_the_torso():
             e[j] = h
             dp = kinematics.points(q[k] + e, P)["torso"] - kinematics.points(q[k] - e, P)["torso"]
             gen[j] = force[k] @ dp / (2 * h)
-        from hzd_mj import dynamics
+        from hzd_mj.model import dynamics
 
         np.testing.assert_allclose(dynamics.mass_matrix(q[k], P) @ acc[k], gen, rtol=1e-7, atol=1e-9)
     none, _ = simulate.push_terms(np.array([0.1]), q[:1], (0.4, 0.2, 30.0), P)
@@ -189,9 +191,9 @@ def test_models_of_another_layout_get_their_own_batch(opt):
     spec = mjcf.build_spec(P, s)
     spec.worldbody.add_site(name="marker", pos=[0, 0.5, 0])  # one more site: another MjData layout
     other = spec.compile()
-    start = fleet.Start(tuple(q0), tuple(dq0), 1)
-    mixed = fleet.run_fleet([mjcf.build_model(P, s), other], [s, s], [start, start], gait, GAINS, P, zd.period_s)
-    alone = fleet.run_fleet([mjcf.build_model(P, s)], [s], [start], gait, GAINS, P, zd.period_s, "serial")
+    start = walker.Start(tuple(q0), tuple(dq0), 1)
+    mixed = walker.run_fleet([mjcf.build_model(P, s), other], [s, s], [start, start], gait, GAINS, P, zd.period_s)
+    alone = walker.run_fleet([mjcf.build_model(P, s)], [s], [start], gait, GAINS, P, zd.period_s, "serial")
     for r in mixed:  # a site changes nothing physical: both walk as the serial reference
         assert np.array_equal(r.log["qvel"], alone[0].log["qvel"])
 
@@ -201,11 +203,11 @@ def test_mujoco_contact_leaves_out_the_jdot_term(opt):
     the contact point's real acceleration (finite difference of its velocity over one physics
     step) exceeds MuJoCo's constraint acceleration J dv/dt by contact_theory.pivot_acceleration,
     and J dv/dt itself obeys the soft-constraint law a1 = aref - R f of the normal row."""
-    from hzd_mj import contact_theory
+    from hzd_mj.engine import contact_theory
 
     gait, zd, q0, dq0 = opt
     s = settings_from("validation")
-    (res,), (model,) = _fleet(opt, [s], [fleet.Start(tuple(q0), tuple(dq0), 1)], "batch")
+    (res,), (model,) = _fleet(opt, [s], [walker.Start(tuple(q0), tuple(dq0), 1)], "batch")
     idx = mjcf.Indices.of(model)
     log = res.log
     k = int(np.searchsorted(log["t"], 0.3))  # mid-stance of leg a

@@ -12,11 +12,10 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
-from hzd_mj import dynamics, impact
-from hzd_mj.params import BipedParams
+from hzd_mj.model import dynamics, impact
+from hzd_mj.model.params import BipedParams
 
 # Momentum balance through a 7x7 KKT solve (cond ~1e3) of O(10) numbers: rounding only.
 TOL_MOMENTUM_REL = 1e-12

@@ -17,9 +17,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj import mjcf, twin
-from hzd_mj.mujoco_settings import PRESETS
-from hzd_mj.params import BipedParams
+from hzd_mj.engine import coordinates, mjcf, model_check
+from hzd_mj.engine.settings import PRESETS
+from hzd_mj.model.params import BipedParams
 
 XML = Path(__file__).resolve().parent.parent / "mjcf" / "biped3.xml"
 DEFAULT = BipedParams()
@@ -220,14 +220,14 @@ def test_foot_only_solref_is_mixed_with_the_floor():
 
 @pytest.mark.parametrize("p", ALL_PARAMS, ids=PARAM_IDS)
 def test_model_consistency_with_analytic_dynamics(p):
-    err = twin.model_consistency(mjcf.build_model(p, VALIDATION), p)
+    err = model_check.model_consistency(mjcf.build_model(p, VALIDATION), p)
     assert err["samples"] > 0
     for key in ("mass_matrix", "bias", "foot_jacobian"):
         assert err[key] < TOL_CONSISTENCY, (key, err[key])
 
 
 def test_model_consistency_detects_a_wrong_torso_mass():
-    err = twin.model_consistency(mjcf.build_model(DEFAULT, VALIDATION), BipedParams(Mt=10.5))
+    err = model_check.model_consistency(mjcf.build_model(DEFAULT, VALIDATION), BipedParams(Mt=10.5))
     assert err["mass_matrix"] > MISMATCH_DETECTED
 
 
@@ -244,8 +244,8 @@ def test_seed_state_inverts_mujoco_state(p):
     for i in range(20):
         stance = i % 2
         q, dq = _random_seed_state(rng)
-        qpos, qvel = twin.mujoco_state(q, dq, stance, rng.normal(size=2), idx, p, rng.normal(size=2), model.nq)
-        q2, dq2 = twin.seed_state(qpos, qvel, idx, stance)
+        qpos, qvel = coordinates.mujoco_state(q, dq, stance, rng.normal(size=2), idx, p, rng.normal(size=2), model.nq)
+        q2, dq2 = coordinates.seed_state(qpos, qvel, idx, stance)
         np.testing.assert_allclose(q2, q, atol=TOL_EXACT)
         np.testing.assert_allclose(dq2, dq, atol=TOL_EXACT)
 
@@ -269,8 +269,8 @@ def test_mujoco_state_inverts_seed_state_with_mujocos_own_foot(p):
         foot = data.site_xpos[site][[0, 2]].copy()
         mujoco.mj_jacSite(model, data, jacp, None, site)
         vfoot = (jacp @ data.qvel)[[0, 2]]
-        q, dq = twin.seed_state(data.qpos, data.qvel, idx, stance)
-        qpos, qvel = twin.mujoco_state(q, dq, stance, foot, idx, p, vfoot, model.nq)
+        q, dq = coordinates.seed_state(data.qpos, data.qvel, idx, stance)
+        qpos, qvel = coordinates.mujoco_state(q, dq, stance, foot, idx, p, vfoot, model.nq)
         np.testing.assert_allclose(qpos, data.qpos, atol=1e-12)
         np.testing.assert_allclose(qvel, data.qvel, atol=1e-12)
 
@@ -285,7 +285,7 @@ def test_stance_foot_lands_on_mujocos_site(p):
         stance = i % 2
         q, dq = _random_seed_state(rng)
         foot = rng.normal(size=2)
-        data.qpos[:], data.qvel[:] = twin.mujoco_state(q, dq, stance, foot, idx, p, (0.0, 0.0), model.nq)
+        data.qpos[:], data.qvel[:] = coordinates.mujoco_state(q, dq, stance, foot, idx, p, (0.0, 0.0), model.nq)
         mujoco.mj_kinematics(model, data)
         tip = data.site(f"foot_{mjcf.LEGS[stance]}_tip").xpos
         np.testing.assert_allclose(tip, [foot[0], 0.0, foot[1]], atol=1e-12)

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from hzd_mj import compare, report
 from hzd_mj.errors import SpecError
+from hzd_mj.product import compare, document, report
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -220,7 +220,7 @@ def test_compare_two_runs(runs, tmp_path, capsys):
     assert "[figures '+n+'/'+im.length+' loaded]" in text
     for name in ("optimized", "mujoco_default"):  # the velocity errors of both presets
         worst = json.loads((runs[name] / "metrics.json").read_text())["mujoco"]["summary"]["worst_velocity_error"]
-        assert report.pct(worst) in text
+        assert document.pct(worst) in text
     assert not list(tmp_path.glob(".cmp.*")), "temporary folder left behind"
 
 

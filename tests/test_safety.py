@@ -22,9 +22,8 @@ from typing import Callable
 
 import pytest
 
-from hzd_mj import cli, compare, outdir, pipeline, report
-from hzd_mj import run as run_mod
-from hzd_mj import sweep as sweep_mod
+from hzd_mj import folders, run as run_mod, sweep as sweep_mod
+from hzd_mj.product import cli, compare, outdir, pipeline, report, run_folder
 
 ROOT = Path(__file__).resolve().parents[1]
 RESOLVED = json.loads((ROOT / "gaits" / "optimized_resolved.json").read_text())
@@ -186,14 +185,14 @@ def _sweep_file(tmp: Path, **over) -> str:
 
 def _sweep_with_csv_folder(tmp: Path) -> str:
     """A sweep folder of this sweep (marker, sweep.json) whose results.csv is a folder."""
-    from hzd_mj.sweep_spec import load_sweep
+    from hzd_mj.product.sweep_file import load_sweep
 
     d = tmp / "sw"
     d.mkdir()
     (d / "results.csv").mkdir()
     spec = load_sweep(tmp / "s.json")
     (d / "sweep.json").write_text(json.dumps({"digest": spec.digest}))
-    outdir.write_marker(d, "sweep")
+    folders.write_marker(d, "sweep")
     return "sw"
 
 
@@ -284,10 +283,10 @@ def test_legacy_run_folder_recognised_by_its_layout(workdir):
     of the user's among the run's own is not."""
     gait = _gait_file(workdir)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet"]) == 0
-    (workdir / "r" / outdir.MARKER).unlink()
-    assert outdir.folder_kind(workdir / "r") == "run"
+    (workdir / "r" / folders.MARKER).unlink()
+    assert folders.folder_kind(workdir / "r") == "run"
     (workdir / "r" / "my_notes.txt").write_text("mine")
-    assert outdir.folder_kind(workdir / "r") is None
+    assert folders.folder_kind(workdir / "r") is None
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet", "--force"]) == 2
     assert (workdir / "r" / "my_notes.txt").read_text() == "mine"
     (workdir / "r" / "my_notes.txt").unlink()
@@ -318,7 +317,7 @@ def test_two_runs_at_once_in_subprocesses(tmp_path):
     a = subprocess.Popen([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(out), "--no-mujoco", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    while not any(tmp_path.glob(".x.hzd_mj-tmp-*")) and time.monotonic() < deadline:
+    while not _found(tmp_path, ".x.hzd_mj-tmp-*") and time.monotonic() < deadline:
         time.sleep(0.02)
     b = _run([str(gait), "--out", str(out), "--no-mujoco", "--quiet"])
     _, err_a = a.communicate(timeout=300)
@@ -337,7 +336,7 @@ def test_force_replacement_is_atomic(workdir, monkeypatch):
     real_rmtree = outdir.shutil.rmtree
 
     def interrupted(path, *a, **k):
-        if outdir.OLD_TAG in str(path):
+        if folders.OLD_TAG in str(path):
             raise KeyboardInterrupt
         return real_rmtree(path, *a, **k)
 
@@ -362,8 +361,8 @@ def test_error_after_start_leaves_nothing(workdir, capsys):
     assert sorted(p.name for p in workdir.iterdir()) == ["nofp.json"]
 
 
-@pytest.mark.parametrize("command, target", [("run", "hzd_mj.zero_dynamics.analyze"), ("compare", "hzd_mj.compare._velocity_figure"),
-                                             ("report", "hzd_mj.report.build"), ("sweep", "hzd_mj.experiments.evaluate")])
+@pytest.mark.parametrize("command, target", [("run", "hzd_mj.hzd.zero_dynamics.analyze"), ("compare", "hzd_mj.product.compare._velocity_figure"),
+                                             ("report", "hzd_mj.product.report.build"), ("sweep", "hzd_mj.study.experiments.evaluate")])
 def test_internal_error_is_one_line_and_a_saved_traceback(command, target, workdir, tmp_path, monkeypatch, capsys):
     import importlib
 
@@ -425,11 +424,18 @@ def _start(args, cwd) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True)
 
 
+def _found(folder: Path, pattern: str) -> list[Path]:
+    try:
+        return list(folder.glob(pattern))
+    except FileNotFoundError:  # a folder renamed or removed while it was being listed
+        return []
+
+
 def _wait_for(pattern: str, folder: Path, timeout: float = 120) -> None:
     deadline = time.monotonic() + timeout
-    while not list(folder.glob(pattern)) and time.monotonic() < deadline:
+    while not _found(folder, pattern) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert list(folder.glob(pattern)), f"{pattern} never appeared"
+    assert _found(folder, pattern), f"{pattern} never appeared"
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)])
@@ -496,7 +502,7 @@ def test_report_embeds_only_the_runs_own_files(workdir):
     os.symlink(secret, workdir / "r" / "leak.png")
     os.symlink(secret, workdir / "r" / "zero_dynamics_limit_cycle_copy.png")
     (workdir / "r" / "planted.png").write_bytes(b"\x89PNG planted")
-    run = report.load_run(workdir / "r")
+    run = run_folder.load_run(workdir / "r")
     assert "leak.png" not in run.figures and "planted.png" not in run.figures
     html_path, _ = report.write_report(workdir / "r")
     import base64
@@ -508,7 +514,7 @@ def test_report_embeds_only_the_runs_own_files(workdir):
     fig = workdir / "r" / "zero_dynamics_limit_cycle.png"
     fig.unlink()
     os.symlink(secret, fig)
-    assert "zero_dynamics_limit_cycle.png" not in report.load_run(workdir / "r").figures
+    assert "zero_dynamics_limit_cycle.png" not in run_folder.load_run(workdir / "r").figures
 
 
 def test_help_prints_usage_once():
@@ -527,8 +533,8 @@ def test_seeded_fuzz_of_the_gait_loader(tmp_path):
     one line naming something; no other exception, no hang."""
     import random
 
-    from hzd_mj import spec as spec_mod
     from hzd_mj.errors import HzdError
+    from hzd_mj.product import gait_file as spec_mod
 
     rng = random.Random(0)
     sources = [json.loads(p.read_text()) for p in sorted((ROOT / "gaits").glob("*.json"))]
@@ -643,7 +649,7 @@ def _legacy_folder(workdir: Path, sweep: str) -> Path:
     """A sweep folder as hzd_mj wrote it before the result store: sweep.json and results.csv."""
     assert sweep_mod.main([sweep, "--out", "sw", "--quiet"]) == 0
     folder = workdir / "sw"
-    for name in ("results.sqlite", outdir.MARKER, "report.html", "report.md"):
+    for name in ("results.sqlite", folders.MARKER, "report.html", "report.md"):
         (folder / name).unlink()
     for png in folder.glob("*.png"):
         png.unlink()
@@ -692,11 +698,11 @@ def test_folder_left_between_mkdir_and_sweep_json_resumes(workdir):
 
 
 def test_second_sweep_driver_is_refused(workdir, capsys):
-    from hzd_mj.sweep_store import SweepFolder
+    from hzd_mj.study.store import SweepFolder
 
     sweep = _sweep_file(workdir)
     assert sweep_mod.main([sweep, "--out", "sw", "--limit", "1", "--quiet"]) == 0
-    from hzd_mj.sweep_spec import load_sweep
+    from hzd_mj.product.sweep_file import load_sweep
 
     spec = load_sweep(workdir / sweep)
     held = SweepFolder.open(workdir / "sw", {"digest": spec.digest}, "footstrike", {p.id: p.key for p in spec.points})
@@ -710,7 +716,7 @@ def test_second_sweep_driver_is_refused(workdir, capsys):
 
 
 def test_failed_new_sweep_leaves_nothing(workdir, monkeypatch, capsys):
-    import hzd_mj.experiments as ex
+    import hzd_mj.study.experiments as ex
 
     def broken(*a, **k):
         raise KeyboardInterrupt
@@ -718,3 +724,19 @@ def test_failed_new_sweep_leaves_nothing(workdir, monkeypatch, capsys):
     monkeypatch.setattr(ex, "evaluate", broken)
     assert sweep_mod.main([_sweep_file(workdir), "--out", "deep/sw", "--quiet"]) == 130
     assert sorted(p.name for p in workdir.iterdir()) == ["s.json"]
+
+
+def test_signal_surfacing_as_another_exception_is_an_interruption(capsys):
+    """A C extension's initialization turns a KeyboardInterrupt into ImportError
+    ("initialization failed", seen when Ctrl-C lands in ``import mujoco``): still exit 130."""
+
+    def body(stage):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        except KeyboardInterrupt as err:
+            raise ImportError("initialization failed") from err
+        return 0
+
+    assert cli.guarded("run", body, "interrupted: nothing written") == 130
+    assert capsys.readouterr().err.strip().splitlines() == ["interrupted: nothing written"]

@@ -16,11 +16,11 @@ import re
 import numpy as np
 import pytest
 
-from hzd_mj import gait as gait_mod, impact, kinematics, optimize, simulate
-from hzd_mj import zero_dynamics as zdyn
-from hzd_mj.controller import ControllerParams
 from hzd_mj.errors import OptimizationError, SpecError
-from hzd_mj.params import BipedParams
+from hzd_mj.hzd import gait as gait_mod, optimize, simulate, zero_dynamics as zdyn
+from hzd_mj.hzd.controller import ControllerParams
+from hzd_mj.model import impact, kinematics
+from hzd_mj.model.params import BipedParams
 
 P = BipedParams()
 GAINS = ControllerParams()

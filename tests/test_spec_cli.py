@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hzd_mj import run as run_mod
 from hzd_mj.errors import SpecError
-from hzd_mj.spec import SEED_F, load_spec, parse_spec, resolve_gait
+from hzd_mj.product import pipeline
+from hzd_mj.product.gait_file import SEED_F, load_spec, parse_spec, resolve_gait
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED = {"gait": {"seed_f": list(SEED_F)}}
@@ -143,7 +143,7 @@ def test_run_seed_phase_guard_end_to_end(tmp_path):
 
 def test_run_function_optimized_walks(tmp_path):
     spec = load_spec(ROOT / "gaits" / "optimized.json")
-    outcome = run_mod.run(spec, tmp_path, run_mod.Options(steps=3, mujoco=False, video=False))
+    outcome = pipeline.run(spec, tmp_path, pipeline.Options(steps=3, mujoco=False, video=False))
     m = outcome.metrics
     assert outcome.exit_code == 0, [c for c in m["checks"] if not c["passed"]]
     assert m["analytic"]["steps_completed"] == 3 and not m["analytic"]["fell"]

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from hzd_mj import sweep, sweep_spec
+from hzd_mj import sweep
 from hzd_mj.errors import SpecError
+from hzd_mj.product import sweep_file
 
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = str(ROOT / "gaits" / "optimized_resolved.json")
@@ -184,14 +185,14 @@ def test_bad_sweep_files_give_one_line_errors(tmp_path, content, message):
     raw = {"name": "bad", "gait": GAIT, "experiment": {"kind": "walk"}, **content}
     path = _write(tmp_path, raw)
     with pytest.raises(SpecError) as err:
-        sweep_spec.load_sweep(path)
+        sweep_file.load_sweep(path)
     assert message in str(err.value)
     assert "\n" not in str(err.value)
 
 
 def test_control_period_follows_a_coarse_timestep(tmp_path):
     raw = {"name": "cdt", "gait": GAIT, "experiment": {"kind": "walk"}, "grid": {"timestep": [2.5e-5, 0.002, 0.0015]}}
-    spec = sweep_spec.load_sweep(_write(tmp_path, raw))
+    spec = sweep_file.load_sweep(_write(tmp_path, raw))
     assert [p.settings.control_dt for p in spec.points] == [pytest.approx(1e-3), pytest.approx(0.002), pytest.approx(0.0015)]
 
 
@@ -208,7 +209,7 @@ def test_shipped_sweep_files_are_valid():
     files = sorted((ROOT / "sweeps").glob("*.json"))
     assert files, "sweeps/ ships the sweep files docs/validation.md is written from"
     for f in files:
-        spec = sweep_spec.load_sweep(f)
+        spec = sweep_file.load_sweep(f)
         assert spec.points, f
 
 

@@ -15,11 +15,12 @@ import math
 import numpy as np
 import pytest
 
-from hzd_mj import controller, mjcf, twin
-from hzd_mj.comparison import compare
-from hzd_mj.controller import ControllerParams
-from hzd_mj.mujoco_settings import settings_from
-from hzd_mj.params import BipedParams
+from hzd_mj.engine import coordinates, mjcf, walker
+from hzd_mj.engine.comparison import compare
+from hzd_mj.engine.settings import settings_from
+from hzd_mj.hzd import controller
+from hzd_mj.hzd.controller import ControllerParams
+from hzd_mj.model.params import BipedParams
 
 P = BipedParams()
 GAINS = ControllerParams()
@@ -48,7 +49,7 @@ DEFAULT_RESTITUTION_RANGE = (0.08, 0.25)
 MIN_DEFAULT_VELOCITY_ERROR = 0.03
 # The twin's ControlLaw against controller.control: the same formulas, rounding only.
 TOL_CONTROL_REL = 1e-9
-# "Resting on the ground" (twin.walk docstring): at most twice MuJoCo's documented rest
+# "Resting on the ground" (walker.walk docstring): at most twice MuJoCo's documented rest
 # penetration g (1 - d0) timeconst^2 dampratio^2 (~10 um; 4/3 of it measured on two feet).
 # The straight-legged scuff of the disabled swing foot is micrometres to a millimetre deep.
 MAX_GRAZE_DEPTH_M = 0.02
@@ -57,7 +58,7 @@ MAX_GRAZE_DEPTH_M = 0.02
 def _walk(opt, settings, steps, gains=GAINS, dq_scale=1.0):
     gait, zd, q0, dq0 = opt
     model = mjcf.build_model(P, settings)
-    result = twin.walk(model, gait, gains, P, settings, q0, dq_scale * dq0, steps, zd.period_s)
+    result = walker.walk(model, gait, gains, P, settings, q0, dq_scale * dq0, steps, zd.period_s)
     return model, result
 
 
@@ -146,7 +147,7 @@ def test_walk_restores_the_model(opt):
     model = mjcf.build_model(P, settings)
     before = (model.geom_contype.copy(), model.geom_conaffinity.copy(), model.geom_friction.copy())
     gait, zd, q0, dq0 = opt
-    twin.walk(model, gait, GAINS, P, settings, q0, dq0, 1, zd.period_s)
+    walker.walk(model, gait, GAINS, P, settings, q0, dq0, 1, zd.period_s)
     np.testing.assert_array_equal(model.geom_contype, before[0])
     np.testing.assert_array_equal(model.geom_conaffinity, before[1])
     np.testing.assert_array_equal(model.geom_friction, before[2])
@@ -211,7 +212,7 @@ def test_no_feedback_falls_with_a_reason(opt):
 
 def test_slow_start_returns_a_result(opt):
     _, r = _walk(opt, settings_from("validation"), STEPS, dq_scale=0.2)
-    assert isinstance(r, twin.TwinResult)
+    assert isinstance(r, walker.WalkResult)
     assert r.steps_completed <= STEPS
     if r.fell:
         assert isinstance(r.fall_reason, str) and r.fall_reason
@@ -231,7 +232,7 @@ def test_twin_applies_the_control_law(opt, validation):
     idx = mjcf.Indices.of(model)
     log = r.log
     stance = log["stance"].astype(int)
-    states = [twin.seed_state(qp, qv, idx, s) for qp, qv, s in zip(log["qpos"], log["qvel"], stance)]
+    states = [coordinates.seed_state(qp, qv, idx, s) for qp, qv, s in zip(log["qpos"], log["qvel"], stance)]
     q = np.array([s[0] for s in states])
     dq = np.array([s[1] for s in states])
     u = controller.control(gait, GAINS, q, dq, P).u

@@ -10,12 +10,11 @@ from pathlib import Path
 import mujoco
 import pytest
 
-from hzd_mj import mjcf, versions
-from hzd_mj import run as run_mod
-from hzd_mj import sweep as sweep_mod
+from hzd_mj import run as run_mod, sweep as sweep_mod
+from hzd_mj.engine import mjcf, versions
+from hzd_mj.engine.settings import PRESETS
 from hzd_mj.errors import UnsupportedEngineError
-from hzd_mj.mujoco_settings import PRESETS
-from hzd_mj.params import BipedParams
+from hzd_mj.model.params import BipedParams
 
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())

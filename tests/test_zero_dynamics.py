@@ -16,9 +16,9 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import minimize_scalar
 
-from hzd_mj import controller, dynamics, gait as gait_mod, impact, kinematics, optimize
-from hzd_mj import zero_dynamics as zdyn
-from hzd_mj.params import BipedParams
+from hzd_mj.hzd import controller, gait as gait_mod, optimize, zero_dynamics as zdyn
+from hzd_mj.model import dynamics, impact, kinematics
+from hzd_mj.model.params import BipedParams
 
 P = BipedParams()
 SEED_F = np.array([-0.3478, -3.0765, 0.1520, 0.3604, 0.5711, 2.8535, 2.8806, 3.2398])

@@ -1,0 +1,74 @@
+"""The engine's interface to the studies: everything a study of the twin needs from a physics
+engine, and nothing else. A study (``hzd_mj.study``) imports the engine through this module
+only (tests/test_layers.py holds it to that), so a second engine (MuJoCo Warp, MJX, another
+simulator) can be put behind the same functions:
+
+* ``engine_version()``: the name and version that computed a result row;
+* ``build_model(params, settings)`` and ``copy_model(model)``: one compiled model per point;
+* ``walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread)``:
+  walk N simulations at once from ``Start`` states; a ``WalkResult`` each, with its
+  ``FootStrike`` records, tick log and how it ended;
+* ``compare_walk`` and ``compare_footstrike``: every footstrike against the rigid impact map,
+  and the stances (``comparison``);
+* ``guard_state(model, strike)``: the seed state at the instant a footstrike's foot reaches
+  the ground (the Poincaré section);
+* ``step_cost``, ``contact_work``, ``stance_contact_terms``: what a setting costs to step,
+  and the engine-specific measurements of its contact (``analysis``);
+* ``steady_penetration`` and ``recovery_time``: the contact model's own formulas
+  (``contact_theory``).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import mujoco
+
+from ..model.params import BipedParams
+from . import comparison
+from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
+from .contact_theory import recovery_time, steady_penetration
+from .coordinates import seed_state
+from .footstrike import FootStrike
+from .mjcf import Indices, build_model as _build
+from .settings import MujocoSettings
+from .walker import Start, WalkResult, run_fleet
+
+__all__ = [
+    "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
+    "copy_model", "engine_version", "forget_costs", "guard_state", "recovery_time", "stance_contact_terms",
+    "steady_penetration", "step_cost", "walk_fleet",
+]
+
+
+def engine_version() -> str:
+    """The version of the engine this process steps with (a result row records it)."""
+    return mujoco.__version__
+
+
+def build_model(params: BipedParams, settings: MujocoSettings):
+    return _build(params, settings)
+
+
+def copy_model(model):
+    """An independent copy of a compiled model (each simulation edits its own contacts)."""
+    return copy.copy(model)
+
+
+walk_fleet = run_fleet
+
+
+def compare_walk(result: WalkResult, zd, gains, settings: MujocoSettings, model) -> dict:
+    """``comparison.compare`` of a walk on ``model``: every footstrike and every stance."""
+    return comparison.compare(result, zd, gains, settings, Indices.of(model), model.opt.timestep)
+
+
+def compare_footstrike(strike: FootStrike, gait, gains, params: BipedParams, settings: MujocoSettings, model) -> dict:
+    """``comparison.compare_strike`` of one footstrike on ``model``."""
+    return comparison.compare_strike(strike, gait, gains, params, settings, Indices.of(model), model.opt.timestep)
+
+
+def guard_state(model, strike: FootStrike):
+    """Seed (q, dq) of the state at the instant the strike's foot reached the ground, in the
+    old stance leg's coordinates (the pre-impact section)."""
+    return seed_state(strike.qpos_guard, strike.qvel_guard, Indices.of(model), 1 - strike.new_leg)

@@ -1,0 +1,285 @@
+"""MuJoCo against the HZD ideal, footstrike by footstrike (the reason this project exists).
+
+For each footstrike in the twin:
+
+* pre-impact state: the last physics state before the new foot's first contact, in seed
+  coordinates of the old stance leg;
+* ideal: the rigid plastic impact map at that state (``impact.impact_details``), and a second
+  reference in which both feet are unilateral Coulomb contacts
+  (``impact.impact_two_contacts``);
+* the transient: from first contact to the first physics step at which the new foot's contact
+  point moves slower than ``footstrike.TRANSIENT_SPEED_FRACTION`` of its approach speed (capped at
+  ``footstrike.TRANSIENT_MAX_TIMECONSTS`` solref time constants; ``transient_capped`` says so);
+* the ideal post-impact state is carried through the same interval by the pinned analytic
+  model under the motor torques MuJoCo applied (``simulate.propagate_zoh`` with the recorded
+  inputs). MuJoCo's state at the end of the transient is then compared with it, so gravity
+  and the motors cancel out and only the contact model remains (``velocity_error``). A second
+  figure, ``velocity_error_closed_loop``, carries the ideal state with the control law itself.
+  It includes how the controller reacts to a smeared impact instead of an instantaneous one;
+* velocity error: ``sqrt(dv' M dv / v' M v)``, the kinetic-energy metric, with M MuJoCo's
+  mass matrix (equal to the analytic one to 1e-9) and v the ideal velocity in MuJoCo's
+  coordinates with the new stance foot at rest.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InfeasibleImpactError
+from ..hzd import controller, zero_dynamics
+from ..hzd.controller import ControlLaw
+from ..hzd.gait import BezierGait
+from ..hzd.simulate import propagate_zoh
+from ..model import dynamics, impact
+from ..model.params import BipedParams
+from .coordinates import coordinate_jacobian, mujoco_state, seed_state
+from .footstrike import FootStrike
+from .mjcf import Indices
+from .settings import MujocoSettings
+from .walker import WalkResult
+
+__all__ = ["compare", "compare_strike"]
+
+def _mass_matrix_p(q, dq, idx: Indices, stance: int, params: BipedParams) -> np.ndarray:
+    """MuJoCo-coordinate mass matrix from the analytic De: M_p = J' De J."""
+    jac, _ = coordinate_jacobian(q, dq, idx, stance, params)
+    return jac.T @ dynamics.extended_mass_matrix(q, params) @ jac
+
+
+def _ke_error(v_mj, v_id, m):
+    dv = v_mj - v_id
+    return float(math.sqrt(max(dv @ m @ dv, 0.0) / max(v_id @ m @ v_id, 1e-300)))
+
+
+def _tip(qpos, idx: Indices, leg: int, params: BipedParams) -> np.ndarray:
+    hx = qpos[idx.qpos[0]] + idx.hip_offset[0]
+    hz = qpos[idx.qpos[1]] + idx.hip_offset[1]
+    a = qpos[idx.qpos[2]] + qpos[idx.qpos[3 + leg]]
+    return np.array([hx + params.r * math.sin(a), hz - params.r * math.cos(a)])
+
+
+def compare_strike(
+    strike: FootStrike,
+    gait: BezierGait,
+    gains: controller.ControllerParams,
+    params: BipedParams,
+    settings: MujocoSettings,
+    idx: Indices,
+    h: float,
+) -> dict:
+    """All per-footstrike comparison metrics (see docs/metrics.md, ``mujoco.impacts``)."""
+    new, old = strike.new_leg, 1 - strike.new_leg
+    fine = strike.fine.arrays()
+    q_pre, dq_pre = seed_state(strike.qpos_pre, strike.qvel_pre, idx, old)
+    det = impact.impact_details(q_pre, dq_pre, params)
+    mu_old = 0.0 if settings.old_foot_frictionless else settings.friction
+    try:
+        lcp = impact.impact_two_contacts(q_pre, dq_pre, params, settings.friction, mu_old)
+    except InfeasibleImpactError:  # no consistent contact mode: reported as null
+        lcp = None
+    t_end = strike.t_transient_end
+    i_end = int(np.searchsorted(fine["t"], t_end - 0.5 * h))
+    i_end = min(i_end, len(fine["t"]) - 1)
+    q_mj, dq_mj = seed_state(fine["qpos"][i_end], fine["qvel"][i_end], idx, new)
+    law = ControlLaw(gait, gains, params)
+    is_tick = fine["tick"].astype(bool)
+    ticks = fine["t"][is_tick]
+    u_ticks = (dynamics.U_FROM_MOTOR @ fine["ctrl"][is_tick][:, [new, old]].T).T  # MuJoCo's torques
+    ctrl = strike.ctrl_pre
+    u0 = dynamics.U_FROM_MOTOR @ np.array([ctrl[new], ctrl[old]])
+
+    def carried(dq_plus, closed_loop=False):  # may raise FloatingPointError if the model diverges
+        inputs = None if closed_loop else u_ticks
+        return propagate_zoh(law, det.q_plus, dq_plus, strike.t_pre, t_end, ticks, u0, inputs)
+
+    ideal = carried(det.dq_plus)
+    foot_end = _tip(fine["qpos"][i_end], idx, new, params)
+    m_p = _mass_matrix_p(q_mj, dq_mj, idx, new, params)
+    v_mj = fine["qvel"][i_end]
+
+    def error_against(prop) -> tuple[float, float]:
+        _, v_id = mujoco_state(prop["q"][-1], prop["dq"][-1], new, foot_end, idx, params)
+        ke = _ke_error(v_mj, v_id, m_p)
+        rel = float(np.linalg.norm(dq_mj - prop["dq"][-1]) / np.linalg.norm(prop["dq"][-1]))
+        return ke, rel
+
+    ke_err, rel_err = error_against(ideal)
+    try:
+        closed_err = error_against(carried(det.dq_plus, closed_loop=True))[0]
+    except FloatingPointError:  # the control law on the ideal state diverged: no closed-loop figure
+        closed_err = None
+    lcp_err = None
+    if lcp is not None:
+        lcp_err = error_against(carried(lcp.dq_plus))[0]
+    # kinetic energy lost over [t_pre, t_end]: MuJoCo against the ideal carried under the same torques
+    ke_mj = fine["energy"][:, 1]
+    ke_pre = float(ke_mj[0])
+    ke_id_end = float(dynamics.kinetic_energy(ideal["q"][-1], ideal["dq"][-1], params))
+    loss_mj = ke_pre - float(ke_mj[i_end])
+    loss_ideal = ke_pre - ke_id_end
+    # mechanical energy the contact dissipated (motor work added back; includes the sinking)
+    hips = [idx.dof[3], idx.dof[4]]
+    dt = np.diff(fine["t"][: i_end + 1])
+    work = float(np.sum(np.sum(fine["ctrl"][:i_end] * fine["qvel"][:i_end][:, hips], axis=1) * dt))
+    energy = fine["energy"].sum(axis=1)
+    dissipated = float(energy[0] - energy[i_end] + work)
+    # impulses over the transient
+    in_window = (fine["t"] >= strike.t_contact - 0.5 * h) & (fine["t"] <= t_end + 0.5 * h)
+    force = fine["force"]  # (n, 2 legs, 2)
+    imp_new = np.sum(force[in_window, new, :], axis=0) * h
+    imp_old = np.sum(force[in_window, old, :], axis=0) * h
+    grf = dynamics.ground_reaction_force(
+        ideal["q"], ideal["dq"], dynamics.forward_dynamics(ideal["q"], ideal["dq"], ideal["u"], params), params
+    )
+    smooth = np.trapezoid(grf, ideal["t"], axis=0) if len(ideal["t"]) > 1 else np.zeros(2)
+    total_ideal = det.impulse + smooth
+    total_mj = imp_new + imp_old
+    # contact-point motion of the new foot after the first contact
+    after = fine["t"] >= strike.t_contact - 0.5 * h
+    cv = fine["cvel"][:, new, :]
+    approach_vz = -float(fine["cvel"][0, new, 1])
+    separating = float(np.max(cv[after, 1], initial=0.0))
+    pen = -np.where(fine["contact"][:, new], fine["dist"][:, new], 0.0)
+    slip_transient = float(np.sum(cv[in_window, 0]) * h)
+    y, dy = controller.outputs(gait, q_mj, dq_mj)
+    out = {
+        "index": strike.index,
+        "new_stance_leg": "ab"[new],
+        "t_pre_s": strike.t_pre,
+        "q_minus": q_pre,
+        "dq_minus": dq_pre,
+        "old_foot_speed_pre_mps": float(np.hypot(*fine["cvel"][0, old])),
+        "dq_plus_ideal": det.dq_plus,
+        "dq_plus_two_contact": None if lcp is None else lcp.dq_plus,
+        "two_contact_modes": None if lcp is None else {"new": lcp.mode_new, "old": lcp.mode_old, "solutions": lcp.solutions},
+        "dq_end_mujoco": dq_mj,
+        "dq_end_ideal": ideal["dq"][-1],
+        "velocity_error": ke_err,
+        "velocity_error_two_contact": lcp_err,
+        "velocity_error_closed_loop": closed_err,
+        "velocity_error_seed_norm": rel_err,
+        "energy_loss_impact_ideal_J": det.energy_loss,
+        "energy_loss_ideal_J": loss_ideal,
+        "energy_loss_mujoco_J": loss_mj,
+        "energy_loss_ratio": loss_mj / loss_ideal if loss_ideal > 0 else None,
+        "contact_dissipation_J": dissipated,
+        "impulse_ideal_Ns": det.impulse,
+        "impulse_new_foot_Ns": imp_new,
+        "impulse_old_foot_Ns": imp_old,
+        "impulse_smooth_ideal_Ns": smooth,
+        "impulse_total_error": float(np.linalg.norm(total_mj - total_ideal) / np.linalg.norm(det.impulse)),
+        "impact_duration_s": float(t_end - strike.t_contact),
+        "transient_capped": strike.transient_capped,
+        "approach_speed_mps": strike.approach_speed,
+        "restitution": separating / approach_vz if approach_vz > 0 else None,
+        "slip_transient_m": slip_transient,
+        "old_foot_liftoff_after_s": None if strike.t_old_liftoff is None else float(strike.t_old_liftoff - strike.t_contact),
+        "old_foot_liftoff_velocity_mps": strike.old_liftoff_velocity,
+        "old_foot_liftoff_velocity_ideal_mps": float(det.old_stance_foot_velocity[1]),
+        "old_foot_velocity_at_transient_end_mps": float(fine["cvel"][i_end, old, 1]),
+        "peak_penetration_m": float(np.max(pen[after], initial=0.0)),
+        "output_error_rad": float(np.linalg.norm(y)),
+        "output_rate_error_radps": float(np.linalg.norm(dy)),
+    }
+    return out
+
+
+def compare(
+    result: WalkResult,
+    zd: zero_dynamics.ZeroDynamics,
+    gains: controller.ControllerParams,
+    settings: MujocoSettings,
+    idx: Indices,
+    h: float,
+) -> dict:
+    """Per-footstrike records, per-stance measures and the summary of a MuJoCo walk."""
+    gait, params = zd.gait, zd.params
+    impacts = [compare_strike(s, gait, gains, params, settings, idx, h) for s in result.strikes if s.done]
+    log = result.log
+    t = log["t"]
+    stance = log["stance"]
+    mg = params.total_mass * params.g
+    stances = []
+    bounds_t = [0.0] + [s.t_transient_end for s in result.strikes if s.done]
+    ends = [s.t_pre for s in result.strikes if s.done] + [t[-1]]
+    orbit_ok = zd.fixed_point_exists
+    for k, (a, b) in enumerate(zip(bounds_t, ends)):
+        sel = (t >= a) & (t <= b)
+        if np.count_nonzero(sel) < 5:
+            continue
+        leg = int(stance[sel][0])
+        qs = seed_state(log["qpos"][sel], log["qvel"][sel], idx, leg)[0]
+        s_phase = gait.phase(qs[:, 0])
+        pen = log["pen_a" if leg == 0 else "pen_b"][sel]
+        force = log["force_a" if leg == 0 else "force_b"][sel]
+        mid = (s_phase >= 0.25) & (s_phase <= 0.75)
+        entry = {
+            "step": k + 1,
+            "stance_leg": "ab"[leg],
+            "steady_penetration_m": float(np.median(pen[mid])) if np.any(mid) else None,
+            "max_penetration_m": float(np.max(pen)),
+        }
+        if orbit_ok:
+            inside = (s_phase >= 0.0) & (s_phase <= 1.0)
+            if np.any(inside):
+                orb = zero_dynamics.orbit_at(zd, s_phase[inside])
+                diff = (force[inside] - orb.ground_force) / mg
+                entry["normal_force_rms_error"] = float(np.sqrt(np.mean(diff[:, 1] ** 2)))
+                entry["tangential_force_rms_error"] = float(np.sqrt(np.mean(diff[:, 0] ** 2)))
+        stances.append(entry)
+    # stance-foot slip over each step: integral of its contact point's tangential velocity while in contact
+    from .coordinates import foot_kinematics
+
+    rho = settings.foot_radius
+    fk = foot_kinematics(log["qpos"], log["qvel"], idx, params, rho)
+    in_contact = np.where(stance == 0, log["contact_a"], log["contact_b"])
+    v_stance = np.where(stance == 0, fk[0][2], fk[1][2]) * in_contact
+    dt = np.diff(t, prepend=t[0])
+    for entry, (a, b) in zip(stances, zip(bounds_t, ends)):
+        sel = (t >= a) & (t <= b)
+        entry["slip_m"] = float(np.sum(v_stance[sel] * dt[sel]))
+    done = [s for s in result.strikes if s.done]
+    hip_pre = np.array([s.qpos_pre[idx.qpos[1]] + idx.hip_offset[1] for s in done])
+    tips = np.array([_tip(s.qpos_pre, idx, s.new_leg, params) for s in done])
+    t_contact = np.array([s.t_contact for s in done])
+    period = float(np.median(np.diff(t_contact))) if len(done) >= 2 else math.nan
+    step_len = float(np.median(np.diff(tips[:, 0]))) if len(done) >= 2 else math.nan
+    vel_err = [i["velocity_error"] for i in impacts]
+    ratios = [i["energy_loss_ratio"] for i in impacts if i["energy_loss_ratio"] is not None]
+    steady = [s["steady_penetration_m"] for s in stances if s["steady_penetration_m"] is not None]
+    rebounds = sum(s.rebounds for s in done)
+    summary = {
+        "median_velocity_error": float(np.median(vel_err)) if vel_err else None,
+        "worst_velocity_error": float(np.max(vel_err)) if vel_err else None,
+        "median_velocity_error_two_contact": _median([i["velocity_error_two_contact"] for i in impacts]),
+        "energy_loss_ratio": float(np.median(ratios)) if ratios else None,
+        "max_penetration_m": float(max([i["peak_penetration_m"] for i in impacts] + [s["max_penetration_m"] for s in stances], default=0.0)),
+        "steady_penetration_m": float(np.median(steady)) if steady else None,
+        "hip_drift_per_step_m": float(np.polyfit(np.arange(len(hip_pre)), hip_pre, 1)[0]) if len(hip_pre) >= 2 else None,
+        "period_s": period,
+        "speed_mps": step_len / period if len(done) >= 2 else None,
+        "step_length_m": step_len,
+        "analytic_period_s": zd.period_s,
+        "analytic_speed_mps": zd.speed_mps,
+        "analytic_step_length_m": zd.step_length_m,
+        "median_restitution": _median([i["restitution"] for i in impacts]),
+        "median_impact_duration_s": _median([i["impact_duration_s"] for i in impacts]),
+        "rebounds": rebounds,
+        "grazes": len(result.grazes),
+        "max_graze_depth_m": float(max([g["depth_m"] for g in result.grazes], default=0.0)),
+    }
+    if zd.fixed_point_exists and done:
+        orb = zero_dynamics.orbit_at(zd, np.array([1.0]))
+        last = done[len(done) // 2 :]
+        pre = np.array([np.concatenate(seed_state(s.qpos_pre, s.qvel_pre, idx, 1 - s.new_leg)) for s in last])
+        summary["pre_impact_state_mujoco"] = np.median(pre, axis=0)
+        summary["pre_impact_state_analytic"] = np.concatenate([orb.q[0], orb.dq[0]])
+        summary["pre_impact_state_error"] = float(np.max(np.abs(summary["pre_impact_state_mujoco"] - summary["pre_impact_state_analytic"])))
+    return {"impacts": impacts, "stances": stances, "summary": summary}
+
+
+def _median(values):
+    values = [v for v in values if v is not None]
+    return float(np.median(values)) if values else None

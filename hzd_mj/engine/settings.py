@@ -1,0 +1,148 @@
+"""Contact and integration settings of the MuJoCo twin, and the two shipped presets.
+
+Pure data (no mujoco import), so gait files can be validated without the engine.
+
+* ``validation`` (the default): stiff, strongly overdamped contact on a fine timestep, chosen
+  by measurement (docs/mujoco.md) so that every footstrike of the optimized example matches
+  the rigid plastic impact map within 1 %. The contact is solref (0.001, 10): a 1 ms time
+  constant, forty timesteps of 2.5e-5 s, with damping ratio 10. solimp has d0 = dw = 0.99
+  (constant impedance), so MuJoCo's steady-penetration formula applies to a single contact (a
+  dropped foot: tests/test_mjcf.py). The cone
+  is elliptic with friction 1, the solver Newton at tolerance 1e-10, the integrator
+  implicitfast. A soft contact comes back out of its impact penetration at about
+  approach speed / (4 dampratio^2). That residual motion sets the floor of the comparison, and
+  the large damping ratio keeps it small. The short time constant keeps the steady
+  penetration small (~10 um by MuJoCo's resting formula; a walking foot rests shallower,
+  docs/validation.md section 3), so the old stance foot lets go within a step or two. The foot
+  sphere has radius 2 mm: a rolling foot moves the pivot forward by radius x the swing of the
+  stance leg. With the 1 cm foot tried first, the twin walked 6 % faster than the point-foot
+  model; with 2 mm it walks 3.5 % faster.
+* ``mujoco_default``: what MuJoCo gives out of the box. The contact is solref (0.02, 1), with
+  solimp (0.9, 0.95, 0.001, 0.5, 2), a 2 ms timestep, Euler, a pyramidal cone and friction 1.
+  It shows the restitution-like rebound and the velocity error a user gets without tuning.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+
+from .. import limits
+from ..errors import SpecError
+
+__all__ = ["CONES", "INTEGRATORS", "PRESETS", "MujocoSettings", "settings_from"]
+
+INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
+CONES = ("pyramidal", "elliptic")
+
+
+@dataclass(frozen=True)
+class MujocoSettings:
+    """Everything the MuJoCo twin lets a gait file set (SI units).
+
+    solref: (timeconst [s], dampratio) when both are positive, or the direct form
+      (-stiffness [1/s^2], -damping [1/s]) when both are negative (MuJoCo's convention).
+    solimp: (d0, dwidth, width [m], midpoint, power).
+    friction: sliding friction coefficient of the feet (the floor has 0; MuJoCo uses the max).
+    control_dt: controller period [s]; the torque is held between updates (zero-order hold).
+    old_foot_frictionless: diagnostic switch: the old stance foot has no friction from the new
+      foot's first contact until it leaves the ground.
+    """
+
+    preset: str = "validation"
+    timestep: float = 2.5e-5
+    integrator: str = "implicitfast"
+    solref: tuple[float, float] = (0.001, 10.0)
+    solimp: tuple[float, float, float, float, float] = (0.99, 0.99, 0.001, 0.5, 2.0)
+    cone: str = "elliptic"
+    impratio: float = 1.0
+    friction: float = 1.0
+    foot_radius: float = 0.002
+    control_dt: float = 1e-3
+    old_foot_frictionless: bool = False
+
+    def __post_init__(self) -> None:
+        p = "mujoco"
+        for name in ("timestep", "impratio", "foot_radius", "control_dt"):
+            _positive(getattr(self, name), f"{p}.{name}")
+        for name in ("timestep", "control_dt", "impratio"):  # the timestep first: control_dt is checked against it
+            limits.check(getattr(self, name), f"{p}.{name}")
+        if not (isinstance(self.friction, (int, float)) and math.isfinite(self.friction) and self.friction >= 0):
+            raise SpecError(f"{p}.friction: must be a non-negative number, got {self.friction!r}")
+        limits.check(self.friction, f"{p}.friction")
+        if self.integrator not in INTEGRATORS:
+            raise SpecError(f"{p}.integrator: must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
+        if self.cone not in CONES:
+            raise SpecError(f"{p}.cone: must be one of {', '.join(CONES)}, got {self.cone!r}")
+        ref = tuple(float(v) for v in self.solref)
+        if len(ref) != 2 or not all(math.isfinite(v) for v in ref) or not (
+            (ref[0] > 0 and ref[1] > 0) or (ref[0] < 0 and ref[1] <= 0)
+        ):
+            raise SpecError(
+                f"{p}.solref: two positive numbers (timeconst [s], dampratio) or two negative numbers"
+                f" (-stiffness, -damping), got {list(self.solref)}"
+            )
+        if ref[0] > 0:
+            limits.check(ref[0], "mujoco.timeconst", f"{p}.solref[0] (timeconst)")
+            limits.check(ref[1], "mujoco.dampratio", f"{p}.solref[1] (dampratio)")
+        else:
+            limits.check(-ref[0], "mujoco.stiffness", f"{p}.solref[0] (-stiffness)")
+            limits.check(-ref[1], "mujoco.damping", f"{p}.solref[1] (-damping)")
+        imp = tuple(float(v) for v in self.solimp)
+        if len(imp) != 5 or not all(math.isfinite(v) for v in imp):
+            raise SpecError(f"{p}.solimp: five numbers (d0, dwidth, width, midpoint, power), got {list(self.solimp)}")
+        if not (0 < imp[0] < 1 and 0 < imp[1] < 1 and imp[2] > 0 and 0 < imp[3] < 1 and imp[4] >= 1):
+            raise SpecError(f"{p}.solimp: need 0 < d0, dwidth < 1, width > 0, 0 < midpoint < 1, power >= 1, got {list(imp)}")
+        limits.check(imp[2], "mujoco.solimp_width", f"{p}.solimp[2] (width)")
+        limits.check(imp[4], "mujoco.solimp_power", f"{p}.solimp[4] (power)")
+        if self.foot_radius >= 0.2:
+            raise SpecError(f"{p}.foot_radius: must be small against the leg (< 0.2 m), got {self.foot_radius}")
+        ratio = self.control_dt / self.timestep
+        if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+            raise SpecError(
+                f"{p}.control_dt: must be a whole number of timesteps ({self.timestep:g} s), got {self.control_dt:g} s"
+            )
+        if round(ratio) > limits.MAX_SUBSTEPS:
+            raise SpecError(f"{p}.control_dt: {round(ratio)} timesteps per control period; the limit is {limits.MAX_SUBSTEPS}"
+                            f" (a larger mujoco.timestep or a shorter control_dt)")
+        object.__setattr__(self, "solref", ref)
+        object.__setattr__(self, "solimp", imp)
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control update."""
+        return int(round(self.control_dt / self.timestep))
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["solref"], d["solimp"] = list(self.solref), list(self.solimp)
+        return d
+
+
+def _positive(value, path: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise SpecError(f"{path}: must be a positive number, got {value!r}")
+
+
+PRESETS: dict[str, MujocoSettings] = {
+    "validation": MujocoSettings(),
+    "mujoco_default": MujocoSettings(
+        preset="mujoco_default",
+        timestep=0.002,
+        integrator="Euler",
+        solref=(0.02, 1.0),
+        solimp=(0.9, 0.95, 0.001, 0.5, 2.0),
+        cone="pyramidal",
+        impratio=1.0,
+        friction=1.0,
+        foot_radius=0.002,
+        control_dt=0.002,
+    ),
+}
+
+
+def settings_from(preset: str, **overrides) -> MujocoSettings:
+    """A preset with some settings overridden (validated again)."""
+    if preset not in PRESETS:
+        raise SpecError(f"mujoco.preset: must be one of {', '.join(PRESETS)}, got {preset!r}")
+    return replace(PRESETS[preset], preset=preset, **overrides)

@@ -1,0 +1,463 @@
+"""The MuJoCo walk: the biped with real ground contact, walked by the same controller, one
+simulation or a fleet of them at once. This is the walk's one implementation.
+
+The control law is ``hzd.controller.ControlLaw``, the same object the analytic simulation
+integrates. It is evaluated every ``control_dt`` on the seed state of the current stance leg
+(``coordinates``), and its output goes to the two hip motors through
+``model.dynamics.MOTOR_FROM_U``. A fleet is a list of simulations, each with its own compiled
+model (any contact or integration setting), start state and optional push on the torso. All
+of them advance together, one control tick per round (``_drive``):
+
+1. each simulation's state is checked (``Sim.bookkeeping``: contacts, grazes, falls) and it
+   is put in fine mode when a footstrike is under way or the swing foot is coming down;
+2. the control law runs for all of them at once (``ControlLaw.evaluate_many``, elementwise,
+   so each entry is the scalar law's value; the scalar law when one simulation is left);
+3. cruising simulations step one physics step (so that the contact forces logged for the
+   tick, from the ``grf_*`` contact sensors, belong to the tick's state), then the rest of
+   the tick in one call;
+4. fine-mode simulations step one physics step per call, every step logged for the
+   footstrike comparison, and may start a footstrike at any of them.
+
+Fine mode runs from when the swing foot comes within ``APPROACH_HEIGHT`` of the ground (or
+``LOOKAHEAD_S`` of reaching it) until the footstrike's transient is over and the old stance
+foot has left the ground. Stance switches when the enabled swing foot's sphere is below the
+ground: the condition under which MuJoCo generates the contact (tests/test_fleet.py checks it
+against mjData.contact). There is no mjData.contact in a batch, so contact is decided
+geometrically before the step. The swing foot's contact is off (``Feet``) until it has
+passed the stance foot and is above the ground: the analytic model ignores the straight-legged
+mid-stance scuff, and each dip of the disabled foot below the ground is counted as a graze.
+
+``executor="serial"`` runs the same fleet one simulation at a time with one ``MjData`` each
+(``steppers``): bit-identical to the batch (tested). Each result is a ``WalkResult``, which
+``comparison.compare`` scores.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..hzd.controller import ControlLaw, ControllerParams
+from ..hzd.gait import BezierGait
+from ..model import dynamics
+from ..model.params import BipedParams
+from . import footstrike
+from .coordinates import foot_kinematics, seed_tuple, start_state
+from .feet import Feet
+from .footstrike import TRANSIENT_MAX_TIMECONSTS, FootStrike, Recorder
+from .mjcf import Indices
+from .settings import MujocoSettings
+from .steppers import WARNING_NAMES, BatchStepper, SerialStepper, layout
+
+__all__ = [
+    "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "HIP_MIN_FRACTION", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
+    "REBOUND_HEIGHT", "STEP_TIME_FACTOR", "TICK_KEYS", "TORSO_TILT_MAX", "coming_down", "fall_reason",
+    "ground_forces", "run_fleet", "Sim", "Start", "transient_cap", "walk", "WalkResult",
+]
+
+APPROACH_HEIGHT = 5e-4
+"""Swing-foot sphere height [m] below which every physics step is logged (fine mode)."""
+LOOKAHEAD_S = 0.003
+"""... or when the swing foot would reach the ground within this time at its descent speed [s]
+(three control periods, so the last state before contact is always in the fine log)."""
+REBOUND_HEIGHT = 1e-4
+"""A stance foot whose sphere rises more than this [m] above the ground has rebounded (the
+micrometre flicker of a resting soft contact is not a rebound)."""
+OLD_FOOT_TIMEOUT_S = 0.05
+"""The old stance foot must leave the ground within this time after the strike [s]."""
+FLIGHT_MAX_S = 0.05
+"""No foot in contact for this long [s] is a fall (loss of contact)."""
+HIP_MIN_FRACTION = 0.5
+"""Fall when the hip is below this fraction of r above the ground."""
+TORSO_TILT_MAX = 0.5 * math.pi
+"""Fall when the torso is further than this from upright [rad]."""
+STEP_TIME_FACTOR = 3.0
+"""A step longer than this many analytic periods is a fall (time limit)."""
+EXECUTORS = ("batch", "serial")
+TICK_KEYS = ("t", "qpos", "qvel", "ctrl", "stance", "y", "dy", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b")
+"""The tick log's arrays (one row per control update)."""
+
+
+@dataclass(frozen=True)
+class Start:
+    """How one simulation starts: seed state (q, dq) [rad, rad/s] with leg a in stance and
+    its foot resting on the ground at x = 0, the footstrikes to walk, and an optional push:
+    ``(t_start [s], duration [s], force_x [N])`` on the torso's point mass."""
+
+    q: tuple[float, float, float]
+    dq: tuple[float, float, float]
+    steps: int
+    push: tuple[float, float, float] | None = None
+    swing_enabled: bool = False  # start with the swing foot's contact on (an isolated footstrike)
+
+
+@dataclass
+class WalkResult:
+    """A MuJoCo walk: tick log (every control update), footstrikes and how it ended."""
+
+    log: dict[str, np.ndarray]
+    strikes: list[FootStrike]
+    fell: bool
+    fall_reason: str | None
+    grazes: list[dict]  # each: step, t_start, depth_m
+    warnings: dict[str, int]
+    wall_time_s: float
+    simulated_s: float
+    physics_steps: int
+
+    @property
+    def steps_completed(self) -> int:
+        return sum(1 for s in self.strikes if s.done)
+
+
+def fall_reason(t: float, qpos, qvel, idx: Indices, r: float, warnings: int, since_contact: float, since_step: float,
+                period_s: float) -> str | None:
+    """Why the walk is over at this state (a fall), or None."""
+    hip_z = qpos[idx.qpos[1]] + idx.hip_offset[1]
+    pitch = qpos[idx.qpos[2]]
+    if not (math.isfinite(hip_z) and math.isfinite(pitch) and math.isfinite(qvel[idx.dof[2]])):
+        return "MuJoCo state is not finite"
+    if warnings:
+        return "MuJoCo instability warning"
+    if hip_z < HIP_MIN_FRACTION * r:
+        return "hip too low"
+    if abs(pitch) > TORSO_TILT_MAX:
+        return "torso fell over"
+    if since_contact > FLIGHT_MAX_S:
+        return "loss of contact (no foot on the ground)"
+    if since_step > STEP_TIME_FACTOR * period_s:
+        return f"time limit: no footstrike within {STEP_TIME_FACTOR:g} analytic periods"
+    return None
+
+
+def coming_down(fk, swing: int, enabled: bool) -> bool:
+    """The enabled swing foot is coming down onto the ground: log every physics step. A foot
+    that is rising (just enabled after mid-stance, micrometres above the floor) is not."""
+    height, descent = fk[swing][0], -fk[swing][3]
+    return enabled and descent > 0.0 and height < max(APPROACH_HEIGHT, LOOKAHEAD_S * descent)
+
+
+def transient_cap(settings: MujocoSettings, timestep: float) -> float:
+    """Latest end of a footstrike transient after first contact [s]: TRANSIENT_MAX_TIMECONSTS
+    solref time constants (2 / damping for the direct form), at least 20 timesteps."""
+    tau_c = settings.solref[0] if settings.solref[0] > 0 else 2.0 / max(-settings.solref[1], 1e-9)
+    return max(TRANSIENT_MAX_TIMECONSTS * tau_c, 20 * timestep)
+
+
+def ground_forces(sensordata, adrs) -> tuple:
+    """Each foot's ground force (x, z) [N] from its contact sensor at ``adrs`` (0 without contact)."""
+    return tuple((float(sensordata[a + 1]), float(sensordata[a + 3])) if sensordata[a] > 0 else (0.0, 0.0) for a in adrs)
+
+
+class Sim:
+    """One simulation's walk: its feet, stance, footstrikes and logs, and its per-state logic."""
+
+    def __init__(self, i, model, settings: MujocoSettings, start: Start, params: BipedParams, period_s: float):
+        self.i, self.model, self.settings, self.start = i, model, settings, start
+        self.idx = Indices.of(model)
+        self.params, self.period_s, self.rho, self.n_sub = params, period_s, settings.foot_radius, settings.substeps
+        self.transient_max = transient_cap(settings, model.opt.timestep)
+        self.torso = model.body("torso").id
+        self.sens = [model.sensor(f"grf_{leg}").adr[0] for leg in "ab"]
+        self.feet = Feet(model, self.idx, start.swing_enabled)
+        self.stance, self.swing, self.releasing = 0, 1, None
+        self.strikes: list[FootStrike] = []
+        self.strike: FootStrike | None = None
+        self.ticks: list[tuple] = []  # tick log rows (TICK_KEYS), arrays at the end
+        self.fine_rows: dict[int, list[dict]] = {}  # strike index -> fine samples
+        self.k_phys, self.last_contact_t, self.step_start_t = 0, 0.0, 0.0
+        self.fell, self.reason, self.finished = False, None, False
+        self.prev_fine, self.stance_contact_seen = None, True  # the last fine sample; stance contact since the strike
+        self.ctrl, self.out, self.fk = (0.0, 0.0), None, None
+        self.on_strike = None  # called with (footstrikes done, footstrikes asked) after each one
+
+    def contact(self, leg: int) -> bool:
+        return self.feet.touching(self.fk, leg)
+
+    def bookkeeping(self, t: float, qpos, qvel, warning_count: int) -> bool:
+        """The walk's per-state checks; False when the walk is over (fall or all steps done)."""
+        fk = self.fk = foot_kinematics(qpos, qvel, self.idx, self.params, self.rho)  # floats: qpos, qvel are lists
+        stance, swing = self.stance, self.swing
+        c_stance = self.contact(stance)
+        if c_stance or self.contact(swing):
+            self.last_contact_t = t
+        if c_stance:
+            self.stance_contact_seen = True
+        elif (self.stance_contact_seen and self.strike is None and self.releasing is None
+              and t - self.step_start_t > 0.01 and fk[stance][0] > REBOUND_HEIGHT):
+            self.stance_contact_seen = False
+            if self.strikes:
+                self.strikes[-1].rebounds += 1
+        if not self.feet.enabled[swing] and self.releasing is None:
+            self.feet.watch_swing(fk, stance, swing, t, len(self.strikes) + 1)
+        reason = fall_reason(t, qpos, qvel, self.idx, self.params.r, warning_count, t - self.last_contact_t,
+                             t - self.step_start_t, self.period_s)
+        if reason is not None and reason.startswith("time limit") and not self.feet.enabled[swing] and fk[swing][0] < 0:
+            reason += " (the swing foot stayed below the ground after passing the stance foot)"
+        if reason is not None:
+            self.fell, self.reason = True, f"step {len(self.strikes) + 1}: {reason}"
+            return False
+        return not (len(self.strikes) >= self.start.steps and self.strike is None)
+
+    def near(self) -> bool:
+        return self.releasing is None and coming_down(self.fk, self.swing, self.feet.enabled[self.swing])
+
+    def sample(self, tick: bool, t: float, qpos, qvel) -> dict:
+        fk = self.fk
+        return dict(tick=tick, t=t, qpos=qpos, qvel=qvel, ctrl=self.ctrl,  # lists of floats: arrays at the end
+                    contact=(self.contact(0), self.contact(1)),
+                    dist=tuple(fk[leg][0] if self.contact(leg) else math.inf for leg in (0, 1)),
+                    cvel=((fk[0][2], fk[0][3]), (fk[1][2], fk[1][3])), dist_swing=fk[self.swing][0])
+
+    def check_strike(self, sample: dict) -> bool:
+        """Start a footstrike if the enabled swing foot is on the ground (before the step)."""
+        swing = self.swing
+        if self.strike is not None or not sample["contact"][swing]:
+            return False
+        pre = self.prev_fine if self.prev_fine is not None else sample
+        strike = footstrike.begin(len(self.strikes) + 1, swing, pre, sample, self.fk[swing][0])
+        rows = self.fine_rows[strike.index] = []
+        if self.prev_fine is not None:
+            rows.append(footstrike.fine_fields(self.prev_fine))
+        self.strikes.append(strike)
+        self.strike = strike
+        self.releasing = self.stance
+        self.stance, self.swing = swing, self.stance
+        self.step_start_t = sample["t"]
+        self.stance_contact_seen = True
+        if self.settings.old_foot_frictionless:
+            self.feet.frictionless(self.releasing, True)
+        return True
+
+    def after_fine_step(self, sample: dict, sensordata, energy, t_now: float) -> None:
+        sample["force"] = ground_forces(sensordata, self.sens)
+        sample["energy"] = (float(energy[0]), float(energy[1]))
+        strike = self.strike
+        if strike is not None:
+            self.fine_rows[strike.index].append(footstrike.fine_fields(sample))
+            footstrike.advance_transient(strike, sample, self.transient_max)
+            rel = self.releasing
+            if strike.t_old_liftoff is None and rel is not None and not sample["contact"][rel]:
+                strike.t_old_liftoff = sample["t"]
+                strike.old_liftoff_velocity = float(sample["cvel"][rel][1])
+            if rel is not None and (strike.t_old_liftoff is not None or t_now - strike.t_contact > OLD_FOOT_TIMEOUT_S):
+                self.feet.enable(rel, False)
+                self.feet.frictionless(rel, False)
+                self.releasing = None
+            if strike.t_transient_end is not None and self.releasing is None:
+                strike.done = True
+                self.strike = None
+                if self.on_strike is not None:
+                    self.on_strike(len(self.strikes), self.start.steps)
+        self.prev_fine = sample
+
+    def tick_snapshot(self, t, qpos, qvel) -> tuple:
+        out, fk = self.out, self.fk
+        return (t, qpos, qvel, self.ctrl, self.stance, (out[5], out[6]), (out[7], out[8]),
+                self.contact(0), self.contact(1), fk[0][0], fk[1][0])
+
+    def record_tick(self, snap: tuple, sensordata) -> None:
+        fa, fb = ground_forces(sensordata, self.sens)
+        t, qpos, qvel, ctrl, stance, y, dy, ca, cb, da, db = snap
+        self.ticks.append((t, qpos, qvel, ctrl, stance, y, dy, fa, fb, max(0.0, -da) if ca else 0.0, max(0.0, -db) if cb else 0.0, ca, cb))
+
+    def finish(self) -> dict[str, np.ndarray]:
+        """The tick log as arrays (TICK_KEYS), and each footstrike's fine log."""
+        for strike in self.strikes:
+            strike.fine = Recorder.from_rows(self.fine_rows.get(strike.index, []))
+        cols = list(zip(*self.ticks)) if self.ticks else [[] for _ in TICK_KEYS]
+        return {k: np.asarray(c) for k, c in zip(TICK_KEYS, cols)}
+
+
+def walk(
+    model: mujoco.MjModel,
+    gait: BezierGait,
+    gains: ControllerParams,
+    params: BipedParams,
+    settings: MujocoSettings,
+    q_plus: np.ndarray,
+    dq_plus: np.ndarray,
+    steps: int,
+    period_s: float,
+    progress=None,
+) -> WalkResult:
+    """Walk ``steps`` footstrikes from the post-impact seed state (q+, dq+), leg a in stance.
+
+    The stance foot's sphere starts resting on the ground at x = 0; the swing foot's contact
+    is off until it passes the stance foot. This is one simulation of ``run_fleet`` on the
+    serial path; ``progress(k, steps)`` is called after each footstrike. MuJoCo's warning
+    messages are captured into the fall reason instead of going to stderr or a log file.
+    """
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        start = Start(tuple(float(v) for v in q_plus), tuple(float(v) for v in dq_plus), steps)
+        report = None if progress is None else (lambda _i, done, n: progress(done, n))
+        (result,) = run_fleet([model], [settings], [start], gait, gains, params, period_s, "serial", 1, report)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    if result.fall_reason and "MuJoCo instability warning" in result.fall_reason:
+        detail = f" ({messages[0].strip()})" if messages else ""
+        result.fall_reason = result.fall_reason.replace(
+            "MuJoCo instability warning", f"MuJoCo instability warning: {', '.join(result.warnings)}{detail}"
+        )
+    return result
+
+
+def run_fleet(
+    models: list[mujoco.MjModel],
+    settings: list[MujocoSettings],
+    starts: list[Start],
+    gait: BezierGait,
+    gains: ControllerParams,
+    params: BipedParams,
+    period_s: float,
+    executor: str = "batch",
+    nthread: int = 2,
+    progress=None,
+) -> list[WalkResult]:
+    """Walk every simulation of the fleet to its end; one ``WalkResult`` each.
+
+    ``models[i]`` is simulation i's model (``mjcf.build_model`` of ``settings[i]``) and is
+    edited during the walk (contact switches), then restored. ``progress(i, done, steps)`` is
+    called whenever simulation i completes a footstrike.
+    """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+    n = len(models)
+    if not (len(settings) == len(starts) == n) or n == 0:
+        raise ValueError("run_fleet: one model, settings and start per simulation")
+    layouts = [layout(m) for m in models]
+    if executor == "batch" and len(set(layouts)) > 1:  # one batch per MjData layout
+        results: list[WalkResult | None] = [None] * n
+        for lay in dict.fromkeys(layouts):
+            ids = [i for i in range(n) if layouts[i] == lay]
+            sub_progress = None if progress is None else (lambda j, done, steps, ids=ids: progress(ids[j], done, steps))
+            sub = run_fleet([models[i] for i in ids], [settings[i] for i in ids], [starts[i] for i in ids], gait, gains,
+                            params, period_s, executor, nthread, sub_progress)
+            for i, r in zip(ids, sub):
+                results[i] = r
+        return results
+    sims = [Sim(i, models[i], settings[i], starts[i], params, period_s) for i in range(n)]
+    if progress is not None:
+        for s in sims:
+            s.on_strike = lambda done, steps, i=s.i: progress(i, done, steps)
+    law = ControlLaw(gait, gains, params)
+    wall0 = time.perf_counter()
+    if executor == "batch":
+        stepper = BatchStepper(models, nthread)
+        try:
+            _drive(stepper, sims, law, list(range(n)))
+        finally:
+            stepper.close()
+    else:  # one simulation at a time, from start to end
+        stepper = SerialStepper(models)
+        for i in range(n):
+            _drive(stepper, sims, law, [i])
+    wall = time.perf_counter() - wall0
+    total_steps = sum(s.k_phys for s in sims) or 1
+    results = []
+    for s in sims:
+        s.feet.restore()
+        counts = stepper.warnings(s.i)
+        results.append(WalkResult(
+            log=s.finish(), strikes=s.strikes, fell=s.fell, fall_reason=s.reason, grazes=s.feet.grazes,
+            warnings={name: int(c) for name, c in zip(WARNING_NAMES, counts) if c > 0},
+            wall_time_s=wall * s.k_phys / total_steps,  # the fleet's wall time, shared by physics steps
+            simulated_s=float(stepper.time[s.i]), physics_steps=s.k_phys,
+        ))
+    return results
+
+
+def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
+    """Advance simulations ``ids`` round by round (one control tick each) until all are over."""
+    motor = dynamics.MOTOR_FROM_U
+    for i in ids:
+        s = sims[i]
+        qpos0, qvel0 = start_state(np.asarray(s.start.q), np.asarray(s.start.dq), s.idx, s.params, s.rho, s.model.nq)
+        stepper.qpos[i], stepper.qvel[i], stepper.time[i] = qpos0, qvel0, 0.0
+    alive = list(ids)
+    while alive:
+        # 1. bookkeeping at the tick's state; fine-mode sims check for a footstrike before control
+        active, fine, cruise = [], [], []
+        warned = stepper.warned()
+        qpos_all, qvel_all, time_all = stepper.qpos.tolist(), stepper.qvel.tolist(), stepper.time.tolist()
+        for i in alive:
+            s = sims[i]
+            t = time_all[i]
+            if not s.bookkeeping(t, qpos_all[i], qvel_all[i], warned[i]):
+                s.finished = True
+                continue
+            active.append(i)
+            if s.strike is not None or s.near():
+                fine.append(i)
+                s.current = s.sample(True, t, qpos_all[i], qvel_all[i])
+                s.check_strike(s.current)
+            else:
+                cruise.append(i)
+                s.prev_fine = None
+        alive = active
+        if not alive:
+            break
+        # 2. the control law for all of them at once
+        if len(alive) == 1:  # the scalar law: bit-identical to evaluate_many (tested), 10x cheaper alone
+            out = [[v] for v in law.evaluate(*seed_tuple(qpos_all[alive[0]], qvel_all[alive[0]], sims[alive[0]].idx, sims[alive[0]].stance))]
+        else:
+            arr = np.array([seed_tuple(qpos_all[i], qvel_all[i], sims[i].idx, sims[i].stance) for i in alive])
+            out = [o.tolist() for o in law.evaluate_many(*arr.T)]
+        for k, i in enumerate(alive):
+            s = sims[i]
+            u2, u3 = out[0][k], out[1][k]
+            stepper.ctrl[i][s.idx.motor[s.stance]] = motor[0, 0] * u2 + motor[0, 1] * u3
+            stepper.ctrl[i][s.idx.motor[s.swing]] = motor[1, 0] * u2 + motor[1, 1] * u3
+            row = stepper.ctrl[i]
+            s.ctrl = (float(row[s.idx.motor[0]]), float(row[s.idx.motor[1]]))
+            s.out = tuple(o[k] for o in out)
+            push, t = s.start.push, time_all[i]
+            stepper.xfrc_applied[i][s.torso, 0] = push[2] if push is not None and push[0] <= t < push[0] + push[1] else 0.0
+        snaps = {i: sims[i].tick_snapshot(time_all[i], qpos_all[i], qvel_all[i]) for i in alive}
+        for i in fine:
+            sims[i].current["ctrl"] = sims[i].ctrl
+        # 3. cruise: the tick's first physics step (its contact forces), then the rest
+        stepper.step(np.array(cruise, dtype=np.int32), 1)
+        for i in cruise:
+            sims[i].record_tick(snaps[i], stepper.sensordata[i].tolist())
+            sims[i].k_phys += 1
+        by_sub: dict[int, list[int]] = {}
+        for i in cruise:
+            if sims[i].n_sub > 1:
+                by_sub.setdefault(sims[i].n_sub - 1, []).append(i)
+        for nstep, group in by_sub.items():
+            stepper.step(np.array(group, dtype=np.int32), nstep)
+            for i in group:
+                sims[i].k_phys += nstep
+        # 4. fine: one physics step per call
+        r = 0
+        live = list(fine)
+        while live:
+            stepper.step(np.array(live, dtype=np.int32), 1)
+            nxt = []
+            warned = stepper.warned()
+            for i in live:
+                s = sims[i]
+                t = float(stepper.time[i])
+                sd = stepper.sensordata[i].tolist()
+                s.after_fine_step(s.current, sd, stepper.energy[i].tolist(), t)
+                if r == 0:
+                    s.record_tick(snaps[i], sd)
+                s.k_phys += 1
+                if r + 1 < s.n_sub:
+                    qp, qv = stepper.qpos[i].tolist(), stepper.qvel[i].tolist()
+                    if not s.bookkeeping(t, qp, qv, warned[i]):
+                        continue  # over mid-tick: the next round's bookkeeping ends it at this same state
+                    s.current = s.sample(False, t, qp, qv)
+                    s.check_strike(s.current)
+                    nxt.append(i)
+            live = nxt
+            r += 1
+        alive = [i for i in alive if not sims[i].finished]

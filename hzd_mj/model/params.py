@@ -1,0 +1,56 @@
+"""Physical parameters of the seed's three-link biped (seed Figure 3).
+
+Point masses: ``m`` at the midpoint of each leg, ``Mh`` at the hip, ``Mt`` on the torso at
+distance ``l`` from the hip. Legs have length ``r``. SI units throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .. import limits
+from ..errors import SpecError
+
+__all__ = ["PARAM_DOC", "BipedParams"]
+
+PARAM_DOC = {
+    "r": "leg length [m]",
+    "l": "hip-to-torso-mass distance [m]",
+    "m": "mass of each leg, at its midpoint [kg]",
+    "Mh": "hip mass [kg]",
+    "Mt": "torso mass [kg]",
+    "g": "gravitational acceleration [m/s^2]",
+}
+
+
+@dataclass(frozen=True)
+class BipedParams:
+    """Masses [kg], lengths [m] and gravity [m/s^2] of the biped; all positive and finite."""
+
+    r: float = 1.0
+    l: float = 0.5
+    m: float = 5.0
+    Mh: float = 15.0
+    Mt: float = 10.0
+    g: float = 9.81
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise SpecError(f"model.{f.name}: expected a number ({PARAM_DOC[f.name]}), got {value!r}")
+            if not math.isfinite(value) or value <= 0.0:
+                raise SpecError(
+                    f"model.{f.name}: must be a positive finite number ({PARAM_DOC[f.name]}), got {value!r}"
+                )
+            limits.check(value, f"model.{f.name}")
+            object.__setattr__(self, f.name, float(value))
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass 2 m + Mh + Mt [kg]."""
+        return 2.0 * self.m + self.Mh + self.Mt
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -1,0 +1,413 @@
+"""Put several run folders side by side in one report.
+
+usage: python -m hzd_mj.compare RUN_DIR RUN_DIR [RUN_DIR ...] [--out DIR] [--force]
+
+Each RUN_DIR is a folder written by python -m hzd_mj.run (it must hold metrics.json). The
+output folder (default runs/compare_<name1>_<name2>...) gets compare.html (one
+self-contained file, figures embedded), compare.md, and the figures:
+velocity_errors.png (the post-impact velocity error of every MuJoCo footstrike of every run,
+log scale) and penetration_sinking.png (MuJoCo penetration and analytic sinking per run).
+The table has one column per run: preset, guard, walks or falls, steps, zero-dynamics
+stability, period and speed (analytic and MuJoCo), velocity errors, energy loss,
+restitution, penetration, hip drift and sinking per step.
+
+The folder is written under a temporary name and renamed at the end. An existing output
+folder is refused unless --force.
+
+Exit codes: 0 written; 2 bad input (fewer than two runs, a folder without metrics.json, an
+existing output folder without --force, or one hzd_mj did not write), with a one-line message
+and nothing written; 4 internal error; 5 output not writable; 130/143/129 interrupted (the
+README's table).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+
+from ..errors import SpecError
+from . import cli, document as dm, run_folder as rf
+from .outdir import OutputFolder, writing
+
+__all__ = [
+    "ENVIRONMENT_KEYS", "FIGURES", "MAX_NAME", "METRIC_GROUPS", "NOT_COMPARED", "RUNS_DIR", "TIMING_WORDS",
+    "build", "default_out", "environment_changes", "flatten", "input_changes", "main", "metric_changes",
+    "section_what_moved",
+]
+
+RUNS_DIR = Path("runs")
+MAX_NAME = 80
+"""Longest default output folder name (characters after 'compare_')."""
+
+FIGURES = {
+    "velocity_errors.png": (
+        "Post-impact velocity error of every MuJoCo footstrike",
+        "Post-impact velocity error of every MuJoCo footstrike [%] (kinetic-energy metric, against the "
+        "plastic impact map), one line per run, log scale; the dotted line is the impact tolerance.",
+    ),
+    "penetration_sinking.png": (
+        "Penetration and sinking per run",
+        "Per run [mm, log scale]: MuJoCo's deepest penetration of any foot, MuJoCo's median steady "
+        "stance penetration, and the analytic stance-foot drop per step (the seed's sinking). Missing "
+        "bars: not available (no MuJoCo walk, no footstrike) or 0.",
+    ),
+}
+
+
+def default_out(names: list[str]) -> Path:
+    """runs/compare_<name1>_<name2>...: each name cut to 24 characters; names that would make it
+    longer than MAX_NAME characters are replaced by _and_<k>_more."""
+    clean = [re.sub(r"[^A-Za-z0-9_-]+", "_", n)[:24].strip("_") or "run" for n in names]
+    parts: list[str] = []
+    for k, n in enumerate(clean):
+        after = len(clean) - k - 1
+        suffix = f"_and_{after}_more" if after else ""
+        if parts and len("_".join(parts + [n])) + len(suffix) > MAX_NAME:
+            return RUNS_DIR / ("compare_" + "_".join(parts) + f"_and_{len(clean) - k}_more")
+        parts.append(n)
+    return RUNS_DIR / ("compare_" + "_".join(parts))
+
+
+def _labels(runs: list[rf.RunFolder]) -> list[str]:
+    names = [r.name for r in runs]
+    return [f"{n} ({r.path.name})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
+
+
+ENVIRONMENT_KEYS = ("mujoco", "numpy", "scipy", "python", "platform", "hzd_mj")
+"""Versions a comparison shows as fields of their own (metrics.json ``environment``)."""
+NOT_COMPARED = ("environment", "name")
+"""metrics.json keys left out of the moved-metrics count: the versions are shown as fields of
+their own, and a run's name is not a result."""
+TIMING_WORDS = ("wall",)
+"""A metric whose key holds one of these words is a timing: it moves between any two runs."""
+METRIC_GROUPS = ("gait", "optimization", "zero_dynamics", "analytic", "mujoco.summary", "mujoco.impacts",
+                 "mujoco.stances", "mujoco.grazes", "mujoco", "video")
+"""Groups of metrics.json numbers reported apart, most specific prefix first."""
+
+
+def flatten(obj, prefix: str = "") -> dict[str, object]:
+    """Leaves of a JSON value by path: ``{"a": {"b": [1, 2]}}`` -> ``{"a.b[0]": 1, "a.b[1]": 2}``."""
+    if isinstance(obj, dict):
+        out = {}
+        for k, v in obj.items():
+            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    if isinstance(obj, list):
+        out = {}
+        for i, v in enumerate(obj):
+            out.update(flatten(v, f"{prefix}[{i}]"))
+        return out
+    return {prefix: obj}
+
+
+def _relative(a, b) -> float | None:
+    if isinstance(a, bool) or isinstance(b, bool) or not isinstance(a, (int, float)) or not isinstance(b, (int, float)):
+        return None
+    scale = max(abs(a), abs(b))
+    return abs(a - b) / scale if scale > 0 else 0.0
+
+
+def _group(key: str) -> str:
+    for g in sorted(METRIC_GROUPS, key=len, reverse=True):
+        if key == g or key.startswith(g + ".") or key.startswith(g + "["):
+            return g
+    return "inputs and checks"
+
+
+def metric_changes(ref: dict, other: dict) -> dict:
+    """Which numbers of two metrics.json moved, group by group (``METRIC_GROUPS``).
+
+    Returns ``{"groups": {group: {"compared", "identical", "moved", "largest": (rel, key, a, b)}},
+    "only_in_one": [keys], "compared", "identical", "timings"}``. Identical means equal to the
+    last bit (JSON round-trips floats exactly); timings (``TIMING_WORDS``) are counted apart.
+    """
+    fa = {k: v for k, v in flatten(ref).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
+    fb = {k: v for k, v in flatten(other).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
+    groups: dict[str, dict] = {}
+    timings = 0
+    for key in [k for k in fa if k in fb]:
+        if any(w in key for w in TIMING_WORDS):
+            timings += 1
+            continue
+        g = groups.setdefault(_group(key), {"compared": 0, "identical": 0, "moved": 0, "largest": None})
+        g["compared"] += 1
+        a, b = fa[key], fb[key]
+        if a == b or (a != a and b != b):  # NaN written as null: equal as None
+            g["identical"] += 1
+            continue
+        g["moved"] += 1
+        rel = _relative(a, b)
+        if g["largest"] is None or (rel if rel is not None else float("inf")) > (g["largest"][0] if g["largest"][0] is not None else float("inf")):
+            g["largest"] = (rel, key, a, b)
+    only = sorted(set(fa) ^ set(fb))
+    return {
+        "groups": dict(sorted(groups.items(), key=lambda kv: METRIC_GROUPS.index(kv[0]) if kv[0] in METRIC_GROUPS else -1)),
+        "only_in_one": only,
+        "compared": sum(g["compared"] for g in groups.values()),
+        "identical": sum(g["identical"] for g in groups.values()),
+        "timings": timings,
+    }
+
+
+def input_changes(ref: rf.RunFolder, other: rf.RunFolder) -> list[str]:
+    """The fields of the explicit gait file (gait_resolved.json) that differ, name and
+    description aside; the gait file as given when a run has no resolved file."""
+    a = ref.resolved or ref.gait_file
+    b = other.resolved or other.gait_file
+    fa = {k: v for k, v in flatten(a).items() if k not in ("name", "description")}
+    fb = {k: v for k, v in flatten(b).items() if k not in ("name", "description")}
+    return sorted(k for k in set(fa) | set(fb) if fa.get(k, "(absent)") != fb.get(k, "(absent)"))
+
+
+def environment_changes(ref: rf.RunFolder, other: rf.RunFolder) -> list[tuple[str, str, str]]:
+    ea, eb = ref.metrics.get("environment") or {}, other.metrics.get("environment") or {}
+    return [(k, str(ea.get(k, "n/a")), str(eb.get(k, "n/a"))) for k in ENVIRONMENT_KEYS if ea.get(k) != eb.get(k)]
+
+
+def _change_text(largest) -> str:
+    if largest is None:
+        return "none"
+    rel, key, a, b = largest
+    size = "not a number" if rel is None else f"{rel:.2g} relative"
+    return f"{key}: {dm.num(a, sig=6) if rel is not None else a} → {dm.num(b, sig=6) if rel is not None else b} ({size})"
+
+
+def section_what_moved(doc: dm.Doc, runs: list[rf.RunFolder], labels: list[str]) -> None:
+    """Against the first run: which inputs and versions differ, and which results moved."""
+    doc.h(2, "What differs, and what moved", "moved")
+    ref, ref_label = runs[0], labels[0]
+    for run, label in zip(runs[1:], labels[1:]):
+        inputs = input_changes(ref, run)
+        env = environment_changes(ref, run)
+        ch = metric_changes(ref.metrics, run.metrics)
+        moved = ch["compared"] - ch["identical"]
+        env_text = "; ".join(f"{k} {a} → {b}" for k, a, b in env) or "none"
+        input_text = "identical" if not inputs else f"{len(inputs)} fields differ: " + ", ".join(inputs[:12]) + (" ..." if len(inputs) > 12 else "")
+        verdict = (f"no metric moved: all {ch['compared']} numbers are identical to the last bit"
+                   if moved == 0 else f"{moved} of {ch['compared']} numbers moved")
+        doc.p(f"{label} against {ref_label}. Inputs (gait_resolved.json): {input_text}. Versions: {env_text}. "
+              f"Metrics (metrics.json, timings aside): {verdict}.")
+        rows = [[g, str(v["compared"]), str(v["identical"]), str(v["moved"]), _change_text(v["largest"])]
+                for g, v in ch["groups"].items()]
+        doc.table(["metrics", "numbers", "identical", "moved", "largest change"], rows,
+                  note=f"{ch['timings']} timings not compared; {len(ch['only_in_one'])} numbers in one run only.")
+
+
+def _walk(v: dm.Verdict) -> str:
+    return v.text if v.status != "ok" else v.text.split(" (")[0]
+
+
+def _table(runs: list[rf.RunFolder], labels: list[str]) -> tuple[list[str], list[list[str]]]:
+    def s(run, *keys):
+        return dm.get(run.mujoco, "summary", *keys)
+
+    def row(label, fn):
+        return [label] + [fn(r) for r in runs]
+
+    def zd_text(r):
+        zd = r.metrics.get("zero_dynamics") or {}
+        if not zd.get("fixed_point_exists"):
+            return "no fixed point"
+        return f"{'stable' if zd.get('stable') else 'unstable'}, delta_zero² = {dm.num(zd.get('poincare_eigenvalue'))}"
+
+    def preset(r):
+        mj = r.metrics.get("mujoco")
+        if mj is None:
+            return "not run"
+        if isinstance(mj, dict) and "skipped" in mj:
+            return "skipped"
+        return str(dm.get(mj, "preset", default="n/a"))
+
+    def failed(r):
+        bad = [c.get("name", "?") for c in (r.metrics.get("checks") or []) if isinstance(c, dict) and not c.get("passed")]
+        return "all passed" if not bad else f"{len(bad)} failed: " + "; ".join(bad)
+
+    def env(key):
+        return lambda r: str(dm.get(r.metrics, "environment", key, default="n/a"))
+
+    rows = [
+        row("run folder", lambda r: str(r.path)),
+        row("MuJoCo version", env("mujoco")),
+        row("hzd_mj / numpy / scipy", lambda r: " / ".join(env(k)(r) for k in ("hzd_mj", "numpy", "scipy"))),
+        row("gait form", lambda r: str(r.metrics.get("gait_form", "n/a"))),
+        row("MuJoCo preset", preset),
+        row("guard", lambda r: str(dm.get(r.metrics, "analytic", "guard", default="n/a"))),
+        row("analytic walk", lambda r: _walk(rf.analytic_walk_verdict(r))),
+        row("MuJoCo walk", lambda r: _walk(rf.mujoco_walk_verdict(r))),
+        row("analytic steps", lambda r: f"{dm.num(dm.get(r.metrics, 'analytic', 'steps_completed'))} of {dm.num(rf.steps_requested(r))}"),
+        row("MuJoCo footstrikes", lambda r: f"{dm.num(dm.get(r.mujoco, 'steps_completed'))} of {dm.num(dm.get(r.mujoco, 'steps_requested'))}" if r.mujoco else "n/a"),
+        row("zero dynamics", zd_text),
+        row("full-order Poincaré, largest |eigenvalue|", lambda r: dm.num(rf.largest_eigenvalue(r))),
+        row("physical gait", lambda r: dm.num(dm.get(r.metrics, "zero_dynamics", "physical"))),
+        row("period, analytic / MuJoCo", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'period_s'), 's')} / {dm.num(s(r, 'period_s'), 's')}"),
+        row("speed, analytic / MuJoCo", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'speed_mps'), 'm/s')} / {dm.num(s(r, 'speed_mps'), 'm/s')}"),
+        row("velocity error, median / worst", lambda r: f"{dm.pct(s(r, 'median_velocity_error'))} / {dm.pct(s(r, 'worst_velocity_error'))}"),
+        row("impacts within tolerance", lambda r: f"{dm.num(dm.get(r.mujoco, 'impacts_within_tolerance'))} ({dm.pct(dm.get(r.mujoco, 'impact_tolerance'))})" if r.mujoco else "n/a"),
+        row("energy loss MuJoCo / ideal", lambda r: dm.num(s(r, "energy_loss_ratio"))),
+        row("restitution, median", lambda r: dm.num(s(r, "median_restitution"), sig=3)),
+        row("impact duration, median", lambda r: dm.msec(s(r, "median_impact_duration_s"))),
+        row("max penetration", lambda r: dm.mm(s(r, "max_penetration_m"))),
+        row("steady penetration", lambda r: dm.mm(s(r, "steady_penetration_m"))),
+        row("hip drift per step", lambda r: dm.mm(s(r, "hip_drift_per_step_m"))),
+        row("sinking per step (analytic, mean)", lambda r: dm.mm(dm.mean(dm.get(r.metrics, "analytic", "stance_foot_drop_per_step_m")), 4)),
+        row("checks", failed),
+    ]
+    return ["quantity"] + labels, rows
+
+
+def _velocity_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    tols, plotted = set(), False
+    markers = "osd^v<>PX*"
+    for k, (run, label) in enumerate(zip(runs, labels)):
+        impacts = [i for i in (dm.get(run.mujoco, "impacts", default=[]) or []) if isinstance(i, dict)]
+        pts = [(i.get("index"), i.get("velocity_error")) for i in impacts]
+        pts = [(x, 100 * y) for x, y in pts if dm.real(x) is not None and dm.real(y) is not None and y > 0]
+        if run.mujoco is not None and dm.real(run.mujoco.get("impact_tolerance")):
+            tols.add(run.mujoco["impact_tolerance"])
+        if pts:
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=markers[k % len(markers)], ls="-", lw=1, ms=5, label=label)
+            plotted = True
+        else:
+            ax.plot([], [], ls="none", marker="x", color="0.5", label=f"{label} (no footstrike)")
+    for tol in sorted(tols or {rf.TOLERANCE_DEFAULT}):
+        ax.axhline(100 * tol, color="r", ls=":", lw=1, label=f"tolerance {100 * tol:g} %")
+    ax.set_yscale("log")
+    if not plotted:
+        ax.set_ylim(0.1, 100)
+        ax.text(0.5, 0.5, "no MuJoCo footstrike in any run", ha="center", va="center", transform=ax.transAxes)
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax.set_xlabel("footstrike")
+    ax.set_ylabel("post-impact velocity error [%]")
+    ax.set_title("MuJoCo vs ideal impact map, every footstrike")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _sinking_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    series = [
+        ("MuJoCo max penetration", lambda r: dm.get(r.mujoco, "summary", "max_penetration_m")),
+        ("MuJoCo steady penetration", lambda r: dm.get(r.mujoco, "summary", "steady_penetration_m")),
+        ("analytic sinking per step", lambda r: dm.mean(dm.get(r.metrics, "analytic", "stance_foot_drop_per_step_m"))),
+    ]
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.9 * len(runs) + 3), 4.5))
+    x = np.arange(len(runs))
+    width = 0.8 / len(series)
+    values_all = []
+    for j, (name, fn) in enumerate(series):
+        vals = [dm.real(fn(r)) for r in runs]
+        mmv = [v * 1e3 if v is not None and v > rf.TINY_M else np.nan for v in vals]
+        values_all += [v for v in mmv if np.isfinite(v)]
+        pos = x + (j - (len(series) - 1) / 2) * width
+        ax.bar(pos, mmv, width, label=name)
+        for p, v, raw in zip(pos, mmv, vals):
+            text = "n/a" if raw is None else f"{v:.3g}" if np.isfinite(v) else "0"
+            ax.annotate(text, (p, v if np.isfinite(v) else 0), xytext=(0, 2), textcoords="offset points",
+                        ha="center", va="bottom", fontsize=7, rotation=90, annotation_clip=False)
+    ax.set_yscale("log")
+    lo = min(values_all) if values_all else 1e-3
+    hi = max(values_all) if values_all else 1.0
+    ax.set_ylim(lo / 10, hi * 30)
+    # bars without a value sit on the bottom edge, where their label is drawn
+    for txt in ax.texts:
+        if txt.xy[1] == 0:
+            txt.xy = (txt.xy[0], lo / 10)
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels, rotation=15 if len(runs) > 3 else 0, ha="right" if len(runs) > 3 else "center", fontsize=8)
+    ax.set_ylabel("depth [mm]")
+    ax.set_title("Penetration (MuJoCo) and sinking per step (analytic)")
+    ax.grid(alpha=0.3, which="both", axis="y")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def build(runs: list[rf.RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
+    """The comparison document; figures are read from ``fig_dir``, links are relative to ``out_dir``."""
+    labels = _labels(runs)
+    doc = dm.Doc(title="hzd_mj comparison: " + ", ".join(labels))
+    doc.h(1, "hzd_mj comparison: " + ", ".join(labels))
+    engines = ", ".join(dict.fromkeys(str(dm.get(r.metrics, "environment", "mujoco", default="n/a")) for r in runs))
+    doc.p(f"{len(runs)} runs side by side · MuJoCo {engines}. Velocity errors are post-impact errors in the kinetic-energy "
+          "metric; lengths in mm.")
+    doc.h(2, "Verdicts", "verdicts")
+    items = []
+    for label, run in zip(labels, runs):
+        vs = rf.verdicts(run)
+        worst = "bad" if any(v.status == "bad" for v in vs) else "warn" if any(v.status == "warn" for v in vs) else "ok"
+        bad = [v.label for v in vs if v.status == "bad"]
+        text = "; ".join([_walk(rf.analytic_walk_verdict(run)).replace("walks", "analytic walks").replace("falls", "analytic falls", 1),
+                          _walk(rf.mujoco_walk_verdict(run)).replace("walks", "MuJoCo walks", 1).replace("falls", "MuJoCo falls", 1)])
+        if bad:
+            text += "; failing: " + ", ".join(dict.fromkeys(bad))
+        items.append(dm.Verdict(worst, label, text))
+    doc.verdicts(items)
+    section_what_moved(doc, runs, labels)
+    doc.h(2, "Side by side", "table")
+    headers, rows = _table(runs, labels)
+    doc.table(headers, rows)
+    doc.h(2, "Figures", "figures")
+    for name, (title, caption) in FIGURES.items():
+        doc.figure(fig_dir / name, name, caption, title)
+    doc.h(2, "Run reports", "runs")
+    for label, run in zip(labels, runs):
+        target = run.path / ("report.html" if (run.path / "report.html").exists() else "metrics.json")
+        rel = Path(os.path.relpath(target.resolve(), out_dir.resolve())).as_posix()
+        doc.link(rel, f"{label}: {rel}")
+    return doc
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = cli.OneLineParser(prog="python -m hzd_mj.compare", description=__doc__, usage=cli.SUPPRESS_USAGE,
+                               formatter_class=cli.RawDescription)
+    parser.add_argument("runs", nargs="*", metavar="RUN_DIR", help="run folders written by python -m hzd_mj.run (at least two)")
+    parser.add_argument("--out", help="output folder (default runs/compare_<name1>_<name2>...)")
+    parser.add_argument("--force", action="store_true", help="replace an existing comparison folder (only one hzd_mj wrote)")
+    args = parser.parse_args(argv)
+    return cli.guarded("compare", lambda stage: _main(args, stage), "interrupted: no comparison folder written")
+
+
+def _main(args, stage: cli.Stage) -> int:
+    stage("run folders")
+    if len(args.runs) < 2:
+        raise SpecError(f"compare: give at least two run folders, got {len(args.runs)}")
+    runs = [rf.load_run(Path(d), what="compare") for d in args.runs]
+    out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
+    for r in runs:
+        real, out_real = r.path.resolve(), out_dir.resolve()
+        if out_real == real or real in out_real.parents or out_real in real.parents:
+            raise SpecError(f"--out: {out_dir} is, holds or lies inside the run folder {r.path}; choose another folder")
+    folder = OutputFolder.claim(out_dir, "compare", args.force)
+    stage("figures")
+    with writing(folder) as tmp:
+        labels = _labels(runs)
+        _velocity_figure(runs, labels, tmp / "velocity_errors.png")
+        _sinking_figure(runs, labels, tmp / "penetration_sinking.png")
+        stage("report")
+        doc = build(runs, out_dir, tmp)
+        (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
+        (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
+    print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,328 @@
+"""Gait files: JSON -> validated frozen dataclasses (the only place user input is parsed).
+
+Every error is a ``SpecError`` whose one-line message names the field (``gait.bezier.q2``)
+and says how to fix it; unknown keys get the nearest valid key suggested.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import limits
+from ..engine.settings import PRESETS, MujocoSettings, settings_from
+from ..errors import SpecError
+from ..hzd.controller import ControllerParams
+from ..hzd.gait import BezierGait, from_seed_f, from_step_length
+from ..hzd.optimize import OptimizeSpec
+from ..hzd.simulate import SimulationParams
+from ..jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers, read_json_file
+from ..model.params import BipedParams
+from .render_settings import RenderSettings
+
+__all__ = [
+    "GAIT_FORMS", "MUJOCO_KEYS", "RENDER_KEYS", "SEED_F", "TOP_KEYS", "GaitSource", "load_spec",
+    "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
+    "parse_spec", "parse_text", "read_gait_file", "resolve_gait", "ResolvedGait", "RunSpec",
+]
+
+GAIT_FORMS = ("bezier", "seed_f", "step_length", "optimize")
+SEED_F = (-0.3478, -3.0765, 0.1520, 0.3604, 0.5711, 2.8535, 2.8806, 3.2398)
+"""The seed's provided parameter vector f (seed section 4.1)."""
+
+
+@dataclass(frozen=True)
+class GaitSource:
+    """The ``gait`` section as given: its form and validated content."""
+
+    form: str
+    data: Any  # BezierGait | tuple (seed_f) | dict (step_length) | (GaitSource, OptimizeSpec)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """A whole gait file."""
+
+    name: str
+    description: str
+    model: BipedParams
+    gait: GaitSource
+    controller: ControllerParams
+    simulation: SimulationParams
+    mujoco: MujocoSettings = field(default_factory=MujocoSettings)
+    mujoco_steps: int | None = None  # footstrikes to walk in MuJoCo (default: simulation.steps)
+    render: RenderSettings = field(default_factory=RenderSettings)
+    raw: dict = field(repr=False, default_factory=dict)
+
+
+def parse_model(value: Any) -> BipedParams:
+    sec = Section(value, "model", ("r", "l", "m", "Mh", "Mt", "g"))
+    defaults = BipedParams()
+    kwargs = {k: sec.number(k, getattr(defaults, k), positive=True) for k in ("r", "l", "m", "Mh", "Mt", "g")}
+    return BipedParams(**kwargs)
+
+
+def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> GaitSource:
+    forms = GAIT_FORMS if allow_optimize else GAIT_FORMS[:-1]
+    if not isinstance(value, dict) or len(value) != 1:
+        raise SpecError(f"{path}: must be an object with exactly one of the keys {', '.join(forms)}")
+    (form, body), = value.items()
+    if form not in forms:
+        near = difflib.get_close_matches(form, forms, n=1)
+        hint = f"did you mean '{near[0]}'?" if near else f"use one of {', '.join(forms)}"
+        if form == "optimize":
+            hint = "'optimize' cannot be nested inside optimize.from"
+        raise SpecError(f"{path}.{form}: unknown gait form; {hint}")
+    p = f"{path}.{form}"
+    if form == "bezier":
+        sec = Section(body, p, ("theta_plus", "theta_minus", "q2", "q3"))
+        tp = number(sec.require("theta_plus", "q1 at s = 0 [rad]"), f"{p}.theta_plus")
+        tm = number(sec.require("theta_minus", "q1 at s = 1 [rad]"), f"{p}.theta_minus")
+        a2 = sec.numbers("q2", min_length=1)
+        a3 = sec.numbers("q3", min_length=1)
+        if len(a2) < 4:
+            raise SpecError(f"{p}.q2: Bézier degree must be at least 3 (4 coefficients), got {len(a2)} coefficients")
+        if len(a3) != len(a2):
+            raise SpecError(f"{p}.q3: needs as many coefficients as q2 ({len(a2)}), got {len(a3)}")
+        limits.check(tp, "stance_angle", f"{p}.theta_plus")
+        limits.check(tm, "stance_angle", f"{p}.theta_minus")
+        for key, coeffs in (("q2", a2), ("q3", a3)):
+            for i, c in enumerate(coeffs):
+                limits.check(c, "angle", f"{p}.{key}[{i}]")
+        if abs(tm - tp) < 1e-6:
+            raise SpecError(f"{p}.theta_minus: must differ from theta_plus (s divides by their difference)")
+        return GaitSource(form, BezierGait(tp, tm, np.array([a2, a3])))
+    if form == "seed_f":
+        f = numbers(body, p, length=8)
+        limits.check(f[0], "stance_angle", f"{p}[0] (q1-)")
+        limits.check(f[1], "rate", f"{p}[1] (dq1-)")
+        for i in range(2, 8):
+            limits.check(f[i], "angle", f"{p}[{i}]")
+        if f[4] == 0:
+            raise SpecError(f"{p}[4]: q2 at the end of the step must be non-zero (a step needs the legs apart)")
+        if f[1] == 0:
+            raise SpecError(f"{p}[1]: dq1- must be non-zero (negative to walk forward) [rad/s]")
+        return GaitSource(form, f)
+    if form == "step_length":
+        keys = ("step_length", "q3_minus", "dq1_minus", "dq2_minus", "dq3_minus", "q2_mid", "q3_mid")
+        sec = Section(body, p, keys)
+        data = {
+            "step_length": number(sec.require("step_length", "distance between the feet at impact [m]"), f"{p}.step_length", positive=True),
+            "q3_minus": number(sec.require("q3_minus", "torso angle relative to the stance leg at impact [rad]"), f"{p}.q3_minus"),
+            "dq1_minus": number(sec.require("dq1_minus", "stance-leg velocity at impact [rad/s], negative"), f"{p}.dq1_minus", nonzero=True),
+            "dq2_minus": sec.number("dq2_minus", 0.0),
+            "dq3_minus": sec.number("dq3_minus", 0.0),
+            "q2_mid": sec.numbers("q2_mid"),
+            "q3_mid": sec.numbers("q3_mid"),
+        }
+        limits.check(data["step_length"], "step_length", f"{p}.step_length")
+        limits.check(data["q3_minus"], "angle", f"{p}.q3_minus")
+        for key in ("dq1_minus", "dq2_minus", "dq3_minus"):
+            limits.check(data[key], "rate", f"{p}.{key}")
+        for key in ("q2_mid", "q3_mid"):
+            for i, c in enumerate(data[key]):
+                limits.check(c, "angle", f"{p}.{key}[{i}]")
+        if len(data["q3_mid"]) != len(data["q2_mid"]):
+            raise SpecError(f"{p}.q3_mid: needs as many numbers as q2_mid ({len(data['q2_mid'])})")
+        return GaitSource(form, data)
+    sec = Section(body, p, ("from", "mu", "clearance_m", "torque_limit_Nm", "target_speed_mps", "min_momentum_ratio", "nodes", "max_iter"))
+    start = parse_gait(sec.require("from", "the starting gait, e.g. {\"seed_f\": [...]}"), f"{p}.from", allow_optimize=False)
+    d = OptimizeSpec()
+    opt = OptimizeSpec(
+        mu=sec.number("mu", d.mu, positive=True),
+        clearance_m=sec.number("clearance_m", d.clearance_m),
+        torque_limit_Nm=sec.number("torque_limit_Nm", None, positive=True),
+        target_speed_mps=sec.number("target_speed_mps", None, positive=True),
+        min_momentum_ratio=sec.number("min_momentum_ratio", d.min_momentum_ratio),
+        nodes=sec.integer("nodes", d.nodes, 6),
+        max_iter=sec.integer("max_iter", d.max_iter, 1),
+    )
+    return GaitSource(form, (start, opt))
+
+
+def parse_controller(value: Any) -> ControllerParams:
+    sec = Section(value, "controller", ("kp", "kd"))
+    out = {}
+    for key, default in (("kp", 250.0), ("kd", 25.0)):
+        if not sec.has(key):
+            out[key] = (default, default)
+            continue
+        raw = sec.value[key]
+        values = numbers(raw, f"controller.{key}", length=2) if isinstance(raw, list) else (number(raw, f"controller.{key}"),) * 2
+        if any(v < 0 for v in values):
+            raise SpecError(f"controller.{key}: gains must be non-negative, got {list(values)}")
+        out[key] = values
+    return ControllerParams(**out)
+
+
+def parse_simulation(value: Any) -> SimulationParams:
+    keys = ("steps", "guard", "start", "contact_violation", "mu", "max_step_time", "sample_dt")
+    sec = Section(value, "simulation", keys)
+    d = SimulationParams()
+    start: str | float = d.start
+    if sec.has("start"):
+        raw = sec.value["start"]
+        if raw == "fixed_point":
+            start = raw
+        elif isinstance(raw, dict):
+            st = Section(raw, "simulation.start", ("dq1_minus",))
+            start = number(st.require("dq1_minus", "pre-impact stance-leg velocity [rad/s]"), "simulation.start.dq1_minus", nonzero=True)
+        else:
+            raise SpecError('simulation.start: must be "fixed_point" or {"dq1_minus": value}')
+    return SimulationParams(
+        steps=sec.integer("steps", d.steps, 1),
+        guard=sec.string("guard", d.guard, ("foot_height", "phase")),
+        start=start,
+        contact_violation=sec.string("contact_violation", d.contact_violation, ("stop", "record")),
+        mu=sec.number("mu", d.mu, positive=True),
+        max_step_time=sec.number("max_step_time", d.max_step_time, positive=True),
+        sample_dt=sec.number("sample_dt", d.sample_dt, positive=True),
+    )
+
+
+MUJOCO_KEYS = (
+    "preset", "steps", "timestep", "integrator", "solref", "solimp", "cone", "impratio", "friction",
+    "foot_radius", "control_dt", "old_foot_frictionless",
+)
+
+
+def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
+    """The ``mujoco`` section: a preset and any setting overridden beside it."""
+    sec = Section(value, "mujoco", MUJOCO_KEYS)
+    preset = sec.string("preset", "validation", tuple(PRESETS))
+    over: dict[str, Any] = {}
+    for key in ("timestep", "impratio", "foot_radius", "control_dt"):
+        if sec.has(key):
+            over[key] = sec.number(key, positive=True)
+    if sec.has("friction"):
+        over["friction"] = sec.number("friction")
+        if over["friction"] < 0:
+            raise SpecError(f"mujoco.friction: must be non-negative, got {over['friction']:g}")
+    if sec.has("integrator"):
+        over["integrator"] = sec.string("integrator", "", ("Euler", "implicit", "implicitfast", "RK4"))
+    if sec.has("cone"):
+        over["cone"] = sec.string("cone", "", ("pyramidal", "elliptic"))
+    if sec.has("solref"):
+        over["solref"] = sec.numbers("solref", length=2)
+    if sec.has("solimp"):
+        over["solimp"] = sec.numbers("solimp", length=5)
+    if sec.has("old_foot_frictionless"):
+        flag = sec.value["old_foot_frictionless"]
+        if not isinstance(flag, bool):
+            raise SpecError(f"mujoco.old_foot_frictionless: expected true or false, got {kind_of(flag)}")
+        over["old_foot_frictionless"] = flag
+    steps = sec.integer("steps", None, 1) if sec.has("steps") else None
+    return settings_from(preset, **over), steps
+
+
+RENDER_KEYS = ("width", "height", "fps", "duration_s", "preset", "slowmo", "slowmo_factor", "slowmo_strike", "ghost", "forces")
+
+
+def parse_render(value: Any) -> RenderSettings:
+    """The ``render`` section: video size, rate, length and preset."""
+    sec = Section(value, "render", RENDER_KEYS)
+    d = RenderSettings()
+    flags = {}
+    for key in ("slowmo", "ghost", "forces"):
+        if sec.has(key):
+            if not isinstance(sec.value[key], bool):
+                raise SpecError(f"render.{key}: expected true or false, got {kind_of(sec.value[key])}")
+            flags[key] = sec.value[key]
+    return RenderSettings(
+        width=sec.integer("width", d.width, 64),
+        height=sec.integer("height", d.height, 64),
+        fps=sec.integer("fps", d.fps, 1),
+        duration_s=sec.number("duration_s", None, positive=True),
+        preset=sec.string("preset", d.preset, ("fast", "quality")),
+        slowmo_factor=sec.number("slowmo_factor", d.slowmo_factor, positive=True),
+        slowmo_strike=sec.integer("slowmo_strike", None, 1) if sec.has("slowmo_strike") else None,
+        **flags,
+    )
+
+
+TOP_KEYS = ("name", "description", "model", "gait", "controller", "simulation", "mujoco", "render")
+
+
+def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
+    """Validate a decoded gait file."""
+    if not isinstance(raw, dict):
+        raise SpecError(f"gait file: the top level must be a JSON object {{...}}, got {kind_of(raw)}")
+    sec = Section(raw, "", TOP_KEYS)
+    name = sec.string("name", default_name)
+    if not NAME_PATTERN.fullmatch(name):
+        raise SpecError(f"name: use 1-64 letters, digits, '-' or '_' (it names the run folder), got {name[:80]!r}")
+    if "gait" not in raw:
+        raise SpecError('gait: missing; add e.g. "gait": {"seed_f": [...]} (forms: ' + ", ".join(GAIT_FORMS) + ")")
+    mujoco_settings, mujoco_steps = parse_mujoco(raw.get("mujoco", {}))
+    return RunSpec(
+        name=name,
+        description=sec.string("description", ""),
+        model=parse_model(raw.get("model", {})),
+        gait=parse_gait(raw["gait"]),
+        controller=parse_controller(raw.get("controller", {})),
+        simulation=parse_simulation(raw.get("simulation", {})),
+        mujoco=mujoco_settings,
+        mujoco_steps=mujoco_steps,
+        render=parse_render(raw.get("render", {})),
+        raw=raw,
+    )
+
+
+def read_gait_file(path: str | Path) -> str:
+    """The text of a gait file, checked to be a readable, well-formed JSON file."""
+    return read_json_file(path, "gait file", "gaits/optimized.json")[0]
+
+
+def parse_text(text: str, path: str | Path) -> RunSpec:
+    """Validate the text of a gait file read by ``read_gait_file``."""
+    raw = decode(text)
+    stem = re.sub(r"[^A-Za-z0-9_-]", "_", Path(path).stem)[:64] or "run"
+    return parse_spec(raw, default_name=stem)
+
+
+def load_spec(path: str | Path) -> RunSpec:
+    """Read and validate a gait file; every failure is a one-line ``SpecError``."""
+    text = read_gait_file(path)
+    return parse_text(text, path)
+
+
+@dataclass(frozen=True)
+class ResolvedGait:
+    """The explicit gait a run simulates, with where it came from."""
+
+    gait: BezierGait
+    dq1_minus_nominal: float | None  # the file's nominal pre-impact velocity, if it has one
+    optimization: Any = None  # optimize.OptimizationResult when the form was "optimize"
+
+
+def resolve_gait(source: GaitSource, params: BipedParams) -> ResolvedGait:
+    """Turn any gait form into explicit Bézier coefficients (running the optimizer if asked)."""
+    from ..hzd.optimize import optimize_gait
+
+    if source.form == "bezier":
+        return ResolvedGait(source.data, None)
+    if source.form == "seed_f":
+        gait, dq1 = from_seed_f(np.array(source.data), params)
+        return ResolvedGait(gait, dq1)
+    if source.form == "step_length":
+        d = source.data
+        gait = from_step_length(
+            d["step_length"], d["q3_minus"], d["dq1_minus"], d["dq2_minus"], d["dq3_minus"], d["q2_mid"], d["q3_mid"], params
+        )
+        return ResolvedGait(gait, d["dq1_minus"])
+    start_source, opt = source.data
+    start = resolve_gait(start_source, params)
+    if start.dq1_minus_nominal is not None:
+        dq1 = start.dq1_minus_nominal
+    else:
+        from ..hzd import zero_dynamics
+
+        zd = zero_dynamics.analyze(start.gait, params)
+        dq1 = zd.dtheta_minus if zd.fixed_point_exists else -1.0
+    result = optimize_gait(start.gait, dq1, params, opt)
+    return ResolvedGait(result.gait, result.dtheta_minus, result)

@@ -1,0 +1,451 @@
+"""The run pipeline: every stage of ``python -m hzd_mj.run`` for one gait file, written into a
+folder (``run``), plus the summary table. The command line is ``hzd_mj.run``."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede the first mujoco import
+
+from .. import __version__
+from ..engine import versions
+from ..errors import NoFixedPointError, SpecError
+from ..hzd import poincare, zero_dynamics
+from ..hzd.simulate import pre_impact_start, simulate
+from ..model import kinematics
+from . import metrics, plots
+from .gait_file import RunSpec, resolve_gait
+from .interrupts import raise_pending
+
+__all__ = [
+    "IMPACT_TOLERANCE", "check_budget", "environment", "mujoco_stage", "Options", "Progress",
+    "resolved_gait_file", "run", "RunOutcome", "summary_table", "video_stage", "write_json",
+]
+
+
+@dataclass
+class Options:
+    steps: int | None = None
+    mujoco: bool = True
+    video: bool = True
+    video_required: bool = False
+    quiet: bool = False
+    stage: object = None  # called with each stage's name (cli.Stage: named in an internal-error line)
+
+    def enter(self, name: str) -> None:
+        if callable(self.stage):
+            self.stage(name)
+
+
+def write_json(path: Path, value) -> None:
+    """``value`` as indented JSON (NaN and infinities as null: metrics.json_safe)."""
+    path.write_text(json.dumps(metrics.json_safe(value), indent=2) + "\n", encoding="utf-8")
+
+
+@dataclass
+class Progress:
+    """Stage and loop progress on stderr (silent with --quiet)."""
+
+    quiet: bool = False
+    t0: float = field(default_factory=time.perf_counter)
+
+    def stage(self, text: str) -> None:
+        raise_pending()
+        if not self.quiet:
+            print(f"[{time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr, flush=True)
+
+    def loop(self, label: str):
+        tty = sys.stderr.isatty()
+
+        def report(k: int, n: int) -> None:
+            raise_pending()
+            if self.quiet:
+                return
+            if tty:
+                self._open = k < n
+                print(f"\r           {label} {k}/{n}", end="\n" if k == n else "", file=sys.stderr, flush=True)
+            elif k == n or k % max(1, n // 10) == 0:
+                print(f"           {label} {k}/{n}", file=sys.stderr, flush=True)
+
+        return report
+
+    def end_loop(self) -> None:
+        if not self.quiet and getattr(self, "_open", False):
+            self._open = False
+            print(file=sys.stderr, flush=True)
+
+
+@dataclass
+class RunOutcome:
+    metrics: dict
+    exit_code: int
+
+
+def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
+    """The explicit gait file of a run: every coefficient, model and controller spelled out."""
+    sim = spec.simulation
+    out = {
+        "name": f"{spec.name}_resolved",
+        "description": f"Explicit gait resolved from '{spec.name}' ({spec.gait.form}) by hzd_mj {__version__}",
+        "model": spec.model.as_dict(),
+        "gait": {"bezier": gait.to_json()},
+        "controller": {"kp": list(spec.controller.kp), "kd": list(spec.controller.kd)},
+        "simulation": {
+            "steps": sim.steps,
+            "guard": sim.guard,
+            "start": sim.start if sim.start == "fixed_point" else {"dq1_minus": sim.start},
+            "contact_violation": sim.contact_violation,
+            "mu": sim.mu,
+            "max_step_time": sim.max_step_time,
+            "sample_dt": sim.sample_dt,
+        },
+        "mujoco": {**{k: v for k, v in spec.mujoco.as_dict().items()}, **({"steps": spec.mujoco_steps} if spec.mujoco_steps else {})},
+        "render": {k: getattr(spec.render, k) for k in spec.render.__dataclass_fields__ if getattr(spec.render, k) is not None},
+    }
+    return out
+
+
+def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | None = None) -> RunOutcome:
+    """Run every stage for ``spec`` and write the run folder's files into ``out_dir``."""
+    progress = progress or Progress(quiet=True)
+    params = spec.model
+    if options.steps is not None:  # --steps caps both walks
+        spec = replace(spec, simulation=replace(spec.simulation, steps=options.steps), mujoco_steps=options.steps)
+    sim = spec.simulation
+    checks: list[dict] = []
+
+    options.enter("gait design")
+    progress.stage(f"gait design ({spec.gait.form})")
+    resolved = resolve_gait(spec.gait, params)
+    gait = resolved.gait
+    resolved_file = resolved_gait_file(spec, gait, resolved.dq1_minus_nominal)
+    write_json(out_dir / "gait_resolved.json", resolved_file)
+    opt_metrics = None
+    if resolved.optimization is not None:
+        r = resolved.optimization
+        opt_metrics = {
+            "cost_u2": r.cost_u2,
+            "start_cost_u2": r.start_cost_u2,
+            "start_violation": r.start_violation,
+            "iterations": r.iterations,
+            "evaluations": r.evaluations,
+            "message": r.message,
+            "max_constraint_violation": r.max_violation,
+            "dtheta_minus": r.dtheta_minus,
+        }
+        write_json(out_dir / "gait_optimized.json", resolved_file)
+        progress.stage(f"  optimized in {r.wall_time_s:.2f} s ({r.iterations} iterations): J = {r.cost_u2:.1f} N^2 m^2 s")
+
+    options.enter("zero dynamics")
+    progress.stage("zero dynamics")
+    zd = zero_dynamics.analyze(gait, params)
+    check_budget(spec, zd.period_s if zd.fixed_point_exists else None, options)
+    zd_metrics = metrics.zero_dynamics_metrics(zd, sim.mu)
+    checks.append({"name": "zero-dynamics fixed point exists", "passed": zd.fixed_point_exists})
+    checks.append({"name": "zero-dynamics fixed point stable", "passed": zd.stable})
+    if zd.fixed_point_exists:
+        checks.append({"name": "physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "passed": zd_metrics["physical"]})
+
+    if sim.start == "fixed_point":
+        if not zd.fixed_point_exists:
+            raise NoFixedPointError(
+                "gait: the zero dynamics have no periodic orbit, so there is no fixed point to start from; "
+                'set simulation.start to {"dq1_minus": value} to simulate anyway'
+            )
+        dq1_minus = zd.dtheta_minus
+    else:
+        dq1_minus = float(sim.start)
+    q0, dq0 = pre_impact_start(gait, dq1_minus)
+
+    options.enter("full-order simulation")
+    progress.stage(f"full-order simulation ({sim.steps} steps, guard {sim.guard})")
+    result = simulate(gait, params, spec.controller, sim, q0, dq0, progress=progress.loop("step"))
+    if result.fell:
+        progress.end_loop()
+        progress.stage(f"  fell: {result.fall_reason}")
+    checks.append({"name": f"analytic walk completes {sim.steps} steps", "passed": not result.fell, "detail": result.fall_reason})
+
+    fp = None
+    distances = None
+    if not result.fell and zd.fixed_point_exists:
+        options.enter("Poincaré analysis")
+        progress.stage("Poincaré analysis of the full-order map")
+        start = result.steps[-1]
+        try:
+            fp = poincare.fixed_point(gait, spec.controller, params, sim, start.q_minus, start.dq_minus)
+            delta = np.array([0.0, 0.05, 0.1 * abs(fp.z[2]), 0.0, 0.0])  # torso +0.05 rad, dq1 10% slower
+            distances = poincare.perturbation_test(gait, spec.controller, params, sim, fp, delta, steps=10)
+            checks.append({"name": "full-order Poincaré map stable", "passed": fp.stable})
+        except NoFixedPointError as err:
+            checks.append({"name": "full-order Poincaré fixed point", "passed": False, "detail": str(err)})
+
+    options.enter("figures")
+    progress.stage("figures")
+    world_y = result.stance_foot_world[:, 1]
+    swing_height = kinematics.swing_foot(result.q, params)[:, 1]
+    hip_world = result.stance_foot_world + kinematics.points(result.q, params)["hip"]
+    np.savez_compressed(
+        out_dir / "trajectory_analytic.npz",
+        t=result.t,
+        q=result.q,
+        dq=result.dq,
+        u=result.u,
+        motor_torque=result.motor_torque,
+        y=result.y,
+        dy=result.dy,
+        ground_force=result.ground_force,
+        stance_foot_world=result.stance_foot_world,
+        hip_world=hip_world,
+        step_index=result.step_index,
+    )
+    plots.zero_dynamics_cycle(zd, out_dir / "zero_dynamics_limit_cycle.png")
+    plots.phase_portrait(result.t, result.q, result.dq, result.step_index, zd, out_dir / "phase_portrait_q1.png")
+    plots.joints_and_torques(result.t, result.q, result.motor_torque, result.step_index, out_dir / "joints_and_torques.png")
+    plots.ground_force(result.t, result.ground_force, sim.mu, out_dir / "ground_force_analytic.png")
+    plots.foot_height_and_drop(result.t, swing_height, world_y, out_dir / "feet_heights_analytic.png")
+    if fp is not None:
+        plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png")
+
+    mujoco_section = None
+    video_section = None
+    if options.mujoco:
+        options.enter("MuJoCo")
+        mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks)
+        if options.video and twin_run is not None:
+            options.enter("video")
+            video_section = video_stage(spec, twin_run, result, out_dir, progress, checks, options.video_required)
+
+    out = {
+        "hzd_mj_version": __version__,
+        "name": spec.name,
+        "gait_form": spec.gait.form,
+        "model": params.as_dict(),
+        "controller": {"kp": spec.controller.kp, "kd": spec.controller.kd},
+        "start": {"dq1_minus": dq1_minus, "from": "fixed_point" if sim.start == "fixed_point" else "file"},
+        "simulation": resolved_file["simulation"],
+        "gait": {**metrics.gait_metrics(gait, params), "dq1_minus_nominal": resolved.dq1_minus_nominal},
+        "optimization": opt_metrics,
+        "zero_dynamics": zd_metrics,
+        "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances),
+        "mujoco": mujoco_section,
+        "video": video_section,
+        "checks": checks,
+        "environment": environment(),
+    }
+    exit_code = 0 if all(c["passed"] for c in checks) else 1
+    return RunOutcome(metrics=metrics.json_safe(out), exit_code=exit_code)
+
+
+IMPACT_TOLERANCE = 0.01
+"""The per-footstrike velocity error (kinetic-energy metric) a run's verdict calls 'matches'."""
+
+
+def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> None:
+    """Refuse, before the walks, a run that cannot finish here: its recorded samples, MuJoCo
+    physics steps and video frames, estimated from the analytic period, against ``limits``.
+    The message names the field to change and the estimate."""
+    from ..limits import MAX_ANALYTIC_SAMPLES, MAX_PHYSICS_STEPS, MAX_VIDEO_FRAMES
+
+    sim = spec.simulation
+    steps = options.steps or sim.steps
+    per_step = period_s if period_s is not None and period_s > 0 else sim.max_step_time
+    samples = steps * min(per_step * 1.5, sim.max_step_time) / sim.sample_dt
+    if samples > MAX_ANALYTIC_SAMPLES:
+        raise SpecError(
+            f"simulation.sample_dt: {steps} steps of about {per_step:.3g} s at {sim.sample_dt:g} s spacing are about"
+            f" {samples:.3g} samples, more than the {MAX_ANALYTIC_SAMPLES:.3g} this program keeps in memory;"
+            " use a larger sample_dt or fewer steps")
+    if not options.mujoco:
+        return
+    mj = spec.mujoco
+    strikes = options.steps or spec.mujoco_steps or sim.steps
+    physics = strikes * per_step * 1.1 / mj.timestep
+    if physics > MAX_PHYSICS_STEPS:
+        raise SpecError(
+            f"mujoco.steps: {strikes} footstrikes of about {per_step:.3g} s at timestep {mj.timestep:g} s are about"
+            f" {physics:.3g} physics steps, more than the {MAX_PHYSICS_STEPS:.3g} one run may take (about 15 minutes here);"
+            " use fewer steps or a larger mujoco.timestep")
+    if options.video:
+        r = spec.render
+        shown = min(r.duration_s or float("inf"), strikes * per_step * 1.1)
+        frames = shown * r.fps + (r.slowmo_factor * 0.02 * r.fps if r.slowmo else 0.0)  # a 20 ms slow-motion window
+        if frames > MAX_VIDEO_FRAMES:
+            field = "render.slowmo_factor" if r.slowmo and r.slowmo_factor * 0.02 * r.fps > MAX_VIDEO_FRAMES / 2 else "render.duration_s"
+            raise SpecError(f"{field}: the videos would have about {frames:.3g} frames, more than {MAX_VIDEO_FRAMES};"
+                            " show less of the walk, or slow it down less")
+
+
+def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress: Progress, checks: list) -> dict:
+    """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal."""
+    from ..engine import comparison, mjcf, model_check, walker
+    from ..engine.coordinates import mujoco_state, seed_state
+
+    params, settings = spec.model, spec.mujoco
+    steps = spec.mujoco_steps or sim.steps
+    if not zd.fixed_point_exists:
+        progress.stage("MuJoCo twin skipped: the gait has no periodic orbit to start from")
+        return {"skipped": "the gait has no periodic orbit to start from"}, None
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    q_plus, dq_plus = orb.q[0], orb.dq[0]
+    spec_model = mjcf.build_spec(params, settings)
+    model = spec_model.compile()
+    idx = mjcf.Indices.of(model)
+    qpos0, qvel0 = mujoco_state(q_plus, dq_plus, 0, np.zeros(2), idx, params)
+    spec_model.key("post_impact").qpos = list(map(float, qpos0))
+    spec_model.key("post_impact").qvel = list(map(float, qvel0))
+    model = spec_model.compile()
+    (out_dir / "biped3_run.xml").write_text(spec_model.to_xml())
+    progress.stage(f"MuJoCo model ({settings.preset} preset): consistency check")
+    consistency = model_check.model_consistency(model, params)
+    effective = mjcf.effective_contact(model)
+    ok = max(consistency["mass_matrix"], consistency["bias"], consistency["foot_jacobian"]) < 1e-6
+    checks.append({"name": "MuJoCo model matches the analytic model (1e-6)", "passed": ok, "detail": None if ok else str(consistency)})
+    progress.stage(f"MuJoCo walk ({steps} footstrikes, timestep {settings.timestep:g} s, control every {settings.control_dt:g} s)")
+    result = walker.walk(model, gait, spec.controller, params, settings, q_plus, dq_plus, steps, zd.period_s, progress=progress.loop("footstrike"))
+    if result.fell:
+        progress.end_loop()
+        progress.stage(f"  MuJoCo walk fell: {result.fall_reason}")
+    checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason})
+    progress.stage("comparison with the ideal impact map")
+    cmp = comparison.compare(result, zd, spec.controller, settings, idx, model.opt.timestep)
+    log = result.log
+    q_seed, dq_seed = seed_state(log["qpos"], log["qvel"], idx, log["stance"])
+    np.savez_compressed(
+        out_dir / "trajectory_mujoco.npz",
+        **{k: log[k] for k in ("t", "qpos", "qvel", "ctrl", "stance", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b", "y", "dy")},
+        q=q_seed,
+        dq=dq_seed,
+        qpos_names=np.array(mjcf.JOINTS),
+    )
+    # figures
+    strikes = [s for s in result.strikes if s.done]
+    step_index = np.searchsorted([s.t_contact for s in strikes], log["t"], side="right") + 1
+    plots.phase_portrait(
+        analytic.t, analytic.q, analytic.dq, analytic.step_index, zd, out_dir / "phase_portrait_q1_mujoco.png",
+        others=[("MuJoCo (gaps: footstrikes)", *_break_at_strikes(log["t"], q_seed[:, 0], dq_seed[:, 0], strikes))],
+    )
+    motor = np.column_stack([np.where(log["stance"] == 0, log["ctrl"][:, 0], log["ctrl"][:, 1]), np.where(log["stance"] == 0, log["ctrl"][:, 1], log["ctrl"][:, 0])])
+    plots.joints_and_torques(
+        log["t"], q_seed, motor, step_index, out_dir / "joints_and_torques_mujoco.png",
+        overlay={"t": analytic.t, "q": analytic.q, "motor_torque": analytic.motor_torque, "label": "analytic"},
+    )
+    if cmp["impacts"]:
+        plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")
+        plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png", IMPACT_TOLERANCE)
+    pen_stance = np.where(log["stance"] == 0, log["pen_a"], log["pen_b"])
+    hip_z = log["qpos"][:, idx.qpos[1]] + idx.hip_offset[1]
+    hip_an = analytic.stance_foot_world[:, 1] + params.r * np.cos(analytic.q[:, 0])
+    plots.penetration_and_hip(log["t"], pen_stance, hip_z, [s.t_contact for s in strikes], out_dir / "penetration_and_hip.png", analytic=(analytic.t, hip_an))
+    force_stance = np.where((log["stance"] == 0)[:, None], log["force_a"], log["force_b"])
+    plots.ground_force(log["t"], force_stance, sim.mu, out_dir / "ground_force_mujoco.png", title="MuJoCo stance-foot contact force (dashed: analytic)",
+                       overlay={"t": analytic.t, "force": analytic.ground_force, "label": "analytic"})
+    summary = cmp["summary"]
+    within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
+    section = {
+        "preset": settings.preset,
+        "settings": settings.as_dict(),
+        "effective_contact": effective,
+        "steps_requested": steps,
+        "model_consistency": consistency,
+        "steps_completed": result.steps_completed,
+        "fell": result.fell,
+        "fall_reason": result.fall_reason,
+        "warnings": result.warnings,
+        "grazes": result.grazes,
+        "simulated_s": result.simulated_s,
+        "physics_steps": result.physics_steps,
+        "impact_tolerance": IMPACT_TOLERANCE,
+        "impacts_within_tolerance": within,
+        "impacts": cmp["impacts"],
+        "stances": cmp["stances"],
+        "summary": summary,
+    }
+    return section, (model, result)
+
+
+def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress: Progress, checks: list, required: bool):
+    """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
+    without video and says so, unless video was explicitly asked for (--video)."""
+    from .cli import disk_error
+
+    model, result = twin_run
+    settings = spec.render
+    progress.stage(f"video ({settings.width}x{settings.height}, {settings.fps} fps, {settings.preset} preset)")
+
+    def no_video(err: Exception) -> dict:
+        message = f"no video: offscreen rendering is not available here ({str(err).splitlines()[0]})"
+        progress.stage(message)
+        if required:
+            checks.append({"name": "video rendered", "passed": False, "detail": message})
+        return {"skipped": message}
+
+    try:
+        from . import render
+    except (ImportError, OSError) as err:  # no EGL or ffmpeg library
+        return no_video(err)
+    try:
+        out = render.render_walk(model, result, analytic, spec.model, settings, out_dir, progress=progress.loop("frame"))
+    except render.UNAVAILABLE as err:  # no EGL, display or ffmpeg: the run goes on without video
+        if isinstance(err, OSError) and disk_error(err):
+            raise
+        return no_video(err)
+    checks.append({"name": "video rendered", "passed": True})
+    return out
+
+
+def _break_at_strikes(t, x, y, strikes):
+    """x, y with NaN from each first contact to the end of its transient (a line per stance)."""
+    x, y = x.astype(float).copy(), y.astype(float).copy()
+    for s in strikes:
+        gap = (t >= s.t_contact) & (t <= s.t_transient_end)
+        x[gap], y[gap] = np.nan, np.nan
+    return x, y
+
+
+def environment() -> dict:
+    """Versions and platform, so a run can be reproduced."""
+    import scipy
+
+    env = {"python": platform.python_version(), "platform": platform.platform(), "numpy": np.__version__, "scipy": scipy.__version__, "hzd_mj": __version__}
+    mj = sys.modules.get("mujoco")  # the engine this process ran, else the installed one
+    env["mujoco"] = getattr(mj, "__version__", None) or versions.installed_mujoco()
+    return env
+
+
+def summary_table(m: dict) -> str:
+    """A short human-readable table of the main results."""
+    zd, an = m["zero_dynamics"], m["analytic"]
+
+    def fmt(v, spec=".4g"):
+        return "n/a" if v is None else format(v, spec) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+    rows = [
+        ("zero-dynamics fixed point", f"{zd['fixed_point_exists']} (stable: {zd['stable']}, delta_zero^2 = {fmt(zd['poincare_eigenvalue'])})"),
+        ("period / step / speed", f"{fmt(zd['period_s'])} s / {fmt(zd['step_length_m'])} m / {fmt(zd['speed_mps'])} m/s"),
+        ("swing foot at s = 1", f"{fmt(m['gait']['swing_foot_at_s1_m'][0])} m ahead, {fmt(m['gait']['swing_foot_at_s1_m'][1])} m high"),
+        ("analytic walk", f"{an['steps_completed']} steps, fell: {an['fell']}" + (f" ({an['fall_reason']})" if an["fell"] else "")),
+        ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an["poincare_eigenvalues"]) if an["poincare_eigenvalues"] else "n/a"),
+        ("stance-foot drop per step", f"{fmt(np.mean(an['stance_foot_drop_per_step_m']) if an['stance_foot_drop_per_step_m'] else None)} m"),
+    ]
+    mj = m.get("mujoco")
+    if mj and "summary" in mj:
+        s = mj["summary"]
+        rows.append(("MuJoCo walk", f"{mj['preset']} preset: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
+        if s["median_velocity_error"] is not None:
+            rows.append(("MuJoCo vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
+        rows.append(("MuJoCo sinking", f"steady {fmt((s['steady_penetration_m'] or 0) * 1e3)} mm, peak {fmt(s['max_penetration_m'] * 1e3)} mm, hip drift {fmt(s['hip_drift_per_step_m'])} m/step"))
+    video = m.get("video")
+    if video:
+        rows.append(("video", video.get("skipped") or f"mujoco.mp4 ({video['mujoco_mp4']['frames']} frames)" + (", impact_slowmo.mp4" if "impact_slowmo_mp4" in video else "")))
+    failed = [c["name"] for c in m["checks"] if not c["passed"]]
+    rows.append(("checks", "all passed" if not failed else "FAILED: " + "; ".join(failed)))
+    width = max(len(r[0]) for r in rows)
+    return "\n".join(f"  {k.ljust(width)}  {v}" for k, v in rows)

@@ -1,0 +1,354 @@
+"""Write the report of a run folder: report.html (one self-contained file) and report.md.
+
+usage: python -m hzd_mj.report RUN_DIR
+
+The report reads RUN_DIR/metrics.json (docs/metrics.md), gait.json, gait_resolved.json and
+every PNG figure and MP4 video in the folder. It starts with the verdicts: does the biped
+walk (analytically and in MuJoCo), is the zero-dynamics orbit stable, is the full-order
+Poincaré map stable, does MuJoCo reproduce the ideal impact map within tolerance, does the
+stance foot sink, is the gait physical, and which checks failed. Then it shows what was run,
+the gait, the tables, the figures (embedded as base64 PNG in report.html) and the videos
+(relative links). report.md has the same content for a terminal or a repository.
+
+Exit codes: 0 written; 2 bad input (a one-line message names the path).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+from ..errors import SpecError
+from .document import Doc, get, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
+from .run_folder import FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS, RunFolder, load_run, steps_requested, verdicts
+
+__all__ = [
+    "ZD_SPEC", "build", "main", "section_figures", "section_gait", "section_tables", "section_videos",
+    "section_what_was_run", "write_report",
+]
+
+# ---------------------------------------------------------------------------------------------
+# Sections
+
+
+def _rows(d: dict, spec: list[tuple[str, str, Callable[[Any], str]]]) -> list[tuple[str, str]]:
+    """(label, formatted value) for each key of ``spec`` present in ``d``."""
+    return [(label, fmt(d[key])) for key, label, fmt in spec if isinstance(d, dict) and key in d]
+
+
+def _u(unit: str, sig: int = 4) -> Callable[[Any], str]:
+    return lambda v: vec(v, unit, sig) if isinstance(v, list) else num(v, unit, sig)
+
+
+def _text(v: Any) -> str:
+    return "n/a" if v is None else num(v) if isinstance(v, (bool, int, float)) else str(v)
+
+
+def _torques(v: Any) -> str:
+    return f"stance {num(get(v, 'stance'), 'N m')}, swing {num(get(v, 'swing'), 'N m')}" if isinstance(v, dict) else _text(v)
+
+
+def _gains(v: Any, unit: str) -> str:
+    if isinstance(v, list) and len(v) == 2:
+        return f"q2: {num(v[0], unit)}, q3: {num(v[1], unit)}"
+    return num(v, unit)
+
+
+def section_what_was_run(doc: Doc, run: RunFolder) -> None:
+    m = run.metrics
+    doc.h(2, "What was run", "what-was-run")
+    model = m.get("model") or {}
+    doc.h(3, "Model")
+    doc.kv(_rows(model, [
+        ("r", "leg length r", _u("m")), ("l", "hip to torso mass l", _u("m")), ("m", "leg mass m (at mid-leg)", _u("kg")),
+        ("Mh", "hip mass Mh", _u("kg")), ("Mt", "torso mass Mt", _u("kg")), ("g", "gravity g", _u("m/s²")),
+    ]) or [("model", "n/a")])
+    ctl = m.get("controller") or {}
+    doc.h(3, "Controller (feedback-linearizing PD on the outputs)")
+    doc.kv([("kp", _gains(ctl.get("kp"), "1/s²")), ("kd", _gains(ctl.get("kd"), "1/s"))])
+
+    doc.h(3, "Simulation (analytic)")
+    sim = get(run.resolved, "simulation", default={})
+    start = m.get("start") or {}
+    rows = [
+        ("steps requested", num(steps_requested(run))),
+        ("guard", _text(sim.get("guard") or get(m, "analytic", "guard"))),
+        ("start", f"{start.get('from', 'n/a')}, dq1⁻ = {num(start.get('dq1_minus'), 'rad/s')}"),
+        ("contact violation", _text(sim.get("contact_violation"))),
+        ("friction mu for the checks", num(sim.get("mu", get(m, "zero_dynamics", "friction_mu")))),
+        ("max step time", num(sim.get("max_step_time"), "s")),
+        ("sample dt", num(sim.get("sample_dt"), "s")),
+    ]
+    doc.kv(rows, None if sim else "gait_resolved.json is missing or unreadable: only the settings in metrics.json are shown.")
+
+    opt = m.get("optimization")
+    if isinstance(opt, dict):
+        doc.h(3, "Gait optimization")
+        doc.kv(_rows(opt, [
+            ("cost_u2", "J = ∫‖u‖² dt at the optimum", _u("N² m² s")),
+            ("start_cost_u2", "J at the start", _u("N² m² s")),
+            ("start_violation", "constraint violation at the start", _u("")),
+            ("iterations", "SLSQP iterations", _text), ("evaluations", "evaluations", _text),
+            ("max_constraint_violation", "constraint violation at the optimum", _u("")),
+            ("dtheta_minus", "pre-impact dtheta of the optimum", _u("rad/s")),
+            ("message", "message", _text),
+        ]))
+
+    doc.h(3, "MuJoCo")
+    mj = m.get("mujoco")
+    if mj is None:
+        doc.p("Not run (--no-mujoco).")
+    elif isinstance(mj, dict) and "skipped" in mj:
+        doc.p(f"Skipped: {mj['skipped']}.")
+    elif isinstance(mj, dict):
+        st = mj.get("settings") or {}
+        rows = [("preset", _text(mj.get("preset") or st.get("preset")))]
+        rows += _rows(st, [
+            ("timestep", "timestep", _u("s")), ("integrator", "integrator", _text),
+            ("solref", "solref", _u("")), ("solimp", "solimp (d0, dwidth, width m, midpoint, power)", _u("")),
+            ("cone", "friction cone", _text), ("impratio", "impratio", _u("")), ("friction", "foot friction", _u("")),
+            ("foot_radius", "foot radius", lambda v: mm(v)), ("control_dt", "controller period", _u("s")),
+            ("old_foot_frictionless", "old foot frictionless (diagnostic)", _text),
+        ])
+        eff = mj.get("effective_contact") or {}
+        if eff:
+            rows.append(("effective contact (read back from MuJoCo)",
+                         f"solref {vec(eff.get('solref'))}, solimp {vec(eff.get('solimp'))}, friction {num(eff.get('friction'))}, condim {num(eff.get('condim'))}"))
+        cons = mj.get("model_consistency") or {}
+        if cons:
+            rows.append(("model consistency (max relative error)",
+                         f"mass matrix {num(cons.get('mass_matrix'), sig=3)}, bias {num(cons.get('bias'), sig=3)}, foot Jacobian {num(cons.get('foot_jacobian'), sig=3)} over {num(cons.get('samples'))} states"))
+        rows += _rows(mj, [
+            ("steps_requested", "footstrikes requested", _text),
+            ("simulated_s", "simulated time", _u("s")), ("physics_steps", "physics steps", _text),
+        ])
+        w = mj.get("warnings")
+        rows.append(("MuJoCo warnings", ", ".join(f"{k} x{v}" for k, v in w.items()) if isinstance(w, dict) and w else ("none" if not w else str(w))))
+        doc.kv(rows)
+
+    env = m.get("environment") or {}
+    doc.h(3, "Versions")
+    rows = [(k, _text(v)) for k, v in env.items()] if isinstance(env, dict) else []
+    if "hzd_mj" not in env and m.get("hzd_mj_version"):
+        rows.insert(0, ("hzd_mj", str(m["hzd_mj_version"])))
+    doc.kv(rows or [("environment", "n/a")])
+
+
+def section_gait(doc: Doc, run: RunFolder) -> None:
+    g = run.metrics.get("gait") or {}
+    doc.h(2, "The gait", "gait")
+    foot = g.get("swing_foot_at_s1_m")
+    foot_text = "n/a"
+    if isinstance(foot, list) and len(foot) == 2:
+        y = real(foot[1])
+        height = "n/a" if y is None else f"{mm(y, 4)} high" if y >= 0 else f"{mm(-y, 4)} below the ground"
+        foot_text = f"{num(foot[0], 'm')} ahead, {height}"
+    rows = [
+        ("gait form", _text(run.metrics.get("gait_form"))),
+        ("theta⁺ (q1 at s = 0)", num(g.get("theta_plus"), "rad")),
+        ("theta⁻ (q1 at s = 1)", num(g.get("theta_minus"), "rad")),
+        ("Bézier degree M", num(g.get("degree"))),
+        ("swing foot at s = 1 (relative to the stance foot)", foot_text),
+        ("impact invariant", f"{num(g.get('impact_invariant'))} (residual {num(g.get('impact_invariance_residual'), sig=3)})"),
+        ("nominal dq1⁻ of the gait file", num(g.get("dq1_minus_nominal"), "rad/s")),
+    ]
+    doc.kv(rows)
+    q2, q3 = g.get("q2") or [], g.get("q3") or []
+    if q2 or q3:
+        n = max(len(q2), len(q3))
+        doc.table(["k", "q2 coefficient a_k [rad]", "q3 coefficient g_k [rad]"],
+                  [[str(k), num(get(q2, k), sig=6), num(get(q3, k), sig=6)] for k in range(n)],
+                  "Bézier coefficients of the virtual constraints q2 = h2(s), q3 = h3(s), s from 0 to 1.")
+
+
+ZD_SPEC = [
+    ("fixed_point_exists", "fixed point exists", _text), ("stable", "stable", _text),
+    ("delta_zero", "delta_zero = sigma⁺/sigma⁻", _u("")), ("poincare_eigenvalue", "delta_zero² (restricted Poincaré map)", _u("")),
+    ("V_zero_minus", "V_zero(theta⁻)", _u("kg² m⁴/s²")), ("K", "K = max V_zero", _u("kg² m⁴/s²")),
+    ("dtheta_minus", "dtheta⁻ (before impact)", _u("rad/s")), ("dtheta_plus", "dtheta⁺ (after impact)", _u("rad/s")),
+    ("period_s", "period", _u("s")), ("step_length_m", "step length", _u("m")), ("speed_mps", "speed", _u("m/s")),
+    ("cost_u2_per_step", "∫‖u‖² dt per step", _u("N² m² s")), ("mechanical_cot", "mechanical cost of transport", _u("")),
+    ("min_normal_force_N", "min normal force", _u("N")), ("max_friction_ratio", "max |Ft|/Fn", _u("")),
+    ("friction_mu", "mu", _u("")), ("impact_impulse_Ns", "impact impulse (horizontal, vertical)", _u("N s")),
+    ("impact_energy_loss_J", "kinetic energy lost at impact", _u("J")),
+    ("trailing_foot_lift_velocity_mps", "trailing-foot lift velocity", _u("m/s")),
+    ("peak_hip_torque_Nm", "peak hip torque", _torques),
+    ("min_swing_height_after_midstance_m", "min swing height after mid-stance", lambda v: mm(v)),
+    ("max_swing_penetration_before_midstance_m", "max swing penetration before mid-stance (scuff)", lambda v: mm(v)),
+    ("physical", "physical", _text),
+]
+
+
+def section_tables(doc: Doc, run: RunFolder) -> None:
+    m = run.metrics
+    doc.h(2, "Tables", "tables")
+    doc.h(3, "Zero dynamics")
+    doc.kv(_rows(m.get("zero_dynamics") or {}, ZD_SPEC) or [("zero dynamics", "n/a")])
+
+    doc.h(3, "Analytic walk (full-order closed loop)")
+    an = m.get("analytic") or {}
+    eig = an.get("poincare_eigenvalues") or []
+    dist = an.get("perturbation_distances") or []
+    drops = an.get("stance_foot_drop_per_step_m")
+    viol = an.get("contact_violations") or []
+    rows = [
+        ("guard", _text(an.get("guard"))),
+        ("steps completed", f"{num(an.get('steps_completed'))} of {num(steps_requested(run))}"),
+        ("fell", _text(an.get("fell"))),
+        ("fall reason", _text(an.get("fall_reason")) if an.get("fall_reason") else "none"),
+        ("contact violations", f"{len(viol)}" + (f"; first: {viol[0]}" if viol else "")),
+        ("Poincaré |eigenvalues|", ", ".join(num(x, sig=3) for x in eig) if eig else "n/a"),
+        ("Poincaré fixed-point residual", num(an.get("poincare_fixed_point_residual"), sig=3)),
+        ("perturbation distance, first → last", f"{num(get(dist, 0), sig=3)} → {num(get(dist, -1), sig=3)} over {len(dist)} samples" if dist else "n/a"),
+        ("stance-foot drop per step, mean / max", f"{mm(mean(drops), 4)} / {mm(maxabs(drops), 4)}"),
+        ("step duration, mean", num(mean(an.get("step_duration_s")), "s")),
+        ("energy lost per impact, mean", num(mean(an.get("energy_loss_per_impact_J")), "J")),
+        ("∫‖u‖² dt per step, mean", num(mean(an.get("cost_u2_per_step")), "N² m² s")),
+        ("peak hip torque", _torques(an.get("peak_hip_torque_Nm"))),
+        ("min normal force", num(an.get("min_normal_force_N"), "N")),
+        ("max output error |y|", num(an.get("max_output_error_rad"), "rad", 3)),
+        ("deepest mid-stance scuff", mm(maxabs(an.get("scuff_depth_per_step_m")))),
+    ]
+    doc.kv(rows)
+    if len(viol) > 1:
+        doc.table(["#", "contact violation"], [[str(i + 1), str(v)] for i, v in enumerate(viol[:20])],
+                  f"{len(viol)} violations; the first 20 are listed." if len(viol) > 20 else None)
+
+    doc.h(3, "MuJoCo summary")
+    mj = m.get("mujoco")
+    if run.mujoco is None:
+        doc.p("No MuJoCo walk: " + ("not run (--no-mujoco)." if mj is None else f"skipped ({get(mj, 'skipped', default='?')})."))
+        return
+    mj = run.mujoco
+    s = mj.get("summary") or {}
+    rows = [
+        ("footstrikes completed", f"{num(mj.get('steps_completed'))} of {num(mj.get('steps_requested'))}"),
+        ("fell", f"{num(mj.get('fell'))}" + (f" ({mj.get('fall_reason')})" if mj.get("fell") else "")),
+        ("velocity error, median / worst", f"{pct(s.get('median_velocity_error'))} / {pct(s.get('worst_velocity_error'))} (tolerance {pct(mj.get('impact_tolerance'))})"),
+        ("velocity error vs two-contact reference, median", pct(s.get("median_velocity_error_two_contact"))),
+        ("energy loss MuJoCo / ideal, median", num(s.get("energy_loss_ratio"))),
+        ("restitution, median", num(s.get("median_restitution"), sig=3)),
+        ("impact duration, median", msec(s.get("median_impact_duration_s"))),
+        ("max penetration (any foot)", mm(s.get("max_penetration_m"))),
+        ("steady stance penetration, median", mm(s.get("steady_penetration_m"))),
+        ("hip drift per step", mm(s.get("hip_drift_per_step_m"))),
+        ("period, MuJoCo / analytic", f"{num(s.get('period_s'), 's')} / {num(s.get('analytic_period_s'), 's')}"),
+        ("step length, MuJoCo / analytic", f"{num(s.get('step_length_m'), 'm')} / {num(s.get('analytic_step_length_m'), 'm')}"),
+        ("speed, MuJoCo / analytic", f"{num(s.get('speed_mps'), 'm/s')} / {num(s.get('analytic_speed_mps'), 'm/s')}"),
+        ("rebounds", num(s.get("rebounds"))),
+        ("grazes (mid-stance scuffs), max depth", f"{num(s.get('grazes'))}, {mm(s.get('max_graze_depth_m'))}"),
+        ("pre-impact state MuJoCo (q rad, dq rad/s)", vec(s.get("pre_impact_state_mujoco"), sig=4)),
+        ("pre-impact state analytic (q rad, dq rad/s)", vec(s.get("pre_impact_state_analytic"), sig=4)),
+        ("pre-impact state error (max)", num(s.get("pre_impact_state_error"), sig=3)),
+    ]
+    doc.kv(rows)
+
+    impacts = [i for i in (mj.get("impacts") or []) if isinstance(i, dict)]
+    doc.h(3, "MuJoCo footstrikes")
+    if impacts:
+        doc.table(
+            ["#", "leg", "velocity error", "vs two-contact", "energy loss ratio", "restitution", "impact duration", "peak penetration", "old foot lift-off after"],
+            [[
+                num(i.get("index")), _text(i.get("new_stance_leg")),
+                pct(i.get("velocity_error")), pct(i.get("velocity_error_two_contact")),
+                num(i.get("energy_loss_ratio")), num(i.get("restitution"), sig=3),
+                msec(i.get("impact_duration_s")) + (" (capped)" if i.get("transient_capped") else ""),
+                mm(i.get("peak_penetration_m")), msec(i.get("old_foot_liftoff_after_s")),
+            ] for i in impacts],
+            "Velocity errors in the kinetic-energy metric after the contact transient; energy loss ratio = MuJoCo / ideal; "
+            "restitution = separating / approach normal speed of the new foot.",
+        )
+    else:
+        doc.p("No footstrike completed.")
+
+    stances = [x for x in (mj.get("stances") or []) if isinstance(x, dict)]
+    if stances:
+        doc.h(3, "MuJoCo stance phases")
+        doc.table(
+            ["step", "leg", "steady penetration", "max penetration", "normal force RMS error", "tangential force RMS error", "slip"],
+            [[num(x.get("step")), _text(x.get("stance_leg")), mm(x.get("steady_penetration_m")), mm(x.get("max_penetration_m")),
+              pct(x.get("normal_force_rms_error")), pct(x.get("tangential_force_rms_error")), mm(x.get("slip_m"))] for x in stances],
+            "Force errors: RMS of (MuJoCo - analytic) at the same phase s, relative to M g.",
+        )
+
+
+def section_figures(doc: Doc, run: RunFolder) -> None:
+    doc.h(2, "Figures", "figures")
+    if not run.figures:
+        doc.p("No PNG figure in the run folder.")
+    for name in run.figures:
+        doc.figure(run.path / name, name, FIGURE_CAPTIONS.get(name, name), FIGURE_TITLES.get(name, name))
+
+
+def section_videos(doc: Doc, run: RunFolder) -> None:
+    doc.h(2, "Videos", "videos")
+    if not run.videos:
+        doc.p("No video in the run folder (mujoco.mp4, impact_slowmo.mp4 are written when the run makes videos).")
+        return
+    for name in run.videos:
+        doc.video(name, VIDEO_CAPTIONS.get(name, name))
+
+
+def build(run: RunFolder, folder_name: str | None = None) -> Doc:
+    folder_name = folder_name or run.path.name
+    m = run.metrics
+    doc = Doc(title=f"hzd_mj report: {run.name}")
+    doc.h(1, f"hzd_mj run report: {run.name}")
+    engine = get(m, "environment", "mujoco")
+    sub = (f"Gait form: {m.get('gait_form', 'n/a')} · run folder: {folder_name} · hzd_mj {m.get('hzd_mj_version', 'n/a')}"
+           f" · MuJoCo {engine or 'n/a'}" + ("" if m.get("mujoco") else " (installed; no MuJoCo stage ran)"))
+    doc.p(sub)
+    desc = run.gait_file.get("description")
+    if isinstance(desc, str) and desc.strip():
+        doc.p(desc.strip())
+    doc.h(2, "Verdicts", "verdicts")
+    doc.verdicts(verdicts(run))
+    section_what_was_run(doc, run)
+    section_gait(doc, run)
+    section_tables(doc, run)
+    section_figures(doc, run)
+    section_videos(doc, run)
+    return doc
+
+
+def write_report(run_dir: Path | str, folder_name: str | None = None) -> tuple[Path, Path]:
+    """Write ``run_dir/report.html`` (self-contained) and ``run_dir/report.md``; return their paths.
+
+    ``folder_name``: the name the folder will have (the run stage writes into a temporary folder
+    and renames it at the end). Raises SpecError (one line naming the path) if run_dir or its
+    metrics.json is missing.
+    """
+    run = load_run(run_dir)
+    doc = build(run, folder_name or run.path.name)
+    html_path, md_path = run.path / "report.html", run.path / "report.md"
+    write_text_atomic(html_path, render_html(doc))
+    write_text_atomic(md_path, render_md(doc))
+    return html_path, md_path
+
+
+def main(argv: list[str] | None = None) -> int:
+    from . import cli
+
+    parser = cli.OneLineParser(prog="python -m hzd_mj.report", description=__doc__, formatter_class=cli.RawDescription)
+    parser.add_argument("run_dir", help="run folder written by python -m hzd_mj.run")
+    args = parser.parse_args(argv)
+
+    def body(stage) -> int:
+        from ..folders import folder_kind
+
+        stage("report")
+        run_dir = Path(args.run_dir)
+        load_run(run_dir)  # one-line errors for a missing folder or metrics.json
+        if folder_kind(run_dir) != "run":
+            raise SpecError(f"report: {run_dir} is not a run folder hzd_mj wrote (no .hzd_mj marker, or other files in it);"
+                            " the report is only written into a run folder")
+        html_path, md_path = write_report(run_dir)
+        print(f"{html_path}\n{md_path}")
+        return 0
+
+    return cli.guarded("report", body, "interrupted: the report files are unchanged")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

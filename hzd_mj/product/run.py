@@ -1,0 +1,105 @@
+"""Run a gait file through the hzd_mj pipeline and write a self-contained run folder.
+
+usage: python -m hzd_mj.run GAIT.json [--out DIR] [--steps N] [--no-mujoco] [--no-video]
+                                      [--video] [--quiet] [--force]
+
+Stages, in order: gait design or optimization, zero dynamics, the full-order analytic
+simulation and its Poincaré analysis, the MuJoCo model check and walk, the footstrike
+comparison with the ideal impact map, figures, videos (offscreen, EGL) and the report.
+
+The run folder (default runs/<name>/) holds report.html and report.md, gait.json (the input),
+gait_resolved.json (the explicit gait, runnable on its own), metrics.json (docs/metrics.md),
+trajectory_analytic.npz, trajectory_mujoco.npz, biped3_run.xml, mujoco.mp4,
+impact_slowmo.mp4 and the figures. The folder is written under a temporary name and renamed
+at the end, so a failed or interrupted run leaves nothing half-written.
+
+--steps N caps both walks. Without offscreen rendering the run finishes without video;
+--video (or a "render" section in the gait file) makes that a failed check.
+
+Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
+"checks" and the report's verdicts say which); 2 bad input (a one-line message names the
+field); 3 the installed MuJoCo is outside the supported range (hzd_mj/engine/versions.py); 4 internal
+error (one line, the traceback saved to a file it names); 5 the output could not be written
+(disk full, read-only); 130, 143, 129 interrupted by SIGINT, SIGTERM, SIGHUP. Nothing
+half-written is ever left, and --force only replaces a folder hzd_mj wrote.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from . import cli
+
+__all__ = ["RUNS_DIR", "main", "parser"]
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede the first mujoco import
+
+RUNS_DIR = Path("runs")
+def parser() -> cli.OneLineParser:
+    p = cli.OneLineParser(prog="python -m hzd_mj.run", description=__doc__, usage=cli.SUPPRESS_USAGE,
+                          formatter_class=cli.RawDescription)
+    p.add_argument("gait", help="gait file (JSON), e.g. gaits/optimized.json")
+    p.add_argument("--out", help="run folder (default runs/<name>/)")
+    p.add_argument("--steps", type=int, help="override simulation.steps (and mujoco.steps)")
+    p.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo stages")
+    p.add_argument("--no-video", action="store_true", help="skip the videos")
+    p.add_argument("--video", action="store_true", help="require the videos: a run without offscreen rendering fails a check")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--force", action="store_true", help="replace an existing run folder (only one hzd_mj wrote)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    return cli.guarded("run", lambda stage: _main(args, stage), "interrupted: no run folder written")
+
+
+def _main(args, stage: cli.Stage) -> int:
+    from ..engine import versions
+    from ..errors import SpecError
+    from .outdir import OutputFolder, writing
+
+    stage("checks")
+    if not args.no_mujoco:
+        versions.check_mujoco()
+    if args.steps is not None and not 1 <= args.steps <= cli.MAX_STEPS:
+        raise SpecError(f"--steps: must be an integer from 1 to {cli.MAX_STEPS}, got {args.steps}")
+    if args.video and (args.no_video or args.no_mujoco):
+        raise SpecError("--video: cannot be combined with --no-video or --no-mujoco (the video shows the MuJoCo walk)")
+    stage("gait file")
+    from . import gait_file as spec_mod
+
+    text = spec_mod.read_gait_file(args.gait)
+    spec = spec_mod.parse_text(text, args.gait)
+    out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
+    folder = OutputFolder.claim(out_dir, "run", args.force)
+    from . import pipeline
+
+    progress = pipeline.Progress(quiet=args.quiet)
+    options = pipeline.Options(
+        steps=args.steps,
+        mujoco=not args.no_mujoco,
+        video=not args.no_video,
+        video_required=args.video or "render" in spec.raw,
+        quiet=args.quiet,
+        stage=stage,
+    )
+    with writing(folder) as tmp:
+        (tmp / "gait.json").write_text(text, encoding="utf-8")
+        outcome = pipeline.run(spec, tmp, options, progress)
+        pipeline.write_json(tmp / "metrics.json", outcome.metrics)
+        from . import report
+
+        stage("report")
+        progress.stage("report")
+        report.write_report(tmp, folder_name=out_dir.name)
+    if not args.quiet:
+        progress.stage(f"done: {out_dir}/")
+        print(pipeline.summary_table(outcome.metrics))
+    return outcome.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

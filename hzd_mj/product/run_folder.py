@@ -1,0 +1,384 @@
+"""A run folder, read back: its metrics, gait files and own figures and videos, and the
+verdict rules the run report and the comparison both apply to it."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+from ..errors import SpecError
+from .document import TINY_M, Verdict, get, mean, mm, num, pct, read_regular_file, real, vec  # noqa: F401  (TINY_M: compare's)
+
+__all__ = [
+    "FIGURE_CAPTIONS", "FIGURE_TITLES", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
+    "analytic_walk_verdict", "check_verdicts", "impact_verdict", "largest_eigenvalue", "load_run",
+    "mujoco_walk_verdict", "physical_reasons", "physical_verdict", "poincare_verdict", "RunFolder",
+    "sinking_verdict", "steps_requested", "verdicts", "zero_dynamics_verdict",
+]
+
+# ---------------------------------------------------------------------------------------------
+# Known files of a run folder
+
+FIGURE_CAPTIONS: dict[str, str] = {
+    "zero_dynamics_limit_cycle.png": (
+        "Zero dynamics. Left: the periodic orbit (theta = q1 [rad], dtheta/dt [rad/s]) with the impact "
+        "jump (red dashed) and one step from a pre-impact speed 20 % lower and higher (grey). "
+        "Right: the zero-dynamics potential V_zero(theta) [kg² m⁴/s²] and its maximum K."
+    ),
+    "phase_portrait_q1.png": (
+        "Analytic full-order closed loop: phase portrait of the stance-leg angle q1 [rad] against "
+        "dq1/dt [rad/s], coloured by step, over the zero-dynamics orbit (thick grey)."
+    ),
+    "phase_portrait_q1_mujoco.png": (
+        "MuJoCo walk (dashed; gaps are the footstrike transients) over the analytic phase portrait "
+        "of q1 [rad] against dq1/dt [rad/s]."
+    ),
+    "joints_and_torques.png": (
+        "Analytic walk: joint angles q1 (absolute), q2, q3 (relative) [rad] and the stance and swing "
+        "hip motor torques [N m] over time; grey lines are the impacts."
+    ),
+    "joints_and_torques_mujoco.png": (
+        "MuJoCo walk: joint angles [rad] and hip motor torques [N m] over time, the analytic walk dashed."
+    ),
+    "ground_force_analytic.png": (
+        "Analytic ground reaction force on the stance foot: normal Fn and tangential Ft [N], and the "
+        "friction ratio |Ft|/Fn against mu."
+    ),
+    "ground_force_mujoco.png": (
+        "MuJoCo stance-foot contact force: normal and tangential [N] and the friction ratio against "
+        "mu, the analytic force dashed."
+    ),
+    "feet_heights_analytic.png": (
+        "Analytic feet heights [cm]: the swing foot above the stance foot, and the stance foot in the "
+        "world (below 0 is the seed's sinking)."
+    ),
+    "poincare.png": (
+        "Full-order Poincaré map. Left: eigenvalues of its Jacobian on the unit circle, with the zero "
+        "dynamics' delta_zero² (red cross). Right: distance to the fixed point [rad, rad/s] step by "
+        "step after a perturbation, against delta_zero²^k."
+    ),
+    "impact_forces.png": (
+        "MuJoCo footstrikes. Left: normal force on the new stance foot [N] against time after first "
+        "contact [ms] (dashed: end of the transient). Right: running normal impulse [N s], MuJoCo "
+        "(solid) against the ideal impulse plus the weight carried (dotted)."
+    ),
+    "impact_comparison.png": (
+        "MuJoCo against the ideal impact, footstrike by footstrike. Left: post-impact velocity error "
+        "[%] (kinetic-energy metric) against the plastic impact map, the two-contact rigid impact and "
+        "in closed loop. Right: kinetic energy lost, MuJoCo / ideal."
+    ),
+    "penetration_and_hip.png": (
+        "MuJoCo: stance-foot penetration [mm] (the sinking; grey lines are footstrikes) and hip height "
+        "[m] against the analytic walk (dashed)."
+    ),
+}
+"""Caption of every figure the run stage writes; figures not listed here appear under their file name."""
+
+FIGURE_TITLES: dict[str, str] = {
+    "zero_dynamics_limit_cycle.png": "Zero-dynamics limit cycle and potential",
+    "phase_portrait_q1.png": "Phase portrait of q1, analytic",
+    "phase_portrait_q1_mujoco.png": "Phase portrait of q1, MuJoCo vs analytic",
+    "joints_and_torques.png": "Joint angles and hip torques, analytic",
+    "joints_and_torques_mujoco.png": "Joint angles and hip torques, MuJoCo",
+    "ground_force_analytic.png": "Ground reaction force, analytic",
+    "ground_force_mujoco.png": "Stance-foot contact force, MuJoCo",
+    "feet_heights_analytic.png": "Feet heights, analytic",
+    "poincare.png": "Full-order Poincaré eigenvalues and perturbation decay",
+    "impact_forces.png": "Contact force and impulse at each footstrike",
+    "impact_comparison.png": "MuJoCo vs ideal impact, per footstrike",
+    "penetration_and_hip.png": "Stance-foot penetration and hip height, MuJoCo",
+}
+"""Short titles (alt text, Markdown image text)."""
+
+VIDEO_CAPTIONS: dict[str, str] = {
+    "mujoco.mp4": "The MuJoCo walk (track camera).",
+    "impact_slowmo.mp4": "A footstrike in slow motion.",
+}
+
+TOLERANCE_DEFAULT = 0.01
+SINK_TOL_M = 1e-6
+"""An analytic stance foot that ends a step more than this below the old one is 'sinking'."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading a run folder
+
+
+@dataclass
+class RunFolder:
+    path: Path
+    metrics: dict
+    gait_file: dict  # gait.json (the input), {} if absent or unreadable
+    resolved: dict  # gait_resolved.json, {} if absent or unreadable
+    figures: list[str]  # PNG file names, known ones first in the run stage's order
+    videos: list[str]  # MP4 file names, known ones first
+
+    @property
+    def name(self) -> str:
+        return str(self.metrics.get("name") or self.path.name)
+
+    @property
+    def mujoco(self) -> dict | None:
+        """The MuJoCo section when the twin ran; None when it was skipped or not run."""
+        mj = self.metrics.get("mujoco")
+        return mj if isinstance(mj, dict) and "skipped" not in mj else None
+
+
+def _own_files(run_dir: Path) -> list[str]:
+    """The files of a run folder a report may show: those its marker says the run wrote, else
+    (a folder written before the marker) the run stage's own figure and video names; regular
+    files only, never a symbolic link."""
+    from ..folders import written_files
+
+    listed = written_files(run_dir)
+    names = listed if listed is not None else [*FIGURE_CAPTIONS, *VIDEO_CAPTIONS]
+    out = []
+    for name in names:
+        if "/" in name or name.startswith("."):
+            continue
+        try:
+            st = os.lstat(run_dir / name)
+        except OSError:
+            continue
+        if stat.S_ISREG(st.st_mode):
+            out.append(name)
+    return out
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(read_regular_file(path).decode("utf-8"))
+    except (OSError, ValueError, SpecError):
+        return None
+
+
+def _ordered(names: Iterable[str], known: dict[str, str]) -> list[str]:
+    names = set(names)
+    return [n for n in known if n in names] + sorted(n for n in names if n not in known)
+
+
+def load_run(run_dir: Path | str, what: str = "report") -> RunFolder:
+    """Read a run folder. A missing folder or metrics.json raises SpecError naming the path."""
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        raise SpecError(f"{what}: run folder {run_dir} does not exist")
+    if not run_dir.is_dir():
+        raise SpecError(f"{what}: {run_dir} is not a folder; give a run folder written by python -m hzd_mj.run")
+    metrics_path = run_dir / "metrics.json"
+    if not metrics_path.is_file():
+        raise SpecError(f"{what}: {metrics_path} not found; is {run_dir} a run folder written by python -m hzd_mj.run?")
+    try:
+        metrics = json.loads(read_regular_file(metrics_path).decode("utf-8"))
+    except (OSError, ValueError) as err:
+        raise SpecError(f"{what}: {metrics_path} is not valid JSON ({str(err).splitlines()[0]})") from None
+    if not isinstance(metrics, dict):
+        raise SpecError(f"{what}: {metrics_path} does not hold a JSON object")
+    gait_file = _read_json(run_dir / "gait.json")
+    resolved = _read_json(run_dir / "gait_resolved.json")
+    files = _own_files(run_dir)
+    return RunFolder(
+        path=run_dir,
+        metrics=metrics,
+        gait_file=gait_file if isinstance(gait_file, dict) else {},
+        resolved=resolved if isinstance(resolved, dict) else {},
+        figures=_ordered((f for f in files if f.lower().endswith(".png")), FIGURE_CAPTIONS),
+        videos=_ordered((f for f in files if f.lower().endswith(".mp4")), VIDEO_CAPTIONS),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Verdicts (shared with compare)
+
+
+def steps_requested(run: RunFolder) -> int | None:
+    """Analytic steps the run asked for: from its check "analytic walk completes N steps" (which
+    sees --steps), else gait_resolved.json's simulation.steps."""
+    for c in run.metrics.get("checks") or []:
+        name = str(get(c, "name", default=""))
+        if name.startswith("analytic walk completes "):
+            try:
+                return int(name.split()[3])
+            except (IndexError, ValueError):
+                pass
+    steps = get(run.resolved, "simulation", "steps")
+    return steps if isinstance(steps, int) and not isinstance(steps, bool) else None
+
+
+def analytic_walk_verdict(run: RunFolder) -> Verdict:
+    an = run.metrics.get("analytic") or {}
+    if not an:
+        return Verdict("na", "Analytic walk", "not in metrics.json")
+    req = steps_requested(run)
+    done = an.get("steps_completed")
+    of = f"{num(done)} of {num(req)}" if req is not None else num(done)
+    violations = an.get("contact_violations") or []
+    if an.get("fell"):
+        return Verdict("bad", "Analytic walk", f"falls after {of} steps: {an.get('fall_reason') or 'no reason recorded'}")
+    text = f"walks {of} steps (guard {an.get('guard', 'n/a')})"
+    if violations:
+        return Verdict("warn", "Analytic walk", f"{text}, but with {len(violations)} contact violation(s) recorded; first: {violations[0]}")
+    return Verdict("ok", "Analytic walk", text)
+
+
+def mujoco_walk_verdict(run: RunFolder) -> Verdict:
+    mj = run.metrics.get("mujoco")
+    if mj is None:
+        return Verdict("na", "MuJoCo walk", "not run (--no-mujoco)")
+    if isinstance(mj, dict) and "skipped" in mj:
+        return Verdict("na", "MuJoCo walk", f"skipped: {mj['skipped']}")
+    if not isinstance(mj, dict):
+        return Verdict("na", "MuJoCo walk", "no MuJoCo section")
+    of = f"{num(mj.get('steps_completed'))} of {num(mj.get('steps_requested'))} footstrikes on the {mj.get('preset', 'n/a')} preset"
+    warnings = mj.get("warnings") or {}
+    wtext = ""
+    if warnings:
+        wtext = "; MuJoCo warnings: " + ", ".join(f"{k} x{v}" for k, v in warnings.items()) if isinstance(warnings, dict) else f"; MuJoCo warnings: {warnings}"
+    if mj.get("fell"):
+        return Verdict("bad", "MuJoCo walk", f"falls after {of}: {mj.get('fall_reason') or 'no reason recorded'}{wtext}")
+    return Verdict("warn" if warnings else "ok", "MuJoCo walk", f"walks {of}{wtext}")
+
+
+def zero_dynamics_verdict(run: RunFolder) -> Verdict:
+    zd = run.metrics.get("zero_dynamics") or {}
+    if not zd:
+        return Verdict("na", "Zero-dynamics fixed point", "not in metrics.json")
+    d2 = num(zd.get("poincare_eigenvalue"))
+    if not zd.get("fixed_point_exists"):
+        return Verdict("bad", "Zero-dynamics fixed point", f"none: no periodic orbit (delta_zero² = {d2}, V_zero⁻ = {num(zd.get('V_zero_minus'))}, K = {num(zd.get('K'))})")
+    orbit = f"period {num(zd.get('period_s'), 's')}, step {num(zd.get('step_length_m'), 'm')}, speed {num(zd.get('speed_mps'), 'm/s')}"
+    if not zd.get("stable"):
+        return Verdict("bad", "Zero-dynamics fixed point", f"exists but unstable: delta_zero² = {d2} ≥ 1 ({orbit})")
+    return Verdict("ok", "Zero-dynamics fixed point", f"exists and is stable: delta_zero² = {d2} < 1 ({orbit})")
+
+
+def largest_eigenvalue(run: RunFolder) -> float | None:
+    eig = [abs(x) for x in (get(run.metrics, "analytic", "poincare_eigenvalues", default=[]) or []) if real(x) is not None]
+    return max(eig) if eig else None
+
+
+def poincare_verdict(run: RunFolder) -> Verdict:
+    lam = largest_eigenvalue(run)
+    if lam is None:
+        why = "not computed"
+        for c in run.metrics.get("checks") or []:
+            if "Poincaré" in str(get(c, "name", default="")) and not get(c, "passed", default=True):
+                why += f": {get(c, 'detail', default=c.get('name'))}"
+                break
+        else:
+            if get(run.metrics, "analytic", "fell"):
+                why += " (the analytic walk fell)"
+            elif not get(run.metrics, "zero_dynamics", "fixed_point_exists"):
+                why += " (no zero-dynamics fixed point)"
+        return Verdict("na", "Full-order Poincaré map", why)
+    if lam < 1.0:
+        return Verdict("ok", "Full-order Poincaré map", f"stable: largest |eigenvalue| = {num(lam)} < 1")
+    return Verdict("bad", "Full-order Poincaré map", f"unstable: largest |eigenvalue| = {num(lam)} ≥ 1")
+
+
+def impact_verdict(run: RunFolder) -> Verdict:
+    label = "MuJoCo vs ideal impact"
+    mj = run.mujoco
+    if mj is None:
+        return Verdict("na", label, "no MuJoCo walk to compare")
+    impacts = mj.get("impacts") or []
+    summ = mj.get("summary") or {}
+    worst, med = summ.get("worst_velocity_error"), summ.get("median_velocity_error")
+    if not impacts or worst is None:
+        return Verdict("na", label, "no completed footstrike to compare")
+    tol = real(mj.get("impact_tolerance")) or TOLERANCE_DEFAULT
+    within = mj.get("impacts_within_tolerance")
+    if within is None:
+        within = worst <= tol
+    text = f"post-impact velocity error worst {pct(worst)}, median {pct(med)} over {len(impacts)} footstrike(s)"
+    two = summ.get("median_velocity_error_two_contact")
+    if two is not None:
+        text += f" (two-contact reference: median {pct(two)})"
+    if within:
+        return Verdict("ok", label, f"within tolerance: {text} ≤ {pct(tol)}")
+    return Verdict("bad", label, f"outside tolerance: {text} > {pct(tol)}")
+
+
+def sinking_verdict(run: RunFolder) -> Verdict:
+    drops = get(run.metrics, "analytic", "stance_foot_drop_per_step_m", default=[])
+    drop = mean(drops)
+    mj = run.mujoco
+    steady = get(mj, "summary", "steady_penetration_m")
+    drift = get(mj, "summary", "hip_drift_per_step_m")
+    parts = [f"analytic stance foot {mm(drop, 4)} lower per step (mean)"]
+    if mj is not None:
+        parts.append(f"MuJoCo steady stance penetration {mm(steady)}, hip drift {mm(drift)} per step")
+    text = "; ".join(parts)
+    if drop is None:
+        return Verdict("na", "Sinking per step", text)
+    if drop > SINK_TOL_M:
+        return Verdict("bad", "Sinking per step", f"sinks: {text}")
+    return Verdict("ok", "Sinking per step", f"no sinking: {text}")
+
+
+def physical_reasons(metrics: dict) -> list[str]:
+    """Why the zero-dynamics orbit is not physical, from the zero_dynamics section."""
+    zd = metrics.get("zero_dynamics") or {}
+    mu = real(zd.get("friction_mu")) or 0.6
+    out = []
+    fn = real(zd.get("min_normal_force_N"))
+    if fn is not None and fn <= 0:
+        out.append(f"normal force down to {num(fn, 'N')} (the stance foot would pull)")
+    fr = real(zd.get("max_friction_ratio"))
+    if fr is not None and fr > mu:
+        out.append(f"friction ratio up to {num(fr)} > mu = {num(mu)}")
+    imp = zd.get("impact_impulse_Ns")
+    if isinstance(imp, list) and len(imp) == 2 and real(imp[0]) is not None and real(imp[1]) is not None:
+        if imp[1] <= 0:
+            out.append(f"impact impulse pulls (vertical {num(imp[1], 'N s')})")
+        elif abs(imp[0]) > mu * imp[1]:
+            out.append(f"impact impulse outside the friction cone ({vec(imp, 'N s')})")
+    lift = real(zd.get("trailing_foot_lift_velocity_mps"))
+    if lift is not None and lift <= 0:
+        out.append(f"trailing foot does not lift off ({num(lift, 'm/s')})")
+    foot = get(metrics, "gait", "swing_foot_at_s1_m") or zd.get("swing_foot_at_s1_m")
+    if isinstance(foot, list) and len(foot) == 2 and real(foot[1]) is not None and abs(foot[1]) >= 1e-9:
+        out.append(f"swing foot {mm(abs(foot[1]), 4)} {'below' if foot[1] < 0 else 'above'} the ground at s = 1")
+    return out
+
+
+def physical_verdict(run: RunFolder) -> Verdict:
+    phys = get(run.metrics, "zero_dynamics", "physical")
+    if phys is None:
+        return Verdict("na", "Physical gait", "not evaluated (no zero-dynamics fixed point)")
+    if phys:
+        return Verdict("ok", "Physical gait", "yes: normal force positive and inside the friction cone, impulse pushing and inside the cone, trailing foot lifts off, foot on the ground at s = 1")
+    reasons = physical_reasons(run.metrics)
+    return Verdict("bad", "Physical gait", "no: " + ("; ".join(reasons) if reasons else "see the zero-dynamics table"))
+
+
+def check_verdicts(run: RunFolder) -> list[Verdict]:
+    checks = [c for c in (run.metrics.get("checks") or []) if isinstance(c, dict)]
+    failed = [c for c in checks if not c.get("passed")]
+    if not checks:
+        return [Verdict("na", "Checks", "none recorded")]
+    if not failed:
+        return [Verdict("ok", "Checks", f"all {len(checks)} passed")]
+    out = []
+    for c in failed:
+        detail = c.get("detail")
+        out.append(Verdict("bad", "Check failed", f"{c.get('name', '?')}" + (f" ({detail})" if detail else "")))
+    return out
+
+
+def verdicts(run: RunFolder) -> list[Verdict]:
+    return [
+        analytic_walk_verdict(run),
+        mujoco_walk_verdict(run),
+        zero_dynamics_verdict(run),
+        poincare_verdict(run),
+        impact_verdict(run),
+        sinking_verdict(run),
+        physical_verdict(run),
+        *check_verdicts(run),
+    ]
+
+

@@ -1,0 +1,266 @@
+"""Sweep files: JSON -> a validated list of points (no mujoco import).
+
+A sweep file names a base gait file, an experiment and the settings to vary::
+
+    {
+      "name": "timeconst_timestep",
+      "description": "...",
+      "gait": "../gaits/optimized.json",          relative to the sweep file
+      "experiment": {"kind": "footstrike", "random_states": 4},
+      "base": {"preset": "validation"},           optional: the gait file's mujoco section
+      "grid": {"timeconst": [0.001, 0.004], "timestep": [2.5e-5, 1e-4]},
+      "points": [{"preset": "mujoco_default"}],    optional: extra points after the grid
+      "chunk": 16                                  points per batch (and per Ray task)
+    }
+
+The grid is the Cartesian product of its axes, in the order written (the last varies
+fastest); ``points`` are appended. Axes (``AXES``): the contact and integration settings
+of ``engine.settings.MujocoSettings`` (``timeconst``/``dampratio`` for solref's standard form,
+``stiffness``/``damping`` for its direct form, ``solimp``, or ``solimp_d`` for d0 = dwidth), a
+base ``preset`` per point, and the start perturbations ``start_dq_scale`` (the pre-impact
+velocity of the fixed point times this), ``start_torso_offset`` [rad] (added to the torso
+angle before the impact), ``push_force`` [N] on the torso, starting at phase ``push_phase``
+of the first step for ``push_duration`` [s].
+
+Experiments (``experiment.kind``):
+
+* ``footstrike``: one footstrike from the periodic orbit ``lead_s`` before impact, plus
+  ``random_states`` random pre-impact states (torso angle and joint rates perturbed, the same
+  states for every point), each compared with the impact map;
+* ``walk``: ``steps`` footstrikes from the fixed point (perturbed as the point says), with
+  the analytic walk from the same start when ``analytic`` is true (survival maps);
+* ``poincare``: the Poincaré map of the MuJoCo walk at the pre-impact section: its fixed
+  point and the eigenvalues of its Jacobian by finite differences (``experiments.py``).
+
+When a point sets ``timestep`` and not ``control_dt``, the control period is the base one if
+it is a whole number of timesteps, else the next whole multiple of the timestep.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from dataclasses import replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from .. import limits
+from ..engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
+from ..errors import SpecError
+from ..jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
+from ..study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
+
+__all__ = ["TOP_KEYS", "load_sweep", "parse_sweep", "sweep_context"]
+
+TOP_KEYS = ("name", "description", "gait", "experiment", "base", "grid", "points", "chunk")
+
+
+def _axis_value(axis: str, value: Any, path: str) -> Any:
+    if axis == "preset":
+        if value not in PRESETS:
+            raise SpecError(f"{path}: must be one of {', '.join(PRESETS)}, got {kind_of(value)}")
+        return value
+    if axis == "integrator":
+        if value not in INTEGRATORS:
+            raise SpecError(f"{path}: must be one of {', '.join(INTEGRATORS)}, got {kind_of(value)}")
+        return value
+    if axis == "cone":
+        if value not in CONES:
+            raise SpecError(f"{path}: must be one of {', '.join(CONES)}, got {kind_of(value)}")
+        return value
+    if axis == "old_foot_frictionless":
+        if not isinstance(value, bool):
+            raise SpecError(f"{path}: expected true or false, got {kind_of(value)}")
+        return value
+    if axis == "solimp":
+        return list(numbers(value, path, length=5))
+    if axis == "start_torso_offset":
+        v = number(value, path)
+        if abs(v) > 1.0:
+            raise SpecError(f"{path}: a torso offset within +-1 rad, got {v:g}")
+        return v
+    if axis == "push_force":
+        v = number(value, path)
+        if abs(v) > 1e5:
+            raise SpecError(f"{path}: a push within +-1e5 N, got {v:g}")
+        return v
+    if axis == "start_dq_scale":
+        v = number(value, path, positive=True)
+        if v > 10:
+            raise SpecError(f"{path}: a scale of the fixed point's velocity up to 10, got {v:g}")
+        return v
+    if axis == "push_duration":
+        v = number(value, path, positive=True)
+        if v > 10:
+            raise SpecError(f"{path}: a push of at most 10 s, got {v:g}")
+        return v
+    if axis == "push_phase":
+        v = number(value, path)
+        if not 0.0 <= v < 1.0:
+            raise SpecError(f"{path}: a phase of the first step, in [0, 1), got {v:g}")
+        return v
+    return number(value, path, positive=True)
+
+
+def _settings(values: dict, base: MujocoSettings, path: str) -> MujocoSettings:
+    s = settings_from(values["preset"]) if "preset" in values else base
+    over: dict[str, Any] = {}
+    for axis in ("timestep", "integrator", "cone", "impratio", "friction", "foot_radius", "control_dt", "old_foot_frictionless"):
+        if axis in values:
+            over[axis] = values[axis]
+    if "solimp" in values:
+        over["solimp"] = tuple(values["solimp"])
+    if "solimp_d" in values:
+        d = values["solimp_d"]
+        imp = over.get("solimp", s.solimp)
+        over["solimp"] = (d, d, *imp[2:])
+    standard = "timeconst" in values or "dampratio" in values
+    direct = "stiffness" in values or "damping" in values
+    if standard and direct:
+        raise SpecError(f"{path}: give solref as timeconst/dampratio or as stiffness/damping, not both")
+    if standard:
+        tc, dr = (s.solref if s.solref[0] > 0 else PRESETS["validation"].solref)
+        over["solref"] = (values.get("timeconst", tc), values.get("dampratio", dr))
+    if direct:
+        if s.solref[0] > 0 and not ("stiffness" in values and "damping" in values):
+            raise SpecError(f"{path}: the base solref is in standard form; give both stiffness and damping")
+        k, b = -s.solref[0], -s.solref[1]
+        over["solref"] = (-values.get("stiffness", k), -values.get("damping", b))
+    if "timestep" in values and "control_dt" not in values:
+        h, cdt = values["timestep"], s.control_dt
+        ratio = cdt / h
+        if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+            over["control_dt"] = math.ceil(ratio - 1e-9) * h
+    try:
+        return replace(s, **over)
+    except SpecError as err:
+        raise SpecError(f"{path}: {err}") from None
+
+
+def _describe(values: dict) -> str:
+    return ", ".join(f"{k}={json.dumps(v)}" for k, v in values.items()) or "the base settings"
+
+
+def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
+    """Validate a sweep file's content; every failure is a one-line SpecError naming the field."""
+    from .gait_file import load_spec
+
+    sec = Section(raw, "", TOP_KEYS)
+    name = sec.string("name", sweep_path.stem)
+    if not NAME_PATTERN.fullmatch(name):
+        raise SpecError(f"name: use 1-64 letters, digits, '_' or '-', got {name!r}")
+    description = sec.string("description", "")
+    gait_rel = sec.require("gait", "give the path of a gait file, relative to the sweep file")
+    if not isinstance(gait_rel, str):
+        raise SpecError(f"gait: expected a path (string), got {kind_of(gait_rel)}")
+    gait_path = (sweep_path.parent / gait_rel).resolve()
+    try:
+        gait_spec = load_spec(gait_path)
+    except SpecError as err:
+        raise SpecError(f"gait: {err}") from None
+    ex = Section(sec.require("experiment", f"an object with kind: one of {', '.join(KINDS)}"), "experiment",
+                  ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "samples", "iterations"))
+    kind = ex.string("kind", "", KINDS)
+    if not kind:
+        raise SpecError(f"experiment.kind: missing; one of {', '.join(KINDS)}")
+    analytic = ex.value.get("analytic", False)
+    if not isinstance(analytic, bool):
+        raise SpecError(f"experiment.analytic: expected true or false, got {kind_of(analytic)}")
+    for key, high in (("steps", limits.MAX_STEPS), ("random_states", 10000), ("samples", 1000), ("iterations", 100)):
+        if ex.has(key) and ex.integer(key, 0, 0) > high:
+            raise SpecError(f"experiment.{key}: at most {high}, got {ex.value[key]}")
+    experiment = Experiment(
+        kind=kind,
+        steps=ex.integer("steps", 10, 1),
+        analytic=analytic,
+        random_states=ex.integer("random_states", 0, 0),
+        seed=ex.integer("seed", 0, 0),
+        dq_spread=ex.number("dq_spread", 0.1, positive=True),
+        torso_spread=ex.number("torso_spread", 0.05, positive=True),
+        lead_s=ex.number("lead_s", 0.1, positive=True),
+        eps=ex.numbers("eps") if ex.has("eps") else (0.05, 0.1),
+        samples=ex.integer("samples", 8, 2),
+        iterations=ex.integer("iterations", 3, 0),
+    )
+    if any(e <= 0 for e in experiment.eps):
+        raise SpecError("experiment.eps: finite-difference steps must be positive")
+    base_raw = sec.value.get("base")
+    if base_raw is None:
+        base = gait_spec.mujoco
+    else:
+        from .gait_file import parse_mujoco
+
+        try:
+            base, _ = parse_mujoco(base_raw)
+        except SpecError as err:
+            raise SpecError(f"base{str(err)[len('mujoco'):]}" if str(err).startswith("mujoco") else f"base: {err}") from None
+    chunk = sec.integer("chunk", 16, 1)
+
+    combos: list[dict] = []
+    grid = sec.value.get("grid", {})
+    if not isinstance(grid, dict):
+        raise SpecError(f"grid: expected an object of axis: [values], got {kind_of(grid)}")
+    gsec = Section(grid, "grid", AXES)
+    axes = []
+    for axis, values in gsec.value.items():
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"grid.{axis}: expected a non-empty list of values")
+        axes.append((axis, [_axis_value(axis, v, f"grid.{axis}[{i}]") for i, v in enumerate(values)]))
+    size = math.prod(len(vals) for _, vals in axes) if axes else 0
+    extra_n = len(sec.value.get("points", [])) if isinstance(sec.value.get("points", []), list) else 0
+    if size + extra_n > limits.MAX_SWEEP_POINTS:
+        raise SpecError(f"grid: {size + extra_n} points; a sweep file gives at most {limits.MAX_SWEEP_POINTS} (split it into several)")
+    if axes:
+        for combo in itertools.product(*[vals for _, vals in axes]):
+            combos.append({axis: v for (axis, _), v in zip(axes, combo)})
+    extra = sec.value.get("points", [])
+    if not isinstance(extra, list):
+        raise SpecError(f"points: expected a list of objects, got {kind_of(extra)}")
+    for i, item in enumerate(extra):
+        psec = Section(item, f"points[{i}]", AXES)
+        combos.append({axis: _axis_value(axis, v, f"points[{i}].{axis}") for axis, v in psec.value.items()})
+    if not combos:
+        combos = [{}]
+    points = []
+    for k, values in enumerate(combos):
+        where = f"point {k} ({_describe(values)})"
+        settings = _settings(values, base, where)
+        push = None
+        if "push_force" in values:
+            push = (values.get("push_phase", 0.5), values.get("push_duration", DEFAULT_PUSH_DURATION_S), values["push_force"])
+        elif "push_phase" in values or "push_duration" in values:
+            raise SpecError(f"{where}: push_phase and push_duration need push_force")
+        points.append(Point(k, values, settings, values.get("start_dq_scale", 1.0), values.get("start_torso_offset", 0.0), push))
+    if kind == "footstrike" and any(p.push is not None or p.start_dq_scale != 1.0 or p.start_torso_offset != 0.0 for p in points):
+        raise SpecError("grid: start perturbations and pushes apply to walk and poincare experiments; footstrike uses random_states")
+    return SweepSpec(name, description, gait_path, experiment, base.as_dict(), tuple(points), chunk, raw)
+
+
+@lru_cache(maxsize=4)
+def _context(gait_path: str, need_poincare: bool):
+    from ..study.experiments import make_context
+    from .gait_file import load_spec, resolve_gait
+
+    run = load_spec(gait_path)
+    gait = resolve_gait(run.gait, run.model).gait
+    try:
+        return make_context(run.model, run.controller, run.simulation, gait, need_poincare)
+    except SpecError as err:
+        raise SpecError(f"gait: {gait_path}: {str(err).split(': ', 1)[-1]}") from None
+
+
+def sweep_context(spec: SweepSpec):
+    """The study context of a sweep: its gait file resolved once (an optimized gait is
+    optimized here, once for every worker), its zero dynamics and reference states."""
+    return _context(str(spec.gait_path), spec.experiment.kind == "poincare")
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file; every failure is a one-line ``SpecError``."""
+    from ..jsonfile import read_json_file
+
+    path = Path(path)
+    _, raw = read_json_file(path, "sweep file", "sweeps/timeconst_timestep.json")
+    return parse_sweep(raw, path)

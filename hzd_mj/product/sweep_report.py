@@ -1,0 +1,472 @@
+"""Figures and report of a sweep folder, from its results.csv (``python -m hzd_mj.sweep --report DIR``).
+
+Each figure is drawn when the sweep varies what it needs:
+
+* ``error_vs_timeconst.png``, ``error_vs_timestep.png``: post-impact velocity error
+  (kinetic-energy metric) against the solref time constant and the timestep, log-log, one line
+  per value of the other varied settings; on each line a ring marks where
+  timeconst = 2 timestep (MuJoCo's advice: a time constant below two timesteps is not resolved);
+* ``restitution_vs_dampratio.png``: the new foot's rebound speed over its approach speed;
+* ``penetration_vs_stiffness.png``: measured mid-stance penetration against the effective
+  stiffness, with MuJoCo's documented steady-penetration formula;
+* ``slip_vs_friction.png``: stance-foot slip (walks) or slip during the impact (footstrikes);
+* ``survival.png``: steps walked over a 2-D grid (MuJoCo, and the analytic model if run);
+* ``cost_vs_accuracy.png``: wall time per simulated second against the error, the settings
+  within 1 % drawn filled and the cheapest of them starred;
+* ``eigenvalues.png``: the MuJoCo walk's Poincaré eigenvalues against the analytic ones.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..engine.contact_theory import solref_stiffness
+from ..errors import SpecError
+from .document import Doc, Verdict, render_html, render_md, write_text_atomic
+from .plots import DPI, save_figure
+
+__all__ = [
+    "AXIS_COLUMNS", "COST_TIE", "TABLE_COLUMNS", "TOLERANCE", "best_within", "build", "fig_cost",
+    "fig_eigenvalues", "fig_error_vs", "fig_penetration", "fig_restitution", "fig_slip", "fig_survival",
+    "kind_of", "load", "write_sweep_report",
+]
+
+TOLERANCE = 0.01
+"""Velocity error a setting must reach to count as 'reproduces the impact map'."""
+AXIS_COLUMNS = {
+    "timeconst": "solref_0",
+    "dampratio": "solref_1",
+    "timestep": "timestep_s",
+    "integrator": "integrator",
+    "cone": "cone",
+    "impratio": "impratio",
+    "friction": "friction",
+    "foot_radius": "foot_radius_m",
+    "control_dt": "control_dt_s",
+    "preset": "preset",
+    "solimp": "solimp",
+}
+
+
+def _num(v):
+    if v is None or v == "":
+        return None
+    if v in ("true", "false"):
+        return v == "true"
+    try:
+        x = float(v)
+    except ValueError:
+        return v
+    return x
+
+
+def load(folder: Path) -> tuple[dict, list[dict]]:
+    from ..study.store import stored_rows
+
+    meta_path = folder / "sweep.json"
+    if not folder.is_dir() or not meta_path.is_file() or meta_path.is_symlink():
+        raise SpecError(f"{folder}: not a sweep folder (no sweep.json); give a folder written by python -m hzd_mj.sweep")
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+        meta["sweep"]["experiment"]["kind"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise SpecError(f"{meta_path}: unreadable or not a sweep folder's sweep.json; rerun the sweep into a new --out") from None
+    rows = [{k: _num(v) for k, v in r.items()} for r in stored_rows(folder)]
+    for r in rows:
+        r["values"] = json.loads(r["key"]) if isinstance(r.get("key"), str) else {}
+    return meta, rows
+
+
+def kind_of(meta) -> str:
+    return meta["sweep"]["experiment"]["kind"]
+
+
+def _err_col(kind: str) -> str:
+    return "velocity_error" if kind == "footstrike" else "median_velocity_error"
+
+
+def _varied(rows: list[dict]) -> list[str]:
+    axes = []
+    for r in rows:
+        for a in r["values"]:
+            if a not in axes:
+                axes.append(a)
+    return [a for a in axes if len({json.dumps(r["values"].get(a)) for r in rows}) > 1]
+
+
+def _label(values: dict, axes: list[str]) -> str:
+    return ", ".join(f"{a} {values.get(a)}" for a in axes) or "all points"
+
+
+def _groups(rows, x_axis, axes):
+    others = [a for a in axes if a != x_axis]
+    out: dict[str, list[dict]] = {}
+    for r in rows:
+        out.setdefault(_label(r["values"], others), []).append(r)
+    for g in out.values():
+        g.sort(key=lambda r: r[AXIS_COLUMNS.get(x_axis, x_axis)] if isinstance(r.get(AXIS_COLUMNS.get(x_axis, x_axis)), float) else 0)
+    return out
+
+
+def _positive(v):
+    return v if isinstance(v, float) and v > 0 and math.isfinite(v) else None
+
+
+def _panels(rows, axes, x_axis):
+    """Split rows into panels by the varied axis (other than x) with the fewest values, when
+    two or more others vary; one panel otherwise."""
+    others = [a for a in axes if a != x_axis]
+    if len(others) < 2:
+        return [(None, rows, others)]
+    key = min(others, key=lambda a: len({json.dumps(r["values"].get(a)) for r in rows}))
+    vals = []
+    for r in rows:
+        if r["values"].get(key) not in vals:
+            vals.append(r["values"].get(key))
+    return [(f"{key} {v}", [r for r in rows if r["values"].get(key) == v], [a for a in others if a != key]) for v in vals]
+
+
+def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
+    col = AXIS_COLUMNS[x_axis]
+    err = _err_col(kind)
+    panels = _panels(rows, axes, x_axis)
+    fig, axs = plt.subplots(1, len(panels), figsize=(max(7.5, 6.2 * len(panels)), 4.8), squeeze=False, sharey=True)
+    drawn = False
+    for ax, (title, prow, others) in zip(axs[0], panels):
+        groups = _groups(prow, x_axis, [x_axis] + others)
+        colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(groups), 1)))
+        for color, (label, g) in zip(colors, groups.items()):
+            pts = [(r[col], _positive(r.get(err)), r) for r in g if _positive(r.get(err)) and _positive(r.get(col))]
+            if not pts:  # (the direct form of solref has no time constant)
+                continue
+            x, y, rs = zip(*pts)
+            ax.loglog(x, y, "o-", label=label, ms=4, color=color)
+            drawn = True
+            for xi, yi, r in pts:  # ring where timeconst = 2 timestep
+                ratio = r["solref_0"] / r["timestep_s"] if r.get("solref_0", 0) > 0 else None
+                if ratio is not None and abs(math.log(ratio / 2.0)) < 0.2:
+                    ax.plot([xi], [yi], "o", ms=11, mfc="none", mec=color, mew=1.5)
+            if x_axis == "timeconst":
+                ax.axvline(2 * rs[0]["timestep_s"], color=color, ls=":", lw=1)
+            elif rs[0].get("solref_0", 0) > 0:
+                ax.axvline(rs[0]["solref_0"] / 2, color=color, ls=":", lw=1)
+        ax.axhline(TOLERANCE, color="k", ls="--", lw=1, label="1 %")
+        ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
+        if title:
+            ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.legend(fontsize=7)
+    if not drawn:
+        plt.close(fig)
+        return None
+    axs[0][0].set_ylabel("post-impact velocity error (KE metric)")
+    fig.suptitle(f"Velocity error vs {x_axis}\n(dotted line and ring: timeconst = 2 timestep; below it MuJoCo uses 2 timestep)", fontsize=10)
+    return save_figure(fig, path)
+
+
+def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
+    col = "restitution" if kind == "footstrike" else "median_restitution"
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    drawn = False
+    for label, g in _groups(rows, "dampratio", axes).items():
+        pts = [(r["solref_1"], r.get(col)) for r in g if isinstance(r.get(col), float)]
+        if pts:
+            x, y = zip(*pts)
+            ax.semilogx(x, y, "o-", label=label, ms=4)
+            drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    from ..engine.contact_theory import restitution
+
+    zs = np.geomspace(min(r["solref_1"] for r in rows), max(r["solref_1"] for r in rows), 60)
+    ax.semilogx(zs, [restitution(z) for z in zs], "k--", lw=1, label="linear soft contact, force-free exit (contact_theory)")
+    ax.set_xlabel("solref damping ratio")
+    ax.set_ylabel("restitution (rebound / approach speed)")
+    ax.set_title("Footstrike rebound vs damping ratio")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def _effective_stiffness(r) -> float | None:
+    a, b = r.get("solref_0"), r.get("solref_1")
+    if not isinstance(a, float) or not isinstance(b, float):
+        return None
+    return solref_stiffness(a, b)
+
+
+def fig_penetration(rows, path: Path) -> Path | None:
+    pts = [(_effective_stiffness(r), r.get("steady_penetration_m"), r.get("steady_penetration_formula_m"), r) for r in rows]
+    pts = [p for p in pts if p[0] and _positive(p[1])]
+    if len({p[0] for p in pts}) < 2:  # the stiffness does not vary
+        return None
+    pts.sort(key=lambda p: p[0])
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    k, meas, form, _ = zip(*pts)
+    ax.loglog(k, meas, "o", label="MuJoCo: median stance penetration, mid-stance")
+    fk = [(a, b) for a, b in zip(k, form) if _positive(b)]
+    if fk:
+        ax.loglog(*zip(*fk), "-", color="k", lw=1, label="MuJoCo's single-contact formula (1-d) a_u / stiffness")
+    ax.set_xlabel("effective stiffness 1/(timeconst^2 dampratio^2), or -solref[0] [1/s^2]")
+    ax.set_ylabel("steady penetration [m]")
+    ax.set_title("Stance-foot sinking vs contact stiffness")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def fig_slip(rows, axes, kind, path: Path) -> Path | None:
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    drawn = False
+    for label, g in _groups(rows, "friction", axes).items():
+        if kind == "footstrike":
+            pts = [(r["friction"], abs(r["slip_transient_m"])) for r in g if isinstance(r.get("slip_transient_m"), float)]
+            name = "|slip| during the impact transient"
+        else:
+            pts = [(r["friction"], r["stance_slip_max_m"]) for r in g if isinstance(r.get("stance_slip_max_m"), float)]
+            name = "largest |stance-foot slip| over a step"
+        if pts:
+            x, y = zip(*pts)
+            ax.semilogy(x, np.maximum(y, 1e-12), "o-", label=label, ms=4)
+            drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("foot friction coefficient")
+    ax.set_ylabel(f"{name} [m]")
+    ax.set_title("Foot slip vs friction")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def _tick(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
+def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
+    grid_axes = [a for a in axes if a != "preset"][:2]
+    if len(grid_axes) != 2:
+        return None
+    ax_x, ax_y = grid_axes
+    if not all(ax_x in r["values"] and ax_y in r["values"] for r in rows):
+        return None  # not a grid over these two axes (extra points beside it)
+    presets = list(dict.fromkeys(r["values"].get("preset", r.get("preset")) for r in rows))  # in sweep order
+    panels = [("MuJoCo " + str(p), "steps_completed", p) for p in presets]
+    if any("analytic_steps_completed" in r and r["analytic_steps_completed"] is not None for r in rows):
+        panels.insert(0, ("analytic model", "analytic_steps_completed", None))
+    xs = sorted({r["values"][ax_x] for r in rows})
+    ys = sorted({r["values"][ax_y] for r in rows})
+    fig, axs = plt.subplots(1, len(panels), figsize=(4.0 * len(panels) + 1.0, 4.2), squeeze=False, layout="constrained")
+    for ax, (title, col, preset) in zip(axs[0], panels):
+        img = np.full((len(ys), len(xs)), np.nan)
+        for r in rows:
+            if preset is not None and r["values"].get("preset", r.get("preset")) != preset:
+                continue
+            v = r.get(col)
+            if isinstance(v, float):
+                img[ys.index(r["values"][ax_y]), xs.index(r["values"][ax_x])] = v
+        im = ax.imshow(img, origin="lower", cmap="RdYlGn", vmin=0, vmax=steps, aspect="auto")
+        ax.set_xticks(range(len(xs)), [_tick(v) for v in xs], rotation=45, fontsize=7)
+        ax.set_yticks(range(len(ys)), [_tick(v) for v in ys], fontsize=7)
+        ax.set_xlabel(ax_x)
+        ax.set_ylabel(ax_y)
+        ax.set_title(f"{title}\nsteps walked (of {steps})", fontsize=9)
+    fig.colorbar(im, ax=axs[0].tolist(), shrink=0.8, label="steps walked")
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _worst(r, kind):
+    """The error a setting is judged by: the worst footstrike of a walk, or the worse of the
+    nominal footstrike and the random pre-impact states."""
+    if kind == "walk":
+        return r.get("worst_velocity_error") if isinstance(r.get("worst_velocity_error"), float) else None
+    vals = [v for v in (r.get("velocity_error"), r.get("random_velocity_error_max")) if isinstance(v, float)]
+    return max(vals) if isinstance(r.get("velocity_error"), float) else None
+
+
+COST_TIE = 1.1
+"""Costs within this factor of the cheapest count as equal (wall time on a shared machine):
+among them the most accurate point is the 'cheapest within 1 %'."""
+
+
+def best_within(rows, kind) -> dict | None:
+    """The cheapest point (cost_s_per_sim_s) whose error (``_worst``) is within TOLERANCE;
+    among points of equal cost (COST_TIE) the most accurate."""
+    ok = [r for r in rows if _worst(r, kind) is not None and _worst(r, kind) <= TOLERANCE
+          and isinstance(r.get("cost_s_per_sim_s"), float) and (kind != "walk" or r.get("walked"))]
+    if not ok:
+        return None
+    cheapest = min(r["cost_s_per_sim_s"] for r in ok)
+    return min((r for r in ok if r["cost_s_per_sim_s"] <= COST_TIE * cheapest), key=lambda r: _worst(r, kind))
+
+
+def fig_cost(rows, kind, path: Path) -> Path | None:
+    pts = [(r["cost_s_per_sim_s"], _worst(r, kind), r) for r in rows if _positive(_worst(r, kind)) and _positive(r.get("cost_s_per_sim_s"))]
+    if len(pts) < 2:
+        return None
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for c, e, r in pts:
+        ok = e <= TOLERANCE and (kind != "walk" or r.get("walked"))
+        ax.loglog(c, e, "o", color="tab:green" if ok else "tab:gray", mfc="tab:green" if ok else "none")
+    best = best_within(rows, kind)
+    if best is not None:
+        ax.loglog(best["cost_s_per_sim_s"], _worst(best, kind), "*", ms=16, color="tab:red",
+                  label=f"cheapest within 1 %: {_label(best['values'], list(best['values']))}")
+    ax.axhline(TOLERANCE, color="k", ls="--", lw=1)
+    ax.set_xlabel("cost: wall seconds of mj_step per simulated second (1 thread)")
+    ax.set_ylabel("worst footstrike velocity error" if kind == "walk" else "velocity error, worst of nominal and random states")
+    ax.set_title("Cost vs accuracy (filled: within 1 %)")
+    ax.grid(alpha=0.3, which="both")
+    if best is not None:
+        ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def fig_eigenvalues(rows, path: Path) -> Path | None:
+    ok = [r for r in rows if isinstance(r.get("eig1_abs"), float)]
+    if not ok and not rows:
+        return None
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    n = len(rows)
+    width = 0.8 / (n + 1)
+    x = np.arange(5)
+    an = [rows[0].get(f"analytic_eig{i + 1}_abs") for i in range(5)]
+    ax.bar(x - 0.4 + width / 2, an, width, label="analytic full-order map", color="k")
+    for k, r in enumerate(rows):
+        vals = [r.get(f"eig{i + 1}_abs") or 0.0 for i in range(5)]
+        err = [r.get(f"eig{i + 1}_spread") or 0.0 for i in range(5)]
+        label = f"MuJoCo {_label(r['values'], list(r['values']))}"
+        if r.get("status") != "ok":
+            label += f": no map ({r.get('settle_failure') or r.get('failure')})"
+        ax.bar(x - 0.4 + width * (k + 1.5), vals, width, yerr=err, label=label)
+    ax.set_yscale("log")
+    ax.set_xticks(x, [f"|lambda_{i + 1}|" for i in range(5)])
+    ax.set_ylabel("eigenvalue magnitude")
+    ax.set_title("Poincaré map at the pre-impact section: MuJoCo walk vs analytic")
+    ax.grid(alpha=0.3, axis="y", which="both")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def _fmt(v, sig=3) -> str:
+    if v is None or v == "":
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "–"
+        return f"{v:.{sig}g}"
+    return str(v)
+
+
+TABLE_COLUMNS = {
+    "footstrike": [("velocity_error", "velocity error"), ("velocity_error_two_contact", "vs two-contact LCP"), ("restitution", "restitution"),
+                   ("peak_penetration_m", "peak penetration [m]"), ("impact_duration_s", "impact duration [s]"),
+                   ("random_velocity_error_max", "worst random state"), ("cost_s_per_sim_s", "cost [s/s]")],
+    "walk": [("walked", "walked"), ("steps_completed", "steps"), ("median_velocity_error", "median error"), ("worst_velocity_error", "worst error"),
+             ("median_restitution", "restitution"), ("steady_penetration_m", "steady penetration [m]"), ("speed_error", "speed error"),
+             ("analytic_steps_completed", "analytic steps"), ("cost_s_per_sim_s", "cost [s/s]")],
+    "poincare": [("eig1_abs", "|lambda1| MuJoCo"), ("eig1_spread", "spread"), ("dominant_eigenvalue_settling_walk", "|lambda1| settling walk"),
+                 ("analytic_eig1_abs", "|lambda1| analytic"), ("eig2_abs", "|lambda2| MuJoCo"), ("analytic_eig2_abs", "|lambda2| analytic"),
+                 ("fixed_point_residual", "fixed-point residual"), ("fixed_point_offset_from_analytic", "offset from analytic z*")],
+}
+
+
+def build(folder: Path) -> Doc:
+    meta, rows = load(folder)
+    kind = kind_of(meta)
+    sweep = meta["sweep"]
+    axes = _varied(rows)
+    doc = Doc(f"hzd_mj sweep: {sweep.get('name', folder.name)}")
+    doc.h(1, f"hzd_mj sweep: {sweep.get('name', folder.name)}")
+    engines = sorted({r.get("mujoco_version") or "unknown" for r in rows})
+    doc.p(f"MuJoCo {', '.join(engines) or 'n/a'} · {len(rows)} points · sweep folder: {folder.name}")
+    doc.p(sweep.get("description", ""))
+    total = meta.get("points", len(rows))
+    verdicts = []
+    verdicts.append(Verdict("ok" if len(rows) == total else "warn", "points", f"{len(rows)} of {total} points finished"))
+    failed = [r for r in rows if r.get("status") != "ok"]
+    if failed:
+        verdicts.append(Verdict("warn", "failures", f"{len(failed)} points failed: " + "; ".join(
+            f"point {int(r['point_id'])}: {r.get('failure')}" for r in failed[:5])))
+    from ..study.plan import SETTING_AXES
+
+    settings_vary = any(a in SETTING_AXES for a in axes)
+    if kind in ("footstrike", "walk") and settings_vary:
+        best = best_within(rows, kind)
+        if best is not None:
+            verdicts.append(Verdict("ok", "cheapest setting within 1 %", f"{_label(best['values'], list(best['values']))}: error "
+                                    f"{_fmt(_worst(best, kind))} (worst), cost {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s"))
+        else:
+            verdicts.append(Verdict("bad", "within 1 %", "no point reproduces the impact map within 1 %"))
+    if kind == "walk":
+        groups = {None: rows} if "preset" not in axes else {p: [r for r in rows if r.get("preset") == p] for p in dict.fromkeys(r.get("preset") for r in rows)}
+        for preset, rs in groups.items():
+            walked = sum(1 for r in rs if r.get("walked"))
+            label = "MuJoCo walks" + ("" if preset is None else f" ({preset})")
+            verdicts.append(Verdict("ok" if walked == len(rs) else "warn", label, f"{walked} of {len(rs)} points walked all steps"))
+        if any(r.get("analytic_walked") is not None for r in rows):
+            rs = groups[next(iter(groups))]  # the analytic model does not depend on MuJoCo's settings
+            aw = sum(1 for r in rs if r.get("analytic_walked"))
+            verdicts.append(Verdict("na", "analytic walks", f"{aw} of {len(rs)} starts walked all steps in the analytic model"))
+    doc.verdicts(verdicts)
+    doc.h(2, "What was run")
+    ex = sweep["experiment"]
+    doc.kv([("sweep file", str(meta.get("sweep_file"))), ("gait file", str(meta.get("gait_path"))),
+            ("experiment", json.dumps(ex)), ("varied", ", ".join(axes) or "nothing"), ("base settings", json.dumps(sweep.get("base", "the gait file's")))],
+           note="Rerun: python -m hzd_mj.sweep " + str(meta.get("sweep_file")))
+    figs = []
+    if kind in ("footstrike", "walk"):
+        for axis in ("timeconst", "timestep"):
+            if axis in axes:
+                figs.append((fig_error_vs(rows, axes, kind, axis, folder / f"error_vs_{axis}.png"), f"Velocity error vs {axis}"))
+        if "dampratio" in axes:
+            figs.append((fig_restitution(rows, axes, kind, folder / "restitution_vs_dampratio.png"), "Restitution vs damping ratio"))
+        if kind == "walk":
+            figs.append((fig_penetration(rows, folder / "penetration_vs_stiffness.png"), "Penetration vs stiffness"))
+            figs.append((fig_survival(rows, axes, int(ex.get("steps", 10)), folder / "survival.png"), "Survival map"))
+        if "friction" in axes:
+            figs.append((fig_slip(rows, axes, kind, folder / "slip_vs_friction.png"), "Slip vs friction"))
+        from ..study.plan import SETTING_AXES
+
+        if any(a in SETTING_AXES for a in axes):  # the settings (not just the start) vary
+            figs.append((fig_cost(rows, kind, folder / "cost_vs_accuracy.png"), "Cost vs accuracy"))
+    else:
+        figs.append((fig_eigenvalues(rows, folder / "eigenvalues.png"), "Poincaré eigenvalues"))
+    doc.h(2, "Figures")
+    for path, caption in figs:
+        if path is not None:
+            doc.figure(path, path.name, caption)
+    doc.h(2, "Results")
+    cols = TABLE_COLUMNS[kind]
+    table = []
+    for r in rows:
+        table.append([str(int(r["point_id"])), _label(r["values"], axes) if axes else "base"] + [_fmt(r.get(c)) for c, _ in cols] + [_fmt(r.get("failure") or "")])
+    doc.table(["point", "settings"] + [h for _, h in cols] + ["failure"], table, note="Every column of every point is in results.csv.")
+    doc.link("results.csv", "results.csv")
+    return doc
+
+
+def write_sweep_report(folder: Path | str) -> Path:
+    folder = Path(folder)
+    doc = build(folder)
+    write_text_atomic(folder / "report.html", render_html(doc))
+    write_text_atomic(folder / "report.md", render_md(doc))
+    return folder / "report.html"

@@ -1,0 +1,107 @@
+"""A sweep's plan: its experiment and its points, each with its MuJoCo settings and start
+perturbation (pure data; ``product.sweep_file`` parses sweep files into it).
+
+Axes (``AXES``): the contact and integration settings of ``engine.settings.MujocoSettings``
+(``timeconst``/``dampratio`` for solref's standard form, ``stiffness``/``damping`` for its
+direct form, ``solimp``, or ``solimp_d`` for d0 = dwidth), a base ``preset`` per point, and
+the start perturbations ``start_dq_scale`` (the pre-impact velocity of the fixed point times
+this), ``start_torso_offset`` [rad] (added to the torso angle before the impact),
+``push_force`` [N] on the torso, starting at phase ``push_phase`` of the first step for
+``push_duration`` [s]. The experiments are ``study.experiments``'.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..engine.settings import MujocoSettings
+
+__all__ = [
+    "AXES", "DEFAULT_PUSH_DURATION_S", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
+    "SweepSpec",
+]
+
+SETTING_AXES = (
+    "preset",
+    "timeconst",
+    "dampratio",
+    "stiffness",
+    "damping",
+    "timestep",
+    "integrator",
+    "cone",
+    "impratio",
+    "friction",
+    "solimp",
+    "solimp_d",
+    "foot_radius",
+    "control_dt",
+    "old_foot_frictionless",
+)
+START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
+AXES = SETTING_AXES + START_AXES
+KINDS = ("footstrike", "walk", "poincare")
+DEFAULT_PUSH_DURATION_S = 0.1
+
+
+@dataclass(frozen=True)
+class Experiment:
+    kind: str
+    steps: int = 10  # walk: footstrikes; poincare: steps to settle
+    analytic: bool = False  # walk: also walk the analytic model from the same start
+    random_states: int = 0  # footstrike
+    seed: int = 0
+    dq_spread: float = 0.1  # footstrike: relative spread of the joint rates of random states
+    torso_spread: float = 0.05  # footstrike: spread of the torso angle [rad]
+    lead_s: float = 0.1  # footstrike: start this long before the impact on the orbit [s] (the stance contact settles)
+    eps: tuple[float, ...] = (0.05, 0.1)  # poincare: half-spans of the fitted slopes (repeats)
+    samples: int = 8  # poincare: strides per coordinate and span
+    iterations: int = 3  # poincare: fixed-point iterations of the MuJoCo stride map
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep: its id, the axis values it sets, its MuJoCo settings and start."""
+
+    id: int
+    values: dict  # axis -> value, as written (JSON types)
+    settings: MujocoSettings
+    start_dq_scale: float = 1.0
+    start_torso_offset: float = 0.0
+    push: tuple[float, float, float] | None = None  # (phase, duration [s], force [N])
+
+    @property
+    def key(self) -> str:
+        """A stable text key of the point's values (resume checks it)."""
+        return json.dumps(self.values, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    name: str
+    description: str
+    gait_path: Path
+    experiment: Experiment
+    base: dict
+    points: tuple[Point, ...]
+    chunk: int
+    raw: dict
+
+    @property
+    def digest(self) -> str:
+        """Hash of the resolved points and experiment: a resumed sweep must have the same."""
+        text = json.dumps({"experiment": self.experiment.__dict__, "points": [p.key for p in self.points],
+                           "gait": self.raw.get("gait")}, sort_keys=True, default=list)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def varied(self) -> list[str]:
+        """Axes that take more than one value across the points."""
+        out = []
+        for axis in AXES:
+            vals = {json.dumps(p.values.get(axis)) for p in self.points}
+            if len(vals) > 1:
+                out.append(axis)
+        return out

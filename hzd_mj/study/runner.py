@@ -1,0 +1,158 @@
+"""The sweep driver: run every unfinished point of a sweep, chunk by chunk, on one of three
+executors, storing each chunk's rows as it finishes.
+
+* ``local``: each chunk is one fleet on ``mujoco.batch`` with ``threads`` threads;
+* ``serial``: the same points one simulation at a time (the bit-identical reference);
+* ``ray``: each chunk is one Ray task on a cluster (``address``, or a local one).
+
+The folder (``study.store.SweepFolder``) is opened and locked first, so a second driver is
+refused and a resumed sweep skips what is stored. The report is the product layer's
+(``product.sweep_cli``). Everything here is deterministic given the points.
+"""
+
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..engine import api
+from ..errors import SpecError
+
+__all__ = ["EXECUTORS", "run_sweep"]
+
+if TYPE_CHECKING:
+    from .plan import SweepSpec
+
+EXECUTORS = ("local", "serial", "ray")
+
+
+# ---------------------------------------------------------------------------------------
+# the folder
+
+
+def _open_folder(spec: SweepSpec, sweep_file: Path, out: Path, progress):
+    """Create or reopen the sweep folder (locked); say what opening it found."""
+    from .experiments import settings_columns
+    from .store import SweepFolder, cell
+
+    record = {"sweep_file": str(sweep_file), "gait_path": str(spec.gait_path), "digest": spec.digest,
+              "points": len(spec.points), "sweep": spec.raw}
+    points = {p.id: p.key for p in spec.points}
+    settings = {p.id: {k: cell(v) for k, v in settings_columns(p).items()} for p in spec.points}
+    folder = SweepFolder.open(out, record, spec.experiment.kind, points, settings, engine=api.engine_version())
+    for note in folder.notes:
+        progress(note)
+    return folder
+
+
+def _chunks(points, size):
+    return [points[i : i + size] for i in range(0, len(points), size)]
+
+
+def run_sweep(
+    spec: SweepSpec,
+    context,
+    sweep_file: Path,
+    out: Path,
+    executor: str = "local",
+    threads: int = 0,
+    address: str | None = None,
+    chunk: int | None = None,
+    limit: int | None = None,
+    progress=None,
+    report=None,
+) -> list[dict]:
+    """Evaluate every unfinished point, storing each chunk's rows as it finishes.
+
+    ``context()`` gives the sweep's ``experiments.Context`` (the resolved gait, its zero
+    dynamics; called once, and only if there are points to run). ``limit`` stops after that
+    many new points (the rest stay for a later resume). ``report(folder)`` is called, the
+    folder still locked, once every point is stored. Returns all rows (strings, as in
+    results.csv).
+    """
+    progress = progress or (lambda msg: None)
+    threads = threads or os.cpu_count() or 1
+    folder = _open_folder(spec, sweep_file, out, progress)
+    try:
+        return _run_in(folder, spec, context, executor, threads, address, chunk, limit, progress, report)
+    except BaseException:
+        folder.close(keep=False)
+        raise
+
+
+def _run_in(folder, spec: SweepSpec, context, executor, threads, address, chunk, limit, progress, report) -> list[dict]:
+    from . import experiments
+
+    out = folder.path
+    done = folder.rows()
+    total = len(spec.points)
+    if done:
+        progress(f"resuming: {len(done)} of {len(spec.points)} points already stored in {out}")
+    finished = {int(r["point_id"]) for r in done}
+    todo = [p for p in spec.points if p.id not in finished]
+    if limit is not None:
+        todo = todo[:limit]
+    size = chunk or spec.chunk
+    parts = _chunks(todo, size)
+    t_start = time.perf_counter()
+    n_done = len(finished)
+    if parts:
+        progress(f"sweep {spec.name}: {len(todo)} points to run ({spec.experiment.kind}), {len(parts)} chunks of up to {size}, "
+                 f"executor {executor}" + ("" if executor == "ray" else f", {threads} threads"))
+    ctx = context() if parts else None  # the gait, resolved once (optimization) for every worker
+    if executor == "ray":
+        rows_iter = _ray_chunks(spec, ctx, parts, threads, address)
+    else:
+        mode = "serial" if executor == "serial" else "batch"
+        rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx)) for part in parts)
+    for k, (part, rows) in enumerate(rows_iter):
+        folder.add(rows)
+        done = folder.rows()
+        n_done += len(rows)
+        el = time.perf_counter() - t_start
+        progress(f"  chunk {k + 1}/{len(parts)}: points {part[0].id}-{part[-1].id} done, {n_done}/{total} in results.csv"
+                 f" ({el:.1f} s elapsed)")
+    if len(done) == total:
+        if report is not None:
+            report(out)
+            progress(f"report: {out / 'report.html'}")
+    else:
+        progress(f"{len(done)}/{total} points done; rerun the same command to continue")
+    folder.close()
+    return done
+
+
+def _ray_chunks(spec: SweepSpec, ctx, parts, threads: int, address: str | None):
+    """Each chunk is one Ray task; rows come back in the order the tasks finish."""
+    try:
+        import ray
+    except ImportError:
+        raise SpecError('--executor ray: Ray is not installed; pip install "hzd_mj[ray]"') from None
+    started = False
+    if not ray.is_initialized():
+        kwargs = {"address": address} if address else {"num_cpus": threads, "include_dashboard": False}
+        ray.init(log_to_driver=False, configure_logging=False, **kwargs)
+        started = True
+    try:
+        task = ray.remote(num_cpus=1)(_ray_task)
+        ctx_ref = ray.put(ctx)
+        pending = {task.remote(spec, ctx_ref, part, 1): part for part in parts}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            part = pending.pop(ready[0])
+            yield part, ray.get(ready[0])
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _ray_task(spec, ctx, part, threads):
+    from . import experiments
+
+    return experiments.evaluate(spec, part, "batch", threads, ctx)
+
+
+# ---------------------------------------------------------------------------------------

@@ -1,0 +1,361 @@
+"""A sweep folder and its result store: SQLite, with results.csv exported from it.
+
+Why SQLite (the standard library's ``sqlite3``) and not the CSV file alone: every point's row
+is written in a transaction, so an interrupted write leaves the store as it was; the point id
+is the primary key, so a point can never be stored twice (a duplicated CSV row made every
+rerun count "13/12 points done"); the schema is declared (``experiments.COLUMNS``), so a
+renamed or swapped column cannot slip in; and reading never depends on how a spreadsheet or
+an editor left a text file. ``results.csv`` stays, for people and spreadsheets: it is
+exported from the store after every chunk, atomically. If it no longer matches the store
+(edited, truncated, re-encoded), the next command moves it aside as
+``results.csv.edited-<n>``, says so in one line, and exports it again; the store is intact.
+
+A sweep folder made before the store existed holds only results.csv: it is imported once,
+with every row checked (field count, UTF-8, header names and order against the declared
+schema, point ids and keys against the sweep file, each point's settings against the ones the
+sweep file gives it). A file that fails is moved aside as ``results.csv.corrupt-<n>``, its
+intact rows are kept, and the one line says how many.
+
+The folder is locked (``fcntl.flock`` on ``.hzd_mj-lock`` inside it) while a command works in
+it: a second driver on the same folder, local or Ray, is refused at once.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import sqlite3
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import SpecError
+from ..folders import MARKER, check_name, folder_kind, lock_file, unlock_file, write_marker
+
+__all__ = [
+    "CSV", "LOCK", "OWN_TEMPS", "SCHEMA_VERSION", "STORE", "cell", "import_legacy_csv", "open_folder",
+    "stored_rows", "SweepFolder",
+]
+
+STORE = "results.sqlite"
+CSV = "results.csv"
+LOCK = ".hzd_mj-lock"
+SCHEMA_VERSION = 1
+OWN_TEMPS = (".sweep.json.tmp", f"{MARKER}.tmp", LOCK, MARKER, ".results.csv.tmp")
+"""What a sweep folder holds before its sweep.json: a folder of only these is a new sweep."""
+
+
+def cell(v) -> str:
+    """A value as results.csv writes it (floats exactly, by repr)."""
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)
+    return str(v)
+
+
+def _aside(path: Path, tag: str) -> Path:
+    k = 1
+    while True:
+        target = path.with_name(f"{path.name}.{tag}-{k}")
+        if not target.exists():
+            os.rename(path, target)
+            return target
+        k += 1
+
+
+@dataclass
+class SweepFolder:
+    """An open, locked sweep folder: its store, and what it said while opening."""
+
+    path: Path
+    db: sqlite3.Connection
+    kind: str
+    lock_fd: int
+    notes: list[str] = field(default_factory=list)
+    created: list[Path] = field(default_factory=list)  # folders this command made (removed if it stores nothing)
+
+    @staticmethod
+    def open(*args, **kwargs) -> "SweepFolder":
+        """``open_folder``."""
+        return open_folder(*args, **kwargs)
+
+    def _check_points(self, points: dict[int, str]) -> None:
+        """Every stored point is one this sweep file gives (always so when sweep.json's digest
+        matches; a store edited by hand is refused)."""
+        stale = [pid for pid, key in self.db.execute("SELECT point_id, key FROM points") if points.get(pid) != key]
+        if stale:
+            raise SpecError(f"--out {self.path}: stores {len(stale)} points that this sweep file does not give; choose another --out")
+
+    # ------------------------------------------------------------------ rows
+
+    def _insert(self, rows: list[dict]) -> None:
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            for r in rows:
+                self.db.execute("INSERT INTO points VALUES (?, ?, ?, ?)",
+                                (int(r["point_id"]), str(r["key"]), str(r.get("mujoco_version") or "unknown"), json.dumps(r)))
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.execute("ROLLBACK")
+            raise
+
+    def rows(self) -> list[dict[str, str]]:
+        """Every stored row (cells as strings, as in results.csv), by point id."""
+        return [json.loads(r) for (r,) in self.db.execute("SELECT row FROM points ORDER BY point_id")]
+
+    def add(self, rows: list[dict]) -> None:
+        """Store finished rows (one transaction), then export results.csv."""
+        self._insert([{k: cell(v) if not isinstance(v, str) else v for k, v in r.items()} for r in rows])
+        self.created = []  # the folder now holds results: never removed
+        self.export()
+
+    def columns(self, rows: list[dict]) -> list[str]:
+        from .experiments import COLUMNS
+
+        present = {k for r in rows for k in r}
+        declared = [c for c in COLUMNS[self.kind] if c in present]
+        return declared + sorted(present - set(declared))
+
+    def export_text(self) -> str:
+        rows = self.rows()
+        cols = self.columns(rows)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in cols})
+        return buf.getvalue()
+
+    def export(self) -> None:
+        tmp = self.path / ".results.csv.tmp"
+        tmp.write_text(self.export_text(), encoding="utf-8")
+        os.replace(tmp, self.path / CSV)
+
+    def close(self, keep: bool = True) -> None:
+        """Release the folder. ``keep=False`` after a failure: a folder this command created and
+        that stores no result is removed again (with the parents it made)."""
+        rows = self.db.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+        self.db.close()
+        unlock_file(self.path / LOCK, self.lock_fd)
+        if not keep and rows == 0 and self.created:
+            import shutil
+
+            shutil.rmtree(self.path, ignore_errors=True)
+            _remove_created(self.created[:-1])
+
+
+def open_folder(out: Path, record: dict, kind: str, points: dict[int, str], settings: dict[int, dict] | None = None,
+         flag: str = "--out", engine: str | None = None) -> "SweepFolder":
+    """Create or reopen the sweep folder ``out`` for the sweep ``record`` (sweep.json's content).
+
+    ``points``: point id -> key of every point of the sweep file; ``settings``: point id ->
+    its settings columns (as ``cell`` strings), to check an imported results.csv against.
+    ``engine``: the running MuJoCo version; a folder whose points another version computed
+    is refused. Every refusal is a one-line SpecError before any point is computed or any
+    file is moved."""
+    out = Path(out)
+    check_name(out, flag)
+    if out.is_symlink():
+        raise SpecError(f"{flag} {out}: is a symbolic link; give the real folder's path")
+    if out.exists() and not out.is_dir():
+        raise SpecError(f"{flag} {out}: exists and is not a folder; choose another path")
+    created: list[Path] = []
+    if out.exists():
+        found = folder_kind(out)
+        if found is None:
+            names = {e.name for e in os.scandir(out)}
+            if names - set(OWN_TEMPS):
+                raise SpecError(f"{flag} {out}: exists and is not a sweep folder; choose another --out")
+        elif found != "sweep":
+            raise SpecError(f"{flag} {out}: is a {found} folder, not a sweep folder; choose another --out")
+    else:
+        probe = out
+        while not probe.exists():
+            created.append(probe)
+            probe = probe.parent
+        if not probe.is_dir():
+            raise SpecError(f"{flag} {out}: {probe} is a file, so the sweep folder cannot be made there")
+        try:
+            for p in reversed(created):
+                os.mkdir(p)
+        except OSError as err:
+            _remove_created(created)
+            raise SpecError(f"{flag} {out}: cannot create the folder: {err.strerror} (errno {err.errno})") from None
+    created = created[::-1]  # outermost first
+    try:
+        fd = lock_file(out / LOCK)
+    except OSError as err:
+        _remove_created(created)
+        raise SpecError(f"{flag} {out}: cannot write in the folder: {err.strerror} (errno {err.errno})") from None
+    if fd < 0:
+        raise SpecError(f"{flag} {out}: another hzd_mj sweep is working in this folder; wait for it (one driver at a time)")
+    try:
+        folder = _open_locked(out, record, kind, points, settings, fd, flag, engine)
+    except BaseException:
+        unlock_file(out / LOCK, fd)
+        _remove_created(created)
+        raise
+    folder.created = created
+    return folder
+
+def _open_locked(out, record, kind, points, settings, fd, flag, engine) -> "SweepFolder":
+    meta = out / "sweep.json"
+    if meta.is_file() and not meta.is_symlink():
+        try:
+            old = json.loads(meta.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            raise SpecError(f"{flag} {out}: its sweep.json is unreadable; move the folder aside or choose another --out") from None
+        if not isinstance(old, dict) or old.get("digest") != record.get("digest"):
+            raise SpecError(f"{flag} {out}: holds a different sweep ({old.get('sweep_file') if isinstance(old, dict) else '?'});"
+                            " choose another --out or move that folder aside")
+    elif meta.exists() or meta.is_symlink():
+        raise SpecError(f"{flag} {out}: its sweep.json is not a regular file; move the folder aside")
+    csv_path = out / CSV
+    if csv_path.is_symlink() or (csv_path.exists() and not csv_path.is_file()):
+        raise SpecError(f"{flag} {out}: its {CSV} is not a regular file (a folder or a link); move it away, the store keeps the results")
+    store = out / STORE
+    if store.is_symlink() or (store.exists() and not store.is_file()):
+        raise SpecError(f"{flag} {out}: its {STORE} is not a regular file; move it away")
+    write_marker(out, "sweep")
+    if not meta.is_file():
+        tmp = out / ".sweep.json.tmp"
+        tmp.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+        os.replace(tmp, meta)
+    fresh = not store.exists()
+    try:
+        db = sqlite3.connect(store, isolation_level=None, timeout=0)
+        db.execute("PRAGMA journal_mode=DELETE")
+        db.execute("CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL)")
+        db.execute("CREATE TABLE IF NOT EXISTS points (point_id INTEGER PRIMARY KEY, key TEXT NOT NULL,"
+                   " mujoco_version TEXT NOT NULL, row TEXT NOT NULL)")
+        version = db.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()
+        if version is None:
+            db.execute("INSERT INTO meta VALUES ('schema_version', ?), ('kind', ?)", (str(SCHEMA_VERSION), kind))
+        elif version[0] != str(SCHEMA_VERSION):
+            raise SpecError(f"{flag} {out}: its {STORE} has schema version {version[0]}, this hzd_mj writes"
+                            f" {SCHEMA_VERSION}; use a new --out")
+        if db.execute("PRAGMA quick_check").fetchone()[0] != "ok":
+            raise sqlite3.DatabaseError("quick_check failed")
+    except sqlite3.DatabaseError as err:
+        raise SpecError(f"{flag} {out}: its {STORE} is damaged ({err}); move it aside (the rows of {CSV} are imported"
+                        " again on the next run) or choose another --out") from None
+    folder = SweepFolder(out, db, kind, fd)
+    folder._check_points(points)
+    engines = sorted({v for (v,) in db.execute("SELECT DISTINCT mujoco_version FROM points")})
+    if engine is not None and engines and engines != [engine]:
+        n = db.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+        raise SpecError(f"{flag} {out}: its {n} finished points were computed with MuJoCo {', '.join(engines)}, and this"
+                        f" is MuJoCo {engine}; resume it with that version, or choose another --out")
+    if fresh and csv_path.is_file():
+        import_legacy_csv(folder, points, settings or {})
+    elif csv_path.is_file() and csv_path.read_bytes() != folder.export_text().encode("utf-8"):
+        moved = _aside(csv_path, "edited")
+        folder.notes.append(f"{csv_path} did not match the result store (edited or damaged): moved aside as"
+                            f" {moved.name}; {CSV} is written again from the store")
+    if folder.db.execute("SELECT COUNT(*) FROM points").fetchone()[0]:
+        folder.export()  # results.csv again, if it was moved aside
+    return folder
+
+
+def import_legacy_csv(folder: "SweepFolder", points: dict[int, str], settings: dict[int, dict]) -> None:
+    """Import a results.csv written before the store existed, checking every row."""
+    from .experiments import COLUMNS
+
+    path = folder.path / CSV
+    data = path.read_bytes()
+    problems: list[str] = []
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        problems.append(f"not UTF-8 at byte {err.start}")
+        text = data.decode("utf-8", errors="replace")
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]  # a torn last line of an interrupted write
+    reader = csv.reader(io.StringIO(text))
+    header = next(reader, [])
+    declared = COLUMNS[folder.kind]
+    if len(set(header)) != len(header):
+        problems.append("a column name appears twice in the header")
+    unknown = [h for h in header if h not in declared]
+    if unknown:
+        problems.append(f"unknown columns {unknown[:3]}")
+    known = [h for h in header if h in declared]
+    if known != [c for c in declared if c in known]:
+        problems.append("the header's columns are out of order (renamed or swapped)")
+    header_ok = not unknown and len(set(header)) == len(header) and header[:2] == ["point_id", "key"] and known == [
+        c for c in declared if c in known]
+    rows, seen = [], set()
+    for n, fields in enumerate(reader, start=2):
+        if len(fields) != len(header):
+            problems.append(f"line {n} has {len(fields)} fields, the header {len(header)}")
+            continue
+        if not header_ok:
+            continue
+        row = dict(zip(header, fields))
+        if not row["point_id"].isdigit() or int(row["point_id"]) not in points:
+            problems.append(f"line {n}: point_id {row['point_id']!r} is not a point of this sweep")
+            continue
+        pid = int(row["point_id"])
+        if row["key"] != points[pid]:
+            problems.append(f"line {n}: point {pid}'s key is not this sweep's")
+            continue
+        if pid in seen:
+            problems.append(f"line {n}: point {pid} appears twice")
+            continue
+        expect = settings.get(pid, {})
+        if any(row.get(c) != v for c, v in expect.items() if c in row) or any(c not in row for c in expect):
+            problems.append(f"line {n}: point {pid}'s settings columns are not the sweep file's (swapped or edited)")
+            continue
+        if "\ufffd" in "".join(fields):
+            continue  # a row with bytes that were not UTF-8 is recomputed
+        seen.add(pid)
+        rows.append(row)
+    folder._insert(rows)
+    if problems:
+        moved = _aside(path, "corrupt")
+        folder.notes.append(f"{path} was damaged ({problems[0]}{'; ' + str(len(problems) - 1) + ' more problems' if len(problems) > 1 else ''}):"
+                          f" moved aside as {moved.name}; its {len(rows)} intact rows are kept, the others will be computed again")
+    else:
+        folder.notes.append(f"{path}: imported {len(rows)} rows into {STORE}")
+
+
+def _remove_created(created: list[Path]) -> None:
+    """Remove, innermost first, the (empty) folders a command made."""
+    for p in sorted(created, key=lambda p: len(p.parts), reverse=True):
+        try:
+            os.rmdir(p)
+        except OSError:
+            break
+
+
+def stored_rows(folder: Path) -> list[dict]:
+    """The finished rows of a sweep folder (cells as strings): from its result store, or from
+    results.csv in a folder made before the store (malformed lines are skipped)."""
+    store = folder / STORE
+    if store.is_file() and not store.is_symlink():
+        try:
+            db = sqlite3.connect(f"file:{store}?mode=ro", uri=True)
+            try:
+                return [json.loads(r) for (r,) in db.execute("SELECT row FROM points ORDER BY point_id")]
+            finally:
+                db.close()
+        except sqlite3.DatabaseError as err:
+            raise SpecError(f"{folder}: its {STORE} is damaged ({err}); move it aside") from None
+    path = folder / CSV
+    if not path.is_file() or path.is_symlink():
+        return []
+    text = path.read_bytes().decode("utf-8", errors="replace")
+    if not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    rows = list(csv.DictReader(io.StringIO(text)))
+    seen, out = set(), []
+    for r in rows:
+        if r.get("point_id", "").isdigit() and None not in r.values() and None not in r and r["point_id"] not in seen:
+            seen.add(r["point_id"])
+            out.append(r)
+    return out

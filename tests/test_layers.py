@@ -1,0 +1,209 @@
+"""The architecture, guarded: five layers, imports flowing one way only.
+
+    product  ->  study  ->  engine  ->  hzd  ->  model      (and all of them -> foundation)
+
+Read from the source with ``ast`` (every import statement, also those inside functions):
+* no module imports an upper layer, and no two modules import each other, directly or round
+  a longer circle;
+* no module imports a ``_private`` name from another module, and every name one module takes
+  from another is in that module's ``__all__``;
+* the study layer reaches the engine only through ``engine.api`` (the engine seam) and
+  ``engine.settings`` (pure data), and never imports mujoco itself; the theory and the model
+  never import mujoco;
+* each layer's ``__init__`` says what the layer is and what it may import;
+* the walk lives in one module, and no class or module has grown past its size.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "hzd_mj"
+LAYERS = ["foundation", "model", "hzd", "engine", "study", "product", "entry"]
+"""Bottom to top. ``foundation``: errors, limits, jsonfile, folders and the package itself;
+``entry``: the run/sweep/compare/report modules that keep the commands' names."""
+ENTRY = {"run", "sweep", "compare", "report"}
+MAX_CLASS_LINES = 120
+MAX_MODULE_LINES = 500
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = list(path.relative_to(PACKAGE).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(["hzd_mj", *parts])] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def layer(module: str) -> str:
+    parts = module.split(".")
+    if len(parts) == 1:
+        return "foundation"
+    if len(parts) == 2 and parts[1] in ENTRY:
+        return "entry"
+    if parts[1] in LAYERS:
+        return parts[1]
+    return "foundation"
+
+
+def _resolve(module: str, node: ast.ImportFrom) -> str:
+    if node.level == 0:
+        return node.module or ""
+    is_pkg = MODULES[module].name == "__init__.py"
+    base = module.split(".") if is_pkg else module.split(".")[:-1]
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def imports(module: str) -> list[tuple[str, str | None, int]]:
+    """(imported module, imported name or None, line) of every import of ``module``."""
+    tree = ast.parse(MODULES[module].read_text())
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                out.append((a.name, None, node.lineno))
+        elif isinstance(node, ast.ImportFrom):
+            target = _resolve(module, node)
+            for a in node.names:
+                if f"{target}.{a.name}" in MODULES:
+                    out.append((f"{target}.{a.name}", None, node.lineno))
+                else:
+                    out.append((target, a.name, node.lineno))
+    return out
+
+
+def internal_edges() -> dict[str, set[str]]:
+    graph = {m: set() for m in MODULES}
+    for m in MODULES:
+        for target, _, _ in imports(m):
+            if target in MODULES and target != m and target != "hzd_mj":
+                graph[m].add(target)
+    return graph
+
+
+def test_every_module_is_in_a_layer():
+    for m in MODULES:
+        assert layer(m) in LAYERS, m
+
+
+def test_imports_flow_down_only():
+    bad = []
+    for m in MODULES:
+        for target, _, line in imports(m):
+            if target in MODULES and target != "hzd_mj" and LAYERS.index(layer(target)) > LAYERS.index(layer(m)):
+                bad.append(f"{m}:{line} imports {target} ({layer(m)} -> {layer(target)})")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_import_circles():
+    graph = internal_edges()
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(node: str, stack: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                cycles.append(" -> ".join(stack[stack.index(nxt):] + [nxt]))
+            elif nxt not in state:
+                visit(nxt, stack + [nxt])
+        state[node] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not cycles, "\n".join(cycles)
+
+
+def _public_names(module: str) -> set[str] | None:
+    """The module's ``__all__`` (a literal list; the package's own is computed: its names)."""
+    tree = ast.parse(MODULES[module].read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets):
+            try:
+                return set(ast.literal_eval(node.value))
+            except ValueError:
+                import importlib
+
+                return set(importlib.import_module(module).__all__)
+    return None
+
+
+def test_no_private_names_across_modules_and_only_what_all_offers():
+    bad = []
+    for m in MODULES:
+        for target, name, line in imports(m):
+            if name is None or target not in MODULES or target == m:
+                continue
+            if name.startswith("_") and name != "__version__":
+                bad.append(f"{m}:{line} imports the private {target}.{name}")
+                continue
+            offered = _public_names(target)
+            if offered is not None and name not in offered and name != "__version__":
+                bad.append(f"{m}:{line} imports {target}.{name}, which is not in its __all__")
+    assert not bad, "\n".join(bad)
+
+
+def test_every_module_names_its_public_api():
+    missing = [m for m in MODULES if layer(m) not in ("entry",) and not MODULES[m].name == "__init__.py"
+               and _public_names(m) is None]
+    assert not missing, missing
+
+
+def test_the_engine_seam():
+    """Studies use the engine's api (and its settings) only; only the engine and rendering
+    import mujoco."""
+    bad = []
+    for m in MODULES:
+        for target, _, line in imports(m):
+            if layer(m) == "study" and target.startswith("hzd_mj.engine") and target not in ("hzd_mj.engine.api", "hzd_mj.engine.settings"):
+                bad.append(f"{m}:{line} imports {target}: a study sees the engine through engine.api only")
+            if target.split(".")[0] == "mujoco" and layer(m) not in ("engine",) and m != "hzd_mj.product.render":
+                bad.append(f"{m}:{line} imports mujoco")
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize("pkg", ["model", "hzd", "engine", "study", "product"])
+def test_each_layer_says_what_it_is_and_may_import(pkg):
+    doc = ast.get_docstring(ast.parse((PACKAGE / pkg / "__init__.py").read_text()))
+    assert doc and "May import" in doc, pkg
+
+
+def test_sizes():
+    big_modules, big_classes = [], []
+    for m, path in MODULES.items():
+        text = path.read_text()
+        n = len(text.splitlines())
+        if n > MAX_MODULE_LINES:
+            big_modules.append(f"{m}: {n} lines")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ClassDef) and node.end_lineno - node.lineno + 1 > MAX_CLASS_LINES:
+                big_classes.append(f"{m}.{node.name}: {node.end_lineno - node.lineno + 1} lines")
+    assert not big_modules and not big_classes, big_modules + big_classes
+
+
+def test_the_walk_lives_in_one_module():
+    """The walk loop (its stepping, contact switching, footstrike and fall logic) is in
+    engine.walker; no other module steps MuJoCo for a walk."""
+    for m, path in MODULES.items():
+        if m in ("hzd_mj.engine.walker", "hzd_mj.engine.steppers", "hzd_mj.engine.analysis", "hzd_mj.engine.model_check",
+                 "hzd_mj.engine.mjcf"):
+            continue
+        assert "mj_step(" not in path.read_text(), f"{m} steps MuJoCo itself"
+
+
+def test_public_api_stays_importable_from_the_package():
+    import hzd_mj
+
+    for name in hzd_mj.__all__:
+        assert getattr(hzd_mj, name) is not None, name
+    from hzd_mj import BipedParams, analyze, impact_map  # noqa: F401  (the README's names)
