@@ -356,3 +356,30 @@ def test_gait_like_impact(params):
     _, _, v_new_swing = bodies(q_plus, dq_plus, params)
     np.testing.assert_allclose(det.old_stance_foot_velocity, v_new_swing, atol=1e-10)
     assert det.energy_loss > 0.0
+
+
+@HYP
+@given(angle, angle, angle, rate, rate, rate, rate, rate)
+def test_impact_of_a_creeping_old_foot_keeps_momentum(a, b, c, w1, w2, w3, vx, vz):
+    """The rigid impact of the unpinned state (the old stance foot moving at v, as a soft
+    contact's foot creeps): angular momentum about the impact point and linear momentum less the
+    impulse are kept, the new stance foot is at rest, no energy is gained, and the old foot
+    leaves with the relabeled state's swing-foot velocity (the test's own kinematics). With
+    v = 0 it is the seed's map, bit for bit."""
+    q, dq = np.array([a, b, c]), np.array([w1, w2, w3])
+    v = 0.01 * np.array([vx, vz])  # creep speeds: up to 6 cm/s
+    for params in ALL_PARAMS:
+        plain = impact.impact_details(q, dq, params)
+        zero = impact.impact_details(q, dq, params, foot_velocity=np.zeros(2))
+        assert np.array_equal(plain.dq_plus, zero.dq_plus) and np.array_equal(plain.impulse, zero.impulse)
+        det = impact.impact_details(q, dq, params, foot_velocity=v)
+        pre, sw, _ = bodies(q, dq, params)
+        post, _, v_sw_post = bodies(det.q_plus, det.dq_plus, params)  # the new stance foot at the origin, at rest
+        h_minus, scale = angular_momentum(pre, sw, v)
+        h_plus, _ = angular_momentum(post, np.zeros(2))
+        assert h_plus == pytest.approx(h_minus, abs=TOL_MOMENTUM_REL * 10 * (1.0 + scale))
+        p_minus, p_plus = linear_momentum(pre, v), linear_momentum(post)
+        np.testing.assert_allclose(p_plus - p_minus, det.impulse, atol=TOL_MOMENTUM_REL * 10 * (1.0 + np.abs(p_minus).max()))
+        assert det.kinetic_energy_minus == pytest.approx(kinetic(pre, v), rel=TOL_EXACT, abs=TOL_EXACT)
+        assert det.energy_loss >= -TOL_ENERGY_REL * (1.0 + det.kinetic_energy_minus)
+        np.testing.assert_allclose(det.old_stance_foot_velocity, v_sw_post, atol=1e-10 * (1.0 + np.abs(v_sw_post).max()))

@@ -193,10 +193,11 @@ def test_sizes():
 
 def test_the_walk_lives_in_one_module():
     """The walk loop (its stepping, contact switching, footstrike and fall logic) is in
-    engine.walker; no other module steps MuJoCo for a walk."""
+    engine.walker; no other module steps MuJoCo for a walk. (engine.ladder steps the pinned
+    chain of its first rung, a model without contact that cannot walk.)"""
     for m, path in MODULES.items():
         if m in ("hzd_mj.engine.walker", "hzd_mj.engine.steppers", "hzd_mj.engine.analysis", "hzd_mj.engine.model_check",
-                 "hzd_mj.engine.mjcf"):
+                 "hzd_mj.engine.mjcf", "hzd_mj.engine.ladder"):
             continue
         assert "mj_step(" not in path.read_text(), f"{m} steps MuJoCo itself"
 

@@ -11,11 +11,14 @@ simulator) can be put behind the same functions:
 * ``compare_walk`` and ``compare_footstrike``: every footstrike against the rigid impact map,
   and the stances (``comparison``);
 * ``guard_state(model, strike)``: the seed state at the instant a footstrike's foot reaches
-  the ground (the Poincaré section);
+  the ground (the Poincaré section), and ``guard_foot``: where the stance leg end is then,
+  and how it moves (to start strides from the section without dropping the foot's state);
 * ``step_cost``, ``contact_work``, ``stance_contact_terms``: what a setting costs to step,
   and the engine-specific measurements of its contact (``analysis``);
 * ``steady_penetration`` and ``recovery_time``: the contact model's own formulas
-  (``contact_theory``).
+  (``contact_theory``);
+* ``ladder_rungs``: the pinned chain, one contact stance and one isolated footstrike, each
+  against the zero dynamics (``ladder``).
 """
 
 from __future__ import annotations
@@ -28,15 +31,16 @@ from ..model.params import BipedParams
 from . import comparison
 from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
 from .contact_theory import recovery_time, steady_penetration
-from .coordinates import seed_state
+from .coordinates import seed_state, tip_state
 from .footstrike import FootStrike
+from .ladder import contact_stance, isolated_footstrike, pinned_stance
 from .mjcf import Indices, build_model as _build
 from .settings import MujocoSettings
 from .walker import Start, WalkResult, run_fleet
 
 __all__ = [
     "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
-    "copy_model", "engine_version", "forget_costs", "guard_state", "recovery_time", "stance_contact_terms",
+    "copy_model", "engine_version", "forget_costs", "guard_foot", "guard_state", "ladder_rungs", "recovery_time", "stance_contact_terms",
     "steady_penetration", "step_cost", "walk_fleet",
 ]
 
@@ -72,3 +76,15 @@ def guard_state(model, strike: FootStrike):
     """Seed (q, dq) of the state at the instant the strike's foot reached the ground, in the
     old stance leg's coordinates (the pre-impact section)."""
     return seed_state(strike.qpos_guard, strike.qvel_guard, Indices.of(model), 1 - strike.new_leg)
+
+
+def ladder_rungs(zd, gains, settings: MujocoSettings, model) -> dict:
+    """The ladder's first three rungs for one setting (the walk is the fourth: its budget)."""
+    return {"pinned": pinned_stance(zd, gains, settings), "contact_stance": contact_stance(zd, gains, settings, model),
+            "footstrike": isolated_footstrike(zd, gains, settings, model)}
+
+
+def guard_foot(model, strike: FootStrike, params: BipedParams):
+    """((x, z), (vx, vz)) of the old stance leg's end at the strike's section: its penetration
+    and creep, for ``Start(foot=..., foot_velocity=...)``."""
+    return tip_state(strike.qpos_guard, strike.qvel_guard, Indices.of(model), params, 1 - strike.new_leg)

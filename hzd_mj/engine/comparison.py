@@ -34,7 +34,8 @@ from ..hzd.gait import BezierGait
 from ..hzd.simulate import propagate_zoh
 from ..model import dynamics, impact
 from ..model.params import BipedParams
-from .coordinates import coordinate_jacobian, mujoco_state, seed_state
+from . import budget
+from .coordinates import coordinate_jacobian, mujoco_state, seed_state, stopped_state, tip_state
 from .footstrike import FootStrike
 from .mjcf import Indices
 from .settings import MujocoSettings
@@ -68,8 +69,10 @@ def compare_strike(
     settings: MujocoSettings,
     idx: Indices,
     h: float,
+    zd: zero_dynamics.ZeroDynamics | None = None,
 ) -> dict:
-    """All per-footstrike comparison metrics (see docs/metrics.md, ``mujoco.impacts``)."""
+    """All per-footstrike comparison metrics (see docs/metrics.md, ``mujoco.impacts``); with
+    the gait's zero dynamics ``zd`` also the footstrike in its coordinates (``budget``)."""
     new, old = strike.new_leg, 1 - strike.new_leg
     fine = strike.fine.arrays()
     q_pre, dq_pre = seed_state(strike.qpos_pre, strike.qvel_pre, idx, old)
@@ -183,6 +186,22 @@ def compare_strike(
         "output_error_rad": float(np.linalg.norm(y)),
         "output_rate_error_radps": float(np.linalg.norm(dy)),
     }
+    if zd is not None:  # the footstrike in zero-dynamics coordinates (engine.budget), no velocity dropped
+        _, v_old = tip_state(strike.qpos_pre, strike.qvel_pre, idx, params, old)
+        det_u = impact.impact_details(q_pre, dq_pre, params, foot_velocity=v_old)
+        ideal_u = propagate_zoh(law, det_u.q_plus, det_u.dq_plus, strike.t_pre, t_end, ticks, u0, u_ticks)
+        q_end_s, dq_end_s = stopped_state(fine["qpos"][i_end], fine["qvel"][i_end], idx, params, new)
+        sigma_end = float(budget.contact_point_momentum(fine["qpos"][i_end], fine["qvel"][i_end], idx, params,
+                                                        settings.foot_radius, new))
+        sigma_pre = float(budget.contact_point_momentum(strike.qpos_pre, strike.qvel_pre, idx, params, 0.0, old))
+        # the old foot's ground force over the steps from the pre-contact state to the end (the
+        # force logged with a state acts over the step that follows it)
+        i_pre = int(np.searchsorted(fine["t"], strike.t_pre - 0.5 * h))
+        steps = slice(i_pre, i_end)
+        sigma_old = budget.old_foot_moment(fine["qpos"][steps], force[steps, old, :], np.diff(fine["t"][i_pre : i_end + 1]), idx,
+                                           params, settings.foot_radius, new)
+        out.update(budget.footstrike_terms(zd, gains, det_u, sigma_pre, ideal_u["q"][-1], ideal_u["dq"][-1], q_end_s,
+                                           dq_end_s, sigma_end, float(fine["t"][i_end] - strike.t_pre), sigma_old))
     return out
 
 
@@ -196,7 +215,8 @@ def compare(
 ) -> dict:
     """Per-footstrike records, per-stance measures and the summary of a MuJoCo walk."""
     gait, params = zd.gait, zd.params
-    impacts = [compare_strike(s, gait, gains, params, settings, idx, h) for s in result.strikes if s.done]
+    impacts = [compare_strike(s, gait, gains, params, settings, idx, h, zd if zd.fixed_point_exists else None)
+               for s in result.strikes if s.done]
     log = result.log
     t = log["t"]
     stance = log["stance"]
@@ -277,7 +297,42 @@ def compare(
         summary["pre_impact_state_mujoco"] = np.median(pre, axis=0)
         summary["pre_impact_state_analytic"] = np.concatenate([orb.q[0], orb.dq[0]])
         summary["pre_impact_state_error"] = float(np.max(np.abs(summary["pre_impact_state_mujoco"] - summary["pre_impact_state_analytic"])))
-    return {"impacts": impacts, "stances": stances, "summary": summary}
+    out = {"impacts": impacts, "stances": stances, "summary": summary}
+    if zd.fixed_point_exists and len(done) >= 4:
+        out["gait_budget"] = _budget(zd, gains, settings, idx, done, impacts, tips)
+    return out
+
+
+_ZOH_GAINS: dict[tuple, float] = {}
+"""control_sampling_gain per (gait, gains, params, control period): a sweep's points share it."""
+
+
+def _budget(zd, gains, settings: MujocoSettings, idx: Indices, done, impacts, tips) -> dict:
+    """``budget.gait_budget`` of a walk: its footstrikes in zero-dynamics coordinates, the E of
+    each next pre-contact state, and the zero-order hold's own stance gain."""
+    params, rho = zd.params, settings.foot_radius
+    def energy_pre(strike) -> float:  # MuJoCo's E at a footstrike's pre-contact state (old stance foot)
+        old = 1 - strike.new_leg
+        q, _ = seed_state(strike.qpos_pre, strike.qvel_pre, idx, old)
+        sigma = float(budget.contact_point_momentum(strike.qpos_pre, strike.qvel_pre, idx, params, rho, old))
+        return float(budget.orbit_energy(zd, q[0], sigma))
+
+    steps = []
+    for k, (strike, imp) in enumerate(zip(done, impacts)):
+        entry = {key: imp[key] for key in ("theta_offset_rad", "theta_rate_end_radps", "momentum_ratio", "zeta_gain",
+                                          "zeta_gain_transient", "zeta_gain_theta", "zeta_gain_ratio", "zeta_gain_momentum", "zeta_gain_old_foot", "zeta_gain_sampling",
+                                          "zeta_plus_rigid", "zeta_end_analytic", "zeta_end_rigid", "stance_time_analytic_s",
+                                          "head_start_s", "sampling_time_s")}
+        entry["zeta_pre"] = energy_pre(strike)
+        entry["zeta_pre_next"] = energy_pre(done[k + 1]) if k + 1 < len(done) else None
+        entry["stance_time_s"] = done[k + 1].t_pre - strike.t_transient_end if k + 1 < len(done) else None
+        steps.append(entry)
+    key = (repr(zd.gait.to_json()), gains.kp, gains.kd, repr(params), settings.control_dt)
+    if key not in _ZOH_GAINS:
+        _ZOH_GAINS[key] = budget.control_sampling_gain(zd, gains, settings.control_dt)
+    t_contact = np.array([s.t_contact for s in done])
+    pre = np.array([np.concatenate(seed_state(s.qpos_pre, s.qvel_pre, idx, 1 - s.new_leg)) for s in done])
+    return budget.gait_budget(zd, steps, np.diff(t_contact), np.diff(tips[:, 0]), pre, _ZOH_GAINS[key])
 
 
 def _median(values):

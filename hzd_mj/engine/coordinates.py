@@ -17,11 +17,13 @@ import math
 
 import numpy as np
 
+from ..model import dynamics
 from ..model.params import BipedParams
 from .mjcf import Indices
 
 __all__ = [
-    "coordinate_jacobian", "foot_kinematics", "mujoco_state", "seed_state", "seed_tuple", "start_state",
+    "coordinate_jacobian", "foot_kinematics", "mujoco_state", "seed_state", "seed_tuple", "start_state", "stopped_state",
+    "tip_state",
 ]
 
 
@@ -40,6 +42,24 @@ def seed_state(qpos: np.ndarray, qvel: np.ndarray, idx: Indices, stance) -> tupl
     q = np.stack([pitch + hs, hw - hs, math.pi - hs], axis=-1)
     dq = np.stack([dpitch + dhs, dhw - dhs, -dhs], axis=-1)
     return q, dq
+
+
+def stopped_state(qpos: np.ndarray, qvel: np.ndarray, idx: Indices, params: BipedParams, stance: int) -> tuple[np.ndarray, np.ndarray]:
+    """The pinned model's state (q, dq) for MuJoCo's state with leg ``stance`` in stance: the
+    stance foot's velocity (its creep, its rise out of the ground) removed by an impulse at the
+    foot, as if the foot were stopped dead.
+
+    ``seed_state`` keeps the joint rates and drops the foot's velocity, which changes the
+    angular momentum about the foot: a foot creeping at 1 mm/s under a 35 kg robot is about
+    0.03 kg m^2/s of it, an E error of about 1 (docs/validation.md, section 1). An impulse
+    at the foot does no work on the angles' generalized momenta, so this state keeps
+    ``De(q) dqe`` in the three angle rows: dq = dq_seed + D(q)^-1 W(q)^T v_foot. In particular
+    sigma about the leg's end is MuJoCo's exactly. For a foot at rest it is ``seed_state``.
+    """
+    q, dq = seed_state(qpos, qvel, idx, stance)
+    _, v_foot = tip_state(qpos, qvel, idx, params, stance)
+    de = dynamics.extended_mass_matrix(q, params)
+    return q, dq + np.linalg.solve(de[:3, :3], de[:3, 3:] @ np.asarray(v_foot))
 
 
 def mujoco_state(
@@ -72,6 +92,17 @@ def start_state(q, dq, idx: Indices, params: BipedParams, rho: float, nq: int = 
     ground at x = 0 (sphere bottom = tip_z + rho cos q1 - rho = 0)."""
     tip_z = rho * (1.0 - math.cos(q[0]))
     return mujoco_state(q, dq, 0, np.array([0.0, tip_z]), idx, params, (0.0, 0.0), nq)
+
+
+def tip_state(qpos, qvel, idx: Indices, params: BipedParams, leg: int) -> tuple[tuple[float, float], tuple[float, float]]:
+    """World (x, z) [m] and velocity (vx, vz) [m/s] of leg ``leg``'s end (distance r from the
+    hip): where ``mujoco_state`` puts the stance foot, and how fast it creeps or sinks."""
+    hx, hz = qpos[idx.qpos[0]] + idx.hip_offset[0], qpos[idx.qpos[1]] + idx.hip_offset[1]
+    a = qpos[idx.qpos[2]] + qpos[idx.qpos[3 + leg]]
+    da = qvel[idx.dof[2]] + qvel[idx.dof[3 + leg]]
+    pos = (float(hx + params.r * math.sin(a)), float(hz - params.r * math.cos(a)))
+    vel = (float(qvel[idx.dof[0]] + params.r * math.cos(a) * da), float(qvel[idx.dof[1]] + params.r * math.sin(a) * da))
+    return pos, vel
 
 
 def coordinate_jacobian(q: np.ndarray, dq: np.ndarray, idx: Indices, stance: int, params: BipedParams):

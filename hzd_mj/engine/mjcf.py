@@ -19,6 +19,7 @@ from ..model.params import BipedParams
 from .settings import MujocoSettings
 
 __all__ = [
+    "PINNED_JOINTS", "build_pinned_model",
     "JOINTS", "LEGS", "POINT_INERTIA", "SOLVER_TOLERANCE", "build_model", "build_spec", "effective_contact",
     "Indices", "mjcf_path", "set_mixing_rules",
 ]
@@ -117,6 +118,50 @@ def set_mixing_rules(spec: mujoco.MjSpec) -> None:
 
 def build_model(params: BipedParams, settings: MujocoSettings, key_qpos=None, key_qvel=None) -> mujoco.MjModel:
     return build_spec(params, settings, key_qpos, key_qvel).compile()
+
+
+PINNED_JOINTS = ("q1", "q2", "q3")
+"""Joints of the pinned chain: the seed's own coordinates."""
+
+
+def build_pinned_model(params: BipedParams, settings: MujocoSettings) -> mujoco.MjModel:
+    """The biped as a MuJoCo chain pinned to the world at its stance foot by a hinge, no
+    contact at all: the same point masses, the seed's coordinates as its joints (q1 absolute
+    stance leg, q2 swing leg and q3 torso relative to it, every hinge about -y) and motors on
+    q2 and q3 that apply (u_q2, u_q3) directly (``dynamics.B``). Same timestep, integrator and
+    solver as the walking model: the first rung of the ladder (``engine.ladder``), which
+    measures MuJoCo's integration and the controller's zero-order hold alone."""
+    r, l, m, mh, mt = params.r, params.l, params.m, params.Mh, params.Mt
+    tiny = f"{POINT_INERTIA:g} {POINT_INERTIA:g} {POINT_INERTIA:g}"
+    xml = f"""<mujoco model="biped3_pinned">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{settings.timestep!r}" gravity="0 0 {-params.g!r}"/>
+  <worldbody>
+    <body name="stance_leg">
+      <joint name="q1" type="hinge" axis="0 -1 0"/>
+      <inertial pos="0 0 {r / 2!r}" mass="{m!r}" diaginertia="{tiny}"/>
+      <body name="hip" pos="0 0 {r!r}">
+        <inertial pos="0 0 0" mass="{mh!r}" diaginertia="{tiny}"/>
+        <body name="torso">
+          <joint name="q3" type="hinge" axis="0 -1 0"/>
+          <inertial pos="0 0 {-l!r}" mass="{mt!r}" diaginertia="{tiny}"/>
+        </body>
+        <body name="swing_leg">
+          <joint name="q2" type="hinge" axis="0 -1 0"/>
+          <inertial pos="0 0 {-r / 2!r}" mass="{m!r}" diaginertia="{tiny}"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="u_q2" joint="q2" gear="1"/>
+    <motor name="u_q3" joint="q3" gear="1"/>
+  </actuator>
+</mujoco>"""
+    spec = mujoco.MjSpec.from_string(xml)
+    spec.option.integrator = _INTEGRATOR[settings.integrator]
+    spec.option.tolerance = SOLVER_TOLERANCE
+    return spec.compile()
 
 
 @dataclass(frozen=True)

@@ -13,10 +13,12 @@ Pure data (no mujoco import), so gait files can be validated without the engine.
   approach speed / (4 dampratio^2). That residual motion sets the floor of the comparison, and
   the large damping ratio keeps it small. The short time constant keeps the steady
   penetration small (~10 um by MuJoCo's resting formula; a walking foot rests shallower,
-  docs/validation.md section 3), so the old stance foot lets go within a step or two. The foot
-  sphere has radius 2 mm: a rolling foot moves the pivot forward by radius x the swing of the
-  stance leg. With the 1 cm foot tried first, the twin walked 6 % faster than the point-foot
-  model; with 2 mm it walks 3.5 % faster.
+  docs/validation.md section 4), so the old stance foot lets go within a step or two. The foot
+  sphere has radius 2 mm. MuJoCo's limit cycle on this preset is about 4.6 % shorter in period
+  than the HZD orbit's, and the rolling foot is the smaller part of that: the soft footstrike's
+  finite duration (about 2 ms at tau = 1 ms) leaves the robot further along its stance, which
+  the fixed point amplifies. The gap goes to zero with tau; ``mujoco.gait_budget`` gives its
+  terms for every run (docs/validation.md section 1).
 * ``mujoco_default``: what MuJoCo gives out of the box. The contact is solref (0.02, 1), with
   solimp (0.9, 0.95, 0.001, 0.5, 2), a 2 ms timestep, Euler, a pyramidal cone and friction 1.
   It shows the restitution-like rebound and the velocity error a user gets without tuning.

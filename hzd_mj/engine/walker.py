@@ -46,7 +46,7 @@ from ..hzd.gait import BezierGait
 from ..model import dynamics
 from ..model.params import BipedParams
 from . import footstrike
-from .coordinates import foot_kinematics, seed_tuple, start_state
+from .coordinates import foot_kinematics, mujoco_state, seed_tuple, start_state
 from .feet import Feet
 from .footstrike import TRANSIENT_MAX_TIMECONSTS, FootStrike, Recorder
 from .mjcf import Indices
@@ -93,6 +93,8 @@ class Start:
     steps: int
     push: tuple[float, float, float] | None = None
     swing_enabled: bool = False  # start with the swing foot's contact on (an isolated footstrike)
+    foot: tuple[float, float] | None = None  # the stance leg end's height [m] and velocity (vx, vz) [m/s]...
+    foot_velocity: tuple[float, float] = (0.0, 0.0)  # ...instead of resting on the ground (a walk's own section)
 
 
 @dataclass
@@ -379,7 +381,11 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
     motor = dynamics.MOTOR_FROM_U
     for i in ids:
         s = sims[i]
-        qpos0, qvel0 = start_state(np.asarray(s.start.q), np.asarray(s.start.dq), s.idx, s.params, s.rho, s.model.nq)
+        if s.start.foot is None:
+            qpos0, qvel0 = start_state(np.asarray(s.start.q), np.asarray(s.start.dq), s.idx, s.params, s.rho, s.model.nq)
+        else:  # the leg end where and as a walk had it (penetration, creep), at x = 0
+            qpos0, qvel0 = mujoco_state(np.asarray(s.start.q), np.asarray(s.start.dq), 0, np.array([0.0, s.start.foot[1]]),
+                                        s.idx, s.params, s.start.foot_velocity, s.model.nq)
         stepper.qpos[i], stepper.qvel[i], stepper.time[i] = qpos0, qvel0, 0.0
     alive = list(ids)
     while alive:

@@ -94,20 +94,40 @@ class ImpactDetails:
         return self.kinetic_energy_minus - self.kinetic_energy_plus
 
 
-def impact_details(q_minus: np.ndarray, dq_minus: np.ndarray, params: BipedParams) -> ImpactDetails:
-    """The impact map with its by-products, for one pre-impact state (3,), (3,)."""
+def impact_details(q_minus: np.ndarray, dq_minus: np.ndarray, params: BipedParams, foot_velocity=None) -> ImpactDetails:
+    """The impact map with its by-products, for one pre-impact state (3,), (3,).
+
+    ``foot_velocity`` (2,) [m/s], if given: the old stance foot's velocity before the impact (a
+    soft contact's creep). The impact is then that of the unpinned state dqe- = (dq-, v): De
+    (dqe+ - dqe-) = E2' F with E2 dqe+ = 0, so every generalized momentum but the swing foot's
+    is kept, the angular momentum about the new stance foot among them. With v = 0 it is the
+    seed's map (the same arithmetic, bit for bit).
+    """
     q_minus = np.asarray(q_minus, dtype=float)
     dq_minus = np.asarray(dq_minus, dtype=float)
-    delta_dq, delta_f, delta_e = impact_matrices(q_minus, params)
-    dqe_plus = delta_e @ dq_minus
     q_plus = relabel(q_minus)
-    dq_plus = delta_dq @ dq_minus
+    ke_minus = float(dynamics.kinetic_energy(q_minus, dq_minus, params))
+    if foot_velocity is None or not np.any(np.asarray(foot_velocity, dtype=float)):
+        delta_dq, delta_f, delta_e = impact_matrices(q_minus, params)
+        dqe_plus = delta_e @ dq_minus
+        dq_plus = delta_dq @ dq_minus
+        impulse = delta_f @ dq_minus
+    else:
+        dqe_minus = np.concatenate([dq_minus, np.asarray(foot_velocity, dtype=float)])
+        de = dynamics.extended_mass_matrix(q_minus, params)
+        e2 = dynamics.extended_foot_jacobian(q_minus, params, "swing_foot")
+        kkt = np.zeros((7, 7))
+        kkt[:5, :5], kkt[:5, 5:], kkt[5:, :5] = de, -e2.T, e2
+        sol = np.linalg.solve(kkt, np.concatenate([de @ dqe_minus, np.zeros(2)]))
+        dqe_plus, impulse = sol[:5], sol[5:]
+        dq_plus = R @ dqe_plus[:3]
+        ke_minus = float(0.5 * dqe_minus @ de @ dqe_minus)
     return ImpactDetails(
         q_plus=q_plus,
         dq_plus=dq_plus,
-        impulse=delta_f @ dq_minus,
+        impulse=impulse,
         old_stance_foot_velocity=dqe_plus[3:5],
-        kinetic_energy_minus=float(dynamics.kinetic_energy(q_minus, dq_minus, params)),
+        kinetic_energy_minus=ke_minus,
         kinetic_energy_plus=float(dynamics.kinetic_energy(q_plus, dq_plus, params)),
     )
 

@@ -24,6 +24,7 @@ from ..model import kinematics
 from . import metrics, plots
 from .gait_file import RunSpec, resolve_gait
 from .interrupts import raise_pending
+from .run_folder import BUDGET_SHORT
 
 __all__ = [
     "IMPACT_TOLERANCE", "check_budget", "environment", "mujoco_stage", "Options", "Progress",
@@ -285,7 +286,7 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
 
 def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress: Progress, checks: list) -> dict:
     """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal."""
-    from ..engine import comparison, mjcf, model_check, walker
+    from ..engine import comparison, ladder, mjcf, model_check, walker
     from ..engine.coordinates import mujoco_state, seed_state
 
     params, settings = spec.model, spec.mujoco
@@ -347,6 +348,11 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     force_stance = np.where((log["stance"] == 0)[:, None], log["force_a"], log["force_b"])
     plots.ground_force(log["t"], force_stance, sim.mu, out_dir / "ground_force_mujoco.png", title="MuJoCo stance-foot contact force (dashed: analytic)",
                        overlay={"t": analytic.t, "force": analytic.ground_force, "label": "analytic"})
+    gait_budget = cmp.get("gait_budget")
+    if gait_budget is not None:
+        plots.gait_budget(gait_budget, out_dir / "gait_budget.png")
+    progress.stage("the ladder of control experiments (pinned chain, one contact stance, one footstrike)")
+    rungs = ladder.ladder(zd, spec.controller, settings, model, gait_budget)
     summary = cmp["summary"]
     within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
     section = {
@@ -364,6 +370,8 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
         "physics_steps": result.physics_steps,
         "impact_tolerance": IMPACT_TOLERANCE,
         "impacts_within_tolerance": within,
+        "gait_budget": gait_budget,
+        "ladder": rungs,
         "impacts": cmp["impacts"],
         "stances": cmp["stances"],
         "summary": summary,
@@ -441,6 +449,12 @@ def summary_table(m: dict) -> str:
         rows.append(("MuJoCo walk", f"{mj['preset']} preset: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
         if s["median_velocity_error"] is not None:
             rows.append(("MuJoCo vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
+        b = mj.get("gait_budget")
+        if b:
+            parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {100 * v:+.2f}" for k, v in b["contributions"].items())
+            rows.insert(rows.index(next(r for r in rows if r[0] == "MuJoCo walk")) + 1,
+                        ("MuJoCo limit cycle", f"period {100 * b['period_gap_measured']:+.2f} % (converged), speed "
+                                               f"{100 * b['speed_gap_measured']:+.2f} %; budget [points]: {parts}"))
         rows.append(("MuJoCo sinking", f"steady {fmt((s['steady_penetration_m'] or 0) * 1e3)} mm, peak {fmt(s['max_penetration_m'] * 1e3)} mm, hip drift {fmt(s['hip_drift_per_step_m'])} m/step"))
     video = m.get("video")
     if video:

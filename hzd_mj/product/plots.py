@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from ..hzd import zero_dynamics
 
 __all__ = [
-    "DPI", "MAX_POINTS", "STEP_COLORS", "foot_height_and_drop", "ground_force", "impact_comparison",
+    "BUDGET_LABELS", "DPI", "gait_budget", "MAX_POINTS", "STEP_COLORS", "foot_height_and_drop", "ground_force", "impact_comparison",
     "impact_forces", "joints_and_torques", "penetration_and_hip", "phase_portrait", "poincare", "save_figure",
     "zero_dynamics_cycle",
 ]
@@ -282,4 +282,49 @@ def penetration_and_hip(t, pen_stance, hip_z, strikes_t, path: Path, analytic=No
     ax2.set_xlabel("time [s]")
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)
+    return save_figure(fig, path)
+
+
+BUDGET_LABELS = {
+    "impact_transient": "soft footstrike:\nhead start",
+    "impact_ratio": "soft footstrike:\nmomentum",
+    "stance_contact": "stance on\nsoft contact",
+    "control_sampling": "control\nsampling (ZOH)",
+    "residual": "residual\n(unexplained)",
+}
+
+
+def gait_budget(budget: dict, path: Path) -> Path:
+    """The gait-level budget as a waterfall: each contribution to the converged period gap
+    [%], from 0 (the HZD orbit) to the measured gap of MuJoCo's limit cycle."""
+    contributions = budget["contributions"]
+    names = [n for n in BUDGET_LABELS if n in contributions]
+    values = [100.0 * contributions[n] for n in names]
+    measured = 100.0 * budget["period_gap_measured"]
+    unc = 100.0 * (budget.get("period_gap_measured_uncertainty") or 0.0)
+    fig, ax = plt.subplots(figsize=(9.5, 4.6))
+    level = 0.0
+    colors = {True: "#c0392b", False: "#2e86c1"}
+    for k, (n, v) in enumerate(zip(names, values)):
+        ax.bar(k, v, bottom=level, color="0.6" if n == "residual" else colors[v < 0], width=0.6)
+        ax.text(k, level + v + (0.08 if v >= 0 else -0.08), f"{v:+.2f} %", ha="center", va="bottom" if v >= 0 else "top", fontsize=9)
+        if k + 1 < len(names):
+            ax.plot([k + 0.3, k + 0.7], [level + v, level + v], color="0.4", lw=0.8)
+        level += v
+    k = len(names)
+    ax.bar(k, measured, color="0.15", width=0.6, yerr=unc, capsize=4)
+    ax.text(k, measured - 0.08 if measured < 0 else measured + 0.08, f"{measured:+.2f} %", ha="center",
+            va="top" if measured < 0 else "bottom", fontsize=9, fontweight="bold")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xticks(range(k + 1))
+    ax.set_xticklabels([BUDGET_LABELS[n] for n in names] + ["measured\n(converged)"], fontsize=8)
+    ax.set_ylabel("period gap, MuJoCo vs HZD orbit [%]")
+    lo = min([0.0, measured - unc] + list(np.cumsum(values)))
+    hi = max([0.0, measured + unc] + list(np.cumsum(values)))
+    pad = 0.15 * (hi - lo or 1.0)
+    ax.set_ylim(lo - pad, hi + pad)
+    ax.set_title(f"Why MuJoCo's limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: "
+                 f"predicted {100 * budget['period_gap_predicted']:+.2f} %, closes to {100 * budget['closure']:+.2f} points",
+                 fontsize=10)
+    ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)

@@ -15,6 +15,7 @@ Exit codes: 0 written; 2 bad input (a one-line message names the path).
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 from typing import Any, Callable
@@ -273,6 +274,68 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
         )
 
 
+def section_budget(doc: Doc, run: RunFolder) -> None:
+    """The gait-level budget and the ladder of control experiments."""
+    b = get(run.mujoco, "gait_budget")
+    if not isinstance(b, dict):
+        return
+    doc.h(2, "Gait-level budget", "budget")
+    doc.p("MuJoCo's walk starts on the analytic fixed point and converges to its own limit cycle. Its converged "
+          "period is compared with the HZD orbit's, and every per-step departure from the ideal is measured in the "
+          "zero dynamics' energy E = sigma²/2 + V_zero(theta) and carried through the zero dynamics' fixed point "
+          "(amplified by 1/(1 - delta_zero²)) to a share of the period gap (engine/budget.py, docs/metrics.md).")
+    c = b.get("contributions") or {}
+    g = b.get("per_step_zeta_gain") or {}
+    gains = dict(g)
+    if "stance_contact" in gains:  # its period share includes what the stance leaves the next impact map
+        gains["stance_contact"] = gains["stance_contact"] + gains.pop("impact_map", 0.0)
+    if "control_sampling" in gains:  # the hold's gain in the stance and through the footstrikes
+        gains["control_sampling"] = gains["control_sampling"] + gains.pop("control_sampling_footstrike", 0.0)
+
+    def signed(v) -> str:
+        v = real(v)
+        return "n/a" if v is None else f"{100 * v:+.2f} %"
+
+    rows = [[BUDGET_ROWS[k], signed(c.get(k)), num(gains.get(k), sig=3) if k in gains else "–"] for k in BUDGET_ROWS]
+    rows.append(["predicted (the four effects together)", signed(b.get("period_gap_predicted")), num(sum(gains.values()) if gains else None, sig=3)])
+    rows.append(["measured, converged", f"{signed(b.get('period_gap_measured'))} ± {pct(b.get('period_gap_measured_uncertainty'), 2)}", "–"])
+    rows.append(["median over the walk's steps, transient included (for reference)", signed(b.get("transient_median_period_gap")), "–"])
+    doc.table(["contribution", "period gap", "E gain per step [kg² m⁴/s²]"], rows,
+              f"Converged period {num(b.get('converged_period_s'), 's', 6)} ± {num(b.get('converged_period_uncertainty_s'), 's', 2)} "
+              f"(analytic {num(get(run.metrics, 'zero_dynamics', 'period_s'), 's', 6)}), speed {num(b.get('converged_speed_mps'), 'm/s', 5)}, "
+              f"converged after {num(b.get('steps_to_converge'))} steps (rate {num(b.get('convergence_rate'), sig=3)}). "
+              f"Footstrike head start {num(1e3 * (real(b.get('theta_offset_rad')) or math.nan), 'mrad', 3)} "
+              f"({num(1e3 * (real(b.get('head_start_s')) or math.nan), 'ms', 3)} earlier), momentum ratio {num(b.get('momentum_ratio'), sig=5)}. "
+              f"Of the momentum's gain, the old foot's ground force during the footstrike is "
+              f"{num(get(b, 'impact_ratio_split', 'old_foot'), sig=3)}. The zero-order hold alone would move the period by "
+              f"{signed(b.get('control_sampling_alone'))}; a per-step gain of 1 in E moves it by "
+              f"{pct(b.get('period_gap_per_unit_zeta_gain'), 3)}.")
+    ladder = get(run.mujoco, "ladder")
+    if isinstance(ladder, dict):
+        doc.h(3, "The ladder of control experiments", "ladder")
+        doc.p("Each rung adds one ingredient of the MuJoCo walk, against the analytic zero dynamics: where the error enters.")
+        lrows = []
+        p, cs, fs, w = (ladder.get(k) or {} for k in ("pinned", "contact_stance", "footstrike", "walk"))
+        lrows.append(["1. pinned chain, no contact (integration, zero-order hold)", pct(p.get("stance_time_gap"), 3), num(p.get("zeta_gain"), sig=3), "–"])
+        lrows.append(["2. one stance on the real contact, from the ideal state (the foot)", pct(cs.get("stance_time_gap"), 3), num(cs.get("zeta_gain"), sig=3), "–"])
+        lrows.append(["3. one footstrike against the rigid impact of the same state", "–", num(fs.get("zeta_gain"), sig=3),
+                      f"head start {num(1e3 * (real(fs.get('theta_offset_rad')) or math.nan), 'mrad', 3)}, momentum ratio {num(fs.get('momentum_ratio'), sig=5)}, velocity error {pct(fs.get('velocity_error'))}"])
+        lrows.append(["4. the walk (converged)", pct(w.get("period_gap"), 3), num(w.get("zeta_gain_per_step"), sig=3), f"budget predicts {pct(w.get('period_gap_predicted'), 3)}"])
+        doc.table(["rung", "stance / period time gap", "E gain [kg² m⁴/s²]", "footstrike"], lrows)
+
+
+BUDGET_ROWS = {
+    "impact_transient": "soft footstrike, head start: while the impulse builds, the robot keeps moving with its pre-impact "
+                        "rates and leaves the footstrike further along, off the constraint surface",
+    "impact_ratio": "soft footstrike, momentum: the angular momentum it leaves beyond the rigid map's (the old foot's "
+                    "ground force, the new foot sinking)",
+    "stance_contact": "stance on soft contact (the rolling foot, the recovery of the impact penetration, the landing "
+                      "off the orbit)",
+    "control_sampling": "control sampling: the zero-order hold, in the stance and through each footstrike",
+    "residual": "residual (unexplained)",
+}
+
+
 def section_figures(doc: Doc, run: RunFolder) -> None:
     doc.h(2, "Figures", "figures")
     if not run.figures:
@@ -306,6 +369,7 @@ def build(run: RunFolder, folder_name: str | None = None) -> Doc:
     doc.verdicts(verdicts(run))
     section_what_was_run(doc, run)
     section_gait(doc, run)
+    section_budget(doc, run)
     section_tables(doc, run)
     section_figures(doc, run)
     section_videos(doc, run)

@@ -4,6 +4,7 @@ verdict rules the run report and the comparison both apply to it."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import stat
 from dataclasses import dataclass
@@ -14,7 +15,7 @@ from ..errors import SpecError
 from .document import TINY_M, Verdict, get, mean, mm, num, pct, read_regular_file, real, vec  # noqa: F401  (TINY_M: compare's)
 
 __all__ = [
-    "FIGURE_CAPTIONS", "FIGURE_TITLES", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
+    "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
     "analytic_walk_verdict", "check_verdicts", "impact_verdict", "largest_eigenvalue", "load_run",
     "mujoco_walk_verdict", "physical_reasons", "physical_verdict", "poincare_verdict", "RunFolder",
     "sinking_verdict", "steps_requested", "verdicts", "zero_dynamics_verdict",
@@ -66,6 +67,13 @@ FIGURE_CAPTIONS: dict[str, str] = {
         "contact [ms] (dashed: end of the transient). Right: running normal impulse [N s], MuJoCo "
         "(solid) against the ideal impulse plus the weight carried (dotted)."
     ),
+    "gait_budget.png": (
+        "The gait-level budget: the converged period gap of MuJoCo's limit cycle against the HZD orbit [%] "
+        "(black, with its uncertainty), and what each effect contributes to it (engine/budget.py): the soft "
+        "impact's finite duration (the head start it leaves), the momentum the footstrike leaves and the "
+        "off-manifold motion it excites, the stance on soft contact, the controller's zero-order hold, and the "
+        "residual the budget leaves unexplained. Red bars make the walk faster, blue slower."
+    ),
     "impact_comparison.png": (
         "MuJoCo against the ideal impact, footstrike by footstrike. Left: post-impact velocity error "
         "[%] (kinetic-energy metric) against the plastic impact map, the two-contact rigid impact and "
@@ -89,6 +97,7 @@ FIGURE_TITLES: dict[str, str] = {
     "feet_heights_analytic.png": "Feet heights, analytic",
     "poincare.png": "Full-order Poincaré eigenvalues and perturbation decay",
     "impact_forces.png": "Contact force and impulse at each footstrike",
+    "gait_budget.png": "The gait-level budget: why MuJoCo's limit cycle differs from the HZD orbit",
     "impact_comparison.png": "MuJoCo vs ideal impact, per footstrike",
     "penetration_and_hip.png": "Stance-foot penetration and hip height, MuJoCo",
 }
@@ -279,6 +288,37 @@ def poincare_verdict(run: RunFolder) -> Verdict:
     return Verdict("bad", "Full-order Poincaré map", f"unstable: largest |eigenvalue| = {num(lam)} ≥ 1")
 
 
+BUDGET_CLOSURE_TOL = 0.002
+"""The budget explains the gap when predicted and measured converged period gaps differ by at
+most this (0.2 percentage points)."""
+BUDGET_SHORT = {"impact_transient": "soft footstrike head start", "impact_ratio": "soft footstrike momentum",
+                "stance_contact": "stance on soft contact", "control_sampling": "control sampling (ZOH)",
+                "residual": "residual (unexplained)"}
+"""The budget's contributions by name, on one line (plots.BUDGET_LABELS are the figure's)."""
+
+
+def gait_level_verdict(run: RunFolder) -> Verdict:
+    """How far MuJoCo's limit cycle is from the HZD orbit, and whether the budget explains it."""
+    label = "MuJoCo's limit cycle vs the HZD orbit"
+    b = get(run.mujoco, "gait_budget")
+    if not isinstance(b, dict):
+        return Verdict("na", label, "no converged walk to measure (the MuJoCo walk fell, was too short, or did not run)")
+    gap = real(b.get("period_gap_measured"))
+    speed = real(b.get("speed_gap_measured"))
+    if gap is None or speed is None:
+        return Verdict("na", label, "the walk did not converge to a limit cycle")
+    parts = ", ".join(f"{BUDGET_SHORT[k]} {100 * v:+.2f}" for k, v in (b.get("contributions") or {}).items() if k in BUDGET_SHORT)
+    pace = f"{100 * abs(speed):.2f} % {'faster' if speed > 0 else 'slower'}"
+    text = (f"MuJoCo's limit cycle is {pace} (period {100 * gap:+.2f} % ± "
+            f"{100 * (real(b.get('period_gap_measured_uncertainty')) or 0):.2f}, converged after "
+            f"{num(b.get('steps_to_converge'))} steps); budget of the period gap [points]: {parts}")
+    closure = real(b.get("closure"))
+    if closure is not None and abs(closure) <= BUDGET_CLOSURE_TOL:
+        return Verdict("ok", label, f"{text}; explained to {100 * abs(closure):.2f} points")
+    return Verdict("warn", label, f"{text}; the budget leaves {100 * (closure if closure is not None else math.nan):+.2f} "
+                   f"points unexplained (more than {100 * BUDGET_CLOSURE_TOL:.1f})")
+
+
 def impact_verdict(run: RunFolder) -> Verdict:
     label = "MuJoCo vs ideal impact"
     mj = run.mujoco
@@ -371,6 +411,7 @@ def check_verdicts(run: RunFolder) -> list[Verdict]:
 
 def verdicts(run: RunFolder) -> list[Verdict]:
     return [
+        gait_level_verdict(run),
         analytic_walk_verdict(run),
         mujoco_walk_verdict(run),
         zero_dynamics_verdict(run),

@@ -6,7 +6,7 @@ Usage:
   python -m hzd_mj.sweep --report DIR       rewrite DIR's figures and report from results.csv
 
 The sweep file (see hzd_mj/product/sweep_file.py and docs/validation.md) names a gait file, an
-experiment (footstrike, walk or poincare) and a grid of settings. Each chunk of points runs
+experiment (footstrike, walk, ladder or poincare) and a grid of settings. Each chunk of points runs
 as one fleet of simulations on mujoco.batch (hzd_mj/engine/walker.py) with --threads threads
 (default: all CPUs). --executor serial runs the same points one simulation at a time (the
 bit-identical reference); --executor ray sends each chunk to a Ray cluster as one task (pip

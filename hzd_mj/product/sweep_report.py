@@ -32,6 +32,7 @@ from ..engine.contact_theory import solref_stiffness
 from ..errors import SpecError
 from .document import Doc, Verdict, render_html, render_md, write_text_atomic
 from .plots import DPI, save_figure
+from .sweep_budget import budget_figures, has_budget
 
 __all__ = [
     "AXIS_COLUMNS", "COST_TIE", "TABLE_COLUMNS", "TOLERANCE", "best_within", "build", "fig_cost",
@@ -103,7 +104,10 @@ def _varied(rows: list[dict]) -> list[str]:
 
 
 def _label(values: dict, axes: list[str]) -> str:
-    return ", ".join(f"{a} {values.get(a)}" for a in axes) or "all points"
+    """``axis value, ...`` with floats to 6 significant digits (no round-off tails)."""
+    def fmt(v):
+        return f"{v:.6g}" if isinstance(v, float) else str(v)
+    return ", ".join(f"{a} {fmt(values.get(a))}" for a in axes) or "all points"
 
 
 def _groups(rows, x_axis, axes):
@@ -389,9 +393,18 @@ TABLE_COLUMNS = {
 }
 
 
+BUDGET_TABLE = [("period_gap_measured", "period gap (converged)"), ("period_gap_predicted", "predicted"),
+                ("gap_impact_transient", "impact transient"), ("gap_stance_contact", "stance contact"),
+                ("theta_offset_rad", "head start [rad]")]
+LADDER_TABLE = [("pinned_stance_gap", "pinned stance gap"), ("contact_stance_gap", "contact stance gap"),
+                ("footstrike_zeta_gain", "footstrike E gain")]
+
+
 def build(folder: Path) -> Doc:
     meta, rows = load(folder)
     kind = kind_of(meta)
+    ladder = kind == "ladder"
+    kind = "walk" if ladder else kind  # a ladder's rows are walks with their rungs beside them
     sweep = meta["sweep"]
     axes = _varied(rows)
     doc = Doc(f"hzd_mj sweep: {sweep.get('name', folder.name)}")
@@ -426,7 +439,7 @@ def build(folder: Path) -> Doc:
             rs = groups[next(iter(groups))]  # the analytic model does not depend on MuJoCo's settings
             aw = sum(1 for r in rs if r.get("analytic_walked"))
             verdicts.append(Verdict("na", "analytic walks", f"{aw} of {len(rs)} starts walked all steps in the analytic model"))
-    doc.verdicts(verdicts)
+    doc.verdicts(verdicts)  # the list is drawn when the document is rendered: verdicts added below appear too
     doc.h(2, "What was run")
     ex = sweep["experiment"]
     doc.kv([("sweep file", str(meta.get("sweep_file"))), ("gait file", str(meta.get("gait_path"))),
@@ -450,12 +463,16 @@ def build(folder: Path) -> Doc:
             figs.append((fig_cost(rows, kind, folder / "cost_vs_accuracy.png"), "Cost vs accuracy"))
     else:
         figs.append((fig_eigenvalues(rows, folder / "eigenvalues.png"), "Poincaré eigenvalues"))
+    if kind == "walk" and has_budget(rows):
+        b_figs, b_verdicts = budget_figures(rows, folder, lambda r: _label(r["values"], axes) if axes else "base")
+        figs[:0] = b_figs
+        verdicts.extend(b_verdicts)
     doc.h(2, "Figures")
     for path, caption in figs:
         if path is not None:
             doc.figure(path, path.name, caption)
     doc.h(2, "Results")
-    cols = TABLE_COLUMNS[kind]
+    cols = TABLE_COLUMNS[kind] + (BUDGET_TABLE if has_budget(rows) else []) + (LADDER_TABLE if ladder else [])
     table = []
     for r in rows:
         table.append([str(int(r["point_id"])), _label(r["values"], axes) if axes else "base"] + [_fmt(r.get(c)) for c, _ in cols] + [_fmt(r.get("failure") or "")])

@@ -87,6 +87,15 @@ FOOTSTRIKE_METRICS = ("velocity_error", "velocity_error_two_contact", "velocity_
 WALK_SUMMARY = ("median_velocity_error", "worst_velocity_error", "median_restitution", "max_penetration_m", "steady_penetration_m",
                 "hip_drift_per_step_m", "period_s", "speed_mps", "step_length_m", "median_impact_duration_s", "rebounds", "grazes",
                 "energy_loss_ratio", "pre_impact_state_error")
+BUDGET_COLUMNS = ("period_gap_measured", "period_gap_measured_uncertainty", "period_gap_predicted", "budget_closure",
+                  "gap_impact_transient", "gap_impact_ratio", "gap_stance_contact", "gap_control_sampling", "gap_residual",
+                  "gap_control_sampling_alone", "converged_period_s", "converged_speed_mps", "steps_to_converge", "theta_offset_rad", "momentum_ratio",
+                  "head_start_s", "zeta_gain_transient_per_step", "zeta_gain_ratio_per_step", "zeta_gain_old_foot_per_step",
+                  "zeta_gain_sampling_per_step", "zeta_gain_stance_per_step")
+"""The gait-level budget of a walk point (engine.budget.gait_budget; docs/metrics.md)."""
+LADDER_COLUMNS = ("pinned_stance_gap", "pinned_zeta_gain", "contact_stance_gap", "contact_zeta_gain", "footstrike_theta_offset_rad",
+                  "footstrike_momentum_ratio", "footstrike_zeta_gain", "footstrike_velocity_error")
+"""The rungs of the ladder experiment (engine.ladder) besides the walk's budget."""
 FINISH_COLUMNS = ("simulated_s", "physics_steps", "wall_share_s", "wall_per_sim_s", "mujoco_warnings", "mujoco_version")
 COLUMNS = {
     "footstrike": ("point_id", "key", *SETTINGS_COLUMNS, "status", "failure", *FOOTSTRIKE_METRICS, "random_states",
@@ -95,7 +104,11 @@ COLUMNS = {
     "walk": ("point_id", "key", *SETTINGS_COLUMNS, "status", "walked", "steps_completed", "failure", *WALK_SUMMARY,
              "speed_error", "stance_slip_median_m", "stance_slip_max_m", "steady_penetration_formula_m", "recovery_time_s",
              "stance_regularization_mps2", "stance_pivot_mps2", "contact_work_per_step_J", "contact_work_fraction",
-             "analytic_walked", "analytic_steps_completed", "analytic_failure", "cost_s_per_sim_s", *FINISH_COLUMNS),
+             *BUDGET_COLUMNS, "analytic_walked", "analytic_steps_completed", "analytic_failure", "cost_s_per_sim_s",
+             *FINISH_COLUMNS),
+    "ladder": ("point_id", "key", *SETTINGS_COLUMNS, "status", "walked", "steps_completed", "failure", *WALK_SUMMARY,
+               "speed_error", *LADDER_COLUMNS,
+               *BUDGET_COLUMNS, "cost_s_per_sim_s", *FINISH_COLUMNS),
     "poincare": ("point_id", "key", *SETTINGS_COLUMNS, "cost_s_per_sim_s", "settle_steps_completed", "settle_failure",
                  "dominant_eigenvalue_settling_walk", "start_from", "status", "failure", "fixed_point_residual",
                  *(f"eig{i}_{w}" for i in range(1, 6) for w in ("abs", "spread")), "eig1", "fixed_point_z",
@@ -167,6 +180,24 @@ def _random_approach_states(ctx: Context, spec: SweepSpec):
     return states
 
 
+def budget_columns(b: dict | None) -> dict:
+    """BUDGET_COLUMNS of a walk's gait budget (empty when the walk was too short or fell early)."""
+    if not b:
+        return {}
+    c, g = b["contributions"], b["per_step_zeta_gain"]
+    return {
+        "period_gap_measured": b["period_gap_measured"], "period_gap_measured_uncertainty": b["period_gap_measured_uncertainty"],
+        "period_gap_predicted": b["period_gap_predicted"], "budget_closure": b["closure"],
+        **{f"gap_{k}": v for k, v in c.items()}, "gap_control_sampling_alone": b["control_sampling_alone"],
+        "converged_period_s": b["converged_period_s"], "converged_speed_mps": b["converged_speed_mps"],
+        "steps_to_converge": b["steps_to_converge"], "theta_offset_rad": b["theta_offset_rad"], "momentum_ratio": b["momentum_ratio"],
+        "head_start_s": b["head_start_s"], "zeta_gain_transient_per_step": g["impact_transient"],
+        "zeta_gain_ratio_per_step": g["impact_ratio"], "zeta_gain_old_foot_per_step": b["impact_ratio_split"]["old_foot"],
+        "zeta_gain_sampling_per_step": g["control_sampling_footstrike"],
+        "zeta_gain_stance_per_step": g["stance_contact"] + g["impact_map"],
+    }
+
+
 def _footstrike_row(imp: dict) -> dict:
     return {k: imp.get(k) for k in FOOTSTRIKE_METRICS}
 
@@ -183,7 +214,27 @@ def evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, 
         return _footstrikes(spec, ctx, points, executor, nthread)
     if kind == "walk":
         return _walks(spec, ctx, points, executor, nthread)
+    if kind == "ladder":
+        return _ladder(spec, ctx, points, executor, nthread)
     return _poincare(spec, ctx, points, executor, nthread)
+
+
+def _ladder(spec, ctx, points, executor, nthread):
+    """The walk of every point (its budget: the ladder's last rung) and the three rungs below it."""
+    rows = _walks(spec, ctx, points, executor, nthread)
+    by_id = {r["point_id"]: r for r in rows}
+    for p in points:
+        model = api.build_model(ctx.params, p.settings)
+        rungs = api.ladder_rungs(ctx.zd, ctx.gains, p.settings, model)
+        pin, cs, fs = rungs["pinned"], rungs["contact_stance"], rungs["footstrike"]
+        by_id[p.id].update({
+            "pinned_stance_gap": pin.get("stance_time_gap"), "pinned_zeta_gain": pin.get("zeta_gain"),
+            "contact_stance_gap": cs.get("stance_time_gap"), "contact_zeta_gain": cs.get("zeta_gain"),
+            "footstrike_theta_offset_rad": fs.get("theta_offset_rad"), "footstrike_momentum_ratio": fs.get("momentum_ratio"),
+            "footstrike_zeta_gain": fs.get("zeta_gain"), "footstrike_velocity_error": fs.get("velocity_error"),
+        })
+    keep = COLUMNS["ladder"]
+    return [{k: r[k] for k in keep if k in r} for r in rows]
 
 
 def _finish_rows(rows, points, results, owner):
@@ -282,6 +333,7 @@ def _walks(spec, ctx, points, executor, nthread):
         row["recovery_time_s"] = api.recovery_time(p.settings)
         row.update(api.stance_contact_terms(model, r.log, ctx.gait, params, p.settings.foot_radius))
         row.update(api.contact_work(model, r, params, ctx.q_minus, ctx.dq_minus))
+        row.update(budget_columns(cmp.get("gait_budget")))
         if spec.experiment.analytic:
             sim = replace(ctx.simulation, steps=steps, mu=p.settings.friction)  # the same friction as MuJoCo's feet
             push = None if start.push is None else start.push
@@ -303,14 +355,18 @@ def _section(model, strike) -> np.ndarray:
     return poincare.project(q, dq)
 
 
-def _stride_map(ctx, p: Point, zs: list[np.ndarray], executor, nthread):
-    """P(z) for each z (nan where the stride fails), all in one fleet."""
+def _stride_map(ctx, p: Point, zs: list[np.ndarray], executor, nthread, foot=None):
+    """P(z) for each z (nan where the stride fails), all in one fleet. ``foot``: the stance leg
+    end's (position, velocity) at the walk's own section (``api.guard_foot``): lifted with it,
+    a stride keeps the foot's penetration and creep, which seed coordinates alone drop (that
+    biased the section's E by -0.24 % on the optimized gait, docs/validation.md)."""
     params = ctx.params
     models, settings, _ = _models([p], params, [len(zs)])
     starts = []
     for z in zs:
         q, dq = poincare.lift(z, ctx.gait, "foot_height")
-        starts.append(api.Start(tuple(q), tuple(dq), 2, swing_enabled=True))
+        kw = {} if foot is None else {"foot": foot[0], "foot_velocity": foot[1]}
+        starts.append(api.Start(tuple(q), tuple(dq), 2, swing_enabled=True, **kw))
     results = api.walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
     out = []
     for r in results:
@@ -319,7 +375,7 @@ def _stride_map(ctx, p: Point, zs: list[np.ndarray], executor, nthread):
     return out, results
 
 
-def _fd_jacobian(ctx, p, z, spans, samples, executor, nthread):
+def _fd_jacobian(ctx, p, z, spans, samples, executor, nthread, foot=None):
     """P(z) and one Jacobian per half-span in ``spans``: along each coordinate, P is evaluated at
     ``samples`` offsets spread evenly over [-span, span] and the column is their least-squares
     slope. The MuJoCo walk is a sampled-data system with contact found at physics-step
@@ -331,7 +387,7 @@ def _fd_jacobian(ctx, p, z, spans, samples, executor, nthread):
     for offs in offsets:
         for i in range(5):
             zs += [z + t * np.eye(5)[i] for t in offs]
-    out, results = _stride_map(ctx, p, zs, executor, nthread)
+    out, results = _stride_map(ctx, p, zs, executor, nthread, foot)
     jacs = []
     k = 1
     for offs in offsets:
@@ -376,10 +432,12 @@ def _poincare(spec, ctx, points, executor, nthread):
         row["dominant_eigenvalue_settling_walk"] = lam_walk
         z = zs[-1] if (zs and not settle.fell) else z_an
         row["start_from"] = "settled walk" if (zs and not settle.fell) else "analytic fixed point"
+        guarded = [s for s in settle.strikes if s.qpos_guard is not None]
+        foot = api.guard_foot(models[0], guarded[-1], params) if (guarded and not settle.fell) else None
         status, residual, jacs = "ok", None, None
         try:
             for it in range(ex.iterations + 1):
-                fz, jacs, res = _fd_jacobian(ctx, p, z, ex.eps, ex.samples, executor, nthread)
+                fz, jacs, res = _fd_jacobian(ctx, p, z, ex.eps, ex.samples, executor, nthread, foot)
                 all_results += res
                 owner += [p.id] * len(res)
                 if not np.all(np.isfinite(fz)) or not all(np.all(np.isfinite(j)) for j in jacs):

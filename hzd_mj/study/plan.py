@@ -43,7 +43,7 @@ SETTING_AXES = (
 )
 START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
 AXES = SETTING_AXES + START_AXES
-KINDS = ("footstrike", "walk", "poincare")
+KINDS = ("footstrike", "walk", "poincare", "ladder")
 DEFAULT_PUSH_DURATION_S = 0.1
 
 

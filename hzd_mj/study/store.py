@@ -48,7 +48,9 @@ OWN_TEMPS = (".sweep.json.tmp", f"{MARKER}.tmp", LOCK, MARKER, ".results.csv.tmp
 
 
 def cell(v) -> str:
-    """A value as results.csv writes it (floats exactly, by repr)."""
+    """A value as results.csv writes it (floats exactly, by repr; numpy scalars as Python's)."""
+    if type(v).__module__ == "numpy" and hasattr(v, "item"):
+        v = v.item()
     if v is None:
         return ""
     if isinstance(v, bool):

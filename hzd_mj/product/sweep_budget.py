@@ -1,0 +1,190 @@
+"""The gait-level budget across a sweep: the converged period gap of each point, what each
+effect contributes to it, and the rigid limit — the gap fitted as the contact time constant and
+the foot radius go to zero (``fit_rigid_limit``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .document import Verdict
+from .plots import BUDGET_LABELS, save_figure
+from .run_folder import BUDGET_CLOSURE_TOL
+
+__all__ = ["budget_figures", "CONTRIBUTIONS", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget"]
+
+CONTRIBUTIONS = ("impact_transient", "impact_ratio", "stance_contact", "control_sampling", "residual")
+
+
+def has_budget(rows: list[dict]) -> bool:
+    return any(isinstance(r.get("period_gap_measured"), float) for r in rows)
+
+
+def _real(v) -> float | None:
+    return v if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
+
+
+FIT_TAU_MAX_S = 0.5e-3
+"""The rigid-limit fit uses the points with time constants up to this: the gap is close to
+linear in tau below it; above, the footstrike's momentum and off-manifold terms bend it."""
+
+
+def _fit_points(rows: list[dict]) -> list[tuple[float, float, float, float]]:
+    keys = ("solref_0", "foot_radius_m", "timestep_s", "period_gap_measured")
+    return [(r["solref_0"], r["foot_radius_m"], r["timestep_s"] / r["solref_0"], r["period_gap_measured"]) for r in rows
+            if all(_real(r.get(k)) is not None for k in keys) and r["solref_0"] > 0]
+
+
+def fit_rigid_limit(rows: list[dict]) -> dict | None:
+    """Least-squares fit of the measured converged period gap over the points that walked with
+    tau <= ``FIT_TAU_MAX_S``: ``gap = a + b tau + c tau^2 + d rho + e h/tau`` (tau the solref
+    time constant [s], rho the foot radius [m], h the timestep; the tau^2 term only with at
+    least four time constants, the h/tau term only where h/tau takes two values or more).
+
+    Returns ``rigid_limit`` (the gap as tau, rho -> 0 at the sweep's most common h/tau, with
+    its standard error), ``intercept`` (a: h/tau -> 0 as well; the same as rigid_limit without
+    the h/tau term), the coefficients, ``ratio`` (that common tau/h), the fit's rms residual,
+    the number of points and the largest tau fitted; None if fewer than 5 points, or tau or
+    rho does not vary."""
+    pts = [p for p in _fit_points(rows) if p[0] <= FIT_TAU_MAX_S * (1 + 1e-9)]
+    if len(pts) < 5:
+        return None
+    tau, rho, hr, gap = (np.array(c, dtype=float) for c in zip(*pts))
+    if np.ptp(tau) == 0 or np.ptp(rho) == 0:
+        return None
+    ratios = np.round(1.0 / hr, 6)
+    values, counts = np.unique(ratios, return_counts=True)
+    common = float(values[np.argmax(counts)])
+    quad = len(set(tau.tolist())) >= 4
+    with_h = len(values) >= 2
+    cols = [np.ones_like(tau), tau] + ([tau**2] if quad else []) + [rho] + ([hr] if with_h else [])
+    design = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(design, gap, rcond=None)
+    res = gap - design @ coef
+    dof = max(len(gap) - design.shape[1], 1)
+    cov = (res @ res / dof) * np.linalg.inv(design.T @ design)
+    e = float(coef[-1]) if with_h else 0.0
+    lim = np.zeros(len(coef))
+    lim[0] = 1.0
+    if with_h:
+        lim[-1] = 1.0 / common
+    return {"rigid_limit": float(lim @ coef), "rigid_limit_se": float(math.sqrt(max(lim @ cov @ lim, 0.0))),
+            "intercept": float(coef[0]), "intercept_se": float(math.sqrt(max(cov[0, 0], 0.0))),
+            "per_second_of_tau": float(coef[1]), "per_second2_of_tau": float(coef[2]) if quad else 0.0,
+            "per_metre_of_rho": float(coef[2 + quad]), "per_unit_h_over_tau": e, "ratio": common,
+            "rms_residual": float(math.sqrt(np.mean(res**2))), "points": len(gap), "tau_max_fitted_s": float(tau.max())}
+
+
+def _fit_line(fit: dict, tau_s: np.ndarray, rho: float, ratio: float) -> np.ndarray:
+    return 100 * (fit["intercept"] + fit["per_second_of_tau"] * tau_s + fit["per_second2_of_tau"] * tau_s**2
+                  + fit["per_metre_of_rho"] * rho + fit["per_unit_h_over_tau"] / ratio)
+
+
+def fig_rigid_limit(rows: list[dict], fit: dict, path: Path, floor: float | None = None) -> Path:
+    """Converged period gap against the time constant, one colour per foot radius, circles at
+    the sweep's common tau/h and squares at any other, with the budget's prediction; left all
+    points, right the fitted range with the fit's lines down to the rigid limit. ``floor``: the
+    zero-order hold's own period gap, drawn as a line (what is left when the contact is ideal)."""
+    fig, axes = plt.subplots(1, 2, figsize=(13.0, 5.2), gridspec_kw={"width_ratios": [1.0, 1.15]})
+    walked = [r for r in rows if _real(r.get("period_gap_measured")) is not None]
+    radii = sorted({r["foot_radius_m"] for r in walked})
+    colors = dict(zip(radii, plt.cm.viridis(np.linspace(0.1, 0.85, max(len(radii), 1)))))
+    ratios = sorted({round(r["solref_0"] / r["timestep_s"], 6) for r in walked})
+    common, tau_fit = fit["ratio"], fit["tau_max_fitted_s"]
+    for ax, zoom in zip(axes, (False, True)):
+        for rho in radii:
+            for ratio in ratios:
+                pts = sorted((r["solref_0"], r["period_gap_measured"], r.get("period_gap_predicted"),
+                              r.get("period_gap_measured_uncertainty")) for r in walked
+                             if r["foot_radius_m"] == rho and round(r["solref_0"] / r["timestep_s"], 6) == ratio
+                             and (not zoom or r["solref_0"] <= tau_fit * 1.0001))
+                if not pts:
+                    continue
+                main = ratio == common
+                tau = np.array([p[0] for p in pts]) * 1e3
+                ax.errorbar(tau, [100 * p[1] for p in pts], yerr=[100 * (p[3] or 0) for p in pts], fmt="o" if main else "s",
+                            mfc=colors[rho] if main else "none", color=colors[rho], ms=6,
+                            label=f"measured, rho {rho * 1e3:g} mm, h = tau/{ratio:g}")
+                pred = [(t, 100 * p[2]) for t, p in zip(tau, pts) if _real(p[2]) is not None]
+                if pred and main:
+                    ax.plot(*zip(*pred), "x", color=colors[rho], ms=8, label=f"predicted by the budget, rho {rho * 1e3:g} mm")
+                if zoom:
+                    line = np.linspace(0.0, tau_fit, 50)
+                    ax.plot(line * 1e3, _fit_line(fit, line, rho, ratio), "--" if main else ":", color=colors[rho], lw=1)
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("solref time constant tau [ms] (timestep h scaled with it)")
+    axes[0].set_ylabel("converged period gap, MuJoCo vs HZD [%]")
+    axes[0].set_title("All points")
+    axes[0].legend(fontsize=6.5, loc="lower left")
+    ax = axes[1]
+    ax.errorbar([0.0], [100 * fit["rigid_limit"]], yerr=[100 * fit["rigid_limit_se"]], fmt="*", color="k", ms=13, capsize=4,
+                label=f"rigid limit tau, rho -> 0 at h = tau/{common:g}: {100 * fit['rigid_limit']:+.2f} +/- "
+                      f"{100 * fit['rigid_limit_se']:.2f} %")
+    if fit["per_unit_h_over_tau"] != 0.0:
+        ax.errorbar([0.0], [100 * fit["intercept"]], yerr=[100 * fit["intercept_se"]], fmt="P", color="0.35", ms=10, capsize=4,
+                    label=f"and h/tau -> 0: {100 * fit['intercept']:+.2f} +/- {100 * fit['intercept_se']:.2f} %")
+    if floor is not None and math.isfinite(floor):
+        ax.axhline(100 * floor, color="#8e44ad", lw=1.2, ls="-.", label=f"the zero-order hold alone (analytic): {100 * floor:+.2f} %")
+    ax.set_xlim(-0.04 * tau_fit * 1e3, tau_fit * 1e3 * 1.05)
+    ax.set_title(f"The fitted range, tau <= {tau_fit * 1e3:g} ms: a + b tau + c tau^2 + d rho + e h/tau", fontsize=10)
+    ax.legend(fontsize=6.5, loc="lower left")
+    fig.suptitle("The rigid limit: the gait-level gap as the contact stiffens and the foot shrinks")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def fig_budget_by_point(rows: list[dict], label, path: Path) -> Path:
+    """Each point's budget as stacked bars (contributions) and its measured gap (black dot)."""
+    pts = [r for r in rows if _real(r.get("period_gap_measured")) is not None]
+    fig, ax = plt.subplots(figsize=(max(7.0, 0.42 * len(pts) + 3), 6.2))
+    x = np.arange(len(pts))
+    colors = {"impact_transient": "#c0392b", "impact_ratio": "#e67e22", "stance_contact": "#2e86c1",
+              "control_sampling": "#8e44ad", "residual": "0.6"}
+    pos, neg = np.zeros(len(pts)), np.zeros(len(pts))
+    for name in CONTRIBUTIONS:
+        v = np.array([100 * (_real(r.get(f"gap_{name}")) or 0.0) for r in pts])
+        bottom = np.where(v >= 0, pos, neg)
+        ax.bar(x, v, bottom=bottom, color=colors[name], width=0.7, label=BUDGET_LABELS[name].replace("\n", " "))
+        pos, neg = pos + np.maximum(v, 0), neg + np.minimum(v, 0)
+    ax.plot(x, [100 * r["period_gap_measured"] for r in pts], "ko", ms=5, label="measured (converged)")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xticks(x)
+    ax.set_xticklabels([label(r) for r in pts], rotation=60, ha="right", rotation_mode="anchor", fontsize=7)
+    ax.set_ylabel("period gap [%]")
+    ax.set_title("The gait-level budget of each point")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, ncol=2)
+    return save_figure(fig, path)
+
+
+def budget_figures(rows: list[dict], folder: Path, label) -> tuple[list[tuple[Path, str]], list[Verdict]]:
+    """A sweep report's budget figures (with their captions) and verdicts: the rigid limit where
+    the points allow the fit, and each point's budget with how well it closes."""
+    figs, verdicts = [], []
+    fit = fit_rigid_limit(rows)
+    if fit is not None:
+        zoh = [r["gap_control_sampling_alone"] for r in rows if _real(r.get("gap_control_sampling_alone")) is not None]
+        floor = float(np.median(zoh)) if zoh else None
+        figs.append((fig_rigid_limit(rows, fit, folder / "rigid_limit.png", floor), "The rigid limit of the gait-level gap"))
+        text = (f"the converged period gap extrapolates to {100 * fit['rigid_limit']:+.2f} ± {100 * fit['rigid_limit_se']:.2f} % "
+                f"as tau, rho -> 0 at h = tau/{fit['ratio']:g}")
+        if fit["per_unit_h_over_tau"] != 0.0:
+            text += f", and to {100 * fit['intercept']:+.2f} ± {100 * fit['intercept_se']:.2f} % as h/tau -> 0 too"
+        if floor is not None:
+            text += f" (the zero-order hold alone: {100 * floor:+.2f} %)"
+        verdicts.append(Verdict("ok", "rigid limit", text + f"; fit over the {fit['points']} points with tau <= "
+                                f"{1e3 * fit['tau_max_fitted_s']:g} ms, rms residual {100 * fit['rms_residual']:.3f} points"))
+    figs.append((fig_budget_by_point(rows, label, folder / "gait_budget_by_point.png"), "The gait-level budget of each point"))
+    closures = [abs(r["budget_closure"]) for r in rows if _real(r.get("budget_closure")) is not None]
+    if closures:
+        verdicts.append(Verdict("ok" if max(closures) <= BUDGET_CLOSURE_TOL else "warn", "gait-level budget",
+                                f"predicted and measured converged period gaps agree within {100 * max(closures):.2f} points "
+                                f"at every point (tolerance {100 * BUDGET_CLOSURE_TOL:.1f})"))
+    return figs, verdicts
