@@ -24,8 +24,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "hzd_mj"
 LAYERS = ["foundation", "model", "hzd", "engine", "study", "product", "entry"]
 """Bottom to top. ``foundation``: errors, limits, jsonfile, folders and the package itself;
-``entry``: the run/sweep/compare/report modules that keep the commands' names."""
-ENTRY = {"run", "sweep", "compare", "report"}
+``entry``: the run/sweep/compare/report/replay modules that keep the commands' names."""
+ENTRY = {"run", "sweep", "compare", "report", "replay"}
 MAX_CLASS_LINES = 120
 MAX_MODULE_LINES = 500
 
@@ -167,7 +167,7 @@ def test_the_engine_seam():
         for target, _, line in imports(m):
             if layer(m) == "study" and target.startswith("hzd_mj.engine") and target not in ("hzd_mj.engine.api", "hzd_mj.engine.settings"):
                 bad.append(f"{m}:{line} imports {target}: a study sees the engine through engine.api only")
-            if target.split(".")[0] == "mujoco" and layer(m) not in ("engine",) and m != "hzd_mj.product.render":
+            if target.split(".")[0] == "mujoco" and layer(m) not in ("engine",) and m not in ("hzd_mj.product.render", "hzd_mj.product.replay"):
                 bad.append(f"{m}:{line} imports mujoco")
     assert not bad, "\n".join(bad)
 

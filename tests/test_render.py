@@ -67,8 +67,8 @@ def test_videos_decode_with_the_expected_frames(explicit_gait):
     assert np.all(stds > BLANK_STD), stds.min()
     assert np.any(np.abs(np.diff(walk.astype(float), axis=0)).mean(axis=(1, 2, 3)) > 0.1)  # it moves
     slow = _read(out / "impact_slowmo.mp4")
-    expected = int(round(0.1 * RENDER["slowmo_factor"] * RENDER["fps"]))  # 0.03 s before + 0.07 s after
-    assert len(slow) == video["impact_slowmo_mp4"]["frames"] == expected
+    coarse = int(round(0.1 * RENDER["slowmo_factor"] * RENDER["fps"]))  # 0.03 s before + 0.07 s after, at the factor
+    assert len(slow) == video["impact_slowmo_mp4"]["frames"] > coarse + 50  # and one frame per 50 µs over the transient
     assert np.all(slow.reshape(len(slow), -1).std(axis=1) > BLANK_STD)
 
 

@@ -18,34 +18,35 @@ ROOT = Path(__file__).resolve().parents[1]
 SEED = {"gait": {"seed_f": list(SEED_F)}}
 
 
-@pytest.mark.parametrize(
-    "raw, field",
-    [
-        ({"gait": {"seed_f": [1, 2]}}, "gait.seed_f"),
-        ({"gait": {"bezer": {}}}, "gait.bezer"),
-        ({**SEED, "simulatoin": {}}, "simulatoin"),
-        ({**SEED, "model": {"Mt": -1}}, "model.Mt"),
-        ({**SEED, "model": {"r": "one"}}, "model.r"),
-        ({**SEED, "model": {"l": float("nan")}}, "model.l"),
-        ({**SEED, "model": {"g": float("inf")}}, "model.g"),
-        ({"gait": {"bezier": {"theta_plus": 0.2, "theta_minus": 0.2, "q2": [1, 2, 3, 4], "q3": [1, 2, 3, 4]}}}, "gait.bezier.theta_minus"),
-        ({"gait": {"bezier": {"theta_plus": 0.2, "theta_minus": -0.2, "q2": [1, 2, 3], "q3": [1, 2, 3]}}}, "gait.bezier.q2"),
-        ({"gait": {"bezier": {"theta_plus": 0.2, "theta_minus": -0.2, "q2": [1, 2, 3, 4], "q3": [1, 2, 3]}}}, "gait.bezier.q3"),
-        ({"gait": {"optimize": {"from": {"optimize": {}}}}}, "gait.optimize.from.optimize"),
-        ({"gait": {"optimize": {"from": SEED["gait"], "mu": -1}}}, "gait.optimize.mu"),
-        ({**SEED, "simulation": {"guard": "foot"}}, "simulation.guard"),
-        ({**SEED, "simulation": {"steps": 0}}, "simulation.steps"),
-        ({**SEED, "simulation": {"steps": 2.5}}, "simulation.steps"),
-        ({**SEED, "simulation": {"start": {"dq1_minus": 0}}}, "simulation.start.dq1_minus"),
-        ({**SEED, "simulation": {"start": "somewhere"}}, "simulation.start"),
-        ({**SEED, "controller": {"kp": [1, 2, 3]}}, "controller.kp"),
-        ({**SEED, "controller": {"kd": -1}}, "controller.kd"),
-        ({**SEED, "name": "../escape"}, "name"),
-        ({"model": {}}, "gait"),
-        ([1, 2], "gait file"),
-        ({"gait": {"step_length": {"step_length": 3.0, "q3_minus": 3.5, "dq1_minus": -1, "q2_mid": [0.1], "q3_mid": [3.0]}}}, "gait.step_length.step_length"),
-    ],
-)
+BAD_SPECS = [
+    ({"gait": {"seed_f": [1, 2]}}, "gait.seed_f"),
+    ({"gait": {"bezer": {}}}, "gait.bezer"),
+    ({**SEED, "simulatoin": {}}, "simulatoin"),
+    ({**SEED, "model": {"Mt": -1}}, "model.Mt"),
+    ({**SEED, "model": {"r": "one"}}, "model.r"),
+    ({**SEED, "model": {"l": float("nan")}}, "model.l"),
+    ({**SEED, "model": {"g": float("inf")}}, "model.g"),
+    ({"gait": {"bezier": {"theta_plus": 0.2, "theta_minus": 0.2, "q2": [1, 2, 3, 4], "q3": [1, 2, 3, 4]}}}, "gait.bezier.theta_minus"),
+    ({"gait": {"bezier": {"theta_plus": 0.2, "theta_minus": -0.2, "q2": [1, 2, 3], "q3": [1, 2, 3]}}}, "gait.bezier.q2"),
+    ({"gait": {"bezier": {"theta_plus": 0.2, "theta_minus": -0.2, "q2": [1, 2, 3, 4], "q3": [1, 2, 3]}}}, "gait.bezier.q3"),
+    ({"gait": {"optimize": {"from": {"optimize": {}}}}}, "gait.optimize.from.optimize"),
+    ({"gait": {"optimize": {"from": SEED["gait"], "mu": -1}}}, "gait.optimize.mu"),
+    ({**SEED, "simulation": {"guard": "foot"}}, "simulation.guard"),
+    ({**SEED, "simulation": {"steps": 0}}, "simulation.steps"),
+    ({**SEED, "simulation": {"steps": 2.5}}, "simulation.steps"),
+    ({**SEED, "simulation": {"start": {"dq1_minus": 0}}}, "simulation.start.dq1_minus"),
+    ({**SEED, "simulation": {"start": "somewhere"}}, "simulation.start"),
+    ({**SEED, "controller": {"kp": [1, 2, 3]}}, "controller.kp"),
+    ({**SEED, "controller": {"kd": -1}}, "controller.kd"),
+    ({**SEED, "name": "../escape"}, "name"),
+    ({"model": {}}, "gait"),
+    ([1, 2], "gait file"),
+    ({"gait": {"step_length": {"step_length": 3.0, "q3_minus": 3.5, "dq1_minus": -1, "q2_mid": [0.1], "q3_mid": [3.0]}}}, "gait.step_length.step_length"),
+]
+"""The bad-input catalog of the gait-file parser: (file content, the field its one-line error names)."""
+
+
+@pytest.mark.parametrize("raw, field", BAD_SPECS)
 def test_bad_spec_names_field(raw, field):
     with pytest.raises(SpecError) as err:
         spec = parse_spec(raw)
@@ -126,7 +127,9 @@ def test_run_seed_phase_guard_end_to_end(tmp_path):
     assert len(drops) == 3 and np.allclose(drops, 0.03505, atol=5e-5)
     assert m["zero_dynamics"]["fixed_point_exists"] and m["zero_dynamics"]["min_normal_force_N"] < 0
     failed = {c["name"] for c in m["checks"] if not c["passed"]}
-    assert failed == {"physical gait (contact, impulse, lift-off, foot on ground at s = 1)"}
+    # the seed's orbit pulls on the ground, sinks 35 mm per step and puts the swing foot under the
+    # ground after mid-stance: three FAIL verdicts, three failed checks
+    assert failed == {"physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "Sinking per step", "Swing-foot clearance"}
     for name in ("gait.json", "gait_resolved.json", "trajectory_analytic.npz", "zero_dynamics_limit_cycle.png", "phase_portrait_q1.png", "joints_and_torques.png"):
         assert (out / name).is_file(), name
     traj = np.load(out / "trajectory_analytic.npz")

@@ -9,7 +9,14 @@ velocity dtheta- is a decision variable with the periodicity of the zero dynamic
 equality constraint, so every quantity stays smooth even far from a fixed point (direct
 collocation of the one-dimensional zero dynamics instead of shooting).
 
-Constraints, at Gauss-Legendre nodes in s plus both ends:
+Constraints, at Gauss-Legendre nodes in s plus both ends. The physical ones along s (contact,
+friction, swing foot above the ground, torque limit) must also hold on a dense grid: once SLSQP
+has converged they are evaluated at ``DENSE_NODES`` phases, the phases where one is violated
+(local minima of the violation) join the constraint points, and SLSQP resolves from there, until
+the dense grid is clean (``REFINE_ROUNDS`` at most). The design targets (momentum margin,
+clearance profile) hold at the constraint points only: enforcing the clearance profile's s² rise
+on a continuum chases the mid-stance touch point (each round adds a phase closer to s = 1/2) and
+costs 20 % more effort on the shipped gait, for a requirement that is a choice, not physics.
   periodic:      (1 - delta_zero^2) zeta- + V_zero(theta-) = 0
   stable:        delta_zero^2 <= 1 - STABILITY_MARGIN
   moving:        |sigma(s)| >= min_momentum_ratio |sigma-|: the stance leg keeps a margin of
@@ -42,7 +49,7 @@ from . import zero_dynamics
 from .gait import BezierGait, complete_with_impact
 
 __all__ = [
-    "LIFT_MIN", "NORMAL_FORCE_MARGIN", "OPT_CHEB_DEGREE", "STABILITY_MARGIN", "bounds", "gait_from_vector",
+    "DENSE_NODES", "DENSE_TOL", "LIFT_MIN", "NORMAL_FORCE_MARGIN", "REFINE_ROUNDS", "OPT_CHEB_DEGREE", "STABILITY_MARGIN", "bounds", "gait_from_vector",
     "OptimizationResult", "optimize_gait", "OptimizeSpec", "vector_from_gait",
 ]
 
@@ -54,6 +61,13 @@ LIFT_MIN = 0.05
 """Minimum vertical speed [m/s] of the trailing foot just after impact."""
 OPT_CHEB_DEGREE = 24
 """Chebyshev degree of V_zero during the search (validated at ``zero_dynamics.CHEB_DEGREE``)."""
+DENSE_NODES = 801
+"""Phases s of the dense grid on which the optimum must meet its constraints (the run's
+physical checks use the same grid, product/metrics.DENSE_GRID)."""
+REFINE_ROUNDS = 6
+"""Most rounds of adding violated dense-grid phases to the constraint points and resolving."""
+DENSE_TOL = 1e-9
+"""A normalized constraint value below -DENSE_TOL on the dense grid is a violation to refine."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +112,8 @@ class OptimizationResult:
     evaluations: int
     wall_time_s: float
     message: str
-    max_violation: float
+    max_violation: float  # on the constraint points and on the dense grid
+    constraint_points: int = 0  # phases the last solve constrained (nodes, ends, added dense phases)
 
 
 def gait_from_vector(x: np.ndarray, degree: int, params: BipedParams) -> BezierGait:
@@ -122,13 +137,19 @@ def vector_from_gait(gait: BezierGait, dtheta_minus: float) -> np.ndarray:
 class _Problem:
     """Cost and constraints of the optimization, cached on the last x (SLSQP asks separately)."""
 
-    def __init__(self, degree: int, params: BipedParams, spec: OptimizeSpec):
+    def __init__(self, degree: int, params: BipedParams, spec: OptimizeSpec, extra=()):
         self.degree, self.params, self.spec = degree, params, spec
         self.s, self.w = zero_dynamics.gauss_nodes(spec.nodes)
-        self.s_all = np.concatenate([[0.0], self.s, [1.0]])
+        self.gauss = slice(1, 1 + len(self.s))  # the cost's quadrature nodes
         k = np.arange(OPT_CHEB_DEGREE + 1)
         self._s_cheb = 0.5 * (1.0 - np.cos(np.pi * (k + 0.5) / (OPT_CHEB_DEGREE + 1)))  # Chebyshev points
         self.evaluations = 0
+        self.constrain_at(extra)
+
+    def constrain_at(self, extra) -> None:
+        """Constrain at these phases too (constraint-only points, outside the cost's quadrature)."""
+        self.extra = np.unique(np.asarray(extra, dtype=float))
+        self.s_all = np.concatenate([[0.0], self.s, self.extra, [1.0]])
         self._x = None
         self._val = None
 
@@ -156,30 +177,34 @@ class _Problem:
         zeta = zeta_plus - v(self.s_all)
         orb = zero_dynamics.orbit_from_terms(at, p, np.sign(gait.delta_theta), zeta)
         u, grf, motor = orb.u, orb.ground_force, orb.motor_torque
-        inner = slice(1, -1)
-        dt_ds = abs(gait.delta_theta) / np.maximum(np.abs(orb.dq[inner, 0]), zero_dynamics.DTHETA_FLOOR)
-        cost = float(np.sum(self.w * dt_ds * np.sum(u[inner] ** 2, axis=-1)))
+        gauss = self.gauss
+        dt_ds = abs(gait.delta_theta) / np.maximum(np.abs(orb.dq[gauss, 0]), zero_dynamics.DTHETA_FLOOR)
+        cost = float(np.sum(self.w * dt_ds * np.sum(u[gauss] ** 2, axis=-1)))
         period = float(np.sum(self.w * dt_ds))
         fn, ft = grf[:, 1], grf[:, 0]
         impulse = delta_f @ dq_minus
         lift = (delta_e @ dq_minus)[4]
+        height = orb.swing_foot[:, 1] / p.r
+        profile = np.where(self.s_all >= 0.5, spec.clearance_m * np.sin(2.0 * np.pi * self.s_all) ** 2, 0.0)
+        inner = slice(1, -1)  # the feet are on the ground at both ends by construction
         ineq = [
             [1.0 - STABILITY_MARGIN - dz**2],
-            zeta / max(zeta_minus, 1e-9) - spec.min_momentum_ratio**2,
-            at.inertia / at.inertia[-1] - 0.1,  # I keeps its sign along the step
+            zeta / max(zeta_minus, 1e-9) - spec.min_momentum_ratio**2,  # design target
+            at.inertia / at.inertia[-1] - 0.1,  # design target: I keeps its sign along the step
             fn / mg - NORMAL_FORCE_MARGIN,
             (spec.mu * fn - ft) / mg,
             (spec.mu * fn + ft) / mg,
             np.array([impulse[1], spec.mu * impulse[1] - impulse[0], spec.mu * impulse[1] + impulse[0]])
             / (p.total_mass * abs(x[1]) * p.r),
             [lift - LIFT_MIN],
+            (orb.swing_foot[inner, 1] - profile[inner]) / p.r,  # design target: clearance profile (>= 0: above the ground)
         ]
-        height = orb.swing_foot[inner, 1]
-        s_in = self.s_all[inner]
-        profile = np.where(s_in >= 0.5, spec.clearance_m * np.sin(2.0 * np.pi * s_in) ** 2, 0.0)
-        ineq.append((height - profile) / p.r)
+        physical = [fn / mg - NORMAL_FORCE_MARGIN, (spec.mu * fn - ft) / mg, (spec.mu * fn + ft) / mg,
+                    np.concatenate([[np.inf], height[inner], [np.inf]])]  # met on the dense grid too
         if spec.torque_limit_Nm is not None:
             ineq.append(1.0 - np.abs(motor).ravel() / spec.torque_limit_Nm)
+            physical += list((1.0 - np.abs(motor) / spec.torque_limit_Nm).T)
+        along = np.column_stack(physical)
         eq = [
             [((1.0 - dz**2) * zeta_minus + float(v(1.0))) / max(abs(float(v(1.0))), 1.0)],
             # legs aligned when the stance leg is vertical: no penetration on either side
@@ -192,6 +217,7 @@ class _Problem:
         self._val = {
             "gait": gait,
             "cost": cost,
+            "along": along,
             "ineq": np.concatenate([np.atleast_1d(np.asarray(c, dtype=float)) for c in ineq]),
             "eq": np.concatenate([np.atleast_1d(np.asarray(c, dtype=float)) for c in eq]),
         }
@@ -204,6 +230,35 @@ def _max_violation(val: dict) -> float:
 
 def _violation(val: dict) -> float:
     return float(np.sum(np.minimum(val["ineq"], 0.0) ** 2) + np.sum(val["eq"] ** 2))
+
+
+def _dense_violations(problem: _Problem, x: np.ndarray) -> np.ndarray:
+    """Phases of the dense grid where a constraint along s is violated: the local minima of the
+    worst normalized constraint value below -DENSE_TOL."""
+    grid = np.linspace(0.0, 1.0, DENSE_NODES)
+    dense = _Problem(problem.degree, problem.params, problem.spec, extra=grid)
+    rows = slice(1 + len(dense.s), 1 + len(dense.s) + len(grid))  # the grid's rows of s_all
+    worst = np.min(dense.evaluate(x)["along"][rows], axis=1)
+    bad = worst < -DENSE_TOL
+    left = np.concatenate([[np.inf], worst[:-1]])
+    right = np.concatenate([worst[1:], [np.inf]])
+    return grid[bad & (worst <= left) & (worst <= right)]
+
+
+def _refine(problem: _Problem, res, lo, hi, spec: OptimizeSpec, cost0: float):
+    """Resolve with the violated dense-grid phases added to the constraint points, until none is
+    violated. Returns the solution and the last solver result; ``problem`` is updated in place."""
+    x = res.x
+    for _ in range(REFINE_ROUNDS):
+        if not res.success:
+            break
+        added = _dense_violations(problem, x)
+        if added.size == 0:
+            break
+        problem.constrain_at(np.concatenate([problem.extra, added]))
+        res = _slsqp(problem, x, lo, hi, spec, scale=1.0 / max(cost0, 1e-9))
+        x = res.x
+    return x, res
 
 
 def _slsqp(problem: _Problem, x0, lo, hi, spec: OptimizeSpec, scale: float):
@@ -275,20 +330,23 @@ def optimize_gait(
         x0 = _restore_feasibility(problem, x0, lo, hi)
         cost0 = problem.evaluate(x0)["cost"]
         res = _slsqp(problem, x0, lo, hi, spec, scale=1.0 / max(cost0, 1e-9))
+    x, res = _refine(problem, res, lo, hi, spec, cost0)
     wall = time.perf_counter() - t0
-    val = problem.evaluate(res.x)
-    violation = _max_violation(val)
+    val = problem.evaluate(x)
+    dense = _Problem(degree, params, spec, extra=np.linspace(0.0, 1.0, DENSE_NODES)).evaluate(x)
+    violation = max(_max_violation(val), float(max(0.0, -np.min(dense["along"]))))
     if not res.success or violation > 1e-6:
         raise OptimizationError(
             f"gait optimization failed after {res.nit} iterations: {res.message} (max constraint violation {violation:.2e})"
         )
     return OptimizationResult(
         gait=val["gait"],
-        dtheta_minus=float(res.x[1]),
+        dtheta_minus=float(x[1]),
         cost_u2=val["cost"],
         start_cost_u2=start_cost,
         start_violation=start_violation,
         iterations=int(res.nit),
+        constraint_points=len(problem.s_all),
         evaluations=problem.evaluations,
         wall_time_s=wall,
         message=str(res.message),

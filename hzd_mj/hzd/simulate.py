@@ -375,9 +375,12 @@ def simulate(
         if stop and end_reason is not None:
             finished = False
         if finished and kinematics.swing_foot(xs[-1, :3], params)[0] < min_step:
+            x_mm = float(kinematics.swing_foot(xs[-1, :3], params)[0]) * 1000
+            where = ("as it passed the stance foot, the legs aligned" if abs(x_mm) < 1.0
+                     else f"{abs(x_mm):.1f} mm {'ahead of' if x_mm > 0 else 'behind'} the stance foot")
             end_reason = (
-                f"the swing foot struck the ground at mid-stance, {abs(kinematics.swing_foot(xs[-1, :3], params)[0]) * 1000:.1f} mm"
-                " from the stance foot: the gait puts it below the ground once the legs have passed"
+                f"the swing foot struck the ground at mid-stance, {where}, before the step's end: "
+                "the gait puts it below the ground once the legs have passed"
             )
             finished = False
         u_used = out.u[: len(ts)]

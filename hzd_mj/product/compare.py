@@ -49,9 +49,9 @@ FIGURES = {
     ),
     "penetration_sinking.png": (
         "Penetration and sinking per run",
-        "Per run [mm, log scale]: MuJoCo's deepest penetration of any foot, MuJoCo's median steady "
-        "stance penetration, and the analytic stance-foot drop per step (the seed's sinking). Missing "
-        "bars: not available (no MuJoCo walk, no footstrike) or 0.",
+        "Per run [mm, log scale]: MuJoCo's deepest penetration of any foot, MuJoCo's median mid-stance "
+        "stance penetration (s from 1/4 to 3/4), and the analytic stance-foot drop per step (the seed's sinking). A value "
+        "that cannot be drawn on the log axis is named at the bottom: not measured (no MuJoCo walk, no footstrike) or zero.",
     ),
 }
 
@@ -249,7 +249,7 @@ def _table(runs: list[rf.RunFolder], labels: list[str]) -> tuple[list[str], list
         row("restitution, median", lambda r: dm.num(s(r, "median_restitution"), sig=3)),
         row("impact duration, median", lambda r: dm.msec(s(r, "median_impact_duration_s"))),
         row("max penetration", lambda r: dm.mm(s(r, "max_penetration_m"))),
-        row("steady penetration", lambda r: dm.mm(s(r, "steady_penetration_m"))),
+        row("mid-stance penetration", lambda r: dm.mm(s(r, "steady_penetration_m"))),
         row("hip drift per step", lambda r: dm.mm(s(r, "hip_drift_per_step_m"))),
         row("sinking per step (analytic, mean)", lambda r: dm.mm(dm.mean(dm.get(r.metrics, "analytic", "stance_foot_drop_per_step_m")), 4)),
         row("checks", failed),
@@ -304,7 +304,7 @@ def _sinking_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> 
 
     series = [
         ("MuJoCo max penetration", lambda r: dm.get(r.mujoco, "summary", "max_penetration_m")),
-        ("MuJoCo steady penetration", lambda r: dm.get(r.mujoco, "summary", "steady_penetration_m")),
+        ("MuJoCo mid-stance penetration (median)", lambda r: dm.get(r.mujoco, "summary", "steady_penetration_m")),
         ("analytic sinking per step", lambda r: dm.mean(dm.get(r.metrics, "analytic", "stance_foot_drop_per_step_m"))),
     ]
     fig, ax = plt.subplots(figsize=(max(6.0, 1.9 * len(runs) + 3), 4.5))
@@ -318,17 +318,18 @@ def _sinking_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> 
         pos = x + (j - (len(series) - 1) / 2) * width
         ax.bar(pos, mmv, width, label=name)
         for p, v, raw in zip(pos, mmv, vals):
-            text = "n/a" if raw is None else f"{v:.3g}" if np.isfinite(v) else "0"
-            ax.annotate(text, (p, v if np.isfinite(v) else 0), xytext=(0, 2), textcoords="offset points",
-                        ha="center", va="bottom", fontsize=7, rotation=90, annotation_clip=False)
+            if np.isfinite(v):
+                ax.annotate(f"{v:.3g}", (p, v), xytext=(0, 2), textcoords="offset points",
+                            ha="center", va="bottom", fontsize=7, rotation=90)
+            else:  # nothing to draw on a log axis: say which nothing it is, inside the axes
+                ax.annotate("not measured" if raw is None else "zero", (p, 0.0), xycoords=("data", "axes fraction"),
+                            xytext=(0, 3), textcoords="offset points", ha="center", va="bottom", fontsize=7,
+                            rotation=90, color="0.35", style="italic")
     ax.set_yscale("log")
     lo = min(values_all) if values_all else 1e-3
     hi = max(values_all) if values_all else 1.0
     ax.set_ylim(lo / 10, hi * 30)
-    # bars without a value sit on the bottom edge, where their label is drawn
-    for txt in ax.texts:
-        if txt.xy[1] == 0:
-            txt.xy = (txt.xy[0], lo / 10)
+    ax.set_xlim(-0.6, len(runs) - 0.4)
     ax.set_xticks(x)
     ax.set_xticklabels(labels, rotation=15 if len(runs) > 3 else 0, ha="right" if len(runs) > 3 else "center", fontsize=8)
     ax.set_ylabel("depth [mm]")

@@ -9,6 +9,7 @@ import base64
 import html
 import math
 import os
+import re
 import stat
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +19,7 @@ from ..errors import SpecError
 
 __all__ = [
     "BADGE", "CSS", "MAX_FIGURE_BYTES", "TINY_M", "TITLE_SCRIPT", "Doc", "get", "maxabs", "mean", "mm", "msec",
-    "num", "pct", "read_regular_file", "real", "render_html", "render_md", "vec", "Verdict",
+    "num", "pct", "read_regular_file", "real", "render_html", "render_md", "slug", "TOC_MIN", "vec", "Verdict",
     "write_text_atomic",
 ]
 
@@ -166,6 +167,8 @@ p.note{color:#555;font-size:.9em;margin-top:-.6em}
 figure{margin:1.2em 0}figure img{max-width:100%;border:1px solid #ddd}
 figcaption{color:#333;font-size:.92em;margin-top:.3em}figcaption code{font-weight:600}
 video{max-width:100%;border:1px solid #ddd}
+nav.toc{background:#f6f6f6;border:1px solid #ddd;border-radius:3px;padding:.4em 1em;margin:.8em 0;display:inline-block}
+nav.toc ol{margin:.3em 0;padding-left:1.4em}
 """
 
 TITLE_SCRIPT = (
@@ -181,8 +184,33 @@ def _is_numeric(cell: str) -> bool:
     return bool(head) and (head[0].isdigit() or head.startswith(".")) and not any(c.isalpha() for c in head.replace("e", ""))
 
 
+TOC_MIN = 3
+"""A document with at least this many level-2 sections gets a table of contents after its title."""
+
+
+def slug(text: str) -> str:
+    """GitHub's heading anchor: lower case, punctuation dropped, spaces to hyphens."""
+    return re.sub(r"\s", "-", re.sub(r"[^\w\- ]", "", text.strip().lower()))
+
+
+def _sections(doc: Doc) -> list[tuple[str, str]]:
+    """(text, anchor) of every level-2 heading, anchors unique (GitHub's -1, -2 suffixes)."""
+    seen: dict[str, int] = {}
+    out = []
+    for b in doc.blocks:
+        if b[0] == "h" and b[1] == 2:
+            base = b[3] or slug(b[2])
+            n = seen.get(base, 0)
+            seen[base] = n + 1
+            out.append((b[2], base if n == 0 else f"{base}-{n}"))
+    return out
+
+
 def render_html(doc: Doc) -> str:
     e = html.escape
+    sections = _sections(doc)
+    anchors = iter(a for _, a in sections)
+    toc_done = len(sections) < TOC_MIN
     out = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -196,8 +224,14 @@ def render_html(doc: Doc) -> str:
         kind = b[0]
         if kind == "h":
             _, level, text, anchor = b
+            if level == 2:
+                anchor = next(anchors)
             ident = f' id="{e(anchor)}"' if anchor else ""
             out.append(f"<h{level}{ident}>{e(text)}</h{level}>")
+            if level == 1 and not toc_done:
+                toc_done = True
+                out.append('<nav class="toc"><b>Contents</b><ol>' + "".join(f'<li><a href="#{e(a)}">{e(t)}</a></li>' for t, a in sections)
+                           + "</ol></nav>")
         elif kind == "p":
             out.append(f"<p>{e(b[1])}</p>")
         elif kind == "verdicts":
@@ -247,10 +281,15 @@ def _md_link_text(text: str) -> str:
 
 def render_md(doc: Doc) -> str:
     out: list[str] = []
+    sections = _sections(doc)
+    toc_done = len(sections) < TOC_MIN
     for b in doc.blocks:
         kind = b[0]
         if kind == "h":
             out += ["#" * b[1] + " " + b[2], ""]
+            if b[1] == 1 and not toc_done:
+                toc_done = True
+                out += ["**Contents**", ""] + [f"{k}. [{_md_link_text(t)}](#{a})" for k, (t, a) in enumerate(sections, 1)] + [""]
         elif kind == "p":
             out += [b[1], ""]
         elif kind == "verdicts":

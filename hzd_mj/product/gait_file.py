@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .. import limits
-from ..engine.settings import PRESETS, MujocoSettings, settings_from
+from ..engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
 from ..errors import SpecError
 from ..hzd.controller import ControllerParams
 from ..hzd.gait import BezierGait, from_seed_f, from_step_length
@@ -26,12 +26,24 @@ from ..model.params import BipedParams
 from .render_settings import RenderSettings
 
 __all__ = [
-    "GAIT_FORMS", "MUJOCO_KEYS", "RENDER_KEYS", "SEED_F", "TOP_KEYS", "GaitSource", "load_spec",
+    "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
+    "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource", "load_spec",
     "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
     "parse_spec", "parse_text", "read_gait_file", "resolve_gait", "ResolvedGait", "RunSpec",
 ]
 
 GAIT_FORMS = ("bezier", "seed_f", "step_length", "optimize")
+MODEL_KEYS = ("r", "l", "m", "Mh", "Mt", "g")
+BEZIER_KEYS = ("theta_plus", "theta_minus", "q2", "q3")
+STEP_LENGTH_KEYS = ("step_length", "q3_minus", "dq1_minus", "dq2_minus", "dq3_minus", "q2_mid", "q3_mid")
+OPTIMIZE_KEYS = ("from", "mu", "clearance_m", "torque_limit_Nm", "target_speed_mps", "min_momentum_ratio", "nodes", "max_iter")
+CONTROLLER_KEYS = ("kp", "kd")
+SIMULATION_KEYS = ("steps", "guard", "start", "contact_violation", "mu", "max_step_time", "sample_dt")
+GUARDS = ("foot_height", "phase")
+CONTACT_VIOLATIONS = ("stop", "record")
+RENDER_PRESETS = ("fast", "quality")
+"""The keys and choices of every section: the parser below reads them, and so does the JSON
+Schema (product/schema.py), so the two cannot disagree on a name."""
 SEED_F = (-0.3478, -3.0765, 0.1520, 0.3604, 0.5711, 2.8535, 2.8806, 3.2398)
 """The seed's provided parameter vector f (seed section 4.1)."""
 
@@ -61,9 +73,9 @@ class RunSpec:
 
 
 def parse_model(value: Any) -> BipedParams:
-    sec = Section(value, "model", ("r", "l", "m", "Mh", "Mt", "g"))
+    sec = Section(value, "model", MODEL_KEYS)
     defaults = BipedParams()
-    kwargs = {k: sec.number(k, getattr(defaults, k), positive=True) for k in ("r", "l", "m", "Mh", "Mt", "g")}
+    kwargs = {k: sec.number(k, getattr(defaults, k), positive=True) for k in MODEL_KEYS}
     return BipedParams(**kwargs)
 
 
@@ -80,7 +92,7 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
         raise SpecError(f"{path}.{form}: unknown gait form; {hint}")
     p = f"{path}.{form}"
     if form == "bezier":
-        sec = Section(body, p, ("theta_plus", "theta_minus", "q2", "q3"))
+        sec = Section(body, p, BEZIER_KEYS)
         tp = number(sec.require("theta_plus", "q1 at s = 0 [rad]"), f"{p}.theta_plus")
         tm = number(sec.require("theta_minus", "q1 at s = 1 [rad]"), f"{p}.theta_minus")
         a2 = sec.numbers("q2", min_length=1)
@@ -109,8 +121,7 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
             raise SpecError(f"{p}[1]: dq1- must be non-zero (negative to walk forward) [rad/s]")
         return GaitSource(form, f)
     if form == "step_length":
-        keys = ("step_length", "q3_minus", "dq1_minus", "dq2_minus", "dq3_minus", "q2_mid", "q3_mid")
-        sec = Section(body, p, keys)
+        sec = Section(body, p, STEP_LENGTH_KEYS)
         data = {
             "step_length": number(sec.require("step_length", "distance between the feet at impact [m]"), f"{p}.step_length", positive=True),
             "q3_minus": number(sec.require("q3_minus", "torso angle relative to the stance leg at impact [rad]"), f"{p}.q3_minus"),
@@ -130,7 +141,7 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
         if len(data["q3_mid"]) != len(data["q2_mid"]):
             raise SpecError(f"{p}.q3_mid: needs as many numbers as q2_mid ({len(data['q2_mid'])})")
         return GaitSource(form, data)
-    sec = Section(body, p, ("from", "mu", "clearance_m", "torque_limit_Nm", "target_speed_mps", "min_momentum_ratio", "nodes", "max_iter"))
+    sec = Section(body, p, OPTIMIZE_KEYS)
     start = parse_gait(sec.require("from", "the starting gait, e.g. {\"seed_f\": [...]}"), f"{p}.from", allow_optimize=False)
     d = OptimizeSpec()
     opt = OptimizeSpec(
@@ -146,7 +157,7 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
 
 
 def parse_controller(value: Any) -> ControllerParams:
-    sec = Section(value, "controller", ("kp", "kd"))
+    sec = Section(value, "controller", CONTROLLER_KEYS)
     out = {}
     for key, default in (("kp", 250.0), ("kd", 25.0)):
         if not sec.has(key):
@@ -161,8 +172,7 @@ def parse_controller(value: Any) -> ControllerParams:
 
 
 def parse_simulation(value: Any) -> SimulationParams:
-    keys = ("steps", "guard", "start", "contact_violation", "mu", "max_step_time", "sample_dt")
-    sec = Section(value, "simulation", keys)
+    sec = Section(value, "simulation", SIMULATION_KEYS)
     d = SimulationParams()
     start: str | float = d.start
     if sec.has("start"):
@@ -176,9 +186,9 @@ def parse_simulation(value: Any) -> SimulationParams:
             raise SpecError('simulation.start: must be "fixed_point" or {"dq1_minus": value}')
     return SimulationParams(
         steps=sec.integer("steps", d.steps, 1),
-        guard=sec.string("guard", d.guard, ("foot_height", "phase")),
+        guard=sec.string("guard", d.guard, GUARDS),
         start=start,
-        contact_violation=sec.string("contact_violation", d.contact_violation, ("stop", "record")),
+        contact_violation=sec.string("contact_violation", d.contact_violation, CONTACT_VIOLATIONS),
         mu=sec.number("mu", d.mu, positive=True),
         max_step_time=sec.number("max_step_time", d.max_step_time, positive=True),
         sample_dt=sec.number("sample_dt", d.sample_dt, positive=True),
@@ -204,9 +214,9 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
         if over["friction"] < 0:
             raise SpecError(f"mujoco.friction: must be non-negative, got {over['friction']:g}")
     if sec.has("integrator"):
-        over["integrator"] = sec.string("integrator", "", ("Euler", "implicit", "implicitfast", "RK4"))
+        over["integrator"] = sec.string("integrator", "", INTEGRATORS)
     if sec.has("cone"):
-        over["cone"] = sec.string("cone", "", ("pyramidal", "elliptic"))
+        over["cone"] = sec.string("cone", "", CONES)
     if sec.has("solref"):
         over["solref"] = sec.numbers("solref", length=2)
     if sec.has("solimp"):
@@ -238,14 +248,15 @@ def parse_render(value: Any) -> RenderSettings:
         height=sec.integer("height", d.height, 64),
         fps=sec.integer("fps", d.fps, 1),
         duration_s=sec.number("duration_s", None, positive=True),
-        preset=sec.string("preset", d.preset, ("fast", "quality")),
+        preset=sec.string("preset", d.preset, RENDER_PRESETS),
         slowmo_factor=sec.number("slowmo_factor", d.slowmo_factor, positive=True),
         slowmo_strike=sec.integer("slowmo_strike", None, 1) if sec.has("slowmo_strike") else None,
         **flags,
     )
 
 
-TOP_KEYS = ("name", "description", "model", "gait", "controller", "simulation", "mujoco", "render")
+TOP_KEYS = ("$schema", "name", "description", "model", "gait", "controller", "simulation", "mujoco", "render")
+"""Top-level keys; ``$schema`` may point an editor at the gait-file JSON Schema (it is not read)."""
 
 
 def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
@@ -253,6 +264,7 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
     if not isinstance(raw, dict):
         raise SpecError(f"gait file: the top level must be a JSON object {{...}}, got {kind_of(raw)}")
     sec = Section(raw, "", TOP_KEYS)
+    sec.string("$schema", "")  # for editors only: must be a string (a path or URL)
     name = sec.string("name", default_name)
     if not NAME_PATTERN.fullmatch(name):
         raise SpecError(f"name: use 1-64 letters, digits, '-' or '_' (it names the run folder), got {name[:80]!r}")

@@ -13,7 +13,9 @@ from ..hzd.simulate import HybridResult
 from ..model import impact, kinematics
 from ..model.params import BipedParams
 
-__all__ = ["analytic_metrics", "gait_metrics", "json_safe", "zero_dynamics_metrics"]
+__all__ = [
+    "DENSE_GRID", "FOOT_AT_S1_TOL_M", "FRICTION_TOL", "GROUND_TOL_M", "NORMAL_FORCE_TOL_N",
+    "analytic_metrics", "gait_metrics", "json_safe", "zero_dynamics_metrics"]
 
 
 def json_safe(value: Any) -> Any:
@@ -52,6 +54,20 @@ def gait_metrics(gait: BezierGait, params: BipedParams) -> dict:
     }
 
 
+DENSE_GRID = 801
+"""Phases s at which the physical checks evaluate the orbit (the optimizer meets its physical
+constraints on the same grid, hzd/optimize.DENSE_NODES)."""
+FRICTION_TOL = 1e-9
+"""|Ft|/Fn may exceed mu by this relative slack (an active friction constraint sits at mu to
+the optimizer's tolerance, e.g. 0.6000000000014)."""
+NORMAL_FORCE_TOL_N = 0.0
+"""The normal force must stay above this [N]: strictly pushing."""
+GROUND_TOL_M = 1e-6
+"""The swing foot may dip this far below the ground [m] before the check calls it a scuff."""
+FOOT_AT_S1_TOL_M = 1e-9
+"""|swing-foot height at s = 1| below this [m] is 'on the ground'."""
+
+
 def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
     out = {
         "delta_zero": zd.delta_zero,
@@ -68,7 +84,7 @@ def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
         "swing_foot_at_s1_m": zd.swing_foot_at_s1_m,
     }
     if zd.fixed_point_exists:
-        orb = zero_dynamics.orbit_at(zd, np.linspace(0.0, 1.0, 801))
+        orb = zero_dynamics.orbit_at(zd, np.linspace(0.0, 1.0, DENSE_GRID))
         cost = zero_dynamics.step_cost(zd)
         q_minus = orb.q[-1]
         det = impact.impact_details(q_minus, orb.dq[-1], zd.params)
@@ -96,15 +112,15 @@ def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
             }
         )
         reasons = []
-        if np.min(fn) <= 0:
+        if np.min(fn) <= NORMAL_FORCE_TOL_N:
             reasons.append(f"the normal force falls to {np.min(fn):.1f} N (the stance foot would pull on the ground)")
-        elif np.max(ratio) > mu:
-            reasons.append(f"the ground force leaves the friction cone (|Ft|/Fn up to {np.max(ratio):.2f} > mu = {mu:g})")
-        if not (det.impulse[1] > 0 and abs(det.impulse[0]) <= mu * det.impulse[1]):
+        elif np.max(ratio) > mu * (1.0 + FRICTION_TOL):
+            reasons.append(f"the ground force leaves the friction cone (|Ft|/Fn up to {np.max(ratio):.4g} > mu = {mu:g})")
+        if not (det.impulse[1] > 0 and abs(det.impulse[0]) <= mu * (1.0 + FRICTION_TOL) * det.impulse[1]):
             reasons.append("the impact impulse is outside the friction cone")
         if det.old_stance_foot_velocity[1] <= 0:
             reasons.append("the trailing foot does not lift off after the impact")
-        if abs(zd.swing_foot_at_s1_m[1]) >= 1e-9:
+        if abs(zd.swing_foot_at_s1_m[1]) >= FOOT_AT_S1_TOL_M:
             reasons.append(f"the swing foot is {100 * zd.swing_foot_at_s1_m[1]:+.2f} cm off the ground at s = 1")
         out["physical"] = not reasons
         out["physical_reasons"] = reasons

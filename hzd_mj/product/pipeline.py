@@ -19,12 +19,13 @@ from .. import __version__
 from ..engine import versions
 from ..errors import NoFixedPointError, SpecError
 from ..hzd import poincare, zero_dynamics
+from ..hzd.gait import IMPACT_INVARIANCE_TOL
 from ..hzd.simulate import pre_impact_start, simulate
 from ..model import kinematics
-from . import metrics, plots
+from . import metrics, plots, walk_figures
 from .gait_file import RunSpec, resolve_gait
 from .interrupts import raise_pending
-from .run_folder import BUDGET_SHORT
+from .run_folder import BUDGET_SHORT, RunFolder, verdicts
 
 __all__ = [
     "IMPACT_TOLERANCE", "check_budget", "environment", "mujoco_stage", "Options", "Progress",
@@ -140,6 +141,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
             "evaluations": r.evaluations,
             "message": r.message,
             "max_constraint_violation": r.max_violation,
+            "constraint_points": r.constraint_points,
             "dtheta_minus": r.dtheta_minus,
         }
         write_json(out_dir / "gait_optimized.json", resolved_file)
@@ -150,10 +152,14 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     zd = zero_dynamics.analyze(gait, params)
     check_budget(spec, zd.period_s if zd.fixed_point_exists else None, options)
     zd_metrics = metrics.zero_dynamics_metrics(zd, sim.mu)
-    checks.append({"name": "zero-dynamics fixed point exists", "passed": zd.fixed_point_exists})
-    checks.append({"name": "zero-dynamics fixed point stable", "passed": zd.stable})
+    g_metrics = metrics.gait_metrics(gait, params)
+    checks.append({"name": f"gait impact invariant (residual < {IMPACT_INVARIANCE_TOL:g})", "passed": g_metrics["impact_invariant"],
+                   "verdict": "Impact invariance"})
+    checks.append({"name": "zero-dynamics fixed point exists", "passed": zd.fixed_point_exists, "verdict": "Zero-dynamics fixed point"})
+    checks.append({"name": "zero-dynamics fixed point stable", "passed": zd.stable, "verdict": "Zero-dynamics fixed point"})
     if zd.fixed_point_exists:
-        checks.append({"name": "physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "passed": zd_metrics["physical"]})
+        checks.append({"name": "physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "passed": zd_metrics["physical"],
+                       "verdict": "Physical gait"})
 
     if sim.start == "fixed_point":
         if not zd.fixed_point_exists:
@@ -172,7 +178,8 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     if result.fell:
         progress.end_loop()
         progress.stage(f"  fell: {result.fall_reason}")
-    checks.append({"name": f"analytic walk completes {sim.steps} steps", "passed": not result.fell, "detail": result.fall_reason})
+    checks.append({"name": f"analytic walk completes {sim.steps} steps", "passed": not result.fell, "detail": result.fall_reason,
+                   "verdict": "Analytic walk"})
 
     fp = None
     distances = None
@@ -184,9 +191,9 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
             fp = poincare.fixed_point(gait, spec.controller, params, sim, start.q_minus, start.dq_minus)
             delta = np.array([0.0, 0.05, 0.1 * abs(fp.z[2]), 0.0, 0.0])  # torso +0.05 rad, dq1 10% slower
             distances = poincare.perturbation_test(gait, spec.controller, params, sim, fp, delta, steps=10)
-            checks.append({"name": "full-order Poincaré map stable", "passed": fp.stable})
+            checks.append({"name": "full-order Poincaré map stable", "passed": fp.stable, "verdict": "Full-order Poincaré map"})
         except NoFixedPointError as err:
-            checks.append({"name": "full-order Poincaré fixed point", "passed": False, "detail": str(err)})
+            checks.append({"name": "full-order Poincaré fixed point", "passed": False, "detail": str(err), "verdict": "Full-order Poincaré map"})
 
     options.enter("figures")
     progress.stage("figures")
@@ -232,7 +239,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "controller": {"kp": spec.controller.kp, "kd": spec.controller.kd},
         "start": {"dq1_minus": dq1_minus, "from": "fixed_point" if sim.start == "fixed_point" else "file"},
         "simulation": resolved_file["simulation"],
-        "gait": {**metrics.gait_metrics(gait, params), "dq1_minus_nominal": resolved.dq1_minus_nominal},
+        "gait": {**g_metrics, "dq1_minus_nominal": resolved.dq1_minus_nominal},
         "optimization": opt_metrics,
         "zero_dynamics": zd_metrics,
         "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances),
@@ -241,8 +248,23 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "checks": checks,
         "environment": environment(),
     }
-    exit_code = 0 if all(c["passed"] for c in checks) else 1
-    return RunOutcome(metrics=metrics.json_safe(out), exit_code=exit_code)
+    out = metrics.json_safe(out)
+    out["checks"] += verdict_checks(out, out["checks"])
+    exit_code = 0 if all(c["passed"] for c in out["checks"]) else 1
+    return RunOutcome(metrics=out, exit_code=exit_code)
+
+
+def verdict_checks(out: dict, checks: list[dict]) -> list[dict]:
+    """A failed check for every FAIL verdict that no failed check backs yet, so that every FAIL
+    the report shows is a failed check and exit code 1 (README: "Verdicts and exit codes")."""
+    run = RunFolder(path=Path("."), metrics={**out, "checks": checks}, gait_file={}, resolved={}, figures=[], videos=[])
+    backed = {c.get("verdict") for c in checks if not c["passed"]}
+    added = []
+    for v in verdicts(run):
+        if v.status == "bad" and v.label != "Check failed" and v.label not in backed:
+            added.append({"name": v.label, "passed": False, "detail": v.text, "verdict": v.label})
+            backed.add(v.label)
+    return added
 
 
 IMPACT_TOLERANCE = 0.01
@@ -314,7 +336,8 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     if result.fell:
         progress.end_loop()
         progress.stage(f"  MuJoCo walk fell: {result.fall_reason}")
-    checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason})
+    checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
+                   "verdict": "MuJoCo walk"})
     progress.stage("comparison with the ideal impact map")
     cmp = comparison.compare(result, zd, spec.controller, settings, idx, model.opt.timestep)
     log = result.log
@@ -328,26 +351,10 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     )
     # figures
     strikes = [s for s in result.strikes if s.done]
-    step_index = np.searchsorted([s.t_contact for s in strikes], log["t"], side="right") + 1
-    plots.phase_portrait(
-        analytic.t, analytic.q, analytic.dq, analytic.step_index, zd, out_dir / "phase_portrait_q1_mujoco.png",
-        others=[("MuJoCo (gaps: footstrikes)", *_break_at_strikes(log["t"], q_seed[:, 0], dq_seed[:, 0], strikes))],
-    )
-    motor = np.column_stack([np.where(log["stance"] == 0, log["ctrl"][:, 0], log["ctrl"][:, 1]), np.where(log["stance"] == 0, log["ctrl"][:, 1], log["ctrl"][:, 0])])
-    plots.joints_and_torques(
-        log["t"], q_seed, motor, step_index, out_dir / "joints_and_torques_mujoco.png",
-        overlay={"t": analytic.t, "q": analytic.q, "motor_torque": analytic.motor_torque, "label": "analytic"},
-    )
+    no_figures = walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, sim.mu, result, out_dir)
     if cmp["impacts"]:
         plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")
         plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png", IMPACT_TOLERANCE)
-    pen_stance = np.where(log["stance"] == 0, log["pen_a"], log["pen_b"])
-    hip_z = log["qpos"][:, idx.qpos[1]] + idx.hip_offset[1]
-    hip_an = analytic.stance_foot_world[:, 1] + params.r * np.cos(analytic.q[:, 0])
-    plots.penetration_and_hip(log["t"], pen_stance, hip_z, [s.t_contact for s in strikes], out_dir / "penetration_and_hip.png", analytic=(analytic.t, hip_an))
-    force_stance = np.where((log["stance"] == 0)[:, None], log["force_a"], log["force_b"])
-    plots.ground_force(log["t"], force_stance, sim.mu, out_dir / "ground_force_mujoco.png", title="MuJoCo stance-foot contact force (dashed: analytic)",
-                       overlay={"t": analytic.t, "force": analytic.ground_force, "label": "analytic"})
     gait_budget = cmp.get("gait_budget")
     if gait_budget is not None:
         plots.gait_budget(gait_budget, out_dir / "gait_budget.png")
@@ -355,6 +362,10 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     rungs = ladder.ladder(zd, spec.controller, settings, model, gait_budget)
     summary = cmp["summary"]
     within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
+    if cmp["impacts"]:
+        checks.append({"name": f"MuJoCo footstrikes match the ideal impact within {100 * IMPACT_TOLERANCE:g} %", "passed": within,
+                       "detail": None if within else f"worst post-impact velocity error {100 * summary['worst_velocity_error']:.3g} %",
+                       "verdict": "MuJoCo vs ideal impact"})
     section = {
         "preset": settings.preset,
         "settings": settings.as_dict(),
@@ -372,6 +383,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
         "impacts_within_tolerance": within,
         "gait_budget": gait_budget,
         "ladder": rungs,
+        **({"figures_skipped": no_figures} if no_figures else {}),
         "impacts": cmp["impacts"],
         "stances": cmp["stances"],
         "summary": summary,
@@ -409,15 +421,6 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress: Prog
     return out
 
 
-def _break_at_strikes(t, x, y, strikes):
-    """x, y with NaN from each first contact to the end of its transient (a line per stance)."""
-    x, y = x.astype(float).copy(), y.astype(float).copy()
-    for s in strikes:
-        gap = (t >= s.t_contact) & (t <= s.t_transient_end)
-        x[gap], y[gap] = np.nan, np.nan
-    return x, y
-
-
 def environment() -> dict:
     """Versions and platform, so a run can be reproduced."""
     import scipy
@@ -426,6 +429,17 @@ def environment() -> dict:
     mj = sys.modules.get("mujoco")  # the engine this process ran, else the installed one
     env["mujoco"] = getattr(mj, "__version__", None) or versions.installed_mujoco()
     return env
+
+
+def _micro(v) -> str:
+    """A length in µm; below TINY_M (round-off) it is 0, and says so."""
+    from .document import TINY_M
+
+    if v is None:
+        return "n/a"
+    if abs(v) < TINY_M:
+        return f"0 µm (|x| < {TINY_M:g} m)"
+    return f"{v * 1e6:.4g} µm"
 
 
 def summary_table(m: dict) -> str:
@@ -441,7 +455,7 @@ def summary_table(m: dict) -> str:
         ("swing foot at s = 1", f"{fmt(m['gait']['swing_foot_at_s1_m'][0])} m ahead, {fmt(m['gait']['swing_foot_at_s1_m'][1])} m high"),
         ("analytic walk", f"{an['steps_completed']} steps, fell: {an['fell']}" + (f" ({an['fall_reason']})" if an["fell"] else "")),
         ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an["poincare_eigenvalues"]) if an["poincare_eigenvalues"] else "n/a"),
-        ("stance-foot drop per step", f"{fmt(np.mean(an['stance_foot_drop_per_step_m']) if an['stance_foot_drop_per_step_m'] else None)} m"),
+        ("stance-foot drop per step", _micro(np.mean(an["stance_foot_drop_per_step_m"]) if an["stance_foot_drop_per_step_m"] else None)),
     ]
     mj = m.get("mujoco")
     if mj and "summary" in mj:
@@ -455,7 +469,8 @@ def summary_table(m: dict) -> str:
             rows.insert(rows.index(next(r for r in rows if r[0] == "MuJoCo walk")) + 1,
                         ("MuJoCo limit cycle", f"period {100 * b['period_gap_measured']:+.2f} % (converged), speed "
                                                f"{100 * b['speed_gap_measured']:+.2f} %; budget [points]: {parts}"))
-        rows.append(("MuJoCo sinking", f"steady {fmt((s['steady_penetration_m'] or 0) * 1e3)} mm, peak {fmt(s['max_penetration_m'] * 1e3)} mm, hip drift {fmt(s['hip_drift_per_step_m'])} m/step"))
+        rows.append(("MuJoCo sinking", f"mid-stance penetration {_micro(s['steady_penetration_m'])}, peak {_micro(s['max_penetration_m'])}, "
+                                       f"hip drift {_micro(s['hip_drift_per_step_m'])} per step"))
     video = m.get("video")
     if video:
         rows.append(("video", video.get("skipped") or f"mujoco.mp4 ({video['mujoco_mp4']['frames']} frames)" + (", impact_slowmo.mp4" if "impact_slowmo_mp4" in video else "")))

@@ -13,8 +13,9 @@ import numpy as np  # noqa: E402
 from ..hzd import zero_dynamics
 
 __all__ = [
-    "BUDGET_LABELS", "DPI", "gait_budget", "MAX_POINTS", "STEP_COLORS", "foot_height_and_drop", "ground_force", "impact_comparison",
-    "impact_forces", "joints_and_torques", "penetration_and_hip", "phase_portrait", "poincare", "save_figure",
+    "BUDGET_LABELS", "DPI", "gait_budget", "MAX_POINTS", "SETTLE_S", "STEP_COLORS", "STEP_PANELS", "foot_height_and_drop",
+    "ground_force", "impact_comparison", "impact_forces", "joints_and_torques", "penetration_and_hip", "phase_portrait", "poincare",
+    "save_figure", "step_overlay",
     "zero_dynamics_cycle",
 ]
 
@@ -31,9 +32,15 @@ def _thin(n: int) -> slice:
     return slice(None, None, max(1, n // MAX_POINTS))
 
 
-def save_figure(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+def save_figure(fig, path: Path, tight_box: bool = False) -> Path:
+    """Save and close a figure (every figure of a run ends here; tests replace it to inspect the
+    figure itself). ``tight_box``: crop to what is drawn (figures with outside legends or
+    colorbars and their own layout) instead of tight_layout."""
+    if tight_box:
+        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    else:
+        fig.tight_layout()
+        fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -73,12 +80,23 @@ def zero_dynamics_cycle(zd: zero_dynamics.ZeroDynamics, path: Path) -> Path:
     return save_figure(fig, path)
 
 
+def _step_colorbar(fig, ax, n: int, label: str = "step"):
+    """A colorbar of STEP_COLORS over steps 1..n (what 'colour: step' refers to)."""
+    sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=plt.Normalize(1, max(n, 2)))
+    bar = fig.colorbar(sm, ax=ax, pad=0.02)
+    bar.set_label(label)
+    if n <= 12:
+        bar.set_ticks(range(1, max(n, 2) + 1))
+    return bar
+
+
 def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
     """q1 vs dq1 of the full-order run, step by step, over the zero-dynamics orbit.
 
-    ``others``: extra (label, q1, dq1) curves (the MuJoCo walk).
+    ``others``: extra (label, segments) curves, each segment a (q1, dq1) pair of arrays drawn as
+    its own line (the MuJoCo walk's stances: the line breaks at every footstrike).
     """
-    fig, ax = plt.subplots(figsize=(6.5, 5))
+    fig, ax = plt.subplots(figsize=(7.2, 5))
     if zd.fixed_point_exists:
         s = np.linspace(0, 1, 300)
         ax.plot(zd.gait.theta(s), zd.dtheta(s), "k-", lw=3, alpha=0.3, label="zero-dynamics orbit")
@@ -86,14 +104,21 @@ def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
     for k in range(1, n + 1):
         sel = np.flatnonzero(step_index == k)
         sel = sel[_thin(len(sel) * n)]
-        ax.plot(q[sel, 0], dq[sel, 0], color=STEP_COLORS(k / max(n, 1)), lw=1.2, label="analytic full order" if k == 1 else None)
-    for label, q1, dq1 in others:
-        th = _thin(len(q1))
-        ax.plot(q1[th], dq1[th], lw=1, ls="--", label=label)
+        ax.plot(q[sel, 0], dq[sel, 0], color=STEP_COLORS((k - 1) / max(n - 1, 1)), lw=1.2)
+    if n:
+        ax.plot([], [], color=STEP_COLORS(1.0), lw=1.2, label="analytic full order (colour: step; the last on top)")
+    for j, (label, segments) in enumerate(others):
+        color = f"C{3 + j}"
+        total = sum(len(a) for a, _ in segments) or 1
+        for i, (q1, dq1) in enumerate(segments):
+            th = _thin(total)
+            ax.plot(q1[th], dq1[th], lw=1, ls="--", color=color, label=label if i == 0 else None)
+    if n:
+        _step_colorbar(fig, ax, n, "analytic step")
     ax.set_xlabel("q1 [rad]")
     ax.set_ylabel("dq1/dt [rad/s]")
-    ax.set_title("Phase portrait of the stance-leg angle (colour: step)")
-    ax.legend(fontsize=8)
+    ax.set_title("Phase portrait of the stance-leg angle")
+    ax.legend(fontsize=8, loc="best")
     ax.grid(alpha=0.3)
     return save_figure(fig, path)
 
@@ -134,14 +159,29 @@ def joints_and_torques(t, q, motor_torque, step_index, path: Path, overlay=None)
     return save_figure(fig, path)
 
 
-def ground_force(t, force, mu, path: Path, title="Ground reaction force on the stance foot", overlay=None) -> Path:
-    """Normal and tangential force with the friction-cone ratio."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+def ground_force(t, force, mu, path: Path, title="Ground reaction force on the stance foot", overlay=None, clip=None) -> Path:
+    """Normal and tangential force with the friction-cone ratio.
+
+    ``clip``: boolean mask of the samples inside footstrike transients. The force axis is then
+    scaled to the stance force outside them, and the footstrike peaks above it are marked at the
+    top edge with their range in the title (their heights depend on where the log's samples fall
+    within a transient of a few ms).
+    """
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True, layout="constrained")
+    peaks = None
+    if clip is not None and np.any(~clip) and np.any(clip):
+        stance_f = force[~clip]
+        hi = 1.3 * max(float(np.nanmax(stance_f[:, 1])), 1.0)
+        lo = min(0.0, 1.3 * float(np.nanmin(stance_f)))
+        above = np.flatnonzero(clip & (force[:, 1] > hi))
+        peaks = (t[above], force[above, 1])
     th = _thin(len(t))
-    t, force = t[th], force[th]
-    if overlay is not None:
-        ot = _thin(len(overlay["t"]))
-        overlay = {**overlay, "t": overlay["t"][ot], "force": overlay["force"][ot]}
+    keep = np.zeros(len(t), bool)
+    keep[th] = True
+    if peaks is not None:
+        keep[np.flatnonzero(clip)] = True  # every transient sample, so no peak is thinned away
+    t_all, force_all = t, force
+    t, force = t_all[keep], force_all[keep]
     ax1.plot(t, force[:, 1], label="normal Fn")
     ax1.plot(t, force[:, 0], label="tangential Ft")
     if overlay is not None:
@@ -149,41 +189,61 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
         ax1.plot(overlay["t"], overlay["force"][:, 0], "k:", lw=0.8, label=f"{overlay['label']} Ft")
     ax1.axhline(0, color="k", lw=0.5)
     ax1.set_ylabel("force [N]")
-    ax1.legend(fontsize=8)
+    if peaks is not None:
+        ax1.set_ylim(lo, hi)
+        if len(peaks[0]):
+            ax1.plot(peaks[0], np.full(len(peaks[0]), hi), "v", color="tab:red", ms=5, clip_on=False,
+                     label=f"footstrike peaks, clipped ({peaks[1].min() / 1e3:.2g}-{peaks[1].max() / 1e3:.3g} kN)")
+    ax1.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax1.grid(alpha=0.3)
     ax1.set_title(title)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(force[:, 1] > 0, np.abs(force[:, 0]) / force[:, 1], np.nan)
     ax2.plot(t, ratio, label="|Ft| / Fn")
     ax2.axhline(mu, color="r", ls=":", label=f"mu = {mu:g}")
+    ax2.set_ylim(0, max(1.5 * mu, 0.1))
     ax2.set_ylabel("friction ratio [-]")
     ax2.set_xlabel("time [s]")
-    ax2.legend(fontsize=8)
+    ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax2.grid(alpha=0.3)
-    return save_figure(fig, path)
+    return save_figure(fig, path, tight_box=True)
 
 
 def poincare(eigenvalues: np.ndarray, zd_eigenvalue: float, distances: np.ndarray, path: Path) -> Path:
-    """Eigenvalues of the full-order Poincaré map on the unit circle, and a perturbation decay."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.2))
+    """Eigenvalues of the full-order Poincaré map on the unit circle and by magnitude, and a
+    perturbation's decay (normalized distance) against delta_zero²^k anchored at the last step."""
+    fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(13, 4.2), gridspec_kw={"width_ratios": [1.05, 0.8, 1.1]})
     phi = np.linspace(0, 2 * np.pi, 300)
     ax1.plot(np.cos(phi), np.sin(phi), "k-", lw=0.8)
     ax1.plot(eigenvalues.real, eigenvalues.imag, "o", ms=7, label="full-order map (finite differences)")
-    ax1.plot([zd_eigenvalue], [0.0], "x", ms=10, mew=2, color="r", label="zero dynamics delta_zero^2")
+    ax1.plot([zd_eigenvalue], [0.0], "x", ms=10, mew=2, color="r", label="zero dynamics delta_zero²")
     ax1.set_aspect("equal")
     ax1.set_xlim(-1.2, 1.2)
     ax1.set_ylim(-1.2, 1.2)
     ax1.set_xlabel("Re")
     ax1.set_ylabel("Im")
     ax1.set_title("Poincaré eigenvalues")
-    ax1.legend(fontsize=8, loc="lower left")
+    ax1.legend(fontsize=7, loc="lower left")
     ax1.grid(alpha=0.3)
+    mags = np.sort(np.abs(eigenvalues))[::-1]
+    ax3.semilogy(np.arange(1, len(mags) + 1), np.maximum(mags, 1e-16), "o", ms=7)
+    ax3.axhline(zd_eigenvalue, color="r", ls=":", label="delta_zero²")
+    ax3.axhline(1.0, color="k", lw=0.8, label="|lambda| = 1")
+    ax3.set_xticks(np.arange(1, len(mags) + 1))
+    ax3.set_xlabel("eigenvalue, by magnitude")
+    ax3.set_ylabel("|lambda|")
+    ax3.set_title("All eigenvalues (the small ones\nmerge into one dot on the left)")
+    ax3.legend(fontsize=7, loc="lower left")
+    ax3.grid(alpha=0.3, which="both")
     k = np.arange(len(distances))
-    ax2.semilogy(k, distances, "o-", label="|z_k - z*|")
-    if np.isfinite(distances[0]):
-        ax2.semilogy(k, distances[0] * zd_eigenvalue**k, "r:", label="delta_zero^2 ^ k")
+    d0 = distances[0] if len(distances) and np.isfinite(distances[0]) and distances[0] > 0 else np.nan
+    ax2.semilogy(k, distances / d0, "o-", label="|z_k - z*| / |z_0 - z*|")
+    finite = np.flatnonzero(np.isfinite(distances) & (distances > 0))
+    if finite.size:
+        last = finite[-1]
+        ax2.semilogy(k, distances[last] / d0 * zd_eigenvalue ** (k - last), "r:", label="delta_zero²^k (through the last step)")
     ax2.set_xlabel("step k")
-    ax2.set_ylabel("distance to the fixed point [rad, rad/s]")
+    ax2.set_ylabel("normalized distance to the fixed point [-]")
     ax2.set_title("Return to the orbit after a perturbation")
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3, which="both")
@@ -208,15 +268,15 @@ def foot_height_and_drop(t, swing_height, stance_world_y, path: Path) -> Path:
 
 def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Path:
     """Normal contact force of the new stance foot around each footstrike (left) and its running
-    impulse against the ideal impulse plus the weight carried since (right)."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    n = max(len(strikes), 1)
-    for k, (strike, rec) in enumerate(zip(strikes, impacts)):
+    impulse against the ideal impulse plus the weight carried since (right); colour: footstrike."""
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.4), layout="constrained")
+    norm = plt.Normalize(min((r["index"] for r in impacts), default=1), max((r["index"] for r in impacts), default=2))
+    for strike, rec in zip(strikes, impacts):
         fine = strike.fine.arrays()
         t = (fine["t"] - strike.t_contact) * 1e3
         f = fine["force"][:, strike.new_leg, 1]
-        color = STEP_COLORS(k / n)
-        ax1.plot(t, f, color=color, lw=1, label=f"strike {rec['index']}" if k < 6 else None)
+        color = STEP_COLORS(norm(rec["index"]))
+        ax1.plot(t, f, color=color, lw=1)
         dt = np.diff(fine["t"], prepend=fine["t"][0])
         ax2.plot(t, np.cumsum(f * dt), color=color, lw=1)
         weight = params.total_mass * params.g
@@ -225,64 +285,137 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
         if rec.get("impact_duration_s"):
             ax1.axvline(rec["impact_duration_s"] * 1e3, color=color, lw=0.5, ls="--")
     ax1.set_xlabel("time after first contact [ms]")
-    ax1.set_ylabel("normal force on the new stance foot [N]")
-    ax1.set_title("Contact force around each footstrike (dashed: transient end)")
-    ax1.legend(fontsize=7)
+    ax1.set_ylabel("normal force on the new foot [N]")
+    ax1.set_title("Contact force (dashed: end of the transient)")
     ax1.grid(alpha=0.3)
     ax2.set_xlabel("time after first contact [ms]")
     ax2.set_ylabel("running normal impulse [N s]")
-    ax2.set_title("MuJoCo (solid) vs ideal impulse + M g t (dotted, weight only)")
+    ax2.set_title("Impulse: MuJoCo (solid), ideal + M g t (dotted)")
     ax2.grid(alpha=0.3)
-    return save_figure(fig, path)
+    sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
+    fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label("footstrike")
+    return save_figure(fig, path, tight_box=True)
 
 
 def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) -> Path:
-    """Per footstrike: velocity error (kinetic-energy metric) against both ideal references,
-    and the kinetic-energy loss ratio MuJoCo / ideal."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    """Per footstrike: velocity error (kinetic-energy metric) against both ideal references and
+    in closed loop, and the kinetic-energy loss ratio MuJoCo / ideal as a deviation from 1."""
+    from matplotlib.ticker import MaxNLocator
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6))
     k = np.array([i["index"] for i in impacts])
     err = np.array([i["velocity_error"] for i in impacts]) * 100
     lcp = np.array([np.nan if i["velocity_error_two_contact"] is None else i["velocity_error_two_contact"] for i in impacts]) * 100
     closed = np.array([np.nan if i["velocity_error_closed_loop"] is None else i["velocity_error_closed_loop"] for i in impacts]) * 100
     ax1.plot(k, err, "o-", label="vs rigid plastic impact map")
     ax1.plot(k, lcp, "x--", label="vs two-contact rigid impact (LCP)")
-    ax1.plot(k, closed, "s:", ms=4, label="closed loop (ideal carried by the control law)")
-    ax1.axhline(100 * tolerance, color="r", lw=0.8, ls=":", label=f"tolerance {100 * tolerance:g} %")
+    ax1.plot(k, closed, "s:", ms=4, label="closed loop: vs the ideal state carried\nto the transient's end by the control law")
+    ax1.axhline(100 * tolerance, color="r", lw=0.8, ls=":", label=f"tolerance {100 * tolerance:g} % (on the impact map)")
     ax1.set_xlabel("footstrike")
     ax1.set_ylabel("post-impact velocity error [%]")
     ax1.set_yscale("log")
+    ax1.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax1.set_title("MuJoCo vs ideal, after the contact transient")
-    ax1.legend(fontsize=7)
     ax1.grid(alpha=0.3, which="both")
+    if np.any(np.isfinite(closed)):
+        ax1.text(0.01, 0.01, "closed loop also holds the controller's\nresponse over the transient (no tolerance)",
+                 transform=ax1.transAxes, fontsize=7, va="bottom", color="0.3")
+    ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     ratio = np.array([np.nan if i["energy_loss_ratio"] is None else i["energy_loss_ratio"] for i in impacts])
-    ax2.bar(k, ratio, color="tab:orange")
-    ax2.axhline(1.0, color="k", lw=0.8)
+    dev = (ratio - 1.0) * 100
+    ax2.bar(k, dev, color=np.where(dev >= 0, "tab:red", "tab:blue"))
+    ax2.axhline(0.0, color="k", lw=0.8)
+    ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax2.set_xlabel("footstrike")
-    ax2.set_ylabel("kinetic energy lost: MuJoCo / ideal")
-    ax2.set_title("Energy lost in each footstrike")
+    ax2.set_ylabel("kinetic energy lost, MuJoCo / ideal - 1 [%]")
+    ax2.set_title("Energy lost in each footstrike (0: as the ideal impact)")
     ax2.grid(alpha=0.3)
-    return save_figure(fig, path)
+    return save_figure(fig, path, tight_box=True)
 
 
-def penetration_and_hip(t, pen_stance, hip_z, strikes_t, path: Path, analytic=None) -> Path:
-    """Stance-foot penetration (the sinking) and hip height over the MuJoCo walk."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
-    ax1.semilogy(t, np.maximum(pen_stance, 1e-9) * 1e3, lw=0.8, rasterized=True)
-    for ts in strikes_t:
-        ax1.axvline(ts, color="0.8", lw=0.6)
-    ax1.set_ylabel("stance-foot penetration [mm]")
-    ax1.set_title("Sinking of the stance foot into the ground (grey: footstrikes)")
+STEP_PANELS = (
+    ("q", 0, "q1 stance leg (abs) [rad]"), ("q", 1, "q2 swing leg (rel) [rad]"), ("q", 2, "q3 torso (rel) [rad]"),
+    ("torque", 0, "stance hip torque [N m]"), ("torque", 1, "swing hip torque [N m]"), ("force", 1, "stance normal force [N]"),
+)
+"""The panels of a per-step figure: (key, column, axis label)."""
+SETTLE_S = 0.008
+"""Samples this long after a footstrike are the stance's: the axes of torque and force panels
+are scaled to them, so the footstrike's spikes (clipped, and said so) do not flatten the stance."""
+
+
+def _scale_to_stance(ax, steps, key, col, ref) -> bool:
+    """Scale ax to the stance values (t > SETTLE_S) of steps and ref; True if spikes were clipped."""
+    vals = [st[key][st["t"] > SETTLE_S, col] for st in steps] + ([ref[key][:, col]] if ref is not None else [])
+    vals = np.concatenate([v for v in vals if len(v)]) if any(len(v) for v in vals) else np.array([])
+    if not len(vals) or not np.all(np.isfinite([vals.min(), vals.max()])):
+        return False
+    lo, hi = float(vals.min()), float(vals.max())
+    pad = 0.15 * max(hi - lo, 1e-9)
+    ax.set_ylim(lo - pad, hi + pad)
+    every = np.concatenate([st[key][:, col] for st in steps])
+    return bool(np.any((every < lo - pad) | (every > hi + pad)))
+
+
+def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, colour_by_step: bool = True) -> Path:
+    """Joints, hip torques and the stance normal force of every MuJoCo step against the time since
+    the footstrike that began it, over one analytic step (black dashed), so that steps of different
+    periods stay in phase. ``steps``: dicts with t [s since the footstrike], q (n, 3), torque
+    (n, 2), force (n, 2) and index; ``ref`` the same for the analytic step."""
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.4), sharex=True, layout="constrained")
+    n_hi = max((st["index"] for st in steps), default=1)
+    norm = plt.Normalize(min((st["index"] for st in steps), default=1), max(n_hi, 2))
+    clipped = []
+    for ax, (key, col, label) in zip(axes.ravel(), STEP_PANELS):
+        for st in steps:
+            th = _thin(len(st["t"]) * max(len(steps), 1))
+            color = STEP_COLORS(norm(st["index"])) if colour_by_step else "C0"
+            ax.plot(st["t"][th], st[key][th, col], color=color, lw=1.0 if colour_by_step else 1.6,
+                    label=f"MuJoCo step {st['index']}" if not colour_by_step else None)
+        if ref is not None:
+            ax.plot(ref["t"], ref[key][:, col], "k--", lw=1.2, label=ref.get("label", "analytic"))
+        if key != "q" and _scale_to_stance(ax, steps, key, col, ref):
+            clipped.append(label.split(" [")[0])
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("time since the footstrike [s]")
+    if axes[0, 0].get_legend_handles_labels()[0]:
+        axes[0, 0].legend(fontsize=8, loc="best")
+    if colour_by_step:
+        sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
+        fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02).set_label("MuJoCo step")
+    note = ""
+    if clipped:
+        note = (f"\n{', '.join(clipped)}: scaled to the stance, footstrike spikes at t = 0 clipped "
+                "(a control tick that samples the state mid-footstrike)")
+    fig.suptitle(title + note, fontsize=10)
+    return save_figure(fig, path, tight_box=True)
+
+
+def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path:
+    """Stance-foot penetration (the sinking) and hip height, step by step against the time since
+    the footstrike, over the analytic step (dashed). ``steps``: dicts with t, pen [m], hip [m], index."""
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.4), layout="constrained")
+    norm = plt.Normalize(min((st["index"] for st in steps), default=1), max(max((st["index"] for st in steps), default=2), 2))
+    for st in steps:
+        th = _thin(len(st["t"]) * max(len(steps), 1))
+        color = STEP_COLORS(norm(st["index"]))
+        ax1.semilogy(st["t"][th], np.maximum(st["pen"][th], 1e-9) * 1e6, color=color, lw=0.9)
+        ax2.plot(st["t"][th], st["hip"][th], color=color, lw=0.9)
+    if ref is not None:
+        ax2.plot(ref["t"], ref["hip"], "k--", lw=1.2, label="analytic")
+        ax2.legend(fontsize=8)
+    ax1.set_ylabel("stance-foot penetration [µm]")
+    ax1.set_xlabel("time since the footstrike [s]")
+    ax1.set_title("Sinking of the stance foot into the ground")
     ax1.grid(alpha=0.3, which="both")
-    th = _thin(len(t))
-    ax2.plot(t[th], hip_z[th], lw=1, label="MuJoCo")
-    if analytic is not None:
-        at = _thin(len(analytic[0]))
-        ax2.plot(analytic[0][at], analytic[1][at], "k--", lw=0.8, label="analytic")
     ax2.set_ylabel("hip height [m]")
-    ax2.set_xlabel("time [s]")
-    ax2.legend(fontsize=8)
+    ax2.set_xlabel("time since the footstrike [s]")
+    ax2.set_title("Hip height")
     ax2.grid(alpha=0.3)
-    return save_figure(fig, path)
+    sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
+    fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label("MuJoCo step")
+    return save_figure(fig, path, tight_box=True)
 
 
 BUDGET_LABELS = {

@@ -1,6 +1,11 @@
 """Headless video of the MuJoCo walk: the analytic reference as a translucent ghost, contact
-force bars (from the contact point along the force, 1 m per body weight) and an on-screen
-readout; and a slow-motion footstrike.
+force bars (beside each loaded foot, half a metre per body weight) and an on-screen readout
+(simulated time, step, stance force and penetration); and a slow-motion footstrike that slows
+down several hundred times over the contact transient, so that every frame shows 50 µs of it.
+
+The camera follows the centre of mass at a fixed height and distance, framed on the biped
+(ground at the bottom, the torso near the top). A walk that falls ends on a held frame with
+the fall's reason stamped on it.
 
 Rendering is offscreen through EGL. ``MUJOCO_GL=egl`` must be in the environment before mujoco
 is first imported, and ``hzd_mj.run`` sets it at start-up. This works on a CPU-only machine
@@ -28,18 +33,32 @@ from ..model.params import BipedParams
 from .render_settings import RenderSettings
 
 __all__ = [
-    "ARROW_MAX", "ARROW_Y", "FORCE_SCALE", "GHOST_RGBA", "SLOWMO_WINDOW_S", "UNAVAILABLE", "render_walk",
-    "VideoRenderer",
+    "ARROW_MAX", "ARROW_Y", "BAR_OFFSET_X", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "CAMERA_LOOKAT_Z", "FALL_HOLD_S", "FORCE_SCALE", "GHOST_RGBA",
+    "SLOWMO_FRAME_S", "SLOWMO_WINDOW_S", "UNAVAILABLE", "render_walk", "slowmo_times", "VideoRenderer",
 ]
 
 UNAVAILABLE = (mujoco.FatalError, RuntimeError, OSError, ImportError, AttributeError)
 """What rendering raises where offscreen rendering is unavailable (no EGL, display or ffmpeg)."""
-FORCE_SCALE = 1.0 / 343.0
-"""Arrow length per newton [m/N]: the biped's weight (35 kg x 9.81) draws one metre."""
+FORCE_SCALE = 0.5 / 343.0
+"""Bar length per newton [m/N]: the biped's weight (35 kg x 9.81) draws half a metre."""
+BAR_OFFSET_X = 0.16
+"""Force bars start this far behind the contact point [m] (a leg at the stance foot would hide
+a bar drawn from the foot itself: it points along the stance leg)."""
 ARROW_Y = -0.08
-"""Arrows are drawn this far toward the camera [m], in front of the legs they would hide behind."""
-ARROW_MAX = 1.5
-"""Longest arrow drawn [m]: footstrike forces reach ten times the weight."""
+"""Bars are drawn this far toward the camera [m], in front of the legs."""
+ARROW_MAX = 0.9
+"""Longest bar drawn [m]: footstrike forces reach ten times the weight (the readout gives the value)."""
+CAMERA_LOOKAT_Z = 0.74
+"""Height the camera looks at [m]: the biped (0 to about 1.6 m) fills the frame's height."""
+CAMERA_DISTANCE = 2.7
+"""Camera distance [m] from the point it looks at."""
+CAMERA_ELEVATION = -10.0
+"""Camera elevation [deg]: looking slightly down puts the horizon high, so the biped stands
+against the floor rather than the sky."""
+SLOWMO_FRAME_S = 5e-5
+"""Simulated time per frame over the footstrike's transient [s]: 50 µs, 667x slower at 30 fps."""
+FALL_HOLD_S = 1.5
+"""A walk that falls ends on its last frame held this long, with the fall's reason on it."""
 GHOST_RGBA = (0.55, 0.75, 1.0, 0.28)
 """Colour and opacity of the analytic ghost."""
 SLOWMO_WINDOW_S = (0.03, 0.07)
@@ -61,6 +80,9 @@ class VideoRenderer:
         self.option = mujoco.MjvOption()
         self.perturb = mujoco.MjvPerturb()
         self.idx = Indices.of(model)
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.camera.azimuth, self.camera.elevation, self.camera.distance = 90.0, CAMERA_ELEVATION, CAMERA_DISTANCE
 
     def close(self) -> None:
         self.renderer.close()
@@ -77,9 +99,10 @@ class VideoRenderer:
         m, d, scn = self.model, self.data, self.renderer.scene
         d.qpos[:] = qpos
         mujoco.mj_kinematics(m, d)
-        mujoco.mj_comPos(m, d)  # the trackcom camera follows the subtree centre of mass
+        mujoco.mj_comPos(m, d)  # the camera follows the biped's centre of mass along the walk
         mujoco.mj_camlight(m, d)
-        self.renderer.update_scene(d, camera="track", scene_option=self.option)
+        self.camera.lookat[:] = (float(d.subtree_com[1][0]), 0.0, CAMERA_LOOKAT_Z)
+        self.renderer.update_scene(d, camera=self.camera, scene_option=self.option)
         fast = self.settings.preset == "fast"
         scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = not fast
         scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = not fast
@@ -96,14 +119,14 @@ class VideoRenderer:
                 if scn.ngeom >= scn.maxgeom or np.hypot(*force) < 1e-6:
                     continue
                 g = scn.geoms[scn.ngeom]
-                # a capsule from the contact point along the force: MuJoCo 4 draws arrow geoms at
+                # a capsule beside the contact point along the force: MuJoCo 4 draws arrow geoms at
                 # about a quarter of the length mjv_connector gives them, capsules at the true length
                 bar = mujoco.mjtGeom.mjGEOM_CAPSULE
-                mujoco.mjv_initGeom(g, bar, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.55, 0.0, 0.9], dtype=np.float32))
-                start = np.array([point[0], ARROW_Y, point[1]])
+                mujoco.mjv_initGeom(g, bar, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.45, 0.0, 1.0], dtype=np.float32))
+                start = np.array([point[0] - BAR_OFFSET_X, ARROW_Y, point[1]])
                 vec = FORCE_SCALE * np.array([force[0], 0.0, force[1]])
                 end = start + vec * min(1.0, ARROW_MAX / max(np.linalg.norm(vec), 1e-12))
-                mujoco.mjv_connector(g, bar, 0.012, start, end)
+                mujoco.mjv_connector(g, bar, 0.02, start, end)
                 scn.ngeom += 1
         pixels = self.renderer.render()
         return _draw_text(pixels, text) if text else pixels
@@ -118,7 +141,8 @@ def _draw_text(pixels: np.ndarray, text: str) -> np.ndarray:
     height = 14 * len(lines) + 8
     draw.rectangle([0, 0, image.width, height], fill=(255, 255, 255))
     for k, line in enumerate(lines):
-        draw.text((6, 4 + 14 * k), line, fill=(20, 20, 20))
+        alarm = line.startswith("FELL")
+        draw.text((6, 4 + 14 * k), line, fill=(200, 0, 0) if alarm else (20, 20, 20))
     return np.asarray(image)
 
 
@@ -153,33 +177,54 @@ class _Ghost:
 
 
 def _frames_from(
-    times: np.ndarray, samples: dict, video: VideoRenderer, ghost: _Ghost | None, params: BipedParams, label: str, progress=None
+    times: np.ndarray, samples: dict, video: VideoRenderer, ghost: _Ghost | None, params: BipedParams, label: str,
+    progress=None, since: float | None = None, final: str | None = None, fps: float = 30.0,
 ) -> list[np.ndarray]:
+    """Frames at ``times``: each with the simulated time (and the time since ``since``, in ms),
+    the step, the stance force and penetration. ``final``: a line stamped on the last frame,
+    which is then held FALL_HOLD_S (a walk that fell)."""
     idx = video.idx
     frames = []
     t_log = samples["t"]
+    mg = params.total_mass * params.g
     for n, t in enumerate(times):
         i = max(0, min(int(np.searchsorted(t_log, t, side="right")) - 1, len(t_log) - 1))
         qpos, stance = samples["qpos"][i], int(samples["stance"][i])
+        j = i if i > 0 or len(t_log) < 2 else 1  # the first sample is the state before any contact solve: forces from the next
         forces = []
-        pen = 0.0
+        pen = fn = 0.0
         for leg, key in ((0, "force_a"), (1, "force_b")):
-            f = samples[key][i]
+            f = samples[key][j]
             tip = _tip(qpos, idx, leg, params)
             forces.append(((tip[0], 0.0), f))
             if leg == stance:
                 pen = samples["pen_a" if leg == 0 else "pen_b"][i]
+                fn = float(f[1])
         ghost_q = ghost.qpos(t, qpos, stance) if ghost is not None else None
-        text = (
-            f"t = {t:7.4f} s   step {int(np.searchsorted(ghost.strike_t, t, side='right')) + 1 if ghost else '-'}"
-            f"   stance penetration {pen * 1e3:6.3f} mm\n{label}"
-        )
+        clock = f"t = {t:8.5f} s" + (f" ({1e3 * (t - since):+7.3f} ms from first contact)" if since is not None else "")
+        step = int(np.searchsorted(ghost.strike_t, t, side="right")) + 1 if ghost else "-"
+        text = (f"{clock}   step {step}   stance Fn {fn:7.0f} N ({fn / mg:5.2f} weights)   penetration {pen * 1e6:6.1f} um\n{label}")
+        if final is not None and n == len(times) - 1:
+            text += f"\nFELL: {final}"
         frames.append(video.frame(qpos, ghost_q, forces, text))
         if progress is not None and (n + 1) % 10 == 0:
             progress(n + 1, len(times))
+    if final is not None and frames:
+        frames += [frames[-1]] * int(round(FALL_HOLD_S * fps))
     if progress is not None:
         progress(len(times), len(times))
     return frames
+
+
+def slowmo_times(t_contact: float, t_end: float, factor: float, fps: float) -> np.ndarray:
+    """Frame times of the slow motion: SLOWMO_WINDOW_S around the first contact at ``factor``,
+    and from 1 ms before the contact to 2 ms after the transient's end ``t_end`` at one frame per
+    SLOWMO_FRAME_S."""
+    before, after = SLOWMO_WINDOW_S
+    t0, t1 = t_contact - before, t_contact + after
+    a, b = t_contact - 1e-3, min(t_end + 2e-3, t1)
+    coarse = 1.0 / (factor * fps)
+    return np.concatenate([np.arange(t0, a, coarse), np.arange(a, b, SLOWMO_FRAME_S), np.arange(b, t1 + 1e-12, coarse)])
 
 
 def _write(path: Path, frames: list[np.ndarray], fps: float) -> None:
@@ -207,24 +252,28 @@ def render_walk(
     out: dict = {"preset": settings.preset, "width": settings.width, "height": settings.height, "fps": settings.fps}
     with VideoRenderer(model, settings) as video:
         ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
-        label = "MuJoCo (solid), analytic reference (ghost), contact forces (orange, 1 m = body weight)"
-        frames = _frames_from(times, log, video, ghost, params, label, progress)
+        label = "MuJoCo (solid), analytic reference (ghost), contact force bars (orange, beside the foot, 0.5 m = body weight)"
+        fell = result.fell and duration >= end - 1e-9
+        if fell and (not len(times) or times[-1] < end - 1e-9):
+            times = np.append(times, end)  # the frame the walk ends on
+        frames = _frames_from(times, log, video, ghost, params, label, progress, final=result.fall_reason if fell else None, fps=settings.fps)
         _write(out_dir / "mujoco.mp4", frames, settings.fps)
-        out["mujoco_mp4"] = {"file": "mujoco.mp4", "frames": len(frames), "simulated_s": duration}
+        out["mujoco_mp4"] = {"file": "mujoco.mp4", "frames": len(frames), "simulated_s": duration, "fall_stamped": bool(fell)}
         done = [s for s in result.strikes if s.done]
         if settings.slowmo and done:
             k = settings.slowmo_strike if settings.slowmo_strike else done[len(done) // 2].index
             strike = next((s for s in done if s.index == k), done[len(done) // 2])
             fine = strike.fine.arrays()
             before, after = SLOWMO_WINDOW_S
-            t0, t1 = strike.t_contact - before, strike.t_contact + after
-            merged = _merge(log, fine, strike, t0, t1)
-            n = int(round((t1 - t0) * settings.slowmo_factor * settings.fps))
-            times = np.linspace(t0, t1, max(n, 2))
-            text = f"footstrike {strike.index}, slowed down {settings.slowmo_factor:g}x"
-            frames = _frames_from(times, merged, video, ghost, params, text)
+            merged = _merge(log, fine, strike, strike.t_contact - before, strike.t_contact + after)
+            times = slowmo_times(strike.t_contact, strike.t_transient_end or strike.t_contact, settings.slowmo_factor, settings.fps)
+            slow = 1.0 / (SLOWMO_FRAME_S * settings.fps)
+            text = (f"footstrike {strike.index}: {settings.slowmo_factor:g}x slower, and {slow:.0f}x over the contact transient "
+                    f"({1e3 * SLOWMO_FRAME_S:g} ms per frame)")
+            frames = _frames_from(times, merged, video, ghost, params, text, since=strike.t_contact, fps=settings.fps)
             _write(out_dir / "impact_slowmo.mp4", frames, settings.fps)
-            out["impact_slowmo_mp4"] = {"file": "impact_slowmo.mp4", "frames": len(frames), "footstrike": strike.index, "factor": settings.slowmo_factor}
+            out["impact_slowmo_mp4"] = {"file": "impact_slowmo.mp4", "frames": len(frames), "footstrike": strike.index,
+                                        "factor": settings.slowmo_factor, "transient_factor": slow}
     return out
 
 

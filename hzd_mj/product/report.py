@@ -232,7 +232,7 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
         ("restitution, median", num(s.get("median_restitution"), sig=3)),
         ("impact duration, median", msec(s.get("median_impact_duration_s"))),
         ("max penetration (any foot)", mm(s.get("max_penetration_m"))),
-        ("steady stance penetration, median", mm(s.get("steady_penetration_m"))),
+        ("mid-stance penetration (median over s from 1/4 to 3/4, all stances)", mm(s.get("steady_penetration_m"))),
         ("hip drift per step", mm(s.get("hip_drift_per_step_m"))),
         ("period, MuJoCo / analytic", f"{num(s.get('period_s'), 's')} / {num(s.get('analytic_period_s'), 's')}"),
         ("step length, MuJoCo / analytic", f"{num(s.get('step_length_m'), 'm')} / {num(s.get('analytic_step_length_m'), 'm')}"),
@@ -241,7 +241,7 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
         ("grazes (mid-stance scuffs), max depth", f"{num(s.get('grazes'))}, {mm(s.get('max_graze_depth_m'))}"),
         ("pre-impact state MuJoCo (q rad, dq rad/s)", vec(s.get("pre_impact_state_mujoco"), sig=4)),
         ("pre-impact state analytic (q rad, dq rad/s)", vec(s.get("pre_impact_state_analytic"), sig=4)),
-        ("pre-impact state error (max)", num(s.get("pre_impact_state_error"), sig=3)),
+        ("pre-impact state error, largest of |Δq| [rad] and |Δdq/dt| [rad/s]", num(s.get("pre_impact_state_error"), sig=3)),
     ]
     doc.kv(rows)
 
@@ -267,7 +267,7 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
     if stances:
         doc.h(3, "MuJoCo stance phases")
         doc.table(
-            ["step", "leg", "steady penetration", "max penetration", "normal force RMS error", "tangential force RMS error", "slip"],
+            ["step", "leg", "mid-stance penetration", "max penetration", "normal force RMS error", "tangential force RMS error", "slip"],
             [[num(x.get("step")), _text(x.get("stance_leg")), mm(x.get("steady_penetration_m")), mm(x.get("max_penetration_m")),
               pct(x.get("normal_force_rms_error")), pct(x.get("tangential_force_rms_error")), mm(x.get("slip_m"))] for x in stances],
             "Force errors: RMS of (MuJoCo - analytic) at the same phase s, relative to M g.",
@@ -338,6 +338,9 @@ BUDGET_ROWS = {
 
 def section_figures(doc: Doc, run: RunFolder) -> None:
     doc.h(2, "Figures", "figures")
+    skipped = get(run.mujoco, "figures_skipped")
+    if isinstance(skipped, str):
+        doc.p(skipped)
     if not run.figures:
         doc.p("No PNG figure in the run folder.")
     for name in run.figures:
@@ -349,6 +352,8 @@ def section_videos(doc: Doc, run: RunFolder) -> None:
     if not run.videos:
         doc.p("No video in the run folder (mujoco.mp4, impact_slowmo.mp4 are written when the run makes videos).")
         return
+    doc.p("The figures are embedded in report.html; the videos are linked beside it, by file name, so they play "
+          "wherever the run folder is moved as a whole (report.html alone, without the folder, shows no video).")
     for name in run.videos:
         doc.video(name, VIDEO_CAPTIONS.get(name, name))
 
@@ -394,7 +399,8 @@ def write_report(run_dir: Path | str, folder_name: str | None = None) -> tuple[P
 def main(argv: list[str] | None = None) -> int:
     from . import cli
 
-    parser = cli.OneLineParser(prog="python -m hzd_mj.report", description=__doc__, formatter_class=cli.RawDescription)
+    parser = cli.OneLineParser(prog="python -m hzd_mj.report", description=__doc__, usage=cli.SUPPRESS_USAGE,
+                               formatter_class=cli.RawDescription)
     parser.add_argument("run_dir", help="run folder written by python -m hzd_mj.run")
     args = parser.parse_args(argv)
 

@@ -12,11 +12,13 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from ..errors import SpecError
+from ..hzd.gait import IMPACT_INVARIANCE_TOL
 from .document import TINY_M, Verdict, get, mean, mm, num, pct, read_regular_file, real, vec  # noqa: F401  (TINY_M: compare's)
+from .metrics import FOOT_AT_S1_TOL_M, FRICTION_TOL, GROUND_TOL_M, NORMAL_FORCE_TOL_N
 
 __all__ = [
     "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
-    "analytic_walk_verdict", "check_verdicts", "impact_verdict", "largest_eigenvalue", "load_run",
+    "analytic_walk_verdict", "check_verdicts", "clearance_verdict", "invariance_verdict", "invariant", "impact_verdict", "largest_eigenvalue", "load_run",
     "mujoco_walk_verdict", "physical_reasons", "physical_verdict", "poincare_verdict", "RunFolder",
     "sinking_verdict", "steps_requested", "verdicts", "zero_dynamics_verdict",
 ]
@@ -32,18 +34,22 @@ FIGURE_CAPTIONS: dict[str, str] = {
     ),
     "phase_portrait_q1.png": (
         "Analytic full-order closed loop: phase portrait of the stance-leg angle q1 [rad] against "
-        "dq1/dt [rad/s], coloured by step, over the zero-dynamics orbit (thick grey)."
+        "dq1/dt [rad/s], coloured by step (colour bar), over the zero-dynamics orbit (thick grey)."
     ),
     "phase_portrait_q1_mujoco.png": (
-        "MuJoCo walk (dashed; gaps are the footstrike transients) over the analytic phase portrait "
-        "of q1 [rad] against dq1/dt [rad/s]."
+        "MuJoCo walk (dashed, one line per stance: the line breaks over each footstrike transient) over "
+        "the analytic phase portrait of q1 [rad] against dq1/dt [rad/s]."
     ),
     "joints_and_torques.png": (
         "Analytic walk: joint angles q1 (absolute), q2, q3 (relative) [rad] and the stance and swing "
         "hip motor torques [N m] over time; grey lines are the impacts."
     ),
     "joints_and_torques_mujoco.png": (
-        "MuJoCo walk: joint angles [rad] and hip motor torques [N m] over time, the analytic walk dashed."
+        "MuJoCo walk, step by step: joint angles [rad], hip motor torques [N m] and the stance normal force [N] "
+        "against the time since each footstrike (colour: step), over the analytic walk's converged step (black "
+        "dashed). Torque and force axes are scaled to the stance; the clipped spikes at t = 0 are the control "
+        "tick that samples the state in the middle of a footstrike: its torque, up to several hundred N m for "
+        "1 ms, grows with how far into the impulse the tick falls, like the force sample beside it."
     ),
     "ground_force_analytic.png": (
         "Analytic ground reaction force on the stance foot: normal Fn and tangential Ft [N], and the "
@@ -51,7 +57,9 @@ FIGURE_CAPTIONS: dict[str, str] = {
     ),
     "ground_force_mujoco.png": (
         "MuJoCo stance-foot contact force: normal and tangential [N] and the friction ratio against "
-        "mu, the analytic force dashed."
+        "mu, the analytic force dashed. The axis shows the stance force; footstrike peaks above it are "
+        "marked at the top edge (red) with their range in the legend: their heights vary only with where "
+        "the 1 ms log samples fall within the few-ms transient."
     ),
     "feet_heights_analytic.png": (
         "Analytic feet heights [cm]: the swing foot above the stance foot, and the stance foot in the "
@@ -59,13 +67,14 @@ FIGURE_CAPTIONS: dict[str, str] = {
     ),
     "poincare.png": (
         "Full-order Poincaré map. Left: eigenvalues of its Jacobian on the unit circle, with the zero "
-        "dynamics' delta_zero² (red cross). Right: distance to the fixed point [rad, rad/s] step by "
-        "step after a perturbation, against delta_zero²^k."
+        "dynamics' delta_zero² (red cross). Middle: every eigenvalue's magnitude (log scale; the small ones "
+        "are one dot on the circle). Right: distance to the fixed point after a perturbation, normalized by "
+        "the first, against delta_zero²^k drawn through the last step (the slowest mode)."
     ),
     "impact_forces.png": (
-        "MuJoCo footstrikes. Left: normal force on the new stance foot [N] against time after first "
-        "contact [ms] (dashed: end of the transient). Right: running normal impulse [N s], MuJoCo "
-        "(solid) against the ideal impulse plus the weight carried (dotted)."
+        "MuJoCo footstrikes, coloured by footstrike (colour bar). Left: normal force on the new stance foot "
+        "[N] against time after first contact [ms] (dashed: end of the transient). Right: running normal "
+        "impulse [N s], MuJoCo (solid) against the ideal impulse plus the weight carried (dotted)."
     ),
     "gait_budget.png": (
         "The gait-level budget: the converged period gap of MuJoCo's limit cycle against the HZD orbit [%] "
@@ -74,14 +83,21 @@ FIGURE_CAPTIONS: dict[str, str] = {
         "off-manifold motion it excites, the stance on soft contact, the controller's zero-order hold, and the "
         "residual the budget leaves unexplained. Red bars make the walk faster, blue slower."
     ),
+    "converged_step.png": (
+        "The converged step: the last complete MuJoCo step (blue) over the analytic walk's converged step "
+        "(black dashed), against the time since the footstrike: joint angles [rad], hip torques [N m] and "
+        "the stance normal force [N]. Where the two part is the gait-level gap of the budget."
+    ),
     "impact_comparison.png": (
         "MuJoCo against the ideal impact, footstrike by footstrike. Left: post-impact velocity error "
-        "[%] (kinetic-energy metric) against the plastic impact map, the two-contact rigid impact and "
-        "in closed loop. Right: kinetic energy lost, MuJoCo / ideal."
+        "[%] (kinetic-energy metric) against the plastic impact map and the two-contact rigid impact, "
+        "which the tolerance applies to, and in closed loop, which also holds the controller's response "
+        "over the transient and so is larger. Right: kinetic energy lost, MuJoCo against the ideal [% off 1]."
     ),
     "penetration_and_hip.png": (
-        "MuJoCo: stance-foot penetration [mm] (the sinking; grey lines are footstrikes) and hip height "
-        "[m] against the analytic walk (dashed)."
+        "MuJoCo, step by step against the time since each footstrike (colour: step): stance-foot "
+        "penetration [µm] (the sinking, log scale) and hip height [m] over the analytic walk's converged "
+        "step (dashed)."
     ),
 }
 """Caption of every figure the run stage writes; figures not listed here appear under their file name."""
@@ -91,21 +107,25 @@ FIGURE_TITLES: dict[str, str] = {
     "phase_portrait_q1.png": "Phase portrait of q1, analytic",
     "phase_portrait_q1_mujoco.png": "Phase portrait of q1, MuJoCo vs analytic",
     "joints_and_torques.png": "Joint angles and hip torques, analytic",
-    "joints_and_torques_mujoco.png": "Joint angles and hip torques, MuJoCo",
+    "joints_and_torques_mujoco.png": "Joint angles and hip torques, MuJoCo, step by step",
     "ground_force_analytic.png": "Ground reaction force, analytic",
     "ground_force_mujoco.png": "Stance-foot contact force, MuJoCo",
     "feet_heights_analytic.png": "Feet heights, analytic",
     "poincare.png": "Full-order Poincaré eigenvalues and perturbation decay",
     "impact_forces.png": "Contact force and impulse at each footstrike",
     "gait_budget.png": "The gait-level budget: why MuJoCo's limit cycle differs from the HZD orbit",
+    "converged_step.png": "The converged step, MuJoCo over analytic",
     "impact_comparison.png": "MuJoCo vs ideal impact, per footstrike",
     "penetration_and_hip.png": "Stance-foot penetration and hip height, MuJoCo",
 }
 """Short titles (alt text, Markdown image text)."""
 
 VIDEO_CAPTIONS: dict[str, str] = {
-    "mujoco.mp4": "The MuJoCo walk (track camera).",
-    "impact_slowmo.mp4": "A footstrike in slow motion.",
+    "mujoco.mp4": ("The MuJoCo walk in real time, the camera following the centre of mass; the analytic walk as a ghost, "
+                   "the contact forces as orange bars beside the feet (0.5 m per body weight), simulated time, stance force "
+                   "and penetration on every frame. A walk that falls ends on a held frame that says why."),
+    "impact_slowmo.mp4": ("A footstrike in slow motion: render.slowmo_factor (default 20x) slower around it, and 667x slower (50 µs per frame) from 1 ms before "
+                          "the first contact to 2 ms after the transient's end, with the time since the first contact on every frame."),
 }
 
 TOLERANCE_DEFAULT = 0.01
@@ -229,7 +249,9 @@ def analytic_walk_verdict(run: RunFolder) -> Verdict:
         return Verdict("bad", "Analytic walk", f"falls after {of} steps: {an.get('fall_reason') or 'no reason recorded'}")
     text = f"walks {of} steps (guard {an.get('guard', 'n/a')})"
     if violations:
-        return Verdict("warn", "Analytic walk", f"{text}, but with {len(violations)} contact violation(s) recorded; first: {violations[0]}")
+        return Verdict("warn", "Analytic walk", f"{text}, but with {len(violations)} contact violation(s) recorded; first: {violations[0]}. "
+                       "WARN, not FAIL: the analytic model holds the stance foot bilaterally, so the walk itself is valid; "
+                       "whether the orbit is physical is the Physical gait verdict's")
     return Verdict("ok", "Analytic walk", text)
 
 
@@ -248,13 +270,36 @@ def mujoco_walk_verdict(run: RunFolder) -> Verdict:
         wtext = "; MuJoCo warnings: " + ", ".join(f"{k} x{v}" for k, v in warnings.items()) if isinstance(warnings, dict) else f"; MuJoCo warnings: {warnings}"
     if mj.get("fell"):
         return Verdict("bad", "MuJoCo walk", f"falls after {of}: {mj.get('fall_reason') or 'no reason recorded'}{wtext}")
-    return Verdict("warn" if warnings else "ok", "MuJoCo walk", f"walks {of}{wtext}")
+    if warnings:
+        return Verdict("warn", "MuJoCo walk", f"walks {of}{wtext}. WARN, not FAIL: the walk completed; the warnings say where "
+                       "MuJoCo had to cap or skip work (see docs/mujoco.md)")
+    return Verdict("ok", "MuJoCo walk", f"walks {of}")
+
+
+def invariance_verdict(run: RunFolder) -> Verdict:
+    """Impact invariance: the impact maps the zero-dynamics manifold into itself. Without it the
+    zero dynamics do not describe the closed loop (delta_zero² and the fixed point mean nothing)."""
+    g = run.metrics.get("gait") or {}
+    res = real(g.get("impact_invariance_residual"))
+    if res is None:
+        return Verdict("na", "Impact invariance", "not in metrics.json")
+    if g.get("impact_invariant"):
+        return Verdict("ok", "Impact invariance", f"yes: the impact maps the zero-dynamics manifold into itself (residual {num(res)} < {num(IMPACT_INVARIANCE_TOL)})")
+    return Verdict("bad", "Impact invariance", f"no: residual {num(res)} ≥ {num(IMPACT_INVARIANCE_TOL)}; the impact throws the state off the "
+                   "zero-dynamics manifold, so the zero dynamics do not describe the walk and their fixed point and δ² are not verdicts")
+
+
+def invariant(run: RunFolder) -> bool:
+    """False only when the gait is known not to be impact invariant."""
+    return get(run.metrics, "gait", "impact_invariant", default=True) is not False
 
 
 def zero_dynamics_verdict(run: RunFolder) -> Verdict:
     zd = run.metrics.get("zero_dynamics") or {}
     if not zd:
         return Verdict("na", "Zero-dynamics fixed point", "not in metrics.json")
+    if not invariant(run):
+        return Verdict("na", "Zero-dynamics fixed point", "not a verdict: the gait is not impact invariant (see Impact invariance)")
     d2 = num(zd.get("poincare_eigenvalue"))
     if not zd.get("fixed_point_exists"):
         return Verdict("bad", "Zero-dynamics fixed point", f"none: no periodic orbit (delta_zero² = {d2}, V_zero⁻ = {num(zd.get('V_zero_minus'))}, K = {num(zd.get('K'))})")
@@ -316,7 +361,8 @@ def gait_level_verdict(run: RunFolder) -> Verdict:
     if closure is not None and abs(closure) <= BUDGET_CLOSURE_TOL:
         return Verdict("ok", label, f"{text}; explained to {100 * abs(closure):.2f} points")
     return Verdict("warn", label, f"{text}; the budget leaves {100 * (closure if closure is not None else math.nan):+.2f} "
-                   f"points unexplained (more than {100 * BUDGET_CLOSURE_TOL:.1f})")
+                   f"points unexplained (more than {100 * BUDGET_CLOSURE_TOL:.1f}). WARN, not FAIL: the gap itself is "
+                   "measured; it is its explanation that is incomplete")
 
 
 def impact_verdict(run: RunFolder) -> Verdict:
@@ -350,7 +396,7 @@ def sinking_verdict(run: RunFolder) -> Verdict:
     drift = get(mj, "summary", "hip_drift_per_step_m")
     parts = [f"analytic stance foot {mm(drop, 4)} lower per step (mean)"]
     if mj is not None:
-        parts.append(f"MuJoCo steady stance penetration {mm(steady)}, hip drift {mm(drift)} per step")
+        parts.append(f"MuJoCo mid-stance penetration {mm(steady)} (median over s from 1/4 to 3/4), hip drift {mm(drift)} per step")
     text = "; ".join(parts)
     if drop is None:
         return Verdict("na", "Sinking per step", text)
@@ -365,27 +411,45 @@ def physical_reasons(metrics: dict) -> list[str]:
     mu = real(zd.get("friction_mu")) or 0.6
     out = []
     fn = real(zd.get("min_normal_force_N"))
-    if fn is not None and fn <= 0:
+    if fn is not None and fn <= NORMAL_FORCE_TOL_N:
         out.append(f"normal force down to {num(fn, 'N')} (the stance foot would pull)")
     fr = real(zd.get("max_friction_ratio"))
-    if fr is not None and fr > mu:
+    if fr is not None and fr > mu * (1.0 + FRICTION_TOL):
         out.append(f"friction ratio up to {num(fr)} > mu = {num(mu)}")
     imp = zd.get("impact_impulse_Ns")
     if isinstance(imp, list) and len(imp) == 2 and real(imp[0]) is not None and real(imp[1]) is not None:
         if imp[1] <= 0:
             out.append(f"impact impulse pulls (vertical {num(imp[1], 'N s')})")
-        elif abs(imp[0]) > mu * imp[1]:
+        elif abs(imp[0]) > mu * (1.0 + FRICTION_TOL) * imp[1]:
             out.append(f"impact impulse outside the friction cone ({vec(imp, 'N s')})")
     lift = real(zd.get("trailing_foot_lift_velocity_mps"))
     if lift is not None and lift <= 0:
         out.append(f"trailing foot does not lift off ({num(lift, 'm/s')})")
     foot = get(metrics, "gait", "swing_foot_at_s1_m") or zd.get("swing_foot_at_s1_m")
-    if isinstance(foot, list) and len(foot) == 2 and real(foot[1]) is not None and abs(foot[1]) >= 1e-9:
+    if isinstance(foot, list) and len(foot) == 2 and real(foot[1]) is not None and abs(foot[1]) >= FOOT_AT_S1_TOL_M:
         out.append(f"swing foot {mm(abs(foot[1]), 4)} {'below' if foot[1] < 0 else 'above'} the ground at s = 1")
     return out
 
 
+def clearance_verdict(run: RunFolder) -> Verdict:
+    """The swing foot against the ground along the zero-dynamics orbit (dense grid)."""
+    zd = run.metrics.get("zero_dynamics") or {}
+    before = real(zd.get("max_swing_penetration_before_midstance_m"))
+    after = real(zd.get("min_swing_height_after_midstance_m"))
+    if before is None and after is None:
+        return Verdict("na", "Swing-foot clearance", "not evaluated (no zero-dynamics fixed point)")
+    if after is not None and after < -GROUND_TOL_M:
+        return Verdict("bad", "Swing-foot clearance", f"the swing foot goes {mm(-after)} below the ground after mid-stance, where it swings forward to the next footstrike")
+    if before is not None and before > GROUND_TOL_M:
+        return Verdict("warn", "Swing-foot clearance", f"the straight swing leg passes {mm(before)} below the ground before mid-stance (a scuff the "
+                       "three-link model cannot avoid unless the legs are aligned at mid-stance); WARN, not FAIL: neither the analytic "
+                       "guard nor the MuJoCo twin (swing foot without contact until mid-stance) sees it")
+    return Verdict("ok", "Swing-foot clearance", f"above the ground all along the step, to {mm(GROUND_TOL_M, 4)}")
+
+
 def physical_verdict(run: RunFolder) -> Verdict:
+    if not invariant(run):
+        return Verdict("na", "Physical gait", "not a verdict: the gait is not impact invariant, so its zero-dynamics orbit is not the walk")
     phys = get(run.metrics, "zero_dynamics", "physical")
     if phys is None:
         return Verdict("na", "Physical gait", "not evaluated (no zero-dynamics fixed point)")
@@ -412,13 +476,15 @@ def check_verdicts(run: RunFolder) -> list[Verdict]:
 def verdicts(run: RunFolder) -> list[Verdict]:
     return [
         gait_level_verdict(run),
+        impact_verdict(run),
         analytic_walk_verdict(run),
         mujoco_walk_verdict(run),
+        invariance_verdict(run),
         zero_dynamics_verdict(run),
         poincare_verdict(run),
-        impact_verdict(run),
         sinking_verdict(run),
         physical_verdict(run),
+        clearance_verdict(run),
         *check_verdicts(run),
     ]
 

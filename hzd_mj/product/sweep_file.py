@@ -52,9 +52,11 @@ from ..errors import SpecError
 from ..jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
 from ..study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
 
-__all__ = ["TOP_KEYS", "load_sweep", "parse_sweep", "sweep_context"]
+__all__ = ["EXPERIMENT_KEYS", "TOP_KEYS", "load_sweep", "parse_sweep", "sweep_context"]
 
-TOP_KEYS = ("name", "description", "gait", "experiment", "base", "grid", "points", "chunk")
+TOP_KEYS = ("$schema", "name", "description", "gait", "experiment", "base", "grid", "points", "chunk")
+"""Top-level keys; ``$schema`` may point an editor at the sweep-file JSON Schema (it is not read)."""
+EXPERIMENT_KEYS = ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "samples", "iterations")
 
 
 def _axis_value(axis: str, value: Any, path: str) -> Any:
@@ -148,6 +150,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
     from .gait_file import load_spec
 
     sec = Section(raw, "", TOP_KEYS)
+    sec.string("$schema", "")  # for editors only: must be a string (a path or URL)
     name = sec.string("name", sweep_path.stem)
     if not NAME_PATTERN.fullmatch(name):
         raise SpecError(f"name: use 1-64 letters, digits, '_' or '-', got {name!r}")
@@ -160,8 +163,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
         gait_spec = load_spec(gait_path)
     except SpecError as err:
         raise SpecError(f"gait: {err}") from None
-    ex = Section(sec.require("experiment", f"an object with kind: one of {', '.join(KINDS)}"), "experiment",
-                  ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "samples", "iterations"))
+    ex = Section(sec.require("experiment", f"an object with kind: one of {', '.join(KINDS)}"), "experiment", EXPERIMENT_KEYS)
     kind = ex.string("kind", "", KINDS)
     if not kind:
         raise SpecError(f"experiment.kind: missing; one of {', '.join(KINDS)}")

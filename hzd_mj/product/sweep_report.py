@@ -1,19 +1,14 @@
 """Figures and report of a sweep folder, from its results.csv (``python -m hzd_mj.sweep --report DIR``).
 
-Each figure is drawn when the sweep varies what it needs:
-
-* ``error_vs_timeconst.png``, ``error_vs_timestep.png``: post-impact velocity error
-  (kinetic-energy metric) against the solref time constant and the timestep, log-log, one line
-  per value of the other varied settings; on each line a ring marks where
-  timeconst = 2 timestep (MuJoCo's advice: a time constant below two timesteps is not resolved);
-* ``restitution_vs_dampratio.png``: the new foot's rebound speed over its approach speed;
-* ``penetration_vs_stiffness.png``: measured mid-stance penetration against the effective
-  stiffness, with MuJoCo's documented steady-penetration formula;
-* ``slip_vs_friction.png``: stance-foot slip (walks) or slip during the impact (footstrikes);
-* ``survival.png``: steps walked over a 2-D grid (MuJoCo, and the analytic model if run);
-* ``cost_vs_accuracy.png``: wall time per simulated second against the error, the settings
-  within 1 % drawn filled and the cheapest of them starred;
-* ``eigenvalues.png``: the MuJoCo walk's Poincaré eigenvalues against the analytic ones.
+Each figure is drawn when the sweep varies what it needs: ``error_vs_timeconst.png`` and
+``error_vs_timestep.png`` (post-impact velocity error, KE metric, log-log, one line per value of
+the other settings; a ring where timeconst = 2 timestep, below which MuJoCo does not resolve
+it); ``restitution_vs_dampratio.png``; ``penetration_vs_stiffness.png`` (mid-stance penetration
+against the effective stiffness, with MuJoCo's documented steady-penetration formula);
+``slip_vs_friction.png``; ``survival.png`` (steps walked over a 2-D grid, MuJoCo and analytic);
+``cost_vs_accuracy.png`` (wall time per simulated second against the error [%], points labelled
+by id, those within 1 % filled, the cheapest ringed); ``eigenvalues.png`` (the MuJoCo walk's
+Poincaré eigenvalues against the analytic ones).
 """
 
 from __future__ import annotations
@@ -31,7 +26,7 @@ import numpy as np  # noqa: E402
 from ..engine.contact_theory import solref_stiffness
 from ..errors import SpecError
 from .document import Doc, Verdict, render_html, render_md, write_text_atomic
-from .plots import DPI, save_figure
+from .plots import save_figure
 from .sweep_budget import budget_figures, has_budget
 
 __all__ = [
@@ -148,7 +143,7 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
         groups = _groups(prow, x_axis, [x_axis] + others)
         colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(groups), 1)))
         for color, (label, g) in zip(colors, groups.items()):
-            pts = [(r[col], _positive(r.get(err)), r) for r in g if _positive(r.get(err)) and _positive(r.get(col))]
+            pts = [(r[col], 100 * _positive(r.get(err)), r) for r in g if _positive(r.get(err)) and _positive(r.get(col))]
             if not pts:  # (the direct form of solref has no time constant)
                 continue
             x, y, rs = zip(*pts)
@@ -162,7 +157,7 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
                 ax.axvline(2 * rs[0]["timestep_s"], color=color, ls=":", lw=1)
             elif rs[0].get("solref_0", 0) > 0:
                 ax.axvline(rs[0]["solref_0"] / 2, color=color, ls=":", lw=1)
-        ax.axhline(TOLERANCE, color="k", ls="--", lw=1, label="1 %")
+        ax.axhline(100 * TOLERANCE, color="k", ls="--", lw=1, label="1 %")
         ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
         if title:
             ax.set_title(title, fontsize=10)
@@ -172,7 +167,7 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
     if not drawn:
         plt.close(fig)
         return None
-    axs[0][0].set_ylabel("post-impact velocity error (KE metric)")
+    axs[0][0].set_ylabel("post-impact velocity error, KE metric [%]")
     fig.suptitle(f"Velocity error vs {x_axis}\n(dotted line and ring: timeconst = 2 timestep; below it MuJoCo uses 2 timestep)", fontsize=10)
     return save_figure(fig, path)
 
@@ -287,9 +282,7 @@ def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
         ax.set_ylabel(ax_y)
         ax.set_title(f"{title}\nsteps walked (of {steps})", fontsize=9)
     fig.colorbar(im, ax=axs[0].tolist(), shrink=0.8, label="steps walked")
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, tight_box=True)
 
 
 def _worst(r, kind):
@@ -321,21 +314,26 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
     pts = [(r["cost_s_per_sim_s"], _worst(r, kind), r) for r in rows if _positive(_worst(r, kind)) and _positive(r.get("cost_s_per_sim_s"))]
     if len(pts) < 2:
         return None
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig, ax = plt.subplots(figsize=(8.5, 5.2))
+    best = best_within(rows, kind)
+    axes = _varied(rows)
+    near: dict[tuple, list] = {}  # points that would print their ids on top of each other share one label
     for c, e, r in pts:
         ok = e <= TOLERANCE and (kind != "walk" or r.get("walked"))
-        ax.loglog(c, e, "o", color="tab:green" if ok else "tab:gray", mfc="tab:green" if ok else "none")
-    best = best_within(rows, kind)
-    if best is not None:
-        ax.loglog(best["cost_s_per_sim_s"], _worst(best, kind), "*", ms=16, color="tab:red",
-                  label=f"cheapest within 1 %: {_label(best['values'], list(best['values']))}")
-    ax.axhline(TOLERANCE, color="k", ls="--", lw=1)
+        ax.loglog(c, 100 * e, "o", color="tab:green" if ok else "tab:gray", mfc="tab:green" if ok else "none", zorder=3)
+        near.setdefault((round(math.log10(c) / 0.15), round(math.log10(e) / 0.15)), []).append((c, e, r))
+    for group in near.values():
+        ids = ",".join(str(int(r["point_id"])) for _, _, r in group if "point_id" in r)
+        ax.annotate(ids, (group[0][0], 100 * group[0][1]), xytext=(4, 3), textcoords="offset points", fontsize=7)
+    if best is not None:  # a ring around the point, so the point itself stays visible
+        ax.loglog(best["cost_s_per_sim_s"], 100 * _worst(best, kind), "o", ms=16, mfc="none", mec="tab:red", mew=2, zorder=4,
+                  label=f"cheapest within 1 %: point {int(best['point_id']) if 'point_id' in best else '?'} ({_label(best['values'], axes or list(best['values']))})")
+    ax.axhline(100 * TOLERANCE, color="k", ls="--", lw=1, label="tolerance 1 %")
     ax.set_xlabel("cost: wall seconds of mj_step per simulated second (1 thread)")
-    ax.set_ylabel("worst footstrike velocity error" if kind == "walk" else "velocity error, worst of nominal and random states")
-    ax.set_title("Cost vs accuracy (filled: within 1 %)")
+    ax.set_ylabel("worst footstrike velocity error [%]" if kind == "walk" else "velocity error, worst of nominal and random states [%]")
+    ax.set_title("Cost vs accuracy (filled: within 1 %; labels: point id, settings in the table)")
     ax.grid(alpha=0.3, which="both")
-    if best is not None:
-        ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="best")
     return save_figure(fig, path)
 
 
@@ -380,12 +378,22 @@ def _fmt(v, sig=3) -> str:
     return str(v)
 
 
+PERCENT_COLUMNS = {"velocity_error", "velocity_error_two_contact", "random_velocity_error_max", "median_velocity_error",
+                   "worst_velocity_error", "speed_error", "period_gap_measured", "period_gap_predicted", "gap_impact_transient",
+                   "gap_stance_contact", "pinned_stance_gap", "contact_stance_gap"}
+"""Columns that hold a fraction: the table shows them in % (results.csv keeps the fraction)."""
+
+
+def _cell(column: str, v) -> str:
+    return f"{100 * v:.3g} %" if column in PERCENT_COLUMNS and isinstance(v, float) and not math.isnan(v) else _fmt(v)
+
+
 TABLE_COLUMNS = {
     "footstrike": [("velocity_error", "velocity error"), ("velocity_error_two_contact", "vs two-contact LCP"), ("restitution", "restitution"),
                    ("peak_penetration_m", "peak penetration [m]"), ("impact_duration_s", "impact duration [s]"),
                    ("random_velocity_error_max", "worst random state"), ("cost_s_per_sim_s", "cost [s/s]")],
     "walk": [("walked", "walked"), ("steps_completed", "steps"), ("median_velocity_error", "median error"), ("worst_velocity_error", "worst error"),
-             ("median_restitution", "restitution"), ("steady_penetration_m", "steady penetration [m]"), ("speed_error", "speed error"),
+             ("median_restitution", "restitution"), ("steady_penetration_m", "mid-stance penetration [m]"), ("speed_error", "speed error"),
              ("analytic_steps_completed", "analytic steps"), ("cost_s_per_sim_s", "cost [s/s]")],
     "poincare": [("eig1_abs", "|lambda1| MuJoCo"), ("eig1_spread", "spread"), ("dominant_eigenvalue_settling_walk", "|lambda1| settling walk"),
                  ("analytic_eig1_abs", "|lambda1| analytic"), ("eig2_abs", "|lambda2| MuJoCo"), ("analytic_eig2_abs", "|lambda2| analytic"),
@@ -426,7 +434,7 @@ def build(folder: Path) -> Doc:
         best = best_within(rows, kind)
         if best is not None:
             verdicts.append(Verdict("ok", "cheapest setting within 1 %", f"{_label(best['values'], list(best['values']))}: error "
-                                    f"{_fmt(_worst(best, kind))} (worst), cost {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s"))
+                                    f"{_cell('velocity_error', _worst(best, kind))} (worst), cost {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s"))
         else:
             verdicts.append(Verdict("bad", "within 1 %", "no point reproduces the impact map within 1 %"))
     if kind == "walk":
@@ -475,8 +483,9 @@ def build(folder: Path) -> Doc:
     cols = TABLE_COLUMNS[kind] + (BUDGET_TABLE if has_budget(rows) else []) + (LADDER_TABLE if ladder else [])
     table = []
     for r in rows:
-        table.append([str(int(r["point_id"])), _label(r["values"], axes) if axes else "base"] + [_fmt(r.get(c)) for c, _ in cols] + [_fmt(r.get("failure") or "")])
-    doc.table(["point", "settings"] + [h for _, h in cols] + ["failure"], table, note="Every column of every point is in results.csv.")
+        table.append([str(int(r["point_id"])), _label(r["values"], axes) if axes else "base"] + [_cell(c, r.get(c)) for c, _ in cols] + [_fmt(r.get("failure") or "")])
+    doc.table(["point", "settings"] + [h for _, h in cols] + ["failure"], table,
+              note="Errors, gaps and speed errors in %; every column of every point is in results.csv, fractions there as fractions.")
     doc.link("results.csv", "results.csv")
     return doc
 

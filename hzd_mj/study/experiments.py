@@ -38,6 +38,7 @@ from ..hzd.gait import BezierGait
 from ..hzd.simulate import SimulationParams, simulate
 from ..model import dynamics, impact
 from ..model.params import BipedParams
+from .heartbeat import Heartbeat
 from .plan import Point, SweepSpec
 
 __all__ = [
@@ -202,13 +203,33 @@ def _footstrike_row(imp: dict) -> dict:
     return {k: imp.get(k) for k in FOOTSTRIKE_METRICS}
 
 
-def evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, ctx: Context) -> list[dict]:
+_heartbeat: Heartbeat | None = None
+
+
+def _walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread):
+    """api.walk_fleet, reporting progress to the chunk's heartbeat (if any)."""
+    report = _heartbeat.for_fleet(starts) if _heartbeat is not None else None
+    return api.walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread, progress=report)
+
+
+def evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, ctx: Context, progress=None) -> list[dict]:
     """One result row per point (see docs/validation.md for the columns).
 
     ``ctx``: the sweep's context, resolved once by the driver and shipped to workers (Ray), so
     that every process walks the same gait to the last bit (an optimized gait resolved again in
     another process, with another BLAS thread count, can differ in its last digits).
+    ``progress(message)``: lines at most every HEARTBEAT_S while the chunk runs.
     """
+    global _heartbeat
+    label = f"point {points[0].id}" if len(points) == 1 else f"points {points[0].id}-{points[-1].id}"
+    _heartbeat = Heartbeat(progress, label) if progress is not None and points else None
+    try:
+        return _evaluate(spec, points, executor, nthread, ctx)
+    finally:
+        _heartbeat = None
+
+
+def _evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, ctx: Context) -> list[dict]:
     kind = spec.experiment.kind
     if kind == "footstrike":
         return _footstrikes(spec, ctx, points, executor, nthread)
@@ -260,7 +281,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
     starts = [api.Start(tuple(q), tuple(dq), 1, swing_enabled=True) for _ in points for (q, dq) in states]
     for k in range(0, len(models), len(states)):  # timed before the batch's threads exist
         api.step_cost(models[k], starts[k], params)
-    results = api.walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
+    results = _walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
     rows = []
     k = 0
     for p in points:
@@ -312,7 +333,7 @@ def _walks(spec, ctx, points, executor, nthread):
         starts.append(api.Start(tuple(q_plus), tuple(dq_plus), steps, push))
     for model, start in zip(models, starts):  # timed before the batch's threads exist
         api.step_cost(model, start, params)
-    results = api.walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
+    results = _walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
     a_u = ctx.stance_unforced_acceleration
     rows = []
     for p, r, model, (q, dq), start in zip(points, results, models, pre, starts):
@@ -367,7 +388,7 @@ def _stride_map(ctx, p: Point, zs: list[np.ndarray], executor, nthread, foot=Non
         q, dq = poincare.lift(z, ctx.gait, "foot_height")
         kw = {} if foot is None else {"foot": foot[0], "foot_velocity": foot[1]}
         starts.append(api.Start(tuple(q), tuple(dq), 2, swing_enabled=True, **kw))
-    results = api.walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
+    results = _walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
     out = []
     for r in results:
         done = [s for s in r.strikes if s.done or s.qpos_guard is not None]
@@ -417,7 +438,7 @@ def _poincare(spec, ctx, points, executor, nthread):
         models, settings, _ = _models([p], params, [1])
         q, dq, q_plus, dq_plus = perturbed_start(ctx, p)
         row["cost_s_per_sim_s"] = api.step_cost(models[0], api.Start(tuple(q_plus), tuple(dq_plus), 1), params)  # before the batch
-        settle = api.walk_fleet(models, settings, [api.Start(tuple(q_plus), tuple(dq_plus), ex.steps)], ctx.gait, ctx.gains, params,
+        settle = _walk_fleet(models, settings, [api.Start(tuple(q_plus), tuple(dq_plus), ex.steps)], ctx.gait, ctx.gains, params,
                            ctx.zd.period_s, executor, nthread)[0]
         all_results.append(settle)
         owner.append(p.id)

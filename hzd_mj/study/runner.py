@@ -100,21 +100,22 @@ def _run_in(folder, spec: SweepSpec, context, executor, threads, address, chunk,
     t_start = time.perf_counter()
     n_done = len(finished)
     if parts:
-        progress(f"sweep {spec.name}: {len(todo)} points to run ({spec.experiment.kind}), {len(parts)} chunks of up to {size}, "
+        chunks = "1 chunk" if len(parts) == 1 else f"{len(parts)} chunks of up to {size} points"
+        progress(f"sweep {spec.name}: {len(todo)} point{'s' if len(todo) != 1 else ''} to run ({spec.experiment.kind}), {chunks}, "
                  f"executor {executor}" + ("" if executor == "ray" else f", {threads} threads"))
     ctx = context() if parts else None  # the gait, resolved once (optimization) for every worker
     if executor == "ray":
         rows_iter = _ray_chunks(spec, ctx, parts, threads, address)
     else:
         mode = "serial" if executor == "serial" else "batch"
-        rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx)) for part in parts)
+        rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx, progress)) for part in parts)
     for k, (part, rows) in enumerate(rows_iter):
         folder.add(rows)
         done = folder.rows()
         n_done += len(rows)
         el = time.perf_counter() - t_start
-        progress(f"  chunk {k + 1}/{len(parts)}: points {part[0].id}-{part[-1].id} done, {n_done}/{total} in results.csv"
-                 f" ({el:.1f} s elapsed)")
+        which = f"point {part[0].id}" if len(part) == 1 else f"points {part[0].id}-{part[-1].id}"
+        progress(f"  chunk {k + 1}/{len(parts)}: {which} done, {n_done}/{total} in results.csv ({el:.1f} s elapsed)")
     if len(done) == total:
         if report is not None:
             report(out)

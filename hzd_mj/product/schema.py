@@ -1,0 +1,201 @@
+"""JSON Schemas of gait files and sweep files, for editors (completion, hover docs, red squiggles).
+
+usage: python -m hzd_mj.product.schema [--write]
+
+The schemas are built here from the parsers' own key lists and choices (gait_file.*_KEYS,
+sweep_file.TOP_KEYS and EXPERIMENT_KEYS, study.plan.AXES, engine.settings.PRESETS, ...), so a
+key the parser reads is a key the schema names. What a JSON Schema cannot say (a Bézier q3 as
+long as q2, solref in one form or the other, a gait with a periodic orbit) stays the parser's:
+a file the schema accepts can still be refused with a one-line message, never the other way
+round (tests/test_schema.py checks both on the shipped files and the bad-input catalogs).
+
+The shipped copies are hzd_mj/schemas/gait.schema.json and sweep.schema.json; --write
+regenerates them. Point a file at one with "$schema", e.g. in gaits/:
+  {"$schema": "../hzd_mj/schemas/gait.schema.json", "name": ..., "gait": ...}
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from .. import limits
+from ..engine.settings import CONES, INTEGRATORS, PRESETS
+from ..jsonfile import NAME_PATTERN
+from ..study.plan import AXES, KINDS
+from . import gait_file as gf, sweep_file as sf
+
+__all__ = ["SCHEMA_DIR", "gait_schema", "main", "schema_text", "sweep_schema"]
+
+SCHEMA_DIR = Path(__file__).resolve().parents[1] / "schemas"
+DRAFT = "https://json-schema.org/draft/2020-12/schema"
+
+NUMBER = {"type": "number"}
+POSITIVE = {"type": "number", "exclusiveMinimum": 0}
+NONNEG = {"type": "number", "minimum": 0}
+
+
+def _int(minimum: int, maximum: int | None = None) -> dict:
+    out = {"type": "integer", "minimum": minimum}
+    if maximum is not None:
+        out["maximum"] = maximum
+    return out
+
+
+def _numbers(n: int | None = None, min_items: int = 0, item: dict = NUMBER) -> dict:
+    out: dict = {"type": "array", "items": item}
+    if n is not None:
+        out["minItems"] = out["maxItems"] = n
+    elif min_items:
+        out["minItems"] = min_items
+    return out
+
+
+def _section(keys: tuple[str, ...], props: dict, required: tuple[str, ...] = (), doc: str = "") -> dict:
+    missing = [k for k in keys if k not in props] + [k for k in props if k not in keys]
+    if missing:  # the schema's table and the parser's keys must name the same fields
+        raise AssertionError(f"schema and parser disagree on {missing}")
+    out = {"type": "object", "additionalProperties": False, "properties": {k: props[k] for k in keys}}
+    if required:
+        out["required"] = list(required)
+    if doc:
+        out["description"] = doc
+    return out
+
+
+def _doc(schema: dict, text: str) -> dict:
+    return {**schema, "description": text}
+
+
+def _gait_forms(allow_optimize: bool) -> dict:
+    forms = {
+        "bezier": _section(gf.BEZIER_KEYS, {
+            "theta_plus": _doc(NUMBER, "q1 at s = 0 [rad]"),
+            "theta_minus": _doc(NUMBER, "q1 at s = 1 [rad] (different from theta_plus)"),
+            "q2": _doc(_numbers(min_items=4), "Bézier coefficients of q2 [rad], degree >= 3"),
+            "q3": _doc(_numbers(min_items=4), "Bézier coefficients of q3 [rad], as many as q2"),
+        }, required=("theta_plus", "theta_minus", "q2", "q3"), doc="explicit Bézier coefficients (seed section 3.1)"),
+        "seed_f": _doc(_numbers(8), "the seed's vector f (section 4.1): q1-, dq1-, and six coefficients"),
+        "step_length": _section(gf.STEP_LENGTH_KEYS, {
+            "step_length": _doc(POSITIVE, "distance between the feet at impact [m]"),
+            "q3_minus": _doc(NUMBER, "torso angle relative to the stance leg at impact [rad]"),
+            "dq1_minus": _doc({**NUMBER, "not": {"const": 0}}, "stance-leg velocity at impact [rad/s], negative"),
+            "dq2_minus": NUMBER, "dq3_minus": NUMBER,
+            "q2_mid": _numbers(), "q3_mid": _numbers(),
+        }, required=("step_length", "q3_minus", "dq1_minus"), doc="the seed's step-length parameterization (section 3.3.2)"),
+    }
+    if allow_optimize:
+        forms["optimize"] = _section(gf.OPTIMIZE_KEYS, {
+            "from": _doc({"$ref": "#/$defs/gait_start"}, "the starting gait, e.g. {\"seed_f\": [...]}"),
+            "mu": POSITIVE, "clearance_m": NONNEG, "torque_limit_Nm": POSITIVE, "target_speed_mps": POSITIVE,
+            "min_momentum_ratio": {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
+            "nodes": _int(6), "max_iter": _int(1),
+        }, required=("from",), doc="minimize int ||u||^2 dt from a starting gait (seed section 3.3)")
+    return {"type": "object", "minProperties": 1, "maxProperties": 1, "additionalProperties": False,
+            "properties": forms, "description": "exactly one of: " + ", ".join(forms)}
+
+
+def _mujoco() -> dict:
+    return _section(gf.MUJOCO_KEYS, {
+        "preset": _doc({"enum": list(PRESETS)}, "contact and integration preset (docs/mujoco.md)"),
+        "steps": _doc(_int(1, limits.MAX_STEPS), "footstrikes to walk in MuJoCo"),
+        "timestep": _doc(POSITIVE, "physics timestep [s]"),
+        "integrator": {"enum": list(INTEGRATORS)},
+        "solref": _doc(_numbers(2), "(timeconst, dampratio) or (-stiffness, -damping)"),
+        "solimp": _numbers(5),
+        "cone": {"enum": list(CONES)},
+        "impratio": POSITIVE,
+        "friction": NONNEG,
+        "foot_radius": _doc(POSITIVE, "sphere foot radius [m]"),
+        "control_dt": _doc(POSITIVE, "control period [s], a whole number of timesteps"),
+        "old_foot_frictionless": {"type": "boolean"},
+    }, doc="the MuJoCo twin: a preset and any setting overridden beside it")
+
+
+def gait_schema() -> dict:
+    """The JSON Schema of a gait file."""
+    gains = {"oneOf": [NONNEG, _numbers(2, item=NONNEG)]}
+    props = {
+        "$schema": {"type": "string"},
+        "name": _doc({"type": "string", "pattern": f"^{NAME_PATTERN.pattern}$"}, "names the run folder"),
+        "description": {"type": "string"},
+        "model": _section(gf.MODEL_KEYS, {k: POSITIVE for k in gf.MODEL_KEYS}, doc="the biped's parameters [m, kg, m/s²]"),
+        "gait": _gait_forms(True),
+        "controller": _section(gf.CONTROLLER_KEYS, {"kp": gains, "kd": gains}, doc="PD gains of the output dynamics"),
+        "simulation": _section(gf.SIMULATION_KEYS, {
+            "steps": _int(1, limits.MAX_STEPS), "guard": {"enum": list(gf.GUARDS)},
+            "start": {"oneOf": [{"const": "fixed_point"}, _section(("dq1_minus",), {"dq1_minus": {**NUMBER, "not": {"const": 0}}},
+                                                                     required=("dq1_minus",))]},
+            "contact_violation": {"enum": list(gf.CONTACT_VIOLATIONS)},
+            "mu": POSITIVE, "max_step_time": POSITIVE, "sample_dt": POSITIVE,
+        }, doc="the analytic full-order walk"),
+        "mujoco": _mujoco(),
+        "render": _section(gf.RENDER_KEYS, {
+            "width": _int(64, 1280), "height": _int(64, 720), "fps": _int(1, 120), "duration_s": POSITIVE,
+            "preset": {"enum": list(gf.RENDER_PRESETS)}, "slowmo": {"type": "boolean"},
+            "slowmo_factor": {"type": "number", "minimum": 1}, "slowmo_strike": _int(1),
+            "ghost": {"type": "boolean"}, "forces": {"type": "boolean"},
+        }, doc="the videos"),
+    }
+    out = _section(gf.TOP_KEYS, props, required=("gait",))
+    return {"$schema": DRAFT, "$id": "hzd_mj/gait.schema.json", "title": "hzd_mj gait file",
+            "$defs": {"gait_start": _gait_forms(False)}, **out}
+
+
+AXIS_SCHEMAS = {
+    "preset": {"enum": list(PRESETS)}, "integrator": {"enum": list(INTEGRATORS)}, "cone": {"enum": list(CONES)},
+    "old_foot_frictionless": {"type": "boolean"}, "solimp": _numbers(5),
+    "start_torso_offset": {"type": "number", "minimum": -1, "maximum": 1}, "push_force": {"type": "number", "minimum": -1e5, "maximum": 1e5},
+    "start_dq_scale": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
+    "push_duration": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
+    "push_phase": {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
+}
+"""Sweep axes whose values are not simply positive numbers."""
+
+
+def sweep_schema() -> dict:
+    """The JSON Schema of a sweep file."""
+    axis = {a: AXIS_SCHEMAS.get(a, POSITIVE) for a in AXES}
+    props = {
+        "$schema": {"type": "string"},
+        "name": {"type": "string", "pattern": f"^{NAME_PATTERN.pattern}$"},
+        "description": {"type": "string"},
+        "gait": _doc({"type": "string"}, "path of a gait file, relative to the sweep file"),
+        "experiment": _section(sf.EXPERIMENT_KEYS, {
+            "kind": {"enum": list(KINDS)}, "steps": _int(1, limits.MAX_STEPS), "analytic": {"type": "boolean"},
+            "random_states": _int(0, 10000), "seed": _int(0), "dq_spread": POSITIVE, "torso_spread": POSITIVE,
+            "lead_s": POSITIVE, "eps": _numbers(item=POSITIVE), "samples": _int(2, 1000), "iterations": _int(0, 100),
+        }, required=("kind",)),
+        "base": _mujoco(),
+        "grid": _section(AXES, {a: {"type": "array", "minItems": 1, "items": s} for a, s in axis.items()},
+                         doc="axis: [values]; the sweep is their product"),
+        "points": {"type": "array", "items": _section(AXES, axis)},
+        "chunk": _int(1),
+    }
+    out = _section(sf.TOP_KEYS, props, required=("gait", "experiment"))
+    return {"$schema": DRAFT, "$id": "hzd_mj/sweep.schema.json", "title": "hzd_mj sweep file", **out}
+
+
+def schema_text(schema: dict) -> str:
+    return json.dumps(schema, indent=1, ensure_ascii=False) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    texts = {"gait.schema.json": schema_text(gait_schema()), "sweep.schema.json": schema_text(sweep_schema())}
+    if argv == ["--write"]:
+        SCHEMA_DIR.mkdir(exist_ok=True)
+        for name, text in texts.items():
+            (SCHEMA_DIR / name).write_text(text, encoding="utf-8")
+            print(SCHEMA_DIR / name)
+        return 0
+    if argv:
+        print("usage: python -m hzd_mj.product.schema [--write]", file=sys.stderr)
+        return 2
+    print(texts["gait.schema.json"], end="")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

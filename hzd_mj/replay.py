@@ -1,0 +1,9 @@
+"""``python -m hzd_mj.replay``: the command hzd_mj.product.replay implements (its docstring is the
+usage). This module stays here so that the command and its console script keep their names."""
+
+import sys
+
+from .product.replay import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,317 @@
+"""What a reader of a run relies on: verdicts and exit codes agree, checks have tolerances, the
+figures show what matters (stance force at its scale, breaks at footstrikes, no legend over
+data), the slow motion resolves the footstrike, the schemas agree with the parsers, the replay
+loads and steps, and the report has a table of contents and relative video links."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hzd_mj.errors import SpecError
+from hzd_mj.hzd.gait import IMPACT_INVARIANCE_TOL
+from hzd_mj.product import document, pipeline, plots, run_folder
+from hzd_mj.product.gait_file import load_spec, parse_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+RECORDED = sorted((ROOT / "tests" / "recorded").glob("*.metrics.json"))
+
+
+def _run(metrics: dict) -> run_folder.RunFolder:
+    return run_folder.RunFolder(Path("."), metrics, {}, {}, [], [])
+
+
+# ---------------------------------------------------------------------------------------------
+# Verdicts and exit codes
+
+
+@pytest.mark.parametrize("path", RECORDED, ids=[p.name.split(".")[0] for p in RECORDED])
+def test_every_fail_verdict_is_a_failed_check(path):
+    """On every shipped gait's recorded metrics: a FAIL verdict has a failed check behind it
+    (so exit 1), and every WARN says why it is not a FAIL."""
+    m = json.loads(path.read_text())
+    verdicts = run_folder.verdicts(_run(m))
+    failed = [c for c in m["checks"] if not c["passed"]]
+    backed = {c.get("verdict") for c in failed}
+    for v in verdicts:
+        if v.status == "bad" and v.label != "Check failed":
+            assert v.label in backed, (v, failed)
+        if v.status == "warn":
+            assert "WARN, not FAIL" in v.text, v
+    assert bool(failed) == any(v.status == "bad" for v in verdicts)
+
+
+def test_verdict_checks_add_a_failed_check_for_an_unbacked_fail():
+    m = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
+    m["mujoco"]["summary"]["worst_velocity_error"] = 0.5  # as if a footstrike were 50 % off
+    m["mujoco"]["impacts_within_tolerance"] = False
+    checks = [c for c in m["checks"] if c.get("verdict") != "MuJoCo vs ideal impact"]
+    added = pipeline.verdict_checks(m, checks)
+    assert [c["verdict"] for c in added] == ["MuJoCo vs ideal impact"] and not added[0]["passed"]
+    assert pipeline.verdict_checks(m, checks + added) == []
+
+
+def _non_invariant_gait() -> dict:
+    raw = json.loads((ROOT / "gaits" / "optimized_resolved.json").read_text())
+    raw["name"] = "not_invariant"
+    raw["gait"]["bezier"]["q2"][1] += 0.2  # a1 no longer follows from the impact map
+    return raw
+
+
+def test_non_invariant_bezier_gait_fails_and_its_zero_dynamics_are_not_verdicts(tmp_path):
+    spec = parse_spec(_non_invariant_gait())
+    outcome = pipeline.run(spec, tmp_path, pipeline.Options(steps=2, mujoco=False, video=False))
+    m = outcome.metrics
+    assert m["gait"]["impact_invariance_residual"] > IMPACT_INVARIANCE_TOL
+    assert outcome.exit_code == 1
+    by_label = {v.label: v for v in run_folder.verdicts(_run(m))}
+    assert by_label["Impact invariance"].status == "bad"
+    assert by_label["Zero-dynamics fixed point"].status == "na"
+    assert by_label["Physical gait"].status == "na"
+    assert any(c.get("verdict") == "Impact invariance" and not c["passed"] for c in m["checks"])
+
+
+def test_friction_check_has_a_tolerance():
+    """An active friction constraint sits at mu to the optimizer's tolerance; that is not a failure,
+    but a ratio clearly above mu is."""
+    m = {"zero_dynamics": {"friction_mu": 0.6, "max_friction_ratio": 0.6000000000014337, "min_normal_force_N": 100.0,
+                           "impact_impulse_Ns": [1.0, 10.0], "trailing_foot_lift_velocity_mps": 0.1}, "gait": {"swing_foot_at_s1_m": [0.5, 0.0]}}
+    assert run_folder.physical_reasons(m) == []
+    m["zero_dynamics"]["max_friction_ratio"] = 0.6 * (1 + 1e-6)
+    assert run_folder.physical_reasons(m) and "friction ratio" in run_folder.physical_reasons(m)[0]
+
+
+def test_optimized_gait_meets_its_physical_constraints_on_a_dense_grid():
+    """Denser than the optimizer's dense grid (801) and the check's: 20001 phases."""
+    from hzd_mj.hzd import zero_dynamics
+    from hzd_mj.product.gait_file import resolve_gait
+    from hzd_mj.product.metrics import GROUND_TOL_M
+
+    spec = load_spec(ROOT / "gaits" / "optimized.json")
+    gait = resolve_gait(spec.gait, spec.model).gait
+    zd = zero_dynamics.analyze(gait, spec.model)
+    orb = zero_dynamics.orbit_at(zd, np.linspace(0.0, 1.0, 20001))
+    fn, ft = orb.ground_force[:, 1], orb.ground_force[:, 0]
+    assert fn.min() > 0.05 * spec.model.total_mass * spec.model.g * (1 - 1e-6)
+    assert np.max(np.abs(ft) / fn) <= 0.6 * (1 + 1e-9)
+    assert orb.swing_foot[1:-1, 1].min() >= -GROUND_TOL_M
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures: what a reader relies on
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    """The figures a plot function makes, kept open instead of saved."""
+    figs = []
+
+    def keep(fig, path, tight_box=False):
+        fig.canvas.draw()
+        figs.append(fig)
+        return path
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    yield figs
+    import matplotlib.pyplot as plt
+
+    for f in figs:
+        plt.close(f)
+
+
+def test_ground_force_axis_shows_the_stance_force(captured, tmp_path):
+    t = np.arange(0.0, 3.0, 1e-3)
+    fn = 300 + 40 * np.sin(2 * np.pi * t)
+    strike = np.zeros(len(t), bool)
+    for ts in (0.7, 1.4, 2.1):
+        k = np.flatnonzero((t >= ts) & (t <= ts + 4e-3))
+        fn[k[1]] = 16600.0  # a 1 ms sample inside the transient
+        strike[k] = True
+    force = np.column_stack([0.2 * fn, fn])
+    plots.ground_force(t, force, 0.6, tmp_path / "f.png", clip=strike)
+    ax = captured[0].axes[0]
+    lo, hi = ax.get_ylim()
+    assert 340 < hi < 1000, (lo, hi)  # the stance force fills the axis; 16.6 kN does not set it
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any("clipped" in s for s in labels), labels
+
+
+def test_phase_portrait_breaks_at_footstrikes(captured, tmp_path):
+    from hzd_mj.hzd import zero_dynamics
+    from hzd_mj.product.gait_file import resolve_gait
+
+    spec = load_spec(ROOT / "gaits" / "optimized_resolved.json")
+    zd = zero_dynamics.analyze(resolve_gait(spec.gait, spec.model).gait, spec.model)
+    s = np.linspace(0, 1, 200)
+    segments = [(zd.gait.theta(s), zd.dtheta(s) * (1 + 0.01 * k)) for k in range(3)]
+    plots.phase_portrait(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, int), zd, tmp_path / "p.png",
+                         others=[("MuJoCo", segments)])
+    ax = captured[0].axes[0]
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    assert len(dashed) == 3  # one line per stance
+    for ln in dashed:  # and none jumps from one stance's end to the next one's start
+        x, y = ln.get_xdata(), ln.get_ydata()
+        assert np.max(np.hypot(np.diff(x), np.diff(y))) < 0.05
+
+
+def test_impact_comparison_legend_covers_no_point_and_ticks_are_whole(captured, tmp_path):
+    rng = np.random.default_rng(0)
+    impacts = [{"index": k, "velocity_error": 0.007 + 0.001 * rng.random(), "velocity_error_two_contact": 0.007,
+                "velocity_error_closed_loop": 0.15, "energy_loss_ratio": 0.9968} for k in range(1, 21)]
+    plots.impact_comparison(impacts, tmp_path / "i.png")
+    ax1, ax2 = captured[0].axes[:2]
+    markers = [ln for ln in ax1.get_lines() if ln.get_marker() not in ("None", None, "")]
+    leg = ax1.get_legend().get_window_extent()
+    for ln in markers:
+        xy = ax1.transData.transform(np.column_stack([ln.get_xdata(), ln.get_ydata()]))
+        inside = (xy[:, 0] >= leg.x0) & (xy[:, 0] <= leg.x1) & (xy[:, 1] >= leg.y0) & (xy[:, 1] <= leg.y1)
+        assert not np.any(inside)
+    ticks = [t for t in ax1.get_xticks() if ax1.get_xlim()[0] <= t <= ax1.get_xlim()[1]]
+    assert all(float(t).is_integer() for t in ticks), ticks
+    lo, hi = ax2.get_ylim()  # the energy-ratio bars: deviation from 1 in %, at their own scale
+    assert hi - lo < 5
+
+
+def test_step_overlay_scales_torques_to_the_stance(captured, tmp_path):
+    t = np.linspace(0, 0.7, 701)
+    def step(k, spike):
+        torque = np.column_stack([50 * np.sin(6 * t), 20 * np.cos(6 * t)])
+        torque[1] = spike
+        return {"index": k, "t": t, "q": np.column_stack([t, t, t]), "torque": torque, "force": np.column_stack([0 * t, 300 + 0 * t])}
+    plots.step_overlay([step(1, -900.0), step(2, -300.0)], None, tmp_path / "s.png", "test")
+    stance_torque_ax = captured[0].axes[3]
+    lo, hi = stance_torque_ax.get_ylim()
+    assert -80 < lo < -50 and 50 < hi < 80, (lo, hi)
+    assert "clipped" in captured[0]._suptitle.get_text()
+
+
+def test_slowmo_resolves_the_footstrike():
+    from hzd_mj.product.render import SLOWMO_FRAME_S, SLOWMO_WINDOW_S, slowmo_times
+
+    tc, te = 1.0, 1.0034  # a 3.4 ms transient
+    times = slowmo_times(tc, te, 20.0, 30.0)
+    inside = times[(times >= tc) & (times <= te)]
+    assert len(inside) >= 60  # the transient spans dozens of frames (it spanned two at 20x)
+    assert np.allclose(np.diff(inside), SLOWMO_FRAME_S)
+    assert times[0] == pytest.approx(tc - SLOWMO_WINDOW_S[0]) and times[-1] == pytest.approx(tc + SLOWMO_WINDOW_S[1], abs=2e-3)
+    assert np.all(np.diff(times) > 0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Schemas: generated from the parsers' key lists, and in agreement with them
+
+
+def _validator(name):
+    jsonschema = pytest.importorskip("jsonschema")
+    from hzd_mj.product import schema
+
+    shipped = json.loads((schema.SCHEMA_DIR / name).read_text())
+    generated = schema.gait_schema() if name.startswith("gait") else schema.sweep_schema()
+    assert shipped == generated, "regenerate: python -m hzd_mj.product.schema --write"
+    jsonschema.Draft202012Validator.check_schema(shipped)
+    return jsonschema.Draft202012Validator(shipped)
+
+
+def test_gait_schema_accepts_every_shipped_gait_and_every_file_the_parser_accepts():
+    v = _validator("gait.schema.json")
+    for path in sorted((ROOT / "gaits").glob("*.json")):
+        raw = json.loads(path.read_text())
+        assert not list(v.iter_errors(raw)), path.name
+        assert not list(v.iter_errors({"$schema": "../hzd_mj/schemas/gait.schema.json", **raw}))
+        parse_spec({"$schema": "../hzd_mj/schemas/gait.schema.json", **raw})  # the parser takes $schema too
+
+
+def test_gait_schema_is_never_stricter_than_the_parser_on_the_bad_input_catalog():
+    """Every file the schema rejects, the parser rejects; the structural errors (unknown keys,
+    wrong types, missing gait) both reject. The spec-cli catalog is the bad-input catalog."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_spec_cli import BAD_SPECS
+
+    v = _validator("gait.schema.json")
+    catalog = [raw for raw, _ in BAD_SPECS]
+    assert len(catalog) >= 20
+    structural = 0
+    for raw in catalog:
+        schema_rejects = bool(list(v.iter_errors(raw))) if not _has_nan(raw) else True
+        if schema_rejects:
+            structural += 1
+            with pytest.raises(SpecError):
+                from hzd_mj.product.gait_file import resolve_gait
+
+                spec = parse_spec(raw)
+                resolve_gait(spec.gait, spec.model)
+    assert structural >= 15  # the schema catches most of the catalog
+
+
+def _has_nan(raw) -> bool:
+    return "nan" in json.dumps(raw).lower() or "infinity" in json.dumps(raw).lower()
+
+
+def test_sweep_schema_accepts_every_shipped_sweep():
+    v = _validator("sweep.schema.json")
+    for path in sorted((ROOT / "sweeps").glob("*.json")):
+        assert not list(v.iter_errors(json.loads(path.read_text()))), path.name
+    assert list(v.iter_errors({"gait": "g.json", "experiment": {"kind": "crawl"}}))
+    assert list(v.iter_errors({"gait": "g.json", "experiment": {"kind": "walk"}, "grid": {"timeconstant": [1e-3]}}))
+
+
+# ---------------------------------------------------------------------------------------------
+# The report: table of contents, videos linked relatively
+
+
+def test_report_has_a_table_of_contents_and_relative_video_links(tmp_path):
+    doc = document.Doc("t")
+    doc.h(1, "Title")
+    for name in ("Verdicts", "What was run", "Figures", "Videos"):
+        doc.h(2, name)
+    doc.video("mujoco.mp4", "the walk")
+    html = document.render_html(doc)
+    assert '<nav class="toc">' in html and 'href="#what-was-run"' in html and 'id="what-was-run"' in html
+    assert 'src="mujoco.mp4"' in html  # relative: plays wherever the folder is moved
+    md = document.render_md(doc)
+    assert "1. [Verdicts](#verdicts)" in md
+
+
+# ---------------------------------------------------------------------------------------------
+# Replay: what can be tested headless
+
+
+@pytest.mark.slow
+def test_replay_loads_and_steps_a_run_and_survives_the_folder_moving(tmp_path):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "hzd_mj.run", str(ROOT / "gaits" / "optimized.json"), "--out", str(out), "--steps", "3",
+           "--no-video", "--quiet"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    moved = tmp_path / "elsewhere" / "run"
+    moved.parent.mkdir()
+    shutil.move(str(out), str(moved))
+    from hzd_mj.product.replay import load_replay
+
+    replay = load_replay(moved)
+    traj = np.load(moved / "trajectory_mujoco.npz")
+    assert replay.frames == len(traj["t"]) and replay.strikes >= 3
+    k = replay.frame_at(float(traj["t"][-1]) / 2)
+    data = replay.show(k)
+    assert np.array_equal(data.qpos, traj["qpos"][k])
+    # the recorded stance foot is on the ground in the replayed kinematics (within its penetration)
+    feet = [data.site_xpos[i][2] for i in range(replay.model.nsite) if "foot" in replay.model.site(i).name]
+    assert feet and min(feet) > -2e-3
+    check = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(moved), "--check"], capture_output=True, text=True, timeout=300)
+    assert check.returncode == 0 and "load and step" in check.stdout, check.stderr
+    html = (moved / "report.html").read_text()
+    assert "<nav" in html
+    no_display = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(moved)], capture_output=True, text=True, timeout=120,
+                                env={k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")})
+    assert no_display.returncode == 2 and "--web" in no_display.stderr and no_display.stderr.count("\n") == 1
+
+
+def test_replay_of_a_folder_without_a_mujoco_walk_is_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(tmp_path), "--check"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "biped3_run.xml" in proc.stderr
