@@ -401,7 +401,7 @@ def bench_sweep(size: Size) -> None:
     print(f"  mujoco.batch, 1 thread:             {sim1 / t1:8.2f} simulated s per wall s")
     print(f"  serial loop of walker.walk:           {simt / tt:8.2f} simulated s per wall s (baseline)")
     print(f"  fleet's serial reference path:      {sims / ts:8.2f} simulated s per wall s")
-    print(f"  ratio batch 2 threads / fleet serial path: {(sim2 / t2) / (sims / ts):.2f}x (target: at least 1.7x on 2 cores)")
+    print(f"  ratio batch 2 threads / fleet serial path: {(sim2 / t2) / (sims / ts):.2f}x (target: at least 1.8x on 2 cores)")
     print(f"  ratio batch 2 threads / loop of walker.walk: {(sim2 / t2) / (simt / tt):.2f}x")
 
     # the physics alone: bare mj_step of the same model, 8 simulations, on 1 and 2 threads
@@ -459,8 +459,88 @@ def bench_render(size: Size) -> None:
     print(f"  a full video frame (ghost, arrows, readout): {n / t_full:.1f} frames/s")
 
 
+def bench_multirate(size: Size) -> None:
+    """Multi-rate stepping (mujoco.coarse_timestep) against the fixed 25 us step: the walk's wall
+    time per simulated second in interleaved rounds, and what each coarse step moves in the
+    gait-level budget and the footstrike metrics (sweeps/multirate.json maps the whole grid)."""
+    from dataclasses import replace
+
+    from hzd_mj.engine import comparison, mjcf
+    from hzd_mj.engine.settings import PRESETS
+
+    p, res, zd = _optimized()
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    steps = 20 if size.repeat > 1 or size.rounds > 1 else 6  # the budget needs a converged tail (20: as the sweep)
+    base = PRESETS["validation"]
+    variants = {"fixed 25 us": base, "coarse 50 us": replace(base, coarse_timestep=5e-5),
+                "coarse 100 us": replace(base, coarse_timestep=1e-4),
+                "coarse 250 us, fine 50 ms before": replace(base, coarse_timestep=2.5e-4, fine_before_s=0.05)}
+    models = {k: mjcf.build_model(p, s) for k, s in variants.items()}
+    walks = {}
+
+    def walk(k):
+        r = walker.walk(models[k], res.gait, ControllerParams(), p, variants[k], orb.q[0], orb.dq[0], steps, zd.period_s)
+        walks[k] = r
+        return r
+
+    times = interleaved({k: functools.partial(walk, k) for k in variants}, max(size.rounds * size.repeat, 1))
+    print(f"multi-rate stepping, validation preset ({steps} footstrikes per walk, {len(times['fixed 25 us'])} interleaved rounds)")
+    ref = None
+    for k, r in walks.items():
+        cmp = comparison.compare(r, zd, ControllerParams(), variants[k], mjcf.Indices.of(models[k]), models[k].opt.timestep)
+        b, sm = cmp.get("gait_budget"), cmp["summary"]
+        gap = b["period_gap_measured"] if b else math.nan
+        nums = (gap, sm["median_velocity_error"] or math.nan, sm["worst_velocity_error"] or math.nan)
+        ref = ref or (times[k], nums)
+        ratios = [f / t for f, t in zip(ref[0], times[k])]
+        moved = ", ".join(f"{name} {100 * (a - b0):+.3f}" for name, a, b0 in zip(("period gap", "median error", "worst error"), nums, ref[1]))
+        print(f"  {k:34s} {min(times[k]) / r.simulated_s:6.3f} s wall per simulated s; speed-up {min_median(ratios)}x;"
+              f" {r.physics_steps} physics steps; moved [points]: {moved}")
+    print("  target: at least 5x with every number within 0.05 points")
+
+
+def bench_ray(size: Size) -> None:
+    """Ray's overhead per chunk against local execution, the same sweep of isolated footstrikes
+    split into one-point chunks, on a local Ray cluster of 2 CPUs (its start-up included once)."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        print("Ray overhead: skipped (Ray is not installed; pip install -e '.[ray]')")
+        return
+    root = Path(__file__).resolve().parents[1]
+    n = 4 if size.repeat > 1 or size.rounds > 1 else 2
+    with tempfile.TemporaryDirectory() as tmp:
+        sweep = Path(tmp) / "ray_bench.json"
+        sweep.write_text(json.dumps({"name": "ray_bench", "gait": str(root / "gaits" / "optimized_resolved.json"),
+                                     "experiment": {"kind": "footstrike"}, "grid": {"dampratio": [5.0 + k for k in range(n)]}, "chunk": 1}))
+
+        def run(executor, k):
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "hzd_mj.sweep", str(sweep), "--out", str(Path(tmp) / f"{executor}{k}"),
+                                   "--executor", executor, "--threads", "2", "--quiet"], cwd=root, capture_output=True, text=True)
+            assert proc.returncode == 0, proc.stderr
+            return time.perf_counter() - t0
+
+        t = {"local": [], "ray": []}
+        for k in range(max(size.rounds, 1)):  # interleaved
+            for ex in t:
+                t[ex].append(run(ex, k))
+    over = [(r - loc) / n for r, loc in zip(t["ray"], t["local"])]
+    print(f"Ray against local execution ({n} one-point chunks of an isolated footstrike, 2 CPUs, {len(over)} interleaved rounds)")
+    print(f"  local: {min_median(t['local'])} s; ray: {min_median(t['ray'])} s (a fresh local cluster each time)")
+    print(f"  overhead per chunk, cluster start-up spread over the chunks: {min_median(over)} s")
+
+
 def bench_end_to_end(size: Size) -> None:
-    """The whole product on the default example, 10 steps analytic and MuJoCo, video, report."""
+    """The README's main command, python -m hzd_mj.run gaits/optimized.json (10 analytic steps,
+    20 MuJoCo footstrikes, both videos, the report), against its analytic stages alone, in
+    interleaved rounds; and where its time goes (metrics.json's stage_wall_time_s)."""
     import json
     import subprocess
     import sys
@@ -469,23 +549,37 @@ def bench_end_to_end(size: Size) -> None:
 
     root = Path(__file__).resolve().parents[1]
     spec = json.loads((root / "gaits" / "optimized.json").read_text())
-    spec["simulation"]["steps"] = size.e2e_steps
-    spec["mujoco"]["steps"] = size.e2e_steps
+    if size.e2e_steps < 10:  # --smoke only: the shipped file as it is otherwise
+        spec["simulation"]["steps"] = spec["mujoco"]["steps"] = size.e2e_steps
+    stages = []
     with tempfile.TemporaryDirectory() as tmp:
-        gait = Path(tmp) / "bench.json"
+        gait = Path(tmp) / "optimized.json"
         gait.write_text(json.dumps(spec))
 
         def run(*extra):
+            out = Path(tmp) / f"r{len(extra)}"
             t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(Path(tmp) / f"r{len(extra)}"), "--force", "--quiet", *extra], cwd=root)
-            return time.perf_counter() - t0, proc.returncode
+            proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(out), "--force", "--quiet", *extra], cwd=root)
+            wall = time.perf_counter() - t0
+            if not extra:
+                stages.append(json.loads((out / "metrics.json").read_text()).get("stage_wall_time_s") or {})
+            return wall, proc.returncode
 
-        t_full, rc = run()
-        t_analytic, _ = run("--no-mujoco", "--no-video")
-    print(f"end to end: python -m hzd_mj.run (optimized example, {size.e2e_steps} steps analytic and MuJoCo, 640x480 video, report)")
-    print(f"  whole product:            {t_full:8.1f} s (exit code {rc}; target: within 60 s)")
-    print(f"  analytic stages only:     {t_analytic:8.1f} s")
-    print(f"  ratio: {t_full / t_analytic:.1f}x")
+        times = {"full": [], "analytic": []}
+        codes = []
+        for _ in range(max(size.rounds, 1)):
+            for k, extra in (("full", ()), ("analytic", ("--no-mujoco", "--no-video"))):
+                w, rc = run(*extra)
+                times[k].append(w)
+                codes.append(rc)
+    print(f"end to end: python -m hzd_mj.run gaits/optimized.json ({spec['simulation']['steps']} analytic steps, "
+          f"{spec['mujoco']['steps']} MuJoCo footstrikes, both videos, report; {len(times['full'])} interleaved rounds)")
+    print(f"  whole product:        {min_median(times['full'])} s (exit codes {sorted(set(codes))}; target: under 20 s)")
+    print(f"  analytic stages only: {min_median(times['analytic'])} s")
+    best = stages[int(np.argmin(times["full"]))] if stages else {}
+    print("  where the time goes (fastest run, metrics.json stage_wall_time_s; the video overlaps the stages after the walk):")
+    for name, sec in best.items():
+        print(f"    {name:32s} {sec:6.2f} s")
 
 
 def main() -> None:
@@ -493,7 +587,8 @@ def main() -> None:
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
     mode.add_argument("--smoke", action="store_true", help="every benchmark at its smallest size, once (a test that it runs)")
-    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "engines", "sweep", "render", "end_to_end"],
+    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "multirate", "engines", "sweep", "ray", "render",
+                                                      "end_to_end"],
                         help="run only these benchmarks")
     parser.add_argument("--other-python", metavar="PATH",
                         help="engines: the python of a venv with another MuJoCo version to time against this one")
@@ -502,8 +597,10 @@ def main() -> None:
         "optimization": bench_optimization,
         "simulation": bench_simulation,
         "mujoco": bench_mujoco,
+        "multirate": bench_multirate,
         "engines": lambda size: bench_engines(size, args.other_python),
         "sweep": bench_sweep,
+        "ray": bench_ray,
         "render": bench_render,
         "end_to_end": bench_end_to_end,
     }

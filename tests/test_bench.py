@@ -19,10 +19,13 @@ SECTIONS = (
     "full-order closed-loop simulation",
     "MuJoCo closed loop, validation preset",
     "MuJoCo closed loop, mujoco_default preset",
+    "multi-rate stepping, validation preset",
     "engine versions: skipped",
     "sweep throughput",
+    "Ray against local execution",
     "offscreen rendering",
     "end to end",
+    "where the time goes",
 )
 
 

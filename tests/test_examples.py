@@ -92,8 +92,9 @@ def test_seed_phase_guard_run_is_deterministic(tmp_path):
         assert proc.returncode in (0, 1), proc.stderr
         assert "Traceback" not in proc.stderr, proc.stderr
         m = json.loads((out / "metrics.json").read_text())
-        assert "environment" in m
+        assert "environment" in m and set(m["stage_wall_time_s"]) >= {"gait design", "analytic walk"}
         m.pop("environment")
+        m.pop("stage_wall_time_s")  # wall times: the one part of metrics.json a rerun changes
         results.append(m)
     assert results[0] == results[1]
 

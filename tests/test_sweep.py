@@ -123,6 +123,36 @@ def test_ray_executor_gives_the_same_rows(footstrike_run, tmp_path):
     assert _strip(_rows(out2)) == _strip(_rows(out))
 
 
+@pytest.mark.slow
+def test_two_ray_drivers_resuming_one_sweep_at_once_keep_its_store_consistent(footstrike_run, tmp_path):
+    """Two drivers resume the same interrupted sweep on Ray at the same moment: the second is
+    refused in one line (the folder's lock), the first finishes every point, once each."""
+    pytest.importorskip("ray")
+    import subprocess
+    import sys
+
+    path, out, _ = footstrike_run
+    folder = tmp_path / "resume"
+    cmd = [sys.executable, "-m", "hzd_mj.sweep", str(path), "--out", str(folder), "--executor", "ray", "--threads", "2"]
+    assert subprocess.run(cmd + ["--limit", "1", "--quiet"], capture_output=True, text=True, timeout=600).returncode == 0
+    first = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    try:
+        line = first.stderr.readline()
+        assert line.startswith("resuming:"), line  # the first driver holds the folder from here on
+        second = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        assert second.returncode == 2, second.stderr
+        assert second.stderr.count("\n") == 1 and "another hzd_mj sweep is working in this folder" in second.stderr
+        first.stderr.read()
+        assert first.wait(timeout=600) == 0
+    finally:
+        if first.poll() is None:
+            first.kill()
+    rows = _rows(folder)
+    ids = [int(r["point_id"]) for r in rows]
+    assert sorted(ids) == sorted(set(ids)) and len(ids) == len(_rows(out))
+    assert _strip(rows) == _strip(_rows(out))
+
+
 def test_poincare_of_the_mujoco_walk_matches_the_analytic_eigenvalue(tmp_path):
     content = {
         "name": "pc",

@@ -47,6 +47,15 @@ class MujocoSettings:
     solimp: (d0, dwidth, width [m], midpoint, power).
     friction: sliding friction coefficient of the feet (the floor has 0; MuJoCo uses the max).
     control_dt: controller period [s]; the torque is held between updates (zero-order hold).
+    coarse_timestep: multi-rate stepping [s]: the physics step between footstrikes, while
+      ``timestep`` is kept from the swing foot's approach through the footstrike's transient and
+      the old foot's lift-off (the walker's fine mode). None: ``timestep`` throughout. It must
+      be a whole fraction of control_dt, at least ``timestep``, and, with solref's standard form,
+      at most half its time constant (below that MuJoCo would stiffen nothing: it clamps the time
+      constant to two timesteps, and the stance contact would change).
+    fine_before_s, fine_after_s: multi-rate only: the fine step also from this long before the
+      swing foot would reach the ground (at its descent speed), and this long after the
+      footstrike's transient has ended and the old foot has left [s].
     old_foot_frictionless: diagnostic switch: the old stance foot has no friction from the new
       foot's first contact until it leaves the ground.
     """
@@ -62,6 +71,9 @@ class MujocoSettings:
     foot_radius: float = 0.002
     control_dt: float = 1e-3
     old_foot_frictionless: bool = False
+    coarse_timestep: float | None = None
+    fine_before_s: float = 0.003
+    fine_after_s: float = 0.0
 
     def __post_init__(self) -> None:
         p = "mujoco"
@@ -107,6 +119,22 @@ class MujocoSettings:
         if round(ratio) > limits.MAX_SUBSTEPS:
             raise SpecError(f"{p}.control_dt: {round(ratio)} timesteps per control period; the limit is {limits.MAX_SUBSTEPS}"
                             f" (a larger mujoco.timestep or a shorter control_dt)")
+        if self.coarse_timestep is not None:
+            h = self.coarse_timestep
+            _positive(h, f"{p}.coarse_timestep")
+            if h < self.timestep * (1 - 1e-9):
+                raise SpecError(f"{p}.coarse_timestep: must be at least mujoco.timestep ({self.timestep:g} s), got {h:g} s")
+            n = self.control_dt / h
+            if abs(n - round(n)) > 1e-6 * n or round(n) < 1:
+                raise SpecError(f"{p}.coarse_timestep: control_dt ({self.control_dt:g} s) must be a whole number of coarse "
+                                f"timesteps, got {h:g} s")
+            for name in ("fine_before_s", "fine_after_s"):
+                v = getattr(self, name)
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or v > 1.0:
+                    raise SpecError(f"{p}.{name}: must be a duration in [0, 1] s, got {v!r}")
+            if ref[0] > 0 and h > 0.5 * ref[0] * (1 + 1e-9):
+                raise SpecError(f"{p}.coarse_timestep: at most half the contact's time constant (solref[0] = {ref[0]:g} s), "
+                                f"so that MuJoCo resolves the stance contact; got {h:g} s")
         object.__setattr__(self, "solref", ref)
         object.__setattr__(self, "solimp", imp)
 
@@ -115,8 +143,18 @@ class MujocoSettings:
         """Physics steps per control update."""
         return int(round(self.control_dt / self.timestep))
 
+    @property
+    def coarse_substeps(self) -> int:
+        """Physics steps per control update between footstrikes (``substeps`` without multi-rate)."""
+        return self.substeps if self.coarse_timestep is None else int(round(self.control_dt / self.coarse_timestep))
+
     def as_dict(self) -> dict:
+        """The settings as JSON-ready data; ``coarse_timestep`` only when multi-rate is on (so a
+        fixed-step run's records are what they were before multi-rate existed)."""
         d = asdict(self)
+        if d["coarse_timestep"] is None:
+            for key in ("coarse_timestep", "fine_before_s", "fine_after_s"):
+                del d[key]
         d["solref"], d["solimp"] = list(self.solref), list(self.solimp)
         return d
 

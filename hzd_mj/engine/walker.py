@@ -20,7 +20,11 @@ of them advance together, one control tick per round (``_drive``):
 
 Fine mode runs from when the swing foot comes within ``APPROACH_HEIGHT`` of the ground (or
 ``LOOKAHEAD_S`` of reaching it) until the footstrike's transient is over and the old stance
-foot has left the ground. Stance switches when the enabled swing foot's sphere is below the
+foot has left the ground. With multi-rate stepping (``MujocoSettings.coarse_timestep``) the
+physics timestep is the fine one (``timestep``) in fine mode and the coarse one while
+cruising: the footstrike, its transient and the head start the gait budget measures at its end
+are stepped exactly as with a fixed step, the stance between footstrikes with fewer, longer
+steps (``Sim.rate``). Stance switches when the enabled swing foot's sphere is below the
 ground: the condition under which MuJoCo generates the contact (tests/test_fleet.py checks it
 against mjData.contact). There is no mjData.contact in a batch, so contact is decided
 geometrically before the step. The swing foot's contact is off (``Feet``) until it has
@@ -56,7 +60,7 @@ from .steppers import WARNING_NAMES, BatchStepper, SerialStepper, layout
 __all__ = [
     "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "HIP_MIN_FRACTION", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
     "REBOUND_HEIGHT", "STEP_TIME_FACTOR", "TICK_KEYS", "TORSO_TILT_MAX", "coming_down", "fall_reason",
-    "ground_forces", "run_fleet", "Sim", "Start", "transient_cap", "walk", "WalkResult",
+    "ground_forces", "rate", "record_tick", "run_fleet", "Sim", "Start", "tick_snapshot", "transient_cap", "walk", "WalkResult",
 ]
 
 APPROACH_HEIGHT = 5e-4
@@ -136,11 +140,12 @@ def fall_reason(t: float, qpos, qvel, idx: Indices, r: float, warnings: int, sin
     return None
 
 
-def coming_down(fk, swing: int, enabled: bool) -> bool:
-    """The enabled swing foot is coming down onto the ground: log every physics step. A foot
-    that is rising (just enabled after mid-stance, micrometres above the floor) is not."""
+def coming_down(fk, swing: int, enabled: bool, lookahead: float = LOOKAHEAD_S) -> bool:
+    """The enabled swing foot is coming down onto the ground (within ``lookahead`` seconds at its
+    descent speed): log every physics step. A foot that is rising (just enabled after
+    mid-stance, micrometres above the floor) is not."""
     height, descent = fk[swing][0], -fk[swing][3]
-    return enabled and descent > 0.0 and height < max(APPROACH_HEIGHT, LOOKAHEAD_S * descent)
+    return enabled and descent > 0.0 and height < max(APPROACH_HEIGHT, lookahead * descent)
 
 
 def transient_cap(settings: MujocoSettings, timestep: float) -> float:
@@ -162,6 +167,13 @@ class Sim:
         self.i, self.model, self.settings, self.start = i, model, settings, start
         self.idx = Indices.of(model)
         self.params, self.period_s, self.rho, self.n_sub = params, period_s, settings.foot_radius, settings.substeps
+        self.h_fine = model.opt.timestep
+        self.h_coarse = settings.coarse_timestep or self.h_fine
+        self.n_sub_coarse = settings.coarse_substeps
+        multirate = settings.coarse_timestep is not None
+        self.lookahead = max(LOOKAHEAD_S, settings.fine_before_s) if multirate else LOOKAHEAD_S
+        self.fine_after = settings.fine_after_s if multirate else 0.0
+        self.fine_until = -math.inf  # multi-rate: fine steps until then after a footstrike
         self.transient_max = transient_cap(settings, model.opt.timestep)
         self.torso = model.body("torso").id
         self.sens = [model.sensor(f"grf_{leg}").adr[0] for leg in "ab"]
@@ -205,8 +217,8 @@ class Sim:
             return False
         return not (len(self.strikes) >= self.start.steps and self.strike is None)
 
-    def near(self) -> bool:
-        return self.releasing is None and coming_down(self.fk, self.swing, self.feet.enabled[self.swing])
+    def near(self, t: float) -> bool:
+        return self.releasing is None and (t < self.fine_until or coming_down(self.fk, self.swing, self.feet.enabled[self.swing], self.lookahead))
 
     def sample(self, tick: bool, t: float, qpos, qvel) -> dict:
         fk = self.fk
@@ -253,19 +265,10 @@ class Sim:
             if strike.t_transient_end is not None and self.releasing is None:
                 strike.done = True
                 self.strike = None
+                self.fine_until = t_now + self.fine_after
                 if self.on_strike is not None:
                     self.on_strike(len(self.strikes), self.start.steps)
         self.prev_fine = sample
-
-    def tick_snapshot(self, t, qpos, qvel) -> tuple:
-        out, fk = self.out, self.fk
-        return (t, qpos, qvel, self.ctrl, self.stance, (out[5], out[6]), (out[7], out[8]),
-                self.contact(0), self.contact(1), fk[0][0], fk[1][0])
-
-    def record_tick(self, snap: tuple, sensordata) -> None:
-        fa, fb = ground_forces(sensordata, self.sens)
-        t, qpos, qvel, ctrl, stance, y, dy, ca, cb, da, db = snap
-        self.ticks.append((t, qpos, qvel, ctrl, stance, y, dy, fa, fb, max(0.0, -da) if ca else 0.0, max(0.0, -db) if cb else 0.0, ca, cb))
 
     def finish(self) -> dict[str, np.ndarray]:
         """The tick log as arrays (TICK_KEYS), and each footstrike's fine log."""
@@ -273,6 +276,26 @@ class Sim:
             strike.fine = Recorder.from_rows(self.fine_rows.get(strike.index, []))
         cols = list(zip(*self.ticks)) if self.ticks else [[] for _ in TICK_KEYS]
         return {k: np.asarray(c) for k, c in zip(TICK_KEYS, cols)}
+
+
+def rate(s: Sim, coarse: bool) -> int:
+    """Set simulation s's physics timestep for the coming tick (multi-rate); its physics steps per tick."""
+    h = s.h_coarse if coarse else s.h_fine
+    if s.model.opt.timestep != h:
+        s.model.opt.timestep = h
+    return s.n_sub_coarse if coarse else s.n_sub
+
+
+def tick_snapshot(s: Sim, t, qpos, qvel) -> tuple:
+    """The tick's state, outputs and contacts, logged once its contact forces are known."""
+    out, fk = s.out, s.fk
+    return (t, qpos, qvel, s.ctrl, s.stance, (out[5], out[6]), (out[7], out[8]), s.contact(0), s.contact(1), fk[0][0], fk[1][0])
+
+
+def record_tick(s: Sim, snap: tuple, sensordata) -> None:
+    fa, fb = ground_forces(sensordata, s.sens)
+    t, qpos, qvel, ctrl, stance, y, dy, ca, cb, da, db = snap
+    s.ticks.append((t, qpos, qvel, ctrl, stance, y, dy, fa, fb, max(0.0, -da) if ca else 0.0, max(0.0, -db) if cb else 0.0, ca, cb))
 
 
 def walk(
@@ -366,6 +389,7 @@ def run_fleet(
     results = []
     for s in sims:
         s.feet.restore()
+        s.model.opt.timestep = s.h_fine
         counts = stepper.warnings(s.i)
         results.append(WalkResult(
             log=s.finish(), strikes=s.strikes, fell=s.fell, fall_reason=s.reason, grazes=s.feet.grazes,
@@ -400,7 +424,7 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
                 s.finished = True
                 continue
             active.append(i)
-            if s.strike is not None or s.near():
+            if s.strike is not None or s.near(t):
                 fine.append(i)
                 s.current = s.sample(True, t, qpos_all[i], qvel_all[i])
                 s.check_strike(s.current)
@@ -426,18 +450,21 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
             s.out = tuple(o[k] for o in out)
             push, t = s.start.push, time_all[i]
             stepper.xfrc_applied[i][s.torso, 0] = push[2] if push is not None and push[0] <= t < push[0] + push[1] else 0.0
-        snaps = {i: sims[i].tick_snapshot(time_all[i], qpos_all[i], qvel_all[i]) for i in alive}
+        snaps = {i: tick_snapshot(sims[i], time_all[i], qpos_all[i], qvel_all[i]) for i in alive}
         for i in fine:
             sims[i].current["ctrl"] = sims[i].ctrl
         # 3. cruise: the tick's first physics step (its contact forces), then the rest
+        n_cruise = {i: rate(sims[i], coarse=True) for i in cruise}
+        for i in fine:
+            rate(sims[i], coarse=False)
         stepper.step(np.array(cruise, dtype=np.int32), 1)
         for i in cruise:
-            sims[i].record_tick(snaps[i], stepper.sensordata[i].tolist())
+            record_tick(sims[i], snaps[i], stepper.sensordata[i].tolist())
             sims[i].k_phys += 1
         by_sub: dict[int, list[int]] = {}
         for i in cruise:
-            if sims[i].n_sub > 1:
-                by_sub.setdefault(sims[i].n_sub - 1, []).append(i)
+            if n_cruise[i] > 1:
+                by_sub.setdefault(n_cruise[i] - 1, []).append(i)
         for nstep, group in by_sub.items():
             stepper.step(np.array(group, dtype=np.int32), nstep)
             for i in group:
@@ -455,7 +482,7 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
                 sd = stepper.sensordata[i].tolist()
                 s.after_fine_step(s.current, sd, stepper.energy[i].tolist(), t)
                 if r == 0:
-                    s.record_tick(snaps[i], sd)
+                    record_tick(s, snaps[i], sd)
                 s.k_phys += 1
                 if r + 1 < s.n_sub:
                     qp, qv = stepper.qpos[i].tolist(), stepper.qvel[i].tolist()

@@ -197,7 +197,7 @@ def parse_simulation(value: Any) -> SimulationParams:
 
 MUJOCO_KEYS = (
     "preset", "steps", "timestep", "integrator", "solref", "solimp", "cone", "impratio", "friction",
-    "foot_radius", "control_dt", "old_foot_frictionless",
+    "foot_radius", "control_dt", "old_foot_frictionless", "coarse_timestep", "fine_before_s", "fine_after_s",
 )
 
 
@@ -209,6 +209,11 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
     for key in ("timestep", "impratio", "foot_radius", "control_dt"):
         if sec.has(key):
             over[key] = sec.number(key, positive=True)
+    if sec.has("coarse_timestep") and sec.value["coarse_timestep"] is not None:  # null: a fixed step
+        over["coarse_timestep"] = sec.number("coarse_timestep", positive=True)
+    for key in ("fine_before_s", "fine_after_s"):
+        if sec.has(key):
+            over[key] = sec.number(key)
     if sec.has("friction"):
         over["friction"] = sec.number("friction")
         if over["friction"] < 0:

@@ -3,9 +3,9 @@ folder (``run``), plus the summary table. The command line is ``hzd_mj.run``."""
 
 from __future__ import annotations
 
+import copy
 import json
 import os
-import platform
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -16,7 +16,6 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede the first mujoco import
 
 from .. import __version__
-from ..engine import versions
 from ..errors import NoFixedPointError, SpecError
 from ..hzd import poincare, zero_dynamics
 from ..hzd.gait import IMPACT_INVARIANCE_TOL
@@ -25,7 +24,10 @@ from ..model import kinematics
 from . import metrics, plots, walk_figures
 from .gait_file import RunSpec, resolve_gait
 from .interrupts import raise_pending
-from .run_folder import BUDGET_SHORT, RunFolder, verdicts
+from .render_settings import threaded_gl
+from .run_folder import RunFolder, verdicts
+from .staging import Background, StageClock, video_stage
+from .summary import environment, summary_table  # noqa: F401  (summary_table: run's)
 
 __all__ = [
     "IMPACT_TOLERANCE", "check_budget", "environment", "mujoco_stage", "Options", "Progress",
@@ -123,6 +125,8 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         spec = replace(spec, simulation=replace(spec.simulation, steps=options.steps), mujoco_steps=options.steps)
     sim = spec.simulation
     checks: list[dict] = []
+    clock = StageClock()
+    clock.mark("gait design")
 
     options.enter("gait design")
     progress.stage(f"gait design ({spec.gait.form})")
@@ -148,6 +152,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         progress.stage(f"  optimized in {r.wall_time_s:.2f} s ({r.iterations} iterations): J = {r.cost_u2:.1f} N^2 m^2 s")
 
     options.enter("zero dynamics")
+    clock.mark("zero dynamics")
     progress.stage("zero dynamics")
     zd = zero_dynamics.analyze(gait, params)
     check_budget(spec, zd.period_s if zd.fixed_point_exists else None, options)
@@ -173,6 +178,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     q0, dq0 = pre_impact_start(gait, dq1_minus)
 
     options.enter("full-order simulation")
+    clock.mark("analytic walk")
     progress.stage(f"full-order simulation ({sim.steps} steps, guard {sim.guard})")
     result = simulate(gait, params, spec.controller, sim, q0, dq0, progress=progress.loop("step"))
     if result.fell:
@@ -185,6 +191,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     distances = None
     if not result.fell and zd.fixed_point_exists:
         options.enter("Poincaré analysis")
+        clock.mark("Poincaré analysis")
         progress.stage("Poincaré analysis of the full-order map")
         start = result.steps[-1]
         try:
@@ -196,6 +203,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
             checks.append({"name": "full-order Poincaré fixed point", "passed": False, "detail": str(err), "verdict": "Full-order Poincaré map"})
 
     options.enter("figures")
+    clock.mark("analytic trajectory")
     progress.stage("figures")
     world_y = result.stance_foot_world[:, 1]
     swing_height = kinematics.swing_foot(result.q, params)[:, 1]
@@ -214,22 +222,53 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         hip_world=hip_world,
         step_index=result.step_index,
     )
-    plots.zero_dynamics_cycle(zd, out_dir / "zero_dynamics_limit_cycle.png")
-    plots.phase_portrait(result.t, result.q, result.dq, result.step_index, zd, out_dir / "phase_portrait_q1.png")
-    plots.joints_and_torques(result.t, result.q, result.motor_torque, result.step_index, out_dir / "joints_and_torques.png")
-    plots.ground_force(result.t, result.ground_force, sim.mu, out_dir / "ground_force_analytic.png")
-    plots.foot_height_and_drop(result.t, swing_height, world_y, out_dir / "feet_heights_analytic.png")
-    if fp is not None:
-        plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png")
+
+    def analytic_figures() -> None:
+        plots.zero_dynamics_cycle(zd, out_dir / "zero_dynamics_limit_cycle.png")
+        plots.phase_portrait(result.t, result.q, result.dq, result.step_index, zd, out_dir / "phase_portrait_q1.png")
+        plots.joints_and_torques(result.t, result.q, result.motor_torque, result.step_index, out_dir / "joints_and_torques.png")
+        plots.ground_force(result.t, result.ground_force, sim.mu, out_dir / "ground_force_analytic.png")
+        plots.foot_height_and_drop(result.t, swing_height, world_y, out_dir / "feet_heights_analytic.png")
+        if fp is not None:
+            plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png")
 
     mujoco_section = None
     video_section = None
     if options.mujoco:
         options.enter("MuJoCo")
-        mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks)
-        if options.video and twin_run is not None:
-            options.enter("video")
-            video_section = video_stage(spec, twin_run, result, out_dir, progress, checks, options.video_required)
+        clock.mark("MuJoCo walk")
+        video_checks: list[dict] = []
+        job: list[Background] = []
+
+        def start_video(model, walked) -> None:  # right after the walk: the video overlaps the comparison and figures
+            if options.video and threaded_gl():
+                preload_video_modules()
+                twin = (copy.copy(model), walked)
+                job.append(Background(lambda stop: video_stage(spec, twin, result, out_dir, progress, video_checks,
+                                                               options.video_required, stop)))
+
+        try:
+            mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks, start_video, clock)
+            options.enter("figures")
+            clock.mark("analytic figures")
+            analytic_figures()  # while the video renders
+            if job:
+                clock.mark("video (after the MuJoCo stage)")
+                options.enter("video")
+                video_section = job[0].join()
+            elif options.video and twin_run is not None:  # a GL without offscreen threads (GLX): here, after the rest
+                clock.mark("video")
+                options.enter("video")
+                video_section = video_stage(spec, twin_run, result, out_dir, progress, video_checks, options.video_required)
+        except BaseException:
+            for j in job:
+                j.cancel()  # never leave a thread or a child writing into a folder that is about to be removed
+            raise
+        checks += video_checks
+    else:
+        clock.mark("analytic figures")
+        analytic_figures()
+    clock.mark(None)
 
     out = {
         "hzd_mj_version": __version__,
@@ -246,12 +285,27 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "mujoco": mujoco_section,
         "video": video_section,
         "checks": checks,
+        "stage_wall_time_s": clock.times,
         "environment": environment(),
     }
     out = metrics.json_safe(out)
     out["checks"] += verdict_checks(out, out["checks"])
     exit_code = 0 if all(c["passed"] for c in out["checks"]) else 1
     return RunOutcome(metrics=out, exit_code=exit_code)
+
+
+def preload_video_modules() -> None:
+    """Import what the video thread needs here, in the main thread: mediapy imports IPython, and
+    a thread importing it while matplotlib (main thread) looks for a half-imported IPython in
+    sys.modules crashes matplotlib (found by benchmarks/bench.py). A missing module is the video
+    stage's to report."""
+    try:
+        import imageio_ffmpeg  # noqa: F401
+        import mediapy  # noqa: F401
+
+        from . import render  # noqa: F401
+    except (ImportError, OSError):
+        pass
 
 
 def verdict_checks(out: dict, checks: list[dict]) -> list[dict]:
@@ -306,9 +360,12 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
                             " show less of the walk, or slow it down less")
 
 
-def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress: Progress, checks: list) -> dict:
-    """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal."""
-    from ..engine import comparison, ladder, mjcf, model_check, walker
+def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress: Progress, checks: list,
+                 after_walk=None, clock=None) -> dict:
+    """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal.
+    ``after_walk(model, walk)`` is called as soon as the walk is over (the video starts there)."""
+    clock = clock or StageClock()
+    from ..engine import comparison, mjcf, model_check, walker
     from ..engine.coordinates import mujoco_state, seed_state
 
     params, settings = spec.model, spec.mujoco
@@ -338,10 +395,15 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
         progress.stage(f"  MuJoCo walk fell: {result.fall_reason}")
     checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
                    "verdict": "MuJoCo walk"})
-    progress.stage("comparison with the ideal impact map")
-    cmp = comparison.compare(result, zd, spec.controller, settings, idx, model.opt.timestep)
     log = result.log
     q_seed, dq_seed = seed_state(log["qpos"], log["qvel"], idx, log["stance"])
+    strikes = [s for s in result.strikes if s.done]
+    no_figures = walk_figures.skip_reason(log, strikes, zd, result)
+    if after_walk is not None:
+        after_walk(model, result)
+    clock.mark("comparison and budget")
+    progress.stage("comparison with the ideal impact map")
+    cmp = comparison.compare(result, zd, spec.controller, settings, idx, model.opt.timestep)
     np.savez_compressed(
         out_dir / "trajectory_mujoco.npz",
         **{k: log[k] for k in ("t", "qpos", "qvel", "ctrl", "stance", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b", "y", "dy")},
@@ -349,15 +411,26 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
         dq=dq_seed,
         qpos_names=np.array(mjcf.JOINTS),
     )
-    # figures
-    strikes = [s for s in result.strikes if s.done]
-    no_figures = walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, sim.mu, result, out_dir)
+    clock.mark("MuJoCo figures")
+    if no_figures is None:
+        walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, sim.mu, out_dir)
+    section = _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective,
+                                  no_figures, out_dir, progress, clock, checks)
+    return section, (model, result)
+
+
+def _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective, no_figures,
+                        out_dir, progress, clock, checks) -> dict:
+    """The footstrike figures, the budget figure, the ladder and the MuJoCo section of metrics.json."""
+    from ..engine import ladder
+
     if cmp["impacts"]:
         plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")
         plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png", IMPACT_TOLERANCE)
     gait_budget = cmp.get("gait_budget")
     if gait_budget is not None:
         plots.gait_budget(gait_budget, out_dir / "gait_budget.png")
+    clock.mark("ladder")
     progress.stage("the ladder of control experiments (pinned chain, one contact stance, one footstrike)")
     rungs = ladder.ladder(zd, spec.controller, settings, model, gait_budget)
     summary = cmp["summary"]
@@ -388,93 +461,4 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
         "stances": cmp["stances"],
         "summary": summary,
     }
-    return section, (model, result)
-
-
-def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress: Progress, checks: list, required: bool):
-    """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
-    without video and says so, unless video was explicitly asked for (--video)."""
-    from .cli import disk_error
-
-    model, result = twin_run
-    settings = spec.render
-    progress.stage(f"video ({settings.width}x{settings.height}, {settings.fps} fps, {settings.preset} preset)")
-
-    def no_video(err: Exception) -> dict:
-        message = f"no video: offscreen rendering is not available here ({str(err).splitlines()[0]})"
-        progress.stage(message)
-        if required:
-            checks.append({"name": "video rendered", "passed": False, "detail": message})
-        return {"skipped": message}
-
-    try:
-        from . import render
-    except (ImportError, OSError) as err:  # no EGL or ffmpeg library
-        return no_video(err)
-    try:
-        out = render.render_walk(model, result, analytic, spec.model, settings, out_dir, progress=progress.loop("frame"))
-    except render.UNAVAILABLE as err:  # no EGL, display or ffmpeg: the run goes on without video
-        if isinstance(err, OSError) and disk_error(err):
-            raise
-        return no_video(err)
-    checks.append({"name": "video rendered", "passed": True})
-    return out
-
-
-def environment() -> dict:
-    """Versions and platform, so a run can be reproduced."""
-    import scipy
-
-    env = {"python": platform.python_version(), "platform": platform.platform(), "numpy": np.__version__, "scipy": scipy.__version__, "hzd_mj": __version__}
-    mj = sys.modules.get("mujoco")  # the engine this process ran, else the installed one
-    env["mujoco"] = getattr(mj, "__version__", None) or versions.installed_mujoco()
-    return env
-
-
-def _micro(v) -> str:
-    """A length in µm; below TINY_M (round-off) it is 0, and says so."""
-    from .document import TINY_M
-
-    if v is None:
-        return "n/a"
-    if abs(v) < TINY_M:
-        return f"0 µm (|x| < {TINY_M:g} m)"
-    return f"{v * 1e6:.4g} µm"
-
-
-def summary_table(m: dict) -> str:
-    """A short human-readable table of the main results."""
-    zd, an = m["zero_dynamics"], m["analytic"]
-
-    def fmt(v, spec=".4g"):
-        return "n/a" if v is None else format(v, spec) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
-
-    rows = [
-        ("zero-dynamics fixed point", f"{zd['fixed_point_exists']} (stable: {zd['stable']}, delta_zero^2 = {fmt(zd['poincare_eigenvalue'])})"),
-        ("period / step / speed", f"{fmt(zd['period_s'])} s / {fmt(zd['step_length_m'])} m / {fmt(zd['speed_mps'])} m/s"),
-        ("swing foot at s = 1", f"{fmt(m['gait']['swing_foot_at_s1_m'][0])} m ahead, {fmt(m['gait']['swing_foot_at_s1_m'][1])} m high"),
-        ("analytic walk", f"{an['steps_completed']} steps, fell: {an['fell']}" + (f" ({an['fall_reason']})" if an["fell"] else "")),
-        ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an["poincare_eigenvalues"]) if an["poincare_eigenvalues"] else "n/a"),
-        ("stance-foot drop per step", _micro(np.mean(an["stance_foot_drop_per_step_m"]) if an["stance_foot_drop_per_step_m"] else None)),
-    ]
-    mj = m.get("mujoco")
-    if mj and "summary" in mj:
-        s = mj["summary"]
-        rows.append(("MuJoCo walk", f"{mj['preset']} preset: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
-        if s["median_velocity_error"] is not None:
-            rows.append(("MuJoCo vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
-        b = mj.get("gait_budget")
-        if b:
-            parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {100 * v:+.2f}" for k, v in b["contributions"].items())
-            rows.insert(rows.index(next(r for r in rows if r[0] == "MuJoCo walk")) + 1,
-                        ("MuJoCo limit cycle", f"period {100 * b['period_gap_measured']:+.2f} % (converged), speed "
-                                               f"{100 * b['speed_gap_measured']:+.2f} %; budget [points]: {parts}"))
-        rows.append(("MuJoCo sinking", f"mid-stance penetration {_micro(s['steady_penetration_m'])}, peak {_micro(s['max_penetration_m'])}, "
-                                       f"hip drift {_micro(s['hip_drift_per_step_m'])} per step"))
-    video = m.get("video")
-    if video:
-        rows.append(("video", video.get("skipped") or f"mujoco.mp4 ({video['mujoco_mp4']['frames']} frames)" + (", impact_slowmo.mp4" if "impact_slowmo_mp4" in video else "")))
-    failed = [c["name"] for c in m["checks"] if not c["passed"]]
-    rows.append(("checks", "all passed" if not failed else "FAILED: " + "; ".join(failed)))
-    width = max(len(r[0]) for r in rows)
-    return "\n".join(f"  {k.ljust(width)}  {v}" for k, v in rows)
+    return section

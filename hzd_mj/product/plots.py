@@ -34,10 +34,12 @@ def _thin(n: int) -> slice:
 
 def save_figure(fig, path: Path, tight_box: bool = False) -> Path:
     """Save and close a figure (every figure of a run ends here; tests replace it to inspect the
-    figure itself). ``tight_box``: crop to what is drawn (figures with outside legends or
-    colorbars and their own layout) instead of tight_layout."""
+    figure itself). ``tight_box``: crop to what is drawn (figures with legends outside the axes;
+    it costs a second draw). A figure made with the constrained layout is saved as it is."""
     if tight_box:
         fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    elif fig.get_layout_engine() is not None:
+        fig.savefig(path, dpi=DPI)
     else:
         fig.tight_layout()
         fig.savefig(path, dpi=DPI)
@@ -294,7 +296,7 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
     ax2.grid(alpha=0.3)
     sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
     fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label("footstrike")
-    return save_figure(fig, path, tight_box=True)
+    return save_figure(fig, path)
 
 
 def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) -> Path:
@@ -389,7 +391,7 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
         note = (f"\n{', '.join(clipped)}: scaled to the stance, footstrike spikes at t = 0 clipped "
                 "(a control tick that samples the state mid-footstrike)")
     fig.suptitle(title + note, fontsize=10)
-    return save_figure(fig, path, tight_box=True)
+    return save_figure(fig, path)
 
 
 def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path:
@@ -415,7 +417,7 @@ def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path
     ax2.grid(alpha=0.3)
     sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
     fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label("MuJoCo step")
-    return save_figure(fig, path, tight_box=True)
+    return save_figure(fig, path)
 
 
 BUDGET_LABELS = {

@@ -30,10 +30,10 @@ from ..engine.coordinates import mujoco_state
 from ..engine.mjcf import Indices
 from ..engine.walker import WalkResult
 from ..model.params import BipedParams
-from .render_settings import RenderSettings
+from .render_settings import RenderSettings, threaded_gl
 
 __all__ = [
-    "ARROW_MAX", "ARROW_Y", "BAR_OFFSET_X", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "CAMERA_LOOKAT_Z", "FALL_HOLD_S", "FORCE_SCALE", "GHOST_RGBA",
+    "ARROW_MAX", "ARROW_Y", "BAR_OFFSET_X", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "CAMERA_LOOKAT_Z", "ENCODER_ARGS", "FALL_HOLD_S", "FORCE_SCALE", "GHOST_RGBA",
     "SLOWMO_FRAME_S", "SLOWMO_WINDOW_S", "UNAVAILABLE", "render_walk", "slowmo_times", "VideoRenderer",
 ]
 
@@ -57,6 +57,8 @@ CAMERA_ELEVATION = -10.0
 against the floor rather than the sky."""
 SLOWMO_FRAME_S = 5e-5
 """Simulated time per frame over the footstrike's transient [s]: 50 µs, 667x slower at 30 fps."""
+ENCODER_ARGS = ("-preset", "veryfast")
+"""x264 preset: 1.4x faster than the default (medium) and, for these frames, a smaller file."""
 FALL_HOLD_S = 1.5
 """A walk that falls ends on its last frame held this long, with the fall's reason on it."""
 GHOST_RGBA = (0.55, 0.75, 1.0, 0.28)
@@ -132,18 +134,32 @@ class VideoRenderer:
         return _draw_text(pixels, text) if text else pixels
 
 
-def _draw_text(pixels: np.ndarray, text: str) -> np.ndarray:
-    from PIL import Image, ImageDraw
+_LINES: dict[tuple[str, int], np.ndarray] = {}
+"""Rendered text lines by (text, width): the static label of a video is drawn once, not per frame."""
 
-    image = Image.fromarray(pixels)
-    draw = ImageDraw.Draw(image)
+
+def _line(text: str, width: int) -> np.ndarray:
+    key = (text, width)
+    if key not in _LINES:
+        from PIL import Image, ImageDraw
+
+        image = Image.new("RGB", (width, 14), (255, 255, 255))
+        ImageDraw.Draw(image).text((6, 1), text, fill=(200, 0, 0) if text.startswith("FELL") else (20, 20, 20))
+        if len(_LINES) > 64:
+            _LINES.clear()
+        _LINES[key] = np.asarray(image)
+    return _LINES[key]
+
+
+def _draw_text(pixels: np.ndarray, text: str) -> np.ndarray:
+    """The frame with a white banner of text lines at the top."""
     lines = text.split("\n")
-    height = 14 * len(lines) + 8
-    draw.rectangle([0, 0, image.width, height], fill=(255, 255, 255))
+    out = pixels.copy()
+    width = out.shape[1]
+    out[: 14 * len(lines) + 8] = 255
     for k, line in enumerate(lines):
-        alarm = line.startswith("FELL")
-        draw.text((6, 4 + 14 * k), line, fill=(200, 0, 0) if alarm else (20, 20, 20))
-    return np.asarray(image)
+        out[3 + 14 * k: 17 + 14 * k] = _line(line, width)
+    return out
 
 
 def _tip(qpos, idx: Indices, leg: int, params: BipedParams) -> np.ndarray:
@@ -178,13 +194,14 @@ class _Ghost:
 
 def _frames_from(
     times: np.ndarray, samples: dict, video: VideoRenderer, ghost: _Ghost | None, params: BipedParams, label: str,
-    progress=None, since: float | None = None, final: str | None = None, fps: float = 30.0,
-) -> list[np.ndarray]:
+    progress=None, since: float | None = None, final: str | None = None, fps: float = 30.0, sink=None,
+) -> list[np.ndarray] | int:
     """Frames at ``times``: each with the simulated time (and the time since ``since``, in ms),
     the step, the stance force and penetration. ``final``: a line stamped on the last frame,
-    which is then held FALL_HOLD_S (a walk that fell)."""
+    which is then held FALL_HOLD_S (a walk that fell). ``sink(frame)``: each frame goes there as it
+    is made (the encoder) and the count is returned; without one, the list of frames."""
     idx = video.idx
-    frames = []
+    frames = _Frames(sink)
     t_log = samples["t"]
     mg = params.total_mass * params.g
     for n, t in enumerate(times):
@@ -210,10 +227,35 @@ def _frames_from(
         if progress is not None and (n + 1) % 10 == 0:
             progress(n + 1, len(times))
     if final is not None and frames:
-        frames += [frames[-1]] * int(round(FALL_HOLD_S * fps))
+        frames.hold(int(round(FALL_HOLD_S * fps)))
     if progress is not None:
         progress(len(times), len(times))
-    return frames
+    return frames.result()
+
+
+class _Frames:
+    """Frames collected in a list, or passed on to a sink as they come (then only counted)."""
+
+    def __init__(self, sink):
+        self.sink, self.items, self.count, self.last = sink, [], 0, None
+
+    def __bool__(self) -> bool:
+        return self.count > 0
+
+    def append(self, frame: np.ndarray) -> None:
+        self.count += 1
+        self.last = frame
+        if self.sink is not None:
+            self.sink(frame)
+        else:
+            self.items.append(frame)
+
+    def hold(self, n: int) -> None:
+        for _ in range(n):
+            self.append(self.last)
+
+    def result(self):
+        return self.count if self.sink is not None else self.items
 
 
 def slowmo_times(t_contact: float, t_end: float, factor: float, fps: float) -> np.ndarray:
@@ -227,12 +269,14 @@ def slowmo_times(t_contact: float, t_end: float, factor: float, fps: float) -> n
     return np.concatenate([np.arange(t0, a, coarse), np.arange(a, b, SLOWMO_FRAME_S), np.arange(b, t1 + 1e-12, coarse)])
 
 
-def _write(path: Path, frames: list[np.ndarray], fps: float) -> None:
+def _encoder(path: Path, settings: RenderSettings):
+    """An mp4 writer (a context manager) whose ffmpeg encodes while the frames are still being
+    rendered: it runs as its own process, on the other core."""
     import imageio_ffmpeg
     import mediapy
 
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    mediapy.write_video(str(path), frames, fps=fps)
+    return mediapy.VideoWriter(str(path), (settings.height, settings.width), fps=settings.fps, ffmpeg_args=list(ENCODER_ARGS))
 
 
 def render_walk(
@@ -243,38 +287,82 @@ def render_walk(
     settings: RenderSettings,
     out_dir: Path,
     progress=None,
+    slow_progress=None,
 ) -> dict:
-    """Write ``mujoco.mp4`` (and ``impact_slowmo.mp4``); return what was written, frame counts."""
+    """Write ``mujoco.mp4`` (and ``impact_slowmo.mp4``); return what was written, frame counts.
+    ``progress(k, n)`` and ``slow_progress(k, n)``: after each tenth frame of each video.
+
+    The slow motion renders in a second thread with its own model copy and GL context while this
+    one renders the walk (rendering and encoding release the GIL): on two cores the two videos
+    take about the time of the longer one."""
+    import copy
+    import threading
+
+    out: dict = {"preset": settings.preset, "width": settings.width, "height": settings.height, "fps": settings.fps}
+    done = [s for s in result.strikes if s.done]
+    slow: dict = {}
+    thread = None
+    if settings.slowmo and done and not threaded_gl():  # GLFW/GLX: one context, on this thread only
+        out["impact_slowmo_mp4"] = _slowmo_video(model, result, done, analytic, params, settings, out_dir, slow_progress or progress)
+        done = []
+    if settings.slowmo and done:
+        twin = copy.copy(model)
+
+        def body():
+            try:
+                slow["out"] = _slowmo_video(twin, result, done, analytic, params, settings, out_dir, slow_progress or progress)
+            except BaseException as err:  # re-raised below, in the caller's thread
+                slow["error"] = err
+
+        thread = threading.Thread(target=body, name="hzd_mj-slowmo", daemon=True)
+        thread.start()
+    try:
+        out["mujoco_mp4"] = _walk_video(model, result, analytic, params, settings, out_dir, progress)
+    finally:
+        if thread is not None:
+            thread.join()
+    if "error" in slow:
+        raise slow["error"]
+    if "out" in slow:
+        out["impact_slowmo_mp4"] = slow["out"]
+    return out
+
+
+def _walk_video(model, result: WalkResult, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path, progress) -> dict:
     log = result.log
     end = float(log["t"][-1])
     duration = min(end, settings.duration_s) if settings.duration_s else end
     times = np.arange(0.0, duration, 1.0 / settings.fps)
-    out: dict = {"preset": settings.preset, "width": settings.width, "height": settings.height, "fps": settings.fps}
     with VideoRenderer(model, settings) as video:
         ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
         label = "MuJoCo (solid), analytic reference (ghost), contact force bars (orange, beside the foot, 0.5 m = body weight)"
         fell = result.fell and duration >= end - 1e-9
         if fell and (not len(times) or times[-1] < end - 1e-9):
             times = np.append(times, end)  # the frame the walk ends on
-        frames = _frames_from(times, log, video, ghost, params, label, progress, final=result.fall_reason if fell else None, fps=settings.fps)
-        _write(out_dir / "mujoco.mp4", frames, settings.fps)
-        out["mujoco_mp4"] = {"file": "mujoco.mp4", "frames": len(frames), "simulated_s": duration, "fall_stamped": bool(fell)}
-        done = [s for s in result.strikes if s.done]
-        if settings.slowmo and done:
-            k = settings.slowmo_strike if settings.slowmo_strike else done[len(done) // 2].index
-            strike = next((s for s in done if s.index == k), done[len(done) // 2])
-            fine = strike.fine.arrays()
-            before, after = SLOWMO_WINDOW_S
-            merged = _merge(log, fine, strike, strike.t_contact - before, strike.t_contact + after)
-            times = slowmo_times(strike.t_contact, strike.t_transient_end or strike.t_contact, settings.slowmo_factor, settings.fps)
-            slow = 1.0 / (SLOWMO_FRAME_S * settings.fps)
-            text = (f"footstrike {strike.index}: {settings.slowmo_factor:g}x slower, and {slow:.0f}x over the contact transient "
-                    f"({1e3 * SLOWMO_FRAME_S:g} ms per frame)")
-            frames = _frames_from(times, merged, video, ghost, params, text, since=strike.t_contact, fps=settings.fps)
-            _write(out_dir / "impact_slowmo.mp4", frames, settings.fps)
-            out["impact_slowmo_mp4"] = {"file": "impact_slowmo.mp4", "frames": len(frames), "footstrike": strike.index,
-                                        "factor": settings.slowmo_factor, "transient_factor": slow}
-    return out
+        with _encoder(out_dir / "mujoco.mp4", settings) as writer:
+            n = _frames_from(times, log, video, ghost, params, label, progress, final=result.fall_reason if fell else None,
+                             fps=settings.fps, sink=writer.add_image)
+    return {"file": "mujoco.mp4", "frames": n, "simulated_s": duration, "fall_stamped": bool(fell)}
+
+
+def _slowmo_video(model, result: WalkResult, done: list, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path,
+                  progress) -> dict:
+    k = settings.slowmo_strike if settings.slowmo_strike else done[len(done) // 2].index
+    strike = next((s for s in done if s.index == k), done[len(done) // 2])
+    fine = strike.fine.arrays()
+    before, after = SLOWMO_WINDOW_S
+    merged = _merge(result.log, fine, strike, strike.t_contact - before, strike.t_contact + after)
+    times = slowmo_times(strike.t_contact, strike.t_transient_end or strike.t_contact, settings.slowmo_factor, settings.fps)
+    slow = 1.0 / (SLOWMO_FRAME_S * settings.fps)
+    text = (f"footstrike {strike.index}: {settings.slowmo_factor:g}x slower, and {slow:.0f}x over the contact transient "
+            f"({1e3 * SLOWMO_FRAME_S:g} ms per frame)")
+    with VideoRenderer(model, settings) as video:
+        ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
+        with _encoder(out_dir / "impact_slowmo.mp4", settings) as writer:
+            n = _frames_from(times, merged, video, ghost, params, text, progress, since=strike.t_contact, fps=settings.fps,
+                             sink=writer.add_image)
+    return {"file": "impact_slowmo.mp4", "frames": n, "footstrike": strike.index, "factor": settings.slowmo_factor,
+            "transient_factor": slow}
 
 
 def _merge(log: dict, fine: dict, strike, t0: float, t1: float) -> dict:

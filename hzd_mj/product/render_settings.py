@@ -8,7 +8,15 @@ from dataclasses import dataclass
 from .. import limits
 from ..errors import SpecError
 
-__all__ = ["RenderSettings"]
+__all__ = ["RenderSettings", "threaded_gl"]
+
+def threaded_gl() -> bool:
+    """Whether rendering may run in a thread: EGL and OSMesa make offscreen contexts in any
+    thread; GLFW/GLX want the main one (and without a display a GLFW context in another thread
+    never returns)."""
+    import os
+
+    return os.environ.get("MUJOCO_GL", "").lower() in ("egl", "osmesa")
 
 
 @dataclass(frozen=True)

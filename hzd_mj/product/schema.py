@@ -110,6 +110,10 @@ def _mujoco() -> dict:
         "foot_radius": _doc(POSITIVE, "sphere foot radius [m]"),
         "control_dt": _doc(POSITIVE, "control period [s], a whole number of timesteps"),
         "old_foot_frictionless": {"type": "boolean"},
+        "coarse_timestep": _doc({"oneOf": [POSITIVE, {"type": "null"}]},
+                                "multi-rate: the physics step between footstrikes [s] (null: timestep throughout)"),
+        "fine_before_s": _doc({"type": "number", "minimum": 0, "maximum": 1}, "multi-rate: fine steps from this long before contact [s]"),
+        "fine_after_s": _doc({"type": "number", "minimum": 0, "maximum": 1}, "multi-rate: and this long after the footstrike [s]"),
     }, doc="the MuJoCo twin: a preset and any setting overridden beside it")
 
 
@@ -150,6 +154,7 @@ AXIS_SCHEMAS = {
     "start_dq_scale": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
     "push_duration": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
     "push_phase": {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
+    "fine_before_s": {"type": "number", "minimum": 0, "maximum": 1}, "fine_after_s": {"type": "number", "minimum": 0, "maximum": 1},
 }
 """Sweep axes whose values are not simply positive numbers."""
 

@@ -17,7 +17,7 @@ from .document import Verdict
 from .plots import BUDGET_LABELS, save_figure
 from .run_folder import BUDGET_CLOSURE_TOL
 
-__all__ = ["budget_figures", "CONTRIBUTIONS", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget"]
+__all__ = ["budget_figures", "CONTRIBUTIONS", "fig_multirate", "MULTIRATE_TARGET", "multirate_against_fixed", "multirate_verdict", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget"]
 
 CONTRIBUTIONS = ("impact_transient", "impact_ratio", "stance_contact", "control_sampling", "residual")
 
@@ -182,9 +182,87 @@ def budget_figures(rows: list[dict], folder: Path, label) -> tuple[list[tuple[Pa
         verdicts.append(Verdict("ok", "rigid limit", text + f"; fit over the {fit['points']} points with tau <= "
                                 f"{1e3 * fit['tau_max_fitted_s']:g} ms, rms residual {100 * fit['rms_residual']:.3f} points"))
     figs.append((fig_budget_by_point(rows, label, folder / "gait_budget_by_point.png"), "The gait-level budget of each point"))
+    multi = multirate_against_fixed(rows)
+    if multi is not None:
+        figs.append((fig_multirate(multi, folder / "multirate.png"), "Multi-rate stepping against the fixed step"))
+        verdicts.append(multirate_verdict(multi))
     closures = [abs(r["budget_closure"]) for r in rows if _real(r.get("budget_closure")) is not None]
     if closures:
         verdicts.append(Verdict("ok" if max(closures) <= BUDGET_CLOSURE_TOL else "warn", "gait-level budget",
                                 f"predicted and measured converged period gaps agree within {100 * max(closures):.2f} points "
                                 f"at every point (tolerance {100 * BUDGET_CLOSURE_TOL:.1f})"))
     return figs, verdicts
+
+
+MULTIRATE_TARGET = (5.0, 0.0005)
+"""Multi-rate stepping's target (the sweeps issue): at least this speed-up of the walk's wall
+time per simulated second, with the gait-level and footstrike numbers within this of the fixed
+step (0.05 percentage points)."""
+
+
+def multirate_against_fixed(rows: list[dict]) -> list[dict] | None:
+    """Each multi-rate point against the sweep's fixed-step point (no coarse_timestep): its
+    speed-up and how far its converged period gap, budget terms and footstrike errors moved."""
+    fixed = [r for r in rows if "coarse_timestep" not in r["values"] and _real(r.get("wall_per_sim_s"))
+             and _real(r.get("period_gap_measured")) is not None]
+    multi = [r for r in rows if "coarse_timestep" in r["values"] and _real(r.get("wall_per_sim_s"))]
+    if not fixed or not multi:
+        return None
+    f = fixed[0]
+    out = []
+    for r in multi:
+        d = {"point": int(r["point_id"]), "coarse": r["values"]["coarse_timestep"], "before": r["values"].get("fine_before_s", 0.003),
+             "speedup": f["wall_per_sim_s"] / r["wall_per_sim_s"], "physics_ratio": f["physics_steps"] / max(r["physics_steps"], 1)}
+        for key in ("period_gap_measured", "median_velocity_error", "worst_velocity_error", "gap_impact_transient", "gap_stance_contact"):
+            a, b = _real(r.get(key)), _real(f.get(key))
+            d[key] = None if a is None or b is None else a - b
+        out.append(d)
+    return out
+
+
+def _moved(d: dict) -> float:
+    """The largest move of a multi-rate point's gait-level and footstrike numbers [fraction]."""
+    vals = [abs(d[k]) for k in ("period_gap_measured", "median_velocity_error", "worst_velocity_error") if d[k] is not None]
+    return max(vals) if len(vals) == 3 else math.inf
+
+
+def multirate_verdict(multi: list[dict]) -> Verdict:
+    speed, tol = MULTIRATE_TARGET
+    ok = [d for d in multi if _moved(d) <= tol]
+    best = max(ok, key=lambda d: d["speedup"]) if ok else None
+    fastest = max(multi, key=lambda d: d["speedup"])
+    if best is not None and best["speedup"] >= speed:
+        return Verdict("ok", "multi-rate stepping", f"{best['speedup']:.1f}x faster within {100 * tol:.2f} points: coarse "
+                       f"{1e6 * best['coarse']:g} us, fine from {1e3 * best['before']:g} ms before contact")
+    within = (f"the fastest within {100 * tol:.2f} points is {best['speedup']:.2f}x (coarse {1e6 * best['coarse']:g} us)" if best is not None
+              else f"no coarse step keeps the numbers within {100 * tol:.2f} points")
+    return Verdict("warn", "multi-rate stepping", f"target ({speed:g}x within {100 * tol:.2f} points) not met: {within}; the fastest, "
+                   f"{fastest['speedup']:.2f}x (coarse {1e6 * fastest['coarse']:g} us), moves them by up to {100 * _moved(fastest):.2f} points. "
+                   "WARN, not FAIL: a measurement of what the contact allows")
+
+
+def fig_multirate(multi: list[dict], path: Path) -> Path:
+    """Speed-up against the fixed step, and how far each number moved, per coarse step."""
+    speed, tol = MULTIRATE_TARGET
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4), layout="constrained")
+    befores = sorted({d["before"] for d in multi})
+    for ax, key, title in zip(axes, ("period_gap_measured", "median_velocity_error", "worst_velocity_error"),
+                              ("converged period gap", "median footstrike velocity error", "worst footstrike velocity error")):
+        for j, b in enumerate(befores):
+            pts = sorted((d["coarse"], d["speedup"], 100 * abs(d[key])) for d in multi if d["before"] == b and d[key] is not None)
+            if pts:  # joined in the order of the coarse step
+                _, x, y = zip(*pts)
+                ax.semilogy(x, np.maximum(y, 1e-4), "o-", color=f"C{j}", label=f"fine from {1e3 * b:g} ms before contact")
+        for d in multi:
+            if d[key] is not None and d["before"] == befores[0]:
+                ax.annotate(f"{1e6 * d['coarse']:g} us", (d["speedup"], max(100 * abs(d[key]), 1e-4)), xytext=(4, 4),
+                            textcoords="offset points", fontsize=7)
+        ax.axhline(100 * tol, color="k", ls="--", lw=1, label=f"target: within {100 * tol:.2f} points")
+        ax.axvline(speed, color="k", ls=":", lw=1, label=f"target: {speed:g}x faster")
+        ax.set_xlabel("walk wall time per simulated second: fixed step / multi-rate [x]")
+        ax.set_ylabel("|change| against the fixed step [points]")
+        ax.set_title(title)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.suptitle("Multi-rate stepping: the coarse step (labels) against the fixed 25 us step; target: bottom right of both lines")
+    return save_figure(fig, path, tight_box=True)

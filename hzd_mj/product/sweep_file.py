@@ -103,13 +103,19 @@ def _axis_value(axis: str, value: Any, path: str) -> Any:
         if not 0.0 <= v < 1.0:
             raise SpecError(f"{path}: a phase of the first step, in [0, 1), got {v:g}")
         return v
+    if axis in ("fine_before_s", "fine_after_s"):
+        v = number(value, path)
+        if not 0.0 <= v <= 1.0:
+            raise SpecError(f"{path}: a duration in [0, 1] s, got {v:g}")
+        return v
     return number(value, path, positive=True)
 
 
 def _settings(values: dict, base: MujocoSettings, path: str) -> MujocoSettings:
     s = settings_from(values["preset"]) if "preset" in values else base
     over: dict[str, Any] = {}
-    for axis in ("timestep", "integrator", "cone", "impratio", "friction", "foot_radius", "control_dt", "old_foot_frictionless"):
+    for axis in ("timestep", "integrator", "cone", "impratio", "friction", "foot_radius", "control_dt", "old_foot_frictionless",
+                 "coarse_timestep", "fine_before_s", "fine_after_s"):
         if axis in values:
             over[axis] = values[axis]
     if "solimp" in values:

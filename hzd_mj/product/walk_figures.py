@@ -9,7 +9,7 @@ import numpy as np
 
 from . import plots
 
-__all__ = ["MUJOCO_FIGURES", "analytic_step", "mujoco_figures"]
+__all__ = ["MUJOCO_FIGURES", "analytic_step", "mujoco_figures", "skip_reason"]
 
 
 MUJOCO_FIGURES = ("phase_portrait_q1_mujoco.png", "joints_and_torques_mujoco.png", "converged_step.png",
@@ -29,14 +29,20 @@ def analytic_step(analytic, params) -> dict | None:
             "force": analytic.ground_force[sel], "hip": hip, "label": f"analytic step {k}"}
 
 
-def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu, result, out_dir: Path) -> str | None:
-    """The MuJoCo walk's figures: step by step against the time since each footstrike, over the
-    analytic walk's converged step, so that steps of a different period stay in phase. A walk that
-    fell before its first footstrike gets none: the returned line says why (the report shows it)."""
+def skip_reason(log, strikes, zd, result) -> str | None:
+    """Why a walk gets no figures (it fell before its first footstrike: the report shows this
+    line instead), or None."""
     t = log["t"]
     if not strikes and (len(t) < 2 or t[-1] < 0.25 * zd.period_s):
         return (f"No figures of the MuJoCo walk: it fell after {1e3 * float(t[-1]) if len(t) else 0.0:.0f} ms, before its first "
                 f"footstrike ({result.fall_reason}).")
+    return None
+
+
+def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu, out_dir: Path) -> None:
+    """The MuJoCo walk's figures: step by step against the time since each footstrike, over the
+    analytic walk's converged step, so that steps of a different period stay in phase."""
+    t = log["t"]
     stance = log["stance"]
     motor = np.column_stack([np.where(stance == 0, log["ctrl"][:, 0], log["ctrl"][:, 1]), np.where(stance == 0, log["ctrl"][:, 1], log["ctrl"][:, 0])])
     force = np.where((stance == 0)[:, None], log["force_a"], log["force_b"])
@@ -78,4 +84,3 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
     plots.ground_force(t, force, mu, out_dir / "ground_force_mujoco.png",
                        title="MuJoCo stance-foot contact force (dashed: the analytic converged step, from each footstrike)",
                        overlay=overlay, clip=in_strike)
-    return None

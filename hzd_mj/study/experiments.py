@@ -79,7 +79,7 @@ def make_context(params: BipedParams, gains: ControllerParams, simulation: Simul
     return Context(params, gains, simulation, gait, zd, q_m, dq_m, eig, _stance_unforced_acceleration(zd, params))
 
 
-SETTINGS_COLUMNS = ("preset", "timestep_s", "integrator", "solref_0", "solref_1", "solimp", "cone", "impratio", "friction",
+SETTINGS_COLUMNS = ("preset", "timestep_s", "coarse_timestep_s", "integrator", "solref_0", "solref_1", "solimp", "cone", "impratio", "friction",
                     "foot_radius_m", "control_dt_s", "old_foot_frictionless")
 """The resolved settings of a point, as results.csv columns (``_settings_columns``)."""
 FOOTSTRIKE_METRICS = ("velocity_error", "velocity_error_two_contact", "velocity_error_closed_loop", "restitution",
@@ -134,6 +134,7 @@ def settings_columns(p: Point) -> dict:
         "foot_radius_m": s.foot_radius,
         "control_dt_s": s.control_dt,
         "old_foot_frictionless": s.old_foot_frictionless,
+        "coarse_timestep_s": s.coarse_timestep if s.coarse_timestep is not None else "",
     }
 
 

@@ -40,6 +40,9 @@ SETTING_AXES = (
     "foot_radius",
     "control_dt",
     "old_foot_frictionless",
+    "coarse_timestep",
+    "fine_before_s",
+    "fine_after_s",
 )
 START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
 AXES = SETTING_AXES + START_AXES

@@ -1,0 +1,103 @@
+"""How a run's stages are timed and overlapped: the stage clock behind metrics.json's
+``stage_wall_time_s``, and the video, rendered in a thread while the comparison, the figures
+and the ladder run (rendering releases the GIL), cancelled before a failing run's folder goes."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .gait_file import RunSpec
+
+__all__ = ["Background", "Cancelled", "StageClock", "video_stage"]
+
+
+
+class StageClock:
+    """Wall time of each stage [s], in order (metrics.json ``stage_wall_time_s``)."""
+
+    def __init__(self):
+        self.times: dict[str, float] = {}
+        self._name, self._t = None, time.perf_counter()
+
+    def mark(self, name: str | None) -> None:
+        """End the current stage and start ``name`` (None: just end it)."""
+        now = time.perf_counter()
+        if self._name is not None:
+            self.times[self._name] = round(self.times.get(self._name, 0.0) + now - self._t, 3)
+        self._name, self._t = name, now
+
+
+class Background:
+    """``fn(stop)`` in a thread that overlaps the run's next stages (rendering releases the GIL);
+    ``join`` returns its result or re-raises its exception, ``cancel`` asks it to stop and waits."""
+
+    def __init__(self, fn):
+        import threading
+
+        self.stop = threading.Event()
+        self.result, self.error = None, None
+
+        def body():
+            try:
+                self.result = fn(self.stop)
+            except BaseException as err:  # re-raised in the main thread by join
+                self.error = err
+
+        self.thread = threading.Thread(target=body, name="hzd_mj-video", daemon=True)
+        self.thread.start()
+
+    def join(self):
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.result
+
+    def cancel(self) -> None:
+        self.stop.set()
+        self.thread.join()
+
+
+class Cancelled(Exception):
+    """The background work was asked to stop (the run is ending with an error or a signal)."""
+
+
+def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, checks: list, required: bool, stop=None):
+    """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
+    without video and says so, unless video was explicitly asked for (--video). ``progress``: the
+    run's pipeline.Progress; ``stop``: a threading.Event that cancels the rendering."""
+    from .cli import disk_error
+
+    model, result = twin_run
+    settings = spec.render
+    progress.stage(f"video ({settings.width}x{settings.height}, {settings.fps} fps, {settings.preset} preset)")
+
+    def no_video(err: Exception) -> dict:
+        message = f"no video: offscreen rendering is not available here ({str(err).splitlines()[0]})"
+        progress.stage(message)
+        if required:
+            checks.append({"name": "video rendered", "passed": False, "detail": message})
+        return {"skipped": message}
+
+    try:
+        from . import render
+    except (ImportError, OSError) as err:  # no EGL or ffmpeg library
+        return no_video(err)
+    def reporter(label: str):
+        loop = progress.loop(label)
+
+        def report(k: int, n: int) -> None:
+            if stop is not None and stop.is_set():
+                raise Cancelled("video cancelled")
+            loop(k, n)
+        return report
+
+    try:
+        out = render.render_walk(model, result, analytic, spec.model, settings, out_dir, progress=reporter("video frame"),
+                                 slow_progress=reporter("slow-motion frame"))
+    except render.UNAVAILABLE as err:  # no EGL, display or ffmpeg: the run goes on without video
+        if isinstance(err, OSError) and disk_error(err):
+            raise
+        return no_video(err)
+    checks.append({"name": "video rendered", "passed": True})
+    return out
