@@ -71,7 +71,7 @@ def hand_off(case) -> None:
 
 def poincare_bias(case) -> None:
     bias = tb.poincare_section_bias(case)
-    print("The engine-in-the-loop stride map: E at the next section against the walk's own (16 strides):")
+    print("The engine-in-the-loop stride map: E at the next section against the walk's own (36 strides):")
     for keep, label in ((False, "lifted from seed coordinates (foot resting, unsunk, still)"), (True, "the stance foot's height and creep kept")):
         mean, sem = bias[keep]
         print(f"  {label}: {mean:+.2%} +/- {sem:.2%} (mean +/- standard error)")
