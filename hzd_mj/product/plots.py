@@ -125,28 +125,18 @@ def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
     return save_figure(fig, path)
 
 
-def joints_and_torques(t, q, motor_torque, step_index, path: Path, overlay=None) -> Path:
-    """Joint angles (absolute leg and torso angles) and hip motor torques over time.
-
-    ``overlay``: optional dict with t, q, motor_torque of a second run (drawn dashed).
-    """
+def joints_and_torques(t, q, motor_torque, step_index, path: Path) -> Path:
+    """Joint angles (absolute leg and torso angles) and hip motor torques of the analytic walk over
+    time (the MuJoCo walk's are drawn step by step: ``step_overlay``)."""
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
     th = _thin(len(t))
     t, q, motor_torque = t[th], q[th], motor_torque[th]
     step_index = step_index[th] if len(step_index) else step_index
-    if overlay is not None:
-        ot = _thin(len(overlay["t"]))
-        overlay = {**overlay, "t": overlay["t"][ot], "q": overlay["q"][ot], "motor_torque": overlay["motor_torque"][ot]}
     names = ["q1 stance leg (abs)", "q2 swing leg (rel)", "q3 torso (rel)"]
     for i, name in enumerate(names):
         ax1.plot(t, q[:, i], lw=1.2, label=name)
     ax2.plot(t, motor_torque[:, 0], lw=1.2, label="stance hip")
     ax2.plot(t, motor_torque[:, 1], lw=1.2, label="swing hip")
-    if overlay is not None:
-        for i in range(3):
-            ax1.plot(overlay["t"], overlay["q"][:, i], "k--", lw=0.8, label=overlay["label"] if i == 0 else None)
-        ax2.plot(overlay["t"], overlay["motor_torque"][:, 0], "k--", lw=0.8, label=overlay["label"])
-        ax2.plot(overlay["t"], overlay["motor_torque"][:, 1], "k:", lw=0.8)
     for k in np.flatnonzero(np.diff(step_index)) if len(step_index) else []:
         ax1.axvline(t[k + 1], color="0.8", lw=0.6)
         ax2.axvline(t[k + 1], color="0.8", lw=0.6)
