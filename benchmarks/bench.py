@@ -292,9 +292,10 @@ sys.path.insert(0, sys.argv[1])
 import numpy as np
 import mujoco
 from bench import _optimized, contact_rich_bare
-from hzd_mj import mjcf, twin, zero_dynamics
-from hzd_mj.controller import ControllerParams
-from hzd_mj.mujoco_settings import PRESETS
+from hzd_mj.engine import mjcf, walker
+from hzd_mj.engine.settings import PRESETS
+from hzd_mj.hzd import zero_dynamics
+from hzd_mj.hzd.controller import ControllerParams
 p, res, zd = _optimized()
 orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
 settings = PRESETS["validation"]
@@ -537,6 +538,45 @@ def bench_ray(size: Size) -> None:
     print(f"  overhead per chunk, cluster start-up spread over the chunks: {min_median(over)} s")
 
 
+def bench_warp(size: Size) -> None:
+    """The MuJoCo Warp executor against mujoco.batch (2 threads) on the same fleet: isolated
+    footstrikes from 20 ms before the impact on the validation contact, one world each, with
+    per-world time constants. On a GPU this is the throughput figure; on Warp's CPU device it
+    only shows that the path runs (it steps about 300x slower than C MuJoCo there)."""
+    from dataclasses import replace
+
+    from hzd_mj.engine import mjcf, warp_stepper
+    from hzd_mj.engine.api import engine_version
+    from hzd_mj.engine.settings import PRESETS
+
+    reason = warp_stepper.available()
+    if reason is not None:
+        print(f"MuJoCo Warp executor: skipped ({reason})")
+        return
+    p, res, zd = _optimized()
+    s_a = float(zd.phase_at_time(np.array([zd.period_s - 0.02]))[0])
+    orb = zero_dynamics.orbit_at(zd, np.array([s_a]))
+    on_gpu = warp_stepper.default_device() != "cpu"
+    n = (1024 if on_gpu else 8) if size.repeat > 1 or size.rounds > 1 else 2
+    sets = [replace(PRESETS["validation"], solref=(0.001 * (1 + k / n), 1.0)) for k in range(n)]
+    start = walker.Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True)
+
+    def fleet(executor):
+        models = [mjcf.build_model(p, s) for s in sets]
+        rs = walker.run_fleet(models, sets, [start] * n, res.gait, ControllerParams(), p, zd.period_s, executor, 2)
+        return sum(r.simulated_s for r in rs)
+
+    fleet("warp")  # compiles (or loads) Warp's kernels once
+    sim = {}
+    times = interleaved({ex: (lambda ex=ex: sim.setdefault(ex, fleet(ex))) for ex in ("batch", "warp")}, max(size.rounds, 1))
+    print(f"MuJoCo Warp executor ({engine_version('warp')}) against mujoco.batch, {n} isolated footstrikes,"
+          f" {sim['batch']:.2f} s simulated, {len(times['warp'])} interleaved rounds")
+    for ex in ("batch", "warp"):
+        print(f"  {ex:6s} {sim[ex] / min(times[ex]):10.3f} simulated s per wall s (best round)")
+    print(f"  ratio warp / batch: {min(times['batch']) / min(times['warp']):.4f}x"
+          + ("" if on_gpu else " (Warp's CPU device: a correctness path, not a speed one)"))
+
+
 def bench_end_to_end(size: Size) -> None:
     """The README's main command, python -m hzd_mj.run gaits/optimized.json (10 analytic steps,
     20 MuJoCo footstrikes, both videos, the report), against its analytic stages alone, in
@@ -587,8 +627,8 @@ def main() -> None:
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
     mode.add_argument("--smoke", action="store_true", help="every benchmark at its smallest size, once (a test that it runs)")
-    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "multirate", "engines", "sweep", "ray", "render",
-                                                      "end_to_end"],
+    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "multirate", "engines", "sweep", "ray", "warp",
+                                                      "render", "end_to_end"],
                         help="run only these benchmarks")
     parser.add_argument("--other-python", metavar="PATH",
                         help="engines: the python of a venv with another MuJoCo version to time against this one")
@@ -601,6 +641,7 @@ def main() -> None:
         "engines": lambda size: bench_engines(size, args.other_python),
         "sweep": bench_sweep,
         "ray": bench_ray,
+        "warp": bench_warp,
         "render": bench_render,
         "end_to_end": bench_end_to_end,
     }

@@ -23,6 +23,7 @@ SECTIONS = (
     "engine versions: skipped",
     "sweep throughput",
     "Ray against local execution",
+    "MuJoCo Warp executor",
     "offscreen rendering",
     "end to end",
     "where the time goes",
@@ -43,3 +44,13 @@ def test_bench_smoke_runs_through():
         if "bare mj_step, same states" in line:
             share = float(line.split("ticks with contact:")[1].split("%")[0])
             assert share > 90.0, line
+
+
+@pytest.mark.slow
+def test_bench_engine_probe_runs_through():
+    """The two-version probe (--only engines --other-python) imports hzd_mj in a subprocess of
+    its own; run it against this same interpreter so that its imports cannot rot unseen."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench.py"), "--smoke", "--only", "engines",
+                           "--other-python", sys.executable], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    assert "MuJoCo versions, validation preset" in proc.stdout and "closed loop" in proc.stdout, proc.stdout

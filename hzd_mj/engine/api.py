@@ -3,7 +3,7 @@ engine, and nothing else. A study (``hzd_mj.study``) imports the engine through 
 only (tests/test_layers.py holds it to that), so a second engine (MuJoCo Warp, MJX, another
 simulator) can be put behind the same functions:
 
-* ``engine_version()``: the name and version that computed a result row;
+* ``engine_version(executor)``: the name and version that computed a result row;
 * ``build_model(params, settings)`` and ``copy_model(model)``: one compiled model per point;
 * ``walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread)``:
   walk N simulations at once from ``Start`` states; a ``WalkResult`` each, with its
@@ -17,6 +17,7 @@ simulator) can be put behind the same functions:
   and the engine-specific measurements of its contact (``analysis``);
 * ``steady_penetration`` and ``recovery_time``: the contact model's own formulas
   (``contact_theory``);
+* ``warp_problem(models)``: why a fleet cannot run on the MuJoCo Warp executor, if it cannot;
 * ``ladder_rungs``: the pinned chain, one contact stance and one isolated footstrike, each
   against the zero dynamics (``ladder``).
 """
@@ -41,13 +42,30 @@ from .walker import Start, WalkResult, run_fleet
 __all__ = [
     "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
     "copy_model", "engine_version", "forget_costs", "guard_foot", "guard_state", "ladder_rungs", "recovery_time", "stance_contact_terms",
-    "steady_penetration", "step_cost", "walk_fleet",
+    "steady_penetration", "step_cost", "walk_fleet", "warp_problem",
 ]
 
 
-def engine_version() -> str:
-    """The version of the engine this process steps with (a result row records it)."""
-    return mujoco.__version__
+def warp_problem(models) -> str | None:
+    """Why these models cannot walk on the MuJoCo Warp executor (one line), or None."""
+    from . import warp_stepper
+
+    reason = warp_stepper.available()
+    if reason is None and (k := warp_stepper.first_difference(models)) is not None:
+        reason = (f"simulation {k} differs from simulation 0 in more than {', '.join(warp_stepper.PER_WORLD)} and the timestep "
+                  "(MuJoCo Warp varies only those per world)")
+    return reason
+
+
+def engine_version(executor: str = "batch") -> str:
+    """The engine, and its version, that ``walk_fleet(..., executor)`` steps with in this
+    process (a result row records it): MuJoCo's version, and for the MuJoCo Warp executor also
+    mujoco_warp's and the device ("4.1.0 + mujoco_warp 4.0.0 on cpu")."""
+    if executor != "warp":
+        return mujoco.__version__
+    from .warp_stepper import engine_label
+
+    return f"{mujoco.__version__} + {engine_label()}"
 
 
 def build_model(params: BipedParams, settings: MujocoSettings):

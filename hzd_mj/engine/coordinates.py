@@ -129,7 +129,11 @@ def foot_kinematics(qpos, qvel, idx: Indices, params: BipedParams, rho: float):
     Works on one state (floats) or on arrays of states (qpos, qvel of shape (n, nq)).
     """
     r = params.r
-    if isinstance(qpos, (list, tuple)) or np.ndim(qpos) == 1:  # one state: Python floats
+    if isinstance(qpos, list):  # one state as lists of floats (the walk loop's fast path)
+        cos, sin = math.cos, math.sin
+        p = [qpos[i] for i in idx.qpos]
+        v = [qvel[i] for i in idx.dof]
+    elif isinstance(qpos, tuple) or np.ndim(qpos) == 1:  # one state: Python floats
         cos, sin = math.cos, math.sin
         p = [float(qpos[i]) for i in idx.qpos]
         v = [float(qvel[i]) for i in idx.dof]

@@ -1,14 +1,15 @@
 """How a fleet of MuJoCo simulations is stepped: ``mujoco.batch`` on a thread pool, or one
 ``MjData`` per simulation with ``mj_step`` (the serial reference). Both offer the same
 (nsim, ...) arrays of the state, controls, applied forces, sensors and energies, and the same
-warning counters, so the walk loop (``walker``) does not know which one it drives."""
+warning counters, so the walk loop (``walker``) does not know which one it drives. MuJoCo
+Warp's stepper (``warp_stepper``) offers the same."""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
-__all__ = ["WARNING_NAMES", "BatchStepper", "layout", "SerialStepper"]
+__all__ = ["WARNING_NAMES", "BatchStepper", "layout", "open_stepper", "SerialStepper"]
 
 WARNING_NAMES = [name for name in mujoco.mjtWarning.__members__ if name != "mjNWARNING"]
 """MuJoCo's warning kinds, in mjData.warning's order."""
@@ -31,12 +32,19 @@ class BatchStepper:
     def warnings(self, i: int) -> np.ndarray:
         return self.warning[i, :, 1]  # mjWarningStat rows (lastinfo, number)
 
-    def warned(self) -> list[int]:
-        return self.warning[:, :, 1].sum(axis=1).tolist()
+    def warned(self, ids: list[int]) -> list[int]:
+        """How many MuJoCo warnings simulations ``ids`` have had (one count each)."""
+        return self.warning[ids, :, 1].sum(axis=1).tolist()
 
-    def step(self, ids: np.ndarray, nstep: int) -> None:
-        if len(ids):
-            self.b.step(ids, nstep)
+    def gather(self, ids: list[int]) -> tuple[list, list, list]:
+        """The state of simulations ``ids`` as lists of floats: (qpos rows, qvel rows, times)."""
+        if len(ids) == len(self.time):
+            return self.qpos.tolist(), self.qvel.tolist(), self.time.tolist()
+        return self.qpos[ids].tolist(), self.qvel[ids].tolist(), self.time[ids].tolist()
+
+    def step(self, ids: list[int], nstep: int) -> None:
+        if ids:
+            self.b.step(np.array(ids, dtype=np.int32), nstep)
 
     def close(self) -> None:
         """Release the batch and its thread pool now (not whenever it is collected)."""
@@ -45,39 +53,76 @@ class BatchStepper:
         self.b = self.qpos = self.qvel = self.ctrl = self.xfrc_applied = self.sensordata = self.energy = None
 
 
+class _Rows:
+    """Simulation i's row of one MjData field, for every simulation: ``rows[i]`` is the live
+    view ``datas[i].<name>`` (reads and writes go straight to MuJoCo, nothing is copied)."""
+
+    def __init__(self, arrays: list[np.ndarray]):
+        self.arrays = arrays
+
+    def __getitem__(self, i: int) -> np.ndarray:
+        return self.arrays[i]
+
+    def __setitem__(self, i: int, value) -> None:
+        self.arrays[i][...] = value
+
+
+class _Times:
+    """Each simulation's ``MjData.time``, indexed like the fleet arrays."""
+
+    def __init__(self, datas: list):
+        self.datas = datas
+
+    def __getitem__(self, i: int) -> float:
+        return self.datas[i].time
+
+    def __setitem__(self, i: int, value: float) -> None:
+        self.datas[i].time = value
+
+
 class SerialStepper:
-    """The serial reference: one MjData per simulation, mj_step."""
+    """The serial reference: one MjData per simulation, mj_step. Its fleet "arrays" are the
+    MjData fields themselves, so a step costs mj_step and nothing else."""
 
     def __init__(self, models: list[mujoco.MjModel]):
         self.models = models
         self.datas = [mujoco.MjData(m) for m in models]
-        n, d0 = len(models), self.datas[0]
         for name in ("qpos", "qvel", "ctrl", "xfrc_applied", "sensordata", "energy"):
-            setattr(self, name, np.zeros((n, *getattr(d0, name).shape)))
-        self.time = np.zeros(n)
-        self._loaded = [False] * n
+            setattr(self, name, _Rows([getattr(d, name) for d in self.datas]))
+        self.time = _Times(self.datas)
         self.numbers = [d.warning.number for d in self.datas]  # live views
+        self._none = bytes(self.numbers[0].nbytes)  # every counter 0: no warning yet
 
     def warnings(self, i: int) -> np.ndarray:
         return self.numbers[i].copy()
 
-    def warned(self) -> list[int]:
-        return [int(w.sum()) for w in self.numbers]
+    def warned(self, ids: list[int]) -> list[int]:
+        numbers, none = self.numbers, self._none
+        return [0 if numbers[i].tobytes() == none else sum(numbers[i].tolist()) for i in ids]
 
-    def step(self, ids: np.ndarray, nstep: int) -> None:
+    def gather(self, ids: list[int]) -> tuple[list, list, list]:
+        datas = self.datas
+        return [datas[i].qpos.tolist() for i in ids], [datas[i].qvel.tolist() for i in ids], [datas[i].time for i in ids]
+
+    def step(self, ids, nstep: int) -> None:
+        models, datas, step = self.models, self.datas, mujoco.mj_step
         for i in ids:
-            m, d = self.models[i], self.datas[i]
-            if not self._loaded[i]:  # the start state, written by the driver before the first step
-                d.qpos[:], d.qvel[:], d.time = self.qpos[i], self.qvel[i], self.time[i]
-                self._loaded[i] = True
-            d.ctrl[:] = self.ctrl[i]
-            d.xfrc_applied[:] = self.xfrc_applied[i]
-            mujoco.mj_step(m, d, nstep)
-            self.qpos[i], self.qvel[i], self.time[i] = d.qpos, d.qvel, d.time
-            self.sensordata[i], self.energy[i] = d.sensordata, d.energy
+            step(models[i], datas[i], nstep)
 
     def close(self) -> None:
         pass
+
+
+def open_stepper(executor: str, models: list[mujoco.MjModel], nthread: int):
+    """The stepper of an executor: "batch" (mujoco.batch on ``nthread`` threads), "serial" (one
+    MjData each, the reference) or "warp" (MuJoCo Warp worlds: ``warp_stepper``, optional)."""
+    if executor == "batch":
+        return BatchStepper(models, nthread)
+    if executor == "serial":
+        return SerialStepper(models)
+    from .warp_stepper import WarpStepper  # pip install -e '.[warp]'
+
+    return WarpStepper(models)
 
 
 def layout(model: mujoco.MjModel) -> tuple:

@@ -32,8 +32,9 @@ passed the stance foot and is above the ground: the analytic model ignores the s
 mid-stance scuff, and each dip of the disabled foot below the ground is counted as a graze.
 
 ``executor="serial"`` runs the same fleet one simulation at a time with one ``MjData`` each
-(``steppers``): bit-identical to the batch (tested). Each result is a ``WalkResult``, which
-``comparison.compare`` scores.
+(``steppers``): bit-identical to the batch (tested). ``executor="warp"`` runs it as the worlds
+of one MuJoCo Warp model (``warp_stepper``; float32, so within the tolerances of
+tests/test_warp.py). Each result is a ``WalkResult``, which ``comparison.compare`` scores.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ from .feet import Feet
 from .footstrike import TRANSIENT_MAX_TIMECONSTS, FootStrike, Recorder
 from .mjcf import Indices
 from .settings import MujocoSettings
-from .steppers import WARNING_NAMES, BatchStepper, SerialStepper, layout
+from .steppers import WARNING_NAMES, layout, open_stepper
 
 __all__ = [
     "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "HIP_MIN_FRACTION", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
@@ -81,7 +82,7 @@ TORSO_TILT_MAX = 0.5 * math.pi
 """Fall when the torso is further than this from upright [rad]."""
 STEP_TIME_FACTOR = 3.0
 """A step longer than this many analytic periods is a fall (time limit)."""
-EXECUTORS = ("batch", "serial")
+EXECUTORS = ("batch", "serial", "warp")  # steppers.open_stepper
 TICK_KEYS = ("t", "qpos", "qvel", "ctrl", "stance", "y", "dy", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b")
 """The tick log's arrays (one row per control update)."""
 
@@ -157,7 +158,9 @@ def transient_cap(settings: MujocoSettings, timestep: float) -> float:
 
 def ground_forces(sensordata, adrs) -> tuple:
     """Each foot's ground force (x, z) [N] from its contact sensor at ``adrs`` (0 without contact)."""
-    return tuple((float(sensordata[a + 1]), float(sensordata[a + 3])) if sensordata[a] > 0 else (0.0, 0.0) for a in adrs)
+    a, b = adrs
+    return ((float(sensordata[a + 1]), float(sensordata[a + 3])) if sensordata[a] > 0 else (0.0, 0.0),
+            (float(sensordata[b + 1]), float(sensordata[b + 3])) if sensordata[b] > 0 else (0.0, 0.0))
 
 
 class Sim:
@@ -167,7 +170,7 @@ class Sim:
         self.i, self.model, self.settings, self.start = i, model, settings, start
         self.idx = Indices.of(model)
         self.params, self.period_s, self.rho, self.n_sub = params, period_s, settings.foot_radius, settings.substeps
-        self.h_fine = model.opt.timestep
+        self.h_fine = self.h_now = model.opt.timestep
         self.h_coarse = settings.coarse_timestep or self.h_fine
         self.n_sub_coarse = settings.coarse_substeps
         multirate = settings.coarse_timestep is not None
@@ -187,6 +190,7 @@ class Sim:
         self.fell, self.reason, self.finished = False, None, False
         self.prev_fine, self.stance_contact_seen = None, True  # the last fine sample; stance contact since the strike
         self.ctrl, self.out, self.fk = (0.0, 0.0), None, None
+        self.tick = self.snap = self.current = None  # this tick's (t, qpos, qvel), its log snapshot, its fine sample
         self.on_strike = None  # called with (footstrikes done, footstrikes asked) after each one
 
     def contact(self, leg: int) -> bool:
@@ -281,8 +285,8 @@ class Sim:
 def rate(s: Sim, coarse: bool) -> int:
     """Set simulation s's physics timestep for the coming tick (multi-rate); its physics steps per tick."""
     h = s.h_coarse if coarse else s.h_fine
-    if s.model.opt.timestep != h:
-        s.model.opt.timestep = h
+    if s.h_now != h:
+        s.model.opt.timestep = s.h_now = h
     return s.n_sub_coarse if coarse else s.n_sub
 
 
@@ -358,7 +362,9 @@ def run_fleet(
     if not (len(settings) == len(starts) == n) or n == 0:
         raise ValueError("run_fleet: one model, settings and start per simulation")
     layouts = [layout(m) for m in models]
-    if executor == "batch" and len(set(layouts)) > 1:  # one batch per MjData layout
+    if executor == "warp" and any(st.old_foot_frictionless for st in settings):
+        raise ValueError("executor 'warp' cannot switch a foot's condim during a walk (old_foot_frictionless); use 'batch'")
+    if executor in ("batch", "warp") and len(set(layouts)) > 1:  # one batch per MjData layout
         results: list[WalkResult | None] = [None] * n
         for lay in dict.fromkeys(layouts):
             ids = [i for i in range(n) if layouts[i] == lay]
@@ -374,16 +380,12 @@ def run_fleet(
             s.on_strike = lambda done, steps, i=s.i: progress(i, done, steps)
     law = ControlLaw(gait, gains, params)
     wall0 = time.perf_counter()
-    if executor == "batch":
-        stepper = BatchStepper(models, nthread)
-        try:
-            _drive(stepper, sims, law, list(range(n)))
-        finally:
-            stepper.close()
-    else:  # one simulation at a time, from start to end
-        stepper = SerialStepper(models)
-        for i in range(n):
-            _drive(stepper, sims, law, [i])
+    stepper = open_stepper(executor, models, nthread)
+    try:
+        for ids in ([[i] for i in range(n)] if executor == "serial" else [list(range(n))]):  # serial: one at a time
+            _drive(stepper, sims, law, ids)
+    finally:
+        stepper.close()
     wall = time.perf_counter() - wall0
     total_steps = sum(s.k_phys for s in sims) or 1
     results = []
@@ -402,7 +404,7 @@ def run_fleet(
 
 def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
     """Advance simulations ``ids`` round by round (one control tick each) until all are over."""
-    motor = dynamics.MOTOR_FROM_U
+    (m00, m01), (m10, m11) = dynamics.MOTOR_FROM_U.tolist()
     for i in ids:
         s = sims[i]
         if s.start.foot is None:
@@ -415,18 +417,19 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
     while alive:
         # 1. bookkeeping at the tick's state; fine-mode sims check for a footstrike before control
         active, fine, cruise = [], [], []
-        warned = stepper.warned()
-        qpos_all, qvel_all, time_all = stepper.qpos.tolist(), stepper.qvel.tolist(), stepper.time.tolist()
-        for i in alive:
+        warned = stepper.warned(alive)
+        qpos_all, qvel_all, time_all = stepper.gather(alive)  # lists of floats, one row per alive sim
+        for k, i in enumerate(alive):
             s = sims[i]
-            t = time_all[i]
-            if not s.bookkeeping(t, qpos_all[i], qvel_all[i], warned[i]):
+            t, qp, qv = time_all[k], qpos_all[k], qvel_all[k]
+            if not s.bookkeeping(t, qp, qv, warned[k]):
                 s.finished = True
                 continue
             active.append(i)
+            s.tick = (t, qp, qv)
             if s.strike is not None or s.near(t):
                 fine.append(i)
-                s.current = s.sample(True, t, qpos_all[i], qvel_all[i])
+                s.current = s.sample(True, t, qp, qv)
                 s.check_strike(s.current)
             else:
                 cruise.append(i)
@@ -436,57 +439,57 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
             break
         # 2. the control law for all of them at once
         if len(alive) == 1:  # the scalar law: bit-identical to evaluate_many (tested), 10x cheaper alone
-            out = [[v] for v in law.evaluate(*seed_tuple(qpos_all[alive[0]], qvel_all[alive[0]], sims[alive[0]].idx, sims[alive[0]].stance))]
+            s = sims[alive[0]]
+            outs = [law.evaluate(*seed_tuple(s.tick[1], s.tick[2], s.idx, s.stance))]
         else:
-            arr = np.array([seed_tuple(qpos_all[i], qvel_all[i], sims[i].idx, sims[i].stance) for i in alive])
-            out = [o.tolist() for o in law.evaluate_many(*arr.T)]
-        for k, i in enumerate(alive):
+            arr = np.array([seed_tuple(sims[i].tick[1], sims[i].tick[2], sims[i].idx, sims[i].stance) for i in alive])
+            outs = list(zip(*[o.tolist() for o in law.evaluate_many(*arr.T)]))
+        for i, out in zip(alive, outs):
             s = sims[i]
-            u2, u3 = out[0][k], out[1][k]
-            stepper.ctrl[i][s.idx.motor[s.stance]] = motor[0, 0] * u2 + motor[0, 1] * u3
-            stepper.ctrl[i][s.idx.motor[s.swing]] = motor[1, 0] * u2 + motor[1, 1] * u3
+            u2, u3 = out[0], out[1]
+            c_stance, c_swing = m00 * u2 + m01 * u3, m10 * u2 + m11 * u3
             row = stepper.ctrl[i]
-            s.ctrl = (float(row[s.idx.motor[0]]), float(row[s.idx.motor[1]]))
-            s.out = tuple(o[k] for o in out)
-            push, t = s.start.push, time_all[i]
-            stepper.xfrc_applied[i][s.torso, 0] = push[2] if push is not None and push[0] <= t < push[0] + push[1] else 0.0
-        snaps = {i: tick_snapshot(sims[i], time_all[i], qpos_all[i], qvel_all[i]) for i in alive}
+            row[s.idx.motor[s.stance]], row[s.idx.motor[s.swing]] = c_stance, c_swing
+            s.ctrl = (c_stance, c_swing) if s.stance == 0 else (c_swing, c_stance)  # legs a, b
+            s.out = out
+            push = s.start.push
+            if push is not None:
+                t = s.tick[0]
+                stepper.xfrc_applied[i][s.torso, 0] = push[2] if push[0] <= t < push[0] + push[1] else 0.0
+            s.snap = tick_snapshot(s, *s.tick)
         for i in fine:
             sims[i].current["ctrl"] = sims[i].ctrl
-        # 3. cruise: the tick's first physics step (its contact forces), then the rest
-        n_cruise = {i: rate(sims[i], coarse=True) for i in cruise}
-        for i in fine:
             rate(sims[i], coarse=False)
-        stepper.step(np.array(cruise, dtype=np.int32), 1)
-        for i in cruise:
-            record_tick(sims[i], snaps[i], stepper.sensordata[i].tolist())
-            sims[i].k_phys += 1
+        # 3. cruise: the tick's first physics step (its contact forces), then the rest
         by_sub: dict[int, list[int]] = {}
         for i in cruise:
-            if n_cruise[i] > 1:
-                by_sub.setdefault(n_cruise[i] - 1, []).append(i)
+            n_sub = rate(sims[i], coarse=True)
+            sims[i].k_phys += n_sub
+            if n_sub > 1:
+                by_sub.setdefault(n_sub - 1, []).append(i)
+        stepper.step(cruise, 1)
+        for i in cruise:
+            record_tick(sims[i], sims[i].snap, stepper.sensordata[i])
         for nstep, group in by_sub.items():
-            stepper.step(np.array(group, dtype=np.int32), nstep)
-            for i in group:
-                sims[i].k_phys += nstep
+            stepper.step(group, nstep)
         # 4. fine: one physics step per call
         r = 0
-        live = list(fine)
+        live = fine
         while live:
-            stepper.step(np.array(live, dtype=np.int32), 1)
+            stepper.step(live, 1)
             nxt = []
-            warned = stepper.warned()
-            for i in live:
+            warned = stepper.warned(live)
+            for k, i in enumerate(live):
                 s = sims[i]
                 t = float(stepper.time[i])
-                sd = stepper.sensordata[i].tolist()
+                sd = stepper.sensordata[i]
                 s.after_fine_step(s.current, sd, stepper.energy[i].tolist(), t)
                 if r == 0:
-                    record_tick(s, snaps[i], sd)
+                    record_tick(s, s.snap, sd)
                 s.k_phys += 1
                 if r + 1 < s.n_sub:
                     qp, qv = stepper.qpos[i].tolist(), stepper.qvel[i].tolist()
-                    if not s.bookkeeping(t, qp, qv, warned[i]):
+                    if not s.bookkeeping(t, qp, qv, warned[k]):
                         continue  # over mid-tick: the next round's bookkeeping ends it at this same state
                     s.current = s.sample(False, t, qp, qv)
                     s.check_strike(s.current)

@@ -1,7 +1,7 @@
 """Sweep MuJoCo's contact and integration settings against the HZD ideal.
 
 Usage:
-  python -m hzd_mj.sweep SWEEP.json [--out DIR] [--executor local|serial|ray] [--address ADDR]
+  python -m hzd_mj.sweep SWEEP.json [--out DIR] [--executor local|serial|ray|warp] [--address ADDR]
                          [--threads N] [--chunk N] [--limit N] [--quiet]
   python -m hzd_mj.sweep --report DIR       rewrite DIR's figures and report from results.csv
 
@@ -10,7 +10,10 @@ experiment (footstrike, walk, ladder or poincare) and a grid of settings. Each c
 as one fleet of simulations on mujoco.batch (hzd_mj/engine/walker.py) with --threads threads
 (default: all CPUs). --executor serial runs the same points one simulation at a time (the
 bit-identical reference); --executor ray sends each chunk to a Ray cluster as one task (pip
-install "hzd_mj[ray]"; --address of a running cluster, default: start a local one).
+install "hzd_mj[ray]"; --address of a running cluster, default: start a local one); --executor
+warp runs each chunk's simulations as the worlds of one MuJoCo Warp model, on the GPU when there
+is one (pip install "hzd_mj[warp]"; float32, and only contact settings and the timestep may vary
+between points: hzd_mj/engine/warp_stepper.py).
 
 The sweep folder (default runs/sweeps/<name>) holds:
   sweep.json     the sweep file as given, with its resolved gait path and digest
@@ -86,6 +89,11 @@ def main(argv: list[str] | None = None) -> int:
         from ..engine import versions
 
         versions.check_mujoco()
+        if args.executor == "warp":
+            from ..engine.warp_stepper import available
+
+            if (reason := available()) is not None:
+                raise SpecError(f"--executor warp: {reason}")
         stage("sweep file")
         from ..study.runner import run_sweep
         from .sweep_file import load_sweep, sweep_context

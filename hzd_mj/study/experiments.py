@@ -259,7 +259,7 @@ def _ladder(spec, ctx, points, executor, nthread):
     return [{k: r[k] for k in keep if k in r} for r in rows]
 
 
-def _finish_rows(rows, points, results, owner):
+def _finish_rows(rows, points, results, owner, executor):
     for row, p in zip(rows, points):
         mine = [r for r, o in zip(results, owner) if o == p.id]
         sim_s = sum(r.simulated_s for r in mine)
@@ -270,7 +270,7 @@ def _finish_rows(rows, points, results, owner):
         row["wall_per_sim_s"] = share / sim_s if sim_s > 0 else None
         warn = sorted({k for r in mine for k in r.warnings})
         row["mujoco_warnings"] = " ".join(warn)
-        row["mujoco_version"] = api.engine_version()  # the engine that computed this row (a Ray worker's own)
+        row["mujoco_version"] = api.engine_version(executor)  # the engine that computed this row (a Ray worker's own)
     return rows
 
 
@@ -308,7 +308,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
         row["random_velocity_error_max"] = float(np.max(errs)) if errs else None
         row["cost_s_per_sim_s"] = api.step_cost(model, api.Start(tuple(states[0][0]), tuple(states[0][1]), 1), params)
         rows.append(row)
-    return _finish_rows(rows, points, results, owner)
+    return _finish_rows(rows, points, results, owner, executor)
 
 
 def perturbed_start(ctx: Context, p: Point):
@@ -365,7 +365,7 @@ def _walks(spec, ctx, points, executor, nthread):
             row["analytic_failure"] = a.fall_reason or ""
         row["cost_s_per_sim_s"] = api.step_cost(model, start, params)
         rows.append(row)
-    return _finish_rows(rows, points, results, [p.id for p in points])
+    return _finish_rows(rows, points, results, [p.id for p in points], executor)
 
 
 # ---------------------------------------------------------------------------------------
@@ -485,5 +485,5 @@ def _poincare(spec, ctx, points, executor, nthread):
         for i in range(5):
             row[f"analytic_eig{i + 1}_abs"] = float(abs(ctx.analytic_eigenvalues[i]))
         rows.append(row)
-    return _finish_rows(rows, points, all_results, owner)
+    return _finish_rows(rows, points, all_results, owner, executor)
 

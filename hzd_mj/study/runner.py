@@ -26,14 +26,14 @@ __all__ = ["EXECUTORS", "run_sweep"]
 if TYPE_CHECKING:
     from .plan import SweepSpec
 
-EXECUTORS = ("local", "serial", "ray")
+EXECUTORS = ("local", "serial", "ray", "warp")
 
 
 # ---------------------------------------------------------------------------------------
 # the folder
 
 
-def _open_folder(spec: SweepSpec, sweep_file: Path, out: Path, progress):
+def _open_folder(spec: SweepSpec, sweep_file: Path, out: Path, progress, executor: str):
     """Create or reopen the sweep folder (locked); say what opening it found."""
     from .experiments import settings_columns
     from .store import SweepFolder, cell
@@ -42,7 +42,7 @@ def _open_folder(spec: SweepSpec, sweep_file: Path, out: Path, progress):
               "points": len(spec.points), "sweep": spec.raw}
     points = {p.id: p.key for p in spec.points}
     settings = {p.id: {k: cell(v) for k, v in settings_columns(p).items()} for p in spec.points}
-    folder = SweepFolder.open(out, record, spec.experiment.kind, points, settings, engine=api.engine_version())
+    folder = SweepFolder.open(out, record, spec.experiment.kind, points, settings, engine=api.engine_version({"warp": "warp"}.get(executor, "batch")))
     for note in folder.notes:
         progress(note)
     return folder
@@ -75,7 +75,7 @@ def run_sweep(
     """
     progress = progress or (lambda msg: None)
     threads = threads or os.cpu_count() or 1
-    folder = _open_folder(spec, sweep_file, out, progress)
+    folder = _open_folder(spec, sweep_file, out, progress, executor)
     try:
         return _run_in(folder, spec, context, executor, threads, address, chunk, limit, progress, report)
     except BaseException:
@@ -102,12 +102,14 @@ def _run_in(folder, spec: SweepSpec, context, executor, threads, address, chunk,
     if parts:
         chunks = "1 chunk" if len(parts) == 1 else f"{len(parts)} chunks of up to {size} points"
         progress(f"sweep {spec.name}: {len(todo)} point{'s' if len(todo) != 1 else ''} to run ({spec.experiment.kind}), {chunks}, "
-                 f"executor {executor}" + ("" if executor == "ray" else f", {threads} threads"))
+                 f"executor {executor}" + _executor_detail(executor, threads))
     ctx = context() if parts else None  # the gait, resolved once (optimization) for every worker
+    if executor == "warp" and parts:
+        _check_warp(todo, ctx)
     if executor == "ray":
         rows_iter = _ray_chunks(spec, ctx, parts, threads, address)
     else:
-        mode = "serial" if executor == "serial" else "batch"
+        mode = {"serial": "serial", "warp": "warp"}.get(executor, "batch")
         rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx, progress)) for part in parts)
     for k, (part, rows) in enumerate(rows_iter):
         folder.add(rows)
@@ -124,6 +126,22 @@ def _run_in(folder, spec: SweepSpec, context, executor, threads, address, chunk,
         progress(f"{len(done)}/{total} points done; rerun the same command to continue")
     folder.close()
     return done
+
+
+def _executor_detail(executor: str, threads: int) -> str:
+    if executor == "ray":
+        return ""
+    return f" ({api.engine_version('warp')})" if executor == "warp" else f", {threads} threads"
+
+
+def _check_warp(points, ctx) -> None:
+    """Refuse, before any point runs, a sweep that the MuJoCo Warp executor cannot run."""
+    if any(p.settings.old_foot_frictionless for p in points):
+        raise SpecError("--executor warp: old_foot_frictionless switches a foot's condim during the walk, which MuJoCo Warp "
+                        "cannot; use --executor local")
+    reason = api.warp_problem([api.build_model(ctx.params, p.settings) for p in points])
+    if reason is not None:
+        raise SpecError(f"--executor warp: {reason}; use --executor local")
 
 
 def _ray_chunks(spec: SweepSpec, ctx, parts, threads: int, address: str | None):
