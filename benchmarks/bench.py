@@ -405,6 +405,27 @@ def bench_sweep(size: Size) -> None:
     print(f"  ratio batch 2 threads / fleet serial path: {(sim2 / t2) / (sims / ts):.2f}x (target: at least 1.8x on 2 cores)")
     print(f"  ratio batch 2 threads / loop of walker.walk: {(sim2 / t2) / (simt / tt):.2f}x")
 
+    # the fleet alone (run_fleet on the same walks, without the sweep's per-point analysis)
+    from hzd_mj.engine.walker import Start, run_fleet
+
+    starts = []
+    for p in points:
+        _, _, q_plus, dq_plus = experiments.perturbed_start(ctx, p)
+        starts.append(Start(tuple(q_plus), tuple(dq_plus), spec.experiment.steps))
+
+    def fleet(executor, threads):
+        models = [build_model(ctx.params, p.settings) for p in points]
+        rs = run_fleet(models, [p.settings for p in points], starts, ctx.gait, ctx.gains, ctx.params, ctx.zd.period_s,
+                       executor, threads)
+        return sum(r.simulated_s for r in rs)
+
+    ft = interleaved({"batch2": lambda: fleet("batch", 2), "batch1": lambda: fleet("batch", 1),
+                      "serial": lambda: fleet("serial", 1)}, max(size.rounds * size.repeat, 1))
+    fleet_ratio = [s / b for s, b in zip(ft["serial"], ft["batch2"])]
+    print(f"  the fleet alone (run_fleet, the same walks; {len(fleet_ratio)} interleaved rounds):"
+          f" batch 2 threads / serial path {min(ft['serial']) / min(ft['batch2']):.2f}x (of the best rounds;"
+          f" per round {min_median(fleet_ratio)}), batch 2 threads / 1 thread {min(ft['batch1']) / min(ft['batch2']):.2f}x")
+
     # the physics alone: bare mj_step of the same model, 8 simulations, on 1 and 2 threads
     from mujoco import batch as mjbatch
 

@@ -28,12 +28,15 @@ class BatchStepper:
         for name in ("qpos", "qvel", "time", "ctrl", "xfrc_applied", "sensordata", "energy"):
             setattr(self, name, self.b.bind(name))
         self.warning = self.b.warning
+        self._none = bytes(self.warning.nbytes)
 
     def warnings(self, i: int) -> np.ndarray:
         return self.warning[i, :, 1]  # mjWarningStat rows (lastinfo, number)
 
     def warned(self, ids: list[int]) -> list[int]:
         """How many MuJoCo warnings simulations ``ids`` have had (one count each)."""
+        if self.warning.tobytes() == self._none:  # no warning in any simulation yet (the usual case, and fast)
+            return [0] * len(ids)
         return self.warning[ids, :, 1].sum(axis=1).tolist()
 
     def gather(self, ids: list[int]) -> tuple[list, list, list]:

@@ -10,8 +10,8 @@ of them advance together, one control tick per round (``_drive``):
 
 1. each simulation's state is checked (``Sim.bookkeeping``: contacts, grazes, falls) and it
    is put in fine mode when a footstrike is under way or the swing foot is coming down;
-2. the control law runs for all of them at once (``ControlLaw.evaluate_many``, elementwise,
-   so each entry is the scalar law's value; the scalar law when one simulation is left);
+2. the control law runs for each (``ControlLaw.evaluate``), or above ``SCALAR_LAW_MAX`` for all
+   at once (``evaluate_many``, elementwise, so each entry is the scalar law's value);
 3. cruising simulations step one physics step (so that the contact forces logged for the
    tick, from the ``grf_*`` contact sensors, belong to the tick's state), then the rest of
    the tick in one call;
@@ -60,7 +60,7 @@ from .steppers import WARNING_NAMES, layout, open_stepper
 
 __all__ = [
     "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "HIP_MIN_FRACTION", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
-    "REBOUND_HEIGHT", "STEP_TIME_FACTOR", "TICK_KEYS", "TORSO_TILT_MAX", "coming_down", "fall_reason",
+    "REBOUND_HEIGHT", "SCALAR_LAW_MAX", "STEP_TIME_FACTOR", "TICK_KEYS", "TORSO_TILT_MAX", "coming_down", "fall_reason",
     "ground_forces", "rate", "record_tick", "run_fleet", "Sim", "Start", "tick_snapshot", "transient_cap", "walk", "WalkResult",
 ]
 
@@ -83,6 +83,7 @@ TORSO_TILT_MAX = 0.5 * math.pi
 STEP_TIME_FACTOR = 3.0
 """A step longer than this many analytic periods is a fall (time limit)."""
 EXECUTORS = ("batch", "serial", "warp")  # steppers.open_stepper
+SCALAR_LAW_MAX = 24  # the control law on floats per simulation up to this many (numpy: 86 us for 8 states, floats 29)
 TICK_KEYS = ("t", "qpos", "qvel", "ctrl", "stance", "y", "dy", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b")
 """The tick log's arrays (one row per control update)."""
 
@@ -437,10 +438,9 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
         alive = active
         if not alive:
             break
-        # 2. the control law for all of them at once
-        if len(alive) == 1:  # the scalar law: bit-identical to evaluate_many (tested), 10x cheaper alone
-            s = sims[alive[0]]
-            outs = [law.evaluate(*seed_tuple(s.tick[1], s.tick[2], s.idx, s.stance))]
+        # 2. the control law
+        if len(alive) <= SCALAR_LAW_MAX:  # the scalar law, bit-identical to evaluate_many (tested)
+            outs = [law.evaluate(*seed_tuple(s.tick[1], s.tick[2], s.idx, s.stance)) for s in (sims[i] for i in alive)]
         else:
             arr = np.array([seed_tuple(sims[i].tick[1], sims[i].tick[2], sims[i].idx, sims[i].stance) for i in alive])
             outs = list(zip(*[o.tolist() for o in law.evaluate_many(*arr.T)]))
