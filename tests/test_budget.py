@@ -24,7 +24,7 @@ import soft_impact
 from hzd_mj.engine import budget, comparison, ladder, mjcf, walker
 from hzd_mj.engine.coordinates import foot_kinematics, mujoco_state, seed_state, stopped_state, tip_state
 from hzd_mj.engine.settings import settings_from
-from hzd_mj.hzd import poincare, zero_dynamics
+from hzd_mj.hzd import convergence, poincare, zero_dynamics
 from hzd_mj.model import dynamics
 from hzd_mj.product.gait_file import load_spec, resolve_gait
 
@@ -158,10 +158,55 @@ def test_converged_recovers_the_limit_of_a_geometric_sequence():
     rng = np.random.default_rng(1)
     k = np.arange(25)
     values = 0.7 + 0.02 * 0.7**k + 2e-5 * rng.normal(size=25)
-    out = budget.converged(values, rate=0.69)
+    out = convergence.converged(values, rate=0.69)
     assert abs(out["value"] - 0.7) < 3 * out["uncertainty"] and out["uncertainty"] < 2e-5
     assert out["rate"] == pytest.approx(0.7, abs=0.05)
     assert 8 <= out["steps_to_converge"] <= 16  # 0.02 * 0.7^k < 5e-4 * 0.7 from k = 11 on
+
+
+@pytest.mark.parametrize("n, noise", [(25, 2e-5), (20, 1e-4)])
+@pytest.mark.parametrize("seed", range(8))
+def test_converged_recovers_limit_and_rate_within_their_uncertainties(n, noise, seed):
+    """The rate is fitted free and continuous: a noisy geometric sequence gives back its limit
+    within 3 of its stated uncertainties, and its rate within 3 of the rate's."""
+    rng = np.random.default_rng(seed)
+    k = np.arange(n)
+    values = 0.7 + 0.02 * 0.7**k + noise * rng.normal(size=n)
+    out = convergence.converged(values, rate=0.69)
+    assert out["rate_assumed"] is None and out["values_fitted"] == n - 1
+    assert abs(out["value"] - 0.7) <= 3 * out["uncertainty"], out
+    assert abs(out["rate"] - 0.7) <= 3 * out["rate_uncertainty"], out
+    assert out["converged"] and out["steps_to_converge"] is not None and out["steps_to_converge"] < n
+    assert out["footstrikes_needed"] is not None and out["footstrikes_needed"] <= n + 1
+
+
+@pytest.mark.parametrize("n", [3, 5, 6, 8])
+def test_a_too_short_sequence_is_not_converged_and_says_how_long_to_walk(n):
+    rng = np.random.default_rng(n)
+    values = 0.7 + 0.02 * 0.7 ** np.arange(n) + 2e-5 * rng.normal(size=n)
+    out = convergence.converged(values, rate=0.69)
+    assert out["converged"] is False and out["steps_to_converge"] is None
+    assert out["footstrikes_needed"] is not None and out["footstrikes_needed"] > n + 1  # n periods: n + 1 footstrikes
+    assert math.isfinite(out["value"])
+    assert math.isfinite(out["uncertainty"]) == (n >= 4)  # two values fitted by two parameters: no uncertainty
+    assert (out["rate"] is None) == (out["rate_assumed"] is not None)  # assumed below MIN_FREE_FIT values
+
+
+def test_the_budget_of_a_walk_that_has_not_converged_is_unavailable_with_its_extrapolation(case):
+    """A short walk gets no budget (no contributions, no closure), but says why, how far its
+    extrapolation goes and how long a walk would have to be; all of it strict JSON."""
+    _, _, zd = case
+    n = 6
+    periods = zd.period_s * (0.96 + 0.02 * 0.7 ** np.arange(n))
+    lengths = np.full(n, zd.step_length_m)
+    b = budget.gait_budget(zd, [], periods, lengths, np.zeros((n + 1, 6)), 0.0)
+    assert b["available"] is False and b["converged"] is False and "not converged" in b["reason"]
+    assert "contributions" not in b and "period_gap_measured" not in b and "closure" not in b
+    assert b["footstrikes"] == n + 1 and b["footstrikes_needed"] > n + 1
+    assert b["period_gap_extrapolated"] == pytest.approx(-0.04, abs=3 * b["period_gap_extrapolated_uncertainty"] + 1e-3)
+    from hzd_mj.product.metrics import json_safe
+
+    json.dumps(json_safe(b), allow_nan=False)
 
 
 def test_zero_order_hold_gain_shrinks_with_the_control_period(case):

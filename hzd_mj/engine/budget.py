@@ -39,6 +39,7 @@ import math
 import numpy as np
 
 from ..hzd import zero_dynamics
+from ..hzd.convergence import converged
 from ..hzd.controller import ControlLaw, ControllerParams
 from ..hzd.simulate import SimulationParams, propagate_zoh, swing_phase
 from ..model import dynamics, impact
@@ -46,15 +47,12 @@ from ..model.params import BipedParams
 from .mjcf import Indices
 
 __all__ = [
-    "CONVERGED_TOL", "FLOW_POINTS", "contact_point", "control_sampling_gain", "contact_point_momentum", "converged", "footstrike_terms",
-    "gait_budget", "old_foot_moment", "orbit_energy", "stance_time",
+    "FLOW_POINTS", "contact_point", "control_sampling_gain", "contact_point_momentum", "footstrike_terms",
+    "gait_budget", "old_foot_moment", "orbit_energy", "stance_time", "unavailable_reason",
 ]
 
 FLOW_POINTS = 4001
 """Trapezoid points of the flow-time integral over a stance (converged to 1e-7 relative)."""
-CONVERGED_TOL = 5e-4
-"""A walk has converged once every later step period is within this fraction of the limit
-(or within three times the step-to-step jitter, when that is larger)."""
 
 
 def contact_point_momentum(qpos, qvel, idx: Indices, params: BipedParams, rho: float, leg) -> np.ndarray:
@@ -239,42 +237,6 @@ def control_sampling_gain(zd: zero_dynamics.ZeroDynamics, gains: ControllerParam
     return float(e[k - 1] + lam * (e[k] - e[k - 1]) - zd.zeta_plus)
 
 
-def converged(values: np.ndarray, rate: float) -> dict:
-    """The limit of a geometrically converging sequence (step periods, step lengths) and its
-    uncertainty: ``v_k = v_inf + A rate^k`` fitted by least squares to the second half of the
-    sequence's steps (all steps but the first when that is too short), with ``rate`` fitted on a
-    grid around the zero dynamics' ``delta_zero^2``. ``uncertainty`` is the fit's standard
-    error plus the step-to-step jitter over sqrt(n); ``steps_to_converge`` the first step after
-    which every value stays within CONVERGED_TOL of the limit (or 3 jitters)."""
-    v = np.asarray(values, dtype=float)
-    n = len(v)
-    if n < 4:
-        return {"value": float(np.mean(v)) if n else math.nan, "uncertainty": math.nan, "steps_to_converge": None, "rate": None}
-    k = np.arange(n, dtype=float)
-    first = 1
-    best = None
-    for lam in np.clip(np.linspace(rate - 0.25, rate + 0.2, 46), 0.05, 0.97):
-        design = np.column_stack([np.ones(n - first), lam ** k[first:]])
-        coef, *_ = np.linalg.lstsq(design, v[first:], rcond=None)
-        res = v[first:] - design @ coef
-        sse = float(res @ res)
-        if best is None or sse < best[0]:
-            best = (sse, float(lam), coef, design)
-    sse, lam, coef, design = best
-    dof = max(len(design) - 3, 1)
-    s2 = sse / dof
-    cov = s2 * np.linalg.pinv(design.T @ design)
-    v_inf = float(coef[0])
-    jitter = math.sqrt(s2)
-    tail = v[n // 2 :]
-    uncertainty = float(math.sqrt(max(cov[0, 0], 0.0)) + jitter / math.sqrt(len(tail)))
-    band = max(CONVERGED_TOL * abs(v_inf), 3.0 * jitter)
-    outside = np.flatnonzero(np.abs(v - v_inf) > band)
-    steps = int(outside[-1] + 2) if len(outside) else 1
-    return {"value": v_inf, "uncertainty": uncertainty, "steps_to_converge": steps if steps <= n else None, "rate": lam,
-            "jitter": jitter}
-
-
 def _fixed_point_period(zd, g_footstrike: float, g_stance: float, g_map: float) -> float:
     """The period [s] of the zero dynamics' walk with these per-step E gains."""
     d2 = zd.delta_zero**2
@@ -309,6 +271,22 @@ def _shapley(effects: dict[str, tuple[float, float, float]], gap) -> dict[str, f
     return {n: v / len(orders) for n, v in share.items()}
 
 
+def unavailable_reason(t_conv: dict, steps: list[dict]) -> str | None:
+    """Why a walk's budget cannot be formed (one line), or None: a limit cycle that the walk did
+    not reach, or footstrike terms that are not finite (the analytic closed loop from MuJoCo's
+    post-footstrike state fell: a bouncing or falling walk)."""
+    if not t_conv["converged"]:
+        need = t_conv["footstrikes_needed"]
+        return ("the walk has not converged to its limit cycle"
+                + (f" (walk at least {need} footstrikes)" if need is not None else ""))
+    keys = ("zeta_gain_transient", "zeta_gain_ratio", "zeta_gain_sampling", "zeta_end_analytic", "zeta_end_rigid", "head_start_s")
+    bad = sorted({key for s in steps[len(steps) // 2:] for key in keys if not math.isfinite(s.get(key, math.nan))})
+    if bad:
+        return ("the analytic closed loop does not reach the end of the step from MuJoCo's post-footstrike states "
+                f"({', '.join(bad)} not finite): the walk bounces or falls off the orbit")
+    return None
+
+
 def gait_budget(zd: zero_dynamics.ZeroDynamics, steps: list[dict], periods: np.ndarray, lengths: np.ndarray,
                 pre_states: np.ndarray, zoh_gain: float) -> dict:
     """The gait-level budget of a MuJoCo walk.
@@ -324,6 +302,21 @@ def gait_budget(zd: zero_dynamics.ZeroDynamics, steps: list[dict], periods: np.n
     rate = zd.delta_zero**2
     t_conv = converged(periods, rate)
     l_conv = converged(lengths, rate)
+    convergence = {
+        "converged": t_conv["converged"],
+        "steps_to_converge": t_conv["steps_to_converge"],
+        "convergence_rate": t_conv["rate"],
+        "convergence_rate_uncertainty": t_conv["rate_uncertainty"],
+        "convergence_rate_assumed": t_conv["rate_assumed"],
+        "footstrikes_needed": t_conv["footstrikes_needed"],
+        "footstrikes": len(periods) + 1,
+        "period_gap_extrapolated": t_conv["value"] / zd.period_s - 1.0,
+        "period_gap_extrapolated_uncertainty": t_conv["uncertainty"] / zd.period_s,
+    }
+    reason = unavailable_reason(t_conv, steps)
+    if reason is not None:
+        return {"available": False, "reason": reason, **convergence,
+                "transient_median_period_gap": float(np.median(periods)) / zd.period_s - 1.0 if len(periods) else None}
     half = steps[len(steps) // 2 :]
     pairs = [(s, n) for s, n in zip(steps[:-1], steps[1:]) if s.get("zeta_pre_next") is not None]
     late_pairs = pairs[len(pairs) // 2 :] or pairs
@@ -383,8 +376,8 @@ def gait_budget(zd: zero_dynamics.ZeroDynamics, steps: list[dict], periods: np.n
         "converged_speed_uncertainty_mps": speed * speed_rel_unc,
         "converged_step_length_m": l_conv["value"],
         "speed_gap_measured": speed / zd.speed_mps - 1.0,
-        "steps_to_converge": t_conv["steps_to_converge"],
-        "convergence_rate": t_conv["rate"],
+        **convergence,
+        "available": True,
         "step_jitter_s": t_conv.get("jitter"),
         "transient_median_period_s": float(np.median(periods)) if len(periods) else math.nan,
         "transient_median_period_gap": float(np.median(periods)) / t_star - 1.0 if len(periods) else math.nan,
@@ -398,6 +391,8 @@ def gait_budget(zd: zero_dynamics.ZeroDynamics, steps: list[dict], periods: np.n
         "sampling_time_s": sampling_time_s,
         "momentum_ratio": float(np.mean([s["momentum_ratio"] for s in half])),
         "control_sampling_alone": gap(g_st=g_zoh),
+        "footstrike_sampling_alone": gap(g_fs=g_samp) + sampling_time_s / t_star,
+        "old_foot_alone": gap(g_fs=g_old_foot),
         "amplification": 1.0 / (1.0 - d2),
         "period_gap_per_unit_zeta_gain": unit,
         "zeta_plus_analytic": zd.zeta_plus,

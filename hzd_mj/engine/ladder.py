@@ -8,7 +8,8 @@ orbit enters, one ingredient at a time, each against the analytic zero dynamics.
    ideal post-impact state with the foot resting on the ground: the foot;
 3. ``footstrike``: an isolated footstrike from the orbit, against the rigid impact of the
    same pre-contact state (``budget.footstrike_terms``): the soft impact;
-4. ``walk``: the converged walk (``budget.gait_budget``).
+4. ``walk``: the converged walk (``budget.gait_budget``; ``{"available": False, "reason": ...}``
+   when the walk has no budget: it has not converged, or bounces or falls off the orbit).
 
 Each rung reports its step (or stance) time against the analytic one, as a relative gap, and
 its gain in the zero dynamics' energy E (``budget``).
@@ -109,7 +110,9 @@ def ladder(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: Mu
         "contact_stance": contact_stance(zd, gains, settings, model),
         "footstrike": isolated_footstrike(zd, gains, settings, model),
     }
-    if gait_budget is not None:
+    if gait_budget is not None and gait_budget.get("available", True):
         rungs["walk"] = {"period_gap": gait_budget["period_gap_measured"], "period_gap_predicted": gait_budget["period_gap_predicted"],
                          "zeta_gain_per_step": sum(gait_budget["per_step_zeta_gain"].values())}
+    elif gait_budget is not None:  # no converged limit cycle (budget.unavailable_reason): the rung says why
+        rungs["walk"] = {"available": False, "reason": gait_budget.get("reason")}
     return rungs

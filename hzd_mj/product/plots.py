@@ -15,7 +15,7 @@ from ..hzd import zero_dynamics
 __all__ = [
     "BUDGET_LABELS", "DPI", "gait_budget", "MAX_POINTS", "SETTLE_S", "STEP_COLORS", "STEP_PANELS", "foot_height_and_drop",
     "ground_force", "impact_comparison", "impact_forces", "joints_and_torques", "penetration_and_hip", "phase_portrait", "poincare",
-    "save_figure", "step_overlay",
+    "finite_value", "save_figure", "set_limits", "step_overlay",
     "zero_dynamics_cycle",
 ]
 
@@ -45,6 +45,25 @@ def save_figure(fig, path: Path, tight_box: bool = False) -> Path:
         fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
+
+
+def finite_value(v) -> float | None:
+    """v as a float when it is a finite number, else None (None, NaN, inf, not a number)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        return None
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def set_limits(ax, axis: str, lo, hi) -> bool:
+    """ax.set_xlim / set_ylim (``axis`` "x" or "y") when both limits are finite and ordered;
+    otherwise the axis keeps its autoscaled limits (matplotlib refuses NaN or inf limits, and
+    no NaN may reach a figure). True if the limits were set."""
+    lo, hi = finite_value(lo), finite_value(hi)
+    if lo is None or hi is None or not lo < hi:
+        return False
+    (ax.set_xlim if axis == "x" else ax.set_ylim)(lo, hi)
+    return True
 
 
 def zero_dynamics_cycle(zd: zero_dynamics.ZeroDynamics, path: Path) -> Path:
@@ -161,11 +180,14 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
     """
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True, layout="constrained")
     peaks = None
-    if clip is not None and np.any(~clip) and np.any(clip):
+    if clip is not None and np.any(~clip) and np.any(clip) and np.any(np.isfinite(force[~clip])):
         stance_f = force[~clip]
-        hi = 1.3 * max(float(np.nanmax(stance_f[:, 1])), 1.0)
-        lo = min(0.0, 1.3 * float(np.nanmin(stance_f)))
-        above = np.flatnonzero(clip & (force[:, 1] > hi))
+        finite = stance_f[np.isfinite(stance_f)]
+        normal = stance_f[:, 1][np.isfinite(stance_f[:, 1])]
+        hi = 1.3 * max(float(normal.max()) if len(normal) else 1.0, 1.0)
+        lo = min(0.0, 1.3 * float(finite.min()))
+        with np.errstate(invalid="ignore"):
+            above = np.flatnonzero(clip & (force[:, 1] > hi))
         peaks = (t[above], force[above, 1])
     th = _thin(len(t))
     keep = np.zeros(len(t), bool)
@@ -181,8 +203,7 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
         ax1.plot(overlay["t"], overlay["force"][:, 0], "k:", lw=0.8, label=f"{overlay['label']} Ft")
     ax1.axhline(0, color="k", lw=0.5)
     ax1.set_ylabel("force [N]")
-    if peaks is not None:
-        ax1.set_ylim(lo, hi)
+    if peaks is not None and set_limits(ax1, "y", lo, hi):
         if len(peaks[0]):
             ax1.plot(peaks[0], np.full(len(peaks[0]), hi), "v", color="tab:red", ms=5, clip_on=False,
                      label=f"footstrike peaks, clipped ({peaks[1].min() / 1e3:.2g}-{peaks[1].max() / 1e3:.3g} kN)")
@@ -192,8 +213,9 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(force[:, 1] > 0, np.abs(force[:, 0]) / force[:, 1], np.nan)
     ax2.plot(t, ratio, label="|Ft| / Fn")
-    ax2.axhline(mu, color="r", ls=":", label=f"mu = {mu:g}")
-    ax2.set_ylim(0, max(1.5 * mu, 0.1))
+    if finite_value(mu) is not None:
+        ax2.axhline(mu, color="r", ls=":", label=f"mu = {mu:g}")
+    set_limits(ax2, "y", 0, max(1.5 * mu, 0.1) if finite_value(mu) is not None else 1.0)
     ax2.set_ylabel("friction ratio [-]")
     ax2.set_xlabel("time [s]")
     ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -229,15 +251,20 @@ def poincare(eigenvalues: np.ndarray, zd_eigenvalue: float, distances: np.ndarra
     ax3.grid(alpha=0.3, which="both")
     k = np.arange(len(distances))
     d0 = distances[0] if len(distances) and np.isfinite(distances[0]) and distances[0] > 0 else np.nan
-    ax2.semilogy(k, distances / d0, "o-", label="|z_k - z*| / |z_0 - z*|")
+    if np.isfinite(d0):
+        ax2.semilogy(k, distances / d0, "o-", label="|z_k - z*| / |z_0 - z*|")
+    else:
+        ax2.set_yscale("log")
+        ax2.text(0.5, 0.5, "n/a: no finite first distance to normalize by", ha="center", va="center", transform=ax2.transAxes)
     finite = np.flatnonzero(np.isfinite(distances) & (distances > 0))
-    if finite.size:
+    if finite.size and np.isfinite(d0) and finite_value(zd_eigenvalue) is not None:
         last = finite[-1]
         ax2.semilogy(k, distances[last] / d0 * zd_eigenvalue ** (k - last), "r:", label="delta_zero²^k (through the last step)")
     ax2.set_xlabel("step k")
     ax2.set_ylabel("normalized distance to the fixed point [-]")
     ax2.set_title("Return to the orbit after a perturbation")
-    ax2.legend(fontsize=8)
+    if ax2.get_legend_handles_labels()[0]:
+        ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3, which="both")
     return save_figure(fig, path)
 
@@ -272,9 +299,11 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
         dt = np.diff(fine["t"], prepend=fine["t"][0])
         ax2.plot(t, np.cumsum(f * dt), color=color, lw=1)
         weight = params.total_mass * params.g
-        ideal = rec["impulse_ideal_Ns"][1] + weight * np.clip(fine["t"] - strike.t_pre, 0, None)
-        ax2.plot(t, np.where(t >= 0, ideal, np.nan), color=color, lw=1, ls=":")
-        if rec.get("impact_duration_s"):
+        ideal_ns = rec.get("impulse_ideal_Ns")
+        if isinstance(ideal_ns, (list, tuple, np.ndarray)) and len(ideal_ns) > 1 and finite_value(ideal_ns[1]) is not None:
+            ideal = ideal_ns[1] + weight * np.clip(fine["t"] - strike.t_pre, 0, None)
+            ax2.plot(t, np.where(t >= 0, ideal, np.nan), color=color, lw=1, ls=":")
+        if finite_value(rec.get("impact_duration_s")):
             ax1.axvline(rec["impact_duration_s"] * 1e3, color=color, lw=0.5, ls="--")
     ax1.set_xlabel("time after first contact [ms]")
     ax1.set_ylabel("normal force on the new foot [N]")
@@ -296,9 +325,12 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6))
     k = np.array([i["index"] for i in impacts])
-    err = np.array([i["velocity_error"] for i in impacts]) * 100
-    lcp = np.array([np.nan if i["velocity_error_two_contact"] is None else i["velocity_error_two_contact"] for i in impacts]) * 100
-    closed = np.array([np.nan if i["velocity_error_closed_loop"] is None else i["velocity_error_closed_loop"] for i in impacts]) * 100
+    def column(key):  # None (not computed) as NaN: matplotlib leaves those points out
+        return np.array([np.nan if finite_value(i.get(key)) is None else float(i[key]) for i in impacts], dtype=float)
+
+    err = column("velocity_error") * 100
+    lcp = column("velocity_error_two_contact") * 100
+    closed = column("velocity_error_closed_loop") * 100
     ax1.plot(k, err, "o-", label="vs rigid plastic impact map")
     ax1.plot(k, lcp, "x--", label="vs two-contact rigid impact (LCP)")
     ax1.plot(k, closed, "s:", ms=4, label="closed loop: vs the ideal state carried\nto the transient's end by the control law")
@@ -313,9 +345,8 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
         ax1.text(0.01, 0.01, "closed loop also holds the controller's\nresponse over the transient (no tolerance)",
                  transform=ax1.transAxes, fontsize=7, va="bottom", color="0.3")
     ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
-    ratio = np.array([np.nan if i["energy_loss_ratio"] is None else i["energy_loss_ratio"] for i in impacts])
-    dev = (ratio - 1.0) * 100
-    ax2.bar(k, dev, color=np.where(dev >= 0, "tab:red", "tab:blue"))
+    dev = (column("energy_loss_ratio") - 1.0) * 100
+    ax2.bar(k, dev, color=np.where(dev >= 0, "tab:red", "tab:blue"))  # a ratio not computed: no bar
     ax2.axhline(0.0, color="k", lw=0.8)
     ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax2.set_xlabel("footstrike")
@@ -339,13 +370,16 @@ def _scale_to_stance(ax, steps, key, col, ref) -> bool:
     """Scale ax to the stance values (t > SETTLE_S) of steps and ref; True if spikes were clipped."""
     vals = [st[key][st["t"] > SETTLE_S, col] for st in steps] + ([ref[key][:, col]] if ref is not None else [])
     vals = np.concatenate([v for v in vals if len(v)]) if any(len(v) for v in vals) else np.array([])
-    if not len(vals) or not np.all(np.isfinite([vals.min(), vals.max()])):
+    vals = vals[np.isfinite(vals)]  # a NaN sample (a step that fell) does not take the scale with it
+    if not len(vals):
         return False
     lo, hi = float(vals.min()), float(vals.max())
     pad = 0.15 * max(hi - lo, 1e-9)
-    ax.set_ylim(lo - pad, hi + pad)
-    every = np.concatenate([st[key][:, col] for st in steps])
-    return bool(np.any((every < lo - pad) | (every > hi + pad)))
+    if not set_limits(ax, "y", lo - pad, hi + pad):
+        return False
+    every = np.concatenate([st[key][:, col] for st in steps]) if steps else np.array([])
+    with np.errstate(invalid="ignore"):
+        return bool(np.any((every < lo - pad) | (every > hi + pad)))
 
 
 def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, colour_by_step: bool = True) -> Path:
@@ -419,14 +453,20 @@ BUDGET_LABELS = {
 }
 
 
-def gait_budget(budget: dict, path: Path) -> Path:
+def gait_budget(budget: dict, path: Path) -> Path | None:
     """The gait-level budget as a waterfall: each contribution to the converged period gap
-    [%], from 0 (the HZD orbit) to the measured gap of MuJoCo's limit cycle."""
-    contributions = budget["contributions"]
-    names = [n for n in BUDGET_LABELS if n in contributions]
+    [%], from 0 (the HZD orbit) to the measured gap of MuJoCo's limit cycle. A budget that was
+    not formed (``available`` false: the walk has not converged, or bounces or falls off the
+    orbit) or whose measured gap is not finite draws nothing and returns None: the report says
+    n/a with the reason instead."""
+    contributions = budget.get("contributions")
+    measured = finite_value(budget.get("period_gap_measured"))
+    if budget.get("available", True) is False or not isinstance(contributions, dict) or measured is None:
+        return None
+    names = [n for n in BUDGET_LABELS if n in contributions and finite_value(contributions[n]) is not None]
     values = [100.0 * contributions[n] for n in names]
-    measured = 100.0 * budget["period_gap_measured"]
-    unc = 100.0 * (budget.get("period_gap_measured_uncertainty") or 0.0)
+    measured = 100.0 * measured
+    unc = 100.0 * (finite_value(budget.get("period_gap_measured_uncertainty")) or 0.0)
     fig, ax = plt.subplots(figsize=(9.5, 4.6))
     level = 0.0
     colors = {True: "#c0392b", False: "#2e86c1"}
@@ -447,9 +487,10 @@ def gait_budget(budget: dict, path: Path) -> Path:
     lo = min([0.0, measured - unc] + list(np.cumsum(values)))
     hi = max([0.0, measured + unc] + list(np.cumsum(values)))
     pad = 0.15 * (hi - lo or 1.0)
-    ax.set_ylim(lo - pad, hi + pad)
-    ax.set_title(f"Why MuJoCo's limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: "
-                 f"predicted {100 * budget['period_gap_predicted']:+.2f} %, closes to {100 * budget['closure']:+.2f} points",
-                 fontsize=10)
+    set_limits(ax, "y", lo - pad, hi + pad)
+    predicted, closure = finite_value(budget.get("period_gap_predicted")), finite_value(budget.get("closure"))
+    explained = (f"predicted {100 * predicted:+.2f} %, closes to {100 * closure:+.2f} points" if predicted is not None and closure is not None
+                 else "the budget's prediction is n/a")
+    ax.set_title(f"Why MuJoCo's limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: {explained}", fontsize=10)
     ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)

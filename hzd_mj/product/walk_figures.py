@@ -64,11 +64,13 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
                          others=[("MuJoCo (line breaks: footstrikes)", segments)])
     plots.step_overlay(steps, ref, out_dir / "joints_and_torques_mujoco.png",
                        f"MuJoCo, all {len(steps)} steps (colour: step), over the analytic walk's converged step (black dashed)")
-    last = steps[-2] if len(steps) >= 2 else steps[0]  # the last complete step (the final one is cut by the walk's end)
-    gap = (last["t"][-1] / ref["t"][-1] - 1.0) * 100 if ref is not None and len(steps) >= 2 and ref["t"][-1] > 0 else None
-    plots.step_overlay([last], ref, out_dir / "converged_step.png",
-                       f"The converged step: MuJoCo step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
-                       + (f"; duration {gap:+.2f} % against the analytic step" if gap is not None else ""), colour_by_step=False)
+    if steps:
+        last = steps[-2] if len(steps) >= 2 else steps[0]  # the last complete step (the final one is cut by the walk's end)
+        gap = (last["t"][-1] / ref["t"][-1] - 1.0) * 100 if ref is not None and len(steps) >= 2 and ref["t"][-1] > 0 else None
+        gap = plots.finite_value(gap)  # no NaN in a title
+        plots.step_overlay([last], ref, out_dir / "converged_step.png",
+                           f"The converged step: MuJoCo step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
+                           + (f"; duration {gap:+.2f} % against the analytic step" if gap is not None else ""), colour_by_step=False)
     plots.penetration_and_hip(steps, ref, out_dir / "penetration_and_hip.png")
     in_strike = np.zeros(len(t), bool)
     for s in strikes:
