@@ -315,3 +315,176 @@ def test_replay_loads_and_steps_a_run_and_survives_the_folder_moving(tmp_path):
 def test_replay_of_a_folder_without_a_mujoco_walk_is_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(tmp_path), "--check"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "biped3_run.xml" in proc.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# Convergence: a walk too short for its limit cycle says so, and no NaN reaches a figure or a verdict
+
+NOT_CONVERGED = {"available": False, "reason": "the walk has not converged to its limit cycle (walk at least 16 footstrikes)",
+                 "converged": False, "steps_to_converge": None, "convergence_rate": None, "convergence_rate_uncertainty": None,
+                 "convergence_rate_assumed": 0.69, "footstrikes_needed": 16, "footstrikes": 6, "period_gap_extrapolated": -0.041,
+                 "period_gap_extrapolated_uncertainty": 0.009, "transient_median_period_gap": -0.03}
+BOUNCING = {**NOT_CONVERGED, "converged": True, "steps_to_converge": 9, "convergence_rate": 0.7, "convergence_rate_uncertainty": 0.01,
+            "convergence_rate_assumed": None, "footstrikes": 20, "footstrikes_needed": 12,
+            "reason": "the analytic closed loop does not reach the end of the step from MuJoCo's post-footstrike states "
+                      "(zeta_end_analytic not finite): the walk bounces or falls off the orbit"}
+
+
+def _with_budget(budget: dict | None) -> dict:
+    m = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
+    m["mujoco"]["gait_budget"] = budget
+    return m
+
+
+def _no_nan(text: str) -> None:
+    import re
+
+    text = re.sub(r"data:[^\"')\s]+", "", text)  # embedded figures
+    assert not re.search(r"\b(nan|inf)\b", text, re.IGNORECASE), [ln for ln in text.splitlines() if re.search(r"\b(nan|inf)\b", ln, re.I)]
+
+
+@pytest.mark.parametrize("budget", [NOT_CONVERGED, BOUNCING], ids=["not_converged", "bouncing"])
+def test_a_walk_without_a_budget_says_why_and_is_never_called_the_limit_cycle(tmp_path, budget):
+    from hzd_mj.product import report, summary
+
+    m = _with_budget(budget)
+    v = run_folder.gait_level_verdict(_run(m))
+    assert "limit cycle" not in v.label and "closure" not in v.text.replace("no closure verdict", "")
+    if budget["converged"]:
+        assert v.status == "na" and "budget n/a" in v.text and "bounces" in v.text
+    else:
+        assert v.status == "warn" and "WARN, not FAIL" in v.text
+        assert "not converged after 6 footstrikes: period gap extrapolated -4.10 ± 0.90 %" in v.text and "walk at least 16" in v.text
+    table = summary.summary_table(m)
+    assert "MuJoCo limit cycle" not in table
+    assert ("not converged after 6 footstrikes" in table) != budget["converged"]
+    _no_nan(table)
+    (tmp_path / "metrics.json").write_text(json.dumps(m, allow_nan=False))
+    html, md = report.write_report(tmp_path)
+    text = md.read_text()
+    assert "n/a: " in text and "-4.10 ± 0.90 %" in text
+    assert ("not converged after 6 footstrikes" in text) != budget["converged"]
+    _no_nan(text)
+    _no_nan(html.read_text())
+
+
+def test_a_converged_budget_says_after_how_many_footstrikes_and_at_what_rate():
+    from hzd_mj.product import summary
+
+    b = {"available": True, "converged": True, "steps_to_converge": 12, "convergence_rate": 0.6912, "convergence_rate_uncertainty": 0.0042,
+         "period_gap_measured": -0.0464, "period_gap_measured_uncertainty": 0.0001, "speed_gap_measured": 0.0454, "closure": 0.0001,
+         "contributions": {"impact_transient": -0.0331, "impact_ratio": -0.0103, "stance_contact": -0.0005,
+                           "control_sampling": -0.0026, "residual": 0.0001}}
+    m = _with_budget(b)
+    v = run_folder.gait_level_verdict(_run(m))
+    assert v.status == "ok" and "converged after 12 footstrikes (rate 0.691 ± 0.0042)" in v.text
+    assert "converged after 12 footstrikes (rate 0.691 ± 0.0042)" in summary.summary_table(m)
+
+
+def test_the_budget_figure_is_not_drawn_without_a_budget_and_never_gets_nan_limits(captured, tmp_path):
+    assert plots.gait_budget(NOT_CONVERGED, tmp_path / "b.png") is None and not captured
+    nan = float("nan")
+    b = {"available": True, "period_gap_measured": -0.04, "period_gap_measured_uncertainty": nan, "period_gap_predicted": nan,
+         "closure": nan, "contributions": {"impact_transient": -0.03, "impact_ratio": nan, "residual": float("inf")}}
+    plots.gait_budget(b, tmp_path / "b.png")
+    ax = captured[0].axes[0]
+    assert np.all(np.isfinite(ax.get_ylim())) and "n/a" in ax.get_title()
+    _no_nan(" ".join(t.get_text() for t in ax.texts) + ax.get_title())
+    assert plots.gait_budget({**b, "period_gap_measured": nan}, tmp_path / "c.png") is None
+
+
+def test_figures_of_nan_data_keep_finite_axis_limits(captured, tmp_path):
+    t = np.arange(0.0, 1.0, 1e-3)
+    force = np.full((len(t), 2), np.nan)
+    clip = np.zeros(len(t), bool)
+    clip[100:105] = True
+    plots.ground_force(t, force, 0.6, tmp_path / "f.png", clip=clip)
+    plots.ground_force(t, force, float("nan"), tmp_path / "g.png")
+    st = {"index": 1, "t": t, "q": np.full((len(t), 3), np.nan), "torque": np.full((len(t), 2), np.nan), "force": force}
+    plots.step_overlay([st], None, tmp_path / "s.png", "nan")
+    plots.poincare(np.array([0.69 + 0j]), float("nan"), np.array([np.nan, np.nan]), tmp_path / "p.png")
+    plots.impact_comparison([{"index": 1, "velocity_error": None, "velocity_error_two_contact": None,
+                              "velocity_error_closed_loop": None, "energy_loss_ratio": None}], tmp_path / "i.png")
+    for fig in captured:
+        for ax in fig.axes:
+            assert np.all(np.isfinite(ax.get_xlim())) and np.all(np.isfinite(ax.get_ylim())), ax
+
+
+def _walk(tmp_path, gait: str, preset: str, steps: int, monkeypatch) -> tuple[int, Path, list]:
+    """The run CLI in-process (python -m hzd_mj.run GAIT --no-video) on a copy of a shipped gait with
+    the given MuJoCo preset and footstrikes; every figure's axis limits and texts are checked
+    for NaN as it is saved. Returns (exit code, run folder, figures saved)."""
+    from hzd_mj.product import run as run_cli
+
+    raw = json.loads((ROOT / "gaits" / gait).read_text())
+    raw["name"] = f"{Path(gait).stem}_{preset}_{steps}"
+    raw["mujoco"] = {"preset": preset, "steps": steps}
+    path = tmp_path / "gait.json"
+    path.write_text(json.dumps(raw))
+    saved = []
+    save = plots.save_figure
+
+    def checked(fig, out, tight_box=False):
+        fig.canvas.draw()
+        for ax in fig.axes:
+            assert np.all(np.isfinite(ax.get_xlim())) and np.all(np.isfinite(ax.get_ylim())), (out, ax)
+            _no_nan(" ".join([ax.get_title(), *(t.get_text() for t in ax.texts)]))
+        if fig._suptitle is not None:
+            _no_nan(fig._suptitle.get_text())
+        saved.append(Path(out).name)
+        return save(fig, out, tight_box)
+
+    monkeypatch.setattr(plots, "save_figure", checked)
+    out = tmp_path / "run"
+    code = run_cli.main([str(path), "--out", str(out), "--no-video", "--quiet"])
+    return code, out, saved
+
+
+def _strict_json(path: Path):
+    def refuse(name):
+        raise ValueError(f"{path.name} holds {name}")
+
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gait", ["optimized.json", "step_length.json"])
+def test_a_physical_gait_on_mujoco_default_exits_with_its_verdict_and_a_complete_run_folder(tmp_path, monkeypatch, gait):
+    """The crash of a 6-footstrike walk on MuJoCo's default contact (an internal error, exit 4, in
+    the budget figure's NaN axis limits, and no run folder): now exit 1 (its footstrikes are far
+    off the impact map, a failed check), a complete run folder and no NaN anywhere."""
+    code, out, saved = _walk(tmp_path, gait, "mujoco_default", 6, monkeypatch)
+    assert code == 1
+    for name in ("metrics.json", "report.html", "report.md", "gait_resolved.json", "trajectory_mujoco.npz"):
+        assert (out / name).is_file(), name
+    m = _strict_json(out / "metrics.json")
+    assert any(not c["passed"] for c in m["checks"])
+    b = m["mujoco"]["gait_budget"]
+    if b is not None and not b["available"]:
+        assert "gait_budget.png" not in saved and not (out / "gait_budget.png").exists()
+        assert b["reason"] and "contributions" not in b
+    md = (out / "report.md").read_text()
+    _no_nan(md)
+    _no_nan((out / "report.html").read_text())
+
+
+@pytest.mark.slow
+def test_a_short_walk_is_reported_not_converged_with_its_extrapolation(tmp_path, monkeypatch, capsys):
+    code, out, saved = _walk(tmp_path, "optimized.json", "validation", 5, monkeypatch)
+    assert code == 0, capsys.readouterr().err
+    m = _strict_json(out / "metrics.json")
+    b = m["mujoco"]["gait_budget"]
+    assert b["available"] is False and b["converged"] is False and b["steps_to_converge"] is None
+    assert b["footstrikes"] == 5 and b["footstrikes_needed"] > 5
+    assert b["period_gap_extrapolated"] < 0 and b["period_gap_extrapolated_uncertainty"] > 0
+    assert "gait_budget.png" not in saved and not (out / "gait_budget.png").exists()
+    assert m["mujoco"]["ladder"]["walk"]["available"] is False
+    from hzd_mj.product import summary
+
+    table = summary.summary_table(m)
+    assert "not converged after 5 footstrikes" in table and "extrapolated" in table and "MuJoCo limit cycle" not in table
+    md = (out / "report.md").read_text()
+    assert "not converged after 5 footstrikes" in md and "n/a: " in md
+    v = run_folder.gait_level_verdict(run_folder.load_run(out))
+    assert v.status == "warn" and "not converged" in v.text
+    _no_nan(md)

@@ -22,7 +22,9 @@ from typing import Any, Callable
 
 from ..errors import SpecError
 from .document import Doc, get, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
-from .run_folder import FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS, RunFolder, load_run, steps_requested, verdicts
+from .report_ablation import ABLATION_FIGURE, section_ablation
+from .run_folder import (FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS, RunFolder, budget_available, convergence_text,
+                         load_run, steps_requested, verdicts)
 
 __all__ = [
     "ZD_SPEC", "build", "main", "section_figures", "section_gait", "section_tables", "section_videos",
@@ -280,6 +282,10 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
     if not isinstance(b, dict):
         return
     doc.h(2, "Gait-level budget", "budget")
+    if not budget_available(b):
+        _budget_unavailable(doc, run, b)
+        _ladder_section(doc, run)
+        return
     doc.p("MuJoCo's walk starts on the analytic fixed point and converges to its own limit cycle. Its converged "
           "period is compared with the HZD orbit's, and every per-step departure from the ideal is measured in the "
           "zero dynamics' energy E = sigma²/2 + V_zero(theta) and carried through the zero dynamics' fixed point "
@@ -303,13 +309,56 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
     doc.table(["contribution", "period gap", "E gain per step [kg² m⁴/s²]"], rows,
               f"Converged period {num(b.get('converged_period_s'), 's', 6)} ± {num(b.get('converged_period_uncertainty_s'), 's', 2)} "
               f"(analytic {num(get(run.metrics, 'zero_dynamics', 'period_s'), 's', 6)}), speed {num(b.get('converged_speed_mps'), 'm/s', 5)}, "
-              f"converged after {num(b.get('steps_to_converge'))} steps (rate {num(b.get('convergence_rate'), sig=3)}). "
+              f"{_converged_caption(b)}. "
               f"Footstrike head start {num(1e3 * (real(b.get('theta_offset_rad')) or math.nan), 'mrad', 3)} "
               f"({num(1e3 * (real(b.get('head_start_s')) or math.nan), 'ms', 3)} earlier), momentum ratio {num(b.get('momentum_ratio'), sig=5)}. "
               f"Of the momentum's gain, the old foot's ground force during the footstrike is "
               f"{num(get(b, 'impact_ratio_split', 'old_foot'), sig=3)}. The zero-order hold alone would move the period by "
               f"{signed(b.get('control_sampling_alone'))}; a per-step gain of 1 in E moves it by "
               f"{pct(b.get('period_gap_per_unit_zeta_gain'), 3)}.")
+    _ladder_section(doc, run)
+
+
+def _converged_caption(b: dict) -> str:
+    """The budget table's words on convergence (a folder from before the convergence keys: its steps and rate)."""
+    if "converged" in b:
+        return convergence_text(b)
+    return f"converged after {num(b.get('steps_to_converge'))} steps (rate {num(b.get('convergence_rate'), sig=3)})"
+
+
+def _budget_unavailable(doc: Doc, run: RunFolder, b: dict) -> None:
+    """The budget section of a walk whose budget cannot be formed: n/a with the reason, and what
+    the walk says about its convergence (the extrapolated period gap and its uncertainty)."""
+    def signed(v, unc=None) -> str:
+        v, u = real(v), real(unc)
+        if v is None:
+            return "n/a"
+        return f"{100 * v:+.2f} %" if u is None else f"{100 * v:+.2f} ± {100 * u:.2f} %"
+
+    why = convergence_text(b) if not b.get("converged") else f"{b.get('reason') or 'no reason recorded'} ({convergence_text(b)})"
+    doc.p(f"n/a: {why}. The budget splits the period gap of MuJoCo's converged limit cycle into its causes; a walk that has not reached "
+          "its limit cycle (or whose footstrikes throw the state off the orbit) has no such gap to split, so there is no "
+          "budget and no closure verdict.")
+    rate = real(b.get("convergence_rate"))
+    assumed = real(b.get("convergence_rate_assumed"))
+    rate_text = (f"{num(rate, sig=3)} ± {num(b.get('convergence_rate_uncertainty'), sig=2)}" if rate is not None
+                 else f"{num(assumed, sig=3)} (assumed: too few steps to fit it)" if assumed is not None else "n/a")
+    rows = [
+        ["footstrikes walked", num(b.get("footstrikes"))],
+        ["converged", num(bool(b.get("converged")))],
+        ["footstrikes to converge", num(b.get("steps_to_converge"))],
+        ["convergence rate per step", rate_text],
+        ["period gap, extrapolated (the fit's T∞ against the HZD period)", signed(b.get("period_gap_extrapolated"), b.get("period_gap_extrapolated_uncertainty"))],
+        ["footstrikes a walk needs to converge (estimated)", num(b.get("footstrikes_needed"))],
+        ["median over the walk's steps, transient included (for reference)", signed(b.get("transient_median_period_gap"))],
+    ]
+    doc.table(["convergence", "value"], rows,
+              "The step periods fitted as T∞ + A λᵏ (engine/budget.py converged); the extrapolation is that fit's T∞ "
+              "against the HZD orbit's period, with its uncertainty.")
+
+
+def _ladder_section(doc: Doc, run: RunFolder) -> None:
+    """The ladder of control experiments (its walk rung from the budget, where there is one)."""
     ladder = get(run.mujoco, "ladder")
     if isinstance(ladder, dict):
         doc.h(3, "The ladder of control experiments", "ladder")
@@ -320,7 +369,10 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
         lrows.append(["2. one stance on the real contact, from the ideal state (the foot)", pct(cs.get("stance_time_gap"), 3), num(cs.get("zeta_gain"), sig=3), "–"])
         lrows.append(["3. one footstrike against the rigid impact of the same state", "–", num(fs.get("zeta_gain"), sig=3),
                       f"head start {num(1e3 * (real(fs.get('theta_offset_rad')) or math.nan), 'mrad', 3)}, momentum ratio {num(fs.get('momentum_ratio'), sig=5)}, velocity error {pct(fs.get('velocity_error'))}"])
-        lrows.append(["4. the walk (converged)", pct(w.get("period_gap"), 3), num(w.get("zeta_gain_per_step"), sig=3), f"budget predicts {pct(w.get('period_gap_predicted'), 3)}"])
+        if w.get("available", True) is False:
+            lrows.append(["4. the walk: n/a (no converged limit cycle)", "n/a", "n/a", str(w.get("reason") or "no budget")])
+        else:
+            lrows.append(["4. the walk (converged)", pct(w.get("period_gap"), 3), num(w.get("zeta_gain_per_step"), sig=3), f"budget predicts {pct(w.get('period_gap_predicted'), 3)}"])
         doc.table(["rung", "stance / period time gap", "E gain [kg² m⁴/s²]", "footstrike"], lrows)
 
 
@@ -343,7 +395,7 @@ def section_figures(doc: Doc, run: RunFolder) -> None:
         doc.p(skipped)
     if not run.figures:
         doc.p("No PNG figure in the run folder.")
-    for name in run.figures:
+    for name in (f for f in run.figures if f != ABLATION_FIGURE):  # that one is in its own section
         doc.figure(run.path / name, name, FIGURE_CAPTIONS.get(name, name), FIGURE_TITLES.get(name, name))
 
 
@@ -374,6 +426,7 @@ def build(run: RunFolder, folder_name: str | None = None) -> Doc:
     doc.verdicts(verdicts(run))
     section_what_was_run(doc, run)
     section_gait(doc, run)
+    section_ablation(doc, run)  # the measured effects lead; the budget's model follows
     section_budget(doc, run)
     section_tables(doc, run)
     section_figures(doc, run)

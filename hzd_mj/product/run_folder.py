@@ -18,7 +18,7 @@ from .metrics import FOOT_AT_S1_TOL_M, FRICTION_TOL, GROUND_TOL_M, NORMAL_FORCE_
 
 __all__ = [
     "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
-    "analytic_walk_verdict", "check_verdicts", "clearance_verdict", "invariance_verdict", "invariant", "impact_verdict", "largest_eigenvalue", "load_run",
+    "analytic_walk_verdict", "budget_available", "budget_unavailable_text", "check_verdicts", "convergence_text", "clearance_verdict", "invariance_verdict", "invariant", "impact_verdict", "largest_eigenvalue", "load_run",
     "mujoco_walk_verdict", "physical_reasons", "physical_verdict", "poincare_verdict", "RunFolder",
     "sinking_verdict", "steps_requested", "verdicts", "zero_dynamics_verdict",
 ]
@@ -342,25 +342,75 @@ BUDGET_SHORT = {"impact_transient": "soft footstrike head start", "impact_ratio"
 """The budget's contributions by name, on one line (plots.BUDGET_LABELS are the figure's)."""
 
 
+def budget_available(b: Any) -> bool:
+    """A gait budget that was formed (engine.budget.gait_budget: ``available`` true, or a folder
+    written before the key existed, which only had budgets of converged walks)."""
+    return isinstance(b, dict) and b.get("available", True) is not False and isinstance(b.get("contributions"), dict)
+
+
+def convergence_text(b: dict) -> str:
+    """How the walk's step periods converge, on one line: "converged after K footstrikes (rate
+    R ± dR)", or "not converged after N footstrikes: period gap extrapolated X ± Y %; walk at
+    least M footstrikes" (hzd.convergence.converged)."""
+    rate, d_rate = real(b.get("convergence_rate")), real(b.get("convergence_rate_uncertainty"))
+    assumed = real(b.get("convergence_rate_assumed"))
+    if rate is not None:
+        rate_text = f"rate {rate:.3g}" + (f" ± {d_rate:.2g}" if d_rate is not None else "")
+    elif assumed is not None:
+        rate_text = f"rate {assumed:.3g} assumed, too few steps to fit it"
+    else:
+        rate_text = "rate n/a"
+    if b.get("converged"):
+        k = b.get("steps_to_converge")
+        return f"converged after {num(k)} footstrikes ({rate_text})"
+    n = b.get("footstrikes")
+    x, dx = real(b.get("period_gap_extrapolated")), real(b.get("period_gap_extrapolated_uncertainty"))
+    if x is None:
+        extra = "no extrapolation (too few steps)"
+    else:
+        extra = f"period gap extrapolated {100 * x:+.2f}" + (f" ± {100 * dx:.2f} %" if dx is not None else " % (uncertainty n/a)")
+    need = b.get("footstrikes_needed")
+    walk = f"; walk at least {need} footstrikes" if isinstance(need, int) and not isinstance(need, bool) else "; walk longer"
+    return f"not converged after {num(n)} footstrikes: {extra} ({rate_text}){walk}"
+
+
+def budget_unavailable_text(b: dict) -> str:
+    """Why a walk has no gait budget, on one line: the convergence text of a walk that has not
+    converged, else the budget's reason (a walk that bounces or falls off the orbit)."""
+    if not b.get("converged"):
+        return convergence_text(b)
+    return f"{convergence_text(b)}, but the budget is n/a: {b.get('reason') or 'no reason recorded'}"
+
+
 def gait_level_verdict(run: RunFolder) -> Verdict:
-    """How far MuJoCo's limit cycle is from the HZD orbit, and whether the budget explains it."""
+    """How far MuJoCo's limit cycle is from the HZD orbit, and whether the budget explains it. A
+    walk that has not converged is not called a limit cycle and gets no closure verdict."""
     label = "MuJoCo's limit cycle vs the HZD orbit"
     b = get(run.mujoco, "gait_budget")
     if not isinstance(b, dict):
         return Verdict("na", label, "no converged walk to measure (the MuJoCo walk fell, was too short, or did not run)")
+    if not budget_available(b):
+        walk_label = "MuJoCo's walk vs the HZD orbit"
+        if not b.get("converged"):
+            return Verdict("warn", walk_label, f"{convergence_text(b)}; no limit cycle to measure, so no budget and no closure "
+                           "verdict. WARN, not FAIL: the walk is too short for its limit cycle, not wrong (--steps or mujoco.steps)")
+        return Verdict("na", walk_label, f"budget n/a: {b.get('reason') or 'no reason recorded'} ({convergence_text(b)})")
     gap = real(b.get("period_gap_measured"))
     speed = real(b.get("speed_gap_measured"))
     if gap is None or speed is None:
         return Verdict("na", label, "the walk did not converge to a limit cycle")
-    parts = ", ".join(f"{BUDGET_SHORT[k]} {100 * v:+.2f}" for k, v in (b.get("contributions") or {}).items() if k in BUDGET_SHORT)
+    parts = ", ".join(f"{BUDGET_SHORT[k]} {100 * v:+.2f}" for k, v in (b.get("contributions") or {}).items()
+                      if k in BUDGET_SHORT and real(v) is not None)
     pace = f"{100 * abs(speed):.2f} % {'faster' if speed > 0 else 'slower'}"
+    conv = convergence_text(b) if "converged" in b else f"converged after {num(b.get('steps_to_converge'))} steps"
     text = (f"MuJoCo's limit cycle is {pace} (period {100 * gap:+.2f} % ± "
-            f"{100 * (real(b.get('period_gap_measured_uncertainty')) or 0):.2f}, converged after "
-            f"{num(b.get('steps_to_converge'))} steps); budget of the period gap [points]: {parts}")
+            f"{100 * (real(b.get('period_gap_measured_uncertainty')) or 0):.2f}), {conv}; budget of the period gap [points]: {parts}")
     closure = real(b.get("closure"))
     if closure is not None and abs(closure) <= BUDGET_CLOSURE_TOL:
         return Verdict("ok", label, f"{text}; explained to {100 * abs(closure):.2f} points")
-    return Verdict("warn", label, f"{text}; the budget leaves {100 * (closure if closure is not None else math.nan):+.2f} "
+    if closure is None:
+        return Verdict("na", label, f"{text}; the budget's closure is n/a")
+    return Verdict("warn", label, f"{text}; the budget leaves {100 * closure:+.2f} "
                    f"points unexplained (more than {100 * BUDGET_CLOSURE_TOL:.1f}). WARN, not FAIL: the gap itself is "
                    "measured; it is its explanation that is incomplete")
 
@@ -473,9 +523,32 @@ def check_verdicts(run: RunFolder) -> list[Verdict]:
     return out
 
 
+def ablation_verdict(run: RunFolder) -> Verdict | None:
+    """What each ingredient does to the gap, by experiment (--ablation), and how many of the
+    budget's shares those walks confirm; None when the ladder did not run."""
+    a = get(run.mujoco, "ablation")
+    if not isinstance(a, dict):
+        return None
+    label = "What each ingredient does, by experiment"
+    names = {"rigid_impact": "soft footstrike (tau -> 0)", "small_foot": "rolling foot", "law_through_footstrike": "law's reaction to the impact",
+             "fine_timestep": "timestep", "control_every_step": "control sampling"}
+    effects = ", ".join(f"{text} {100 * v:+.2f}" for n, text in names.items() if (v := real(get(a, n, "effect"))) is not None)
+    ties = get(run.mujoco, "ablation_ties") or []
+    confirmed = [t["share"] for t in ties if t.get("agrees")]
+    ties_text = (f"; of the budget's shares, {len(confirmed)} of {len(ties)} match their ablation"
+                 + (f" ({', '.join(confirmed)})" if confirmed else "") + ", the rest are by definition") if ties else ""
+    limit, d_limit = real(a.get("rigid_limit")), real(a.get("rigid_limit_uncertainty"))
+    text = (f"effects on the period gap [points]: {effects}; interaction {100 * (real(a.get('interaction')) or math.nan):+.2f}; "
+            f"rigid limit (all ablated) {100 * (limit if limit is not None else math.nan):+.3f} ± {100 * (d_limit or math.nan):.3f} %{ties_text}")
+    if not a.get("all_converged"):
+        return Verdict("warn", label, f"{text}. WARN, not FAIL: some walks of the ladder did not converge (--steps)")
+    return Verdict("ok", label, text)
+
+
 def verdicts(run: RunFolder) -> list[Verdict]:
     return [
         gait_level_verdict(run),
+        *([v] if (v := ablation_verdict(run)) is not None else []),
         impact_verdict(run),
         analytic_walk_verdict(run),
         mujoco_walk_verdict(run),

@@ -9,7 +9,8 @@ import numpy as np
 
 from .. import __version__
 from ..engine import versions
-from .run_folder import BUDGET_SHORT
+from .document import real
+from .run_folder import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
 
 __all__ = ["environment", "summary_table"]
 
@@ -35,6 +36,41 @@ def _micro(v) -> str:
     return f"{v * 1e6:.4g} µm"
 
 
+def _budget_row(b: dict) -> tuple[str, str]:
+    """The summary's line on the gait budget: MuJoCo's limit cycle and its budget, or, for a walk
+    that has not converged (or whose budget cannot be formed), why not and the extrapolation."""
+    if not budget_available(b):
+        return ("MuJoCo convergence", budget_unavailable_text(b))
+
+    def points(v) -> str:
+        x = real(v)
+        return "n/a" if x is None else f"{100 * x:+.2f}"
+
+    parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {points(v)}" for k, v in b["contributions"].items())
+    unc = real(b.get("period_gap_measured_uncertainty"))
+    conv = convergence_text(b) if "converged" in b else "converged"
+    return ("MuJoCo limit cycle", f"period {points(b.get('period_gap_measured'))}" + (f" ± {100 * unc:.2f}" if unc is not None else "")
+            + f" %, speed {points(b.get('speed_gap_measured'))} %, {conv}; budget [points]: {parts}")
+
+
+def _ablation_row(a: dict) -> tuple[str, str]:
+    """The summary's line on the ablation ladder: each ingredient's measured effect on the gap."""
+    def pp(v) -> str:
+        x = real(v)
+        return "n/a" if x is None else f"{100 * x:+.2f}"
+
+    effects = ", ".join(f"{ABLATION_SHORT[n]} {pp((a.get(n) or {}).get('effect'))}" for n in ABLATION_SHORT)
+    note = "" if a.get("all_converged") else " (some walks did not converge: see the report)"
+    limit, d_limit = real(a.get("rigid_limit")), real(a.get("rigid_limit_uncertainty"))
+    limit_text = "n/a" if limit is None else f"{100 * limit:+.3f}" + ("" if d_limit is None else f" ± {100 * d_limit:.3f}") + " %"
+    return ("by experiment [points]", f"{effects}; interaction {pp(a.get('interaction'))}; rigid limit {limit_text}{note}")
+
+
+ABLATION_SHORT = {"rigid_impact": "soft footstrike (tau -> 0)", "small_foot": "rolling foot", "law_through_footstrike": "law's reaction to the impact",
+                  "fine_timestep": "timestep", "control_every_step": "control sampling"}
+"""The ablations as the summary names what each takes out (largest effect first on the shipped gaits)."""
+
+
 def summary_table(m: dict) -> str:
     """A short human-readable table of the main results."""
     zd, an = m["zero_dynamics"], m["analytic"]
@@ -57,11 +93,13 @@ def summary_table(m: dict) -> str:
         if s["median_velocity_error"] is not None:
             rows.append(("MuJoCo vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
         b = mj.get("gait_budget")
-        if b:
-            parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {100 * v:+.2f}" for k, v in b["contributions"].items())
-            rows.insert(rows.index(next(r for r in rows if r[0] == "MuJoCo walk")) + 1,
-                        ("MuJoCo limit cycle", f"period {100 * b['period_gap_measured']:+.2f} % (converged), speed "
-                                               f"{100 * b['speed_gap_measured']:+.2f} %; budget [points]: {parts}"))
+        where = rows.index(next(r for r in rows if r[0] == "MuJoCo walk")) + 1
+        if isinstance(b, dict):
+            rows.insert(where, _budget_row(b))
+            where += 1
+        a = mj.get("ablation")
+        if isinstance(a, dict):
+            rows.insert(where, _ablation_row(a))
         rows.append(("MuJoCo sinking", f"mid-stance penetration {_micro(s['steady_penetration_m'])}, peak {_micro(s['max_penetration_m'])}, "
                                        f"hip drift {_micro(s['hip_drift_per_step_m'])} per step"))
     video = m.get("video")

@@ -98,6 +98,11 @@ LADDER_COLUMNS = ("pinned_stance_gap", "pinned_zeta_gain", "contact_stance_gap",
                   "footstrike_momentum_ratio", "footstrike_zeta_gain", "footstrike_velocity_error")
 """The rungs of the ladder experiment (engine.ladder) besides the walk's budget."""
 FINISH_COLUMNS = ("simulated_s", "physics_steps", "wall_share_s", "wall_per_sim_s", "mujoco_warnings", "mujoco_version")
+ABLATION_COLUMNS = ("base_gap", "base_gap_uncertainty", "base_converged",
+                    *(f"{n}_{k}" for n in (*api.ABLATIONS, "ideal") for k in ("gap", "effect", "effect_uncertainty", "converged")),
+                    "rigid_limit", "rigid_limit_uncertainty", "sum_of_single_effects", "interaction", "all_converged",
+                    *(f"shapley_{n}" for n in api.ABLATIONS), "ablation_walks", "ablation_wall_s")
+"""The ablation ladder of a point (engine.ablation; gaps and effects as fractions)."""
 COLUMNS = {
     "footstrike": ("point_id", "key", *SETTINGS_COLUMNS, "status", "failure", *FOOTSTRIKE_METRICS, "random_states",
                    "random_completed", "random_velocity_error_median", "random_velocity_error_max", "cost_s_per_sim_s",
@@ -110,6 +115,8 @@ COLUMNS = {
     "ladder": ("point_id", "key", *SETTINGS_COLUMNS, "status", "walked", "steps_completed", "failure", *WALK_SUMMARY,
                "speed_error", *LADDER_COLUMNS,
                *BUDGET_COLUMNS, "cost_s_per_sim_s", *FINISH_COLUMNS),
+    "ablation": ("point_id", "key", *SETTINGS_COLUMNS, "status", "failure", *ABLATION_COLUMNS, "simulated_s", "physics_steps",
+                 "mujoco_version"),
     "poincare": ("point_id", "key", *SETTINGS_COLUMNS, "cost_s_per_sim_s", "settle_steps_completed", "settle_failure",
                  "dominant_eigenvalue_settling_walk", "start_from", "status", "failure", "fixed_point_residual",
                  *(f"eig{i}_{w}" for i in range(1, 6) for w in ("abs", "spread")), "eig1", "fixed_point_z",
@@ -183,9 +190,13 @@ def _random_approach_states(ctx: Context, spec: SweepSpec):
 
 
 def budget_columns(b: dict | None) -> dict:
-    """BUDGET_COLUMNS of a walk's gait budget (empty when the walk was too short or fell early)."""
+    """BUDGET_COLUMNS of a walk's gait budget (empty when the walk was too short or fell early;
+    None but for steps_to_converge when its budget is not available: a walk that has not
+    converged, or bounces or falls off the orbit, engine.budget.unavailable_reason)."""
     if not b:
         return {}
+    if not b.get("available", True):
+        return {**{k: None for k in BUDGET_COLUMNS}, "steps_to_converge": b.get("steps_to_converge")}
     c, g = b["contributions"], b["per_step_zeta_gain"]
     return {
         "period_gap_measured": b["period_gap_measured"], "period_gap_measured_uncertainty": b["period_gap_measured_uncertainty"],
@@ -238,6 +249,8 @@ def _evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int,
         return _walks(spec, ctx, points, executor, nthread)
     if kind == "ladder":
         return _ladder(spec, ctx, points, executor, nthread)
+    if kind == "ablation":
+        return _ablations(spec, ctx, points, executor, nthread)
     return _poincare(spec, ctx, points, executor, nthread)
 
 
@@ -257,6 +270,34 @@ def _ladder(spec, ctx, points, executor, nthread):
         })
     keep = COLUMNS["ladder"]
     return [{k: r[k] for k in keep if k in r} for r in rows]
+
+
+def _ablations(spec, ctx, points, executor, nthread):
+    """The ablation ladder of every point, one fleet of counterfactual walks per point."""
+    rows = []
+    for p in points:
+        row = {"point_id": p.id, "key": p.key, **settings_columns(p)}
+        why = api.ablation_problem(p.settings)
+        if why is not None:
+            rows.append({**row, "status": "failed", "failure": why, "mujoco_version": api.engine_version(executor)})
+            continue
+        report = _heartbeat.for_count(spec.experiment.steps * api.ablation_cost(p.settings, ctx.zd.period_s, spec.experiment.steps,
+                                                                                spec.experiment.subsets)["walks"]) if _heartbeat else None
+        a = api.ablation_ladder(ctx.zd, ctx.gains, ctx.params, p.settings, footstrikes=spec.experiment.steps,
+                                subsets=spec.experiment.subsets, executor="serial" if executor == "serial" else "batch",
+                                nthread=nthread, progress=report)
+        row.update(status="ok", failure=None, base_gap=a["base"]["gap"], base_gap_uncertainty=a["base"]["gap_uncertainty"],
+                   base_converged=a["base"]["converged"])
+        for n in (*api.ABLATIONS, "ideal"):
+            for k in ("gap", "effect", "effect_uncertainty", "converged"):
+                row[f"{n}_{k}"] = a[n].get(k)
+        row.update({k: a[k] for k in ("rigid_limit", "rigid_limit_uncertainty", "sum_of_single_effects", "interaction", "all_converged")})
+        for n in api.ABLATIONS:
+            row[f"shapley_{n}"] = (a["shapley"] or {}).get(n)
+        row.update(ablation_walks=a["cost"]["walks"], ablation_wall_s=a["cost"]["wall_s"], simulated_s=a["cost"]["simulated_s"],
+                   physics_steps=a["cost"]["physics_steps"], mujoco_version=api.engine_version(executor))
+        rows.append(row)
+    return rows
 
 
 def _finish_rows(rows, points, results, owner, executor):
