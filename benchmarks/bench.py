@@ -511,7 +511,7 @@ def bench_multirate(size: Size) -> None:
     for k, r in walks.items():
         cmp = comparison.compare(r, zd, ControllerParams(), variants[k], mjcf.Indices.of(models[k]), models[k].opt.timestep)
         b, sm = cmp.get("gait_budget"), cmp["summary"]
-        gap = b["period_gap_measured"] if b else math.nan
+        gap = b["period_gap_measured"] if b and b.get("available") else math.nan
         nums = (gap, sm["median_velocity_error"] or math.nan, sm["worst_velocity_error"] or math.nan)
         ref = ref or (times[k], nums)
         ratios = [f / t for f, t in zip(ref[0], times[k])]
@@ -519,6 +519,41 @@ def bench_multirate(size: Size) -> None:
         print(f"  {k:34s} {min(times[k]) / r.simulated_s:6.3f} s wall per simulated s; speed-up {min_median(ratios)}x;"
               f" {r.physics_steps} physics steps; moved [points]: {moved}")
     print("  target: at least 5x with every number within 0.05 points")
+
+
+def bench_ablation(size: Size) -> None:
+    """The ablation ladder's cost (engine/ablation.py): each of its walks alone, as a ratio of its
+    wall time to the base walk's in interleaved rounds, beside the cost model that --ablation
+    prints before it starts; then the whole ladder (one fleet) against one base walk."""
+    from hzd_mj.engine import ablation, mjcf
+    from hzd_mj.engine.settings import PRESETS
+
+    p, res, zd = _optimized()
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    steps = size.mujoco_steps
+    base = PRESETS["validation"]
+    walks = ablation.ablation_walks("singles")
+    variants = {w.label: ablation.variant_settings(base, w) for w in walks}
+    models = {k: mjcf.build_model(p, s) for k, s in variants.items()}
+    start = walker.Start(tuple(orb.q[0]), tuple(orb.dq[0]), steps, tick_log=False)
+
+    def walk(k):
+        return walker.run_fleet([models[k]], [variants[k]], [start], res.gait, ControllerParams(), p, zd.period_s, "serial", 1)
+
+    times = interleaved({k: functools.partial(walk, k) for k in variants}, max(size.rounds, 1))
+    ref = times["base"]
+    print(f"ablation ladder walks, validation preset ({steps} footstrikes each, {len(ref)} interleaved rounds, serial)")
+    per_s = steps * zd.period_s
+    for k, v in variants.items():
+        est_s = (per_s / v.timestep) * ablation.COST_PER_PHYSICS_STEP_S + (per_s / v.control_dt) * ablation.COST_PER_TICK_S
+        ratios = [t / b for t, b in zip(times[k], ref)]
+        print(f"  {k:78s} {min(times[k]):7.2f} s; cost {min_median(ratios)}x the base walk; cost model {est_s:6.1f} s")
+    t0 = time.perf_counter()
+    out = ablation.run_ablation(zd, ControllerParams(), p, base, footstrikes=steps)
+    whole = time.perf_counter() - t0
+    print(f"  the whole ladder (10 walks, one fleet, batch on 2 threads): {whole:.1f} s = {whole / min(ref):.1f}x one base walk;"
+          f" estimated before it started: {ablation.estimate_cost(base, zd.period_s, steps)['estimated_wall_s']:.1f} s;"
+          f" {out['cost']['physics_steps']:.3g} physics steps")
 
 
 def bench_ray(size: Size) -> None:
@@ -649,7 +684,7 @@ def main() -> None:
     mode.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
     mode.add_argument("--smoke", action="store_true", help="every benchmark at its smallest size, once (a test that it runs)")
     parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "multirate", "engines", "sweep", "ray", "warp",
-                                                      "render", "end_to_end"],
+                                                      "render", "end_to_end", "ablation"],
                         help="run only these benchmarks")
     parser.add_argument("--other-python", metavar="PATH",
                         help="engines: the python of a venv with another MuJoCo version to time against this one")
@@ -665,6 +700,7 @@ def main() -> None:
         "warp": bench_warp,
         "render": bench_render,
         "end_to_end": bench_end_to_end,
+        "ablation": bench_ablation,
     }
     size = SIZES["smoke" if args.smoke else "quick" if args.quick else "full"]
     for name in args.only or benches:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 __all__ = [
     "BOUNDS", "MAX_ANALYTIC_SAMPLES", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "MAX_JSON_DEPTH",
-    "MAX_PHYSICS_STEPS", "MAX_STEPS", "MAX_SUBSTEPS", "MAX_SWEEP_POINTS", "MAX_VIDEO_FRAMES", "check",
+    "MAX_ABLATION_WALL_S", "MAX_PHYSICS_STEPS", "MAX_STEPS", "MAX_SUBSTEPS", "MAX_SWEEP_POINTS", "MAX_VIDEO_FRAMES", "check",
     "describe",
 ]
 
@@ -68,6 +68,9 @@ MAX_SUBSTEPS = 10000
 MAX_PHYSICS_STEPS = 2.0e8
 """MuJoCo physics steps of one run (estimated from the analytic period before the walk):
 about 15 minutes at this machine's 4-5 us per step."""
+MAX_ABLATION_WALL_S = 4 * 3600.0
+"""The ablation ladder's estimated wall time (``engine.ablation.estimate_cost``) one run may
+ask for [s]: walks that would take longer are refused before any work."""
 MAX_ANALYTIC_SAMPLES = 2.0e7
 """Recorded samples of the analytic walk (steps x period / sample_dt): about 2 GB of arrays."""
 MAX_VIDEO_FRAMES = 60000

@@ -273,3 +273,19 @@ def test_ctrl_c_keeps_the_finished_points_and_the_rerun_completes(tmp_path):
     rows = _rows(out)
     assert [r["point_id"] for r in rows] == ["0", "1", "2", "3"]
     assert rows[: len(done)] == done
+
+
+@pytest.mark.slow
+def test_ablation_sweep_walks_the_ladder_at_every_point(tmp_path):
+    """The ``ablation`` experiment: one ladder per point (10 walks), its effects as columns, the
+    sweep report's figure; four footstrikes a walk, so not converged, and the report says so."""
+    content = {"name": "abl", "gait": GAIT, "experiment": {"kind": "ablation", "steps": 4}, "points": [{"dampratio": 10}]}
+    out = tmp_path / "out"
+    assert sweep.main([str(_write(tmp_path, content)), "--out", str(out), "--quiet"]) == 0
+    (row,) = _rows(out)
+    assert row["status"] == "ok" and row["ablation_walks"] == "10"
+    for name in ("control_every_step", "small_foot", "fine_timestep", "law_through_footstrike"):
+        assert abs(float(row[f"{name}_effect"])) < 0.02, name  # each well under the soft footstrike's few points
+    assert float(row["base_gap"]) < -0.01 and row["all_converged"] == "false"
+    assert (out / "ablation_effects.png").is_file()
+    assert "ablation walks converged" in (out / "report.md").read_text()

@@ -19,7 +19,11 @@ simulator) can be put behind the same functions:
   (``contact_theory``);
 * ``warp_problem(models)``: why a fleet cannot run on the MuJoCo Warp executor, if it cannot;
 * ``ladder_rungs``: the pinned chain, one contact stance and one isolated footstrike, each
-  against the zero dynamics (``ladder``).
+  against the zero dynamics (``ladder``);
+* ``ablation_ladder``, ``ablation_cost``, ``ablation_problem`` and ``ablation_ties``: the
+  counterfactual walks that measure what each ingredient of the walk does to its limit cycle,
+  what they will cost, why a setting cannot have them, and each share of the budget beside the
+  effect that tests it (``ablation``).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ import copy
 import mujoco
 
 from ..model.params import BipedParams
-from . import comparison
+from . import ablation, comparison
 from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
 from .contact_theory import recovery_time, steady_penetration
 from .coordinates import seed_state, tip_state
@@ -40,7 +44,7 @@ from .settings import MujocoSettings
 from .walker import Start, WalkResult, run_fleet
 
 __all__ = [
-    "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
+    "ABLATION_FOOTSTRIKES", "ABLATIONS", "ablation_cost", "ablation_ladder", "ablation_problem", "ablation_ties", "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
     "copy_model", "engine_version", "forget_costs", "guard_foot", "guard_state", "ladder_rungs", "recovery_time", "stance_contact_terms",
     "steady_penetration", "step_cost", "walk_fleet", "warp_problem",
 ]
@@ -78,6 +82,16 @@ def copy_model(model):
 
 
 walk_fleet = run_fleet
+ABLATIONS = ablation.ABLATIONS
+ABLATION_FOOTSTRIKES = ablation.DEFAULT_FOOTSTRIKES
+ablation_ladder = ablation.run_ablation
+ablation_cost = ablation.estimate_cost
+ablation_ties = ablation.tie_to_budget
+
+
+def ablation_problem(settings: MujocoSettings) -> str | None:
+    """Why ``settings`` cannot have the ablation ladder (one line naming the field), or None."""
+    return ablation.problem(settings)
 
 
 def compare_walk(result: WalkResult, zd, gains, settings: MujocoSettings, model) -> dict:

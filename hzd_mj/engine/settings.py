@@ -15,10 +15,11 @@ Pure data (no mujoco import), so gait files can be validated without the engine.
   penetration small (~10 um by MuJoCo's resting formula; a walking foot rests shallower,
   docs/validation.md section 4), so the old stance foot lets go within a step or two. The foot
   sphere has radius 2 mm. MuJoCo's limit cycle on this preset is about 4.6 % shorter in period
-  than the HZD orbit's, and the rolling foot is the smaller part of that: the soft footstrike's
-  finite duration (about 2 ms at tau = 1 ms) leaves the robot further along its stance, which
-  the fixed point amplifies. The gap goes to zero with tau; ``mujoco.gait_budget`` gives its
-  terms for every run (docs/validation.md section 1).
+  than the HZD orbit's. Walked without each ingredient (``engine.ablation``), most of that is
+  the soft footstrike's finite duration (-3.9 points as tau -> 0: it leaves the robot further
+  along its stance, which the fixed point amplifies), the rolling foot -0.5, the timestep and
+  the control sampling -0.1 each, the control law's reaction to the soft impact +0.4; with all
+  of them ablated -0.08 % is left (docs/validation.md section 1).
 * ``mujoco_default``: what MuJoCo gives out of the box. The contact is solref (0.02, 1), with
   solimp (0.9, 0.95, 0.001, 0.5, 2), a 2 ms timestep, Euler, a pyramidal cone and friction 1.
   It shows the restitution-like rebound and the velocity error a user gets without tuning.
@@ -32,9 +33,12 @@ from dataclasses import asdict, dataclass, replace
 from .. import limits
 from ..errors import SpecError
 
-__all__ = ["CONES", "INTEGRATORS", "PRESETS", "MujocoSettings", "settings_from"]
+__all__ = ["ABLATION_SUBSETS", "CONES", "INTEGRATORS", "PRESETS", "MujocoSettings", "settings_from"]
 
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
+ABLATION_SUBSETS = ("singles", "all")
+"""The ablation ladder's walks (``engine.ablation``): ``singles``, the base, each ablation alone
+and all together; ``all``, every subset too (Shapley shares)."""
 CONES = ("pyramidal", "elliptic")
 
 
@@ -58,6 +62,10 @@ class MujocoSettings:
       footstrike's transient has ended and the old foot has left [s].
     old_foot_frictionless: diagnostic switch: the old stance foot has no friction from the new
       foot's first contact until it leaves the ground.
+    hold_torque_through_footstrike: ablation switch (``engine.ablation``): from the swing foot's
+      first contact until the footstrike's transient ends, the hip motors keep the torque of the
+      last control update before the contact instead of the control law's response to the soft
+      impact (the law runs again from the first update after the transient).
     """
 
     preset: str = "validation"
@@ -71,6 +79,7 @@ class MujocoSettings:
     foot_radius: float = 0.002
     control_dt: float = 1e-3
     old_foot_frictionless: bool = False
+    hold_torque_through_footstrike: bool = False
     coarse_timestep: float | None = None
     fine_before_s: float = 0.003
     fine_after_s: float = 0.0
@@ -152,6 +161,8 @@ class MujocoSettings:
         """The settings as JSON-ready data; ``coarse_timestep`` only when multi-rate is on (so a
         fixed-step run's records are what they were before multi-rate existed)."""
         d = asdict(self)
+        if not d["hold_torque_through_footstrike"]:  # off: the records of runs from before the switch existed
+            del d["hold_torque_through_footstrike"]
         if d["coarse_timestep"] is None:
             for key in ("coarse_timestep", "fine_before_s", "fine_after_s"):
                 del d[key]

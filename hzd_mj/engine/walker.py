@@ -101,6 +101,7 @@ class Start:
     swing_enabled: bool = False  # start with the swing foot's contact on (an isolated footstrike)
     foot: tuple[float, float] | None = None  # the stance leg end's height [m] and velocity (vx, vz) [m/s]...
     foot_velocity: tuple[float, float] = (0.0, 0.0)  # ...instead of resting on the ground (a walk's own section)
+    tick_log: bool = True  # keep the tick log (False: footstrikes only, for walks scored by their periods alone)
 
 
 @dataclass
@@ -193,6 +194,11 @@ class Sim:
         self.ctrl, self.out, self.fk = (0.0, 0.0), None, None
         self.tick = self.snap = self.current = None  # this tick's (t, qpos, qvel), its log snapshot, its fine sample
         self.on_strike = None  # called with (footstrikes done, footstrikes asked) after each one
+
+    def holding(self) -> bool:
+        """``hold_torque_through_footstrike``: a footstrike is under way and its transient has not
+        ended, so the control law's output is not applied."""
+        return self.settings.hold_torque_through_footstrike and self.strike is not None and self.strike.t_transient_end is None
 
     def contact(self, leg: int) -> bool:
         return self.feet.touching(self.fk, leg)
@@ -298,6 +304,8 @@ def tick_snapshot(s: Sim, t, qpos, qvel) -> tuple:
 
 
 def record_tick(s: Sim, snap: tuple, sensordata) -> None:
+    if not s.start.tick_log:
+        return
     fa, fb = ground_forces(sensordata, s.sens)
     t, qpos, qvel, ctrl, stance, y, dy, ca, cb, da, db = snap
     s.ticks.append((t, qpos, qvel, ctrl, stance, y, dy, fa, fb, max(0.0, -da) if ca else 0.0, max(0.0, -db) if cb else 0.0, ca, cb))
@@ -446,12 +454,13 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
             outs = list(zip(*[o.tolist() for o in law.evaluate_many(*arr.T)]))
         for i, out in zip(alive, outs):
             s = sims[i]
-            u2, u3 = out[0], out[1]
-            c_stance, c_swing = m00 * u2 + m01 * u3, m10 * u2 + m11 * u3
-            row = stepper.ctrl[i]
-            row[s.idx.motor[s.stance]], row[s.idx.motor[s.swing]] = c_stance, c_swing
-            s.ctrl = (c_stance, c_swing) if s.stance == 0 else (c_swing, c_stance)  # legs a, b
             s.out = out
+            if not s.holding():  # holding (an ablation): the motors keep the last pre-contact torque
+                u2, u3 = out[0], out[1]
+                c_stance, c_swing = m00 * u2 + m01 * u3, m10 * u2 + m11 * u3
+                row = stepper.ctrl[i]
+                row[s.idx.motor[s.stance]], row[s.idx.motor[s.swing]] = c_stance, c_swing
+                s.ctrl = (c_stance, c_swing) if s.stance == 0 else (c_swing, c_stance)  # legs a, b
             push = s.start.push
             if push is not None:
                 t = s.tick[0]

@@ -197,7 +197,7 @@ def parse_simulation(value: Any) -> SimulationParams:
 
 MUJOCO_KEYS = (
     "preset", "steps", "timestep", "integrator", "solref", "solimp", "cone", "impratio", "friction",
-    "foot_radius", "control_dt", "old_foot_frictionless", "coarse_timestep", "fine_before_s", "fine_after_s",
+    "foot_radius", "control_dt", "old_foot_frictionless", "hold_torque_through_footstrike", "coarse_timestep", "fine_before_s", "fine_after_s",
 )
 
 
@@ -226,11 +226,12 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
         over["solref"] = sec.numbers("solref", length=2)
     if sec.has("solimp"):
         over["solimp"] = sec.numbers("solimp", length=5)
-    if sec.has("old_foot_frictionless"):
-        flag = sec.value["old_foot_frictionless"]
-        if not isinstance(flag, bool):
-            raise SpecError(f"mujoco.old_foot_frictionless: expected true or false, got {kind_of(flag)}")
-        over["old_foot_frictionless"] = flag
+    for key in ("old_foot_frictionless", "hold_torque_through_footstrike"):
+        if sec.has(key):
+            flag = sec.value[key]
+            if not isinstance(flag, bool):
+                raise SpecError(f"mujoco.{key}: expected true or false, got {kind_of(flag)}")
+            over[key] = flag
     steps = sec.integer("steps", None, 1) if sec.has("steps") else None
     return settings_from(preset, **over), steps
 

@@ -43,6 +43,7 @@ class Options:
     video_required: bool = False
     quiet: bool = False
     stage: object = None  # called with each stage's name (cli.Stage: named in an internal-error line)
+    ablation: str | None = None  # None, or the ablation ladder's subsets ("singles", "all")
 
     def enter(self, name: str) -> None:
         if callable(self.stage):
@@ -252,6 +253,12 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
             options.enter("figures")
             clock.mark("analytic figures")
             analytic_figures()  # while the video renders
+            if options.ablation and mujoco_section is not None and twin_run is not None:
+                options.enter("ablation")
+                clock.mark("ablation ladder")
+                footstrikes = options.steps or max(api_default_footstrikes(), spec.mujoco_steps or 0)
+                mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
+                                                     out_dir, progress))
             if job:
                 clock.mark("video (after the MuJoCo stage)")
                 options.enter("video")
@@ -292,6 +299,35 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     out["checks"] += verdict_checks(out, out["checks"])
     exit_code = 0 if all(c["passed"] for c in out["checks"]) else 1
     return RunOutcome(metrics=out, exit_code=exit_code)
+
+
+def api_default_footstrikes() -> int:
+    """Footstrikes per walk of the ablation ladder when neither --steps nor mujoco.steps asks for more."""
+    from ..engine import api
+
+    return api.ABLATION_FOOTSTRIKES
+
+
+def ablation_stage(spec: RunSpec, zd, gait_budget: dict | None, subsets: str, footstrikes: int, out_dir: Path,
+                   progress: Progress) -> dict:
+    """The ablation ladder of the run's gait on its settings (``engine.ablation``), ``footstrikes``
+    per walk, each share of the budget beside the effect that tests it, and the figure; the keys
+    for metrics.json's ``mujoco`` section (``ablation``, ``ablation_ties``)."""
+    from ..engine import api
+
+    cost = api.ablation_cost(spec.mujoco, zd.period_s, footstrikes, subsets)
+    progress.stage(f"ablation ladder ({subsets}): {cost['walks']} MuJoCo walks of {cost['footstrikes']} footstrikes, "
+                   f"{cost['physics_steps']:.3g} physics steps and {cost['control_updates']:.3g} control updates, "
+                   f"about {cost['estimated_wall_s'] / 60:.0f} min (estimated from a 2-core machine's cost per step)")
+    report = progress.loop("footstrike (all walks)")
+    out = api.ablation_ladder(zd, spec.controller, spec.model, spec.mujoco, footstrikes=footstrikes, subsets=subsets, progress=report)
+    out["cost"]["estimated"] = cost
+    progress.end_loop()
+    ties = api.ablation_ties(out, gait_budget)
+    from .ablation_figure import ablation_effects
+
+    ablation_effects(out, ties, out_dir / "ablation.png")
+    return {"ablation": out, "ablation_ties": ties}
 
 
 def preload_video_modules() -> None:
@@ -343,6 +379,20 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
     if not options.mujoco:
         return
     mj = spec.mujoco
+    if options.ablation:
+        from ..engine import api
+
+        why = api.ablation_problem(mj)
+        if why is not None:
+            raise SpecError(f"{why} (asked for by --ablation)")
+        from ..limits import MAX_ABLATION_WALL_S
+
+        footstrikes = options.steps or max(api.ABLATION_FOOTSTRIKES, spec.mujoco_steps or 0)
+        cost = api.ablation_cost(mj, per_step, footstrikes, options.ablation)
+        if cost["estimated_wall_s"] > MAX_ABLATION_WALL_S:
+            raise SpecError(f"--ablation: {cost['walks']} walks of {footstrikes} footstrikes at timestep {mj.timestep:g} s would take about "
+                            f"{cost['estimated_wall_s'] / 3600:.1f} h here, more than the {MAX_ABLATION_WALL_S / 3600:g} h one run may take;"
+                            " use --steps to walk fewer footstrikes, a larger mujoco.timestep, or --ablation singles")
     strikes = options.steps or spec.mujoco_steps or sim.steps
     physics = strikes * per_step * 1.1 / mj.timestep
     if physics > MAX_PHYSICS_STEPS:

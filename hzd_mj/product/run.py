@@ -1,7 +1,7 @@
 """Run a gait file through the hzd_mj pipeline and write a self-contained run folder.
 
 usage: python -m hzd_mj.run GAIT.json [--out DIR] [--steps N] [--no-mujoco] [--no-video]
-                                      [--video] [--quiet] [--force]
+                                      [--video] [--ablation [singles|all]] [--quiet] [--force]
 
 Stages, in order: gait design or optimization, zero dynamics, the full-order analytic
 simulation and its Poincaré analysis, the MuJoCo model check and walk, the footstrike
@@ -13,7 +13,11 @@ trajectory_analytic.npz, trajectory_mujoco.npz, biped3_run.xml, mujoco.mp4,
 impact_slowmo.mp4 and the figures. The folder is written under a temporary name and renamed
 at the end, so a failed or interrupted run leaves nothing half-written.
 
---steps N caps both walks. Without offscreen rendering the run finishes without video;
+--steps N caps both walks. --ablation walks the ablation ladder as well (engine/ablation.py):
+counterfactual MuJoCo walks of the same gait, each without one ingredient (control sampling,
+the rolling foot, the soft footstrike's duration, the timestep, the control law's reaction to
+the impact), and all of them together; "all" walks every subset too, for Shapley shares. Its
+cost is printed before it starts (several minutes). Without offscreen rendering the run finishes without video;
 --video (or a "render" section in the gait file) makes that a failed check.
 
 Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
@@ -46,6 +50,8 @@ def parser() -> cli.OneLineParser:
     p.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo stages")
     p.add_argument("--no-video", action="store_true", help="skip the videos")
     p.add_argument("--video", action="store_true", help="require the videos: a run without offscreen rendering fails a check")
+    p.add_argument("--ablation", nargs="?", const="singles", choices=("singles", "all"),
+                   help="walk the ablation ladder too: each ingredient alone and all together (singles, the default), or every subset (all)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--force", action="store_true", help="replace an existing run folder (only one hzd_mj wrote)")
     return p
@@ -66,6 +72,8 @@ def _main(args, stage: cli.Stage) -> int:
         versions.check_mujoco()
     if args.steps is not None and not 1 <= args.steps <= cli.MAX_STEPS:
         raise SpecError(f"--steps: must be an integer from 1 to {cli.MAX_STEPS}, got {args.steps}")
+    if args.ablation and args.no_mujoco:
+        raise SpecError("--ablation: cannot be combined with --no-mujoco (the ablations are MuJoCo walks)")
     if args.video and (args.no_video or args.no_mujoco):
         raise SpecError("--video: cannot be combined with --no-video or --no-mujoco (the video shows the MuJoCo walk)")
     stage("gait file")
@@ -85,6 +93,7 @@ def _main(args, stage: cli.Stage) -> int:
         video_required=args.video or "render" in spec.raw,
         quiet=args.quiet,
         stage=stage,
+        ablation=args.ablation,
     )
     with writing(folder) as tmp:
         (tmp / "gait.json").write_text(text, encoding="utf-8")

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from .. import limits
-from ..engine.settings import CONES, INTEGRATORS, PRESETS
+from ..engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS
 from ..jsonfile import NAME_PATTERN
 from ..study.plan import AXES, KINDS
 from . import gait_file as gf, sweep_file as sf
@@ -110,6 +110,7 @@ def _mujoco() -> dict:
         "foot_radius": _doc(POSITIVE, "sphere foot radius [m]"),
         "control_dt": _doc(POSITIVE, "control period [s], a whole number of timesteps"),
         "old_foot_frictionless": {"type": "boolean"},
+        "hold_torque_through_footstrike": _doc({"type": "boolean"}, "ablation: keep the pre-contact torque through the footstrike's transient"),
         "coarse_timestep": _doc({"oneOf": [POSITIVE, {"type": "null"}]},
                                 "multi-rate: the physics step between footstrikes [s] (null: timestep throughout)"),
         "fine_before_s": _doc({"type": "number", "minimum": 0, "maximum": 1}, "multi-rate: fine steps from this long before contact [s]"),
@@ -171,6 +172,7 @@ def sweep_schema() -> dict:
             "kind": {"enum": list(KINDS)}, "steps": _int(1, limits.MAX_STEPS), "analytic": {"type": "boolean"},
             "random_states": _int(0, 10000), "seed": _int(0), "dq_spread": POSITIVE, "torso_spread": POSITIVE,
             "lead_s": POSITIVE, "eps": _numbers(item=POSITIVE), "samples": _int(2, 1000), "iterations": _int(0, 100),
+            "subsets": _doc({"enum": list(ABLATION_SUBSETS)}, "ablation: each ablation alone and all together, or every subset"),
         }, required=("kind",)),
         "base": _mujoco(),
         "grid": _section(AXES, {a: {"type": "array", "minItems": 1, "items": s} for a, s in axis.items()},

@@ -30,7 +30,11 @@ Experiments (``experiment.kind``):
 * ``walk``: ``steps`` footstrikes from the fixed point (perturbed as the point says), with
   the analytic walk from the same start when ``analytic`` is true (survival maps);
 * ``poincare``: the Poincaré map of the MuJoCo walk at the pre-impact section: its fixed
-  point and the eigenvalues of its Jacobian by finite differences (``experiments.py``).
+  point and the eigenvalues of its Jacobian by finite differences (``experiments.py``);
+* ``ladder``: the walk of every point with its budget, and the ladder's rungs below it;
+* ``ablation``: the ablation ladder at every point (``engine/ablation.py``): counterfactual
+  walks of ``steps`` footstrikes each (default 24), each ingredient alone and all together
+  (``subsets``: "singles"), or every subset for Shapley shares ("all").
 
 When a point sets ``timestep`` and not ``control_dt``, the control period is the base one if
 it is a whole number of timesteps, else the next whole multiple of the timestep.
@@ -47,7 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import limits
-from ..engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
+from ..engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
 from ..errors import SpecError
 from ..jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
 from ..study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
@@ -56,7 +60,8 @@ __all__ = ["EXPERIMENT_KEYS", "TOP_KEYS", "load_sweep", "parse_sweep", "sweep_co
 
 TOP_KEYS = ("$schema", "name", "description", "gait", "experiment", "base", "grid", "points", "chunk")
 """Top-level keys; ``$schema`` may point an editor at the sweep-file JSON Schema (it is not read)."""
-EXPERIMENT_KEYS = ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "samples", "iterations")
+EXPERIMENT_KEYS = ("kind", "steps", "analytic", "random_states", "seed", "dq_spread", "torso_spread", "lead_s", "eps", "samples", "iterations",
+                   "subsets")
 
 
 def _axis_value(axis: str, value: Any, path: str) -> Any:
@@ -181,7 +186,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
             raise SpecError(f"experiment.{key}: at most {high}, got {ex.value[key]}")
     experiment = Experiment(
         kind=kind,
-        steps=ex.integer("steps", 10, 1),
+        steps=ex.integer("steps", 24 if kind == "ablation" else 10, 1),
         analytic=analytic,
         random_states=ex.integer("random_states", 0, 0),
         seed=ex.integer("seed", 0, 0),
@@ -191,6 +196,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
         eps=ex.numbers("eps") if ex.has("eps") else (0.05, 0.1),
         samples=ex.integer("samples", 8, 2),
         iterations=ex.integer("iterations", 3, 0),
+        subsets=ex.string("subsets", "singles", ABLATION_SUBSETS),
     )
     if any(e <= 0 for e in experiment.eps):
         raise SpecError("experiment.eps: finite-difference steps must be positive")

@@ -380,7 +380,8 @@ def _fmt(v, sig=3) -> str:
 
 PERCENT_COLUMNS = {"velocity_error", "velocity_error_two_contact", "random_velocity_error_max", "median_velocity_error",
                    "worst_velocity_error", "speed_error", "period_gap_measured", "period_gap_predicted", "gap_impact_transient",
-                   "gap_stance_contact", "pinned_stance_gap", "contact_stance_gap"}
+                   "gap_stance_contact", "pinned_stance_gap", "contact_stance_gap", "base_gap", "rigid_limit", "interaction",
+                   *(f"{n}_effect" for n in ("control_every_step", "small_foot", "rigid_impact", "fine_timestep", "law_through_footstrike"))}
 """Columns that hold a fraction: the table shows them in % (results.csv keeps the fraction)."""
 
 
@@ -395,6 +396,9 @@ TABLE_COLUMNS = {
     "walk": [("walked", "walked"), ("steps_completed", "steps"), ("median_velocity_error", "median error"), ("worst_velocity_error", "worst error"),
              ("median_restitution", "restitution"), ("steady_penetration_m", "mid-stance penetration [m]"), ("speed_error", "speed error"),
              ("analytic_steps_completed", "analytic steps"), ("cost_s_per_sim_s", "cost [s/s]")],
+    "ablation": [("base_gap", "base gap"), *((f"{n}_effect", n) for n in ("control_every_step", "small_foot", "rigid_impact", "fine_timestep",
+                                                                        "law_through_footstrike")),
+                 ("rigid_limit", "rigid limit"), ("interaction", "interaction"), ("all_converged", "converged")],
     "poincare": [("eig1_abs", "|lambda1| MuJoCo"), ("eig1_spread", "spread"), ("dominant_eigenvalue_settling_walk", "|lambda1| settling walk"),
                  ("analytic_eig1_abs", "|lambda1| analytic"), ("eig2_abs", "|lambda2| MuJoCo"), ("analytic_eig2_abs", "|lambda2| analytic"),
                  ("fixed_point_residual", "fixed-point residual"), ("fixed_point_offset_from_analytic", "offset from analytic z*")],
@@ -469,6 +473,15 @@ def build(folder: Path) -> Doc:
 
         if any(a in SETTING_AXES for a in axes):  # the settings (not just the start) vary
             figs.append((fig_cost(rows, kind, folder / "cost_vs_accuracy.png"), "Cost vs accuracy"))
+    elif kind == "ablation":
+        from .ablation_figure import sweep_effects
+
+        figs.append((sweep_effects(rows, [_label(r["values"], axes) if axes else "base" for r in rows], folder / "ablation_effects.png"),
+                     "What each ingredient does at every point, by experiment: the effect of each ablation on the converged period "
+                     "gap (base walk's gap minus the ablated walk's) [points of %], 1 sigma error bars, and the rigid limit"))
+        unconverged = [r for r in rows if r.get("status") == "ok" and not r.get("all_converged")]
+        verdicts.append(Verdict("ok" if not unconverged else "warn", "ablation walks converged",
+                                f"{len(rows) - len(unconverged)} of {len(rows)} points: every walk of their ladder converged"))
     else:
         figs.append((fig_eigenvalues(rows, folder / "eigenvalues.png"), "Poincaré eigenvalues"))
     if kind == "walk" and has_budget(rows):

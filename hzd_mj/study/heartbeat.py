@@ -23,17 +23,34 @@ class Heartbeat:
         self.fleet = 0
 
     def for_fleet(self, starts):
-        self.fleet += 1
         done = [0] * len(starts)
         total = sum(max(1, int(s.steps)) for s in starts)
-        fleet = self.fleet
+        beat = self._beat(lambda fleet, now: f"fleet {fleet}, {sum(done)}/{total} footstrikes of {len(starts)} walks")
 
         def report(i: int, k: int, _steps: int) -> None:
+            done[i] = k
+            beat()
+        return report
+
+    def for_count(self, total: int):
+        """``report(done, total)`` for a ladder that counts its footstrikes over all its walks itself."""
+        done = [0]
+        beat = self._beat(lambda fleet, now: f"ablation ladder {fleet}, {done[0]}/{total} footstrikes")
+
+        def report(k: int, _total: int) -> None:
+            done[0] = k
+            beat()
+        return report
+
+    def _beat(self, what):
+        """A function that says ``what(fleet, now)`` at most every HEARTBEAT_S (a new fleet's number)."""
+        self.fleet += 1
+        fleet = self.fleet
+
+        def beat() -> None:
             with self.lock:
-                done[i] = k
                 now = time.perf_counter()
                 if now - self.last >= HEARTBEAT_S:
                     self.last = now
-                    self.say(f"    {self.label}: fleet {fleet}, {sum(done)}/{total} footstrikes of {len(starts)} walks "
-                             f"({now - self.t0:.0f} s into the chunk)")
-        return report
+                    self.say(f"    {self.label}: {what(fleet, now)} ({now - self.t0:.0f} s into the chunk)")
+        return beat

@@ -46,7 +46,7 @@ SETTING_AXES = (
 )
 START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
 AXES = SETTING_AXES + START_AXES
-KINDS = ("footstrike", "walk", "poincare", "ladder")
+KINDS = ("footstrike", "walk", "poincare", "ladder", "ablation")
 DEFAULT_PUSH_DURATION_S = 0.1
 
 
@@ -63,6 +63,7 @@ class Experiment:
     eps: tuple[float, ...] = (0.05, 0.1)  # poincare: half-spans of the fitted slopes (repeats)
     samples: int = 8  # poincare: strides per coordinate and span
     iterations: int = 3  # poincare: fixed-point iterations of the MuJoCo stride map
+    subsets: str = "singles"  # ablation: "singles" (each ablation alone and all together) or "all" (every subset, Shapley)
 
 
 @dataclass(frozen=True)
@@ -96,7 +97,10 @@ class SweepSpec:
     @property
     def digest(self) -> str:
         """Hash of the resolved points and experiment: a resumed sweep must have the same."""
-        text = json.dumps({"experiment": self.experiment.__dict__, "points": [p.key for p in self.points],
+        ex = dict(self.experiment.__dict__)
+        if ex["kind"] != "ablation":  # the field came with the ablation experiment: older sweeps keep their digest
+            ex.pop("subsets")
+        text = json.dumps({"experiment": ex, "points": [p.key for p in self.points],
                            "gait": self.raw.get("gait")}, sort_keys=True, default=list)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 

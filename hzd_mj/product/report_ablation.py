@@ -1,0 +1,90 @@
+"""The report's section on the ablation ladder: what each ingredient of MuJoCo's walk does to its
+limit cycle, by experiment (``python -m hzd_mj.run GAIT --ablation``), and which shares of the
+budget those experiments confirm."""
+
+from __future__ import annotations
+
+import math
+
+from .ablation_figure import ABLATION_LABELS
+from .document import Doc, get, num
+from .run_folder import RunFolder
+
+__all__ = ["ABLATION_FIGURE", "section_ablation"]
+
+ABLATION_FIGURE = "ablation.png"
+
+WHAT = {
+    "control_every_step": "the control law at every physics step of the base walk instead of every control_dt (sampling)",
+    "small_foot": "foot radius 0.1 mm instead of the preset's (the rolling foot)",
+    "rigid_impact": "solref's time constant and the timestep both x 1, 0.5, 0.25, extrapolated linearly to 0 (the soft footstrike's duration)",
+    "fine_timestep": "the timestep / 4 at the same time constant (integration)",
+    "law_through_footstrike": "the hip torque held at its pre-contact value until the footstrike's transient ends (the law's reaction to the soft impact)",
+    "ideal": "all five together: the rigid limit",
+}
+
+
+def _pp(value, sigma=None) -> str:
+    """A gap or effect in % (fractions in), '+v ± s %'."""
+    if value is None or not isinstance(value, (int, float)) or not math.isfinite(value):
+        return "n/a"
+    d = 3 if sigma is not None and isinstance(sigma, (int, float)) and math.isfinite(sigma) and 100 * sigma < 0.005 else 2
+    text = f"{100 * value:+.{d}f}"
+    if sigma is not None and isinstance(sigma, (int, float)) and math.isfinite(sigma):
+        text += f" ± {100 * sigma:.{d}f}"
+    return text + " %"
+
+
+def section_ablation(doc: Doc, run: RunFolder) -> None:
+    """The measured effects first, then each share of the budget beside the effect that tests it."""
+    a = get(run.mujoco, "ablation")
+    if not isinstance(a, dict):
+        return
+    doc.h(2, "What each ingredient does, by experiment", "ablation")
+    cost = a.get("cost") or {}
+    doc.p(f"Each row is a MuJoCo walk of the same gait on the same model with one ingredient turned toward the HZD "
+          f"ideal, started from the analytic fixed point and walked {num(a.get('footstrikes_per_walk'))} footstrikes; its "
+          f"converged period gap is fitted as T_inf + A rate^k with the rate free (engine/ablation.py). The effect is "
+          f"the base walk's gap minus the ablated walk's: what the ingredient contributes, by counterfactual. "
+          f"{num(cost.get('walks'))} walks, {num(cost.get('physics_steps'), sig=3)} physics steps, "
+          f"{num(cost.get('wall_s'), 's', 3)} of wall time ({cost.get('executor', 'batch')}, {num(cost.get('nthread'))} threads).")
+    rows = []
+    for name in ("base", *ABLATION_LABELS, "ideal"):
+        e = a.get(name)
+        if not isinstance(e, dict):
+            continue
+        conv = "yes" if e.get("converged") else "NO"
+        rows.append([name, WHAT.get(name, "the run's settings"), _pp(e.get("gap"), e.get("gap_uncertainty")),
+                     "–" if name == "base" else _pp(e.get("effect"), e.get("effect_uncertainty")), conv])
+    doc.table(["walk", "what it changes", "converged period gap", "effect", "converged"], rows,
+              f"Sum of the single effects {_pp(a.get('sum_of_single_effects'))} against the whole (base - ideal) "
+              f"{_pp(get(a, 'ideal', 'effect'))}: the ingredients interact by {_pp(a.get('interaction'))}. "
+              f"The rigid limit (every ablation on, tau -> 0) is {_pp(a.get('rigid_limit'), a.get('rigid_limit_uncertainty'))}"
+              + ("." if not a.get("all_converged", True) is False else "; some walks did not converge (see the walks below)."))
+    shapley = a.get("shapley")
+    if isinstance(shapley, dict):
+        doc.table(["ablation", "Shapley share of (base - ideal)"],
+                  [[n, _pp(v)] for n, v in shapley.items()],
+                  "Each ablation's change of the gap averaged over every order of ablating (all 2^5 subsets walked); "
+                  "the shares add up to the whole.")
+    doc.figure(run.path / ABLATION_FIGURE, ABLATION_FIGURE,
+               "Left: each ablation's measured effect with its 1 sigma uncertainty, the sum of the single effects and the "
+               "whole; the budget's share beside the effect that tests it (open diamond: within max(0.05 points, 2 sigma); "
+               "cross: the share is the model's definition, not what that walk shows). Right: the converged gap against "
+               "solref's time constant at a fixed timestep/time constant, extrapolated to a rigid contact.",
+               "What each ingredient does, by experiment")
+    ties = get(run.mujoco, "ablation_ties")
+    if isinstance(ties, list) and ties:
+        doc.h(3, "The budget's shares against the experiments", "ablation-ties")
+        doc.p("The gait-level budget below splits the gap by a model (per-step gains in the zero dynamics' energy carried "
+              "through its fixed point). A share that its ablation reproduces is an effect; one that it does not is the "
+              "model's bookkeeping, shown here as 'by definition' beside what the walk without that ingredient gives.")
+        doc.table(["budget share", "share", "tested by", "measured effect", "verdict"],
+                  [[t.get("what", t.get("share")), _pp(t.get("share_value")), t.get("ablation"),
+                    _pp(t.get("effect"), t.get("effect_uncertainty")), t.get("status")] for t in ties])
+    walks = a.get("walks")
+    if isinstance(walks, list):
+        doc.table(["walk", "converged period gap", "converged", "steps to converge", "rate", "physics steps"],
+                  [[w.get("walk"), _pp(w.get("gap"), w.get("gap_uncertainty")), "yes" if w.get("converged") else "NO",
+                    num(w.get("steps_to_converge")), num(w.get("convergence_rate"), sig=3), num(w.get("physics_steps"), sig=3)]
+                   for w in walks], "Every walk of the ladder.")
