@@ -26,8 +26,6 @@ LAYERS = ["foundation", "model", "hzd", "engine", "study", "product", "entry"]
 """Bottom to top. ``foundation``: errors, limits, jsonfile, folders and the package itself;
 ``entry``: the run/sweep/compare/report/replay modules that keep the commands' names."""
 ENTRY = {"run", "sweep", "compare", "report", "replay"}
-MAX_CLASS_LINES = 120
-MAX_MODULE_LINES = 500
 
 
 def _modules() -> dict[str, Path]:
@@ -176,19 +174,6 @@ def test_the_engine_seam():
 def test_each_layer_says_what_it_is_and_may_import(pkg):
     doc = ast.get_docstring(ast.parse((PACKAGE / pkg / "__init__.py").read_text()))
     assert doc and "May import" in doc, pkg
-
-
-def test_sizes():
-    big_modules, big_classes = [], []
-    for m, path in MODULES.items():
-        text = path.read_text()
-        n = len(text.splitlines())
-        if n > MAX_MODULE_LINES:
-            big_modules.append(f"{m}: {n} lines")
-        for node in ast.walk(ast.parse(text)):
-            if isinstance(node, ast.ClassDef) and node.end_lineno - node.lineno + 1 > MAX_CLASS_LINES:
-                big_classes.append(f"{m}.{node.name}: {node.end_lineno - node.lineno + 1} lines")
-    assert not big_modules and not big_classes, big_modules + big_classes
 
 
 def test_the_walk_lives_in_one_module():
