@@ -1,5 +1,5 @@
 """The version policy: the supported MuJoCo range, the pins, the oldest-dependency constraints,
-the one-line refusal of an unsupported MuJoCo, and the same model on MuJoCo 4.0 and 4.1."""
+the one-line refusal of an unsupported MuJoCo, and the same model on MuJoCo 4.0, 4.1 and 4.2."""
 
 from __future__ import annotations
 
@@ -75,8 +75,8 @@ def test_lock_file_pins_what_pyproject_allows():
 
 @pytest.mark.parametrize(
     "version, ok",
-    [("4.0.1", True), ("4.1.0", True), ("4.1.7", True), ("4.1.0.dev3", True), ("4.0.0", False),
-     ("3.17.0", False), ("4.2.0", False), ("4.2.0rc1", False), ("5.0", False), ("4", False)],
+    [("4.0.1", True), ("4.1.0", True), ("4.1.7", True), ("4.1.0.dev3", True), ("4.2.0", True), ("4.2.3", True),
+     ("4.0.0", False), ("3.17.0", False), ("4.3.0", False), ("4.3.0rc1", False), ("5.0", False), ("4", False)],
 )
 def test_supported_range(version, ok):
     assert versions.supported(version) is ok
@@ -88,7 +88,7 @@ def test_release_parsing():
     assert versions.release("4.1.0.post2") == (4, 1, 0)
 
 
-@pytest.mark.parametrize("installed", ["4.2.0", "3.17.0", None])
+@pytest.mark.parametrize("installed", ["4.3.0", "3.17.0", None])
 def test_unsupported_mujoco_is_one_line(monkeypatch, installed):
     monkeypatch.setattr(versions, "installed_mujoco", lambda: installed)
     with pytest.raises(UnsupportedEngineError) as err:
@@ -100,7 +100,7 @@ def test_unsupported_mujoco_is_one_line(monkeypatch, installed):
         assert f"MuJoCo {installed} is installed" in message
 
 
-@pytest.mark.parametrize("installed", ["4.2.0", "3.17.0"])
+@pytest.mark.parametrize("installed", ["4.3.0", "3.17.0"])
 def test_run_refuses_an_unsupported_mujoco_before_any_work(monkeypatch, tmp_path, capsys, installed):
     monkeypatch.setattr(versions, "installed_mujoco", lambda: installed)
     out = tmp_path / "run"
@@ -121,11 +121,11 @@ def test_run_without_mujoco_stages_does_not_need_mujoco(monkeypatch, tmp_path):
 
 
 def test_sweep_refuses_an_unsupported_mujoco(monkeypatch, tmp_path, capsys):
-    monkeypatch.setattr(versions, "installed_mujoco", lambda: "4.2.0")
+    monkeypatch.setattr(versions, "installed_mujoco", lambda: "4.3.0")
     out = tmp_path / "sweep"
     code = sweep_mod.main([str(ROOT / "sweeps" / "dampratio.json"), "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 3 and len(err) == 1 and "MuJoCo 4.2.0 is installed" in err[0]
+    assert code == 3 and len(err) == 1 and "MuJoCo 4.3.0 is installed" in err[0]
     assert not out.exists()
 
 

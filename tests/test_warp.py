@@ -5,7 +5,7 @@ the validation contact (time constant 1 ms at 25 us) the resting stance contact'
 excited differently by round-off, and 20 ms of stance already leave the pre-impact rates 1e-3
 rad/s apart. The footstrike metrics are each computed against the rigid impact of the engine's
 own pre-impact state; the tolerances below are about three times the differences measured on
-Warp's CPU device (mujoco-warp 4.0.0, warp-lang 1.20.1, MuJoCo 4.1.0; README, Speed).
+Warp's CPU device (mujoco-warp 4.0.0 with MuJoCo 4.1.0, and 4.2.0 with 4.2.0; warp-lang 1.20.1; README, Speed).
 
 Tests that need mujoco_warp skip without it (pip install -e ".[warp]"); they run on Warp's CPU
 device when there is no GPU, which compiles its kernels once (about a minute, cached in

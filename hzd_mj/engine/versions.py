@@ -1,6 +1,6 @@
 """The MuJoCo versions hzd_mj supports, and the check every run makes before it starts.
 
-The range is the one pyproject.toml pins (``mujoco>=4.0.1,<4.2``; a test keeps the two equal),
+The range is the one pyproject.toml pins (``mujoco>=4.0.1,<4.3``; a test keeps the two equal),
 and CI tests both of its ends: the newest release the pin allows, and the oldest supported
 versions of every dependency (``ci/oldest.txt``). A minor release above the range is untested:
 MuJoCo 4.1.0 removed ``MjsGeom.solmix``, which broke hzd_mj's model builder on the day it came
@@ -23,9 +23,9 @@ __all__ = [
 
 MUJOCO_MIN = "4.0.1"
 """Oldest supported MuJoCo (inclusive): the version CI's oldest-dependency run installs."""
-MUJOCO_BELOW = "4.2"
+MUJOCO_BELOW = "4.3"
 """First unsupported MuJoCo (exclusive): the next minor release, not yet tested."""
-MUJOCO_TESTED = ("4.0.1", "4.1.0")
+MUJOCO_TESTED = ("4.0.1", "4.1.0", "4.2.0")
 """The releases CI has run the whole test suite on."""
 
 
