@@ -58,14 +58,14 @@ def test_the_ladder_refuses_what_it_cannot_ablate():
 def test_the_rigid_extrapolation_recovers_an_exact_linear_law():
     rng = np.random.default_rng(0)
     x = np.array(ablation.RIGID_TAU_SCALES)
-    exact = ablation._extrapolate(x, -0.001 - 0.037 * x, [1e-4] * 3)
+    exact = ablation.extrapolate(x, -0.001 - 0.037 * x, [1e-4] * 3)
     assert exact["value"] == pytest.approx(-0.001, abs=1e-12) and exact["max_residual"] < 1e-12
     hits = 0
     for _ in range(200):
-        ex = ablation._extrapolate(x, -0.001 - 0.037 * x + 1e-4 * rng.normal(size=3), [1e-4] * 3)
+        ex = ablation.extrapolate(x, -0.001 - 0.037 * x + 1e-4 * rng.normal(size=3), [1e-4] * 3)
         hits += abs(ex["value"] + 0.001) <= 2 * ex["uncertainty"]
     assert hits >= 170  # about 95 % within 2 sigma
-    scattered = ablation._extrapolate(x, -0.001 - 0.037 * x + np.array([0.0, 2e-3, 0.0]), [1e-5] * 3)
+    scattered = ablation.extrapolate(x, -0.001 - 0.037 * x + np.array([0.0, 2e-3, 0.0]), [1e-5] * 3)
     assert scattered["uncertainty"] > 1e-4  # inflated by the residual, not the stated sigmas
 
 
@@ -202,3 +202,20 @@ def test_run_with_ablation_writes_its_section(tmp_path):
     report = (out / "report.md").read_text()
     assert report.index("What each ingredient does, by experiment") < report.index("Gait-level budget")
     assert "by experiment [points]" in proc.stdout
+
+
+@pytest.mark.parametrize("mujoco, field", [({"coarse_timestep": 1e-4}, "mujoco.coarse_timestep"),
+                                            ({"solref": [-1e6, -1e3]}, "mujoco.solref")])
+def test_run_refuses_an_ablation_it_cannot_walk_before_any_work(tmp_path, mujoco, field):
+    import json
+    import subprocess
+    import sys
+
+    gait = tmp_path / "g.json"
+    gait.write_text(json.dumps({"name": "g", "gait": {"bezier": {"theta_plus": 0.3, "theta_minus": -0.3, "q2": [0.6, 0.6, 0.6, 0.6],
+                                                                  "q3": [3.2, 3.2, 3.2, 3.2]}}, "mujoco": mujoco}))
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--ablation", "--out", str(tmp_path / "r")],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"error: {field}"), proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json"]

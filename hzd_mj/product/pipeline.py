@@ -382,7 +382,7 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
     if options.ablation:
         from ..engine import api
 
-        why = api.ablation_problem(mj)
+        why = api.ablation_problem(mj)  # run.py asks first; pipeline.run's other callers too
         if why is not None:
             raise SpecError(f"{why} (asked for by --ablation)")
         from ..limits import MAX_ABLATION_WALL_S

@@ -81,6 +81,12 @@ def _main(args, stage: cli.Stage) -> int:
 
     text = spec_mod.read_gait_file(args.gait)
     spec = spec_mod.parse_text(text, args.gait)
+    if args.ablation:
+        from ..engine import api
+
+        why = api.ablation_problem(spec.mujoco)  # before any work: the settings alone decide it
+        if why is not None:
+            raise SpecError(f"{why} (asked for by --ablation)")
     out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
     folder = OutputFolder.claim(out_dir, "run", args.force)
     from . import pipeline
