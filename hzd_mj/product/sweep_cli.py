@@ -37,7 +37,7 @@ import sys
 from pathlib import Path
 
 from ..errors import SpecError
-from ..study.runner import EXECUTORS
+from ..study.plan import EXECUTORS
 from . import cli
 
 __all__ = ["main"]

@@ -20,7 +20,7 @@ from pathlib import Path
 from ..engine.settings import MujocoSettings
 
 __all__ = [
-    "AXES", "DEFAULT_PUSH_DURATION_S", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
+    "AXES", "DEFAULT_PUSH_DURATION_S", "EXECUTORS", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
     "SweepSpec",
 ]
 
@@ -47,6 +47,9 @@ SETTING_AXES = (
 START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
 AXES = SETTING_AXES + START_AXES
 KINDS = ("footstrike", "walk", "poincare", "ladder", "ablation")
+EXECUTORS = ("local", "serial", "ray", "warp")
+"""Where a sweep's chunks run (``study.runner``): the batch here, one simulation at a time, a Ray
+cluster, MuJoCo Warp (here, so that the command line can offer them without importing MuJoCo)."""
 DEFAULT_PUSH_DURATION_S = 0.1
 
 

@@ -21,12 +21,11 @@ from typing import TYPE_CHECKING
 from ..engine import api
 from ..errors import SpecError
 
-__all__ = ["EXECUTORS", "run_sweep"]
+__all__ = ["run_sweep"]
 
 if TYPE_CHECKING:
     from .plan import SweepSpec
 
-EXECUTORS = ("local", "serial", "ray", "warp")
 
 
 # ---------------------------------------------------------------------------------------
