@@ -488,3 +488,17 @@ def test_a_short_walk_is_reported_not_converged_with_its_extrapolation(tmp_path,
     v = run_folder.gait_level_verdict(run_folder.load_run(out))
     assert v.status == "warn" and "not converged" in v.text
     _no_nan(md)
+
+
+def test_a_solref_override_without_its_timestep_is_named_and_warned():
+    """Changing solref's time constant alone leaves the timestep coarser against it than the
+    preset's (tau / 40): the label says what was overridden, the warning gives the timestep."""
+    from hzd_mj.engine.settings import preset_label, resolution_warning, settings_from
+
+    assert preset_label(settings_from("validation")) == "validation preset"
+    assert resolution_warning(settings_from("validation")) is None
+    half = settings_from("validation", solref=(0.0005, 10.0))
+    assert preset_label(half) == "validation preset, solref overridden"
+    assert "tau / 20" in resolution_warning(half) and "1.25e-05 s" in resolution_warning(half)
+    assert resolution_warning(settings_from("validation", solref=(0.0005, 10.0), timestep=1.25e-5)) is None
+    assert resolution_warning(settings_from("validation", solref=(0.002, 10.0))) is None  # finer than the preset: fine

@@ -33,7 +33,8 @@ from dataclasses import asdict, dataclass, replace
 from .. import limits
 from ..errors import SpecError
 
-__all__ = ["ABLATION_SUBSETS", "CONES", "INTEGRATORS", "PRESETS", "MujocoSettings", "settings_from"]
+__all__ = ["ABLATION_SUBSETS", "CONES", "INTEGRATORS", "PRESETS", "MujocoSettings", "overridden", "preset_label", "resolution_warning",
+           "settings_from"]
 
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
 ABLATION_SUBSETS = ("singles", "all")
@@ -197,3 +198,33 @@ def settings_from(preset: str, **overrides) -> MujocoSettings:
     if preset not in PRESETS:
         raise SpecError(f"mujoco.preset: must be one of {', '.join(PRESETS)}, got {preset!r}")
     return replace(PRESETS[preset], preset=preset, **overrides)
+
+
+def overridden(settings: MujocoSettings) -> list[str]:
+    """The settings a gait file changed against its preset, by name (``preset`` aside)."""
+    base = PRESETS.get(settings.preset)
+    if base is None:
+        return []
+    a, b = asdict(base), asdict(settings)
+    return [k for k in a if k != "preset" and a[k] != b[k]]
+
+
+def preset_label(settings: MujocoSettings) -> str:
+    """'validation preset', or 'validation preset, solref and timestep overridden'."""
+    names = overridden(settings)
+    return f"{settings.preset} preset" + (f", {' and '.join(names) if len(names) < 3 else ', '.join(names)} overridden" if names else "")
+
+
+def resolution_warning(settings: MujocoSettings) -> str | None:
+    """One line when the timestep resolves solref's time constant more coarsely than the preset
+    does (its timestep / time constant), the rule that keeps the footstrike's error where the
+    preset has it (docs/validation.md section 2: timestep at most tau / 40 for 1 %); else None."""
+    base = PRESETS.get(settings.preset)
+    if base is None or settings.solref[0] <= 0 or base.solref[0] <= 0:
+        return None
+    ratio, ref = settings.timestep / settings.solref[0], base.timestep / base.solref[0]
+    if ratio <= ref * (1 + 1e-9):
+        return None
+    return (f"mujoco.timestep: {settings.timestep:g} s is tau / {1 / ratio:.3g} of solref's time constant {settings.solref[0]:g} s, "
+            f"coarser than the {settings.preset} preset's tau / {1 / ref:.3g}; the timestep must follow tau "
+            f"(mujoco.timestep = {settings.solref[0] * ref:g} s) for the preset's footstrike accuracy")

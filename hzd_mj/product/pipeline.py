@@ -417,6 +417,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     clock = clock or StageClock()
     from ..engine import comparison, mjcf, model_check, walker
     from ..engine.coordinates import mujoco_state, seed_state
+    from ..engine.settings import preset_label, resolution_warning
 
     params, settings = spec.model, spec.mujoco
     steps = spec.mujoco_steps or sim.steps
@@ -433,7 +434,9 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     spec_model.key("post_impact").qvel = list(map(float, qvel0))
     model = spec_model.compile()
     (out_dir / "biped3_run.xml").write_text(spec_model.to_xml())
-    progress.stage(f"MuJoCo model ({settings.preset} preset): consistency check")
+    progress.stage(f"MuJoCo model ({preset_label(settings)}): consistency check")
+    if (warning := resolution_warning(settings)) is not None:
+        progress.stage(f"  warning: {warning}")
     consistency = model_check.model_consistency(model, params)
     effective = mjcf.effective_contact(model)
     ok = max(consistency["mass_matrix"], consistency["bias"], consistency["foot_jacobian"]) < 1e-6
@@ -473,6 +476,7 @@ def _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result,
                         out_dir, progress, clock, checks) -> dict:
     """The footstrike figures, the budget figure, the ladder and the MuJoCo section of metrics.json."""
     from ..engine import ladder
+    from ..engine.settings import preset_label, resolution_warning
 
     if cmp["impacts"]:
         plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")
@@ -491,6 +495,8 @@ def _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result,
                        "verdict": "MuJoCo vs ideal impact"})
     section = {
         "preset": settings.preset,
+        **({"preset_label": label} if (label := preset_label(settings)) != f"{settings.preset} preset" else {}),
+        **({"settings_warning": warning} if (warning := resolution_warning(settings)) else {}),
         "settings": settings.as_dict(),
         "effective_contact": effective,
         "steps_requested": steps,

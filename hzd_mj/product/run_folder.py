@@ -263,7 +263,10 @@ def mujoco_walk_verdict(run: RunFolder) -> Verdict:
         return Verdict("na", "MuJoCo walk", f"skipped: {mj['skipped']}")
     if not isinstance(mj, dict):
         return Verdict("na", "MuJoCo walk", "no MuJoCo section")
-    of = f"{num(mj.get('steps_completed'))} of {num(mj.get('steps_requested'))} footstrikes on the {mj.get('preset', 'n/a')} preset"
+    of = f"{num(mj.get('steps_completed'))} of {num(mj.get('steps_requested'))} footstrikes on the {mj.get('preset_label') or str(mj.get('preset', 'n/a')) + ' preset'}"
+    if isinstance(mj.get("settings_warning"), str) and not mj.get("fell"):
+        return Verdict("warn", "MuJoCo walk", f"walks {of}; {mj['settings_warning']}. WARN, not FAIL: the walk completed, but "
+                       "its footstrikes are resolved more coarsely than the preset's")
     warnings = mj.get("warnings") or {}
     wtext = ""
     if warnings:

@@ -89,7 +89,7 @@ def summary_table(m: dict) -> str:
     mj = m.get("mujoco")
     if mj and "summary" in mj:
         s = mj["summary"]
-        rows.append(("MuJoCo walk", f"{mj['preset']} preset: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
+        rows.append(("MuJoCo walk", f"{mj.get('preset_label') or mj['preset'] + ' preset'}: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
         if s["median_velocity_error"] is not None:
             rows.append(("MuJoCo vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
         b = mj.get("gait_budget")
