@@ -97,3 +97,31 @@ def test_video_explicitly_requested_fails_a_check_without_rendering(explicit_gai
     assert proc.returncode == 1, proc.stderr
     failed = [c for c in json.loads((out / "metrics.json").read_text())["checks"] if not c["passed"]]
     assert [c["name"] for c in failed] == ["video rendered"]
+
+
+def test_every_frame_of_a_walk_longer_than_the_analytic_one_has_its_ghost():
+    """The analytic walk is shorter than MuJoCo's (2 steps against 4 footstrikes here, 10 against
+    20 in gaits/optimized.json): past its end the ghost is its last step again, never missing."""
+    from dataclasses import replace
+
+    from hzd_mj.engine import mjcf, walker
+    from hzd_mj.hzd import zero_dynamics
+    from hzd_mj.hzd.simulate import pre_impact_start, simulate
+    from hzd_mj.product.gait_file import load_spec, resolve_gait
+    from hzd_mj.product.render import _Ghost
+
+    spec = load_spec(ROOT / "gaits" / "optimized_resolved.json")
+    gait = resolve_gait(spec.gait, spec.model).gait
+    zd = zero_dynamics.analyze(gait, spec.model)
+    sim = replace(spec.simulation, steps=2)
+    q0, dq0 = pre_impact_start(gait, zd.dtheta_minus)
+    analytic = simulate(gait, spec.model, spec.controller, sim, q0, dq0)
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    model = mjcf.build_model(spec.model, spec.mujoco)
+    result = walker.walk(model, gait, spec.controller, spec.model, spec.mujoco, orb.q[0], orb.dq[0], 4, zd.period_s)
+    ghost = _Ghost(analytic, result, mjcf.Indices.of(model), spec.model)
+    log = result.log
+    frames = np.linspace(0.0, log["t"][-1], 60)
+    missing = [t for t in frames if ghost.qpos(t, log["qpos"][np.searchsorted(log["t"], t, side="right") - 1],
+                                                 int(log["stance"][np.searchsorted(log["t"], t, side="right") - 1])) is None]
+    assert result.steps_completed == 4 and analytic.steps_completed == 2 and missing == []

@@ -15,7 +15,9 @@ with Mesa and on a GPU. Two presets:
 * ``quality``: MuJoCo's defaults (shadows, reflections, 4x multisampling).
 
 The ghost is the analytic full-order walk at the same time since the start of the current
-step, placed on MuJoCo's current stance foot, so the two overlap when they agree.
+step, placed on MuJoCo's current stance foot, so the two overlap when they agree. MuJoCo steps
+beyond the analytic walk's last get that last (converged) step again, so every frame has its
+ghost.
 """
 
 from __future__ import annotations
@@ -181,8 +183,10 @@ class _Ghost:
         an = self.analytic
         k = int(np.searchsorted(self.strike_t, t, side="right"))  # MuJoCo footstrikes so far
         step = k + 1
-        if step not in self.step_start:
-            return None
+        if step not in self.step_start:  # past the analytic walk: its last (converged) step, repeated
+            if not self.step_start:
+                return None
+            step = max(self.step_start)
         sel = an.step_index == step
         ts = an.t[sel]
         t_an = min(self.step_start[step] + (t - (self.strike_t[k - 1] if k > 0 else 0.0)), ts[-1])
