@@ -207,7 +207,9 @@ def test_report_figures_load_in_headless_chromium(runs, reports, tmp_path):
 
 def test_compare_two_runs(runs, tmp_path, capsys):
     out = tmp_path / "cmp"
-    assert compare.main([str(runs["optimized"]), str(runs["mujoco_default"]), "--out", str(out)]) == 0
+    # written; exit 1 because the mujoco_default run has failed checks (as its own run exits 1)
+    assert compare.main([str(runs["optimized"]), str(runs["mujoco_default"]), "--out", str(out)]) == 1
+    assert "optimized_mujoco_default" in capsys.readouterr().err
     text = (out / "compare.html").read_text()
     md = (out / "compare.md").read_text()
     for name in ("optimized", "optimized_mujoco_default"):
@@ -280,9 +282,9 @@ def test_compare_refuses_existing_folder_unless_force(runs, tmp_path, capsys):
     assert (out / "keep.txt").read_text() == "x" and not (out / "compare.html").exists()
     ours = tmp_path / "cmp_ours"
     args = [str(runs["optimized"]), str(runs["seed_phase_guard"]), "--out", str(ours)]
-    assert compare.main(args) == 0
+    assert compare.main(args) == 1  # written; seed_phase_guard's checks fail (it falls in MuJoCo at once)
     first = (ours / "compare.html").stat().st_ino
-    assert compare.main(args + ["--force"]) == 0
+    assert compare.main(args + ["--force"]) == 1
     assert (ours / "compare.html").is_file() and (ours / "compare.html").stat().st_ino != first
     assert "seed_phase_guard" in (ours / "compare.html").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp_exists", "cmp_ours"]  # nothing left beside them
@@ -293,7 +295,7 @@ def test_compare_cli_default_folder_and_browser(runs, tmp_path):
         [sys.executable, "-m", "hzd_mj.compare", str(runs["optimized"]), str(runs["mujoco_default"])],
         cwd=tmp_path, capture_output=True, text=True, timeout=120,
     )
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # written, and one of the runs has failed checks
     out = tmp_path / "runs" / "compare_optimized_optimized_mujoco_default"
     assert (out / "compare.html").is_file() and (out / "compare.md").is_file()
     assert [p.name for p in (tmp_path / "runs").iterdir()] == [out.name]

@@ -14,7 +14,9 @@ restitution, penetration, hip drift and sinking per step.
 The folder is written under a temporary name and renamed at the end. An existing output
 folder is refused unless --force.
 
-Exit codes: 0 written; 2 bad input (fewer than two runs, a folder without metrics.json, an
+Exit codes: 0 written and every run compared passed all its checks; 1 written, but at least one
+run has a failed check or a FAIL verdict (the same meaning as run's exit 1; the report's table
+says which run); 2 bad input (fewer than two runs, a folder without metrics.json, an
 existing output folder without --force, or one hzd_mj did not write), with a one-line message
 and nothing written; 4 internal error; 5 output not writable; 130/143/129 interrupted (the
 README's table).
@@ -407,6 +409,10 @@ def _main(args, stage: cli.Stage) -> int:
         (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
     print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
+    failed = [r.name for r in runs if any(not c.get("passed", True) for c in (r.metrics.get("checks") or []) if isinstance(c, dict))]
+    if failed:
+        print(f"compared runs with a failed check or FAIL verdict: {', '.join(failed)}", file=sys.stderr)
+        return cli.EXIT_CHECK_FAILED
     return 0
 
 
