@@ -113,6 +113,7 @@ def short_walks(opt):
     return out
 
 
+@pytest.mark.slow
 def test_the_held_torque_is_the_last_one_before_contact(short_walks):
     result = short_walks[True]
     assert not result.fell and result.steps_completed == 2
@@ -132,6 +133,7 @@ def test_the_held_torque_is_the_last_one_before_contact(short_walks):
     assert np.any(ctrl[during] != ctrl[np.flatnonzero(t <= s.t_contact)[-1]])  # the law reacts when not held
 
 
+@pytest.mark.slow
 def test_a_walk_without_its_tick_log_has_the_same_footstrikes(opt):
     g, zd, q, dq = opt
     from hzd_mj.hzd.controller import ControllerParams
@@ -204,6 +206,7 @@ def test_run_with_ablation_writes_its_section(tmp_path):
     assert "by experiment [points]" in proc.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mujoco, field", [({"coarse_timestep": 1e-4}, "mujoco.coarse_timestep"),
                                             ({"solref": [-1e6, -1e3]}, "mujoco.solref")])
 def test_run_refuses_an_ablation_it_cannot_walk_before_any_work(tmp_path, mujoco, field):

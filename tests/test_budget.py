@@ -209,6 +209,7 @@ def test_the_budget_of_a_walk_that_has_not_converged_is_unavailable_with_its_ext
     json.dumps(json_safe(b), allow_nan=False)
 
 
+@pytest.mark.slow
 def test_zero_order_hold_gain_shrinks_with_the_control_period(case):
     """The hold's own stance gain is a discretization effect: it halves with the period."""
     spec, _, zd = case
@@ -257,6 +258,7 @@ def _oracle(zd, spec, settings, model, idx, strike, imp):
     return float(out["sol"].sol(t_e)[0] - theta_ideal), float(out["penetration"].max())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("timeconst", [0.0005, 0.001])
 def test_soft_footstrike_matches_the_analytic_soft_impact_model(case, timeconst):
     spec, _, zd = case

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # end-to-end runs of the command (the fast subset leaves them out)
+
 ROOT = Path(__file__).resolve().parents[1]
 GAIT_FILES = sorted((ROOT / "gaits").glob("*.json"))
 STEPS = 2

@@ -47,6 +47,7 @@ def _fleet(opt, settings_list, starts, executor):
     return walker.run_fleet(models, settings_list, starts, gait, GAINS, P, zd.period_s, executor, nthread=2), models
 
 
+@pytest.mark.slow
 def test_batch_is_bit_identical_to_serial(opt):
     gait, zd, q0, dq0 = opt
     settings = [
@@ -185,6 +186,7 @@ def test_analytic_push_ground_force_balances_momentum(opt):
     assert r.steps[0].duration != free.steps[0].duration  # the push changed the step
 
 
+@pytest.mark.slow
 def test_models_of_another_layout_get_their_own_batch(opt):
     gait, zd, q0, dq0 = opt
     s = settings_from("validation")

@@ -48,6 +48,7 @@ def _fleet(opt, settings_list, executor):
     return walker.run_fleet(models, settings_list, starts, gait, GAINS, P, zd.period_s, executor, nthread=2), models
 
 
+@pytest.mark.slow
 def test_multirate_steps_the_footstrike_finely_and_the_stance_coarsely(opt):
     fixed = settings_from("validation")
     multi = settings_from("validation", coarse_timestep=2.5e-4)
@@ -62,6 +63,7 @@ def test_multirate_steps_the_footstrike_finely_and_the_stance_coarsely(opt):
     assert np.allclose(ticks, multi.control_dt, atol=1e-9)  # the control period is the same
 
 
+@pytest.mark.slow
 def test_multirate_batch_is_bit_identical_to_serial(opt):
     settings = [settings_from("validation", coarse_timestep=1e-4), settings_from("validation"),
                 settings_from("validation", coarse_timestep=2.5e-4, fine_before_s=0.02, fine_after_s=0.01)]

@@ -13,6 +13,8 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # end-to-end runs of the command (the fast subset leaves them out)
+
 ROOT = Path(__file__).resolve().parents[1]
 RENDER = {"width": 160, "height": 120, "fps": 10, "slowmo_factor": 5}
 FOOTSTRIKES = 2

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # end-to-end runs of the command (the fast subset leaves them out)
+
 from hzd_mj.errors import SpecError
 from hzd_mj.product import compare, document, report
 

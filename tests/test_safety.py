@@ -264,6 +264,7 @@ def _run(args: list[str], **kw) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "hzd_mj.run", *args], capture_output=True, text=True, timeout=300, **kw)
 
 
+@pytest.mark.slow
 def test_force_replaces_only_its_own_run_folder(workdir, capsys):
     gait = _gait_file(workdir)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet"]) == 0
@@ -278,6 +279,7 @@ def test_force_replaces_only_its_own_run_folder(workdir, capsys):
     assert mode == 0o777 & ~umask, oct(mode)  # the umask applies, as for mkdir
 
 
+@pytest.mark.slow
 def test_legacy_run_folder_recognised_by_its_layout(workdir):
     """A run folder written before the marker existed is replaced by --force; one with a file
     of the user's among the run's own is not."""
@@ -310,6 +312,7 @@ def test_second_writer_on_the_same_out_is_refused(workdir, capsys):
     assert sorted(p.name for p in workdir.iterdir()) == ["g.json", "same"]
 
 
+@pytest.mark.slow
 def test_two_runs_at_once_in_subprocesses(tmp_path):
     gait = tmp_path / "g.json"
     gait.write_text(json.dumps(_gait()))
@@ -327,6 +330,7 @@ def test_two_runs_at_once_in_subprocesses(tmp_path):
     assert (out / "metrics.json").is_file()
 
 
+@pytest.mark.slow
 def test_force_replacement_is_atomic(workdir, monkeypatch):
     """Interrupted while the replaced folder is deleted: the new results are already in place,
     and the set-aside old folder is removed by the next command in that folder."""
@@ -361,6 +365,7 @@ def test_error_after_start_leaves_nothing(workdir, capsys):
     assert sorted(p.name for p in workdir.iterdir()) == ["nofp.json"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, target", [("run", "hzd_mj.hzd.zero_dynamics.analyze"), ("compare", "hzd_mj.product.compare._velocity_figure"),
                                              ("report", "hzd_mj.product.report.build"), ("sweep", "hzd_mj.study.experiments.evaluate")])
 def test_internal_error_is_one_line_and_a_saved_traceback(command, target, workdir, tmp_path, monkeypatch, capsys):
@@ -438,6 +443,7 @@ def _wait_for(pattern: str, folder: Path, timeout: float = 120) -> None:
     assert _found(folder, pattern), f"{pattern} never appeared"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)])
 def test_termination_signals_clean_up(sig, code, tmp_path):
     gait = tmp_path / "g.json"
@@ -452,6 +458,7 @@ def test_termination_signals_clean_up(sig, code, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json"], "the runs/ parent and the temporary folder are gone"
 
 
+@pytest.mark.slow
 def test_sigkill_leftovers_are_cleaned_by_the_next_run_and_nothing_else(tmp_path):
     gait = tmp_path / "g.json"
     gait.write_text(json.dumps(_gait()))
@@ -494,6 +501,7 @@ def test_ctrl_c_during_imports_is_an_interruption(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json"]
 
 
+@pytest.mark.slow
 def test_report_embeds_only_the_runs_own_files(workdir):
     gait = _gait_file(workdir)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet"]) == 0
@@ -628,6 +636,7 @@ def _damage(kind: str, path: Path) -> None:
 DAMAGE = ("duplicate_row", "extra_field", "not_utf8", "renamed_header", "swapped_header")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", DAMAGE)
 def test_damaged_results_csv_is_moved_aside_and_rewritten_from_the_store(damage, workdir, capsys):
     sweep = _two_point_sweep(workdir)
@@ -656,6 +665,7 @@ def _legacy_folder(workdir: Path, sweep: str) -> Path:
     return folder
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", DAMAGE)
 def test_damaged_legacy_results_csv_keeps_its_intact_rows(damage, workdir, capsys):
     sweep = _two_point_sweep(workdir)
@@ -678,6 +688,7 @@ def test_damaged_legacy_results_csv_keeps_its_intact_rows(damage, workdir, capsy
                {k: v for k, v in b.items() if "wall" not in k and "cost" not in k and k != "mujoco_version"}
 
 
+@pytest.mark.slow
 def test_intact_legacy_folder_is_imported(workdir, capsys):
     sweep = _two_point_sweep(workdir)
     folder = _legacy_folder(workdir, sweep)

@@ -300,6 +300,7 @@ def _assert_fails_on_constraints(info) -> None:
     assert found and float(found.group(1)) > 1e-3, str(info.value)
 
 
+@pytest.mark.slow
 def test_unreachable_speed_raises_optimization_error(opt_result):
     """5 m/s on 1 m legs (Froude number 2.5): the hip's centripetal acceleration would exceed g."""
     with pytest.raises(OptimizationError) as info:

@@ -84,6 +84,7 @@ def _cli(*args, cwd=ROOT):
     return subprocess.run([sys.executable, "-m", "hzd_mj.run", *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_cli_bad_inputs_exit_2_without_folder(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({**SEED, "simulation": {"guard": "nope"}}))
@@ -97,6 +98,7 @@ def test_cli_bad_inputs_exit_2_without_folder(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["bad.json"]  # no temporary folder left behind
 
 
+@pytest.mark.slow
 def test_cli_no_fixed_point_is_bad_input(tmp_path):
     gait = tmp_path / "nofp.json"
     # the seed's vector with its end point on the ground has no zero-dynamics orbit (K too large)
@@ -108,6 +110,7 @@ def test_cli_no_fixed_point_is_bad_input(tmp_path):
     assert "no periodic orbit" in proc.stderr and not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_cli_refuses_existing_folder(tmp_path):
     out = tmp_path / "exists"
     out.mkdir()
@@ -117,6 +120,7 @@ def test_cli_refuses_existing_folder(tmp_path):
     assert (out / "keep.txt").read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_run_seed_phase_guard_end_to_end(tmp_path):
     """The seed example: runs, records the sinking in metrics.json, is deterministic."""
     out = tmp_path / "seed"
@@ -144,6 +148,7 @@ def test_run_seed_phase_guard_end_to_end(tmp_path):
     assert m2["analytic"] == m["analytic"] and m2["zero_dynamics"] == m["zero_dynamics"]
 
 
+@pytest.mark.slow
 def test_run_function_optimized_walks(tmp_path):
     spec = load_spec(ROOT / "gaits" / "optimized.json")
     outcome = pipeline.run(spec, tmp_path, pipeline.Options(steps=3, mujoco=False, video=False))
@@ -157,6 +162,7 @@ def test_run_function_optimized_walks(tmp_path):
     assert json.loads((tmp_path / "gait_optimized.json").read_text())["gait"]["bezier"]["q2"]
 
 
+@pytest.mark.slow
 def test_interrupted_run_leaves_no_folder(tmp_path):
     """Ctrl-C in the middle of a run: exit 130, no run folder, no temporary folder, and not the
     runs/ parent the run created either."""

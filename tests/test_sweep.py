@@ -63,6 +63,7 @@ def footstrike_run(tmp_path_factory):
     return path, out, code
 
 
+@pytest.mark.slow
 def test_footstrike_sweep_matches_the_impact_map_only_with_the_validation_contact(footstrike_run):
     _, out, code = footstrike_run
     assert code == 0
@@ -81,6 +82,7 @@ def test_footstrike_sweep_matches_the_impact_map_only_with_the_validation_contac
     assert "cheapest setting within 1 %" in html and "data:image/png;base64" in html
 
 
+@pytest.mark.slow
 def test_serial_executor_gives_the_same_rows(footstrike_run, tmp_path):
     path, out, _ = footstrike_run
     out2 = tmp_path / "serial"
@@ -88,6 +90,7 @@ def test_serial_executor_gives_the_same_rows(footstrike_run, tmp_path):
     assert _strip(_rows(out2)) == _strip(_rows(out))
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_without_recomputing(footstrike_run, tmp_path):
     path, out, _ = footstrike_run
     out2 = tmp_path / "resume"
@@ -104,6 +107,7 @@ def test_interrupted_sweep_resumes_without_recomputing(footstrike_run, tmp_path)
     assert (out2 / "report.html").is_file()
 
 
+@pytest.mark.slow
 def test_a_folder_of_another_sweep_is_refused(footstrike_run, tmp_path, capsys):
     _, out, _ = footstrike_run
     other = _write(tmp_path, {**FOOTSTRIKE, "points": [{"preset": "validation"}]}, "other.json")
@@ -114,6 +118,7 @@ def test_a_folder_of_another_sweep_is_refused(footstrike_run, tmp_path, capsys):
     assert (out / "results.csv").read_text() == before
 
 
+@pytest.mark.slow
 def test_ray_executor_gives_the_same_rows(footstrike_run, tmp_path):
     pytest.importorskip("ray")
     path, out, _ = footstrike_run
@@ -153,6 +158,7 @@ def test_two_ray_drivers_resuming_one_sweep_at_once_keep_its_store_consistent(fo
     assert _strip(rows) == _strip(_rows(out))
 
 
+@pytest.mark.slow
 def test_poincare_of_the_mujoco_walk_matches_the_analytic_eigenvalue(tmp_path):
     content = {
         "name": "pc",
@@ -170,6 +176,7 @@ def test_poincare_of_the_mujoco_walk_matches_the_analytic_eigenvalue(tmp_path):
     assert (out / "eigenvalues.png").is_file()
 
 
+@pytest.mark.slow
 def test_walk_sweep_with_analytic_survival(tmp_path):
     content = {
         "name": "wk",
@@ -226,6 +233,7 @@ def test_control_period_follows_a_coarse_timestep(tmp_path):
     assert [p.settings.control_dt for p in spec.points] == [pytest.approx(1e-3), pytest.approx(0.002), pytest.approx(0.0015)]
 
 
+@pytest.mark.slow
 def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path):
     path = _write(tmp_path, {"name": "bad", "gait": GAIT, "experiment": {"kind": "walk"}, "grid": {"friction": "high"}})
     out = tmp_path / "out"
@@ -243,6 +251,7 @@ def test_shipped_sweep_files_are_valid():
         assert spec.points, f
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_the_finished_points_and_the_rerun_completes(tmp_path):
     """SIGINT after the first chunk is written: exit 130, one line, results.csv intact; the
     same command then finishes the sweep without recomputing that chunk."""

@@ -64,6 +64,7 @@ def _non_invariant_gait() -> dict:
     return raw
 
 
+@pytest.mark.slow
 def test_non_invariant_bezier_gait_fails_and_its_zero_dynamics_are_not_verdicts(tmp_path):
     spec = parse_spec(_non_invariant_gait())
     outcome = pipeline.run(spec, tmp_path, pipeline.Options(steps=2, mujoco=False, video=False))
@@ -178,6 +179,7 @@ def test_impact_comparison_legend_covers_no_point_and_ticks_are_whole(captured, 
     assert hi - lo < 5
 
 
+@pytest.mark.slow
 def test_step_overlay_scales_torques_to_the_stance(captured, tmp_path):
     t = np.linspace(0, 0.7, 701)
     def step(k, spike):
@@ -312,6 +314,7 @@ def test_replay_loads_and_steps_a_run_and_survives_the_folder_moving(tmp_path):
     assert no_display.returncode == 2 and "--web" in no_display.stderr and no_display.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_replay_of_a_folder_without_a_mujoco_walk_is_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(tmp_path), "--check"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "biped3_run.xml" in proc.stderr
@@ -393,6 +396,7 @@ def test_the_budget_figure_is_not_drawn_without_a_budget_and_never_gets_nan_limi
     assert plots.gait_budget({**b, "period_gap_measured": nan}, tmp_path / "c.png") is None
 
 
+@pytest.mark.slow
 def test_figures_of_nan_data_keep_finite_axis_limits(captured, tmp_path):
     t = np.arange(0.0, 1.0, 1e-3)
     force = np.full((len(t), 2), np.nan)

@@ -77,6 +77,7 @@ def validation(opt):
 # the validation preset
 
 
+@pytest.mark.slow
 def test_validation_walk_completes(validation):
     _, r, cmp = validation
     assert not r.fell, r.fall_reason
@@ -87,6 +88,7 @@ def test_validation_walk_completes(validation):
     assert [i["new_stance_leg"] for i in cmp["impacts"]] == ["b", "a", "b", "a"]
 
 
+@pytest.mark.slow
 def test_validation_footstrikes_match_the_impact_map(validation):
     _, _, cmp = validation
     for imp in cmp["impacts"]:
@@ -164,6 +166,7 @@ def frictionless(opt):
     return model, result, _compare(opt, model, result, settings)
 
 
+@pytest.mark.slow
 def test_frictionless_old_foot_still_walks(frictionless):
     _, r, cmp = frictionless
     assert not r.fell, r.fall_reason
@@ -172,6 +175,7 @@ def test_frictionless_old_foot_still_walks(frictionless):
         assert imp["velocity_error"] < MAX_VELOCITY_ERROR, (imp["index"], imp["velocity_error"])
 
 
+@pytest.mark.slow
 def test_frictionless_switch_removes_old_foot_friction(frictionless, validation):
     _, _, cmp = frictionless
     for imp in cmp["impacts"]:
@@ -203,6 +207,7 @@ def test_mujoco_default_shows_the_documented_gap(opt, validation):
 # falls
 
 
+@pytest.mark.slow
 def test_no_feedback_falls_with_a_reason(opt):
     _, r = _walk(opt, settings_from("validation"), STEPS, gains=ControllerParams(kp=(0, 0), kd=(0, 0)))
     assert r.fell
@@ -245,6 +250,7 @@ def test_twin_applies_the_control_law(opt, validation):
     assert np.max(np.abs(log["ctrl"] - expected)) <= TOL_CONTROL_REL * scale
 
 
+@pytest.mark.slow
 def test_control_rate_is_separate_from_physics(opt):
     settings = settings_from("validation", control_dt=2e-3)
     per_tick = round(2e-3 / settings.timestep)  # 40 at 5e-5 s, 80 at 2.5e-5 s
@@ -268,6 +274,7 @@ def test_control_rate_is_separate_from_physics(opt):
     assert updates >= 1  # and it does update at ticks
 
 
+@pytest.mark.slow
 def test_walk_is_deterministic(opt):
     settings = settings_from("validation")
     _, a = _walk(opt, settings, 2)
@@ -286,6 +293,7 @@ SWITCHED_ERROR_MAX = 0.005
 """Measured 0.0040-0.0043 with the old foot frictionless (the issue's 0.5 % bound)."""
 
 
+@pytest.mark.slow
 def test_old_foot_friction_is_the_floor_when_the_old_foot_stays_loaded(opt):
     """The diagnostic switch isolates the cause: with the old foot loaded at impact its friction
     sets the error floor; without friction there, the same contact matches the map again."""

@@ -113,6 +113,7 @@ def test_run_refuses_an_unsupported_mujoco_before_any_work(monkeypatch, tmp_path
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_run_without_mujoco_stages_does_not_need_mujoco(monkeypatch, tmp_path):
     monkeypatch.setattr(versions, "installed_mujoco", lambda: "3.17.0")
     out = tmp_path / "run"
