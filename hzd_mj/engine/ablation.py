@@ -54,8 +54,8 @@ from .walker import Start, run_fleet
 
 __all__ = [
     "ABLATIONS", "AGREEMENT_PP", "COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "DEFAULT_FOOTSTRIKES", "FINE_FACTOR",
-    "RIGID_TAU_SCALES", "SMALL_FOOT_RADIUS", "SUBSETS", "Walk", "ablation_walks", "changed", "estimate_cost", "problem", "run_ablation",
-    "tie_to_budget", "variant_settings",
+    "RIGID_TAU_SCALES", "SMALL_FOOT_RADIUS", "SUBSETS", "Walk", "ablation_walks", "changed", "estimate_cost", "extrapolate", "problem", "run_ablation",
+    "tie_to_budget", "variant_settings", "walk_gap",
 ]
 
 ABLATIONS = ("control_every_step", "small_foot", "rigid_impact", "fine_timestep", "law_through_footstrike")
@@ -159,7 +159,7 @@ def estimate_cost(settings: MujocoSettings, period_s: float, footstrikes: int = 
             "estimated_wall_s": steps * COST_PER_PHYSICS_STEP_S + ticks * COST_PER_TICK_S}
 
 
-def _gap(periods: np.ndarray, zd) -> dict:
+def walk_gap(periods: np.ndarray, zd) -> dict:
     """The converged period gap of one walk from its step periods (``hzd.convergence.converged``)."""
     c = convergence.converged(periods, zd.delta_zero**2)
     return {"gap": c["value"] / zd.period_s - 1.0, "gap_uncertainty": c["uncertainty"] / zd.period_s,
@@ -167,7 +167,7 @@ def _gap(periods: np.ndarray, zd) -> dict:
             "footstrikes_needed": c["footstrikes_needed"]}
 
 
-def _extrapolate(scales, gaps, sigmas) -> dict:
+def extrapolate(scales, gaps, sigmas) -> dict:
     """Weighted linear fit gap = a + b tau_scale; a (tau -> 0) with its uncertainty, inflated by
     the residual when the points scatter more than their uncertainties say."""
     x, y = np.asarray(scales, dtype=float), np.asarray(gaps, dtype=float)
@@ -222,7 +222,7 @@ def run_ablation(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, params
     rows = []
     for w, v, r in zip(walks, variants, results):
         t_contact = np.array([s.t_contact for s in r.strikes if s.done])
-        m = _gap(np.diff(t_contact), zd) if not r.fell else {"gap": math.nan, "gap_uncertainty": math.nan, "converged": False,
+        m = walk_gap(np.diff(t_contact), zd) if not r.fell else {"gap": math.nan, "gap_uncertainty": math.nan, "converged": False,
                                                                 "steps_to_converge": None, "convergence_rate": None,
                                                                 "footstrikes_needed": None}
         m.update(footstrikes=r.steps_completed, fell=r.fell, fall_reason=r.fall_reason, physics_steps=r.physics_steps,
@@ -237,7 +237,7 @@ def run_ablation(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, params
             return m["gap"], m["gap_uncertainty"], None
         rest = on - {"rigid_impact"}
         pts = [measured[Walk(rest, s)] for s in RIGID_TAU_SCALES]
-        ex = _extrapolate(RIGID_TAU_SCALES, [p["gap"] for p in pts], [p["gap_uncertainty"] for p in pts])
+        ex = extrapolate(RIGID_TAU_SCALES, [p["gap"] for p in pts], [p["gap_uncertainty"] for p in pts])
         return ex["value"], ex["uncertainty"], ex
 
     base_gap, base_unc, _ = value(frozenset())
