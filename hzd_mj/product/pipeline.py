@@ -256,7 +256,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
             if options.ablation and mujoco_section is not None and twin_run is not None:
                 options.enter("ablation")
                 clock.mark("ablation ladder")
-                footstrikes = options.steps or max(api_default_footstrikes(), spec.mujoco_steps or 0)
+                footstrikes = ablation_footstrikes(spec, options)
                 mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
                                                      out_dir, progress))
             if job:
@@ -301,11 +301,12 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     return RunOutcome(metrics=out, exit_code=exit_code)
 
 
-def api_default_footstrikes() -> int:
-    """Footstrikes per walk of the ablation ladder when neither --steps nor mujoco.steps asks for more."""
+def ablation_footstrikes(spec: RunSpec, options: Options) -> int:
+    """Footstrikes per walk of the ablation ladder: --steps, else mujoco.steps when larger than the
+    ladder's default (24), else the default."""
     from ..engine import api
 
-    return api.ABLATION_FOOTSTRIKES
+    return options.steps or max(api.ABLATION_FOOTSTRIKES, spec.mujoco_steps or 0)
 
 
 def ablation_stage(spec: RunSpec, zd, gait_budget: dict | None, subsets: str, footstrikes: int, out_dir: Path,
@@ -387,7 +388,7 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
             raise SpecError(f"{why} (asked for by --ablation)")
         from ..limits import MAX_ABLATION_WALL_S
 
-        footstrikes = options.steps or max(api.ABLATION_FOOTSTRIKES, spec.mujoco_steps or 0)
+        footstrikes = ablation_footstrikes(spec, options)
         cost = api.ablation_cost(mj, per_step, footstrikes, options.ablation)
         if cost["estimated_wall_s"] > MAX_ABLATION_WALL_S:
             raise SpecError(f"--ablation: {cost['walks']} walks of {footstrikes} footstrikes at timestep {mj.timestep:g} s would take about "
