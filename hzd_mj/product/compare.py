@@ -8,18 +8,22 @@ self-contained file, figures embedded), compare.md, and the figures:
 velocity_errors.png (the post-impact velocity error of every MuJoCo footstrike of every run,
 log scale) and penetration_sinking.png (MuJoCo penetration and analytic sinking per run).
 The table has one column per run: preset, guard, walks or falls, steps, zero-dynamics
-stability, period and speed (analytic and MuJoCo), velocity errors, energy loss,
-restitution, penetration, hip drift and sinking per step.
+stability, period and speed (analytic, and MuJoCo's median over all its steps, transient
+included), the headline: MuJoCo's converged period gap against the HZD orbit with its
+uncertainty, its speed gap and how the walk converged, and the gait budget of that gap, one row
+per contribution (n/a with the reason where the budget could not be formed), then velocity
+errors, energy loss, restitution, penetration, hip drift and sinking per step.
 
 The folder is written under a temporary name and renamed at the end. An existing output
 folder is refused unless --force.
 
-Exit codes: 0 written and every run compared passed all its checks; 1 written, but at least one
-run has a failed check or a FAIL verdict (the same meaning as run's exit 1; the report's table
-says which run); 2 bad input (fewer than two runs, a folder without metrics.json, an
-existing output folder without --force, or one hzd_mj did not write), with a one-line message
-and nothing written; 4 internal error; 5 output not writable; 130/143/129 interrupted (the
-README's table).
+Exit codes: 0 written, and every run compared passed all its checks and has no FAIL verdict; 1
+written, but at least one run has a failed check in its metrics.json or a FAIL verdict in the
+comparison's Verdicts (the same meaning as run's exit 1; stderr names the runs, the Verdicts and
+the table's "checks" row say which checks); 2 bad input (fewer than two runs, a folder without
+metrics.json, an existing output folder without --force, or one hzd_mj did not write), with a
+one-line message and nothing written; 4 internal error; 5 output not writable; 130/143/129 interrupted (the
+README's table). Never 3: a comparison reads folders and does not load MuJoCo.
 """
 
 from __future__ import annotations
@@ -34,8 +38,8 @@ from . import cli, document as dm, run_folder as rf
 from .outdir import OutputFolder, writing
 
 __all__ = [
-    "ENVIRONMENT_KEYS", "FIGURES", "MAX_NAME", "METRIC_GROUPS", "NOT_COMPARED", "RUNS_DIR", "TIMING_WORDS",
-    "build", "default_out", "environment_changes", "flatten", "input_changes", "main", "metric_changes",
+    "ENVIRONMENT_KEYS", "FIGURES", "MAX_NAME", "METRIC_GROUPS", "NOT_COMPARED", "RUNS_DIR", "TIMING_WORDS", "TRANSIENT",
+    "budget_rows", "build", "converged_gap_text", "default_out", "environment_changes", "failing", "flatten", "input_changes", "main", "metric_changes",
     "section_what_moved",
 ]
 
@@ -77,7 +81,7 @@ def _labels(runs: list[rf.RunFolder]) -> list[str]:
     return [f"{n} ({r.path.name})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
 
 
-ENVIRONMENT_KEYS = ("mujoco", "numpy", "scipy", "python", "platform", "hzd_mj")
+ENVIRONMENT_KEYS = ("mujoco", "numpy", "scipy", "python", "platform", "cpu", "hzd_mj")
 """Versions a comparison shows as fields of their own (metrics.json ``environment``)."""
 NOT_COMPARED = ("environment", "name")
 """metrics.json keys left out of the moved-metrics count: the versions are shown as fields of
@@ -201,6 +205,58 @@ def _walk(v: dm.Verdict) -> str:
     return v.text if v.status != "ok" else v.text.split(" (")[0]
 
 
+TRANSIENT = "(median of all steps, transient included)"
+"""The label of MuJoCo's summary period and speed: the median over every step of the walk,
+the transient from the analytic fixed point included, not the converged limit cycle."""
+
+
+def _points(v) -> str:
+    """A fraction in signed percentage points, as the run's summary prints them."""
+    x = dm.real(v)
+    return "n/a" if x is None else f"{100 * x:+.2f}"
+
+
+def converged_gap_text(run: rf.RunFolder) -> str:
+    """MuJoCo's converged period gap against the HZD orbit with its uncertainty, "-4.61 ± 0.01 %",
+    or "n/a: <why>" (the run_folder text of a walk with no budget, or none formed)."""
+    b = dm.get(run.mujoco, "gait_budget")
+    if not isinstance(b, dict):
+        return "n/a: " + rf.gait_level_verdict(run).text
+    if not rf.budget_available(b):
+        return "n/a: " + rf.budget_unavailable_text(b)
+    unc = dm.real(b.get("period_gap_measured_uncertainty"))
+    return _points(b.get("period_gap_measured")) + (f" ± {100 * unc:.2f}" if unc is not None else " (uncertainty n/a)") + " %"
+
+
+def budget_rows(runs: list[rf.RunFolder]) -> list[list[str]]:
+    """The headline rows of the comparison, from each run's ``mujoco.gait_budget`` (the same
+    fields and words as the run's summary and report, run_folder's budget functions): MuJoCo's
+    converged period gap against the HZD orbit with its uncertainty, the converged period and
+    speed gap, how the walk converged, and one row per budget contribution (BUDGET_SHORT). A run
+    without a budget gets "n/a: <why>" in the first row and "n/a" below it."""
+    def available(fn):
+        def cell(r) -> str:
+            b = dm.get(r.mujoco, "gait_budget")
+            return fn(b) if rf.budget_available(b) else "n/a"
+        return cell
+
+    def period(b) -> str:
+        unc = dm.real(b.get("converged_period_uncertainty_s"))
+        return dm.num(b.get("converged_period_s"), "s", 6) + (f" ± {dm.msec(unc, 2)}" if unc is not None else "")
+
+    def convergence(b) -> str:
+        return rf.convergence_text(b) if "converged" in b else f"converged after {dm.num(b.get('steps_to_converge'))} footstrikes"
+
+    rows = [["MuJoCo limit cycle: period gap vs HZD orbit (converged)"] + [converged_gap_text(r) for r in runs],
+            ["MuJoCo limit cycle: period (converged)"] + [available(period)(r) for r in runs],
+            ["MuJoCo limit cycle: speed gap (converged)"] + [available(lambda b: _points(b.get("speed_gap_measured")) + " %")(r) for r in runs],
+            ["MuJoCo limit cycle: convergence"] + [available(convergence)(r) for r in runs]]
+    for key, name in rf.BUDGET_SHORT.items():
+        rows.append([f"gait budget: {name} [points]"] + [available(lambda b, k=key: _points((b.get("contributions") or {}).get(k)))(r)
+                                                         for r in runs])
+    return rows
+
+
 def _table(runs: list[rf.RunFolder], labels: list[str]) -> tuple[list[str], list[list[str]]]:
     def s(run, *keys):
         return dm.get(run.mujoco, "summary", *keys)
@@ -243,8 +299,9 @@ def _table(runs: list[rf.RunFolder], labels: list[str]) -> tuple[list[str], list
         row("zero dynamics", zd_text),
         row("full-order Poincaré, largest |eigenvalue|", lambda r: dm.num(rf.largest_eigenvalue(r))),
         row("physical gait", lambda r: dm.num(dm.get(r.metrics, "zero_dynamics", "physical"))),
-        row("period, analytic / MuJoCo", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'period_s'), 's')} / {dm.num(s(r, 'period_s'), 's')}"),
-        row("speed, analytic / MuJoCo", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'speed_mps'), 'm/s')} / {dm.num(s(r, 'speed_mps'), 'm/s')}"),
+        row(f"period, analytic / MuJoCo {TRANSIENT}", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'period_s'), 's')} / {dm.num(s(r, 'period_s'), 's')}"),
+        row(f"speed, analytic / MuJoCo {TRANSIENT}", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'speed_mps'), 'm/s')} / {dm.num(s(r, 'speed_mps'), 'm/s')}"),
+        *budget_rows(runs),
         row("velocity error, median / worst", lambda r: f"{dm.pct(s(r, 'median_velocity_error'))} / {dm.pct(s(r, 'worst_velocity_error'))}"),
         row("impacts within tolerance", lambda r: f"{dm.num(dm.get(r.mujoco, 'impacts_within_tolerance'))} ({dm.pct(dm.get(r.mujoco, 'impact_tolerance'))})" if r.mujoco else "n/a"),
         row("energy loss MuJoCo / ideal", lambda r: dm.num(s(r, "energy_loss_ratio"))),
@@ -359,6 +416,7 @@ def build(runs: list[rf.RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
         bad = [v.label for v in vs if v.status == "bad"]
         text = "; ".join([_walk(rf.analytic_walk_verdict(run)).replace("walks", "analytic walks").replace("falls", "analytic falls", 1),
                           _walk(rf.mujoco_walk_verdict(run)).replace("walks", "MuJoCo walks", 1).replace("falls", "MuJoCo falls", 1)])
+        text += "; MuJoCo's converged period gap vs the HZD orbit: " + converged_gap_text(run)
         if bad:
             text += "; failing: " + ", ".join(dict.fromkeys(bad))
         items.append(dm.Verdict(worst, label, text))
@@ -376,6 +434,14 @@ def build(runs: list[rf.RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
         rel = Path(os.path.relpath(target.resolve(), out_dir.resolve())).as_posix()
         doc.link(rel, f"{label}: {rel}")
     return doc
+
+
+def failing(run: rf.RunFolder) -> bool:
+    """Whether a compared run makes the comparison exit 1: a failed check in its metrics.json, or a
+    FAIL verdict as the comparison's Verdicts draw it (the run's own exit 1, for a folder of
+    this hzd_mj; also for an older folder whose checks do not yet back every verdict)."""
+    checks = [c for c in (run.metrics.get("checks") or []) if isinstance(c, dict)]
+    return any(not c.get("passed", True) for c in checks) or any(v.status == "bad" for v in rf.verdicts(run))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -409,7 +475,7 @@ def _main(args, stage: cli.Stage) -> int:
         (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
     print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
-    failed = [r.name for r in runs if any(not c.get("passed", True) for c in (r.metrics.get("checks") or []) if isinstance(c, dict))]
+    failed = [r.name for r in runs if failing(r)]
     if failed:
         print(f"compared runs with a failed check or FAIL verdict: {', '.join(failed)}", file=sys.stderr)
         return cli.EXIT_CHECK_FAILED

@@ -9,22 +9,31 @@ you see is what the run measured.
 
 Viewers:
   (default)  MuJoCo's native viewer (mujoco.viewer) in a window: needs a display.
-  --web      MuJoCo Studio's WebViewer (MuJoCo 4): serves the model and the replayed states over
-             HTTP at http://localhost:PORT (--port, default the first free port >= 8080); open it
-             in a browser (WebGL 2). It needs no display or GPU on this machine, so it works over
-             ssh with -L PORT:localhost:PORT. Only this machine can connect (private).
+  --web      MuJoCo Studio's WebViewer (MuJoCo 4): serves the model and streams the replayed
+             states (60 Hz) over HTTP and WebSockets at http://localhost:PORT (--port, default the
+             first free port >= 8080); open it in a browser (WebGL 2). The camera tracks the
+             biped from the side, so it stays in view to the end of the walk (turn and zoom it
+             with the mouse). The walk starts when the server does: a browser opened later sees
+             it from where it is (--loop to see it again). It needs no display or GPU on this
+             machine, so it works over ssh with -L PORT:localhost:PORT. Only this machine can
+             connect (private). Written to a log or a pipe, the URL is plain text. Ctrl-C stops it.
   --check    no viewer: load the model and the trajectory, step every frame headless, and print
              what would be replayed (frames, simulated time, footstrikes); exit 0 if it all
              loads and steps.
 
 Exit codes: 0 done (the viewer was closed, or --check passed); 2 bad input (not a run folder,
-no MuJoCo trajectory in it, no display for the native viewer: a one-line message says what to
-do); 4 internal error (one line, the traceback saved); 130/143/129 interrupted.
+such as a comparison or sweep folder, no MuJoCo trajectory in it, no display for the native
+viewer: a one-line message says what to do); 4 internal error (one line, the traceback saved);
+130/143/129 interrupted.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import re
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,8 +41,16 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SpecError
+from ..folders import folder_kind
 
-__all__ = ["main", "Replay", "load_replay"]
+__all__ = ["CAMERA_AZIMUTH", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "NOT_RUN_FOLDERS", "PlainText", "Replay", "TERMINAL_CODES",
+           "follow_camera_plugin", "load_replay", "main"]
+
+NOT_RUN_FOLDERS = {"compare": "a comparison folder (written by python -m hzd_mj.compare)",
+                   "sweep": "a sweep folder (written by python -m hzd_mj.sweep)"}
+"""The other folders hzd_mj writes (folders.folder_kind), which hold no walk to replay."""
+OTHER_RUNS = {"compare": " (the comparison's \"run folder\" row names those it compares)"}
+"""Where such a folder names the run folders to replay instead."""
 
 
 @dataclass
@@ -75,6 +92,10 @@ def load_replay(run_dir: Path | str) -> Replay:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise SpecError(f"replay: {run_dir} is not a folder; give a run folder written by python -m hzd_mj.run")
+    kind = folder_kind(run_dir)
+    if kind in NOT_RUN_FOLDERS:
+        raise SpecError(f"replay: {run_dir} is not a run folder but {NOT_RUN_FOLDERS[kind]}; replay one of the run folders "
+                        f"written by python -m hzd_mj.run instead{OTHER_RUNS.get(kind, '')}")
     xml, npz = run_dir / "biped3_run.xml", run_dir / "trajectory_mujoco.npz"
     for path in (xml, npz):
         if not path.is_file():
@@ -121,13 +142,71 @@ def _native(replay: Replay, speed: float, loop: bool) -> None:
         _play(replay, viewer.sync, viewer.is_running, speed, loop)
 
 
+TERMINAL_CODES = re.compile(r"\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1b\[[0-?]*[ -/]*[@-~]")
+"""Terminal escape sequences: OSC (MuJoCo's banner wraps its URL in an OSC 8 hyperlink) and CSI
+(colours, cursor moves)."""
+
+
+class PlainText(io.TextIOBase):
+    """A text stream that writes to ``stream`` with TERMINAL_CODES removed: what a log file or a
+    pipe gets instead of raw escape codes. Each write must hold whole sequences (print does)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        self.stream.write(TERMINAL_CODES.sub("", text))
+        return len(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+
+CAMERA_AZIMUTH, CAMERA_ELEVATION, CAMERA_DISTANCE = 90.0, -10.0, 3.0
+"""The web viewer's camera [deg, deg, m]: from the side (the walk runs along +x, the camera looks
+along +y), slightly down, the whole biped in view; the browser can still turn and zoom it."""
+
+
+def follow_camera_plugin(joint: str = "root_x"):
+    """A Studio viewer plugin that, whenever a model loads, makes the viewer's camera a tracking
+    camera on the body that holds ``joint`` (the biped's planar root): its subtree's centre of
+    mass, the whole biped, stays in the middle of the view as it walks. Without it the camera
+    stays where the model's free camera starts, at the origin, and the walk leaves the view
+    within a few steps (a browser that connects later sees the floor only)."""
+    import mujoco
+    from mujoco.studio import messages, plugin, ux
+
+    def on_post_model(self, event) -> None:
+        model, camera = event.model, self.viewer.camera
+        try:
+            body = int(model.jnt_bodyid[model.joint(joint).id])
+        except KeyError:
+            return  # not the biped: leave the camera to the viewer
+        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        camera.trackbodyid, camera.fixedcamid = body, -1
+        camera.azimuth, camera.elevation, camera.distance = CAMERA_AZIMUTH, CAMERA_ELEVATION, CAMERA_DISTANCE
+        self.viewer.camera_index = ux.TRACKING_CAMERA_IDX
+
+    # the handler's message type, as an object: a string annotation would be resolved in this
+    # module's globals, where messages is not imported (mujoco is imported on first use)
+    on_post_model.__annotations__ = {"event": messages.PostModelEvent, "return": None}
+    return type("FollowTheBiped", (plugin.ViewerPlugin,), {"on_post_model": messages.handler(on_post_model)})()
+
+
 def _web(replay: Replay, port: int, speed: float, loop: bool) -> None:
+    """Serve the replay in MuJoCo Studio's WebViewer: the model once (/model), then every shown
+    frame's state (/state, 60 Hz, latest wins) that the browser's WebAssembly client renders.
+    Where stdout is not a terminal, MuJoCo's banner is written without its escape codes."""
     try:
         from mujoco.studio import launch_passive, viewer_protocol
     except ImportError as err:
         raise SpecError(f"replay --web: this MuJoCo has no Studio web viewer ({err}); it ships with MuJoCo 4") from None
     config = viewer_protocol.ViewerConfig(title="hzd_mj replay", gfx="web", http_port=port, private=True)
-    with launch_passive.launch(config) as handle:
+    out = contextlib.nullcontext() if sys.stdout.isatty() else contextlib.redirect_stdout(PlainText(sys.stdout))
+    with out, launch_passive.launch(config, plugins=[follow_camera_plugin()]) as handle:
         _play(replay, lambda: handle.sync(replay.model, replay.data), handle.is_running, speed, loop)
 
 
@@ -159,7 +238,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if not args.web and not _has_display():
             raise SpecError("replay: no display here for the native viewer; use --web (then open the URL it prints in a browser)")
-        print(f"replaying {replay.frames} frames ({float(replay.t[-1]):.3f} s simulated) at {args.speed:g}x; close the viewer to stop")
+        print(f"replaying {replay.frames} frames ({float(replay.t[-1]):.3f} s simulated) at {args.speed:g}x; "
+              + ("stop with Ctrl-C" if args.web else "close the viewer to stop"), flush=True)
         if args.web:
             _web(replay, args.port, args.speed, args.loop)
         else:

@@ -17,7 +17,7 @@ from .document import Verdict
 from .plots import BUDGET_LABELS, save_figure
 from .run_folder import BUDGET_CLOSURE_TOL
 
-__all__ = ["budget_figures", "CONTRIBUTIONS", "fig_multirate", "MULTIRATE_TARGET", "multirate_against_fixed", "multirate_verdict", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget"]
+__all__ = ["budget_figures", "CONTRIBUTIONS", "FIGURE_CAPTIONS", "fig_multirate", "MULTIRATE_TARGET", "multirate_against_fixed", "multirate_verdict", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget"]
 
 CONTRIBUTIONS = ("impact_transient", "impact_ratio", "stance_contact", "control_sampling", "residual")
 
@@ -33,6 +33,31 @@ def _real(v) -> float | None:
 FIT_TAU_MAX_S = 0.5e-3
 """The rigid-limit fit uses the points with time constants up to this: the gap is close to
 linear in tau below it; above, the footstrike's momentum and off-manifold terms bend it."""
+FIGURE_CAPTIONS = {
+    "rigid_limit.png": (
+        "Y: the converged period gap of MuJoCo's limit cycle against the HZD orbit [%], 1 sigma error bars; x: the solref time "
+        "constant tau [ms], the timestep scaled with it; one colour per foot radius rho, circles at the sweep's most common "
+        "tau/h, squares at any other, crosses the gap the budget predicts. Left: every point. Right: the fitted range "
+        f"(tau up to {1e3 * FIT_TAU_MAX_S:g} ms) with the fit a + b tau + c tau² + d rho + e h/tau (dashed lines) down to tau = 0, the rigid "
+        "limit tau, rho -> 0 (black star, 1 sigma) and the zero-order hold's own gap (purple dash-dot: what an ideal contact "
+        "leaves). Read: where the lines meet tau = 0 is the gap a rigid contact would leave; crosses on the circles mean the "
+        "budget explains each point."),
+    "gait_budget_by_point.png": (
+        "Each point (x: its settings): its converged period gap [%] as measured (black dot) and the budget of that gap as "
+        "stacked bars, one colour per contribution (legend: the soft footstrike's head start and momentum, the stance on soft "
+        "contact, the controller's zero-order hold, and the residual the budget leaves unexplained). Read: the bars add up to "
+        "the dot; a negative gap is a shorter (faster) step than the HZD orbit's, and a small grey bar is a budget that "
+        "explains the gap."),
+    "multirate.png": (
+        "Multi-rate stepping against the sweep's fixed-step point, one panel each for the converged period gap and the median "
+        "and worst footstrike velocity errors. Y: how far the number moved from the fixed step's [percentage points], log "
+        "scale; x: the speed-up, the fixed step's wall time per simulated second over the multi-rate point's (a measured "
+        "time: it varies with the machine's load); one line per fine window (how long before contact the fine step starts), "
+        "points labelled by their coarse step. Dashed: the accuracy target; dotted: the speed-up target. Read: a coarse step "
+        "right of the dotted line and below the dashed one in all three panels meets the target."),
+}
+"""Captions of the budget figures: what is plotted, the axes, and how to read it (the sweep report's
+``caption`` shows them)."""
 
 
 def _fit_points(rows: list[dict]) -> list[tuple[float, float, float, float]]:
@@ -165,7 +190,7 @@ def fig_budget_by_point(rows: list[dict], label, path: Path) -> Path:
 
 
 def budget_figures(rows: list[dict], folder: Path, label) -> tuple[list[tuple[Path, str]], list[Verdict]]:
-    """A sweep report's budget figures (with their captions) and verdicts: the rigid limit where
+    """A sweep report's budget figures (with their titles; their captions are FIGURE_CAPTIONS) and verdicts: the rigid limit where
     the points allow the fit, and each point's budget with how well it closes."""
     figs, verdicts = [], []
     fit = fit_rigid_limit(rows)

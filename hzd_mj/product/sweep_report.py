@@ -6,9 +6,14 @@ the other settings; a ring where timeconst = 2 timestep, below which MuJoCo does
 it); ``restitution_vs_dampratio.png``; ``penetration_vs_stiffness.png`` (mid-stance penetration
 against the effective stiffness, with MuJoCo's documented steady-penetration formula);
 ``slip_vs_friction.png``; ``survival.png`` (steps walked over a 2-D grid, MuJoCo and analytic);
-``cost_vs_accuracy.png`` (wall time per simulated second against the error [%], points labelled
-by id, those within 1 % filled, the cheapest ringed); ``eigenvalues.png`` (the MuJoCo walk's
-Poincaré eigenvalues against the analytic ones).
+``cost_vs_accuracy.png`` (the error [%] against the cost, physics steps per simulated second,
+points labelled by id, those within 1 % filled, the cheapest ringed); ``eigenvalues.png`` (the
+MuJoCo walk's Poincaré eigenvalues against the analytic ones). Every figure gets a caption that
+says what is plotted, the axes and how to read it (``caption``).
+
+The "cheapest setting within 1 %" is ranked by physics steps per simulated second
+(``steps_per_sim_s``), which is deterministic; wall time varies with the machine's load and is
+shown beside it only.
 """
 
 from __future__ import annotations
@@ -27,10 +32,11 @@ from ..engine.contact_theory import solref_stiffness
 from ..errors import SpecError
 from .document import Doc, Verdict, render_html, render_md, write_text_atomic
 from .plots import save_figure
-from .sweep_budget import budget_figures, has_budget
+from .sweep_budget import FIGURE_CAPTIONS as BUDGET_CAPTIONS, budget_figures, has_budget
 
 __all__ = [
-    "AXIS_COLUMNS", "COST_TIE", "TABLE_COLUMNS", "TOLERANCE", "best_within", "build", "fig_cost",
+    "AXIS_COLUMNS", "COST_RULE", "COST_TIE", "FIGURE_CAPTIONS", "STEPS_COLUMN", "TABLE_COLUMNS", "TOLERANCE", "best_within", "build",
+    "caption", "ERROR_WORDS", "WORST_WORDS", "fig_cost", "steps_per_sim_s",
     "fig_eigenvalues", "fig_error_vs", "fig_penetration", "fig_restitution", "fig_slip", "fig_survival",
     "kind_of", "load", "write_sweep_report",
 ]
@@ -294,24 +300,44 @@ def _worst(r, kind):
     return max(vals) if isinstance(r.get("velocity_error"), float) else None
 
 
-COST_TIE = 1.1
-"""Costs within this factor of the cheapest count as equal (wall time on a shared machine):
-among them the most accurate point is the 'cheapest within 1 %'."""
+COST_TIE = 1.01
+"""Costs (``steps_per_sim_s``) within this factor of the cheapest count as equal: points at one
+timestep differ only by the partial step that ends each simulation. Among them the most
+accurate point is the 'cheapest within 1 %'."""
+COST_RULE = ("ranked by physics steps (mj_step calls) per simulated second, which is deterministic, and among points "
+             f"within {100 * (COST_TIE - 1):g} % of that cost (one timestep) by the smaller error; wall time per simulated "
+             "second, which varies with the machine's load, is shown beside it only. A step is counted whatever it costs: "
+             "an RK4 step evaluates the dynamics four times, so compare integrators by the wall column too")
+"""How the report ranks cost, in its words."""
+
+
+def steps_per_sim_s(r) -> float | None:
+    """The cost a sweep ranks its settings by: physics steps per simulated second, the point's
+    recorded ``physics_steps`` over its ``simulated_s`` (1/timestep for a fixed step, fewer with
+    a coarse one), else 1/``timestep_s`` (a folder from before the count). The same on any
+    machine and in any run, unlike ``cost_s_per_sim_s`` (wall time)."""
+    steps, sim = r.get("physics_steps"), r.get("simulated_s")
+    if _positive(steps) and _positive(sim):
+        return steps / sim
+    h = _positive(r.get("timestep_s"))
+    return 1.0 / h if h else None
 
 
 def best_within(rows, kind) -> dict | None:
-    """The cheapest point (cost_s_per_sim_s) whose error (``_worst``) is within TOLERANCE;
-    among points of equal cost (COST_TIE) the most accurate."""
+    """The cheapest point (``steps_per_sim_s``) whose error (``_worst``) is within TOLERANCE
+    (and, for walks, that walked); among points of equal cost (COST_TIE) the most accurate, then
+    the lowest point id. Wall time plays no part."""
     ok = [r for r in rows if _worst(r, kind) is not None and _worst(r, kind) <= TOLERANCE
-          and isinstance(r.get("cost_s_per_sim_s"), float) and (kind != "walk" or r.get("walked"))]
+          and steps_per_sim_s(r) is not None and (kind != "walk" or r.get("walked"))]
     if not ok:
         return None
-    cheapest = min(r["cost_s_per_sim_s"] for r in ok)
-    return min((r for r in ok if r["cost_s_per_sim_s"] <= COST_TIE * cheapest), key=lambda r: _worst(r, kind))
+    cheapest = min(steps_per_sim_s(r) for r in ok)
+    return min((r for r in ok if steps_per_sim_s(r) <= COST_TIE * cheapest),
+               key=lambda r: (_worst(r, kind), r.get("point_id", 0)))
 
 
 def fig_cost(rows, kind, path: Path) -> Path | None:
-    pts = [(r["cost_s_per_sim_s"], _worst(r, kind), r) for r in rows if _positive(_worst(r, kind)) and _positive(r.get("cost_s_per_sim_s"))]
+    pts = [(steps_per_sim_s(r), _worst(r, kind), r) for r in rows if _positive(_worst(r, kind)) and _positive(steps_per_sim_s(r))]
     if len(pts) < 2:
         return None
     fig, ax = plt.subplots(figsize=(8.5, 5.2))
@@ -326,10 +352,10 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
         ids = ",".join(str(int(r["point_id"])) for _, _, r in group if "point_id" in r)
         ax.annotate(ids, (group[0][0], 100 * group[0][1]), xytext=(4, 3), textcoords="offset points", fontsize=7)
     if best is not None:  # a ring around the point, so the point itself stays visible
-        ax.loglog(best["cost_s_per_sim_s"], 100 * _worst(best, kind), "o", ms=16, mfc="none", mec="tab:red", mew=2, zorder=4,
+        ax.loglog(steps_per_sim_s(best), 100 * _worst(best, kind), "o", ms=16, mfc="none", mec="tab:red", mew=2, zorder=4,
                   label=f"cheapest within 1 %: point {int(best['point_id']) if 'point_id' in best else '?'} ({_label(best['values'], axes or list(best['values']))})")
     ax.axhline(100 * TOLERANCE, color="k", ls="--", lw=1, label="tolerance 1 %")
-    ax.set_xlabel("cost: wall seconds of mj_step per simulated second (1 thread)")
+    ax.set_xlabel("cost: physics steps (mj_step calls) per simulated second")
     ax.set_ylabel("worst footstrike velocity error [%]" if kind == "walk" else "velocity error, worst of nominal and random states [%]")
     ax.set_title("Cost vs accuracy (filled: within 1 %; labels: point id, settings in the table)")
     ax.grid(alpha=0.3, which="both")
@@ -378,6 +404,82 @@ def _fmt(v, sig=3) -> str:
     return str(v)
 
 
+ERROR_WORDS = {
+    "footstrike": "the post-impact velocity error of the nominal footstrike [%] (kinetic-energy metric, against the plastic impact map)",
+    "walk": "the median post-impact velocity error over the walk's footstrikes [%] (kinetic-energy metric, against the plastic impact map)",
+}
+"""What the error figures plot, by experiment (``_err_col``)."""
+WORST_WORDS = {
+    "footstrike": "the worse of the nominal footstrike's and the random pre-impact states' velocity errors [%]",
+    "walk": "the worst footstrike velocity error of the walk [%]",
+}
+"""What the cost figure's error is, by experiment (``_worst``)."""
+FIGURE_CAPTIONS = {
+    "error_vs_timeconst.png": (
+        "Y: {error}, log scale; x: the solref time constant [s], log scale; one line per value of the other varied settings "
+        "(legend), a panel per value of one of them when two or more others vary. The dashed line is the 1 % tolerance; the "
+        "dotted line of each colour (and a ring on a point) is where the time constant is 2 timesteps: below it MuJoCo's "
+        "refsafe clamps the time constant to 2 timesteps, so the line flattens there. Read: points below the dashed line "
+        "reproduce the impact map; the slope says how the error scales with the contact's time constant."),
+    "error_vs_timestep.png": (
+        "Y: {error}, log scale; x: the timestep [s], log scale; one line per value of the other varied settings (legend), a "
+        "panel per value of one of them when two or more others vary. The dashed line is the 1 % tolerance; the dotted line "
+        "of each colour (and a ring on a point) is where the timestep is half the time constant: above it MuJoCo's refsafe "
+        "clamps the time constant to 2 timesteps. Read: points below the dashed line reproduce the impact map; where a line "
+        "stops falling as the timestep shrinks, the timestep no longer limits the error."),
+    "restitution_vs_dampratio.png": (
+        "Y: the footstrike's restitution, the new stance foot's rebound over its approach speed ({which}); x: the solref "
+        "damping ratio, log scale; one line per value of the other varied settings (legend). The black dashed line is the "
+        "linear soft contact's restitution with a force-free exit (engine/contact_theory.py), a function of the damping ratio "
+        "alone. Read: 0 is the plastic impact the HZD model assumes; points on the dashed line rebound as the linear "
+        "spring-damper does, points above it more."),
+    "penetration_vs_stiffness.png": (
+        "Y: MuJoCo's median stance-foot penetration at mid-stance [m] (dots), log scale; x: the contact's effective stiffness "
+        "1/(timeconst² dampratio²) [1/s²] (or -solref[0] in the direct form), log scale. The black line is MuJoCo's documented "
+        "single-contact steady penetration (1 - d) a_u / stiffness at each point. Read: dots on the line sink as MuJoCo's "
+        "contact model says they should; a slope of -1 is a penetration inversely proportional to the stiffness."),
+    "survival.png": (
+        "Steps walked (colour: red 0 to green all {steps}) over the grid of the sweep's first two varied settings (x and y, "
+        "their values as ticks), one panel per MuJoCo preset, and one for the analytic model when the sweep ran it from the "
+        "same starts. Read: green cells walked every step, red ones fell at once; a blank cell has no result."),
+    "slip_vs_friction.png": (
+        "Y: {slip} [m], log scale (values floored at 1e-12 m); x: the foot's friction coefficient; one line per value of the "
+        "other varied settings (legend). Read: the slip falls to round-off once the friction cone holds the contact force; a "
+        "line that stays high slides."),
+    "cost_vs_accuracy.png": (
+        "Y: {worst}, log scale; x: the cost, physics steps (mj_step calls) per simulated second, log scale (1/timestep for a "
+        "fixed step, fewer with a coarse one); one dot per point, labelled by its id (its settings are in the Results table). "
+        "Filled green: within the 1 % tolerance (dashed line){walked}; hollow grey: not. The red ring is the cheapest point "
+        "within 1 %: {rule}. Read: the best settings are at the bottom left; the points in one vertical column share a "
+        "timestep and so cost the same."),
+    "eigenvalues.png": (
+        "The magnitudes |lambda_1| to |lambda_5| of the Poincaré map's eigenvalues at the pre-impact section, log scale: the "
+        "analytic full-order map (black) and the MuJoCo walk of each point (colours, error bars: the spread of MuJoCo's "
+        "estimate; a point without a map says why in the legend). Read: the dominant |lambda_1| below 1 is a stable walk, and "
+        "MuJoCo's should match the analytic one; the small ones are near the estimate's noise floor."),
+    "ablation_effects.png": (
+        "What each ingredient does at every point, by experiment: the effect of each ablation on the converged period gap "
+        "(the base walk's gap minus the ablated walk's) [points of %], with 1 sigma error bars, and the rigid limit, one group "
+        "per point (x: its settings). Read: a large bar is an ingredient that moves the gap; bars near zero do not matter at "
+        "that point."),
+}
+"""Every figure the sweep report writes: what is plotted, the axes, and how to read it (``caption``
+fills the experiment's words in)."""
+
+
+def caption(name: str, kind: str, *, steps: int = 10) -> str:
+    """The caption of a sweep figure ``name`` for an experiment ``kind`` (footstrike or walk for
+    the error figures), from FIGURE_CAPTIONS and sweep_budget's; a figure without one raises
+    KeyError (every figure has one)."""
+    walk = kind == "walk"
+    text = {**FIGURE_CAPTIONS, **BUDGET_CAPTIONS}[name]
+    return text.format(
+        error=ERROR_WORDS.get(kind, ERROR_WORDS["footstrike"]), worst=WORST_WORDS.get(kind, WORST_WORDS["footstrike"]),
+        which="the median over the walk's footstrikes" if walk else "the nominal footstrike",
+        slip="the largest |stance-foot slip| over a step" if walk else "the new stance foot's |slip| during the impact transient",
+        walked=" and walked every step" if walk else "", rule=COST_RULE, steps=steps)
+
+
 PERCENT_COLUMNS = {"velocity_error", "velocity_error_two_contact", "random_velocity_error_max", "median_velocity_error",
                    "worst_velocity_error", "speed_error", "period_gap_measured", "period_gap_predicted", "gap_impact_transient",
                    "gap_stance_contact", "pinned_stance_gap", "contact_stance_gap", "base_gap", "rigid_limit", "interaction",
@@ -385,17 +487,26 @@ PERCENT_COLUMNS = {"velocity_error", "velocity_error_two_contact", "random_veloc
 """Columns that hold a fraction: the table shows them in % (results.csv keeps the fraction)."""
 
 
+def _steps(v) -> str:
+    """A count per second to the unit (40,000): the steps of two timesteps are never rounded together."""
+    return f"{v:,.0f}" if _positive(v) else _fmt(v)
+
+
 def _cell(column: str, v) -> str:
+    if column == STEPS_COLUMN:
+        return _steps(v)
     return f"{100 * v:.3g} %" if column in PERCENT_COLUMNS and isinstance(v, float) and not math.isnan(v) else _fmt(v)
 
 
+STEPS_COLUMN = "physics_steps_per_sim_s"
+"""The table's cost column (``steps_per_sim_s``, computed by the report; not in results.csv)."""
 TABLE_COLUMNS = {
     "footstrike": [("velocity_error", "velocity error"), ("velocity_error_two_contact", "vs two-contact LCP"), ("restitution", "restitution"),
                    ("peak_penetration_m", "peak penetration [m]"), ("impact_duration_s", "impact duration [s]"),
-                   ("random_velocity_error_max", "worst random state"), ("cost_s_per_sim_s", "cost [s/s]")],
+                   ("random_velocity_error_max", "worst random state"), (STEPS_COLUMN, "cost [steps/s]"), ("cost_s_per_sim_s", "wall [s/s]")],
     "walk": [("walked", "walked"), ("steps_completed", "steps"), ("median_velocity_error", "median error"), ("worst_velocity_error", "worst error"),
              ("median_restitution", "restitution"), ("steady_penetration_m", "mid-stance penetration [m]"), ("speed_error", "speed error"),
-             ("analytic_steps_completed", "analytic steps"), ("cost_s_per_sim_s", "cost [s/s]")],
+             ("analytic_steps_completed", "analytic steps"), (STEPS_COLUMN, "cost [steps/s]"), ("cost_s_per_sim_s", "wall [s/s]")],
     "ablation": [("base_gap", "base gap"), *((f"{n}_effect", n) for n in ("control_every_step", "small_foot", "rigid_impact", "fine_timestep",
                                                                         "law_through_footstrike")),
                  ("rigid_limit", "rigid limit"), ("interaction", "interaction"), ("all_converged", "converged")],
@@ -438,7 +549,8 @@ def build(folder: Path) -> Doc:
         best = best_within(rows, kind)
         if best is not None:
             verdicts.append(Verdict("ok", "cheapest setting within 1 %", f"{_label(best['values'], list(best['values']))}: error "
-                                    f"{_cell('velocity_error', _worst(best, kind))} (worst), cost {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s"))
+                                    f"{_cell('velocity_error', _worst(best, kind))} (worst), cost {_steps(steps_per_sim_s(best))} physics "
+                                    f"steps per simulated second (wall {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s); {COST_RULE}"))
         else:
             verdicts.append(Verdict("bad", "within 1 %", "no point reproduces the impact map within 1 %"))
     if kind == "walk":
@@ -469,16 +581,13 @@ def build(folder: Path) -> Doc:
             figs.append((fig_survival(rows, axes, int(ex.get("steps", 10)), folder / "survival.png"), "Survival map"))
         if "friction" in axes:
             figs.append((fig_slip(rows, axes, kind, folder / "slip_vs_friction.png"), "Slip vs friction"))
-        from ..study.plan import SETTING_AXES
-
-        if any(a in SETTING_AXES for a in axes):  # the settings (not just the start) vary
+        if settings_vary:  # the settings (not just the start) vary
             figs.append((fig_cost(rows, kind, folder / "cost_vs_accuracy.png"), "Cost vs accuracy"))
     elif kind == "ablation":
         from .ablation_figure import sweep_effects
 
         figs.append((sweep_effects(rows, [_label(r["values"], axes) if axes else "base" for r in rows], folder / "ablation_effects.png"),
-                     "What each ingredient does at every point, by experiment: the effect of each ablation on the converged period "
-                     "gap (base walk's gap minus the ablated walk's) [points of %], 1 sigma error bars, and the rigid limit"))
+                     "Ablation effects at every point"))
         unconverged = [r for r in rows if r.get("status") == "ok" and not r.get("all_converged")]
         verdicts.append(Verdict("ok" if not unconverged else "warn", "ablation walks converged",
                                 f"{len(rows) - len(unconverged)} of {len(rows)} points: every walk of their ladder converged"))
@@ -489,16 +598,20 @@ def build(folder: Path) -> Doc:
         figs[:0] = b_figs
         verdicts.extend(b_verdicts)
     doc.h(2, "Figures")
-    for path, caption in figs:
+    for path, title in figs:
         if path is not None:
-            doc.figure(path, path.name, caption)
+            doc.figure(path, path.name, caption(path.name, kind, steps=int(ex.get("steps", 10))), title)
     doc.h(2, "Results")
     cols = TABLE_COLUMNS[kind] + (BUDGET_TABLE if has_budget(rows) else []) + (LADDER_TABLE if ladder else [])
     table = []
     for r in rows:
+        r[STEPS_COLUMN] = steps_per_sim_s(r)
         table.append([str(int(r["point_id"])), _label(r["values"], axes) if axes else "base"] + [_cell(c, r.get(c)) for c, _ in cols] + [_fmt(r.get("failure") or "")])
+    cost_note = (" Cost [steps/s]: physics steps per simulated second; wall [s/s]: wall seconds of bare mj_step per simulated "
+                 "second on one thread (the load of the machine moves it)." if any(c == STEPS_COLUMN for c, _ in cols) else "")
     doc.table(["point", "settings"] + [h for _, h in cols] + ["failure"], table,
-              note="Errors, gaps and speed errors in %; every column of every point is in results.csv, fractions there as fractions.")
+              note="Errors, gaps and speed errors in %; every column of every point is in results.csv, fractions there as fractions "
+                   "(the cost in steps/s is computed from its physics_steps and simulated_s)." + cost_note)
     doc.link("results.csv", "results.csv")
     return doc
 
