@@ -72,6 +72,18 @@ def test_videos_decode_with_the_expected_frames(explicit_gait):
     coarse = int(round(0.1 * RENDER["slowmo_factor"] * RENDER["fps"]))  # 0.03 s before + 0.07 s after, at the factor
     assert len(slow) == video["impact_slowmo_mp4"]["frames"] > coarse + 50  # and one frame per 50 µs over the transient
     assert np.all(slow.reshape(len(slow), -1).std(axis=1) > BLANK_STD)
+    # the ghost-lag still: at MuJoCo's last footstrike the analytic step has (its period - MuJoCo's step) left
+    still = video["ghost_lag_png"]
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(out / still["file"]))
+    assert pixels.shape == (RENDER["height"], RENDER["width"], 3) and pixels.std() > BLANK_STD
+    impacts = metrics["mujoco"]["impacts"]
+    assert still["footstrike"] == impacts[-1]["index"]
+    period = metrics["zero_dynamics"]["period_s"]
+    assert still["analytic_time_left_s"] == pytest.approx(period - still["mujoco_step_s"], abs=2e-3)
+    assert still["mujoco_step_s"] < period  # MuJoCo's soft footstrikes make its steps shorter (docs/validation.md section 1)
+    assert 0.0 < still["ghost_swing_foot_height_m"] < 0.1  # the analytic swing foot is still in the air
 
 
 def _no_gl_env():

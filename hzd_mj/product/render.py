@@ -1,5 +1,7 @@
 """Headless video of the MuJoCo walk: the analytic reference as a translucent ghost, contact
-force bars (beside each loaded foot, half a metre per body weight) and an on-screen readout
+force bars (beside each loaded foot: half a metre per body weight up to one weight, then half a
+metre more per factor of ten, so that the stance force and a footstrike's peak of tens of
+weights both show, neither clipped) and an on-screen readout
 (simulated time, step, stance force and penetration); and a slow-motion footstrike that slows
 down several hundred times over the contact transient, so that every frame shows 50 µs of it.
 
@@ -35,21 +37,22 @@ from ..model.params import BipedParams
 from .render_settings import RenderSettings, threaded_gl
 
 __all__ = [
-    "ARROW_MAX", "ARROW_Y", "BAR_OFFSET_X", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "CAMERA_LOOKAT_Z", "ENCODER_ARGS", "FALL_HOLD_S", "FORCE_SCALE", "GHOST_RGBA",
-    "SLOWMO_FRAME_S", "SLOWMO_WINDOW_S", "UNAVAILABLE", "render_walk", "slowmo_times", "VideoRenderer",
+    "ARROW_Y", "BAR_OFFSET_X", "BAR_PER_WEIGHT", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "CAMERA_LOOKAT_Z", "ENCODER_ARGS", "FALL_HOLD_S",
+    "FORCE_LEGEND", "GHOST_RGBA", "SLOWMO_FRAME_S", "SLOWMO_MAX_FINE_FRAMES", "SLOWMO_WINDOW_S", "UNAVAILABLE", "bar_length", "render_still",
+    "render_walk", "slowmo_times", "VideoRenderer",
 ]
 
 UNAVAILABLE = (mujoco.FatalError, RuntimeError, OSError, ImportError, AttributeError)
 """What rendering raises where offscreen rendering is unavailable (no EGL, display or ffmpeg)."""
-FORCE_SCALE = 0.5 / 343.0
-"""Bar length per newton [m/N]: the biped's weight (35 kg x 9.81) draws half a metre."""
+BAR_PER_WEIGHT = 0.5
+"""Force-bar length of one body weight [m]; each further factor of ten adds as much (bar_length)."""
 BAR_OFFSET_X = 0.16
-"""Force bars start this far behind the contact point [m] (a leg at the stance foot would hide
-a bar drawn from the foot itself: it points along the stance leg)."""
+"""Force bars start this far from the contact point [m], on the side away from the hip: a bar
+drawn from the foot itself would lie along that foot's leg and hide the contact."""
 ARROW_Y = -0.08
 """Bars are drawn this far toward the camera [m], in front of the legs."""
-ARROW_MAX = 0.9
-"""Longest bar drawn [m]: footstrike forces reach ten times the weight (the readout gives the value)."""
+FORCE_LEGEND = "force bars: 0.5 m = 1 body weight, +0.5 m per factor 10 above (10 weights 1 m, 100 weights 1.5 m)"
+"""How to read a bar's length, on every frame."""
 CAMERA_LOOKAT_Z = 0.74
 """Height the camera looks at [m]: the biped (0 to about 1.6 m) fills the frame's height."""
 CAMERA_DISTANCE = 2.7
@@ -67,14 +70,27 @@ GHOST_RGBA = (0.55, 0.75, 1.0, 0.28)
 """Colour and opacity of the analytic ghost."""
 SLOWMO_WINDOW_S = (0.03, 0.07)
 """Simulated time shown before and after the slow-motion footstrike's first contact [s]."""
+SLOWMO_MAX_FINE_FRAMES = 300
+"""At most this many frames at SLOWMO_FRAME_S (15 ms of contact, 10 s of video at 30 fps): a
+transient that never settles (a bouncing, falling walk) is shown this far, then at the coarse rate."""
+
+
+def bar_length(force_n: float, weight_n: float) -> float:
+    """Length [m] of a force bar: BAR_PER_WEIGHT per body weight up to one weight, then
+    BAR_PER_WEIGHT more per factor of ten (continuous and increasing, so no force is clipped)."""
+    w = force_n / weight_n
+    return BAR_PER_WEIGHT * (w if w <= 1.0 else 1.0 + math.log10(w))
 
 
 class VideoRenderer:
     """An offscreen renderer for the twin's model (a resource: use it in a ``with`` block)."""
 
-    def __init__(self, model: mujoco.MjModel, settings: RenderSettings):
+    def __init__(self, model: mujoco.MjModel, settings: RenderSettings, distance: float = CAMERA_DISTANCE,
+                 lookat_z: float = CAMERA_LOOKAT_Z):
+        self.lookat_z = lookat_z
         self.model = model
         self.settings = settings
+        self.weight = float(mujoco.mj_getTotalmass(model) * np.linalg.norm(model.opt.gravity))
         self._offsamples = model.vis.quality.offsamples
         if settings.preset == "fast":
             model.vis.quality.offsamples = 0
@@ -86,7 +102,7 @@ class VideoRenderer:
         self.idx = Indices.of(model)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.camera.azimuth, self.camera.elevation, self.camera.distance = 90.0, CAMERA_ELEVATION, CAMERA_DISTANCE
+        self.camera.azimuth, self.camera.elevation, self.camera.distance = 90.0, CAMERA_ELEVATION, distance
 
     def close(self) -> None:
         self.renderer.close()
@@ -99,13 +115,15 @@ class VideoRenderer:
         self.close()
 
     def frame(self, qpos, ghost_qpos=None, forces=(), text: str = "") -> np.ndarray:
-        """One RGB frame (height, width, 3) uint8 of state qpos, with a ghost and force arrows."""
+        """One RGB frame (height, width, 3) uint8 of state qpos, with a ghost and force bars.
+        ``forces``: (contact point (x, z), force (fx, fz), side) per foot; side +1 draws the bar
+        ahead of the point, -1 behind it."""
         m, d, scn = self.model, self.data, self.renderer.scene
         d.qpos[:] = qpos
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)  # the camera follows the biped's centre of mass along the walk
         mujoco.mj_camlight(m, d)
-        self.camera.lookat[:] = (float(d.subtree_com[1][0]), 0.0, CAMERA_LOOKAT_Z)
+        self.camera.lookat[:] = (float(d.subtree_com[1][0]), 0.0, self.lookat_z)
         self.renderer.update_scene(d, camera=self.camera, scene_option=self.option)
         fast = self.settings.preset == "fast"
         scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = not fast
@@ -119,17 +137,17 @@ class VideoRenderer:
                 scn.geoms[i].rgba[:] = GHOST_RGBA
                 scn.geoms[i].matid = -1
         if self.settings.forces:
-            for point, force in forces:
-                if scn.ngeom >= scn.maxgeom or np.hypot(*force) < 1e-6:
+            for point, force, side in forces:
+                norm = float(np.hypot(*force))
+                if scn.ngeom >= scn.maxgeom or norm < 1e-6:
                     continue
                 g = scn.geoms[scn.ngeom]
                 # a capsule beside the contact point along the force: MuJoCo 4 draws arrow geoms at
                 # about a quarter of the length mjv_connector gives them, capsules at the true length
                 bar = mujoco.mjtGeom.mjGEOM_CAPSULE
                 mujoco.mjv_initGeom(g, bar, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.45, 0.0, 1.0], dtype=np.float32))
-                start = np.array([point[0] - BAR_OFFSET_X, ARROW_Y, point[1]])
-                vec = FORCE_SCALE * np.array([force[0], 0.0, force[1]])
-                end = start + vec * min(1.0, ARROW_MAX / max(np.linalg.norm(vec), 1e-12))
+                start = np.array([point[0] + side * BAR_OFFSET_X, ARROW_Y, point[1]])
+                end = start + bar_length(norm, self.weight) / norm * np.array([force[0], 0.0, force[1]])
                 mujoco.mjv_connector(g, bar, 0.02, start, end)
                 scn.ngeom += 1
         pixels = self.renderer.render()
@@ -146,11 +164,35 @@ def _line(text: str, width: int) -> np.ndarray:
         from PIL import Image, ImageDraw
 
         image = Image.new("RGB", (width, 14), (255, 255, 255))
-        ImageDraw.Draw(image).text((6, 1), text, fill=(200, 0, 0) if text.startswith("FELL") else (20, 20, 20))
+        ImageDraw.Draw(image).text((6, 0), text, fill=(200, 0, 0) if text.startswith("FELL") else (20, 20, 20), font=_font())
         if len(_LINES) > 64:
             _LINES.clear()
         _LINES[key] = np.asarray(image)
     return _LINES[key]
+
+
+def _font():
+    """DejaVu Sans (shipped with matplotlib), for "µm" and "τ": PIL's built-in font has neither."""
+    global _FONT
+    if _FONT is None:
+        from PIL import ImageFont
+
+        try:
+            import matplotlib
+
+            _FONT = ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"), 11)
+        except OSError:  # no FreeType: the built-in font, with "um" for the micro sign
+            _FONT = ImageFont.load_default()
+    return _FONT
+
+
+_FONT = None
+
+
+def _micro_unit() -> str:
+    from PIL import ImageFont
+
+    return "um" if isinstance(_font(), ImageFont.ImageFont) else "µm"
 
 
 def _draw_text(pixels: np.ndarray, text: str) -> np.ndarray:
@@ -178,6 +220,12 @@ class _Ghost:
         self.analytic, self.idx, self.params = analytic, idx, params
         self.strike_t = np.array([s.t_contact for s in result.strikes])
         self.step_start = {s.index: s.t_start for s in analytic.steps}
+
+    def step_duration(self, step: int) -> float:
+        """How long the analytic walk's step ``step`` lasts (past its last: the last's) [s]."""
+        step = step if step in self.step_start else max(self.step_start)
+        ts = self.analytic.t[self.analytic.step_index == step]
+        return float(ts[-1] - ts[0])
 
     def qpos(self, t: float, qpos_mj: np.ndarray, stance: int) -> np.ndarray | None:
         an = self.analytic
@@ -217,14 +265,15 @@ def _frames_from(
         for leg, key in ((0, "force_a"), (1, "force_b")):
             f = samples[key][j]
             tip = _tip(qpos, idx, leg, params)
-            forces.append(((tip[0], 0.0), f))
+            hip_x = qpos[idx.qpos[0]] + idx.hip_offset[0]
+            forces.append(((tip[0], 0.0), f, 1.0 if tip[0] >= hip_x else -1.0))  # the bar on the side away from its leg
             if leg == stance:
                 pen = samples["pen_a" if leg == 0 else "pen_b"][i]
                 fn = float(f[1])
         ghost_q = ghost.qpos(t, qpos, stance) if ghost is not None else None
-        clock = f"t = {t:8.5f} s" + (f" ({1e3 * (t - since):+7.3f} ms from first contact)" if since is not None else "")
+        clock = f"t = {t:.5f} s" + (f" ({1e3 * (t - since):+.3f} ms from first contact)" if since is not None else "")
         step = int(np.searchsorted(ghost.strike_t, t, side="right")) + 1 if ghost else "-"
-        text = (f"{clock}   step {step}   stance Fn {fn:7.0f} N ({fn / mg:5.2f} weights)   penetration {pen * 1e6:6.1f} um\n{label}")
+        text = f"{clock}  step {step}  stance Fn {fn:.0f} N ({fn / mg:.2f} weights)  penetration {pen * 1e6:.1f} {_micro_unit()}\n{label}"
         if final is not None and n == len(times) - 1:
             text += f"\nFELL: {final}"
         frames.append(video.frame(qpos, ghost_q, forces, text))
@@ -262,15 +311,19 @@ class _Frames:
         return self.count if self.sink is not None else self.items
 
 
-def slowmo_times(t_contact: float, t_end: float, factor: float, fps: float) -> np.ndarray:
+def slowmo_times(t_contact: float, t_end: float, factor: float, fps: float, t_last: float | None = None) -> np.ndarray:
     """Frame times of the slow motion: SLOWMO_WINDOW_S around the first contact at ``factor``,
     and from 1 ms before the contact to 2 ms after the transient's end ``t_end`` at one frame per
-    SLOWMO_FRAME_S."""
+    SLOWMO_FRAME_S, at most SLOWMO_MAX_FINE_FRAMES of them. Nothing after ``t_last`` (the walk's
+    last sample: a walk that falls soon after the footstrike)."""
     before, after = SLOWMO_WINDOW_S
     t0, t1 = t_contact - before, t_contact + after
-    a, b = t_contact - 1e-3, min(t_end + 2e-3, t1)
+    if t_last is not None:
+        t1 = min(t1, t_last)
+    a = t_contact - 1e-3
+    b = min(t_end + 2e-3, t1, a + SLOWMO_MAX_FINE_FRAMES * SLOWMO_FRAME_S)
     coarse = 1.0 / (factor * fps)
-    return np.concatenate([np.arange(t0, a, coarse), np.arange(a, b, SLOWMO_FRAME_S), np.arange(b, t1 + 1e-12, coarse)])
+    return np.unique(np.concatenate([np.arange(t0, a, coarse), np.arange(a, b, SLOWMO_FRAME_S), np.arange(b, t1 + 1e-12, coarse)]))
 
 
 def _encoder(path: Path, settings: RenderSettings):
@@ -322,6 +375,8 @@ def render_walk(
         thread.start()
     try:
         out["mujoco_mp4"] = _walk_video(model, result, analytic, params, settings, out_dir, progress)
+        if done and settings.ghost:
+            out["ghost_lag_png"] = _ghost_lag_still(model, result, done[-1], analytic, params, settings, out_dir)
     finally:
         if thread is not None:
             thread.join()
@@ -339,7 +394,8 @@ def _walk_video(model, result: WalkResult, analytic, params: BipedParams, settin
     times = np.arange(0.0, duration, 1.0 / settings.fps)
     with VideoRenderer(model, settings) as video:
         ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
-        label = "MuJoCo (solid), analytic reference (ghost), contact force bars (orange, beside the foot, 0.5 m = body weight)"
+        label = ("MuJoCo (solid); the analytic walk (ghost) at the same time into the step, on MuJoCo's stance foot\n"
+                 f"orange {FORCE_LEGEND}")
         fell = result.fell and duration >= end - 1e-9
         if fell and (not len(times) or times[-1] < end - 1e-9):
             times = np.append(times, end)  # the frame the walk ends on
@@ -349,6 +405,38 @@ def _walk_video(model, result: WalkResult, analytic, params: BipedParams, settin
     return {"file": "mujoco.mp4", "frames": n, "simulated_s": duration, "fall_stamped": bool(fell)}
 
 
+GHOST_LAG_CAMERA = (1.9, 0.5)
+"""Camera distance and the height it looks at [m] for the ghost-lag still: closer and lower than
+the walk's, so the legs fill the frame, feet and hip included."""
+
+
+def _ghost_lag_still(model, result: WalkResult, strike, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path) -> dict:
+    """``ghost_lag.png``: the frame at MuJoCo's footstrike ``strike`` (the walk's last), closer in,
+    where the ghost's lag is largest: MuJoCo's step is over, the analytic one is not. Its banner
+    and the returned dict say by how much (time left in the analytic step, its swing-foot height)."""
+    from PIL import Image
+
+    t = strike.t_contact - 1e-6
+    with VideoRenderer(model, settings, *GHOST_LAG_CAMERA) as video:
+        ghost = _Ghost(analytic, result, video.idx, params)
+        k = int(np.searchsorted(ghost.strike_t, t, side="right"))
+        t_into = t - (ghost.strike_t[k - 1] if k > 0 else 0.0)
+        i = max(0, int(np.searchsorted(result.log["t"], t, side="right")) - 1)
+        qpos, stance = result.log["qpos"][i], int(result.log["stance"][i])
+        ghost_q = ghost.qpos(t, qpos, stance)
+        if ghost_q is None:
+            return {"skipped": "no analytic walk to draw"}
+        swing_z = float(_tip(ghost_q, video.idx, 1 - stance, params)[1])
+        left = ghost.step_duration(k + 1) - t_into
+        label = (f"MuJoCo's footstrike {strike.index} (solid): its step took {1e3 * t_into:.0f} ms. The analytic walk (ghost) at the same "
+                 f"time into its step\nhas {1e3 * left:.0f} ms ({100 * left / ghost.step_duration(k + 1):.1f} %) of it left, "
+                 f"its swing foot {1e3 * swing_z:.0f} mm above the ground")
+        frame = _frames_from(np.array([t]), result.log, video, ghost, params, label)[0]
+    Image.fromarray(frame).save(out_dir / "ghost_lag.png")
+    return {"file": "ghost_lag.png", "footstrike": strike.index, "t_s": t, "mujoco_step_s": t_into, "analytic_time_left_s": left,
+            "ghost_swing_foot_height_m": swing_z}
+
+
 def _slowmo_video(model, result: WalkResult, done: list, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path,
                   progress) -> dict:
     k = settings.slowmo_strike if settings.slowmo_strike else done[len(done) // 2].index
@@ -356,17 +444,21 @@ def _slowmo_video(model, result: WalkResult, done: list, analytic, params: Biped
     fine = strike.fine.arrays()
     before, after = SLOWMO_WINDOW_S
     merged = _merge(result.log, fine, strike, strike.t_contact - before, strike.t_contact + after)
-    times = slowmo_times(strike.t_contact, strike.t_transient_end or strike.t_contact, settings.slowmo_factor, settings.fps)
+    t_end = strike.t_transient_end or strike.t_contact
+    times = slowmo_times(strike.t_contact, t_end, settings.slowmo_factor, settings.fps, t_last=float(result.log["t"][-1]))
     slow = 1.0 / (SLOWMO_FRAME_S * settings.fps)
+    cut = t_end + 2e-3 > strike.t_contact - 1e-3 + SLOWMO_MAX_FINE_FRAMES * SLOWMO_FRAME_S
     text = (f"footstrike {strike.index}: {settings.slowmo_factor:g}x slower, and {slow:.0f}x over the contact transient "
-            f"({1e3 * SLOWMO_FRAME_S:g} ms per frame)")
+            f"({1e3 * SLOWMO_FRAME_S:g} ms per frame" + (f", its first {1e3 * SLOWMO_MAX_FINE_FRAMES * SLOWMO_FRAME_S:g} ms: "
+                                                         f"it lasts {1e3 * (t_end - strike.t_contact):.0f} ms)" if cut else ")")
+            + f"\norange {FORCE_LEGEND}")
     with VideoRenderer(model, settings) as video:
         ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
         with _encoder(out_dir / "impact_slowmo.mp4", settings) as writer:
             n = _frames_from(times, merged, video, ghost, params, text, progress, since=strike.t_contact, fps=settings.fps,
                              sink=writer.add_image)
     return {"file": "impact_slowmo.mp4", "frames": n, "footstrike": strike.index, "factor": settings.slowmo_factor,
-            "transient_factor": slow}
+            "transient_factor": slow, "transient_cut": bool(cut)}
 
 
 def _merge(log: dict, fine: dict, strike, t0: float, t1: float) -> dict:
