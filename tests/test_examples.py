@@ -25,7 +25,10 @@ MIN_FIGURES = 4
 TIMEOUT_S = 600
 RECORDED = ROOT / "tests" / "recorded"
 """metrics.json of every shipped gait as this module runs it (tests/record_metrics.py writes them)."""
-VERSIONS = ("mujoco", "numpy", "scipy", "python")
+VERSIONS = ("mujoco", "numpy", "scipy", "python", "cpu")
+"""What the last bits depend on: another CPU model rounds differently too (numpy's BLAS and MuJoCo
+choose kernels by CPU; measured: an AMD EPYC against the recording's machine, the analytic model
+agrees to 1e-14, the optimized gait to 1e-7, the MuJoCo walk's converged period gap to 0.05 points)."""
 
 
 def _cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:

@@ -133,7 +133,7 @@ def test_run_seed_phase_guard_end_to_end(tmp_path):
     failed = {c["name"] for c in m["checks"] if not c["passed"]}
     # the seed's orbit pulls on the ground, sinks 35 mm per step and puts the swing foot under the
     # ground after mid-stance: three FAIL verdicts, three failed checks
-    assert failed == {"physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "Sinking per step", "Swing-foot clearance"}
+    assert failed == {"physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "Sinking per step (analytic)", "Swing-foot clearance"}
     for name in ("gait.json", "gait_resolved.json", "trajectory_analytic.npz", "zero_dynamics_limit_cycle.png", "phase_portrait_q1.png", "joints_and_torques.png"):
         assert (out / name).is_file(), name
     traj = np.load(out / "trajectory_analytic.npz")

@@ -240,6 +240,7 @@ def compare(
             "stance_leg": "ab"[leg],
             "steady_penetration_m": float(np.median(pen[mid])) if np.any(mid) else None,
             "max_penetration_m": float(np.max(pen)),
+            "end_penetration_m": float(pen[-1]),
         }
         if orbit_ok:
             inside = (s_phase >= 0.0) & (s_phase <= 1.0)
@@ -270,6 +271,8 @@ def compare(
     ratios = [i["energy_loss_ratio"] for i in impacts if i["energy_loss_ratio"] is not None]
     steady = [s["steady_penetration_m"] for s in stances if s["steady_penetration_m"] is not None]
     rebounds = sum(s.rebounds for s in done)
+    # the stance foot's penetration just before each footstrike, over the stances a footstrike ends
+    end_pen = np.array([s["end_penetration_m"] for s in stances if s["step"] <= len(done)])
     summary = {
         "median_velocity_error": float(np.median(vel_err)) if vel_err else None,
         "worst_velocity_error": float(np.max(vel_err)) if vel_err else None,
@@ -278,6 +281,8 @@ def compare(
         "max_penetration_m": float(max([i["peak_penetration_m"] for i in impacts] + [s["max_penetration_m"] for s in stances], default=0.0)),
         "steady_penetration_m": float(np.median(steady)) if steady else None,
         "hip_drift_per_step_m": float(np.polyfit(np.arange(len(hip_pre)), hip_pre, 1)[0]) if len(hip_pre) >= 2 else None,
+        "end_penetration_m": float(np.median(end_pen)) if len(end_pen) else None,
+        "end_penetration_growth_per_step_m": float(np.polyfit(np.arange(len(end_pen)), end_pen, 1)[0]) if len(end_pen) >= 2 else None,
         "period_s": period,
         "speed_mps": step_len / period if len(done) >= 2 else None,
         "step_length_m": step_len,

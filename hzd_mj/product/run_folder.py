@@ -17,28 +17,40 @@ from .document import TINY_M, Verdict, get, mean, mm, num, pct, read_regular_fil
 from .metrics import FOOT_AT_S1_TOL_M, FRICTION_TOL, GROUND_TOL_M, NORMAL_FORCE_TOL_N
 
 __all__ = [
-    "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
+    "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "MUJOCO_SINK_TOL_M", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
     "analytic_walk_verdict", "budget_available", "budget_unavailable_text", "check_verdicts", "convergence_text", "clearance_verdict", "invariance_verdict", "invariant", "impact_verdict", "largest_eigenvalue", "load_run",
     "mujoco_walk_verdict", "physical_reasons", "physical_verdict", "poincare_verdict", "RunFolder",
-    "sinking_verdict", "steps_requested", "verdicts", "zero_dynamics_verdict",
+    "mujoco_sinking_verdict", "sinking_verdict", "steps_requested", "verdicts", "zero_dynamics_verdict",
 ]
 
 # ---------------------------------------------------------------------------------------------
 # Known files of a run folder
 
 FIGURE_CAPTIONS: dict[str, str] = {
+    "ghost_lag.png": (
+        "A still of the video at MuJoCo's last footstrike, closer in: MuJoCo's biped solid, the analytic walk as the translucent "
+        "ghost at the same time into the step, placed on MuJoCo's stance foot. MuJoCo's new foot touches the ground while the "
+        "ghost's swing foot is still in the air: MuJoCo's step is shorter (the converged period gap, in the summary); the banner "
+        "says by how many ms and how high the ghost's foot still is (metrics.json video.ghost_lag_png)."
+    ),
     "zero_dynamics_limit_cycle.png": (
-        "Zero dynamics. Left: the periodic orbit (theta = q1 [rad], dtheta/dt [rad/s]) with the impact "
-        "jump (red dashed) and one step from a pre-impact speed 20 % lower and higher (grey). "
-        "Right: the zero-dynamics potential V_zero(theta) [kg² m⁴/s²] and its maximum K."
+        "Zero dynamics. Left: the periodic orbit (θ = q1 [rad] against dθ/dt [rad/s]) with the impact jump (red "
+        "dashed), and one step from a pre-impact speed dθ⁻ 20 % lower (purple dash-dot) and 20 % higher (green "
+        "dashed), each converging towards the orbit. Right: the zero-dynamics potential V_zero(θ) [kg² m⁴/s²] with "
+        "its maximum K (red dotted), and the post-impact level δ₀²ζ⁻ (ζ = σ²/2) of the orbit (black, its margin over "
+        "K marked) and of the two neighbouring steps (their colours): a step goes on while ζ = δ₀²ζ⁻ - V_zero(θ) > 0,"
+        " so it reaches the next impact only if its level clears K."
     ),
     "phase_portrait_q1.png": (
-        "Analytic full-order closed loop: phase portrait of the stance-leg angle q1 [rad] against "
-        "dq1/dt [rad/s], coloured by step (colour bar), over the zero-dynamics orbit (thick grey)."
+        "Analytic full-order closed loop: phase portrait of the stance-leg angle q1 [rad] against dq1/dt [rad/s] over"
+        " the zero-dynamics orbit (thick grey). A walk whose steps coincide (one started on the fixed point) is one "
+        "black line; otherwise each step is its own line, coloured by step (colour bar)."
     ),
     "phase_portrait_q1_mujoco.png": (
-        "MuJoCo walk (dashed, one line per stance: the line breaks over each footstrike transient) over "
-        "the analytic phase portrait of q1 [rad] against dq1/dt [rad/s]."
+        "MuJoCo walk: one dashed line per stance, coloured by its step (colour bar; the line breaks over each "
+        "footstrike transient), over the analytic walk (black, one line: its steps coincide) and the zero-dynamics "
+        "orbit (thick grey), q1 [rad] against dq1/dt [rad/s]. Step 1 starts on the analytic orbit; the later stances "
+        "settle onto MuJoCo's own limit cycle."
     ),
     "joints_and_torques.png": (
         "Analytic walk: joint angles q1 (absolute), q2, q3 (relative) [rad] and the stance and swing "
@@ -47,34 +59,64 @@ FIGURE_CAPTIONS: dict[str, str] = {
     "joints_and_torques_mujoco.png": (
         "MuJoCo walk, step by step: joint angles [rad], hip motor torques [N m] and the stance normal force [N] "
         "against the time since each footstrike (colour: step), over the analytic walk's converged step (black "
-        "dashed). Torque and force axes are scaled to the stance; the clipped spikes at t = 0 are the control "
-        "tick that samples the state in the middle of a footstrike: its torque, up to several hundred N m for "
-        "1 ms, grows with how far into the impulse the tick falls, like the force sample beside it."
+        "dashed). Steps are counted from the walk's start: step 1 runs from the analytic fixed point to the first "
+        "footstrike and each footstrike begins the next, so N footstrikes make N + 1 steps, the last cut by the "
+        "walk's end (the title says how many of each). Torque and force axes are scaled to the stance; the clipped "
+        "spikes at t = 0 are the control tick that samples the state in the middle of a footstrike: its torque, up to"
+        " several hundred N m for 1 ms, grows with how far into the impulse the tick falls, like the force sample "
+        "beside it. Red crosses: stance ticks where the normal force is 0 N, the foot out of contact. MuJoCo's "
+        "contact leaves out the rolling foot's centripetal acceleration (dJ/dt) v, so a loaded foot with no impact "
+        "penetration left hovers at the edge of contact, nanometres deep (docs/validation.md section 4). That is all "
+        "of step 1, which starts on the analytic fixed point exactly on the ground with no footstrike behind it, and "
+        "the last few ms of a few later stances, once their footstrike's penetration has recovered; in between, the "
+        "footstrike's penetration keeps the contact closed. These zero samples make nearly all of step 1's "
+        "normal-force RMS error in the stance table. A longer run of 0 N ticks is a foot off the ground (a fall, a "
+        "bounce); the note under the title says which is which."
     ),
     "ground_force_analytic.png": (
         "Analytic ground reaction force on the stance foot: normal Fn and tangential Ft [N], and the "
         "friction ratio |Ft|/Fn against mu."
     ),
     "ground_force_mujoco.png": (
-        "MuJoCo stance-foot contact force: normal and tangential [N] and the friction ratio against "
-        "mu, the analytic force dashed. The axis shows the stance force; footstrike peaks above it are "
-        "marked at the top edge (red) with their range in the legend: their heights vary only with where "
-        "the 1 ms log samples fall within the few-ms transient."
+        "MuJoCo stance-foot contact force: normal and tangential [N], with the analytic converged step laid from each"
+        " footstrike (dashed, up to MuJoCo's last sample), and the friction ratio |Ft|/Fn against μ, the friction "
+        "coefficient of the model walked (the foot on the floor, as MuJoCo mixes them: mujoco.effective_contact), not"
+        " the gait's design limit. The axis shows the stance force; footstrike peaks above it are marked at the top "
+        "edge (red triangles) with their range in the legend: their heights vary only with where the 1 ms log samples"
+        " fall within the few-ms transient. Red crosses: stance samples at 0 N, the foot out of contact at the edge "
+        "of contact (step 1, which no footstrike pressed into the ground, and a few ticks at the end of later "
+        "stances; the note beside the legend and joints_and_torques_mujoco.png say why), or, in a longer run, off the"
+        " ground."
     ),
     "feet_heights_analytic.png": (
         "Analytic feet heights [cm]: the swing foot above the stance foot, and the stance foot in the "
         "world (below 0 is the seed's sinking)."
     ),
     "poincare.png": (
-        "Full-order Poincaré map. Left: eigenvalues of its Jacobian on the unit circle, with the zero "
-        "dynamics' delta_zero² (red cross). Middle: every eigenvalue's magnitude (log scale; the small ones "
-        "are one dot on the circle). Right: distance to the fixed point after a perturbation, normalized by "
-        "the first, against delta_zero²^k drawn through the last step (the slowest mode)."
+        "Full-order Poincaré map of the analytic closed loop. Left: eigenvalues of its Jacobian against the unit "
+        "circle, with the zero dynamics' δ₀² (red cross). Middle: every eigenvalue's magnitude (log scale; the small "
+        "ones are one dot at the circle's centre on the left). Right: distance to the fixed point after a "
+        "perturbation (torso +0.05 rad, dq1 10 % slower), normalized by the first, against δ₀²ᵏ drawn through the "
+        "last step (the slowest mode). The distance is Euclidean in the section's z = (q2, q3, dq1, dq2, dq3). Within"
+        " the first step the controller removes the perturbation's part off the orbit's manifold (the other "
+        "eigenvalues are near 0); what is left lies on the slow mode along the orbit, whose eigenvector is mostly the"
+        " swing-leg rate dq2 (the note gives by how much), so the distance rises at k = 1 before it shrinks by δ₀² "
+        "per step. No MuJoCo footstrike is in this figure."
     ),
     "impact_forces.png": (
-        "MuJoCo footstrikes, coloured by footstrike (colour bar). Left: normal force on the new stance foot "
-        "[N] against time after first contact [ms] (dashed: end of the transient). Right: running normal "
-        "impulse [N s], MuJoCo (solid) against the ideal impulse plus the weight carried (dotted)."
+        "MuJoCo footstrikes, coloured by footstrike (colour bar). Left: normal force on the new stance foot [N] "
+        "against time after first contact [ms] (dashed: end of the transient). Right: running normal impulse [N s], "
+        "MuJoCo (solid) against the ideal impulse plus the weight carried (dotted). The contact's solref (τ, ζ), (1 "
+        "ms, 10) at the validation preset, sets the shape: its damping term (b = 2/τ) stops the foot's approach with "
+        "a force that decays as exp(-2t/τ), a time constant of τ/2 = 0.5 ms (the fitted value is in the title), so "
+        "the transient is over in about 3.5 ms. Its spring term is weak against it (k τ² = 1/ζ² = 0.01), so the "
+        "penetration the footstrike leaves recovers only on the slow mode, with a time constant of 2ζ²τ = 0.2 s "
+        "(penetration_and_hip.png). Black dots: the control ticks inside the window, where the held hip torque steps;"
+        " the kinks in the curves are there, 1 ms apart. Where the first tick falls in the impulse differs from "
+        "footstrike to footstrike (the contact instant is not on the control grid): a tick early in the impulse (a "
+        "few tenths of a ms after contact) samples the state mid-footstrike and answers with a large torque, so those"
+        " footstrikes end with a larger impulse (the spread on the right) and the largest closed-loop error in "
+        "impact_comparison.png."
     ),
     "gait_budget.png": (
         "The gait-level budget: the converged period gap of MuJoCo's limit cycle against the HZD orbit [%] "
@@ -89,20 +131,26 @@ FIGURE_CAPTIONS: dict[str, str] = {
         "the stance normal force [N]. Where the two part is the gait-level gap of the budget."
     ),
     "impact_comparison.png": (
-        "MuJoCo against the ideal impact, footstrike by footstrike. Left: post-impact velocity error "
-        "[%] (kinetic-energy metric) against the plastic impact map and the two-contact rigid impact, "
-        "which the tolerance applies to, and in closed loop, which also holds the controller's response "
-        "over the transient and so is larger. Right: kinetic energy lost, MuJoCo against the ideal [% off 1]."
+        "MuJoCo against the ideal impact, footstrike by footstrike, after the contact transient. Left: post-impact "
+        "velocity error [%] (kinetic-energy metric) against the plastic impact map and the two-contact rigid impact, "
+        "with the tolerance that applies to them. Middle, on its own axis and with no tolerance: the closed-loop "
+        "error against the ideal state carried to the transient's end by the control law, which also holds the "
+        "controller's response over the transient and so is larger, most where the first control tick falls early in "
+        "the impulse (impact_forces.png). Right: kinetic energy lost, MuJoCo against the ideal [% off 1]."
     ),
     "penetration_and_hip.png": (
-        "MuJoCo, step by step against the time since each footstrike (colour: step): stance-foot "
-        "penetration [µm] (the sinking, log scale) and hip height [m] over the analytic walk's converged "
-        "step (dashed)."
+        "MuJoCo, step by step against the time since each footstrike (colour: step): stance-foot penetration [µm] "
+        "(log scale, floored at 1 nm) and hip height [m] over the analytic walk's converged step (dashed). Each "
+        "footstrike presses the new stance foot about 0.75 mm into the ground; the overdamped contact lets it out "
+        "over the stance on its slow mode (time constant 2ζ²τ, 0.2 s at the validation preset), down to the edge of "
+        "contact (a fraction of a µm) near the step's end. Step 1 began on the analytic fixed point with no "
+        "footstrike, so its foot stays at the edge of contact all through it."
     ),
 }
 """Caption of every figure the run stage writes; figures not listed here appear under their file name."""
 
 FIGURE_TITLES: dict[str, str] = {
+    "ghost_lag.png": "MuJoCo's last footstrike, the analytic walk as a ghost",
     "zero_dynamics_limit_cycle.png": "Zero-dynamics limit cycle and potential",
     "phase_portrait_q1.png": "Phase portrait of q1, analytic",
     "phase_portrait_q1_mujoco.png": "Phase portrait of q1, MuJoCo vs analytic",
@@ -116,21 +164,27 @@ FIGURE_TITLES: dict[str, str] = {
     "gait_budget.png": "The gait-level budget: why MuJoCo's limit cycle differs from the HZD orbit",
     "converged_step.png": "The converged step, MuJoCo over analytic",
     "impact_comparison.png": "MuJoCo vs ideal impact, per footstrike",
-    "penetration_and_hip.png": "Stance-foot penetration and hip height, MuJoCo",
+    "penetration_and_hip.png": "Penetration after each footstrike and hip height, MuJoCo",
 }
 """Short titles (alt text, Markdown image text)."""
 
 VIDEO_CAPTIONS: dict[str, str] = {
     "mujoco.mp4": ("The MuJoCo walk in real time, the camera following the centre of mass; the analytic walk as a ghost, "
-                   "the contact forces as orange bars beside the feet (0.5 m per body weight), simulated time, stance force "
+                   "the contact forces as orange bars beside the feet (0.5 m per body weight up to one weight, then 0.5 m more per "
+                   "factor of ten, so a footstrike's tens of weights show unclipped), simulated time, stance force "
                    "and penetration on every frame. A walk that falls ends on a held frame that says why."),
     "impact_slowmo.mp4": ("A footstrike in slow motion: render.slowmo_factor (default 20x) slower around it, and 667x slower (50 µs per frame) from 1 ms before "
-                          "the first contact to 2 ms after the transient's end, with the time since the first contact on every frame."),
+                          "the first contact to 2 ms after the transient's end (at most 15 ms of it: a transient that never settles is shown that far, "
+                          "and the banner says how long it lasts), with the time since the first contact on every frame. Each force bar stands "
+                          "on the side of its foot away from that foot's leg, so the contact itself stays in view."),
 }
 
 TOLERANCE_DEFAULT = 0.01
 SINK_TOL_M = 1e-6
 """An analytic stance foot that ends a step more than this below the old one is 'sinking'."""
+MUJOCO_SINK_TOL_M = 1e-6
+"""A MuJoCo stance foot whose end-of-stance penetration grows more than this per step is
+'sinking'; a hip that drifts more than this per step without it is a gait still changing."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -442,20 +496,43 @@ def impact_verdict(run: RunFolder) -> Verdict:
 
 
 def sinking_verdict(run: RunFolder) -> Verdict:
+    """The seed's sinking, on the analytic walk: each new stance foot lower than the old one."""
     drops = get(run.metrics, "analytic", "stance_foot_drop_per_step_m", default=[])
     drop = mean(drops)
-    mj = run.mujoco
-    steady = get(mj, "summary", "steady_penetration_m")
-    drift = get(mj, "summary", "hip_drift_per_step_m")
-    parts = [f"analytic stance foot {mm(drop, 4)} lower per step (mean)"]
-    if mj is not None:
-        parts.append(f"MuJoCo mid-stance penetration {mm(steady)} (median over s from 1/4 to 3/4), hip drift {mm(drift)} per step")
-    text = "; ".join(parts)
+    label = "Sinking per step (analytic)"
+    text = f"analytic stance foot {mm(drop, 4)} lower per step (mean; tolerance {mm(SINK_TOL_M)})"
     if drop is None:
-        return Verdict("na", "Sinking per step", text)
+        return Verdict("na", label, text)
     if drop > SINK_TOL_M:
-        return Verdict("bad", "Sinking per step", f"sinks: {text}")
-    return Verdict("ok", "Sinking per step", f"no sinking: {text}")
+        return Verdict("bad", label, f"sinks: {text}")
+    return Verdict("ok", label, f"no sinking: {text}")
+
+
+def mujoco_sinking_verdict(run: RunFolder) -> Verdict | None:
+    """MuJoCo's own sinking: a stance foot that sinks ends each stance deeper than the last.
+
+    The penetration at the end of each stance (just before the next footstrike) is the measure:
+    its growth per step against MUJOCO_SINK_TOL_M. The hip's drift per step is reported beside
+    it, and named for what it is when the two disagree: a gait that is still converging, or
+    falling, moves the hip without any sinking."""
+    mj = run.mujoco
+    if mj is None:
+        return None
+    label = "MuJoCo stance-foot sinking"
+    summ = mj.get("summary") or {}
+    growth, end = real(summ.get("end_penetration_growth_per_step_m")), real(summ.get("end_penetration_m"))
+    drift = real(summ.get("hip_drift_per_step_m"))
+    if growth is None:
+        return Verdict("na", label, "fewer than two stances ended by a footstrike")
+    text = (f"end-of-stance penetration {mm(end)} (median), growing {mm(growth)} per step (tolerance {mm(MUJOCO_SINK_TOL_M)}); "
+            f"hip drift {mm(drift)} per step; mid-stance penetration {mm(real(summ.get('steady_penetration_m')))}")
+    if growth > MUJOCO_SINK_TOL_M:
+        return Verdict("bad", label, f"sinks: {text}")
+    if drift is not None and abs(drift) > MUJOCO_SINK_TOL_M:
+        why = "the walk falls" if mj.get("fell") else "the gait is still converging"
+        return Verdict("warn", label, f"{text}. WARN, not FAIL: no sinking (the foot's penetration does not grow), but the hip height "
+                                      f"changes {mm(drift)} per step: {why}")
+    return Verdict("ok", label, f"no sinking: {text}")
 
 
 def physical_reasons(metrics: dict) -> list[str]:
@@ -559,6 +636,7 @@ def verdicts(run: RunFolder) -> list[Verdict]:
         zero_dynamics_verdict(run),
         poincare_verdict(run),
         sinking_verdict(run),
+        *([v] if (v := mujoco_sinking_verdict(run)) is not None else []),
         physical_verdict(run),
         clearance_verdict(run),
         *check_verdicts(run),

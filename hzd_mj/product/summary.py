@@ -10,16 +10,30 @@ import numpy as np
 from .. import __version__
 from ..engine import versions
 from .document import real
-from .run_folder import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
+from .run_folder import BUDGET_SHORT, MUJOCO_SINK_TOL_M, budget_available, budget_unavailable_text, convergence_text
 
-__all__ = ["environment", "summary_table"]
+__all__ = ["cpu_model", "environment", "summary_table"]
+
+
+def cpu_model() -> str:
+    """The processor's model name: numpy's BLAS and MuJoCo pick their kernels by CPU, so the last
+    bits of a run (and, through the optimizer and the contact, its printed digits) depend on it."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def environment() -> dict:
     """Versions and platform, so a run can be reproduced."""
     import scipy
 
-    env = {"python": platform.python_version(), "platform": platform.platform(), "numpy": np.__version__, "scipy": scipy.__version__, "hzd_mj": __version__}
+    env = {"python": platform.python_version(), "platform": platform.platform(), "cpu": cpu_model(), "numpy": np.__version__,
+           "scipy": scipy.__version__, "hzd_mj": __version__}
     mj = sys.modules.get("mujoco")  # the engine this process ran, else the installed one
     env["mujoco"] = getattr(mj, "__version__", None) or versions.installed_mujoco()
     return env
@@ -100,8 +114,11 @@ def summary_table(m: dict) -> str:
         a = mj.get("ablation")
         if isinstance(a, dict):
             rows.insert(where, _ablation_row(a))
-        rows.append(("MuJoCo sinking", f"mid-stance penetration {_micro(s['steady_penetration_m'])}, peak {_micro(s['max_penetration_m'])}, "
-                                       f"hip drift {_micro(s['hip_drift_per_step_m'])} per step"))
+        growth = s.get("end_penetration_growth_per_step_m")
+        sinks = "n/a" if growth is None else ("sinks" if growth > MUJOCO_SINK_TOL_M else "no sinking")
+        rows.append(("MuJoCo penetration", f"peak {_micro(s['max_penetration_m'])} (footstrike), mid-stance {_micro(s['steady_penetration_m'])}, "
+                                           f"end of stance {_micro(s.get('end_penetration_m'))} growing {_micro(growth)} per step ({sinks}); "
+                                           f"hip drift {_micro(s['hip_drift_per_step_m'])} per step"))
     video = m.get("video")
     if video:
         rows.append(("video", video.get("skipped") or f"mujoco.mp4 ({video['mujoco_mp4']['frames']} frames)" + (", impact_slowmo.mp4" if "impact_slowmo_mp4" in video else "")))
