@@ -7,6 +7,7 @@ import pytest
 
 from hzd_mj.hzd import gait as gait_mod, optimize, zero_dynamics
 from hzd_mj.model.params import BipedParams
+from hzd_mj.product import plots
 from hzd_mj.product.gait_file import SEED_F
 
 
@@ -19,3 +20,21 @@ def opt():
     zd = zero_dynamics.analyze(res.gait, p)
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     return res.gait, zd, orb.q[0], orb.dq[0]
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    """The figures a plot function makes, drawn and kept open instead of saved."""
+    figs = []
+
+    def keep(fig, path, tight_box=False):
+        fig.canvas.draw()
+        figs.append(fig)
+        return path
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    yield figs
+    import matplotlib.pyplot as plt
+
+    for f in figs:
+        plt.close(f)

@@ -47,6 +47,43 @@ def test_every_fail_verdict_is_a_failed_check(path):
     assert bool(failed) == any(v.status == "bad" for v in verdicts)
 
 
+def _with_summary(**summary) -> run_folder.RunFolder:
+    m = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
+    m["mujoco"]["summary"].update(summary)
+    return _run(m)
+
+
+def test_mujoco_sinking_has_its_own_tolerance_and_names_a_drifting_hip_for_what_it_is():
+    """A stance foot that ends each stance deeper sinks (FAIL); a hip that drifts while the
+    penetration does not grow is a gait still changing (WARN); the shipped walk is OK."""
+    tol = run_folder.MUJOCO_SINK_TOL_M
+    ok = run_folder.mujoco_sinking_verdict(_with_summary())
+    assert ok.status == "ok" and "no sinking" in ok.text
+    sinks = run_folder.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=5 * tol))
+    assert sinks.status == "bad" and sinks.text.startswith("sinks")
+    drifts = run_folder.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=0.0, hip_drift_per_step_m=-79.4e-6))
+    assert drifts.status == "warn" and "WARN, not FAIL" in drifts.text and "still converging" in drifts.text
+    none = run_folder.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=None))
+    assert none.status == "na"
+    default = json.loads((ROOT / "tests" / "recorded" / "optimized_mujoco_default.metrics.json").read_text())
+    assert run_folder.mujoco_sinking_verdict(_run(default)).status == "warn"  # its hip moves 79 µm per step before it falls
+
+
+def test_a_budget_share_whose_sign_is_not_its_energy_gain_says_why():
+    """The budget table splits each share into its part through E and its timing at equal E
+    (engine/budget.py adds the two), so a share against its E gain's sign is explained."""
+    from hzd_mj.product.report import budget_timing_parts
+
+    b = {"converged_period_s": 0.705, "period_gap_measured": -0.0461, "head_start_s": 0.00212, "stance_timing_s": -0.000245,
+         "sampling_time_s": -4.9e-5}
+    parts = budget_timing_parts(b)
+    t_star = 0.705 / (1 - 0.0461)
+    assert parts["impact_transient"] == pytest.approx(-0.00212 / t_star)
+    assert parts["stance_contact"] == pytest.approx(-0.000245 / t_star)
+    assert parts["impact_ratio"] == 0.0
+    assert budget_timing_parts({}) == {}
+
+
 def test_verdict_checks_add_a_failed_check_for_an_unbacked_fail():
     m = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
     m["mujoco"]["summary"]["worst_velocity_error"] = 0.5  # as if a footstrike were 50 % off
@@ -108,24 +145,6 @@ def test_optimized_gait_meets_its_physical_constraints_on_a_dense_grid():
 # Figures: what a reader relies on
 
 
-@pytest.fixture
-def captured(monkeypatch):
-    """The figures a plot function makes, kept open instead of saved."""
-    figs = []
-
-    def keep(fig, path, tight_box=False):
-        fig.canvas.draw()
-        figs.append(fig)
-        return path
-
-    monkeypatch.setattr(plots, "save_figure", keep)
-    yield figs
-    import matplotlib.pyplot as plt
-
-    for f in figs:
-        plt.close(f)
-
-
 def test_ground_force_axis_shows_the_stance_force(captured, tmp_path):
     t = np.arange(0.0, 3.0, 1e-3)
     fn = 300 + 40 * np.sin(2 * np.pi * t)
@@ -166,7 +185,7 @@ def test_impact_comparison_legend_covers_no_point_and_ticks_are_whole(captured, 
     impacts = [{"index": k, "velocity_error": 0.007 + 0.001 * rng.random(), "velocity_error_two_contact": 0.007,
                 "velocity_error_closed_loop": 0.15, "energy_loss_ratio": 0.9968} for k in range(1, 21)]
     plots.impact_comparison(impacts, tmp_path / "i.png")
-    ax1, ax2 = captured[0].axes[:2]
+    ax1, ax2 = captured[0].axes[0], captured[0].axes[2]  # the middle panel is the closed loop's (tests/test_plots.py)
     markers = [ln for ln in ax1.get_lines() if ln.get_marker() not in ("None", None, "")]
     leg = ax1.get_legend().get_window_extent()
     for ln in markers:
@@ -203,6 +222,36 @@ def test_slowmo_resolves_the_footstrike():
     assert np.allclose(np.diff(inside), SLOWMO_FRAME_S)
     assert times[0] == pytest.approx(tc - SLOWMO_WINDOW_S[0]) and times[-1] == pytest.approx(tc + SLOWMO_WINDOW_S[1], abs=2e-3)
     assert np.all(np.diff(times) > 0)
+
+
+def test_slowmo_of_a_transient_that_never_settles_is_bounded():
+    """A bouncing footstrike (a transient of 60 ms) shows at most SLOWMO_MAX_FINE_FRAMES fine
+    frames, and nothing after the walk's last sample (a walk that falls just after it)."""
+    from hzd_mj.product.render import SLOWMO_FRAME_S, SLOWMO_MAX_FINE_FRAMES, slowmo_times
+
+    tc = 1.0
+    times = slowmo_times(tc, tc + 0.06, 20.0, 30.0)
+    fine = np.count_nonzero(np.isclose(np.diff(times), SLOWMO_FRAME_S))
+    assert SLOWMO_MAX_FINE_FRAMES - 2 <= fine <= SLOWMO_MAX_FINE_FRAMES
+    assert len(times) < SLOWMO_MAX_FINE_FRAMES + 70  # the coarse part: 0.1 s at 20x and 30 fps is 60 frames
+    short = slowmo_times(tc, tc + 0.06, 20.0, 30.0, t_last=tc + 0.004)
+    assert short[-1] <= tc + 0.004 + 1e-12 and len(short) <= 0.03 * 20 * 30 + 0.005 / SLOWMO_FRAME_S + 2
+
+
+def test_force_bars_grow_with_the_force_and_are_never_clipped():
+    """One body weight draws BAR_PER_WEIGHT; 2.2 and 78.6 weights (the validation walk's stance
+    peak and the default contact's footstrike) draw clearly different lengths, continuous at 1."""
+    from hzd_mj.product.render import BAR_PER_WEIGHT, bar_length
+
+    w = 343.0
+    assert bar_length(w, w) == pytest.approx(BAR_PER_WEIGHT)
+    assert bar_length(0.5 * w, w) == pytest.approx(0.5 * BAR_PER_WEIGHT)
+    assert bar_length(w * (1 + 1e-9), w) == pytest.approx(BAR_PER_WEIGHT)
+    assert bar_length(10 * w, w) == pytest.approx(2 * BAR_PER_WEIGHT)
+    a, b = bar_length(2.2 * w, w), bar_length(78.6 * w, w)
+    assert b - a > 0.4 and b < 1.6  # both visible, the larger one still inside a 1.7 m frame
+    forces = np.linspace(1.0, 200 * w, 500)
+    assert np.all(np.diff([bar_length(f, w) for f in forces]) > 0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -506,3 +555,16 @@ def test_a_solref_override_without_its_timestep_is_named_and_warned():
     assert "tau / 20" in resolution_warning(half) and "1.25e-05 s" in resolution_warning(half)
     assert resolution_warning(settings_from("validation", solref=(0.0005, 10.0), timestep=1.25e-5)) is None
     assert resolution_warning(settings_from("validation", solref=(0.002, 10.0))) is None  # finer than the preset: fine
+
+
+def test_the_video_readout_can_write_micro_and_tau():
+    """The frame's banner font has µ and τ (PIL's built-in bitmap font has neither, and drew
+    "um"): DejaVu Sans, which matplotlib ships."""
+    from PIL import ImageFont
+
+    from hzd_mj.product import render
+
+    font = render._font()
+    assert isinstance(font, ImageFont.FreeTypeFont) and render._micro_unit() == "µm"
+    for ch in "µτ":
+        assert font.getmask(ch).getbbox() is not None and font.getmask(ch).getbbox() != font.getmask("\uffff").getbbox()

@@ -231,7 +231,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         plots.ground_force(result.t, result.ground_force, sim.mu, out_dir / "ground_force_analytic.png")
         plots.foot_height_and_drop(result.t, swing_height, world_y, out_dir / "feet_heights_analytic.png")
         if fp is not None:
-            plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png")
+            plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png", jacobian=fp.jacobian)
 
     mujoco_section = None
     video_section = None
@@ -467,7 +467,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     )
     clock.mark("MuJoCo figures")
     if no_figures is None:
-        walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, sim.mu, out_dir)
+        walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, effective["friction"], out_dir)
     section = _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective,
                                   no_figures, out_dir, progress, clock, checks)
     return section, (model, result)

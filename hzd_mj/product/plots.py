@@ -13,9 +13,10 @@ import numpy as np  # noqa: E402
 from ..hzd import zero_dynamics
 
 __all__ = [
-    "BUDGET_LABELS", "DPI", "gait_budget", "MAX_POINTS", "SETTLE_S", "STEP_COLORS", "STEP_PANELS", "foot_height_and_drop",
+    "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "SECTION_NAMES", "TITLE_WIDTH",
+    "SETTLE_S", "STEP_COLORS", "STEP_PANELS", "foot_height_and_drop",
     "ground_force", "impact_comparison", "impact_forces", "joints_and_torques", "penetration_and_hip", "phase_portrait", "poincare",
-    "finite_value", "save_figure", "set_limits", "step_overlay",
+    "finite_value", "save_figure", "set_limits", "step_overlay", "wrap_note",
     "zero_dynamics_cycle",
 ]
 
@@ -66,39 +67,54 @@ def set_limits(ax, axis: str, lo, hi) -> bool:
     return True
 
 
+NEIGHBOURS = ((0.8, "tab:purple", "-."), (1.2, "tab:green", "--"))
+"""The zero-dynamics figure's neighbouring steps: (pre-impact speed scale, colour, line style)."""
+
+
 def zero_dynamics_cycle(zd: zero_dynamics.ZeroDynamics, path: Path) -> Path:
-    """The zero-dynamics limit cycle (theta, dtheta) with its impact jump, and V_zero(theta)."""
+    """The zero-dynamics limit cycle (theta, dtheta) with its impact jump and one step from a pre-impact
+    speed 20 % lower and higher (NEIGHBOURS), and V_zero(theta) with K = max V_zero and the post-impact
+    levels delta_zero² zeta- of those steps: a step reaches the next impact when its level clears K."""
     gait = zd.gait
     s = np.linspace(0.0, 1.0, 400)
     theta = gait.theta(s)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.4))
+    v = zd.V(s)
+    ax2.plot(theta, v, lw=2, color="C0", label=r"$V_{\rm zero}(\theta)$")
+    ax2.axhline(zd.K, color="r", ls=":", label=rf"$K = \max\,V_{{\rm zero}}$ = {zd.K:.1f}")
     if zd.fixed_point_exists:
-        dth = zd.dtheta(s)
-        ax1.plot(theta, dth, lw=2, label="periodic orbit (swing phase)")
+        ax1.plot(theta, zd.dtheta(s), lw=2, color="C0", label="periodic orbit (swing phase)")
         ax1.plot([gait.theta_minus, gait.theta_plus], [zd.dtheta_minus, zd.dtheta_plus], "r--", lw=1.5, label="impact")
-        for scale in (0.8, 1.2):  # neighbouring solutions converging to the cycle
-            zeta_minus = zd.zeta_minus * scale**2
-            zeta = zd.delta_zero**2 * zeta_minus - zd.V(s)
+        inert = zero_dynamics.inertia(gait, theta, zd.params)
+        level = zd.zeta_plus
+        ax2.axhline(level, color="k", lw=1.2, label=rf"$\delta_0^2\,\zeta^{{-*}}$ = {level:.1f}: the orbit's post-impact level")
+        for scale, color, ls in NEIGHBOURS:  # neighbouring solutions converging to the cycle
+            start = zd.delta_zero**2 * zd.zeta_minus * scale**2  # zeta+ of a step whose dtheta- is scaled
+            zeta = start - v
             ok = zeta > 0
-            inert = zero_dynamics.inertia(gait, theta, zd.params)
             d = np.sign(gait.delta_theta) * np.sqrt(np.where(ok, 2 * zeta, np.nan)) / np.abs(inert)
-            ax1.plot(theta, d, color="0.6", lw=1, label=f"one step from dtheta- x {scale:g}")
-        ax1.set_title(f"Zero-dynamics limit cycle (delta_zero^2 = {zd.poincare_eigenvalue:.3f})")
+            ax1.plot(theta, d, color=color, ls=ls, lw=1.2, label=rf"one step from $\dot\theta^- \times {scale:g}$")
+            clears = f"clears K by {start - zd.K:.1f}" if start > zd.K else "below K: stops before the next impact"
+            ax2.axhline(start, color=color, ls=ls, lw=1.0,
+                        label=rf"$\dot\theta^- \times {scale:g}$: $\delta_0^2\,\zeta^-$ = {start:.1f} ({clears})")
+        peak = theta[int(np.argmax(v))]
+        ax2.annotate("", xy=(peak, zd.K), xytext=(peak, level), arrowprops={"arrowstyle": "<->", "color": "0.3", "lw": 0.8})
+        ax2.text(peak, 0.5 * (zd.K + level), f" margin {level - zd.K:.1f}", va="center", fontsize=8, color="0.3",
+                 bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1})
+        ax1.set_title(rf"Zero-dynamics limit cycle ($\delta_0^2$ = {zd.poincare_eigenvalue:.3f})")
     else:
         ax1.text(0.5, 0.5, "no periodic orbit", ha="center", va="center", transform=ax1.transAxes)
         ax1.set_title("Zero dynamics")
-    ax1.set_xlabel("theta = q1 [rad]")
-    ax1.set_ylabel("dtheta/dt [rad/s]")
+    ax1.set_xlabel(r"$\theta = q_1$ [rad]")
+    ax1.set_ylabel(r"$\dot\theta$ [rad/s]")
     ax1.legend(fontsize=8)
     ax1.grid(alpha=0.3)
-    ax2.plot(theta, zd.V(s), lw=2)
-    ax2.axhline(zd.K, color="r", ls=":", label=f"K = max V_zero = {zd.K:.1f}")
-    ax2.set_xlabel("theta = q1 [rad]")
-    ax2.set_ylabel("V_zero [kg^2 m^4 / s^2]")
-    ax2.set_title("Zero-dynamics potential")
-    ax2.legend(fontsize=8)
+    ax2.set_xlabel(r"$\theta = q_1$ [rad]")
+    ax2.set_ylabel(r"$V_{\rm zero}$, $\zeta = \sigma^2/2$ [kg² m⁴/s²]")
+    ax2.set_title(r"Zero-dynamics potential: a step goes on while $\delta_0^2\,\zeta^- > V_{\rm zero}(\theta)$", fontsize=10)
+    ax2.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)  # below: the levels span the axes
     ax2.grid(alpha=0.3)
-    return save_figure(fig, path)
+    return save_figure(fig, path, tight_box=True)
 
 
 def _step_colorbar(fig, ax, n: int, label: str = "step"):
@@ -111,33 +127,73 @@ def _step_colorbar(fig, ax, n: int, label: str = "step"):
     return bar
 
 
-def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
-    """q1 vs dq1 of the full-order run, step by step, over the zero-dynamics orbit.
+ANALYTIC_SAME_RADPS = 1e-3
+"""Analytic steps whose (q1, dq1) curves differ from the last step's by less than this [rad, rad/s],
+sampled at the same fraction of the step, are one curve: the phase portrait draws them as one line
+(a walk started on the fixed point repeats its step to integration accuracy)."""
 
-    ``others``: extra (label, segments) curves, each segment a (q1, dq1) pair of arrays drawn as
-    its own line (the MuJoCo walk's stances: the line breaks at every footstrike).
+
+def _steps_coincide(q1: np.ndarray, dq1: np.ndarray, step_index: np.ndarray, n: int) -> bool:
+    """True if analytic steps 1..n trace the last step's (q1, dq1) curve within ANALYTIC_SAME_RADPS."""
+    grid = np.linspace(0.0, 1.0, 200)
+
+    def curve(k):
+        sel = np.flatnonzero(step_index == k)
+        if len(sel) < 2:
+            return None
+        u = np.linspace(0.0, 1.0, len(sel))
+        return np.interp(grid, u, q1[sel]), np.interp(grid, u, dq1[sel])
+
+    last = curve(n)
+    for k in range(1, n):
+        c = curve(k)
+        if last is None or c is None or max(np.max(np.abs(c[0] - last[0])), np.max(np.abs(c[1] - last[1]))) > ANALYTIC_SAME_RADPS:
+            return False
+    return True
+
+
+def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
+    """q1 vs dq1 of the full-order run over the zero-dynamics orbit.
+
+    The analytic walk is one line when its steps coincide (``_steps_coincide``: a walk from the
+    fixed point), else one line per step coloured by step. ``others``: extra (label, segments)
+    curves, dashed, each segment a (q1, dq1) or (q1, dq1, step) tuple drawn as its own line (the
+    MuJoCo walk's stances: the line breaks at every footstrike). Segments with a step are coloured
+    by it, with a colour bar of those steps; the analytic walk is then drawn as its last step alone.
     """
-    fig, ax = plt.subplots(figsize=(7.2, 5))
+    fig, ax = plt.subplots(figsize=(7.6, 5))
     if zd.fixed_point_exists:
         s = np.linspace(0, 1, 300)
-        ax.plot(zd.gait.theta(s), zd.dtheta(s), "k-", lw=3, alpha=0.3, label="zero-dynamics orbit")
+        ax.plot(zd.gait.theta(s), zd.dtheta(s), "k-", lw=4, alpha=0.25, label="zero-dynamics orbit")
     n = int(step_index.max()) if len(step_index) else 0
-    for k in range(1, n + 1):
-        sel = np.flatnonzero(step_index == k)
-        sel = sel[_thin(len(sel) * n)]
-        ax.plot(q[sel, 0], dq[sel, 0], color=STEP_COLORS((k - 1) / max(n - 1, 1)), lw=1.2)
-    if n:
+    indexed = [seg for _, segments in others for seg in segments if len(seg) == 3]
+    coincide = n >= 1 and _steps_coincide(q[:, 0], dq[:, 0], step_index, n)
+    if coincide or (n and indexed):
+        sel = np.flatnonzero(step_index == n)
+        label = (f"analytic full order: its {n} steps coincide (one line)" if coincide and n > 1
+                 else "analytic full order" if coincide else f"analytic full order, step {n} (its last)")
+        ax.plot(q[sel, 0], dq[sel, 0], "k-", lw=1.0, label=label)
+    elif n:
+        for k in range(1, n + 1):
+            sel = np.flatnonzero(step_index == k)
+            sel = sel[_thin(len(sel) * n)]
+            ax.plot(q[sel, 0], dq[sel, 0], color=STEP_COLORS((k - 1) / max(n - 1, 1)), lw=1.2)
         ax.plot([], [], color=STEP_COLORS(1.0), lw=1.2, label="analytic full order (colour: step; the last on top)")
-    for j, (label, segments) in enumerate(others):
-        color = f"C{3 + j}"
-        total = sum(len(a) for a, _ in segments) or 1
-        for i, (q1, dq1) in enumerate(segments):
-            th = _thin(total)
-            ax.plot(q1[th], dq1[th], lw=1, ls="--", color=color, label=label if i == 0 else None)
-    if n:
         _step_colorbar(fig, ax, n, "analytic step")
-    ax.set_xlabel("q1 [rad]")
-    ax.set_ylabel("dq1/dt [rad/s]")
+    steps = [seg[2] for seg in indexed]
+    norm = plt.Normalize(min(steps, default=1), max(max(steps, default=2), min(steps, default=1) + 1))
+    for j, (label, segments) in enumerate(others):
+        total = sum(len(seg[0]) for seg in segments) or 1
+        for i, seg in enumerate(segments):
+            th = _thin(total)
+            color = STEP_COLORS(norm(seg[2])) if len(seg) == 3 else f"C{3 + j}"
+            ax.plot(seg[0][th], seg[1][th], lw=1, ls="--", color=color, label=label if i == 0 else None)
+    if indexed:
+        sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
+        bar = fig.colorbar(sm, ax=ax, pad=0.02)
+        bar.set_label("MuJoCo step")
+    ax.set_xlabel(r"$q_1$ [rad]")
+    ax.set_ylabel(r"$\dot q_1$ [rad/s]")
     ax.set_title("Phase portrait of the stance-leg angle")
     ax.legend(fontsize=8, loc="best")
     ax.grid(alpha=0.3)
@@ -170,13 +226,30 @@ def joints_and_torques(t, q, motor_torque, step_index, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def ground_force(t, force, mu, path: Path, title="Ground reaction force on the stance foot", overlay=None, clip=None) -> Path:
+NOTE_WIDTH = 58
+"""Characters per line of a figure's note beside its legend."""
+TITLE_WIDTH = 185
+"""Characters per line of a per-step figure's title (its 13 inches at 10 pt)."""
+
+
+def wrap_note(text: str, width: int = NOTE_WIDTH) -> str:
+    """text broken into lines of at most ``width`` characters (its own line breaks kept)."""
+    import textwrap
+
+    return "\n".join(textwrap.fill(part, width) for part in text.split("\n"))
+
+
+def ground_force(t, force, mu, path: Path, title="Ground reaction force on the stance foot", overlay=None, clip=None, *,
+                 mu_label: str | None = None, zero_force=None, note: str | None = None) -> Path:
     """Normal and tangential force with the friction-cone ratio.
 
-    ``clip``: boolean mask of the samples inside footstrike transients. The force axis is then
-    scaled to the stance force outside them, and the footstrike peaks above it are marked at the
-    top edge with their range in the title (their heights depend on where the log's samples fall
-    within a transient of a few ms).
+    ``mu``: the friction coefficient the ratio is held against, ``mu_label`` what it is (the
+    gait's design limit, or the friction of the model MuJoCo walked). ``clip``: boolean mask of
+    the samples inside footstrike transients. The force axis is then scaled to the stance force
+    outside them, and the footstrike peaks above it are marked at the top edge with their range
+    in the title (their heights depend on where the log's samples fall within a transient of a
+    few ms). ``zero_force``: boolean mask of stance samples to mark as out of contact (Fn = 0),
+    ``note`` the words beside the legend that say why.
     """
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True, layout="constrained")
     peaks = None
@@ -194,6 +267,8 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
     keep[th] = True
     if peaks is not None:
         keep[np.flatnonzero(clip)] = True  # every transient sample, so no peak is thinned away
+    if zero_force is not None:
+        keep |= zero_force  # and every sample out of contact, so none is thinned away
     t_all, force_all = t, force
     t, force = t_all[keep], force_all[keep]
     ax1.plot(t, force[:, 1], label="normal Fn")
@@ -201,6 +276,9 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
     if overlay is not None:
         ax1.plot(overlay["t"], overlay["force"][:, 1], "k--", lw=0.8, label=f"{overlay['label']} Fn")
         ax1.plot(overlay["t"], overlay["force"][:, 0], "k:", lw=0.8, label=f"{overlay['label']} Ft")
+    if zero_force is not None and np.any(zero_force):
+        ax1.plot(t_all[zero_force], np.zeros(np.count_nonzero(zero_force)), "x", color="tab:red", ms=6, mew=1.5,
+                 label=f"Fn = 0 in a stance: foot out of contact ({np.count_nonzero(zero_force)} samples)")
     ax1.axhline(0, color="k", lw=0.5)
     ax1.set_ylabel("force [N]")
     if peaks is not None and set_limits(ax1, "y", lo, hi):
@@ -214,23 +292,48 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
         ratio = np.where(force[:, 1] > 0, np.abs(force[:, 0]) / force[:, 1], np.nan)
     ax2.plot(t, ratio, label="|Ft| / Fn")
     if finite_value(mu) is not None:
-        ax2.axhline(mu, color="r", ls=":", label=f"mu = {mu:g}")
+        ax2.axhline(mu, color="r", ls=":", label=f"μ = {mu:g}" + (f" ({mu_label})" if mu_label else ""))
     set_limits(ax2, "y", 0, max(1.5 * mu, 0.1) if finite_value(mu) is not None else 1.0)
     ax2.set_ylabel("friction ratio [-]")
     ax2.set_xlabel("time [s]")
     ax2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax2.grid(alpha=0.3)
+    if note:
+        ax2.text(1.01, 0.0, wrap_note(note), transform=ax2.transAxes, fontsize=7, va="bottom", ha="left", color="0.2")
     return save_figure(fig, path, tight_box=True)
 
 
-def poincare(eigenvalues: np.ndarray, zd_eigenvalue: float, distances: np.ndarray, path: Path) -> Path:
+SECTION_NAMES = ("q2", "q3", "dq1", "dq2", "dq3")
+"""The Poincaré section's coordinates z (hzd.poincare.project), for the figure's words."""
+
+
+def _first_step_note(jacobian: np.ndarray | None, eigenvalues: np.ndarray) -> str:
+    """Why the distance can grow at k = 1 although every eigenvalue is inside the unit circle."""
+    small = np.sort(np.abs(eigenvalues))[::-1][1:2]
+    fast = f" (the other |λ| ≤ {small[0]:.1g})" if len(small) else ""
+    text = ("k = 1: within one step the controller removes the perturbation's part off the orbit's "
+            f"manifold{fast}; what is left lies on the slow mode, along the orbit")
+    if jacobian is not None and np.all(np.isfinite(jacobian)):
+        w, vecs = np.linalg.eig(jacobian)
+        v = np.abs(vecs[:, int(np.argmax(np.abs(w)))])
+        big = int(np.argmax(v))
+        if v[2] > 0 and big != 2:
+            text += (f", where {SECTION_NAMES[big]} moves {v[big] / v[2]:.2g} times as much as dq1 "
+                     f"(its eigenvector is {100 * v[big] ** 2 / np.sum(v ** 2):.0f} % {SECTION_NAMES[big]})")
+    return (text + ". The distance in z = (q2, q3, dq1, dq2, dq3) therefore grows at k = 1, then shrinks by "
+            "δ₀² per step.")
+
+
+def poincare(eigenvalues: np.ndarray, zd_eigenvalue: float, distances: np.ndarray, path: Path, *, jacobian=None) -> Path:
     """Eigenvalues of the full-order Poincaré map on the unit circle and by magnitude, and a
-    perturbation's decay (normalized distance) against delta_zero²^k anchored at the last step."""
+    perturbation's decay (normalized distance) against delta_zero²^k anchored at the last step.
+    ``jacobian``: the map's (5, 5) Jacobian in z (hzd.poincare.PoincareResult.jacobian); with it, a
+    rise of the distance at k = 1 is explained by the slow mode's eigenvector."""
     fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(13, 4.2), gridspec_kw={"width_ratios": [1.05, 0.8, 1.1]})
     phi = np.linspace(0, 2 * np.pi, 300)
     ax1.plot(np.cos(phi), np.sin(phi), "k-", lw=0.8)
     ax1.plot(eigenvalues.real, eigenvalues.imag, "o", ms=7, label="full-order map (finite differences)")
-    ax1.plot([zd_eigenvalue], [0.0], "x", ms=10, mew=2, color="r", label="zero dynamics delta_zero²")
+    ax1.plot([zd_eigenvalue], [0.0], "x", ms=10, mew=2, color="r", label=r"zero dynamics $\delta_0^2$")
     ax1.set_aspect("equal")
     ax1.set_xlim(-1.2, 1.2)
     ax1.set_ylim(-1.2, 1.2)
@@ -241,25 +344,28 @@ def poincare(eigenvalues: np.ndarray, zd_eigenvalue: float, distances: np.ndarra
     ax1.grid(alpha=0.3)
     mags = np.sort(np.abs(eigenvalues))[::-1]
     ax3.semilogy(np.arange(1, len(mags) + 1), np.maximum(mags, 1e-16), "o", ms=7)
-    ax3.axhline(zd_eigenvalue, color="r", ls=":", label="delta_zero²")
-    ax3.axhline(1.0, color="k", lw=0.8, label="|lambda| = 1")
+    ax3.axhline(zd_eigenvalue, color="r", ls=":", label=r"$\delta_0^2$")
+    ax3.axhline(1.0, color="k", lw=0.8, label=r"$|\lambda| = 1$")
     ax3.set_xticks(np.arange(1, len(mags) + 1))
     ax3.set_xlabel("eigenvalue, by magnitude")
-    ax3.set_ylabel("|lambda|")
-    ax3.set_title("All eigenvalues (the small ones\nmerge into one dot on the left)")
+    ax3.set_ylabel(r"$|\lambda|$")
+    ax3.set_title("All eigenvalues (the small ones merge\ninto one dot at the circle's centre)")
     ax3.legend(fontsize=7, loc="lower left")
     ax3.grid(alpha=0.3, which="both")
     k = np.arange(len(distances))
     d0 = distances[0] if len(distances) and np.isfinite(distances[0]) and distances[0] > 0 else np.nan
     if np.isfinite(d0):
-        ax2.semilogy(k, distances / d0, "o-", label="|z_k - z*| / |z_0 - z*|")
+        ax2.semilogy(k, distances / d0, "o-", label=r"$|z_k - z^*|\,/\,|z_0 - z^*|$")
     else:
         ax2.set_yscale("log")
         ax2.text(0.5, 0.5, "n/a: no finite first distance to normalize by", ha="center", va="center", transform=ax2.transAxes)
     finite = np.flatnonzero(np.isfinite(distances) & (distances > 0))
     if finite.size and np.isfinite(d0) and finite_value(zd_eigenvalue) is not None:
         last = finite[-1]
-        ax2.semilogy(k, distances[last] / d0 * zd_eigenvalue ** (k - last), "r:", label="delta_zero²^k (through the last step)")
+        ax2.semilogy(k, distances[last] / d0 * zd_eigenvalue ** (k - last), "r:", label=r"$\delta_0^{2k}$ (through the last step)")
+    if np.isfinite(d0) and len(distances) > 1 and np.isfinite(distances[1]) and distances[1] > distances[0]:
+        ax2.text(0.03, 0.03, wrap_note(_first_step_note(jacobian, eigenvalues), 50), transform=ax2.transAxes, fontsize=6.5,
+                 va="bottom", ha="left", color="0.2", bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.9})
     ax2.set_xlabel("step k")
     ax2.set_ylabel("normalized distance to the fixed point [-]")
     ax2.set_title("Return to the orbit after a perturbation")
@@ -285,19 +391,40 @@ def foot_height_and_drop(t, swing_height, stance_world_y, path: Path) -> Path:
     return save_figure(fig, path)
 
 
+DECAY_FIT_MS = (0.05, 0.6)
+"""Window of the footstrike force's exponential fit [ms]: from this after its peak to this after
+first contact (the velocity-damping mode, before the force levels off at the stance force)."""
+
+
 def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Path:
     """Normal contact force of the new stance foot around each footstrike (left) and its running
-    impulse against the ideal impulse plus the weight carried since (right); colour: footstrike."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.4), layout="constrained")
+    impulse against the ideal impulse plus the weight carried since (right); colour: footstrike.
+    The control ticks inside the window (where the hold's torque steps, hence the kinks) are dots."""
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6), layout="constrained")
     norm = plt.Normalize(min((r["index"] for r in impacts), default=1), max((r["index"] for r in impacts), default=2))
+    ticks_drawn = False
+    e_folds: list[float] = []
     for strike, rec in zip(strikes, impacts):
         fine = strike.fine.arrays()
         t = (fine["t"] - strike.t_contact) * 1e3
         f = fine["force"][:, strike.new_leg, 1]
         color = STEP_COLORS(norm(rec["index"]))
         ax1.plot(t, f, color=color, lw=1)
+        fit = (t > t[int(np.argmax(f))] + DECAY_FIT_MS[0]) & (t < DECAY_FIT_MS[1]) & (f > 0)
+        if np.count_nonzero(fit) >= 3:
+            e_folds.append(-1.0 / np.polyfit(t[fit], np.log(f[fit]), 1)[0])
         dt = np.diff(fine["t"], prepend=fine["t"][0])
-        ax2.plot(t, np.cumsum(f * dt), color=color, lw=1)
+        impulse = np.cumsum(f * dt)
+        ax2.plot(t, impulse, color=color, lw=1)
+        ctrl = np.asarray(fine.get("ctrl", np.zeros((len(t), 0))))
+        if ctrl.ndim == 2 and len(ctrl) == len(t) and ctrl.shape[1]:
+            steps_at = np.flatnonzero(np.any(np.diff(ctrl, axis=0) != 0, axis=1)) + 1  # the first sample under the new torque
+            steps_at = steps_at[t[steps_at] > 0]
+            if len(steps_at):
+                label = None if ticks_drawn else "control tick: the held torque steps"
+                ax1.plot(t[steps_at], f[steps_at], ".", color="k", ms=4, label=label)
+                ax2.plot(t[steps_at], impulse[steps_at], ".", color="k", ms=4, label=label)
+                ticks_drawn = True
         weight = params.total_mass * params.g
         ideal_ns = rec.get("impulse_ideal_Ns")
         if isinstance(ideal_ns, (list, tuple, np.ndarray)) and len(ideal_ns) > 1 and finite_value(ideal_ns[1]) is not None:
@@ -307,23 +434,31 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
             ax1.axvline(rec["impact_duration_s"] * 1e3, color=color, lw=0.5, ls="--")
     ax1.set_xlabel("time after first contact [ms]")
     ax1.set_ylabel("normal force on the new foot [N]")
-    ax1.set_title("Contact force (dashed: end of the transient)")
+    tau = finite_value(float(np.median(e_folds))) if e_folds else None
+    ax1.set_title("Contact force (dashed: end of the transient)"
+                  + (f"\nafter its peak it decays as exp(-t / {tau:.2f} ms) (fitted to {DECAY_FIT_MS[1]:g} ms)" if tau and tau > 0 else ""),
+                  fontsize=10)
     ax1.grid(alpha=0.3)
     ax2.set_xlabel("time after first contact [ms]")
     ax2.set_ylabel("running normal impulse [N s]")
     ax2.set_title("Impulse: MuJoCo (solid), ideal + M g t (dotted)")
     ax2.grid(alpha=0.3)
+    if ticks_drawn:
+        ax1.legend(fontsize=8, loc="upper right")
+        ax2.legend(fontsize=8, loc="lower right")
     sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
     fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label("footstrike")
     return save_figure(fig, path)
 
 
 def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) -> Path:
-    """Per footstrike: velocity error (kinetic-energy metric) against both ideal references and
-    in closed loop, and the kinetic-energy loss ratio MuJoCo / ideal as a deviation from 1."""
-    from matplotlib.ticker import MaxNLocator
+    """Per footstrike: velocity error (kinetic-energy metric) against both ideal references, which
+    the tolerance applies to (left); in closed loop, which has no tolerance (middle: its own axis,
+    so a passing run does not look failed); and the kinetic-energy loss ratio MuJoCo / ideal as a
+    deviation from 1 (right)."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6))
+    fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained")
     k = np.array([i["index"] for i in impacts])
     def column(key):  # None (not computed) as NaN: matplotlib leaves those points out
         return np.array([np.nan if finite_value(i.get(key)) is None else float(i[key]) for i in impacts], dtype=float)
@@ -333,18 +468,25 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
     closed = column("velocity_error_closed_loop") * 100
     ax1.plot(k, err, "o-", label="vs rigid plastic impact map")
     ax1.plot(k, lcp, "x--", label="vs two-contact rigid impact (LCP)")
-    ax1.plot(k, closed, "s:", ms=4, label="closed loop: vs the ideal state carried\nto the transient's end by the control law")
-    ax1.axhline(100 * tolerance, color="r", lw=0.8, ls=":", label=f"tolerance {100 * tolerance:g} % (on the impact map)")
-    ax1.set_xlabel("footstrike")
+    ax1.axhline(100 * tolerance, color="r", lw=0.8, ls=":", label=f"tolerance {100 * tolerance:g} %")
     ax1.set_ylabel("post-impact velocity error [%]")
-    ax1.set_yscale("log")
-    ax1.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax1.set_title("MuJoCo vs ideal, after the contact transient")
-    ax1.grid(alpha=0.3, which="both")
-    if np.any(np.isfinite(closed)):
-        ax1.text(0.01, 0.01, "closed loop also holds the controller's\nresponse over the transient (no tolerance)",
-                 transform=ax1.transAxes, fontsize=7, va="bottom", color="0.3")
+    ax1.set_title("MuJoCo vs the ideal impact, after the contact transient")
     ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+    ax3.plot(k, closed, "s:", ms=4, color="C2", label="closed loop")
+    ax3.set_ylabel("closed-loop velocity error [%]")
+    ax3.set_title("Closed loop (no tolerance): vs the ideal state carried\nto the transient's end by the control law", fontsize=10)
+    if not np.any(np.isfinite(closed)):
+        ax3.text(0.5, 0.5, "n/a: not computed", ha="center", va="center", transform=ax3.transAxes)
+    ax3.text(0.5, -0.16, "also holds the controller's response over the transient, so it is larger than the\n"
+             "impact-map error: most where the first control tick falls early in the impulse (impact_forces.png)",
+             transform=ax3.transAxes, fontsize=7, ha="center", va="top", color="0.3")
+    for ax in (ax1, ax3):
+        ax.set_xlabel("footstrike")
+        ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if round(v / 10 ** np.floor(np.log10(v))) in (2, 3, 5) else ""))
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.grid(alpha=0.3, which="both")
     dev = (column("energy_loss_ratio") - 1.0) * 100
     ax2.bar(k, dev, color=np.where(dev >= 0, "tab:red", "tab:blue"))  # a ratio not computed: no bar
     ax2.axhline(0.0, color="k", lw=0.8)
@@ -382,12 +524,15 @@ def _scale_to_stance(ax, steps, key, col, ref) -> bool:
         return bool(np.any((every < lo - pad) | (every > hi + pad)))
 
 
-def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, colour_by_step: bool = True) -> Path:
+def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, colour_by_step: bool = True, *,
+                 note: str | None = None) -> Path:
     """Joints, hip torques and the stance normal force of every MuJoCo step against the time since
     the footstrike that began it, over one analytic step (black dashed), so that steps of different
     periods stay in phase. ``steps``: dicts with t [s since the footstrike], q (n, 3), torque
-    (n, 2), force (n, 2) and index; ``ref`` the same for the analytic step."""
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6.4), sharex=True, layout="constrained")
+    (n, 2), force (n, 2) and index; ``ref`` the same for the analytic step. Stance samples (after
+    SETTLE_S) with a zero normal force are marked in its panel (the foot out of contact); ``note``:
+    a line under the title that says why."""
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.6), sharex=True, layout="constrained")
     n_hi = max((st["index"] for st in steps), default=1)
     norm = plt.Normalize(min((st["index"] for st in steps), default=1), max(n_hi, 2))
     clipped = []
@@ -399,6 +544,12 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
                     label=f"MuJoCo step {st['index']}" if not colour_by_step else None)
         if ref is not None:
             ax.plot(ref["t"], ref[key][:, col], "k--", lw=1.2, label=ref.get("label", "analytic"))
+        if key == "force" and col == 1:
+            out = [(st["t"][m], st["index"]) for st in steps if np.any(m := (st["t"] > SETTLE_S) & (st[key][:, col] <= 0))]
+            if out:
+                tz = np.concatenate([o[0] for o in out])
+                ax.plot(tz, np.zeros(len(tz)), "x", color="tab:red", ms=5, mew=1.2, label=f"Fn = 0: out of contact ({len(tz)} tick{'s' if len(tz) > 1 else ''})")
+                ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 0.3))
         if key != "q" and _scale_to_stance(ax, steps, key, col, ref):
             clipped.append(label.split(" [")[0])
         ax.set_ylabel(label)
@@ -410,30 +561,36 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
     if colour_by_step:
         sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
         fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02).set_label("MuJoCo step")
-    note = ""
+    text = ""
     if clipped:
-        note = (f"\n{', '.join(clipped)}: scaled to the stance, footstrike spikes at t = 0 clipped "
+        text = (f"\n{', '.join(clipped)}: scaled to the stance, footstrike spikes at t = 0 clipped "
                 "(a control tick that samples the state mid-footstrike)")
-    fig.suptitle(title + note, fontsize=10)
+    if note:
+        text += "\n" + note
+    fig.suptitle(wrap_note(title + text, TITLE_WIDTH), fontsize=10)
     return save_figure(fig, path)
 
 
 def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path:
-    """Stance-foot penetration (the sinking) and hip height, step by step against the time since
-    the footstrike, over the analytic step (dashed). ``steps``: dicts with t, pen [m], hip [m], index."""
+    """Stance-foot penetration after each footstrike (the impact's, recovering) and hip height, step
+    by step against the time since the footstrike, over the analytic step (dashed). ``steps``:
+    dicts with t, pen [m], hip [m], index and an optional label (a legend entry for that step: the
+    first, which no footstrike began)."""
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.4), layout="constrained")
     norm = plt.Normalize(min((st["index"] for st in steps), default=1), max(max((st["index"] for st in steps), default=2), 2))
     for st in steps:
         th = _thin(len(st["t"]) * max(len(steps), 1))
         color = STEP_COLORS(norm(st["index"]))
-        ax1.semilogy(st["t"][th], np.maximum(st["pen"][th], 1e-9) * 1e6, color=color, lw=0.9)
+        ax1.semilogy(st["t"][th], np.maximum(st["pen"][th], 1e-9) * 1e6, color=color, lw=0.9, label=st.get("label"))
         ax2.plot(st["t"][th], st["hip"][th], color=color, lw=0.9)
     if ref is not None:
         ax2.plot(ref["t"], ref["hip"], "k--", lw=1.2, label="analytic")
         ax2.legend(fontsize=8)
-    ax1.set_ylabel("stance-foot penetration [µm]")
+    if ax1.get_legend_handles_labels()[0]:
+        ax1.legend(fontsize=8, loc="upper right")
+    ax1.set_ylabel("stance-foot penetration [µm] (1 nm floor)")
     ax1.set_xlabel("time since the footstrike [s]")
-    ax1.set_title("Sinking of the stance foot into the ground")
+    ax1.set_title("Stance-foot penetration after each footstrike")
     ax1.grid(alpha=0.3, which="both")
     ax2.set_ylabel("hip height [m]")
     ax2.set_xlabel("time since the footstrike [s]")

@@ -27,7 +27,7 @@ from .run_folder import (FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS, RunFold
                          load_run, steps_requested, verdicts)
 
 __all__ = [
-    "ZD_SPEC", "build", "main", "section_figures", "section_gait", "section_tables", "section_videos",
+    "BUDGET_FIGURE", "FIGURE_SECTIONS", "ZD_SPEC", "build", "main", "section_figures", "section_gait", "section_tables", "section_videos",
     "section_what_was_run", "write_report",
 ]
 
@@ -284,6 +284,7 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
     doc.h(2, "Gait-level budget", "budget")
     if not budget_available(b):
         _budget_unavailable(doc, run, b)
+        _place_figure(doc, run, BUDGET_FIGURE)  # not drawn without a budget; a folder that has one shows it here
         _ladder_section(doc, run)
         return
     doc.p("MuJoCo's walk starts on the analytic fixed point and converges to its own limit cycle. Its converged "
@@ -302,11 +303,24 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
         v = real(v)
         return "n/a" if v is None else f"{100 * v:+.2f} %"
 
-    rows = [[BUDGET_ROWS[k], signed(c.get(k)), num(gains.get(k), sig=3) if k in gains else "–"] for k in BUDGET_ROWS]
-    rows.append(["predicted (the four effects together)", signed(b.get("period_gap_predicted")), num(sum(gains.values()) if gains else None, sig=3)])
-    rows.append(["measured, converged", f"{signed(b.get('period_gap_measured'))} ± {pct(b.get('period_gap_measured_uncertainty'), 2)}", "–"])
-    rows.append(["median over the walk's steps, transient included (for reference)", signed(b.get("transient_median_period_gap")), "–"])
-    doc.table(["contribution", "period gap", "E gain per step [kg² m⁴/s²]"], rows,
+    timing = budget_timing_parts(b)
+    rows = []
+    for k in BUDGET_ROWS:
+        total, t_part = real(c.get(k)), timing.get(k)
+        e_part = None if total is None or t_part is None else total - t_part
+        label = BUDGET_ROWS[k]
+        gain = real(gains.get(k))
+        if e_part is not None and gain is not None and t_part is not None and gain * total > 0 and abs(t_part) > abs(e_part):
+            # a gain of E shortens the period (a loss lengthens it): a share whose sign is the gain's is its timing's
+            label += (f". Its sign is not its E gain's: the {'loss' if gain < 0 else 'gain'} of E alone would move the period by "
+                      f"{signed(e_part)}, but at equal E this stance takes {signed(t_part)} of the period "
+                      f"{'less' if t_part < 0 else 'more'} time, and that wins")
+        rows.append([label, signed(total), signed(e_part) if k in timing else "–", signed(t_part) if k in timing else "–",
+                     num(gain, sig=3) if k in gains else "–"])
+    rows.append(["predicted (the four effects together)", signed(b.get("period_gap_predicted")), "–", "–", num(sum(gains.values()) if gains else None, sig=3)])
+    rows.append(["measured, converged", f"{signed(b.get('period_gap_measured'))} ± {pct(b.get('period_gap_measured_uncertainty'), 2)}", "–", "–", "–"])
+    rows.append(["median over the walk's steps, transient included (for reference)", signed(b.get("transient_median_period_gap")), "–", "–", "–"])
+    doc.table(["contribution", "period gap", "of it, through E (the fixed point)", "of it, timing at equal E", "E gain per step [kg² m⁴/s²]"], rows,
               f"Converged period {num(b.get('converged_period_s'), 's', 6)} ± {num(b.get('converged_period_uncertainty_s'), 's', 2)} "
               f"(analytic {num(get(run.metrics, 'zero_dynamics', 'period_s'), 's', 6)}), speed {num(b.get('converged_speed_mps'), 'm/s', 5)}, "
               f"{_converged_caption(b)}. "
@@ -316,7 +330,21 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
               f"{num(get(b, 'impact_ratio_split', 'old_foot'), sig=3)}. The zero-order hold alone would move the period by "
               f"{signed(b.get('control_sampling_alone'))}; a per-step gain of 1 in E moves it by "
               f"{pct(b.get('period_gap_per_unit_zeta_gain'), 3)}.")
+    _place_figure(doc, run, BUDGET_FIGURE)
     _ladder_section(doc, run)
+
+
+def budget_timing_parts(b: dict) -> dict:
+    """Each budget share's timing part [fraction of the period]: the time it moves the step by at
+    equal energy (engine/budget.py adds these to the energy shares); its energy part is the rest."""
+    t_star = real(b.get("converged_period_s"))
+    gap = real(b.get("period_gap_measured"))
+    if t_star is None or gap is None:
+        return {}
+    t_star = t_star / (1.0 + gap)  # the analytic period: the shares are fractions of it
+    parts = {"impact_transient": -(real(b.get("head_start_s")) or 0.0), "stance_contact": real(b.get("stance_timing_s")),
+             "control_sampling": real(b.get("sampling_time_s")), "impact_ratio": 0.0}
+    return {k: (v / t_star if v is not None else None) for k, v in parts.items()}
 
 
 def _converged_caption(b: dict) -> str:
@@ -388,15 +416,51 @@ BUDGET_ROWS = {
 }
 
 
+BUDGET_FIGURE = "gait_budget.png"
+"""The budget's figure: shown in the budget section, under its table."""
+
+FIGURE_SECTIONS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("Zero dynamics and the Poincaré map", "figures-zero-dynamics", ("zero_dynamics_limit_cycle.png", "poincare.png")),
+    ("Analytic walk", "figures-analytic",
+     ("phase_portrait_q1.png", "joints_and_torques.png", "ground_force_analytic.png", "feet_heights_analytic.png")),
+    ("MuJoCo walk", "figures-mujoco", ("phase_portrait_q1_mujoco.png", "joints_and_torques_mujoco.png", "converged_step.png",
+                                       "ghost_lag.png", "ground_force_mujoco.png", "penetration_and_hip.png")),
+    ("MuJoCo footstrikes", "figures-footstrikes", ("impact_comparison.png", "impact_forces.png")),
+)
+"""The Figures section's subsections (title, anchor, figures in order), as the Tables section's. The
+budget's and the ablation's figures are in their own sections; a figure no subsection names is
+shown last, under "Other figures"."""
+
+
+def _placed(doc: Doc) -> set[str]:
+    """The figures the document already shows (by file name)."""
+    return {blk[2] for blk in doc.blocks if blk[0] == "figure"}
+
+
+def _place_figure(doc: Doc, run: RunFolder, name: str) -> None:
+    """Show figure ``name`` here if the run folder has it and the document does not show it yet."""
+    if name in run.figures and name not in _placed(doc):
+        doc.figure(run.path / name, name, FIGURE_CAPTIONS.get(name, name), FIGURE_TITLES.get(name, name))
+
+
 def section_figures(doc: Doc, run: RunFolder) -> None:
+    """Every figure not shown in its own section yet, by subsection (FIGURE_SECTIONS)."""
     doc.h(2, "Figures", "figures")
     skipped = get(run.mujoco, "figures_skipped")
     if isinstance(skipped, str):
         doc.p(skipped)
     if not run.figures:
         doc.p("No PNG figure in the run folder.")
-    for name in (f for f in run.figures if f != ABLATION_FIGURE):  # that one is in its own section
-        doc.figure(run.path / name, name, FIGURE_CAPTIONS.get(name, name), FIGURE_TITLES.get(name, name))
+    shown = _placed(doc) | {ABLATION_FIGURE}  # the ablation's is in its own section, even where that section is absent
+    named = {n for _, _, names in FIGURE_SECTIONS for n in names}
+    groups = [(title, anchor, [n for n in names if n in run.figures]) for title, anchor, names in FIGURE_SECTIONS]
+    groups.append(("Other figures", "figures-other", [n for n in run.figures if n not in named]))
+    for title, anchor, names in groups:
+        names = [n for n in names if n not in shown]
+        if names:
+            doc.h(3, title, anchor)
+            for name in names:
+                _place_figure(doc, run, name)
 
 
 def section_videos(doc: Doc, run: RunFolder) -> None:
