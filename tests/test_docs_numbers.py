@@ -1,0 +1,97 @@
+"""The numbers README.md and docs/ quote are what the code produces (scripts/regenerate_docs.py).
+
+Fast: every quote and summary in the docs is what the stored runs' metrics (docs/numbers/) give,
+and every quoted figure is there. Slow: a fresh run of each tested manifest run gives the stored
+metrics: to the last bit on the stored runs' CPU and versions, within each quote's tolerance
+elsewhere (the last bits, and through the optimizer and the contact the printed digits, depend on
+them: tests/test_examples.py VERSIONS)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import regenerate_docs as rd  # noqa: E402
+
+ENVIRONMENT = ("mujoco", "numpy", "scipy", "python", "cpu")
+
+
+def _stored() -> dict[str, dict]:
+    return {name: rd.stored_metrics(name) for name in rd.manifest()["runs"]}
+
+
+def test_every_quoted_number_is_what_the_stored_runs_give():
+    bad = rd.problems(_stored())
+    assert not bad, "\n".join(bad) + "\n(python scripts/regenerate_docs.py rewrites them)"
+
+
+def test_every_quote_is_found_exactly_once_so_it_can_be_rewritten():
+    m = rd.manifest()
+    for q in m["quotes"]:
+        text = (ROOT / q["doc"]).read_text()
+        assert len(rd.quote_pattern(q).findall(text)) == 1, q["text"]
+        assert set(q["values"]) == set(q["tolerance"]) | set(q.get("words", {})), q["text"]
+
+
+def test_a_changed_number_is_caught():
+    """The check is not vacuous: a doc whose number is moved by one in its last digit fails it."""
+    runs = _stored()
+    m = rd.manifest()
+    q = m["quotes"][0]
+    doc = (ROOT / q["doc"]).read_text()
+    right = rd.render(q, runs)
+    first = q["values"][next(iter(q["values"]))]
+    name, path = first.split(":", 1)
+    moved = json.loads(json.dumps(runs))
+    parts = path.split("*")[0]
+    holder = rd.lookup(moved[name], parts.rsplit(".", 1)[0])
+    holder[parts.rsplit(".", 1)[1]] *= 1.5
+    docs = {d["doc"]: (ROOT / d["doc"]).read_text() for d in m["quotes"] + m["summaries"]}
+    assert right in doc and any(q["doc"] in p for p in rd.problems(moved, docs))
+
+
+def test_every_run_the_docs_quote_is_a_shipped_gait():
+    for name, spec in rd.manifest()["runs"].items():
+        assert (ROOT / spec["args"][0]).is_file(), name
+        env = rd.stored_metrics(name)["environment"]
+        assert all(env.get(k) for k in ENVIRONMENT), (name, env)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n, s in rd.manifest()["runs"].items() if s["tested"]])
+def test_a_fresh_run_gives_the_quoted_numbers(name, tmp_path):
+    spec = rd.manifest()["runs"][name]
+    args = [a for a in spec["args"] if a != "--no-video"] + ["--no-video"]
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", *args, "--out", str(tmp_path / name), "--quiet"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    assert proc.returncode in (0, 1), proc.stderr
+    fresh = json.loads((tmp_path / name / "metrics.json").read_text())
+    stored = rd.stored_metrics(name)
+    same = all(fresh["environment"].get(k) == stored["environment"].get(k) for k in ENVIRONMENT)
+    checked = 0
+    for q in rd.manifest()["quotes"]:
+        for field, source in q["values"].items():
+            if source.split(":", 1)[0] != name:
+                continue
+            try:
+                got = rd.value_of(source, {name: fresh})
+            except (KeyError, IndexError, TypeError):
+                if source.split(":", 1)[1].startswith("video."):
+                    continue  # the test walks without video
+                raise
+            want = rd.value_of(source, {name: stored})
+            checked += 1
+            if same:
+                assert got == want, (q["text"], field, got, want)
+            elif isinstance(want, str):
+                continue  # a word (confirmed / by definition) may flip on another CPU; its numbers are checked
+            else:
+                assert abs(got - want) <= q["tolerance"][field], (q["text"], field, got, want, "tolerance", q["tolerance"][field])
+    assert checked > 0
