@@ -568,3 +568,22 @@ def test_the_video_readout_can_write_micro_and_tau():
     assert isinstance(font, ImageFont.FreeTypeFont) and render._micro_unit() == "µm"
     for ch in "µτ":
         assert font.getmask(ch).getbbox() is not None and font.getmask(ch).getbbox() != font.getmask("\uffff").getbbox()
+
+
+def test_the_budget_row_whose_sign_is_not_its_energy_gains_explains_itself():
+    """The earlier machine's optimized walk booked the stance on soft contact at -0.05 % with an
+    E gain of -0.0612 (a loss of E lengthens the period): its row must say that its timing at
+    equal E wins, with both parts. A row whose sign follows its gain says nothing extra."""
+    from hzd_mj.product import document, report
+
+    m = json.loads((ROOT / "docs" / "numbers" / "optimized.metrics.json").read_text())
+    b = m["mujoco"]["gait_budget"]
+    note = "Its sign is not its E gain's"
+    plain = document.render_md(report.build(_run(m)))
+    assert note not in plain or b["per_step_zeta_gain"]["stance_contact"] + b["per_step_zeta_gain"]["impact_map"] < 0
+    b["per_step_zeta_gain"]["stance_contact"] = -0.0612 - b["per_step_zeta_gain"]["impact_map"]
+    b["contributions"]["stance_contact"] = -0.0005
+    b["stance_timing_s"] = -0.0006 * m["zero_dynamics"]["period_s"]
+    text = document.render_md(report.build(_run(m)))
+    row = next(line for line in text.splitlines() if line.startswith("| stance on soft contact (the rolling foot"))
+    assert note in row and "-0.06 %" in row and "+0.01 %" in row, row  # timing -0.06, through E +0.01, total -0.05

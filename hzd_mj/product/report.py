@@ -313,8 +313,8 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
         if e_part is not None and gain is not None and t_part is not None and gain * total > 0 and abs(t_part) > abs(e_part):
             # a gain of E shortens the period (a loss lengthens it): a share whose sign is the gain's is its timing's
             label += (f". Its sign is not its E gain's: the {'loss' if gain < 0 else 'gain'} of E alone would move the period by "
-                      f"{signed(e_part)}, but at equal E this stance takes {signed(t_part)} of the period "
-                      f"{'less' if t_part < 0 else 'more'} time, and that wins")
+                      f"{signed(e_part)}, but at equal E its timing moves it by {signed(t_part)} "
+                      f"({'shorter' if t_part < 0 else 'longer'}), and that wins")
         rows.append([label, signed(total), signed(e_part) if k in timing else "–", signed(t_part) if k in timing else "–",
                      num(gain, sig=3) if k in gains else "–"])
     rows.append(["predicted (the four effects together)", signed(b.get("period_gap_predicted")), "–", "–", num(sum(gains.values()) if gains else None, sig=3)])
