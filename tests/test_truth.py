@@ -587,3 +587,17 @@ def test_the_budget_row_whose_sign_is_not_its_energy_gains_explains_itself():
     text = document.render_md(report.build(_run(m)))
     row = next(line for line in text.splitlines() if line.startswith("| stance on soft contact (the rolling foot"))
     assert note in row and "-0.06 %" in row and "+0.01 %" in row, row  # timing -0.06, through E +0.01, total -0.05
+
+
+def test_the_stance_table_explains_step_1s_force_error_where_it_stands_out():
+    """Step 1 (from the analytic fixed point, no footstrike behind it) has its contact drop out at
+    some ticks: its normal-force RMS error is several times the other steps', and the stance
+    table's note says why; a walk whose step 1 does not stand out gets no note."""
+    from hzd_mj.product import document, report
+
+    m = json.loads((ROOT / "docs" / "numbers" / "optimized.metrics.json").read_text())
+    text = document.render_md(report.build(_run(m)))
+    assert "Step 1's normal-force error" in text and "edge of contact" in text
+    for st in m["mujoco"]["stances"]:
+        st["normal_force_rms_error"] = 0.01
+    assert "Step 1's normal-force error" not in document.render_md(report.build(_run(m)))

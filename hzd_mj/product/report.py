@@ -272,8 +272,21 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
             ["step", "leg", "mid-stance penetration", "max penetration", "normal force RMS error", "tangential force RMS error", "slip"],
             [[num(x.get("step")), _text(x.get("stance_leg")), mm(x.get("steady_penetration_m")), mm(x.get("max_penetration_m")),
               pct(x.get("normal_force_rms_error")), pct(x.get("tangential_force_rms_error")), mm(x.get("slip_m"))] for x in stances],
-            "Force errors: RMS of (MuJoCo - analytic) at the same phase s, relative to M g.",
+            "Force errors: RMS of (MuJoCo - analytic) at the same phase s, relative to M g." + _first_stance_note(stances),
         )
+
+
+def _first_stance_note(stances: list[dict]) -> str:
+    """Why step 1's normal-force error stands out, when it does (more than twice the others' median)."""
+    errs = {x.get("step"): real(x.get("normal_force_rms_error")) for x in stances}
+    first, rest = errs.get(1), [v for k, v in errs.items() if k != 1 and v is not None]
+    if first is None or not rest or first <= 2.0 * float(sorted(rest)[len(rest) // 2]):
+        return ""
+    return (f" Step 1's normal-force error ({pct(first)}, against a median of {pct(sorted(rest)[len(rest) // 2])} over the other steps) is "
+            "its contact dropping out: it starts on the analytic fixed point exactly on the ground, with no footstrike penetration "
+            "behind it, and MuJoCo's contact (which leaves out the rolling foot's centripetal acceleration) lets the loaded foot "
+            "hover at the edge of contact, so the normal force is 0 N at some ticks (marked in ground_force_mujoco.png; "
+            "docs/validation.md section 4).")
 
 
 def section_budget(doc: Doc, run: RunFolder) -> None:
