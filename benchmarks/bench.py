@@ -473,7 +473,7 @@ def bench_render(size: Size) -> None:
     with render.VideoRenderer(model, RenderSettings(preset="fast")) as video:
         video.frame(qpos)
         t_fast, _ = timed(lambda: [video.frame(qpos) for _ in range(n)])
-        t_full, _ = timed(lambda: [video.frame(qpos, qpos, [((0.0, 0.0), (0.0, 300.0))], "t = 0 s") for _ in range(n)])
+        t_full, _ = timed(lambda: [video.frame(qpos, qpos, [((0.0, 0.0), (0.0, 300.0), -1.0)], "t = 0 s") for _ in range(n)])
     print("offscreen rendering, 640x480 (EGL)")
     print(f"  fast preset (hzd_mj):              {n / t_fast:8.1f} frames/s")
     print(f"  MuJoCo default rendering:          {n / t_default:8.1f} frames/s")

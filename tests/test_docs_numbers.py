@@ -68,6 +68,13 @@ def test_every_run_the_docs_quote_is_a_shipped_gait():
 @pytest.mark.parametrize("name", [n for n, s in rd.manifest()["runs"].items() if s["tested"]])
 def test_a_fresh_run_gives_the_quoted_numbers(name, tmp_path):
     spec = rd.manifest()["runs"][name]
+    stored_env = rd.stored_metrics(name)["environment"]
+    from hzd_mj.product.summary import environment
+
+    here = environment()
+    other = [f"{k} {here.get(k)} (stored: {stored_env.get(k)})" for k in ("mujoco", "numpy", "scipy", "python") if here.get(k) != stored_env.get(k)]
+    if other:
+        pytest.skip("the docs quote other versions (" + "; ".join(other) + "): ci/lock.txt has theirs, and CI's newest venv runs this")
     args = [a for a in spec["args"] if a != "--no-video"] + ["--no-video"]
     proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", *args, "--out", str(tmp_path / name), "--quiet"],
                           cwd=ROOT, capture_output=True, text=True, timeout=1800)

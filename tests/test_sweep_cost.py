@@ -82,6 +82,7 @@ def _figures(md: str) -> list[tuple[str, str, str]]:
     return re.findall(r"!\[([^\]]*)\]\(([^)]+\.png)\)\n\n\*`[^`]+`\*: (.*)\n", md)
 
 
+@pytest.mark.slow  # a sweep report end to end
 def test_every_figure_has_a_caption_with_its_axes_and_how_to_read_it(tmp_path):
     folder = _folder(tmp_path, SAME_TIMESTEP)
     sr.write_sweep_report(folder)
