@@ -148,16 +148,26 @@ def parse_int(text: str) -> int:
     return int(text)
 
 
-_STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"')
-_BRACKETS = re.compile(r"[\[\]{}]")
+_TOKENS = re.compile(r'"(?:[^"\\]++|\\.)*+"|["\[\]{}]', re.DOTALL)
+"""A whole string (possessive: never backtracks), a lone quote (a string left open), or a bracket."""
 
 
 def _depth(text: str) -> int:
-    """The deepest nesting of JSON arrays and objects in ``text`` (strings skipped)."""
+    """The deepest nesting of JSON arrays and objects in ``text`` (strings skipped), in one
+    linear pass that stops at a string left open (json.loads stops there too). Searching for
+    whole strings everywhere was quadratic: each escaped quote of an unterminated string
+    restarted a search to the end of the file (80 KB took a minute)."""
     depth = deepest = 0
-    for m in _BRACKETS.finditer(_STRINGS.sub('""', text)):
-        depth += 1 if m.group() in "[{" else -1
-        deepest = max(deepest, depth)
+    for m in _TOKENS.finditer(text):
+        c = m.group()
+        if c[0] == '"':
+            if len(c) == 1:  # unterminated
+                break
+        elif c in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        else:
+            depth -= 1
     return deepest
 
 

@@ -9,9 +9,9 @@ library is imported (the command line checks ``--steps`` before its heavy import
 from __future__ import annotations
 
 __all__ = [
-    "BOUNDS", "MAX_ANALYTIC_SAMPLES", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "MAX_JSON_DEPTH",
-    "MAX_ABLATION_WALL_S", "MAX_PHYSICS_STEPS", "MAX_STEPS", "MAX_SUBSTEPS", "MAX_SWEEP_POINTS", "MAX_VIDEO_FRAMES", "check",
-    "describe",
+    "BOUNDS", "MAX_ANALYTIC_SAMPLES", "MAX_BEZIER_DEGREE", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "MAX_JSON_DEPTH",
+    "MAX_ABLATION_WALL_S", "MAX_KD_DT", "MAX_KP_DT", "MAX_PHYSICS_STEPS", "MAX_STEPS", "MAX_SUBSTEPS", "MAX_SWEEP_POINTS",
+    "MAX_VIDEO_FRAMES", "check", "check_sampled_gains", "describe",
 ]
 
 MAX_STEPS = 1000
@@ -71,8 +71,18 @@ about 15 minutes at this machine's 4-5 us per step."""
 MAX_ABLATION_WALL_S = 4 * 3600.0
 """The ablation ladder's estimated wall time (``engine.ablation.estimate_cost``) one run may
 ask for [s]: walks that would take longer are refused before any work."""
-MAX_ANALYTIC_SAMPLES = 2.0e7
-"""Recorded samples of the analytic walk (steps x period / sample_dt): about 2 GB of arrays."""
+MAX_ANALYTIC_SAMPLES = 2.0e6
+"""Recorded samples of the analytic walk, as ``product.pipeline.check_budget`` estimates them
+(steps x min(1.5 periods, max_step_time) / sample_dt). Measured on this machine, a run costs
+about 85 us and 0.8 KB per recorded sample (integration, figures and report; 20 steps at
+sample_dt 1e-5, 1.48e6 samples: 136 s, 1.29 GB peak), so the worst case allowed (2e6 samples)
+finishes in about 3 minutes under about 1.8 GB. 1000 steps of the example gait at the default
+sample_dt (1 ms) are 1.1e6."""
+MAX_BEZIER_DEGREE = 20
+"""Highest Bézier degree of ``gait.bezier`` (q2, q3 of at most 21 coefficients). The control
+law evaluates the outputs in power form (``hzd.controller.ControlLaw``), whose round-off grows
+like 3^M: about 1e-7 rad at degree 20 and 1e-3 rad at degree 30 for coefficients of 1 rad; the
+binomials overflow a float beyond degree 1029."""
 MAX_VIDEO_FRAMES = 60000
 """Frames of all videos of one run (duration x fps, slow motion included)."""
 MAX_FILE_BYTES = 10_000_000
@@ -83,6 +93,37 @@ MAX_JSON_DEPTH = 32
 """Deepest nesting of a gait or sweep file (the real ones nest 4 deep)."""
 MAX_INT_DIGITS = 20
 """Longest integer literal accepted in a JSON file (Python refuses more than 4300)."""
+
+
+MAX_KD_DT = 0.5
+"""Largest ``kd x control_dt`` of the MuJoCo walk's held PD loop (the control law is evaluated
+every ``mujoco.control_dt`` T and held). The held loop of a double integrator is stable only
+for kd T < 2 and kp T < 2 kd. Measured on the example gait (kp 250, T = 1 ms, 4 footstrikes):
+kd T = 0.3, 0.4, 0.5 walk; 0.6, 0.7, 1 diverge right after the first footstrike (MuJoCo's "Nan,
+Inf or huge value in QACC", which resets the simulation). Within the bound a walk may still
+fall (kd 5000 at T = 0.1 ms does, the torso over), but it ends. kd 1e4 needs T <= 5e-5 s."""
+MAX_KP_DT = 0.1
+"""Largest ``sqrt(kp) x control_dt`` (the loop's natural frequency times the hold). Measured
+as above at T = 1 ms: 0.1 (kp 1e4) walks with kd 25; 0.25 diverges with kd 25 (the held loop's
+kp T > 2 kd) and walks with kd 250; 0.5 and 1 diverge with kd 25. kp 1e6 needs T <= 1e-4 s."""
+
+
+def check_sampled_gains(kp: tuple[float, ...], kd: tuple[float, ...], control_dt: float, where: str = "") -> None:
+    """SpecError when a gain is too stiff for the zero-order hold at ``control_dt`` [s]
+    (``MAX_KD_DT``, ``MAX_KP_DT``); the message names the gain, the product and both ways out,
+    prefixed by ``where`` (a sweep point) when given."""
+    from .errors import SpecError
+
+    prefix = f"{where}: " if where else ""
+    for key, gains, bound, power in (("kd", kd, MAX_KD_DT, 1), ("kp", kp, MAX_KP_DT, 2)):
+        for value in gains:
+            rate = value ** (1 / power)  # kd [1/s], sqrt(kp) [1/s]
+            if rate * control_dt > bound:
+                unit = "kd x control_dt" if power == 1 else "sqrt(kp) x control_dt"
+                raise SpecError(
+                    f"{prefix}controller.{key}: {value:g} with mujoco.control_dt {control_dt:g} s is {unit} ="
+                    f" {rate * control_dt:.3g}, more than {bound:g}, too stiff for the held control (the walk diverges);"
+                    f" use {key} <= {(bound / control_dt) ** power:.3g} or mujoco.control_dt <= {bound / rate:.3g} s")
 
 
 def describe(key: str) -> str:

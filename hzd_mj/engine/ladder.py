@@ -17,6 +17,7 @@ its gain in the zero dynamics' energy E (``budget``).
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import mujoco
@@ -30,15 +31,26 @@ from .comparison import compare_strike
 from .coordinates import seed_state
 from .mjcf import PINNED_JOINTS, Indices, build_pinned_model
 from .settings import MujocoSettings
+from .steppers import WARNING_NAMES
 from .walker import Start, run_fleet, walk
 
-__all__ = ["contact_stance", "isolated_footstrike", "ladder", "pinned_stance"]
+__all__ = [
+    "PINNED_MAX_PERIODS", "captured_warnings", "contact_stance", "isolated_footstrike", "ladder", "pinned_stance", "step_failure",
+]
+
+PINNED_MAX_PERIODS = 3.0
+"""The pinned stance gives up after this many analytic periods without a footstrike."""
 
 
 def pinned_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings) -> dict:
     """Rung 1: one stance of the pinned MuJoCo chain from the orbit's post-impact state, the
     control law evaluated every control_dt and held, to the instant the swing foot reaches the
-    ground (interpolated within the tick)."""
+    ground (interpolated within the tick).
+
+    At most ``PINNED_MAX_PERIODS`` analytic periods are simulated, counted in control ticks
+    (not in ``data.time``, which MuJoCo's automatic reset on an unstable state sets back to 0).
+    A MuJoCo warning (e.g. ``mjWARN_BADQACC``: the reset) or time going backwards ends the rung
+    with NaNs and a ``reason``; MuJoCo's message goes into the reason, not to MUJOCO_LOG.TXT."""
     params, gait = zd.params, zd.gait
     model = build_pinned_model(params, settings)
     data = mujoco.MjData(model)
@@ -48,22 +60,58 @@ def pinned_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, setti
     data.qpos[qadr], data.qvel[vadr] = orb.q[0], orb.dq[0]
     law = ControlLaw(gait, gains, params)
     n_sub = settings.substeps
+    t_end = PINNED_MAX_PERIODS * zd.period_s
+    max_ticks = math.ceil(t_end / settings.control_dt) + 1  # the loop's bound, whatever data.time does
     prev = None
-    while data.time < 3.0 * zd.period_s:
-        q, dq = data.qpos[qadr].copy(), data.qvel[vadr].copy()
-        foot = kinematics.swing_foot(q, params)
-        if prev is not None and foot[0] > 0 and foot[1] <= 0 < prev[2][1]:
-            lam = prev[2][1] / (prev[2][1] - foot[1])
-            t = prev[0] + lam * (data.time - prev[0])
-            qe, dqe = prev[1][0] + lam * (q - prev[1][0]), prev[1][1] + lam * (dq - prev[1][1])
-            sigma = dynamics.angular_momentum_about_stance_foot(qe, dqe, params)
-            e = float(budget.orbit_energy(zd, qe[0], sigma))
-            return {"stance_time_s": t, "stance_time_gap": t / zd.period_s - 1.0, "zeta_gain": e - zd.zeta_plus}
-        out = law.evaluate(*q, *dq)
-        data.ctrl[:] = out[0], out[1]
-        prev = (data.time, (q, dq), foot)
-        mujoco.mj_step(model, data, n_sub)
-    return {"stance_time_s": math.nan, "stance_time_gap": math.nan, "zeta_gain": math.nan}
+    with captured_warnings() as messages:
+        for _ in range(max_ticks):
+            if data.time >= t_end:
+                break
+            q, dq = data.qpos[qadr].copy(), data.qvel[vadr].copy()
+            foot = kinematics.swing_foot(q, params)
+            if prev is not None and foot[0] > 0 and foot[1] <= 0 < prev[2][1]:
+                lam = prev[2][1] / (prev[2][1] - foot[1])
+                t = prev[0] + lam * (data.time - prev[0])
+                qe, dqe = prev[1][0] + lam * (q - prev[1][0]), prev[1][1] + lam * (dq - prev[1][1])
+                sigma = dynamics.angular_momentum_about_stance_foot(qe, dqe, params)
+                e = float(budget.orbit_energy(zd, qe[0], sigma))
+                return {"stance_time_s": t, "stance_time_gap": t / zd.period_s - 1.0, "zeta_gain": e - zd.zeta_plus}
+            out = law.evaluate(*q, *dq)
+            data.ctrl[:] = out[0], out[1]
+            t_before = data.time
+            prev = (t_before, (q, dq), foot)
+            mujoco.mj_step(model, data, n_sub)
+            reason = step_failure(data, t_before, messages)
+            if reason is not None:
+                return {"stance_time_s": math.nan, "stance_time_gap": math.nan, "zeta_gain": math.nan, "reason": reason}
+    return {"stance_time_s": math.nan, "stance_time_gap": math.nan, "zeta_gain": math.nan,
+            "reason": f"no footstrike within {PINNED_MAX_PERIODS:g} analytic periods"}
+
+
+@contextlib.contextmanager
+def captured_warnings():
+    """MuJoCo's warning messages collected into the yielded list meanwhile, instead of going to
+    stderr and MUJOCO_LOG.TXT in the current directory (MuJoCo's default handler)."""
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def step_failure(data: mujoco.MjData, t_before: float, messages: list[str]) -> str | None:
+    """Why the simulation in ``data`` failed during the last step (a MuJoCo warning, such as
+    the automatic reset of mjWARN_BADQACC, or time not advancing), or None."""
+    counts = data.warning.number
+    if counts.any():
+        names = ", ".join(f"{name} x{int(c)}" for name, c in zip(WARNING_NAMES, counts.tolist()) if c)
+        detail = f" ({messages[0].strip()})" if messages else ""
+        return f"MuJoCo instability warning: {names}{detail}"
+    if not data.time > t_before:
+        return f"MuJoCo time went from {t_before:g} s to {data.time:g} s (the simulation was reset)"
+    return None
 
 
 def contact_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model) -> dict:

@@ -61,7 +61,8 @@ from .steppers import WARNING_NAMES, layout, open_stepper
 __all__ = [
     "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "HIP_MIN_FRACTION", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
     "REBOUND_HEIGHT", "SCALAR_LAW_MAX", "STEP_TIME_FACTOR", "TICK_KEYS", "TORSO_TILT_MAX", "coming_down", "fall_reason",
-    "ground_forces", "rate", "record_tick", "run_fleet", "Sim", "Start", "tick_snapshot", "transient_cap", "walk", "WalkResult",
+    "ground_forces", "max_ticks", "rate", "record_tick", "run_fleet", "Sim", "Start", "tick_snapshot", "transient_cap", "walk",
+    "WalkResult",
 ]
 
 APPROACH_HEIGHT = 5e-4
@@ -390,11 +391,16 @@ def run_fleet(
     law = ControlLaw(gait, gains, params)
     wall0 = time.perf_counter()
     stepper = open_stepper(executor, models, nthread)
+    previous = mujoco.get_mju_user_warning()
+    if previous is None:  # MuJoCo's messages not to MUJOCO_LOG.TXT in the cwd: the warning counters end the walk
+        mujoco.set_mju_user_warning(lambda _message: None)
     try:
         for ids in ([[i] for i in range(n)] if executor == "serial" else [list(range(n))]):  # serial: one at a time
             _drive(stepper, sims, law, ids)
     finally:
         stepper.close()
+        if previous is None:
+            mujoco.set_mju_user_warning(None)
     wall = time.perf_counter() - wall0
     total_steps = sum(s.k_phys for s in sims) or 1
     results = []
@@ -411,6 +417,12 @@ def run_fleet(
     return results
 
 
+def max_ticks(s: Sim) -> int:
+    """Most control ticks simulation s can take: each step ends within STEP_TIME_FACTOR analytic
+    periods of the last footstrike (``fall_reason``'s time limit), plus one step's slack."""
+    return math.ceil((s.start.steps + 2) * STEP_TIME_FACTOR * s.period_s / s.settings.control_dt) + 2
+
+
 def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
     """Advance simulations ``ids`` round by round (one control tick each) until all are over."""
     (m00, m01), (m10, m11) = dynamics.MOTOR_FROM_U.tolist()
@@ -423,7 +435,10 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
                                         s.idx, s.params, s.start.foot_velocity, s.model.nq)
         stepper.qpos[i], stepper.qvel[i], stepper.time[i] = qpos0, qvel0, 0.0
     alive = list(ids)
+    max_rounds = max(max_ticks(sims[i]) for i in ids)  # one control tick per round: the loop's bound
+    rounds = 0
     while alive:
+        rounds += 1
         # 1. bookkeeping at the tick's state; fine-mode sims check for a footstrike before control
         active, fine, cruise = [], [], []
         warned = stepper.warned(alive)
@@ -431,6 +446,12 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
         for k, i in enumerate(alive):
             s = sims[i]
             t, qp, qv = time_all[k], qpos_all[k], qvel_all[k]
+            stuck = None if warned[k] else (  # a warning is the fall reason (bookkeeping), else MuJoCo's reset shows in time
+                "MuJoCo time went backwards (the simulation was reset)" if s.tick is not None and t < s.tick[0]
+                else f"round limit: {max_rounds} control ticks" if rounds > max_rounds else None)
+            if stuck is not None:  # never reached while the time limit works (fall_reason); the loop's guarantee
+                s.fell, s.reason, s.finished = True, f"step {len(s.strikes) + 1}: {stuck}", True
+                continue
             if not s.bookkeeping(t, qp, qv, warned[k]):
                 s.finished = True
                 continue

@@ -3,7 +3,9 @@
 ``b(s) = sum_k alpha_k C(M, k) s^k (1 - s)^(M - k)``. Its derivative is the Bézier
 polynomial of degree M - 1 with coefficients ``M (alpha_{k+1} - alpha_k)``; the seed prints
 this as ``4!/(k!(4-k-1)!)`` times the differences, which is the same thing.
-Coefficients may carry leading axes: ``alpha`` of shape ``(..., M + 1)``.
+Coefficients may carry leading axes: ``alpha`` of shape ``(..., M + 1)``. The binomials are
+floats, so M is at most 1029 here; gait files stop at ``limits.MAX_BEZIER_DEGREE`` (20), where
+the control law's power form (``controller.ControlLaw``) still holds 1e-7 rad.
 """
 
 from __future__ import annotations

@@ -99,6 +99,9 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
         a3 = sec.numbers("q3", min_length=1)
         if len(a2) < 4:
             raise SpecError(f"{p}.q2: Bézier degree must be at least 3 (4 coefficients), got {len(a2)} coefficients")
+        if len(a2) > limits.MAX_BEZIER_DEGREE + 1:
+            raise SpecError(f"{p}.q2: Bézier degree {len(a2) - 1}; the limit is {limits.MAX_BEZIER_DEGREE}"
+                            f" ({limits.MAX_BEZIER_DEGREE + 1} coefficients: the control law's round-off grows like 3^degree)")
         if len(a3) != len(a2):
             raise SpecError(f"{p}.q3: needs as many coefficients as q2 ({len(a2)}), got {len(a3)}")
         limits.check(tp, "stance_angle", f"{p}.theta_plus")
@@ -277,7 +280,7 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
     if "gait" not in raw:
         raise SpecError('gait: missing; add e.g. "gait": {"seed_f": [...]} (forms: ' + ", ".join(GAIT_FORMS) + ")")
     mujoco_settings, mujoco_steps = parse_mujoco(raw.get("mujoco", {}))
-    return RunSpec(
+    spec = RunSpec(
         name=name,
         description=sec.string("description", ""),
         model=parse_model(raw.get("model", {})),
@@ -289,6 +292,8 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         render=parse_render(raw.get("render", {})),
         raw=raw,
     )
+    limits.check_sampled_gains(spec.controller.kp, spec.controller.kd, spec.mujoco.control_dt)
+    return spec
 
 
 def read_gait_file(path: str | Path) -> str:

@@ -38,6 +38,11 @@ Experiments (``experiment.kind``):
 
 When a point sets ``timestep`` and not ``control_dt``, the control period is the base one if
 it is a whole number of timesteps, else the next whole multiple of the timestep.
+
+Every point is held to a run's bounds when the sweep is planned, before any work
+(``check_point_work``): the gait file's gains against the point's control period, its MuJoCo
+physics steps against ``limits.MAX_PHYSICS_STEPS`` and, for analytic walks, their samples
+against ``limits.MAX_ANALYTIC_SAMPLES``.
 """
 
 from __future__ import annotations
@@ -56,7 +61,8 @@ from ..errors import SpecError
 from ..jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
 from ..study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
 
-__all__ = ["EXPERIMENT_KEYS", "TOP_KEYS", "load_sweep", "parse_sweep", "sweep_context"]
+__all__ = ["EXPERIMENT_KEYS", "FOOTSTRIKE_SPAN_S", "TOP_KEYS", "check_point_work", "load_sweep", "parse_sweep", "point_simulated_s",
+           "sweep_context"]
 
 TOP_KEYS = ("$schema", "name", "description", "gait", "experiment", "base", "grid", "points", "chunk")
 """Top-level keys; ``$schema`` may point an editor at the sweep-file JSON Schema (it is not read)."""
@@ -249,7 +255,68 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
         points.append(Point(k, values, settings, values.get("start_dq_scale", 1.0), values.get("start_torso_offset", 0.0), push))
     if kind == "footstrike" and any(p.push is not None or p.start_dq_scale != 1.0 or p.start_torso_offset != 0.0 for p in points):
         raise SpecError("grid: start perturbations and pushes apply to walk and poincare experiments; footstrike uses random_states")
+    step_s = _step_duration(gait_spec)
+    check_point_work(points, experiment, step_s, gait_spec.controller)
+    if experiment.kind == "walk" and experiment.analytic:  # the analytic walk of every point: run's sample bound
+        sim = gait_spec.simulation
+        samples = experiment.steps * min(1.5 * step_s, sim.max_step_time) / sim.sample_dt
+        if samples > limits.MAX_ANALYTIC_SAMPLES:
+            raise SpecError(f"experiment.analytic: {experiment.steps} analytic steps of about {step_s:.3g} s at the gait file's"
+                            f" simulation.sample_dt {sim.sample_dt:g} s are about {samples:.3g} samples a point, more than the"
+                            f" {limits.MAX_ANALYTIC_SAMPLES:.3g} of a run; use fewer experiment.steps or a larger sample_dt")
     return SweepSpec(name, description, gait_path, experiment, base.as_dict(), tuple(points), chunk, raw)
+
+
+FOOTSTRIKE_SPAN_S = 0.1
+"""Simulated time of a footstrike experiment's simulation after its ``lead_s`` [s]: the
+footstrike's transient and the old foot's lift-off (``engine.walker.OLD_FOOT_TIMEOUT_S``)."""
+
+
+def _step_duration(gait_spec) -> float:
+    """One step's simulated duration [s], as ``product.pipeline.check_budget`` takes it: the
+    analytic period of the gait (cheap for explicit gaits: the zero dynamics only), or
+    ``simulation.max_step_time`` for an ``optimize`` gait (not optimized here) or a gait
+    without a periodic orbit."""
+    if gait_spec.gait.form == "optimize":
+        return gait_spec.simulation.max_step_time
+    from ..hzd import zero_dynamics
+    from .gait_file import resolve_gait
+
+    zd = zero_dynamics.analyze(resolve_gait(gait_spec.gait, gait_spec.model).gait, gait_spec.model)
+    return zd.period_s if zd.fixed_point_exists and zd.period_s > 0 else gait_spec.simulation.max_step_time
+
+
+def point_simulated_s(experiment: Experiment, step_s: float) -> tuple[float, str]:
+    """Simulated seconds of MuJoCo one point of the experiment asks for (its first estimate),
+    and what they are, for the message: ``walk``, ``ladder`` and ``ablation`` walk
+    ``steps`` footstrikes (the ablation's reference walk; its counterfactual walks are not
+    counted), ``poincare`` settles ``steps`` and then walks two-step strides, 1 + 3 x samples x
+    len(eps) per iteration (and one more), ``footstrike`` simulates lead_s + FOOTSTRIKE_SPAN_S
+    for the orbit's state and each random one."""
+    ex = experiment
+    if ex.kind == "footstrike":
+        sims = 1 + ex.random_states
+        return sims * (ex.lead_s + FOOTSTRIKE_SPAN_S), f"{sims} footstrike simulations of {ex.lead_s + FOOTSTRIKE_SPAN_S:.3g} s"
+    strikes = ex.steps
+    if ex.kind == "poincare":
+        strikes += 2 * (ex.iterations + 1) * (1 + 3 * ex.samples * len(ex.eps))
+    return strikes * step_s, f"{strikes} footstrikes of about {step_s:.3g} s"
+
+
+def check_point_work(points, experiment: Experiment, step_s: float, gains) -> None:
+    """Refuse, when the sweep is planned, a point whose control period is too long for the gait
+    file's gains ``gains`` (``limits.check_sampled_gains``), or whose MuJoCo physics steps exceed what one run
+    may take (``limits.MAX_PHYSICS_STEPS``, estimated as ``check_budget`` does for a run: the
+    simulated time x 1.1 / timestep). The message names the point and the fields to change."""
+    for p in points:
+        limits.check_sampled_gains(gains.kp, gains.kd, p.settings.control_dt, f"point {p.id} ({_describe(p.values)})")
+        sim_s, what = point_simulated_s(experiment, step_s)
+        physics = sim_s * 1.1 / p.settings.timestep
+        if physics > limits.MAX_PHYSICS_STEPS:
+            raise SpecError(
+                f"point {p.id} ({_describe(p.values)}): {what} at timestep {p.settings.timestep:g} s are about {physics:.3g}"
+                f" physics steps, more than the {limits.MAX_PHYSICS_STEPS:.3g} one run may take (about 15 minutes here);"
+                f" use fewer experiment.steps{' or random_states' if experiment.kind == 'footstrike' else ''} or a larger timestep")
 
 
 @lru_cache(maxsize=4)
