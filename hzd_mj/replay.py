@@ -3,7 +3,11 @@ usage). This module stays here so that the command and its console script keep t
 
 import sys
 
-from .product.replay import main
+from .product import cli
+
+cli.prepare_process()  # closed or ASCII streams, an unwritable HOME: before the command's imports
+
+from .product.replay import main  # noqa: E402
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -37,8 +37,8 @@ from .interrupts import Interrupted, raise_pending, signals_as_interrupts
 
 __all__ = [
     "EXIT_BAD_INPUT", "EXIT_CHECK_FAILED", "EXIT_ENGINE", "EXIT_INTERNAL", "EXIT_OK", "EXIT_OUTPUT",
-    "MAX_MESSAGE", "SUPPRESS_USAGE", "disk_error", "guarded", "one_line", "OneLineParser", "RawDescription",
-    "save_traceback", "Stage",
+    "MAX_MESSAGE", "SUPPRESS_USAGE", "disk_error", "gl_problem", "guarded", "one_line", "OneLineParser",
+    "prepare_process", "RawDescription", "save_traceback", "Stage",
 ]
 
 SUPPRESS_USAGE = argparse.SUPPRESS
@@ -88,16 +88,163 @@ def save_traceback(command: str, stage: str) -> str:
             f"command line: {' '.join(sys.argv)}\n\n{traceback.format_exc()}")
     try:
         fd, path = tempfile.mkstemp(prefix=f"hzd_mj-{command}-{stamp}-", suffix=".traceback.txt", dir=folder)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+        with os.fdopen(fd, "w", encoding="utf-8", errors="backslashreplace") as f:
             f.write(text)
         return path
     except OSError as err:
         return f"(not saved: {err.strerror})"
 
 
+# ---------------------------------------------------------------------------------------------
+# the process's environment: standard streams, MUJOCO_GL, matplotlib's folders
+
+
+class _TolerantStream:
+    """A standard stream that cannot crash its command: text the terminal's encoding lacks is
+    escaped (``\\xb5``), and once the reader has gone (a closed pipe: ``| head``) the rest is
+    dropped, so that the command still finishes its folder and ends with its own exit code."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self._gone = False
+
+    def _dropped(self) -> None:
+        self._gone = True
+        try:  # the interpreter's own flush at exit must not find the broken pipe either
+            fd = self._stream.fileno()
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, fd)
+            os.close(null)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def write(self, text: str) -> int:
+        if self._gone:
+            return len(text)
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._dropped()
+            return len(text)
+
+    def flush(self) -> None:
+        if self._gone:
+            return
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._dropped()
+
+    def isatty(self) -> bool:
+        return not self._gone and self._stream.isatty()
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def prepare_process() -> None:
+    """Make the process safe to report from, whatever it was started with (idempotent; called by
+    every command before it parses its arguments):
+
+    * a closed descriptor 0, 1 or 2 (``2>&-``) is opened on /dev/null, so that no file the
+      command opens takes its number (and a C library's warnings cannot land in it), and a
+      missing ``sys.stdout``/``sys.stderr`` is one on /dev/null;
+    * stdout and stderr escape what their encoding cannot show (ASCII, ``LC_ALL=C``), and
+      survive a reader that has gone (``_TolerantStream``);
+    * matplotlib gets a private folder for its configuration and font cache when the usual
+      ones (under HOME) cannot be written, instead of warning on every import."""
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            try:
+                null = os.open(os.devnull, os.O_RDWR)
+                if null != fd:
+                    os.dup2(null, fd)
+                    os.close(null)
+            except OSError:
+                pass
+    for name in ("stdout", "stderr"):
+        stream = getattr(sys, name)
+        if stream is None:
+            stream = open(os.devnull, "w", encoding="utf-8")
+        if isinstance(stream, _TolerantStream):
+            continue
+        if stream is getattr(sys, f"__{name}__", None) or stream.__class__.__module__ in ("io", "_io"):
+            try:
+                stream.reconfigure(errors="backslashreplace")
+            except (AttributeError, ValueError, OSError):
+                pass
+            setattr(sys, name, _TolerantStream(stream))
+    _private_matplotlib_folder()
+
+
+def _writable_folder(path: str) -> bool:
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return False
+    return os.path.isdir(path) and os.access(path, os.W_OK | os.X_OK)
+
+
+def _private_matplotlib_folder() -> None:
+    """Point MPLCONFIGDIR at a folder of this user's under the temporary directory when
+    matplotlib's own (``~/.config/matplotlib``, ``~/.cache/matplotlib``) cannot be written: a
+    read-only or missing HOME. Must run before matplotlib is imported; says nothing."""
+    if os.environ.get("MPLCONFIGDIR") or "matplotlib" in sys.modules:
+        return
+    home = os.path.expanduser("~")
+    config = os.path.join(os.environ.get("XDG_CONFIG_HOME") or os.path.join(home, ".config"), "matplotlib")
+    cache = os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.join(home, ".cache"), "matplotlib")
+    if os.path.isdir(home) and _writable_folder(config) and _writable_folder(cache):
+        return
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    private = os.path.join(tempfile.gettempdir(), f"hzd_mj-matplotlib-{uid}")
+    try:
+        os.mkdir(private, 0o700)
+    except FileExistsError:
+        pass
+    except OSError:
+        private = ""
+    try:
+        info = os.lstat(private) if private else None
+        mine = info is not None and os.path.isdir(private) and not os.path.islink(private) and (
+            not hasattr(os, "getuid") or info.st_uid == uid) and os.access(private, os.W_OK)
+    except OSError:
+        mine = False
+    if not mine:
+        try:
+            private = tempfile.mkdtemp(prefix="hzd_mj-matplotlib-")
+        except OSError:
+            return
+    os.environ["MPLCONFIGDIR"] = private
+
+
+_GL_OFF = ("disable", "disabled", "off", "false", "0")
+_GL_ON = ("enable", "enabled", "on", "true", "1")
+
+
+def gl_problem() -> str | None:
+    """Why ``MUJOCO_GL`` would make ``import mujoco`` fail (the values mujoco's gl_context
+    accepts on this platform), or None. Checked before mujoco is imported."""
+    import platform
+
+    value = os.environ.get("MUJOCO_GL")
+    if value is None:
+        return None
+    named = {"Linux": ("egl", "osmesa", "glfw", "glx"), "Windows": ("glfw", "wgl"), "Darwin": ("glfw", "cgl")}.get(
+        platform.system(), ("glfw",))
+    if value.lower().strip() in (*named, *_GL_ON, *_GL_OFF, ""):
+        return None
+    return (f"MUJOCO_GL={value!r}: not a rendering backend MuJoCo knows; set MUJOCO_GL to one of {', '.join(named)}"
+            " (or unset it)")
+
+
 def guarded(command: str, body: Callable[[Stage], int], interrupted: str) -> int:
     """Run a command's ``body(stage)`` and turn every way it can end into an exit code and, for
-    errors, one line on stderr (the last line the command prints)."""
+    errors, one line on stderr (the last line the command prints). The environment is checked
+    first (``gl_problem``): a bad MUJOCO_GL is bad input, before anything imports mujoco."""
+    prepare_process()
     stage = Stage()
 
     def say(text: str) -> None:
@@ -107,6 +254,9 @@ def guarded(command: str, body: Callable[[Stage], int], interrupted: str) -> int
     received: list[int] = []
     try:
         with signals_as_interrupts(received):
+            problem = gl_problem()
+            if problem is not None:
+                raise HzdError(problem)
             return body(stage)
     except Exception as err:
         if not received:

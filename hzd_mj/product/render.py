@@ -42,7 +42,11 @@ __all__ = [
     "render_walk", "slowmo_times", "VideoRenderer",
 ]
 
-UNAVAILABLE = (mujoco.FatalError, RuntimeError, OSError, ImportError, AttributeError)
+try:  # PyOpenGL's errors (NullFunctionError: an OSMesa or GL library that loads but cannot make a context)
+    from OpenGL.error import Error as _GLError
+except ImportError:  # without PyOpenGL, mujoco's own GL platforms raise the errors above
+    _GLError = RuntimeError
+UNAVAILABLE = (mujoco.FatalError, RuntimeError, OSError, ImportError, AttributeError, _GLError)
 """What rendering raises where offscreen rendering is unavailable (no EGL, display or ffmpeg)."""
 BAR_PER_WEIGHT = 0.5
 """Force-bar length of one body weight [m]; each further factor of ten adds as much (bar_length)."""

@@ -1,4 +1,5 @@
-"""The gait file's ``render`` section: the videos' size, rate, length and look (pure data)."""
+"""The gait file's ``render`` section: the videos' size, rate, length and look (pure data); and
+what the environment (``MUJOCO_GL``) says about rendering, read before mujoco is imported."""
 
 from __future__ import annotations
 
@@ -8,7 +9,45 @@ from dataclasses import dataclass
 from .. import limits
 from ..errors import SpecError
 
-__all__ = ["RenderSettings", "threaded_gl"]
+__all__ = ["RenderSettings", "offscreen_problem", "threaded_gl"]
+
+_GL_OFF = ("disable", "disabled", "off", "false", "0")
+_OSMESA = ("OSMesa", "libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")
+
+
+def offscreen_problem() -> str | None:
+    """Why the MUJOCO_GL this process was given cannot render the videos here, when that is
+    known before mujoco is imported (no OSMesa library, a window system without a display,
+    rendering turned off), or None; the video stage finds the rest. Imports no GL module (it may
+    load the OSMesa library, to see that it is there)."""
+    import ctypes.util
+    import os
+    import sys
+
+    gl = os.environ.get("MUJOCO_GL", "").lower().strip()
+    if gl in _GL_OFF:
+        return f"MUJOCO_GL={gl} turns MuJoCo's rendering off; set MUJOCO_GL=egl for offscreen rendering"
+    if gl == "osmesa" and not any(ctypes.util.find_library(n) or _loads(n) for n in _OSMESA):
+        return ("MUJOCO_GL=osmesa, and the OSMesa library is not installed; install it (Debian, Ubuntu: apt install"
+                " libosmesa6) or set MUJOCO_GL=egl")
+    if gl not in ("egl", "osmesa") and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return (f"MUJOCO_GL={gl or '(empty)'} renders through a window system, and there is no display (DISPLAY is not"
+                " set); set MUJOCO_GL=egl for offscreen rendering")
+    return None
+
+
+def _loads(name: str) -> bool:
+    if not name.startswith("lib"):
+        return False
+    import ctypes
+
+    try:
+        ctypes.CDLL(name)
+    except OSError:
+        return False
+    return True
+
 
 def threaded_gl() -> bool:
     """Whether rendering may run in a thread: EGL and OSMesa make offscreen contexts in any

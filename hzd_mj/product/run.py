@@ -90,12 +90,17 @@ def _main(args, stage: cli.Stage) -> int:
     out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
     folder = OutputFolder.claim(out_dir, "run", args.force)
     from . import pipeline
+    from .render_settings import offscreen_problem
 
     progress = pipeline.Progress(quiet=args.quiet)
+    no_video = None if args.no_video or args.no_mujoco else offscreen_problem()
+    if no_video is not None:  # known before mujoco is imported: the run goes on without video and says so
+        no_video = f"no video: offscreen rendering is not available here ({no_video})"
+        progress.stage(no_video)
     options = pipeline.Options(
         steps=args.steps,
         mujoco=not args.no_mujoco,
-        video=not args.no_video,
+        video=not args.no_video and no_video is None,
         video_required=args.video or "render" in spec.raw,
         quiet=args.quiet,
         stage=stage,
@@ -104,6 +109,7 @@ def _main(args, stage: cli.Stage) -> int:
     with writing(folder) as tmp:
         (tmp / "gait.json").write_text(text, encoding="utf-8")
         outcome = pipeline.run(spec, tmp, options, progress)
+        _no_video(outcome, no_video, options.video_required)
         pipeline.write_json(tmp / "metrics.json", outcome.metrics)
         from . import report
 
@@ -111,9 +117,24 @@ def _main(args, stage: cli.Stage) -> int:
         progress.stage("report")
         report.write_report(tmp, folder_name=out_dir.name)
     if not args.quiet:
-        progress.stage(f"done: {out_dir}/")
-        print(pipeline.summary_table(outcome.metrics))
+        try:  # the folder is complete: a reader that has gone does not make the run fail
+            progress.stage(f"done: {out_dir}/")
+            print(pipeline.summary_table(outcome.metrics), flush=True)
+        except BrokenPipeError:
+            pass
     return outcome.exit_code
+
+
+def _no_video(outcome, message: str | None, required: bool) -> None:
+    """Record a video skipped at start-up (``offscreen_problem``) as the video stage records one
+    it could not render: the reason in metrics.json, and a failed check if video was required."""
+    mj = outcome.metrics.get("mujoco")
+    if message is None or outcome.metrics.get("video") is not None or not isinstance(mj, dict) or "skipped" in mj:
+        return
+    outcome.metrics["video"] = {"skipped": message}
+    if required:
+        outcome.metrics.setdefault("checks", []).append({"name": "video rendered", "passed": False, "detail": message})
+        outcome.exit_code = max(outcome.exit_code, 1)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,14 @@ intact rows are kept, and the one line says how many.
 
 The folder is locked (``fcntl.flock`` on ``.hzd_mj-lock`` inside it) while a command works in
 it: a second driver on the same folder, local or Ray, is refused at once.
+
+A damaged store (not SQLite, truncated, a table missing, a row that is not the JSON object of
+its point) is refused in one line that names it and the repair: move it aside, and the next
+run imports results.csv's rows into a new store. A new store is made under a temporary name
+and renamed once its tables exist, so an interrupted creation never leaves a store without
+tables. A store another program holds locked is refused as in use; a full disk is the disk's
+error (exit 5), never a traceback. The store is opened by its path, never as an SQLite URI of
+an unescaped path (``#``, ``?``, ``%`` in a folder name).
 """
 
 from __future__ import annotations
@@ -32,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SpecError
-from ..folders import MARKER, check_name, folder_kind, lock_file, unlock_file, write_marker
+from ..folders import MARKER, check_name, folder_kind, lock_file, unlock_file, write_marker, write_new
 
 __all__ = [
     "CSV", "LOCK", "OWN_TEMPS", "SCHEMA_VERSION", "STORE", "cell", "import_legacy_csv", "open_folder",
@@ -43,7 +51,8 @@ STORE = "results.sqlite"
 CSV = "results.csv"
 LOCK = ".hzd_mj-lock"
 SCHEMA_VERSION = 1
-OWN_TEMPS = (".sweep.json.tmp", f"{MARKER}.tmp", LOCK, MARKER, ".results.csv.tmp")
+NEW_STORE = f".{STORE}.tmp"
+OWN_TEMPS = (".sweep.json.tmp", f"{MARKER}.tmp", LOCK, MARKER, ".results.csv.tmp", NEW_STORE, f"{NEW_STORE}-journal")
 """What a sweep folder holds before its sweep.json: a folder of only these is a new sweep."""
 
 
@@ -58,6 +67,107 @@ def cell(v) -> str:
     if isinstance(v, float):
         return "" if math.isnan(v) else repr(v)
     return str(v)
+
+
+class StoreDamaged(sqlite3.DatabaseError):
+    """The store opens, but what it holds is not a sweep's result store."""
+
+
+def _damaged(folder: Path, why: object, flag: str | None = "--out") -> SpecError:
+    """The one line for a damaged store: what is wrong, and the repair."""
+    store = folder / STORE
+    where = f"{flag} {folder}" if flag else str(folder)
+    return SpecError(f"{where}: its {STORE} is damaged ({why}); move it aside (mv {_quoted(store)} {_quoted(store)}.damaged):"
+                     f" the next run imports the rows of {CSV} into a new store and computes the rest; or choose another --out")
+
+
+def _quoted(path: Path) -> str:
+    import shlex
+
+    return shlex.quote(str(path))
+
+
+def _store_error(folder: Path, err: sqlite3.Error, flag: str | None = "--out") -> Exception:
+    """What an SQLite error while opening or using the store means for the user: the disk's
+    error (full, read-only, I/O: exit 5), a store another program holds (bad input), or damage."""
+    import errno
+
+    text = str(err)
+    where = f"{flag} {folder}" if flag else str(folder)
+    if isinstance(err, StoreDamaged):
+        return _damaged(folder, text, flag)
+    if "locked" in text or "busy" in text:
+        return SpecError(f"{where}: its {STORE} is locked by another program ({text}); close that program (an sqlite3"
+                         " shell, a viewer) and run the command again")
+    for words, code in (("disk is full", errno.ENOSPC), ("disk I/O error", errno.EIO), ("readonly", errno.EROFS),
+                        ("read-only", errno.EROFS), ("unable to open", errno.EACCES)):
+        if words in text:
+            return OSError(code, f"{text} (SQLite)", str(folder / STORE))
+    return _damaged(folder, text, flag)
+
+
+def _decoded(point_id: int, key: str, text: str) -> dict:
+    """A stored row's JSON: an object of strings naming its own point, or StoreDamaged."""
+    try:
+        row = json.loads(text)
+    except (TypeError, ValueError):
+        raise StoreDamaged(f"point {point_id}'s row is not JSON") from None
+    if not isinstance(row, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in row.items()):
+        raise StoreDamaged(f"point {point_id}'s row is not an object of strings")
+    if row.get("point_id") != str(point_id) or row.get("key") != key:
+        raise StoreDamaged(f"point {point_id}'s row does not name its point (point_id and key missing or different)")
+    return row
+
+
+def _read_rows(db: sqlite3.Connection) -> list[dict[str, str]]:
+    return [_decoded(pid, key, text) for pid, key, text in db.execute("SELECT point_id, key, row FROM points ORDER BY point_id")]
+
+
+def _check_tables(db: sqlite3.Connection) -> None:
+    """The store's tables are the ones this module makes, with their columns."""
+    tables = {name for (name,) in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    if not tables:
+        raise StoreDamaged("it holds no tables: empty or truncated")
+    for table, columns in (("meta", ["name", "value"]), ("points", ["point_id", "key", "mujoco_version", "row"])):
+        if table not in tables:
+            raise StoreDamaged(f"no {table} table")
+        found = [c[1] for c in db.execute(f"PRAGMA table_info({table})")]
+        if found != columns:
+            raise StoreDamaged(f"the {table} table has the columns {found}, not {columns}")
+
+
+def _create_store(out: Path, kind: str) -> None:
+    """A new, empty store with its tables, made under a temporary name and renamed into place."""
+    tmp = out / NEW_STORE
+    journal = out / f"{NEW_STORE}-journal"
+    if journal.exists() or journal.is_symlink():
+        raise SpecError(f"{journal}: a file is in the way at hzd_mj's temporary name; hzd_mj never writes through or removes"
+                        " a file it did not create: move it away")
+    try:  # claimed exclusively, never through a link: SQLite then makes its database in the empty file
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666))
+    except FileExistsError:
+        raise SpecError(f"{tmp}: a file is in the way at hzd_mj's temporary name; hzd_mj never writes through or removes"
+                        " a file it did not create: move it away") from None
+    try:
+        db = sqlite3.connect(tmp, isolation_level=None, timeout=0)
+        try:
+            db.execute("PRAGMA journal_mode=DELETE")
+            db.execute("BEGIN IMMEDIATE")
+            db.execute("CREATE TABLE meta (name TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            db.execute("CREATE TABLE points (point_id INTEGER PRIMARY KEY, key TEXT NOT NULL,"
+                       " mujoco_version TEXT NOT NULL, row TEXT NOT NULL)")
+            db.execute("INSERT INTO meta VALUES ('schema_version', ?), ('kind', ?)", (str(SCHEMA_VERSION), kind))
+            db.execute("COMMIT")
+        finally:
+            db.close()
+        os.replace(tmp, out / STORE)
+    except BaseException:
+        for leftover in (tmp, out / f"{NEW_STORE}-journal"):
+            try:
+                os.unlink(leftover)
+            except OSError:
+                pass
+        raise
 
 
 def _aside(path: Path, tag: str) -> Path:
@@ -96,19 +206,26 @@ class SweepFolder:
     # ------------------------------------------------------------------ rows
 
     def _insert(self, rows: list[dict]) -> None:
-        self.db.execute("BEGIN IMMEDIATE")
         try:
-            for r in rows:
-                self.db.execute("INSERT INTO points VALUES (?, ?, ?, ?)",
-                                (int(r["point_id"]), str(r["key"]), str(r.get("mujoco_version") or "unknown"), json.dumps(r)))
-            self.db.execute("COMMIT")
-        except BaseException:
-            self.db.execute("ROLLBACK")
-            raise
+            self.db.execute("BEGIN IMMEDIATE")
+            try:
+                for r in rows:
+                    self.db.execute("INSERT INTO points VALUES (?, ?, ?, ?)",
+                                    (int(r["point_id"]), str(r["key"]), str(r.get("mujoco_version") or "unknown"), json.dumps(r)))
+                self.db.execute("COMMIT")
+            except BaseException:
+                if self.db.in_transaction:  # SQLite has already rolled back after a full disk
+                    self.db.execute("ROLLBACK")
+                raise
+        except sqlite3.Error as err:
+            raise _store_error(self.path, err) from None
 
     def rows(self) -> list[dict[str, str]]:
         """Every stored row (cells as strings, as in results.csv), by point id."""
-        return [json.loads(r) for (r,) in self.db.execute("SELECT row FROM points ORDER BY point_id")]
+        try:
+            return _read_rows(self.db)
+        except sqlite3.Error as err:
+            raise _store_error(self.path, err) from None
 
     def add(self, rows: list[dict]) -> None:
         """Store finished rows (one transaction), then export results.csv."""
@@ -134,14 +251,15 @@ class SweepFolder:
         return buf.getvalue()
 
     def export(self) -> None:
-        tmp = self.path / ".results.csv.tmp"
-        tmp.write_text(self.export_text(), encoding="utf-8")
-        os.replace(tmp, self.path / CSV)
+        write_new(self.path / CSV, self.export_text().encode("utf-8"))
 
     def close(self, keep: bool = True) -> None:
         """Release the folder. ``keep=False`` after a failure: a folder this command created and
         that stores no result is removed again (with the parents it made)."""
-        rows = self.db.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+        try:
+            rows = self.db.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+        except sqlite3.Error:
+            rows = 1  # unknown: keep the folder
         self.db.close()
         unlock_file(self.path / LOCK, self.lock_fd)
         if not keep and rows == 0 and self.created:
@@ -225,32 +343,40 @@ def _open_locked(out, record, kind, points, settings, fd, flag, engine) -> "Swee
         raise SpecError(f"{flag} {out}: its {STORE} is not a regular file; move it away")
     write_marker(out, "sweep")
     if not meta.is_file():
-        tmp = out / ".sweep.json.tmp"
-        tmp.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
-        os.replace(tmp, meta)
+        write_new(meta, (json.dumps(record, indent=2) + "\n").encode("utf-8"))
     fresh = not store.exists()
+    db = None
     try:
+        if fresh:
+            _create_store(out, kind)
         db = sqlite3.connect(store, isolation_level=None, timeout=0)
         db.execute("PRAGMA journal_mode=DELETE")
-        db.execute("CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL)")
-        db.execute("CREATE TABLE IF NOT EXISTS points (point_id INTEGER PRIMARY KEY, key TEXT NOT NULL,"
-                   " mujoco_version TEXT NOT NULL, row TEXT NOT NULL)")
+        _check_tables(db)
         version = db.execute("SELECT value FROM meta WHERE name = 'schema_version'").fetchone()
         if version is None:
-            db.execute("INSERT INTO meta VALUES ('schema_version', ?), ('kind', ?)", (str(SCHEMA_VERSION), kind))
-        elif version[0] != str(SCHEMA_VERSION):
+            raise StoreDamaged("no schema_version in its meta table")
+        if version[0] != str(SCHEMA_VERSION):
             raise SpecError(f"{flag} {out}: its {STORE} has schema version {version[0]}, this hzd_mj writes"
                             f" {SCHEMA_VERSION}; use a new --out")
         if db.execute("PRAGMA quick_check").fetchone()[0] != "ok":
-            raise sqlite3.DatabaseError("quick_check failed")
-    except sqlite3.DatabaseError as err:
-        raise SpecError(f"{flag} {out}: its {STORE} is damaged ({err}); move it aside (the rows of {CSV} are imported"
-                        " again on the next run) or choose another --out") from None
-    folder = SweepFolder(out, db, kind, fd)
-    folder._check_points(points)
-    engines = sorted({v for (v,) in db.execute("SELECT DISTINCT mujoco_version FROM points")})
-    if engine is not None and engines and engines != [engine]:
+            raise StoreDamaged("quick_check failed")
+        _read_rows(db)  # every row decodes and names its point
+        engines = sorted({v for (v,) in db.execute("SELECT DISTINCT mujoco_version FROM points")})
         n = db.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+    except BaseException as err:
+        if db is not None:
+            db.close()
+        if isinstance(err, sqlite3.Error):
+            raise _store_error(out, err, flag) from None
+        raise
+    folder = SweepFolder(out, db, kind, fd)
+    try:
+        folder._check_points(points)
+    except BaseException:
+        db.close()
+        raise
+    if engine is not None and engines and engines != [engine]:
+        db.close()
         raise SpecError(f"{flag} {out}: its {n} finished points were computed with MuJoCo {', '.join(engines)}, and this"
                         f" is MuJoCo {engine}; resume it with that version, or choose another --out")
     if fresh and csv_path.is_file():
@@ -340,14 +466,17 @@ def stored_rows(folder: Path) -> list[dict]:
     results.csv in a folder made before the store (malformed lines are skipped)."""
     store = folder / STORE
     if store.is_file() and not store.is_symlink():
-        try:
-            db = sqlite3.connect(f"file:{store}?mode=ro", uri=True)
+        from urllib.parse import quote
+
+        try:  # read-only, through a URI whose path is escaped (a folder named "a#b", "q?x" or "50%")
+            db = sqlite3.connect(f"file:{quote(os.fsencode(store.resolve()))}?mode=ro", uri=True, timeout=0)
             try:
-                return [json.loads(r) for (r,) in db.execute("SELECT row FROM points ORDER BY point_id")]
+                _check_tables(db)
+                return _read_rows(db)
             finally:
                 db.close()
-        except sqlite3.DatabaseError as err:
-            raise SpecError(f"{folder}: its {STORE} is damaged ({err}); move it aside") from None
+        except sqlite3.Error as err:
+            raise _store_error(folder, err, None) from None
     path = folder / CSV
     if not path.is_file() or path.is_symlink():
         return []
