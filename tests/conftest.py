@@ -38,3 +38,16 @@ def captured(monkeypatch):
 
     for f in figs:
         plt.close(f)
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    """A working folder for one case: the current folder, HOME and the crash folder inside it."""
+    work = tmp_path / "work"
+    work.mkdir()
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.chdir(work)
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.setenv("HZD_MJ_CRASH_DIR", str(tmp_path))
+    return work

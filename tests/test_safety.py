@@ -23,6 +23,7 @@ from typing import Callable
 import pytest
 
 from hzd_mj import folders, run as run_mod, sweep as sweep_mod
+from hzd_mj.errors import SpecError
 from hzd_mj.product import cli, compare, outdir, pipeline, report, run_folder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,7 +45,8 @@ def _gait(**over) -> dict:
 
 
 def _snapshot(root: Path) -> dict[str, tuple]:
-    """Every entry under ``root``: kind, size and content hash (a changed or removed file shows)."""
+    """Every entry under ``root``: kind, its number of names and content hash (a changed or removed
+    file shows; a link by its target)."""
     import hashlib
 
     snap = {}
@@ -57,7 +59,7 @@ def _snapshot(root: Path) -> dict[str, tuple]:
             elif p.is_dir():
                 snap[rel] = ("dir",)
             else:
-                snap[rel] = ("file", hashlib.sha256(p.read_bytes()).hexdigest())
+                snap[rel] = ("file", os.lstat(p).st_nlink, hashlib.sha256(p.read_bytes()).hexdigest())
     return snap
 
 
@@ -226,19 +228,6 @@ def _two_runs(tmp: Path) -> list[str]:
 CASES = _cases()
 
 
-@pytest.fixture
-def workdir(tmp_path, monkeypatch):
-    """A working folder for one case: the current folder, HOME and the crash folder inside it."""
-    work = tmp_path / "work"
-    work.mkdir()
-    home = tmp_path / "home"
-    home.mkdir()
-    monkeypatch.chdir(work)
-    monkeypatch.setenv("HOME", str(home))
-    monkeypatch.setenv("HZD_MJ_CRASH_DIR", str(tmp_path))
-    return work
-
-
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_catalog(case: Case, workdir, capsys):
     args = case.setup(workdir)
@@ -280,19 +269,17 @@ def test_force_replaces_only_its_own_run_folder(workdir, capsys):
 
 
 @pytest.mark.slow
-def test_legacy_run_folder_recognised_by_its_layout(workdir):
-    """A run folder written before the marker existed is replaced by --force; one with a file
-    of the user's among the run's own is not."""
+def test_folder_without_the_marker_is_never_replaced(workdir):
+    """No layout heuristic (issue 21): a run folder whose marker is gone holds nothing that
+    proves it is hzd_mj's, so --force refuses it even when it holds only a run's own files.
+    (Until issue 21 such a folder was replaced, as "written before the marker existed".)"""
     gait = _gait_file(workdir)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet"]) == 0
     (workdir / "r" / folders.MARKER).unlink()
-    assert folders.folder_kind(workdir / "r") == "run"
-    (workdir / "r" / "my_notes.txt").write_text("mine")
     assert folders.folder_kind(workdir / "r") is None
+    before = _snapshot(workdir)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet", "--force"]) == 2
-    assert (workdir / "r" / "my_notes.txt").read_text() == "mine"
-    (workdir / "r" / "my_notes.txt").unlink()
-    assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet", "--force"]) == 0
+    assert _snapshot(workdir) == before
 
 
 def test_second_writer_on_the_same_out_is_refused(workdir, capsys):
@@ -336,7 +323,7 @@ def test_force_replacement_is_atomic(workdir, monkeypatch):
     and the set-aside old folder is removed by the next command in that folder."""
     gait = _gait_file(workdir)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet"]) == 0
-    (workdir / "r" / "old_marker.png").write_bytes(b"old")
+    first = (workdir / "r" / "metrics.json").stat().st_ino  # (a file added to r would now make --force refuse: issue 21)
     real_rmtree = outdir.shutil.rmtree
 
     def interrupted(path, *a, **k):
@@ -347,7 +334,7 @@ def test_force_replacement_is_atomic(workdir, monkeypatch):
     monkeypatch.setattr(outdir.shutil, "rmtree", interrupted)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet", "--force"]) == 130
     monkeypatch.setattr(outdir.shutil, "rmtree", real_rmtree)
-    assert (workdir / "r" / "metrics.json").is_file() and not (workdir / "r" / "old_marker.png").exists()
+    assert (workdir / "r" / "metrics.json").stat().st_ino != first
     assert list(workdir.glob(".r.hzd_mj-old-*")), "the old folder is set aside, not half-deleted"
     assert run_mod.main([gait, "--out", "other", "--no-mujoco", "--steps", "1", "--quiet"]) == 0
     assert not list(workdir.glob(".r.hzd_mj-old-*")), "the next command removed the stale set-aside folder"
@@ -522,7 +509,8 @@ def test_report_embeds_only_the_runs_own_files(workdir):
     fig = workdir / "r" / "zero_dynamics_limit_cycle.png"
     fig.unlink()
     os.symlink(secret, fig)
-    assert "zero_dynamics_limit_cycle.png" not in run_folder.load_run(workdir / "r").figures
+    with pytest.raises(SpecError, match="symbolic link"):  # refused (issue 21), no longer skipped silently
+        run_folder.load_run(workdir / "r")
 
 
 def test_help_prints_usage_once():
@@ -699,11 +687,19 @@ def test_intact_legacy_folder_is_imported(workdir, capsys):
     assert (folder / "results.sqlite").is_file() and not list(folder.glob("results.csv.*"))
 
 
-def test_folder_left_between_mkdir_and_sweep_json_resumes(workdir):
-    """What a SIGKILL between creating the folder and renaming sweep.json in leaves."""
+def test_folder_left_between_mkdir_and_sweep_json_is_refused_untouched(workdir, capsys):
+    """What a SIGKILL between creating the folder and renaming sweep.json in leaves: a file at
+    a temporary name, which nothing proves is hzd_mj's (issue 21: it is never written through or
+    removed), so the command stops in one line naming it. (Until issue 21 it was overwritten.)"""
     sweep = _sweep_file(workdir)
     (workdir / "sw").mkdir()
     (workdir / "sw" / ".sweep.json.tmp").write_text('{"half": ')
+    before = _snapshot(workdir)
+    assert sweep_mod.main([sweep, "--out", "sw", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and ".sweep.json.tmp" in err[0], err
+    assert _snapshot(workdir) == before
+    (workdir / "sw" / ".sweep.json.tmp").unlink()
     assert sweep_mod.main([sweep, "--out", "sw", "--quiet"]) == 0
     assert [r["point_id"] for r in _csv_rows(workdir / "sw")] == ["0"]
 

@@ -324,8 +324,10 @@ MAX_FIGURE_BYTES = 50_000_000
 
 
 def read_regular_file(path: Path) -> bytes:
-    """The bytes of a regular file, opened without following a symbolic link (O_NOFOLLOW): a
-    link planted in a run folder is never read through. SpecError otherwise."""
+    """The bytes of a regular file with one name, opened without following a symbolic link
+    (O_NOFOLLOW): a link planted in a run folder is never read through, and a hard link (a
+    file with a second name, st_nlink > 1: possibly a user's file) is refused too. SpecError
+    otherwise."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
     except OSError as err:
@@ -334,13 +336,20 @@ def read_regular_file(path: Path) -> bytes:
         st = os.fstat(f.fileno())
         if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_FIGURE_BYTES:
             raise SpecError(f"report: {path} is not a regular file under {MAX_FIGURE_BYTES} bytes")
+        if st.st_nlink > 1:
+            raise SpecError(f"report: {path} is a hard link (it has {st.st_nlink} names); a report reads only the"
+                            " run's own files: move it away")
         return f.read()
 
 
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` through a temporary file created exclusively without following a
+    link, renamed in (never half-written, never written through a link: ``folders.write_new``).
+    In a finished folder of hzd_mj's, a file there that is not the one hzd_mj wrote is refused
+    (``folders.check_overwrite``), and the marker's manifest is updated for the new one
+    (``folders.record_written``)."""
+    from ..folders import check_overwrite, record_written, write_new
 
-
+    check_overwrite(path)
+    write_new(path, text.encode("utf-8", errors="surrogateescape"))  # a path decoded under LC_ALL=C
+    record_written(path)

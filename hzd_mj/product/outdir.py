@@ -1,8 +1,9 @@
 """Output folders that never destroy what is not hzd_mj's, and are complete or absent.
 
 Every folder hzd_mj writes (a run, a comparison, a sweep) holds a marker file, ``.hzd_mj``:
-JSON with the folder's kind and the files hzd_mj wrote into it. The rules, for every command
-that writes a folder:
+JSON with the folder's kind and, once the folder is finished, the manifest of every file and
+folder hzd_mj wrote into it, each file with its size and sha256 (``folders.manifest``). The
+rules, for every command that writes a folder:
 
 * **Checked before any work** (``OutputFolder.claim``): the path's name, that it is not a
   symbolic link (dangling or not), that no file stands where a folder must go, that the
@@ -11,19 +12,26 @@ that writes a folder:
 * **One writer at a time.** The claim holds an exclusive lock (``fcntl.flock``) on
   ``.<name>.hzd_mj-lock`` beside the target until the folder is in place, so a second command
   on the same ``--out`` is refused at once. The kernel drops the lock when a process dies,
-  even by SIGKILL.
-* **``--force`` replaces only a folder hzd_mj wrote**: one with the marker, or, for folders
-  written before the marker existed, one whose every entry is a file of that kind's own
-  layout. Anything else is refused whatever the path, and ``/``, the home folder, the current
-  folder and its ancestors and the repository holding this package are refused outright.
+  even by SIGKILL. The lock file is created exclusively; a file of that name that is not a
+  free hzd_mj lock is an error, never removed (``folders.lock_file``).
+* **``--force`` replaces only what is proven hzd_mj's** (``folders.ownership_problem``): the
+  marker's manifest lists every entry, nothing is there that it does not list, nothing listed
+  has changed. Anything else is refused in one line naming what was found, whatever the path;
+  no folder is ever recognised by its layout. ``/``, the home folder, the current folder and
+  its ancestors and the repository holding this package are refused outright. The replaced
+  folder is checked again just before it is renamed aside.
 * **Atomic.** The results are written into ``.<name>.hzd_mj-tmp-<hex>`` beside the target and
   renamed into place at the end. A replaced folder is first renamed aside
   (``.<name>.hzd_mj-old-<hex>``), then the new one renamed in, and only then the old one
-  deleted, so an interruption at any moment leaves the old results or the new ones.
+  deleted.
+* **Recoverable at any moment** (``recover``, run by every claim for every name in the folder,
+  under that name's lock): after a SIGKILL between the two renames the newest complete folder
+  that is provably hzd_mj's and unchanged is renamed into place, and only the pieces it
+  supersedes are deleted. A temporary folder still being written is deleted when its marker
+  names its own inode. Nothing that is not provably hzd_mj's is ever touched.
 * **Nothing left behind.** A failure or an interruption removes the temporary folder and the
-  parent folders the claim created. Temporary and set-aside folders left by a killed process
-  (SIGKILL) are removed by the next claim in the same folder: they carry the marker, and their
-  name's lock is free. Nothing without the marker is ever touched.
+  parent folders the claim created: the claim registers its cleanup (``interrupts.on_interrupt``)
+  before it creates anything, so a signal between the claim and the writing block is covered.
 * Folders are created with ``os.mkdir``, so the umask applies as for any folder (a report can
   be shared or served).
 """
@@ -44,14 +52,14 @@ from ..folders import (
     OLD_TAG,
     TMP_TAG,
     check_name,
-    folder_kind,
     lock_file,
+    ownership_problem,
     read_marker,
     unlock_file,
     write_marker,
 )
 
-__all__ = ["clean_stale", "OutputFolder", "writing"]
+__all__ = ["clean_stale", "OutputFolder", "recover", "writing"]
 
 def _protected(path: Path) -> str | None:
     """Why ``path`` may never be replaced, or None."""
@@ -70,31 +78,94 @@ def _protected(path: Path) -> str | None:
     return None
 
 
-def clean_stale(parent: Path) -> list[Path]:
-    """Remove what killed hzd_mj processes left in ``parent``: temporary and set-aside folders
-    that carry the marker and whose name's lock nobody holds, and their free lock files.
-    Returns what was removed. Nothing without the marker is touched."""
-    removed: list[Path] = []
+def _pieces(parent: Path) -> dict[str, list[tuple[str, Path]]]:
+    """Temporary and set-aside folders in ``parent``, by the name of the folder they are for:
+    name -> [(tag, path)]."""
+    out: dict[str, list[tuple[str, Path]]] = {}
     try:
         entries = list(os.scandir(parent))
     except OSError:
-        return removed
+        return out
     for e in entries:
         for tag in (TMP_TAG, OLD_TAG):
-            if not (e.name.startswith(".") and tag in e.name) or not e.is_dir(follow_symlinks=False):
-                continue
-            name = e.name[1 : e.name.index(tag)]
-            if read_marker(Path(e.path)) is None:
-                continue
-            lock = parent / f".{name}{LOCK_TAG}"
+            if e.name.startswith(".") and tag in e.name and e.is_dir(follow_symlinks=False):
+                out.setdefault(e.name[1 : e.name.index(tag)], []).append((tag, Path(e.path)))
+    return out
+
+
+def _unfinished_ours(path: Path) -> bool:
+    """A temporary folder a killed claim left: its marker says it is being written and names the
+    folder's own inode (a marker copied or forged into another folder does not match)."""
+    marker = read_marker(path)
+    try:
+        ino = os.lstat(path).st_ino
+    except OSError:
+        return False
+    return marker is not None and marker.get("status") == "being written" and marker.get("folder_ino") == ino
+
+
+def _written_ns(path: Path) -> int:
+    marker = read_marker(path) or {}
+    ns = marker.get("written_ns")
+    return ns if isinstance(ns, int) and not isinstance(ns, bool) else -1
+
+
+def recover(parent: Path, name: str, kind: str | None = None) -> list[Path]:
+    """Put right what a killed command left of ``parent/name`` (call it holding that name's
+    lock). A SIGKILL between renaming the old folder aside and renaming the new one in leaves
+    both, complete: the newest one that is provably hzd_mj's and unchanged (``ownership_problem``)
+    is renamed into place, and only then are the pieces it supersedes (provably hzd_mj's, older)
+    deleted. A temporary folder still being written is deleted when its marker names its own
+    inode. Anything else is left as it is. Returns what was removed."""
+    target = parent / name
+    complete: list[tuple[int, Path]] = []
+    unfinished: list[Path] = []
+    for tag, path in _pieces(parent).get(name, []):
+        marker = read_marker(path)
+        if marker is None:
+            continue
+        if tag == TMP_TAG and _unfinished_ours(path):
+            unfinished.append(path)
+        elif ownership_problem(path, str(marker.get("kind"))) is None and (kind is None or marker.get("kind") == kind):
+            complete.append((_written_ns(path), path))
+    complete.sort(key=lambda c: c[0], reverse=True)
+    if complete and not target.exists() and not target.is_symlink():
+        os.rename(complete[0][1], target)  # the newest complete folder is in place again
+        complete = complete[1:]
+    removed: list[Path] = []
+    for path in unfinished:
+        shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    target_marker = read_marker(target) if target.is_dir() and not target.is_symlink() else None
+    target_ns = _written_ns(target) if target_marker is not None else None
+    for ns, path in complete:
+        if target_ns is not None and ns <= target_ns:  # superseded by what is in place
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
+def clean_stale(parent: Path, holding: str | None = None) -> list[Path]:
+    """``recover`` every folder name in ``parent`` that killed hzd_mj processes left pieces of,
+    each under its own lock (``holding``: the name whose lock the caller holds already); a name
+    whose lock is held by a live process, or has a file of the user's in its place, is skipped.
+    Returns what was removed. Nothing that is not provably hzd_mj's is touched."""
+    removed: list[Path] = []
+    for name in sorted(_pieces(parent)):
+        if name == holding:
+            removed += recover(parent, name)
+            continue
+        lock = parent / f".{name}{LOCK_TAG}"
+        try:
             fd = lock_file(lock)
-            if fd < 0:
-                continue  # its writer is alive
-            try:
-                shutil.rmtree(e.path, ignore_errors=True)
-                removed.append(Path(e.path))
-            finally:
-                unlock_file(lock, fd)
+        except (SpecError, OSError):
+            continue
+        if fd < 0:
+            continue  # its writer is alive
+        try:
+            removed += recover(parent, name)
+        finally:
+            unlock_file(lock, fd)
     return removed
 
 
@@ -114,25 +185,14 @@ class OutputFolder:
 
     @staticmethod
     def claim(target: Path | str, kind: str, force: bool = False, flag: str = "--out") -> "OutputFolder":
-        """Every check of the target before any work; one-line SpecError on refusal."""
+        """Every check of the target before any work; one-line SpecError on refusal. The claim
+        is registered for cleanup on an interruption (``interrupts.on_interrupt``) before the
+        first thing is created."""
+        from .interrupts import on_interrupt
+
         target = Path(target)
         check_name(target, flag)
-        if target.is_symlink():
-            raise SpecError(f"{flag}: {target} is a symbolic link; give the real folder's path")
-        if target.exists():
-            if not target.is_dir():
-                raise SpecError(f"{flag}: {target} exists and is not a folder; choose another path")
-            if not force:
-                raise SpecError(f"{flag}: {target} already exists; choose another folder or add --force to replace it")
-            why = _protected(target)
-            if why is not None:
-                raise SpecError(f"{flag}: {target} is {why}; --force only replaces a folder hzd_mj wrote")
-            found = folder_kind(target)
-            if found is None:
-                raise SpecError(f"{flag}: {target} is not a folder hzd_mj wrote (no {MARKER} marker, other files in it);"
-                                " --force will not replace it: move it or choose another --out")
-            if found != kind:
-                raise SpecError(f"{flag}: {target} is a {found} folder, not a {kind} folder; --force will not replace it")
+        _check_target(target, kind, force, flag)
         parent = target.parent
         created: list[Path] = []
         probe = parent
@@ -144,19 +204,21 @@ class OutputFolder:
         if not probe.is_dir():
             raise SpecError(f"{flag}: {probe} is a file, so {target} cannot be a folder; choose another path")
         out = OutputFolder(target=target, kind=kind, force=force, tmp=Path(), created=[])
+        on_interrupt(out.abort)
         try:
             for p in reversed(created):
                 os.mkdir(p)
                 out.created.append(p)
-            out.lock_path = parent / f".{target.name}{LOCK_TAG}"
-            out.lock_fd = lock_file(out.lock_path)
+            lock_path = parent / f".{target.name}{LOCK_TAG}"
+            out.lock_fd = lock_file(lock_path)
             if out.lock_fd < 0:
-                out.lock_path = None
                 raise SpecError(f"{flag}: another hzd_mj command is writing {target} right now; wait for it or choose another --out")
-            clean_stale(parent)
+            out.lock_path = lock_path
+            clean_stale(parent, holding=target.name)
+            _check_target(target, kind, force, flag)  # again: a recovered folder may be in place now
             out.tmp = parent / f".{target.name}{TMP_TAG}{secrets.token_hex(4)}"
             os.mkdir(out.tmp)
-            write_marker(out.tmp, kind, status="being written", pid=os.getpid())
+            write_marker(out.tmp, kind, status="being written", pid=os.getpid(), folder_ino=os.lstat(out.tmp).st_ino)
         except OSError as err:
             out.abort()
             raise SpecError(f"{flag}: cannot write {target}: {err.strerror or err} (errno {err.errno})") from None
@@ -166,13 +228,20 @@ class OutputFolder:
         return out
 
     def commit(self, files: list[str] | None = None) -> None:
-        """Put the finished folder in place (renaming any replaced one aside first)."""
+        """Put the finished folder in place: its marker lists every entry with its size and
+        sha256; a replaced folder, checked again to be hzd_mj's and unchanged, is renamed aside
+        first and deleted only once the new one is in place (``recover`` puts right a kill at
+        any moment in between)."""
+        from .interrupts import off_interrupt
+
         listing = sorted(p.name for p in self.tmp.iterdir() if p.name != MARKER) if files is None else files
-        write_marker(self.tmp, self.kind, listing)
+        write_marker(self.tmp, self.kind, listing, status="complete")
         old = None
         if self.target.exists() or self.target.is_symlink():
-            if not self.force or folder_kind(self.target) != self.kind:
-                raise SpecError(f"--out: {self.target} appeared while the results were being written; they were not kept")
+            why = ownership_problem(self.target, self.kind) if self.force and not self.target.is_symlink() else "exists"
+            if why is not None:
+                raise SpecError(f"--out: {self.target} changed while the results were being written ({why});"
+                                " they were not kept")
             old = self.target.parent / f".{self.target.name}{OLD_TAG}{secrets.token_hex(4)}"
             os.rename(self.target, old)
             self.replaced = True
@@ -182,9 +251,12 @@ class OutputFolder:
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
         self._release()
+        off_interrupt(self.abort)
 
     def abort(self) -> None:
         """Remove the temporary folder and the parents the claim created; release the lock."""
+        from .interrupts import off_interrupt
+
         if not self.done and self.tmp != Path() and self.tmp.is_dir() and not self.tmp.is_symlink():
             shutil.rmtree(self.tmp, ignore_errors=True)
         self._release()  # the lock file lies in the parent: gone before the parents are
@@ -195,11 +267,32 @@ class OutputFolder:
                 except OSError:
                     break
             self.created = []
+        off_interrupt(self.abort)
 
     def _release(self) -> None:
         if self.lock_fd >= 0 and self.lock_path is not None:
             unlock_file(self.lock_path, self.lock_fd)
         self.lock_fd, self.lock_path = -1, None
+
+
+def _check_target(target: Path, kind: str, force: bool, flag: str) -> None:
+    """One-line SpecError unless ``target`` may be written: absent, or (with ``force``) a
+    ``kind`` folder that is provably hzd_mj's and unchanged (``ownership_problem``)."""
+    if target.is_symlink():
+        raise SpecError(f"{flag}: {target} is a symbolic link; give the real folder's path")
+    if not target.exists():
+        return
+    if not target.is_dir():
+        raise SpecError(f"{flag}: {target} exists and is not a folder; choose another path")
+    if not force:
+        raise SpecError(f"{flag}: {target} already exists; choose another folder or add --force to replace it")
+    why = _protected(target)
+    if why is not None:
+        raise SpecError(f"{flag}: {target} is {why}; --force only replaces a folder hzd_mj wrote")
+    problem = ownership_problem(target, kind)
+    if problem is not None:
+        raise SpecError(f"{flag}: {target} is not a folder hzd_mj wrote, or not as it wrote it ({problem});"
+                        " --force will not replace it: move it or choose another --out")
 
 
 @contextmanager

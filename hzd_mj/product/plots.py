@@ -37,14 +37,20 @@ def save_figure(fig, path: Path, tight_box: bool = False) -> Path:
     """Save and close a figure (every figure of a run ends here; tests replace it to inspect the
     figure itself). ``tight_box``: crop to what is drawn (figures with legends outside the axes;
     it costs a second draw). A figure made with the constrained layout is saved as it is."""
+    import io
+
+    from ..folders import write_new
+
+    buf = io.BytesIO()  # rendered in memory, then written as a new file: never through a link at the figure's name
     if tight_box:
-        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+        fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
     elif fig.get_layout_engine() is not None:
-        fig.savefig(path, dpi=DPI)
+        fig.savefig(buf, format="png", dpi=DPI)
     else:
         fig.tight_layout()
-        fig.savefig(path, dpi=DPI)
+        fig.savefig(buf, format="png", dpi=DPI)
     plt.close(fig)
+    write_new(Path(path), buf.getvalue())
     return path
 
 

@@ -214,7 +214,8 @@ class RunFolder:
 def _own_files(run_dir: Path) -> list[str]:
     """The files of a run folder a report may show: those its marker says the run wrote, else
     (a folder written before the marker) the run stage's own figure and video names; regular
-    files only, never a symbolic link."""
+    files with one name only. A listed name that is a symbolic link or a hard link (a file with
+    a second name, possibly a user's) is a one-line SpecError: never read through."""
     from ..folders import written_files
 
     listed = written_files(run_dir)
@@ -227,6 +228,10 @@ def _own_files(run_dir: Path) -> list[str]:
             st = os.lstat(run_dir / name)
         except OSError:
             continue
+        if stat.S_ISLNK(st.st_mode) or (stat.S_ISREG(st.st_mode) and st.st_nlink > 1):
+            what = "a symbolic link" if stat.S_ISLNK(st.st_mode) else f"a hard link ({st.st_nlink} names)"
+            raise SpecError(f"report: {run_dir / name} is {what}; a report reads only the run's own files, never"
+                            " through a link: move it away")
         if stat.S_ISREG(st.st_mode):
             out.append(name)
     return out
