@@ -183,6 +183,15 @@ def test_web_replay_streams_the_walk_to_a_browser_with_the_biped_in_view(tmp_pat
     proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(ROOT / "gaits" / "optimized.json"), "--out", str(run),
                            "--no-video", "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
+    import dataclasses
+
+    from mujoco.studio import viewer_protocol
+
+    if "private" not in {f.name for f in dataclasses.fields(viewer_protocol.ViewerConfig)}:
+        # MuJoCo 4.0: no private mode, so --web refuses in one line rather than serve to every interface
+        refused = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(run), "--web"], capture_output=True, text=True, timeout=120)
+        assert refused.returncode == 2 and "private mode" in refused.stderr and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
+        return
     port = _free_port()
     log = tmp_path / "replay.log"
     with log.open("w") as f:
