@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine import versions
 from ..errors import SpecError
 from ..folders import folder_kind
 
@@ -196,12 +197,6 @@ def follow_camera_plugin(joint: str = "root_x"):
     return type("FollowTheBiped", (plugin.ViewerPlugin,), {"on_post_model": messages.handler(on_post_model)})()
 
 
-def mujoco_version() -> str:
-    import mujoco
-
-    return mujoco.__version__
-
-
 def _web(replay: Replay, port: int, speed: float, loop: bool) -> None:
     """Serve the replay in MuJoCo Studio's WebViewer: the model once (/model), then every shown
     frame's state (/state, 60 Hz, latest wins) that the browser's WebAssembly client renders.
@@ -214,7 +209,7 @@ def _web(replay: Replay, port: int, speed: float, loop: bool) -> None:
 
     if "private" not in {f.name for f in dataclasses.fields(viewer_protocol.ViewerConfig)}:
         # MuJoCo 4.0's web viewer has no private mode: it would serve to every network interface
-        raise SpecError(f"replay --web: MuJoCo {mujoco_version()}'s web viewer cannot be limited to this machine (no private mode; "
+        raise SpecError(f"replay --web: MuJoCo {versions.installed_mujoco()}'s web viewer cannot be limited to this machine (no private mode; "
                         "it came with 4.1): use MuJoCo >= 4.1 for --web, or replay --check / the native window")
     config = viewer_protocol.ViewerConfig(title="hzd_mj replay", gfx="web", http_port=port, private=True)
     out = contextlib.nullcontext() if sys.stdout.isatty() else contextlib.redirect_stdout(PlainText(sys.stdout))
