@@ -21,7 +21,7 @@ from .errors import SpecError
 
 __all__ = [
     "LEGACY_SWEEP", "LOCK_TAG", "LOCK_TEXT", "MARKER", "MAX_COMPONENT_BYTES", "MAX_PATH_BYTES", "OLD_TAG", "TMP_TAG",
-    "check_folder", "check_name", "check_overwrite", "folder_kind", "lock_file", "manifest", "ownership_problem", "read_marker",
+    "check_folder", "check_name", "make_folders", "check_overwrite", "folder_kind", "lock_file", "manifest", "ownership_problem", "read_marker",
     "record_written", "unlock_file", "write_marker", "write_new", "written_files",
 ]
 
@@ -297,6 +297,31 @@ def check_name(path: Path, flag: str) -> None:
         n = len(os.fsencode(part))
         if n > MAX_COMPONENT_BYTES - 40:  # room for the temporary name's tags
             raise SpecError(f"{flag}: the name {part[:40]!r}... is {n} bytes long; use at most {MAX_COMPONENT_BYTES - 40}")
+
+
+def make_folders(paths: list[Path]) -> list[Path]:
+    """Create the folders ``paths`` (outermost first) and return the ones this call made. One
+    that another process created in the meantime (two commands writing beside each other into
+    a new parent) is used, not counted as made, as long as it is a real folder; on any other
+    error the folders made so far are removed again and the error is raised."""
+    made: list[Path] = []
+    try:
+        for p in paths:
+            try:
+                os.mkdir(p)
+            except FileExistsError:
+                if os.path.islink(p) or not os.path.isdir(p):
+                    raise
+                continue
+            made.append(p)
+    except OSError:
+        for p in reversed(made):
+            try:
+                os.rmdir(p)
+            except OSError:
+                break
+        raise
+    return made
 
 
 def lock_file(path: Path) -> int:

@@ -224,6 +224,55 @@ def test_commit_checks_the_replaced_folder_again(workdir):
     assert sorted(p.name for p in workdir.iterdir()) == ["g.json", "r", "user"]
 
 
+def test_commands_writing_beside_each_other_into_a_new_parent(workdir):
+    """Two commands whose --out share a parent that does not exist yet: both create it, one
+    loses the race (CI's oldest run hit it: 'File exists (errno 17)'). Each claim succeeds; the
+    parent is counted as made only by the claim that made it, so an abort never removes it
+    from under the other."""
+    import threading
+
+    n = 8
+    barrier = threading.Barrier(n)
+    claims: list = [None] * n
+    errors: list = []
+
+    def claim(i: int) -> None:
+        barrier.wait()
+        try:
+            claims[i] = outdir.OutputFolder.claim(workdir / "new" / "deeper" / f"r{i}", "run")
+        except BaseException as err:  # noqa: BLE001 - reported below
+            errors.append(err)
+
+    threads = [threading.Thread(target=claim, args=(i,)) for i in range(n)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    makers = [c for c in claims if c.created]
+    assert sum(len(c.created) for c in claims) == 2, [c.created for c in claims]  # "new" and "deeper", once each
+    for c in claims:
+        if c not in makers:
+            c.abort()
+    for c in makers:
+        (c.tmp / "metrics.json").write_text("{}")
+        c.commit()
+    assert sorted(os.listdir(workdir / "new" / "deeper")) == [f"r{i}" for i in range(n) if claims[i] in makers]
+
+
+def test_make_folders_uses_a_real_folder_made_meanwhile_never_a_link_or_file(workdir):
+    made = workdir / "made"
+    made.mkdir()
+    assert folders.make_folders([made, made / "a"]) == [made / "a"]
+    os.symlink(workdir / "user", workdir / "link")
+    (workdir / "file").write_bytes(USER_DATA)
+    for planted in ("link", "file"):
+        with pytest.raises(FileExistsError):
+            folders.make_folders([workdir / "fresh", workdir / planted])
+        assert not (workdir / "fresh").exists()  # what it made before the refusal is removed again
+    assert (workdir / "file").read_bytes() == USER_DATA and (workdir / "link").is_symlink()
+
+
 # ---------------------------------------------------------------------------------------------
 # 2. never write or read through a link
 

@@ -53,6 +53,7 @@ from ..folders import (
     TMP_TAG,
     check_name,
     lock_file,
+    make_folders,
     ownership_problem,
     read_marker,
     unlock_file,
@@ -206,9 +207,7 @@ class OutputFolder:
         out = OutputFolder(target=target, kind=kind, force=force, tmp=Path(), created=[])
         on_interrupt(out.abort)
         try:
-            for p in reversed(created):
-                os.mkdir(p)
-                out.created.append(p)
+            out.created = make_folders(created[::-1])
             lock_path = parent / f".{target.name}{LOCK_TAG}"
             out.lock_fd = lock_file(lock_path)
             if out.lock_fd < 0:

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SpecError
-from ..folders import MARKER, check_name, folder_kind, lock_file, unlock_file, write_marker, write_new
+from ..folders import MARKER, check_name, folder_kind, lock_file, make_folders, unlock_file, write_marker, write_new
 
 __all__ = [
     "CSV", "LOCK", "OWN_TEMPS", "SCHEMA_VERSION", "STORE", "cell", "import_legacy_csv", "open_folder",
@@ -262,7 +262,7 @@ class SweepFolder:
             rows = 1  # unknown: keep the folder
         self.db.close()
         unlock_file(self.path / LOCK, self.lock_fd)
-        if not keep and rows == 0 and self.created:
+        if not keep and rows == 0 and self.created and self.created[-1] == self.path:
             import shutil
 
             shutil.rmtree(self.path, ignore_errors=True)
@@ -301,12 +301,9 @@ def open_folder(out: Path, record: dict, kind: str, points: dict[int, str], sett
         if not probe.is_dir():
             raise SpecError(f"{flag} {out}: {probe} is a file, so the sweep folder cannot be made there")
         try:
-            for p in reversed(created):
-                os.mkdir(p)
+            created = make_folders(created[::-1])  # only the ones made here, outermost first
         except OSError as err:
-            _remove_created(created)
             raise SpecError(f"{flag} {out}: cannot create the folder: {err.strerror} (errno {err.errno})") from None
-    created = created[::-1]  # outermost first
     try:
         fd = lock_file(out / LOCK)
     except OSError as err:
