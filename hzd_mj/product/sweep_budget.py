@@ -51,10 +51,10 @@ FIGURE_CAPTIONS = {
     "multirate.png": (
         "Multi-rate stepping against the sweep's fixed-step point, one panel each for the converged period gap and the median "
         "and worst footstrike velocity errors. Y: how far the number moved from the fixed step's [percentage points], log "
-        "scale; x: the speed-up, the fixed step's wall time per simulated second over the multi-rate point's (a measured "
-        "time: it varies with the machine's load); one line per fine window (how long before contact the fine step starts), "
-        "points labelled by their coarse step. Dashed: the accuracy target; dotted: the speed-up target. Read: a coarse step "
-        "right of the dotted line and below the dashed one in all three panels meets the target."),
+        "scale; x: how many fewer physics steps the walk took than at the fixed step (a count, which the machine's load "
+        "does not move; the measured wall-time speed-up, at most this, is in the report's table); one line per fine window "
+        "(how long before contact the fine step starts), points labelled by their coarse step. Dashed: the accuracy target. "
+        "Read: a coarse step below the dashed line in all three panels keeps every number; the further right, the fewer steps."),
 }
 """Captions of the budget figures: what is plotted, the axes, and how to read it (the sweep report's
 ``caption`` shows them)."""
@@ -267,27 +267,30 @@ def multirate_verdict(multi: list[dict]) -> Verdict:
 
 
 def fig_multirate(multi: list[dict], path: Path) -> Path:
-    """Speed-up against the fixed step, and how far each number moved, per coarse step."""
-    speed, tol = MULTIRATE_TARGET
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4), layout="constrained")
+    """How far each number moved against the fixed step, per coarse step, over how many fewer
+    physics steps it took (a count: the machine's load does not move it, as it moves a timing)."""
+    _, tol = MULTIRATE_TARGET
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.8), layout="constrained")
     befores = sorted({d["before"] for d in multi})
     for ax, key, title in zip(axes, ("period_gap_measured", "median_velocity_error", "worst_velocity_error"),
                               ("converged period gap", "median footstrike velocity error", "worst footstrike velocity error")):
         for j, b in enumerate(befores):
-            pts = sorted((d["coarse"], d["speedup"], 100 * abs(d[key])) for d in multi if d["before"] == b and d[key] is not None)
+            pts = sorted((d["coarse"], d["physics_ratio"], 100 * abs(d[key])) for d in multi if d["before"] == b and d[key] is not None)
             if pts:  # joined in the order of the coarse step
                 _, x, y = zip(*pts)
                 ax.semilogy(x, np.maximum(y, 1e-4), "o-", color=f"C{j}", label=f"fine from {1e3 * b:g} ms before contact")
         for d in multi:
             if d[key] is not None and d["before"] == befores[0]:
-                ax.annotate(f"{1e6 * d['coarse']:g} us", (d["speedup"], max(100 * abs(d[key]), 1e-4)), xytext=(4, 4),
+                ax.annotate(f"{1e6 * d['coarse']:g} us", (d["physics_ratio"], max(100 * abs(d[key]), 1e-4)), xytext=(4, -10),
                             textcoords="offset points", fontsize=7)
         ax.axhline(100 * tol, color="k", ls="--", lw=1, label=f"target: within {100 * tol:.2f} points")
-        ax.axvline(speed, color="k", ls=":", lw=1, label=f"target: {speed:g}x faster")
-        ax.set_xlabel("walk wall time per simulated second: fixed step / multi-rate [x]")
+        ax.set_xlabel("physics steps, fixed step / multi-rate [x]")
         ax.set_ylabel("|change| against the fixed step [points]")
         ax.set_title(title)
         ax.grid(alpha=0.3, which="both")
-    axes[0].legend(fontsize=7, loc="upper left")
-    fig.suptitle("Multi-rate stepping: the coarse step (labels) against the fixed 25 us step; target: bottom right of both lines")
+        ax.margins(y=0.15)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8)
+    fig.suptitle("Multi-rate stepping: the coarse step (labels) against the fixed 25 us step; below the dashed line in all "
+                 "three panels keeps every number\n(x: how many fewer physics steps; the wall-time speed-up is at most this)")
     return save_figure(fig, path, tight_box=True)

@@ -168,7 +168,11 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
         if title:
             ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3, which="both")
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        lo, hi = ax.get_xlim()  # an axis of under two decades labels its 2x and 5x ticks too, or it shows one label
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(2, 2))
+                                     if hi / lo < 100 else matplotlib.ticker.NullFormatter())
+        if hi / lo < 100:
+            ax.xaxis.set_minor_locator(matplotlib.ticker.LogLocator(subs=(2.0, 5.0)))
         ax.legend(fontsize=7)
     if not drawn:
         plt.close(fig)
@@ -336,6 +340,10 @@ def best_within(rows, kind) -> dict | None:
                key=lambda r: (_worst(r, kind), r.get("point_id", 0)))
 
 
+LABEL_IDS = 8
+"""Most point ids a cost-figure label lists (a longer group says how many points it holds)."""
+
+
 def fig_cost(rows, kind, path: Path) -> Path | None:
     pts = [(steps_per_sim_s(r), _worst(r, kind), r) for r in rows if _positive(_worst(r, kind)) and _positive(steps_per_sim_s(r))]
     if len(pts) < 2:
@@ -349,8 +357,9 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
         ax.loglog(c, 100 * e, "o", color="tab:green" if ok else "tab:gray", mfc="tab:green" if ok else "none", zorder=3)
         near.setdefault((round(math.log10(c) / 0.15), round(math.log10(e) / 0.15)), []).append((c, e, r))
     for group in near.values():
-        ids = ",".join(str(int(r["point_id"])) for _, _, r in group if "point_id" in r)
-        ax.annotate(ids, (group[0][0], 100 * group[0][1]), xytext=(4, 3), textcoords="offset points", fontsize=7)
+        ids = [str(int(r["point_id"])) for _, _, r in group if "point_id" in r]
+        text = ",".join(ids) if len(ids) <= LABEL_IDS else ",".join(ids[:LABEL_IDS - 1]) + f",… ({len(ids)} points)"
+        ax.annotate(text, (group[0][0], 100 * group[0][1]), xytext=(4, 3), textcoords="offset points", fontsize=7)
     if best is not None:  # a ring around the point, so the point itself stays visible
         ax.loglog(steps_per_sim_s(best), 100 * _worst(best, kind), "o", ms=16, mfc="none", mec="tab:red", mew=2, zorder=4,
                   label=f"cheapest within 1 %: point {int(best['point_id']) if 'point_id' in best else '?'} ({_label(best['values'], axes or list(best['values']))})")
@@ -359,8 +368,9 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
     ax.set_ylabel("worst footstrike velocity error [%]" if kind == "walk" else "velocity error, worst of nominal and random states [%]")
     ax.set_title("Cost vs accuracy (filled: within 1 %; labels: point id, settings in the table)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="best")
-    return save_figure(fig, path)
+    ax.margins(x=0.25)  # room for the labels right of the last column
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
+    return save_figure(fig, path, tight_box=True)
 
 
 def fig_eigenvalues(rows, path: Path) -> Path | None:
@@ -375,7 +385,8 @@ def fig_eigenvalues(rows, path: Path) -> Path | None:
     ax.bar(x - 0.4 + width / 2, an, width, label="analytic full-order map", color="k")
     for k, r in enumerate(rows):
         vals = [r.get(f"eig{i + 1}_abs") or 0.0 for i in range(5)]
-        err = [r.get(f"eig{i + 1}_spread") or 0.0 for i in range(5)]
+        half = [(r.get(f"eig{i + 1}_spread") or 0.0) / 2 for i in range(5)]  # the spread is max - min: bars of +- half of it
+        err = [[min(h, 0.9 * v) for h, v in zip(half, vals)], half]  # the lower bar kept above 0 on the log axis
         label = f"MuJoCo {_label(r['values'], list(r['values']))}"
         if r.get("status") != "ok":
             label += f": no map ({r.get('settle_failure') or r.get('failure')})"
@@ -454,8 +465,8 @@ FIGURE_CAPTIONS = {
         "timestep and so cost the same."),
     "eigenvalues.png": (
         "The magnitudes |lambda_1| to |lambda_5| of the Poincaré map's eigenvalues at the pre-impact section, log scale: the "
-        "analytic full-order map (black) and the MuJoCo walk of each point (colours, error bars: the spread of MuJoCo's "
-        "estimate; a point without a map says why in the legend). Read: the dominant |lambda_1| below 1 is a stable walk, and "
+        "analytic full-order map (black) and the MuJoCo walk of each point (colours, error bars: half the spread, max - min, of MuJoCo's "
+        "estimate over its spans of strides, each way, the lower bar cut at 90 % of the value on the log axis; a point without a map says why in the legend). Read: the dominant |lambda_1| below 1 is a stable walk, and "
         "MuJoCo's should match the analytic one; the small ones are near the estimate's noise floor."),
     "ablation_effects.png": (
         "What each ingredient does at every point, by experiment: the effect of each ablation on the converged period gap "
