@@ -1,10 +1,13 @@
 """hzd_mj speed benchmarks. Each figure is printed next to a baseline measured in the same run.
 
-usage: python benchmarks/bench.py [--quick | --smoke] [--only NAME ...]
+usage: python benchmarks/bench.py [--quick | --smoke] [--only NAME ...] [--json PATH]
 
 Not a test: timings depend on the machine and its load; compare the ratios, not the seconds.
 --quick uses fewer repeats and shorter walks; --smoke runs every benchmark at its smallest
 size, once, only to show that it runs through (tests/test_bench.py; its figures mean nothing).
+--json PATH also writes every printed figure as {benchmark: {figure: value}}, with a "machine"
+section (CPU, core count, load average at the start and the end, versions, the size used);
+scripts/regenerate_docs.py --only bench runs it for the figures the docs quote.
 """
 
 from __future__ import annotations
@@ -15,9 +18,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering: must precede t
 
 import argparse  # noqa: E402
 import functools  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
+import platform  # noqa: E402
+import re  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+from dataclasses import asdict, dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -52,6 +60,24 @@ SIZES = {
     "quick": Size(repeat=1, rounds=2, shooting_iter=15, sim_steps=3, mujoco_steps=4, sweep_steps=2, bare_ticks=50, frames=30, e2e_steps=10),
     "smoke": Size(repeat=1, rounds=1, shooting_iter=1, sim_steps=1, mujoco_steps=1, sweep_steps=1, bare_ticks=2, frames=2, e2e_steps=1),
 }
+
+
+RESULTS: dict[str, dict] = {}
+"""Every figure the benchmarks print, {benchmark: {figure: value}}: what --json writes."""
+
+
+def record(section: str, key: str, value):
+    """Keep ``value`` as ``section.key`` of the --json record (a non-finite number as null) and
+    return it, so that a figure is printed as it is recorded."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    RESULTS.setdefault(section, {})[key] = None if isinstance(value, float) and not math.isfinite(value) else value
+    return value
+
+
+def slug(label: str) -> str:
+    """A label as a key of the record: ``coarse 50 us`` -> ``coarse_50_us``."""
+    return re.sub(r"[^a-z0-9]+", "_", label.lower()).strip("_")
 
 
 def timed(fn, repeat=1):
@@ -151,14 +177,19 @@ def bench_optimization(size: Size) -> None:
         options={"maxiter": max_iter, "ftol": 1e-10},
     )
     t_shoot = time.perf_counter() - t0
+    sec = "optimization"
     print("gait optimization from the seed's vector f")
-    print(f"  collocated zero dynamics (hzd_mj): {t_colloc:8.2f} s   J = {res.cost_u2:.2f}, {res.iterations} iterations")
+    print(f"  collocated zero dynamics (hzd_mj): {record(sec, 'collocated_s', t_colloc):8.2f} s"
+          f"   J = {record(sec, 'collocated_cost', res.cost_u2):.2f}, {record(sec, 'collocated_iterations', res.iterations)} iterations")
+    record(sec, "shooting_converged", bool(shoot.success))
     status = "converged" if shoot.success else f"stopped: {shoot.message}"
     print(
-        f"  naive full-order shooting (baseline): {t_shoot:8.2f} s   J = {prob.evaluate(shoot.x)['cost']:.2f}, "
-        f"{shoot.nit} iterations ({status}), {prob.evaluations} simulations"
+        f"  naive full-order shooting (baseline): {record(sec, 'shooting_s', t_shoot):8.2f} s"
+        f"   J = {record(sec, 'shooting_cost', prob.evaluate(shoot.x)['cost']):.2f}, "
+        f"{record(sec, 'shooting_iterations', shoot.nit)} iterations ({record(sec, 'shooting_status', status)}),"
+        f" {record(sec, 'shooting_simulations', prob.evaluations)} simulations"
     )
-    print(f"  speed-up: {t_shoot / t_colloc:.1f}x (target: collocated under 2 s)")
+    print(f"  speed-up: {record(sec, 'speedup', t_shoot / t_colloc):.1f}x (target: collocated under 2 s)")
 
 
 @functools.lru_cache(maxsize=1)
@@ -195,16 +226,19 @@ def bench_simulation(size: Size) -> None:
         t_slow, _ = timed(lambda: simulate.simulate(res.gait, p, gains, sim, q0, dq0))
     finally:
         simulate.closed_loop_rhs = original
+    sec = "simulation"
+    record(sec, "steps", steps)
     print("full-order closed-loop simulation")
-    print(f"  scalar ControlLaw path (hzd_mj):  {steps / t_fast:8.1f} steps/s")
-    print(f"  vectorized numpy path (baseline): {steps / t_slow:8.1f} steps/s")
-    print(f"  speed-up: {t_slow / t_fast:.1f}x")
+    print(f"  scalar ControlLaw path (hzd_mj):  {record(sec, 'scalar_steps_per_s', steps / t_fast):8.1f} steps/s")
+    print(f"  vectorized numpy path (baseline): {record(sec, 'numpy_steps_per_s', steps / t_slow):8.1f} steps/s")
+    print(f"  speed-up: {record(sec, 'speedup', t_slow / t_fast):.1f}x")
     law = ControlLaw(res.gait, gains, p)
     x = np.concatenate([q0, dq0])
     n = 2000 if size.repeat > 1 or size.rounds > 1 else 20
     t_law, _ = timed(lambda: [law.evaluate(*x) for _ in range(n)])
     t_vec, _ = timed(lambda: [control(res.gait, gains, x[:3], x[3:], p) for _ in range(n)])
-    print(f"  one control evaluation: {t_law / n * 1e6:.1f} us (scalar) vs {t_vec / n * 1e6:.1f} us (numpy)")
+    print(f"  one control evaluation: {record(sec, 'control_scalar_us', t_law / n * 1e6):.1f} us (scalar)"
+          f" vs {record(sec, 'control_numpy_us', t_vec / n * 1e6):.1f} us (numpy)")
 
 
 def interleaved(contenders: dict, rounds: int) -> dict[str, list[float]]:
@@ -217,8 +251,11 @@ def interleaved(contenders: dict, rounds: int) -> dict[str, list[float]]:
     return times
 
 
-def min_median(values) -> str:
-    return f"min {min(values):.3f}, median {float(np.median(values)):.3f}"
+def min_median(values, section: str, key: str) -> str:
+    """``min a, median b`` of the values, recorded as ``key_min`` and ``key_median`` of the section."""
+    lo = record(section, f"{key}_min", min(values))
+    med = record(section, f"{key}_median", float(np.median(values)))
+    return f"min {lo:.3f}, median {med:.3f}"
 
 
 def contact_rich_bare(model, log, n_sub: int):
@@ -277,13 +314,15 @@ def bench_mujoco(size: Size) -> None:
         times = interleaved({"walk": closed_loop, "bare": bare}, size.rounds * size.repeat)
         sim_s = walk.simulated_s
         ratios = [w / b for w, b in zip(times["walk"], times["bare"])]
-        print(f"MuJoCo closed loop, {name} preset ({walk.steps_completed} footstrikes, {sim_s:.2f} s simulated,"
-              f" {len(ratios)} interleaved rounds)")
-        print(f"  closed loop (hzd_mj twin):  {min(times['walk']) / sim_s:8.3f} s wall per simulated s"
-              f" (ticks with contact: {100 * walk_contact:.0f} %)")
-        print(f"  bare mj_step, same states:  {min(times['bare']) / sim_s:8.3f} s wall per simulated s"
-              f" (ticks with contact: {100 * bare_contact:.0f} %; the logged state, torques and contacts restored each tick)")
-        print(f"  ratio closed loop / bare: {min_median(ratios)} (target: at most 1.15x)")
+        sec = "mujoco"
+        print(f"MuJoCo closed loop, {name} preset ({record(sec, f'{name}_footstrikes', walk.steps_completed)} footstrikes,"
+              f" {record(sec, f'{name}_simulated_s', sim_s):.2f} s simulated, {record(sec, f'{name}_rounds', len(ratios))} interleaved rounds)")
+        print(f"  closed loop (hzd_mj twin):  {record(sec, f'{name}_walk_wall_per_sim_s', min(times['walk']) / sim_s):8.3f} s wall per simulated s"
+              f" (ticks with contact: {record(sec, f'{name}_walk_contact_percent', 100 * walk_contact):.0f} %)")
+        print(f"  bare mj_step, same states:  {record(sec, f'{name}_bare_wall_per_sim_s', min(times['bare']) / sim_s):8.3f} s wall per simulated s"
+              f" (ticks with contact: {record(sec, f'{name}_bare_contact_percent', 100 * bare_contact):.0f} %;"
+              " the logged state, torques and contacts restored each tick)")
+        print(f"  ratio closed loop / bare: {min_median(ratios, sec, f'{name}_ratio')} (target: at most 1.15x)")
 
 
 _ENGINE_PROBE = """
@@ -314,13 +353,11 @@ print(json.dumps({"mujoco": mujoco.__version__, "walk": t_walk / walk.simulated_
 def bench_engines(size: Size, other_python: str | None) -> None:
     """The same closed-loop walk on two MuJoCo versions: this interpreter's and ``--other-python``'s
     (a venv with another MuJoCo; hzd_mj is imported from this checkout), in interleaved rounds."""
-    import json
     import subprocess
-    import sys
-    from pathlib import Path
 
     if not other_python:
-        print("engine versions: skipped (give --other-python PATH, the python of a venv with another MuJoCo)")
+        why = record("engines", "skipped", "give --other-python PATH, the python of a venv with another MuJoCo")
+        print(f"engine versions: skipped ({why})")
         return
     root = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{root / 'benchmarks'}"}
@@ -334,22 +371,24 @@ def bench_engines(size: Size, other_python: str | None) -> None:
             entry = out.setdefault(r["mujoco"], {"walk": [], "bare": []})
             entry["walk"].append(r["walk"])
             entry["bare"].append(r["bare"])
+    sec = "engines"
+    record(sec, "footstrikes", int(steps))
+    record(sec, "versions", sorted(out))
     print(f"MuJoCo versions, validation preset ({steps} footstrikes per walk, interleaved subprocesses)")
     for version, t in out.items():
-        print(f"  MuJoCo {version}: closed loop {min_median(t['walk'])} s wall per simulated s;"
-              f" bare contact-rich stepping {min_median(t['bare'])}")
+        v = slug(version)
+        print(f"  MuJoCo {version}: closed loop {min_median(t['walk'], sec, f'{v}_walk_wall_per_sim_s')} s wall per simulated s;"
+              f" bare contact-rich stepping {min_median(t['bare'], sec, f'{v}_bare_wall_per_sim_s')}")
     if len(out) == 2:
         (va, ta), (vb, tb) = sorted(out.items())
-        print(f"  {vb} against {va}: closed loop {min(ta['walk']) / min(tb['walk']):.2f}x faster (min),"
-              f" {float(np.median(ta['walk'])) / float(np.median(tb['walk'])):.2f}x (median);"
-              f" bare stepping {min(ta['bare']) / min(tb['bare']):.2f}x (min)")
+        print(f"  {vb} against {va}: closed loop {record(sec, 'newer_walk_speedup_min', min(ta['walk']) / min(tb['walk'])):.2f}x faster (min),"
+              f" {record(sec, 'newer_walk_speedup_median', float(np.median(ta['walk'])) / float(np.median(tb['walk']))):.2f}x (median);"
+              f" bare stepping {record(sec, 'newer_bare_speedup_min', min(ta['bare']) / min(tb['bare'])):.2f}x (min)")
 
 
 def bench_sweep(size: Size) -> None:
     """Sweep throughput: the same walk points on mujoco.batch (2 threads, and 1) against the
     serial loop a user would write (walker.walk per point) and the fleet's own serial path."""
-    from pathlib import Path
-
     from hzd_mj.engine.mjcf import build_model
     from hzd_mj.product.sweep_file import parse_sweep
     from hzd_mj.study import experiments
@@ -396,14 +435,17 @@ def bench_sweep(size: Size) -> None:
             t, sim = timed(fn)
             best[k] = min(best[k], (t, sim))
     (t2, sim2), (t1, sim1), (tt, simt), (ts, sims) = best["batch2"], best["batch1"], best["twin"], best["serial"]
-    print(f"sweep throughput ({len(points)} walk points x {spec.experiment.steps} footstrikes, validation-like contacts, "
-          f"{sim2:.1f} s simulated)")
-    print(f"  mujoco.batch, 2 threads (hzd_mj):   {sim2 / t2:8.2f} simulated s per wall s")
-    print(f"  mujoco.batch, 1 thread:             {sim1 / t1:8.2f} simulated s per wall s")
-    print(f"  serial loop of walker.walk:           {simt / tt:8.2f} simulated s per wall s (baseline)")
-    print(f"  fleet's serial reference path:      {sims / ts:8.2f} simulated s per wall s")
-    print(f"  ratio batch 2 threads / fleet serial path: {(sim2 / t2) / (sims / ts):.2f}x (target: at least 1.8x on 2 cores)")
-    print(f"  ratio batch 2 threads / loop of walker.walk: {(sim2 / t2) / (simt / tt):.2f}x")
+    sec = "sweep"
+    record(sec, "rounds", size.rounds)
+    print(f"sweep throughput ({record(sec, 'points', len(points))} walk points x {record(sec, 'footstrikes', spec.experiment.steps)}"
+          f" footstrikes, validation-like contacts, {record(sec, 'simulated_s', sim2):.1f} s simulated)")
+    print(f"  mujoco.batch, 2 threads (hzd_mj):   {record(sec, 'batch_2_threads_sim_per_wall', sim2 / t2):8.2f} simulated s per wall s")
+    print(f"  mujoco.batch, 1 thread:             {record(sec, 'batch_1_thread_sim_per_wall', sim1 / t1):8.2f} simulated s per wall s")
+    print(f"  serial loop of walker.walk:           {record(sec, 'walker_loop_sim_per_wall', simt / tt):8.2f} simulated s per wall s (baseline)")
+    print(f"  fleet's serial reference path:      {record(sec, 'fleet_serial_sim_per_wall', sims / ts):8.2f} simulated s per wall s")
+    print(f"  ratio batch 2 threads / fleet serial path: {record(sec, 'batch_2_threads_over_fleet_serial', (sim2 / t2) / (sims / ts)):.2f}x"
+          " (target: at least 1.8x on 2 cores)")
+    print(f"  ratio batch 2 threads / loop of walker.walk: {record(sec, 'batch_2_threads_over_walker_loop', (sim2 / t2) / (simt / tt)):.2f}x")
 
     # the fleet alone (run_fleet on the same walks, without the sweep's per-point analysis)
     from hzd_mj.engine.walker import Start, run_fleet
@@ -422,9 +464,10 @@ def bench_sweep(size: Size) -> None:
     ft = interleaved({"batch2": lambda: fleet("batch", 2), "batch1": lambda: fleet("batch", 1),
                       "serial": lambda: fleet("serial", 1)}, max(size.rounds * size.repeat, 1))
     fleet_ratio = [s / b for s, b in zip(ft["serial"], ft["batch2"])]
-    print(f"  the fleet alone (run_fleet, the same walks; {len(fleet_ratio)} interleaved rounds):"
-          f" batch 2 threads / serial path {min(ft['serial']) / min(ft['batch2']):.2f}x (of the best rounds;"
-          f" per round {min_median(fleet_ratio)}), batch 2 threads / 1 thread {min(ft['batch1']) / min(ft['batch2']):.2f}x")
+    print(f"  the fleet alone (run_fleet, the same walks; {record(sec, 'fleet_rounds', len(fleet_ratio))} interleaved rounds):"
+          f" batch 2 threads / serial path {record(sec, 'fleet_batch_2_threads_over_serial', min(ft['serial']) / min(ft['batch2'])):.2f}x"
+          f" (of the best rounds; per round {min_median(fleet_ratio, sec, 'fleet_batch_2_threads_over_serial_per_round')}),"
+          f" batch 2 threads / 1 thread {record(sec, 'fleet_batch_2_threads_over_1_thread', min(ft['batch1']) / min(ft['batch2'])):.2f}x")
 
     # the physics alone: bare mj_step of the same model, 8 simulations, on 1 and 2 threads
     from mujoco import batch as mjbatch
@@ -441,7 +484,8 @@ def bench_sweep(size: Size) -> None:
     for _ in range(max(size.rounds, 5 if size.repeat > 1 or size.rounds > 1 else 1)):  # interleaved, best of
         tb1 = min(tb1, timed(lambda: bare(1))[0])
         tb2 = min(tb2, timed(lambda: bare(2))[0])
-    print(f"  bare mujoco.batch stepping, 2 threads against 1: {tb1 / tb2:.2f}x (the most threads can give)")
+    print(f"  bare mujoco.batch stepping, 2 threads against 1: {record(sec, 'bare_batch_2_threads_over_1_thread', tb1 / tb2):.2f}x"
+          " (the most threads can give)")
 
 
 def bench_render(size: Size) -> None:
@@ -474,11 +518,13 @@ def bench_render(size: Size) -> None:
         video.frame(qpos)
         t_fast, _ = timed(lambda: [video.frame(qpos) for _ in range(n)])
         t_full, _ = timed(lambda: [video.frame(qpos, qpos, [((0.0, 0.0), (0.0, 300.0), -1.0)], "t = 0 s") for _ in range(n)])
+    sec = "render"
+    record(sec, "frames", n)
     print("offscreen rendering, 640x480 (EGL)")
-    print(f"  fast preset (hzd_mj):              {n / t_fast:8.1f} frames/s")
-    print(f"  MuJoCo default rendering:          {n / t_default:8.1f} frames/s")
-    print(f"  ratio: {t_default / t_fast:.1f}x (target: at least 4x)")
-    print(f"  a full video frame (ghost, arrows, readout): {n / t_full:.1f} frames/s")
+    print(f"  fast preset (hzd_mj):              {record(sec, 'fast_frames_per_s', n / t_fast):8.1f} frames/s")
+    print(f"  MuJoCo default rendering:          {record(sec, 'default_frames_per_s', n / t_default):8.1f} frames/s")
+    print(f"  ratio: {record(sec, 'fast_over_default', t_default / t_fast):.1f}x (target: at least 4x)")
+    print(f"  a full video frame (ghost, arrows, readout): {record(sec, 'full_frames_per_s', n / t_full):.1f} frames/s")
 
 
 def bench_multirate(size: Size) -> None:
@@ -506,7 +552,9 @@ def bench_multirate(size: Size) -> None:
         return r
 
     times = interleaved({k: functools.partial(walk, k) for k in variants}, max(size.rounds * size.repeat, 1))
-    print(f"multi-rate stepping, validation preset ({steps} footstrikes per walk, {len(times['fixed 25 us'])} interleaved rounds)")
+    sec = "multirate"
+    print(f"multi-rate stepping, validation preset ({record(sec, 'footstrikes', steps)} footstrikes per walk,"
+          f" {record(sec, 'rounds', len(times['fixed 25 us']))} interleaved rounds)")
     ref = None
     for k, r in walks.items():
         cmp = comparison.compare(r, zd, ControllerParams(), variants[k], mjcf.Indices.of(models[k]), models[k].opt.timestep)
@@ -515,9 +563,12 @@ def bench_multirate(size: Size) -> None:
         nums = (gap, sm["median_velocity_error"] or math.nan, sm["worst_velocity_error"] or math.nan)
         ref = ref or (times[k], nums)
         ratios = [f / t for f, t in zip(ref[0], times[k])]
-        moved = ", ".join(f"{name} {100 * (a - b0):+.3f}" for name, a, b0 in zip(("period gap", "median error", "worst error"), nums, ref[1]))
-        print(f"  {k:34s} {min(times[k]) / r.simulated_s:6.3f} s wall per simulated s; speed-up {min_median(ratios)}x;"
-              f" {r.physics_steps} physics steps; moved [points]: {moved}")
+        v = slug(k)
+        moved = ", ".join(f"{name} {record(sec, f'{v}_moved_{slug(name)}_points', 100 * (a - b0)):+.3f}"
+                          for name, a, b0 in zip(("period gap", "median error", "worst error"), nums, ref[1]))
+        print(f"  {k:34s} {record(sec, f'{v}_wall_per_sim_s', min(times[k]) / r.simulated_s):6.3f} s wall per simulated s;"
+              f" speed-up {min_median(ratios, sec, f'{v}_speedup')}x; {record(sec, f'{v}_physics_steps', r.physics_steps)} physics steps;"
+              f" moved [points]: {moved}")
     print("  target: at least 5x with every number within 0.05 points")
 
 
@@ -542,33 +593,37 @@ def bench_ablation(size: Size) -> None:
 
     times = interleaved({k: functools.partial(walk, k) for k in variants}, max(size.rounds, 1))
     ref = times["base"]
-    print(f"ablation ladder walks, validation preset ({steps} footstrikes each, {len(ref)} interleaved rounds, serial)")
+    sec = "ablation"
+    print(f"ablation ladder walks, validation preset ({record(sec, 'footstrikes', steps)} footstrikes each,"
+          f" {record(sec, 'rounds', len(ref))} interleaved rounds, serial)")
     per_s = steps * zd.period_s
     for k, v in variants.items():
         est_s = (per_s / v.timestep) * ablation.COST_PER_PHYSICS_STEP_S + (per_s / v.control_dt) * ablation.COST_PER_TICK_S
         ratios = [t / b for t, b in zip(times[k], ref)]
-        print(f"  {k:78s} {min(times[k]):7.2f} s; cost {min_median(ratios)}x the base walk; cost model {est_s:6.1f} s")
+        w = slug(k)
+        print(f"  {k:78s} {record(sec, f'{w}_s', min(times[k])):7.2f} s; cost {min_median(ratios, sec, f'{w}_cost')}x the base walk;"
+              f" cost model {record(sec, f'{w}_cost_model_s', est_s):6.1f} s")
     t0 = time.perf_counter()
     out = ablation.run_ablation(zd, ControllerParams(), p, base, footstrikes=steps)
     whole = time.perf_counter() - t0
-    print(f"  the whole ladder (10 walks, one fleet, batch on 2 threads): {whole:.1f} s = {whole / min(ref):.1f}x one base walk;"
-          f" estimated before it started: {ablation.estimate_cost(base, zd.period_s, steps)['estimated_wall_s']:.1f} s;"
-          f" {out['cost']['physics_steps']:.3g} physics steps")
+    estimated = ablation.estimate_cost(base, zd.period_s, steps)["estimated_wall_s"]
+    print(f"  the whole ladder (10 walks, one fleet, batch on 2 threads): {record(sec, 'ladder_s', whole):.1f} s"
+          f" = {record(sec, 'ladder_over_base_walk', whole / min(ref)):.1f}x one base walk;"
+          f" estimated before it started: {record(sec, 'ladder_estimated_s', estimated):.1f} s;"
+          f" {record(sec, 'ladder_physics_steps', out['cost']['physics_steps']):.3g} physics steps")
 
 
 def bench_ray(size: Size) -> None:
     """Ray's overhead per chunk against local execution, the same sweep of isolated footstrikes
     split into one-point chunks, on a local Ray cluster of 2 CPUs (its start-up included once)."""
-    import json
     import subprocess
-    import sys
     import tempfile
-    from pathlib import Path
 
     try:
         import ray  # noqa: F401
     except ImportError:
-        print("Ray overhead: skipped (Ray is not installed; pip install -e '.[ray]')")
+        why = record("ray", "skipped", "Ray is not installed; pip install -e '.[ray]'")
+        print(f"Ray overhead: skipped ({why})")
         return
     root = Path(__file__).resolve().parents[1]
     n = 4 if size.repeat > 1 or size.rounds > 1 else 2
@@ -589,9 +644,11 @@ def bench_ray(size: Size) -> None:
             for ex in t:
                 t[ex].append(run(ex, k))
     over = [(r - loc) / n for r, loc in zip(t["ray"], t["local"])]
-    print(f"Ray against local execution ({n} one-point chunks of an isolated footstrike, 2 CPUs, {len(over)} interleaved rounds)")
-    print(f"  local: {min_median(t['local'])} s; ray: {min_median(t['ray'])} s (a fresh local cluster each time)")
-    print(f"  overhead per chunk, cluster start-up spread over the chunks: {min_median(over)} s")
+    sec = "ray"
+    print(f"Ray against local execution ({record(sec, 'chunks', n)} one-point chunks of an isolated footstrike, 2 CPUs,"
+          f" {record(sec, 'rounds', len(over))} interleaved rounds)")
+    print(f"  local: {min_median(t['local'], sec, 'local_s')} s; ray: {min_median(t['ray'], sec, 'ray_s')} s (a fresh local cluster each time)")
+    print(f"  overhead per chunk, cluster start-up spread over the chunks: {min_median(over, sec, 'overhead_per_chunk_s')} s")
 
 
 def bench_warp(size: Size) -> None:
@@ -607,7 +664,7 @@ def bench_warp(size: Size) -> None:
 
     reason = warp_stepper.available()
     if reason is not None:
-        print(f"MuJoCo Warp executor: skipped ({reason})")
+        print(f"MuJoCo Warp executor: skipped ({record('warp', 'skipped', reason)})")
         return
     p, res, zd = _optimized()
     s_a = float(zd.phase_at_time(np.array([zd.period_s - 0.02]))[0])
@@ -625,11 +682,14 @@ def bench_warp(size: Size) -> None:
     fleet("warp")  # compiles (or loads) Warp's kernels once
     sim = {}
     times = interleaved({ex: (lambda ex=ex: sim.setdefault(ex, fleet(ex))) for ex in ("batch", "warp")}, max(size.rounds, 1))
-    print(f"MuJoCo Warp executor ({engine_version('warp')}) against mujoco.batch, {n} isolated footstrikes,"
-          f" {sim['batch']:.2f} s simulated, {len(times['warp'])} interleaved rounds")
+    sec = "warp"
+    record(sec, "device", warp_stepper.default_device())
+    print(f"MuJoCo Warp executor ({record(sec, 'version', engine_version('warp'))}) against mujoco.batch, {record(sec, 'worlds', n)}"
+          f" isolated footstrikes, {record(sec, 'simulated_s', sim['batch']):.2f} s simulated, {record(sec, 'rounds', len(times['warp']))}"
+          " interleaved rounds")
     for ex in ("batch", "warp"):
-        print(f"  {ex:6s} {sim[ex] / min(times[ex]):10.3f} simulated s per wall s (best round)")
-    print(f"  ratio warp / batch: {min(times['batch']) / min(times['warp']):.4f}x"
+        print(f"  {ex:6s} {record(sec, f'{ex}_sim_per_wall', sim[ex] / min(times[ex])):10.3f} simulated s per wall s (best round)")
+    print(f"  ratio warp / batch: {record(sec, 'warp_over_batch', min(times['batch']) / min(times['warp'])):.4f}x"
           + ("" if on_gpu else " (Warp's CPU device: a correctness path, not a speed one)"))
 
 
@@ -637,11 +697,8 @@ def bench_end_to_end(size: Size) -> None:
     """The README's main command, python -m hzd_mj.run gaits/optimized.json (10 analytic steps,
     20 MuJoCo footstrikes, both videos, the report), against its analytic stages alone, in
     interleaved rounds; and where its time goes (metrics.json's stage_wall_time_s)."""
-    import json
     import subprocess
-    import sys
     import tempfile
-    from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     spec = json.loads((root / "gaits" / "optimized.json").read_text())
@@ -668,11 +725,14 @@ def bench_end_to_end(size: Size) -> None:
                 w, rc = run(*extra)
                 times[k].append(w)
                 codes.append(rc)
-    print(f"end to end: python -m hzd_mj.run gaits/optimized.json ({spec['simulation']['steps']} analytic steps, "
-          f"{spec['mujoco']['steps']} MuJoCo footstrikes, both videos, report; {len(times['full'])} interleaved rounds)")
-    print(f"  whole product:        {min_median(times['full'])} s (exit codes {sorted(set(codes))}; target: under 20 s)")
-    print(f"  analytic stages only: {min_median(times['analytic'])} s")
-    best = stages[int(np.argmin(times["full"]))] if stages else {}
+    sec = "end_to_end"
+    print(f"end to end: python -m hzd_mj.run gaits/optimized.json ({record(sec, 'analytic_steps', spec['simulation']['steps'])} analytic steps, "
+          f"{record(sec, 'mujoco_footstrikes', spec['mujoco']['steps'])} MuJoCo footstrikes, both videos, report;"
+          f" {record(sec, 'rounds', len(times['full']))} interleaved rounds)")
+    print(f"  whole product:        {min_median(times['full'], sec, 'full_s')} s (exit codes {record(sec, 'exit_codes', sorted(set(codes)))};"
+          " target: under 20 s)")
+    print(f"  analytic stages only: {min_median(times['analytic'], sec, 'analytic_s')} s")
+    best = record(sec, "stages_s", stages[int(np.argmin(times["full"]))] if stages else {})
     print("  where the time goes (fastest run, metrics.json stage_wall_time_s; the video overlaps the stages after the walk):")
     for name, sec in best.items():
         print(f"    {name:32s} {sec:6.2f} s")
@@ -688,6 +748,7 @@ def main() -> None:
                         help="run only these benchmarks")
     parser.add_argument("--other-python", metavar="PATH",
                         help="engines: the python of a venv with another MuJoCo version to time against this one")
+    parser.add_argument("--json", metavar="PATH", type=Path, help="also write every figure to PATH, {benchmark: {figure: value}}")
     args = parser.parse_args()
     benches = {
         "optimization": bench_optimization,
@@ -702,9 +763,34 @@ def main() -> None:
         "end_to_end": bench_end_to_end,
         "ablation": bench_ablation,
     }
-    size = SIZES["smoke" if args.smoke else "quick" if args.quick else "full"]
+    size_name = "smoke" if args.smoke else "quick" if args.quick else "full"
+    size = SIZES[size_name]
+    record_machine(size_name, size)
+    t0 = time.perf_counter()
     for name in args.only or benches:
         benches[name](size)
+    record("machine", "loadavg_end", list(os.getloadavg()))
+    record("machine", "wall_s", time.perf_counter() - t0)
+    if args.json:
+        tmp = args.json.with_name(args.json.name + ".tmp")
+        tmp.write_text(json.dumps(RESULTS, indent=1) + "\n")
+        tmp.replace(args.json)
+
+
+def record_machine(size_name: str, size: Size) -> None:
+    """The "machine" section of the record: where and how the bench ran (its load at the start;
+    main adds the load at the end)."""
+    import mujoco
+
+    from hzd_mj.product.summary import environment
+
+    facts = {**environment(), "mujoco": mujoco.__version__,
+             "mujoco_version_numbers": [int(n) for n in re.findall(r"\d+", mujoco.__version__)[:3]],  # a doc quotes numbers
+             "processor": platform.processor(), "cpu_count": os.cpu_count(),
+             "loadavg_start": list(os.getloadavg()), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+             "argv": sys.argv[1:], "size": size_name, "size_figures": asdict(size)}
+    for key, value in facts.items():
+        record("machine", key, value)
 
 
 if __name__ == "__main__":

@@ -2,13 +2,19 @@
 MuJoCo's soft footstrike against the analytic soft-impact oracle, what the seed-coordinate
 hand-off drops, and the Poincaré stride map's bias with and without the stance foot's state.
 
-    python tests/budget_figures.py          (about 2 min on 2 cores)
+    python tests/budget_figures.py [--json PATH]     (about 2 min on 2 cores)
+
+``--json PATH`` also writes every printed figure, unrounded, as {section: {figure: value}}
+(scripts/regenerate_docs.py quotes them from docs/numbers/budget_figures.json).
 
 tests/test_budget.py asserts the same quantities within its tolerances; this prints them.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import os
 import sys
 from pathlib import Path
 
@@ -25,6 +31,14 @@ from hzd_mj.hzd import zero_dynamics  # noqa: E402
 from hzd_mj.model import dynamics  # noqa: E402
 
 
+FIGURES: dict[str, dict[str, float]] = {}
+"""Every printed figure, unrounded, by section (written by --json)."""
+
+
+def record(section: str, key: str, value) -> None:
+    FIGURES.setdefault(section, {})[key] = float(value)
+
+
 def oracle(case) -> None:
     spec, _, zd = case
     print("The soft footstrike against the analytic soft-impact oracle (isolated footstrike, validation contact):")
@@ -33,6 +47,13 @@ def oracle(case) -> None:
         for exact in (False, True):
             model, idx, strike, imp = tb._isolated(zd, spec, settings, diagexact=exact)
             dth, pen = tb._oracle(zd, spec, settings, model, idx, strike, imp)
+            tag = f"tau_{tau * 1e6:g}us" + ("_diagexact" if exact else "")
+            record("oracle", f"{tag}_theta_mujoco_rad", imp["theta_offset_rad"])
+            record("oracle", f"{tag}_theta_oracle_rad", dth)
+            record("oracle", f"{tag}_penetration_mujoco_m", imp["peak_penetration_m"])
+            record("oracle", f"{tag}_penetration_oracle_m", pen)
+            record("oracle", f"{tag}_theta_rel_diff", imp["theta_offset_rad"] / dth - 1)
+            record("oracle", f"{tag}_penetration_rel_diff", imp["peak_penetration_m"] / pen - 1)
             print(f"  tau {tau * 1e3:g} ms, diagexact {exact!s:5}: head start MuJoCo {imp['theta_offset_rad'] * 1e3:.3f} mrad, "
                   f"oracle {dth * 1e3:.3f} ({imp['theta_offset_rad'] / dth - 1:+.1%}); penetration MuJoCo "
                   f"{imp['peak_penetration_m'] * 1e6:.1f} um, oracle {pen * 1e6:.1f} ({imp['peak_penetration_m'] / pen - 1:+.1%})")
@@ -62,6 +83,11 @@ def hand_off(case) -> None:
         pres.append(shift(s.qpos_pre, s.qvel_pre, 1 - s.new_leg))
         v_end.append(np.hypot(*tb.tip_state(fine["qpos"][i], fine["qvel"][i], idx, p, s.new_leg)[1]))
         v_pre.append(np.hypot(*tb.tip_state(s.qpos_pre, s.qvel_pre, idx, p, 1 - s.new_leg)[1]))
+    for key, values in (("end", ends), ("pre", pres)):
+        for stat in ("mean", "min", "max"):
+            record("hand_off", f"{key}_energy_shift_{stat}", getattr(np, stat)(values))
+    record("hand_off", "end_foot_speed_mps", np.mean(v_end))
+    record("hand_off", "pre_foot_speed_mps", np.mean(v_pre))
     print("What seed coordinates drop at a hand-off (optimized gait, validation preset, footstrikes 10-19):")
     print(f"  end of the footstrike: the new foot moves at {1e3 * np.mean(v_end):.1f} mm/s; seed coordinates shift E by "
           f"{np.mean(ends):+.2f} (range {np.min(ends):+.2f} to {np.max(ends):+.2f})")
@@ -74,11 +100,23 @@ def poincare_bias(case) -> None:
     print("The engine-in-the-loop stride map: E at the next section against the walk's own (36 strides):")
     for keep, label in ((False, "lifted from seed coordinates (foot resting, unsunk, still)"), (True, "the stance foot's height and creep kept")):
         mean, sem = bias[keep]
+        record("poincare_bias", f"{'kept' if keep else 'seed'}_mean", mean)
+        record("poincare_bias", f"{'kept' if keep else 'seed'}_sem", sem)
         print(f"  {label}: {mean:+.2%} +/- {sem:.2%} (mean +/- standard error)")
 
 
 if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", type=Path, help="also write the figures, unrounded, to this file")
+    args = parser.parse_args()
     case = tb._case()
     oracle(case)
     hand_off(case)
     poincare_bias(case)
+    if args.json:
+        import mujoco
+
+        FIGURES["environment"] = {"mujoco": mujoco.__version__, "numpy": np.__version__}
+        tmp = args.json.with_name(f".{args.json.name}.tmp")
+        tmp.write_text(json.dumps(FIGURES, indent=1) + "\n")
+        os.replace(tmp, args.json)

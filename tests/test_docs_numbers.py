@@ -23,8 +23,8 @@ import regenerate_docs as rd  # noqa: E402
 ENVIRONMENT = ("mujoco", "numpy", "scipy", "python", "cpu")
 
 
-def _stored() -> dict[str, dict]:
-    return {name: rd.stored_metrics(name) for name in rd.manifest()["runs"]}
+def _stored() -> dict[str, dict | list]:
+    return rd.stored()
 
 
 def test_every_quoted_number_is_what_the_stored_runs_give():
@@ -85,7 +85,7 @@ def test_a_fresh_run_gives_the_quoted_numbers(name, tmp_path):
     checked = 0
     for q in rd.manifest()["quotes"]:
         for field, source in q["values"].items():
-            if source.split(":", 1)[0] != name:
+            if rd.names_in(source) != {name}:
                 continue
             try:
                 got = rd.value_of(source, {name: fresh})
@@ -101,4 +101,82 @@ def test_a_fresh_run_gives_the_quoted_numbers(name, tmp_path):
                 continue  # a word (confirmed / by definition) may flip on another CPU; its numbers are checked
             else:
                 assert abs(got - want) <= q["tolerance"][field], (q["text"], field, got, want, "tolerance", q["tolerance"][field])
+    assert checked > 0
+
+
+def test_every_sweep_the_docs_quote_is_a_shipped_sweep_with_its_rows_kept():
+    for name, spec in rd.manifest()["sweeps"].items():
+        assert (ROOT / spec["file"]).is_file(), name
+        rows = rd.stored_rows(name)
+        assert rows and all(r["mujoco_version"] for r in rows), name
+        assert json.loads((ROOT / spec["file"]).read_text())["name"] == name
+
+
+def test_a_sweep_value_reads_the_one_matching_row_or_an_aggregate():
+    rows = [{"a": "1.0", "b": "x", "v": "0.5"}, {"a": "2", "b": "x", "v": "1.5"}, {"a": "2", "b": "y", "v": "4"}]
+    runs = {"s": rows, "r": {"m": {"k": 2.0}}}
+    assert rd.value_of("s{a=1}:v*100", runs) == 50.0
+    assert rd.value_of("s{a=2,b=y}:v", runs) == 4.0
+    assert rd.value_of("s{b=x}:max(v)", runs) == 1.5 and rd.value_of("s:count(v)", runs) == 3
+    assert rd.value_of("s{b=x}:median(v)", runs) == 1.0
+    assert rd.value_of("s{a=2,b=y}:v / r:m.k", runs) == 2.0
+    assert rd.names_in("s{a=2,b=y}:v / r:m.k") == {"s", "r"}
+    runs["r"]["list"] = [{"x": 1.0}, {"x": 5.0}, {"x": 2.0}]
+    assert rd.value_of("r:median(list[*].x)*2", runs) == 4.0 and rd.value_of("r:count(list[*].x)", runs) == 3
+    assert rd.value_of("s{a=3}:count(v)", runs) == 0
+    for ambiguous in ("s{a=2}:v", "s{a=3}:v", "s{a=3}:min(v)", "s{c=1}:v"):
+        with pytest.raises(KeyError):
+            rd.value_of(ambiguous, runs)
+
+
+def test_a_changed_sweep_number_is_caught():
+    m = rd.manifest()
+    q = next((q for q in m["quotes"] if any(isinstance(_stored()[n], list) for v in q["values"].values() for n in rd.names_in(v))), None)
+    if q is None:
+        pytest.skip("no quote reads a sweep")
+    runs = _stored()
+    moved = json.loads(json.dumps(runs))
+    for name in {n for v in q["values"].values() for n in rd.names_in(v)}:
+        if isinstance(moved[name], list):
+            for row in moved[name]:
+                for k, v in row.items():
+                    try:
+                        row[k] = repr(float(v) * 1.5 + 0.37) if k not in SETTINGS_COLUMNS else v
+                    except ValueError:
+                        pass
+    docs = {d["doc"]: (ROOT / d["doc"]).read_text() for d in m["quotes"] + m["summaries"]}
+    assert any(q["doc"] in p for p in rd.problems(moved, docs))
+
+
+SETTINGS_COLUMNS = ("point_id", "timestep_s", "coarse_timestep_s", "solref_0", "solref_1", "friction", "foot_radius_m",
+                    "control_dt_s", "impratio")
+"""The columns sweep values select rows by (left as they are when the metrics are moved)."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n, s in rd.manifest()["sweeps"].items() if s.get("tested")])
+def test_a_fresh_sweep_gives_the_quoted_numbers(name, tmp_path):
+    """On the stored sweep's MuJoCo version: each quoted value within its tolerance (a wall-clock
+    value, tolerance "timing", is not compared)."""
+    import mujoco
+
+    stored = rd.stored_rows(name)
+    if stored[0]["mujoco_version"] != mujoco.__version__:
+        pytest.skip(f"the docs quote MuJoCo {stored[0]['mujoco_version']} (here {mujoco.__version__})")
+    spec = rd.manifest()["sweeps"][name]
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.sweep", spec["file"], "--out", str(tmp_path / name), "--quiet"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    assert proc.returncode == 0, proc.stderr
+    fresh = rd.read_rows(tmp_path / name / "results.csv")
+    checked = 0
+    for q in rd.manifest()["quotes"]:
+        for field, source in q["values"].items():
+            if rd.names_in(source) != {name} or q["tolerance"].get(field) == "timing":
+                continue
+            got, want = rd.value_of(source, {name: fresh}), rd.value_of(source, {name: stored})
+            checked += 1
+            if isinstance(want, str):
+                assert got == want, (q["text"], field)
+            else:
+                assert abs(got - want) <= q["tolerance"][field], (q["text"], field, got, want, q["tolerance"][field])
     assert checked > 0
