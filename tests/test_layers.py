@@ -7,8 +7,9 @@ Read from the source with ``ast`` (every import statement, also those inside fun
   a longer circle;
 * no module imports a ``_private`` name from another module, and every name one module takes
   from another is in that module's ``__all__``;
-* the study layer reaches the engine only through ``engine.api`` (the engine seam) and
-  ``engine.settings`` (pure data), and never imports mujoco itself; the theory and the model
+* the study layer and the product reach the engine only through ``engine.api`` (the engine
+  seam), ``engine.settings`` (pure data) and (the product) ``engine.versions``, and the study
+  never imports mujoco itself; the theory and the model
   never import mujoco;
 * each layer's ``__init__`` says what the layer is and what it may import;
 * the walk lives in one module, and no class or module has grown past its size.
@@ -157,14 +158,20 @@ def test_every_module_names_its_public_api():
     assert not missing, missing
 
 
+SEAM = {"study": ("hzd_mj.engine.api", "hzd_mj.engine.settings"),
+        "product": ("hzd_mj.engine.api", "hzd_mj.engine.settings", "hzd_mj.engine.versions")}
+"""What each layer above the engine may import of it: its one door (``engine.api``), the pure
+data of its settings, and (the product) its supported versions."""
+
+
 def test_the_engine_seam():
-    """Studies use the engine's api (and its settings) only; only the engine and rendering
-    import mujoco."""
+    """Studies and the product use the engine's api (and its settings and versions) only; only
+    the engine and rendering import mujoco."""
     bad = []
     for m in MODULES:
         for target, _, line in imports(m):
-            if layer(m) == "study" and target.startswith("hzd_mj.engine") and target not in ("hzd_mj.engine.api", "hzd_mj.engine.settings"):
-                bad.append(f"{m}:{line} imports {target}: a study sees the engine through engine.api only")
+            if layer(m) in SEAM and target.startswith("hzd_mj.engine") and target not in SEAM[layer(m)]:
+                bad.append(f"{m}:{line} imports {target}: the {layer(m)} sees the engine through engine.api only")
             if target.split(".")[0] == "mujoco" and layer(m) not in ("engine",) and m not in ("hzd_mj.product.render", "hzd_mj.product.replay"):
                 bad.append(f"{m}:{line} imports mujoco")
     assert not bad, "\n".join(bad)

@@ -24,26 +24,42 @@ simulator) can be put behind the same functions:
   counterfactual walks that measure what each ingredient of the walk does to its limit cycle,
   what they will cost, why a setting cannot have them, and each share of the budget beside the
   effect that tests it (``ablation``).
+
+And to the product (``hzd_mj.product``, held to this module, ``settings`` and ``versions`` by
+tests/test_layers.py as the studies are):
+
+* ``walk_twin(...)``: the whole MuJoCo side of a run in one call: the run's model (its MJCF
+  with the post-impact keyframe), its consistency with the analytic model, the walk, the walk
+  in seed coordinates and every footstrike and stance against the rigid impact map, returned
+  as one ``TwinRun``; ``twin_ladder(...)``: the ladder of control experiments on that model;
+* ``Indices``, ``mujoco_state`` and ``WalkResult``: what the renderer needs to draw a walk and
+  its analytic ghost in MuJoCo's coordinates;
+* ``restitution`` and ``solref_stiffness``: the contact model's formulas the sweep figures
+  draw, and ``warp_unavailable()``: why the MuJoCo Warp executor cannot run here, if it cannot.
 """
 
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 
 from ..model.params import BipedParams
 from . import ablation, comparison
 from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
-from .contact_theory import recovery_time, steady_penetration
-from .coordinates import seed_state, tip_state
+from .contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
+from .coordinates import mujoco_state, seed_state, tip_state
 from .footstrike import FootStrike
-from .ladder import contact_stance, isolated_footstrike, pinned_stance
-from .mjcf import Indices, build_model as _build
+from .ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
+from .mjcf import JOINTS, Indices, build_model as _build
 from .settings import MujocoSettings
 from .walker import Start, WalkResult, run_fleet
 
 __all__ = [
+    "Indices", "JOINTS", "TwinRun", "mujoco_state", "restitution", "solref_stiffness", "twin_ladder", "walk_twin",
+    "warp_unavailable",
     "ABLATION_FOOTSTRIKES", "ABLATIONS", "ablation_cost", "ablation_ladder", "ablation_problem", "ablation_ties", "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
     "copy_model", "engine_version", "forget_costs", "guard_foot", "guard_state", "ladder_rungs", "recovery_time", "stance_contact_terms",
     "steady_penetration", "step_cost", "walk_fleet", "warp_problem",
@@ -120,3 +136,77 @@ def guard_foot(model, strike: FootStrike, params: BipedParams):
     """((x, z), (vx, vz)) of the old stance leg's end at the strike's section: its penetration
     and creep, for ``Start(foot=..., foot_velocity=...)``."""
     return tip_state(strike.qpos_guard, strike.qvel_guard, Indices.of(model), params, 1 - strike.new_leg)
+
+
+@dataclass
+class TwinRun:
+    """The MuJoCo side of one run (``walk_twin``).
+
+    ``model``: the compiled run model (MjModel), its start keyframe "post_impact" set;
+    ``xml``: that model's MJCF (the run folder's biped3_run.xml); ``indices``: its joint and
+    body indices; ``consistency``: the largest differences of its mass matrix, bias forces and
+    foot Jacobian from the analytic model's (``model_check.model_consistency``);
+    ``effective_contact``: solref, solimp and friction read back from a contact;
+    ``walk``: the walk (footstrike records, tick log, how it ended); ``q_seed``, ``dq_seed``:
+    the tick log's states in seed coordinates, arrays (ticks, 5); ``comparison``: every
+    footstrike and stance against the rigid impact map, and the gait-level budget
+    (``comparison.compare``)."""
+
+    model: mujoco.MjModel
+    xml: str
+    indices: Indices
+    consistency: dict
+    effective_contact: dict
+    walk: WalkResult
+    q_seed: np.ndarray
+    dq_seed: np.ndarray
+    comparison: dict
+
+
+def walk_twin(params: BipedParams, settings: MujocoSettings, gait, gains, zd, q_plus, dq_plus, steps: int, *,
+              on_model=None, on_walk=None, on_compare=None, progress=None) -> TwinRun:
+    """Build the run's MuJoCo model at the post-impact state (q_plus, dq_plus) of the orbit,
+    check it against the analytic model, walk ``steps`` footstrikes under the control law with
+    ``gains``, and compare every footstrike with the rigid impact map.
+
+    Callbacks, for the product's progress and its video: ``on_model(consistency, effective)``
+    once the model is checked, before the walk; ``on_walk(model, walk)`` as soon as the walk
+    is over; ``on_compare()`` before the comparison; ``progress``: the walk's per-footstrike
+    report (``walker.walk``)."""
+    from . import mjcf, model_check, walker
+
+    spec_model = mjcf.build_spec(params, settings)
+    model = spec_model.compile()
+    idx = Indices.of(model)
+    qpos0, qvel0 = mujoco_state(q_plus, dq_plus, 0, np.zeros(2), idx, params)
+    spec_model.key("post_impact").qpos = list(map(float, qpos0))
+    spec_model.key("post_impact").qvel = list(map(float, qvel0))
+    model = spec_model.compile()
+    xml = spec_model.to_xml()
+    consistency = model_check.model_consistency(model, params)
+    effective = mjcf.effective_contact(model)
+    if on_model is not None:
+        on_model(consistency, effective)
+    result = walker.walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, zd.period_s, progress=progress)
+    log = result.log
+    q_seed, dq_seed = seed_state(log["qpos"], log["qvel"], idx, log["stance"])
+    if on_walk is not None:
+        on_walk(model, result)
+    if on_compare is not None:
+        on_compare()
+    cmp = comparison.compare(result, zd, gains, settings, idx, model.opt.timestep)
+    return TwinRun(model=model, xml=xml, indices=idx, consistency=consistency, effective_contact=effective, walk=result,
+                   q_seed=q_seed, dq_seed=dq_seed, comparison=cmp)
+
+
+def twin_ladder(zd, gains, settings: MujocoSettings, model, gait_budget: dict | None) -> dict:
+    """The ladder of control experiments on the run's model (``ladder.ladder``): the pinned
+    chain, one contact stance, one isolated footstrike, and the walk's budget as the fourth rung."""
+    return _ladder(zd, gains, settings, model, gait_budget)
+
+
+def warp_unavailable() -> str | None:
+    """Why the MuJoCo Warp executor cannot run in this process (one line), or None."""
+    from . import warp_stepper
+
+    return warp_stepper.available()

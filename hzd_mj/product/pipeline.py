@@ -416,8 +416,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal.
     ``after_walk(model, walk)`` is called as soon as the walk is over (the video starts there)."""
     clock = clock or StageClock()
-    from ..engine import comparison, mjcf, model_check, walker
-    from ..engine.coordinates import mujoco_state, seed_state
+    from ..engine import api
     from ..engine.settings import preset_label, resolution_warning
 
     params, settings = spec.model, spec.mujoco
@@ -427,47 +426,46 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
         return {"skipped": "the gait has no periodic orbit to start from"}, None
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     q_plus, dq_plus = orb.q[0], orb.dq[0]
-    spec_model = mjcf.build_spec(params, settings)
-    model = spec_model.compile()
-    idx = mjcf.Indices.of(model)
-    qpos0, qvel0 = mujoco_state(q_plus, dq_plus, 0, np.zeros(2), idx, params)
-    spec_model.key("post_impact").qpos = list(map(float, qpos0))
-    spec_model.key("post_impact").qvel = list(map(float, qvel0))
-    model = spec_model.compile()
-    (out_dir / "biped3_run.xml").write_text(spec_model.to_xml())
-    progress.stage(f"MuJoCo model ({preset_label(settings)}): consistency check")
-    if (warning := resolution_warning(settings)) is not None:
-        progress.stage(f"  warning: {warning}")
-    consistency = model_check.model_consistency(model, params)
-    effective = mjcf.effective_contact(model)
-    ok = max(consistency["mass_matrix"], consistency["bias"], consistency["foot_jacobian"]) < 1e-6
-    checks.append({"name": "MuJoCo model matches the analytic model (1e-6)", "passed": ok, "detail": None if ok else str(consistency)})
-    progress.stage(f"MuJoCo walk ({steps} footstrikes, timestep {settings.timestep:g} s, control every {settings.control_dt:g} s)")
-    result = walker.walk(model, gait, spec.controller, params, settings, q_plus, dq_plus, steps, zd.period_s, progress=progress.loop("footstrike"))
-    if result.fell:
-        progress.end_loop()
-        progress.stage(f"  MuJoCo walk fell: {result.fall_reason}")
-    checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
-                   "verdict": "MuJoCo walk"})
-    log = result.log
-    q_seed, dq_seed = seed_state(log["qpos"], log["qvel"], idx, log["stance"])
-    strikes = [s for s in result.strikes if s.done]
-    no_figures = walk_figures.skip_reason(log, strikes, zd, result)
-    if after_walk is not None:
-        after_walk(model, result)
-    clock.mark("comparison and budget")
-    progress.stage("comparison with the ideal impact map")
-    cmp = comparison.compare(result, zd, spec.controller, settings, idx, model.opt.timestep)
+    after: dict = {}
+
+    def on_model(consistency, effective):
+        progress.stage(f"MuJoCo model ({preset_label(settings)}): consistency check")
+        if (warning := resolution_warning(settings)) is not None:
+            progress.stage(f"  warning: {warning}")
+        ok = max(consistency["mass_matrix"], consistency["bias"], consistency["foot_jacobian"]) < 1e-6
+        checks.append({"name": "MuJoCo model matches the analytic model (1e-6)", "passed": ok, "detail": None if ok else str(consistency)})
+        progress.stage(f"MuJoCo walk ({steps} footstrikes, timestep {settings.timestep:g} s, control every {settings.control_dt:g} s)")
+
+    def on_walk(model, result):
+        if result.fell:
+            progress.end_loop()
+            progress.stage(f"  MuJoCo walk fell: {result.fall_reason}")
+        checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
+                       "verdict": "MuJoCo walk"})
+        after["strikes"] = [s for s in result.strikes if s.done]
+        after["no_figures"] = walk_figures.skip_reason(result.log, after["strikes"], zd, result)
+        if after_walk is not None:
+            after_walk(model, result)
+
+    def on_compare():
+        clock.mark("comparison and budget")
+        progress.stage("comparison with the ideal impact map")
+
+    twin = api.walk_twin(params, settings, gait, spec.controller, zd, q_plus, dq_plus, steps, on_model=on_model, on_walk=on_walk,
+                         on_compare=on_compare, progress=progress.loop("footstrike"))
+    (out_dir / "biped3_run.xml").write_text(twin.xml)
+    model, result, cmp, strikes, no_figures = twin.model, twin.walk, twin.comparison, after["strikes"], after["no_figures"]
+    consistency, effective, log, q_seed, dq_seed = twin.consistency, twin.effective_contact, result.log, twin.q_seed, twin.dq_seed
     np.savez_compressed(
         out_dir / "trajectory_mujoco.npz",
         **{k: log[k] for k in ("t", "qpos", "qvel", "ctrl", "stance", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b", "y", "dy")},
         q=q_seed,
         dq=dq_seed,
-        qpos_names=np.array(mjcf.JOINTS),
+        qpos_names=np.array(api.JOINTS),
     )
     clock.mark("MuJoCo figures")
     if no_figures is None:
-        walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, effective["friction"], out_dir)
+        walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, twin.indices, analytic, zd, params, effective["friction"], out_dir)
     section = _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective,
                                   no_figures, out_dir, progress, clock, checks)
     return section, (model, result)
@@ -476,7 +474,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
 def _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective, no_figures,
                         out_dir, progress, clock, checks) -> dict:
     """The footstrike figures, the budget figure, the ladder and the MuJoCo section of metrics.json."""
-    from ..engine import ladder
+    from ..engine import api
     from ..engine.settings import preset_label, resolution_warning
 
     if cmp["impacts"]:
@@ -487,7 +485,7 @@ def _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result,
         plots.gait_budget(gait_budget, out_dir / "gait_budget.png")
     clock.mark("ladder")
     progress.stage("the ladder of control experiments (pinned chain, one contact stance, one footstrike)")
-    rungs = ladder.ladder(zd, spec.controller, settings, model, gait_budget)
+    rungs = api.twin_ladder(zd, spec.controller, settings, model, gait_budget)
     summary = cmp["summary"]
     within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
     if cmp["impacts"]:

@@ -30,15 +30,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..engine.coordinates import mujoco_state
-from ..engine.mjcf import Indices
-from ..engine.walker import WalkResult
+from ..engine.api import Indices, WalkResult, mujoco_state
 from ..model.params import BipedParams
 from .render_settings import RenderSettings, threaded_gl
 
 __all__ = [
     "ARROW_Y", "BAR_OFFSET_X", "BAR_PER_WEIGHT", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "CAMERA_LOOKAT_Z", "ENCODER_ARGS", "FALL_HOLD_S",
-    "FORCE_LEGEND", "GHOST_RGBA", "SLOWMO_FRAME_S", "SLOWMO_MAX_FINE_FRAMES", "SLOWMO_WINDOW_S", "UNAVAILABLE", "bar_length", "render_still",
+    "FORCE_LEGEND", "GHOST_RGBA", "SLOWMO_FRAME_S", "SLOWMO_MAX_FINE_FRAMES", "SLOWMO_WINDOW_S", "UNAVAILABLE", "bar_length",
     "render_walk", "slowmo_times", "VideoRenderer",
 ]
 

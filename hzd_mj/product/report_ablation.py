@@ -60,7 +60,7 @@ def section_ablation(doc: Doc, run: RunFolder) -> None:
               f"Sum of the single effects {_pp(a.get('sum_of_single_effects'))} against the whole (base - ideal) "
               f"{_pp(get(a, 'ideal', 'effect'))}: the ingredients interact by {_pp(a.get('interaction'))}. "
               f"The rigid limit (every ablation on, tau -> 0) is {_pp(a.get('rigid_limit'), a.get('rigid_limit_uncertainty'))}"
-              + ("." if not a.get("all_converged", True) is False else "; some walks did not converge (see the walks below)."))
+              + ("." if a.get("all_converged", True) is not False else "; some walks did not converge (see the walks below)."))
     shapley = a.get("shapley")
     if isinstance(shapley, dict):
         doc.table(["ablation", "Shapley share of (base - ideal)"],

@@ -90,9 +90,9 @@ def main(argv: list[str] | None = None) -> int:
 
         versions.check_mujoco()
         if args.executor == "warp":
-            from ..engine.warp_stepper import available
+            from ..engine.api import warp_unavailable
 
-            if (reason := available()) is not None:
+            if (reason := warp_unavailable()) is not None:
                 raise SpecError(f"--executor warp: {reason}")
         stage("sweep file")
         from ..study.runner import run_sweep

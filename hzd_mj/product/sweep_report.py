@@ -28,7 +28,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..engine.contact_theory import solref_stiffness
 from ..errors import SpecError
 from .document import Doc, Verdict, render_html, render_md, write_text_atomic
 from .plots import save_figure
@@ -195,7 +194,7 @@ def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
     if not drawn:
         plt.close(fig)
         return None
-    from ..engine.contact_theory import restitution
+    from ..engine.api import restitution
 
     zs = np.geomspace(min(r["solref_1"] for r in rows), max(r["solref_1"] for r in rows), 60)
     ax.semilogx(zs, [restitution(z) for z in zs], "k--", lw=1, label="linear soft contact, force-free exit (contact_theory)")
@@ -211,6 +210,8 @@ def _effective_stiffness(r) -> float | None:
     a, b = r.get("solref_0"), r.get("solref_1")
     if not isinstance(a, float) or not isinstance(b, float):
         return None
+    from ..engine.api import solref_stiffness
+
     return solref_stiffness(a, b)
 
 
