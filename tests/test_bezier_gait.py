@@ -311,8 +311,9 @@ def test_scalar_control_law_equals_vectorized(params, gains):
     vec = controller.control(gait, gains, q, dq, params)
     ddq_vec = dynamics.forward_dynamics(q, dq, vec.u, params)
     for i in range(n):
-        out = np.array(law.evaluate(*q[i], *dq[i]))
-        u, ddq, y, dy, det = out[:2], out[2:5], out[5:7], out[7:9], out[9]
+        out = law.evaluate(*q[i], *dq[i])
+        u, ddq = np.array([out.u2, out.u3]), np.array([out.ddq1, out.ddq2, out.ddq3])
+        y, dy, det = np.array([out.y2, out.y3]), np.array([out.dy2, out.dy3]), out.det
         scale_u = max(1.0, np.max(np.abs(vec.u[i])))
         np.testing.assert_allclose(u, vec.u[i], rtol=0, atol=TOL_LAW_REL * scale_u)
         np.testing.assert_allclose(ddq, ddq_vec[i], rtol=0, atol=TOL_LAW_REL * max(1.0, np.max(np.abs(ddq_vec[i]))))

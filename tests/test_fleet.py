@@ -18,7 +18,7 @@ import pytest
 from hzd_mj.engine import coordinates, mjcf, walker
 from hzd_mj.engine.settings import settings_from
 from hzd_mj.hzd import simulate, zero_dynamics
-from hzd_mj.hzd.controller import ControlLaw, ControllerParams
+from hzd_mj.hzd.controller import ControlLaw, ControllerParams, LawOutput
 from hzd_mj.model import kinematics
 from hzd_mj.model.params import BipedParams
 
@@ -38,7 +38,7 @@ def test_evaluate_many_is_the_scalar_law_bit_for_bit(opt):
     many = law.evaluate_many(*x.T)
     for k in range(0, 200, 7):
         one = law.evaluate(*x[k])
-        assert all(m[k] == o for m, o in zip(many, one)), k
+        assert all(getattr(many, name)[k] == getattr(one, name) for name in LawOutput._fields), k
 
 
 def _fleet(opt, settings_list, starts, executor):
@@ -66,7 +66,7 @@ def test_batch_is_bit_identical_to_serial(opt):
     for b, s in zip(batch, serial):
         assert b.fell == s.fell and b.fall_reason == s.fall_reason
         assert b.physics_steps == s.physics_steps and b.simulated_s == s.simulated_s
-        assert set(b.log) == set(s.log)
+        assert list(b.log) == list(s.log) == list(walker.TickRow._fields)  # the tick log, by the row's names
         for key in b.log:
             assert np.array_equal(b.log[key], s.log[key]), key
         assert len(b.strikes) == len(s.strikes) > 0

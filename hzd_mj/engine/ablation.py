@@ -216,7 +216,8 @@ def run_ablation(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, params
             progress(sum(done), footstrikes * len(walks))
 
     t0 = time.perf_counter()
-    results = run_fleet(models, variants, [start] * len(walks), zd.gait, gains, params, zd.period_s, executor, nthread, report)
+    results = run_fleet(models, variants, [start] * len(walks), zd.gait, gains, params, zd.period_s, executor, nthread,
+                        progress=report)
     wall = time.perf_counter() - t0
     measured: dict[Walk, dict] = {}
     rows = []

@@ -110,7 +110,7 @@ def orbit_energy(zd: zero_dynamics.ZeroDynamics, theta, sigma) -> np.ndarray:
     return 0.5 * sigma**2 + zd.V(zd.gait.phase(theta))
 
 
-def footstrike_terms(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, det: impact.ImpactDetails, sigma_pre: float,
+def footstrike_terms(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, det: impact.ImpactDetails, *, sigma_pre: float,
                      q_id, dq_id, q_end, dq_end, sigma_end: float, elapsed: float, sigma_old_foot: float = 0.0) -> dict:
     """A footstrike in zero-dynamics coordinates: MuJoCo's state at the end of the transient
     (q_end, dq_end, and sigma_end [kg m^2/s] about its contact point) against the ideal (q_id,
@@ -123,7 +123,9 @@ def footstrike_terms(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, de
     each hand-off, docs/validation.md, section 1.)
     ``sigma_old_foot``: the angular impulse the old foot's ground force gave about the new
     foot's contact point over the footstrike (``old_foot_moment``), part of sigma_end that the
-    rigid map, whose old foot is free, does not have.
+    rigid map, whose old foot is free, does not have. Everything after ``det`` is keyword-only:
+    ``q_id, dq_id, q_end, dq_end`` (3,) seed coordinates [rad, rad/s], ``sigma_*`` [kg m^2/s],
+    ``elapsed`` [s].
 
     At that instant: ``theta_offset_rad`` (the head start; negative is further along),
     ``momentum_ratio`` (sigma_mj / sigma_id) and ``zeta_gain_immediate`` (E_mj - E+ of the rigid
@@ -224,7 +226,8 @@ def control_sampling_gain(zd: zero_dynamics.ZeroDynamics, gains: ControllerParam
     law = ControlLaw(gait, gains, params)
     t_end = 1.05 * zd.period_s
     ticks = np.arange(control_dt, t_end, control_dt)
-    u0 = law.evaluate(*orb.q[0], *orb.dq[0])[:2]
+    first = law.evaluate(*orb.q[0], *orb.dq[0])
+    u0 = (first.u2, first.u3)
     out = propagate_zoh(law, orb.q[0], orb.dq[0], 0.0, t_end, ticks, u0)
     theta = out["q"][:, 0]
     sigma = dynamics.angular_momentum_about_stance_foot(out["q"], out["dq"], params)

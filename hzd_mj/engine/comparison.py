@@ -200,8 +200,9 @@ def compare_strike(
         steps = slice(i_pre, i_end)
         sigma_old = budget.old_foot_moment(fine["qpos"][steps], force[steps, old, :], np.diff(fine["t"][i_pre : i_end + 1]), idx,
                                            params, settings.foot_radius, new)
-        out.update(budget.footstrike_terms(zd, gains, det_u, sigma_pre, ideal_u["q"][-1], ideal_u["dq"][-1], q_end_s,
-                                           dq_end_s, sigma_end, float(fine["t"][i_end] - strike.t_pre), sigma_old))
+        out.update(budget.footstrike_terms(zd, gains, det_u, sigma_pre=sigma_pre, q_id=ideal_u["q"][-1], dq_id=ideal_u["dq"][-1],
+                                           q_end=q_end_s, dq_end=dq_end_s, sigma_end=sigma_end,
+                                           elapsed=float(fine["t"][i_end] - strike.t_pre), sigma_old_foot=sigma_old))
     return out
 
 

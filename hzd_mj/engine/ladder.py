@@ -77,7 +77,7 @@ def pinned_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, setti
                 e = float(budget.orbit_energy(zd, qe[0], sigma))
                 return {"stance_time_s": t, "stance_time_gap": t / zd.period_s - 1.0, "zeta_gain": e - zd.zeta_plus}
             out = law.evaluate(*q, *dq)
-            data.ctrl[:] = out[0], out[1]
+            data.ctrl[:] = out.u2, out.u3
             t_before = data.time
             prev = (t_before, (q, dq), foot)
             mujoco.mj_step(model, data, n_sub)

@@ -42,11 +42,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from ..hzd.controller import ControlLaw, ControllerParams
+from ..hzd.controller import ControlLaw, ControllerParams, LawOutput
 from ..hzd.gait import BezierGait
 from ..model import dynamics
 from ..model.params import BipedParams
@@ -61,8 +62,8 @@ from .steppers import WARNING_NAMES, layout, open_stepper
 __all__ = [
     "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "HIP_MIN_FRACTION", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
     "REBOUND_HEIGHT", "SCALAR_LAW_MAX", "STEP_TIME_FACTOR", "TICK_KEYS", "TORSO_TILT_MAX", "coming_down", "fall_reason",
-    "ground_forces", "max_ticks", "rate", "record_tick", "run_fleet", "Sim", "Start", "tick_snapshot", "transient_cap", "walk",
-    "WalkResult",
+    "ground_forces", "max_ticks", "rate", "record_tick", "run_fleet", "Sim", "Start", "TickRow", "tick_snapshot",
+    "transient_cap", "walk", "WalkResult",
 ]
 
 APPROACH_HEIGHT = 5e-4
@@ -85,8 +86,45 @@ STEP_TIME_FACTOR = 3.0
 """A step longer than this many analytic periods is a fall (time limit)."""
 EXECUTORS = ("batch", "serial", "warp")  # steppers.open_stepper
 SCALAR_LAW_MAX = 24  # the control law on floats per simulation up to this many (numpy: 86 us for 8 states, floats 29)
-TICK_KEYS = ("t", "qpos", "qvel", "ctrl", "stance", "y", "dy", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b")
-"""The tick log's arrays (one row per control update)."""
+
+
+class TickRow(NamedTuple):
+    """One row of the tick log (one per control update); ``WalkResult.log`` holds each field as
+    an array over the ticks, under the field's name (``TICK_KEYS``). Legs a and b, not stance
+    and swing. ``tick_snapshot`` fills all but the forces, which ``record_tick`` adds once the
+    tick's first physics step has been taken.
+
+    Fields:
+        t: simulation time of the tick [s].
+        qpos, qvel: MuJoCo's qpos (nq,) [m, rad] and qvel (nv,) [m/s, rad/s], lists of floats.
+        ctrl: the two hip motors' torques (leg a, leg b) [N m] applied from this tick.
+        stance: the stance leg (0: a, 1: b).
+        y: the law's outputs (y2, y3) [rad]; dy: their rates (dy2, dy3) [rad/s].
+        force_a, force_b: each foot's ground force (x, z) [N] after the tick's first physics
+            step, from its ``grf_*`` contact sensor ((0, 0) without contact); None in a snapshot.
+        pen_a, pen_b: each foot sphere's penetration depth into the ground [m] at the tick (0
+            without contact).
+        contact_a, contact_b: each foot touches the ground (its contact is enabled and its
+            sphere is below the ground).
+    """
+
+    t: float
+    qpos: list
+    qvel: list
+    ctrl: tuple[float, float]
+    stance: int
+    y: tuple[float, float]
+    dy: tuple[float, float]
+    force_a: tuple[float, float] | None
+    force_b: tuple[float, float] | None
+    pen_a: float
+    pen_b: float
+    contact_a: bool
+    contact_b: bool
+
+
+TICK_KEYS = TickRow._fields
+"""The tick log's arrays (one row per control update): ``TickRow``'s fields in order."""
 
 
 @dataclass(frozen=True)
@@ -187,13 +225,15 @@ class Sim:
         self.stance, self.swing, self.releasing = 0, 1, None
         self.strikes: list[FootStrike] = []
         self.strike: FootStrike | None = None
-        self.ticks: list[tuple] = []  # tick log rows (TICK_KEYS), arrays at the end
+        self.ticks: list[TickRow] = []  # tick log rows, arrays at the end
         self.fine_rows: dict[int, list[dict]] = {}  # strike index -> fine samples
         self.k_phys, self.last_contact_t, self.step_start_t = 0, 0.0, 0.0
         self.fell, self.reason, self.finished = False, None, False
         self.prev_fine, self.stance_contact_seen = None, True  # the last fine sample; stance contact since the strike
-        self.ctrl, self.out, self.fk = (0.0, 0.0), None, None
-        self.tick = self.snap = self.current = None  # this tick's (t, qpos, qvel), its log snapshot, its fine sample
+        self.ctrl, self.fk = (0.0, 0.0), None
+        self.out: LawOutput | None = None  # the control law at this tick
+        self.tick = self.current = None  # this tick's (t, qpos, qvel), its fine sample
+        self.snap: TickRow | None = None  # this tick's log row, without its contact forces yet
         self.on_strike = None  # called with (footstrikes done, footstrikes asked) after each one
 
     def holding(self) -> bool:
@@ -298,18 +338,23 @@ def rate(s: Sim, coarse: bool) -> int:
     return s.n_sub_coarse if coarse else s.n_sub
 
 
-def tick_snapshot(s: Sim, t, qpos, qvel) -> tuple:
-    """The tick's state, outputs and contacts, logged once its contact forces are known."""
+def tick_snapshot(s: Sim, t, qpos, qvel) -> TickRow:
+    """The tick's state, outputs and contacts, a ``TickRow`` without its contact forces
+    (``record_tick`` adds them once they are known)."""
     out, fk = s.out, s.fk
-    return (t, qpos, qvel, s.ctrl, s.stance, (out[5], out[6]), (out[7], out[8]), s.contact(0), s.contact(1), fk[0][0], fk[1][0])
+    ca, cb = s.contact(0), s.contact(1)
+    return TickRow(t=t, qpos=qpos, qvel=qvel, ctrl=s.ctrl, stance=s.stance, y=(out.y2, out.y3), dy=(out.dy2, out.dy3),
+                   force_a=None, force_b=None, pen_a=max(0.0, -fk[0][0]) if ca else 0.0,
+                   pen_b=max(0.0, -fk[1][0]) if cb else 0.0, contact_a=ca, contact_b=cb)
 
 
-def record_tick(s: Sim, snap: tuple, sensordata) -> None:
+def record_tick(s: Sim, snap: TickRow, sensordata) -> None:
+    """Append the tick's snapshot ``snap`` with the contact forces in ``sensordata`` to the tick
+    log of simulation s, unless its start keeps no tick log."""
     if not s.start.tick_log:
         return
-    fa, fb = ground_forces(sensordata, s.sens)
-    t, qpos, qvel, ctrl, stance, y, dy, ca, cb, da, db = snap
-    s.ticks.append((t, qpos, qvel, ctrl, stance, y, dy, fa, fb, max(0.0, -da) if ca else 0.0, max(0.0, -db) if cb else 0.0, ca, cb))
+    force_a, force_b = ground_forces(sensordata, s.sens)
+    s.ticks.append(snap._replace(force_a=force_a, force_b=force_b))
 
 
 def walk(
@@ -337,7 +382,7 @@ def walk(
     try:
         start = Start(tuple(float(v) for v in q_plus), tuple(float(v) for v in dq_plus), steps)
         report = None if progress is None else (lambda _i, done, n: progress(done, n))
-        (result,) = run_fleet([model], [settings], [start], gait, gains, params, period_s, "serial", 1, report)
+        (result,) = run_fleet([model], [settings], [start], gait, gains, params, period_s, "serial", 1, progress=report)
     finally:
         mujoco.set_mju_user_warning(previous)
     if result.fall_reason and "MuJoCo instability warning" in result.fall_reason:
@@ -358,13 +403,15 @@ def run_fleet(
     period_s: float,
     executor: str = "batch",
     nthread: int = 2,
+    *,
     progress=None,
 ) -> list[WalkResult]:
     """Walk every simulation of the fleet to its end; one ``WalkResult`` each.
 
     ``models[i]`` is simulation i's model (``mjcf.build_model`` of ``settings[i]``) and is
-    edited during the walk (contact switches), then restored. ``progress(i, done, steps)`` is
-    called whenever simulation i completes a footstrike.
+    edited during the walk (contact switches), then restored. ``executor`` is one of
+    ``EXECUTORS`` and ``nthread`` the batch's threads. ``progress(i, done, steps)``
+    (keyword-only) is called whenever simulation i completes a footstrike.
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
@@ -380,7 +427,7 @@ def run_fleet(
             ids = [i for i in range(n) if layouts[i] == lay]
             sub_progress = None if progress is None else (lambda j, done, steps, ids=ids: progress(ids[j], done, steps))
             sub = run_fleet([models[i] for i in ids], [settings[i] for i in ids], [starts[i] for i in ids], gait, gains,
-                            params, period_s, executor, nthread, sub_progress)
+                            params, period_s, executor, nthread, progress=sub_progress)
             for i, r in zip(ids, sub):
                 results[i] = r
         return results
@@ -472,12 +519,12 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
             outs = [law.evaluate(*seed_tuple(s.tick[1], s.tick[2], s.idx, s.stance)) for s in (sims[i] for i in alive)]
         else:
             arr = np.array([seed_tuple(sims[i].tick[1], sims[i].tick[2], sims[i].idx, sims[i].stance) for i in alive])
-            outs = list(zip(*[o.tolist() for o in law.evaluate_many(*arr.T)]))
+            outs = [LawOutput._make(row) for row in zip(*[o.tolist() for o in law.evaluate_many(*arr.T)])]
         for i, out in zip(alive, outs):
             s = sims[i]
             s.out = out
             if not s.holding():  # holding (an ablation): the motors keep the last pre-contact torque
-                u2, u3 = out[0], out[1]
+                u2, u3 = out.u2, out.u3
                 c_stance, c_swing = m00 * u2 + m01 * u3, m10 * u2 + m11 * u3
                 row = stepper.ctrl[i]
                 row[s.idx.motor[s.stance]], row[s.idx.motor[s.swing]] = c_stance, c_swing

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -27,7 +28,7 @@ from ..model import dynamics
 from ..model.params import BipedParams
 from .gait import BezierGait
 
-__all__ = ["DECOUPLING_MIN_DET", "control", "ControlLaw", "ControllerParams", "ControlOutput", "outputs"]
+__all__ = ["DECOUPLING_MIN_DET", "control", "ControlLaw", "ControllerParams", "ControlOutput", "LawOutput", "outputs"]
 
 DECOUPLING_MIN_DET = 1e-9
 """|det L_g L_f h| [1/(kg^2 m^4)] below which the decoupling matrix counts as singular; its value
@@ -113,6 +114,33 @@ def _monomial(alpha: np.ndarray) -> np.ndarray:
     return alpha @ conv
 
 
+class LawOutput(NamedTuple):
+    """What ``ControlLaw.evaluate`` computes at one state, in SI units.
+
+    Each field is a float for one state, or an array (n,) of states from ``evaluate_many``
+    (entry k is the scalar law's value at state k). A tuple still: it unpacks in this order.
+
+    Fields:
+        u2, u3: generalized torques on q2 and q3 [N m] (the law's input ``u``).
+        ddq1, ddq2, ddq3: accelerations of the pinned model under that input [rad/s^2].
+        y2, y3: the virtual-constraint outputs ``y = q_b - h_d(theta)`` [rad].
+        dy2, dy3: their time derivatives ``y' = L_f h`` [rad/s].
+        det: determinant of the decoupling matrix ``L_g L_f h`` [1/(kg^2 m^4)]; singular below
+            ``DECOUPLING_MIN_DET`` in magnitude.
+    """
+
+    u2: float
+    u3: float
+    ddq1: float
+    ddq2: float
+    ddq3: float
+    y2: float
+    y3: float
+    dy2: float
+    dy3: float
+    det: float
+
+
 class ControlLaw:
     """The same control law as ``control``, specialised for one state at a time.
 
@@ -161,8 +189,9 @@ class ControlLaw:
         (i12, i13, i22, i23, i33), (f1, f2, f3) = self._pinned(q1, q2, q3, w1, w2, w3)
         return f1 + i12 * u2 + i13 * u3, f2 + i22 * u2 + i23 * u3, f3 + i23 * u2 + i33 * u3
 
-    def evaluate(self, q1, q2, q3, w1, w2, w3, sin=math.sin, cos=math.cos):
-        """``(u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, det)`` at one state (floats, SI units).
+    def evaluate(self, q1, q2, q3, w1, w2, w3, sin=math.sin, cos=math.cos) -> LawOutput:
+        """The law's ``LawOutput`` (u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, det) at one state:
+        angles ``q1, q2, q3`` [rad] and rates ``w1, w2, w3`` [rad/s], floats, SI units.
 
         With ``sin=np.sin, cos=np.cos`` the same formulas run elementwise on arrays of states
         (``evaluate_many``): the batched MuJoCo walker evaluates every simulation at once.
@@ -188,14 +217,15 @@ class ControlLaw:
         ddq1 = f1 + i12 * u2 + i13 * u3
         ddq2 = f2 + i22 * u2 + i23 * u3
         ddq3 = f3 + i23 * u2 + i33 * u3
-        return u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, ddet
+        return LawOutput(u2, u3, ddq1, ddq2, ddq3, y2, y3, dy2, dy3, ddet)
 
-    def evaluate_many(self, q1, q2, q3, w1, w2, w3):
-        """``evaluate`` on arrays (n,) of states: elementwise IEEE arithmetic, so each entry is
-        bit-identical to ``evaluate`` on that state alone (numpy's sin/cos equal math's here;
-        tests/test_fleet.py checks it)."""
+    def evaluate_many(self, q1, q2, q3, w1, w2, w3) -> LawOutput:
+        """``evaluate`` on arrays (n,) of states: a ``LawOutput`` of arrays (n,), by elementwise
+        IEEE arithmetic, so each entry is bit-identical to ``evaluate`` on that state alone
+        (numpy's sin/cos equal math's here; tests/test_fleet.py checks it)."""
         return self.evaluate(q1, q2, q3, w1, w2, w3, np.sin, np.cos)
 
     def __call__(self, q, dq) -> tuple[float, float]:
         """(u2, u3) [N m] at one state (q (3,), dq (3,))."""
-        return self.evaluate(q[0], q[1], q[2], dq[0], dq[1], dq[2])[:2]
+        out = self.evaluate(q[0], q[1], q[2], dq[0], dq[1], dq[2])
+        return out.u2, out.u3

@@ -181,12 +181,12 @@ def closed_loop_rhs(law: ControlLaw, push=None):
 
     def rhs(t, x):
         out = law.evaluate(x[0], x[1], x[2], x[3], x[4], x[5])
-        if abs(out[9]) < DECOUPLING_MIN_DET:
+        if abs(out.det) < DECOUPLING_MIN_DET:
             raise _Singular
         if push is not None and push[0] <= t < push[0] + push[1]:
             extra = push_terms(np.array([t]), np.asarray(x[:3]), push, params)[0][0]
-            return [x[3], x[4], x[5], out[2] + extra[0], out[3] + extra[1], out[4] + extra[2]]
-        return [x[3], x[4], x[5], out[2], out[3], out[4]]
+            return [x[3], x[4], x[5], out.ddq1 + extra[0], out.ddq2 + extra[1], out.ddq3 + extra[2]]
+        return [x[3], x[4], x[5], out.ddq1, out.ddq2, out.ddq3]
 
     return rhs
 
@@ -473,11 +473,11 @@ def propagate_zoh(
             u = (float(recorded[k - 1, 0]), float(recorded[k - 1, 1]))
         elif k > 0:
             out = law.evaluate(*x)
-            u = (out[0], out[1])
+            u = (out.u2, out.u3)
 
         calls = [0]
 
-        def rhs(_t, y, u=u):
+        def rhs(_t, y, u=u, calls=calls):  # this interval's hold and call count, bound now
             calls[0] += 1
             if calls[0] > PROPAGATE_MAX_CALLS:
                 raise _Singular
