@@ -455,7 +455,7 @@ def _fd_jacobian(ctx, p, z, spans, samples, executor, nthread, foot=None):
     k = 1
     for offs in offsets:
         cols = []
-        for i in range(5):
+        for _ in range(5):  # one column of the Jacobian per state coordinate, in zs' order
             f = np.array(out[k : k + len(offs)])
             k += len(offs)
             design = np.column_stack([offs, np.ones_like(offs)])
