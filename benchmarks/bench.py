@@ -29,7 +29,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from hzd_mj.engine import analysis, walker
+from hzd_mj.engine import api
 from hzd_mj.hzd import simulate, zero_dynamics
 from hzd_mj.hzd.controller import ControlLaw, ControllerParams, control
 from hzd_mj.hzd.gait import from_seed_f
@@ -266,9 +266,8 @@ def contact_rich_bare(model, log, n_sub: int):
     the floor. Returns (the stepping function, the fraction of ticks with a contact)."""
     import mujoco
 
-    from hzd_mj.engine import mjcf
 
-    idx = mjcf.Indices.of(model)
+    idx = api.Indices.of(model)
     data = mujoco.MjData(model)
     geoms = idx.foot_geom
     contype0 = model.geom_contype.copy()
@@ -295,7 +294,6 @@ def contact_rich_bare(model, log, n_sub: int):
 
 def bench_mujoco(size: Size) -> None:
     """The closed-loop MuJoCo walk against bare mj_step doing the same contact-rich physics."""
-    from hzd_mj.engine import mjcf
     from hzd_mj.engine.settings import PRESETS
 
     p, res, zd = _optimized()
@@ -303,10 +301,10 @@ def bench_mujoco(size: Size) -> None:
     steps = size.mujoco_steps
     for name in ("validation", "mujoco_default"):
         settings = PRESETS[name]
-        model = mjcf.build_model(p, settings)
+        model = api.build_model(p, settings)
 
         def closed_loop():
-            return walker.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], steps, zd.period_s)
+            return api.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], steps, zd.period_s)
 
         walk = closed_loop()
         bare, bare_contact = contact_rich_bare(model, walk.log, settings.substeps)
@@ -331,16 +329,16 @@ sys.path.insert(0, sys.argv[1])
 import numpy as np
 import mujoco
 from bench import _optimized, contact_rich_bare
-from hzd_mj.engine import mjcf, walker
+from hzd_mj.engine import api
 from hzd_mj.engine.settings import PRESETS
 from hzd_mj.hzd import zero_dynamics
 from hzd_mj.hzd.controller import ControllerParams
 p, res, zd = _optimized()
 orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
 settings = PRESETS["validation"]
-model = mjcf.build_model(p, settings)
+model = api.build_model(p, settings)
 t0 = time.perf_counter()
-walk = walker.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], int(sys.argv[2]), zd.period_s)
+walk = api.walk(model, res.gait, ControllerParams(), p, settings, orb.q[0], orb.dq[0], int(sys.argv[2]), zd.period_s)
 t_walk = time.perf_counter() - t0
 bare, _ = contact_rich_bare(model, walk.log, settings.substeps)
 t0 = time.perf_counter()
@@ -389,7 +387,7 @@ def bench_engines(size: Size, other_python: str | None) -> None:
 def bench_sweep(size: Size) -> None:
     """Sweep throughput: the same walk points on mujoco.batch (2 threads, and 1) against the
     serial loop a user would write (walker.walk per point) and the fleet's own serial path."""
-    from hzd_mj.engine.mjcf import build_model
+    from hzd_mj.engine.api import build_model
     from hzd_mj.product.sweep_file import parse_sweep
     from hzd_mj.study import experiments
 
@@ -414,15 +412,13 @@ def bench_sweep(size: Size) -> None:
         return sum(r["simulated_s"] for r in rows)
 
     def twin_loop():  # one walker.walk per point, then the same comparison
-        from hzd_mj.engine import comparison
-        from hzd_mj.engine.mjcf import Indices
 
         total = 0.0
         for p in points:
             model = build_model(ctx.params, p.settings)
             _, _, q_plus, dq_plus = experiments.perturbed_start(ctx, p)
-            r = walker.walk(model, ctx.gait, ctx.gains, ctx.params, p.settings, q_plus, dq_plus, spec.experiment.steps, ctx.zd.period_s)
-            comparison.compare(r, ctx.zd, ctx.gains, p.settings, Indices.of(model), model.opt.timestep)
+            r = api.walk(model, ctx.gait, ctx.gains, ctx.params, p.settings, q_plus, dq_plus, spec.experiment.steps, ctx.zd.period_s)
+            api.compare_walk(r, ctx.zd, ctx.gains, p.settings, model)
             total += r.simulated_s
         return total
 
@@ -431,7 +427,7 @@ def bench_sweep(size: Size) -> None:
     best = {k: (math.inf, 0.0) for k in runs}
     for _ in range(size.rounds):
         for k, fn in runs.items():
-            analysis.forget_costs()  # every run measures its settings' cost again
+            api.forget_costs()  # every run measures its settings' cost again
             t, sim = timed(fn)
             best[k] = min(best[k], (t, sim))
     (t2, sim2), (t1, sim1), (tt, simt), (ts, sims) = best["batch2"], best["batch1"], best["twin"], best["serial"]
@@ -448,7 +444,7 @@ def bench_sweep(size: Size) -> None:
     print(f"  ratio batch 2 threads / loop of walker.walk: {record(sec, 'batch_2_threads_over_walker_loop', (sim2 / t2) / (simt / tt)):.2f}x")
 
     # the fleet alone (run_fleet on the same walks, without the sweep's per-point analysis)
-    from hzd_mj.engine.walker import Start, run_fleet
+    from hzd_mj.engine.api import Start, walk_fleet as run_fleet
 
     starts = []
     for p in points:
@@ -492,13 +488,12 @@ def bench_render(size: Size) -> None:
     """Frames per second of the fast render preset against MuJoCo's default rendering."""
     import mujoco
 
-    from hzd_mj.engine import mjcf
     from hzd_mj.engine.settings import PRESETS
     from hzd_mj.product import render
     from hzd_mj.product.render_settings import RenderSettings
 
     p = BipedParams()
-    model = mjcf.build_model(p, PRESETS["validation"])
+    model = api.build_model(p, PRESETS["validation"])
     data = mujoco.MjData(model)
     qpos = np.zeros(model.nq)
     n = size.frames
@@ -533,7 +528,6 @@ def bench_multirate(size: Size) -> None:
     gait-level budget and the footstrike metrics (sweeps/multirate.json maps the whole grid)."""
     from dataclasses import replace
 
-    from hzd_mj.engine import comparison, mjcf
     from hzd_mj.engine.settings import PRESETS
 
     p, res, zd = _optimized()
@@ -543,11 +537,11 @@ def bench_multirate(size: Size) -> None:
     variants = {"fixed 25 us": base, "coarse 50 us": replace(base, coarse_timestep=5e-5),
                 "coarse 100 us": replace(base, coarse_timestep=1e-4),
                 "coarse 250 us, fine 50 ms before": replace(base, coarse_timestep=2.5e-4, fine_before_s=0.05)}
-    models = {k: mjcf.build_model(p, s) for k, s in variants.items()}
+    models = {k: api.build_model(p, s) for k, s in variants.items()}
     walks = {}
 
     def walk(k):
-        r = walker.walk(models[k], res.gait, ControllerParams(), p, variants[k], orb.q[0], orb.dq[0], steps, zd.period_s)
+        r = api.walk(models[k], res.gait, ControllerParams(), p, variants[k], orb.q[0], orb.dq[0], steps, zd.period_s)
         walks[k] = r
         return r
 
@@ -557,7 +551,7 @@ def bench_multirate(size: Size) -> None:
           f" {record(sec, 'rounds', len(times['fixed 25 us']))} interleaved rounds)")
     ref = None
     for k, r in walks.items():
-        cmp = comparison.compare(r, zd, ControllerParams(), variants[k], mjcf.Indices.of(models[k]), models[k].opt.timestep)
+        cmp = api.compare_walk(r, zd, ControllerParams(), variants[k], models[k])
         b, sm = cmp.get("gait_budget"), cmp["summary"]
         gap = b["period_gap_measured"] if b and b.get("available") else math.nan
         nums = (gap, sm["median_velocity_error"] or math.nan, sm["worst_velocity_error"] or math.nan)
@@ -576,20 +570,19 @@ def bench_ablation(size: Size) -> None:
     """The ablation ladder's cost (engine/ablation.py): each of its walks alone, as a ratio of its
     wall time to the base walk's in interleaved rounds, beside the cost model that --ablation
     prints before it starts; then the whole ladder (one fleet) against one base walk."""
-    from hzd_mj.engine import ablation, mjcf
     from hzd_mj.engine.settings import PRESETS
 
     p, res, zd = _optimized()
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     steps = size.mujoco_steps
     base = PRESETS["validation"]
-    walks = ablation.ablation_walks("singles")
-    variants = {w.label: ablation.variant_settings(base, w) for w in walks}
-    models = {k: mjcf.build_model(p, s) for k, s in variants.items()}
-    start = walker.Start(tuple(orb.q[0]), tuple(orb.dq[0]), steps, tick_log=False)
+    walks = api.ablation_walks("singles")
+    variants = {w.label: api.ablation_variant_settings(base, w) for w in walks}
+    models = {k: api.build_model(p, s) for k, s in variants.items()}
+    start = api.Start(tuple(orb.q[0]), tuple(orb.dq[0]), steps, tick_log=False)
 
     def walk(k):
-        return walker.run_fleet([models[k]], [variants[k]], [start], res.gait, ControllerParams(), p, zd.period_s, "serial", 1)
+        return api.walk_fleet([models[k]], [variants[k]], [start], res.gait, ControllerParams(), p, zd.period_s, "serial", 1)
 
     times = interleaved({k: functools.partial(walk, k) for k in variants}, max(size.rounds, 1))
     ref = times["base"]
@@ -598,15 +591,15 @@ def bench_ablation(size: Size) -> None:
           f" {record(sec, 'rounds', len(ref))} interleaved rounds, serial)")
     per_s = steps * zd.period_s
     for k, v in variants.items():
-        est_s = (per_s / v.timestep) * ablation.COST_PER_PHYSICS_STEP_S + (per_s / v.control_dt) * ablation.COST_PER_TICK_S
+        est_s = (per_s / v.timestep) * api.ABLATION_COST_PER_PHYSICS_STEP_S + (per_s / v.control_dt) * api.ABLATION_COST_PER_TICK_S
         ratios = [t / b for t, b in zip(times[k], ref)]
         w = slug(k)
         print(f"  {k:78s} {record(sec, f'{w}_s', min(times[k])):7.2f} s; cost {min_median(ratios, sec, f'{w}_cost')}x the base walk;"
               f" cost model {record(sec, f'{w}_cost_model_s', est_s):6.1f} s")
     t0 = time.perf_counter()
-    out = ablation.run_ablation(zd, ControllerParams(), p, base, footstrikes=steps)
+    out = api.ablation_ladder(zd, ControllerParams(), p, base, footstrikes=steps)
     whole = time.perf_counter() - t0
-    estimated = ablation.estimate_cost(base, zd.period_s, steps)["estimated_wall_s"]
+    estimated = api.ablation_cost(base, zd.period_s, steps)["estimated_wall_s"]
     print(f"  the whole ladder (10 walks, one fleet, batch on 2 threads): {record(sec, 'ladder_s', whole):.1f} s"
           f" = {record(sec, 'ladder_over_base_walk', whole / min(ref)):.1f}x one base walk;"
           f" estimated before it started: {record(sec, 'ladder_estimated_s', estimated):.1f} s;"
@@ -658,32 +651,31 @@ def bench_warp(size: Size) -> None:
     only shows that the path runs (it steps about 300x slower than C MuJoCo there)."""
     from dataclasses import replace
 
-    from hzd_mj.engine import mjcf, warp_stepper
     from hzd_mj.engine.api import engine_version
     from hzd_mj.engine.settings import PRESETS
 
-    reason = warp_stepper.available()
+    reason = api.warp_unavailable()
     if reason is not None:
         print(f"MuJoCo Warp executor: skipped ({record('warp', 'skipped', reason)})")
         return
     p, res, zd = _optimized()
     s_a = float(zd.phase_at_time(np.array([zd.period_s - 0.02]))[0])
     orb = zero_dynamics.orbit_at(zd, np.array([s_a]))
-    on_gpu = warp_stepper.default_device() != "cpu"
+    on_gpu = api.warp_device() != "cpu"
     n = (1024 if on_gpu else 8) if size.repeat > 1 or size.rounds > 1 else 2
     sets = [replace(PRESETS["validation"], solref=(0.001 * (1 + k / n), 1.0)) for k in range(n)]
-    start = walker.Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True)
+    start = api.Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True)
 
     def fleet(executor):
-        models = [mjcf.build_model(p, s) for s in sets]
-        rs = walker.run_fleet(models, sets, [start] * n, res.gait, ControllerParams(), p, zd.period_s, executor, 2)
+        models = [api.build_model(p, s) for s in sets]
+        rs = api.walk_fleet(models, sets, [start] * n, res.gait, ControllerParams(), p, zd.period_s, executor, 2)
         return sum(r.simulated_s for r in rs)
 
     fleet("warp")  # compiles (or loads) Warp's kernels once
     sim = {}
     times = interleaved({ex: (lambda ex=ex: sim.setdefault(ex, fleet(ex))) for ex in ("batch", "warp")}, max(size.rounds, 1))
     sec = "warp"
-    record(sec, "device", warp_stepper.default_device())
+    record(sec, "device", api.warp_device())
     print(f"MuJoCo Warp executor ({record(sec, 'version', engine_version('warp'))}) against mujoco.batch, {record(sec, 'worlds', n)}"
           f" isolated footstrikes, {record(sec, 'simulated_s', sim['batch']):.2f} s simulated, {record(sec, 'rounds', len(times['warp']))}"
           " interleaved rounds")

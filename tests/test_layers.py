@@ -200,3 +200,17 @@ def test_public_api_stays_importable_from_the_package():
     for name in hzd_mj.__all__:
         assert getattr(hzd_mj, name) is not None, name
     from hzd_mj import BipedParams, analyze, impact_map  # noqa: F401  (the README's names)
+
+
+def test_the_benchmarks_use_the_engine_seam_too():
+    """benchmarks/ time the engine through its door as the product does (every import, also
+    those inside functions)."""
+    bad = []
+    for path in sorted((PACKAGE.parent / "benchmarks").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [f"{node.module}.{a.name}" for a in node.names] + [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            for target in names:
+                if target.startswith("hzd_mj.engine.") and not target.startswith(tuple(f"{t}" for t in SEAM["product"])):
+                    bad.append(f"{path.name}:{node.lineno} imports {target}")
+    assert not bad, "\n".join(bad)

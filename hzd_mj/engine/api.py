@@ -36,6 +36,10 @@ tests/test_layers.py as the studies are):
   its analytic ghost in MuJoCo's coordinates;
 * ``restitution`` and ``solref_stiffness``: the contact model's formulas the sweep figures
   draw, and ``warp_unavailable()``: why the MuJoCo Warp executor cannot run here, if it cannot.
+
+And to the benchmarks (``benchmarks/bench.py``, held to the same door): ``walk`` (one walk),
+``ablation_walks``, ``ablation_variant_settings`` and the ablation cost model's constants, and
+``warp_device()``.
 """
 
 from __future__ import annotations
@@ -55,10 +59,11 @@ from .footstrike import FootStrike
 from .ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
 from .mjcf import JOINTS, Indices, build_model as _build
 from .settings import MujocoSettings
-from .walker import Start, WalkResult, run_fleet
+from .walker import Start, WalkResult, run_fleet, walk
 
 __all__ = [
-    "Indices", "JOINTS", "TwinRun", "mujoco_state", "restitution", "solref_stiffness", "twin_ladder", "walk_twin",
+    "ABLATION_COST_PER_PHYSICS_STEP_S", "ABLATION_COST_PER_TICK_S", "ablation_variant_settings", "ablation_walks", "walk",
+    "warp_device", "Indices", "JOINTS", "TwinRun", "mujoco_state", "restitution", "solref_stiffness", "twin_ladder", "walk_twin",
     "warp_unavailable",
     "ABLATION_FOOTSTRIKES", "ABLATIONS", "ablation_cost", "ablation_ladder", "ablation_problem", "ablation_ties", "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
     "copy_model", "engine_version", "forget_costs", "guard_foot", "guard_state", "ladder_rungs", "recovery_time", "stance_contact_terms",
@@ -103,6 +108,10 @@ ABLATION_FOOTSTRIKES = ablation.DEFAULT_FOOTSTRIKES
 ablation_ladder = ablation.run_ablation
 ablation_cost = ablation.estimate_cost
 ablation_ties = ablation.tie_to_budget
+ablation_walks = ablation.ablation_walks
+ablation_variant_settings = ablation.variant_settings
+ABLATION_COST_PER_PHYSICS_STEP_S = ablation.COST_PER_PHYSICS_STEP_S
+ABLATION_COST_PER_TICK_S = ablation.COST_PER_TICK_S
 
 
 def ablation_problem(settings: MujocoSettings) -> str | None:
@@ -210,3 +219,10 @@ def warp_unavailable() -> str | None:
     from . import warp_stepper
 
     return warp_stepper.available()
+
+
+def warp_device() -> str:
+    """The device the MuJoCo Warp executor steps on here ("cpu" without a GPU)."""
+    from . import warp_stepper
+
+    return warp_stepper.default_device()
