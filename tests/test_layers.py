@@ -24,7 +24,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "hzd_mj"
 LAYERS = ["foundation", "model", "hzd", "engine", "study", "product", "entry"]
-"""Bottom to top. ``foundation``: errors, limits, jsonfile, folders and the package itself;
+"""Bottom to top. ``foundation``: errors, limits, tolerances, jsonfile, folders and the package itself;
 ``entry``: the run/sweep/compare/report/replay modules that keep the commands' names."""
 ENTRY = {"run", "sweep", "compare", "report", "replay"}
 

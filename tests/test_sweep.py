@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 GAIT = str(ROOT / "gaits" / "optimized_resolved.json")
 TIMING = {"simulated_s"}  # deterministic; the wall-time columns below are not
 WALL = {"wall_share_s", "wall_per_sim_s", "cost_s_per_sim_s"}
-TOL = 0.01  # the project's impact tolerance (run.IMPACT_TOLERANCE)
+TOL = 0.01  # the project's impact tolerance (hzd_mj.tolerances.IMPACT_TOLERANCE)
 # the MuJoCo walk's dominant Poincaré eigenvalue against the analytic full-order one
 # (measured 0.692 +- 0.005 against 0.6896 with the shipped spans)
 TOL_EIG = 0.03

@@ -18,6 +18,7 @@ import pytest
 
 from hzd_mj import sweep
 from hzd_mj.product import sweep_report as sr
+from hzd_mj.tolerances import IMPACT_TOLERANCE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -125,7 +126,7 @@ def test_a_real_sweep_picks_by_steps_and_accuracy(tmp_path):
     _, rows = sr.load(out)
     for r in rows:  # the recorded step count is the timestep's
         assert sr.steps_per_sim_s(r) == pytest.approx(1.0 / r["timestep_s"], rel=1e-3)
-    ok = [r for r in rows if max(r["velocity_error"], r["random_velocity_error_max"]) <= sr.TOLERANCE]
+    ok = [r for r in rows if max(r["velocity_error"], r["random_velocity_error_max"]) <= IMPACT_TOLERANCE]
     assert ok, rows
     fewest = min(1.0 / r["timestep_s"] for r in ok)
     expect = min((r for r in ok if 1.0 / r["timestep_s"] <= 1.001 * fewest), key=lambda r: max(r["velocity_error"], r["random_velocity_error_max"]))

@@ -49,6 +49,7 @@ import numpy as np
 
 from ..hzd.controller import ControlLaw, ControllerParams, LawOutput
 from ..hzd.gait import BezierGait
+from ..hzd.simulate import HIP_MIN_HEIGHT_FRACTION, TORSO_TILT_MAX
 from ..model import dynamics
 from ..model.params import BipedParams
 from . import footstrike
@@ -60,8 +61,8 @@ from .settings import MujocoSettings
 from .steppers import WARNING_NAMES, layout, open_stepper
 
 __all__ = [
-    "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "HIP_MIN_FRACTION", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
-    "REBOUND_HEIGHT", "SCALAR_LAW_MAX", "STEP_TIME_FACTOR", "TICK_KEYS", "TORSO_TILT_MAX", "coming_down", "fall_reason",
+    "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
+    "REBOUND_HEIGHT", "SCALAR_LAW_MAX", "STEP_TIME_FACTOR", "TICK_KEYS", "coming_down", "fall_reason",
     "ground_forces", "max_ticks", "rate", "record_tick", "run_fleet", "Sim", "Start", "TickRow", "tick_snapshot",
     "transient_cap", "walk", "WalkResult",
 ]
@@ -78,10 +79,6 @@ OLD_FOOT_TIMEOUT_S = 0.05
 """The old stance foot must leave the ground within this time after the strike [s]."""
 FLIGHT_MAX_S = 0.05
 """No foot in contact for this long [s] is a fall (loss of contact)."""
-HIP_MIN_FRACTION = 0.5
-"""Fall when the hip is below this fraction of r above the ground."""
-TORSO_TILT_MAX = 0.5 * math.pi
-"""Fall when the torso is further than this from upright [rad]."""
 STEP_TIME_FACTOR = 3.0
 """A step longer than this many analytic periods is a fall (time limit)."""
 EXECUTORS = ("batch", "serial", "warp")  # steppers.open_stepper
@@ -171,7 +168,7 @@ def fall_reason(t: float, qpos, qvel, idx: Indices, r: float, warnings: int, sin
         return "MuJoCo state is not finite"
     if warnings:
         return "MuJoCo instability warning"
-    if hip_z < HIP_MIN_FRACTION * r:
+    if hip_z < HIP_MIN_HEIGHT_FRACTION * r:  # the analytic walk's fall criteria, one home
         return "hip too low"
     if abs(pitch) > TORSO_TILT_MAX:
         return "torso fell over"

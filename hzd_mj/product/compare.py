@@ -34,6 +34,7 @@ import sys
 from pathlib import Path
 
 from ..errors import SpecError
+from ..tolerances import IMPACT_TOLERANCE
 from . import cli, document as dm, run_folder as rf
 from .outdir import OutputFolder, writing
 
@@ -337,7 +338,7 @@ def _velocity_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) ->
             plotted = True
         else:
             ax.plot([], [], ls="none", marker="x", color="0.5", label=f"{label} (no footstrike)")
-    for tol in sorted(tols or {rf.TOLERANCE_DEFAULT}):
+    for tol in sorted(tols or {IMPACT_TOLERANCE}):
         ax.axhline(100 * tol, color="r", ls=":", lw=1, label=f"tolerance {100 * tol:g} %")
     ax.set_yscale("log")
     if not plotted:

@@ -21,6 +21,7 @@ from ..hzd import poincare, zero_dynamics
 from ..hzd.gait import IMPACT_INVARIANCE_TOL
 from ..hzd.simulate import pre_impact_start, simulate
 from ..model import kinematics
+from ..tolerances import IMPACT_TOLERANCE
 from . import metrics, plots, walk_figures
 from .gait_file import RunSpec, resolve_gait
 from .interrupts import raise_pending
@@ -30,7 +31,7 @@ from .staging import Background, StageClock, video_stage
 from .summary import environment, summary_table  # noqa: F401  (summary_table: run's)
 
 __all__ = [
-    "IMPACT_TOLERANCE", "check_budget", "environment", "mujoco_stage", "Options", "Progress",
+    "check_budget", "environment", "mujoco_stage", "Options", "Progress",
     "resolved_gait_file", "run", "RunOutcome", "summary_table", "video_stage", "write_json",
 ]
 
@@ -356,10 +357,6 @@ def verdict_checks(out: dict, checks: list[dict]) -> list[dict]:
             added.append({"name": v.label, "passed": False, "detail": v.text, "verdict": v.label})
             backed.add(v.label)
     return added
-
-
-IMPACT_TOLERANCE = 0.01
-"""The per-footstrike velocity error (kinetic-energy metric) a run's verdict calls 'matches'."""
 
 
 def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> None:

@@ -13,11 +13,12 @@ from typing import Any, Iterable
 
 from ..errors import SpecError
 from ..hzd.gait import IMPACT_INVARIANCE_TOL
+from ..tolerances import IMPACT_TOLERANCE
 from .document import TINY_M, Verdict, get, mean, mm, num, pct, read_regular_file, real, vec  # noqa: F401  (TINY_M: compare's)
 from .metrics import FOOT_AT_S1_TOL_M, FRICTION_TOL, GROUND_TOL_M, NORMAL_FORCE_TOL_N
 
 __all__ = [
-    "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "MUJOCO_SINK_TOL_M", "SINK_TOL_M", "TOLERANCE_DEFAULT", "VIDEO_CAPTIONS",
+    "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "MUJOCO_SINK_TOL_M", "SINK_TOL_M", "VIDEO_CAPTIONS",
     "analytic_walk_verdict", "budget_available", "budget_unavailable_text", "check_verdicts", "convergence_text", "clearance_verdict", "invariance_verdict", "invariant", "impact_verdict", "largest_eigenvalue", "load_run",
     "mujoco_walk_verdict", "physical_reasons", "physical_verdict", "poincare_verdict", "RunFolder",
     "mujoco_sinking_verdict", "sinking_verdict", "steps_requested", "verdicts", "zero_dynamics_verdict",
@@ -179,7 +180,6 @@ VIDEO_CAPTIONS: dict[str, str] = {
                           "on the side of its foot away from that foot's leg, so the contact itself stays in view."),
 }
 
-TOLERANCE_DEFAULT = 0.01
 SINK_TOL_M = 1e-6
 """An analytic stance foot that ends a step more than this below the old one is 'sinking'."""
 MUJOCO_SINK_TOL_M = 1e-6
@@ -487,7 +487,7 @@ def impact_verdict(run: RunFolder) -> Verdict:
     worst, med = summ.get("worst_velocity_error"), summ.get("median_velocity_error")
     if not impacts or worst is None:
         return Verdict("na", label, "no completed footstrike to compare")
-    tol = real(mj.get("impact_tolerance")) or TOLERANCE_DEFAULT
+    tol = real(mj.get("impact_tolerance")) or IMPACT_TOLERANCE
     within = mj.get("impacts_within_tolerance")
     if within is None:
         within = worst <= tol

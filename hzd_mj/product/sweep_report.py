@@ -29,19 +29,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..errors import SpecError
+from ..tolerances import IMPACT_TOLERANCE
 from .document import Doc, Verdict, render_html, render_md, write_text_atomic
 from .plots import save_figure
 from .sweep_budget import FIGURE_CAPTIONS as BUDGET_CAPTIONS, budget_figures, has_budget
 
 __all__ = [
-    "AXIS_COLUMNS", "COST_RULE", "COST_TIE", "FIGURE_CAPTIONS", "STEPS_COLUMN", "TABLE_COLUMNS", "TOLERANCE", "best_within", "build",
+    "AXIS_COLUMNS", "COST_RULE", "COST_TIE", "FIGURE_CAPTIONS", "STEPS_COLUMN", "TABLE_COLUMNS", "best_within", "build",
     "caption", "ERROR_WORDS", "WORST_WORDS", "fig_cost", "steps_per_sim_s",
     "fig_eigenvalues", "fig_error_vs", "fig_penetration", "fig_restitution", "fig_slip", "fig_survival",
     "kind_of", "load", "write_sweep_report",
 ]
 
-TOLERANCE = 0.01
-"""Velocity error a setting must reach to count as 'reproduces the impact map'."""
 AXIS_COLUMNS = {
     "timeconst": "solref_0",
     "dampratio": "solref_1",
@@ -162,7 +161,7 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
                 ax.axvline(2 * rs[0]["timestep_s"], color=color, ls=":", lw=1)
             elif rs[0].get("solref_0", 0) > 0:
                 ax.axvline(rs[0]["solref_0"] / 2, color=color, ls=":", lw=1)
-        ax.axhline(100 * TOLERANCE, color="k", ls="--", lw=1, label="1 %")
+        ax.axhline(100 * IMPACT_TOLERANCE, color="k", ls="--", lw=1, label="1 %")
         ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
         if title:
             ax.set_title(title, fontsize=10)
@@ -329,10 +328,10 @@ def steps_per_sim_s(r) -> float | None:
 
 
 def best_within(rows, kind) -> dict | None:
-    """The cheapest point (``steps_per_sim_s``) whose error (``_worst``) is within TOLERANCE
+    """The cheapest point (``steps_per_sim_s``) whose error (``_worst``) is within IMPACT_TOLERANCE
     (and, for walks, that walked); among points of equal cost (COST_TIE) the most accurate, then
     the lowest point id. Wall time plays no part."""
-    ok = [r for r in rows if _worst(r, kind) is not None and _worst(r, kind) <= TOLERANCE
+    ok = [r for r in rows if _worst(r, kind) is not None and _worst(r, kind) <= IMPACT_TOLERANCE
           and steps_per_sim_s(r) is not None and (kind != "walk" or r.get("walked"))]
     if not ok:
         return None
@@ -354,7 +353,7 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
     axes = _varied(rows)
     near: dict[tuple, list] = {}  # points that would print their ids on top of each other share one label
     for c, e, r in pts:
-        ok = e <= TOLERANCE and (kind != "walk" or r.get("walked"))
+        ok = e <= IMPACT_TOLERANCE and (kind != "walk" or r.get("walked"))
         ax.loglog(c, 100 * e, "o", color="tab:green" if ok else "tab:gray", mfc="tab:green" if ok else "none", zorder=3)
         near.setdefault((round(math.log10(c) / 0.15), round(math.log10(e) / 0.15)), []).append((c, e, r))
     for group in near.values():
@@ -364,7 +363,7 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
     if best is not None:  # a ring around the point, so the point itself stays visible
         ax.loglog(steps_per_sim_s(best), 100 * _worst(best, kind), "o", ms=16, mfc="none", mec="tab:red", mew=2, zorder=4,
                   label=f"cheapest within 1 %: point {int(best['point_id']) if 'point_id' in best else '?'} ({_label(best['values'], axes or list(best['values']))})")
-    ax.axhline(100 * TOLERANCE, color="k", ls="--", lw=1, label="tolerance 1 %")
+    ax.axhline(100 * IMPACT_TOLERANCE, color="k", ls="--", lw=1, label="tolerance 1 %")
     ax.set_xlabel("cost: physics steps (mj_step calls) per simulated second")
     ax.set_ylabel("worst footstrike velocity error [%]" if kind == "walk" else "velocity error, worst of nominal and random states [%]")
     ax.set_title("Cost vs accuracy (filled: within 1 %; labels: point id, settings in the table)")
