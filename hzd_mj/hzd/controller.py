@@ -147,8 +147,8 @@ class ControlLaw:
     The analytic integrator and the MuJoCo twin call it thousands of times per second of walk,
     where numpy's per-call overhead on 3x3 arrays dominates; this evaluates the identical
     formulas on Python floats (closed-form inverse of D, whose (2,3) entry is zero, and the
-    Bézier polynomials in power form), about 20x faster. ``tests/test_controller.py`` checks it
-    against ``control`` to round-off.
+    Bézier polynomials in power form), about 20x faster. ``tests/test_bezier_gait.py``
+    (``test_scalar_control_law_equals_vectorized``) checks it against ``control`` to round-off.
     """
 
     __slots__ = ("gait", "gains", "params", "_c2", "_c3", "_tp", "_inv_dt", "_kp", "_kd")

@@ -7,7 +7,7 @@ sweep_file.TOP_KEYS and EXPERIMENT_KEYS, study.plan.AXES, engine.settings.PRESET
 key the parser reads is a key the schema names. What a JSON Schema cannot say (a Bézier q3 as
 long as q2, solref in one form or the other, a gait with a periodic orbit) stays the parser's:
 a file the schema accepts can still be refused with a one-line message, never the other way
-round (tests/test_schema.py checks both on the shipped files and the bad-input catalogs).
+round (tests/test_truth.py checks both on the shipped files and the bad-input catalogs).
 
 The shipped copies are hzd_mj/schemas/gait.schema.json and sweep.schema.json; --write
 regenerates them. Point a file at one with "$schema", e.g. in gaits/:

@@ -1,4 +1,4 @@
-"""The three sweep experiments, evaluated for a list of points at once (one fleet per call).
+"""The sweep experiments (footstrike, walk, poincare, ladder, ablation), evaluated for a list of points at once (one fleet per call).
 
 * ``footstrike``: isolated footstrikes. Each simulation starts on the periodic orbit
   ``lead_s`` before the impact, leg a in stance and resting on the ground, and is walked by
@@ -19,6 +19,10 @@
   is the least-squares slope of ``samples`` strides, see ``_fd_jacobian``). A second estimate
   of the dominant eigenvalue comes from the settling walk itself: the ratio of successive
   distances to the fixed point.
+* ``ladder``: the ladder of control experiments at each point (the pinned chain, one contact
+  stance, one isolated footstrike: ``api.ladder_rungs``) beside the point's walk and its budget.
+* ``ablation``: the ablation ladder at each point (``api.ablation_ladder``): the counterfactual
+  walks, each ingredient alone or every subset, and what each does to the converged gap.
 
 Everything here is deterministic given the points (the wall-time columns aside), whichever
 executor runs it and however the points are chunked.
