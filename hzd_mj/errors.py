@@ -4,7 +4,7 @@ The CLI turns any ``HzdError`` into one line on stderr; anything else is a bug.
 """
 
 __all__ = [
-    "HzdError", "InfeasibleImpactError", "NoFixedPointError", "OptimizationError", "SpecError",
+    "HzdError", "InfeasibleImpactError", "NoFixedPointError", "OptimizationError", "OutputGone", "SpecError",
     "UnsupportedEngineError",
 ]
 
@@ -30,4 +30,9 @@ class InfeasibleImpactError(HzdError):
 
 
 class UnsupportedEngineError(HzdError):
-    """The installed MuJoCo is missing or outside the supported range (hzd_mj.versions)."""
+    """The installed MuJoCo is missing or outside the supported range (hzd_mj.engine.versions)."""
+
+
+class OutputGone(FileNotFoundError):
+    """The folder a command was writing was removed (or replaced) by someone else meanwhile: the
+    output could not be written (exit 5, like a full disk), not a bug. ``filename`` is the folder."""

@@ -17,12 +17,13 @@ import stat
 import time
 from pathlib import Path
 
-from .errors import SpecError
+from .errors import OutputGone, SpecError
 
 __all__ = [
     "LEGACY_SWEEP", "LOCK_TAG", "LOCK_TEXT", "MARKER", "MAX_COMPONENT_BYTES", "MAX_PATH_BYTES", "OLD_TAG", "TMP_TAG",
-    "check_folder", "check_name", "make_folders", "check_overwrite", "folder_kind", "lock_file", "manifest", "ownership_problem", "read_marker",
-    "record_written", "unlock_file", "write_marker", "write_new", "written_files",
+    "check_folder", "check_name", "make_folders", "check_overwrite", "folder_kind", "gone_error", "identity", "lock_file", "manifest",
+    "ownership_problem", "read_marker", "record_written", "remove_own", "unlock_file", "write_marker", "write_new",
+    "written_files",
 ]
 
 MARKER = ".hzd_mj"
@@ -382,3 +383,58 @@ def unlock_file(path: Path, fd: int) -> None:
     except OSError:
         pass
     os.close(fd)
+
+
+def identity(path: Path) -> tuple[int, int] | None:
+    """(device, inode) of the folder ``path``, or None when there is no folder there (any more)."""
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino) if stat.S_ISDIR(st.st_mode) else None
+
+
+def gone_error(path: Path, was: tuple[int, int] | None, name: Path | None = None) -> OutputGone | None:
+    """The error to report when the folder ``path`` a command was writing (``identity`` ``was``
+    when it began) has since been removed or replaced by someone else, or None when it is still
+    there: a folder deleted under a command (``rm -r runs/``) makes every later write fail with
+    FileNotFoundError, which is the output's fault (exit 5), not a bug. ``name``: the path the
+    message names (default ``path``)."""
+    if was is None or identity(path) == was:
+        return None
+    return OutputGone(errno.ENOENT, f"the folder {path} was removed (or replaced) by another program while this command was"
+                      " writing it", str(name if name is not None else path))
+
+
+def remove_own(folder: Path) -> OSError | None:
+    """Delete a folder of hzd_mj's (proven by ``ownership_problem``, or a temporary folder it made)
+    with its marker last: a SIGKILL midway leaves the marker and some of the files it lists, a
+    folder the next command still proves hzd_mj's and deletes; a folder whose marker went first
+    would be nobody's, kept for ever. Links are removed, never followed. Returns the first error
+    (a read-only folder), with what could not be deleted left in place; None when it is gone."""
+    first: list[OSError] = []
+    top = os.fspath(folder)
+    for root, dirs, files in os.walk(top, topdown=False):
+        for name in [*files, *dirs]:
+            path = os.path.join(root, name)
+            if root == top and name == MARKER:
+                continue
+            try:
+                if name in dirs and not os.path.islink(path):
+                    os.rmdir(path)
+                else:
+                    os.unlink(path)
+            except FileNotFoundError:
+                pass
+            except OSError as err:
+                first.append(err)
+    for last in (os.path.join(top, MARKER), top):
+        if first:
+            break
+        try:
+            os.rmdir(last) if last == top else os.unlink(last)
+        except FileNotFoundError:
+            pass
+        except OSError as err:
+            first.append(err)
+    return first[0] if first else None

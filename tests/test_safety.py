@@ -318,22 +318,26 @@ def test_two_runs_at_once_in_subprocesses(tmp_path):
 
 
 @pytest.mark.slow
-def test_force_replacement_is_atomic(workdir, monkeypatch):
+def test_force_replacement_is_atomic(workdir, monkeypatch, capsys):
     """Interrupted while the replaced folder is deleted: the new results are already in place,
-    and the set-aside old folder is removed by the next command in that folder."""
+    and the set-aside old folder is removed by the next command in that folder. (A signal there
+    now waits until the old folder is gone, issue 21: the exception stands for what a signal can
+    no longer do, a failure in the middle of the deletion.)"""
     gait = _gait_file(workdir)
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet"]) == 0
     first = (workdir / "r" / "metrics.json").stat().st_ino  # (a file added to r would now make --force refuse: issue 21)
-    real_rmtree = outdir.shutil.rmtree
+    real_remove = outdir.remove_own
 
     def interrupted(path, *a, **k):
         if folders.OLD_TAG in str(path):
             raise KeyboardInterrupt
-        return real_rmtree(path, *a, **k)
+        return real_remove(path, *a, **k)
 
-    monkeypatch.setattr(outdir.shutil, "rmtree", interrupted)
+    monkeypatch.setattr(outdir, "remove_own", interrupted)
+    capsys.readouterr()
     assert run_mod.main([gait, "--out", "r", "--no-mujoco", "--steps", "1", "--quiet", "--force"]) == 130
-    monkeypatch.setattr(outdir.shutil, "rmtree", real_rmtree)
+    assert capsys.readouterr().err.strip().splitlines() == ["interrupted: after r was written (it is complete)"]
+    monkeypatch.setattr(outdir, "remove_own", real_remove)
     assert (workdir / "r" / "metrics.json").stat().st_ino != first
     assert list(workdir.glob(".r.hzd_mj-old-*")), "the old folder is set aside, not half-deleted"
     assert run_mod.main([gait, "--out", "other", "--no-mujoco", "--steps", "1", "--quiet"]) == 0

@@ -166,9 +166,11 @@ def sample_edge(sample_dt: float = 1e-5) -> int:
     return math.floor(limits.MAX_ANALYTIC_SAMPLES * sample_dt / min(1.5 * period_s(), 3.0))
 
 
-def test_samples_just_past_the_budget_are_refused(tmp_path):
-    n = sample_edge()
-    path = gait(tmp_path, simulation={"steps": n + 1, "sample_dt": 1e-5})
+@pytest.mark.parametrize("steps", ["edge+1", pytest.param(100, marks=pytest.mark.slow)])
+def test_samples_just_past_the_budget_are_refused(tmp_path, steps):
+    """(100 steps at 1e-5 s, 7.4e6 samples, was under the old budget and not done after 300 s.)"""
+    n = sample_edge() + 1 if steps == "edge+1" else steps
+    path = gait(tmp_path, simulation={"steps": n, "sample_dt": 1e-5})
     assert_refused(run(path, tmp_path, "--no-mujoco"), "simulation.sample_dt", tmp_path / "out")
 
 
@@ -230,7 +232,11 @@ def test_large_file_with_an_unterminated_string_is_refused(tmp_path, body):
     path = tmp_path / "broken.json"
     path.write_text(text)
     assert len(text) <= limits.MAX_FILE_BYTES
+    import time
+
+    t0 = time.monotonic()
     assert_refused(cli("hzd_mj.run", path, "--out", tmp_path / "out", "--quiet", cwd=tmp_path), "invalid JSON", tmp_path / "out")
+    assert time.monotonic() - t0 < 60, "the error path is linear in the file's size (80 KB once took 68 s)"
 
 
 def elevated(coefficients: list[float], degree: int) -> list[float]:
@@ -264,3 +270,38 @@ def test_bezier_degree_at_the_bound_walks_the_same_gait(tmp_path):
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["zero_dynamics"]["period_s"] == pytest.approx(period_s(), rel=1e-9)
     assert metrics["analytic"]["steps_completed"] == 1
+
+
+STEP_LENGTH = ROOT / "gaits" / "step_length.json"
+
+
+def step_length_gait(tmp_path: Path, middle: int) -> Path:
+    """The shipped step-length gait with ``middle`` free middle coefficients per output (its Bézier
+    degree is middle + 3), a one-step walk."""
+    raw = json.loads(STEP_LENGTH.read_text())
+    raw.pop("render", None)
+    body = raw["gait"]["step_length"]
+    body["q2_mid"] = [body["q2_mid"][0]] * middle
+    body["q3_mid"] = [body["q3_mid"][0]] * middle
+    raw.setdefault("simulation", {})["steps"] = 1
+    path = tmp_path / "step_length_degree.json"
+    path.write_text(json.dumps(raw))
+    return path
+
+
+@pytest.mark.parametrize("middle", [limits.MAX_BEZIER_DEGREE - 2, 1097, 200000], ids=["edge+1", "degree1100", "degree200003"])
+def test_step_length_degree_past_the_bound_is_refused(tmp_path, middle):
+    """The degree bound holds for every gait form that sets a degree, not only explicit Bézier
+    coefficients: the step-length form's middle coefficients made degree 1100 an internal error
+    (OverflowError in the zero dynamics, exit 4) and 200003 a run past 200 s."""
+    proc = run(step_length_gait(tmp_path, middle), tmp_path, "--no-mujoco")
+    assert_refused(proc, "gait.step_length.q2_mid", tmp_path / "out")
+    assert f"degree of {middle + 3}" in proc.stderr
+
+
+@pytest.mark.slow
+def test_step_length_degree_at_the_bound_runs_to_completion(tmp_path):
+    proc = run(step_length_gait(tmp_path, limits.MAX_BEZIER_DEGREE - 3), tmp_path, "--no-mujoco")
+    assert_finished(proc, tmp_path)
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert metrics["gait"]["degree"] == limits.MAX_BEZIER_DEGREE

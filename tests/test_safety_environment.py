@@ -336,15 +336,26 @@ def test_run_survives_its_streams(case, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("home", ("a_file", "missing"))
+@pytest.mark.parametrize("home", ("a_file", "missing", "read_only"))
 def test_unwritable_home_is_quiet(home, tmp_path):
-    """matplotlib's cache warnings do not reach the user when HOME cannot hold its folders."""
+    """matplotlib's cache warnings do not reach the user when HOME cannot hold its folders. A
+    read-only HOME: a folder of mode 0555, or, as root (who writes through modes), a read-only
+    file system mounted there in a private mount namespace (``unshare -m``)."""
     _sweep_file(tmp_path, points=2)  # two points: figures, so matplotlib is imported
     path = tmp_path / home
     if home == "a_file":
         path.write_text("")
     env = _env(HOME=str(path), XDG_CONFIG_HOME=None, XDG_CACHE_HOME=None, MPLCONFIGDIR=None)
-    proc = _cmd("sweep", "s.json", "--out", "sw", "--quiet", cwd=tmp_path, env=env)
+    argv = [sys.executable, "-m", "hzd_mj.sweep", "s.json", "--out", "sw", "--quiet"]
+    if home == "read_only":
+        path.mkdir()
+        path.chmod(0o555)
+        if os.geteuid() == 0:
+            if shutil.which("unshare") is None or subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode:
+                pytest.skip("root, and no private mount namespace for a read-only HOME")
+            argv = ["unshare", "-m", "bash", "-c", f"mount -t tmpfs -o ro tmpfs '{path}' && exec " +
+                    " ".join(f"'{a}'" for a in argv)]
+    proc = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     assert (tmp_path / "sw" / "restitution_vs_dampratio.png").is_file()
 
@@ -369,3 +380,260 @@ def test_a_full_disk_mid_transaction_is_the_disk_error(tmp_path):
         assert [r["point_id"] for r in folder.rows()] == ["0"]
     finally:
         folder.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# a full disk while the videos are written (ffmpeg's words), and videos that fail otherwise
+
+
+FFMPEG_SAYS = {
+    "disk_full": ("[out#0/mp4 @ 0x1] Could not write header (incorrect codec parameters ?): No space left on device", 28),
+    "quota": ("[out#0/mp4 @ 0x1] Error writing trailer: Disk quota exceeded", 122),
+    "other": ("Unknown encoder 'libx264'", None),
+}
+
+
+def _fake_ffmpeg(folder: Path, said: str) -> Path:
+    """An ffmpeg that fails as a real one does on a full disk: it creates its output (empty), says
+    why on stderr and exits 1, while frames are still being written to it."""
+    exe = folder / "fake-ffmpeg"
+    exe.write_text(f"#!/bin/sh\nfor last; do :; done\n: > \"$last\"\necho {json.dumps(said)} >&2\nexit 1\n")
+    exe.chmod(0o755)
+    return exe
+
+
+@pytest.mark.parametrize("case", FFMPEG_SAYS)
+def test_a_video_that_ffmpeg_cannot_write(case, tmp_path, monkeypatch):
+    """A full disk during the video was "no video: offscreen rendering is not available here"
+    and exit 0, with an empty mujoco.mp4 left in the run folder (issue 21). Now ffmpeg's disk
+    error is the disk's error (exit 5 by cli.disk_error), and any other failure leaves no video
+    file behind."""
+    import errno
+
+    import numpy as np
+
+    from hzd_mj.product import pipeline, render, staging
+    from hzd_mj.product.gait_file import load_spec
+
+    said, code = FFMPEG_SAYS[case]
+    monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(_fake_ffmpeg(tmp_path, said)))
+    spec = load_spec(GAIT)
+
+    def render_walk(model, result, analytic, params, settings, out_dir, progress=None, slow_progress=None):
+        with render._encoder(out_dir / "mujoco.mp4", settings) as writer:
+            for _ in range(3):
+                writer.add_image(np.zeros((settings.height, settings.width, 3), np.uint8))
+        return {}
+
+    monkeypatch.setattr(render, "render_walk", render_walk)
+    out = tmp_path / "run"
+    out.mkdir()
+    checks: list = []
+    args = (spec, (None, None), None, out, pipeline.Progress(quiet=True), checks, False)
+    if code is None:
+        section = staging.video_stage(*args)
+        assert "Unknown encoder" in section["skipped"]
+        assert sorted(os.listdir(out)) == [], "the empty mp4 ffmpeg began is removed"
+    else:
+        with pytest.raises(OSError) as caught:
+            staging.video_stage(*args)
+        assert caught.value.errno == code == getattr(errno, {28: "ENOSPC", 122: "EDQUOT"}[code])
+        assert caught.value.filename.endswith("mujoco.mp4") and "ffmpeg" in caught.value.strerror
+        from hzd_mj.product.cli import disk_error
+
+        assert disk_error(caught.value)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ("disk_full", "other"))
+def test_run_whose_video_ffmpeg_cannot_write(case, tmp_path):
+    """The whole run, with a gait file that does not require video: exit 5 and nothing left on a
+    full disk; otherwise the run completes without video and without a video file."""
+    from hzd_mj.product.render_settings import offscreen_problem
+
+    if offscreen_problem() is not None:
+        pytest.skip(f"no offscreen rendering here: {offscreen_problem()}")
+    raw = json.loads(GAIT.read_text())
+    raw.pop("render", None)
+    (tmp_path / "g.json").write_text(json.dumps(raw))
+    env = _env(IMAGEIO_FFMPEG_EXE=str(_fake_ffmpeg(tmp_path, FFMPEG_SAYS[case][0])))
+    proc = _cmd("run", "g.json", "--steps", "1", "--out", "r", "--quiet", cwd=tmp_path, env=env)
+    if case == "disk_full":
+        _one_line(proc, 5, "No space left on device", "mujoco.mp4")
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["fake-ffmpeg", "g.json"]
+        return
+    if proc.returncode == 0 and not (tmp_path / "r" / "mujoco.mp4").exists():
+        metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
+        if "Error writing" not in str(metrics["video"]):
+            pytest.skip(f"the video did not get as far as ffmpeg here: {metrics['video']}")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert not [p for p in os.listdir(tmp_path / "r") if p in ("mujoco.mp4", "impact_slowmo.mp4", "ghost_lag.png")]
+
+
+# ---------------------------------------------------------------------------------------------
+# the folder being written removed by someone else (rm -r runs/ mid-run): exit 5, one line
+
+
+def test_run_folder_removed_while_written_is_the_outputs_fault(tmp_path, monkeypatch, capsys):
+    """Every write after ``rm -r runs/`` fails with FileNotFoundError: that was an internal error
+    (exit 4, a saved traceback) and is the output's fault now (exit 5), in one line."""
+    from hzd_mj.product import cli, outdir
+
+    monkeypatch.chdir(tmp_path)
+
+    def body(stage):
+        folder = outdir.OutputFolder.claim(Path("runs") / "r", "run")
+        with outdir.writing(folder) as tmp:
+            (tmp / "gait.json").write_text("{}")
+            shutil.rmtree("runs")
+            (tmp / "metrics.json").write_text("{}")
+        return 0
+
+    code = cli.guarded("run", body, "interrupted: no run folder written")
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == cli.EXIT_OUTPUT, err
+    assert len(err) == 1 and "cannot write the output (runs/r)" in err[0] and "was removed" in err[0], err
+    assert sorted(os.listdir(tmp_path)) == []
+
+
+def test_sweep_folder_removed_while_written_is_the_outputs_fault(tmp_path, monkeypatch, capsys):
+    """SQLite writes into a removed store without a word; the next export fails. Exit 5, one line."""
+    import hzd_mj.study.experiments as ex
+    from hzd_mj import sweep as sweep_mod
+
+    monkeypatch.chdir(tmp_path)
+    _sweep_file(tmp_path, points=2)
+
+    def evaluate(spec, part, *a, **k):
+        shutil.rmtree(tmp_path / "deep")
+        return [{"point_id": p.id, "key": p.key} for p in part]
+
+    monkeypatch.setattr(ex, "evaluate", evaluate)
+    assert sweep_mod.main(["s.json", "--out", "deep/sw", "--quiet"]) == 5
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot write the output (deep/sw)" in err[0] and "was removed" in err[0], err
+    assert sorted(os.listdir(tmp_path)) == ["s.json"]
+
+
+def test_a_sweep_folder_replaced_while_written_is_noticed(tmp_path):
+    """Removed and made again (an empty folder of the same name): the rows went into the removed
+    store, so this is no success either."""
+    from hzd_mj.study.store import open_folder
+    from hzd_mj.errors import OutputGone
+
+    folder = open_folder(tmp_path / "sw", {"digest": "d"}, "footstrike", {0: "k0"})
+    try:
+        shutil.rmtree(tmp_path / "sw")
+        (tmp_path / "sw").mkdir()
+        with pytest.raises(OutputGone, match="was removed"):
+            folder.add([{"point_id": 0, "key": "k0", "restitution": 0.5}])
+    finally:
+        folder.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ("run", "sweep"))
+def test_output_removed_mid_command(command, tmp_path):
+    """The probe's case as a user makes it: ``rm -r`` of the folder being written, mid-run."""
+    import time
+
+    if command == "run":
+        args, wait_for = [str(GAIT), "--out", "runs/r", "--steps", "1", "--no-video"], "runs/.r.hzd_mj-tmp-*"
+    else:
+        _sweep_file(tmp_path, points=6)
+        args, wait_for = ["s.json", "--out", "runs/sw"], "runs/sw/results.sqlite"
+    proc = subprocess.Popen([sys.executable, "-m", f"hzd_mj.{command}", *args], cwd=tmp_path, env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(wait_for)) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(1.0)
+    shutil.rmtree(tmp_path / "runs")
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 5, err[-2000:]
+    assert "Traceback" not in err and "internal error" not in err
+    assert "was removed" in err.strip().splitlines()[-1]
+    assert "runs" not in os.listdir(tmp_path)
+
+
+# ---------------------------------------------------------------------------------------------
+# --force over a mount point: refused before any work (it cannot be renamed aside)
+
+
+def test_mount_points_are_recognised(tmp_path, monkeypatch):
+    from hzd_mj.product import outdir
+
+    assert outdir._mount_point(Path("/"))
+    assert not outdir._mount_point(tmp_path)
+    bound = tmp_path / "b r"  # a bind mount of a folder of the same file system: only mountinfo knows it
+    bound.mkdir()
+    info = tmp_path / "mountinfo"
+    escaped = str(bound).replace(" ", "\\040")
+    info.write_text(f"22 1 8:1 / / rw - ext4 /dev/sda1 rw\n99 22 8:1 /src {escaped} rw - ext4 /dev/sda1 rw\n")
+    monkeypatch.setattr(outdir, "MOUNTINFO", str(info))
+    assert outdir._mount_point(bound)
+    assert not outdir._mount_point(tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mount", ("tmpfs", "bind"))
+def test_force_over_a_mount_point_is_refused_before_any_work(mount, tmp_path):
+    """Was exit 4 after the whole run (EBUSY renaming it aside). In a private mount namespace
+    (``unshare -m``: root, or skipped), a run folder hzd_mj wrote, mounted at --out."""
+    import time
+
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode:
+        pytest.skip("no private mount namespace here (unshare -m needs root)")
+    first = _cmd("run", str(GAIT), "--no-mujoco", "--steps", "1", "--out", "src", "--quiet", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    (tmp_path / "r").mkdir()
+    mount = "mount -t tmpfs tmpfs r && cp -a src/. r/" if mount == "tmpfs" else "mount --bind src r"
+    line = (f"{mount} && '{sys.executable}' -m hzd_mj.run '{GAIT}' --no-mujoco --steps 1 --out r --force --quiet;"
+            " code=$?; ls -A r; exit $code")
+    t0 = time.monotonic()
+    proc = subprocess.run(["unshare", "-m", "bash", "-c", line], cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                          timeout=300)
+    if proc.returncode != 2 and "mount:" in proc.stderr:
+        pytest.skip(f"cannot mount here: {proc.stderr.strip()}")
+    _one_line(proc, 2, "--out: r is a mount point", "--force")
+    assert time.monotonic() - t0 < 30, "refused before the work"
+    assert sorted(proc.stdout.split()) == sorted(os.listdir(tmp_path / "src")), "the mounted folder is as it was"
+
+
+@pytest.mark.parametrize("fails", ("create_store", "write_sweep_json"))
+def test_a_new_sweep_on_a_full_disk_leaves_nothing(fails, tmp_path, monkeypatch, capsys):
+    """A full disk after the new folder's marker was written used to leave the folder (its
+    marker, sometimes sweep.json) while the line said "nothing half-written was kept"."""
+    import errno
+
+    from hzd_mj import sweep as sweep_mod
+    from hzd_mj.study import store
+
+    monkeypatch.chdir(tmp_path)
+    _sweep_file(tmp_path)
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    if fails == "create_store":
+        monkeypatch.setattr(store, "_create_store", full)
+    else:
+        real = store.write_new
+        monkeypatch.setattr(store, "write_new", lambda path, *a, **k: full() if path.name == "sweep.json" else real(path, *a, **k))
+    assert sweep_mod.main(["s.json", "--out", "deep/sw", "--quiet"]) == 5
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "No space left on device" in err[0], err
+    assert sorted(os.listdir(tmp_path)) == ["s.json"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(sys.platform == "win32", reason="ulimit")
+@pytest.mark.parametrize("blocks", (1, 4, 12))
+def test_a_new_sweep_past_a_file_size_limit_leaves_nothing(blocks, tmp_path):
+    """The same with a real limit (``ulimit -f``, SIGXFSZ ignored: each write past it fails as on
+    a full disk), the folder new."""
+    _sweep_file(tmp_path)
+    script = f"trap '' XFSZ; ulimit -f {blocks}; exec '{sys.executable}' -m hzd_mj.sweep s.json --out deep/sw --quiet"
+    proc = subprocess.run(["bash", "-c", script], cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)
+    _one_line(proc, 5, "cannot write the output")
+    assert sorted(os.listdir(tmp_path)) == ["s.json"]

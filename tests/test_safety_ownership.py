@@ -17,6 +17,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -40,7 +41,9 @@ RUN_TEMPS = [".report.html.tmp", ".report.md.tmp", f"{folders.MARKER}.tmp"]
 RUN_NAMES = [*RUN_FILES, folders.MARKER, *RUN_TEMPS]
 SWEEP_FILES = sorted({"sweep.json", "results.csv", "results.sqlite", "report.html", "report.md", *sweep_report.FIGURE_CAPTIONS})
 SWEEP_TEMPS = [".sweep.json.tmp", ".results.csv.tmp", ".report.html.tmp", ".report.md.tmp", f"{folders.MARKER}.tmp"]
-SWEEP_NAMES = [*SWEEP_FILES, folders.MARKER, *SWEEP_TEMPS, ".hzd_mj-lock"]
+SQLITE_NAMES = ["results.sqlite-journal", "results.sqlite-wal", "results.sqlite-shm"]
+"""The names SQLite writes beside the store: it deletes a journal or a WAL file it finds there."""
+SWEEP_NAMES = [*SWEEP_FILES, folders.MARKER, *SWEEP_TEMPS, ".hzd_mj-lock", *SQLITE_NAMES]
 PLANTS = ("symlink", "hardlink", "regular")
 
 
@@ -351,7 +354,7 @@ def real_sweep(tmp_path_factory) -> tuple[Path, Path]:
 
 
 SWEEP_CASES = [(n, h) for n in SWEEP_NAMES for h in ("symlink", "hardlink")] + [
-    (n, "regular") for n in (*SWEEP_TEMPS, folders.MARKER, ".hzd_mj-lock")]
+    (n, "regular") for n in (*SWEEP_TEMPS, folders.MARKER, ".hzd_mj-lock", *SQLITE_NAMES)]
 
 
 @pytest.mark.parametrize("command", ["resume", "report"])
@@ -373,6 +376,52 @@ def test_sweep_refuses_a_planted_file(name, how, command, real_sweep, workdir, c
     code = sweep_mod.main(args)
     _one_line_exit_2(code, capsys.readouterr().err)
     assert _snapshot(workdir) == before
+
+
+def _killed_transaction(store: Path) -> None:
+    """What a sweep killed in the middle of storing a chunk leaves: SQLite's rollback journal
+    (with its header), the store holding pages of the unfinished transaction."""
+    script = ("import os, sqlite3, sys\n"
+              "db = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
+              "db.execute('PRAGMA cache_size=2')\n"
+              "db.execute('BEGIN')\n"
+              "for i in range(1000, 1300):\n"
+              "    db.execute('INSERT INTO points VALUES (?, ?, ?, ?)', (i, 'k', 'v', 'x' * 5000))\n"
+              "os._exit(0)\n")
+    subprocess.run([sys.executable, "-c", script, str(store)], check=True, timeout=60)
+
+
+@pytest.mark.parametrize("command", ["resume", "report"])
+def test_a_killed_transactions_journal_is_rolled_back(command, real_sweep, workdir, capsys):
+    """SQLite's own journal is not refused: resuming rolls it back, and so does --report, which
+    used to fail on it ("attempt to write a readonly database", exit 5)."""
+    sw, sweep = real_sweep
+    shutil.copytree(sw, workdir / "sw", symlinks=True)
+    rows = (workdir / "sw" / "results.csv").read_bytes()
+    _killed_transaction(workdir / "sw" / "results.sqlite")
+    journal = (workdir / "sw" / "results.sqlite-journal").read_bytes()
+    assert journal.startswith(bytes.fromhex("d9d505f920a163d7")), "SQLite's hot journal"
+    args = [str(sweep), "--out", "sw", "--quiet"] if command == "resume" else ["--report", "sw", "--quiet"]
+    assert sweep_mod.main(args) == 0, capsys.readouterr().err
+    assert not (workdir / "sw" / "results.sqlite-journal").exists()
+    assert (workdir / "sw" / "results.csv").read_bytes() == rows
+    from hzd_mj.study.store import stored_rows
+
+    assert [r["point_id"] for r in stored_rows(workdir / "sw")] == ["0"]
+
+
+@pytest.mark.parametrize("command", ["resume", "report"])
+def test_an_unsynced_journal_is_sqlites_own(command, real_sweep, workdir, capsys):
+    """A journal SQLite created and never synced (its header still zeros: killed before the
+    store was touched) is SQLite's, not refused; it is not hot, and the store is intact."""
+    sw, sweep = real_sweep
+    shutil.copytree(sw, workdir / "sw", symlinks=True)
+    (workdir / "sw" / "results.sqlite-journal").write_bytes(bytes(4096))
+    args = [str(sweep), "--out", "sw", "--quiet"] if command == "resume" else ["--report", "sw", "--quiet"]
+    assert sweep_mod.main(args) == 0, capsys.readouterr().err
+    from hzd_mj.study.store import stored_rows
+
+    assert [r["point_id"] for r in stored_rows(workdir / "sw")] == ["0"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -453,6 +502,157 @@ def test_a_forged_temporary_folder_is_kept(workdir):
     assert _snapshot(workdir) == before
 
 
+def test_remove_own_deletes_the_marker_last(workdir, monkeypatch):
+    """A SIGKILL at any point of deleting a folder of ours (here: the deletion stopped after k
+    removals) leaves its marker as long as anything else is left, so the folder stays provably
+    hzd_mj's and the next command deletes it; until issue 21's review the marker could go first
+    (shutil.rmtree's order) and the rest was nobody's, kept for ever."""
+    _written_run_folder(workdir / "r")
+    total = len(RUN_FILES) + 1
+    real_unlink = os.unlink
+
+    class Killed(BaseException):
+        pass
+
+    for k in range(total):
+        shutil.rmtree(workdir / "r")
+        _written_run_folder(workdir / "r")
+        count = [0]
+
+        def unlink(path, *a, _k=k, **kw):
+            if count[0] == _k:
+                raise Killed
+            count[0] += 1
+            return real_unlink(path, *a, **kw)
+
+        monkeypatch.setattr(folders.os, "unlink", unlink)
+        with pytest.raises(Killed):
+            folders.remove_own(workdir / "r")
+        monkeypatch.setattr(folders.os, "unlink", real_unlink)
+        left = sorted(os.listdir(workdir / "r"))
+        assert folders.MARKER in left, (k, left)
+        assert folders.ownership_problem(workdir / "r", "run") is None, k
+    assert folders.remove_own(workdir / "r") is None and not (workdir / "r").exists()
+
+
+def test_killed_midway_through_deleting_the_old_folder(workdir):
+    """What a SIGKILL while the replaced folder is deleted leaves: the marker and part of the
+    files. The next command deletes it (it is provably hzd_mj's and superseded)."""
+    old, _ = _killed_between_aside_and_in(workdir, after_rename_in=True)
+    for name in RUN_FILES[: len(RUN_FILES) // 2]:
+        os.unlink(old / name)
+    outdir.OutputFolder.claim(workdir / "other", "run").abort()
+    assert _version(workdir / "r") == "(B)"
+    assert sorted(p.name for p in workdir.iterdir()) == ["g.json", "r", "user"]
+
+
+MOMENTS = ("aside", "in", "delete")
+"""The commit's steps: the old folder renamed aside, the new one renamed in, the old one deleted."""
+
+
+def _signal_at(monkeypatch, moment: str, sig: int) -> None:
+    """Send this process ``sig`` right after ``moment`` of the next --force commit."""
+    real_rename, real_remove = os.rename, outdir.remove_own
+
+    def rename(src, dst, *a, **k):
+        real_rename(src, dst, *a, **k)
+        if (moment == "aside" and folders.OLD_TAG in str(dst)) or (moment == "in" and folders.TMP_TAG in str(src)):
+            os.kill(os.getpid(), sig)
+
+    def remove(path, *a, **k):
+        if moment == "delete" and folders.OLD_TAG in str(path):
+            os.kill(os.getpid(), sig)
+            time.sleep(0.05)  # the handler runs meanwhile
+        return real_remove(path, *a, **k)
+
+    monkeypatch.setattr(outdir.os, "rename", rename)
+    monkeypatch.setattr(outdir, "remove_own", remove)
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130), (signal.SIGHUP, 129)], ids=["TERM", "INT", "HUP"])
+@pytest.mark.parametrize("moment", MOMENTS)
+def test_a_signal_during_the_commit_waits_for_it(moment, sig, code, workdir, monkeypatch, capsys):
+    """A signal between renaming the old folder aside and deleting it used to cut the sequence:
+    after "aside" the new folder was deleted and r was gone (only the old one, hidden aside);
+    after "in" the old one was left and the message said "no run folder written" though the new
+    one was in place. Now the sequence completes, then the signal: its exit code, and one line
+    saying the folder is complete."""
+    from hzd_mj.product import cli
+
+    _written_run_folder(workdir / "r", "A")
+
+    def body(stage):
+        folder = outdir.OutputFolder.claim(workdir / "r", "run", force=True)
+        _signal_at(monkeypatch, moment, sig)
+        with outdir.writing(folder) as tmp:
+            for name in RUN_FILES:
+                (tmp / name).write_bytes(f"hzd_mj wrote {name} (B)".encode())
+        return 0
+
+    assert cli.guarded("run", body, outdir.interrupted_line("interrupted: no run folder written")) == code
+    assert capsys.readouterr().err.strip().splitlines() == [f"interrupted: after {workdir / 'r'} was written (it is complete)"]
+    assert _version(workdir / "r") == "(B)" and folders.ownership_problem(workdir / "r", "run") is None
+    assert sorted(p.name for p in workdir.iterdir()) == ["g.json", "r", "user"], "no old, temporary or lock file left"
+
+
+def test_a_signal_before_the_commit_still_says_nothing_was_written(workdir, capsys):
+    from hzd_mj.product import cli
+
+    _written_run_folder(workdir / "r", "A")
+
+    def body(stage):
+        folder = outdir.OutputFolder.claim(workdir / "r", "run", force=True)
+        with outdir.writing(folder) as tmp:
+            (tmp / "metrics.json").write_text("{}")
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)
+        return 0
+
+    assert cli.guarded("run", body, outdir.interrupted_line("interrupted: no run folder written")) == 143
+    assert capsys.readouterr().err.strip().splitlines() == ["interrupted: no run folder written"]
+    assert _version(workdir / "r") == "(A)"
+    assert sorted(p.name for p in workdir.iterdir()) == ["g.json", "r", "user"]
+
+
+def test_a_failed_rename_in_puts_the_replaced_folder_back(workdir, monkeypatch):
+    """Renaming the new folder in failing after the old one was renamed aside (the temporary
+    folder removed meanwhile) left no folder at --out; the old one is put back."""
+    import errno
+
+    _written_run_folder(workdir / "r", "A")
+    before = _snapshot(workdir / "r")
+    real_rename = os.rename
+
+    def rename(src, dst, *a, **k):
+        if folders.TMP_TAG in str(src):
+            raise OSError(errno.ENOENT, "No such file or directory", str(src))
+        return real_rename(src, dst, *a, **k)
+
+    folder = outdir.OutputFolder.claim(workdir / "r", "run", force=True)
+    (folder.tmp / "metrics.json").write_text("{}")
+    monkeypatch.setattr(outdir.os, "rename", rename)
+    with pytest.raises(OSError):
+        folder.commit()
+    monkeypatch.setattr(outdir.os, "rename", real_rename)
+    folder.abort()
+    assert _snapshot(workdir / "r") == before
+    assert sorted(p.name for p in workdir.iterdir()) == ["g.json", "r", "user"]
+
+
+def test_a_replaced_folder_that_cannot_be_deleted_is_said(workdir, monkeypatch, capsys):
+    """Deleting the old folder failing (made read-only after the check) was silent, and the
+    folder was left for ever; now one line names it. The new folder is in place."""
+    _written_run_folder(workdir / "r", "A")
+    monkeypatch.setattr(outdir, "remove_own", lambda path: PermissionError(13, "Permission denied", str(path)))
+    folder = outdir.OutputFolder.claim(workdir / "r", "run", force=True)
+    (folder.tmp / "metrics.json").write_text("{}")
+    folder.commit()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("warning: the replaced folder could not be deleted (Permission denied)")
+    assert f".r{folders.OLD_TAG}" in err[0]
+    assert (workdir / "r" / "metrics.json").read_text() == "{}"
+
+
 # ---------------------------------------------------------------------------------------------
 # 3. signals at every moment (subprocesses: slow)
 
@@ -519,3 +719,121 @@ def test_sigterm_in_the_report_stage_exits_143(tmp_path):
     if left != ["g.json"]:
         assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["r"]
         assert folders.ownership_problem(tmp_path / "runs" / "r", "run") is None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130), (signal.SIGHUP, 129)], ids=["TERM", "INT", "HUP"])
+@pytest.mark.parametrize("moment", MOMENTS)
+def test_a_signal_during_the_commit_of_a_real_run(moment, sig, code, tmp_path):
+    """``python -m hzd_mj.run --force``, the signal sent at each step of its commit (the
+    process sends it to itself there: the window is microseconds wide)."""
+    shutil.copy(RESOLVED, tmp_path / "g.json")
+    _written_run_folder(tmp_path / "r", "A")
+    script = textwrap.dedent(f"""
+        import os, runpy, sys, time
+        from hzd_mj.product import outdir
+        real_rename, real_remove = os.rename, outdir.remove_own
+        def rename(src, dst, *a, **k):
+            real_rename(src, dst, *a, **k)
+            if ({moment!r} == "aside" and ".hzd_mj-old-" in str(dst)) or ({moment!r} == "in" and ".hzd_mj-tmp-" in str(src)):
+                os.kill(os.getpid(), {int(sig)})
+        def remove(path):
+            if {moment!r} == "delete" and ".hzd_mj-old-" in str(path):
+                os.kill(os.getpid(), {int(sig)})
+                time.sleep(0.05)
+            return real_remove(path)
+        os.rename, outdir.remove_own = rename, remove
+        sys.argv = ["hzd_mj.run", "g.json", "--out", "r", "--force", "--no-mujoco", "--steps", "1", "--quiet"]
+        runpy.run_module("hzd_mj.run", run_name="__main__")
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == code, proc.stderr[-2000:]
+    assert proc.stderr.strip().splitlines() == ["interrupted: after r was written (it is complete)"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json", "r"]
+    assert folders.ownership_problem(tmp_path / "r", "run") is None and _version(tmp_path / "r") != "(A)"
+
+
+@pytest.mark.slow
+
+def _killed_force_run(tmp_path: Path, patch: str) -> subprocess.CompletedProcess:
+    """``python -m hzd_mj.run g.json --out r --force`` in ``tmp_path`` with ``patch`` (code that
+    wraps an ``os`` function to SIGKILL the process at a chosen moment) applied first."""
+    script = ("import os, runpy, signal, sys\n" + textwrap.dedent(patch) +
+              'sys.argv = ["hzd_mj.run", "g.json", "--out", "r", "--force", "--no-mujoco", "--steps", "1", "--quiet"]\n'
+              'runpy.run_module("hzd_mj.run", run_name="__main__")\n')
+    return subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+
+def test_sigkill_midway_through_deleting_the_old_folder(tmp_path):
+    """A real SIGKILL after the old folder's fifth file is deleted: the next command finishes it."""
+    shutil.copy(RESOLVED, tmp_path / "g.json")
+    _written_run_folder(tmp_path / "r", "A")
+    proc = _killed_force_run(tmp_path, """
+        real_unlink, count = os.unlink, [0]
+        def unlink(path, *a, **k):
+            real_unlink(path, *a, **k)
+            if ".hzd_mj-old-" in str(path):
+                count[0] += 1
+                if count[0] == 5:
+                    os.kill(os.getpid(), signal.SIGKILL)
+        os.unlink = unlink
+    """)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
+    (old,) = tmp_path.glob(f".r{folders.OLD_TAG}*")
+    assert folders.MARKER in os.listdir(old)
+    done = subprocess.run([sys.executable, "-m", "hzd_mj.run", "g.json", "--out", "other", "--no-mujoco", "--steps", "1",
+                           "--quiet"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json", "other", "r"]
+
+
+@pytest.mark.slow
+def test_force_over_a_read_only_run_folder_is_refused_before_any_work(tmp_path):
+    """A run folder made read-only (chmod a-w): --force could rename it aside but not delete its
+    files, so ``.r.hzd_mj-old-*`` stayed for ever and nobody said so. Now: refused, one line, exit
+    2, before any work. (As root, the command runs without the capability to override file
+    modes, as any other user would.)"""
+    shutil.copy(RESOLVED, tmp_path / "g.json")
+    _written_run_folder(tmp_path / "r")
+    before = _snapshot(tmp_path)
+    os.chmod(tmp_path / "r", 0o555)
+    prefix: list[str] = []
+    if os.geteuid() == 0:
+        setpriv = shutil.which("setpriv")
+        if setpriv is None:
+            pytest.skip("root, and no setpriv to drop the capability to override file modes")
+        prefix = [setpriv, "--bounding-set=-dac_override,-dac_read_search,-fowner"]
+    try:
+        proc = subprocess.run([*prefix, sys.executable, "-m", "hzd_mj.run", "g.json", "--out", "r", "--force", "--no-mujoco",
+                               "--steps", "1", "--quiet"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    finally:
+        os.chmod(tmp_path / "r", 0o755)
+    _one_line_exit_2(proc.returncode, proc.stderr, "--out: r cannot be replaced", "read-only", "chmod -R u+w")
+    assert _snapshot(tmp_path) == before
+
+
+@pytest.mark.slow
+def test_sigkill_between_aside_and_in_of_a_real_run(tmp_path):
+    """The probe's case: ``python -m hzd_mj.run --force`` killed (SIGKILL, at once after the old
+    folder is renamed aside) used to leave both folders, and the next command deleted both. Now
+    the next command puts the new, complete one in place and deletes only the old one."""
+    shutil.copy(RESOLVED, tmp_path / "g.json")
+    _written_run_folder(tmp_path / "r", "A")
+    proc = _killed_force_run(tmp_path, """
+        real_rename = os.rename
+        def rename(src, dst, *a, **k):
+            real_rename(src, dst, *a, **k)
+            if ".hzd_mj-old-" in str(dst):
+                os.kill(os.getpid(), signal.SIGKILL)
+        os.rename = rename
+    """)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
+    assert not (tmp_path / "r").exists()
+    assert len(list(tmp_path.glob(f".r{folders.OLD_TAG}*"))) == 1 and len(list(tmp_path.glob(f".r{folders.TMP_TAG}*"))) == 1
+    again = subprocess.run([sys.executable, "-m", "hzd_mj.report", "r"], cwd=tmp_path, capture_output=True, text=True,
+                           timeout=300)  # a command that only reads: refuses, and changes nothing
+    assert again.returncode == 2 and len(list(tmp_path.glob(".r.hzd_mj-*"))) >= 2, again.stderr
+    done = subprocess.run([sys.executable, "-m", "hzd_mj.run", "g.json", "--out", "other", "--no-mujoco", "--steps", "1",
+                           "--quiet"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json", "other", "r"]
+    assert _version(tmp_path / "r") != "(A)" and folders.ownership_problem(tmp_path / "r", "run") is None

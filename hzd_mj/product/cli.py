@@ -6,7 +6,7 @@ Exit codes (the README's table):
 0     success
 1     the run completed, but the biped fell or a check failed (the report says which)
 2     bad input: one line naming the field or the path, and the fix; nothing written
-3     the installed MuJoCo is outside the supported range (hzd_mj.versions)
+3     the installed MuJoCo is outside the supported range (hzd_mj.engine.versions)
 4     internal error (a bug): one line naming the stage and the exception, and the
       file where the full traceback was saved
 5     the output could not be written (disk full, quota, read-only or permissions)
@@ -31,13 +31,13 @@ import tempfile
 import traceback
 from typing import Callable
 
-from ..errors import HzdError, UnsupportedEngineError
+from ..errors import HzdError, OutputGone, UnsupportedEngineError
 from ..limits import MAX_STEPS  # noqa: F401  (the command lines check --steps with it)
 from .interrupts import Interrupted, raise_pending, signals_as_interrupts
 
 __all__ = [
     "EXIT_BAD_INPUT", "EXIT_CHECK_FAILED", "EXIT_ENGINE", "EXIT_INTERNAL", "EXIT_OK", "EXIT_OUTPUT",
-    "MAX_MESSAGE", "SUPPRESS_USAGE", "disk_error", "gl_problem", "guarded", "one_line", "OneLineParser",
+    "MAX_MESSAGE", "SUPPRESS_USAGE", "disk_errno_in", "disk_error", "gl_problem", "guarded", "one_line", "OneLineParser",
     "prepare_process", "RawDescription", "save_traceback", "Stage",
 ]
 
@@ -240,14 +240,18 @@ def gl_problem() -> str | None:
             " (or unset it)")
 
 
-def guarded(command: str, body: Callable[[Stage], int], interrupted: str) -> int:
+def guarded(command: str, body: Callable[[Stage], int], interrupted: str | Callable[[], str]) -> int:
     """Run a command's ``body(stage)`` and turn every way it can end into an exit code and, for
     errors, one line on stderr (the last line the command prints). The environment is checked
-    first (``gl_problem``): a bad MUJOCO_GL is bad input, before anything imports mujoco."""
+    first (``gl_problem``): a bad MUJOCO_GL is bad input, before anything imports mujoco.
+    ``interrupted``: the line for an interruption, or a function giving it then (what was
+    written before the signal came: ``outdir.interrupted_line``)."""
     prepare_process()
     stage = Stage()
 
-    def say(text: str) -> None:
+    def say(text: str | Callable[[], str]) -> None:
+        if callable(text):
+            text = text()
         sys.stdout.flush()
         print(one_line(text), file=sys.stderr, flush=True)
 
@@ -289,5 +293,28 @@ def _ended_by(err: Exception, command: str, stage: Stage, say) -> int:
 
 
 def disk_error(err: OSError) -> bool:
-    """An OSError about the output medium (full, quota, read-only, permissions), not a bug."""
-    return err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO, errno.EFBIG)
+    """An OSError about the output medium (full, quota, read-only, permissions, the folder removed
+    while being written), not a bug."""
+    return isinstance(err, OutputGone) or err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM,
+                                                         errno.EIO, errno.EFBIG)
+
+
+DISK_WORDS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS)
+"""The disk errors another program (ffmpeg) reports in its own words, by their strerror."""
+
+
+def disk_errno_in(err: BaseException) -> int | None:
+    """The errno of a disk error that ``err`` carries or reports in words (ffmpeg's "No space left
+    on device", as mediapy passes it on in a RuntimeError), looking through the exceptions it was
+    raised from; None when it is about something else."""
+    seen: set[int] = set()
+    while err is not None and id(err) not in seen:
+        seen.add(id(err))
+        if isinstance(err, OSError) and disk_error(err):
+            return err.errno
+        text = str(err)
+        for code in DISK_WORDS:
+            if os.strerror(code) in text:
+                return code
+        err = err.__cause__ or err.__context__
+    return None

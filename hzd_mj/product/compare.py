@@ -36,7 +36,7 @@ from pathlib import Path
 from ..errors import SpecError
 from ..tolerances import IMPACT_TOLERANCE
 from . import cli, document as dm, run_folder as rf
-from .outdir import OutputFolder, writing
+from .outdir import OutputFolder, interrupted_line, writing
 
 __all__ = [
     "ENVIRONMENT_KEYS", "FIGURES", "MAX_NAME", "METRIC_GROUPS", "NOT_COMPARED", "RUNS_DIR", "TIMING_WORDS", "TRANSIENT",
@@ -452,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", help="output folder (default runs/compare_<name1>_<name2>...)")
     parser.add_argument("--force", action="store_true", help="replace an existing comparison folder (only one hzd_mj wrote)")
     args = parser.parse_args(argv)
-    return cli.guarded("compare", lambda stage: _main(args, stage), "interrupted: no comparison folder written")
+    return cli.guarded("compare", lambda stage: _main(args, stage), interrupted_line("interrupted: no comparison folder written"))
 
 
 def _main(args, stage: cli.Stage) -> int:

@@ -134,6 +134,11 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
             "q2_mid": sec.numbers("q2_mid"),
             "q3_mid": sec.numbers("q3_mid"),
         }
+        degree = len(data["q2_mid"]) + 3  # M + 1 coefficients: the first two, the middle ones, the last two
+        if degree > limits.MAX_BEZIER_DEGREE:
+            raise SpecError(f"{p}.q2_mid: {len(data['q2_mid'])} middle coefficients make a Bézier degree of {degree}; the limit is"
+                            f" {limits.MAX_BEZIER_DEGREE} (at most {limits.MAX_BEZIER_DEGREE - 3} middle coefficients: the control"
+                            " law's round-off grows like 3^degree)")
         limits.check(data["step_length"], "step_length", f"{p}.step_length")
         limits.check(data["q3_minus"], "angle", f"{p}.q3_minus")
         for key in ("dq1_minus", "dq2_minus", "dq3_minus"):

@@ -5,7 +5,8 @@ KeyboardInterrupt), so every cleanup runs, and a signal whose interruption Pytho
 place). Cleanups registered with ``on_interrupt`` (an output folder's abort, registered before
 the folder is claimed) run when the command ends any way but through their own commit, so an
 interruption between a claim and the block that writes the folder leaves nothing either. A
-second signal while the first one unwinds is recorded and does not interrupt the cleanup. In a
+second signal while the first one unwinds is recorded and does not interrupt the cleanup, and a
+signal inside a ``deferred`` block (an output folder's renames) is raised when the block ends. In a
 command's own process, once the body has ended (the exit code decided) a signal after an
 interruption is ignored, a first one ends the process at once with 128 + its number, and one
 arriving while the interpreter finalizes is discarded: never the default action (-2, -15). Standard library only.
@@ -19,7 +20,7 @@ import signal
 import sys
 from contextlib import contextmanager
 
-__all__ = ["SIGNALS", "Interrupted", "off_interrupt", "on_interrupt", "raise_pending", "signals_as_interrupts"]
+__all__ = ["SIGNALS", "Interrupted", "deferred", "off_interrupt", "on_interrupt", "raise_pending", "signals_as_interrupts"]
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
@@ -35,6 +36,25 @@ class Interrupted(KeyboardInterrupt):
 _PENDING: list[int] = []
 """Signals received whose Interrupted may have been swallowed (raised inside a weakref callback
 or a __del__, where Python only prints it): ``raise_pending`` raises them again."""
+
+
+_DEFERRING: list[int] = [0]
+"""How many ``deferred`` blocks are running: a signal then is recorded, and raised when they end."""
+
+
+@contextmanager
+def deferred():
+    """A short sequence that a signal must not cut in the middle (renaming the replaced folder
+    aside, the new one in, deleting the old one): a signal arriving inside is recorded and
+    raised as ``Interrupted`` when the block has completed. A block that raises leaves the
+    recorded signal to the command's end (cli.guarded reports it as the interruption it is)."""
+    _DEFERRING[0] += 1
+    try:
+        yield
+    finally:
+        _DEFERRING[0] -= 1
+    if not _DEFERRING[0]:
+        raise_pending()
 
 
 _CLEANUPS: list = []
@@ -107,7 +127,7 @@ def signals_as_interrupts(record: list[int] | None = None):
         for seen in (_PENDING, record if record is not None else []):
             if signum not in seen:
                 seen.append(signum)
-        if first:  # a second signal while the first unwinds: recorded, the cleanup goes on
+        if first and not _DEFERRING[0]:  # a second signal while the first unwinds: recorded, the cleanup goes on
             raise Interrupted(signum)
 
     def unraisable(info) -> None:  # an Interrupted raised in a __del__ or weakref callback

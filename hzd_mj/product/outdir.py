@@ -23,7 +23,12 @@ rules, for every command that writes a folder:
 * **Atomic.** The results are written into ``.<name>.hzd_mj-tmp-<hex>`` beside the target and
   renamed into place at the end. A replaced folder is first renamed aside
   (``.<name>.hzd_mj-old-<hex>``), then the new one renamed in, and only then the old one
-  deleted.
+  deleted, its marker last (``folders.remove_own``). A signal during that sequence waits until
+  it is done (``interrupts.deferred``), and the line then says the folder is complete
+  (``interrupted_line``). A mount point, or a folder whose files cannot be deleted
+  (read-only), is refused before any work: it could not be renamed aside, or would be left.
+* **Removed under us.** A folder removed (``rm -r runs/``) while it is written is the output's
+  fault (``errors.OutputGone``, exit 5), not a bug.
 * **Recoverable at any moment** (``recover``, run by every claim for every name in the folder,
   under that name's lock): after a SIGKILL between the two renames the newest complete folder
   that is provably hzd_mj's and unchanged is renamed into place, and only the pieces it
@@ -38,9 +43,9 @@ rules, for every command that writes a folder:
 
 from __future__ import annotations
 
+import errno
 import os
 import secrets
-import shutil
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,15 +57,35 @@ from ..folders import (
     OLD_TAG,
     TMP_TAG,
     check_name,
+    gone_error,
+    identity,
     lock_file,
     make_folders,
     ownership_problem,
     read_marker,
+    remove_own,
     unlock_file,
     write_marker,
 )
 
-__all__ = ["clean_stale", "OutputFolder", "recover", "writing"]
+__all__ = ["COMMITTED", "clean_stale", "interrupted_line", "OutputFolder", "recover", "writing"]
+
+COMMITTED: list[Path] = []
+"""Every folder this process has put in place (``OutputFolder.commit``), in order."""
+
+
+def interrupted_line(nothing: str):
+    """The line a command prints when it is interrupted (``cli.guarded``'s ``interrupted``): its
+    folder, when a signal came after it was put in place (the folder is complete), else
+    ``nothing`` ("interrupted: no run folder written")."""
+    start = len(COMMITTED)
+
+    def line() -> str:
+        done = COMMITTED[start:]
+        return f"interrupted: after {done[-1]} was written (it is complete)" if done else nothing
+
+    return line
+
 
 def _protected(path: Path) -> str | None:
     """Why ``path`` may never be replaced, or None."""
@@ -135,13 +160,13 @@ def recover(parent: Path, name: str, kind: str | None = None) -> list[Path]:
         complete = complete[1:]
     removed: list[Path] = []
     for path in unfinished:
-        shutil.rmtree(path, ignore_errors=True)
+        remove_own(path)
         removed.append(path)
     target_marker = read_marker(target) if target.is_dir() and not target.is_symlink() else None
     target_ns = _written_ns(target) if target_marker is not None else None
     for ns, path in complete:
         if target_ns is not None and ns <= target_ns:  # superseded by what is in place
-            shutil.rmtree(path, ignore_errors=True)
+            remove_own(path)
             removed.append(path)
     return removed
 
@@ -183,6 +208,7 @@ class OutputFolder:
     lock_fd: int = -1
     replaced: bool = False
     done: bool = False
+    tmp_id: tuple[int, int] | None = None  # the temporary folder's (device, inode): removed under us if it changes
 
     @staticmethod
     def claim(target: Path | str, kind: str, force: bool = False, flag: str = "--out") -> "OutputFolder":
@@ -217,6 +243,7 @@ class OutputFolder:
             _check_target(target, kind, force, flag)  # again: a recovered folder may be in place now
             out.tmp = parent / f".{target.name}{TMP_TAG}{secrets.token_hex(4)}"
             os.mkdir(out.tmp)
+            out.tmp_id = identity(out.tmp)
             write_marker(out.tmp, kind, status="being written", pid=os.getpid(), folder_ino=os.lstat(out.tmp).st_ino)
         except OSError as err:
             out.abort()
@@ -231,7 +258,7 @@ class OutputFolder:
         sha256; a replaced folder, checked again to be hzd_mj's and unchanged, is renamed aside
         first and deleted only once the new one is in place (``recover`` puts right a kill at
         any moment in between)."""
-        from .interrupts import off_interrupt
+        from .interrupts import deferred, off_interrupt
 
         listing = sorted(p.name for p in self.tmp.iterdir() if p.name != MARKER) if files is None else files
         write_marker(self.tmp, self.kind, listing, status="complete")
@@ -242,22 +269,44 @@ class OutputFolder:
                 raise SpecError(f"--out: {self.target} changed while the results were being written ({why});"
                                 " they were not kept")
             old = self.target.parent / f".{self.target.name}{OLD_TAG}{secrets.token_hex(4)}"
-            os.rename(self.target, old)
-            self.replaced = True
-        os.rename(self.tmp, self.target)
-        self.done = True
-        self.created = []
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-        self._release()
-        off_interrupt(self.abort)
+        with deferred():  # a signal now waits until the new folder is in place and the old one gone (milliseconds)
+            if old is not None:
+                try:
+                    os.rename(self.target, old)
+                except OSError as err:
+                    if err.errno not in (errno.EBUSY, errno.EXDEV):
+                        raise
+                    raise SpecError(f"--out: {self.target} cannot be renamed aside ({err.strerror}): a file system is"
+                                    " mounted there; the new results were not kept: choose a folder inside it, or another"
+                                    " --out") from None
+                self.replaced = True
+            try:
+                os.rename(self.tmp, self.target)
+            except BaseException:
+                if old is not None:
+                    try:
+                        os.rename(old, self.target)  # the replaced folder back in place
+                        self.replaced = False
+                    except OSError:
+                        pass  # left aside: the next command's recover puts it back
+                raise
+            self.done = True
+            self.created = []
+            COMMITTED.append(self.target)
+            if old is not None and (err := remove_own(old)) is not None:
+                import sys
+
+                print(f"warning: the replaced folder could not be deleted ({err.strerror}): it is left as {old};"
+                      " delete it yourself", file=sys.stderr, flush=True)
+            self._release()
+            off_interrupt(self.abort)
 
     def abort(self) -> None:
         """Remove the temporary folder and the parents the claim created; release the lock."""
         from .interrupts import off_interrupt
 
         if not self.done and self.tmp != Path() and self.tmp.is_dir() and not self.tmp.is_symlink():
-            shutil.rmtree(self.tmp, ignore_errors=True)
+            remove_own(self.tmp)
         self._release()  # the lock file lies in the parent: gone before the parents are
         if not self.done:
             for p in self.created[::-1]:  # innermost first
@@ -274,6 +323,40 @@ class OutputFolder:
         self.lock_fd, self.lock_path = -1, None
 
 
+def _read_only_folder(folder: Path) -> Path | None:
+    """The first folder under ``folder`` (itself included; hzd_mj's, so without links) whose
+    entries this process cannot delete, or None."""
+    effective = os.access in os.supports_effective_ids
+    for root, _dirs, _files in os.walk(folder):
+        if not os.access(root, os.W_OK | os.X_OK, effective_ids=effective):
+            return Path(root)
+    return None
+
+
+MOUNTINFO = "/proc/self/mountinfo"
+"""The kernel's list of this process's mounts (Linux), one a line, the mount point in field 5."""
+
+
+def _mount_point(path: Path) -> bool:
+    """Whether a file system is mounted at ``path``: ``os.path.ismount``, or a bind mount of a
+    folder of the same file system, which only /proc/self/mountinfo (Linux) lists."""
+    if os.path.ismount(path):
+        return True
+    try:
+        with open(MOUNTINFO, encoding="utf-8", errors="surrogateescape") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return False
+    import re
+
+    real = os.path.realpath(path)
+    for line in lines:
+        fields = line.split(" ")
+        if len(fields) > 4 and re.sub(r"\\([0-7]{3})", lambda m: chr(int(m.group(1), 8)), fields[4]) == real:
+            return True
+    return False
+
+
 def _check_target(target: Path, kind: str, force: bool, flag: str) -> None:
     """One-line SpecError unless ``target`` may be written: absent, or (with ``force``) a
     ``kind`` folder that is provably hzd_mj's and unchanged (``ownership_problem``)."""
@@ -288,10 +371,18 @@ def _check_target(target: Path, kind: str, force: bool, flag: str) -> None:
     why = _protected(target)
     if why is not None:
         raise SpecError(f"{flag}: {target} is {why}; --force only replaces a folder hzd_mj wrote")
+    if _mount_point(target):
+        raise SpecError(f"{flag}: {target} is a mount point (a file system is mounted there); --force replaces a folder by"
+                        " renaming it aside, which a mount point cannot be: choose a folder inside it, or another --out")
     problem = ownership_problem(target, kind)
     if problem is not None:
         raise SpecError(f"{flag}: {target} is not a folder hzd_mj wrote, or not as it wrote it ({problem});"
                         " --force will not replace it: move it or choose another --out")
+    locked = _read_only_folder(target)
+    if locked is not None:
+        raise SpecError(f"{flag}: {target} cannot be replaced: {locked} is read-only, so its files cannot be deleted"
+                        f" (the old folder would be left behind); make it writable (chmod -R u+w {target}) or choose"
+                        " another --out")
 
 
 @contextmanager
@@ -304,8 +395,11 @@ def writing(folder: OutputFolder):
         yield folder.tmp
         raise_pending()  # a signal whose interruption was swallowed: not committed
         folder.commit()
-    except BaseException:
+    except BaseException as err:
+        gone = gone_error(folder.tmp, folder.tmp_id, folder.target) if isinstance(err, Exception) and not folder.done else None
         folder.abort()
+        if gone is not None:  # removed under us (rm -r runs/): the output's fault, not a bug
+            raise gone from None
         raise
 
 

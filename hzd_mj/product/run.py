@@ -59,7 +59,9 @@ def parser() -> cli.OneLineParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    return cli.guarded("run", lambda stage: _main(args, stage), "interrupted: no run folder written")
+    from .outdir import interrupted_line  # (standard library only, like cli)
+
+    return cli.guarded("run", lambda stage: _main(args, stage), interrupted_line("interrupted: no run folder written"))
 
 
 def _main(args, stage: cli.Stage) -> int:

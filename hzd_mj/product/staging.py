@@ -66,7 +66,7 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, chec
     """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
     without video and says so, unless video was explicitly asked for (--video). ``progress``: the
     run's pipeline.Progress; ``stop``: a threading.Event that cancels the rendering."""
-    from .cli import disk_error
+    from .cli import disk_errno_in
 
     model, result = twin_run
     settings = spec.render
@@ -96,8 +96,32 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, chec
         out = render.render_walk(model, result, analytic, spec.model, settings, out_dir, progress=reporter("video frame"),
                                  slow_progress=reporter("slow-motion frame"))
     except render.UNAVAILABLE as err:  # no EGL, display or ffmpeg: the run goes on without video
-        if isinstance(err, OSError) and disk_error(err):
-            raise
+        code = disk_errno_in(err)  # but a full disk is the disk's error, also in ffmpeg's words (exit 5)
+        if code is not None:
+            if isinstance(err, OSError) and err.errno == code:
+                raise
+            import os
+            import re
+
+            written = re.search(r"Error writing '([^']+)'", str(err))  # mediapy names the video
+            raise OSError(code, f"{os.strerror(code)} (ffmpeg, writing the video)", written.group(1) if written else str(out_dir)) from None
+        _remove_videos(out_dir)
         return no_video(err)
     checks.append({"name": "video rendered", "passed": True})
     return out
+
+
+VIDEO_FILES = ("mujoco.mp4", "impact_slowmo.mp4", "ghost_lag.png")
+"""What the video stage writes into the run's temporary folder."""
+
+
+def _remove_videos(out_dir: Path) -> None:
+    """After a video failed: what it had begun is removed from the run's temporary folder (ours),
+    so that a run folder without video holds no half-written or empty mp4."""
+    import os
+
+    for name in VIDEO_FILES:
+        try:
+            os.unlink(out_dir / name)
+        except OSError:
+            pass

@@ -77,8 +77,11 @@ def run_sweep(
     folder = _open_folder(spec, sweep_file, out, progress, executor)
     try:
         return _run_in(folder, spec, context, executor, threads, address, chunk, limit, progress, report)
-    except BaseException:
+    except BaseException as err:
+        gone = folder.gone() if isinstance(err, Exception) else None
         folder.close(keep=False)
+        if gone is not None:  # removed under us (rm -r): the output's fault (exit 5), not a bug
+            raise gone from None
         raise
 
 

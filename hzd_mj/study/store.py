@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SpecError
-from ..folders import MARKER, check_name, folder_kind, lock_file, make_folders, unlock_file, write_marker, write_new
+from ..folders import MARKER, check_name, folder_kind, gone_error, identity, lock_file, make_folders, unlock_file, write_marker, write_new
 
 __all__ = [
     "CSV", "LOCK", "OWN_TEMPS", "SCHEMA_VERSION", "STORE", "cell", "import_legacy_csv", "open_folder",
@@ -104,6 +104,47 @@ def _store_error(folder: Path, err: sqlite3.Error, flag: str | None = "--out") -
         if words in text:
             return OSError(code, f"{text} (SQLite)", str(folder / STORE))
     return _damaged(folder, text, flag)
+
+
+JOURNAL_MAGIC = bytes.fromhex("d9d505f920a163d7")
+"""How SQLite's rollback journal begins once it counts (zeros before SQLite has synced it)."""
+COMPANIONS = (f"{STORE}-journal", f"{STORE}-wal", f"{STORE}-shm")
+"""The files SQLite keeps beside a database: it rolls a hot journal back and deletes it, and
+folds a WAL file in and deletes it, whatever they hold."""
+
+
+def _check_companions(folder: Path, flag: str | None = "--out") -> bool:
+    """One-line SpecError when a file at one of SQLite's names beside the store is not SQLite's
+    own (SQLite would delete it): a rollback journal must be a regular file that is empty or
+    begins with SQLite's header (or its zeros); hzd_mj's store never uses WAL, so a ``-wal`` or
+    ``-shm`` file is never its. Returns whether a journal with SQLite's header is there (a
+    transaction a killed sweep left, which SQLite rolls back when the store is next opened for
+    writing, or a live sweep's, which SQLite leaves alone)."""
+    import stat
+
+    where = f"{flag} {folder}" if flag else str(folder)
+    journal = False
+    for name in COMPANIONS:
+        try:
+            fd = os.open(folder / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+        except FileNotFoundError:
+            continue
+        except OSError:
+            raise SpecError(f"{where}: {name} is not a regular file (a link?); SQLite would write through it or delete it:"
+                            " move it away") from None
+        try:
+            st, head = os.fstat(fd), os.read(fd, len(JOURNAL_MAGIC))
+        finally:
+            os.close(fd)
+        ours = stat.S_ISREG(st.st_mode) and st.st_nlink == 1 and (not head or head in (JOURNAL_MAGIC, bytes(len(JOURNAL_MAGIC))))
+        if name.endswith("-journal") and ours:
+            journal = journal or head == JOURNAL_MAGIC  # (zeros: a journal SQLite never synced, not hot)
+            continue
+        what = ("which does not begin as SQLite's rollback journal does" if name.endswith("-journal") else
+                "which hzd_mj's store never has (it does not use SQLite's WAL mode)")
+        raise SpecError(f"{where}: holds {name}, {what}; SQLite would delete it when the store is opened, and hzd_mj never"
+                        " removes a file it cannot prove is its own: move it away (or close the program that uses the store)")
+    return journal
 
 
 def _decoded(point_id: int, key: str, text: str) -> dict:
@@ -190,6 +231,12 @@ class SweepFolder:
     lock_fd: int
     notes: list[str] = field(default_factory=list)
     created: list[Path] = field(default_factory=list)  # folders this command made (removed if it stores nothing)
+    ident: tuple[int, int] | None = None  # the folder's (device, inode) when opened: ``gone``
+
+    def gone(self):
+        """OutputGone when the folder was removed or replaced since it was opened (SQLite goes on
+        writing into a removed store without a word), else None."""
+        return gone_error(self.path, self.ident)
 
     @staticmethod
     def open(*args, **kwargs) -> "SweepFolder":
@@ -229,9 +276,18 @@ class SweepFolder:
 
     def add(self, rows: list[dict]) -> None:
         """Store finished rows (one transaction), then export results.csv."""
-        self._insert([{k: cell(v) if not isinstance(v, str) else v for k, v in r.items()} for r in rows])
-        self.created = []  # the folder now holds results: never removed
-        self.export()
+        try:
+            self._insert([{k: cell(v) if not isinstance(v, str) else v for k, v in r.items()} for r in rows])
+            self.created = []  # the folder now holds results: never removed
+            self.export()
+        except Exception:
+            gone = self.gone()  # SQLite: "attempt to write a readonly database" (its file was removed)
+            if gone is not None:
+                raise gone from None
+            raise
+        gone = self.gone()
+        if gone is not None:  # the rows went into a store nobody can open again
+            raise gone
 
     def columns(self, rows: list[dict]) -> list[str]:
         from .experiments import COLUMNS
@@ -263,10 +319,7 @@ class SweepFolder:
         self.db.close()
         unlock_file(self.path / LOCK, self.lock_fd)
         if not keep and rows == 0 and self.created and self.created[-1] == self.path:
-            import shutil
-
-            shutil.rmtree(self.path, ignore_errors=True)
-            _remove_created(self.created[:-1])
+            _remove_new_folder(self.path, self.created)
 
 
 def open_folder(out: Path, record: dict, kind: str, points: dict[int, str], settings: dict[int, dict] | None = None,
@@ -315,9 +368,13 @@ def open_folder(out: Path, record: dict, kind: str, points: dict[int, str], sett
         folder = _open_locked(out, record, kind, points, settings, fd, flag, engine)
     except BaseException:
         unlock_file(out / LOCK, fd)
-        _remove_created(created)
+        if created and created[-1] == out:  # (a full disk after the marker: nothing of this sweep is left)
+            _remove_new_folder(out, created)
+        else:
+            _remove_created(created)
         raise
     folder.created = created
+    folder.ident = identity(out)
     return folder
 
 def _open_locked(out, record, kind, points, settings, fd, flag, engine) -> "SweepFolder":
@@ -338,6 +395,7 @@ def _open_locked(out, record, kind, points, settings, fd, flag, engine) -> "Swee
     store = out / STORE
     if store.is_symlink() or (store.exists() and not store.is_file()):
         raise SpecError(f"{flag} {out}: its {STORE} is not a regular file; move it away")
+    _check_companions(out, flag)
     write_marker(out, "sweep")
     if not meta.is_file():
         write_new(meta, (json.dumps(record, indent=2) + "\n").encode("utf-8"))
@@ -449,6 +507,22 @@ def import_legacy_csv(folder: "SweepFolder", points: dict[int, str], settings: d
         folder.notes.append(f"{path}: imported {len(rows)} rows into {STORE}")
 
 
+NEW_FOLDER_FILES = (MARKER, f"{MARKER}.tmp", "sweep.json", ".sweep.json.tmp", STORE, f"{STORE}-journal", NEW_STORE,
+                    f"{NEW_STORE}-journal", CSV, ".results.csv.tmp")
+"""What a new sweep folder holds before its first point is stored: all of it this command's."""
+
+
+def _remove_new_folder(out: Path, created: list[Path]) -> None:
+    """Remove the sweep folder ``out`` this command made and stored nothing in: its own files by
+    name (anything else, put there meanwhile, keeps the folder), then the folders it made."""
+    for name in NEW_FOLDER_FILES:
+        try:
+            os.unlink(out / name)
+        except OSError:
+            pass
+    _remove_created(created)
+
+
 def _remove_created(created: list[Path]) -> None:
     """Remove, innermost first, the (empty) folders a command made."""
     for p in sorted(created, key=lambda p: len(p.parts), reverse=True):
@@ -458,6 +532,17 @@ def _remove_created(created: list[Path]) -> None:
             break
 
 
+def _roll_back(store: Path) -> None:
+    """Open the store for writing once, so that SQLite rolls back the transaction a killed sweep
+    left in its journal (a read-only connection cannot, and fails "attempt to write a readonly
+    database"); a live writer's journal is not hot, and SQLite leaves it alone."""
+    db = sqlite3.connect(store, isolation_level=None, timeout=0)
+    try:
+        db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+    finally:
+        db.close()
+
+
 def stored_rows(folder: Path) -> list[dict]:
     """The finished rows of a sweep folder (cells as strings): from its result store, or from
     results.csv in a folder made before the store (malformed lines are skipped)."""
@@ -465,6 +550,11 @@ def stored_rows(folder: Path) -> list[dict]:
     if store.is_file() and not store.is_symlink():
         from urllib.parse import quote
 
+        if _check_companions(folder, None):  # a killed sweep's transaction: rolled back by a writer's open (under the lock)
+            try:
+                _roll_back(store)
+            except sqlite3.Error as err:
+                raise _store_error(folder, err, None) from None
         try:  # read-only, through a URI whose path is escaped (a folder named "a#b", "q?x" or "50%")
             db = sqlite3.connect(f"file:{quote(os.fsencode(store.resolve()))}?mode=ro", uri=True, timeout=0)
             try:
