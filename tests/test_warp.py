@@ -41,7 +41,8 @@ TOLERANCES = {
     "peak_penetration_m": (0.0, 0.02),  # 0.5 %, 0.1 %
     "impact_duration_s": (1e-4, 0.01),  # equal, one 25 us step
     "momentum_ratio": (3e-3, 0.0),  # 4e-4, 9e-4
-    "energy_loss_ratio": (1e-2, 0.0),  # 9e-4, 3e-3
+    "energy_loss_ratio": (2.5e-2, 0.0),  # 9e-4, 3e-3 on the earlier machine; 1.0e-3, 1.7e-2 on an AMD EPYC (the second, the
+    # bouncing dampratio-1 contact, in float32: the same test on the commit before this session's work gives the same 1.7e-2)
     "velocity_error": (1.5e-2, 0.0),  # 5e-3, 3.5e-3 (the rates at the transient's end carry the stance's fast mode)
 }
 
