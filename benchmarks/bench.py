@@ -36,8 +36,8 @@ from hzd_mj.hzd.gait import from_seed_f
 from hzd_mj.hzd.optimize import OptimizeSpec, _Problem, bounds, gait_from_vector, optimize_gait, vector_from_gait
 from hzd_mj.model import dynamics, kinematics
 from hzd_mj.model.params import BipedParams
-from hzd_mj.product import sweep_file
-from hzd_mj.product.gait_file import SEED_F
+from hzd_mj.product.input import sweep_file
+from hzd_mj.product.input.gait_file import SEED_F
 
 
 @dataclass(frozen=True)
@@ -388,7 +388,7 @@ def bench_sweep(size: Size) -> None:
     """Sweep throughput: the same walk points on mujoco.batch (2 threads, and 1) against the
     serial loop a user would write (walker.walk per point) and the fleet's own serial path."""
     from hzd_mj.engine.api import build_model
-    from hzd_mj.product.sweep_file import parse_sweep
+    from hzd_mj.product.input.sweep_file import parse_sweep
     from hzd_mj.study import experiments
 
     root = Path(__file__).resolve().parent.parent
@@ -444,7 +444,8 @@ def bench_sweep(size: Size) -> None:
     print(f"  ratio batch 2 threads / loop of walker.walk: {record(sec, 'batch_2_threads_over_walker_loop', (sim2 / t2) / (simt / tt)):.2f}x")
 
     # the fleet alone (run_fleet on the same walks, without the sweep's per-point analysis)
-    from hzd_mj.engine.api import Start, walk_fleet as run_fleet
+    from hzd_mj.engine.api import Start
+    from hzd_mj.engine.api import walk_fleet as run_fleet
 
     starts = []
     for p in points:
@@ -489,8 +490,8 @@ def bench_render(size: Size) -> None:
     import mujoco
 
     from hzd_mj.engine.settings import PRESETS
-    from hzd_mj.product import render
-    from hzd_mj.product.render_settings import RenderSettings
+    from hzd_mj.product.figures import render
+    from hzd_mj.product.figures.render_settings import RenderSettings
 
     p = BipedParams()
     model = api.build_model(p, PRESETS["validation"])
@@ -774,7 +775,7 @@ def record_machine(size_name: str, size: Size) -> None:
     main adds the load at the end)."""
     import mujoco
 
-    from hzd_mj.product.summary import environment
+    from hzd_mj.product.run.summary import environment
 
     facts = {**environment(), "mujoco": mujoco.__version__,
              "mujoco_version_numbers": [int(n) for n in re.findall(r"\d+", mujoco.__version__)[:3]],  # a doc quotes numbers

@@ -1,4 +1,4 @@
-"""``python -m hzd_mj.report``: the command hzd_mj.product.report implements (its docstring is the
+"""``python -m hzd_mj.report``: the command hzd_mj.product.report.report implements (its docstring is the
 usage). This module stays here so that the command and its console script keep their names."""
 
 import sys
@@ -7,7 +7,7 @@ from .product import cli
 
 cli.prepare_process()  # closed or ASCII streams, an unwritable HOME: before the command's imports
 
-from .product.report import main  # noqa: E402
+from .product.report.report import main  # noqa: E402
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -221,7 +221,7 @@ def summary_block(doc_text: str, after: str) -> tuple[int, int]:
 
 def summary_text(metrics: dict) -> str:
     sys.path.insert(0, str(ROOT))
-    from hzd_mj.product.summary import summary_table
+    from hzd_mj.product.run.summary import summary_table
 
     return "".join("    " + line.strip() + "\n" for line in summary_table(metrics).splitlines())
 

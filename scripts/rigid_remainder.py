@@ -22,7 +22,7 @@ from hzd_mj.engine import ablation
 from hzd_mj.engine.mjcf import build_model
 from hzd_mj.engine.walker import Start, run_fleet
 from hzd_mj.hzd import zero_dynamics
-from hzd_mj.product.gait_file import load_spec, resolve_gait
+from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 
 
 def main(argv: list[str]) -> int:

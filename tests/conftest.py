@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hzd_mj.hzd import gait as gait_mod, optimize, zero_dynamics
+from hzd_mj.hzd import gait as gait_mod
+from hzd_mj.hzd import optimize, zero_dynamics
 from hzd_mj.model.params import BipedParams
-from hzd_mj.product import plots
-from hzd_mj.product.gait_file import SEED_F
+from hzd_mj.product.figures import plots
+from hzd_mj.product.input.gait_file import SEED_F
 
 
 @pytest.fixture(scope="session")

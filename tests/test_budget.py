@@ -26,7 +26,7 @@ from hzd_mj.engine.coordinates import foot_kinematics, mujoco_state, seed_state,
 from hzd_mj.engine.settings import settings_from
 from hzd_mj.hzd import convergence, poincare, zero_dynamics
 from hzd_mj.model import dynamics
-from hzd_mj.product.gait_file import load_spec, resolve_gait
+from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 
 ROOT = Path(__file__).resolve().parents[1]
 CLOSURE_TOL = 0.002
@@ -204,7 +204,7 @@ def test_the_budget_of_a_walk_that_has_not_converged_is_unavailable_with_its_ext
     assert "contributions" not in b and "period_gap_measured" not in b and "closure" not in b
     assert b["footstrikes"] == n + 1 and b["footstrikes_needed"] > n + 1
     assert b["period_gap_extrapolated"] == pytest.approx(-0.04, abs=3 * b["period_gap_extrapolated_uncertainty"] + 1e-3)
-    from hzd_mj.product.metrics import json_safe
+    from hzd_mj.product.run.metrics import json_safe
 
     json.dumps(json_safe(b), allow_nan=False)
 
@@ -333,7 +333,7 @@ def test_the_budget_closes_on_the_shipped_physical_gaits(gait_file):
     assert abs(b["period_gap_measured"] - b["period_gap_predicted"]) <= CLOSURE_TOL, b
     assert sum(b["contributions"].values()) == pytest.approx(b["period_gap_measured"], abs=1e-12)
     assert b["period_gap_measured_uncertainty"] < 1e-3
-    from hzd_mj.product.metrics import json_safe
+    from hzd_mj.product.run.metrics import json_safe
 
     json.dumps(json_safe(b), allow_nan=False)  # metrics.json can hold it
 

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from hzd_mj.product import compare, run_folder as rf
+from hzd_mj.product.report import compare
+from hzd_mj.product.report import run_folder as rf
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = ROOT / "tests" / "recorded"

@@ -69,7 +69,7 @@ def test_every_run_the_docs_quote_is_a_shipped_gait():
 def test_a_fresh_run_gives_the_quoted_numbers(name, tmp_path):
     spec = rd.manifest()["runs"][name]
     stored_env = rd.stored_metrics(name)["environment"]
-    from hzd_mj.product.summary import environment
+    from hzd_mj.product.run.summary import environment
 
     here = environment()
     other = [f"{k} {here.get(k)} (stored: {stored_env.get(k)})" for k in ("mujoco", "numpy", "scipy", "python") if here.get(k) != stored_env.get(k)]

@@ -172,7 +172,7 @@ def test_the_engine_seam():
         for target, _, line in imports(m):
             if layer(m) in SEAM and target.startswith("hzd_mj.engine") and target not in SEAM[layer(m)]:
                 bad.append(f"{m}:{line} imports {target}: the {layer(m)} sees the engine through engine.api only")
-            if target.split(".")[0] == "mujoco" and layer(m) not in ("engine",) and m not in ("hzd_mj.product.render", "hzd_mj.product.replay"):
+            if target.split(".")[0] == "mujoco" and layer(m) not in ("engine",) and m not in ("hzd_mj.product.figures.render", "hzd_mj.product.report.replay"):
                 bad.append(f"{m}:{line} imports mujoco")
     assert not bad, "\n".join(bad)
 

@@ -14,7 +14,7 @@ from hzd_mj.engine.settings import settings_from
 from hzd_mj.errors import SpecError
 from hzd_mj.hzd.controller import ControllerParams
 from hzd_mj.model.params import BipedParams
-from hzd_mj.product.gait_file import parse_mujoco
+from hzd_mj.product.input.gait_file import parse_mujoco
 
 P = BipedParams()
 GAINS = ControllerParams()

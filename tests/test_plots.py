@@ -13,8 +13,9 @@ import matplotlib.colors as mcolors
 import numpy as np
 import pytest
 
-from hzd_mj.product import plots, report, run_folder, walk_figures
-from hzd_mj.product.gait_file import load_spec, resolve_gait
+from hzd_mj.product.figures import plots, walk_figures
+from hzd_mj.product.input.gait_file import load_spec, resolve_gait
+from hzd_mj.product.report import report, run_folder
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -322,7 +323,7 @@ def test_the_mujoco_figures_of_a_walk(tmp_path, monkeypatch):
     gait's friction check is 0.6): the friction line is the model's, the analytic force ends at
     MuJoCo's last sample, the title counts 4 steps and 3 footstrikes, the stances are coloured by
     step, and step 1's ticks out of contact are marked and explained."""
-    from hzd_mj.product import run as run_cli
+    from hzd_mj.product.run import run as run_cli
 
     raw = json.loads((ROOT / "gaits" / "optimized.json").read_text())
     raw["mujoco"] = {**raw.get("mujoco", {}), "steps": 3, "friction": 0.8}

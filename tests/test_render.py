@@ -121,8 +121,8 @@ def test_every_frame_of_a_walk_longer_than_the_analytic_one_has_its_ghost():
     from hzd_mj.engine import mjcf, walker
     from hzd_mj.hzd import zero_dynamics
     from hzd_mj.hzd.simulate import pre_impact_start, simulate
-    from hzd_mj.product.gait_file import load_spec, resolve_gait
-    from hzd_mj.product.render import _Ghost
+    from hzd_mj.product.figures.render import _Ghost
+    from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 
     spec = load_spec(ROOT / "gaits" / "optimized_resolved.json")
     gait = resolve_gait(spec.gait, spec.model).gait

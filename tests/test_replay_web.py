@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from hzd_mj.errors import SpecError
-from hzd_mj.product import compare, replay
+from hzd_mj.product.report import compare, replay
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = ROOT / "tests" / "recorded"

@@ -16,7 +16,7 @@ import pytest
 pytestmark = pytest.mark.slow  # end-to-end runs of the command (the fast subset leaves them out)
 
 from hzd_mj.errors import SpecError
-from hzd_mj.product import compare, document, report
+from hzd_mj.product.report import compare, document, report
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -22,9 +22,13 @@ from typing import Callable
 
 import pytest
 
-from hzd_mj import folders, run as run_mod, sweep as sweep_mod
+from hzd_mj import folders
+from hzd_mj import run as run_mod
+from hzd_mj import sweep as sweep_mod
 from hzd_mj.errors import SpecError
-from hzd_mj.product import cli, compare, outdir, pipeline, report, run_folder
+from hzd_mj.product import cli, outdir
+from hzd_mj.product.report import compare, report, run_folder
+from hzd_mj.product.run import pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
 RESOLVED = json.loads((ROOT / "gaits" / "optimized_resolved.json").read_text())
@@ -187,7 +191,7 @@ def _sweep_file(tmp: Path, **over) -> str:
 
 def _sweep_with_csv_folder(tmp: Path) -> str:
     """A sweep folder of this sweep (marker, sweep.json) whose results.csv is a folder."""
-    from hzd_mj.product.sweep_file import load_sweep
+    from hzd_mj.product.input.sweep_file import load_sweep
 
     d = tmp / "sw"
     d.mkdir()
@@ -357,8 +361,8 @@ def test_error_after_start_leaves_nothing(workdir, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("command, target", [("run", "hzd_mj.hzd.zero_dynamics.analyze"), ("compare", "hzd_mj.product.compare._velocity_figure"),
-                                             ("report", "hzd_mj.product.report.build"), ("sweep", "hzd_mj.study.experiments.evaluate")])
+@pytest.mark.parametrize("command, target", [("run", "hzd_mj.hzd.zero_dynamics.analyze"), ("compare", "hzd_mj.product.report.compare._velocity_figure"),
+                                             ("report", "hzd_mj.product.report.report.build"), ("sweep", "hzd_mj.study.experiments.evaluate")])
 def test_internal_error_is_one_line_and_a_saved_traceback(command, target, workdir, tmp_path, monkeypatch, capsys):
     import importlib
 
@@ -534,7 +538,7 @@ def test_seeded_fuzz_of_the_gait_loader(tmp_path):
     import random
 
     from hzd_mj.errors import HzdError
-    from hzd_mj.product import gait_file as spec_mod
+    from hzd_mj.product.input import gait_file as spec_mod
 
     rng = random.Random(0)
     sources = [json.loads(p.read_text()) for p in sorted((ROOT / "gaits").glob("*.json"))]
@@ -713,7 +717,7 @@ def test_second_sweep_driver_is_refused(workdir, capsys):
 
     sweep = _sweep_file(workdir)
     assert sweep_mod.main([sweep, "--out", "sw", "--limit", "1", "--quiet"]) == 0
-    from hzd_mj.product.sweep_file import load_sweep
+    from hzd_mj.product.input.sweep_file import load_sweep
 
     spec = load_sweep(workdir / sweep)
     held = SweepFolder.open(workdir / "sw", {"digest": spec.digest}, "footstrike", {p.id: p.key for p in spec.points})

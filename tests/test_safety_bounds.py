@@ -68,7 +68,7 @@ def assert_finished(proc: subprocess.CompletedProcess, tmp_path: Path) -> None:
 
 def period_s() -> float:
     from hzd_mj.hzd import zero_dynamics
-    from hzd_mj.product.gait_file import load_spec, resolve_gait
+    from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 
     spec = load_spec(RESOLVED)
     return zero_dynamics.analyze(resolve_gait(spec.gait, spec.model).gait, spec.model).period_s
@@ -116,7 +116,7 @@ def test_diverging_pinned_stance_ends_with_a_reason(tmp_path, monkeypatch):
     from hzd_mj.engine import ladder
     from hzd_mj.hzd import zero_dynamics
     from hzd_mj.hzd.controller import ControllerParams
-    from hzd_mj.product.gait_file import load_spec, resolve_gait
+    from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 
     monkeypatch.chdir(tmp_path)
     spec = load_spec(RESOLVED)
@@ -132,7 +132,7 @@ def test_diverging_walk_ends_with_a_reason(tmp_path, monkeypatch, executor):
     from hzd_mj.engine import mjcf, walker
     from hzd_mj.hzd import zero_dynamics
     from hzd_mj.hzd.controller import ControllerParams
-    from hzd_mj.product.gait_file import load_spec, resolve_gait
+    from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 
     monkeypatch.chdir(tmp_path)
     spec = load_spec(RESOLVED)
@@ -201,7 +201,7 @@ def test_sweep_of_unbounded_work_is_refused_before_any_work(tmp_path):
 def test_sweep_point_work_edge(tmp_path, past):
     """The planner accepts the largest walk one run may take and refuses one footstrike more
     (planning only: walking the edge is the 15 minutes the bound allows)."""
-    from hzd_mj.product.sweep_file import load_sweep
+    from hzd_mj.product.input.sweep_file import load_sweep
 
     h = 1e-6
     steps = math.floor(limits.MAX_PHYSICS_STEPS * h / (1.1 * period_s()))

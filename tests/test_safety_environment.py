@@ -412,8 +412,9 @@ def test_a_video_that_ffmpeg_cannot_write(case, tmp_path, monkeypatch):
 
     import numpy as np
 
-    from hzd_mj.product import pipeline, render, staging
-    from hzd_mj.product.gait_file import load_spec
+    from hzd_mj.product.figures import render
+    from hzd_mj.product.input.gait_file import load_spec
+    from hzd_mj.product.run import pipeline, staging
 
     said, code = FFMPEG_SAYS[case]
     monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(_fake_ffmpeg(tmp_path, said)))
@@ -449,7 +450,7 @@ def test_a_video_that_ffmpeg_cannot_write(case, tmp_path, monkeypatch):
 def test_run_whose_video_ffmpeg_cannot_write(case, tmp_path):
     """The whole run, with a gait file that does not require video: exit 5 and nothing left on a
     full disk; otherwise the run completes without video and without a video file."""
-    from hzd_mj.product.render_settings import offscreen_problem
+    from hzd_mj.product.figures.render_settings import offscreen_problem
 
     if offscreen_problem() is not None:
         pytest.skip(f"no offscreen rendering here: {offscreen_problem()}")
@@ -518,8 +519,8 @@ def test_sweep_folder_removed_while_written_is_the_outputs_fault(tmp_path, monke
 def test_a_sweep_folder_replaced_while_written_is_noticed(tmp_path):
     """Removed and made again (an empty folder of the same name): the rows went into the removed
     store, so this is no success either."""
-    from hzd_mj.study.store import open_folder
     from hzd_mj.errors import OutputGone
+    from hzd_mj.study.store import open_folder
 
     folder = open_folder(tmp_path / "sw", {"digest": "d"}, "footstrike", {0: "k0"})
     try:

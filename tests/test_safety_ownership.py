@@ -22,11 +22,15 @@ import time
 from pathlib import Path
 
 import pytest
-
-from hzd_mj import folders, run as run_mod, sweep as sweep_mod
-from hzd_mj.errors import SpecError
-from hzd_mj.product import outdir, report, run_folder, sweep_report
 from test_safety import _snapshot  # noqa: E402  (the catalog's snapshot: kind, names, content)
+
+from hzd_mj import folders
+from hzd_mj import run as run_mod
+from hzd_mj import sweep as sweep_mod
+from hzd_mj.errors import SpecError
+from hzd_mj.product import outdir
+from hzd_mj.product.report import report, run_folder
+from hzd_mj.product.sweep import report as sweep_report
 
 ROOT = Path(__file__).resolve().parents[1]
 RESOLVED = ROOT / "gaits" / "optimized_resolved.json"
@@ -296,7 +300,7 @@ def test_write_new_never_follows_a_link(workdir):
 
 
 def test_read_regular_file_refuses_links(workdir):
-    from hzd_mj.product.document import read_regular_file
+    from hzd_mj.product.report.document import read_regular_file
 
     user = workdir / "user" / "thesis.tex"
     os.symlink(user, workdir / "s.png")

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from hzd_mj.errors import SpecError
-from hzd_mj.product import pipeline
-from hzd_mj.product.gait_file import SEED_F, load_spec, parse_spec, resolve_gait
+from hzd_mj.product.input.gait_file import SEED_F, load_spec, parse_spec, resolve_gait
+from hzd_mj.product.run import pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED = {"gait": {"seed_f": list(SEED_F)}}

@@ -18,7 +18,7 @@ import pytest
 
 from hzd_mj import sweep
 from hzd_mj.errors import SpecError
-from hzd_mj.product import sweep_file
+from hzd_mj.product.input import sweep_file
 
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = str(ROOT / "gaits" / "optimized_resolved.json")

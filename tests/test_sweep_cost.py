@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from hzd_mj import sweep
-from hzd_mj.product import sweep_report as sr
+from hzd_mj.product.sweep import report as sr
 from hzd_mj.tolerances import IMPACT_TOLERANCE
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -16,8 +16,10 @@ import pytest
 
 from hzd_mj.errors import SpecError
 from hzd_mj.hzd.gait import IMPACT_INVARIANCE_TOL
-from hzd_mj.product import document, pipeline, plots, run_folder
-from hzd_mj.product.gait_file import load_spec, parse_spec
+from hzd_mj.product.figures import plots
+from hzd_mj.product.input.gait_file import load_spec, parse_spec
+from hzd_mj.product.report import document, run_folder
+from hzd_mj.product.run import pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = sorted((ROOT / "tests" / "recorded").glob("*.metrics.json"))
@@ -72,7 +74,7 @@ def test_mujoco_sinking_has_its_own_tolerance_and_names_a_drifting_hip_for_what_
 def test_a_budget_share_whose_sign_is_not_its_energy_gain_says_why():
     """The budget table splits each share into its part through E and its timing at equal E
     (engine/budget.py adds the two), so a share against its E gain's sign is explained."""
-    from hzd_mj.product.report import budget_timing_parts
+    from hzd_mj.product.report.report import budget_timing_parts
 
     b = {"converged_period_s": 0.705, "period_gap_measured": -0.0461, "head_start_s": 0.00212, "stance_timing_s": -0.000245,
          "sampling_time_s": -4.9e-5}
@@ -128,8 +130,8 @@ def test_friction_check_has_a_tolerance():
 def test_optimized_gait_meets_its_physical_constraints_on_a_dense_grid():
     """Denser than the optimizer's dense grid (801) and the check's: 20001 phases."""
     from hzd_mj.hzd import zero_dynamics
-    from hzd_mj.product.gait_file import resolve_gait
-    from hzd_mj.product.metrics import GROUND_TOL_M
+    from hzd_mj.product.input.gait_file import resolve_gait
+    from hzd_mj.product.run.metrics import GROUND_TOL_M
 
     spec = load_spec(ROOT / "gaits" / "optimized.json")
     gait = resolve_gait(spec.gait, spec.model).gait
@@ -164,7 +166,7 @@ def test_ground_force_axis_shows_the_stance_force(captured, tmp_path):
 
 def test_phase_portrait_breaks_at_footstrikes(captured, tmp_path):
     from hzd_mj.hzd import zero_dynamics
-    from hzd_mj.product.gait_file import resolve_gait
+    from hzd_mj.product.input.gait_file import resolve_gait
 
     spec = load_spec(ROOT / "gaits" / "optimized_resolved.json")
     zd = zero_dynamics.analyze(resolve_gait(spec.gait, spec.model).gait, spec.model)
@@ -213,7 +215,7 @@ def test_step_overlay_scales_torques_to_the_stance(captured, tmp_path):
 
 
 def test_slowmo_resolves_the_footstrike():
-    from hzd_mj.product.render import SLOWMO_FRAME_S, SLOWMO_WINDOW_S, slowmo_times
+    from hzd_mj.product.figures.render import SLOWMO_FRAME_S, SLOWMO_WINDOW_S, slowmo_times
 
     tc, te = 1.0, 1.0034  # a 3.4 ms transient
     times = slowmo_times(tc, te, 20.0, 30.0)
@@ -227,7 +229,7 @@ def test_slowmo_resolves_the_footstrike():
 def test_slowmo_of_a_transient_that_never_settles_is_bounded():
     """A bouncing footstrike (a transient of 60 ms) shows at most SLOWMO_MAX_FINE_FRAMES fine
     frames, and nothing after the walk's last sample (a walk that falls just after it)."""
-    from hzd_mj.product.render import SLOWMO_FRAME_S, SLOWMO_MAX_FINE_FRAMES, slowmo_times
+    from hzd_mj.product.figures.render import SLOWMO_FRAME_S, SLOWMO_MAX_FINE_FRAMES, slowmo_times
 
     tc = 1.0
     times = slowmo_times(tc, tc + 0.06, 20.0, 30.0)
@@ -241,7 +243,7 @@ def test_slowmo_of_a_transient_that_never_settles_is_bounded():
 def test_force_bars_grow_with_the_force_and_are_never_clipped():
     """One body weight draws BAR_PER_WEIGHT; 2.2 and 78.6 weights (the validation walk's stance
     peak and the default contact's footstrike) draw clearly different lengths, continuous at 1."""
-    from hzd_mj.product.render import BAR_PER_WEIGHT, bar_length
+    from hzd_mj.product.figures.render import BAR_PER_WEIGHT, bar_length
 
     w = 343.0
     assert bar_length(w, w) == pytest.approx(BAR_PER_WEIGHT)
@@ -260,11 +262,11 @@ def test_force_bars_grow_with_the_force_and_are_never_clipped():
 
 def _validator(name):
     jsonschema = pytest.importorskip("jsonschema")
-    from hzd_mj.product import schema
+    from hzd_mj.product.input import schema
 
     shipped = json.loads((schema.SCHEMA_DIR / name).read_text())
     generated = schema.gait_schema() if name.startswith("gait") else schema.sweep_schema()
-    assert shipped == generated, "regenerate: python -m hzd_mj.product.schema --write"
+    assert shipped == generated, "regenerate: python -m hzd_mj.product.input.schema --write"
     jsonschema.Draft202012Validator.check_schema(shipped)
     return jsonschema.Draft202012Validator(shipped)
 
@@ -293,7 +295,7 @@ def test_gait_schema_is_never_stricter_than_the_parser_on_the_bad_input_catalog(
         if schema_rejects:
             structural += 1
             with pytest.raises(SpecError):
-                from hzd_mj.product.gait_file import resolve_gait
+                from hzd_mj.product.input.gait_file import resolve_gait
 
                 spec = parse_spec(raw)
                 resolve_gait(spec.gait, spec.model)
@@ -343,7 +345,7 @@ def test_replay_loads_and_steps_a_run_and_survives_the_folder_moving(tmp_path):
     moved = tmp_path / "elsewhere" / "run"
     moved.parent.mkdir()
     shutil.move(str(out), str(moved))
-    from hzd_mj.product.replay import load_replay
+    from hzd_mj.product.report.replay import load_replay
 
     replay = load_replay(moved)
     traj = np.load(moved / "trajectory_mujoco.npz")
@@ -397,7 +399,8 @@ def _no_nan(text: str) -> None:
 
 @pytest.mark.parametrize("budget", [NOT_CONVERGED, BOUNCING], ids=["not_converged", "bouncing"])
 def test_a_walk_without_a_budget_says_why_and_is_never_called_the_limit_cycle(tmp_path, budget):
-    from hzd_mj.product import report, summary
+    from hzd_mj.product.report import report
+    from hzd_mj.product.run import summary
 
     m = _with_budget(budget)
     v = run_folder.gait_level_verdict(_run(m))
@@ -421,7 +424,7 @@ def test_a_walk_without_a_budget_says_why_and_is_never_called_the_limit_cycle(tm
 
 
 def test_a_converged_budget_says_after_how_many_footstrikes_and_at_what_rate():
-    from hzd_mj.product import summary
+    from hzd_mj.product.run import summary
 
     b = {"available": True, "converged": True, "steps_to_converge": 12, "convergence_rate": 0.6912, "convergence_rate_uncertainty": 0.0042,
          "period_gap_measured": -0.0464, "period_gap_measured_uncertainty": 0.0001, "speed_gap_measured": 0.0454, "closure": 0.0001,
@@ -467,7 +470,7 @@ def _walk(tmp_path, gait: str, preset: str, steps: int, monkeypatch) -> tuple[in
     """The run CLI in-process (python -m hzd_mj.run GAIT --no-video) on a copy of a shipped gait with
     the given MuJoCo preset and footstrikes; every figure's axis limits and texts are checked
     for NaN as it is saved. Returns (exit code, run folder, figures saved)."""
-    from hzd_mj.product import run as run_cli
+    from hzd_mj.product.run import run as run_cli
 
     raw = json.loads((ROOT / "gaits" / gait).read_text())
     raw["name"] = f"{Path(gait).stem}_{preset}_{steps}"
@@ -532,7 +535,7 @@ def test_a_short_walk_is_reported_not_converged_with_its_extrapolation(tmp_path,
     assert b["period_gap_extrapolated"] < 0 and b["period_gap_extrapolated_uncertainty"] > 0
     assert "gait_budget.png" not in saved and not (out / "gait_budget.png").exists()
     assert m["mujoco"]["ladder"]["walk"]["available"] is False
-    from hzd_mj.product import summary
+    from hzd_mj.product.run import summary
 
     table = summary.summary_table(m)
     assert "not converged after 5 footstrikes" in table and "extrapolated" in table and "MuJoCo limit cycle" not in table
@@ -562,7 +565,7 @@ def test_the_video_readout_can_write_micro_and_tau():
     "um"): DejaVu Sans, which matplotlib ships."""
     from PIL import ImageFont
 
-    from hzd_mj.product import render
+    from hzd_mj.product.figures import render
 
     font = render._font()
     assert isinstance(font, ImageFont.FreeTypeFont) and render._micro_unit() == "µm"
@@ -574,7 +577,7 @@ def test_the_budget_row_whose_sign_is_not_its_energy_gains_explains_itself():
     """The earlier machine's optimized walk booked the stance on soft contact at -0.05 % with an
     E gain of -0.0612 (a loss of E lengthens the period): its row must say that its timing at
     equal E wins, with both parts. A row whose sign follows its gain says nothing extra."""
-    from hzd_mj.product import document, report
+    from hzd_mj.product.report import document, report
 
     m = json.loads((ROOT / "docs" / "numbers" / "optimized.metrics.json").read_text())
     b = m["mujoco"]["gait_budget"]
@@ -593,7 +596,7 @@ def test_the_stance_table_explains_step_1s_force_error_where_it_stands_out():
     """Step 1 (from the analytic fixed point, no footstrike behind it) has its contact drop out at
     some ticks: its normal-force RMS error is several times the other steps', and the stance
     table's note says why; a walk whose step 1 does not stand out gets no note."""
-    from hzd_mj.product import document, report
+    from hzd_mj.product.report import document, report
 
     m = json.loads((ROOT / "docs" / "numbers" / "optimized.metrics.json").read_text())
     text = document.render_md(report.build(_run(m)))

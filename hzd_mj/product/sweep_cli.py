@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.report:
             from ..folders import folder_kind, lock_file, unlock_file
             from ..study.store import LOCK
-            from .sweep_report import write_sweep_report
+            from .sweep.report import write_sweep_report
 
             stage("report")
             folder = Path(args.report)
@@ -96,8 +96,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise SpecError(f"--executor warp: {reason}")
         stage("sweep file")
         from ..study.runner import run_sweep
-        from .sweep_file import load_sweep, sweep_context
-        from .sweep_report import write_sweep_report
+        from .input.sweep_file import load_sweep, sweep_context
+        from .sweep.report import write_sweep_report
 
         path = Path(args.sweep)
         spec = load_sweep(path)

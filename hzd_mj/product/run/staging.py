@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .gait_file import RunSpec
+from ..input.gait_file import RunSpec
 
 __all__ = ["Background", "Cancelled", "StageClock", "video_stage"]
 
@@ -66,7 +66,7 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, chec
     """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
     without video and says so, unless video was explicitly asked for (--video). ``progress``: the
     run's pipeline.Progress; ``stop``: a threading.Event that cancels the rendering."""
-    from .cli import disk_errno_in
+    from ..cli import disk_errno_in
 
     model, result = twin_run
     settings = spec.render
@@ -80,7 +80,7 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, chec
         return {"skipped": message}
 
     try:
-        from . import render
+        from ..figures import render
     except (ImportError, OSError) as err:  # no EGL or ffmpeg library
         return no_video(err)
     def reporter(label: str):

@@ -7,10 +7,10 @@ import sys
 
 import numpy as np
 
-from .. import __version__
-from ..engine import versions
-from .document import real
-from .run_folder import BUDGET_SHORT, MUJOCO_SINK_TOL_M, budget_available, budget_unavailable_text, convergence_text
+from ... import __version__
+from ...engine import versions
+from ..report.document import real
+from ..report.run_folder import BUDGET_SHORT, MUJOCO_SINK_TOL_M, budget_available, budget_unavailable_text, convergence_text
 
 __all__ = ["cpu_model", "environment", "summary_table"]
 
@@ -41,7 +41,7 @@ def environment() -> dict:
 
 def _micro(v) -> str:
     """A length in µm; below TINY_M (round-off) it is 0, and says so."""
-    from .document import TINY_M
+    from ..report.document import TINY_M
 
     if v is None:
         return "n/a"

@@ -28,11 +28,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..errors import SpecError
-from ..tolerances import IMPACT_TOLERANCE
-from .document import Doc, Verdict, render_html, render_md, write_text_atomic
-from .plots import save_figure
-from .sweep_budget import FIGURE_CAPTIONS as BUDGET_CAPTIONS, budget_figures, has_budget
+from ...errors import SpecError
+from ...tolerances import IMPACT_TOLERANCE
+from ..report.document import Doc, Verdict, render_html, render_md, write_text_atomic
+from ..figures.plots import save_figure
+from .budget import FIGURE_CAPTIONS as BUDGET_CAPTIONS, budget_figures, has_budget
 
 __all__ = [
     "AXIS_COLUMNS", "COST_RULE", "COST_TIE", "FIGURE_CAPTIONS", "STEPS_COLUMN", "TABLE_COLUMNS", "best_within", "build",
@@ -69,7 +69,7 @@ def _num(v):
 
 
 def load(folder: Path) -> tuple[dict, list[dict]]:
-    from ..study.store import stored_rows
+    from ...study.store import stored_rows
 
     meta_path = folder / "sweep.json"
     if not folder.is_dir() or not meta_path.is_file() or meta_path.is_symlink():
@@ -193,7 +193,7 @@ def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
     if not drawn:
         plt.close(fig)
         return None
-    from ..engine.api import restitution
+    from ...engine.api import restitution
 
     zs = np.geomspace(min(r["solref_1"] for r in rows), max(r["solref_1"] for r in rows), 60)
     ax.semilogx(zs, [restitution(z) for z in zs], "k--", lw=1, label="linear soft contact, force-free exit (contact_theory)")
@@ -209,7 +209,7 @@ def _effective_stiffness(r) -> float | None:
     a, b = r.get("solref_0"), r.get("solref_1")
     if not isinstance(a, float) or not isinstance(b, float):
         return None
-    from ..engine.api import solref_stiffness
+    from ...engine.api import solref_stiffness
 
     return solref_stiffness(a, b)
 
@@ -553,7 +553,7 @@ def build(folder: Path) -> Doc:
     if failed:
         verdicts.append(Verdict("warn", "failures", f"{len(failed)} points failed: " + "; ".join(
             f"point {int(r['point_id'])}: {r.get('failure')}" for r in failed[:5])))
-    from ..study.plan import SETTING_AXES
+    from ...study.plan import SETTING_AXES
 
     settings_vary = any(a in SETTING_AXES for a in axes)
     if kind in ("footstrike", "walk") and settings_vary:
@@ -595,7 +595,7 @@ def build(folder: Path) -> Doc:
         if settings_vary:  # the settings (not just the start) vary
             figs.append((fig_cost(rows, kind, folder / "cost_vs_accuracy.png"), "Cost vs accuracy"))
     elif kind == "ablation":
-        from .ablation_figure import sweep_effects
+        from ..figures.ablation import sweep_effects
 
         figs.append((sweep_effects(rows, [_label(r["values"], axes) if axes else "base" for r in rows], folder / "ablation_effects.png"),
                      "Ablation effects at every point"))

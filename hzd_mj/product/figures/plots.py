@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..hzd import zero_dynamics
+from ...hzd import zero_dynamics
 
 __all__ = [
     "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "SECTION_NAMES", "TITLE_WIDTH",
@@ -39,7 +39,7 @@ def save_figure(fig, path: Path, tight_box: bool = False) -> Path:
     it costs a second draw). A figure made with the constrained layout is saved as it is."""
     import io
 
-    from ..folders import write_new
+    from ...folders import write_new
 
     buf = io.BytesIO()  # rendered in memory, then written as a new file: never through a link at the figure's name
     if tight_box:

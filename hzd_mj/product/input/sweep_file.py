@@ -55,11 +55,11 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from .. import limits
-from ..engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
-from ..errors import SpecError
-from ..jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
-from ..study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
+from ... import limits
+from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
+from ...errors import SpecError
+from ...jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
+from ...study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
 
 __all__ = ["EXPERIMENT_KEYS", "FOOTSTRIKE_SPAN_S", "TOP_KEYS", "check_point_work", "load_sweep", "parse_sweep", "point_simulated_s",
            "sweep_context"]
@@ -279,7 +279,7 @@ def _step_duration(gait_spec) -> float:
     without a periodic orbit."""
     if gait_spec.gait.form == "optimize":
         return gait_spec.simulation.max_step_time
-    from ..hzd import zero_dynamics
+    from ...hzd import zero_dynamics
     from .gait_file import resolve_gait
 
     zd = zero_dynamics.analyze(resolve_gait(gait_spec.gait, gait_spec.model).gait, gait_spec.model)
@@ -321,7 +321,7 @@ def check_point_work(points, experiment: Experiment, step_s: float, gains) -> No
 
 @lru_cache(maxsize=4)
 def _context(gait_path: str, need_poincare: bool):
-    from ..study.experiments import make_context
+    from ...study.experiments import make_context
     from .gait_file import load_spec, resolve_gait
 
     run = load_spec(gait_path)
@@ -340,7 +340,7 @@ def sweep_context(spec: SweepSpec):
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file; every failure is a one-line ``SpecError``."""
-    from ..jsonfile import read_json_file
+    from ...jsonfile import read_json_file
 
     path = Path(path)
     _, raw = read_json_file(path, "sweep file", "sweeps/timeconst_timestep.json")

@@ -30,8 +30,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..engine.api import Indices, WalkResult, mujoco_state
-from ..model.params import BipedParams
+from ...engine.api import Indices, WalkResult, mujoco_state
+from ...model.params import BipedParams
 from .render_settings import RenderSettings, threaded_gl
 
 __all__ = [

@@ -34,7 +34,7 @@ import os
 import sys
 from pathlib import Path
 
-from . import cli
+from .. import cli
 
 __all__ = ["RUNS_DIR", "main", "parser"]
 
@@ -59,15 +59,15 @@ def parser() -> cli.OneLineParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    from .outdir import interrupted_line  # (standard library only, like cli)
+    from ..outdir import interrupted_line  # (standard library only, like cli)
 
     return cli.guarded("run", lambda stage: _main(args, stage), interrupted_line("interrupted: no run folder written"))
 
 
 def _main(args, stage: cli.Stage) -> int:
-    from ..engine import versions
-    from ..errors import SpecError
-    from .outdir import OutputFolder, writing
+    from ...engine import versions
+    from ...errors import SpecError
+    from ..outdir import OutputFolder, writing
 
     stage("checks")
     if not args.no_mujoco:
@@ -79,12 +79,12 @@ def _main(args, stage: cli.Stage) -> int:
     if args.video and (args.no_video or args.no_mujoco):
         raise SpecError("--video: cannot be combined with --no-video or --no-mujoco (the video shows the MuJoCo walk)")
     stage("gait file")
-    from . import gait_file as spec_mod
+    from ..input import gait_file as spec_mod
 
     text = spec_mod.read_gait_file(args.gait)
     spec = spec_mod.parse_text(text, args.gait)
     if args.ablation:
-        from ..engine import api
+        from ...engine import api
 
         why = api.ablation_problem(spec.mujoco)  # before any work: the settings alone decide it
         if why is not None:
@@ -92,7 +92,7 @@ def _main(args, stage: cli.Stage) -> int:
     out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
     folder = OutputFolder.claim(out_dir, "run", args.force)
     from . import pipeline
-    from .render_settings import offscreen_problem
+    from ..figures.render_settings import offscreen_problem
 
     progress = pipeline.Progress(quiet=args.quiet)
     no_video = None if args.no_video or args.no_mujoco else offscreen_problem()
@@ -113,7 +113,7 @@ def _main(args, stage: cli.Stage) -> int:
         outcome = pipeline.run(spec, tmp, options, progress)
         _no_video(outcome, no_video, options.video_required)
         pipeline.write_json(tmp / "metrics.json", outcome.metrics)
-        from . import report
+        from ..report import report
 
         stage("report")
         progress.stage("report")

@@ -40,9 +40,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine import versions
-from ..errors import SpecError
-from ..folders import folder_kind
+from ...engine import versions
+from ...errors import SpecError
+from ...folders import folder_kind
 
 __all__ = ["CAMERA_AZIMUTH", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "NOT_RUN_FOLDERS", "PlainText", "Replay", "TERMINAL_CODES",
            "follow_camera_plugin", "load_replay", "main"]
@@ -218,7 +218,7 @@ def _web(replay: Replay, port: int, speed: float, loop: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import cli
+    from .. import cli
 
     parser = cli.OneLineParser(prog="python -m hzd_mj.replay", description=__doc__, usage=cli.SUPPRESS_USAGE,
                                formatter_class=cli.RawDescription)

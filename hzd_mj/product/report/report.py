@@ -20,11 +20,11 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
-from ..errors import SpecError
+from ...errors import SpecError
 from .document import Doc, get, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
-from .report_ablation import ABLATION_FIGURE, section_ablation
+from .ablation import ABLATION_FIGURE, section_ablation
 from .run_folder import (FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS, RunFolder, budget_available, convergence_text,
-                         load_run, steps_requested, verdicts)
+    load_run, steps_requested, verdicts)
 
 __all__ = [
     "BUDGET_FIGURE", "FIGURE_SECTIONS", "ZD_SPEC", "build", "main", "section_figures", "section_gait", "section_tables", "section_videos",
@@ -527,7 +527,7 @@ def write_report(run_dir: Path | str, folder_name: str | None = None) -> tuple[P
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import cli
+    from .. import cli
 
     parser = cli.OneLineParser(prog="python -m hzd_mj.report", description=__doc__, usage=cli.SUPPRESS_USAGE,
                                formatter_class=cli.RawDescription)
@@ -535,7 +535,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     def body(stage) -> int:
-        from ..folders import folder_kind
+        from ...folders import folder_kind
 
         stage("report")
         run_dir = Path(args.run_dir)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .. import limits
-from ..errors import SpecError
+from ... import limits
+from ...errors import SpecError
 
 __all__ = ["RenderSettings", "offscreen_problem", "threaded_gl"]
 

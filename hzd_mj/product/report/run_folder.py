@@ -11,11 +11,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
-from ..errors import SpecError
-from ..hzd.gait import IMPACT_INVARIANCE_TOL
-from ..tolerances import IMPACT_TOLERANCE
+from ...errors import SpecError
+from ...hzd.gait import IMPACT_INVARIANCE_TOL
+from ...tolerances import IMPACT_TOLERANCE
 from .document import TINY_M, Verdict, get, mean, mm, num, pct, read_regular_file, real, vec  # noqa: F401  (TINY_M: compare's)
-from .metrics import FOOT_AT_S1_TOL_M, FRICTION_TOL, GROUND_TOL_M, NORMAL_FORCE_TOL_N
+from ..run.metrics import FOOT_AT_S1_TOL_M, FRICTION_TOL, GROUND_TOL_M, NORMAL_FORCE_TOL_N
 
 __all__ = [
     "BUDGET_CLOSURE_TOL", "BUDGET_SHORT", "FIGURE_CAPTIONS", "FIGURE_TITLES", "MUJOCO_SINK_TOL_M", "SINK_TOL_M", "VIDEO_CAPTIONS",
@@ -216,7 +216,7 @@ def _own_files(run_dir: Path) -> list[str]:
     (a folder written before the marker) the run stage's own figure and video names; regular
     files with one name only. A listed name that is a symbolic link or a hard link (a file with
     a second name, possibly a user's) is a one-line SpecError: never read through."""
-    from ..folders import written_files
+    from ...folders import written_files
 
     listed = written_files(run_dir)
     names = listed if listed is not None else [*FIGURE_CAPTIONS, *VIDEO_CAPTIONS]

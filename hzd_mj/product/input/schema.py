@@ -1,6 +1,6 @@
 """JSON Schemas of gait files and sweep files, for editors (completion, hover docs, red squiggles).
 
-usage: python -m hzd_mj.product.schema [--write]
+usage: python -m hzd_mj.product.input.schema [--write]
 
 The schemas are built here from the parsers' own key lists and choices (gait_file.*_KEYS,
 sweep_file.TOP_KEYS and EXPERIMENT_KEYS, study.plan.AXES, engine.settings.PRESETS, ...), so a
@@ -20,15 +20,15 @@ import json
 import sys
 from pathlib import Path
 
-from .. import limits
-from ..engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS
-from ..jsonfile import NAME_PATTERN
-from ..study.plan import AXES, KINDS
+from ... import limits
+from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS
+from ...jsonfile import NAME_PATTERN
+from ...study.plan import AXES, KINDS
 from . import gait_file as gf, sweep_file as sf
 
 __all__ = ["SCHEMA_DIR", "gait_schema", "main", "schema_text", "sweep_schema"]
 
-SCHEMA_DIR = Path(__file__).resolve().parents[1] / "schemas"
+SCHEMA_DIR = Path(__file__).resolve().parents[2] / "schemas"
 DRAFT = "https://json-schema.org/draft/2020-12/schema"
 
 NUMBER = {"type": "number"}
@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
             print(SCHEMA_DIR / name)
         return 0
     if argv:
-        print("usage: python -m hzd_mj.product.schema [--write]", file=sys.stderr)
+        print("usage: python -m hzd_mj.product.input.schema [--write]", file=sys.stderr)
         return 2
     print(texts["gait.schema.json"], end="")
     return 0

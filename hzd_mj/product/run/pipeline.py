@@ -15,18 +15,19 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede the first mujoco import
 
-from .. import __version__
-from ..errors import NoFixedPointError, SpecError
-from ..hzd import poincare, zero_dynamics
-from ..hzd.gait import IMPACT_INVARIANCE_TOL
-from ..hzd.simulate import pre_impact_start, simulate
-from ..model import kinematics
-from ..tolerances import IMPACT_TOLERANCE
-from . import metrics, plots, walk_figures
-from .gait_file import RunSpec, resolve_gait
-from .interrupts import raise_pending
-from .render_settings import threaded_gl
-from .run_folder import RunFolder, verdicts
+from ... import __version__
+from ...errors import NoFixedPointError, SpecError
+from ...hzd import poincare, zero_dynamics
+from ...hzd.gait import IMPACT_INVARIANCE_TOL
+from ...hzd.simulate import pre_impact_start, simulate
+from ...model import kinematics
+from ...tolerances import IMPACT_TOLERANCE
+from . import metrics
+from ..figures import plots, walk_figures
+from ..input.gait_file import RunSpec, resolve_gait
+from ..interrupts import raise_pending
+from ..figures.render_settings import threaded_gl
+from ..report.run_folder import RunFolder, verdicts
 from .staging import Background, StageClock, video_stage
 from .summary import environment, summary_table  # noqa: F401  (summary_table: run's)
 
@@ -305,7 +306,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
 def ablation_footstrikes(spec: RunSpec, options: Options) -> int:
     """Footstrikes per walk of the ablation ladder: --steps, else mujoco.steps when larger than the
     ladder's default (24), else the default."""
-    from ..engine import api
+    from ...engine import api
 
     return options.steps or max(api.ABLATION_FOOTSTRIKES, spec.mujoco_steps or 0)
 
@@ -315,7 +316,7 @@ def ablation_stage(spec: RunSpec, zd, gait_budget: dict | None, subsets: str, fo
     """The ablation ladder of the run's gait on its settings (``engine.ablation``), ``footstrikes``
     per walk, each share of the budget beside the effect that tests it, and the figure; the keys
     for metrics.json's ``mujoco`` section (``ablation``, ``ablation_ties``)."""
-    from ..engine import api
+    from ...engine import api
 
     cost = api.ablation_cost(spec.mujoco, zd.period_s, footstrikes, subsets)
     progress.stage(f"ablation ladder ({subsets}): {cost['walks']} MuJoCo walks of {cost['footstrikes']} footstrikes, "
@@ -326,7 +327,7 @@ def ablation_stage(spec: RunSpec, zd, gait_budget: dict | None, subsets: str, fo
     out["cost"]["estimated"] = cost
     progress.end_loop()
     ties = api.ablation_ties(out, gait_budget)
-    from .ablation_figure import ablation_effects
+    from ..figures.ablation import ablation_effects
 
     ablation_effects(out, ties, out_dir / "ablation.png")
     return {"ablation": out, "ablation_ties": ties}
@@ -341,7 +342,7 @@ def preload_video_modules() -> None:
         import imageio_ffmpeg  # noqa: F401
         import mediapy  # noqa: F401
 
-        from . import render  # noqa: F401
+        from ..figures import render  # noqa: F401
     except (ImportError, OSError):
         pass
 
@@ -363,7 +364,7 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
     """Refuse, before the walks, a run that cannot finish here: its recorded samples, MuJoCo
     physics steps and video frames, estimated from the analytic period, against ``limits``.
     The message names the field to change and the estimate."""
-    from ..limits import MAX_ANALYTIC_SAMPLES, MAX_PHYSICS_STEPS, MAX_VIDEO_FRAMES
+    from ...limits import MAX_ANALYTIC_SAMPLES, MAX_PHYSICS_STEPS, MAX_VIDEO_FRAMES
 
     sim = spec.simulation
     steps = options.steps or sim.steps
@@ -378,12 +379,12 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
         return
     mj = spec.mujoco
     if options.ablation:
-        from ..engine import api
+        from ...engine import api
 
         why = api.ablation_problem(mj)  # run.py asks first; pipeline.run's other callers too
         if why is not None:
             raise SpecError(f"{why} (asked for by --ablation)")
-        from ..limits import MAX_ABLATION_WALL_S
+        from ...limits import MAX_ABLATION_WALL_S
 
         footstrikes = ablation_footstrikes(spec, options)
         cost = api.ablation_cost(mj, per_step, footstrikes, options.ablation)
@@ -413,8 +414,8 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal.
     ``after_walk(model, walk)`` is called as soon as the walk is over (the video starts there)."""
     clock = clock or StageClock()
-    from ..engine import api
-    from ..engine.settings import preset_label, resolution_warning
+    from ...engine import api
+    from ...engine.settings import preset_label, resolution_warning
 
     params, settings = spec.model, spec.mujoco
     steps = spec.mujoco_steps or sim.steps
@@ -471,8 +472,8 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
 def _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective, no_figures,
                         out_dir, progress, clock, checks) -> dict:
     """The footstrike figures, the budget figure, the ladder and the MuJoCo section of metrics.json."""
-    from ..engine import api
-    from ..engine.settings import preset_label, resolution_warning
+    from ...engine import api
+    from ...engine.settings import preset_label, resolution_warning
 
     if cmp["impacts"]:
         plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")

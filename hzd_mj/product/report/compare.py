@@ -33,10 +33,11 @@ import re
 import sys
 from pathlib import Path
 
-from ..errors import SpecError
-from ..tolerances import IMPACT_TOLERANCE
-from . import cli, document as dm, run_folder as rf
-from .outdir import OutputFolder, interrupted_line, writing
+from ...errors import SpecError
+from ...tolerances import IMPACT_TOLERANCE
+from .. import cli
+from . import document as dm, run_folder as rf
+from ..outdir import OutputFolder, interrupted_line, writing
 
 __all__ = [
     "ENVIRONMENT_KEYS", "FIGURES", "MAX_NAME", "METRIC_GROUPS", "NOT_COMPARED", "RUNS_DIR", "TIMING_WORDS", "TRANSIENT",

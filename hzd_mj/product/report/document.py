@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import SpecError
+from ...errors import SpecError
 
 __all__ = [
     "BADGE", "CSS", "MAX_FIGURE_BYTES", "TINY_M", "TITLE_SCRIPT", "Doc", "get", "maxabs", "mean", "mm", "msec",
@@ -348,7 +348,7 @@ def write_text_atomic(path: Path, text: str) -> None:
     In a finished folder of hzd_mj's, a file there that is not the one hzd_mj wrote is refused
     (``folders.check_overwrite``), and the marker's manifest is updated for the new one
     (``folders.record_written``)."""
-    from ..folders import check_overwrite, record_written, write_new
+    from ...folders import check_overwrite, record_written, write_new
 
     check_overwrite(path)
     write_new(path, text.encode("utf-8", errors="surrogateescape"))  # a path decoded under LC_ALL=C

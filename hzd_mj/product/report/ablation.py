@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from .ablation_figure import ABLATION_LABELS
+from ..figures.ablation import ABLATION_LABELS
 from .document import Doc, get, num
 from .run_folder import RunFolder
 

@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from ..hzd import zero_dynamics
-from ..hzd.gait import IMPACT_INVARIANCE_TOL, BezierGait, impact_invariance_residual
-from ..hzd.simulate import HybridResult
-from ..model import impact, kinematics
-from ..model.params import BipedParams
+from ...hzd import zero_dynamics
+from ...hzd.gait import IMPACT_INVARIANCE_TOL, BezierGait, impact_invariance_residual
+from ...hzd.simulate import HybridResult
+from ...model import impact, kinematics
+from ...model.params import BipedParams
 
 __all__ = [
     "DENSE_GRID", "FOOT_AT_S1_TOL_M", "FRICTION_TOL", "GROUND_TOL_M", "NORMAL_FORCE_TOL_N",

@@ -14,16 +14,16 @@ from typing import Any
 
 import numpy as np
 
-from .. import limits
-from ..engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
-from ..errors import SpecError
-from ..hzd.controller import ControllerParams
-from ..hzd.gait import BezierGait, from_seed_f, from_step_length
-from ..hzd.optimize import OptimizeSpec
-from ..hzd.simulate import SimulationParams
-from ..jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers, read_json_file
-from ..model.params import BipedParams
-from .render_settings import RenderSettings
+from ... import limits
+from ...engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
+from ...errors import SpecError
+from ...hzd.controller import ControllerParams
+from ...hzd.gait import BezierGait, from_seed_f, from_step_length
+from ...hzd.optimize import OptimizeSpec
+from ...hzd.simulate import SimulationParams
+from ...jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers, read_json_file
+from ...model.params import BipedParams
+from ..figures.render_settings import RenderSettings
 
 __all__ = [
     "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
@@ -330,7 +330,7 @@ class ResolvedGait:
 
 def resolve_gait(source: GaitSource, params: BipedParams) -> ResolvedGait:
     """Turn any gait form into explicit Bézier coefficients (running the optimizer if asked)."""
-    from ..hzd.optimize import optimize_gait
+    from ...hzd.optimize import optimize_gait
 
     if source.form == "bezier":
         return ResolvedGait(source.data, None)
@@ -348,7 +348,7 @@ def resolve_gait(source: GaitSource, params: BipedParams) -> ResolvedGait:
     if start.dq1_minus_nominal is not None:
         dq1 = start.dq1_minus_nominal
     else:
-        from ..hzd import zero_dynamics
+        from ...hzd import zero_dynamics
 
         zd = zero_dynamics.analyze(start.gait, params)
         dq1 = zd.dtheta_minus if zd.fixed_point_exists else -1.0
