@@ -29,6 +29,7 @@ __all__ = sorted(_WHERE)
 
 
 def __getattr__(name: str):
+    """PEP 562: import a public name's module on first use, and keep the name here."""
     module = _WHERE.get(name)
     if module is None:
         raise AttributeError(f"module 'hzd_mj' has no attribute {name!r}")
@@ -40,4 +41,5 @@ def __getattr__(name: str):
 
 
 def __dir__():
+    """The module's globals and every public name, loaded or not."""
     return sorted(list(globals()) + __all__)

@@ -77,7 +77,13 @@ def check_folder(path: Path, deep: bool | None = None) -> None:
     ``.<name>.tmp-journal``),
     which hzd_mj creates exclusively and never removes when it is not its own. ``deep``: look in
     the subfolders too (default: when the folder carries the marker). The lock file
-    (``.hzd_mj-lock``) is left to ``lock_file``."""
+    (``.hzd_mj-lock``) is left to ``lock_file``.
+
+    Args:
+      path: the folder.
+      deep: look in subfolders (True), only at the top (False), or None for "when marked".
+    At most MAX_MANIFEST_ENTRIES entries are looked at.
+    """
     if deep is None:
         deep = (path / MARKER).exists() or (path / MARKER).is_symlink()
     stack, seen = [path], 0
@@ -137,7 +143,13 @@ def write_new(path: Path, data: bytes, tmp: Path | None = None) -> None:
     """Write ``data`` to ``path`` through a temporary file created exclusively, without following
     a link (O_CREAT | O_EXCL | O_NOFOLLOW), then renamed over ``path`` (a rename replaces a link,
     it never writes through one). A file already at the temporary name, or a link, a hard link or
-    a non-file at ``path``, is a one-line SpecError and is left as it is."""
+    a non-file at ``path``, is a one-line SpecError and is left as it is.
+
+    Args:
+      path: the file to write.
+      data: its content.
+      tmp: the temporary name, or None for ``.<name>.tmp`` beside ``path``.
+    """
     tmp = tmp if tmp is not None else path.with_name(f".{path.name}.tmp")
     try:
         st = os.lstat(path)
@@ -205,7 +217,12 @@ def ownership_problem(folder: Path, kind: str) -> str | None:
     since, in a few words naming what was found, or None when it is: the marker is a regular
     file listing every entry with its size and sha256 (``manifest``), nothing is there that the
     marker does not list, and nothing listed has changed. A listed file that is gone is no
-    obstacle: removing the rest loses nothing of anybody's."""
+    obstacle: removing the rest loses nothing of anybody's.
+
+    Args:
+      folder: the folder.
+      kind: the kind its marker must name.
+    """
     if folder.is_symlink() or not folder.is_dir():
         return f"{folder} is not a folder"
     marker = read_marker(folder)
@@ -233,7 +250,14 @@ def ownership_problem(folder: Path, kind: str) -> str | None:
 def write_marker(folder: Path, kind: str, files: list[str] | None = None, **extra) -> None:
     """Write the marker of a folder hzd_mj writes (exclusively through ``.hzd_mj.tmp``, renamed
     in). With ``files`` (a finished folder), the marker lists them and the manifest of every
-    entry under the folder (``manifest``): what ``--force`` checks before it removes anything."""
+    entry under the folder (``manifest``): what ``--force`` checks before it removes anything.
+
+    Args:
+      folder: the folder.
+      kind: its kind (``"run"``, ``"compare"``, ``"sweep"``).
+      files: the names of the files written (a finished folder), or None (being written).
+      extra: more JSON entries for the marker.
+    """
     from . import __version__
 
     data = {"written_by": "hzd_mj", "kind": kind, "hzd_mj_version": __version__, **extra}
@@ -286,7 +310,13 @@ def written_files(folder: Path) -> list[str] | None:
 
 
 def check_name(path: Path, flag: str) -> None:
-    """One-line SpecError for a path no file system here can hold."""
+    """One-line SpecError for a path no file system here can hold.
+
+    Args:
+      path: the path (empty, a NUL, longer than MAX_PATH_BYTES, or a name longer than
+        MAX_COMPONENT_BYTES - 40 bytes is refused).
+      flag: the option the message names (``"--out"``).
+    """
     raw = os.fsencode(str(path))
     if not str(path).strip():
         raise SpecError(f"{flag}: empty path; give a folder name")
@@ -376,7 +406,12 @@ def lock_file(path: Path) -> int:
 
 
 def unlock_file(path: Path, fd: int) -> None:
-    """Release a lock of ``lock_file`` and remove its file (only when the name is still it)."""
+    """Release a lock of ``lock_file`` and remove its file (only when the name is still it).
+
+    Args:
+      path: the lock file.
+      fd: the descriptor ``lock_file`` returned (closed here).
+    """
     try:
         if os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino:
             os.unlink(path)
@@ -399,7 +434,13 @@ def gone_error(path: Path, was: tuple[int, int] | None, name: Path | None = None
     when it began) has since been removed or replaced by someone else, or None when it is still
     there: a folder deleted under a command (``rm -r runs/``) makes every later write fail with
     FileNotFoundError, which is the output's fault (exit 5), not a bug. ``name``: the path the
-    message names (default ``path``)."""
+    message names (default ``path``).
+
+    Args:
+      path: the folder.
+      was: its ``identity`` when the command began (None: nothing to compare, no error).
+      name: the path the error names, or None for ``path``.
+    """
     if was is None or identity(path) == was:
         return None
     return OutputGone(errno.ENOENT, f"the folder {path} was removed (or replaced) by another program while this command was"

@@ -11,7 +11,7 @@ import json
 import math
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 from . import limits
 from .errors import SpecError
@@ -25,7 +25,15 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]{1,64}")
 """A run or sweep name (it names a folder): matched with ``fullmatch``, so no trailing newline."""
 
 class Section:
-    """A JSON object at a dotted path, read key by key with type checks."""
+    """A JSON object at a dotted path, read key by key with type checks.
+
+    Args (constructor):
+      value: the decoded JSON value (SpecError unless an object).
+      path: its dotted path (``"gait.bezier"``; "" at the top), for the messages.
+      allowed: the valid keys (SpecError for any other, with the nearest suggested).
+    Every reader raises a one-line ``SpecError`` naming ``path.key``. Numbers are in the unit the
+    file's field documents (SI).
+    """
 
     def __init__(self, value: Any, path: str, allowed: tuple[str, ...]):
         if not isinstance(value, dict):
@@ -38,14 +46,40 @@ class Section:
         self.value, self.path = value, path
 
     def has(self, key: str) -> bool:
+        """Whether the object gives ``key``."""
         return key in self.value
 
-    def number(self, key: str, default: float | None = None, *, positive=False, nonzero=False) -> float | None:
+    @overload
+    def number(self, key: str, default: float, *, positive: bool = False, nonzero: bool = False) -> float: ...
+    @overload
+    def number(self, key: str, default: None = None, *, positive: bool = False, nonzero: bool = False) -> float | None: ...
+
+    def number(self, key: str, default: float | None = None, *, positive: bool = False, nonzero: bool = False) -> float | None:
+        """The finite number at ``key`` as a float (``number``), or ``default`` when the key is missing.
+
+        Args:
+          key: the key.
+          default: returned, unchecked, when the key is missing.
+          positive: refuse a value <= 0.
+          nonzero: refuse 0.
+        """
         if key not in self.value:
             return default
         return number(self.value[key], f"{join_path(self.path, key)}", positive=positive, nonzero=nonzero)
 
-    def integer(self, key: str, default: int, minimum: int) -> int:
+    @overload
+    def integer(self, key: str, default: int, minimum: int) -> int: ...
+    @overload
+    def integer(self, key: str, default: None, minimum: int) -> int | None: ...
+
+    def integer(self, key: str, default: int | None, minimum: int) -> int | None:
+        """The integer at ``key`` (a float with an integer value is taken), or ``default`` when the key is missing.
+
+        Args:
+          key: the key.
+          default: returned, unchecked, when the key is missing.
+          minimum: the smallest value accepted.
+        """
         if key not in self.value:
             return default
         value = self.value[key]
@@ -59,6 +93,13 @@ class Section:
         return value
 
     def string(self, key: str, default: str, choices: tuple[str, ...] | None = None) -> str:
+        """The string at ``key``, or ``default`` when the key is missing.
+
+        Args:
+          key: the key.
+          default: returned, unchecked, when the key is missing.
+          choices: the values accepted (the nearest suggested for another), or None for any.
+        """
         if key not in self.value:
             return default
         value = self.value[key]
@@ -71,21 +112,32 @@ class Section:
         return value
 
     def numbers(self, key: str, length: int | None = None, min_length: int = 1) -> tuple[float, ...]:
+        """The list of finite numbers at ``key`` as a tuple of floats (``numbers``); the key is required.
+
+        Args:
+          key: the key.
+          length: the exact length required, or None.
+          min_length: the least length accepted.
+        """
         if key not in self.value:
             raise SpecError(f"{join_path(self.path, key)}: missing; give a list of numbers")
         return numbers(self.value[key], f"{join_path(self.path, key)}", length, min_length)
 
     def require(self, key: str, what: str) -> Any:
+        """The raw value at ``key``; when missing, SpecError ending with ``what`` (the fix)."""
         if key not in self.value:
             raise SpecError(f"{join_path(self.path, key)}: missing; {what}")
         return self.value[key]
 
 
 def join_path(path: str, key: str) -> str:
+    """``path.key``, or ``key`` alone when ``path`` is empty (the top level)."""
     return f"{path}.{key}" if path else key
 
 
 def kind_of(value: Any) -> str:
+    """What a decoded JSON value is, for a message: ``"a boolean (true)"``, ``"null"``, ``"a number (3)"``,
+    ``"a string ('x')"``, ``"a list"`` or ``"an object"``."""
     if isinstance(value, bool):
         return f"a boolean ({json.dumps(value)})"
     if value is None:
@@ -100,6 +152,14 @@ def kind_of(value: Any) -> str:
 
 
 def number(value: Any, path: str, *, positive=False, nonzero=False) -> float:
+    """``value`` as a float: a JSON number (not a boolean) that is finite.
+
+    Args:
+      value: the decoded JSON value.
+      path: the field the SpecError names.
+      positive: refuse a value <= 0.
+      nonzero: refuse 0.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SpecError(f"{path}: expected a number, got {kind_of(value)}")
     value = float(value)
@@ -113,6 +173,14 @@ def number(value: Any, path: str, *, positive=False, nonzero=False) -> float:
 
 
 def numbers(value: Any, path: str, length: int | None = None, min_length: int = 1) -> tuple[float, ...]:
+    """``value`` as a tuple of floats: a JSON list of finite numbers (each checked by ``number``).
+
+    Args:
+      value: the decoded JSON value.
+      path: the field the SpecError names (``path[i]`` for an entry).
+      length: the exact length required, or None.
+      min_length: the least length accepted.
+    """
     if not isinstance(value, list):
         raise SpecError(f"{path}: expected a list of numbers, got {kind_of(value)}")
     if length is not None and len(value) != length:
@@ -132,6 +200,8 @@ class _Pairs(dict):
 
 
 def object_pairs(pairs: list[tuple[str, Any]]) -> dict:
+    """json's ``object_pairs_hook``: the object as a dict whose ``duplicates`` attribute names the
+    keys ``pairs`` gives more than once (the last value kept, as json does)."""
     out = _Pairs()
     dup = []
     for k, v in pairs:
@@ -143,6 +213,7 @@ def object_pairs(pairs: list[tuple[str, Any]]) -> dict:
 
 
 def parse_int(text: str) -> int:
+    """json's ``parse_int``: the integer literal ``text``; SpecError beyond ``limits.MAX_INT_DIGITS`` digits."""
     if len(text.lstrip("-")) > limits.MAX_INT_DIGITS:
         raise SpecError(f"an integer of {len(text.lstrip('-'))} digits; numbers here have at most {limits.MAX_INT_DIGITS}")
     return int(text)

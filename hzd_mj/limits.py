@@ -111,7 +111,14 @@ kp T > 2 kd) and walks with kd 250; 0.5 and 1 diverge with kd 25. kp 1e6 needs T
 def check_sampled_gains(kp: tuple[float, ...], kd: tuple[float, ...], control_dt: float, where: str = "") -> None:
     """SpecError when a gain is too stiff for the zero-order hold at ``control_dt`` [s]
     (``MAX_KD_DT``, ``MAX_KP_DT``); the message names the gain, the product and both ways out,
-    prefixed by ``where`` (a sweep point) when given."""
+    prefixed by ``where`` (a sweep point) when given.
+
+    Args:
+      kp: proportional gains [1/s^2].
+      kd: derivative gains [1/s].
+      control_dt: the control period [s].
+      where: the message's prefix, or "" for none.
+    """
     from .errors import SpecError
 
     prefix = f"{where}: " if where else ""
@@ -127,12 +134,19 @@ def check_sampled_gains(kp: tuple[float, ...], kd: tuple[float, ...], control_dt
 
 
 def describe(key: str) -> str:
+    """The reason text of ``BOUNDS[key]`` (what the bound allows, in words with its units)."""
     low, high, reason = BOUNDS[key]
     return reason
 
 
 def check(value: float, key: str, path: str | None = None) -> None:
-    """SpecError when ``value`` is outside BOUNDS[key]; the message names ``path`` (default key)."""
+    """SpecError when ``value`` is outside BOUNDS[key]; the message names ``path`` (default key).
+
+    Args:
+      value: the value, in the unit of its bound (SI: [m], [kg], [s], [rad], [rad/s], ...).
+      key: a key of ``BOUNDS``.
+      path: the field the message names, or None for ``key``.
+    """
     from .errors import SpecError
 
     low, high, reason = BOUNDS[key]

@@ -37,7 +37,11 @@ for this biped is about 1 / (D22 D33) ~ 0.3, so this is nine orders of magnitude
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """PD gains on the two outputs: ``kp`` [1/s^2], ``kd`` [1/s], each (2,)."""
+    """PD gains on the two outputs: ``kp`` [1/s^2], ``kd`` [1/s], each (2,) for (y2, y3).
+
+    A single number is taken for both outputs; ``SpecError`` for a negative, non-finite or
+    out-of-range gain (``limits.BOUNDS``).
+    """
 
     kp: tuple[float, float] = (250.0, 250.0)
     kd: tuple[float, float] = (25.0, 25.0)
@@ -60,7 +64,7 @@ class ControlOutput:
     u: np.ndarray  # (..., 2) [N m] generalized torques on (q2, q3)
     y: np.ndarray  # (..., 2) [rad]
     dy: np.ndarray  # (..., 2) [rad/s]
-    decoupling_det: np.ndarray  # (...) det(L_g L_f h)
+    decoupling_det: np.ndarray  # (...) det(L_g L_f h) [1/(kg^2 m^4)]
 
     @property
     def motor_torque(self) -> np.ndarray:
@@ -69,7 +73,15 @@ class ControlOutput:
 
 
 def outputs(gait: BezierGait, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(y, y') at (q, dq): ``y = q_b - h_d(q1)``, ``y' = dq_b - h_d'(q1) dq1`` [rad], [rad/s]."""
+    """(y, y') at (q, dq): ``y = q_b - h_d(q1)``, ``y' = dq_b - h_d'(q1) dq1`` [rad], [rad/s].
+
+    Args:
+      gait: the virtual constraints h_d.
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+    Returns:
+      ``(y, dy)``, each (..., 2): y [rad], dy [rad/s].
+    """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
     theta = q[..., 0]
@@ -81,7 +93,17 @@ def outputs(gait: BezierGait, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray
 def control(
     gait: BezierGait, gains: ControllerParams, q: np.ndarray, dq: np.ndarray, params: BipedParams
 ) -> ControlOutput:
-    """The feedback-linearizing PD law at state (q [rad], dq [rad/s])."""
+    """The feedback-linearizing PD law at state (q [rad], dq [rad/s]).
+
+    Args:
+      gait: the virtual constraints.
+      gains: the PD gains.
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      params: the biped.
+    Returns:
+      ``ControlOutput`` with the leading axes of q: u (..., 2) [N m] and y, dy, decoupling_det.
+    """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
     theta, dtheta = q[..., 0], dq[..., 0]
@@ -149,6 +171,11 @@ class ControlLaw:
     formulas on Python floats (closed-form inverse of D, whose (2,3) entry is zero, and the
     Bézier polynomials in power form), about 20x faster. ``tests/test_bezier_gait.py``
     (``test_scalar_control_law_equals_vectorized``) checks it against ``control`` to round-off.
+
+    Args (constructor):
+      gait: the virtual constraints.
+      gains: the PD gains.
+      params: the biped.
     """
 
     __slots__ = ("gait", "gains", "params", "_c2", "_c3", "_tp", "_inv_dt", "_kp", "_kd")
@@ -185,7 +212,15 @@ class ControlLaw:
         return (i12, i13, i22, i23, i33), (f1, f2, f3)
 
     def accelerations(self, q1, q2, q3, w1, w2, w3, u2, u3):
-        """ddq (3 floats) of the pinned model under a given input (u2, u3) (zero-order hold)."""
+        """ddq (3 floats) of the pinned model under a given input (u2, u3) (zero-order hold).
+
+        Args:
+          q1, q2, q3: configuration [rad].
+          w1, w2, w3: velocity [rad/s].
+          u2, u3: generalized torques on q2, q3 [N m].
+        Returns:
+          ``(ddq1, ddq2, ddq3)`` [rad/s^2].
+        """
         (i12, i13, i22, i23, i33), (f1, f2, f3) = self._pinned(q1, q2, q3, w1, w2, w3)
         return f1 + i12 * u2 + i13 * u3, f2 + i22 * u2 + i23 * u3, f3 + i23 * u2 + i33 * u3
 

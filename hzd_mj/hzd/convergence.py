@@ -32,7 +32,12 @@ def converged(values, rate: float | None = None) -> dict:
     the variable-projection residual); ``rate`` (e.g. the zero dynamics' delta_zero^2) is only
     used, as an assumed rate, when fewer than MIN_FREE_FIT values are left to fit.
 
-    Returns a dict:
+    Args:
+      values: (n,) the sequence, in its own unit (e.g. [s] for periods, [m] for step lengths).
+      rate: the assumed rate per step (dimensionless, clipped to [RATE_MIN, RATE_MAX]; 0.7 when
+        None), used only when the rate cannot be fitted freely.
+
+    Returns a dict (value, uncertainty, jitter and band in the unit of ``values``):
       value, uncertainty: v_inf and its uncertainty, the fit's standard error (from the
         Jacobian of the three-parameter model, so the rate's freedom is in it) combined with
         half the spread of v_inf over the fit windows that start 0 .. FIT_WINDOWS - 1 values
@@ -44,7 +49,11 @@ def converged(values, rate: float | None = None) -> dict:
         ``band`` of v_inf (None if the last one is not);
       converged: at least MIN_TAIL values at the end are within ``band`` and the fitted
         transient left at the last step is inside it too;
-      footstrikes_needed: how many footstrikes a walk needs for that (None: no estimate).
+      footstrikes_needed: how many footstrikes a walk needs for that (None: no estimate);
+      rate_assumed: the assumed rate used (None when the rate was fitted);
+      values_fitted: how many values the fit used.
+    With nothing to fit (no value left, or one not finite) value and uncertainty are nan; with
+    one value left, value is that value; the other keys then keep their defaults (None, False, 0).
     """
     v = np.asarray(values, dtype=float)
     n = len(v)

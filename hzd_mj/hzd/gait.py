@@ -37,7 +37,10 @@ class BezierGait:
     Attributes:
       theta_plus: q1 at s = 0 [rad].
       theta_minus: q1 at s = 1 [rad].
-      alpha: ``(2, M + 1)`` coefficients [rad]; row 0 for q2, row 1 for q3.
+      alpha: ``(2, M + 1)`` coefficients [rad]; row 0 for q2, row 1 for q3 (stored read-only).
+
+    Raises ``SpecError`` when alpha is not (2, M + 1) with M >= 3, a value is not finite, or
+    ``|theta_minus - theta_plus| < 1e-6`` rad.
     """
 
     theta_plus: float
@@ -68,6 +71,7 @@ class BezierGait:
 
     @property
     def degree(self) -> int:
+        """M, the Bézier degree of both outputs."""
         return self.alpha.shape[1] - 1
 
     @property
@@ -76,29 +80,45 @@ class BezierGait:
         return self.theta_minus - self.theta_plus
 
     def phase(self, theta: np.ndarray) -> np.ndarray:
-        """s(theta) (seed eq. 16), dimensionless."""
+        """s(theta) (seed eq. 16), dimensionless: ``theta`` (...) [rad] -> s (...)."""
         return (np.asarray(theta, dtype=float) - self.theta_plus) / self.delta_theta
 
     def theta(self, s: np.ndarray) -> np.ndarray:
-        """theta(s) [rad]."""
+        """theta(s) [rad]: ``s`` (...) dimensionless -> theta (...) [rad]."""
         return self.theta_plus + np.asarray(s, dtype=float) * self.delta_theta
 
     def desired(self, theta: np.ndarray, order: int = 0) -> np.ndarray:
-        """``d^order h_d / d theta^order`` at theta, shape ``theta.shape + (2,)`` [rad / rad^order]."""
+        """``d^order h_d / d theta^order`` at theta, shape ``theta.shape + (2,)`` [rad / rad^order].
+
+        Args:
+          theta: (...) [rad] stance-leg angle q1.
+          order: the derivative's order, >= 0.
+        Returns:
+          ``theta.shape + (2,)``: (h2, h3) or their derivatives [rad / rad^order].
+        """
         return bezier.evaluate(self.alpha, self.phase(theta), order) / self.delta_theta**order
 
     def configuration(self, theta: np.ndarray) -> np.ndarray:
-        """Phi(theta) = (theta, h2, h3), ``theta.shape + (3,)`` [rad]."""
+        """Phi(theta) = (theta, h2, h3), ``theta.shape + (3,)`` [rad]; ``theta`` (...) [rad]."""
         theta = np.asarray(theta, dtype=float)
         return np.concatenate([theta[..., None], self.desired(theta)], axis=-1)
 
     def configuration_derivative(self, theta: np.ndarray, order: int = 1) -> np.ndarray:
-        """``d^order Phi / d theta^order``, ``theta.shape + (3,)``."""
+        """``d^order Phi / d theta^order``, ``theta.shape + (3,)``.
+
+        Args:
+          theta: (...) [rad].
+          order: >= 1.
+        Returns:
+          ``theta.shape + (3,)`` [rad / rad^order]: first entry 1 for order 1 and 0 above, then
+          ``desired(theta, order)``.
+        """
         theta = np.asarray(theta, dtype=float)
         first = np.ones_like(theta) if order == 1 else np.zeros_like(theta)
         return np.concatenate([first[..., None], self.desired(theta, order)], axis=-1)
 
     def to_json(self) -> dict:
+        """``{"theta_plus", "theta_minus"}`` [rad] and the coefficient lists ``"q2"``, ``"q3"`` (M + 1 floats each) [rad]."""
         return {
             "theta_plus": self.theta_plus,
             "theta_minus": self.theta_minus,
@@ -120,6 +140,15 @@ def complete_impact_invariant(
     Seed section 3.3.1: given the last ``M - 1`` coefficients of each output (so ``q- =
     (theta_minus, a_M, g_M)`` and the pre-impact slope), ``q+ = R q-`` fixes theta_plus, a_0 and
     g_0, and the direction of ``dq+ = Delta_dq(q-) Phi'(theta_minus)`` fixes a_1 and g_1.
+
+    Args:
+      theta_minus: q1 at s = 1 [rad].
+      q2_tail: (M - 1,) coefficients alpha_2 .. alpha_M of q2 [rad] (at least 2).
+      q3_tail: (M - 1,) the same for q3 [rad].
+      params: the biped.
+    Returns:
+      The impact-invariant ``BezierGait`` of degree M. Raises ``SpecError`` when the step has no
+      length or the impact stops the stance leg.
     """
     return complete_with_impact(theta_minus, q2_tail, q3_tail, params)[0]
 
@@ -127,7 +156,12 @@ def complete_impact_invariant(
 def complete_with_impact(
     theta_minus: float, q2_tail: np.ndarray, q3_tail: np.ndarray, params: BipedParams
 ) -> tuple[BezierGait, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``complete_impact_invariant`` that also returns ``impact.impact_matrices(q-)``."""
+    """``complete_impact_invariant`` that also returns ``impact.impact_matrices(q-)``.
+
+    Args: as ``complete_impact_invariant``.
+    Returns:
+      ``(gait, (Delta_dq (3, 3), Delta_F (2, 3), Delta_e (5, 3)))`` at q- = Phi(theta_minus).
+    """
     tail = np.array([q2_tail, q3_tail], dtype=float)
     if tail.shape[1] < 2:
         raise SpecError("gait: at least the last two coefficients of each output are needed")
@@ -156,6 +190,13 @@ def impact_invariance_residual(gait: BezierGait, params: BipedParams) -> float:
 
     ``max(|R q- - Phi(theta+)|, |slope of dq+ - Phi'(theta+)[1:]|)``; zero for an impact
     invariant gait (Westervelt et al. 2003, Theorem 3).
+
+    Args:
+      gait: the gait.
+      params: the biped.
+    Returns:
+      The residual [rad for the configuration, dimensionless for the slope]; inf when the
+      impact stops the stance leg (dq1+ = 0).
     """
     q_minus = pre_impact_configuration(gait)
     q_plus = impact.relabel(q_minus)
@@ -172,6 +213,12 @@ def from_seed_f(f: np.ndarray, params: BipedParams) -> tuple[BezierGait, float]:
     """The seed's vector ``f = [q1-, dq1-, a2, a3, a4, g2, g3, g4]`` (seed section 4.1).
 
     Returns the impact-invariant degree-4 gait and the nominal pre-impact velocity dq1- [rad/s].
+
+    Args:
+      f: (8,) ``[q1- [rad], dq1- [rad/s], a2, a3, a4 [rad], g2, g3, g4 [rad]]``.
+      params: the biped.
+    Returns:
+      ``(gait, dq1-)``: the ``BezierGait`` and dq1- [rad/s].
     """
     f = np.asarray(f, dtype=float)
     gait = complete_impact_invariant(float(f[0]), f[2:5], f[5:8], params)
@@ -198,6 +245,17 @@ def from_step_length(
     alpha_5 - dq_b-/M`` mixes radians and rad/s, and its ``dq2- = pi - |dq1|`` has no physical
     basis). ``q2_mid``/``q3_mid`` are the free middle coefficients ``alpha_2 .. alpha_{M-2}``,
     and the first two of each output follow from impact invariance.
+
+    Args:
+      step_length: distance between the feet at impact [m], in (0, 2 r).
+      q3_minus: torso angle q3 at impact [rad].
+      dq1_minus, dq2_minus, dq3_minus: pre-impact velocities [rad/s] (dq1_minus non-zero,
+        negative to walk forward).
+      q2_mid, q3_mid: the middle coefficients alpha_2 .. alpha_{M-2} [rad], one length, at least 1.
+      params: the biped.
+    Returns:
+      The impact-invariant ``BezierGait`` of degree M = len(q2_mid) + 3. Raises ``SpecError``
+      for an argument out of range.
     """
     if not 0.0 < step_length < 2.0 * params.r:
         raise SpecError(

@@ -72,15 +72,18 @@ DENSE_TOL = 1e-9
 
 @dataclass(frozen=True)
 class OptimizeSpec:
-    """Options of the gait optimization (gait file ``gait.optimize``)."""
+    """Options of the gait optimization (gait file ``gait.optimize``).
 
-    mu: float = 0.6
+    Raises ``SpecError`` for a value of the wrong type, sign or range (``limits.BOUNDS``).
+    """
+
+    mu: float = 0.6  # friction coefficient of the contact constraints (dimensionless)
     clearance_m: float = 0.02  # swing-foot height required at s = 3/4 [m], profile sin^2(2 pi s)
     torque_limit_Nm: float | None = None  # |hip motor torque| bound [N m]
     target_speed_mps: float | None = None  # walking speed [m/s]
     min_momentum_ratio: float = 0.5  # |sigma(s)| >= this * |sigma-| all along the step
     nodes: int = 24  # Gauss-Legendre nodes in s
-    max_iter: int = 200
+    max_iter: int = 200  # SLSQP iterations per solve
 
     def __post_init__(self) -> None:
         if not (isinstance(self.min_momentum_ratio, (int, float)) and 0.0 <= self.min_momentum_ratio < 1.0):
@@ -103,21 +106,32 @@ class OptimizeSpec:
 
 @dataclass(frozen=True)
 class OptimizationResult:
+    """The optimized gait and how the optimization went. Costs J = int ||u||^2 dt [N^2 m^2 s];
+    constraint violations are of the normalized constraints (dimensionless)."""
+
     gait: BezierGait
-    dtheta_minus: float
-    cost_u2: float
+    dtheta_minus: float  # pre-impact stance-leg rate on the orbit [rad/s]
+    cost_u2: float  # J at the optimum [N^2 m^2 s]
     start_cost_u2: float  # J at the start point (after the speed scan), feasible or not
     start_violation: float  # max constraint violation there (0: the start was feasible)
-    iterations: int
-    evaluations: int
-    wall_time_s: float
-    message: str
+    iterations: int  # SLSQP iterations of the last solve
+    evaluations: int  # evaluations of cost and constraints at a new x (the problem's, dense-grid checks aside)
+    wall_time_s: float  # [s]
+    message: str  # SLSQP's message
     max_violation: float  # on the constraint points and on the dense grid
     constraint_points: int = 0  # phases the last solve constrained (nodes, ends, added dense phases)
 
 
 def gait_from_vector(x: np.ndarray, degree: int, params: BipedParams) -> BezierGait:
-    """The impact-invariant, foot-on-ground gait of decision vector x (see module doc)."""
+    """The impact-invariant, foot-on-ground gait of decision vector x (see module doc).
+
+    Args:
+      x: (2 M - 1,) decision vector ``(theta- [rad], dtheta- [rad/s], a_2 .. a_{M-1}, g_2 .. g_M [rad])``.
+      degree: M.
+      params: the biped.
+    Returns:
+      The ``BezierGait`` of degree M (dtheta- does not enter it).
+    """
     return _gait_and_impact(x, degree, params)[0]
 
 
@@ -130,12 +144,22 @@ def _gait_and_impact(x: np.ndarray, degree: int, params: BipedParams):
 
 
 def vector_from_gait(gait: BezierGait, dtheta_minus: float) -> np.ndarray:
-    """Decision vector of a gait (its q2 end coefficient is replaced by the ground condition)."""
+    """Decision vector of a gait (its q2 end coefficient is replaced by the ground condition).
+
+    Args:
+      gait: a gait of degree M.
+      dtheta_minus: pre-impact stance-leg rate [rad/s].
+    Returns:
+      x (2 M - 1,), as ``gait_from_vector`` takes it.
+    """
     return np.concatenate([[gait.theta_minus, dtheta_minus], gait.alpha[0, 2:-1], gait.alpha[1, 2:]])
 
 
 class _Problem:
     """Cost and constraints of the optimization, cached on the last x (SLSQP asks separately)."""
+
+    _x: np.ndarray | None  # the x of the cached evaluation
+    _val: dict | None  # its cost and constraints (``evaluate``)
 
     def __init__(self, degree: int, params: BipedParams, spec: OptimizeSpec, extra=()):
         self.degree, self.params, self.spec = degree, params, spec
@@ -155,7 +179,7 @@ class _Problem:
 
     def evaluate(self, x: np.ndarray) -> dict:
         """Cost and constraints at x, in one batched pass over all sample phases."""
-        if self._x is not None and np.array_equal(x, self._x):
+        if self._x is not None and self._val is not None and np.array_equal(x, self._x):
             return self._val
         self.evaluations += 1
         p, spec = self.params, self.spec
@@ -306,7 +330,10 @@ def _restore_feasibility(problem: _Problem, x0: np.ndarray, lo: np.ndarray, hi: 
 
 
 def bounds(degree: int) -> list[tuple[float, float]]:
-    """Box bounds of the decision vector: a step of 2 to 60 degrees between the legs, forward."""
+    """Box bounds of the decision vector: a step of 2 to 60 degrees between the legs, forward.
+
+    ``degree``: M; returns 2 M - 1 pairs (low, high) [rad, rad/s, rad ...] in x's order.
+    """
     n_a, n_g = degree - 2, degree - 1
     return [(-0.6, -0.02), (-8.0, -0.05)] + [(-1.5, 1.5)] * n_a + [(math.pi - 2.0, math.pi + 2.0)] * n_g
 
@@ -314,7 +341,17 @@ def bounds(degree: int) -> list[tuple[float, float]]:
 def optimize_gait(
     start: BezierGait, dtheta_minus: float, params: BipedParams, spec: OptimizeSpec = OptimizeSpec()
 ) -> OptimizationResult:
-    """Minimize int ||u||^2 dt from a starting gait (its q2 end point is moved onto the ground)."""
+    """Minimize int ||u||^2 dt from a starting gait (its q2 end point is moved onto the ground).
+
+    Args:
+      start: the starting gait; its degree is the result's.
+      dtheta_minus: starting pre-impact stance-leg rate [rad/s].
+      params: the biped.
+      spec: the options.
+    Returns:
+      ``OptimizationResult``. Raises ``OptimizationError`` when SLSQP fails or a constraint is
+      violated by more than 1e-6 (normalized) at the end.
+    """
     degree = start.degree
     problem = _Problem(degree, params, spec)
     x0 = vector_from_gait(start, dtheta_minus)
@@ -322,8 +359,8 @@ def optimize_gait(
     x0 = np.clip(x0, lo, hi)
     t0 = time.perf_counter()
     x0 = _scan_speed(problem, x0)
-    start = problem.evaluate(x0)
-    start_cost, start_violation = start["cost"], _max_violation(start)
+    start_val = problem.evaluate(x0)
+    start_cost, start_violation = start_val["cost"], _max_violation(start_val)
     cost0 = start_cost
     res = _slsqp(problem, x0, lo, hi, spec, scale=1.0 / max(cost0, 1e-9))
     if not res.success:  # an infeasible start SLSQP cannot leave: restore feasibility, retry

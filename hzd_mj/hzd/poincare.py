@@ -36,20 +36,45 @@ NEWTON_MAX_ITER = 12
 
 
 def lift(z: np.ndarray, gait: BezierGait, guard: str) -> tuple[np.ndarray, np.ndarray]:
-    """Pre-impact state (q, dq) of section coordinates z."""
+    """Pre-impact state (q, dq) of section coordinates z.
+
+    Args:
+      z: (5,) section coordinates (q2, q3 [rad], dq1, dq2, dq3 [rad/s]).
+      gait: the gait (its theta_minus, for the ``phase`` guard).
+      guard: ``"foot_height"`` (q1 = -q2 / 2) or ``"phase"`` (q1 = theta_minus).
+    Returns:
+      ``(q (3,) [rad], dq (3,) [rad/s])``.
+    """
     q1 = -0.5 * z[0] if guard == "foot_height" else gait.theta_minus
     return np.array([q1, z[0], z[1]]), np.array(z[2:5])
 
 
 def project(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """Section coordinates z of a pre-impact state."""
+    """Section coordinates z of a pre-impact state.
+
+    Args:
+      q: (3,) [rad] configuration.
+      dq: (3,) [rad/s] velocity.
+    Returns:
+      z (5,) = (q2, q3 [rad], dq1, dq2, dq3 [rad/s]).
+    """
     return np.array([q[1], q[2], dq[0], dq[1], dq[2]])
 
 
 def step_map(
     gait: BezierGait, gains: ControllerParams, params: BipedParams, sim: SimulationParams, z: np.ndarray
 ) -> np.ndarray:
-    """P(z): impact, then one swing phase to the guard. Raises NoFixedPointError on a fall."""
+    """P(z): impact, then one swing phase to the guard. Raises NoFixedPointError on a fall.
+
+    Args:
+      gait: the gait.
+      gains: the PD gains.
+      params: the biped.
+      sim: the simulation settings (its guard and max_step_time).
+      z: (5,) section coordinates [rad, rad/s] of the pre-impact state.
+    Returns:
+      P(z) (5,) [rad, rad/s].
+    """
     q, dq = lift(z, gait, sim.guard)
     q_plus, dq_plus, _ = impact.impact_map(q, dq, params)
     phase = swing_phase(gait, gains, params, sim, q_plus, dq_plus, sample_dt=10.0)
@@ -60,7 +85,15 @@ def step_map(
 
 
 def jacobian(gait, gains, params, sim, z: np.ndarray, h: float = FD_STEP) -> np.ndarray:
-    """dP/dz (5, 5) by central differences."""
+    """dP/dz (5, 5) by central differences.
+
+    Args:
+      gait, gains, params, sim: as ``step_map``.
+      z: (5,) section coordinates [rad, rad/s].
+      h: the difference step [rad, rad/s].
+    Returns:
+      (5, 5), column i = dP/dz_i (the unit of P's row over the unit of z_i).
+    """
     cols = []
     for i in range(len(z)):
         e = np.zeros_like(z)
@@ -73,20 +106,22 @@ def jacobian(gait, gains, params, sim, z: np.ndarray, h: float = FD_STEP) -> np.
 class PoincareResult:
     """Fixed point of the full-order map and its linearization."""
 
-    z: np.ndarray  # (5,) section coordinates of the fixed point
+    z: np.ndarray  # (5,) section coordinates of the fixed point [rad, rad/s]
     q_minus: np.ndarray  # (3,) [rad]
     dq_minus: np.ndarray  # (3,) [rad/s]
-    residual: float  # |P(z) - z|
-    iterations: int
+    residual: float  # max |P(z) - z| [rad, rad/s]
+    iterations: int  # Newton steps taken
     jacobian: np.ndarray  # (5, 5)
     eigenvalues: np.ndarray  # (5,) complex, by decreasing magnitude
 
     @property
     def magnitudes(self) -> np.ndarray:
+        """|eigenvalues| (5,), by decreasing magnitude."""
         return np.abs(self.eigenvalues)
 
     @property
     def stable(self) -> bool:
+        """Every eigenvalue inside the unit circle (locally exponentially stable)."""
         return bool(np.max(self.magnitudes) < 1.0)
 
 
@@ -98,7 +133,16 @@ def fixed_point(
     q_minus: np.ndarray,
     dq_minus: np.ndarray,
 ) -> PoincareResult:
-    """Newton's method on P(z) - z from the pre-impact state (q-, dq-)."""
+    """Newton's method on P(z) - z from the pre-impact state (q-, dq-).
+
+    Args:
+      gait, gains, params, sim: as ``step_map``.
+      q_minus: (3,) [rad] starting pre-impact configuration.
+      dq_minus: (3,) [rad/s] starting pre-impact velocity.
+    Returns:
+      ``PoincareResult`` at the fixed point. Raises ``NoFixedPointError`` when a step falls or
+      Newton does not reach NEWTON_TOL in NEWTON_MAX_ITER steps.
+    """
     z = project(np.asarray(q_minus, dtype=float), np.asarray(dq_minus, dtype=float))
     for it in range(NEWTON_MAX_ITER + 1):
         r = step_map(gait, gains, params, sim, z) - z
@@ -121,6 +165,14 @@ def perturbation_test(
     """Distance |z_k - z*| (k = 0..steps) of a walk started at z* + delta (the seed's Figure 11).
 
     Stops early (the rest nan) if the perturbed walk falls.
+
+    Args:
+      gait, gains, params, sim: as ``step_map``.
+      fp: the fixed point.
+      delta: (5,) perturbation of z [rad, rad/s].
+      steps: steps of the map.
+    Returns:
+      (steps + 1,) Euclidean norms of z_k - z* (mixed units [rad, rad/s]).
     """
     z = fp.z + np.asarray(delta, dtype=float)
     dist = np.full(steps + 1, np.nan)

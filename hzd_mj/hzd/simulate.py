@@ -63,15 +63,17 @@ GUARDS = ("foot_height", "phase")
 class SimulationParams:
     """Settings of one full-order simulation.
 
-    steps: number of steps (impact plus swing phase).
+    steps: number of steps (impact plus swing phase), 1 to ``limits.MAX_STEPS``.
     guard: ``"foot_height"`` or ``"phase"``.
     start: ``"fixed_point"`` or a pre-impact velocity dq1- [rad/s] on the manifold.
     contact_violation: ``"stop"`` ends the run as a fall when the stance foot would pull on the
       ground or slip (normal force < 0, friction cone left, impulse outside the cone);
       ``"record"`` only records it (to reproduce the seed, whose model is pinned).
-    mu: friction coefficient used by those checks.
+    mu: friction coefficient used by those checks (dimensionless).
     max_step_time: a step longer than this [s] ends the run ("time limit").
     sample_dt: spacing of the recorded trajectory samples [s].
+
+    Raises ``SpecError`` for a value of the wrong type or outside ``limits.BOUNDS``.
     """
 
     steps: int = 10
@@ -101,7 +103,7 @@ class SimulationParams:
             raise SpecError(
                 f"simulation.start: must be \"fixed_point\" or {{\"dq1_minus\": non-zero number}}, got {self.start!r}"
             )
-        if self.start != "fixed_point":
+        if not isinstance(self.start, str):  # a str here is "fixed_point" (any other was refused above)
             limits.check(self.start, "rate", "simulation.start.dq1_minus")
 
 
@@ -109,22 +111,22 @@ class SimulationParams:
 class StepRecord:
     """One step: the impact that starts it and the swing phase that follows (SI units)."""
 
-    index: int
-    t_start: float
-    q_minus_before: np.ndarray  # pre-impact state that started the step
-    dq_minus_before: np.ndarray
+    index: int  # 1 for the first step
+    t_start: float  # [s] time of the impact that starts it
+    q_minus_before: np.ndarray  # (3,) [rad] pre-impact state that started the step
+    dq_minus_before: np.ndarray  # (3,) [rad/s]
     impulse: np.ndarray  # (2,) [N s] on the new stance foot
-    energy_loss_J: float
+    energy_loss_J: float  # [J] kinetic energy lost in the impact
     old_foot_lift_velocity: float  # [m/s] vertical velocity of the trailing foot after impact
     stance_foot_world: np.ndarray  # (2,) [m] new stance foot position in the world
     stance_foot_drop_m: float  # how far the new stance foot is below the old one [m]
     duration: float  # [s] nan if the step did not finish
-    q_minus: np.ndarray | None  # pre-impact state that ends it, None if it did not finish
-    dq_minus: np.ndarray | None
+    q_minus: np.ndarray | None  # (3,) [rad] pre-impact state that ends it, None if it did not finish
+    dq_minus: np.ndarray | None  # (3,) [rad/s], None if it did not finish
     cost_u2: float  # int ||u||^2 dt over the swing phase [N^2 m^2 s]
     peak_motor_torque: np.ndarray  # (2,) [N m] (stance hip, swing hip)
     min_normal_force: float  # [N]
-    max_friction_ratio: float  # max |Ft| / Fn
+    max_friction_ratio: float  # max |Ft| / Fn (dimensionless)
     scuff_depth_m: float  # deepest swing-foot penetration before it passes the stance foot [m]
 
 
@@ -134,21 +136,22 @@ class HybridResult:
 
     steps: list[StepRecord]
     t: np.ndarray  # (n,) [s]
-    q: np.ndarray  # (n, 3)
-    dq: np.ndarray  # (n, 3)
+    q: np.ndarray  # (n, 3) [rad]
+    dq: np.ndarray  # (n, 3) [rad/s]
     u: np.ndarray  # (n, 2) [N m] on (q2, q3)
     motor_torque: np.ndarray  # (n, 2) [N m] (stance hip, swing hip)
     y: np.ndarray  # (n, 2) [rad]
-    dy: np.ndarray  # (n, 2)
-    ground_force: np.ndarray  # (n, 2) [N]
+    dy: np.ndarray  # (n, 2) [rad/s]
+    ground_force: np.ndarray  # (n, 2) [N] (tangential, normal) on the stance foot
     stance_foot_world: np.ndarray  # (n, 2) [m]
-    step_index: np.ndarray  # (n,) int
+    step_index: np.ndarray  # (n,) int, the StepRecord.index of each sample
     fell: bool
-    fall_reason: str | None
-    violations: list[str] = field(default_factory=list)
+    fall_reason: str | None  # "step k: why", None if it walked every step
+    violations: list[str] = field(default_factory=list)  # contact violations, one line each
 
     @property
     def steps_completed(self) -> int:
+        """Steps that reached their pre-impact state (``q_minus`` not None)."""
         return sum(1 for s in self.steps if s.q_minus is not None)
 
 
@@ -162,6 +165,14 @@ def push_terms(t: np.ndarray, q: np.ndarray, push, params: BipedParams) -> tuple
     Returns, per sample (t (n,), q (n, 3)), the acceleration it adds to the pinned model,
     ``D^-1 J_torso' (F, 0)`` (n, 3), and the force itself (n, 2) (zero outside the window). The
     control law does not know about it: it is a disturbance.
+
+    Args:
+      t: (n,) [s] sample times (a scalar is one sample).
+      q: (n, 3) [rad] configurations.
+      push: ``(t_start [s], duration [s], force_x [N])``, or None (no force).
+      params: the biped.
+    Returns:
+      ``(ddq_extra (n, 3) [rad/s^2], force (n, 2) [N] (x, y; y is zero))``.
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     q = np.asarray(q, dtype=float).reshape(len(t), 3)
@@ -176,7 +187,15 @@ def push_terms(t: np.ndarray, q: np.ndarray, push, params: BipedParams) -> tuple
 
 def closed_loop_rhs(law: ControlLaw, push=None):
     """f(t, x) of the closed loop, x = (q, dq) (6,), on the fast scalar control path
-    (with an optional push on the torso, see ``push_terms``)."""
+    (with an optional push on the torso, see ``push_terms``).
+
+    Args:
+      law: the control law (and its biped).
+      push: ``(t_start [s], duration [s], force_x [N])``, or None.
+    Returns:
+      ``rhs(t [s], x (6,) [rad, rad/s]) -> [dq (3) [rad/s], ddq (3) [rad/s^2]]`` (a list of 6),
+      which raises an internal exception when |det L_g L_f h| < DECOUPLING_MIN_DET.
+    """
     params = law.params
 
     def rhs(t, x):
@@ -209,7 +228,14 @@ def _fall_events(gait: BezierGait):
 
 
 def pre_impact_start(gait: BezierGait, dq1_minus: float) -> tuple[np.ndarray, np.ndarray]:
-    """A pre-impact state on the manifold at theta-: q = Phi(theta-), dq = Phi'(theta-) dq1-."""
+    """A pre-impact state on the manifold at theta-: q = Phi(theta-), dq = Phi'(theta-) dq1-.
+
+    Args:
+      gait: the gait.
+      dq1_minus: pre-impact stance-leg rate [rad/s].
+    Returns:
+      ``(q (3,) [rad], dq (3,) [rad/s])``.
+    """
     theta = np.asarray(gait.theta_minus)
     return gait.configuration(theta), gait.configuration_derivative(theta) * dq1_minus
 
@@ -231,6 +257,18 @@ def swing_phase(
 
     Returns a dict with ``t``, ``x`` samples (including both end points), ``end`` ("guard",
     "fall" or "time limit"), ``reason`` and ``scuff_depth``.
+
+    Args:
+      gait, gains, params: the gait, PD gains and biped.
+      sim: the simulation settings (guard, max_step_time, sample_dt).
+      q0: (3,) [rad] post-impact configuration.
+      dq0: (3,) [rad/s] post-impact velocity.
+      t0: start time [s].
+      push: ``(t_start [s], duration [s], force_x [N])``, or None.
+      sample_dt: sample spacing [s], or None for ``sim.sample_dt``.
+    Returns:
+      ``{"t": (n,) [s], "x": (n, 6) [rad, rad/s] rows (q, dq), "end": str, "reason": str or None
+      (None at the guard), "scuff_depth": float [m]}``.
     """
     rhs = closed_loop_rhs(ControlLaw(gait, gains, params), push)
     edges = [] if push is None else [push[0], push[0] + push[1]]
@@ -333,6 +371,16 @@ def simulate(
     force or a force outside the friction cone is a violation, and with
     ``contact_violation="stop"`` it ends the run as a fall at the first violating sample.
     ``progress(k, n)``, if given, is called after each step.
+
+    Args:
+      gait, params, gains: the gait, biped and PD gains.
+      sim: the simulation settings.
+      q_minus: (3,) [rad] pre-impact configuration of the first impact.
+      dq_minus: (3,) [rad/s] pre-impact velocity.
+      progress: ``progress(steps_done, sim.steps)``, or None.
+      push: ``(t_start [s], duration [s], force_x [N])``, or None.
+    Returns:
+      ``HybridResult``; a fall ends the run (``fell``, ``fall_reason``) instead of raising.
     """
     q_minus = np.asarray(q_minus, dtype=float)
     dq_minus = np.asarray(dq_minus, dtype=float)
@@ -459,6 +507,19 @@ def propagate_zoh(
     row per tick time), that recorded input is held instead (open loop). This is the analytic counterpart of a
     sampled-data controller (used to carry an ideal post-impact state through the same control
     updates as the MuJoCo twin). Returns ``{"t", "q", "dq", "u"}`` sampled at t0, every tick, t1.
+
+    Args:
+      law: the control law (and its biped).
+      q0: (3,) [rad] configuration at t0.
+      dq0: (3,) [rad/s] velocity at t0.
+      t0, t1: start and end times [s].
+      tick_times: (k,) [s] control updates (only those in (t0, t1) count).
+      u0: (2,) [N m] input held until the first tick.
+      tick_inputs: None, or (k, 2) [N m] recorded inputs, one per tick time.
+    Returns:
+      ``{"t": (m,) [s], "q": (m, 3) [rad], "dq": (m, 3) [rad/s], "u": (m, 2) [N m]}`` with m the
+      number of ticks in (t0, t1) plus 2; ``u[i]`` is the input held up to ``t[i]`` (``u[0]`` = u0).
+      Raises ``FloatingPointError`` when the integration diverges.
     """
     tick_times = np.asarray(tick_times, dtype=float)
     keep = (tick_times > t0) & (tick_times < t1)
@@ -495,5 +556,5 @@ def propagate_zoh(
         ts.append(b)
         xs.append(x.copy())
         us.append(u)
-    xs = np.array(xs)
-    return {"t": np.array(ts), "q": xs[:, :3], "dq": xs[:, 3:], "u": np.array(us)}
+    x_arr = np.array(xs)
+    return {"t": np.array(ts), "q": x_arr[:, :3], "dq": x_arr[:, 3:], "u": np.array(us)}

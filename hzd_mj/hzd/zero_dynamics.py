@@ -58,7 +58,15 @@ def _seed_row_terms(gait: BezierGait, theta: np.ndarray, params: BipedParams):
 
 
 def inertia(gait: BezierGait, theta: np.ndarray, params: BipedParams) -> np.ndarray:
-    """I(theta) = D[0,:](Phi(theta)) Phi'(theta) [kg m^2], so that sigma = I dtheta/dt."""
+    """I(theta) = D[0,:](Phi(theta)) Phi'(theta) [kg m^2], so that sigma = I dtheta/dt.
+
+    Args:
+      gait: the gait (its manifold Phi).
+      theta: (...) [rad] stance-leg angle q1.
+      params: the biped.
+    Returns:
+      (...) [kg m^2]; a numpy float for a 0-d theta.
+    """
     q, dphi, _, d = _seed_row_terms(gait, theta, params)
     return np.einsum("...j,...j->...", d[..., 0, :], dphi)
 
@@ -68,6 +76,14 @@ def theta_acceleration(gait: BezierGait, theta: np.ndarray, dtheta: np.ndarray, 
 
     With ``ddq_b = beta1 + beta2 ddq_n``, ``beta1 = h'' dtheta^2``, ``beta2 = h'``:
     ``(D11 + D12 beta2) ddtheta + D12 beta1 + H1 = 0`` with H1 the FIRST row of C dq + G.
+
+    Args:
+      gait: the gait.
+      theta: (...) [rad].
+      dtheta: (...) [rad/s].
+      params: the biped.
+    Returns:
+      (...) [rad/s^2].
     """
     q, dphi, ddphi, d = _seed_row_terms(gait, theta, params)
     dtheta = np.asarray(dtheta, dtype=float)
@@ -78,13 +94,29 @@ def theta_acceleration(gait: BezierGait, theta: np.ndarray, dtheta: np.ndarray, 
 
 
 def rhs(gait: BezierGait, theta: float, sigma: float, params: BipedParams) -> tuple[float, float]:
-    """(dtheta/dt, dsigma/dt) of the zero dynamics at (theta [rad], sigma [kg m^2/s])."""
+    """(dtheta/dt, dsigma/dt) of the zero dynamics at (theta [rad], sigma [kg m^2/s]).
+
+    Args:
+      gait: the gait.
+      theta: q1 [rad].
+      sigma: angular momentum about the stance foot [kg m^2/s].
+      params: the biped.
+    Returns:
+      ``(dtheta/dt [rad/s], dsigma/dt [N m])`` as floats.
+    """
     q = gait.configuration(np.asarray(theta))
     return float(sigma / inertia(gait, np.asarray(theta), params)), float(-dynamics.gravity_vector(q, params)[0])
 
 
 def delta_zero(gait: BezierGait, params: BipedParams) -> float:
-    """sigma+ / sigma- through the impact, for motion on the manifold (dimensionless)."""
+    """sigma+ / sigma- through the impact, for motion on the manifold (dimensionless).
+
+    Args:
+      gait: the gait (its impact at q- = Phi(theta_minus)).
+      params: the biped.
+    Returns:
+      delta_zero (float).
+    """
     q_minus = pre_impact_configuration(gait)
     delta_dq, _, _ = impact.impact_matrices(q_minus, params)
     dq_plus = delta_dq @ gait.configuration_derivative(np.asarray(gait.theta_minus))
@@ -97,61 +129,77 @@ def delta_zero(gait: BezierGait, params: BipedParams) -> float:
 class ZeroDynamics:
     """The zero dynamics of one gait and, when it exists, its periodic orbit. SI units.
 
-    ``V(s)`` and ``t(s)`` are available as Chebyshev series in s on [0, 1].
+    ``V(s)`` and ``t(s)`` are available as Chebyshev series in s on [0, 1]. zeta = sigma^2 / 2,
+    V_zero and K are in [kg^2 m^4/s^2].
     """
 
     gait: BezierGait
     params: BipedParams
-    delta_zero: float
+    delta_zero: float  # sigma+ / sigma- (dimensionless)
     V_zero_minus: float  # V_zero(theta-) [kg^2 m^4/s^2]
-    K: float  # max of V_zero over the step
+    K: float  # max of V_zero over the step [kg^2 m^4/s^2]
     inertia_sign_constant: bool  # I(theta) keeps one sign (otherwise the zero dynamics are singular)
     fixed_point_exists: bool
     stable: bool
-    zeta_minus: float  # fixed point of rho, nan if none
+    zeta_minus: float  # fixed point of rho [kg^2 m^4/s^2], nan if none
     dtheta_minus: float  # [rad/s], nan if none
     dtheta_plus: float  # [rad/s], nan if none
     period_s: float  # [s], nan if none
     step_length_m: float  # swing-foot x at s = 1 [m]
     swing_foot_at_s1_m: tuple[float, float]  # swing foot (x, y) at s = 1 [m]
-    V_series: Chebyshev
-    time_series: Chebyshev | None  # t(s) on the orbit [s]
+    V_series: Chebyshev  # V_zero(s) on [0, 1] [kg^2 m^4/s^2]
+    time_series: Chebyshev | None  # t(s) on the orbit [s], None if no orbit
 
     @property
     def poincare_eigenvalue(self) -> float:
-        """d rho / d zeta- = delta_zero^2."""
+        """d rho / d zeta- = delta_zero^2 (dimensionless)."""
         return self.delta_zero**2
 
     @property
     def speed_mps(self) -> float:
+        """Walking speed on the orbit, step length / period [m/s]; nan without an orbit."""
         return self.step_length_m / self.period_s if self.fixed_point_exists else math.nan
 
     @property
     def zeta_plus(self) -> float:
+        """zeta just after the impact, delta_zero^2 zeta- [kg^2 m^4/s^2]; nan without an orbit."""
         return self.delta_zero**2 * self.zeta_minus
 
     def V(self, s: np.ndarray) -> np.ndarray:
-        """V_zero at phase s."""
+        """V_zero at phase s: ``s`` (...) dimensionless -> (...) [kg^2 m^4/s^2]."""
         return self.V_series(np.asarray(s, dtype=float))
 
     def dtheta(self, s: np.ndarray) -> np.ndarray:
-        """dtheta/dt on the periodic orbit at phase s [rad/s]."""
+        """dtheta/dt on the periodic orbit at phase s [rad/s]: ``s`` (...) -> (...) [rad/s]."""
         s = np.asarray(s, dtype=float)
         zeta = self.zeta_plus - self.V(s)
         sigma = np.sign(self.gait.delta_theta) * np.sign(inertia(self.gait, self.gait.theta(s), self.params))
         sigma = sigma * np.sqrt(np.maximum(2.0 * zeta, 0.0))
         return sigma / inertia(self.gait, self.gait.theta(s), self.params)
 
+    def _orbit_time(self) -> Chebyshev:
+        """``time_series``, which exists only when the gait has a periodic orbit."""
+        if self.time_series is None:
+            raise ValueError("ZeroDynamics: the gait has no periodic orbit, so no time along it")
+        return self.time_series
+
     def time(self, s: np.ndarray) -> np.ndarray:
-        """Time since the impact at phase s on the orbit [s]."""
-        return self.time_series(np.asarray(s, dtype=float))
+        """Time since the impact at phase s on the orbit [s]: ``s`` (...) -> (...) [s].
+
+        Raises ``ValueError`` when the gait has no periodic orbit.
+        """
+        return self._orbit_time()(np.asarray(s, dtype=float))
 
     def phase_at_time(self, t: np.ndarray) -> np.ndarray:
-        """Inverse of ``time``: the phase s reached t seconds after the impact (t in [0, period])."""
+        """Inverse of ``time``: the phase s reached t seconds after the impact (t in [0, period]).
+
+        ``t``: (...) [s]; returns s, dimensionless, of shape ``np.atleast_1d(t).shape``, clipped
+        to [0, 1]. Raises ``ValueError`` when the gait has no periodic orbit.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         s = np.clip(t / self.period_s, 0.0, 1.0)
         for _ in range(30):  # Newton on t(s) - t = 0, t'(s) > 0
-            step = (self.time(s) - t) / self.time_series.deriv()(s)
+            step = (self.time(s) - t) / self._orbit_time().deriv()(s)
             s = np.clip(s - step, 0.0, 1.0)
             if np.max(np.abs(step)) < 1e-14:
                 break
@@ -159,14 +207,23 @@ class ZeroDynamics:
 
 
 def analyze(gait: BezierGait, params: BipedParams, degree: int = CHEB_DEGREE) -> ZeroDynamics:
-    """Everything about the zero dynamics of ``gait``: impact, V_zero, K, fixed point, period."""
+    """Everything about the zero dynamics of ``gait``: impact, V_zero, K, fixed point, period.
+
+    Args:
+      gait: the gait.
+      params: the biped.
+      degree: degree of the Chebyshev interpolants in s.
+    Returns:
+      ``ZeroDynamics`` (orbit fields nan and ``time_series`` None when no fixed point exists).
+    """
     d_theta = gait.delta_theta
     v_series_ = v_series(gait, params, degree)
     integrand = v_series_.deriv()
     grid = np.linspace(0.0, 1.0, 401)
     inertia_grid = inertia(gait, gait.theta(grid), params)
     sign_constant = bool(np.all(inertia_grid > 0) or np.all(inertia_grid < 0))
-    crit = [r.real for r in integrand.roots() if abs(r.imag) < 1e-9 and 0.0 <= r.real <= 1.0]
+    roots: np.ndarray = integrand.roots()  # float or complex; numpy's stubs say an object array
+    crit = [r.real for r in roots if abs(r.imag) < 1e-9 and 0.0 <= r.real <= 1.0]
     k_value = float(max(np.max(v_series_(np.array([0.0, 1.0, *crit]))), np.max(v_series_(grid))))
     v_minus = float(v_series_(1.0))
     dz = delta_zero(gait, params)
@@ -221,8 +278,8 @@ def analyze(gait: BezierGait, params: BipedParams, degree: int = CHEB_DEGREE) ->
 class OrbitSamples:
     """The periodic orbit sampled at phases s (arrays with leading axis len(s)); SI units."""
 
-    s: np.ndarray
-    t: np.ndarray  # [s]
+    s: np.ndarray  # (n,) phases, dimensionless
+    t: np.ndarray  # (n,) [s]
     q: np.ndarray  # (n, 3) [rad]
     dq: np.ndarray  # (n, 3) [rad/s]
     ddq: np.ndarray  # (n, 3) [rad/s^2]
@@ -233,7 +290,15 @@ class OrbitSamples:
 
 
 def v_series(gait: BezierGait, params: BipedParams, degree: int = CHEB_DEGREE) -> Chebyshev:
-    """V_zero as a Chebyshev series in s on [0, 1]: ``V(s) = int_{theta+}^{theta(s)} I G1 dtheta``."""
+    """V_zero as a Chebyshev series in s on [0, 1]: ``V(s) = int_{theta+}^{theta(s)} I G1 dtheta``.
+
+    Args:
+      gait: the gait.
+      params: the biped.
+      degree: degree of the interpolant of the integrand.
+    Returns:
+      V(s) [kg^2 m^4/s^2], with V(0) = 0.
+    """
     d_theta = gait.delta_theta
 
     def ig1(s):
@@ -248,12 +313,12 @@ def v_series(gait: BezierGait, params: BipedParams, degree: int = CHEB_DEGREE) -
 class ManifoldTerms:
     """Configuration-dependent terms on the manifold at phases s (leading axis len(s))."""
 
-    s: np.ndarray
-    q: np.ndarray  # Phi(theta(s)) (n, 3)
-    dphi: np.ndarray  # Phi' (n, 3)
-    ddphi: np.ndarray  # Phi'' (n, 3)
-    d: np.ndarray  # D(q) (n, 3, 3)
-    inertia: np.ndarray  # I = D[0, :] Phi' (n,)
+    s: np.ndarray  # (n,) phases, dimensionless
+    q: np.ndarray  # Phi(theta(s)) (n, 3) [rad]
+    dphi: np.ndarray  # Phi' (n, 3) [rad/rad]
+    ddphi: np.ndarray  # Phi'' (n, 3) [rad/rad^2]
+    d: np.ndarray  # D(q) (n, 3, 3) [kg m^2]
+    inertia: np.ndarray  # I = D[0, :] Phi' (n,) [kg m^2]
 
     def take(self, index) -> "ManifoldTerms":
         """The terms at a subset of the phases (a slice or an index array)."""
@@ -261,7 +326,15 @@ class ManifoldTerms:
 
 
 def manifold_terms(gait: BezierGait, params: BipedParams, s: np.ndarray) -> ManifoldTerms:
-    """Evaluate Phi, its derivatives, D and I at phases s in one batched pass."""
+    """Evaluate Phi, its derivatives, D and I at phases s in one batched pass.
+
+    Args:
+      gait: the gait.
+      params: the biped.
+      s: (n,) phases, dimensionless.
+    Returns:
+      ``ManifoldTerms`` at those phases.
+    """
     s = np.asarray(s, dtype=float)
     theta = gait.theta(s)
     q = gait.configuration(theta)
@@ -276,7 +349,16 @@ def orbit_from_terms(
 ) -> OrbitSamples:
     """State, inputs and ground force on the manifold where ``sigma^2 / 2 = zeta`` (negative
     zeta, off the solution's domain, is clipped to a standstill). ``direction``: sign of the
-    motion of theta. ``t`` is nan (it needs the whole solution)."""
+    motion of theta. ``t`` is nan (it needs the whole solution).
+
+    Args:
+      terms: the manifold at n phases.
+      params: the biped.
+      direction: +1 or -1, the sign of dtheta/dt.
+      zeta: (n,) sigma^2 / 2 [kg^2 m^4/s^2] at those phases.
+    Returns:
+      ``OrbitSamples`` (n rows).
+    """
     zeta = np.maximum(np.asarray(zeta, dtype=float), 0.0)
     dphi, ddphi, d, inert = terms.dphi, terms.ddphi, terms.d, terms.inertia
     dtheta = direction * np.sqrt(2.0 * zeta) / np.abs(inert)
@@ -301,13 +383,30 @@ def orbit_from_terms(
 def sample_orbit(
     gait: BezierGait, params: BipedParams, v: Chebyshev, zeta_plus: float, s: np.ndarray
 ) -> OrbitSamples:
-    """State, inputs and ground force on the zero-dynamics solution with ``zeta(s) = zeta+ - V(s)``."""
+    """State, inputs and ground force on the zero-dynamics solution with ``zeta(s) = zeta+ - V(s)``.
+
+    Args:
+      gait: the gait.
+      params: the biped.
+      v: V_zero(s) [kg^2 m^4/s^2] (``v_series``).
+      zeta_plus: zeta at s = 0 [kg^2 m^4/s^2].
+      s: (n,) phases.
+    Returns:
+      ``OrbitSamples`` (``t`` nan).
+    """
     s = np.asarray(s, dtype=float)
     return orbit_from_terms(manifold_terms(gait, params, s), params, np.sign(gait.delta_theta), zeta_plus - v(s))
 
 
 def orbit_at(zd: ZeroDynamics, s: np.ndarray) -> OrbitSamples:
-    """Full state, inputs and ground force on the periodic orbit at phases s."""
+    """Full state, inputs and ground force on the periodic orbit at phases s.
+
+    Args:
+      zd: zero dynamics with a periodic orbit (else ``ValueError``).
+      s: (n,) phases, dimensionless.
+    Returns:
+      ``OrbitSamples`` (n rows), ``t`` the time since the impact [s].
+    """
     if not zd.fixed_point_exists:
         raise ValueError("orbit_at: the gait has no periodic orbit")
     orb = sample_orbit(zd.gait, zd.params, zd.V_series, zd.zeta_plus, s)
@@ -320,7 +419,16 @@ def orbit_cost(orb: OrbitSamples, gait: BezierGait, params: BipedParams, weights
     ``u2_integral``: the seed's J = int ||u||^2 dt [N^2 m^2 s] (seed eq. 25);
     ``mechanical_cot``: int sum |tau_i omega_i| dt / (M g d), omega_i the hip joint rates
     (dimensionless; the "cost of mechanical transport" the seed's text names);
-    ``period_s``: int dt.
+    ``period_s``: int dt;
+    ``positive_work_J``: int sum |tau_i omega_i| dt [J].
+
+    Args:
+      orb: the orbit at the n quadrature nodes.
+      gait: the gait (step length from its q-).
+      params: the biped.
+      weights: (n,) quadrature weights in s.
+    Returns:
+      The four costs as floats.
     """
     dt_ds = np.abs(gait.delta_theta) / np.maximum(np.abs(orb.dq[..., 0]), DTHETA_FLOOR)
     u2 = float(np.sum(weights * dt_ds * np.sum(orb.u**2, axis=-1)))
@@ -336,7 +444,7 @@ def orbit_cost(orb: OrbitSamples, gait: BezierGait, params: BipedParams, weights
 
 
 def gauss_nodes(nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes and weights on s in [0, 1]."""
+    """Gauss-Legendre nodes and weights on s in [0, 1]: ``(s, w)``, each (nodes,); w sums to 1."""
     x, w = np.polynomial.legendre.leggauss(nodes)
     return 0.5 * (x + 1.0), 0.5 * w
 
@@ -346,6 +454,12 @@ def step_cost(zd: ZeroDynamics, nodes: int = 256) -> dict[str, float]:
 
     256 nodes: ``u2_integral`` is smooth and converges with a few dozen, but the |tau omega| of
     the cost of transport has kinks, where Gauss quadrature converges only algebraically.
+
+    Args:
+      zd: zero dynamics with a periodic orbit.
+      nodes: Gauss-Legendre nodes in s.
+    Returns:
+      ``orbit_cost``'s dict.
     """
     s, w = gauss_nodes(nodes)
     return orbit_cost(orbit_at(zd, s), zd.gait, zd.params, w)

@@ -46,6 +46,13 @@ def mass_matrix_entries(c2, c3, params: BipedParams):
     """The five distinct entries ``(D11, D12, D13, D22, D33)`` of D from ``cos q2``, ``cos q3``.
 
     Arithmetic only, so it serves floats (the fast scalar path) and arrays alike. ``D23 = 0``.
+
+    Args:
+      c2, c3: ``cos q2``, ``cos q3`` (dimensionless), floats or arrays of one shape.
+      params: the biped.
+    Returns:
+      ``(D11, D12, D13, D22, D33)`` [kg m^2]: D11 to D13 of the shape of ``c2``/``c3``; D22 and
+      D33 are constants (floats).
     """
     r, l, m, Mh, Mt = params.r, params.l, params.m, params.Mh, params.Mt
     d11 = m * r**2 * (1.5 - c2) + Mh * r**2 + Mt * (r**2 + l**2 - 2.0 * r * l * c3)
@@ -58,6 +65,15 @@ def bias_entries(s1, s12, s13, s2, s3, w1, w2, w3, params: BipedParams):
     """``C dq + G`` (3 entries) from sines of q1, q1+q2, q1+q3, q2, q3 and the rates w = dq.
 
     Arithmetic only (floats or arrays). Matches ``coriolis_matrix @ dq + gravity_vector``.
+
+    Args:
+      s1, s12, s13, s2, s3: ``sin q1``, ``sin(q1 + q2)``, ``sin(q1 + q3)``, ``sin q2``, ``sin q3``
+        (dimensionless).
+      w1, w2, w3: ``dq1``, ``dq2``, ``dq3`` [rad/s].
+      params: the biped.
+    Returns:
+      The three entries of ``C dq + G`` [N m], each a float or the broadcast shape of the inputs
+      it uses (``bias`` broadcasts them to one shape).
     """
     r, l, m, Mh, Mt, g = params.r, params.l, params.m, params.Mh, params.Mt, params.g
     a = 0.5 * m * r**2 * s2
@@ -70,7 +86,14 @@ def bias_entries(s1, s12, s13, s2, s3, w1, w2, w3, params: BipedParams):
 
 
 def mass_matrix(q: np.ndarray, params: BipedParams) -> np.ndarray:
-    """Inertia matrix D(q) of the pinned model, ``(..., 3, 3)`` [kg m^2] (seed eq. 6, corrected)."""
+    """Inertia matrix D(q) of the pinned model, ``(..., 3, 3)`` [kg m^2] (seed eq. 6, corrected).
+
+    Args:
+      q: (..., 3) [rad] configuration (q1, q2, q3).
+      params: the biped.
+    Returns:
+      (..., 3, 3) [kg m^2], symmetric, with D23 = 0.
+    """
     q = np.asarray(q, dtype=float)
     d11, d12, d13, d22, d33 = mass_matrix_entries(np.cos(q[..., 1]), np.cos(q[..., 2]), params)
     d22 = np.full_like(d11, d22)
@@ -90,6 +113,13 @@ def coriolis_matrix(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.nd
     """Coriolis matrix C(q, dq) from Christoffel symbols, ``(..., 3, 3)`` [kg m^2/s] (seed eq. 7).
 
     With this choice ``dD/dt - 2 C`` is skew-symmetric.
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      params: the biped.
+    Returns:
+      (..., 3, 3) [kg m^2/s].
     """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
@@ -109,42 +139,88 @@ def coriolis_matrix(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.nd
 
 
 def gravity_vector(q: np.ndarray, params: BipedParams) -> np.ndarray:
-    """Gravity torques G(q) = dV/dq, ``(..., 3)`` [N m] (seed eq. 8, corrected)."""
+    """Gravity torques G(q) = dV/dq, ``(..., 3)`` [N m] (seed eq. 8, corrected).
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      params: the biped.
+    Returns:
+      (..., 3) [N m].
+    """
     q = np.asarray(q, dtype=float)
     zero = np.zeros_like(q[..., 0])
     s1, s12, s13 = np.sin(q[..., 0]), np.sin(q[..., 0] + q[..., 1]), np.sin(q[..., 0] + q[..., 2])
     return np.stack(bias_entries(s1, s12, s13, zero, zero, zero, zero, zero, params), axis=-1)
 
 
-def kinetic_energy(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.ndarray:
-    """K = 1/2 dq' D(q) dq [J]."""
+def kinetic_energy(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.ndarray | float:
+    """K = 1/2 dq' D(q) dq [J].
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      params: the biped.
+    Returns:
+      (...) [J]; a numpy float for a single state.
+    """
     dq = np.asarray(dq, dtype=float)
     return 0.5 * np.einsum("...i,...ij,...j->...", dq, mass_matrix(q, params), dq)
 
 
-def potential_energy(q: np.ndarray, params: BipedParams) -> np.ndarray:
-    """V(q) [J], zero at the stance foot's height (seed section 2.1)."""
+def potential_energy(q: np.ndarray, params: BipedParams) -> np.ndarray | float:
+    """V(q) [J], zero at the stance foot's height (seed section 2.1).
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      params: the biped.
+    Returns:
+      (...) [J]; a numpy float for a single state.
+    """
     pts = kinematics.points(q, params)
     return params.g * sum(mass * pts[name][..., 1] for name, mass in kinematics.point_masses(params).items())
 
 
-def angular_momentum_about_stance_foot(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.ndarray:
+def angular_momentum_about_stance_foot(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.ndarray | float:
     """sigma = dK/d(dq1) = D[0, :] dq [kg m^2/s], the momentum conjugate to the absolute angle q1.
 
     Because q1 is absolute and q2, q3 are relative, this is the angular momentum of the whole
     biped about the stance foot (anticlockwise positive).
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      params: the biped.
+    Returns:
+      (...) [kg m^2/s]; a numpy float for a single state.
     """
     return np.einsum("...j,...j->...", mass_matrix(q, params)[..., 0, :], np.asarray(dq, dtype=float))
 
 
 def forward_dynamics(q: np.ndarray, dq: np.ndarray, u: np.ndarray, params: BipedParams) -> np.ndarray:
-    """ddq of the pinned model for input u ``(..., 2)``, ``(..., 3)`` [rad/s^2] (seed eq. 10-12)."""
+    """ddq of the pinned model for input u ``(..., 2)``, ``(..., 3)`` [rad/s^2] (seed eq. 10-12).
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      u: (..., 2) [N m] generalized torques on (q2, q3).
+      params: the biped.
+    Returns:
+      ddq (..., 3) [rad/s^2], solving ``D ddq = B u - C dq - G``.
+    """
     rhs = (B @ np.asarray(u, dtype=float)[..., None])[..., 0] - bias(q, dq, params)
     return np.linalg.solve(mass_matrix(q, params), rhs[..., None])[..., 0]
 
 
 def bias(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.ndarray:
-    """C(q, dq) dq + G(q), ``(..., 3)`` [N m]."""
+    """C(q, dq) dq + G(q), ``(..., 3)`` [N m].
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      params: the biped.
+    Returns:
+      (..., 3) [N m].
+    """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
     q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2]
@@ -163,6 +239,12 @@ def extended_mass_matrix(q: np.ndarray, params: BipedParams) -> np.ndarray:
     """De(q) of the unpinned model, ``(..., 5, 5)`` (seed eq. 13).
 
     ``De = [[D, W'], [W, M I2]]`` with ``W = sum_i m_i J_i`` and ``M`` the total mass.
+
+    Args:
+      q: (..., 3) [rad] configuration (De does not depend on the foot position).
+      params: the biped.
+    Returns:
+      (..., 5, 5) over ``qe = (q1, q2, q3, x_e, y_e)``: the D block [kg m^2], W [kg m], M I2 [kg].
     """
     q = np.asarray(q, dtype=float)
     jac = kinematics.jacobians(q, params)
@@ -178,6 +260,13 @@ def extended_foot_jacobian(q: np.ndarray, params: BipedParams, foot: str = "swin
     """E = d p_foot / d qe of the unpinned model, ``(..., 2, 5)``.
 
     ``foot="swing_foot"`` gives the seed's E2; ``foot="stance_foot"`` gives E1 = [0, I2].
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      params: the biped.
+      foot: a name of ``kinematics.POINTS``.
+    Returns:
+      (..., 2, 5): [m/rad] in the q1, q2, q3 columns, the identity (dimensionless) in x_e, y_e.
     """
     q = np.asarray(q, dtype=float)
     j = kinematics.jacobians(q, params)[foot]
@@ -190,6 +279,13 @@ def extended_bias(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> np.ndar
 
     Rows 4-5 are ``sum_i m_i (dJ_i dq + g e_y)``: the force the ground must supply to the
     stance foot, less ``W ddq``, when the foot does not move.
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity (the foot's velocity is zero).
+      params: the biped.
+    Returns:
+      (..., 5): ``C dq + G`` [N m] in rows 1-3, the force terms [N] in rows 4-5 (x, y).
     """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
@@ -205,6 +301,14 @@ def ground_reaction_force(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, params
     From the last two rows of the unpinned model with the foot at rest:
     ``F = W ddq + sum_i m_i (dJ_i dq) + M g e_y``; equal to the total mass times the
     acceleration of the centre of mass plus its weight.
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      ddq: (..., 3) [rad/s^2] acceleration.
+      params: the biped.
+    Returns:
+      (..., 2) [N] (tangential x, normal y).
     """
     q = np.asarray(q, dtype=float)
     jac = kinematics.jacobians(q, params)

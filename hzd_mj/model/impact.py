@@ -30,16 +30,25 @@ R = np.array([[1.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 1.0]])
 
 
 def relabel(q: np.ndarray) -> np.ndarray:
-    """q+ = R q- : the old swing leg becomes the stance leg, ``(..., 3)``."""
+    """q+ = R q- : the old swing leg becomes the stance leg, ``(..., 3)``.
+
+    ``q``: (..., 3) [rad] pre-impact configuration; returns q+ (..., 3) [rad]. (R is linear, so
+    it relabels velocities [rad/s] alike.)
+    """
     return np.einsum("ij,...j->...i", R, np.asarray(q, dtype=float))
 
 
 def impact_matrices(q_minus: np.ndarray, params: BipedParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Linear maps of the impact at configuration q-.
 
-    Returns ``(Delta_dq, Delta_F, Delta_e)``: ``dq+ = Delta_dq @ dq-`` ``(3, 3)`` (relabeled),
-    ``F2 = Delta_F @ dq-`` ``(2, 3)`` [N s per rad/s] the impulse on the new stance foot, and
-    ``dqe+ = Delta_e @ dq-`` ``(5, 3)`` the extended velocity before relabeling.
+    Args:
+      q_minus: (..., 3) [rad] pre-impact configuration.
+      params: the biped.
+    Returns:
+      ``(Delta_dq, Delta_F, Delta_e)``: ``dq+ = Delta_dq @ dq-`` ``(..., 3, 3)`` (relabeled,
+      dimensionless), ``F2 = Delta_F @ dq-`` ``(..., 2, 3)`` [N s per rad/s] the impulse on the
+      new stance foot, and ``dqe+ = Delta_e @ dq-`` ``(..., 5, 3)`` the extended velocity
+      ``(dq1, dq2, dq3 [rad/s], dx_e, dy_e [m/s])`` before relabeling (per rad/s of dq-).
     """
     q_minus = np.asarray(q_minus, dtype=float)
     de = dynamics.extended_mass_matrix(q_minus, params)
@@ -63,8 +72,10 @@ def impact_map(
     """Impact map x+ = Delta(x-) (seed eq. 23-24).
 
     Args:
-      q_minus: (3,) [rad] pre-impact configuration (seed coordinates, old stance leg).
+      q_minus: (3,) [rad] pre-impact configuration (seed coordinates, old stance leg); leading
+        axes (..., 3) broadcast.
       dq_minus: (3,) [rad/s] pre-impact velocity.
+      params: the biped.
     Returns:
       ``(q_plus, dq_plus, impulse)``: relabeled post-impact configuration (3,) [rad] and
       velocity (3,) [rad/s], and the (horizontal, vertical) impulse of the ground on the new
@@ -79,7 +90,7 @@ def impact_map(
 
 @dataclass(frozen=True)
 class ImpactDetails:
-    """Everything the impact map knows about one footstrike (SI units)."""
+    """Everything the impact map knows about one footstrike (SI units; shapes by field below)."""
 
     q_plus: np.ndarray  # (3,) [rad] relabeled
     dq_plus: np.ndarray  # (3,) [rad/s] relabeled
@@ -102,6 +113,14 @@ def impact_details(q_minus: np.ndarray, dq_minus: np.ndarray, params: BipedParam
     (dqe+ - dqe-) = E2' F with E2 dqe+ = 0, so every generalized momentum but the swing foot's
     is kept, the angular momentum about the new stance foot among them. With v = 0 it is the
     seed's map (the same arithmetic, bit for bit).
+
+    Args:
+      q_minus: (3,) [rad] pre-impact configuration.
+      dq_minus: (3,) [rad/s] pre-impact velocity.
+      params: the biped.
+      foot_velocity: None, or (2,) [m/s] (x, y) velocity of the old stance foot before impact.
+    Returns:
+      ``ImpactDetails``; ``kinetic_energy_minus`` includes the foot's motion when it is given.
     """
     q_minus = np.asarray(q_minus, dtype=float)
     dq_minus = np.asarray(dq_minus, dtype=float)
@@ -150,7 +169,7 @@ class TwoContactImpact:
     dq_plus: np.ndarray  # (3,) [rad/s] relabeled (new stance coordinates)
     impulse_new: np.ndarray  # (2,) [N s] on the new stance foot (tangential, normal)
     impulse_old: np.ndarray  # (2,) [N s] on the old stance foot
-    mode_new: str
+    mode_new: str  # one of MODES
     mode_old: str
     velocity_new: np.ndarray  # (2,) [m/s] after impact
     velocity_old: np.ndarray  # (2,) [m/s] after impact
@@ -169,6 +188,16 @@ def impact_two_contacts(
     free); when the map's old-foot velocity points up it is a solution of this problem too.
     ``mu_old`` (default ``mu``) is the old stance foot's friction. Raises
     ``InfeasibleImpactError`` if no mode combination is consistent.
+
+    Args:
+      q_minus: (3,) [rad] pre-impact configuration (one state).
+      dq_minus: (3,) [rad/s] pre-impact velocity.
+      params: the biped.
+      mu: friction coefficient of the new stance foot (dimensionless).
+      mu_old: friction coefficient of the old stance foot, or None for ``mu``.
+    Returns:
+      ``TwoContactImpact`` of the first consistent mode combination, trying (new foot sticks,
+      old foot free) first; ``solutions`` counts all consistent ones.
     """
     from ..errors import InfeasibleImpactError
 

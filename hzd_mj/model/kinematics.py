@@ -16,6 +16,8 @@ accepts ``q`` of shape ``(..., 3)`` and broadcasts over the leading axes; points
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from .params import BipedParams
@@ -43,7 +45,14 @@ def _dunit(angle: np.ndarray) -> np.ndarray:
 
 
 def points(q: np.ndarray, params: BipedParams) -> dict[str, np.ndarray]:
-    """Positions of every named point relative to the stance foot, ``(..., 2)`` [m]."""
+    """Positions of every named point relative to the stance foot, ``(..., 2)`` [m].
+
+    Args:
+      q: (..., 3) [rad] configuration (q1, q2, q3).
+      params: the biped.
+    Returns:
+      Each name of ``POINTS`` -> its position (..., 2) [m] (x forward, y up).
+    """
     q = np.asarray(q, dtype=float)
     q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2]
     stance_dir = -_unit(q1)  # foot -> hip
@@ -61,7 +70,14 @@ def points(q: np.ndarray, params: BipedParams) -> dict[str, np.ndarray]:
 
 
 def jacobians(q: np.ndarray, params: BipedParams) -> dict[str, np.ndarray]:
-    """d point / d q for every named point, ``(..., 2, 3)`` [m/rad]."""
+    """d point / d q for every named point, ``(..., 2, 3)`` [m/rad].
+
+    Args:
+      q: (..., 3) [rad] configuration (q1, q2, q3).
+      params: the biped.
+    Returns:
+      Each name of ``POINTS`` -> its Jacobian (..., 2, 3) [m/rad] (rows x, y; columns q1, q2, q3).
+    """
     q = np.asarray(q, dtype=float)
     q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2]
     zero = np.zeros(q.shape[:-1] + (2,))
@@ -84,6 +100,13 @@ def jacobian_dot_qdot(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> dic
     """The velocity-product acceleration ``dJ/dt dq`` of every point, ``(..., 2)`` [m/s^2].
 
     A point's acceleration is ``J(q) ddq + jacobian_dot_qdot(q, dq)``.
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      dq: (..., 3) [rad/s] velocity.
+      params: the biped.
+    Returns:
+      Each name of ``POINTS`` -> (..., 2) [m/s^2] (x, y).
     """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
@@ -107,7 +130,10 @@ def jacobian_dot_qdot(q: np.ndarray, dq: np.ndarray, params: BipedParams) -> dic
 
 
 def point_masses(params: BipedParams) -> dict[str, float]:
-    """Mass carried by each point [kg] (massless points omitted)."""
+    """Mass carried by each point [kg] (massless points omitted).
+
+    Returns ``{"stance_leg_mass": m, "hip": Mh, "torso": Mt, "swing_leg_mass": m}`` [kg].
+    """
     return {
         "stance_leg_mass": params.m,
         "hip": params.Mh,
@@ -117,22 +143,38 @@ def point_masses(params: BipedParams) -> dict[str, float]:
 
 
 def swing_foot(q: np.ndarray, params: BipedParams) -> np.ndarray:
-    """Swing-foot position relative to the stance foot, ``(..., 2)`` [m] (x forward, y up)."""
+    """Swing-foot position relative to the stance foot, ``(..., 2)`` [m] (x forward, y up).
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      params: the biped.
+    Returns:
+      (..., 2) [m]; the same as ``points(q, params)["swing_foot"]``.
+    """
     q = np.asarray(q, dtype=float)
     q1, q12 = q[..., 0], q[..., 0] + q[..., 1]
     return params.r * np.stack([np.sin(q12) - np.sin(q1), np.cos(q1) - np.cos(q12)], axis=-1)
 
 
 def center_of_mass(q: np.ndarray, params: BipedParams) -> np.ndarray:
-    """Centre of mass relative to the stance foot, ``(..., 2)`` [m]."""
+    """Centre of mass relative to the stance foot, ``(..., 2)`` [m].
+
+    Args:
+      q: (..., 3) [rad] configuration.
+      params: the biped.
+    Returns:
+      (..., 2) [m] (x forward, y up).
+    """
     pts = points(q, params)
     masses = point_masses(params)
-    return sum(mass * pts[name] for name, mass in masses.items()) / params.total_mass
+    # typeshed types sum() as "... | Literal[0]" (its start value); a sum of (..., 2) arrays is an array
+    return cast(np.ndarray, sum(mass * pts[name] for name, mass in masses.items()) / params.total_mass)
 
 
 def swing_foot_ground_configuration(q1: float) -> float:
     """The q2 that puts the swing foot on the ground ahead of the stance foot: ``q2 = -2 q1``.
 
     The other root, ``q2 = 0``, is the straight-legged mid-stance scuff (legs aligned).
+    ``q1`` [rad] is the stance-leg angle; returns q2 [rad].
     """
     return -2.0 * q1

@@ -26,7 +26,19 @@ PARAM_DOC = {
 
 @dataclass(frozen=True)
 class BipedParams:
-    """Masses [kg], lengths [m] and gravity [m/s^2] of the biped; all positive and finite."""
+    """Masses [kg], lengths [m] and gravity [m/s^2] of the biped; all positive and finite.
+
+    Attributes:
+      r: leg length [m].
+      l: hip-to-torso-mass distance [m].
+      m: mass of each leg, at its midpoint [kg].
+      Mh: hip mass [kg].
+      Mt: torso mass [kg].
+      g: gravitational acceleration [m/s^2].
+
+    Raises ``SpecError`` for a value that is not a number, not positive and finite, or outside
+    ``limits.BOUNDS``; ints are stored as floats.
+    """
 
     r: float = 1.0
     l: float = 0.5
@@ -53,4 +65,5 @@ class BipedParams:
         return 2.0 * self.m + self.Mh + self.Mt
 
     def as_dict(self) -> dict[str, float]:
+        """The parameters by field name (r, l [m]; m, Mh, Mt [kg]; g [m/s^2])."""
         return {f.name: getattr(self, f.name) for f in fields(self)}

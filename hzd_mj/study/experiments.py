@@ -60,16 +60,26 @@ class Context:
     gains: ControllerParams
     simulation: SimulationParams
     gait: BezierGait
-    zd: object  # hzd.zero_dynamics.ZeroDynamics
-    q_minus: np.ndarray  # fixed point, pre-impact (analytic)
-    dq_minus: np.ndarray
-    analytic_eigenvalues: np.ndarray | None  # full-order Poincaré eigenvalues (poincare experiment)
+    zd: zero_dynamics.ZeroDynamics
+    q_minus: np.ndarray  # (3,) [rad] fixed point, pre-impact (analytic)
+    dq_minus: np.ndarray  # (3,) [rad/s]
+    analytic_eigenvalues: np.ndarray | None  # (5,) complex full-order Poincaré eigenvalues (poincare experiment)
     stance_unforced_acceleration: float  # a_u of MuJoCo's penetration formula [m/s^2]
 
 
 def make_context(params: BipedParams, gains: ControllerParams, simulation: SimulationParams, gait: BezierGait,
                  need_poincare: bool) -> Context:
-    """The shared context of a sweep's points (one per sweep, shipped to every worker)."""
+    """The shared context of a sweep's points (one per sweep, shipped to every worker).
+
+    Args:
+      params, gains, simulation, gait: the gait file's biped, PD gains, simulation settings, gait.
+      need_poincare: also find the full-order fixed point (its state becomes q_minus, dq_minus,
+        its eigenvalues analytic_eigenvalues); else q_minus, dq_minus are the zero dynamics'
+        orbit at s = 1.
+    Returns:
+      ``Context``. Raises ``SpecError`` when the gait has no periodic orbit (and
+      ``NoFixedPointError`` from the full-order Newton).
+    """
     zd = zero_dynamics.analyze(gait, params)
     if not zd.fixed_point_exists:
         raise SpecError("gait: the gait has no periodic orbit; a sweep needs a walking gait")
@@ -131,6 +141,8 @@ COLUMNS = {
 
 
 def settings_columns(p: Point) -> dict:
+    """SETTINGS_COLUMNS of a point: its resolved MuJoCo settings (timestep_s, coarse_timestep_s
+    ("" when none), control_dt_s [s], foot_radius_m [m], solref, solimp as text, ...)."""
     s = p.settings
     return {
         "preset": s.preset,
@@ -235,6 +247,17 @@ def evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, 
     that every process walks the same gait to the last bit (an optimized gait resolved again in
     another process, with another BLAS thread count, can differ in its last digits).
     ``progress(message)``: lines at most every HEARTBEAT_S while the chunk runs.
+
+    Args:
+      spec: the sweep (its experiment).
+      points: the chunk's points.
+      executor: ``"batch"`` (one fleet on mujoco's batch), ``"serial"`` or ``"warp"``.
+      nthread: threads of the batch.
+      ctx: the sweep's context.
+      progress: ``progress(line)``, or None.
+    Returns:
+      One dict per point, in the points' order, with the columns of ``COLUMNS[kind]``
+      (SI units, as the column names say).
     """
     global _heartbeat
     label = f"point {points[0].id}" if len(points) == 1 else f"points {points[0].id}-{points[-1].id}"
@@ -357,7 +380,14 @@ def _footstrikes(spec, ctx, points, executor, nthread):
 
 
 def perturbed_start(ctx: Context, p: Point):
-    """Pre-impact state of the fixed point with the point's perturbation, and its impact."""
+    """Pre-impact state of the fixed point with the point's perturbation, and its impact.
+
+    Args:
+      ctx: the sweep's context (its fixed point).
+      p: the point (start_dq_scale, start_torso_offset).
+    Returns:
+      ``(q-, dq-, q+, dq+)``: (3,) each, [rad] and [rad/s].
+    """
     q, dq = ctx.q_minus.copy(), ctx.dq_minus.copy() * p.start_dq_scale
     q[2] += p.start_torso_offset
     q_plus, dq_plus, _ = impact.impact_map(q, dq, ctx.params)

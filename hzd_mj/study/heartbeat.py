@@ -13,7 +13,12 @@ HEARTBEAT_S = 5.0
 
 
 class Heartbeat:
-    """Progress inside a chunk: footstrikes done over all walks of the fleets it runs."""
+    """Progress inside a chunk: footstrikes done over all walks of the fleets it runs.
+
+    Args (constructor):
+      say: ``say(line)`` prints one progress line.
+      label: what the lines name (``"point 3"``, ``"points 0-15"``).
+    """
 
     def __init__(self, say, label: str):
         self.say, self.label = say, label
@@ -23,6 +28,8 @@ class Heartbeat:
         self.fleet = 0
 
     def for_fleet(self, starts):
+        """``report(i, k, steps)`` for one fleet of walks ``starts`` (each with ``.steps``
+        footstrikes): walk i has done k footstrikes."""
         done = [0] * len(starts)
         total = sum(max(1, int(s.steps)) for s in starts)
         beat = self._beat(lambda fleet, now: f"fleet {fleet}, {sum(done)}/{total} footstrikes of {len(starts)} walks")

@@ -55,6 +55,9 @@ DEFAULT_PUSH_DURATION_S = 0.1
 
 @dataclass(frozen=True)
 class Experiment:
+    """What a sweep evaluates at every point (the sweep file's ``experiment``): ``kind`` is one
+    of KINDS; each other field applies to the kinds its comment names."""
+
     kind: str
     steps: int = 10  # walk: footstrikes; poincare: steps to settle
     analytic: bool = False  # walk: also walk the analytic model from the same start
@@ -74,11 +77,11 @@ class Point:
     """One point of a sweep: its id, the axis values it sets, its MuJoCo settings and start."""
 
     id: int
-    values: dict  # axis -> value, as written (JSON types)
+    values: dict  # axis -> value, as written in the sweep file (JSON types, its units)
     settings: MujocoSettings
-    start_dq_scale: float = 1.0
-    start_torso_offset: float = 0.0
-    push: tuple[float, float, float] | None = None  # (phase, duration [s], force [N])
+    start_dq_scale: float = 1.0  # the fixed point's pre-impact velocity times this (dimensionless)
+    start_torso_offset: float = 0.0  # added to the pre-impact torso angle q3 [rad]
+    push: tuple[float, float, float] | None = None  # (phase, duration [s], force [N]), phase of the first step
 
     @property
     def key(self) -> str:
@@ -88,14 +91,16 @@ class Point:
 
 @dataclass(frozen=True)
 class SweepSpec:
+    """A parsed sweep file (``product.sweep_file``)."""
+
     name: str
     description: str
-    gait_path: Path
+    gait_path: Path  # the gait file the sweep walks
     experiment: Experiment
-    base: dict
+    base: dict  # the base MuJoCo settings (``MujocoSettings.as_dict``) the points vary
     points: tuple[Point, ...]
-    chunk: int
-    raw: dict
+    chunk: int  # points per chunk (one fleet, one Ray task)
+    raw: dict  # the sweep file's JSON
 
     @property
     def digest(self) -> str:
@@ -108,7 +113,7 @@ class SweepSpec:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def varied(self) -> list[str]:
-        """Axes that take more than one value across the points."""
+        """Axes (names of AXES, in its order) that take more than one value across the points."""
         out = []
         for axis in AXES:
             vals = {json.dumps(p.values.get(axis)) for p in self.points}

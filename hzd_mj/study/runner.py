@@ -71,6 +71,21 @@ def run_sweep(
     many new points (the rest stay for a later resume). ``report(folder)`` is called, the
     folder still locked, once every point is stored. Returns all rows (strings, as in
     results.csv).
+
+    Args:
+      spec: the sweep.
+      context: ``context() -> experiments.Context``.
+      sweep_file: the sweep file's path (recorded in sweep.json).
+      out: the sweep folder.
+      executor: one of ``plan.EXECUTORS``.
+      threads: threads of the local batch (0: every CPU).
+      address: the Ray cluster's address, or None for a local one.
+      chunk: points per chunk, or None for ``spec.chunk``.
+      limit: most new points to run, or None for all.
+      progress: ``progress(line)``, or None.
+      report: ``report(folder_path)``, or None.
+    Returns:
+      Every stored row, by point id (dicts of strings).
     """
     progress = progress or (lambda msg: None)
     threads = threads or os.cpu_count() or 1
@@ -112,7 +127,9 @@ def _run_in(folder, spec: SweepSpec, context, executor, threads, address, chunk,
         rows_iter = _ray_chunks(spec, ctx, parts, threads, address)
     else:
         mode = {"serial": "serial", "warp": "warp"}.get(executor, "batch")
-        rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx, progress)) for part in parts)
+        # ctx is None only when parts is empty, and then evaluate is never called
+        rows_iter = ((part, experiments.evaluate(spec, part, mode, threads, ctx, progress))  # type: ignore[arg-type]
+                     for part in parts)
     for k, (part, rows) in enumerate(rows_iter):
         folder.add(rows)
         done = folder.rows()

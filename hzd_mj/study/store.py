@@ -225,10 +225,10 @@ def _aside(path: Path, tag: str) -> Path:
 class SweepFolder:
     """An open, locked sweep folder: its store, and what it said while opening."""
 
-    path: Path
-    db: sqlite3.Connection
-    kind: str
-    lock_fd: int
+    path: Path  # the sweep folder
+    db: sqlite3.Connection  # the store (autocommit; writes in explicit transactions)
+    kind: str  # the experiment's kind
+    lock_fd: int  # the descriptor holding the folder's lock (``folders.lock_file``)
     notes: list[str] = field(default_factory=list)
     created: list[Path] = field(default_factory=list)  # folders this command made (removed if it stores nothing)
     ident: tuple[int, int] | None = None  # the folder's (device, inode) when opened: ``gone``
@@ -290,6 +290,7 @@ class SweepFolder:
             raise gone
 
     def columns(self, rows: list[dict]) -> list[str]:
+        """The CSV header for ``rows``: the declared columns of the kind that occur, in order, then any others sorted."""
         from .experiments import COLUMNS
 
         present = {k for r in rows for k in r}
@@ -297,6 +298,7 @@ class SweepFolder:
         return declared + sorted(present - set(declared))
 
     def export_text(self) -> str:
+        """results.csv's text from the store (every row, by point id; missing cells empty)."""
         rows = self.rows()
         cols = self.columns(rows)
         buf = io.StringIO()
@@ -307,6 +309,7 @@ class SweepFolder:
         return buf.getvalue()
 
     def export(self) -> None:
+        """Write results.csv from the store (``export_text``, atomically through a temporary file)."""
         write_new(self.path / CSV, self.export_text().encode("utf-8"))
 
     def close(self, keep: bool = True) -> None:
@@ -330,7 +333,19 @@ def open_folder(out: Path, record: dict, kind: str, points: dict[int, str], sett
     its settings columns (as ``cell`` strings), to check an imported results.csv against.
     ``engine``: the running MuJoCo version; a folder whose points another version computed
     is refused. Every refusal is a one-line SpecError before any point is computed or any
-    file is moved."""
+    file is moved.
+
+    Args:
+      out: the sweep folder (made, with its parents, when missing).
+      record: sweep.json's content (its ``digest`` must match a reopened folder's).
+      kind: the experiment's kind (the store's declared schema, ``experiments.COLUMNS``).
+      points: point id -> key.
+      settings: point id -> settings columns, or None.
+      flag: the option the messages name.
+      engine: the running MuJoCo version, or None (not checked).
+    Returns:
+      The open, locked ``SweepFolder`` (``notes``: what opening it found).
+    """
     out = Path(out)
     check_name(out, flag)
     if out.is_symlink():
@@ -446,7 +461,15 @@ def _open_locked(out, record, kind, points, settings, fd, flag, engine) -> "Swee
 
 
 def import_legacy_csv(folder: "SweepFolder", points: dict[int, str], settings: dict[int, dict]) -> None:
-    """Import a results.csv written before the store existed, checking every row."""
+    """Import a results.csv written before the store existed, checking every row.
+
+    Args:
+      folder: the open folder (its new, empty store).
+      points: point id -> key of every point of the sweep file.
+      settings: point id -> its settings columns (``cell`` strings).
+    Intact rows are stored; a damaged file is moved aside as ``results.csv.corrupt-<n>``;
+    ``folder.notes`` gets one line either way.
+    """
     from .experiments import COLUMNS
 
     path = folder.path / CSV
