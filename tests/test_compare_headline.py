@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from hzd_mj.product.report import compare
-from hzd_mj.product.report import run_folder as rf
+from hzd_mj.product.report import verdicts as vd
+from hzd_mj.product.report.reader import RunFolder
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = ROOT / "tests" / "recorded"
@@ -60,13 +61,13 @@ def test_the_table_shows_the_converged_gap_and_budget_and_names_the_transient_me
     md = (out / "compare.md").read_text()
     gap = _row(md, "MuJoCo limit cycle: period gap vs HZD orbit (converged)")
     assert gap[0] == "-4.61 ± 0.01 %"
-    # the walk that has not converged: n/a, why, and what to do (the run's own words, run_folder.budget_unavailable_text)
-    assert gap[1] == "n/a: " + rf.budget_unavailable_text(NOT_CONVERGED)
+    # the walk that has not converged: n/a, why, and what to do (the run's own words, verdicts.budget_unavailable_text)
+    assert gap[1] == "n/a: " + vd.budget_unavailable_text(NOT_CONVERGED)
     assert "not converged after 6 footstrikes" in gap[1] and "walk at least 16 footstrikes" in gap[1]
     assert _row(md, "MuJoCo limit cycle: speed gap (converged)") == ["+4.51 %", "n/a"]
-    assert _row(md, "MuJoCo limit cycle: convergence")[0] == rf.convergence_text(BUDGET)
+    assert _row(md, "MuJoCo limit cycle: convergence")[0] == vd.convergence_text(BUDGET)
     assert _row(md, "MuJoCo limit cycle: period (converged)")[0] == "0.705013 s ± 0.086 ms"
-    for key, name in rf.BUDGET_SHORT.items():
+    for key, name in vd.BUDGET_SHORT.items():
         cells = _row(md, f"gait budget: {name} [points]")
         assert cells == [f"{100 * BUDGET['contributions'][key]:+.2f}", "n/a"], (key, cells)
     # the summary's period is the median over all steps: labelled so, never as the gait's period
@@ -78,8 +79,8 @@ def test_the_table_shows_the_converged_gap_and_budget_and_names_the_transient_me
 
 def test_a_run_without_a_budget_says_why(tmp_path):
     """A recorded folder with no gait_budget at all (a walk that fell or was too short)."""
-    a = rf.RunFolder(tmp_path, _metrics(None), {}, {}, [], [])
-    assert compare.converged_gap_text(a) == "n/a: " + rf.gait_level_verdict(a).text
+    a = RunFolder(tmp_path, _metrics(None), {}, {}, [], [])
+    assert compare.converged_gap_text(a) == "n/a: " + vd.gait_level_verdict(a.metrics).text
     assert "no converged walk" in compare.converged_gap_text(a)
     rows = compare.budget_rows([a])
     assert all(r[1] == "n/a" for r in rows[1:])
@@ -128,5 +129,5 @@ def test_compare_of_two_real_runs_shows_each_runs_converged_gap(tmp_path):
     assert gap[0] != f"{100 * b['transient_median_period_gap']:+.2f}"  # not the transient median
     s = json.loads((tmp_path / "short" / "metrics.json").read_text())["mujoco"]["gait_budget"]
     assert s["available"] is False and gap[1].startswith("n/a: not converged after 6 footstrikes")
-    assert _row(md, f"gait budget: {rf.BUDGET_SHORT['impact_transient']} [points]") == [
+    assert _row(md, f"gait budget: {vd.BUDGET_SHORT['impact_transient']} [points]") == [
         f"{100 * b['contributions']['impact_transient']:+.2f}", "n/a"]

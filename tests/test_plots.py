@@ -15,7 +15,7 @@ import pytest
 
 from hzd_mj.product.figures import plots, walk_figures
 from hzd_mj.product.input.gait_file import load_spec, resolve_gait
-from hzd_mj.product.report import report, run_folder
+from hzd_mj.product.report import report, captions, reader
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -225,7 +225,7 @@ def test_the_ground_force_figure_draws_the_mu_it_is_given_and_marks_zero_force(c
 
 
 def test_the_poincare_caption_and_the_first_step_rise(captured, tmp_path):
-    caption = run_folder.FIGURE_CAPTIONS["poincare.png"]
+    caption = captions.FIGURE_CAPTIONS["poincare.png"]
     assert "on the circle" not in caption and "centre" in caption and "k = 1" in caption
     jac = np.diag([1e-4, 1e-4, 0.69, 1e-5, 1e-5])
     jac[3, 2] = 3.0  # the slow mode moves dq2 more than dq1
@@ -264,7 +264,7 @@ def test_the_footstrike_figure_marks_the_control_ticks_and_fits_the_decay(captur
     ticks = np.sort(np.concatenate([ln.get_xdata() for ln in dots]))
     assert ticks == pytest.approx([0.25, 0.8, 1.25, 1.8, 2.25, 2.8], abs=0.03)
     assert "exp(-t / 0.50 ms)" in ax1.get_title()
-    caption = run_folder.FIGURE_CAPTIONS["impact_forces.png"]
+    caption = captions.FIGURE_CAPTIONS["impact_forces.png"]
     for words in ("τ/2 = 0.5 ms", "control ticks", "kinks", "spread", "2ζ²τ"):
         assert words in caption, words
 
@@ -280,13 +280,13 @@ def _run_folder(tmp_path) -> Path:
     (tmp_path / "metrics.json").write_text(json.dumps(metrics))
     import matplotlib.pyplot as plt
 
-    for name in run_folder.FIGURE_CAPTIONS:  # a 2 x 2 pixel PNG in place of each figure
+    for name in captions.FIGURE_CAPTIONS:  # a 2 x 2 pixel PNG in place of each figure
         plt.imsave(tmp_path / name, np.zeros((2, 2)))
     return tmp_path
 
 
 def test_each_figure_is_in_the_report_section_it_belongs_to(tmp_path):
-    doc = report.build(run_folder.load_run(_run_folder(tmp_path)))
+    doc = report.build(reader.load_run(_run_folder(tmp_path)))
     where, section, sub = {}, None, None
     for blk in doc.blocks:
         if blk[0] == "h" and blk[1] == 2:
@@ -300,7 +300,7 @@ def test_each_figure_is_in_the_report_section_it_belongs_to(tmp_path):
     for _, anchor, names in report.FIGURE_SECTIONS:
         for name in names:
             assert where[name] == ("figures", anchor), name
-    assert set(where) == set(run_folder.FIGURE_CAPTIONS)
+    assert set(where) == set(captions.FIGURE_CAPTIONS)
 
 
 def test_the_penetration_figure_is_titled_for_what_it_shows(captured, tmp_path):
@@ -309,8 +309,8 @@ def test_the_penetration_figure_is_titled_for_what_it_shows(captured, tmp_path):
     ax1 = captured[0].axes[0]
     assert "after each footstrike" in ax1.get_title() and "Sinking" not in ax1.get_title()
     assert [t.get_text() for t in ax1.get_legend().get_texts()] == ["step 1: from the analytic fixed point, no footstrike"]
-    assert "after each footstrike" in run_folder.FIGURE_TITLES["penetration_and_hip.png"]
-    assert "sinking" not in run_folder.FIGURE_CAPTIONS["penetration_and_hip.png"].lower()
+    assert "after each footstrike" in captions.FIGURE_TITLES["penetration_and_hip.png"]
+    assert "sinking" not in captions.FIGURE_CAPTIONS["penetration_and_hip.png"].lower()
 
 
 # ---------------------------------------------------------------------------------------------

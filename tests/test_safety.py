@@ -27,7 +27,7 @@ from hzd_mj import run as run_mod
 from hzd_mj import sweep as sweep_mod
 from hzd_mj.errors import SpecError
 from hzd_mj.product import cli, outdir
-from hzd_mj.product.report import compare, report, run_folder
+from hzd_mj.product.report import compare, report, captions, reader
 from hzd_mj.product.run import pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -505,7 +505,7 @@ def test_report_embeds_only_the_runs_own_files(workdir):
     os.symlink(secret, workdir / "r" / "leak.png")
     os.symlink(secret, workdir / "r" / "zero_dynamics_limit_cycle_copy.png")
     (workdir / "r" / "planted.png").write_bytes(b"\x89PNG planted")
-    run = run_folder.load_run(workdir / "r")
+    run = reader.load_run(workdir / "r")
     assert "leak.png" not in run.figures and "planted.png" not in run.figures
     html_path, _ = report.write_report(workdir / "r")
     import base64
@@ -518,7 +518,7 @@ def test_report_embeds_only_the_runs_own_files(workdir):
     fig.unlink()
     os.symlink(secret, fig)
     with pytest.raises(SpecError, match="symbolic link"):  # refused (issue 21), no longer skipped silently
-        run_folder.load_run(workdir / "r")
+        reader.load_run(workdir / "r")
 
 
 def test_help_prints_usage_once():

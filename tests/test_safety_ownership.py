@@ -29,14 +29,14 @@ from hzd_mj import run as run_mod
 from hzd_mj import sweep as sweep_mod
 from hzd_mj.errors import SpecError
 from hzd_mj.product import outdir
-from hzd_mj.product.report import report, run_folder
+from hzd_mj.product.report import report, captions, reader
 from hzd_mj.product.sweep import report as sweep_report
 
 ROOT = Path(__file__).resolve().parents[1]
 RESOLVED = ROOT / "gaits" / "optimized_resolved.json"
 USER_DATA = b"the user's own data: thesis chapter 3\n"
 
-RUN_FILES = sorted({*run_folder.FIGURE_CAPTIONS, *run_folder.VIDEO_CAPTIONS, "metrics.json", "gait.json",
+RUN_FILES = sorted({*captions.FIGURE_CAPTIONS, *captions.VIDEO_CAPTIONS, "metrics.json", "gait.json",
                     "gait_resolved.json", "gait_optimized.json", "report.html", "report.md", "trajectory_analytic.npz",
                     "trajectory_mujoco.npz", "biped3_run.xml"})
 """Every file a run writes into its folder (the figures and videos by the run's own captions)."""

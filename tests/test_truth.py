@@ -18,15 +18,13 @@ from hzd_mj.errors import SpecError
 from hzd_mj.hzd.gait import IMPACT_INVARIANCE_TOL
 from hzd_mj.product.figures import plots
 from hzd_mj.product.input.gait_file import load_spec, parse_spec
-from hzd_mj.product.report import document, run_folder
+from hzd_mj.product.report import document, verdicts
+from hzd_mj.product.report.reader import RunFolder, load_run
+from hzd_mj.tolerances import MUJOCO_SINK_TOL_M
 from hzd_mj.product.run import pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = sorted((ROOT / "tests" / "recorded").glob("*.metrics.json"))
-
-
-def _run(metrics: dict) -> run_folder.RunFolder:
-    return run_folder.RunFolder(Path("."), metrics, {}, {}, [], [])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -38,37 +36,37 @@ def test_every_fail_verdict_is_a_failed_check(path):
     """On every shipped gait's recorded metrics: a FAIL verdict has a failed check behind it
     (so exit 1), and every WARN says why it is not a FAIL."""
     m = json.loads(path.read_text())
-    verdicts = run_folder.verdicts(_run(m))
+    found = verdicts.verdicts(m)
     failed = [c for c in m["checks"] if not c["passed"]]
     backed = {c.get("verdict") for c in failed}
-    for v in verdicts:
+    for v in found:
         if v.status == "bad" and v.label != "Check failed":
             assert v.label in backed, (v, failed)
         if v.status == "warn":
             assert "WARN, not FAIL" in v.text, v
-    assert bool(failed) == any(v.status == "bad" for v in verdicts)
+    assert bool(failed) == any(v.status == "bad" for v in found)
 
 
-def _with_summary(**summary) -> run_folder.RunFolder:
+def _with_summary(**summary) -> verdicts.RunFolder:
     m = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
     m["mujoco"]["summary"].update(summary)
-    return _run(m)
+    return m
 
 
 def test_mujoco_sinking_has_its_own_tolerance_and_names_a_drifting_hip_for_what_it_is():
     """A stance foot that ends each stance deeper sinks (FAIL); a hip that drifts while the
     penetration does not grow is a gait still changing (WARN); the shipped walk is OK."""
-    tol = run_folder.MUJOCO_SINK_TOL_M
-    ok = run_folder.mujoco_sinking_verdict(_with_summary())
+    tol = MUJOCO_SINK_TOL_M
+    ok = verdicts.mujoco_sinking_verdict(_with_summary())
     assert ok.status == "ok" and "no sinking" in ok.text
-    sinks = run_folder.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=5 * tol))
+    sinks = verdicts.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=5 * tol))
     assert sinks.status == "bad" and sinks.text.startswith("sinks")
-    drifts = run_folder.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=0.0, hip_drift_per_step_m=-79.4e-6))
+    drifts = verdicts.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=0.0, hip_drift_per_step_m=-79.4e-6))
     assert drifts.status == "warn" and "WARN, not FAIL" in drifts.text and "still converging" in drifts.text
-    none = run_folder.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=None))
+    none = verdicts.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=None))
     assert none.status == "na"
     default = json.loads((ROOT / "tests" / "recorded" / "optimized_mujoco_default.metrics.json").read_text())
-    assert run_folder.mujoco_sinking_verdict(_run(default)).status == "warn"  # its hip moves 79 µm per step before it falls
+    assert verdicts.mujoco_sinking_verdict(default).status == "warn"  # its hip moves 79 µm per step before it falls
 
 
 def test_a_budget_share_whose_sign_is_not_its_energy_gain_says_why():
@@ -110,7 +108,7 @@ def test_non_invariant_bezier_gait_fails_and_its_zero_dynamics_are_not_verdicts(
     m = outcome.metrics
     assert m["gait"]["impact_invariance_residual"] > IMPACT_INVARIANCE_TOL
     assert outcome.exit_code == 1
-    by_label = {v.label: v for v in run_folder.verdicts(_run(m))}
+    by_label = {v.label: v for v in verdicts.verdicts(m)}
     assert by_label["Impact invariance"].status == "bad"
     assert by_label["Zero-dynamics fixed point"].status == "na"
     assert by_label["Physical gait"].status == "na"
@@ -119,12 +117,30 @@ def test_non_invariant_bezier_gait_fails_and_its_zero_dynamics_are_not_verdicts(
 
 def test_friction_check_has_a_tolerance():
     """An active friction constraint sits at mu to the optimizer's tolerance; that is not a failure,
-    but a ratio clearly above mu is."""
-    m = {"zero_dynamics": {"friction_mu": 0.6, "max_friction_ratio": 0.6000000000014337, "min_normal_force_N": 100.0,
-                           "impact_impulse_Ns": [1.0, 10.0], "trailing_foot_lift_velocity_mps": 0.1}, "gait": {"swing_foot_at_s1_m": [0.5, 0.0]}}
-    assert run_folder.physical_reasons(m) == []
-    m["zero_dynamics"]["max_friction_ratio"] = 0.6 * (1 + 1e-6)
-    assert run_folder.physical_reasons(m) and "friction ratio" in run_folder.physical_reasons(m)[0]
+    but a ratio clearly above mu is. (The optimized gait's peak |Ft|/Fn is 0.537, so mu is set just
+    below it: by 1e-12 relative, inside FRICTION_TOL = 1e-9, and by 1e-6, outside.)"""
+    from hzd_mj.hzd import zero_dynamics
+    from hzd_mj.product.input.gait_file import resolve_gait
+    from hzd_mj.product.run.metrics import FRICTION_TOL, zero_dynamics_metrics
+
+    spec = load_spec(ROOT / "gaits" / "optimized.json")
+    zd = zero_dynamics.analyze(resolve_gait(spec.gait, spec.model).gait, spec.model)
+    peak = zero_dynamics_metrics(zd, 0.6)["max_friction_ratio"]
+    assert 1e-12 < FRICTION_TOL < 1e-6
+    inside = zero_dynamics_metrics(zd, peak / (1 + 1e-12))
+    assert inside["physical"] and inside["physical_reasons"] == []
+    outside = zero_dynamics_metrics(zd, peak / (1 + 1e-6))
+    assert not outside["physical"] and "friction cone" in outside["physical_reasons"][0]
+
+
+def test_the_physical_verdict_quotes_the_reasons_the_run_stored():
+    """The verdict reads metrics.json's stored reasons (zero_dynamics.physical_reasons), word for
+    word; it does not recompute them."""
+    m = json.loads((ROOT / "tests" / "recorded" / "seed_phase_guard.metrics.json").read_text())
+    v = verdicts.physical_verdict(m)
+    assert v.status == "bad" and v.text == "no: " + "; ".join(m["zero_dynamics"]["physical_reasons"])
+    m["zero_dynamics"]["physical_reasons"] = ["a stored reason"]
+    assert verdicts.physical_verdict(m).text == "no: a stored reason"
 
 
 def test_optimized_gait_meets_its_physical_constraints_on_a_dense_grid():
@@ -403,7 +419,7 @@ def test_a_walk_without_a_budget_says_why_and_is_never_called_the_limit_cycle(tm
     from hzd_mj.product.run import summary
 
     m = _with_budget(budget)
-    v = run_folder.gait_level_verdict(_run(m))
+    v = verdicts.gait_level_verdict(m)
     assert "limit cycle" not in v.label and "closure" not in v.text.replace("no closure verdict", "")
     if budget["converged"]:
         assert v.status == "na" and "budget n/a" in v.text and "bounces" in v.text
@@ -431,7 +447,7 @@ def test_a_converged_budget_says_after_how_many_footstrikes_and_at_what_rate():
          "contributions": {"impact_transient": -0.0331, "impact_ratio": -0.0103, "stance_contact": -0.0005,
                            "control_sampling": -0.0026, "residual": 0.0001}}
     m = _with_budget(b)
-    v = run_folder.gait_level_verdict(_run(m))
+    v = verdicts.gait_level_verdict(m)
     assert v.status == "ok" and "converged after 12 footstrikes (rate 0.691 ± 0.0042)" in v.text
     assert "converged after 12 footstrikes (rate 0.691 ± 0.0042)" in summary.summary_table(m)
 
@@ -541,7 +557,7 @@ def test_a_short_walk_is_reported_not_converged_with_its_extrapolation(tmp_path,
     assert "not converged after 5 footstrikes" in table and "extrapolated" in table and "MuJoCo limit cycle" not in table
     md = (out / "report.md").read_text()
     assert "not converged after 5 footstrikes" in md and "n/a: " in md
-    v = run_folder.gait_level_verdict(run_folder.load_run(out))
+    v = verdicts.gait_level_verdict(load_run(out))
     assert v.status == "warn" and "not converged" in v.text
     _no_nan(md)
 
@@ -582,12 +598,12 @@ def test_the_budget_row_whose_sign_is_not_its_energy_gains_explains_itself():
     m = json.loads((ROOT / "docs" / "numbers" / "optimized.metrics.json").read_text())
     b = m["mujoco"]["gait_budget"]
     note = "Its sign is not its E gain's"
-    plain = document.render_md(report.build(_run(m)))
+    plain = document.render_md(report.build(RunFolder(Path("."), m, {}, {}, [], [])))
     assert note not in plain or b["per_step_zeta_gain"]["stance_contact"] + b["per_step_zeta_gain"]["impact_map"] < 0
     b["per_step_zeta_gain"]["stance_contact"] = -0.0612 - b["per_step_zeta_gain"]["impact_map"]
     b["contributions"]["stance_contact"] = -0.0005
     b["stance_timing_s"] = -0.0006 * m["zero_dynamics"]["period_s"]
-    text = document.render_md(report.build(_run(m)))
+    text = document.render_md(report.build(RunFolder(Path("."), m, {}, {}, [], [])))
     row = next(line for line in text.splitlines() if line.startswith("| stance on soft contact (the rolling foot"))
     assert note in row and "-0.06 %" in row and "+0.01 %" in row, row  # timing -0.06, through E +0.01, total -0.05
 
@@ -599,8 +615,8 @@ def test_the_stance_table_explains_step_1s_force_error_where_it_stands_out():
     from hzd_mj.product.report import document, report
 
     m = json.loads((ROOT / "docs" / "numbers" / "optimized.metrics.json").read_text())
-    text = document.render_md(report.build(_run(m)))
+    text = document.render_md(report.build(RunFolder(Path("."), m, {}, {}, [], [])))
     assert "Step 1's normal-force error" in text and "edge of contact" in text
     for st in m["mujoco"]["stances"]:
         st["normal_force_rms_error"] = 0.01
-    assert "Step 1's normal-force error" not in document.render_md(report.build(_run(m)))
+    assert "Step 1's normal-force error" not in document.render_md(report.build(RunFolder(Path("."), m, {}, {}, [], [])))

@@ -8,7 +8,7 @@ import math
 
 from ..figures.ablation import ABLATION_LABELS
 from .document import Doc, get, num
-from .run_folder import RunFolder
+from .reader import RunFolder
 
 __all__ = ["ABLATION_FIGURE", "section_ablation"]
 

@@ -36,7 +36,8 @@ from pathlib import Path
 from ...errors import SpecError
 from ...tolerances import IMPACT_TOLERANCE
 from .. import cli
-from . import document as dm, run_folder as rf
+from . import document as dm, verdicts as vd
+from .reader import RunFolder, load_run
 from ..outdir import OutputFolder, interrupted_line, writing
 
 __all__ = [
@@ -78,7 +79,7 @@ def default_out(names: list[str]) -> Path:
     return RUNS_DIR / ("compare_" + "_".join(parts))
 
 
-def _labels(runs: list[rf.RunFolder]) -> list[str]:
+def _labels(runs: list[RunFolder]) -> list[str]:
     names = [r.name for r in runs]
     return [f"{n} ({r.path.name})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
 
@@ -159,7 +160,7 @@ def metric_changes(ref: dict, other: dict) -> dict:
     }
 
 
-def input_changes(ref: rf.RunFolder, other: rf.RunFolder) -> list[str]:
+def input_changes(ref: RunFolder, other: RunFolder) -> list[str]:
     """The fields of the explicit gait file (gait_resolved.json) that differ, name and
     description aside; the gait file as given when a run has no resolved file."""
     a = ref.resolved or ref.gait_file
@@ -169,7 +170,7 @@ def input_changes(ref: rf.RunFolder, other: rf.RunFolder) -> list[str]:
     return sorted(k for k in set(fa) | set(fb) if fa.get(k, "(absent)") != fb.get(k, "(absent)"))
 
 
-def environment_changes(ref: rf.RunFolder, other: rf.RunFolder) -> list[tuple[str, str, str]]:
+def environment_changes(ref: RunFolder, other: RunFolder) -> list[tuple[str, str, str]]:
     ea, eb = ref.metrics.get("environment") or {}, other.metrics.get("environment") or {}
     return [(k, str(ea.get(k, "n/a")), str(eb.get(k, "n/a"))) for k in ENVIRONMENT_KEYS if ea.get(k) != eb.get(k)]
 
@@ -182,7 +183,7 @@ def _change_text(largest) -> str:
     return f"{key}: {dm.num(a, sig=6) if rel is not None else a} → {dm.num(b, sig=6) if rel is not None else b} ({size})"
 
 
-def section_what_moved(doc: dm.Doc, runs: list[rf.RunFolder], labels: list[str]) -> None:
+def section_what_moved(doc: dm.Doc, runs: list[RunFolder], labels: list[str]) -> None:
     """Against the first run: which inputs and versions differ, and which results moved."""
     doc.h(2, "What differs, and what moved", "moved")
     ref, ref_label = runs[0], labels[0]
@@ -218,28 +219,28 @@ def _points(v) -> str:
     return "n/a" if x is None else f"{100 * x:+.2f}"
 
 
-def converged_gap_text(run: rf.RunFolder) -> str:
+def converged_gap_text(run: RunFolder) -> str:
     """MuJoCo's converged period gap against the HZD orbit with its uncertainty, "-4.61 ± 0.01 %",
-    or "n/a: <why>" (the run_folder text of a walk with no budget, or none formed)."""
+    or "n/a: <why>" (the verdicts' text of a walk with no budget, or none formed)."""
     b = dm.get(run.mujoco, "gait_budget")
     if not isinstance(b, dict):
-        return "n/a: " + rf.gait_level_verdict(run).text
-    if not rf.budget_available(b):
-        return "n/a: " + rf.budget_unavailable_text(b)
+        return "n/a: " + vd.gait_level_verdict(run.metrics).text
+    if not vd.budget_available(b):
+        return "n/a: " + vd.budget_unavailable_text(b)
     unc = dm.real(b.get("period_gap_measured_uncertainty"))
     return _points(b.get("period_gap_measured")) + (f" ± {100 * unc:.2f}" if unc is not None else " (uncertainty n/a)") + " %"
 
 
-def budget_rows(runs: list[rf.RunFolder]) -> list[list[str]]:
+def budget_rows(runs: list[RunFolder]) -> list[list[str]]:
     """The headline rows of the comparison, from each run's ``mujoco.gait_budget`` (the same
-    fields and words as the run's summary and report, run_folder's budget functions): MuJoCo's
+    fields and words as the run's summary and report, the verdicts' budget functions): MuJoCo's
     converged period gap against the HZD orbit with its uncertainty, the converged period and
     speed gap, how the walk converged, and one row per budget contribution (BUDGET_SHORT). A run
     without a budget gets "n/a: <why>" in the first row and "n/a" below it."""
     def available(fn):
         def cell(r) -> str:
             b = dm.get(r.mujoco, "gait_budget")
-            return fn(b) if rf.budget_available(b) else "n/a"
+            return fn(b) if vd.budget_available(b) else "n/a"
         return cell
 
     def period(b) -> str:
@@ -247,19 +248,19 @@ def budget_rows(runs: list[rf.RunFolder]) -> list[list[str]]:
         return dm.num(b.get("converged_period_s"), "s", 6) + (f" ± {dm.msec(unc, 2)}" if unc is not None else "")
 
     def convergence(b) -> str:
-        return rf.convergence_text(b) if "converged" in b else f"converged after {dm.num(b.get('steps_to_converge'))} footstrikes"
+        return vd.convergence_text(b) if "converged" in b else f"converged after {dm.num(b.get('steps_to_converge'))} footstrikes"
 
     rows = [["MuJoCo limit cycle: period gap vs HZD orbit (converged)"] + [converged_gap_text(r) for r in runs],
             ["MuJoCo limit cycle: period (converged)"] + [available(period)(r) for r in runs],
             ["MuJoCo limit cycle: speed gap (converged)"] + [available(lambda b: _points(b.get("speed_gap_measured")) + " %")(r) for r in runs],
             ["MuJoCo limit cycle: convergence"] + [available(convergence)(r) for r in runs]]
-    for key, name in rf.BUDGET_SHORT.items():
+    for key, name in vd.BUDGET_SHORT.items():
         rows.append([f"gait budget: {name} [points]"] + [available(lambda b, k=key: _points((b.get("contributions") or {}).get(k)))(r)
                                                          for r in runs])
     return rows
 
 
-def _table(runs: list[rf.RunFolder], labels: list[str]) -> tuple[list[str], list[list[str]]]:
+def _table(runs: list[RunFolder], labels: list[str]) -> tuple[list[str], list[list[str]]]:
     def s(run, *keys):
         return dm.get(run.mujoco, "summary", *keys)
 
@@ -294,12 +295,12 @@ def _table(runs: list[rf.RunFolder], labels: list[str]) -> tuple[list[str], list
         row("gait form", lambda r: str(r.metrics.get("gait_form", "n/a"))),
         row("MuJoCo preset", preset),
         row("guard", lambda r: str(dm.get(r.metrics, "analytic", "guard", default="n/a"))),
-        row("analytic walk", lambda r: _walk(rf.analytic_walk_verdict(r))),
-        row("MuJoCo walk", lambda r: _walk(rf.mujoco_walk_verdict(r))),
-        row("analytic steps", lambda r: f"{dm.num(dm.get(r.metrics, 'analytic', 'steps_completed'))} of {dm.num(rf.steps_requested(r))}"),
+        row("analytic walk", lambda r: _walk(vd.analytic_walk_verdict(r.metrics))),
+        row("MuJoCo walk", lambda r: _walk(vd.mujoco_walk_verdict(r.metrics))),
+        row("analytic steps", lambda r: f"{dm.num(dm.get(r.metrics, 'analytic', 'steps_completed'))} of {dm.num(r.steps_requested)}"),
         row("MuJoCo footstrikes", lambda r: f"{dm.num(dm.get(r.mujoco, 'steps_completed'))} of {dm.num(dm.get(r.mujoco, 'steps_requested'))}" if r.mujoco else "n/a"),
         row("zero dynamics", zd_text),
-        row("full-order Poincaré, largest |eigenvalue|", lambda r: dm.num(rf.largest_eigenvalue(r))),
+        row("full-order Poincaré, largest |eigenvalue|", lambda r: dm.num(vd.largest_eigenvalue(r.metrics))),
         row("physical gait", lambda r: dm.num(dm.get(r.metrics, "zero_dynamics", "physical"))),
         row(f"period, analytic / MuJoCo {TRANSIENT}", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'period_s'), 's')} / {dm.num(s(r, 'period_s'), 's')}"),
         row(f"speed, analytic / MuJoCo {TRANSIENT}", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'speed_mps'), 'm/s')} / {dm.num(s(r, 'speed_mps'), 'm/s')}"),
@@ -318,7 +319,7 @@ def _table(runs: list[rf.RunFolder], labels: list[str]) -> tuple[list[str], list
     return ["quantity"] + labels, rows
 
 
-def _velocity_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> None:
+def _velocity_figure(runs: list[RunFolder], labels: list[str], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -356,7 +357,7 @@ def _velocity_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) ->
     plt.close(fig)
 
 
-def _sinking_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> None:
+def _sinking_figure(runs: list[RunFolder], labels: list[str], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -374,7 +375,7 @@ def _sinking_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> 
     values_all = []
     for j, (name, fn) in enumerate(series):
         vals = [dm.real(fn(r)) for r in runs]
-        mmv = [v * 1e3 if v is not None and v > rf.TINY_M else np.nan for v in vals]
+        mmv = [v * 1e3 if v is not None and v > dm.TINY_M else np.nan for v in vals]
         values_all += [v for v in mmv if np.isfinite(v)]
         pos = x + (j - (len(series) - 1) / 2) * width
         ax.bar(pos, mmv, width, label=name)
@@ -402,7 +403,7 @@ def _sinking_figure(runs: list[rf.RunFolder], labels: list[str], path: Path) -> 
     plt.close(fig)
 
 
-def build(runs: list[rf.RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
+def build(runs: list[RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
     """The comparison document; figures are read from ``fig_dir``, links are relative to ``out_dir``."""
     labels = _labels(runs)
     doc = dm.Doc(title="hzd_mj comparison: " + ", ".join(labels))
@@ -413,11 +414,11 @@ def build(runs: list[rf.RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
     doc.h(2, "Verdicts", "verdicts")
     items = []
     for label, run in zip(labels, runs):
-        vs = rf.verdicts(run)
+        vs = vd.verdicts(run.metrics)
         worst = "bad" if any(v.status == "bad" for v in vs) else "warn" if any(v.status == "warn" for v in vs) else "ok"
         bad = [v.label for v in vs if v.status == "bad"]
-        text = "; ".join([_walk(rf.analytic_walk_verdict(run)).replace("walks", "analytic walks").replace("falls", "analytic falls", 1),
-                          _walk(rf.mujoco_walk_verdict(run)).replace("walks", "MuJoCo walks", 1).replace("falls", "MuJoCo falls", 1)])
+        text = "; ".join([_walk(vd.analytic_walk_verdict(run.metrics)).replace("walks", "analytic walks").replace("falls", "analytic falls", 1),
+                          _walk(vd.mujoco_walk_verdict(run.metrics)).replace("walks", "MuJoCo walks", 1).replace("falls", "MuJoCo falls", 1)])
         text += "; MuJoCo's converged period gap vs the HZD orbit: " + converged_gap_text(run)
         if bad:
             text += "; failing: " + ", ".join(dict.fromkeys(bad))
@@ -438,12 +439,12 @@ def build(runs: list[rf.RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
     return doc
 
 
-def failing(run: rf.RunFolder) -> bool:
+def failing(run: RunFolder) -> bool:
     """Whether a compared run makes the comparison exit 1: a failed check in its metrics.json, or a
     FAIL verdict as the comparison's Verdicts draw it (the run's own exit 1, for a folder of
     this hzd_mj; also for an older folder whose checks do not yet back every verdict)."""
     checks = [c for c in (run.metrics.get("checks") or []) if isinstance(c, dict)]
-    return any(not c.get("passed", True) for c in checks) or any(v.status == "bad" for v in rf.verdicts(run))
+    return any(not c.get("passed", True) for c in checks) or any(v.status == "bad" for v in vd.verdicts(run.metrics))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -460,7 +461,7 @@ def _main(args, stage: cli.Stage) -> int:
     stage("run folders")
     if len(args.runs) < 2:
         raise SpecError(f"compare: give at least two run folders, got {len(args.runs)}")
-    runs = [rf.load_run(Path(d), what="compare") for d in args.runs]
+    runs = [load_run(Path(d), what="compare") for d in args.runs]
     out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
     for r in runs:
         real, out_real = r.path.resolve(), out_dir.resolve()

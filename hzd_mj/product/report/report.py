@@ -23,8 +23,9 @@ from typing import Any, Callable
 from ...errors import SpecError
 from .document import Doc, get, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
 from .ablation import ABLATION_FIGURE, section_ablation
-from .run_folder import (FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS, RunFolder, budget_available, convergence_text,
-    load_run, steps_requested, verdicts)
+from .captions import FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS
+from .reader import RunFolder, load_run
+from .verdicts import budget_available, convergence_text, verdicts
 
 __all__ = [
     "BUDGET_FIGURE", "FIGURE_SECTIONS", "ZD_SPEC", "build", "main", "section_figures", "section_gait", "section_tables", "section_videos",
@@ -75,7 +76,7 @@ def section_what_was_run(doc: Doc, run: RunFolder) -> None:
     sim = get(run.resolved, "simulation", default={})
     start = m.get("start") or {}
     rows = [
-        ("steps requested", num(steps_requested(run))),
+        ("steps requested", num(run.steps_requested)),
         ("guard", _text(sim.get("guard") or get(m, "analytic", "guard"))),
         ("start", f"{start.get('from', 'n/a')}, dq1⁻ = {num(start.get('dq1_minus'), 'rad/s')}"),
         ("contact violation", _text(sim.get("contact_violation"))),
@@ -197,7 +198,7 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
     viol = an.get("contact_violations") or []
     rows = [
         ("guard", _text(an.get("guard"))),
-        ("steps completed", f"{num(an.get('steps_completed'))} of {num(steps_requested(run))}"),
+        ("steps completed", f"{num(an.get('steps_completed'))} of {num(run.steps_requested)}"),
         ("fell", _text(an.get("fell"))),
         ("fall reason", _text(an.get("fall_reason")) if an.get("fall_reason") else "none"),
         ("contact violations", f"{len(viol)}" + (f"; first: {viol[0]}" if viol else "")),
@@ -500,7 +501,7 @@ def build(run: RunFolder, folder_name: str | None = None) -> Doc:
     if isinstance(desc, str) and desc.strip():
         doc.p(desc.strip())
     doc.h(2, "Verdicts", "verdicts")
-    doc.verdicts(verdicts(run))
+    doc.verdicts(verdicts(run.metrics))
     section_what_was_run(doc, run)
     section_gait(doc, run)
     section_ablation(doc, run)  # the measured effects lead; the budget's model follows

@@ -127,10 +127,11 @@ def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
     return out
 
 
-def analytic_metrics(result: HybridResult, guard: str, poincare=None, perturbation=None) -> dict:
+def analytic_metrics(result: HybridResult, guard: str, poincare=None, perturbation=None, *, steps_requested: int) -> dict:
     steps = result.steps
     return {
         "guard": guard,
+        "steps_requested": steps_requested,
         "steps_completed": result.steps_completed,
         "fell": result.fell,
         "fall_reason": result.fall_reason,

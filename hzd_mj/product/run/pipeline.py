@@ -27,7 +27,7 @@ from ..figures import plots, walk_figures
 from ..input.gait_file import RunSpec, resolve_gait
 from ..interrupts import raise_pending
 from ..figures.render_settings import threaded_gl
-from ..report.run_folder import RunFolder, verdicts
+from ..report.verdicts import verdicts
 from .staging import Background, StageClock, video_stage
 from .summary import environment, summary_table  # noqa: F401  (summary_table: run's)
 
@@ -290,7 +290,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "gait": {**g_metrics, "dq1_minus_nominal": resolved.dq1_minus_nominal},
         "optimization": opt_metrics,
         "zero_dynamics": zd_metrics,
-        "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances),
+        "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances, steps_requested=sim.steps),
         "mujoco": mujoco_section,
         "video": video_section,
         "checks": checks,
@@ -350,10 +350,9 @@ def preload_video_modules() -> None:
 def verdict_checks(out: dict, checks: list[dict]) -> list[dict]:
     """A failed check for every FAIL verdict that no failed check backs yet, so that every FAIL
     the report shows is a failed check and exit code 1 (README: "Verdicts and exit codes")."""
-    run = RunFolder(path=Path("."), metrics={**out, "checks": checks}, gait_file={}, resolved={}, figures=[], videos=[])
     backed = {c.get("verdict") for c in checks if not c["passed"]}
     added = []
-    for v in verdicts(run):
+    for v in verdicts({**out, "checks": checks}):
         if v.status == "bad" and v.label != "Check failed" and v.label not in backed:
             added.append({"name": v.label, "passed": False, "detail": v.text, "verdict": v.label})
             backed.add(v.label)

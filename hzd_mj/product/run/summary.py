@@ -10,7 +10,8 @@ import numpy as np
 from ... import __version__
 from ...engine import versions
 from ..report.document import real
-from ..report.run_folder import BUDGET_SHORT, MUJOCO_SINK_TOL_M, budget_available, budget_unavailable_text, convergence_text
+from ...tolerances import MUJOCO_SINK_TOL_M
+from ..report.verdicts import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
 
 __all__ = ["cpu_model", "environment", "summary_table"]
 

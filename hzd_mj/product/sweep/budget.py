@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 
 from ..report.document import Verdict
 from ..figures.plots import BUDGET_LABELS, save_figure
-from ..report.run_folder import BUDGET_CLOSURE_TOL
+from ...tolerances import BUDGET_CLOSURE_TOL
 
 __all__ = ["budget_figures", "CONTRIBUTIONS", "FIGURE_CAPTIONS", "fig_multirate", "MULTIRATE_TARGET", "multirate_against_fixed", "multirate_verdict", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget"]
 

@@ -1,0 +1,120 @@
+"""A run folder, read back: its metrics, gait files and own figures and videos. The reader only
+reads: what a run folder says is judged in ``verdicts``, drawn in ``report`` and ``compare``."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+from ...errors import SpecError
+from .captions import FIGURE_CAPTIONS, VIDEO_CAPTIONS
+from .document import get, read_regular_file
+
+__all__ = ["RunFolder", "load_run", "mujoco_section"]
+
+
+def mujoco_section(metrics: dict) -> dict | None:
+    """metrics.json's ``mujoco`` section when the twin ran; None when it was skipped or not run."""
+    mj = metrics.get("mujoco")
+    return mj if isinstance(mj, dict) and "skipped" not in mj else None
+
+
+
+
+@dataclass
+class RunFolder:
+    path: Path
+    metrics: dict
+    gait_file: dict  # gait.json (the input), {} if absent or unreadable
+    resolved: dict  # gait_resolved.json, {} if absent or unreadable
+    figures: list[str]  # PNG file names, known ones first in the run stage's order
+    videos: list[str]  # MP4 file names, known ones first
+
+    @property
+    def name(self) -> str:
+        return str(self.metrics.get("name") or self.path.name)
+
+    @property
+    def mujoco(self) -> dict | None:
+        """The MuJoCo section when the twin ran; None when it was skipped or not run."""
+        return mujoco_section(self.metrics)
+
+    @property
+    def steps_requested(self) -> int | None:
+        """Analytic steps the run asked for: metrics.json's ``analytic.steps_requested``, else (a
+        folder written before the key) gait_resolved.json's simulation.steps, which --steps sets."""
+        steps = get(self.metrics, "analytic", "steps_requested")
+        if steps is None:
+            steps = get(self.resolved, "simulation", "steps")
+        return steps if isinstance(steps, int) and not isinstance(steps, bool) else None
+
+
+def _own_files(run_dir: Path) -> list[str]:
+    """The files of a run folder a report may show: those its marker says the run wrote, else
+    (a folder written before the marker) the run stage's own figure and video names; regular
+    files with one name only. A listed name that is a symbolic link or a hard link (a file with
+    a second name, possibly a user's) is a one-line SpecError: never read through."""
+    from ...folders import written_files
+
+    listed = written_files(run_dir)
+    names = listed if listed is not None else [*FIGURE_CAPTIONS, *VIDEO_CAPTIONS]
+    out = []
+    for name in names:
+        if "/" in name or name.startswith("."):
+            continue
+        try:
+            st = os.lstat(run_dir / name)
+        except OSError:
+            continue
+        if stat.S_ISLNK(st.st_mode) or (stat.S_ISREG(st.st_mode) and st.st_nlink > 1):
+            what = "a symbolic link" if stat.S_ISLNK(st.st_mode) else f"a hard link ({st.st_nlink} names)"
+            raise SpecError(f"report: {run_dir / name} is {what}; a report reads only the run's own files, never"
+                            " through a link: move it away")
+        if stat.S_ISREG(st.st_mode):
+            out.append(name)
+    return out
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(read_regular_file(path).decode("utf-8"))
+    except (OSError, ValueError, SpecError):
+        return None
+
+
+def _ordered(names: Iterable[str], known: dict[str, str]) -> list[str]:
+    names = set(names)
+    return [n for n in known if n in names] + sorted(n for n in names if n not in known)
+
+
+def load_run(run_dir: Path | str, what: str = "report") -> RunFolder:
+    """Read a run folder. A missing folder or metrics.json raises SpecError naming the path."""
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        raise SpecError(f"{what}: run folder {run_dir} does not exist")
+    if not run_dir.is_dir():
+        raise SpecError(f"{what}: {run_dir} is not a folder; give a run folder written by python -m hzd_mj.run")
+    metrics_path = run_dir / "metrics.json"
+    if not metrics_path.is_file():
+        raise SpecError(f"{what}: {metrics_path} not found; is {run_dir} a run folder written by python -m hzd_mj.run?")
+    try:
+        metrics = json.loads(read_regular_file(metrics_path).decode("utf-8"))
+    except (OSError, ValueError) as err:
+        raise SpecError(f"{what}: {metrics_path} is not valid JSON ({str(err).splitlines()[0]})") from None
+    if not isinstance(metrics, dict):
+        raise SpecError(f"{what}: {metrics_path} does not hold a JSON object")
+    gait_file = _read_json(run_dir / "gait.json")
+    resolved = _read_json(run_dir / "gait_resolved.json")
+    files = _own_files(run_dir)
+    return RunFolder(
+        path=run_dir,
+        metrics=metrics,
+        gait_file=gait_file if isinstance(gait_file, dict) else {},
+        resolved=resolved if isinstance(resolved, dict) else {},
+        figures=_ordered((f for f in files if f.lower().endswith(".png")), FIGURE_CAPTIONS),
+        videos=_ordered((f for f in files if f.lower().endswith(".mp4")), VIDEO_CAPTIONS),
+    )
