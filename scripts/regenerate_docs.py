@@ -11,7 +11,7 @@ docs/numbers/manifest.json says what is quoted where:
 - ``sweeps``: the sweeps the docs quote (``python -m hzd_mj.sweep`` of a file in sweeps/), run
   into runs/docs/sweeps/<name>/; each sweep's results.csv is kept as docs/numbers/sweeps/<name>.csv;
 - ``bench`` and ``budget_figures``: the arguments of ``python benchmarks/bench.py`` and of
-  ``python tests/budget_figures.py`` whose figures the docs quote (each script's ``--json``
+  ``python scripts/budget_figures.py`` whose figures the docs quote (each script's ``--json``
   record, kept as docs/numbers/<name>.json; values ``bench:section.figure``); timings depend on
   the machine and its load, so a quote of one is "timing": a fresh run is not held to it;
 - ``figures``: docs/img/<file> <- runs/docs/<run>/<file> or runs/docs/sweeps/<sweep>/<file>;
@@ -51,7 +51,7 @@ MANIFEST = NUMBERS / "manifest.json"
 RUNS = ROOT / "runs" / "docs"
 SWEEP_RUNS = RUNS / "sweeps"
 STORED_SWEEPS = NUMBERS / "sweeps"
-SCRIPTS = {"bench": "benchmarks/bench.py", "budget_figures": "tests/budget_figures.py"}
+SCRIPTS = {"bench": "benchmarks/bench.py", "budget_figures": "scripts/budget_figures.py"}
 """The scripts whose ``--json`` record the docs quote, by manifest key."""
 NUMBER = r"[-+−]?(?:\d+(?:\.\d*)?|\.\d+)(?:e[-+]?\d+)?"
 """What a number looks like in a doc (a formatted placeholder)."""

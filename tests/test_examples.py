@@ -24,7 +24,7 @@ REQUIRED_FILES = ("gait.json", "gait_resolved.json", "metrics.json", "trajectory
 MIN_FIGURES = 4
 TIMEOUT_S = 600
 RECORDED = ROOT / "tests" / "recorded"
-"""metrics.json of every shipped gait as this module runs it (tests/record_metrics.py writes them)."""
+"""metrics.json of every shipped gait as this module runs it (scripts/record_metrics.py writes them)."""
 VERSIONS = ("mujoco", "numpy", "scipy", "python", "cpu")
 """What the last bits depend on: another CPU model rounds differently too (numpy's BLAS and MuJoCo
 choose kernels by CPU; measured: an AMD EPYC against the recording's machine, the analytic model
@@ -125,7 +125,7 @@ def test_metrics_are_bit_identical_to_the_recording(path: Path, example_runs):
     """A refactoring changes no number: every value of metrics.json equals the recorded one to
     the last bit, on the versions it was recorded with (other versions round differently)."""
     recorded_path = RECORDED / f"{path.stem}.metrics.json"
-    assert recorded_path.is_file(), f"no recording for {path.name}: run python tests/record_metrics.py"
+    assert recorded_path.is_file(), f"no recording for {path.name}: run python scripts/record_metrics.py"
     recorded = json.loads(recorded_path.read_text())
     _, out = example_runs[path.stem]
     fresh = json.loads((out / "metrics.json").read_text())

@@ -2,7 +2,7 @@
 MuJoCo's soft footstrike against the analytic soft-impact oracle, what the seed-coordinate
 hand-off drops, and the Poincaré stride map's bias with and without the stance foot's state.
 
-    python tests/budget_figures.py [--json PATH]     (about 2 min on 2 cores)
+    python scripts/budget_figures.py [--json PATH]     (about 2 min on 2 cores)
 
 ``--json PATH`` also writes every printed figure, unrounded, as {section: {figure: value}}
 (scripts/regenerate_docs.py quotes them from docs/numbers/budget_figures.json).
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the tests' helpers and oracle
 
 import test_budget as tb  # noqa: E402
 

@@ -2,7 +2,7 @@
 tests/recorded/ (run it only when a change is meant to change the numbers, and say why in the
 commit):
 
-    python tests/record_metrics.py
+    python scripts/record_metrics.py
 
 tests/test_examples.py then checks that every number of a fresh run is bit-identical to the
 recording, wall times aside, whenever the versions of MuJoCo, numpy, scipy and Python are the
@@ -16,8 +16,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
+HERE = Path(__file__).resolve().parents[1] / "tests"
+sys.path.insert(0, str(HERE))  # made exactly as tests/test_examples.py runs each gait
 
 from test_examples import GAIT_FILES, RECORDED, STEPS, _cli, _short_copy  # noqa: E402
 
