@@ -214,3 +214,29 @@ def test_the_benchmarks_use_the_engine_seam_too():
                 if target.startswith("hzd_mj.engine.") and not target.startswith(tuple(f"{t}" for t in SEAM["product"])):
                     bad.append(f"{path.name}:{node.lineno} imports {target}")
     assert not bad, "\n".join(bad)
+
+
+@pytest.mark.slow
+def test_a_walk_crosses_the_engine_door_once_each_way(tmp_path, monkeypatch):
+    """A run of the shipped gait (no ablation, no video) walks through the engine's door once:
+    ``walk_twin`` builds, checks, walks and compares the twin and returns it as one ``TwinRun``;
+    the ladder of control experiments is one more call (``twin_ladder``), and the figures only
+    map states to MuJoCo's coordinates (``mujoco_state``, no simulation). Every function the
+    door offers is counted while the run goes."""
+    from hzd_mj.engine import api
+    from hzd_mj.product.input.gait_file import load_spec
+    from hzd_mj.product.run import pipeline
+
+    calls: list[str] = []
+    for name in api.__all__:
+        fn = getattr(api, name)
+        if callable(fn) and not isinstance(fn, type) and getattr(fn, "__module__", "").startswith("hzd_mj.engine"):
+            def counted(*a, _fn=fn, _name=name, **kw):
+                calls.append(_name)
+                return _fn(*a, **kw)
+            monkeypatch.setattr(api, name, counted)
+    spec = load_spec(PACKAGE.parent / "gaits" / "optimized.json")
+    outcome = pipeline.run(spec, tmp_path, pipeline.Options(steps=2, video=False, quiet=True))
+    assert outcome.metrics["mujoco"]["steps_completed"] == 2
+    assert calls.count("walk_twin") == 1 and calls.count("twin_ladder") == 1, calls
+    assert set(calls) <= {"walk_twin", "twin_ladder", "mujoco_state"}, calls
