@@ -16,7 +16,7 @@ _PUBLIC = {
     "model.dynamics": ("B", "MOTOR_FROM_U", "U_FROM_MOTOR", "angular_momentum_about_stance_foot", "coriolis_matrix",
                  "extended_foot_jacobian", "extended_mass_matrix", "forward_dynamics", "gravity_vector",
                  "ground_reaction_force", "kinetic_energy", "mass_matrix", "potential_energy"),
-    "errors": ("HzdError", "InfeasibleImpactError", "NoFixedPointError", "OptimizationError", "SpecError"),
+    "errors": ("HzdError", "InfeasibleImpactError", "NoFixedPointError", "OptimizationError", "ParameterError", "SpecError"),
     "hzd.gait": ("BezierGait", "complete_impact_invariant", "from_seed_f", "from_step_length"),
     "model.impact": ("R", "impact_details", "impact_map", "impact_matrices", "relabel"),
     "model.kinematics": ("center_of_mass", "jacobians", "points", "swing_foot"),

@@ -140,18 +140,23 @@ def describe(key: str) -> str:
 
 
 def check(value: float, key: str, path: str | None = None) -> None:
-    """SpecError when ``value`` is outside BOUNDS[key]; the message names ``path`` (default key).
+    """``ParameterError`` (a ``SpecError``) when ``value`` is outside BOUNDS[key]; the message
+    names ``path`` (default ``key``).
+
+    The model and theory layers pass their own parameter's name as ``path`` (``"steps"``, with
+    the key ``"simulation.steps"``), and the product re-raises the error at its gait-file path
+    (``ParameterError.at``); the product's own checks pass the path itself.
 
     Args:
       value: the value, in the unit of its bound (SI: [m], [kg], [s], [rad], [rad/s], ...).
       key: a key of ``BOUNDS``.
-      path: the field the message names, or None for ``key``.
+      path: the name the message gives, or None for ``key``.
     """
-    from .errors import SpecError
+    from .errors import ParameterError
 
     low, high, reason = BOUNDS[key]
     where = path or key
     if (low is not None and value < low) or (high is not None and value > high):
         lo = "" if low is None else f"{low:g}"
         hi = "" if high is None else f"{high:g}"
-        raise SpecError(f"{where}: {value:g} is outside the supported range [{lo}, {hi}] ({reason})")
+        raise ParameterError(where, f"{value:g} is outside the supported range [{lo}, {hi}] ({reason})")

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from hzd_mj.errors import SpecError
+from hzd_mj.errors import ParameterError, SpecError
 from hzd_mj.hzd import bezier, controller
 from hzd_mj.hzd.gait import BezierGait, from_seed_f, from_step_length, impact_invariance_residual
 from hzd_mj.model import dynamics, impact
@@ -147,14 +147,20 @@ def test_gait_desired_is_chain_rule_of_bezier_in_theta():
 
 
 def _spec_error_message(**kwargs) -> str:
-    with pytest.raises(SpecError) as info:
+    """The message of the ``ParameterError`` (a ``SpecError``) ``BezierGait(**kwargs)`` raises:
+    it names the gait's own parameter (``bezier.q2``), never a gait-file path (``gait.bezier.q2``,
+    which the product adds: tests/test_spec_cli.py)."""
+    with pytest.raises(ParameterError) as info:
         BezierGait(**kwargs)
-    return str(info.value)
+    err = info.value
+    assert isinstance(err, SpecError) and str(err) == f"{err.parameter}: {err.reason}"
+    assert err.parameter.startswith("bezier") and "gait." not in str(err)
+    return str(err)
 
 
 def test_gait_rejects_degree_below_three():
     msg = _spec_error_message(theta_plus=0.2, theta_minus=-0.2, alpha=np.zeros((2, 3)))
-    assert "gait.bezier" in msg and "degree" in msg.lower()
+    assert msg.startswith("bezier.q2: ") and "degree" in msg.lower()
     BezierGait(theta_plus=0.2, theta_minus=-0.2, alpha=np.zeros((2, 4)))  # degree 3 is fine
 
 
@@ -169,7 +175,7 @@ def test_gait_rejects_non_finite_coefficients(bad, row):
     alpha = np.zeros((2, 5))
     alpha[row, 2] = bad
     msg = _spec_error_message(theta_plus=0.2, theta_minus=-0.2, alpha=alpha)
-    assert "gait.bezier" in msg and ("q2", "q3")[row] in msg
+    assert msg.startswith("bezier.") and ("q2", "q3")[row] in msg
 
 
 @pytest.mark.parametrize("field", ["theta_plus", "theta_minus"])
@@ -181,7 +187,7 @@ def test_gait_rejects_non_finite_theta(field):
 
 def test_gait_rejects_wrong_number_of_outputs():
     msg = _spec_error_message(theta_plus=0.2, theta_minus=-0.2, alpha=np.zeros((3, 5)))
-    assert "gait.bezier" in msg
+    assert msg.startswith("bezier: ")
 
 
 def test_gait_coefficients_are_frozen():

@@ -15,7 +15,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from hzd_mj.errors import SpecError
+from hzd_mj.errors import ParameterError, SpecError
 from hzd_mj.model import dynamics, kinematics
 from hzd_mj.model.params import BipedParams
 
@@ -557,10 +557,10 @@ def test_params_int_coerced_to_float():
 @pytest.mark.parametrize("field", ["r", "l", "m", "Mh", "Mt", "g"])
 @pytest.mark.parametrize("bad", [-1.0, 0.0, 0, float("nan"), float("inf"), -float("inf"), "1.0", None, True])
 def test_params_reject_invalid(field, bad):
-    with pytest.raises(SpecError) as info:
+    with pytest.raises(ParameterError) as info:  # a SpecError naming the field; "model." is the gait file's (test_spec_cli.py)
         BipedParams(**{field: bad})
-    assert f"model.{field}" in str(info.value)
-    assert isinstance(info.value, ValueError)
+    assert info.value.parameter == field and str(info.value).startswith(f"{field}: ") and "model." not in str(info.value)
+    assert isinstance(info.value, SpecError) and isinstance(info.value, ValueError)
 
 
 # ---------------------------------------------------------------------------------------

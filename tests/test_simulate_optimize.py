@@ -16,7 +16,7 @@ import re
 import numpy as np
 import pytest
 
-from hzd_mj.errors import OptimizationError, SpecError
+from hzd_mj.errors import OptimizationError, ParameterError, SpecError
 from hzd_mj.hzd import gait as gait_mod, optimize, simulate, zero_dynamics as zdyn
 from hzd_mj.hzd.controller import ControllerParams
 from hzd_mj.model import impact, kinematics
@@ -238,9 +238,14 @@ def test_simulation_params_validation():
         ({"mu": -0.1}, "mu"),
         ({"sample_dt": math.nan}, "sample_dt"),
         ({"start": 0.0}, "start"),
+        ({"start": 1e9}, "start.dq1_minus"),
+        ({"max_step_time": 1e9}, "max_step_time"),
     ]:
-        with pytest.raises(SpecError, match=f"simulation.{field}"):
+        # the theory names its own parameter; the gait file's "simulation." is the product's (test_spec_cli.py)
+        with pytest.raises(ParameterError) as info:
             simulate.SimulationParams(**kwargs)
+        assert isinstance(info.value, SpecError) and info.value.parameter == field
+        assert str(info.value) == f"{field}: {info.value.reason}" and "simulation." not in info.value.reason
 
 
 # ---------------------------------------------------------------------------------------
@@ -348,8 +353,10 @@ def test_reachable_target_speed_is_met(opt, opt_result):
     ],
 )
 def test_invalid_optimize_spec_raises_spec_error(field, value):
-    with pytest.raises(SpecError, match=f"gait.optimize.{field}"):
+    with pytest.raises(ParameterError) as info:  # a SpecError naming the option, not its gait-file path
         optimize.OptimizeSpec(**{field: value})
+    assert isinstance(info.value, SpecError) and info.value.parameter == field
+    assert str(info.value).startswith(f"{field}: ") and "gait." not in str(info.value)
 
 
 def test_optimize_spec_accepts_defaults_and_options():

@@ -56,6 +56,46 @@ def test_bad_spec_names_field(raw, field):
     assert "\n" not in message
 
 
+THEORY_ERRORS = [
+    ({**SEED, "model": {"Mh": 1e308}}, "Mh", "model.Mh: 1e+308 is outside the supported range [0.001, 10000] (a hip mass between 1 g and 10 t)"),
+    ({**SEED, "controller": {"kp": 1e308}}, "kp",
+     "controller.kp: 1e+308 is outside the supported range [0, 1e+06] (a proportional gain up to 1e6 1/s^2)"),
+    ({**SEED, "simulation": {"steps": 10**9}}, "steps", "simulation.steps: 1e+09 is outside the supported range [1, 1000] (at most 1000 steps)"),
+    ({**SEED, "simulation": {"start": {"dq1_minus": -1e308}}}, "start.dq1_minus",
+     "simulation.start.dq1_minus: -1e+308 is outside the supported range [-100, 100] (a joint rate within +-100 rad/s)"),
+    ({"gait": {"optimize": {"from": SEED["gait"], "min_momentum_ratio": 1.5}}}, "min_momentum_ratio",
+     "gait.optimize.min_momentum_ratio: must be in [0, 1), got 1.5"),
+    ({"gait": {"step_length": {"step_length": 3.0, "q3_minus": 3.5, "dq1_minus": -1, "q2_mid": [0.1], "q3_mid": [3.0]}}},
+     "step_length.step_length", "gait.step_length.step_length: must be between 0 and 2 r = 2 m, got 3.0"),
+]
+"""Errors the model and theory objects raise (``ParameterError``, naming their own parameter), as
+the gait-file parser re-raises them: at the field's path in the file, the same text as ever."""
+
+
+@pytest.mark.parametrize("raw, parameter, message", THEORY_ERRORS)
+def test_theory_errors_are_named_at_their_gait_file_path(raw, parameter, message):
+    with pytest.raises(SpecError) as err:
+        spec = parse_spec(raw)
+        resolve_gait(spec.gait, spec.model)
+    assert str(err.value) == message
+    assert type(err.value) is SpecError  # final: no ParameterError left to be renamed again
+    assert message.split(": ", 1)[0].endswith("." + parameter)  # the file's section, then the theory's own name
+
+
+def test_parameter_error_names_its_parameter_and_pickles():
+    import pickle
+
+    from hzd_mj.errors import ParameterError
+
+    err = ParameterError("steps", "must be a positive integer, got 0")
+    assert isinstance(err, SpecError) and str(err) == "steps: must be a positive integer, got 0"
+    assert str(err.at("simulation")) == "simulation.steps: must be a positive integer, got 0"
+    whole = ParameterError("", "the step has no length")
+    assert str(whole) == "the step has no length" and str(whole.at("gait")) == "gait: the step has no length"
+    back = pickle.loads(pickle.dumps(err))
+    assert (type(back), back.parameter, back.reason, str(back)) == (ParameterError, err.parameter, err.reason, str(err))
+
+
 def test_unknown_key_suggests_nearest():
     with pytest.raises(SpecError, match="did you mean 'simulation'"):
         parse_spec({**SEED, "simulatoin": {}})

@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import limits
-from ..errors import SpecError
+from ..errors import ParameterError
 from ..model import dynamics
 from ..model.params import BipedParams
 from .gait import BezierGait
@@ -39,8 +39,8 @@ for this biped is about 1 / (D22 D33) ~ 0.3, so this is nine orders of magnitude
 class ControllerParams:
     """PD gains on the two outputs: ``kp`` [1/s^2], ``kd`` [1/s], each (2,) for (y2, y3).
 
-    A single number is taken for both outputs; ``SpecError`` for a negative, non-finite or
-    out-of-range gain (``limits.BOUNDS``).
+    A single number is taken for both outputs; ``ParameterError`` (a ``SpecError``) naming
+    ``"kp"`` or ``"kd"`` for a negative, non-finite or out-of-range gain (``limits.BOUNDS``).
     """
 
     kp: tuple[float, float] = (250.0, 250.0)
@@ -51,9 +51,9 @@ class ControllerParams:
             value = getattr(self, name)
             value = (value, value) if np.isscalar(value) else tuple(value)
             if len(value) != 2 or not all(np.isfinite(v) and v >= 0 for v in value):
-                raise SpecError(f"controller.{name}: must be a non-negative number or a list of two, got {value!r}")
+                raise ParameterError(name, f"must be a non-negative number or a list of two, got {value!r}")
             for v in value:
-                limits.check(float(v), f"controller.{name}")
+                limits.check(float(v), f"controller.{name}", name)
             object.__setattr__(self, name, tuple(float(v) for v in value))
 
 

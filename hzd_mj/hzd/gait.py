@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SpecError
+from ..errors import ParameterError
 from ..model import impact, kinematics
 from ..model.params import BipedParams
 from . import bezier
@@ -39,7 +39,8 @@ class BezierGait:
       theta_minus: q1 at s = 1 [rad].
       alpha: ``(2, M + 1)`` coefficients [rad]; row 0 for q2, row 1 for q3 (stored read-only).
 
-    Raises ``SpecError`` when alpha is not (2, M + 1) with M >= 3, a value is not finite, or
+    Raises ``ParameterError`` (a ``SpecError``) naming the coefficient (``"bezier.q2"``,
+    ``"bezier.theta_minus"``) when alpha is not (2, M + 1) with M >= 3, a value is not finite, or
     ``|theta_minus - theta_plus| < 1e-6`` rad.
     """
 
@@ -50,19 +51,19 @@ class BezierGait:
     def __post_init__(self) -> None:
         alpha = np.array(self.alpha, dtype=float)
         if alpha.ndim != 2 or alpha.shape[0] != 2:
-            raise SpecError("gait.bezier: q2 and q3 must be two lists of coefficients")
+            raise ParameterError("bezier", "q2 and q3 must be two lists of coefficients")
         if alpha.shape[1] < 4:
-            raise SpecError(
-                f"gait.bezier.q2: Bézier degree must be at least 3 (4 coefficients), got {alpha.shape[1]} coefficients"
+            raise ParameterError(
+                "bezier.q2", f"Bézier degree must be at least 3 (4 coefficients), got {alpha.shape[1]} coefficients"
             )
         for name, value in (("theta_plus", self.theta_plus), ("theta_minus", self.theta_minus)):
             if not math.isfinite(value):
-                raise SpecError(f"gait.bezier.{name}: must be a finite number of radians, got {value!r}")
+                raise ParameterError(f"bezier.{name}", f"must be a finite number of radians, got {value!r}")
         if not np.all(np.isfinite(alpha)):
-            raise SpecError("gait.bezier.q2/q3: every coefficient must be a finite number of radians")
+            raise ParameterError("bezier.q2/q3", "every coefficient must be a finite number of radians")
         if abs(self.theta_minus - self.theta_plus) < 1e-6:
-            raise SpecError(
-                "gait.bezier.theta_minus: must differ from theta_plus (the phase s divides by their difference)"
+            raise ParameterError(
+                "bezier.theta_minus", "must differ from theta_plus (the phase s divides by their difference)"
             )
         alpha.setflags(write=False)
         object.__setattr__(self, "alpha", alpha)
@@ -147,8 +148,9 @@ def complete_impact_invariant(
       q3_tail: (M - 1,) the same for q3 [rad].
       params: the biped.
     Returns:
-      The impact-invariant ``BezierGait`` of degree M. Raises ``SpecError`` when the step has no
-      length or the impact stops the stance leg.
+      The impact-invariant ``BezierGait`` of degree M. Raises ``ParameterError`` (a ``SpecError``)
+      about the gait as a whole (``parameter`` "") when the step has no length or the impact
+      stops the stance leg.
     """
     return complete_with_impact(theta_minus, q2_tail, q3_tail, params)[0]
 
@@ -164,20 +166,20 @@ def complete_with_impact(
     """
     tail = np.array([q2_tail, q3_tail], dtype=float)
     if tail.shape[1] < 2:
-        raise SpecError("gait: at least the last two coefficients of each output are needed")
+        raise ParameterError("", "at least the last two coefficients of each output are needed")
     degree = tail.shape[1] + 1
     q_minus = np.array([theta_minus, tail[0, -1], tail[1, -1]])
     q_plus = impact.relabel(q_minus)
     theta_plus = float(q_plus[0])
     d_theta = theta_minus - theta_plus
     if abs(d_theta) < 1e-6:
-        raise SpecError("gait: the step has no length (theta_plus equals theta_minus); q2 at s = 1 must be non-zero")
+        raise ParameterError("", "the step has no length (theta_plus equals theta_minus); q2 at s = 1 must be non-zero")
     slope_minus = degree * (tail[:, -1] - tail[:, -2]) / d_theta  # dh/dtheta at s = 1
     dq_minus = np.concatenate([[1.0], slope_minus])
     matrices = impact.impact_matrices(q_minus, params)
     dq_plus = matrices[0] @ dq_minus
     if abs(dq_plus[0]) < 1e-12:
-        raise SpecError("gait: the impact stops the stance leg (dq1+ = 0), so no impact-invariant gait exists")
+        raise ParameterError("", "the impact stops the stance leg (dq1+ = 0), so no impact-invariant gait exists")
     slope_plus = dq_plus[1:] / dq_plus[0]
     first = q_plus[1:]
     second = first + d_theta / degree * slope_plus
@@ -254,17 +256,18 @@ def from_step_length(
       q2_mid, q3_mid: the middle coefficients alpha_2 .. alpha_{M-2} [rad], one length, at least 1.
       params: the biped.
     Returns:
-      The impact-invariant ``BezierGait`` of degree M = len(q2_mid) + 3. Raises ``SpecError``
-      for an argument out of range.
+      The impact-invariant ``BezierGait`` of degree M = len(q2_mid) + 3. Raises ``ParameterError``
+      (a ``SpecError``) naming the argument (``"step_length.dq1_minus"``) for one out of range,
+      and as ``complete_impact_invariant`` does.
     """
     if not 0.0 < step_length < 2.0 * params.r:
-        raise SpecError(
-            f"gait.step_length.step_length: must be between 0 and 2 r = {2 * params.r:g} m, got {step_length!r}"
+        raise ParameterError(
+            "step_length.step_length", f"must be between 0 and 2 r = {2 * params.r:g} m, got {step_length!r}"
         )
     if dq1_minus == 0.0:
-        raise SpecError("gait.step_length.dq1_minus: must be non-zero (negative to walk forward) [rad/s]")
+        raise ParameterError("step_length.dq1_minus", "must be non-zero (negative to walk forward) [rad/s]")
     if len(q2_mid) != len(q3_mid) or len(q2_mid) < 1:
-        raise SpecError("gait.step_length.q2_mid: q2_mid and q3_mid need the same length, at least 1")
+        raise ParameterError("step_length.q2_mid", "q2_mid and q3_mid need the same length, at least 1")
     theta_minus = -math.asin(step_length / (2.0 * params.r))
     q2_minus = kinematics.swing_foot_ground_configuration(theta_minus)
     theta_plus = theta_minus + q2_minus

@@ -42,7 +42,7 @@ from numpy.polynomial import Chebyshev
 from scipy.optimize import minimize
 
 from .. import limits
-from ..errors import OptimizationError, SpecError
+from ..errors import OptimizationError, ParameterError
 from ..model import dynamics, kinematics
 from ..model.params import BipedParams
 from . import zero_dynamics
@@ -74,7 +74,8 @@ DENSE_TOL = 1e-9
 class OptimizeSpec:
     """Options of the gait optimization (gait file ``gait.optimize``).
 
-    Raises ``SpecError`` for a value of the wrong type, sign or range (``limits.BOUNDS``).
+    Raises ``ParameterError`` (a ``SpecError``) naming the field (``"mu"``) for a value of the
+    wrong type, sign or range (``limits.BOUNDS``).
     """
 
     mu: float = 0.6  # friction coefficient of the contact constraints (dimensionless)
@@ -87,21 +88,21 @@ class OptimizeSpec:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.min_momentum_ratio, (int, float)) and 0.0 <= self.min_momentum_ratio < 1.0):
-            raise SpecError(f"gait.optimize.min_momentum_ratio: must be in [0, 1), got {self.min_momentum_ratio!r}")
+            raise ParameterError("min_momentum_ratio", f"must be in [0, 1), got {self.min_momentum_ratio!r}")
         for name in ("mu", "clearance_m", "torque_limit_Nm", "target_speed_mps"):
             value = getattr(self, name)
             if value is None and name in ("torque_limit_Nm", "target_speed_mps"):
                 continue
             if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
-                raise SpecError(f"gait.optimize.{name}: must be a finite number, got {value!r}")
+                raise ParameterError(name, f"must be a finite number, got {value!r}")
             if value < 0 or (value == 0 and name != "clearance_m"):
-                raise SpecError(f"gait.optimize.{name}: must be positive, got {value!r}")
-            limits.check(value, f"gait.optimize.{name}")
+                raise ParameterError(name, f"must be positive, got {value!r}")
+            limits.check(value, f"gait.optimize.{name}", name)
         for name, low in (("nodes", 6), ("max_iter", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise SpecError(f"gait.optimize.{name}: must be an integer >= {low}, got {value!r}")
-            limits.check(value, f"gait.optimize.{name}")
+                raise ParameterError(name, f"must be an integer >= {low}, got {value!r}")
+            limits.check(value, f"gait.optimize.{name}", name)
 
 
 @dataclass(frozen=True)

@@ -23,14 +23,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .. import limits
-from ..errors import SpecError
+from ..errors import ParameterError
 from ..model import dynamics, impact, kinematics
 from ..model.params import BipedParams
 from .controller import DECOUPLING_MIN_DET, ControlLaw, ControllerParams, control
 from .gait import BezierGait
 
 __all__ = [
-    "ATOL", "GUARDS", "HIP_MIN_HEIGHT_FRACTION", "MIN_STEP_FRACTION", "PROPAGATE_MAX_CALLS", "RTOL",
+    "ATOL", "CONTACT_VIOLATIONS", "GUARDS", "HIP_MIN_HEIGHT_FRACTION", "MIN_STEP_FRACTION", "PROPAGATE_MAX_CALLS", "RTOL",
     "STANCE_ANGLE_MAX", "TORSO_TILT_MAX", "closed_loop_rhs", "HybridResult", "pre_impact_start",
     "propagate_zoh", "push_terms", "simulate", "SimulationParams", "StepRecord", "swing_phase",
 ]
@@ -57,6 +57,9 @@ MIN_STEP_FRACTION = 0.05
 is a fall: the foot struck the ground at mid-stance instead of stepping."""
 
 GUARDS = ("foot_height", "phase")
+"""The step-ending guards of ``SimulationParams.guard`` (see the module docstring)."""
+CONTACT_VIOLATIONS = ("stop", "record")
+"""What ``SimulationParams.contact_violation`` does when the stance foot pulls or slips."""
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,8 @@ class SimulationParams:
     max_step_time: a step longer than this [s] ends the run ("time limit").
     sample_dt: spacing of the recorded trajectory samples [s].
 
-    Raises ``SpecError`` for a value of the wrong type or outside ``limits.BOUNDS``.
+    Raises ``ParameterError`` (a ``SpecError``) naming the field (``"steps"``,
+    ``"start.dq1_minus"``) for a value of the wrong type or outside ``limits.BOUNDS``.
     """
 
     steps: int = 10
@@ -86,25 +90,26 @@ class SimulationParams:
 
     def __post_init__(self) -> None:
         if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
-            raise SpecError(f"simulation.steps: must be a positive integer, got {self.steps!r}")
-        limits.check(self.steps, "simulation.steps")
+            raise ParameterError("steps", f"must be a positive integer, got {self.steps!r}")
+        limits.check(self.steps, "simulation.steps", "steps")
         if self.guard not in GUARDS:
-            raise SpecError(f"simulation.guard: must be one of {', '.join(GUARDS)}, got {self.guard!r}")
-        if self.contact_violation not in ("stop", "record"):
-            raise SpecError(f"simulation.contact_violation: must be 'stop' or 'record', got {self.contact_violation!r}")
+            raise ParameterError("guard", f"must be one of {', '.join(GUARDS)}, got {self.guard!r}")
+        if self.contact_violation not in CONTACT_VIOLATIONS:
+            choices = " or ".join(repr(c) for c in CONTACT_VIOLATIONS)  # 'stop' or 'record'
+            raise ParameterError("contact_violation", f"must be {choices}, got {self.contact_violation!r}")
         for name in ("mu", "max_step_time", "sample_dt"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise SpecError(f"simulation.{name}: must be a positive number, got {value!r}")
-            limits.check(value, f"simulation.{name}")
+                raise ParameterError(name, f"must be a positive number, got {value!r}")
+            limits.check(value, f"simulation.{name}", name)
         if self.start != "fixed_point" and not (
             isinstance(self.start, (int, float)) and math.isfinite(self.start) and self.start != 0
         ):
-            raise SpecError(
-                f"simulation.start: must be \"fixed_point\" or {{\"dq1_minus\": non-zero number}}, got {self.start!r}"
+            raise ParameterError(
+                "start", f"must be \"fixed_point\" or {{\"dq1_minus\": non-zero number}}, got {self.start!r}"
             )
         if not isinstance(self.start, str):  # a str here is "fixed_point" (any other was refused above)
-            limits.check(self.start, "rate", "simulation.start.dq1_minus")
+            limits.check(self.start, "rate", "start.dq1_minus")
 
 
 @dataclass(frozen=True)

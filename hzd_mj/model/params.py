@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, fields
 
 from .. import limits
-from ..errors import SpecError
+from ..errors import ParameterError
 
 __all__ = ["PARAM_DOC", "BipedParams"]
 
@@ -36,8 +36,8 @@ class BipedParams:
       Mt: torso mass [kg].
       g: gravitational acceleration [m/s^2].
 
-    Raises ``SpecError`` for a value that is not a number, not positive and finite, or outside
-    ``limits.BOUNDS``; ints are stored as floats.
+    Raises ``ParameterError`` (a ``SpecError``) naming the field (``"m"``) for a value that is not
+    a number, not positive and finite, or outside ``limits.BOUNDS``; ints are stored as floats.
     """
 
     r: float = 1.0
@@ -51,12 +51,10 @@ class BipedParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise SpecError(f"model.{f.name}: expected a number ({PARAM_DOC[f.name]}), got {value!r}")
+                raise ParameterError(f.name, f"expected a number ({PARAM_DOC[f.name]}), got {value!r}")
             if not math.isfinite(value) or value <= 0.0:
-                raise SpecError(
-                    f"model.{f.name}: must be a positive finite number ({PARAM_DOC[f.name]}), got {value!r}"
-                )
-            limits.check(value, f"model.{f.name}")
+                raise ParameterError(f.name, f"must be a positive finite number ({PARAM_DOC[f.name]}), got {value!r}")
+            limits.check(value, f"model.{f.name}", f.name)
             object.__setattr__(self, f.name, float(value))
 
     @property

@@ -1,13 +1,18 @@
 """Gait files: JSON -> validated frozen dataclasses (the only place user input is parsed).
 
 Every error is a ``SpecError`` whose one-line message names the field (``gait.bezier.q2``)
-and says how to fix it; unknown keys get the nearest valid key suggested.
+and says how to fix it; unknown keys get the nearest valid key suggested. The model and theory
+objects validate their own parameters and name them as they know them (``ParameterError``:
+``steps``, ``bezier.q2``); each is built here inside ``at_section``, which names the parameter
+by its path in the file (``simulation.steps``, ``gait.bezier.q2``).
 """
 
 from __future__ import annotations
 
 import difflib
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,19 +21,19 @@ import numpy as np
 
 from ... import limits
 from ...engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
-from ...errors import SpecError
+from ...errors import ParameterError, SpecError
 from ...hzd.controller import ControllerParams
 from ...hzd.gait import BezierGait, from_seed_f, from_step_length
 from ...hzd.optimize import OptimizeSpec
-from ...hzd.simulate import SimulationParams
+from ...hzd.simulate import CONTACT_VIOLATIONS, GUARDS, SimulationParams
 from ...jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers, read_json_file
 from ...model.params import BipedParams
 from ..figures.render_settings import RenderSettings
 
 __all__ = [
     "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
-    "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource", "load_spec",
-    "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
+    "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
+    "at_section", "load_spec", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
     "parse_spec", "parse_text", "read_gait_file", "resolve_gait", "ResolvedGait", "RunSpec",
 ]
 
@@ -39,18 +44,42 @@ STEP_LENGTH_KEYS = ("step_length", "q3_minus", "dq1_minus", "dq2_minus", "dq3_mi
 OPTIMIZE_KEYS = ("from", "mu", "clearance_m", "torque_limit_Nm", "target_speed_mps", "min_momentum_ratio", "nodes", "max_iter")
 CONTROLLER_KEYS = ("kp", "kd")
 SIMULATION_KEYS = ("steps", "guard", "start", "contact_violation", "mu", "max_step_time", "sample_dt")
-GUARDS = ("foot_height", "phase")
-CONTACT_VIOLATIONS = ("stop", "record")
 RENDER_PRESETS = ("fast", "quality")
 """The keys and choices of every section: the parser below reads them, and so does the JSON
-Schema (product/schema.py), so the two cannot disagree on a name."""
+Schema (product/input/schema.py), so the two cannot disagree on a name. The simulation's
+choices, ``GUARDS`` and ``CONTACT_VIOLATIONS``, are the theory's own (``hzd.simulate``),
+imported here."""
 SEED_F = (-0.3478, -3.0765, 0.1520, 0.3604, 0.5711, 2.8535, 2.8806, 3.2398)
 """The seed's provided parameter vector f (seed section 4.1)."""
 
 
+@contextmanager
+def at_section(section: str) -> Iterator[None]:
+    """Build model or theory objects from the file's ``section``: a ``ParameterError`` they
+    raise (naming their own parameter, ``steps``) becomes a ``SpecError`` naming its path in the
+    file (``simulation.steps``), from None. Other errors pass unchanged, among them the
+    ``SpecError`` an inner ``at_section`` has already made of one.
+
+    Args:
+      section: the dotted path of the section the objects' parameters come from
+        (``"simulation"``, ``"gait.optimize"``).
+    """
+    try:
+        yield
+    except ParameterError as err:
+        raise err.at(section) from None
+
+
 @dataclass(frozen=True)
 class GaitSource:
-    """The ``gait`` section as given: its form and validated content."""
+    """The ``gait`` section as given: its form and validated content.
+
+    Attributes:
+      form: one of ``GAIT_FORMS``.
+      data: ``bezier``: the ``BezierGait``; ``seed_f``: the vector f as a tuple (radians, rad/s);
+        ``step_length``: the form's fields by name (SI units); ``optimize``: ``(GaitSource of
+        the start, OptimizeSpec)``.
+    """
 
     form: str
     data: Any  # BezierGait | tuple (seed_f) | dict (step_length) | (GaitSource, OptimizeSpec)
@@ -58,7 +87,20 @@ class GaitSource:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """A whole gait file."""
+    """A whole gait file, validated (``parse_spec``).
+
+    Attributes:
+      name: the run's name (it names the run folder).
+      description: free text.
+      model: the biped (``model`` section).
+      gait: the ``gait`` section, not yet resolved (``resolve_gait``).
+      controller: the PD gains (``controller``).
+      simulation: the analytic walk's settings (``simulation``).
+      mujoco: the MuJoCo twin's settings (``mujoco``, a preset and its overrides).
+      mujoco_steps: footstrikes to walk in MuJoCo (``mujoco.steps``), or None for ``simulation.steps``.
+      render: the videos' settings (``render``).
+      raw: the decoded file, as read.
+    """
 
     name: str
     description: str
@@ -73,13 +115,29 @@ class RunSpec:
 
 
 def parse_model(value: Any) -> BipedParams:
+    """The ``model`` section: the biped's lengths [m], masses [kg] and gravity [m/s^2]; a missing
+    key takes ``BipedParams``' default.
+
+    Args:
+      value: the decoded section (an object).
+    """
     sec = Section(value, "model", MODEL_KEYS)
     defaults = BipedParams()
     kwargs = {k: sec.number(k, getattr(defaults, k), positive=True) for k in MODEL_KEYS}
-    return BipedParams(**kwargs)
+    with at_section("model"):
+        return BipedParams(**kwargs)
 
 
 def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> GaitSource:
+    """The ``gait`` section: exactly one of the forms ``GAIT_FORMS``, checked but not resolved
+    (angles [rad], rates [rad/s], lengths [m]; ``resolve_gait`` turns it into a ``BezierGait``).
+
+    Args:
+      value: the decoded section (an object with one key, the form).
+      path: its dotted path, for the messages (``"gait.optimize.from"`` for the start of an
+        optimization).
+      allow_optimize: whether the ``optimize`` form is accepted (not inside ``optimize.from``).
+    """
     forms = GAIT_FORMS if allow_optimize else GAIT_FORMS[:-1]
     if not isinstance(value, dict) or len(value) != 1:
         raise SpecError(f"{path}: must be an object with exactly one of the keys {', '.join(forms)}")
@@ -111,7 +169,8 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
                 limits.check(c, "angle", f"{p}.{key}[{i}]")
         if abs(tm - tp) < 1e-6:
             raise SpecError(f"{p}.theta_minus: must differ from theta_plus (s divides by their difference)")
-        return GaitSource(form, BezierGait(tp, tm, np.array([a2, a3])))
+        with at_section(path):
+            return GaitSource(form, BezierGait(tp, tm, np.array([a2, a3])))
     if form == "seed_f":
         f = numbers(body, p, length=8)
         limits.check(f[0], "stance_angle", f"{p}[0] (q1-)")
@@ -125,7 +184,7 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
         return GaitSource(form, f)
     if form == "step_length":
         sec = Section(body, p, STEP_LENGTH_KEYS)
-        data = {
+        data: dict[str, Any] = {
             "step_length": number(sec.require("step_length", "distance between the feet at impact [m]"), f"{p}.step_length", positive=True),
             "q3_minus": number(sec.require("q3_minus", "torso angle relative to the stance leg at impact [rad]"), f"{p}.q3_minus"),
             "dq1_minus": number(sec.require("dq1_minus", "stance-leg velocity at impact [rad/s], negative"), f"{p}.dq1_minus", nonzero=True),
@@ -152,21 +211,28 @@ def parse_gait(value: Any, path: str = "gait", allow_optimize: bool = True) -> G
     sec = Section(body, p, OPTIMIZE_KEYS)
     start = parse_gait(sec.require("from", "the starting gait, e.g. {\"seed_f\": [...]}"), f"{p}.from", allow_optimize=False)
     d = OptimizeSpec()
-    opt = OptimizeSpec(
-        mu=sec.number("mu", d.mu, positive=True),
-        clearance_m=sec.number("clearance_m", d.clearance_m),
-        torque_limit_Nm=sec.number("torque_limit_Nm", None, positive=True),
-        target_speed_mps=sec.number("target_speed_mps", None, positive=True),
-        min_momentum_ratio=sec.number("min_momentum_ratio", d.min_momentum_ratio),
-        nodes=sec.integer("nodes", d.nodes, 6),
-        max_iter=sec.integer("max_iter", d.max_iter, 1),
-    )
+    mu = sec.number("mu", d.mu, positive=True)
+    clearance_m = sec.number("clearance_m", d.clearance_m)
+    torque_limit_Nm = sec.number("torque_limit_Nm", None, positive=True)
+    target_speed_mps = sec.number("target_speed_mps", None, positive=True)
+    min_momentum_ratio = sec.number("min_momentum_ratio", d.min_momentum_ratio)
+    nodes = sec.integer("nodes", d.nodes, 6)
+    max_iter = sec.integer("max_iter", d.max_iter, 1)
+    with at_section(p):
+        opt = OptimizeSpec(mu=mu, clearance_m=clearance_m, torque_limit_Nm=torque_limit_Nm, target_speed_mps=target_speed_mps,
+                           min_momentum_ratio=min_momentum_ratio, nodes=nodes, max_iter=max_iter)
     return GaitSource(form, (start, opt))
 
 
 def parse_controller(value: Any) -> ControllerParams:
+    """The ``controller`` section: the PD gains ``kp`` [1/s^2] and ``kd`` [1/s], each one number
+    for both outputs or a list of two (y2, y3); missing: 250 and 25.
+
+    Args:
+      value: the decoded section (an object).
+    """
     sec = Section(value, "controller", CONTROLLER_KEYS)
-    out = {}
+    out: dict[str, tuple[float, float]] = {}
     for key, default in (("kp", 250.0), ("kd", 25.0)):
         if not sec.has(key):
             out[key] = (default, default)
@@ -175,11 +241,19 @@ def parse_controller(value: Any) -> ControllerParams:
         values = numbers(raw, f"controller.{key}", length=2) if isinstance(raw, list) else (number(raw, f"controller.{key}"),) * 2
         if any(v < 0 for v in values):
             raise SpecError(f"controller.{key}: gains must be non-negative, got {list(values)}")
-        out[key] = values
-    return ControllerParams(**out)
+        out[key] = (values[0], values[1])
+    with at_section("controller"):
+        return ControllerParams(**out)
 
 
 def parse_simulation(value: Any) -> SimulationParams:
+    """The ``simulation`` section: the analytic full-order walk (``steps``, the ``guard``, the
+    ``start``, ``contact_violation``, the friction ``mu``, ``max_step_time`` [s] and
+    ``sample_dt`` [s]); a missing key takes ``SimulationParams``' default.
+
+    Args:
+      value: the decoded section (an object).
+    """
     sec = Section(value, "simulation", SIMULATION_KEYS)
     d = SimulationParams()
     start: str | float = d.start
@@ -192,15 +266,15 @@ def parse_simulation(value: Any) -> SimulationParams:
             start = number(st.require("dq1_minus", "pre-impact stance-leg velocity [rad/s]"), "simulation.start.dq1_minus", nonzero=True)
         else:
             raise SpecError('simulation.start: must be "fixed_point" or {"dq1_minus": value}')
-    return SimulationParams(
-        steps=sec.integer("steps", d.steps, 1),
-        guard=sec.string("guard", d.guard, GUARDS),
-        start=start,
-        contact_violation=sec.string("contact_violation", d.contact_violation, CONTACT_VIOLATIONS),
-        mu=sec.number("mu", d.mu, positive=True),
-        max_step_time=sec.number("max_step_time", d.max_step_time, positive=True),
-        sample_dt=sec.number("sample_dt", d.sample_dt, positive=True),
-    )
+    steps = sec.integer("steps", d.steps, 1)
+    guard = sec.string("guard", d.guard, GUARDS)
+    contact_violation = sec.string("contact_violation", d.contact_violation, CONTACT_VIOLATIONS)
+    mu = sec.number("mu", d.mu, positive=True)
+    max_step_time = sec.number("max_step_time", d.max_step_time, positive=True)
+    sample_dt = sec.number("sample_dt", d.sample_dt, positive=True)
+    with at_section("simulation"):
+        return SimulationParams(steps=steps, guard=guard, start=start, contact_violation=contact_violation, mu=mu,
+                                max_step_time=max_step_time, sample_dt=sample_dt)
 
 
 MUJOCO_KEYS = (
@@ -210,7 +284,17 @@ MUJOCO_KEYS = (
 
 
 def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
-    """The ``mujoco`` section: a preset and any setting overridden beside it."""
+    """The ``mujoco`` section: a preset and any setting overridden beside it (SI units).
+
+    Each value is read here by type; its range and the rules between settings are
+    ``MujocoSettings``' own (``engine.settings``), whose messages already name ``mujoco.KEY``.
+
+    Args:
+      value: the decoded section (an object).
+    Returns:
+      ``(settings, steps)``: the ``MujocoSettings``, and ``mujoco.steps`` (footstrikes to walk)
+      or None when not given.
+    """
     sec = Section(value, "mujoco", MUJOCO_KEYS)
     preset = sec.string("preset", "validation", tuple(PRESETS))
     over: dict[str, Any] = {}
@@ -222,10 +306,8 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
     for key in ("fine_before_s", "fine_after_s"):
         if sec.has(key):
             over[key] = sec.number(key)
-    if sec.has("friction"):
+    if sec.has("friction"):  # non-negative and at most limits.BOUNDS["mujoco.friction"]: MujocoSettings' rule
         over["friction"] = sec.number("friction")
-        if over["friction"] < 0:
-            raise SpecError(f"mujoco.friction: must be non-negative, got {over['friction']:g}")
     if sec.has("integrator"):
         over["integrator"] = sec.string("integrator", "", INTEGRATORS)
     if sec.has("cone"):
@@ -248,7 +330,11 @@ RENDER_KEYS = ("width", "height", "fps", "duration_s", "preset", "slowmo", "slow
 
 
 def parse_render(value: Any) -> RenderSettings:
-    """The ``render`` section: video size, rate, length and preset."""
+    """The ``render`` section: video size [px], rate [frames/s], length [s] and preset.
+
+    Args:
+      value: the decoded section (an object).
+    """
     sec = Section(value, "render", RENDER_KEYS)
     d = RenderSettings()
     flags = {}
@@ -274,7 +360,12 @@ TOP_KEYS = ("$schema", "name", "description", "model", "gait", "controller", "si
 
 
 def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
-    """Validate a decoded gait file."""
+    """Validate a decoded gait file; every failure is a one-line ``SpecError`` naming the field.
+
+    Args:
+      raw: the decoded JSON (an object).
+      default_name: the run's name when the file gives none.
+    """
     if not isinstance(raw, dict):
         raise SpecError(f"gait file: the top level must be a JSON object {{...}}, got {kind_of(raw)}")
     sec = Section(raw, "", TOP_KEYS)
@@ -302,26 +393,46 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
 
 
 def read_gait_file(path: str | Path) -> str:
-    """The text of a gait file, checked to be a readable, well-formed JSON file."""
+    """The text of a gait file, checked to be a readable, well-formed JSON file (at most
+    ``limits.MAX_FILE_BYTES``).
+
+    Args:
+      path: the file.
+    """
     return read_json_file(path, "gait file", "gaits/optimized.json")[0]
 
 
 def parse_text(text: str, path: str | Path) -> RunSpec:
-    """Validate the text of a gait file read by ``read_gait_file``."""
+    """Validate the text of a gait file read by ``read_gait_file``.
+
+    Args:
+      text: the file's text.
+      path: where it was read (its stem is the run's default name).
+    """
     raw = decode(text)
     stem = re.sub(r"[^A-Za-z0-9_-]", "_", Path(path).stem)[:64] or "run"
     return parse_spec(raw, default_name=stem)
 
 
 def load_spec(path: str | Path) -> RunSpec:
-    """Read and validate a gait file; every failure is a one-line ``SpecError``."""
+    """Read and validate a gait file; every failure is a one-line ``SpecError``.
+
+    Args:
+      path: the gait file.
+    """
     text = read_gait_file(path)
     return parse_text(text, path)
 
 
 @dataclass(frozen=True)
 class ResolvedGait:
-    """The explicit gait a run simulates, with where it came from."""
+    """The explicit gait a run simulates, with where it came from.
+
+    Attributes:
+      gait: the explicit Bézier gait.
+      dq1_minus_nominal: the file's nominal pre-impact stance-leg rate [rad/s], if it has one.
+      optimization: the ``optimize.OptimizationResult`` when the form was ``optimize``, else None.
+    """
 
     gait: BezierGait
     dq1_minus_nominal: float | None  # the file's nominal pre-impact velocity, if it has one
@@ -329,7 +440,21 @@ class ResolvedGait:
 
 
 def resolve_gait(source: GaitSource, params: BipedParams) -> ResolvedGait:
-    """Turn any gait form into explicit Bézier coefficients (running the optimizer if asked)."""
+    """Turn any gait form into explicit Bézier coefficients (running the optimizer if asked).
+
+    Args:
+      source: the ``gait`` section as parsed (``parse_gait``).
+      params: the biped.
+    Returns:
+      The ``ResolvedGait``. Raises ``SpecError`` naming the ``gait`` section's field when the
+      form has no impact-invariant gait (``gait: ...``) or a value is out of the theory's range,
+      and ``OptimizationError`` when the optimizer fails.
+    """
+    with at_section("gait"):
+        return _resolve(source, params)
+
+
+def _resolve(source: GaitSource, params: BipedParams) -> ResolvedGait:
     from ...hzd.optimize import optimize_gait
 
     if source.form == "bezier":
@@ -344,7 +469,7 @@ def resolve_gait(source: GaitSource, params: BipedParams) -> ResolvedGait:
         )
         return ResolvedGait(gait, d["dq1_minus"])
     start_source, opt = source.data
-    start = resolve_gait(start_source, params)
+    start = _resolve(start_source, params)
     if start.dq1_minus_nominal is not None:
         dq1 = start.dq1_minus_nominal
     else:

@@ -119,7 +119,7 @@ def _mujoco() -> dict:
 
 
 def gait_schema() -> dict:
-    """The JSON Schema of a gait file."""
+    """The JSON Schema of a gait file (built from ``gait_file``'s key lists and choices)."""
     gains = {"oneOf": [NONNEG, _numbers(2, item=NONNEG)]}
     props = {
         "$schema": {"type": "string"},
@@ -161,7 +161,7 @@ AXIS_SCHEMAS = {
 
 
 def sweep_schema() -> dict:
-    """The JSON Schema of a sweep file."""
+    """The JSON Schema of a sweep file (built from ``sweep_file``'s key lists and ``study.plan.AXES``)."""
     axis = {a: AXIS_SCHEMAS.get(a, POSITIVE) for a in AXES}
     props = {
         "$schema": {"type": "string"},
@@ -185,10 +185,17 @@ def sweep_schema() -> dict:
 
 
 def schema_text(schema: dict) -> str:
+    """``schema`` as the text of a shipped schema file: JSON indented by one, UTF-8 as is, a final newline."""
     return json.dumps(schema, indent=1, ensure_ascii=False) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: print the gait-file schema, or with ``--write`` regenerate both shipped
+    schema files (``SCHEMA_DIR``); returns the exit status (2 for any other argument).
+
+    Args:
+      argv: the arguments, or None for ``sys.argv[1:]``.
+    """
     argv = sys.argv[1:] if argv is None else argv
     texts = {"gait.schema.json": schema_text(gait_schema()), "sweep.schema.json": schema_text(sweep_schema())}
     if argv == ["--write"]:

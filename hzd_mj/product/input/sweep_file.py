@@ -163,7 +163,15 @@ def _describe(values: dict) -> str:
 
 
 def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
-    """Validate a sweep file's content; every failure is a one-line SpecError naming the field."""
+    """Validate a sweep file's content; every failure is a one-line SpecError naming the field.
+
+    The gait file it names is loaded and validated too (its errors prefixed ``gait: ``), and
+    every point is held to a run's bounds (``check_point_work``).
+
+    Args:
+      raw: the decoded JSON (an object).
+      sweep_path: the sweep file (its stem is the default name; ``gait`` is relative to its folder).
+    """
     from .gait_file import load_spec
 
     sec = Section(raw, "", TOP_KEYS)
@@ -339,7 +347,11 @@ def sweep_context(spec: SweepSpec):
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep file; every failure is a one-line ``SpecError``."""
+    """Read and validate a sweep file; every failure is a one-line ``SpecError``.
+
+    Args:
+      path: the sweep file.
+    """
     from ...jsonfile import read_json_file
 
     path = Path(path)
