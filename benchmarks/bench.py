@@ -552,7 +552,7 @@ def bench_multirate(size: Size) -> None:
           f" {record(sec, 'rounds', len(times['fixed 25 us']))} interleaved rounds)")
     ref = None
     for k, r in walks.items():
-        cmp = api.compare_walk(r, zd, ControllerParams(), variants[k], models[k])
+        cmp = api.compare_walk(r, zd, ControllerParams(), variants[k], models[k]).as_dict()
         b, sm = cmp.get("gait_budget"), cmp["summary"]
         gap = b["period_gap_measured"] if b and b.get("available") else math.nan
         nums = (gap, sm["median_velocity_error"] or math.nan, sm["worst_velocity_error"] or math.nan)

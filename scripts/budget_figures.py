@@ -24,10 +24,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the te
 
 import test_budget as tb  # noqa: E402
 
-from hzd_mj.engine import budget, mjcf, walker  # noqa: E402
+from hzd_mj.engine import mjcf, walker  # noqa: E402
 from hzd_mj.engine.coordinates import seed_state, stopped_state  # noqa: E402
 from hzd_mj.engine.settings import settings_from  # noqa: E402
 from hzd_mj.hzd import zero_dynamics  # noqa: E402
+from hzd_mj.hzd.budget_model import orbit_energy  # noqa: E402
 from hzd_mj.model import dynamics  # noqa: E402
 
 
@@ -72,7 +73,7 @@ def hand_off(case) -> None:
     def shift(qpos, qvel, leg) -> float:  # E of the seed-coordinate hand-off less E of the stopped one
         energies = []
         for q, dq in (seed_state(qpos, qvel, idx, leg), stopped_state(qpos, qvel, idx, p, leg)):
-            energies.append(float(budget.orbit_energy(zd, q[0], dynamics.angular_momentum_about_stance_foot(q, dq, p))))
+            energies.append(float(orbit_energy(zd, q[0], dynamics.angular_momentum_about_stance_foot(q, dq, p))))
         return energies[0] - energies[1]
 
     ends, pres, v_end, v_pre = [], [], [], []

@@ -24,7 +24,7 @@ import soft_impact
 from hzd_mj.engine import budget, comparison, ladder, mjcf, walker
 from hzd_mj.engine.coordinates import foot_kinematics, mujoco_state, seed_state, stopped_state, tip_state
 from hzd_mj.engine.settings import settings_from
-from hzd_mj.hzd import convergence, poincare, zero_dynamics
+from hzd_mj.hzd import budget_model, convergence, poincare, zero_dynamics
 from hzd_mj.model import dynamics
 from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 
@@ -58,10 +58,10 @@ def test_energy_is_constant_on_the_orbit_and_the_flow_time_is_the_period(case):
     _, _, zd = case
     orb = zero_dynamics.orbit_at(zd, np.linspace(0.0, 1.0, 41))
     sigma = dynamics.angular_momentum_about_stance_foot(orb.q, orb.dq, zd.params)
-    e = budget.orbit_energy(zd, orb.q[:, 0], sigma)
+    e = budget_model.orbit_energy(zd, orb.q[:, 0], sigma)
     np.testing.assert_allclose(e, zd.zeta_plus, rtol=1e-8)
-    assert budget.stance_time(zd, zd.zeta_plus) == pytest.approx(zd.period_s, rel=1e-6)
-    assert budget.stance_time(zd, 1.01 * zd.zeta_plus) < zd.period_s  # more energy, a shorter step
+    assert budget_model.stance_time(zd, zd.zeta_plus) == pytest.approx(zd.period_s, rel=1e-6)
+    assert budget_model.stance_time(zd, 1.01 * zd.zeta_plus) < zd.period_s  # more energy, a shorter step
 
 
 def test_contact_point_momentum(case):
@@ -199,7 +199,7 @@ def test_the_budget_of_a_walk_that_has_not_converged_is_unavailable_with_its_ext
     n = 6
     periods = zd.period_s * (0.96 + 0.02 * 0.7 ** np.arange(n))
     lengths = np.full(n, zd.step_length_m)
-    b = budget.gait_budget(zd, [], periods, lengths, np.zeros((n + 1, 6)), 0.0)
+    b = budget.gait_budget(zd, [], periods, lengths, np.zeros((n + 1, 6)), 0.0).as_dict()
     assert b["available"] is False and b["converged"] is False and "not converged" in b["reason"]
     assert "contributions" not in b and "period_gap_measured" not in b and "closure" not in b
     assert b["footstrikes"] == n + 1 and b["footstrikes_needed"] > n + 1
@@ -213,7 +213,7 @@ def test_the_budget_of_a_walk_that_has_not_converged_is_unavailable_with_its_ext
 def test_zero_order_hold_gain_shrinks_with_the_control_period(case):
     """The hold's own stance gain is a discretization effect: it halves with the period."""
     spec, _, zd = case
-    gains = [budget.control_sampling_gain(zd, spec.controller, dt) for dt in (1e-3, 5e-4, 2.5e-4)]
+    gains = [budget_model.control_sampling_gain(zd, spec.controller, dt) for dt in (1e-3, 5e-4, 2.5e-4)]
     assert abs(gains[1]) < abs(gains[0]) and abs(gains[2]) < abs(gains[1])
     assert gains[0] / gains[1] == pytest.approx(2.0, rel=0.15)
 
@@ -228,7 +228,7 @@ def _isolated(zd, spec, settings, diagexact=False):
     start = walker.Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True)
     (res,) = walker.run_fleet([model], [settings], [start], zd.gait, spec.controller, spec.model, zd.period_s, "serial", 1)
     strike = [s for s in res.strikes if s.done][0]
-    imp = comparison.compare_strike(strike, zd.gait, spec.controller, spec.model, settings, idx, model.opt.timestep, zd)
+    imp = comparison.compare_strike(strike, zd.gait, spec.controller, spec.model, settings, idx, model.opt.timestep, zd).as_dict()
     return model, idx, strike, imp
 
 
@@ -327,7 +327,7 @@ def test_the_budget_closes_on_the_shipped_physical_gaits(gait_file):
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     result = walker.walk(model, gait, spec.controller, spec.model, settings, orb.q[0], orb.dq[0], WALK_STEPS, zd.period_s)
     assert not result.fell, result.fall_reason
-    cmp = comparison.compare(result, zd, spec.controller, settings, mjcf.Indices.of(model), model.opt.timestep)
+    cmp = comparison.compare(result, zd, spec.controller, settings, mjcf.Indices.of(model), model.opt.timestep).as_dict()
     b = cmp["gait_budget"]
     assert b["steps_to_converge"] is not None and b["steps_to_converge"] < WALK_STEPS
     assert abs(b["period_gap_measured"] - b["period_gap_predicted"]) <= CLOSURE_TOL, b
@@ -354,7 +354,7 @@ def poincare_section_bias(case) -> dict[bool, tuple[float, float]]:
 
     def energy(strike):
         q, dq = seed_state(strike.qpos_guard, strike.qvel_guard, idx, 1 - strike.new_leg)
-        return float(budget.orbit_energy(zd, q[0], dynamics.angular_momentum_about_stance_foot(q, dq, p)))
+        return float(budget_model.orbit_energy(zd, q[0], dynamics.angular_momentum_about_stance_foot(q, dq, p)))
 
     bias = {False: [], True: []}
     for k in range(12, n - 2):

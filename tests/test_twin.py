@@ -63,7 +63,7 @@ def _walk(opt, settings, steps, gains=GAINS, dq_scale=1.0):
 
 
 def _compare(opt, model, result, settings, gains=GAINS):
-    return compare(result, opt[1], gains, settings, mjcf.Indices.of(model), model.opt.timestep)
+    return compare(result, opt[1], gains, settings, mjcf.Indices.of(model), model.opt.timestep).as_dict()
 
 
 @pytest.fixture(scope="module")

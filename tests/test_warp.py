@@ -93,7 +93,7 @@ def test_warp_footstrikes_match_the_c_fleet(opt):
             assert not r.fell, r.fall_reason
             assert r.steps_completed == 1
             scored[executor].append(comparison.compare_strike(r.strikes[0], zd.gait, gains, p, s, Indices.of(m),
-                                                              m.opt.timestep, zd))
+                                                              m.opt.timestep, zd).as_dict())
     for c, w in zip(scored["serial"], scored["warp"]):
         for key, (abs_tol, rel_tol) in TOLERANCES.items():
             assert math.isfinite(w[key]), key

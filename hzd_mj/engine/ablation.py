@@ -40,7 +40,9 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +52,7 @@ from ..hzd.controller import ControllerParams
 from ..model.params import BipedParams
 from .mjcf import build_model
 from .settings import ABLATION_SUBSETS, MujocoSettings
-from .walker import Start, run_fleet
+from .walker import Start, run_fleet, state3
 
 __all__ = [
     "ABLATIONS", "AGREEMENT_PP", "COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "DEFAULT_FOOTSTRIKES", "FINE_FACTOR",
@@ -90,6 +92,7 @@ class Walk:
 
     @property
     def label(self) -> str:
+        """"base", or its ablations joined by "+", with " @ tau x <scale>" when the tau scale is not 1."""
         names = "+".join(n for n in ABLATIONS if n in self.on) or "base"
         return names if self.tau_scale == 1.0 else f"{names} @ tau x {self.tau_scale:g}"
 
@@ -132,7 +135,7 @@ def ablation_walks(subsets: str = "singles") -> list[Walk]:
         raise ValueError(f"subsets must be one of {SUBSETS}, got {subsets!r}")
     others = [n for n in ABLATIONS if n != "rigid_impact"]
     if subsets == "singles":
-        combos = [frozenset()] + [frozenset([n]) for n in others] + [frozenset(others)]
+        combos: list[frozenset[str]] = [frozenset()] + [frozenset([n]) for n in others] + [frozenset(others)]
         rigid_combos = [frozenset(), frozenset(others)]
     else:
         combos = [frozenset(c) for r in range(len(others) + 1) for c in itertools.combinations(others, r)]
@@ -207,7 +210,7 @@ def run_ablation(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, params
     variants = [variant_settings(settings, w) for w in walks]
     models = [build_model(params, v) for v in variants]
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
-    start = Start(tuple(float(v) for v in orb.q[0]), tuple(float(v) for v in orb.dq[0]), footstrikes, tick_log=False)
+    start = Start(state3(orb.q[0]), state3(orb.dq[0]), footstrikes, tick_log=False)
     done = [0] * len(walks)
 
     def report(i: int, k: int, _n: int) -> None:
@@ -306,11 +309,11 @@ BUDGET_TIES = (
 """Which ablation tests which share of the budget."""
 
 
-def tie_to_budget(ablation: dict, gait_budget: dict | None) -> list[dict]:
+def tie_to_budget(ablation: Mapping[str, Any], gait_budget: Mapping[str, Any] | None) -> list[dict]:
     """Each named share of the budget beside the effect of the ablation that tests it: agree
     when within max(AGREEMENT_PP, 2 sigma); otherwise the share is 'by definition' (the model's
     bookkeeping, not an effect anyone can reproduce by that walk)."""
-    rows = []
+    rows: list[dict] = []
     if not gait_budget or not gait_budget.get("available", True):
         return rows
     c = gait_budget["contributions"]

@@ -36,7 +36,15 @@ def step_cost(model, start: Start | None = None, params=None) -> float:
     COST_REPEATS timings of COST_WINDOW_S (at least COST_MIN_STEPS steps) from the first start state
     seen with these settings (standing on both feet from qpos = 0 without one), under zero
     torque; measured once per setting in a process. A measure of what the settings cost,
-    apart from the batch and the controller (which cost the same for every setting)."""
+    apart from the batch and the controller (which cost the same for every setting).
+
+    Args:
+      model: a compiled model (copied: it is not changed).
+      start: the start state (its q, dq (3,) [rad, rad/s]), or None (qpos = 0).
+      params: the biped (needed with ``start``).
+    Returns:
+      The cost [s wall per s simulated].
+    """
     key = repr((model.opt.timestep, model.opt.integrator, model.opt.cone, model.geom_solref.tolist(), model.geom_solimp.tolist(),
                 model.geom_friction.tolist(), model.geom_size.tolist()))
     if key in _COSTS:
@@ -64,7 +72,15 @@ def contact_work(model, result, params: BipedParams, q_minus, dq_minus) -> dict:
     own, mj_forward) - motor work. The motor work is exact under zero-order hold: each tick's
     torque times the hip angle travelled until the next tick. A pinned foot does no work, so in
     the analytic model this is zero; ``contact_work_fraction`` compares the median with the
-    energy the rigid impact map dissipates per step at the analytic fixed point."""
+    energy the rigid impact map dissipates per step at the analytic fixed point.
+
+    Args:
+      model: the model the walk ran on; result: the walk (its tick log and footstrikes).
+      params: the biped; q_minus, dq_minus: (3,) the fixed point's pre-impact seed state [rad, rad/s].
+    Returns:
+      ``{"contact_work_per_step_J": median ground work per stance [J] (None: no full stance),
+      "contact_work_fraction": that / the rigid impact's energy loss (dimensionless)}``.
+    """
     idx = Indices.of(model)
     log, t = result.log, result.log["t"]
     data = mujoco.MjData(model)
@@ -94,7 +110,15 @@ def stance_contact_terms(model, log, gait, params: BipedParams, rho: float, ever
     rolling stance foot's penetration in MuJoCo (contact_theory.pivot_acceleration):
     ``stance_regularization_mps2`` = R f of the stance contact's normal row, which the static
     formula balances against the stiffness, and ``stance_pivot_mps2``, the J'v term MuJoCo
-    omits for contacts. Where the second exceeds the first the static formula cannot hold."""
+    omits for contacts. Where the second exceeds the first the static formula cannot hold.
+
+    Args:
+      model: the model the walk ran on; log: the walk's tick log (``WalkResult.log``).
+      gait, params: the gait and the biped; rho: the foot sphere's radius [m].
+      every: use every ``every``-th mid-stance tick.
+    Returns:
+      ``{"stance_regularization_mps2", "stance_pivot_mps2"}`` [m/s^2] (None without a stance contact).
+    """
     idx = Indices.of(model)
     data = mujoco.MjData(model)
     q, _ = seed_state(log["qpos"], log["qvel"], idx, log["stance"])

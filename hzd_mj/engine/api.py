@@ -1,58 +1,73 @@
 """The engine's interface to the studies: everything a study of the twin needs from a physics
 engine, and nothing else. A study (``hzd_mj.study``) imports the engine through this module
-only (tests/test_layers.py holds it to that), so a second engine (MuJoCo Warp, MJX, another
-simulator) can be put behind the same functions:
+only (tests/test_layers.py holds it to that), so a second engine (MuJoCo Warp, MJX, Drake,
+DART) can be put behind the same functions.
+
+**The interface a second engine implements** (each takes or returns this engine's models and
+records, and nothing above the engine knows more of them):
 
 * ``engine_version(executor)``: the name and version that computed a result row;
 * ``build_model(params, settings)`` and ``copy_model(model)``: one compiled model per point;
-* ``walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread)``:
-  walk N simulations at once from ``Start`` states; a ``WalkResult`` each, with its
-  ``FootStrike`` records, tick log and how it ended;
+* ``walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread)``
+  and ``walk`` (one simulation): walk N simulations at once from ``Start`` states; a
+  ``WalkResult`` each, with its ``FootStrike`` records, tick log and how it ended;
 * ``compare_walk`` and ``compare_footstrike``: every footstrike against the rigid impact map,
-  and the stances (``comparison``);
+  and the stances (``comparison``): a ``WalkComparison`` (its ``StrikeComparison`` records,
+  ``WalkSummary`` and ``GaitBudget`` or ``BudgetUnavailable``) and a ``StrikeComparison``,
+  each with ``as_dict()``, the form metrics.json stores;
 * ``guard_state(model, strike)``: the seed state at the instant a footstrike's foot reaches
   the ground (the Poincaré section), and ``guard_foot``: where the stance leg end is then,
   and how it moves (to start strides from the section without dropping the foot's state);
 * ``step_cost``, ``contact_work``, ``stance_contact_terms``: what a setting costs to step,
   and the engine-specific measurements of its contact (``analysis``);
-* ``steady_penetration`` and ``recovery_time``: the contact model's own formulas
-  (``contact_theory``);
-* ``warp_problem(models)``: why a fleet cannot run on the MuJoCo Warp executor, if it cannot;
 * ``ladder_rungs``: the pinned chain, one contact stance and one isolated footstrike, each
   against the zero dynamics (``ladder``);
-* ``ablation_ladder``, ``ablation_cost``, ``ablation_problem`` and ``ablation_ties``: the
-  counterfactual walks that measure what each ingredient of the walk does to its limit cycle,
-  what they will cost, why a setting cannot have them, and each share of the budget beside the
-  effect that tests it (``ablation``).
+* ``ablation_ladder`` and ``ablation_cost``: the counterfactual walks that measure what each
+  ingredient of the walk does to its limit cycle, and what they will cost (``ablation``);
+* for the product: ``walk_twin(...)``, the whole MuJoCo side of a run in one call (the run's
+  model with its post-impact keyframe and MJCF, its consistency with the analytic model, the
+  walk, the walk in seed coordinates and its ``WalkComparison``), returned as one
+  ``TwinRun``, and ``twin_ladder(...)``, the ladder of control experiments on that model.
 
-And to the product (``hzd_mj.product``, held to this module, ``settings`` and ``versions`` by
-tests/test_layers.py as the studies are):
+**MuJoCo's own**, which a second engine replaces by its equivalents or leaves out:
 
-* ``walk_twin(...)``: the whole MuJoCo side of a run in one call: the run's model (its MJCF
-  with the post-impact keyframe), its consistency with the analytic model, the walk, the walk
-  in seed coordinates and every footstrike and stance against the rigid impact map, returned
-  as one ``TwinRun``; ``twin_ladder(...)``: the ladder of control experiments on that model;
-* ``Indices``, ``mujoco_state`` and ``WalkResult``: what the renderer needs to draw a walk and
-  its analytic ghost in MuJoCo's coordinates;
-* ``restitution`` and ``solref_stiffness``: the contact model's formulas the sweep figures
-  draw, and ``warp_unavailable()``: why the MuJoCo Warp executor cannot run here, if it cannot.
+* the contact model's formulas: ``steady_penetration``, ``recovery_time`` (``contact_theory``),
+  and ``restitution`` and ``solref_stiffness``, which the sweep figures draw;
+* MuJoCo Warp: ``warp_problem(models)`` (why a fleet cannot run on its executor),
+  ``warp_unavailable()`` (why it cannot run here) and ``warp_device()``;
+* the ablations' settings: ``ablation_problem``, ``ablation_walks``,
+  ``ablation_variant_settings``, ``ABLATIONS``, ``ABLATION_FOOTSTRIKES`` and the cost model's
+  constants (``ABLATION_COST_PER_*``), and ``ablation_ties`` (each share of the budget beside
+  the effect that tests it);
+* what the renderer needs to draw a walk and its analytic ghost in MuJoCo's coordinates:
+  ``Indices``, ``JOINTS`` and ``mujoco_state``.
 
-And to the benchmarks (``benchmarks/bench.py``, held to the same door): ``walk`` (one walk),
-``ablation_walks``, ``ablation_variant_settings`` and the ablation cost model's constants, and
-``warp_device()``.
+The product (``hzd_mj.product``) is held to this module, ``settings`` and ``versions`` by
+tests/test_layers.py as the studies are; the benchmarks (``benchmarks/bench.py``) to the same
+door (``walk``, ``walk_fleet``, the ablations, ``forget_costs`` and ``warp_device()``).
+
+Units are SI throughout: seed states (q, dq) are (3,) arrays [rad, rad/s], MuJoCo's (qpos,
+qvel) (nq,) arrays [m, rad] and [m/s, rad/s], times [s].
 """
 
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
+from ..hzd.controller import ControllerParams
+from ..hzd.gait import BezierGait
+from ..hzd.zero_dynamics import ZeroDynamics
 from ..model.params import BipedParams
 from . import ablation, comparison
 from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
+from .budget import BudgetUnavailable, FootstrikeTerms, GaitBudget
+from .comparison import StrikeComparison, WalkComparison, WalkSummary
 from .contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
 from .coordinates import mujoco_state, seed_state, tip_state
 from .footstrike import FootStrike
@@ -65,17 +80,29 @@ __all__ = [
     "ABLATION_COST_PER_PHYSICS_STEP_S", "ABLATION_COST_PER_TICK_S", "ablation_variant_settings", "ablation_walks", "walk",
     "warp_device", "Indices", "JOINTS", "TwinRun", "mujoco_state", "restitution", "solref_stiffness", "twin_ladder", "walk_twin",
     "warp_unavailable",
-    "ABLATION_FOOTSTRIKES", "ABLATIONS", "ablation_cost", "ablation_ladder", "ablation_problem", "ablation_ties", "FootStrike", "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
+    "ABLATION_FOOTSTRIKES", "ABLATIONS", "ablation_cost", "ablation_ladder", "ablation_problem", "ablation_ties", "FootStrike",
+    "MujocoSettings", "Start", "WalkResult", "build_model", "compare_footstrike", "compare_walk", "contact_work",
     "copy_model", "engine_version", "forget_costs", "guard_foot", "guard_state", "ladder_rungs", "recovery_time", "stance_contact_terms",
     "steady_penetration", "step_cost", "walk_fleet", "warp_problem",
+    "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
 ]
 
 
-def warp_problem(models) -> str | None:
-    """Why these models cannot walk on the MuJoCo Warp executor (one line), or None."""
+def warp_problem(models: list[mujoco.MjModel], settings: list[MujocoSettings] | None = None) -> str | None:
+    """Why these models cannot walk together on the MuJoCo Warp executor, or None.
+
+    Args:
+      models: the fleet's compiled models, one per simulation.
+      settings: their settings, when known (a setting MuJoCo Warp cannot walk is refused first).
+    Returns:
+      One line (a setting Warp cannot walk, mujoco_warp missing, or the first simulation whose
+      model differs from simulation 0's in more than MuJoCo Warp varies per world), or None.
+    """
     from . import warp_stepper
 
-    reason = warp_stepper.available()
+    reason = warp_stepper.settings_problem(settings or [])
+    if reason is None:
+        reason = warp_stepper.available()
     if reason is None and (k := warp_stepper.first_difference(models)) is not None:
         reason = (f"simulation {k} differs from simulation 0 in more than {', '.join(warp_stepper.PER_WORLD)} and the timestep "
                   "(MuJoCo Warp varies only those per world)")
@@ -84,8 +111,14 @@ def warp_problem(models) -> str | None:
 
 def engine_version(executor: str = "batch") -> str:
     """The engine, and its version, that ``walk_fleet(..., executor)`` steps with in this
-    process (a result row records it): MuJoCo's version, and for the MuJoCo Warp executor also
-    mujoco_warp's and the device ("4.1.0 + mujoco_warp 4.0.0 on cpu")."""
+    process (a result row records it).
+
+    Args:
+      executor: one of ``walker.EXECUTORS`` ("batch", "serial", "warp").
+    Returns:
+      MuJoCo's version, and for the MuJoCo Warp executor also mujoco_warp's and the device
+      ("4.1.0 + mujoco_warp 4.0.0 on cpu").
+    """
     if executor != "warp":
         return mujoco.__version__
     from .warp_stepper import engine_label
@@ -93,95 +126,259 @@ def engine_version(executor: str = "batch") -> str:
     return f"{mujoco.__version__} + {engine_label()}"
 
 
-def build_model(params: BipedParams, settings: MujocoSettings):
+def build_model(params: BipedParams, settings: MujocoSettings) -> mujoco.MjModel:
+    """The biped's compiled MuJoCo model (``mjcf.build_model``).
+
+    Args:
+      params: the biped (masses [kg], lengths [m], gravity [m/s^2]).
+      settings: contact and integration settings (timestep [s], solref, solimp, friction, foot
+        radius [m], ...).
+    Returns:
+      The MjModel, its keyframe "post_impact" at qpos = qvel = 0.
+    """
     return _build(params, settings)
 
 
-def copy_model(model):
-    """An independent copy of a compiled model (each simulation edits its own contacts)."""
+def copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    """An independent copy of a compiled model (each simulation edits its own contacts).
+
+    Args:
+      model: a model from ``build_model``.
+    Returns:
+      A copy sharing nothing with ``model``.
+    """
     return copy.copy(model)
 
 
-walk_fleet = run_fleet
+def walk_fleet(models: list[mujoco.MjModel], settings: list[MujocoSettings], starts: list[Start], gait: BezierGait,
+               gains: ControllerParams, params: BipedParams, period_s: float, executor: str = "batch", nthread: int = 2, *,
+               progress: Callable[[int, int, int], None] | None = None) -> list[WalkResult]:
+    """Walk every simulation of a fleet to its end under the control law (``walker.run_fleet``).
+
+    Args:
+      models: simulation i's compiled model (``build_model(params, settings[i])``), edited
+        during the walk (contact switches) and restored after it.
+      settings: simulation i's settings.
+      starts: simulation i's ``Start``: seed state (q, dq) (3,) [rad, rad/s], footstrikes to
+        walk, optional push (t_start [s], duration [s], force_x [N]).
+      gait, gains, params: the gait, PD gains and biped every simulation walks.
+      period_s: the analytic period [s] (a step longer than ``walker.STEP_TIME_FACTOR`` of it is a fall).
+      executor: "batch" (mujoco.batch), "serial" (one MjData each, the reference) or "warp".
+      nthread: the batch's threads.
+      progress: ``progress(i, done, steps)`` whenever simulation i completes a footstrike.
+    Returns:
+      One ``WalkResult`` per simulation, in order.
+    """
+    return run_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread, progress=progress)
+
+
 ABLATIONS = ablation.ABLATIONS
 ABLATION_FOOTSTRIKES = ablation.DEFAULT_FOOTSTRIKES
-ablation_ladder = ablation.run_ablation
-ablation_cost = ablation.estimate_cost
-ablation_ties = ablation.tie_to_budget
-ablation_walks = ablation.ablation_walks
-ablation_variant_settings = ablation.variant_settings
 ABLATION_COST_PER_PHYSICS_STEP_S = ablation.COST_PER_PHYSICS_STEP_S
 ABLATION_COST_PER_TICK_S = ablation.COST_PER_TICK_S
 
 
+def ablation_ladder(zd: ZeroDynamics, gains: ControllerParams, params: BipedParams, settings: MujocoSettings, *,
+                    footstrikes: int = ablation.DEFAULT_FOOTSTRIKES, subsets: str = "singles", executor: str = "batch",
+                    nthread: int = 2, progress: Callable[[int, int], None] | None = None) -> dict:
+    """The ablation ladder of one setting (``ablation.run_ablation``): the walks without each
+    ingredient, one fleet, and each ingredient's effect on the converged period gap.
+
+    Args:
+      zd: the gait's zero dynamics (with a fixed point: every walk starts from its post-impact state).
+      gains, params, settings: the PD gains, the biped and the base walk's MuJoCo settings.
+      footstrikes: footstrikes per walk.
+      subsets: "singles" (each ablation alone and all together) or "all" (every subset: Shapley shares).
+      executor, nthread: as ``walk_fleet``'s.
+      progress: ``progress(done, total)``, footstrikes walked over the whole fleet.
+    Returns:
+      A dict (metrics.json's ``mujoco.ablation``): ``base``, each of ``ABLATIONS`` and ``ideal``
+      with gap and effect (fractions of the analytic period) and their uncertainties, the
+      ``rigid_limit``, ``interaction``, ``shapley`` (None for "singles"), ``walks`` and ``cost``.
+      Raises ``SpecError`` when the settings cannot have the ladder (``ablation_problem``).
+    """
+    return ablation.run_ablation(zd, gains, params, settings, footstrikes=footstrikes, subsets=subsets, executor=executor,
+                                 nthread=nthread, progress=progress)
+
+
+def ablation_cost(settings: MujocoSettings, period_s: float, footstrikes: int = ablation.DEFAULT_FOOTSTRIKES,
+                  subsets: str = "singles") -> dict:
+    """What an ablation ladder will cost before it starts (``ablation.estimate_cost``).
+
+    Args:
+      settings: the base walk's settings; period_s: the analytic period [s].
+      footstrikes: footstrikes per walk; subsets: "singles" or "all".
+    Returns:
+      ``{"walks", "footstrikes", "physics_steps", "control_updates", "estimated_wall_s"}``
+      (the last in [s], from ``ABLATION_COST_PER_*``).
+    """
+    return ablation.estimate_cost(settings, period_s, footstrikes, subsets)
+
+
+def ablation_ties(ladder: Mapping[str, Any], gait_budget: Mapping[str, Any] | None) -> list[dict]:
+    """Each named share of the gait budget beside the effect of the ablation that tests it
+    (``ablation.tie_to_budget``).
+
+    Args:
+      ladder: an ``ablation_ladder`` result.
+      gait_budget: the walk's gait budget as metrics.json holds it (``GaitBudget.as_dict()``,
+        or a ``BudgetUnavailable``'s, or None).
+    Returns:
+      One row per share that has both numbers: share, share_value and effect (fractions of the
+      analytic period), effect_uncertainty, tolerance, agrees and its status; empty without a budget.
+    """
+    return ablation.tie_to_budget(ladder, gait_budget)
+
+
+def ablation_walks(subsets: str = "singles") -> list[ablation.Walk]:
+    """The walks an ablation ladder needs, the base first (``ablation.ablation_walks``).
+
+    Args:
+      subsets: "singles" or "all".
+    Returns:
+      One ``ablation.Walk`` each (its ablations and its time-constant scale, and a ``label``).
+    """
+    return ablation.ablation_walks(subsets)
+
+
+def ablation_variant_settings(settings: MujocoSettings, walk: ablation.Walk) -> MujocoSettings:
+    """The base settings with ``walk``'s ablations on (``ablation.variant_settings``).
+
+    Args:
+      settings: the base walk's settings; walk: one of ``ablation_walks()``.
+    Returns:
+      The variant's settings (timestep [s], solref, control_dt [s], foot radius [m] changed as
+      its ablations say), validated again.
+    """
+    return ablation.variant_settings(settings, walk)
+
+
 def ablation_problem(settings: MujocoSettings) -> str | None:
-    """Why ``settings`` cannot have the ablation ladder (one line naming the field), or None."""
+    """Why ``settings`` cannot have the ablation ladder, or None.
+
+    Args:
+      settings: the base walk's settings.
+    Returns:
+      One line naming the field (the direct form of solref, multi-rate stepping, or an
+      ablation already on), or None.
+    """
     return ablation.problem(settings)
 
 
-def compare_walk(result: WalkResult, zd, gains, settings: MujocoSettings, model) -> dict:
-    """``comparison.compare`` of a walk on ``model``: every footstrike and every stance."""
+def compare_walk(result: WalkResult, zd: ZeroDynamics, gains: ControllerParams, settings: MujocoSettings,
+                 model: mujoco.MjModel) -> WalkComparison:
+    """Every footstrike and every stance of a walk against the HZD ideal (``comparison.compare``).
+
+    Args:
+      result: the walk (``walk`` or ``walk_fleet``) on ``model``.
+      zd: its gait's zero dynamics; gains: its PD gains; settings: its MuJoCo settings.
+      model: the model it walked on (its indices and physics timestep).
+    Returns:
+      A ``WalkComparison``: per footstrike a ``StrikeComparison`` (with its ``terms`` in
+      zero-dynamics coordinates when the gait has an orbit), per stance its penetrations [m],
+      force errors (fractions of m g) and slip [m], a ``WalkSummary``, and from four
+      footstrikes on a gait with an orbit the gait budget (``GaitBudget`` or
+      ``BudgetUnavailable``). ``as_dict()`` is the form metrics.json stores.
+    """
     return comparison.compare(result, zd, gains, settings, Indices.of(model), model.opt.timestep)
 
 
-def compare_footstrike(strike: FootStrike, gait, gains, params: BipedParams, settings: MujocoSettings, model) -> dict:
-    """``comparison.compare_strike`` of one footstrike on ``model``."""
+def compare_footstrike(strike: FootStrike, gait: BezierGait, gains: ControllerParams, params: BipedParams,
+                       settings: MujocoSettings, model: mujoco.MjModel) -> StrikeComparison:
+    """One footstrike against the rigid impact map of its pre-contact state (``comparison.compare_strike``).
+
+    Args:
+      strike: a done footstrike of a walk on ``model``.
+      gait, gains, params, settings: the walk's gait, PD gains, biped and MuJoCo settings.
+      model: the model it walked on.
+    Returns:
+      A ``StrikeComparison`` (velocity errors, energies [J], impulses (2,) [N s], durations [s],
+      penetrations [m]; no ``terms``). Raises ``ValueError`` if its transient has not ended.
+    """
     return comparison.compare_strike(strike, gait, gains, params, settings, Indices.of(model), model.opt.timestep)
 
 
-def guard_state(model, strike: FootStrike):
-    """Seed (q, dq) of the state at the instant the strike's foot reached the ground, in the
-    old stance leg's coordinates (the pre-impact section)."""
+def guard_state(model: mujoco.MjModel, strike: FootStrike) -> tuple[np.ndarray, np.ndarray]:
+    """The state at the instant the strike's foot reached the ground (the pre-impact section).
+
+    Args:
+      model: the model the strike's walk ran on.
+      strike: a footstrike.
+    Returns:
+      Seed (q, dq), each (3,) [rad, rad/s], in the old stance leg's coordinates. Raises
+      ``ValueError`` for a footstrike without its section (never, for one from a walk).
+    """
+    if strike.qpos_guard is None or strike.qvel_guard is None:
+        raise ValueError(f"guard_state: footstrike {strike.index} has no section state")
     return seed_state(strike.qpos_guard, strike.qvel_guard, Indices.of(model), 1 - strike.new_leg)
 
 
-def ladder_rungs(zd, gains, settings: MujocoSettings, model) -> dict:
-    """The ladder's first three rungs for one setting (the walk is the fourth: its budget)."""
+def ladder_rungs(zd: ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model: mujoco.MjModel) -> dict[str, dict]:
+    """The ladder's first three rungs for one setting (the walk is the fourth: its budget).
+
+    Args:
+      zd: the gait's zero dynamics; gains: the PD gains; settings: the MuJoCo settings.
+      model: the walking model of those settings.
+    Returns:
+      ``{"pinned", "contact_stance", "footstrike"}`` (``ladder``): each rung's step time [s],
+      its gap to the analytic period (fraction) and its gain in E [kg^2 m^4/s^2], or why not.
+    """
     return {"pinned": pinned_stance(zd, gains, settings), "contact_stance": contact_stance(zd, gains, settings, model),
             "footstrike": isolated_footstrike(zd, gains, settings, model)}
 
 
-def guard_foot(model, strike: FootStrike, params: BipedParams):
-    """((x, z), (vx, vz)) of the old stance leg's end at the strike's section: its penetration
-    and creep, for ``Start(foot=..., foot_velocity=...)``."""
+def guard_foot(model: mujoco.MjModel, strike: FootStrike, params: BipedParams) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The old stance leg's end at the strike's section: its penetration and creep, for
+    ``Start(foot=..., foot_velocity=...)``.
+
+    Args:
+      model: the model the strike's walk ran on; strike: a footstrike; params: the biped.
+    Returns:
+      ((x, z) [m], (vx, vz) [m/s]) of the leg end (distance r from the hip). Raises
+      ``ValueError`` for a footstrike without its section.
+    """
+    if strike.qpos_guard is None or strike.qvel_guard is None:
+        raise ValueError(f"guard_foot: footstrike {strike.index} has no section state")
     return tip_state(strike.qpos_guard, strike.qvel_guard, Indices.of(model), params, 1 - strike.new_leg)
 
 
 @dataclass
 class TwinRun:
-    """The MuJoCo side of one run (``walk_twin``).
+    """The MuJoCo side of one run (``walk_twin``)."""
 
-    ``model``: the compiled run model (MjModel), its start keyframe "post_impact" set;
-    ``xml``: that model's MJCF (the run folder's biped3_run.xml); ``indices``: its joint and
-    body indices; ``consistency``: the largest differences of its mass matrix, bias forces and
-    foot Jacobian from the analytic model's (``model_check.model_consistency``);
-    ``effective_contact``: solref, solimp and friction read back from a contact;
-    ``walk``: the walk (footstrike records, tick log, how it ended); ``q_seed``, ``dq_seed``:
-    the tick log's states in seed coordinates, arrays (ticks, 5); ``comparison``: every
-    footstrike and stance against the rigid impact map, and the gait-level budget
-    (``comparison.compare``)."""
-
-    model: mujoco.MjModel
-    xml: str
-    indices: Indices
-    consistency: dict
-    effective_contact: dict
-    walk: WalkResult
-    q_seed: np.ndarray
-    dq_seed: np.ndarray
-    comparison: dict
+    model: mujoco.MjModel  # the compiled run model, its start keyframe "post_impact" set
+    xml: str  # that model's MJCF (the run folder's biped3_run.xml)
+    indices: Indices  # its joint, geom, site and actuator indices
+    consistency: dict  # largest relative differences of its mass matrix, bias forces and foot Jacobian from the analytic model's
+    effective_contact: dict  # solref, solimp, friction and condim read back from a contact
+    walk: WalkResult  # the walk: footstrike records, tick log, how it ended
+    q_seed: np.ndarray  # (ticks, 3) [rad] the tick log's states in seed coordinates
+    dq_seed: np.ndarray  # (ticks, 3) [rad/s]
+    comparison: WalkComparison  # every footstrike and stance against the rigid impact map, and the gait budget
 
 
-def walk_twin(params: BipedParams, settings: MujocoSettings, gait, gains, zd, q_plus, dq_plus, steps: int, *,
-              on_model=None, on_walk=None, on_compare=None, progress=None) -> TwinRun:
-    """Build the run's MuJoCo model at the post-impact state (q_plus, dq_plus) of the orbit,
-    check it against the analytic model, walk ``steps`` footstrikes under the control law with
-    ``gains``, and compare every footstrike with the rigid impact map.
+def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, gains: ControllerParams, zd: ZeroDynamics,
+              q_plus: np.ndarray, dq_plus: np.ndarray, steps: int, *,
+              on_model: Callable[[dict, dict], None] | None = None,
+              on_walk: Callable[[mujoco.MjModel, WalkResult], None] | None = None,
+              on_compare: Callable[[], None] | None = None,
+              progress: Callable[[int, int], None] | None = None) -> TwinRun:
+    """Build the run's MuJoCo model at the post-impact state of the orbit, check it against the
+    analytic model, walk ``steps`` footstrikes under the control law, and compare every
+    footstrike with the rigid impact map.
 
-    Callbacks, for the product's progress and its video: ``on_model(consistency, effective)``
-    once the model is checked, before the walk; ``on_walk(model, walk)`` as soon as the walk
-    is over; ``on_compare()`` before the comparison; ``progress``: the walk's per-footstrike
-    report (``walker.walk``)."""
+    Args:
+      params, settings: the biped and the MuJoCo settings.
+      gait, gains, zd: the gait, the PD gains and the gait's zero dynamics (its period [s]).
+      q_plus, dq_plus: (3,) the orbit's post-impact seed state [rad, rad/s], leg a in stance.
+      steps: footstrikes to walk.
+      on_model: ``on_model(consistency, effective_contact)`` once the model is checked, before the walk.
+      on_walk: ``on_walk(model, walk)`` as soon as the walk is over (the product's video).
+      on_compare: ``on_compare()`` before the comparison.
+      progress: ``progress(done, steps)`` after each footstrike (``walker.walk``).
+    Returns:
+      The ``TwinRun``.
+    """
     from . import mjcf, model_check, walker
 
     spec_model = mjcf.build_spec(params, settings)
@@ -208,9 +405,18 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait, gains, zd, q_
                    q_seed=q_seed, dq_seed=dq_seed, comparison=cmp)
 
 
-def twin_ladder(zd, gains, settings: MujocoSettings, model, gait_budget: dict | None) -> dict:
-    """The ladder of control experiments on the run's model (``ladder.ladder``): the pinned
-    chain, one contact stance, one isolated footstrike, and the walk's budget as the fourth rung."""
+def twin_ladder(zd: ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model: mujoco.MjModel,
+                gait_budget: Mapping[str, Any] | None) -> dict[str, dict]:
+    """The ladder of control experiments on the run's model (``ladder.ladder``).
+
+    Args:
+      zd, gains, settings: the gait's zero dynamics, the PD gains and the MuJoCo settings.
+      model: the run's walking model.
+      gait_budget: the walk's budget as metrics.json holds it (``as_dict()``), or None.
+    Returns:
+      ``ladder_rungs``'s three rungs and ``walk``: the budget's measured and predicted period
+      gaps and its summed per-step E gain [kg^2 m^4/s^2] (or why it has none).
+    """
     return _ladder(zd, gains, settings, model, gait_budget)
 
 
@@ -222,7 +428,7 @@ def warp_unavailable() -> str | None:
 
 
 def warp_device() -> str:
-    """The device the MuJoCo Warp executor steps on here ("cpu" without a GPU)."""
+    """The device the MuJoCo Warp executor steps on here ("cuda:0", or "cpu" without a GPU)."""
     from . import warp_stepper
 
     return warp_stepper.default_device()

@@ -52,7 +52,7 @@ def restitution(dampratio: float) -> float:
     def force(_t, y):
         return b * y[1] + k * y[0]
 
-    force.terminal, force.direction = True, -1
+    force.terminal, force.direction = True, -1  # type: ignore[attr-defined]  # solve_ivp reads an event's options as function attributes
     sol = solve_ivp(lambda _t, y: [y[1], -(b * y[1] + k * y[0])], (0.0, 50.0 * (1.0 + z * z)), [0.0, 1.0],
                     events=force, rtol=1e-12, atol=1e-14)
     if not len(sol.t_events[0]):

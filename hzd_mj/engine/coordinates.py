@@ -14,6 +14,8 @@ functions of arrays and the model's ``Indices``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -72,7 +74,9 @@ def mujoco_state(
     foot_velocity=(0.0, 0.0),
     nq: int = 5,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """MuJoCo (qpos, qvel) of seed state (q, dq) with the stance leg-end at world ``foot`` (x, z)."""
+    """MuJoCo (qpos, qvel), each (nq,) [m, rad] and [m/s, rad/s], of seed state (q, dq) (3,)
+    [rad, rad/s] with leg ``stance`` (0: a, 1: b) in stance, its leg end at world ``foot``
+    (x, z) [m] moving at ``foot_velocity`` (vx, vz) [m/s]."""
     r = params.r
     hs, dhs = math.pi - q[2], -dq[2]
     pitch, dpitch = q[0] - hs, dq[0] - dhs
@@ -129,6 +133,8 @@ def foot_kinematics(qpos, qvel, idx: Indices, params: BipedParams, rho: float):
     Works on one state (floats) or on arrays of states (qpos, qvel of shape (n, nq)).
     """
     r = params.r
+    cos: Callable[[Any], Any]  # math's on floats, numpy's on arrays
+    sin: Callable[[Any], Any]
     if isinstance(qpos, list):  # one state as lists of floats (the walk loop's fast path)
         cos, sin = math.cos, math.sin
         p = [qpos[i] for i in idx.qpos]

@@ -35,6 +35,8 @@ class Feet:
         self._graze: dict | None = None
 
     def enable(self, leg: int, on: bool) -> None:
+        """Switch leg ``leg``'s (0: a, 1: b) foot contact on (its compiled contype and
+        conaffinity) or off (both 0)."""
         g = self.idx.foot_geom[leg]
         self.model.geom_contype[g] = self.contype0[g] if on else 0
         self.model.geom_conaffinity[g] = self.conaff0[g] if on else 0
@@ -46,6 +48,7 @@ class Feet:
         self.model.geom_condim[g] = 1 if on else self.condim0[g]
 
     def restore(self) -> None:
+        """Put every geom's contype, conaffinity and condim back as compiled (after a walk)."""
         self.model.geom_contype[:], self.model.geom_conaffinity[:] = self.contype0, self.conaff0
         self.model.geom_condim[:] = self.condim0
 

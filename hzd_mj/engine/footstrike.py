@@ -38,6 +38,8 @@ class Recorder:
     columns: dict[str, list] = field(default_factory=dict)
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """Each column as an array, samples first: e.g. ``t`` (n,) [s], ``qpos`` (n, nq),
+        ``force`` (n, 2 legs, 2) [N] for a fine log (``FINE_KEYS``)."""
         return {k: np.asarray(v) for k, v in self.columns.items()}
 
     @staticmethod
@@ -126,4 +128,5 @@ def advance_transient(strike: FootStrike, sample: dict, transient_max: float) ->
 
 
 def fine_fields(sample: dict) -> dict:
+    """What the fine log keeps of a physics-step sample (``FINE_KEYS``, in SI units)."""
     return {k: sample[k] for k in FINE_KEYS}

@@ -19,11 +19,14 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Iterator, Mapping
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from ..hzd import zero_dynamics
+from ..hzd.budget_model import orbit_energy
 from ..hzd.controller import ControlLaw, ControllerParams
 from ..model import dynamics, kinematics
 from . import budget
@@ -74,7 +77,7 @@ def pinned_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, setti
                 t = prev[0] + lam * (data.time - prev[0])
                 qe, dqe = prev[1][0] + lam * (q - prev[1][0]), prev[1][1] + lam * (dq - prev[1][1])
                 sigma = dynamics.angular_momentum_about_stance_foot(qe, dqe, params)
-                e = float(budget.orbit_energy(zd, qe[0], sigma))
+                e = float(orbit_energy(zd, qe[0], sigma))
                 return {"stance_time_s": t, "stance_time_gap": t / zd.period_s - 1.0, "zeta_gain": e - zd.zeta_plus}
             out = law.evaluate(*q, *dq)
             data.ctrl[:] = out.u2, out.u3
@@ -89,7 +92,7 @@ def pinned_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, setti
 
 
 @contextlib.contextmanager
-def captured_warnings():
+def captured_warnings() -> Iterator[list[str]]:
     """MuJoCo's warning messages collected into the yielded list meanwhile, instead of going to
     stderr and MUJOCO_LOG.TXT in the current directory (MuJoCo's default handler)."""
     messages: list[str] = []
@@ -128,7 +131,7 @@ def contact_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, sett
     old = 1 - s.new_leg
     q, _ = seed_state(s.qpos_pre, s.qvel_pre, idx, old)
     sigma = budget.contact_point_momentum(s.qpos_pre, s.qvel_pre, idx, params, settings.foot_radius, old)
-    e = float(budget.orbit_energy(zd, q[0], sigma))
+    e = float(orbit_energy(zd, q[0], sigma))
     return {"stance_time_s": s.t_contact, "stance_time_gap": s.t_contact / zd.period_s - 1.0, "zeta_gain": e - zd.zeta_plus}
 
 
@@ -144,15 +147,17 @@ def isolated_footstrike(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams,
     strikes = [s for s in result.strikes if s.done]
     if not strikes:
         return {"fell": result.fall_reason}
-    imp = compare_strike(strikes[0], zd.gait, gains, params, settings, Indices.of(model), model.opt.timestep, zd)
+    imp = compare_strike(strikes[0], zd.gait, gains, params, settings, Indices.of(model), model.opt.timestep, zd).as_dict()
     keys = ("velocity_error", "theta_offset_rad", "momentum_ratio", "zeta_gain", "zeta_gain_transient", "zeta_gain_ratio",
             "head_start_s", "impact_duration_s", "peak_penetration_m")
     return {k: imp[k] for k in keys}
 
 
-def ladder(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model,
-           gait_budget: dict | None) -> dict:
-    """All four rungs (the walk's from its budget)."""
+def ladder(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model: mujoco.MjModel,
+           gait_budget: Mapping[str, Any] | None) -> dict[str, dict]:
+    """All four rungs; the walk's from its budget as metrics.json holds it (``GaitBudget.as_dict()``
+    or a ``BudgetUnavailable``'s; None: no walk rung): its measured and predicted period gaps
+    (fractions) and its summed per-step E gain [kg^2 m^4/s^2]."""
     rungs = {
         "pinned": pinned_stance(zd, gains, settings),
         "contact_stance": contact_stance(zd, gains, settings, model),
@@ -161,6 +166,6 @@ def ladder(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: Mu
     if gait_budget is not None and gait_budget.get("available", True):
         rungs["walk"] = {"period_gap": gait_budget["period_gap_measured"], "period_gap_predicted": gait_budget["period_gap_predicted"],
                          "zeta_gain_per_step": sum(gait_budget["per_step_zeta_gain"].values())}
-    elif gait_budget is not None:  # no converged limit cycle (budget.unavailable_reason): the rung says why
+    elif gait_budget is not None:  # no converged limit cycle (hzd.budget_model.unavailable_reason): the rung says why
         rungs["walk"] = {"available": False, "reason": gait_budget.get("reason")}
     return rungs

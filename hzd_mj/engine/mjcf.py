@@ -56,7 +56,8 @@ _CONE = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCon
 def build_spec(
     params: BipedParams, settings: MujocoSettings, key_qpos: np.ndarray | None = None, key_qvel: np.ndarray | None = None
 ) -> mujoco.MjSpec:
-    """The biped's MjSpec for these parameters and settings (and keyframe "post_impact")."""
+    """The biped's MjSpec for these parameters and settings (and keyframe "post_impact" at
+    ``key_qpos`` (nq,) [m, rad] and ``key_qvel`` (nv,) [m/s, rad/s], zeros when None)."""
     spec = mujoco.MjSpec.from_file(str(mjcf_path()))
     r, l, rho = params.r, params.l, settings.foot_radius
     tiny = [POINT_INERTIA] * 3
@@ -117,6 +118,8 @@ def set_mixing_rules(spec: mujoco.MjSpec) -> None:
 
 
 def build_model(params: BipedParams, settings: MujocoSettings, key_qpos=None, key_qvel=None) -> mujoco.MjModel:
+    """The compiled ``build_spec``: keyframe "post_impact" at ``key_qpos`` (nq,) [m, rad] and
+    ``key_qvel`` (nv,) [m/s, rad/s] (zeros when None)."""
     return build_spec(params, settings, key_qpos, key_qvel).compile()
 
 
@@ -179,6 +182,7 @@ class Indices:
 
     @staticmethod
     def of(model: mujoco.MjModel) -> "Indices":
+        """The indices of a model built by ``build_model`` (looked up by name)."""
         return Indices(
             qpos=tuple(int(model.joint(j).qposadr[0]) for j in JOINTS),
             dof=tuple(int(model.joint(j).dofadr[0]) for j in JOINTS),

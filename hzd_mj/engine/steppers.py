@@ -6,8 +6,13 @@ Warp's stepper (``warp_stepper``) offers the same."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:  # the optional MuJoCo Warp stepper, imported when it is asked for
+    from .warp_stepper import WarpStepper
 
 __all__ = ["WARNING_NAMES", "BatchStepper", "layout", "open_stepper", "SerialStepper"]
 
@@ -18,6 +23,14 @@ WARNING_NAMES = [name for name in mujoco.mjtWarning.__members__ if name != "mjNW
 class BatchStepper:
     """The batched path: ``mujoco.batch`` stepping every simulation of a fleet on a thread pool,
     with live (nsim, ...) views of the state; bit-identical to ``SerialStepper``."""
+
+    qpos: np.ndarray  # (nsim, nq) [m, rad]
+    qvel: np.ndarray  # (nsim, nv) [m/s, rad/s]
+    time: np.ndarray  # (nsim,) [s]
+    ctrl: np.ndarray  # (nsim, nu) [N m]
+    xfrc_applied: np.ndarray  # (nsim, nbody, 6) [N, N m]
+    sensordata: np.ndarray  # (nsim, nsensordata)
+    energy: np.ndarray  # (nsim, 2) [J] potential, kinetic
 
     def __init__(self, models: list[mujoco.MjModel], nthread: int):
         from mujoco import batch as mjbatch
@@ -31,6 +44,7 @@ class BatchStepper:
         self._none = bytes(self.warning.nbytes)
 
     def warnings(self, i: int) -> np.ndarray:
+        """Simulation i's warning counts, one per ``WARNING_NAMES``."""
         return self.warning[i, :, 1]  # mjWarningStat rows (lastinfo, number)
 
     def warned(self, ids: list[int]) -> list[int]:
@@ -46,14 +60,15 @@ class BatchStepper:
         return self.qpos[ids].tolist(), self.qvel[ids].tolist(), self.time[ids].tolist()
 
     def step(self, ids: list[int], nstep: int) -> None:
+        """Advance simulations ``ids`` by ``nstep`` physics steps each."""
         if ids:
             self.b.step(np.array(ids, dtype=np.int32), nstep)
 
     def close(self) -> None:
-        """Release the batch and its thread pool now (not whenever it is collected)."""
+        """Release the batch and its thread pool now (not whenever it is collected); the times and
+        warning counters stay readable (copies), the live views go."""
         self.time, self.warning = np.array(self.time), np.array(self.warning)  # copies stay readable
-        self.state = None
-        self.b = self.qpos = self.qvel = self.ctrl = self.xfrc_applied = self.sensordata = self.energy = None
+        del self.b, self.qpos, self.qvel, self.ctrl, self.xfrc_applied, self.sensordata, self.energy
 
 
 class _Rows:
@@ -97,26 +112,30 @@ class SerialStepper:
         self._none = bytes(self.numbers[0].nbytes)  # every counter 0: no warning yet
 
     def warnings(self, i: int) -> np.ndarray:
+        """Simulation i's warning counts, one per ``WARNING_NAMES``."""
         return self.numbers[i].copy()
 
     def warned(self, ids: list[int]) -> list[int]:
+        """How many MuJoCo warnings simulations ``ids`` have had (one count each)."""
         numbers, none = self.numbers, self._none
         return [0 if numbers[i].tobytes() == none else sum(numbers[i].tolist()) for i in ids]
 
     def gather(self, ids: list[int]) -> tuple[list, list, list]:
+        """The state of simulations ``ids`` as lists of floats: (qpos rows, qvel rows, times [s])."""
         datas = self.datas
         return [datas[i].qpos.tolist() for i in ids], [datas[i].qvel.tolist() for i in ids], [datas[i].time for i in ids]
 
-    def step(self, ids, nstep: int) -> None:
+    def step(self, ids: list[int], nstep: int) -> None:
+        """Advance simulations ``ids`` by ``nstep`` physics steps each (mj_step)."""
         models, datas, step = self.models, self.datas, mujoco.mj_step
         for i in ids:
             step(models[i], datas[i], nstep)
 
     def close(self) -> None:
-        pass
+        """Nothing to release (the MjData go with the stepper)."""
 
 
-def open_stepper(executor: str, models: list[mujoco.MjModel], nthread: int):
+def open_stepper(executor: str, models: list[mujoco.MjModel], nthread: int) -> BatchStepper | SerialStepper | WarpStepper:
     """The stepper of an executor: "batch" (mujoco.batch on ``nthread`` threads), "serial" (one
     MjData each, the reference) or "warp" (MuJoCo Warp worlds: ``warp_stepper``, optional)."""
     if executor == "batch":
@@ -128,7 +147,7 @@ def open_stepper(executor: str, models: list[mujoco.MjModel], nthread: int):
     return WarpStepper(models)
 
 
-def layout(model: mujoco.MjModel) -> tuple:
+def layout(model: mujoco.MjModel) -> tuple[int, ...]:
     """What mujoco.batch.set_models needs equal across simulations: the sizes of MjData. No
     setting a sweep can vary changes them (they are all contact and integration parameters),
     so a sweep's fleet is one batch; models of other sizes would get one batch each."""

@@ -57,6 +57,7 @@ def supported(version: str) -> bool:
 
 
 def supported_range() -> str:
+    """The supported range as a pip specifier: ">=MUJOCO_MIN,<MUJOCO_BELOW"."""
     return f">={MUJOCO_MIN},<{MUJOCO_BELOW}"
 
 

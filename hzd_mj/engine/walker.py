@@ -41,8 +41,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -59,11 +60,12 @@ from .footstrike import TRANSIENT_MAX_TIMECONSTS, FootStrike, Recorder
 from .mjcf import Indices
 from .settings import MujocoSettings
 from .steppers import WARNING_NAMES, layout, open_stepper
+from .warp_stepper import settings_problem as warp_settings_problem
 
 __all__ = [
     "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
     "REBOUND_HEIGHT", "SCALAR_LAW_MAX", "STEP_TIME_FACTOR", "TICK_KEYS", "coming_down", "fall_reason",
-    "ground_forces", "max_ticks", "rate", "record_tick", "run_fleet", "Sim", "Start", "TickRow", "tick_snapshot",
+    "ground_forces", "max_ticks", "rate", "record_tick", "run_fleet", "Sim", "Start", "state3", "TickRow", "tick_snapshot",
     "transient_cap", "walk", "WalkResult",
 ]
 
@@ -140,28 +142,38 @@ class Start:
     tick_log: bool = True  # keep the tick log (False: footstrikes only, for walks scored by their periods alone)
 
 
+def state3(v) -> tuple[float, float, float]:
+    """A seed vector (3,) (q [rad] or dq [rad/s]) as three Python floats, as ``Start`` holds it."""
+    a, b, c = (float(x) for x in v)
+    return a, b, c
+
+
 @dataclass
 class WalkResult:
     """A MuJoCo walk: tick log (every control update), footstrikes and how it ended."""
 
-    log: dict[str, np.ndarray]
-    strikes: list[FootStrike]
-    fell: bool
-    fall_reason: str | None
-    grazes: list[dict]  # each: step, t_start, depth_m
-    warnings: dict[str, int]
-    wall_time_s: float
-    simulated_s: float
-    physics_steps: int
+    log: dict[str, np.ndarray]  # the tick log: one array per TICK_KEYS field, a row per tick (TickRow's units); empty if not kept
+    strikes: list[FootStrike]  # every footstrike begun, in order (``done`` once its transient is over and the old foot released)
+    fell: bool  # the walk ended before its footstrikes (fall_reason says why)
+    fall_reason: str | None  # "step k: why", None if it walked them all
+    grazes: list[dict]  # each: step, t_start [s], depth_m [m] (the disabled swing foot below the ground)
+    warnings: dict[str, int]  # MuJoCo's warnings that occurred, by name, with their counts
+    wall_time_s: float  # [s] its share of the fleet's wall time (by physics steps)
+    simulated_s: float  # [s] simulated time
+    physics_steps: int  # physics steps taken
 
     @property
     def steps_completed(self) -> int:
+        """The footstrikes walked to their end (transient over, old foot released)."""
         return sum(1 for s in self.strikes if s.done)
 
 
 def fall_reason(t: float, qpos, qvel, idx: Indices, r: float, warnings: int, since_contact: float, since_step: float,
                 period_s: float) -> str | None:
-    """Why the walk is over at this state (a fall), or None."""
+    """Why the walk is over at this state (a fall), or None: qpos, qvel MuJoCo's [m, rad],
+    [m/s, rad/s]; ``r`` the leg length [m]; ``warnings`` MuJoCo's warning count;
+    ``since_contact``, ``since_step`` the time [s] without a foot on the ground and since the
+    last footstrike; ``period_s`` the analytic period [s]."""
     hip_z = qpos[idx.qpos[1]] + idx.hip_offset[1]
     pitch = qpos[idx.qpos[2]]
     if not (math.isfinite(hip_z) and math.isfinite(pitch) and math.isfinite(qvel[idx.dof[2]])):
@@ -219,19 +231,24 @@ class Sim:
         self.torso = model.body("torso").id
         self.sens = [model.sensor(f"grf_{leg}").adr[0] for leg in "ab"]
         self.feet = Feet(model, self.idx, start.swing_enabled)
-        self.stance, self.swing, self.releasing = 0, 1, None
+        self.stance, self.swing = 0, 1
+        self.releasing: int | None = None  # the old stance leg until its foot is released after a footstrike
         self.strikes: list[FootStrike] = []
         self.strike: FootStrike | None = None
         self.ticks: list[TickRow] = []  # tick log rows, arrays at the end
         self.fine_rows: dict[int, list[dict]] = {}  # strike index -> fine samples
         self.k_phys, self.last_contact_t, self.step_start_t = 0, 0.0, 0.0
-        self.fell, self.reason, self.finished = False, None, False
-        self.prev_fine, self.stance_contact_seen = None, True  # the last fine sample; stance contact since the strike
-        self.ctrl, self.fk = (0.0, 0.0), None
+        self.fell, self.finished = False, False
+        self.reason: str | None = None  # why the walk fell ("step k: why")
+        self.prev_fine: dict | None = None  # the last fine sample
+        self.stance_contact_seen = True  # stance contact since the strike
+        self.ctrl: tuple[float, float] = (0.0, 0.0)  # the motors' torques (legs a, b) [N m]
+        self.fk: list[tuple[Any, Any, Any, Any]] = []  # foot_kinematics at the current state (empty before the first)
         self.out: LawOutput | None = None  # the control law at this tick
-        self.tick = self.current = None  # this tick's (t, qpos, qvel), its fine sample
+        self.tick: tuple[float, list, list] = (-math.inf, [], [])  # this tick's (t, qpos, qvel); t = -inf before the first
+        self.current: dict = {}  # this tick's fine sample (empty before the first)
         self.snap: TickRow | None = None  # this tick's log row, without its contact forces yet
-        self.on_strike = None  # called with (footstrikes done, footstrikes asked) after each one
+        self.on_strike: Callable[[int, int], None] | None = None  # called with (footstrikes done, footstrikes asked) after each one
 
     def holding(self) -> bool:
         """``hold_torque_through_footstrike``: a footstrike is under way and its transient has not
@@ -239,6 +256,7 @@ class Sim:
         return self.settings.hold_torque_through_footstrike and self.strike is not None and self.strike.t_transient_end is None
 
     def contact(self, leg: int) -> bool:
+        """Leg ``leg``'s foot touches the ground at the current state (``Feet.touching``)."""
         return self.feet.touching(self.fk, leg)
 
     def bookkeeping(self, t: float, qpos, qvel, warning_count: int) -> bool:
@@ -267,9 +285,14 @@ class Sim:
         return not (len(self.strikes) >= self.start.steps and self.strike is None)
 
     def near(self, t: float) -> bool:
+        """Fine mode at time ``t`` [s]: within ``fine_after_s`` of the last footstrike (multi-rate)
+        or the swing foot coming down, and no old foot being released."""
         return self.releasing is None and (t < self.fine_until or coming_down(self.fk, self.swing, self.feet.enabled[self.swing], self.lookahead))
 
     def sample(self, tick: bool, t: float, qpos, qvel) -> dict:
+        """A fine-log sample of the current state (qpos, qvel: lists [m, rad], [m/s, rad/s]) at
+        time ``t`` [s]: controls [N m], contacts, each foot's depth [m] and contact-point
+        velocity [m/s]; ``tick``: the state is a control tick's."""
         fk = self.fk
         return dict(tick=tick, t=t, qpos=qpos, qvel=qvel, ctrl=self.ctrl,  # lists of floats: arrays at the end
                     contact=(self.contact(0), self.contact(1)),
@@ -297,6 +320,9 @@ class Sim:
         return True
 
     def after_fine_step(self, sample: dict, sensordata, energy, t_now: float) -> None:
+        """Complete ``sample`` after its physics step (ground forces [N] from ``sensordata``,
+        energies (potential, kinetic) [J]) and advance the footstrike under way: its transient,
+        the old foot's lift-off and release; ``t_now`` [s] the time after the step."""
         sample["force"] = ground_forces(sensordata, self.sens)
         sample["energy"] = (float(energy[0]), float(energy[1]))
         strike = self.strike
@@ -339,6 +365,8 @@ def tick_snapshot(s: Sim, t, qpos, qvel) -> TickRow:
     """The tick's state, outputs and contacts, a ``TickRow`` without its contact forces
     (``record_tick`` adds them once they are known)."""
     out, fk = s.out, s.fk
+    if out is None:
+        raise ValueError("tick_snapshot: the control law has not run at this tick")
     ca, cb = s.contact(0), s.contact(1)
     return TickRow(t=t, qpos=qpos, qvel=qvel, ctrl=s.ctrl, stance=s.stance, y=(out.y2, out.y3), dy=(out.dy2, out.dy3),
                    force_a=None, force_b=None, pen_a=max(0.0, -fk[0][0]) if ca else 0.0,
@@ -370,14 +398,25 @@ def walk(
 
     The stance foot's sphere starts resting on the ground at x = 0; the swing foot's contact
     is off until it passes the stance foot. This is one simulation of ``run_fleet`` on the
-    serial path; ``progress(k, steps)`` is called after each footstrike. MuJoCo's warning
-    messages are captured into the fall reason instead of going to stderr or a log file.
+    serial path. MuJoCo's warning messages are captured into the fall reason instead of going
+    to stderr or a log file.
+
+    Args:
+      model: the compiled model (``mjcf.build_model`` of ``settings``), edited during the walk
+        (contact switches) and restored.
+      gait, gains, params, settings: the gait, the PD gains, the biped and the MuJoCo settings.
+      q_plus, dq_plus: (3,) the post-impact seed state [rad, rad/s].
+      steps: footstrikes to walk.
+      period_s: the analytic period [s] (a step longer than ``STEP_TIME_FACTOR`` of it is a fall).
+      progress: ``progress(k, steps)`` after each footstrike k.
+    Returns:
+      The ``WalkResult``.
     """
     messages: list[str] = []
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(messages.append)
     try:
-        start = Start(tuple(float(v) for v in q_plus), tuple(float(v) for v in dq_plus), steps)
+        start = Start(state3(q_plus), state3(dq_plus), steps)
         report = None if progress is None else (lambda _i, done, n: progress(done, n))
         (result,) = run_fleet([model], [settings], [start], gait, gains, params, period_s, "serial", 1, progress=report)
     finally:
@@ -416,18 +455,18 @@ def run_fleet(
     if not (len(settings) == len(starts) == n) or n == 0:
         raise ValueError("run_fleet: one model, settings and start per simulation")
     layouts = [layout(m) for m in models]
-    if executor == "warp" and any(st.old_foot_frictionless for st in settings):
-        raise ValueError("executor 'warp' cannot switch a foot's condim during a walk (old_foot_frictionless); use 'batch'")
+    if executor == "warp" and (why := warp_settings_problem(settings)) is not None:
+        raise ValueError(f"executor 'warp': {why}; use 'batch'")
     if executor in ("batch", "warp") and len(set(layouts)) > 1:  # one batch per MjData layout
-        results: list[WalkResult | None] = [None] * n
+        by_sim: dict[int, WalkResult] = {}
         for lay in dict.fromkeys(layouts):
             ids = [i for i in range(n) if layouts[i] == lay]
             sub_progress = None if progress is None else (lambda j, done, steps, ids=ids: progress(ids[j], done, steps))
             sub = run_fleet([models[i] for i in ids], [settings[i] for i in ids], [starts[i] for i in ids], gait, gains,
                             params, period_s, executor, nthread, progress=sub_progress)
             for i, r in zip(ids, sub):
-                results[i] = r
-        return results
+                by_sim[i] = r
+        return [by_sim[i] for i in range(n)]
     sims = [Sim(i, models[i], settings[i], starts[i], params, period_s) for i in range(n)]
     if progress is not None:
         for s in sims:
@@ -491,7 +530,7 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
             s = sims[i]
             t, qp, qv = time_all[k], qpos_all[k], qvel_all[k]
             stuck = None if warned[k] else (  # a warning is the fall reason (bookkeeping), else MuJoCo's reset shows in time
-                "MuJoCo time went backwards (the simulation was reset)" if s.tick is not None and t < s.tick[0]
+                "MuJoCo time went backwards (the simulation was reset)" if t < s.tick[0]
                 else f"round limit: {max_rounds} control ticks" if rounds > max_rounds else None)
             if stuck is not None:  # never reached while the time limit works (fall_reason); the loop's guarantee
                 s.fell, s.reason, s.finished = True, f"step {len(s.strikes) + 1}: {stuck}", True
@@ -516,7 +555,7 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
             outs = [law.evaluate(*seed_tuple(s.tick[1], s.tick[2], s.idx, s.stance)) for s in (sims[i] for i in alive)]
         else:
             arr = np.array([seed_tuple(sims[i].tick[1], sims[i].tick[2], sims[i].idx, sims[i].stance) for i in alive])
-            outs = [LawOutput._make(row) for row in zip(*[o.tolist() for o in law.evaluate_many(*arr.T)])]
+            outs = [LawOutput._make(row) for row in zip(*[np.asarray(o).tolist() for o in law.evaluate_many(*arr.T)])]
         for i, out in zip(alive, outs):
             s = sims[i]
             s.out = out
@@ -543,7 +582,9 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
                 by_sub.setdefault(n_sub - 1, []).append(i)
         stepper.step(cruise, 1)
         for i in cruise:
-            record_tick(sims[i], sims[i].snap, stepper.sensordata[i])
+            snap = sims[i].snap
+            assert snap is not None  # every alive simulation's snapshot is taken with its control law above
+            record_tick(sims[i], snap, stepper.sensordata[i])
         for nstep, group in by_sub.items():
             stepper.step(group, nstep)
         # 4. fine: one physics step per call
@@ -559,6 +600,7 @@ def _drive(stepper, sims: list[Sim], law: ControlLaw, ids: list[int]) -> None:
                 sd = stepper.sensordata[i]
                 s.after_fine_step(s.current, sd, stepper.energy[i].tolist(), t)
                 if r == 0:
+                    assert s.snap is not None  # as for the cruising simulations
                     record_tick(s, s.snap, sd)
                 s.k_phys += 1
                 if r + 1 < s.n_sub:

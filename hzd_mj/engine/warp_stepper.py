@@ -35,7 +35,8 @@ import numpy as np
 
 from .mjcf import Indices
 
-__all__ = ["DISABLED_MARGIN", "PER_WORLD", "WarpStepper", "available", "default_device", "engine_label", "first_difference"]
+__all__ = ["DISABLED_MARGIN", "PER_WORLD", "WarpStepper", "available", "default_device", "engine_label", "first_difference",
+           "settings_problem"]
 
 DISABLED_MARGIN = 1.0e3
 """Geom margin [m] (negated) that stands for a switched-off foot contact on MuJoCo Warp."""
@@ -57,6 +58,20 @@ def _native_stderr_silenced():
     finally:
         os.dup2(saved, 2)
         os.close(saved)
+
+
+def settings_problem(settings) -> str | None:
+    """Why walks on these settings cannot run on MuJoCo Warp whatever the models, or None: the
+    one home of that rule (the walk refuses it, the sweep refuses it before any point runs).
+
+    Args:
+      settings: the fleet's ``MujocoSettings``, one per simulation.
+    Returns:
+      One line, or None.
+    """
+    if any(st.old_foot_frictionless for st in settings):
+        return "old_foot_frictionless switches a foot's condim during the walk, which MuJoCo Warp cannot"
+    return None
 
 
 def available() -> str | None:
@@ -114,6 +129,13 @@ def first_difference(models: list[mujoco.MjModel]) -> int | None:
 class WarpStepper:
     """Every simulation of a fleet one world of a MuJoCo Warp model; host (nsim, ...) arrays."""
 
+    qpos: np.ndarray  # (nsim, nq) [m, rad]
+    qvel: np.ndarray  # (nsim, nv) [m/s, rad/s]
+    ctrl: np.ndarray  # (nsim, nu) [N m]
+    xfrc_applied: np.ndarray  # (nsim, nbody, 6) [N, N m]
+    sensordata: np.ndarray  # (nsim, nsensordata)
+    energy: np.ndarray  # (nsim, 2) [J] potential, kinetic
+
     def __init__(self, models: list[mujoco.MjModel], device: str | None = None):
         reason = available()
         if reason is not None:
@@ -143,12 +165,15 @@ class WarpStepper:
         self.warning = np.zeros((n, int(mujoco.mjtWarning.mjNWARNING), 2), dtype=np.int64)  # never counts
 
     def warnings(self, i: int) -> np.ndarray:
+        """Simulation i's warning counts: all zero (MuJoCo Warp keeps none)."""
         return self.warning[i, :, 1]
 
     def warned(self, ids: list[int]) -> list[int]:
+        """No warnings, ever (a diverging world shows as a non-finite state instead)."""
         return [0] * len(ids)
 
     def gather(self, ids: list[int]) -> tuple[list, list, list]:
+        """The state of simulations ``ids`` as lists of floats: (qpos rows, qvel rows, times [s])."""
         return self.qpos[ids].tolist(), self.qvel[ids].tolist(), self.time[ids].tolist()
 
     def _upload(self) -> None:
@@ -167,6 +192,8 @@ class WarpStepper:
         self.m.opt.timestep.assign(np.array([m.opt.timestep for m in self.models], dtype=f32))
 
     def step(self, ids: list[int], nstep: int) -> None:
+        """Advance worlds ``ids`` by ``nstep`` physics steps (all worlds step on the device; the
+        others' state, sensors and warm start are kept as they were)."""
         if not ids:
             return
         frozen = [i for i in range(self.n) if i not in set(ids)]
@@ -175,7 +202,7 @@ class WarpStepper:
         with self.wp.ScopedDevice(self.device):
             for _ in range(nstep):
                 self.mjw.step(self.m, self.d)
-        if frozen:  # the worlds that were not to step: their warm start as it was
+        if warm is not None:  # the worlds that were not to step (frozen): their warm start as it was
             now = self.d.qacc_warmstart.numpy()
             now[frozen] = warm[frozen]
             self.d.qacc_warmstart.assign(now)
@@ -188,4 +215,5 @@ class WarpStepper:
             self.time[i] = t
 
     def close(self) -> None:
+        """Release the device model and data."""
         self.m = self.d = None

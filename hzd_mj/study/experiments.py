@@ -362,7 +362,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
         for r in mine:
             strikes = [s for s in r.strikes if s.done]
             if strikes and not r.fell:
-                scored.append(api.compare_footstrike(strikes[0], ctx.gait, ctx.gains, params, p.settings, model))
+                scored.append(api.compare_footstrike(strikes[0], ctx.gait, ctx.gains, params, p.settings, model).as_dict())
             else:
                 scored.append(None)
         nominal = scored[0]
@@ -414,7 +414,7 @@ def _walks(spec, ctx, points, executor, nthread):
     rows = []
     for p, r, model, (q, dq), start in zip(points, results, models, pre, starts):
         row = {"point_id": p.id, "key": p.key, **settings_columns(p)}
-        cmp = api.compare_walk(r, ctx.zd, ctx.gains, p.settings, model)
+        cmp = api.compare_walk(r, ctx.zd, ctx.gains, p.settings, model).as_dict()
         s = cmp["summary"]
         row["status"] = "ok"
         row["walked"] = not r.fell and r.steps_completed >= steps

@@ -155,10 +155,8 @@ def _executor_detail(executor: str, threads: int) -> str:
 
 def _check_warp(points, ctx) -> None:
     """Refuse, before any point runs, a sweep that the MuJoCo Warp executor cannot run."""
-    if any(p.settings.old_foot_frictionless for p in points):
-        raise SpecError("--executor warp: old_foot_frictionless switches a foot's condim during the walk, which MuJoCo Warp "
-                        "cannot; use --executor local")
-    reason = api.warp_problem([api.build_model(ctx.params, p.settings) for p in points])
+    settings = [p.settings for p in points]
+    reason = api.warp_problem([api.build_model(ctx.params, st) for st in settings], settings)
     if reason is not None:
         raise SpecError(f"--executor warp: {reason}; use --executor local")
 
