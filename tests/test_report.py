@@ -118,7 +118,7 @@ def test_verdicts_of_the_three_runs(runs, reports):
     seed_fall = json.loads((runs["seed_phase_guard"] / "metrics.json").read_text())["mujoco"]["fall_reason"]
     assert html_mod.escape(seed_fall) in seed
     assert "Sinking per step (analytic)</b>: sinks" in seed and "35.05 mm" in seed
-    assert "Physical gait</b>: no" in seed and "normal force down to" in seed
+    assert "Physical gait</b>: no" in seed and "the normal force falls to" in seed  # the reason the run stored
     assert "Check failed</b>: physical gait" in seed
 
 

@@ -47,7 +47,7 @@ def test_every_fail_verdict_is_a_failed_check(path):
     assert bool(failed) == any(v.status == "bad" for v in found)
 
 
-def _with_summary(**summary) -> verdicts.RunFolder:
+def _with_summary(**summary) -> dict:
     m = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
     m["mujoco"]["summary"].update(summary)
     return m
@@ -557,7 +557,7 @@ def test_a_short_walk_is_reported_not_converged_with_its_extrapolation(tmp_path,
     assert "not converged after 5 footstrikes" in table and "extrapolated" in table and "MuJoCo limit cycle" not in table
     md = (out / "report.md").read_text()
     assert "not converged after 5 footstrikes" in md and "n/a: " in md
-    v = verdicts.gait_level_verdict(load_run(out))
+    v = verdicts.gait_level_verdict(load_run(out).metrics)
     assert v.status == "warn" and "not converged" in v.text
     _no_nan(md)
 

@@ -66,6 +66,7 @@ class OneLineParser(argparse.ArgumentParser):
     """argparse with a one-line error (exit 2) instead of the usage block and the error."""
 
     def error(self, message: str):  # noqa: D102 - argparse's hook
+        """argparse's hook: ``message`` on one line, then exit EXIT_BAD_INPUT (never returns)."""
         self.exit(EXIT_BAD_INPUT, f"error: {one_line(message)} (see {self.prog} --help)\n")
 
 
@@ -81,7 +82,14 @@ class Stage:
 
 
 def save_traceback(command: str, stage: str) -> str:
-    """Write the current exception's traceback to a file of its own; return its path."""
+    """Write the current exception's traceback to a file of its own; return its path.
+
+    Args:
+      command: the command's name ("run", "sweep"), in the file's name and first line.
+      stage: the stage it was in (``Stage.name``).
+    Returns:
+      The file's path (in HZD_MJ_CRASH_DIR, else the temporary folder), or "(not saved: why)".
+    """
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     folder = os.environ.get("HZD_MJ_CRASH_DIR") or tempfile.gettempdir()
     text = (f"hzd_mj {command}, stage {stage}, {datetime.datetime.now().isoformat()}\n"
@@ -245,7 +253,16 @@ def guarded(command: str, body: Callable[[Stage], int], interrupted: str | Calla
     errors, one line on stderr (the last line the command prints). The environment is checked
     first (``gl_problem``): a bad MUJOCO_GL is bad input, before anything imports mujoco.
     ``interrupted``: the line for an interruption, or a function giving it then (what was
-    written before the signal came: ``outdir.interrupted_line``)."""
+    written before the signal came: ``outdir.interrupted_line``).
+
+    Args:
+      command: the command's name, in an internal error's line and traceback file.
+      body: the command, called with the ``Stage`` it reports its stages to; returns its exit code.
+      interrupted: the line printed when a signal ends it.
+    Returns:
+      The exit code: ``body``'s, EXIT_BAD_INPUT, EXIT_ENGINE, EXIT_OUTPUT, EXIT_INTERNAL, or 128 +
+      the signal's number.
+    """
     prepare_process()
     stage = Stage()
 
@@ -308,13 +325,14 @@ def disk_errno_in(err: BaseException) -> int | None:
     on device", as mediapy passes it on in a RuntimeError), looking through the exceptions it was
     raised from; None when it is about something else."""
     seen: set[int] = set()
-    while err is not None and id(err) not in seen:
-        seen.add(id(err))
-        if isinstance(err, OSError) and disk_error(err):
-            return err.errno
-        text = str(err)
+    link: BaseException | None = err
+    while link is not None and id(link) not in seen:
+        seen.add(id(link))
+        if isinstance(link, OSError) and disk_error(link):
+            return link.errno
+        text = str(link)
         for code in DISK_WORDS:
             if os.strerror(code) in text:
                 return code
-        err = err.__cause__ or err.__context__
+        link = link.__cause__ or link.__context__
     return None

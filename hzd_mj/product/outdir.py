@@ -142,7 +142,13 @@ def recover(parent: Path, name: str, kind: str | None = None) -> list[Path]:
     both, complete: the newest one that is provably hzd_mj's and unchanged (``ownership_problem``)
     is renamed into place, and only then are the pieces it supersedes (provably hzd_mj's, older)
     deleted. A temporary folder still being written is deleted when its marker names its own
-    inode. Anything else is left as it is. Returns what was removed."""
+    inode. Anything else is left as it is. Returns what was removed.
+
+    Args:
+      parent: the folder holding ``name`` and its pieces.
+      name: the output folder's name.
+      kind: only complete folders of this kind ("run", "compare", "sweep") are put back; None: any.
+    """
     target = parent / name
     complete: list[tuple[int, Path]] = []
     unfinished: list[Path] = []
@@ -175,7 +181,12 @@ def clean_stale(parent: Path, holding: str | None = None) -> list[Path]:
     """``recover`` every folder name in ``parent`` that killed hzd_mj processes left pieces of,
     each under its own lock (``holding``: the name whose lock the caller holds already); a name
     whose lock is held by a live process, or has a file of the user's in its place, is skipped.
-    Returns what was removed. Nothing that is not provably hzd_mj's is touched."""
+    Returns what was removed. Nothing that is not provably hzd_mj's is touched.
+
+    Args:
+      parent: the folder searched.
+      holding: the name whose lock the caller holds, or None.
+    """
     removed: list[Path] = []
     for name in sorted(_pieces(parent)):
         if name == holding:
@@ -214,7 +225,14 @@ class OutputFolder:
     def claim(target: Path | str, kind: str, force: bool = False, flag: str = "--out") -> "OutputFolder":
         """Every check of the target before any work; one-line SpecError on refusal. The claim
         is registered for cleanup on an interruption (``interrupts.on_interrupt``) before the
-        first thing is created."""
+        first thing is created.
+
+        Args:
+          target: the output folder.
+          kind: its kind, written in its marker ("run", "compare", "sweep").
+          force: replace an existing folder that is provably hzd_mj's (--force).
+          flag: the option the messages name.
+        """
         from .interrupts import on_interrupt
 
         target = Path(target)
@@ -293,10 +311,10 @@ class OutputFolder:
             self.done = True
             self.created = []
             COMMITTED.append(self.target)
-            if old is not None and (err := remove_own(old)) is not None:
+            if old is not None and (failed := remove_own(old)) is not None:
                 import sys
 
-                print(f"warning: the replaced folder could not be deleted ({err.strerror}): it is left as {old};"
+                print(f"warning: the replaced folder could not be deleted ({failed.strerror}): it is left as {old};"
                       " delete it yourself", file=sys.stderr, flush=True)
             self._release()
             off_interrupt(self.abort)

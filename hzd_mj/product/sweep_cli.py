@@ -5,15 +5,15 @@ Usage:
                          [--threads N] [--chunk N] [--limit N] [--quiet]
   python -m hzd_mj.sweep --report DIR       rewrite DIR's figures and report from results.csv
 
-The sweep file (see hzd_mj/product/sweep_file.py and docs/validation.md) names a gait file, an
-experiment (footstrike, walk, ladder or poincare) and a grid of settings. Each chunk of points runs
-as one fleet of simulations on mujoco.batch (hzd_mj/engine/walker.py) with --threads threads
-(default: all CPUs). --executor serial runs the same points one simulation at a time (the
-bit-identical reference); --executor ray sends each chunk to a Ray cluster as one task (pip
-install "hzd_mj[ray]"; --address of a running cluster, default: start a local one); --executor
-warp runs each chunk's simulations as the worlds of one MuJoCo Warp model, on the GPU when there
-is one (pip install "hzd_mj[warp]"; float32, and only contact settings and the timestep may vary
-between points: hzd_mj/engine/warp_stepper.py).
+The sweep file (see hzd_mj/product/input/sweep_file.py and docs/validation.md) names a gait
+file, an experiment (footstrike, walk, ladder, poincare or ablation) and a grid of settings.
+Each chunk of points runs as one fleet of simulations on mujoco.batch (hzd_mj/engine/walker.py)
+with --threads threads (default: all CPUs). --executor serial runs the same points one
+simulation at a time (the bit-identical reference); --executor ray sends each chunk to a Ray
+cluster as one task (pip install "hzd_mj[ray]"; --address of a running cluster, default: start a
+local one); --executor warp runs each chunk's simulations as the worlds of one MuJoCo Warp
+model, on the GPU when there is one (pip install "hzd_mj[warp]"; float32, and only contact
+settings and the timestep may vary between points: hzd_mj/engine/warp_stepper.py).
 
 The sweep folder (default runs/sweeps/<name>) holds:
   sweep.json     the sweep file as given, with its resolved gait path and digest
@@ -44,6 +44,8 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m hzd_mj.sweep``: ``argv`` (None: sys.argv[1:]) to the exit status (the module's
+    docstring lists them)."""
     parser = cli.OneLineParser(prog="python -m hzd_mj.sweep", description=__doc__, usage=cli.SUPPRESS_USAGE,
                                formatter_class=cli.RawDescription)
     parser.add_argument("sweep", nargs="?", help="sweep file (.json)")

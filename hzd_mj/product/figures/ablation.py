@@ -41,7 +41,16 @@ def ablation_effects(ablation: dict, ties: list[dict], path: Path) -> Path:
     single effects, with the budget's share beside the effect that tests it (open diamonds:
     confirmed within the tolerance; red crosses: by definition). Right: the converged gap
     against the solref time constant (fixed h/tau) of the base walk and of the walk with every
-    other ablation on, each extrapolated linearly to tau = 0 (the rigid limit)."""
+    other ablation on, each extrapolated linearly to tau = 0 (the rigid limit).
+
+    Args:
+      ablation: an ``engine.api.ablation_ladder`` result (effects and gaps as fractions of the
+        analytic period).
+      ties: ``engine.api.ablation_ties`` rows (share, share_value, agrees).
+      path: the PNG written.
+    Returns:
+      ``path``.
+    """
     names = [n for n in ABLATION_LABELS if n in ablation]
     rows = names + ["sum", "whole"]
     labels = [ABLATION_LABELS[n] for n in names] + ["sum of the\nsingle effects", "all together\n(base - ideal)"]
@@ -111,7 +120,17 @@ def ablation_effects(ablation: dict, ties: list[dict], path: Path) -> Path:
 
 def sweep_effects(rows: list[dict], labels: list[str], path: Path) -> Path:
     """An ablation sweep: at every point (x), each ablation's effect on the converged period gap
-    [points of %] with its 1 sigma error bar, and the point's base gap and rigid limit."""
+    [points of %] with its 1 sigma error bar, and the point's base gap and rigid limit.
+
+    Args:
+      rows: the sweep's results, one per point (``<ablation>_effect``, ``base_gap``,
+        ``rigid_limit`` and their ``_uncertainty`` columns, fractions; a missing or non-finite one
+        draws no bar).
+      labels: the x tick label of each row.
+      path: the PNG written.
+    Returns:
+      ``path``.
+    """
     fig, ax = plt.subplots(figsize=(max(7.0, 0.9 * len(rows) + 4.0), 4.8), constrained_layout=True)
     x = np.arange(len(rows))
     names = list(ABLATION_LABELS)

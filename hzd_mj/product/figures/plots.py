@@ -36,7 +36,15 @@ def _thin(n: int) -> slice:
 def save_figure(fig, path: Path, tight_box: bool = False) -> Path:
     """Save and close a figure (every figure of a run ends here; tests replace it to inspect the
     figure itself). ``tight_box``: crop to what is drawn (figures with legends outside the axes;
-    it costs a second draw). A figure made with the constrained layout is saved as it is."""
+    it costs a second draw). A figure made with the constrained layout is saved as it is.
+
+    Args:
+      fig: the matplotlib figure (closed once saved).
+      path: the PNG written, as a new file (``folders.write_new``), at DPI.
+      tight_box: crop to what is drawn.
+    Returns:
+      ``path``.
+    """
     import io
 
     from ...folders import write_new
@@ -65,7 +73,13 @@ def finite_value(v) -> float | None:
 def set_limits(ax, axis: str, lo, hi) -> bool:
     """ax.set_xlim / set_ylim (``axis`` "x" or "y") when both limits are finite and ordered;
     otherwise the axis keeps its autoscaled limits (matplotlib refuses NaN or inf limits, and
-    no NaN may reach a figure). True if the limits were set."""
+    no NaN may reach a figure). True if the limits were set.
+
+    Args:
+      ax: the matplotlib axes.
+      axis: "x" or "y".
+      lo, hi: the limits, in the axis' data unit (anything ``finite_value`` accepts).
+    """
     lo, hi = finite_value(lo), finite_value(hi)
     if lo is None or hi is None or not lo < hi:
         return False
@@ -80,7 +94,14 @@ NEIGHBOURS = ((0.8, "tab:purple", "-."), (1.2, "tab:green", "--"))
 def zero_dynamics_cycle(zd: zero_dynamics.ZeroDynamics, path: Path) -> Path:
     """The zero-dynamics limit cycle (theta, dtheta) with its impact jump and one step from a pre-impact
     speed 20 % lower and higher (NEIGHBOURS), and V_zero(theta) with K = max V_zero and the post-impact
-    levels delta_zero² zeta- of those steps: a step reaches the next impact when its level clears K."""
+    levels delta_zero² zeta- of those steps: a step reaches the next impact when its level clears K.
+
+    Args:
+      zd: the gait's zero dynamics (theta [rad], dtheta [rad/s], V_zero and zeta [kg² m⁴/s²]).
+      path: the PNG written.
+    Returns:
+      ``path``.
+    """
     gait = zd.gait
     s = np.linspace(0.0, 1.0, 400)
     theta = gait.theta(s)
@@ -166,6 +187,17 @@ def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
     curves, dashed, each segment a (q1, dq1) or (q1, dq1, step) tuple drawn as its own line (the
     MuJoCo walk's stances: the line breaks at every footstrike). Segments with a step are coloured
     by it, with a colour bar of those steps; the analytic walk is then drawn as its last step alone.
+
+    Args:
+      t: (n,) [s] the analytic walk's sample times (not drawn: the axes are q1 and dq1).
+      q: (n, 3) [rad] its configurations (q1 is column 0).
+      dq: (n, 3) [rad/s] its velocities.
+      step_index: (n,) the step (1, 2, ...) of each sample.
+      zd: the zero dynamics (their orbit is drawn when it exists).
+      path: the PNG written.
+      others: extra (label, segments) curves, q1 [rad] and dq1 [rad/s] arrays of equal length.
+    Returns:
+      ``path``.
     """
     fig, ax = plt.subplots(figsize=(7.6, 5))
     if zd.fixed_point_exists:
@@ -208,7 +240,17 @@ def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
 
 def joints_and_torques(t, q, motor_torque, step_index, path: Path) -> Path:
     """Joint angles (absolute leg and torso angles) and hip motor torques of the analytic walk over
-    time (the MuJoCo walk's are drawn step by step: ``step_overlay``)."""
+    time (the MuJoCo walk's are drawn step by step: ``step_overlay``).
+
+    Args:
+      t: (n,) [s] sample times.
+      q: (n, 3) [rad] configurations in seed coordinates (q1 absolute, q2 and q3 relative).
+      motor_torque: (n, 2) [N m] hip motor torques (stance hip, swing hip).
+      step_index: (n,) the step of each sample (a grey line where it changes: an impact).
+      path: the PNG written.
+    Returns:
+      ``path``.
+    """
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
     th = _thin(len(t))
     t, q, motor_torque = t[th], q[th], motor_torque[th]
@@ -239,7 +281,12 @@ TITLE_WIDTH = 185
 
 
 def wrap_note(text: str, width: int = NOTE_WIDTH) -> str:
-    """text broken into lines of at most ``width`` characters (its own line breaks kept)."""
+    """text broken into lines of at most ``width`` characters (its own line breaks kept).
+
+    Args:
+      text: the note.
+      width: characters per line.
+    """
     import textwrap
 
     return "\n".join(textwrap.fill(part, width) for part in text.split("\n"))
@@ -256,6 +303,20 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
     in the title (their heights depend on where the log's samples fall within a transient of a
     few ms). ``zero_force``: boolean mask of stance samples to mark as out of contact (Fn = 0),
     ``note`` the words beside the legend that say why.
+
+    Args:
+      t: (n,) [s] sample times.
+      force: (n, 2) [N] ground force on the stance foot: tangential Ft, normal Fn.
+      mu: the friction coefficient (not finite: no line).
+      path: the PNG written.
+      title: the upper panel's title.
+      overlay: a reference drawn black, ``{"t": (m,) [s], "force": (m, 2) [N], "label": str}``, or None.
+      clip: (n,) bool, the samples inside footstrike transients, or None.
+      mu_label: what ``mu`` is, in the legend, or None.
+      zero_force: (n,) bool, the samples out of contact, or None.
+      note: text beside the lower legend, or None.
+    Returns:
+      ``path``.
     """
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True, layout="constrained")
     peaks = None
@@ -334,7 +395,18 @@ def poincare(eigenvalues: np.ndarray, zd_eigenvalue: float, distances: np.ndarra
     """Eigenvalues of the full-order Poincaré map on the unit circle and by magnitude, and a
     perturbation's decay (normalized distance) against delta_zero²^k anchored at the last step.
     ``jacobian``: the map's (5, 5) Jacobian in z (hzd.poincare.PoincareResult.jacobian); with it, a
-    rise of the distance at k = 1 is explained by the slow mode's eigenvector."""
+    rise of the distance at k = 1 is explained by the slow mode's eigenvector.
+
+    Args:
+      eigenvalues: (5,) complex eigenvalues of the full-order map (dimensionless).
+      zd_eigenvalue: the zero dynamics' delta_zero² (dimensionless).
+      distances: (k + 1,) |z_k - z*| of the perturbation test (mixed units [rad, rad/s]; nan
+        after a fall), drawn normalized by the first.
+      path: the PNG written.
+      jacobian: (5, 5) or None.
+    Returns:
+      ``path``.
+    """
     fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(13, 4.2), gridspec_kw={"width_ratios": [1.05, 0.8, 1.1]})
     phi = np.linspace(0, 2 * np.pi, 300)
     ax1.plot(np.cos(phi), np.sin(phi), "k-", lw=0.8)
@@ -382,7 +454,16 @@ def poincare(eigenvalues: np.ndarray, zd_eigenvalue: float, distances: np.ndarra
 
 
 def foot_height_and_drop(t, swing_height, stance_world_y, path: Path) -> Path:
-    """Swing-foot height and the stance foot's world height over time (the seed's sinking)."""
+    """Swing-foot height and the stance foot's world height over time (the seed's sinking).
+
+    Args:
+      t: (n,) [s] sample times.
+      swing_height: (n,) [m] the swing foot's height above the stance foot.
+      stance_world_y: (n,) [m] the stance foot's height in the world.
+      path: the PNG written (heights drawn in cm).
+    Returns:
+      ``path``.
+    """
     fig, ax = plt.subplots(figsize=(10, 3.8))
     th = _thin(len(t))
     t, swing_height, stance_world_y = t[th], swing_height[th], stance_world_y[th]
@@ -405,7 +486,17 @@ first contact (the velocity-damping mode, before the force levels off at the sta
 def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Path:
     """Normal contact force of the new stance foot around each footstrike (left) and its running
     impulse against the ideal impulse plus the weight carried since (right); colour: footstrike.
-    The control ticks inside the window (where the hold's torque steps, hence the kinks) are dots."""
+    The control ticks inside the window (where the hold's torque steps, hence the kinks) are dots.
+
+    Args:
+      strikes: the MuJoCo walk's finished ``FootStrike`` records (their per-physics-step samples).
+      impacts: the comparison's per-footstrike dicts, in the same order (index,
+        impulse_ideal_Ns [N s], impact_duration_s [s]).
+      params: the biped (``BipedParams``: the weight M g [N]).
+      path: the PNG written.
+    Returns:
+      ``path``.
+    """
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6), layout="constrained")
     norm = plt.Normalize(min((r["index"] for r in impacts), default=1), max((r["index"] for r in impacts), default=2))
     ticks_drawn = False
@@ -461,7 +552,17 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
     """Per footstrike: velocity error (kinetic-energy metric) against both ideal references, which
     the tolerance applies to (left); in closed loop, which has no tolerance (middle: its own axis,
     so a passing run does not look failed); and the kinetic-energy loss ratio MuJoCo / ideal as a
-    deviation from 1 (right)."""
+    deviation from 1 (right).
+
+    Args:
+      impacts: the comparison's per-footstrike dicts: index; velocity_error,
+        velocity_error_two_contact and velocity_error_closed_loop, fractions; energy_loss_ratio
+        (MuJoCo / ideal). A value not computed leaves its point out.
+      path: the PNG written.
+      tolerance: the velocity error's tolerance, a fraction (0.01: 1 %).
+    Returns:
+      ``path``.
+    """
     from matplotlib.ticker import FuncFormatter, MaxNLocator
 
     fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained")
@@ -516,8 +617,8 @@ are scaled to them, so the footstrike's spikes (clipped, and said so) do not fla
 
 def _scale_to_stance(ax, steps, key, col, ref) -> bool:
     """Scale ax to the stance values (t > SETTLE_S) of steps and ref; True if spikes were clipped."""
-    vals = [st[key][st["t"] > SETTLE_S, col] for st in steps] + ([ref[key][:, col]] if ref is not None else [])
-    vals = np.concatenate([v for v in vals if len(v)]) if any(len(v) for v in vals) else np.array([])
+    parts = [st[key][st["t"] > SETTLE_S, col] for st in steps] + ([ref[key][:, col]] if ref is not None else [])
+    vals = np.concatenate([v for v in parts if len(v)]) if any(len(v) for v in parts) else np.array([])
     vals = vals[np.isfinite(vals)]  # a NaN sample (a step that fell) does not take the scale with it
     if not len(vals):
         return False
@@ -537,7 +638,19 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
     periods stay in phase. ``steps``: dicts with t [s since the footstrike], q (n, 3), torque
     (n, 2), force (n, 2) and index; ``ref`` the same for the analytic step. Stance samples (after
     SETTLE_S) with a zero normal force are marked in its panel (the foot out of contact); ``note``:
-    a line under the title that says why."""
+    a line under the title that says why.
+
+    Args:
+      steps: the MuJoCo steps: t (n,) [s], q (n, 3) [rad], torque (n, 2) [N m], force (n, 2) [N]
+        (tangential, normal), index.
+      ref: the analytic step (the same keys, and an optional label), or None.
+      path: the PNG written.
+      title: the figure's title.
+      colour_by_step: one colour per step (with a colour bar), else one colour and a legend.
+      note: a line under the title, or None.
+    Returns:
+      ``path``.
+    """
     fig, axes = plt.subplots(2, 3, figsize=(13, 6.6), sharex=True, layout="constrained")
     n_hi = max((st["index"] for st in steps), default=1)
     norm = plt.Normalize(min((st["index"] for st in steps), default=1), max(n_hi, 2))
@@ -581,7 +694,16 @@ def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path
     """Stance-foot penetration after each footstrike (the impact's, recovering) and hip height, step
     by step against the time since the footstrike, over the analytic step (dashed). ``steps``:
     dicts with t, pen [m], hip [m], index and an optional label (a legend entry for that step: the
-    first, which no footstrike began)."""
+    first, which no footstrike began).
+
+    Args:
+      steps: the MuJoCo steps: t (n,) [s since the footstrike], pen (n,) [m], hip (n,) [m],
+        index, optional label.
+      ref: the analytic step (t, hip), or None.
+      path: the PNG written (penetration drawn in µm, floored at 1 nm).
+    Returns:
+      ``path``.
+    """
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.4), layout="constrained")
     norm = plt.Normalize(min((st["index"] for st in steps), default=1), max(max((st["index"] for st in steps), default=2), 2))
     for st in steps:
@@ -621,7 +743,15 @@ def gait_budget(budget: dict, path: Path) -> Path | None:
     [%], from 0 (the HZD orbit) to the measured gap of MuJoCo's limit cycle. A budget that was
     not formed (``available`` false: the walk has not converged, or bounces or falls off the
     orbit) or whose measured gap is not finite draws nothing and returns None: the report says
-    n/a with the reason instead."""
+    n/a with the reason instead.
+
+    Args:
+      budget: the ``gait_budget`` of metrics.json's ``mujoco`` section (contributions,
+        period_gap_measured and its uncertainty, period_gap_predicted, closure: fractions).
+      path: the PNG written.
+    Returns:
+      ``path``, or None when nothing was drawn.
+    """
     contributions = budget.get("contributions")
     measured = finite_value(budget.get("period_gap_measured"))
     if budget.get("available", True) is False or not isinstance(contributions, dict) or measured is None:

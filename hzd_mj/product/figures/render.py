@@ -40,10 +40,13 @@ __all__ = [
     "render_walk", "slowmo_times", "VideoRenderer",
 ]
 
+_GLError: type[Exception] = RuntimeError  # without PyOpenGL, mujoco's own GL platforms raise the errors below
 try:  # PyOpenGL's errors (NullFunctionError: an OSMesa or GL library that loads but cannot make a context)
-    from OpenGL.error import Error as _GLError
-except ImportError:  # without PyOpenGL, mujoco's own GL platforms raise the errors above
-    _GLError = RuntimeError
+    from OpenGL.error import Error as _PyOpenGLError
+
+    _GLError = _PyOpenGLError
+except ImportError:
+    pass
 UNAVAILABLE = (mujoco.FatalError, RuntimeError, OSError, ImportError, AttributeError, _GLError)
 """What rendering raises where offscreen rendering is unavailable (no EGL, display or ffmpeg)."""
 BAR_PER_WEIGHT = 0.5
@@ -79,7 +82,12 @@ transient that never settles (a bouncing, falling walk) is shown this far, then 
 
 def bar_length(force_n: float, weight_n: float) -> float:
     """Length [m] of a force bar: BAR_PER_WEIGHT per body weight up to one weight, then
-    BAR_PER_WEIGHT more per factor of ten (continuous and increasing, so no force is clipped)."""
+    BAR_PER_WEIGHT more per factor of ten (continuous and increasing, so no force is clipped).
+
+    Args:
+      force_n: the force's magnitude [N].
+      weight_n: the biped's weight M g [N].
+    """
     w = force_n / weight_n
     return BAR_PER_WEIGHT * (w if w <= 1.0 else 1.0 + math.log10(w))
 
@@ -107,6 +115,7 @@ class VideoRenderer:
         self.camera.azimuth, self.camera.elevation, self.camera.distance = 90.0, CAMERA_ELEVATION, distance
 
     def close(self) -> None:
+        """Free the GL renderer and give the model back its own multisampling setting."""
         self.renderer.close()
         self.model.vis.quality.offsamples = self._offsamples
 
@@ -119,7 +128,14 @@ class VideoRenderer:
     def frame(self, qpos, ghost_qpos=None, forces=(), text: str = "") -> np.ndarray:
         """One RGB frame (height, width, 3) uint8 of state qpos, with a ghost and force bars.
         ``forces``: (contact point (x, z), force (fx, fz), side) per foot; side +1 draws the bar
-        ahead of the point, -1 behind it."""
+        ahead of the point, -1 behind it.
+
+        Args:
+          qpos: (nq,) the twin's state (MuJoCo coordinates).
+          ghost_qpos: (nq,) the analytic ghost's, or None (no ghost).
+          forces: per foot: point (x, z) [m], force (fx, fz) [N], side.
+          text: the banner's lines ("\n"-separated), or "" (no banner).
+        """
         m, d, scn = self.model, self.data, self.renderer.scene
         d.qpos[:] = qpos
         mujoco.mj_kinematics(m, d)
@@ -317,7 +333,17 @@ def slowmo_times(t_contact: float, t_end: float, factor: float, fps: float, t_la
     """Frame times of the slow motion: SLOWMO_WINDOW_S around the first contact at ``factor``,
     and from 1 ms before the contact to 2 ms after the transient's end ``t_end`` at one frame per
     SLOWMO_FRAME_S, at most SLOWMO_MAX_FINE_FRAMES of them. Nothing after ``t_last`` (the walk's
-    last sample: a walk that falls soon after the footstrike)."""
+    last sample: a walk that falls soon after the footstrike).
+
+    Args:
+      t_contact: the footstrike's first contact [s].
+      t_end: the end of its contact transient [s].
+      factor: the slow motion's factor outside the fine window (times slower than real time).
+      fps: the video's frame rate [1/s].
+      t_last: the walk's last sample [s], or None.
+    Returns:
+      (n,) [s] sorted, unique simulated times, one per frame.
+    """
     before, after = SLOWMO_WINDOW_S
     t0, t1 = t_contact - before, t_contact + after
     if t_last is not None:
@@ -353,7 +379,21 @@ def render_walk(
 
     The slow motion renders in a second thread with its own model copy and GL context while this
     one renders the walk (rendering and encoding release the GIL): on two cores the two videos
-    take about the time of the longer one."""
+    take about the time of the longer one.
+
+    Args:
+      model: the twin's model (walked).
+      result: its walk (the tick log and the footstrikes).
+      analytic: the analytic full-order walk (``HybridResult``), the ghost.
+      params: the biped.
+      settings: the gait file's render settings.
+      out_dir: the folder the videos (and ghost_lag.png) are written into.
+      progress: ``progress(k, n)`` for the walk's video, or None.
+      slow_progress: the same for the slow motion, or None (``progress`` then).
+    Returns:
+      preset, width, height [px], fps [1/s], and per file written its dict (``mujoco_mp4``,
+      ``impact_slowmo_mp4``, ``ghost_lag_png``: file, frames, simulated_s [s], ...).
+    """
     import copy
     import threading
 
@@ -433,7 +473,9 @@ def _ghost_lag_still(model, result: WalkResult, strike, analytic, params: BipedP
         label = (f"MuJoCo's footstrike {strike.index} (solid): its step took {1e3 * t_into:.0f} ms. The analytic walk (ghost) at the same "
                  f"time into its step\nhas {1e3 * left:.0f} ms ({100 * left / ghost.step_duration(k + 1):.1f} %) of it left, "
                  f"its swing foot {1e3 * swing_z:.0f} mm above the ground")
-        frame = _frames_from(np.array([t]), result.log, video, ghost, params, label)[0]
+        frames = _frames_from(np.array([t]), result.log, video, ghost, params, label)
+        assert isinstance(frames, list)  # no sink: _frames_from returns the frames themselves
+        frame = frames[0]
     Image.fromarray(frame).save(out_dir / "ghost_lag.png")
     return {"file": "ghost_lag.png", "footstrike": strike.index, "t_s": t, "mujoco_step_s": t_into, "analytic_time_left_s": left,
             "ghost_swing_foot_height_m": swing_z}

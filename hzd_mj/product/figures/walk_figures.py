@@ -18,7 +18,15 @@ MUJOCO_FIGURES = ("phase_portrait_q1_mujoco.png", "joints_and_torques_mujoco.png
 
 
 def analytic_step(analytic, params) -> dict | None:
-    """The analytic walk's last complete step (its converged step), against the time since its impact."""
+    """The analytic walk's last complete step (its converged step), against the time since its impact.
+
+    Args:
+      analytic: the analytic full-order walk (``HybridResult``).
+      params: the biped (the leg length r [m], for the hip height).
+    Returns:
+      ``step_overlay``'s reference: t (n,) [s since the impact], q (n, 3) [rad], torque (n, 2)
+      [N m], force (n, 2) [N], hip (n,) [m] and label; None when no step finished.
+    """
     done = [st for st in analytic.steps if st.q_minus is not None]
     if not done:
         return None
@@ -31,7 +39,15 @@ def analytic_step(analytic, params) -> dict | None:
 
 def skip_reason(log, strikes, zd, result) -> str | None:
     """Why a walk gets no figures (it fell before its first footstrike: the report shows this
-    line instead), or None."""
+    line instead), or None.
+
+    Args:
+      log: the walk's tick log (``t`` (n,) [s]).
+      strikes: its finished footstrikes.
+      zd: the zero dynamics (``period_s`` [s]: a walk shorter than a quarter of it without a
+        footstrike gets none).
+      result: the walk (``fall_reason``).
+    """
     t = log["t"]
     if not strikes and (len(t) < 2 or t[-1] < 0.25 * zd.period_s):
         return (f"No figures of the MuJoCo walk: it fell after {1e3 * float(t[-1]) if len(t) else 0.0:.0f} ms, before its first "
@@ -99,7 +115,13 @@ def dropout_note(drops: list[tuple[int, np.ndarray, np.ndarray]]) -> str | None:
 
 
 def steps_title(steps: list[dict], strikes: list, ref: dict | None) -> str:
-    """The per-step figure's title: how many steps and footstrikes, and which step the walk's end cuts."""
+    """The per-step figure's title: how many steps and footstrikes, and which step the walk's end cuts.
+
+    Args:
+      steps: ``step_overlay``'s steps (index, t [s since the footstrike]).
+      strikes: the walk's finished footstrikes.
+      ref: the analytic step (``analytic_step``), or None.
+    """
     if not steps:
         return "MuJoCo: no step"
     first, last = steps[0]["index"], steps[-1]["index"]
@@ -116,7 +138,21 @@ def steps_title(steps: list[dict], strikes: list, ref: dict | None) -> str:
 def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu, out_dir: Path) -> None:
     """The MuJoCo walk's figures: step by step against the time since each footstrike, over the
     analytic walk's converged step, so that steps of a different period stay in phase. ``mu``: the
-    friction coefficient of the model walked (the foot on the floor, as MuJoCo mixes them)."""
+    friction coefficient of the model walked (the foot on the floor, as MuJoCo mixes them).
+
+    Args:
+      log: the walk's tick log: t (n,) [s], stance (n,) (0 or 1: leg a or b), ctrl (n, 2) [N m],
+        force_a, force_b (n, 2) [N], pen_a, pen_b (n,) [m], qpos (n, nq).
+      strikes: its finished ``FootStrike`` records.
+      q_seed: (n, 3) [rad] the tick log's configurations in seed coordinates.
+      dq_seed: (n, 3) [rad/s] their velocities.
+      idx: the model's ``Indices``.
+      analytic: the analytic full-order walk (``HybridResult``).
+      zd: the zero dynamics.
+      params: the biped.
+      mu: the friction coefficient.
+      out_dir: the folder the MUJOCO_FIGURES are written into.
+    """
     t = log["t"]
     stance = log["stance"]
     motor = np.column_stack([np.where(stance == 0, log["ctrl"][:, 0], log["ctrl"][:, 1]), np.where(stance == 0, log["ctrl"][:, 1], log["ctrl"][:, 0])])

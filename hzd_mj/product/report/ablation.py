@@ -36,7 +36,12 @@ def _pp(value, sigma=None) -> str:
 
 
 def section_ablation(doc: Doc, run: RunFolder) -> None:
-    """The measured effects first, then each share of the budget beside the effect that tests it."""
+    """The measured effects first, then each share of the budget beside the effect that tests it.
+
+    Args:
+      doc: the report, appended to.
+      run: the run folder (nothing is added without an ``ablation`` in its MuJoCo section).
+    """
     a = get(run.mujoco, "ablation")
     if not isinstance(a, dict):
         return

@@ -97,7 +97,12 @@ METRIC_GROUPS = ("gait", "optimization", "zero_dynamics", "analytic", "mujoco.su
 
 
 def flatten(obj, prefix: str = "") -> dict[str, object]:
-    """Leaves of a JSON value by path: ``{"a": {"b": [1, 2]}}`` -> ``{"a.b[0]": 1, "a.b[1]": 2}``."""
+    """Leaves of a JSON value by path: ``{"a": {"b": [1, 2]}}`` -> ``{"a.b[0]": 1, "a.b[1]": 2}``.
+
+    Args:
+      obj: the JSON value (dicts, lists and leaves).
+      prefix: the path of ``obj`` itself ("" at the top).
+    """
     if isinstance(obj, dict):
         out = {}
         for k, v in obj.items():
@@ -131,6 +136,10 @@ def metric_changes(ref: dict, other: dict) -> dict:
     Returns ``{"groups": {group: {"compared", "identical", "moved", "largest": (rel, key, a, b)}},
     "only_in_one": [keys], "compared", "identical", "timings"}``. Identical means equal to the
     last bit (JSON round-trips floats exactly); timings (``TIMING_WORDS``) are counted apart.
+
+    Args:
+      ref: the reference run's metrics.json.
+      other: the other run's; ``largest`` is (relative change or None, key, ref's value, other's).
     """
     fa = {k: v for k, v in flatten(ref).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
     fb = {k: v for k, v in flatten(other).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
@@ -162,7 +171,14 @@ def metric_changes(ref: dict, other: dict) -> dict:
 
 def input_changes(ref: RunFolder, other: RunFolder) -> list[str]:
     """The fields of the explicit gait file (gait_resolved.json) that differ, name and
-    description aside; the gait file as given when a run has no resolved file."""
+    description aside; the gait file as given when a run has no resolved file.
+
+    Args:
+      ref: the reference run.
+      other: the run compared with it.
+    Returns:
+      The differing fields' paths (``flatten``'s), sorted.
+    """
     a = ref.resolved or ref.gait_file
     b = other.resolved or other.gait_file
     fa = {k: v for k, v in flatten(a).items() if k not in ("name", "description")}
@@ -171,6 +187,12 @@ def input_changes(ref: RunFolder, other: RunFolder) -> list[str]:
 
 
 def environment_changes(ref: RunFolder, other: RunFolder) -> list[tuple[str, str, str]]:
+    """(key, ref's, other's) for each ENVIRONMENT_KEYS version that differs between two runs.
+
+    Args:
+      ref: the reference run.
+      other: the run compared with it.
+    """
     ea, eb = ref.metrics.get("environment") or {}, other.metrics.get("environment") or {}
     return [(k, str(ea.get(k, "n/a")), str(eb.get(k, "n/a"))) for k in ENVIRONMENT_KEYS if ea.get(k) != eb.get(k)]
 
@@ -184,7 +206,13 @@ def _change_text(largest) -> str:
 
 
 def section_what_moved(doc: dm.Doc, runs: list[RunFolder], labels: list[str]) -> None:
-    """Against the first run: which inputs and versions differ, and which results moved."""
+    """Against the first run: which inputs and versions differ, and which results moved.
+
+    Args:
+      doc: the comparison, appended to.
+      runs: the runs, the reference first.
+      labels: their labels, in the same order.
+    """
     doc.h(2, "What differs, and what moved", "moved")
     ref, ref_label = runs[0], labels[0]
     for run, label in zip(runs[1:], labels[1:]):
@@ -331,8 +359,8 @@ def _velocity_figure(runs: list[RunFolder], labels: list[str], path: Path) -> No
     markers = "osd^v<>PX*"
     for k, (run, label) in enumerate(zip(runs, labels)):
         impacts = [i for i in (dm.get(run.mujoco, "impacts", default=[]) or []) if isinstance(i, dict)]
-        pts = [(i.get("index"), i.get("velocity_error")) for i in impacts]
-        pts = [(x, 100 * y) for x, y in pts if dm.real(x) is not None and dm.real(y) is not None and y > 0]
+        raw = [(i.get("index"), i.get("velocity_error")) for i in impacts]
+        pts = [(x, 100 * y) for xi, yi in raw if (x := dm.real(xi)) is not None and (y := dm.real(yi)) is not None and y > 0]
         if run.mujoco is not None and dm.real(run.mujoco.get("impact_tolerance")):
             tols.add(run.mujoco["impact_tolerance"])
         if pts:
@@ -404,7 +432,13 @@ def _sinking_figure(runs: list[RunFolder], labels: list[str], path: Path) -> Non
 
 
 def build(runs: list[RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
-    """The comparison document; figures are read from ``fig_dir``, links are relative to ``out_dir``."""
+    """The comparison document; figures are read from ``fig_dir``, links are relative to ``out_dir``.
+
+    Args:
+      runs: the runs compared, the reference first.
+      out_dir: the comparison folder's final path.
+      fig_dir: where its figures are now (the temporary folder while it is written).
+    """
     labels = _labels(runs)
     doc = dm.Doc(title="hzd_mj comparison: " + ", ".join(labels))
     doc.h(1, "hzd_mj comparison: " + ", ".join(labels))
@@ -448,6 +482,8 @@ def failing(run: RunFolder) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m hzd_mj.compare``: ``argv`` (None: sys.argv[1:]) to the exit code (the module's
+    docstring lists them)."""
     parser = cli.OneLineParser(prog="python -m hzd_mj.compare", description=__doc__, usage=cli.SUPPRESS_USAGE,
                                formatter_class=cli.RawDescription)
     parser.add_argument("runs", nargs="*", metavar="RUN_DIR", help="run folders written by python -m hzd_mj.run (at least two)")

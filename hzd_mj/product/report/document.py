@@ -31,7 +31,13 @@ TINY_M = 1e-12
 
 
 def get(d: Any, *keys: str | int, default: Any = None) -> Any:
-    """d[k0][k1]... or ``default`` where a level is missing, null or not a container."""
+    """d[k0][k1]... or ``default`` where a level is missing, null or not a container.
+
+    Args:
+      d: nested dicts and lists (metrics.json).
+      keys: a dict key or a list index per level (a negative index counts from the end).
+      default: what a missing or null value gives.
+    """
     for k in keys:
         if isinstance(d, dict) and k in d:
             d = d[k]
@@ -43,6 +49,7 @@ def get(d: Any, *keys: str | int, default: Any = None) -> Any:
 
 
 def real(v: Any) -> float | None:
+    """``v`` as a float when it is a finite int or float (not a bool), else None."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         return None
     v = float(v)
@@ -50,7 +57,14 @@ def real(v: Any) -> float | None:
 
 
 def num(v: Any, unit: str = "", sig: int = 4) -> str:
-    """A number with ``sig`` significant digits and its unit; None: 'n/a'; bool: yes/no."""
+    """A number with ``sig`` significant digits and its unit; None: 'n/a'; bool: yes/no.
+
+    Args:
+      v: the value (an int as it is, a float to ``sig`` digits, not finite: 'n/a', anything else
+        as ``str``).
+      unit: appended after a space ("" for none).
+      sig: significant digits of a float.
+    """
     if v is None:
         return "n/a"
     if isinstance(v, bool):
@@ -67,13 +81,23 @@ def num(v: Any, unit: str = "", sig: int = 4) -> str:
 
 
 def pct(v: Any, sig: int = 3) -> str:
-    """A ratio as a percentage."""
+    """A ratio as a percentage.
+
+    Args:
+      v: the ratio (0.01 is "1 %"; not a finite number: 'n/a').
+      sig: significant digits.
+    """
     x = real(v)
     return "n/a" if x is None else f"{x * 100:.{sig}g} %"
 
 
 def mm(v: Any, sig: int = 3) -> str:
-    """A length in metres shown in millimetres (rounding noise below 1e-12 m is 0)."""
+    """A length in metres shown in millimetres (rounding noise below 1e-12 m is 0).
+
+    Args:
+      v: the length [m] (not a finite number: 'n/a').
+      sig: significant digits.
+    """
     x = real(v)
     if x is None:
         return "n/a"
@@ -83,13 +107,24 @@ def mm(v: Any, sig: int = 3) -> str:
 
 
 def msec(v: Any, sig: int = 3) -> str:
-    """A duration in seconds shown in milliseconds."""
+    """A duration in seconds shown in milliseconds.
+
+    Args:
+      v: the duration [s] (not a finite number: 'n/a').
+      sig: significant digits.
+    """
     x = real(v)
     return "n/a" if x is None else f"{x * 1e3:.{sig}g} ms"
 
 
 def vec(v: Any, unit: str = "", sig: int = 4) -> str:
-    """A list of numbers as (a, b, ...) unit."""
+    """A list of numbers as (a, b, ...) unit.
+
+    Args:
+      v: a list or tuple (each entry as ``num`` shows it), or one value (``num``).
+      unit: appended after a space ("" for none).
+      sig: significant digits of each float.
+    """
     if not isinstance(v, (list, tuple)):
         return num(v, unit, sig)
     s = "(" + ", ".join(num(x, "", sig) for x in v) + ")"
@@ -97,11 +132,13 @@ def vec(v: Any, unit: str = "", sig: int = 4) -> str:
 
 
 def mean(values: Any) -> float | None:
+    """The mean of a list's finite numbers; None for no such number, or not a list."""
     xs = [x for x in (values or []) if real(x) is not None] if isinstance(values, list) else []
     return sum(xs) / len(xs) if xs else None
 
 
 def maxabs(values: Any) -> float | None:
+    """The largest magnitude among a list's finite numbers; None for no such number, or not a list."""
     xs = [abs(x) for x in (values or []) if real(x) is not None] if isinstance(values, list) else []
     return max(xs) if xs else None
 
@@ -112,6 +149,8 @@ def maxabs(values: Any) -> float | None:
 
 @dataclass
 class Verdict:
+    """One line of a report's verdict list: ``status`` (its badge, BADGE), ``label`` and ``text``."""
+
     status: str  # ok, bad, warn, na
     label: str
     text: str
@@ -119,31 +158,78 @@ class Verdict:
 
 @dataclass
 class Doc:
+    """A report: its ``title`` (the HTML page's) and its ``blocks`` in order, each a tuple whose
+    first entry names its kind; built with the methods below, rendered by ``render_html`` and
+    ``render_md``."""
+
     title: str
     blocks: list[tuple] = field(default_factory=list)
 
     def h(self, level: int, text: str, anchor: str | None = None) -> None:
+        """A heading.
+
+        Args:
+          level: 1 (the title), 2 (a section: in the table of contents), 3, ...
+          text: its words.
+          anchor: its HTML id (None: ``slug(text)`` for a section, none otherwise).
+        """
         self.blocks.append(("h", level, text, anchor))
 
     def p(self, text: str) -> None:
+        """A paragraph."""
         self.blocks.append(("p", text))
 
     def verdicts(self, items: list[Verdict]) -> None:
+        """The verdict list; ``items`` is kept, not copied: verdicts appended later still show."""
         self.blocks.append(("verdicts", items))
 
     def table(self, headers: list[str], rows: list[list[str]], note: str | None = None) -> None:
+        """A table.
+
+        Args:
+          headers: the column headings.
+          rows: the cells, as text (numeric cells of a table of three or more columns are
+            right-aligned in HTML).
+          note: a line under it, or None.
+        """
         self.blocks.append(("table", headers, rows, note))
 
     def kv(self, rows: list[tuple[str, str]], note: str | None = None) -> None:
+        """A two-column "quantity, value" table.
+
+        Args:
+          rows: (quantity, value) pairs.
+          note: a line under it, or None.
+        """
         self.table(["quantity", "value"], [list(r) for r in rows], note)
 
     def figure(self, path: Path, rel: str, caption: str, title: str | None = None) -> None:
+        """A figure, embedded in the HTML (read when rendered), linked in the Markdown.
+
+        Args:
+          path: the PNG read.
+          rel: its path relative to the report, shown with the caption.
+          caption: what it shows.
+          title: its alt text and Markdown link text (None: the caption).
+        """
         self.blocks.append(("figure", path, rel, caption, title or caption))
 
     def video(self, rel: str, caption: str) -> None:
+        """A video, linked (not embedded).
+
+        Args:
+          rel: its path relative to the report.
+          caption: what it shows.
+        """
         self.blocks.append(("video", rel, caption))
 
     def link(self, rel: str, text: str) -> None:
+        """A link on its own line.
+
+        Args:
+          rel: the target, relative to the report.
+          text: the link's words.
+        """
         self.blocks.append(("link", rel, text))
 
 
@@ -207,6 +293,8 @@ def _sections(doc: Doc) -> list[tuple[str, str]]:
 
 
 def render_html(doc: Doc) -> str:
+    """``doc`` as one self-contained HTML page: CSS inline, figures embedded as base64 PNG
+    (``read_regular_file``), a table of contents with TOC_MIN sections or more."""
     e = html.escape
     sections = _sections(doc)
     anchors = iter(a for _, a in sections)
@@ -280,6 +368,8 @@ def _md_link_text(text: str) -> str:
 
 
 def render_md(doc: Doc) -> str:
+    """``doc`` as Markdown: figures and videos linked by their relative paths, a table of
+    contents with TOC_MIN sections or more."""
     out: list[str] = []
     sections = _sections(doc)
     toc_done = len(sections) < TOC_MIN
@@ -347,7 +437,12 @@ def write_text_atomic(path: Path, text: str) -> None:
     link, renamed in (never half-written, never written through a link: ``folders.write_new``).
     In a finished folder of hzd_mj's, a file there that is not the one hzd_mj wrote is refused
     (``folders.check_overwrite``), and the marker's manifest is updated for the new one
-    (``folders.record_written``)."""
+    (``folders.record_written``).
+
+    Args:
+      path: the file written.
+      text: its content, written as UTF-8 (surrogate escapes kept as their bytes).
+    """
     from ...folders import check_overwrite, record_written, write_new
 
     check_overwrite(path)

@@ -27,6 +27,9 @@ def mujoco_section(metrics: dict) -> dict | None:
 
 @dataclass
 class RunFolder:
+    """A run folder as ``load_run`` read it: its path, metrics.json, gait files and the names of
+    its own figures and videos."""
+
     path: Path
     metrics: dict
     gait_file: dict  # gait.json (the input), {} if absent or unreadable
@@ -36,6 +39,7 @@ class RunFolder:
 
     @property
     def name(self) -> str:
+        """The run's name: metrics.json's ``name``, else the folder's."""
         return str(self.metrics.get("name") or self.path.name)
 
     @property
@@ -92,7 +96,12 @@ def _ordered(names: Iterable[str], known: dict[str, str]) -> list[str]:
 
 
 def load_run(run_dir: Path | str, what: str = "report") -> RunFolder:
-    """Read a run folder. A missing folder or metrics.json raises SpecError naming the path."""
+    """Read a run folder. A missing folder or metrics.json raises SpecError naming the path.
+
+    Args:
+      run_dir: the run folder.
+      what: the command the messages name ("report", "compare").
+    """
     run_dir = Path(run_dir)
     if not run_dir.exists():
         raise SpecError(f"{what}: run folder {run_dir} does not exist")

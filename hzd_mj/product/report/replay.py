@@ -37,6 +37,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -58,8 +59,8 @@ OTHER_RUNS = {"compare": " (the comparison's \"run folder\" row names those it c
 class Replay:
     """A run's model and recorded MuJoCo states, ready to be shown frame by frame."""
 
-    model: object  # mujoco.MjModel
-    data: object  # mujoco.MjData
+    model: Any  # mujoco.MjModel (mujoco ships no type information: Any)
+    data: Any  # mujoco.MjData
     t: np.ndarray  # (n,) [s]
     qpos: np.ndarray  # (n, nq)
     qvel: np.ndarray  # (n, nv)
@@ -67,6 +68,7 @@ class Replay:
 
     @property
     def frames(self) -> int:
+        """How many recorded states (frames) there are."""
         return len(self.t)
 
     def show(self, k: int):
@@ -156,13 +158,16 @@ class PlainText(io.TextIOBase):
         self.stream = stream
 
     def writable(self) -> bool:
+        """Always True (a stream to write to)."""
         return True
 
     def write(self, text: str) -> int:
+        """Write ``text`` without its TERMINAL_CODES; return its length as given."""
         self.stream.write(TERMINAL_CODES.sub("", text))
         return len(text)
 
     def flush(self) -> None:
+        """Flush ``stream``."""
         self.stream.flush()
 
 
@@ -218,6 +223,8 @@ def _web(replay: Replay, port: int, speed: float, loop: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m hzd_mj.replay``: ``argv`` (None: sys.argv[1:]) to the exit code (the module's
+    docstring lists them)."""
     from .. import cli
 
     parser = cli.OneLineParser(prog="python -m hzd_mj.replay", description=__doc__, usage=cli.SUPPRESS_USAGE,

@@ -60,6 +60,13 @@ def _gains(v: Any, unit: str) -> str:
 
 
 def section_what_was_run(doc: Doc, run: RunFolder) -> None:
+    """"What was run": the model, the controller, the analytic simulation, the optimization (if
+    any), the MuJoCo settings and the versions.
+
+    Args:
+      doc: the report, appended to.
+      run: the run folder.
+    """
     m = run.metrics
     doc.h(2, "What was run", "what-was-run")
     model = m.get("model") or {}
@@ -140,6 +147,13 @@ def section_what_was_run(doc: Doc, run: RunFolder) -> None:
 
 
 def section_gait(doc: Doc, run: RunFolder) -> None:
+    """"The gait": its form, theta⁺ and theta⁻ [rad], degree, swing foot at s = 1, impact
+    invariance and the Bézier coefficients [rad].
+
+    Args:
+      doc: the report, appended to.
+      run: the run folder.
+    """
     g = run.metrics.get("gait") or {}
     doc.h(2, "The gait", "gait")
     foot = g.get("swing_foot_at_s1_m")
@@ -185,6 +199,13 @@ ZD_SPEC = [
 
 
 def section_tables(doc: Doc, run: RunFolder) -> None:
+    """"Tables": the zero dynamics (ZD_SPEC), the analytic walk, and the MuJoCo walk's summary,
+    footstrikes and stance phases.
+
+    Args:
+      doc: the report, appended to.
+      run: the run folder.
+    """
     m = run.metrics
     doc.h(2, "Tables", "tables")
     doc.h(3, "Zero dynamics")
@@ -324,7 +345,8 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
         e_part = None if total is None or t_part is None else total - t_part
         label = BUDGET_ROWS[k]
         gain = real(gains.get(k))
-        if e_part is not None and gain is not None and t_part is not None and gain * total > 0 and abs(t_part) > abs(e_part):
+        if (e_part is not None and total is not None and gain is not None and t_part is not None and gain * total > 0
+                and abs(t_part) > abs(e_part)):
             # a gain of E shortens the period (a loss lengthens it): a share whose sign is the gain's is its timing's
             label += (f". Its sign is not its E gain's: the {'loss' if gain < 0 else 'gain'} of E alone would move the period by "
                       f"{signed(e_part)}, but at equal E its timing moves it by {signed(t_part)} "
@@ -458,7 +480,12 @@ def _place_figure(doc: Doc, run: RunFolder, name: str) -> None:
 
 
 def section_figures(doc: Doc, run: RunFolder) -> None:
-    """Every figure not shown in its own section yet, by subsection (FIGURE_SECTIONS)."""
+    """Every figure not shown in its own section yet, by subsection (FIGURE_SECTIONS).
+
+    Args:
+      doc: the report, appended to.
+      run: the run folder.
+    """
     doc.h(2, "Figures", "figures")
     skipped = get(run.mujoco, "figures_skipped")
     if isinstance(skipped, str):
@@ -478,6 +505,12 @@ def section_figures(doc: Doc, run: RunFolder) -> None:
 
 
 def section_videos(doc: Doc, run: RunFolder) -> None:
+    """"Videos": each of the run's videos, linked by file name with its caption.
+
+    Args:
+      doc: the report, appended to.
+      run: the run folder.
+    """
     doc.h(2, "Videos", "videos")
     if not run.videos:
         doc.p("No video in the run folder (mujoco.mp4, impact_slowmo.mp4 are written when the run makes videos).")
@@ -489,6 +522,12 @@ def section_videos(doc: Doc, run: RunFolder) -> None:
 
 
 def build(run: RunFolder, folder_name: str | None = None) -> Doc:
+    """The run's report: title, verdicts, then every section in order.
+
+    Args:
+      run: the run folder.
+      folder_name: the folder's name as the report shows it (None: its current name).
+    """
     folder_name = folder_name or run.path.name
     m = run.metrics
     doc = Doc(title=f"hzd_mj report: {run.name}")
@@ -518,6 +557,10 @@ def write_report(run_dir: Path | str, folder_name: str | None = None) -> tuple[P
     ``folder_name``: the name the folder will have (the run stage writes into a temporary folder
     and renames it at the end). Raises SpecError (one line naming the path) if run_dir or its
     metrics.json is missing.
+
+    Args:
+      run_dir: the run folder, written into.
+      folder_name: its final name, or None (its current name).
     """
     run = load_run(run_dir)
     doc = build(run, folder_name or run.path.name)
@@ -528,6 +571,8 @@ def write_report(run_dir: Path | str, folder_name: str | None = None) -> tuple[P
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m hzd_mj.report``: ``argv`` (None: sys.argv[1:]) to the exit code (the module's
+    docstring lists them)."""
     from .. import cli
 
     parser = cli.OneLineParser(prog="python -m hzd_mj.report", description=__doc__, usage=cli.SUPPRESS_USAGE,

@@ -25,6 +25,8 @@ __all__ = [
 
 
 def analytic_walk_verdict(metrics: dict) -> Verdict:
+    """Whether the analytic full-order walk completed its steps (FAIL if it fell; WARN with
+    contact violations recorded)."""
     an = metrics.get("analytic") or {}
     if not an:
         return Verdict("na", "Analytic walk", "not in metrics.json")
@@ -43,6 +45,8 @@ def analytic_walk_verdict(metrics: dict) -> Verdict:
 
 
 def mujoco_walk_verdict(metrics: dict) -> Verdict:
+    """Whether the MuJoCo walk completed its footstrikes (FAIL if it fell; WARN with a settings
+    warning or MuJoCo warnings; n/a when not run or skipped)."""
     mj = metrics.get("mujoco")
     if mj is None:
         return Verdict("na", "MuJoCo walk", "not run (--no-mujoco)")
@@ -85,6 +89,8 @@ def invariant(metrics: dict) -> bool:
 
 
 def zero_dynamics_verdict(metrics: dict) -> Verdict:
+    """Whether the zero dynamics have a fixed point and it is stable (delta_zero² < 1); n/a for a
+    gait that is not impact invariant."""
     zd = metrics.get("zero_dynamics") or {}
     if not zd:
         return Verdict("na", "Zero-dynamics fixed point", "not in metrics.json")
@@ -100,11 +106,14 @@ def zero_dynamics_verdict(metrics: dict) -> Verdict:
 
 
 def largest_eigenvalue(metrics: dict) -> float | None:
+    """The largest |eigenvalue| of the analytic full-order Poincaré map, or None (not computed)."""
     eig = [abs(x) for x in (get(metrics, "analytic", "poincare_eigenvalues", default=[]) or []) if real(x) is not None]
     return max(eig) if eig else None
 
 
 def poincare_verdict(metrics: dict) -> Verdict:
+    """Whether the full-order Poincaré map is stable (largest |eigenvalue| < 1); n/a, with why,
+    when it was not computed."""
     lam = largest_eigenvalue(metrics)
     if lam is None:
         why = "not computed"
@@ -203,6 +212,8 @@ def gait_level_verdict(metrics: dict) -> Verdict:
 
 
 def impact_verdict(metrics: dict) -> Verdict:
+    """Whether MuJoCo's footstrikes reproduce the ideal impact map: the worst post-impact velocity
+    error against the run's impact tolerance (IMPACT_TOLERANCE in a folder without one)."""
     label = "MuJoCo vs ideal impact"
     mj = mujoco_section(metrics)
     if mj is None:
@@ -282,6 +293,8 @@ def clearance_verdict(metrics: dict) -> Verdict:
 
 
 def physical_verdict(metrics: dict) -> Verdict:
+    """Whether the zero-dynamics orbit is physical (``zero_dynamics.physical``), quoting the
+    reasons the run stored when it is not; n/a for a gait that is not impact invariant."""
     if not invariant(metrics):
         return Verdict("na", "Physical gait", "not a verdict: the gait is not impact invariant, so its zero-dynamics orbit is not the walk")
     phys = get(metrics, "zero_dynamics", "physical")
@@ -296,6 +309,8 @@ def physical_verdict(metrics: dict) -> Verdict:
 
 
 def check_verdicts(metrics: dict) -> list[Verdict]:
+    """One "Check failed" verdict per failed check of metrics.json, else one "Checks" verdict
+    (all passed, or none recorded)."""
     checks = [c for c in (metrics.get("checks") or []) if isinstance(c, dict)]
     failed = [c for c in checks if not c.get("passed")]
     if not checks:
@@ -332,6 +347,7 @@ def ablation_verdict(metrics: dict) -> Verdict | None:
 
 
 def verdicts(metrics: dict) -> list[Verdict]:
+    """Every verdict on a run, in the report's order (the headline first, the checks last)."""
     return [
         gait_level_verdict(metrics),
         *([v] if (v := ablation_verdict(metrics)) is not None else []),

@@ -39,6 +39,16 @@ def json_safe(value: Any) -> Any:
 
 
 def gait_metrics(gait: BezierGait, params: BipedParams) -> dict:
+    """metrics.json's ``gait`` section (docs/metrics.md), without ``dq1_minus_nominal`` (the pipeline's).
+
+    Args:
+      gait: the designed gait.
+      params: the biped.
+    Returns:
+      theta_plus, theta_minus [rad], degree, the coefficients q2, q3 (M + 1,) [rad], the swing foot
+      at s = 1 (x, y) [m] relative to the stance foot, impact_invariant (residual below
+      IMPACT_INVARIANCE_TOL) and impact_invariance_residual [rad, -].
+    """
     q_minus = gait.configuration(np.asarray(gait.theta_minus))
     foot = kinematics.swing_foot(q_minus, params)
     residual = impact_invariance_residual(gait, params)
@@ -69,6 +79,15 @@ FOOT_AT_S1_TOL_M = 1e-9
 
 
 def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
+    """metrics.json's ``zero_dynamics`` section (docs/metrics.md): the fixed point, period [s],
+    step length [m], speed [m/s] and eigenvalue; with a fixed point also the orbit's cost, ground
+    force (on DENSE_GRID phases), impact and the physical check (``physical``, with the reasons
+    it fails in ``physical_reasons``).
+
+    Args:
+      zd: the gait's zero dynamics.
+      mu: the friction coefficient the ground force and impulse are checked against.
+    """
     out = {
         "delta_zero": zd.delta_zero,
         "V_zero_minus": zd.V_zero_minus,
@@ -128,6 +147,17 @@ def zero_dynamics_metrics(zd: zero_dynamics.ZeroDynamics, mu: float) -> dict:
 
 
 def analytic_metrics(result: HybridResult, guard: str, poincare=None, perturbation=None, *, steps_requested: int) -> dict:
+    """metrics.json's ``analytic`` section (docs/metrics.md): the full-order walk, step by step.
+
+    Args:
+      result: the analytic full-order walk.
+      guard: the impact guard it used (simulation.guard).
+      poincare: its full-order Poincaré fixed point (``hzd.poincare.PoincareResult``), or None
+        (the walk fell, or no fixed point: the poincare_* keys are then null).
+      perturbation: (k + 1,) distances |z_k - z*| of the perturbation test, k = 10 in a run (mixed units
+        [rad, rad/s]), or None.
+      steps_requested: the steps the walk was asked for.
+    """
     steps = result.steps
     return {
         "guard": guard,

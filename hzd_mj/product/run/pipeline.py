@@ -10,6 +10,7 @@ import sys
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple, cast
 
 import numpy as np
 
@@ -18,8 +19,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede t
 from ... import __version__
 from ...errors import NoFixedPointError, SpecError
 from ...hzd import poincare, zero_dynamics
-from ...hzd.gait import IMPACT_INVARIANCE_TOL
-from ...hzd.simulate import pre_impact_start, simulate
+from ...hzd.gait import IMPACT_INVARIANCE_TOL, BezierGait
+from ...hzd.simulate import HybridResult, SimulationParams, pre_impact_start, simulate
+from ...hzd.zero_dynamics import ZeroDynamics
 from ...model import kinematics
 from ...tolerances import IMPACT_TOLERANCE
 from . import metrics
@@ -31,14 +33,22 @@ from ..report.verdicts import verdicts
 from .staging import Background, StageClock, video_stage
 from .summary import environment, summary_table  # noqa: F401  (summary_table: run's)
 
+if TYPE_CHECKING:  # the engine imports mujoco: a run without the MuJoCo stages never does
+    from ...engine.api import WalkResult
+
 __all__ = [
-    "check_budget", "environment", "mujoco_stage", "Options", "Progress",
+    "check_budget", "environment", "mujoco_stage", "MujocoStage", "Options", "Progress",
     "resolved_gait_file", "run", "RunOutcome", "summary_table", "video_stage", "write_json",
 ]
 
 
 @dataclass
 class Options:
+    """What the command line asks of ``run`` beyond the gait file: ``steps`` (--steps: caps both
+    walks; None: the file's), ``mujoco`` (False: --no-mujoco), ``video`` (False: --no-video, or
+    no offscreen rendering), ``video_required`` (--video or a "render" section: a video not
+    rendered is a failed check), ``quiet``, ``stage`` and ``ablation``."""
+
     steps: int | None = None
     mujoco: bool = True
     video: bool = True
@@ -48,12 +58,18 @@ class Options:
     ablation: str | None = None  # None, or the ablation ladder's subsets ("singles", "all")
 
     def enter(self, name: str) -> None:
+        """Tell ``stage`` (when callable) that the run enters stage ``name``."""
         if callable(self.stage):
             self.stage(name)
 
 
 def write_json(path: Path, value) -> None:
-    """``value`` as indented JSON (NaN and infinities as null: metrics.json_safe)."""
+    """``value`` as indented JSON (NaN and infinities as null: metrics.json_safe).
+
+    Args:
+      path: the file written (UTF-8, replaced if there).
+      value: numbers, arrays, and dicts, lists and tuples of them.
+    """
     path.write_text(json.dumps(metrics.json_safe(value), indent=2) + "\n", encoding="utf-8")
 
 
@@ -65,11 +81,14 @@ class Progress:
     t0: float = field(default_factory=time.perf_counter)
 
     def stage(self, text: str) -> None:
+        """One line, ``text`` after the time since ``t0`` [s]; a pending signal is raised first."""
         raise_pending()
         if not self.quiet:
             print(f"[{time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr, flush=True)
 
     def loop(self, label: str):
+        """A ``report(k, n)`` for a loop's progress ("``label`` k/n"): on a terminal one line
+        rewritten in place, else a line per tenth of ``n``; a pending signal is raised first."""
         tty = sys.stderr.isatty()
 
         def report(k: int, n: int) -> None:
@@ -85,6 +104,7 @@ class Progress:
         return report
 
     def end_loop(self) -> None:
+        """End a terminal's loop line that stopped before k = n (a walk that fell)."""
         if not self.quiet and getattr(self, "_open", False):
             self._open = False
             print(file=sys.stderr, flush=True)
@@ -92,12 +112,24 @@ class Progress:
 
 @dataclass
 class RunOutcome:
+    """What ``run`` returns: ``metrics``, metrics.json's content (JSON-safe, docs/metrics.md),
+    and ``exit_code``, 0 when every check passed, else 1 (README: "Verdicts and exit codes")."""
+
     metrics: dict
     exit_code: int
 
 
 def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
-    """The explicit gait file of a run: every coefficient, model and controller spelled out."""
+    """The explicit gait file of a run: every coefficient, model and controller spelled out.
+
+    Args:
+      spec: the run's gait file, parsed.
+      gait: the ``BezierGait`` it resolved to (designed or optimized).
+      dq1_minus_nominal: the gait file's nominal pre-impact dq1 [rad/s] or None (unused: the
+        file keeps the spec's ``simulation.start``).
+    Returns:
+      The gait file's JSON content (gait_resolved.json), runnable on its own.
+    """
     sim = spec.simulation
     out = {
         "name": f"{spec.name}_resolved",
@@ -121,7 +153,18 @@ def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
 
 
 def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | None = None) -> RunOutcome:
-    """Run every stage for ``spec`` and write the run folder's files into ``out_dir``."""
+    """Run every stage for ``spec`` and write the run folder's files into ``out_dir``.
+
+    Args:
+      spec: the parsed gait file.
+      out_dir: the folder written (the run's temporary folder; metrics.json and the report are
+        the caller's).
+      options: the command line's choices.
+      progress: where progress goes (None: nowhere).
+    Returns:
+      The metrics and the exit code. Raises ``SpecError`` for a run too large to finish here
+      (``check_budget``), ``NoFixedPointError`` for a fixed-point start without a fixed point.
+    """
     progress = progress or Progress(quiet=True)
     params = spec.model
     if options.steps is not None:  # --steps caps both walks
@@ -197,6 +240,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         clock.mark("Poincaré analysis")
         progress.stage("Poincaré analysis of the full-order map")
         start = result.steps[-1]
+        assert start.q_minus is not None and start.dq_minus is not None  # a walk that did not fall finished its last step
         try:
             fp = poincare.fixed_point(gait, spec.controller, params, sim, start.q_minus, start.dq_minus)
             delta = np.array([0.0, 0.05, 0.1 * abs(fp.z[2]), 0.0, 0.0])  # torso +0.05 rad, dq1 10% slower
@@ -233,6 +277,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         plots.ground_force(result.t, result.ground_force, sim.mu, out_dir / "ground_force_analytic.png")
         plots.foot_height_and_drop(result.t, swing_height, world_y, out_dir / "feet_heights_analytic.png")
         if fp is not None:
+            assert distances is not None  # set right after fp (perturbation_test stops early, it does not raise)
             plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png", jacobian=fp.jacobian)
 
     mujoco_section = None
@@ -362,7 +407,16 @@ def verdict_checks(out: dict, checks: list[dict]) -> list[dict]:
 def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> None:
     """Refuse, before the walks, a run that cannot finish here: its recorded samples, MuJoCo
     physics steps and video frames, estimated from the analytic period, against ``limits``.
-    The message names the field to change and the estimate."""
+    The message names the field to change and the estimate.
+
+    Args:
+      spec: the parsed gait file.
+      period_s: the zero dynamics' period [s], or None (no orbit: ``simulation.max_step_time``
+        per step instead).
+      options: the command line's choices (--steps, --no-mujoco, --no-video, --ablation).
+    Raises:
+      SpecError: the run would not finish here.
+    """
     from ...limits import MAX_ANALYTIC_SAMPLES, MAX_PHYSICS_STEPS, MAX_VIDEO_FRAMES
 
     sim = spec.simulation
@@ -408,10 +462,35 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
                             " show less of the walk, or slow it down less")
 
 
-def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress: Progress, checks: list,
-                 after_walk=None, clock=None) -> dict:
+class MujocoStage(NamedTuple):
+    """What ``mujoco_stage`` returns."""
+
+    section: dict
+    """metrics.json's ``mujoco`` section (``{"skipped": reason}`` when the gait has no orbit)."""
+    twin_run: tuple[Any, WalkResult] | None
+    """(the walked mujoco.MjModel, its walk), what the video renders; None when skipped."""
+
+
+def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: ZeroDynamics, analytic: HybridResult, out_dir: Path,
+                 progress: Progress, checks: list[dict], after_walk: Callable[[Any, WalkResult], None] | None = None,
+                 clock: StageClock | None = None) -> MujocoStage:
     """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal.
-    ``after_walk(model, walk)`` is called as soon as the walk is over (the video starts there)."""
+    ``after_walk(model, walk)`` is called as soon as the walk is over (the video starts there).
+
+    Args:
+      spec: the parsed gait file (its model, MuJoCo settings, controller and mujoco.steps).
+      sim: its simulation settings (``steps`` when ``spec.mujoco_steps`` is not set).
+      gait: the resolved gait.
+      zd: its zero dynamics (the walk starts on the orbit's post-impact state).
+      analytic: the analytic full-order walk, the figures' reference.
+      out_dir: the folder written: biped3_run.xml, trajectory_mujoco.npz and the MuJoCo figures.
+      progress: the run's progress.
+      checks: the run's checks, appended to (model consistency, walk, footstrikes).
+      after_walk: called with the walked model and its walk, or None.
+      clock: the run's stage clock (None: a clock of its own).
+    Returns:
+      The ``mujoco`` section and the twin's (model, walk).
+    """
     clock = clock or StageClock()
     from ...engine import api
     from ...engine.settings import preset_label, resolution_warning
@@ -420,7 +499,7 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     steps = spec.mujoco_steps or sim.steps
     if not zd.fixed_point_exists:
         progress.stage("MuJoCo twin skipped: the gait has no periodic orbit to start from")
-        return {"skipped": "the gait has no periodic orbit to start from"}, None
+        return MujocoStage({"skipped": "the gait has no periodic orbit to start from"}, None)
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     q_plus, dq_plus = orb.q[0], orb.dq[0]
     after: dict = {}
@@ -451,11 +530,14 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     twin = api.walk_twin(params, settings, gait, spec.controller, zd, q_plus, dq_plus, steps, on_model=on_model, on_walk=on_walk,
                          on_compare=on_compare, progress=progress.loop("footstrike"))
     (out_dir / "biped3_run.xml").write_text(twin.xml)
-    model, result, cmp, strikes, no_figures = twin.model, twin.walk, twin.comparison, after["strikes"], after["no_figures"]
+    model, result, cmp, strikes, no_figures = twin.model, twin.walk, twin.comparison.as_dict(), after["strikes"], after["no_figures"]
     consistency, effective, log, q_seed, dq_seed = twin.consistency, twin.effective_contact, result.log, twin.q_seed, twin.dq_seed
     np.savez_compressed(
         out_dir / "trajectory_mujoco.npz",
-        **{k: log[k] for k in ("t", "qpos", "qvel", "ctrl", "stance", "force_a", "force_b", "pen_a", "pen_b", "contact_a", "contact_b", "y", "dy")},
+        # numpy's stub gives savez_compressed a keyword allow_pickle: bool, which mypy matches a **dict of arrays
+        # against; these keys are all array names (none is allow_pickle)
+        **cast("dict[str, Any]", {k: log[k] for k in ("t", "qpos", "qvel", "ctrl", "stance", "force_a", "force_b", "pen_a", "pen_b",
+                                                      "contact_a", "contact_b", "y", "dy")}),
         q=q_seed,
         dq=dq_seed,
         qpos_names=np.array(api.JOINTS),
@@ -463,12 +545,13 @@ def mujoco_stage(spec: RunSpec, sim, gait, zd, analytic, out_dir: Path, progress
     clock.mark("MuJoCo figures")
     if no_figures is None:
         walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, twin.indices, analytic, zd, params, effective["friction"], out_dir)
-    section = _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective,
-                                  no_figures, out_dir, progress, clock, checks)
-    return section, (model, result)
+    section = _compare_and_finish(spec, settings, model, zd, params=params, strikes=strikes, cmp=cmp, result=result, steps=steps,
+                                  consistency=consistency, effective=effective, no_figures=no_figures, out_dir=out_dir,
+                                  progress=progress, clock=clock, checks=checks)
+    return MujocoStage(section, (model, result))
 
 
-def _compare_and_finish(spec, settings, model, zd, params, strikes, cmp, result, steps, consistency, effective, no_figures,
+def _compare_and_finish(spec, settings, model, zd, *, params, strikes, cmp, result, steps, consistency, effective, no_figures,
                         out_dir, progress, clock, checks) -> dict:
     """The footstrike figures, the budget figure, the ladder and the MuJoCo section of metrics.json."""
     from ...engine import api

@@ -42,6 +42,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede t
 
 RUNS_DIR = Path("runs")
 def parser() -> cli.OneLineParser:
+    """The command line of ``python -m hzd_mj.run`` (this module's docstring is its help)."""
     p = cli.OneLineParser(prog="python -m hzd_mj.run", description=__doc__, usage=cli.SUPPRESS_USAGE,
                           formatter_class=cli.RawDescription)
     p.add_argument("gait", help="gait file (JSON), e.g. gaits/optimized.json")
@@ -58,6 +59,8 @@ def parser() -> cli.OneLineParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m hzd_mj.run``: ``argv`` (None: sys.argv[1:]) to the exit code (the module's
+    docstring lists them)."""
     args = parser().parse_args(argv)
     from ..outdir import interrupted_line  # (standard library only, like cli)
 

@@ -16,9 +16,10 @@ __all__ = ["Background", "Cancelled", "StageClock", "video_stage"]
 class StageClock:
     """Wall time of each stage [s], in order (metrics.json ``stage_wall_time_s``)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.times: dict[str, float] = {}
-        self._name, self._t = None, time.perf_counter()
+        self._name: str | None = None
+        self._t = time.perf_counter()
 
     def mark(self, name: str | None) -> None:
         """End the current stage and start ``name`` (None: just end it)."""
@@ -48,12 +49,14 @@ class Background:
         self.thread.start()
 
     def join(self):
+        """Wait for ``fn``; return its result, or raise its exception here."""
         self.thread.join()
         if self.error is not None:
             raise self.error
         return self.result
 
     def cancel(self) -> None:
+        """Set ``stop`` and wait for the thread to end (its result and error are dropped)."""
         self.stop.set()
         self.thread.join()
 
@@ -65,7 +68,21 @@ class Cancelled(Exception):
 def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, checks: list, required: bool, stop=None):
     """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
     without video and says so, unless video was explicitly asked for (--video). ``progress``: the
-    run's pipeline.Progress; ``stop``: a threading.Event that cancels the rendering."""
+    run's pipeline.Progress; ``stop``: a threading.Event that cancels the rendering.
+
+    Args:
+      spec: the parsed gait file (its ``render`` settings and model).
+      twin_run: (the walked mujoco.MjModel, its ``WalkResult``), ``MujocoStage.twin_run``.
+      analytic: the analytic full-order walk (``HybridResult``), drawn as the ghost.
+      out_dir: the folder the videos are written into.
+      progress: the run's pipeline.Progress.
+      checks: the run's checks, appended to ("video rendered").
+      required: a video not rendered is a failed check (--video, or a "render" section).
+      stop: a threading.Event that cancels the rendering (``Cancelled``), or None.
+    Returns:
+      metrics.json's ``video`` section: ``render.render_walk``'s files and frame counts, or
+      ``{"skipped": reason}``. A disk error (also in ffmpeg's words) is raised as an OSError.
+    """
     from ..cli import disk_errno_in
 
     model, result = twin_run

@@ -23,6 +23,7 @@ CONTRIBUTIONS = ("impact_transient", "impact_ratio", "stance_contact", "control_
 
 
 def has_budget(rows: list[dict]) -> bool:
+    """Whether any point of a sweep has a measured converged period gap (a float)."""
     return any(isinstance(r.get("period_gap_measured"), float) for r in rows)
 
 
@@ -115,7 +116,17 @@ def fig_rigid_limit(rows: list[dict], fit: dict, path: Path, floor: float | None
     """Converged period gap against the time constant, one colour per foot radius, circles at
     the sweep's common tau/h and squares at any other, with the budget's prediction; left all
     points, right the fitted range with the fit's lines down to the rigid limit. ``floor``: the
-    zero-order hold's own period gap, drawn as a line (what is left when the contact is ideal)."""
+    zero-order hold's own period gap, drawn as a line (what is left when the contact is ideal).
+
+    Args:
+      rows: the sweep's results (solref_0 [s], timestep_s [s], foot_radius_m [m],
+        period_gap_measured and its uncertainty, period_gap_predicted: fractions).
+      fit: ``fit_rigid_limit``'s result.
+      path: the PNG written.
+      floor: the zero-order hold's gap (a fraction), or None.
+    Returns:
+      ``path``.
+    """
     fig, axes = plt.subplots(1, 2, figsize=(13.0, 5.2), gridspec_kw={"width_ratios": [1.0, 1.15]})
     walked = [r for r in rows if _real(r.get("period_gap_measured")) is not None]
     radii = sorted({r["foot_radius_m"] for r in walked})
@@ -136,7 +147,7 @@ def fig_rigid_limit(rows: list[dict], fit: dict, path: Path, floor: float | None
                 ax.errorbar(tau, [100 * p[1] for p in pts], yerr=[100 * (p[3] or 0) for p in pts], fmt="o" if main else "s",
                             mfc=colors[rho] if main else "none", color=colors[rho], ms=6,
                             label=f"measured, rho {rho * 1e3:g} mm, h = tau/{ratio:g}")
-                pred = [(t, 100 * p[2]) for t, p in zip(tau, pts) if _real(p[2]) is not None]
+                pred = [(t, 100 * v) for t, p in zip(tau, pts) if (v := _real(p[2])) is not None]
                 if pred and main:
                     ax.plot(*zip(*pred), "x", color=colors[rho], ms=8, label=f"predicted by the budget, rho {rho * 1e3:g} mm")
                 if zoom:
@@ -166,7 +177,16 @@ def fig_rigid_limit(rows: list[dict], fit: dict, path: Path, floor: float | None
 
 
 def fig_budget_by_point(rows: list[dict], label, path: Path) -> Path:
-    """Each point's budget as stacked bars (contributions) and its measured gap (black dot)."""
+    """Each point's budget as stacked bars (contributions) and its measured gap (black dot).
+
+    Args:
+      rows: the sweep's results (period_gap_measured and gap_<contribution>: fractions; points
+        without a measured gap are left out).
+      label: ``label(row)``, the x tick label of a point.
+      path: the PNG written.
+    Returns:
+      ``path``.
+    """
     pts = [r for r in rows if _real(r.get("period_gap_measured")) is not None]
     fig, ax = plt.subplots(figsize=(max(7.0, 0.42 * len(pts) + 3), 6.2))
     x = np.arange(len(pts))
@@ -191,7 +211,15 @@ def fig_budget_by_point(rows: list[dict], label, path: Path) -> Path:
 
 def budget_figures(rows: list[dict], folder: Path, label) -> tuple[list[tuple[Path, str]], list[Verdict]]:
     """A sweep report's budget figures (with their titles; their captions are FIGURE_CAPTIONS) and verdicts: the rigid limit where
-    the points allow the fit, and each point's budget with how well it closes."""
+    the points allow the fit, and each point's budget with how well it closes.
+
+    Args:
+      rows: the sweep's results.
+      folder: the sweep folder the figures are written into.
+      label: ``label(row)``, a point's label on the figures.
+    Returns:
+      ``([(figure path, title)], [Verdict])``.
+    """
     figs, verdicts = [], []
     fit = fit_rigid_limit(rows)
     if fit is not None:
@@ -252,6 +280,8 @@ def _moved(d: dict) -> float:
 
 
 def multirate_verdict(multi: list[dict]) -> Verdict:
+    """OK when a multi-rate point (``multirate_against_fixed``) meets MULTIRATE_TARGET: the speed-up
+    with every number within the tolerance; else WARN with the best and the fastest points."""
     speed, tol = MULTIRATE_TARGET
     ok = [d for d in multi if _moved(d) <= tol]
     best = max(ok, key=lambda d: d["speedup"]) if ok else None
@@ -268,7 +298,15 @@ def multirate_verdict(multi: list[dict]) -> Verdict:
 
 def fig_multirate(multi: list[dict], path: Path) -> Path:
     """How far each number moved against the fixed step, per coarse step, over how many fewer
-    physics steps it took (a count: the machine's load does not move it, as it moves a timing)."""
+    physics steps it took (a count: the machine's load does not move it, as it moves a timing).
+
+    Args:
+      multi: ``multirate_against_fixed``'s rows (coarse [s], before [s], physics_ratio, and the
+        moves as fractions).
+      path: the PNG written.
+    Returns:
+      ``path``.
+    """
     _, tol = MULTIRATE_TARGET
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.8), layout="constrained")
     befores = sorted({d["before"] for d in multi})

@@ -69,6 +69,8 @@ def _num(v):
 
 
 def load(folder: Path) -> tuple[dict, list[dict]]:
+    """A sweep folder's sweep.json and its result rows (the store's, numbers parsed; ``values``:
+    each point's varied settings, from its ``key``). SpecError for a folder that is not a sweep's."""
     from ...study.store import stored_rows
 
     meta_path = folder / "sweep.json"
@@ -86,6 +88,7 @@ def load(folder: Path) -> tuple[dict, list[dict]]:
 
 
 def kind_of(meta) -> str:
+    """The sweep's experiment kind (footstrike, walk, ladder, poincare, ablation) from its sweep.json."""
     return meta["sweep"]["experiment"]["kind"]
 
 
@@ -109,7 +112,7 @@ def _label(values: dict, axes: list[str]) -> str:
     return ", ".join(f"{a} {fmt(values.get(a))}" for a in axes) or "all points"
 
 
-def _groups(rows, x_axis, axes):
+def _groups(rows: list[dict], x_axis: str, axes: list[str]) -> dict[str, list[dict]]:
     others = [a for a in axes if a != x_axis]
     out: dict[str, list[dict]] = {}
     for r in rows:
@@ -138,6 +141,18 @@ def _panels(rows, axes, x_axis):
 
 
 def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
+    """``error_vs_<x_axis>.png``: the velocity error [%] against the time constant or the timestep
+    [s], log-log, one line per value of the other varied settings (FIGURE_CAPTIONS).
+
+    Args:
+      rows: the sweep's results (``load``).
+      axes: the axes the sweep varies.
+      kind: the experiment ("footstrike" or "walk").
+      x_axis: "timeconst" or "timestep".
+      path: the PNG written.
+    Returns:
+      ``path``, or None when no point has a positive error and x.
+    """
     col = AXIS_COLUMNS[x_axis]
     err = _err_col(kind)
     panels = _panels(rows, axes, x_axis)
@@ -181,6 +196,17 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
 
 
 def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
+    """``restitution_vs_dampratio.png``: the footstrike's restitution against the damping ratio,
+    with the linear soft contact's (FIGURE_CAPTIONS).
+
+    Args:
+      rows: the sweep's results (``load``).
+      axes: the axes the sweep varies.
+      kind: the experiment ("footstrike" or "walk").
+      path: the PNG written.
+    Returns:
+      ``path``, or None when there is nothing to draw.
+    """
     col = "restitution" if kind == "footstrike" else "median_restitution"
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     drawn = False
@@ -215,8 +241,17 @@ def _effective_stiffness(r) -> float | None:
 
 
 def fig_penetration(rows, path: Path) -> Path | None:
-    pts = [(_effective_stiffness(r), r.get("steady_penetration_m"), r.get("steady_penetration_formula_m"), r) for r in rows]
-    pts = [p for p in pts if p[0] and _positive(p[1])]
+    """``penetration_vs_stiffness.png``: mid-stance penetration [m] against the effective stiffness
+    [1/s²], with MuJoCo's formula (FIGURE_CAPTIONS).
+
+    Args:
+      rows: the sweep's results (``load``).
+      path: the PNG written.
+    Returns:
+      ``path``, or None when the stiffness does not vary.
+    """
+    found = [(_effective_stiffness(r), r.get("steady_penetration_m"), r.get("steady_penetration_formula_m"), r) for r in rows]
+    pts = [(k, m, f, r) for k, m, f, r in found if k and _positive(m)]
     if len({p[0] for p in pts}) < 2:  # the stiffness does not vary
         return None
     pts.sort(key=lambda p: p[0])
@@ -235,6 +270,16 @@ def fig_penetration(rows, path: Path) -> Path | None:
 
 
 def fig_slip(rows, axes, kind, path: Path) -> Path | None:
+    """``slip_vs_friction.png``: the foot's slip [m] against the friction coefficient (FIGURE_CAPTIONS).
+
+    Args:
+      rows: the sweep's results (``load``).
+      axes: the axes the sweep varies.
+      kind: the experiment ("footstrike" or "walk").
+      path: the PNG written.
+    Returns:
+      ``path``, or None when there is nothing to draw.
+    """
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     drawn = False
     for label, g in _groups(rows, "friction", axes).items():
@@ -264,6 +309,17 @@ def _tick(v) -> str:
 
 
 def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
+    """``survival.png``: steps walked over the grid of the first two varied settings, one panel per
+    MuJoCo preset and one for the analytic model when the sweep ran it (FIGURE_CAPTIONS).
+
+    Args:
+      rows: the sweep's results (``load``).
+      axes: the axes the sweep varies ("preset" aside, the first two are the grid's).
+      steps: the steps each walk was asked for (the colour scale's top).
+      path: the PNG written.
+    Returns:
+      ``path``, or None when the points are not a grid over two axes.
+    """
     grid_axes = [a for a in axes if a != "preset"][:2]
     if len(grid_axes) != 2:
         return None
@@ -330,14 +386,21 @@ def steps_per_sim_s(r) -> float | None:
 def best_within(rows, kind) -> dict | None:
     """The cheapest point (``steps_per_sim_s``) whose error (``_worst``) is within IMPACT_TOLERANCE
     (and, for walks, that walked); among points of equal cost (COST_TIE) the most accurate, then
-    the lowest point id. Wall time plays no part."""
-    ok = [r for r in rows if _worst(r, kind) is not None and _worst(r, kind) <= IMPACT_TOLERANCE
-          and steps_per_sim_s(r) is not None and (kind != "walk" or r.get("walked"))]
+    the lowest point id. Wall time plays no part.
+
+    Args:
+      rows: the sweep's results (``load``).
+      kind: the experiment ("footstrike" or "walk").
+    Returns:
+      The point's row, or None when no point is within the tolerance.
+    """
+    ok = [(r, worst, cost) for r in rows if (worst := _worst(r, kind)) is not None and worst <= IMPACT_TOLERANCE
+          and (cost := steps_per_sim_s(r)) is not None and (kind != "walk" or r.get("walked"))]
     if not ok:
         return None
-    cheapest = min(steps_per_sim_s(r) for r in ok)
-    return min((r for r in ok if steps_per_sim_s(r) <= COST_TIE * cheapest),
-               key=lambda r: (_worst(r, kind), r.get("point_id", 0)))
+    cheapest = min(cost for _, _, cost in ok)
+    return min(((r, worst) for r, worst, cost in ok if cost <= COST_TIE * cheapest),
+               key=lambda rw: (rw[1], rw[0].get("point_id", 0)))[0]
 
 
 LABEL_IDS = 8
@@ -345,7 +408,17 @@ LABEL_IDS = 8
 
 
 def fig_cost(rows, kind, path: Path) -> Path | None:
-    pts = [(steps_per_sim_s(r), _worst(r, kind), r) for r in rows if _positive(_worst(r, kind)) and _positive(steps_per_sim_s(r))]
+    """``cost_vs_accuracy.png``: each point's error (``_worst``) [%] against its cost
+    (``steps_per_sim_s``) [1/s], log-log, the cheapest within 1 % ringed (FIGURE_CAPTIONS).
+
+    Args:
+      rows: the sweep's results (``load``).
+      kind: the experiment ("footstrike" or "walk").
+      path: the PNG written.
+    Returns:
+      ``path``, or None with fewer than two points that have both.
+    """
+    pts = [(c, e, r) for r in rows if (e := _positive(_worst(r, kind))) and (c := _positive(steps_per_sim_s(r)))]
     if len(pts) < 2:
         return None
     fig, ax = plt.subplots(figsize=(8.5, 5.2))
@@ -374,6 +447,15 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
 
 
 def fig_eigenvalues(rows, path: Path) -> Path | None:
+    """``eigenvalues.png``: |lambda_1| to |lambda_5| of each point's MuJoCo Poincaré map beside the
+    analytic map's (FIGURE_CAPTIONS).
+
+    Args:
+      rows: the sweep's results (``load``).
+      path: the PNG written.
+    Returns:
+      ``path``, or None without any row.
+    """
     ok = [r for r in rows if isinstance(r.get("eig1_abs"), float)]
     if not ok and not rows:
         return None
@@ -480,8 +562,14 @@ fills the experiment's words in)."""
 
 def caption(name: str, kind: str, *, steps: int = 10) -> str:
     """The caption of a sweep figure ``name`` for an experiment ``kind`` (footstrike or walk for
-    the error figures), from FIGURE_CAPTIONS and sweep_budget's; a figure without one raises
-    KeyError (every figure has one)."""
+    the error figures), from FIGURE_CAPTIONS and sweep/budget.py's; a figure without one raises
+    KeyError (every figure has one).
+
+    Args:
+      name: the figure's file name.
+      kind: the experiment.
+      steps: the steps each walk was asked for (the survival map's caption).
+    """
     walk = kind == "walk"
     text = {**FIGURE_CAPTIONS, **BUDGET_CAPTIONS}[name]
     return text.format(
@@ -535,6 +623,8 @@ LADDER_TABLE = [("pinned_stance_gap", "pinned stance gap"), ("contact_stance_gap
 
 
 def build(folder: Path) -> Doc:
+    """The sweep's report from its folder: verdicts, what was run, the figures (drawn into the
+    folder), and the results table."""
     meta, rows = load(folder)
     kind = kind_of(meta)
     ladder = kind == "ladder"
@@ -628,6 +718,7 @@ def build(folder: Path) -> Doc:
 
 
 def write_sweep_report(folder: Path | str) -> Path:
+    """Draw a sweep folder's figures and write its report.html and report.md; return report.html's path."""
     folder = Path(folder)
     doc = build(folder)
     write_text_atomic(folder / "report.html", render_html(doc))
