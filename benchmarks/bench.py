@@ -109,8 +109,8 @@ class ShootingProblem(_Problem):
         det = impact.impact_details(q0, dq0, p)
         sim = simulate.SimulationParams(steps=1, guard="phase", max_step_time=5.0, sample_dt=2e-3)
         phase = simulate.swing_phase(gait, gains, p, sim, det.q_plus, det.dq_plus)
-        ts, xs = phase["t"], phase["x"]
-        if phase["end"] != "guard" or len(ts) < 4:
+        ts, xs = phase.t, phase.x
+        if phase.end != "guard" or len(ts) < 4:
             bad = -np.ones(len(self._val["ineq"])) if self._val else -np.ones(10)
             self._x, self._val = np.array(x), {"gait": gait, "cost": 1e6, "ineq": bad, "eq": np.ones(2)}
             return self._val

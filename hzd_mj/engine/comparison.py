@@ -229,9 +229,9 @@ def compare_strike(
     v_mj = fine["qvel"][i_end]
 
     def error_against(prop) -> tuple[float, float]:
-        _, v_id = mujoco_state(prop["q"][-1], prop["dq"][-1], new, foot_end, idx, params)
+        _, v_id = mujoco_state(prop.q[-1], prop.dq[-1], new, foot_end, idx, params)
         ke = _ke_error(v_mj, v_id, m_p)
-        rel = float(np.linalg.norm(dq_mj - prop["dq"][-1]) / np.linalg.norm(prop["dq"][-1]))
+        rel = float(np.linalg.norm(dq_mj - prop.dq[-1]) / np.linalg.norm(prop.dq[-1]))
         return ke, rel
 
     ke_err, rel_err = error_against(ideal)
@@ -245,7 +245,7 @@ def compare_strike(
     # kinetic energy lost over [t_pre, t_end]: MuJoCo against the ideal carried under the same torques
     ke_mj = fine["energy"][:, 1]
     ke_pre = float(ke_mj[0])
-    ke_id_end = float(dynamics.kinetic_energy(ideal["q"][-1], ideal["dq"][-1], params))
+    ke_id_end = float(dynamics.kinetic_energy(ideal.q[-1], ideal.dq[-1], params))
     loss_mj = ke_pre - float(ke_mj[i_end])
     loss_ideal = ke_pre - ke_id_end
     # mechanical energy the contact dissipated (motor work added back; includes the sinking)
@@ -260,9 +260,9 @@ def compare_strike(
     imp_new = np.sum(force[in_window, new, :], axis=0) * h
     imp_old = np.sum(force[in_window, old, :], axis=0) * h
     grf = dynamics.ground_reaction_force(
-        ideal["q"], ideal["dq"], dynamics.forward_dynamics(ideal["q"], ideal["dq"], ideal["u"], params), params
+        ideal.q, ideal.dq, dynamics.forward_dynamics(ideal.q, ideal.dq, ideal.u, params), params
     )
-    smooth = np.trapezoid(grf, ideal["t"], axis=0) if len(ideal["t"]) > 1 else np.zeros(2)
+    smooth = np.trapezoid(grf, ideal.t, axis=0) if len(ideal.t) > 1 else np.zeros(2)
     total_ideal = det.impulse + smooth
     total_mj = imp_new + imp_old
     # contact-point motion of the new foot after the first contact
@@ -288,7 +288,7 @@ def compare_strike(
         steps = slice(i_pre, i_end)
         sigma_old = budget.old_foot_moment(fine["qpos"][steps], force[steps, old, :], np.diff(fine["t"][i_pre : i_end + 1]), idx,
                                            params, settings.foot_radius, new)
-        terms = budget.footstrike_terms(zd, gains, det_u, sigma_pre=sigma_pre, q_id=ideal_u["q"][-1], dq_id=ideal_u["dq"][-1],
+        terms = budget.footstrike_terms(zd, gains, det_u, sigma_pre=sigma_pre, q_id=ideal_u.q[-1], dq_id=ideal_u.dq[-1],
                                         q_end=q_end_s, dq_end=dq_end_s, sigma_end=sigma_end,
                                         elapsed=float(fine["t"][i_end] - strike.t_pre), sigma_old_foot=sigma_old)
     return StrikeComparison(
@@ -302,7 +302,7 @@ def compare_strike(
         dq_plus_two_contact=None if lcp is None else lcp.dq_plus,
         two_contact_modes=None if lcp is None else {"new": lcp.mode_new, "old": lcp.mode_old, "solutions": lcp.solutions},
         dq_end_mujoco=dq_mj,
-        dq_end_ideal=ideal["dq"][-1],
+        dq_end_ideal=ideal.dq[-1],
         velocity_error=ke_err,
         velocity_error_two_contact=lcp_err,
         velocity_error_closed_loop=closed_err,

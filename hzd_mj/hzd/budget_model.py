@@ -82,11 +82,11 @@ def stance_end_energy(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, q
     """
     sim = SimulationParams(steps=1, max_step_time=3.0 * zd.period_s)
     phase = swing_phase(zd.gait, gains, zd.params, sim, np.asarray(q0, dtype=float), np.asarray(dq0, dtype=float), sample_dt=10.0)
-    if phase["end"] != "guard":
+    if phase.end != "guard":
         return math.nan, math.nan
-    x = phase["x"][-1]
+    x = phase.x[-1]
     sigma = dynamics.angular_momentum_about_stance_foot(x[:3], x[3:], zd.params)
-    return float(orbit_energy(zd, x[0], sigma)), float(phase["t"][-1] - phase["t"][0])
+    return float(orbit_energy(zd, x[0], sigma)), float(phase.t[-1] - phase.t[0])
 
 
 def stance_time(zd: zero_dynamics.ZeroDynamics, e_start: float, e_end: float | None = None) -> float:
@@ -118,8 +118,8 @@ def control_sampling_gain(zd: zero_dynamics.ZeroDynamics, gains: ControllerParam
     first = law.evaluate(*orb.q[0], *orb.dq[0])
     u0 = (first.u2, first.u3)
     out = propagate_zoh(law, orb.q[0], orb.dq[0], 0.0, t_end, ticks, u0)
-    theta = out["q"][:, 0]
-    sigma = dynamics.angular_momentum_about_stance_foot(out["q"], out["dq"], params)
+    theta = out.q[:, 0]
+    sigma = dynamics.angular_momentum_about_stance_foot(out.q, out.dq, params)
     e = orbit_energy(zd, theta, sigma)
     past = np.flatnonzero((theta - gait.theta_minus) * math.copysign(1.0, gait.delta_theta) >= 0)
     if not len(past) or past[0] == 0:

@@ -78,9 +78,9 @@ def step_map(
     q, dq = lift(z, gait, sim.guard)
     q_plus, dq_plus, _ = impact.impact_map(q, dq, params)
     phase = swing_phase(gait, gains, params, sim, q_plus, dq_plus, sample_dt=10.0)
-    if phase["end"] != "guard":
-        raise NoFixedPointError(f"the step from this state does not end at the guard: {phase['reason']}")
-    x = phase["x"][-1]
+    if phase.end != "guard":
+        raise NoFixedPointError(f"the step from this state does not end at the guard: {phase.reason}")
+    x = phase.x[-1]
     return project(x[:3], x[3:])
 
 

@@ -32,7 +32,7 @@ from .gait import BezierGait
 __all__ = [
     "ATOL", "CONTACT_VIOLATIONS", "GUARDS", "HIP_MIN_HEIGHT_FRACTION", "MIN_STEP_FRACTION", "PROPAGATE_MAX_CALLS", "RTOL",
     "STANCE_ANGLE_MAX", "TORSO_TILT_MAX", "closed_loop_rhs", "HybridResult", "pre_impact_start",
-    "propagate_zoh", "push_terms", "simulate", "SimulationParams", "StepRecord", "swing_phase",
+    "propagate_zoh", "push_terms", "simulate", "SimulationParams", "StepRecord", "SwingPhase", "swing_phase", "ZohPath",
 ]
 
 RTOL = 1e-10
@@ -161,7 +161,54 @@ class HybridResult:
 
 
 class _Singular(Exception):
-    pass
+    """The closed loop's decoupling matrix is singular at a state (the law is undefined there)."""
+
+
+class _Stalled(Exception):
+    """An integration took more right-hand-side calls than PROPAGATE_MAX_CALLS (it diverges)."""
+
+
+@dataclass(frozen=True)
+class SwingPhase:
+    """One integrated swing phase (``swing_phase``).
+
+    Fields:
+      t: (n,) [s] sample times, both end points included.
+      x: (n, 6) [rad, rad/s] rows (q, dq).
+      end: "guard", "fall" or "time limit".
+      reason: why it fell or timed out, None at the guard.
+      scuff_depth: [m] the deepest the swing foot went below the ground before mid-stance.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    end: str
+    reason: str | None
+    scuff_depth: float
+
+    def as_dict(self) -> dict:
+        """The fields as a dict (``t``, ``x``, ``end``, ``reason``, ``scuff_depth``)."""
+        return {"t": self.t, "x": self.x, "end": self.end, "reason": self.reason, "scuff_depth": self.scuff_depth}
+
+
+@dataclass(frozen=True)
+class ZohPath:
+    """The pinned closed loop carried through a sampled-data controller (``propagate_zoh``),
+    sampled at t0, every tick and t1 (m samples).
+
+    Fields:
+      t: (m,) [s]; q: (m, 3) [rad]; dq: (m, 3) [rad/s];
+      u: (m, 2) [N m], ``u[i]`` the input held up to ``t[i]`` (``u[0]`` = u0).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    u: np.ndarray
+
+    def as_dict(self) -> dict:
+        """The fields as a dict (``t``, ``q``, ``dq``, ``u``)."""
+        return {"t": self.t, "q": self.q, "dq": self.dq, "u": self.u}
 
 
 def push_terms(t: np.ndarray, q: np.ndarray, push, params: BipedParams) -> tuple[np.ndarray, np.ndarray]:
@@ -255,13 +302,13 @@ def swing_phase(
     t0: float = 0.0,
     push=None,
     sample_dt: float | None = None,
-) -> dict:
+) -> SwingPhase:
     """Integrate one swing phase from (q0, dq0) until the guard or a fall (``push``: see
     ``push_terms``; the integration restarts at its start and end, where the force jumps).
     ``sample_dt`` overrides ``sim.sample_dt`` (the Poincaré map records no samples: 10 s).
 
-    Returns a dict with ``t``, ``x`` samples (including both end points), ``end`` ("guard",
-    "fall" or "time limit"), ``reason`` and ``scuff_depth``.
+    Returns a ``SwingPhase``: ``t``, ``x`` samples (including both end points), ``end``
+    ("guard", "fall" or "time limit"), ``reason`` and ``scuff_depth``.
 
     Args:
       gait, gains, params: the gait, PD gains and biped.
@@ -272,8 +319,8 @@ def swing_phase(
       push: ``(t_start [s], duration [s], force_x [N])``, or None.
       sample_dt: sample spacing [s], or None for ``sim.sample_dt``.
     Returns:
-      ``{"t": (n,) [s], "x": (n, 6) [rad, rad/s] rows (q, dq), "end": str, "reason": str or None
-      (None at the guard), "scuff_depth": float [m]}``.
+      ``SwingPhase(t (n,) [s], x (n, 6) [rad, rad/s] rows (q, dq), end, reason (None at the
+      guard), scuff_depth [m])``.
     """
     rhs = closed_loop_rhs(ControlLaw(gait, gains, params), push)
     edges = [] if push is None else [push[0], push[0] + push[1]]
@@ -337,11 +384,11 @@ def swing_phase(
     return _phase_result(ts, xs, "guard", None, scuff)
 
 
-def _phase_result(ts, xs, end, reason, scuff):
+def _phase_result(ts, xs, end, reason, scuff) -> SwingPhase:
     t = np.concatenate(ts)
     x = np.concatenate(xs, axis=1).T
     keep = np.concatenate([[True], np.diff(t) > 0])  # drop duplicated event points
-    return {"t": t[keep], "x": x[keep], "end": end, "reason": reason, "scuff_depth": scuff}
+    return SwingPhase(t=t[keep], x=x[keep], end=end, reason=reason, scuff_depth=scuff)
 
 
 def _contact_violation(grf: np.ndarray, mu: float) -> tuple[int, str] | None:
@@ -405,7 +452,7 @@ def simulate(
         if not (det.impulse[1] > 0 and abs(det.impulse[0]) <= sim.mu * det.impulse[1]):
             end_reason = f"impact impulse outside the friction cone (F = {det.impulse.round(3).tolist()} N s)"
         phase = swing_phase(gait, gains, params, sim, det.q_plus, det.dq_plus, t, push)
-        ts, xs = phase["t"], phase["x"]
+        ts, xs = phase.t, phase.x
         out = control(gait, gains, xs[:, :3], xs[:, 3:], params)
         ddq = dynamics.forward_dynamics(xs[:, :3], xs[:, 3:], out.u, params)
         if push is not None:
@@ -414,7 +461,7 @@ def simulate(
         grf = dynamics.ground_reaction_force(xs[:, :3], xs[:, 3:], ddq, params)
         if push is not None:
             grf = grf - force
-        finished = phase["end"] == "guard"
+        finished = phase.end == "guard"
         if end_reason is not None:
             violations.append(f"step {k + 1}: {end_reason}")
         bad = _contact_violation(grf, sim.mu)
@@ -455,7 +502,7 @@ def simulate(
                 peak_motor_torque=np.max(np.abs(u_used @ dynamics.MOTOR_FROM_U.T), axis=0),
                 min_normal_force=float(np.min(grf[:, 1])),
                 max_friction_ratio=float(np.max(np.abs(grf[:, 0]) / np.maximum(grf[:, 1], 1e-12))),
-                scuff_depth_m=phase["scuff_depth"],
+                scuff_depth_m=phase.scuff_depth,
             )
         )
         t_all.append(ts)
@@ -465,7 +512,7 @@ def simulate(
         if progress is not None:
             progress(k + 1, sim.steps)
         if not finished:
-            fell, reason = True, f"step {k + 1}: {end_reason or phase['reason']}"
+            fell, reason = True, f"step {k + 1}: {end_reason or phase.reason}"
             break
         t = float(ts[-1])
         q_minus, dq_minus = xs[-1, :3], xs[-1, 3:]
@@ -504,14 +551,14 @@ def propagate_zoh(
     tick_times: np.ndarray,
     u0,
     tick_inputs: np.ndarray | None = None,
-) -> dict:
+) -> ZohPath:
     """The pinned closed loop from (q0, dq0) at t0 to t1 with the control held between ticks.
 
     ``u0`` (2,) is the input held from t0 to the first tick; at each of ``tick_times`` in
     (t0, t1) the law is evaluated on the state and held, or, with ``tick_inputs`` (one (2,)
     row per tick time), that recorded input is held instead (open loop). This is the analytic counterpart of a
     sampled-data controller (used to carry an ideal post-impact state through the same control
-    updates as the MuJoCo twin). Returns ``{"t", "q", "dq", "u"}`` sampled at t0, every tick, t1.
+    updates as the MuJoCo twin). Returns a ``ZohPath`` (t, q, dq, u) sampled at t0, every tick, t1.
 
     Args:
       law: the control law (and its biped).
@@ -522,7 +569,7 @@ def propagate_zoh(
       u0: (2,) [N m] input held until the first tick.
       tick_inputs: None, or (k, 2) [N m] recorded inputs, one per tick time.
     Returns:
-      ``{"t": (m,) [s], "q": (m, 3) [rad], "dq": (m, 3) [rad/s], "u": (m, 2) [N m]}`` with m the
+      ``ZohPath(t (m,) [s], q (m, 3) [rad], dq (m, 3) [rad/s], u (m, 2) [N m])`` with m the
       number of ticks in (t0, t1) plus 2; ``u[i]`` is the input held up to ``t[i]`` (``u[0]`` = u0).
       Raises ``FloatingPointError`` when the integration diverges.
     """
@@ -546,14 +593,14 @@ def propagate_zoh(
         def rhs(_t, y, u=u, calls=calls):  # this interval's hold and call count, bound now
             calls[0] += 1
             if calls[0] > PROPAGATE_MAX_CALLS:
-                raise _Singular
+                raise _Stalled
             return [y[3], y[4], y[5], *law.accelerations(*y, *u)]
 
         a, b = bounds_[k], bounds_[k + 1]
         if b > a:
             try:
                 sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=RTOL, atol=ATOL)
-            except _Singular:
+            except _Stalled:
                 raise FloatingPointError("propagate_zoh: the pinned model diverged (integrator stalled)") from None
             if sol.status < 0 or not np.all(np.isfinite(sol.y[:, -1])):
                 raise FloatingPointError(f"propagate_zoh: {sol.message}")
@@ -562,4 +609,4 @@ def propagate_zoh(
         xs.append(x.copy())
         us.append(u)
     x_arr = np.array(xs)
-    return {"t": np.array(ts), "q": x_arr[:, :3], "dq": x_arr[:, 3:], "u": np.array(us)}
+    return ZohPath(t=np.array(ts), q=x_arr[:, :3], dq=x_arr[:, 3:], u=np.array(us))
