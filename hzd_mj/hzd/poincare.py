@@ -17,14 +17,14 @@ import numpy as np
 
 from ..errors import NoFixedPointError
 from ..model import impact
-from ..model.params import BipedParams
+from ..model.params import COORDINATES, BipedParams
 from .controller import ControllerParams
 from .gait import BezierGait
 from .simulate import SimulationParams, swing_phase
 
 __all__ = [
     "FD_STEP", "NEWTON_MAX_ITER", "NEWTON_TOL", "fixed_point", "jacobian", "lift", "perturbation_test",
-    "PoincareResult", "project", "step_map",
+    "PoincareResult", "project", "SECTION_NAMES", "step_map",
 ]
 
 FD_STEP = 1e-6
@@ -47,6 +47,10 @@ def lift(z: np.ndarray, gait: BezierGait, guard: str) -> tuple[np.ndarray, np.nd
     """
     q1 = -0.5 * z[0] if guard == "foot_height" else gait.theta_minus
     return np.array([q1, z[0], z[1]]), np.array(z[2:5])
+
+
+SECTION_NAMES = (*(name for name, _ in COORDINATES[1:]), *(f"d{name}" for name, _ in COORDINATES))
+"""The Poincaré section's coordinates z, in ``project``'s order: (q2, q3, dq1, dq2, dq3)."""
 
 
 def project(q: np.ndarray, dq: np.ndarray) -> np.ndarray:

@@ -12,7 +12,11 @@ from dataclasses import dataclass, fields
 from .. import limits
 from ..errors import ParameterError
 
-__all__ = ["PARAM_DOC", "BipedParams"]
+__all__ = ["COORDINATES", "PARAM_DOC", "BipedParams"]
+
+COORDINATES = (("q1", "stance leg (abs)"), ("q2", "swing leg (rel)"), ("q3", "torso (rel)"))
+"""The seed coordinates q of the pinned model, in order, each with what it measures (a second
+robot names its own; figures and reports read them from here)."""
 
 PARAM_DOC = {
     "r": "leg length [m]",

@@ -11,9 +11,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ...hzd import zero_dynamics
+from ...hzd.poincare import SECTION_NAMES
+from ...model.params import COORDINATES
 
 __all__ = [
-    "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "SECTION_NAMES", "TITLE_WIDTH",
+    "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "TITLE_WIDTH",
     "SETTLE_S", "STEP_COLORS", "STEP_PANELS", "foot_height_and_drop",
     "ground_force", "impact_comparison", "impact_forces", "joints_and_torques", "penetration_and_hip", "phase_portrait", "poincare",
     "finite_value", "save_figure", "set_limits", "step_overlay", "wrap_note",
@@ -255,7 +257,7 @@ def joints_and_torques(t, q, motor_torque, step_index, path: Path) -> Path:
     th = _thin(len(t))
     t, q, motor_torque = t[th], q[th], motor_torque[th]
     step_index = step_index[th] if len(step_index) else step_index
-    names = ["q1 stance leg (abs)", "q2 swing leg (rel)", "q3 torso (rel)"]
+    names = [f"{name} {what}" for name, what in COORDINATES]
     for i, name in enumerate(names):
         ax1.plot(t, q[:, i], lw=1.2, label=name)
     ax2.plot(t, motor_torque[:, 0], lw=1.2, label="stance hip")
@@ -368,10 +370,6 @@ def ground_force(t, force, mu, path: Path, title="Ground reaction force on the s
     if note:
         ax2.text(1.01, 0.0, wrap_note(note), transform=ax2.transAxes, fontsize=7, va="bottom", ha="left", color="0.2")
     return save_figure(fig, path, tight_box=True)
-
-
-SECTION_NAMES = ("q2", "q3", "dq1", "dq2", "dq3")
-"""The Poincaré section's coordinates z (hzd.poincare.project), for the figure's words."""
 
 
 def _first_step_note(jacobian: np.ndarray | None, eigenvalues: np.ndarray) -> str:
@@ -606,7 +604,7 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
 
 
 STEP_PANELS = (
-    ("q", 0, "q1 stance leg (abs) [rad]"), ("q", 1, "q2 swing leg (rel) [rad]"), ("q", 2, "q3 torso (rel) [rad]"),
+    *(("q", k, f"{name} {what} [rad]") for k, (name, what) in enumerate(COORDINATES)),
     ("torque", 0, "stance hip torque [N m]"), ("torque", 1, "swing hip torque [N m]"), ("force", 1, "stance normal force [N]"),
 )
 """The panels of a per-step figure: (key, column, axis label)."""
