@@ -64,16 +64,19 @@ from ..hzd.controller import ControllerParams
 from ..hzd.gait import BezierGait
 from ..hzd.zero_dynamics import ZeroDynamics
 from ..model.params import BipedParams
-from . import ablation, comparison
+from ..errors import UnsupportedEngineError
+from . import ablation, comparison, model_check
 from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
 from .budget import BudgetUnavailable, FootstrikeTerms, GaitBudget
 from .comparison import StrikeComparison, WalkComparison, WalkSummary
+from .contact_sim import ContactSim, MujocoSim
 from .contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
 from .coordinates import mujoco_state, seed_state, tip_state
 from .footstrike import FootStrike
 from .ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
 from .mjcf import JOINTS, Indices, build_model as _build
-from .settings import MujocoSettings
+from .drop import CASES, DropCase, DropResult, drop as _drop, single_contact_case, two_contact_case
+from .settings import ENGINES, DartSettings, DrakeSettings, MujocoSettings
 from .walker import Start, WalkResult, run_fleet, walk
 
 __all__ = [
@@ -85,6 +88,7 @@ __all__ = [
     "copy_model", "engine_version", "forget_costs", "guard_foot", "guard_state", "ladder_rungs", "recovery_time", "stance_contact_terms",
     "steady_penetration", "step_cost", "walk_fleet", "warp_problem",
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
+    "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
 ]
 
 
@@ -432,3 +436,98 @@ def warp_device() -> str:
     from . import warp_stepper
 
     return warp_stepper.default_device()
+
+
+# ---------------------------------------------------------------------------------------------
+# The three contact families: the biped in MuJoCo, Drake and DART, one step at a time
+
+
+def engine_problem(name: str) -> str | None:
+    """Why engine ``name`` cannot run in this process (one line with its install command), or
+    None. MuJoCo is always there (hzd_mj needs it).
+
+    Args:
+      name: one of ``settings.ENGINES`` ("mujoco", "drake", "dart").
+    Returns:
+      One line, or None.
+    """
+    if name == "mujoco":
+        return None
+    if name == "drake":
+        from . import drake_sim
+
+        return drake_sim.available()
+    if name == "dart":
+        from . import dart_sim
+
+        return dart_sim.available()
+    raise ValueError(f"unknown engine {name!r}; one of {', '.join(ENGINES)}")
+
+
+def contact_sim(params: BipedParams, settings: MujocoSettings | DrakeSettings | DartSettings) -> ContactSim:
+    """The biped in the engine its settings are for, stepped by the caller.
+
+    Args:
+      params: the biped.
+      settings: ``MujocoSettings`` (the run's MuJoCo model), ``DrakeSettings`` or ``DartSettings``.
+    Returns:
+      A ``ContactSim``: state in MuJoCo's coordinates (root_x, root_z, root_pitch, hip_a, hip_b).
+    Raises:
+      ``UnsupportedEngineError`` when the engine is not installed (the line says how to install it).
+    """
+    if isinstance(settings, MujocoSettings):
+        return MujocoSim(params, settings)
+    name = "drake" if isinstance(settings, DrakeSettings) else "dart"
+    if (why := engine_problem(name)) is not None:
+        raise UnsupportedEngineError(why)
+    if isinstance(settings, DrakeSettings):
+        from .drake_sim import DrakeSim
+
+        return DrakeSim(params, settings)
+    from .dart_sim import DartSim
+
+    return DartSim(params, settings)
+
+
+def engine_consistency(sim: ContactSim, params: BipedParams) -> dict:
+    """The engine's mass matrix and bias forces against the analytic model (``model_check``).
+
+    Args:
+      sim: the biped in one engine; params: the biped's parameters.
+    Returns:
+      ``{"mass_matrix", "bias"}`` max relative errors over 20 random states, and ``samples``.
+    """
+    return model_check.dynamics_consistency(sim.dynamics, params)
+
+
+def drop_test(sim: ContactSim, case: DropCase, params: BipedParams) -> DropResult:
+    """One footstrike in ``sim`` from a ``drop_case`` against its rigid reference (``drop``).
+
+    Args:
+      sim: the biped in one engine; case: ``drop_case(...)`` for its foot radius; params: the biped.
+    Returns:
+      ``DropResult``: post-impact velocity error, impulse, duration, penetration, cost per step.
+    """
+    return _drop(sim, case, params)
+
+
+def drop_case(kind: str, params: BipedParams, foot_radius: float, zd: ZeroDynamics | None = None, mu: float = 1.0) -> DropCase:
+    """A drop test's start and its rigid reference.
+
+    Args:
+      kind: "single" (one foot falls 1 cm at 0.3 m/s, the other in the air) or "two_contact"
+        (the gait's footstrike at its fixed point: needs ``zd``).
+      params: the biped; foot_radius: the feet's spheres [m]; mu: the friction coefficient.
+    Returns:
+      ``DropCase``.
+    """
+    if kind == "single":
+        return single_contact_case(params, foot_radius)
+    if kind == "two_contact":
+        if zd is None or not zd.fixed_point_exists:
+            raise ValueError("drop_case('two_contact') needs zero dynamics with a fixed point")
+        from ..hzd import zero_dynamics
+
+        orb = zero_dynamics.orbit_at(zd, np.array([1.0]))
+        return two_contact_case(params, foot_radius, orb.q[-1], orb.dq[-1], mu)
+    raise ValueError(f"unknown drop case {kind!r}; one of {', '.join(CASES)}")

@@ -13,7 +13,7 @@ from ..model.params import BipedParams
 from .coordinates import coordinate_jacobian, mujoco_state
 from .mjcf import Indices
 
-__all__ = ["model_consistency"]
+__all__ = ["dynamics_consistency", "model_consistency"]
 
 
 def model_consistency(model: mujoco.MjModel, params: BipedParams, samples: int = 20, seed: int = 0) -> dict:
@@ -55,5 +55,40 @@ def model_consistency(model: mujoco.MjModel, params: BipedParams, samples: int =
             err["foot_jacobian"] = max(err["foot_jacobian"], float(np.max(np.abs(e_mj - e2)) / np.max(np.abs(e2))))
     finally:
         model.geom_contype[:], model.geom_conaffinity[:] = saved
+    err["samples"] = samples
+    return err
+
+
+def dynamics_consistency(dynamics_of, params: BipedParams, samples: int = 20, seed: int = 0) -> dict:
+    """Any engine's mass matrix and bias forces against the analytic De and Ce dqe + Ge, over the
+    same random states as ``model_consistency``: the check every engine's build passes.
+
+    Args:
+      dynamics_of: ``(qpos (5,), qvel (5,)) -> (M (5, 5), bias (5,))`` in MuJoCo's coordinates
+        (``ContactSim.dynamics``: root_x, root_z, root_pitch, hip_a, hip_b; bias = C dq + G).
+      params: the biped; samples: how many random states; seed: their generator's seed.
+    Returns:
+      ``{"mass_matrix", "bias"}`` max relative errors (max |A - B| / max |B|) and ``samples``.
+    """
+    from .contact_sim import canonical_indices
+
+    rng = np.random.default_rng(seed)
+    idx = canonical_indices(params)
+    err = {"mass_matrix": 0.0, "bias": 0.0}
+    for i in range(samples):
+        stance = i % 2
+        q = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-1.0, 1.0), math.pi + rng.uniform(-0.8, 0.8)])
+        dq = rng.normal(size=3)
+        foot, vfoot = rng.normal(size=2), rng.normal(size=2)
+        qpos, qvel = mujoco_state(q, dq, stance, foot, idx, params, vfoot, 5)
+        m_full, bias = dynamics_of(np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float))
+        jac, jd = coordinate_jacobian(q, dq, idx, stance, params)
+        jinv = np.linalg.inv(jac)
+        de_e = jinv.T @ m_full @ jinv
+        h_e = jinv.T @ bias - de_e @ jd
+        de = dynamics.extended_mass_matrix(q, params)
+        he = dynamics.extended_bias(q, dq, params)
+        err["mass_matrix"] = max(err["mass_matrix"], float(np.max(np.abs(de_e - de)) / np.max(np.abs(de))))
+        err["bias"] = max(err["bias"], float(np.max(np.abs(h_e - he)) / np.max(np.abs(he))))
     err["samples"] = samples
     return err

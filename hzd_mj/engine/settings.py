@@ -33,8 +33,8 @@ from dataclasses import asdict, dataclass, replace
 from .. import limits
 from ..errors import SpecError
 
-__all__ = ["ABLATION_SUBSETS", "CONES", "INTEGRATORS", "PRESETS", "MujocoSettings", "overridden", "preset_label", "resolution_warning",
-           "settings_from"]
+__all__ = ["ABLATION_SUBSETS", "CONES", "DART_SOLVERS", "DRAKE_SOLVERS", "ENGINES", "INTEGRATORS", "PRESETS", "DartSettings",
+           "DrakeSettings", "MujocoSettings", "overridden", "preset_label", "resolution_warning", "settings_from"]
 
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
 ABLATION_SUBSETS = ("singles", "all")
@@ -228,3 +228,84 @@ def resolution_warning(settings: MujocoSettings) -> str | None:
     return (f"mujoco.timestep: {settings.timestep:g} s is tau / {1 / ratio:.3g} of solref's time constant {settings.solref[0]:g} s, "
             f"coarser than the {settings.preset} preset's tau / {1 / ref:.3g}; the timestep must follow tau "
             f"(mujoco.timestep = {settings.solref[0] * ref:g} s) for the preset's footstrike accuracy")
+
+
+# ---------------------------------------------------------------------------------------------
+# The other contact families: Drake (compliant point contact) and DART (rigid LCP)
+
+ENGINES = ("mujoco", "drake", "dart")
+"""The physics engines the biped can be built in, one per contact family: MuJoCo's soft convex
+constraint, Drake's compliant point contact (Hunt-Crossley), DART's rigid boxed LCP."""
+DRAKE_SOLVERS = ("sap", "tamsi", "lagged", "similar")
+"""Drake's discrete contact approximations (``MultibodyPlantConfig.discrete_contact_approximation``)."""
+DART_SOLVERS = ("dantzig",)
+"""DART's boxed LCP solvers reachable from Python (``PgsBoxedLcpSolver`` has no constructor there)."""
+
+
+def _check_positive(value, path: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise SpecError(f"{path}: must be a positive number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class DrakeSettings:
+    """The biped in Drake (pydrake's MultibodyPlant loaded from the run's MJCF; SI units).
+
+    timestep: the discrete plant's step [s]. solver: one of ``DRAKE_SOLVERS``.
+    stiffness: point-contact stiffness [N/m] of each foot and of the floor (Drake combines the
+      two in series), or None for the parser's default. dissipation: Hunt-Crossley dissipation
+      [s/m], or None for the default. relaxation_time: SAP's [s] (None: the default; 0 bounces).
+    friction: the Coulomb coefficient of a foot on the floor (both given it, so Drake's
+      combination 2 mu1 mu2 / (mu1 + mu2) is mu). foot_radius: the feet's spheres [m].
+    """
+
+    timestep: float = 1e-4
+    solver: str = "sap"
+    stiffness: float | None = None
+    dissipation: float | None = None
+    relaxation_time: float | None = None
+    friction: float = 1.0
+    foot_radius: float = 0.002
+
+    def __post_init__(self) -> None:
+        _check_positive(self.timestep, "drake.timestep")
+        _check_positive(self.friction, "drake.friction")
+        _check_positive(self.foot_radius, "drake.foot_radius")
+        if self.solver not in DRAKE_SOLVERS:
+            raise SpecError(f"drake.solver: must be one of {', '.join(DRAKE_SOLVERS)}, got {self.solver!r}")
+        for name in ("stiffness", "dissipation"):
+            if getattr(self, name) is not None:
+                _check_positive(getattr(self, name), f"drake.{name}")
+        rt = self.relaxation_time
+        if rt is not None and (isinstance(rt, bool) or not isinstance(rt, (int, float)) or not math.isfinite(rt) or rt < 0):
+            raise SpecError(f"drake.relaxation_time: must be a non-negative number, got {rt!r}")
+
+
+@dataclass(frozen=True)
+class DartSettings:
+    """The biped in DART (dartpy; the skeleton built in code from the model's parameters; SI units).
+
+    timestep [s]; solver: one of ``DART_SOLVERS``; restitution: the feet's and the floor's
+    (0: a plastic impact); split_impulse: DART's position correction kept out of the velocities
+    (without it a foot leaves the floor at about 1 mm/s after an impact); friction: the Coulomb
+    coefficient; foot_radius: the feet's spheres [m].
+    """
+
+    timestep: float = 1e-4
+    solver: str = "dantzig"
+    restitution: float = 0.0
+    split_impulse: bool = True
+    friction: float = 1.0
+    foot_radius: float = 0.002
+
+    def __post_init__(self) -> None:
+        _check_positive(self.timestep, "dart.timestep")
+        _check_positive(self.friction, "dart.friction")
+        _check_positive(self.foot_radius, "dart.foot_radius")
+        if self.solver not in DART_SOLVERS:
+            raise SpecError(f"dart.solver: must be one of {', '.join(DART_SOLVERS)}, got {self.solver!r}")
+        e = self.restitution
+        if isinstance(e, bool) or not isinstance(e, (int, float)) or not (0.0 <= e <= 1.0):
+            raise SpecError(f"dart.restitution: must be a number from 0 to 1, got {e!r}")
+        if not isinstance(self.split_impulse, bool):
+            raise SpecError(f"dart.split_impulse: must be true or false, got {self.split_impulse!r}")
