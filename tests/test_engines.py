@@ -198,3 +198,64 @@ def test_a_missing_engine_is_one_line_with_its_install_command(monkeypatch):
             api.contact_sim(P, settings)
         line = str(err.value)
         assert "\n" not in line and f"pip install -e '.[{extra}]'" in line
+
+
+# ---------------------------------------------------------------------------------------------
+# Walks through the one-step interface
+
+
+def _walk_start(zd):
+    from hzd_mj.hzd import zero_dynamics
+
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    return orb.q[0], orb.dq[0]
+
+
+@pytest.mark.slow
+def test_the_engine_agnostic_walk_on_mujoco_is_mujocos_own_walk(optimized_zd):
+    """An independent oracle for contact_walk: the same gait walked on MuJoCo through the one-step
+    interface and by MuJoCo's own walker (engine.walker, with its fine mode, fleets and feet)
+    strikes the floor at the same instants, to a physics step (25 us)."""
+    from hzd_mj.product.input.gait_file import load_spec
+
+    spec = load_spec(ROOT / "gaits" / "optimized.json")
+    st = PRESETS["validation"]
+    q0, dq0 = _walk_start(optimized_zd)
+    model = api.build_model(P, st)
+    (ref,) = api.walk_fleet([model], [st], [api.Start(q=tuple(q0), dq=tuple(dq0), steps=3)], optimized_zd.gait, spec.controller, P,
+                            optimized_zd.period_s)
+    ours = api.walk_engine(api.contact_sim(P, st), optimized_zd.gait, spec.controller, P, q0, dq0, 3, control_dt=st.control_dt,
+                           period_s=optimized_zd.period_s)
+    t_ref = [s.t_contact for s in ref.strikes if s.done]
+    assert len(ours.strikes) == 3 and not ours.fell
+    assert np.allclose([s.t_contact for s in ours.strikes], t_ref, atol=0.5 * st.timestep)
+
+
+@needs["dart"]
+@pytest.mark.slow
+def test_dart_walks_the_optimized_gait_with_impulsive_footstrikes(optimized_zd):
+    """The gait walked in DART (rigid LCP, 100 us): no fall in 4 footstrikes, each resolved in two
+    physics steps and within 0.1 % of the rigid impact, and the steps within 1 % of the HZD
+    orbit's period (MuJoCo's validation preset is 1.7-3.2 % short over the same steps)."""
+    from hzd_mj.product.input.gait_file import load_spec
+
+    spec = load_spec(ROOT / "gaits" / "optimized.json")
+    q0, dq0 = _walk_start(optimized_zd)
+    w = api.walk_engine(api.contact_sim(P, DartSettings(friction=0.6)), optimized_zd.gait, spec.controller, P, q0, dq0, 4,
+                        control_dt=1e-3, period_s=optimized_zd.period_s)
+    assert not w.fell and len(w.strikes) == 4
+    for s in w.strikes:
+        assert s.t_end - s.t_contact <= 2 * 1e-4 + 1e-12
+        assert s.velocity_error < 1e-3
+    gaps = (w.periods() - optimized_zd.period_s) / optimized_zd.period_s
+    assert np.all(np.abs(gaps) < 1e-2), gaps
+
+
+def test_a_walk_refuses_a_control_period_the_timestep_does_not_divide(optimized_zd):
+    from hzd_mj.product.input.gait_file import load_spec
+
+    spec = load_spec(ROOT / "gaits" / "optimized.json")
+    q0, dq0 = _walk_start(optimized_zd)
+    with pytest.raises(ValueError, match="not a multiple"):
+        api.walk_engine(api.contact_sim(P, PRESETS["validation"]), optimized_zd.gait, spec.controller, P, q0, dq0, 1,
+                        control_dt=1.01e-3, period_s=optimized_zd.period_s)

@@ -70,6 +70,7 @@ from .analysis import contact_work, forget_costs, stance_contact_terms, step_cos
 from .budget import BudgetUnavailable, FootstrikeTerms, GaitBudget
 from .comparison import StrikeComparison, WalkComparison, WalkSummary
 from .contact_sim import ContactSim, MujocoSim
+from .contact_walk import ContactWalk, EngineStrike, walk_engine
 from .contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
 from .coordinates import mujoco_state, seed_state, tip_state
 from .footstrike import FootStrike
@@ -89,6 +90,7 @@ __all__ = [
     "steady_penetration", "step_cost", "walk_fleet", "warp_problem",
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
+    "ContactWalk", "EngineStrike", "walk_engine",
 ]
 
 

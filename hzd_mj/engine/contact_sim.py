@@ -52,6 +52,10 @@ class ContactSim(Protocol):
     def step(self) -> None:
         """Advance one physics step."""
 
+    def set_foot_enabled(self, leg: int, enabled: bool) -> None:
+        """Switch foot ``leg``'s (0: a, 1: b) contact with the floor on or off (a walk's swing foot
+        is off until it has passed the stance foot, as in MuJoCo's walk: ``feet``)."""
+
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """qpos (5,) [m, rad] and qvel (5,) [m/s, rad/s] now."""
 
@@ -79,6 +83,7 @@ class MujocoSim:
         self.foot_radius = settings.foot_radius
         self._wrench = np.zeros(6)
         self._last = np.zeros((2, 3))
+        self._contype0, self._conaff0 = self.model.geom_contype.copy(), self.model.geom_conaffinity.copy()
 
     def set_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
@@ -89,6 +94,11 @@ class MujocoSim:
 
     def set_torques(self, tau: np.ndarray) -> None:
         self.data.ctrl[list(self.idx.motor)] = tau
+
+    def set_foot_enabled(self, leg: int, enabled: bool) -> None:
+        g = self.idx.foot_geom[leg]
+        self.model.geom_contype[g] = self._contype0[g] if enabled else 0
+        self.model.geom_conaffinity[g] = self._conaff0[g] if enabled else 0
 
     def step(self) -> None:
         self._last = self._contacts_now()  # the forces mj_step applies over this step: those of the state before it

@@ -101,6 +101,7 @@ class DartSim:
         world.addSkeleton(ground)
         self.world, self.skeleton = world, sk
         self._tau = np.zeros(2)
+        self._enabled = [True, True]
 
     def set_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         self.world.setTime(0.0)
@@ -109,6 +110,16 @@ class DartSim:
 
     def set_torques(self, tau: np.ndarray) -> None:
         self._tau = np.asarray(tau, dtype=float).copy()
+
+    def set_foot_enabled(self, leg: int, enabled: bool) -> None:
+        if enabled == self._enabled[leg]:
+            return
+        group = self.world.getConstraintSolver().getCollisionGroup()  # the shapes the solver collides
+        if enabled:
+            group.addShapeFrame(self._feet[leg])
+        else:
+            group.removeShapeFrame(self._feet[leg])
+        self._enabled[leg] = enabled
 
     def step(self) -> None:
         self.skeleton.setForces(np.concatenate([np.zeros(3), self._tau]))

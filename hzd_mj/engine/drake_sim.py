@@ -75,6 +75,7 @@ class DrakeSim:
         for leg in ("a", "b"):
             body = plant.GetBodyByName(f"leg_{leg}")
             self._feet.append(body.index())
+        self._scene_graph = scene_graph
         for gid in inspector.GetAllGeometryIds(Role.kProximity):
             props = ProximityProperties()
             AddContactMaterial(dissipation=settings.dissipation, point_stiffness=settings.stiffness,
@@ -93,6 +94,9 @@ class DrakeSim:
         self._last = np.zeros((2, 3))
         self._u_port.FixValue(self._plant_context, self._tau)
         self._actuators: list[Any] = [plant.GetJointActuatorByName(f"hip_{leg}_motor") for leg in ("a", "b")]
+        self._foot_geoms = [plant.GetCollisionGeometriesForBody(plant.GetBodyByName(f"leg_{leg}")) for leg in ("a", "b")]
+        self._floor_geoms = plant.GetCollisionGeometriesForBody(plant.world_body())
+        self._sg_context = scene_graph.GetMyMutableContextFromRoot(self.context)
 
     def set_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         self.context.SetTime(0.0)
@@ -106,6 +110,14 @@ class DrakeSim:
         for act, value in zip(self._actuators, tau):  # each on its hinge, axis (0, -1, 0) as in MuJoCo
             u[int(act.input_start())] = float(value)
         self._u_port.FixValue(self._plant_context, u)
+
+    def set_foot_enabled(self, leg: int, enabled: bool) -> None:
+        from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+
+        decl = CollisionFilterDeclaration()
+        feet, floor = GeometrySet(self._foot_geoms[leg]), GeometrySet(self._floor_geoms)
+        decl = decl.AllowBetween(feet, floor) if enabled else decl.ExcludeBetween(feet, floor)
+        self._scene_graph.collision_filter_manager(self._sg_context).Apply(decl)
 
     def step(self) -> None:
         self._last = self._contacts_now()  # the discrete update's forces are those of the state it starts from
