@@ -37,6 +37,7 @@ def settings_list():
         ("DART, h 100 us", DartSettings(friction=MU)),
         ("DART, h 1 ms", DartSettings(friction=MU, timestep=1e-3)),
         ("Drake SAP, default stiffness, h 100 us", DrakeSettings(friction=MU)),
+        ("Drake SAP, stiffness 1e9 N/m, h 100 us", DrakeSettings(friction=MU, stiffness=1e9)),
         ("Drake TAMSI, default stiffness, h 100 us", DrakeSettings(friction=MU, solver="tamsi")),
     ]
 

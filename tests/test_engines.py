@@ -259,3 +259,19 @@ def test_a_walk_refuses_a_control_period_the_timestep_does_not_divide(optimized_
     with pytest.raises(ValueError, match="not a multiple"):
         api.walk_engine(api.contact_sim(P, PRESETS["validation"]), optimized_zd.gait, spec.controller, P, q0, dq0, 1,
                         control_dt=1.01e-3, period_s=optimized_zd.period_s)
+
+
+@needs["drake"]
+@pytest.mark.slow
+def test_drake_walks_the_optimized_gait(optimized_zd):
+    """The gait walked in Drake (SAP, 1e9 N/m, 100 us): no fall in 4 footstrikes, each resolved
+    within 0.5 ms. (Without a collision filter between the feet, which Drake's MJCF parser does
+    not take from contype/conaffinity, it fell at its first footstrike.)"""
+    from hzd_mj.product.input.gait_file import load_spec
+
+    spec = load_spec(ROOT / "gaits" / "optimized.json")
+    q0, dq0 = _walk_start(optimized_zd)
+    w = api.walk_engine(api.contact_sim(P, DrakeSettings(friction=0.6, stiffness=1e9)), optimized_zd.gait, spec.controller, P, q0, dq0,
+                        4, control_dt=1e-3, period_s=optimized_zd.period_s)
+    assert not w.fell and len(w.strikes) == 4
+    assert all(s.t_end - s.t_contact <= 5e-4 for s in w.strikes)

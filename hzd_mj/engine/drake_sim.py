@@ -6,7 +6,8 @@ ignored by Drake, so they become ``<motor>``; and both the floor and the feet ar
 friction coefficient, since Drake combines the two as 2 mu1 mu2 / (mu1 + mu2) and the MuJoCo
 floor's 0 would make every contact frictionless. The plane becomes Drake's half space. Drake
 keeps MuJoCo's joint order (root_x, root_z, root_pitch, hip_a, hip_b), so the state needs no
-map (``contact_sim.canonical_indices``). Stiffness, dissipation and SAP's relaxation time go into
+map (``contact_sim.canonical_indices``). Drake ignores MuJoCo's contype/conaffinity, so the two
+feet are filtered out of each other's collisions (they meet when the legs pass at mid-stance). Stiffness, dissipation and SAP's relaxation time go into
 each contact geometry's proximity properties. pydrake is imported only when a Drake biped is
 built: ``available()`` says why it cannot be, and how to install it.
 """
@@ -84,6 +85,11 @@ class DrakeSim:
                 props.AddProperty("material", "relaxation_time", float(settings.relaxation_time))
             scene_graph.AssignRole(plant.get_source_id(), gid, props, RoleAssign.kReplace)
         plant.Finalize()
+        from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
+
+        robot = [g for leg in ("a", "b") for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(f"leg_{leg}"))]
+        # Drake ignores contype/conaffinity: the feet must not collide with each other (they pass at mid-stance)
+        scene_graph.collision_filter_manager().Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot)))
         self._u_port = plant.get_actuation_input_port()
         self.diagram = builder.Build()
         self.plant = plant
