@@ -32,7 +32,6 @@ import traceback
 from typing import Callable
 
 from ..errors import HzdError, OutputGone, UnsupportedEngineError
-from ..limits import MAX_STEPS  # noqa: F401  (the command lines check --steps with it)
 from .interrupts import Interrupted, raise_pending, signals_as_interrupts
 
 __all__ = [

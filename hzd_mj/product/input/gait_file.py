@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ... import limits
+from ... import __version__, limits
 from ...engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
 from ...errors import ParameterError, SpecError
 from ...hzd.controller import ControllerParams
@@ -30,7 +30,7 @@ from ...jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers,
 from ...model.params import BipedParams
 from ..figures.render_settings import RenderSettings
 
-__all__ = [
+__all__ = ["resolved_gait_file", 
     "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
     "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
     "at_section", "load_spec", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
@@ -479,3 +479,36 @@ def _resolve(source: GaitSource, params: BipedParams) -> ResolvedGait:
         dq1 = zd.dtheta_minus if zd.fixed_point_exists else -1.0
     result = optimize_gait(start.gait, dq1, params, opt)
     return ResolvedGait(result.gait, result.dtheta_minus, result)
+
+
+def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
+    """The explicit gait file of a run: every coefficient, model and controller spelled out.
+
+    Args:
+      spec: the run's gait file, parsed.
+      gait: the ``BezierGait`` it resolved to (designed or optimized).
+      dq1_minus_nominal: the gait file's nominal pre-impact dq1 [rad/s] or None (unused: the
+        file keeps the spec's ``simulation.start``).
+    Returns:
+      The gait file's JSON content (gait_resolved.json), runnable on its own.
+    """
+    sim = spec.simulation
+    out = {
+        "name": f"{spec.name}_resolved",
+        "description": f"Explicit gait resolved from '{spec.name}' ({spec.gait.form}) by hzd_mj {__version__}",
+        "model": spec.model.as_dict(),
+        "gait": {"bezier": gait.to_json()},
+        "controller": {"kp": list(spec.controller.kp), "kd": list(spec.controller.kd)},
+        "simulation": {
+            "steps": sim.steps,
+            "guard": sim.guard,
+            "start": sim.start if sim.start == "fixed_point" else {"dq1_minus": sim.start},
+            "contact_violation": sim.contact_violation,
+            "mu": sim.mu,
+            "max_step_time": sim.max_step_time,
+            "sample_dt": sim.sample_dt,
+        },
+        "mujoco": {**{k: v for k, v in spec.mujoco.as_dict().items()}, **({"steps": spec.mujoco_steps} if spec.mujoco_steps else {})},
+        "render": {k: getattr(spec.render, k) for k in spec.render.__dataclass_fields__ if getattr(spec.render, k) is not None},
+    }
+    return out

@@ -26,19 +26,19 @@ from ...model import kinematics
 from ...tolerances import IMPACT_TOLERANCE
 from . import metrics
 from ..figures import plots, walk_figures
-from ..input.gait_file import RunSpec, resolve_gait
+from ..input.gait_file import RunSpec, resolve_gait, resolved_gait_file
 from ..interrupts import raise_pending
 from ..figures.render_settings import threaded_gl
 from ..report.verdicts import verdicts
 from .staging import Background, StageClock, video_stage
-from .summary import environment, summary_table  # noqa: F401  (summary_table: run's)
+from .summary import environment
 
 if TYPE_CHECKING:  # the engine imports mujoco: a run without the MuJoCo stages never does
     from ...engine.api import WalkResult
 
 __all__ = [
     "check_budget", "environment", "mujoco_stage", "MujocoStage", "Options", "Progress",
-    "resolved_gait_file", "run", "RunOutcome", "summary_table", "video_stage", "write_json",
+    "run", "RunOutcome", "write_json",
 ]
 
 
@@ -117,39 +117,6 @@ class RunOutcome:
 
     metrics: dict
     exit_code: int
-
-
-def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
-    """The explicit gait file of a run: every coefficient, model and controller spelled out.
-
-    Args:
-      spec: the run's gait file, parsed.
-      gait: the ``BezierGait`` it resolved to (designed or optimized).
-      dq1_minus_nominal: the gait file's nominal pre-impact dq1 [rad/s] or None (unused: the
-        file keeps the spec's ``simulation.start``).
-    Returns:
-      The gait file's JSON content (gait_resolved.json), runnable on its own.
-    """
-    sim = spec.simulation
-    out = {
-        "name": f"{spec.name}_resolved",
-        "description": f"Explicit gait resolved from '{spec.name}' ({spec.gait.form}) by hzd_mj {__version__}",
-        "model": spec.model.as_dict(),
-        "gait": {"bezier": gait.to_json()},
-        "controller": {"kp": list(spec.controller.kp), "kd": list(spec.controller.kd)},
-        "simulation": {
-            "steps": sim.steps,
-            "guard": sim.guard,
-            "start": sim.start if sim.start == "fixed_point" else {"dq1_minus": sim.start},
-            "contact_violation": sim.contact_violation,
-            "mu": sim.mu,
-            "max_step_time": sim.max_step_time,
-            "sample_dt": sim.sample_dt,
-        },
-        "mujoco": {**{k: v for k, v in spec.mujoco.as_dict().items()}, **({"steps": spec.mujoco_steps} if spec.mujoco_steps else {})},
-        "render": {k: getattr(spec.render, k) for k in spec.render.__dataclass_fields__ if getattr(spec.render, k) is not None},
-    }
-    return out
 
 
 def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | None = None) -> RunOutcome:

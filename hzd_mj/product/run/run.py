@@ -34,6 +34,7 @@ import os
 import sys
 from pathlib import Path
 
+from ... import limits  # (standard library only, like cli)
 from .. import cli
 
 __all__ = ["RUNS_DIR", "main", "parser"]
@@ -75,8 +76,8 @@ def _main(args, stage: cli.Stage) -> int:
     stage("checks")
     if not args.no_mujoco:
         versions.check_mujoco()
-    if args.steps is not None and not 1 <= args.steps <= cli.MAX_STEPS:
-        raise SpecError(f"--steps: must be an integer from 1 to {cli.MAX_STEPS}, got {args.steps}")
+    if args.steps is not None and not 1 <= args.steps <= limits.MAX_STEPS:
+        raise SpecError(f"--steps: must be an integer from 1 to {limits.MAX_STEPS}, got {args.steps}")
     if args.ablation and args.no_mujoco:
         raise SpecError("--ablation: cannot be combined with --no-mujoco (the ablations are MuJoCo walks)")
     if args.video and (args.no_video or args.no_mujoco):
@@ -95,6 +96,7 @@ def _main(args, stage: cli.Stage) -> int:
     out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
     folder = OutputFolder.claim(out_dir, "run", args.force)
     from . import pipeline
+    from .summary import summary_table
     from ..figures.render_settings import offscreen_problem
 
     progress = pipeline.Progress(quiet=args.quiet)
@@ -124,7 +126,7 @@ def _main(args, stage: cli.Stage) -> int:
     if not args.quiet:
         try:  # the folder is complete: a reader that has gone does not make the run fail
             progress.stage(f"done: {out_dir}/")
-            print(pipeline.summary_table(outcome.metrics), flush=True)
+            print(summary_table(outcome.metrics), flush=True)
         except BrokenPipeError:
             pass
     return outcome.exit_code
