@@ -34,8 +34,10 @@ def settings_list():
     v = dataclasses.replace(PRESETS["validation"], friction=MU)
     return [
         ("MuJoCo validation (solref 1 ms / 10, h 25 us)", v),
-        ("DART, h 100 us", DartSettings(friction=MU)),
         ("DART, h 1 ms", DartSettings(friction=MU, timestep=1e-3)),
+        ("DART, h 100 us", DartSettings(friction=MU)),
+        ("DART, h 50 us", DartSettings(friction=MU, timestep=5e-5)),
+        ("DART, h 25 us", DartSettings(friction=MU, timestep=2.5e-5)),
         ("Drake SAP, default stiffness, h 100 us", DrakeSettings(friction=MU)),
         ("Drake SAP, stiffness 1e9 N/m, h 100 us", DrakeSettings(friction=MU, stiffness=1e9)),
         ("Drake TAMSI, default stiffness, h 100 us", DrakeSettings(friction=MU, solver="tamsi")),
