@@ -1,7 +1,7 @@
 """The walks of docs/engines.md: the optimized gait walked in each contact family by the same
 control law (hzd_mj.engine.contact_walk), from the zero dynamics' post-impact state.
 
-    python scripts/engine_walks.py [--steps N] [--json PATH]     (about 1 min per engine on 2 cores at N = 16)
+    python scripts/engine_walks.py [--steps N] [--json PATH] [--figure PATH]     (about 3 min on 2 cores at N = 16)
 
 Needs the Drake and DART extras for those engines (pip install -e ".[test,drake,dart]"); an
 engine that is not installed is left out. For each setting: the footstrikes walked (and how
@@ -103,10 +103,47 @@ def table(out: dict) -> str:
     return "\n".join(lines)
 
 
+def figure(out: dict, path: Path) -> None:
+    """The converged period gap of each converged walk against its cost, one colour per family,
+    with the HZD orbit (0) and MuJoCo's rigid-limit ablation marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    T = out["hzd_period_s"]
+    colors = {"mujoco": "tab:blue", "drake": "tab:orange", "dart": "tab:green"}
+    names = {"mujoco": "MuJoCo: soft convex constraint", "drake": "Drake: compliant point contact", "dart": "DART: rigid boxed LCP"}
+    fig, ax = plt.subplots(figsize=(9, 5), layout="constrained")
+    seen = set()
+    for r in out["rows"]:
+        c = r.get("converged")
+        if not c or not c.get("converged"):
+            continue
+        gap, dgap = 100 * (c["value"] - T) / T, 100 * c["uncertainty"] / T
+        label = None if r["family"] in seen else f"{names[r['family']]} ({r['version']})"
+        seen.add(r["family"])
+        ax.errorbar(r["wall_s_per_simulated_s"], gap, yerr=dgap, fmt="o", color=colors[r["family"]], capsize=3, label=label, zorder=3)
+        short = r["label"].replace("MuJoCo ", "").replace("Drake ", "").replace("DART, ", "").replace(", default stiffness", "")
+        ax.annotate(short.replace(", h 100 us", "").replace("stiffness ", ""), (r["wall_s_per_simulated_s"], gap), fontsize=7,
+                    xytext=(6, -3), textcoords="offset points")
+    ax.axhline(0.0, color="k", lw=1, label="the HZD orbit")
+    ax.set_xlim(0.0, 1.15 * max((r["wall_s_per_simulated_s"] for r in out["rows"] if "wall_s_per_simulated_s" in r), default=1.0))
+    ax.set_ylim(top=0.6)
+    ax.set_xlabel("cost: wall time per simulated second [s/s] (this machine, stepped one step at a time from Python)")
+    ax.set_ylabel("converged step period against the HZD orbit's [%]")
+    ax.set_title(f"The optimized gait walked {out['steps']} footstrikes in three contact families by the same control law", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=16, help="footstrikes per walk (default 16)")
     parser.add_argument("--json", type=Path, help="write the rows here")
+    parser.add_argument("--figure", type=Path, help="draw the converged gaps against cost here (PNG)")
     args = parser.parse_args(argv)
     out = run(args.steps)
     for why in out["missing"].values():
@@ -115,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     print(table(out))
     if args.json:
         args.json.write_text(json.dumps(out, indent=1) + "\n")
+    if args.figure:
+        figure(out, args.figure)
     return 0
 
 
