@@ -16,10 +16,11 @@ import mujoco
 import numpy as np
 
 from ..model.params import BipedParams
+from .coordinates import coordinate_jacobian, seed_state
 from .mjcf import Indices, build_model
 from .settings import MujocoSettings
 
-__all__ = ["ContactSim", "MujocoSim", "canonical_indices"]
+__all__ = ["ContactSim", "MujocoSim", "canonical_indices", "extended_state"]
 
 
 def canonical_indices(params: BipedParams) -> Indices:
@@ -28,6 +29,21 @@ def canonical_indices(params: BipedParams) -> Indices:
     state (the geom, site and actuator entries are MuJoCo's own and unused there: -1)."""
     return Indices(qpos=(0, 1, 2, 3, 4), dof=(0, 1, 2, 3, 4), foot_geom=(-1, -1), foot_site=(-1, -1), leg_body=(-1, -1),
                    motor=(-1, -1), floor_geom=-1, hip_offset=(0.0, params.r))
+
+
+def extended_state(qpos, qvel, params: BipedParams, stance: int) -> tuple[np.ndarray, np.ndarray]:
+    """A ``ContactSim`` state in the seed's extended coordinates relative to leg ``stance``'s end.
+
+    Args:
+      qpos: (5,) [m, rad], qvel: (5,) [m/s, rad/s] in the canonical layout; params: the biped;
+      stance: the leg (0: a, 1: b) whose end is the reference point.
+    Returns:
+      q (3,) [rad] and the extended velocity (5,): (dq [rad/s], that leg end's velocity [m/s]).
+    """
+    idx = canonical_indices(params)
+    q, dq = seed_state(np.asarray(qpos), np.asarray(qvel), idx, stance)
+    jac, _ = coordinate_jacobian(q, dq, idx, stance, params)
+    return q, jac @ np.asarray(qvel, dtype=float)
 
 
 class ContactSim(Protocol):

@@ -40,8 +40,8 @@ from ..hzd.gait import BezierGait
 from ..hzd.simulate import propagate_zoh
 from ..model import dynamics, impact
 from ..model.params import BipedParams
-from .contact_sim import ContactSim, canonical_indices
-from .coordinates import coordinate_jacobian, seed_state, start_state
+from .contact_sim import ContactSim, canonical_indices, extended_state
+from .coordinates import seed_state, start_state
 from .walker import REBOUND_HEIGHT, fall_reason
 
 __all__ = ["SETTLE_FRACTION", "ContactWalk", "EngineStrike", "walk_engine"]
@@ -106,13 +106,6 @@ def _tip(qpos, leg: int, params: BipedParams, rho: float) -> tuple[float, float]
     return hx + params.r * math.sin(a), hz - (params.r - rho) * math.cos(a) - rho
 
 
-def _extended(qpos, qvel, params: BipedParams, stance: int) -> tuple[np.ndarray, np.ndarray]:
-    idx = canonical_indices(params)
-    q, dq = seed_state(np.asarray(qpos), np.asarray(qvel), idx, stance)
-    jac, _ = coordinate_jacobian(q, dq, idx, stance, params)
-    return q, jac @ np.asarray(qvel, dtype=float)
-
-
 def walk_engine(sim: ContactSim, gait: BezierGait, gains: ControllerParams, params: BipedParams, q0: np.ndarray, dq0: np.ndarray,
                 steps: int, *, control_dt: float, period_s: float) -> ContactWalk:
     """Walk ``steps`` footstrikes in ``sim`` from the post-impact seed state (q0, dq0), leg a in
@@ -170,13 +163,13 @@ def walk_engine(sim: ContactSim, gait: BezierGait, gains: ControllerParams, para
                 pending["impulse"] += contacts[pending["new"], :2] * h
                 pending["pen"] = max(pending["pen"], float(contacts[pending["new"], 2]))
                 qpos, qvel = sim.state()
-                _, dqe = _extended(qpos, qvel, params, pending["new"])
+                _, dqe = extended_state(qpos, qvel, params, pending["new"])
                 if float(np.linalg.norm(dqe[3:5])) < SETTLE_FRACTION * max(pending["v0"], 1e-9):
                     strikes.append(_strike(pending, t, qpos, qvel, law, params))
                     pending = None
             if swing_on and contacts[1 - stance, 1] > 0 and pre is not None:
                 new = 1 - stance
-                _, dqe = _extended(pre[0], pre[1], params, new)
+                _, dqe = extended_state(pre[0], pre[1], params, new)
                 u0 = dynamics.U_FROM_MOTOR @ np.array([tau[new], tau[stance]])  # the held torques in the new stance's coordinates
                 pending = {"t": t - h, "new": new, "pre": pre, "u0": (float(u0[0]), float(u0[1])), "ticks": [], "inputs": [],
                            "v0": float(np.linalg.norm(dqe[3:5])), "impulse": contacts[new, :2] * h, "pen": float(contacts[new, 2])}
@@ -201,11 +194,11 @@ def walk_engine(sim: ContactSim, gait: BezierGait, gains: ControllerParams, para
 def _strike(p: dict, t_end: float, qpos, qvel, law: ControlLaw, params: BipedParams) -> EngineStrike:
     """The footstrike ``p`` (recorded by the walk) against the rigid impact carried to ``t_end``."""
     old, new = 1 - p["new"], p["new"]
-    q_minus, dqe_minus = _extended(p["pre"][0], p["pre"][1], params, old)
+    q_minus, dqe_minus = extended_state(p["pre"][0], p["pre"][1], params, old)
     det = impact.impact_details(q_minus, dqe_minus[:3], params, foot_velocity=dqe_minus[3:5])
     ref = propagate_zoh(law, det.q_plus, det.dq_plus, p["t"], t_end, np.asarray(p["ticks"], dtype=float), p["u0"],
                         np.asarray(p["inputs"], dtype=float).reshape(-1, 2))
-    _, dqe = _extended(qpos, qvel, params, new)
+    _, dqe = extended_state(qpos, qvel, params, new)
     target = np.concatenate([ref.dq[-1], [0.0, 0.0]])
     de = dynamics.extended_mass_matrix(ref.q[-1], params)
     d = dqe - target

@@ -38,8 +38,8 @@ from scipy.integrate import solve_ivp
 
 from ..model import dynamics, impact
 from ..model.params import BipedParams
-from .contact_sim import ContactSim, canonical_indices
-from .coordinates import coordinate_jacobian, mujoco_state, seed_state
+from .contact_sim import ContactSim, canonical_indices, extended_state
+from .coordinates import mujoco_state
 
 __all__ = ["CASES", "COMPARE_S", "IMPULSE_WINDOW_S", "SETTLE_FRACTION", "WINDOW_S", "DropCase", "DropResult", "drop", "pinned_flow", "pinned_impulse", "single_contact_case",
            "two_contact_case"]
@@ -134,14 +134,6 @@ class DropResult:
         return out
 
 
-def _extended(qpos: np.ndarray, qvel: np.ndarray, params: BipedParams, stance: int) -> tuple[np.ndarray, np.ndarray]:
-    """Seed q (3,) and the extended velocity (5,) (dq, the stance leg end's velocity)."""
-    idx = canonical_indices(params)
-    q, dq = seed_state(qpos, qvel, idx, stance)
-    jac, _ = coordinate_jacobian(q, dq, idx, stance, params)
-    return q, jac @ np.asarray(qvel, dtype=float)
-
-
 def _touchdown(q: np.ndarray, dq: np.ndarray, params: BipedParams, rho: float, foot_velocity) -> tuple[np.ndarray, np.ndarray]:
     """MuJoCo (qpos, qvel) of seed state (q, dq) (leg a in stance coordinates, its end moving at
     ``foot_velocity``) placed so that leg b's sphere bottom touches the floor."""
@@ -169,9 +161,9 @@ def single_contact_case(params: BipedParams, rho: float, speed: float = 0.3, hei
     q_mj = np.array([0.0, 0.0, 0.05, 0.25, -0.15])
     vz = -math.sqrt(2.0 * params.g * height)
     qvel = np.array([speed, vz, 0.0, 0.0, 0.0])
-    q, dqe = _extended(q_mj, qvel, params, 0)
+    q, dqe = extended_state(q_mj, qvel, params, 0)
     qpos, qvel = _touchdown(q, dqe[:3], params, rho, dqe[3:])
-    q, dqe = _extended(qpos, qvel, params, 0)
+    q, dqe = extended_state(qpos, qvel, params, 0)
     det = impact.impact_details(q, dqe[:3], params, foot_velocity=dqe[3:])
     ref = (det.dq_plus, det.impulse, det.old_stance_foot_velocity)
     return _reference("single", qpos, qvel, q, dqe[:3], dqe[3:], ref, det)
@@ -237,7 +229,7 @@ def drop(sim: ContactSim, case: DropCase, params: BipedParams) -> DropResult:
     sim.set_state(case.qpos, case.qvel)
     sim.set_torques(np.zeros(2))
     h = sim.timestep
-    v0 = float(np.linalg.norm(_extended(case.qpos, case.qvel, params, 1)[1][3:5]))  # leg b's end at touchdown
+    v0 = float(np.linalg.norm(extended_state(case.qpos, case.qvel, params, 1)[1][3:5]))  # leg b's end at touchdown
     impulse = np.zeros(2)
     max_pen = 0.0
     n_max = int(math.ceil(WINDOW_S / h))
@@ -254,7 +246,7 @@ def drop(sim: ContactSim, case: DropCase, params: BipedParams) -> DropResult:
             impulse += contacts[1, :2] * h
             max_pen = max(max_pen, float(contacts[1, 2]))
         qpos, qvel = sim.state()
-        if settled_step is None and float(np.linalg.norm(_extended(qpos, qvel, params, 1)[1][3:5])) < SETTLE_FRACTION * v0:
+        if settled_step is None and float(np.linalg.norm(extended_state(qpos, qvel, params, 1)[1][3:5])) < SETTLE_FRACTION * v0:
             settled_step = n
         if n == n_compare:
             compared = (qpos, qvel)
@@ -264,8 +256,8 @@ def drop(sim: ContactSim, case: DropCase, params: BipedParams) -> DropResult:
     settled = settled_step is not None
     assert compared is not None  # n_compare <= n_max: COMPARE_S < WINDOW_S
     qpos, qvel = compared
-    _, dqe = _extended(qpos, qvel, params, 1)
-    _, dqe_old = _extended(qpos, qvel, params, 0)
+    _, dqe = extended_state(qpos, qvel, params, 1)
+    _, dqe_old = extended_state(qpos, qvel, params, 0)
     q_plus = impact.relabel(case.q_minus)
     q_ref, dq_ref = pinned_flow(q_plus, case.dqe_plus[:3], n_compare * h, params)
     q_seed, dq_seed = pinned_flow(q_plus, case.seed_map_dqe_plus[:3], n_compare * h, params)
