@@ -68,7 +68,8 @@ class InfeasibleImpactError(HzdError):
 
 
 class UnsupportedEngineError(HzdError):
-    """The installed MuJoCo is missing or outside the supported range (hzd_mj.engine.versions)."""
+    """The installed MuJoCo is missing or outside the supported range (hzd_mj.engine.versions), or
+    the engine a run asks for (Drake, DART) is not installed (``engine.api.engine_problem``)."""
 
 
 class OutputGone(FileNotFoundError):

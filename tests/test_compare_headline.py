@@ -59,14 +59,14 @@ def test_the_table_shows_the_converged_gap_and_budget_and_names_the_transient_me
     out = tmp_path / "cmp"
     assert compare.main([str(a), str(b), "--out", str(out)]) == 0
     md = (out / "compare.md").read_text()
-    gap = _row(md, "MuJoCo limit cycle: period gap vs HZD orbit (converged)")
+    gap = _row(md, "limit cycle: period gap vs HZD orbit (converged)")
     assert gap[0] == "-4.61 ± 0.01 %"
     # the walk that has not converged: n/a, why, and what to do (the run's own words, verdicts.budget_unavailable_text)
     assert gap[1] == "n/a: " + vd.budget_unavailable_text(NOT_CONVERGED)
     assert "not converged after 6 footstrikes" in gap[1] and "walk at least 16 footstrikes" in gap[1]
-    assert _row(md, "MuJoCo limit cycle: speed gap (converged)") == ["+4.51 %", "n/a"]
-    assert _row(md, "MuJoCo limit cycle: convergence")[0] == vd.convergence_text(BUDGET)
-    assert _row(md, "MuJoCo limit cycle: period (converged)")[0] == "0.705013 s ± 0.086 ms"
+    assert _row(md, "limit cycle: speed gap (converged)") == ["+4.51 %", "n/a"]
+    assert _row(md, "limit cycle: convergence")[0] == vd.convergence_text(BUDGET)
+    assert _row(md, "limit cycle: period (converged)")[0] == "0.705013 s ± 0.086 ms"
     for key, name in vd.BUDGET_SHORT.items():
         cells = _row(md, f"gait budget: {name} [points]")
         assert cells == [f"{100 * BUDGET['contributions'][key]:+.2f}", "n/a"], (key, cells)
@@ -124,7 +124,7 @@ def test_compare_of_two_real_runs_shows_each_runs_converged_gap(tmp_path):
     md = (tmp_path / "cmp" / "compare.md").read_text()
     b = json.loads((tmp_path / "full" / "metrics.json").read_text())["mujoco"]["gait_budget"]
     assert b["available"] and b["converged"]
-    gap = _row(md, "MuJoCo limit cycle: period gap vs HZD orbit (converged)")
+    gap = _row(md, "limit cycle: period gap vs HZD orbit (converged)")
     assert gap[0] == f"{100 * b['period_gap_measured']:+.2f} ± {100 * b['period_gap_measured_uncertainty']:.2f} %"
     assert gap[0] != f"{100 * b['transient_median_period_gap']:+.2f}"  # not the transient median
     s = json.loads((tmp_path / "short" / "metrics.json").read_text())["mujoco"]["gait_budget"]

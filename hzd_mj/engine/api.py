@@ -53,6 +53,7 @@ qvel) (nq,) arrays [m, rad] and [m/s, rad/s], times [s].
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -77,7 +78,7 @@ from .footstrike import FootStrike
 from .ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
 from .mjcf import JOINTS, Indices, build_model as _build
 from .drop import CASES, DropCase, DropResult, drop as _drop, single_contact_case, two_contact_case
-from .settings import ENGINES, DartSettings, DrakeSettings, MujocoSettings
+from .settings import ENGINES, DartSettings, DrakeSettings, MujocoSettings, walk_settings
 from .walker import Start, WalkResult, run_fleet, walk
 
 __all__ = [
@@ -361,6 +362,9 @@ class TwinRun:
     q_seed: np.ndarray  # (ticks, 3) [rad] the tick log's states in seed coordinates
     dq_seed: np.ndarray  # (ticks, 3) [rad/s]
     comparison: WalkComparison  # every footstrike and stance against the rigid impact map, and the gait budget
+    settings: MujocoSettings  # the walk's settings (``walk_settings`` of the run's and the engine's, with another engine)
+    engine: str = "mujoco"  # the engine whose physics walked: "mujoco", "drake" or "dart"
+    engine_version: str = ""  # its name and version ("mujoco 4.2.0", "drake 1.51.1", "dartpy 6.20.0")
 
 
 def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, gains: ControllerParams, zd: ZeroDynamics,
@@ -368,10 +372,18 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
               on_model: Callable[[dict, dict], None] | None = None,
               on_walk: Callable[[mujoco.MjModel, WalkResult], None] | None = None,
               on_compare: Callable[[], None] | None = None,
-              progress: Callable[[int, int], None] | None = None) -> TwinRun:
+              progress: Callable[[int, int], None] | None = None,
+              engine: DrakeSettings | DartSettings | None = None) -> TwinRun:
     """Build the run's MuJoCo model at the post-impact state of the orbit, check it against the
     analytic model, walk ``steps`` footstrikes under the control law, and compare every
     footstrike with the rigid impact map.
+
+    With ``engine`` the walk's physics is that engine's (Drake, DART: ``engine_stepper``): the
+    MuJoCo model is then built at the engine's timestep, friction and foot radius
+    (``settings.walk_settings``) and serves as the walk's bookkeeping and the video's scene,
+    the consistency check is the engine's own mass matrix and bias forces against the analytic
+    model, and ``effective_contact`` holds the engine's settings. Every footstrike and stance
+    is compared by the same code as MuJoCo's.
 
     Args:
       params, settings: the biped and the MuJoCo settings.
@@ -382,11 +394,19 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
       on_walk: ``on_walk(model, walk)`` as soon as the walk is over (the product's video).
       on_compare: ``on_compare()`` before the comparison.
       progress: ``progress(done, steps)`` after each footstrike (``walker.walk``).
+      engine: ``DrakeSettings`` or ``DartSettings`` (the walk on that engine), or None (MuJoCo).
     Returns:
-      The ``TwinRun``.
+      The ``TwinRun`` (``settings`` its walk's: ``walk_settings`` with an engine).
+    Raises:
+      ``UnsupportedEngineError`` when the engine is not installed; ``SpecError`` when the
+      control period is not a whole number of its timesteps.
     """
-    from . import mjcf, model_check, walker
+    from . import mjcf, walker
 
+    sim = None
+    if engine is not None:
+        settings = walk_settings(settings, engine)
+        sim = contact_sim(params, engine)
     spec_model = mjcf.build_spec(params, settings)
     model = spec_model.compile()
     idx = Indices.of(model)
@@ -395,11 +415,16 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
     spec_model.key("post_impact").qvel = list(map(float, qvel0))
     model = spec_model.compile()
     xml = spec_model.to_xml()
-    consistency = model_check.model_consistency(model, params)
-    effective = mjcf.effective_contact(model)
+    if sim is None:
+        consistency = model_check.model_consistency(model, params)
+        effective = mjcf.effective_contact(model)
+    else:
+        assert engine is not None  # sim is built from it
+        consistency = engine_consistency(sim, params)
+        effective = {"engine": sim.engine, "version": sim.version, **dataclasses.asdict(engine)}
     if on_model is not None:
         on_model(consistency, effective)
-    result = walker.walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, zd.period_s, progress=progress)
+    result = walker.walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, zd.period_s, progress=progress, engine=sim)
     log = result.log
     q_seed, dq_seed = seed_state(log["qpos"], log["qvel"], idx, log["stance"])
     if on_walk is not None:
@@ -408,22 +433,27 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
         on_compare()
     cmp = comparison.compare(result, zd, gains, settings, idx, model.opt.timestep)
     return TwinRun(model=model, xml=xml, indices=idx, consistency=consistency, effective_contact=effective, walk=result,
-                   q_seed=q_seed, dq_seed=dq_seed, comparison=cmp)
+                   q_seed=q_seed, dq_seed=dq_seed, comparison=cmp, settings=settings,
+                   engine="mujoco" if sim is None else sim.engine, engine_version=f"mujoco {mujoco.__version__}" if sim is None else sim.version)
 
 
 def twin_ladder(zd: ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model: mujoco.MjModel,
-                gait_budget: Mapping[str, Any] | None) -> dict[str, dict]:
+                gait_budget: Mapping[str, Any] | None, engine: DrakeSettings | DartSettings | None = None) -> dict[str, dict]:
     """The ladder of control experiments on the run's model (``ladder.ladder``).
 
     Args:
-      zd, gains, settings: the gait's zero dynamics, the PD gains and the MuJoCo settings.
+      zd, gains, settings: the gait's zero dynamics, the PD gains and the MuJoCo settings (the
+        walk's: ``TwinRun.settings``).
       model: the run's walking model.
       gait_budget: the walk's budget as metrics.json holds it (``as_dict()``), or None.
+      engine: the engine the contact rungs walk on (``walk_twin``'s), or None (MuJoCo). The
+        pinned rung has no contact and is MuJoCo's pinned chain either way.
     Returns:
       ``ladder_rungs``'s three rungs and ``walk``: the budget's measured and predicted period
       gaps and its summed per-step E gain [kg^2 m^4/s^2] (or why it has none).
     """
-    return _ladder(zd, gains, settings, model, gait_budget)
+    make = None if engine is None else (lambda: contact_sim(zd.params, engine))
+    return _ladder(zd, gains, settings, model, gait_budget, engine=make)
 
 
 def warp_unavailable() -> str | None:

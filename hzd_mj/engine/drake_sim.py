@@ -14,6 +14,7 @@ built: ``available()`` says why it cannot be, and how to install it.
 
 from __future__ import annotations
 
+import logging
 import re
 from typing import Any
 
@@ -60,6 +61,15 @@ class DrakeSim:
     engine = "drake"
 
     def __init__(self, params: BipedParams, settings: DrakeSettings) -> None:
+        drake_log = logging.getLogger("drake")
+        level = drake_log.level
+        drake_log.setLevel(logging.ERROR)  # its one warning: a half space takes no part in deformable contact (none is used)
+        try:
+            self._build(params, settings)
+        finally:
+            drake_log.setLevel(level)
+
+    def _build(self, params: BipedParams, settings: DrakeSettings) -> None:
         from pydrake.all import (AddMultibodyPlant, CoulombFriction, DiagramBuilder, MultibodyPlantConfig, Parser, ProximityProperties,
                                  Role, RoleAssign, Simulator)
         from pydrake.geometry import AddContactMaterial

@@ -12,14 +12,16 @@ orbit enters, one ingredient at a time, each against the analytic zero dynamics.
    when the walk has no budget: it has not converged, or bounces or falls off the orbit).
 
 Each rung reports its step (or stance) time against the analytic one, as a relative gap, and
-its gain in the zero dynamics' energy E (``budget``).
+its gain in the zero dynamics' energy E (``budget``). On another engine (``engine_stepper``)
+rungs 2 and 3 are that engine's walks; rung 1 has no contact and stays MuJoCo's pinned chain,
+at the walk's timestep.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import mujoco
@@ -31,6 +33,7 @@ from ..hzd.controller import ControlLaw, ControllerParams
 from ..model import dynamics, kinematics
 from . import budget
 from .comparison import compare_strike
+from .contact_sim import ContactSim
 from .coordinates import seed_state
 from .mjcf import PINNED_JOINTS, Indices, build_pinned_model
 from .settings import MujocoSettings
@@ -117,12 +120,15 @@ def step_failure(data: mujoco.MjData, t_before: float, messages: list[str]) -> s
     return None
 
 
-def contact_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model) -> dict:
+def contact_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model,
+                   engine: Callable[[], ContactSim] | None = None) -> dict:
     """Rung 2: one stance of the walking model on its real contact from the orbit's post-impact
-    state, the stance foot resting on the ground, to the next footstrike's first contact."""
+    state, the stance foot resting on the ground, to the next footstrike's first contact
+    (``engine()``: a fresh engine whose physics walks it, ``model`` its bookkeeping)."""
     params = zd.params
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
-    result = walk(model, zd.gait, gains, params, settings, orb.q[0], orb.dq[0], 1, zd.period_s)
+    result = walk(model, zd.gait, gains, params, settings, orb.q[0], orb.dq[0], 1, zd.period_s,
+                  engine=None if engine is None else engine())
     strikes = [s for s in result.strikes if s.done] or result.strikes
     if not strikes:
         return {"stance_time_s": math.nan, "stance_time_gap": math.nan, "zeta_gain": math.nan, "fell": result.fall_reason}
@@ -136,14 +142,16 @@ def contact_stance(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, sett
 
 
 def isolated_footstrike(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model,
-                        lead_s: float = 0.1) -> dict:
+                        lead_s: float = 0.1, engine: Callable[[], ContactSim] | None = None) -> dict:
     """Rung 3: one footstrike from the orbit ``lead_s`` before the impact (the swing foot's
-    contact on), scored against the rigid impact of MuJoCo's own pre-contact state."""
+    contact on), scored against the rigid impact of the walk's own pre-contact state
+    (``engine()``: a fresh engine whose physics walks it)."""
     params = zd.params
     s_a = float(zd.phase_at_time(np.array([zd.period_s - lead_s]))[0])
     orb = zero_dynamics.orbit_at(zd, np.array([s_a]))
     start = Start(tuple(orb.q[0]), tuple(orb.dq[0]), 1, swing_enabled=True)
-    (result,) = run_fleet([model], [settings], [start], zd.gait, gains, params, zd.period_s, "serial", 1)
+    (result,) = run_fleet([model], [settings], [start], zd.gait, gains, params, zd.period_s, "serial", 1,
+                          engines=None if engine is None else [engine()])
     strikes = [s for s in result.strikes if s.done]
     if not strikes:
         return {"fell": result.fall_reason}
@@ -154,14 +162,16 @@ def isolated_footstrike(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams,
 
 
 def ladder(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model: mujoco.MjModel,
-           gait_budget: Mapping[str, Any] | None) -> dict[str, dict]:
+           gait_budget: Mapping[str, Any] | None, engine: Callable[[], ContactSim] | None = None) -> dict[str, dict]:
     """All four rungs; the walk's from its budget as metrics.json holds it (``GaitBudget.as_dict()``
     or a ``BudgetUnavailable``'s; None: no walk rung): its measured and predicted period gaps
-    (fractions) and its summed per-step E gain [kg^2 m^4/s^2]."""
+    (fractions) and its summed per-step E gain [kg^2 m^4/s^2]. ``engine``: makes a fresh
+    engine for each contact rung (None: MuJoCo); the pinned chain has no contact and is
+    MuJoCo's either way."""
     rungs = {
         "pinned": pinned_stance(zd, gains, settings),
-        "contact_stance": contact_stance(zd, gains, settings, model),
-        "footstrike": isolated_footstrike(zd, gains, settings, model),
+        "contact_stance": contact_stance(zd, gains, settings, model, engine=engine),
+        "footstrike": isolated_footstrike(zd, gains, settings, model, engine=engine),
     }
     if gait_budget is not None and gait_budget.get("available", True):
         rungs["walk"] = {"period_gap": gait_budget["period_gap_measured"], "period_gap_predicted": gait_budget["period_gap_predicted"],

@@ -34,7 +34,8 @@ from .. import limits
 from ..errors import SpecError
 
 __all__ = ["ABLATION_SUBSETS", "CONES", "DART_SOLVERS", "DRAKE_SOLVERS", "ENGINES", "INTEGRATORS", "PRESETS", "DartSettings",
-           "DrakeSettings", "MujocoSettings", "overridden", "preset_label", "resolution_warning", "settings_from"]
+           "DrakeSettings", "EngineSettings", "MujocoSettings", "engine_name", "overridden", "preset_label", "resolution_warning",
+           "settings_from", "walk_settings"]
 
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
 ABLATION_SUBSETS = ("singles", "all")
@@ -309,3 +310,34 @@ class DartSettings:
             raise SpecError(f"dart.restitution: must be a number from 0 to 1, got {e!r}")
         if not isinstance(self.split_impulse, bool):
             raise SpecError(f"dart.split_impulse: must be true or false, got {self.split_impulse!r}")
+
+
+EngineSettings = DrakeSettings | DartSettings
+"""The settings of a walk on another engine than MuJoCo."""
+
+
+def engine_name(settings: MujocoSettings | DrakeSettings | DartSettings) -> str:
+    """The engine a settings object is for: "mujoco", "drake" or "dart"."""
+    return "mujoco" if isinstance(settings, MujocoSettings) else "drake" if isinstance(settings, DrakeSettings) else "dart"
+
+
+def walk_settings(mujoco: MujocoSettings, engine: EngineSettings) -> MujocoSettings:
+    """The MuJoCo settings of a walk whose physics is ``engine`` (``engine_stepper``): the run's
+    control period, the engine's timestep, friction and foot radius; MuJoCo's own switches
+    (multi-rate, the old foot's friction, the held torque) off. Its model is the walk's
+    bookkeeping (indices, foot switches, sensors, energies), not its physics.
+
+    Raises:
+      SpecError: the run's control period is not a whole number of the engine's timesteps
+        (the message names ``<engine>.timestep``).
+    """
+    name = engine_name(engine)
+    ratio = mujoco.control_dt / engine.timestep
+    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+        raise SpecError(f"{name}.timestep: the control period (mujoco.control_dt = {mujoco.control_dt:g} s) must be a whole "
+                        f"number of timesteps, got {engine.timestep:g} s")
+    if round(ratio) > limits.MAX_SUBSTEPS:
+        raise SpecError(f"{name}.timestep: {round(ratio)} timesteps per control period; the limit is {limits.MAX_SUBSTEPS}")
+    return replace(mujoco, timestep=engine.timestep, friction=engine.friction, foot_radius=engine.foot_radius,
+                   coarse_timestep=None, fine_before_s=0.0, fine_after_s=0.0, old_foot_frictionless=False,
+                   hold_torque_through_footstrike=False)

@@ -54,7 +54,9 @@ from ..hzd.simulate import HIP_MIN_HEIGHT_FRACTION, TORSO_TILT_MAX
 from ..model import dynamics
 from ..model.params import BipedParams
 from . import footstrike
+from .contact_sim import ContactSim
 from .coordinates import foot_kinematics, mujoco_state, seed_tuple, start_state
+from .engine_stepper import EngineStepper
 from .feet import Feet
 from .footstrike import TRANSIENT_MAX_TIMECONSTS, FootStrike, Recorder
 from .mjcf import Indices
@@ -393,6 +395,7 @@ def walk(
     steps: int,
     period_s: float,
     progress=None,
+    engine: ContactSim | None = None,
 ) -> WalkResult:
     """Walk ``steps`` footstrikes from the post-impact seed state (q+, dq+), leg a in stance.
 
@@ -409,6 +412,8 @@ def walk(
       steps: footstrikes to walk.
       period_s: the analytic period [s] (a step longer than ``STEP_TIME_FACTOR`` of it is a fall).
       progress: ``progress(k, steps)`` after each footstrike k.
+      engine: the ``ContactSim`` whose physics walks (``engine_stepper``; ``model`` at its
+        timestep is then the walk's bookkeeping), or None: MuJoCo's own.
     Returns:
       The ``WalkResult``.
     """
@@ -418,7 +423,8 @@ def walk(
     try:
         start = Start(state3(q_plus), state3(dq_plus), steps)
         report = None if progress is None else (lambda _i, done, n: progress(done, n))
-        (result,) = run_fleet([model], [settings], [start], gait, gains, params, period_s, "serial", 1, progress=report)
+        (result,) = run_fleet([model], [settings], [start], gait, gains, params, period_s, "serial", 1, progress=report,
+                              engines=None if engine is None else [engine])
     finally:
         mujoco.set_mju_user_warning(previous)
     if result.fall_reason and "MuJoCo instability warning" in result.fall_reason:
@@ -441,19 +447,24 @@ def run_fleet(
     nthread: int = 2,
     *,
     progress=None,
+    engines: list[ContactSim] | None = None,
 ) -> list[WalkResult]:
     """Walk every simulation of the fleet to its end; one ``WalkResult`` each.
 
     ``models[i]`` is simulation i's model (``mjcf.build_model`` of ``settings[i]``) and is
     edited during the walk (contact switches), then restored. ``executor`` is one of
     ``EXECUTORS`` and ``nthread`` the batch's threads. ``progress(i, done, steps)``
-    (keyword-only) is called whenever simulation i completes a footstrike.
+    (keyword-only) is called whenever simulation i completes a footstrike. ``engines``
+    (keyword-only): one ``ContactSim`` per simulation whose physics it is, the models then the
+    walk's bookkeeping only (``engine_stepper``; the simulations run one at a time).
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
     n = len(models)
     if not (len(settings) == len(starts) == n) or n == 0:
         raise ValueError("run_fleet: one model, settings and start per simulation")
+    if engines is not None:
+        executor = "serial"  # one engine at a time (the executor's batch is MuJoCo's)
     layouts = [layout(m) for m in models]
     if executor == "warp" and (why := warp_settings_problem(settings)) is not None:
         raise ValueError(f"executor 'warp': {why}; use 'batch'")
@@ -473,7 +484,7 @@ def run_fleet(
             s.on_strike = lambda done, steps, i=s.i: progress(i, done, steps)
     law = ControlLaw(gait, gains, params)
     wall0 = time.perf_counter()
-    stepper = open_stepper(executor, models, nthread)
+    stepper = open_stepper(executor, models, nthread) if engines is None else EngineStepper(models, engines)
     previous = mujoco.get_mju_user_warning()
     if previous is None:  # MuJoCo's messages not to MUJOCO_LOG.TXT in the cwd: the warning counters end the walk
         mujoco.set_mju_user_warning(lambda _message: None)

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 from ...hzd import zero_dynamics
 from ...hzd.poincare import SECTION_NAMES
 from ...model.params import COORDINATES
+from . import engine_label
 
 __all__ = [
     "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "TITLE_WIDTH",
@@ -231,7 +232,7 @@ def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
     if indexed:
         sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
         bar = fig.colorbar(sm, ax=ax, pad=0.02)
-        bar.set_label("MuJoCo step")
+        bar.set_label(f"{engine_label.current()} step")
     ax.set_xlabel(r"$q_1$ [rad]")
     ax.set_ylabel(r"$\dot q_1$ [rad/s]")
     ax.set_title("Phase portrait of the stance-leg angle")
@@ -536,7 +537,7 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
     ax1.grid(alpha=0.3)
     ax2.set_xlabel("time after first contact [ms]")
     ax2.set_ylabel("running normal impulse [N s]")
-    ax2.set_title("Impulse: MuJoCo (solid), ideal + M g t (dotted)")
+    ax2.set_title(f"Impulse: {engine_label.current()} (solid), ideal + M g t (dotted)")
     ax2.grid(alpha=0.3)
     if ticks_drawn:
         ax1.legend(fontsize=8, loc="upper right")
@@ -575,7 +576,7 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
     ax1.plot(k, lcp, "x--", label="vs two-contact rigid impact (LCP)")
     ax1.axhline(100 * tolerance, color="r", lw=0.8, ls=":", label=f"tolerance {100 * tolerance:g} %")
     ax1.set_ylabel("post-impact velocity error [%]")
-    ax1.set_title("MuJoCo vs the ideal impact, after the contact transient")
+    ax1.set_title(f"{engine_label.current()} vs the ideal impact, after the contact transient")
     ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     ax3.plot(k, closed, "s:", ms=4, color="C2", label="closed loop")
     ax3.set_ylabel("closed-loop velocity error [%]")
@@ -597,7 +598,7 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
     ax2.axhline(0.0, color="k", lw=0.8)
     ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax2.set_xlabel("footstrike")
-    ax2.set_ylabel("kinetic energy lost, MuJoCo / ideal - 1 [%]")
+    ax2.set_ylabel(f"kinetic energy lost, {engine_label.current()} / ideal - 1 [%]")
     ax2.set_title("Energy lost in each footstrike (0: as the ideal impact)")
     ax2.grid(alpha=0.3)
     return save_figure(fig, path, tight_box=True)
@@ -658,7 +659,7 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
             th = _thin(len(st["t"]) * max(len(steps), 1))
             color = STEP_COLORS(norm(st["index"])) if colour_by_step else "C0"
             ax.plot(st["t"][th], st[key][th, col], color=color, lw=1.0 if colour_by_step else 1.6,
-                    label=f"MuJoCo step {st['index']}" if not colour_by_step else None)
+                    label=f"{engine_label.current()} step {st['index']}" if not colour_by_step else None)
         if ref is not None:
             ax.plot(ref["t"], ref[key][:, col], "k--", lw=1.2, label=ref.get("label", "analytic"))
         if key == "force" and col == 1:
@@ -677,7 +678,7 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
         axes[0, 0].legend(fontsize=8, loc="best")
     if colour_by_step:
         sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
-        fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02).set_label("MuJoCo step")
+        fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02).set_label(f"{engine_label.current()} step")
     text = ""
     if clipped:
         text = (f"\n{', '.join(clipped)}: scaled to the stance, footstrike spikes at t = 0 clipped "
@@ -723,7 +724,7 @@ def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path
     ax2.set_title("Hip height")
     ax2.grid(alpha=0.3)
     sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
-    fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label("MuJoCo step")
+    fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label(f"{engine_label.current()} step")
     return save_figure(fig, path)
 
 
@@ -773,8 +774,10 @@ def gait_budget(budget: dict, path: Path) -> Path | None:
             va="top" if measured < 0 else "bottom", fontsize=9, fontweight="bold")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xticks(range(k + 1))
-    ax.set_xticklabels([BUDGET_LABELS[n] for n in names] + ["measured\n(converged)"], fontsize=8)
-    ax.set_ylabel("period gap, MuJoCo vs HZD orbit [%]")
+    rigid = engine_label.current() == "DART"  # a rigid contact: its footstrike and stance are not "soft"
+    ax.set_xticklabels([BUDGET_LABELS[n].replace("soft ", "") if rigid else BUDGET_LABELS[n] for n in names]
+                       + ["measured\n(converged)"], fontsize=8)
+    ax.set_ylabel(f"period gap, {engine_label.current()} vs HZD orbit [%]")
     lo = min([0.0, measured - unc] + list(np.cumsum(values)))
     hi = max([0.0, measured + unc] + list(np.cumsum(values)))
     pad = 0.15 * (hi - lo or 1.0)
@@ -782,6 +785,6 @@ def gait_budget(budget: dict, path: Path) -> Path | None:
     predicted, closure = finite_value(budget.get("period_gap_predicted")), finite_value(budget.get("closure"))
     explained = (f"predicted {100 * predicted:+.2f} %, closes to {100 * closure:+.2f} points" if predicted is not None and closure is not None
                  else "the budget's prediction is n/a")
-    ax.set_title(f"Why MuJoCo's limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: {explained}", fontsize=10)
+    ax.set_title(f"Why {engine_label.current()}'s limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: {explained}", fontsize=10)
     ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)

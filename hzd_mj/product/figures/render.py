@@ -32,6 +32,7 @@ import numpy as np
 
 from ...engine.api import Indices, WalkResult, mujoco_state
 from ...model.params import BipedParams
+from . import engine_label
 from .render_settings import RenderSettings, threaded_gl
 
 __all__ = [
@@ -436,7 +437,7 @@ def _walk_video(model, result: WalkResult, analytic, params: BipedParams, settin
     times = np.arange(0.0, duration, 1.0 / settings.fps)
     with VideoRenderer(model, settings) as video:
         ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
-        label = ("MuJoCo (solid); the analytic walk (ghost) at the same time into the step, on MuJoCo's stance foot\n"
+        label = (f"{engine_label.current()} (solid); the analytic walk (ghost) at the same time into the step, on its stance foot\n"
                  f"orange {FORCE_LEGEND}")
         fell = result.fell and duration >= end - 1e-9
         if fell and (not len(times) or times[-1] < end - 1e-9):
@@ -470,7 +471,7 @@ def _ghost_lag_still(model, result: WalkResult, strike, analytic, params: BipedP
             return {"skipped": "no analytic walk to draw"}
         swing_z = float(_tip(ghost_q, video.idx, 1 - stance, params)[1])
         left = ghost.step_duration(k + 1) - t_into
-        label = (f"MuJoCo's footstrike {strike.index} (solid): its step took {1e3 * t_into:.0f} ms. The analytic walk (ghost) at the same "
+        label = (f"{engine_label.current()}'s footstrike {strike.index} (solid): its step took {1e3 * t_into:.0f} ms. The analytic walk (ghost) at the same "
                  f"time into its step\nhas {1e3 * left:.0f} ms ({100 * left / ghost.step_duration(k + 1):.1f} %) of it left, "
                  f"its swing foot {1e3 * swing_z:.0f} mm above the ground")
         frames = _frames_from(np.array([t]), result.log, video, ghost, params, label)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plots
+from . import engine_label, plots
 
 __all__ = ["EDGE_RUN_TICKS", "MUJOCO_FIGURES", "analytic_step", "contact_dropouts", "dropout_note", "mujoco_figures", "skip_reason", "steps_title"]
 
@@ -50,7 +50,7 @@ def skip_reason(log, strikes, zd, result) -> str | None:
     """
     t = log["t"]
     if not strikes and (len(t) < 2 or t[-1] < 0.25 * zd.period_s):
-        return (f"No figures of the MuJoCo walk: it fell after {1e3 * float(t[-1]) if len(t) else 0.0:.0f} ms, before its first "
+        return (f"No figures of the {engine_label.current()} walk: it fell after {1e3 * float(t[-1]) if len(t) else 0.0:.0f} ms, before its first "
                 f"footstrike ({result.fall_reason}).")
     return None
 
@@ -123,10 +123,10 @@ def steps_title(steps: list[dict], strikes: list, ref: dict | None) -> str:
       ref: the analytic step (``analytic_step``), or None.
     """
     if not steps:
-        return "MuJoCo: no step"
+        return f"{engine_label.current()}: no step"
     first, last = steps[0]["index"], steps[-1]["index"]
     span = f"step {first}" if first == last else f"steps {first}-{last}"
-    text = f"MuJoCo, {span} (colour: step): step 1 from the analytic fixed point"
+    text = f"{engine_label.current()}, {span} (colour: step): step 1 from the analytic fixed point"
     if strikes:
         text += f", one more after each of the {len(strikes)} footstrikes"
     cut = steps[-1]["t"][-1]
@@ -178,7 +178,7 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
     ref = analytic_step(analytic, params)
     note = dropout_note(contact_dropouts(steps))
     plots.phase_portrait(analytic.t, analytic.q, analytic.dq, analytic.step_index, zd, out_dir / "phase_portrait_q1_mujoco.png",
-                         others=[("MuJoCo (colour: step; line breaks: footstrikes)", segments)])
+                         others=[(f"{engine_label.current()} (colour: step; line breaks: footstrikes)", segments)])
     plots.step_overlay(steps, ref, out_dir / "joints_and_torques_mujoco.png", steps_title(steps, strikes, ref),
                        note=note)
     if steps:
@@ -186,7 +186,7 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
         gap = (last["t"][-1] / ref["t"][-1] - 1.0) * 100 if ref is not None and len(steps) >= 2 and ref["t"][-1] > 0 else None
         gap = plots.finite_value(gap)  # no NaN in a title
         plots.step_overlay([last], ref, out_dir / "converged_step.png",
-                           f"The converged step: MuJoCo step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
+                           f"The converged step: {engine_label.current()} step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
                            + (f"; duration {gap:+.2f} % against the analytic step" if gap is not None else ""), colour_by_step=False,
                            note=dropout_note(contact_dropouts([last])))
     plots.penetration_and_hip(steps, ref, out_dir / "penetration_and_hip.png")
@@ -202,6 +202,6 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
             pieces_f += [ref["force"][keep], [[np.nan, np.nan]]]
         overlay = {"t": np.concatenate(pieces_t), "force": np.concatenate(pieces_f), "label": "analytic step"}
     plots.ground_force(t, force, mu, out_dir / "ground_force_mujoco.png",
-                       title="MuJoCo stance-foot contact force (dashed: the analytic converged step, from each footstrike)",
+                       title=f"{engine_label.current()} stance-foot contact force (dashed: the analytic converged step, from each footstrike)",
                        overlay=overlay, clip=in_strike, mu_label="the friction of the model walked", zero_force=zero_force & ~in_strike,
                        note=note)

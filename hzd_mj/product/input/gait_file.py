@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from ... import __version__, limits
-from ...engine.settings import CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
+from ...engine.settings import (CONES, DART_SOLVERS, DRAKE_SOLVERS, ENGINES, INTEGRATORS, PRESETS, DartSettings, DrakeSettings,
+                                EngineSettings, MujocoSettings, settings_from, walk_settings)
 from ...errors import ParameterError, SpecError
 from ...hzd.controller import ControllerParams
 from ...hzd.gait import BezierGait, from_seed_f, from_step_length
@@ -32,8 +33,8 @@ from ..figures.render_settings import RenderSettings
 
 __all__ = ["resolved_gait_file", 
     "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
-    "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
-    "at_section", "load_spec", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
+    "DART_KEYS", "DRAKE_KEYS", "ENGINE_KEYS", "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
+    "at_section", "engine_override", "load_spec", "parse_engine", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
     "parse_spec", "parse_text", "read_gait_file", "resolve_gait", "ResolvedGait", "RunSpec",
 ]
 
@@ -100,6 +101,8 @@ class RunSpec:
       mujoco_steps: footstrikes to walk in MuJoCo (``mujoco.steps``), or None for ``simulation.steps``.
       render: the videos' settings (``render``).
       raw: the decoded file, as read.
+      engine: the engine of the physical walk (``engine``): ``DrakeSettings`` or
+        ``DartSettings``, or None for MuJoCo (whose settings are ``mujoco``).
     """
 
     name: str
@@ -112,6 +115,12 @@ class RunSpec:
     mujoco_steps: int | None = None  # footstrikes to walk in MuJoCo (default: simulation.steps)
     render: RenderSettings = field(default_factory=RenderSettings)
     raw: dict = field(repr=False, default_factory=dict)
+    engine: EngineSettings | None = None  # the walk on Drake or DART (``engine``), or None: MuJoCo
+
+    @property
+    def engine_name(self) -> str:
+        """The engine the physical walk runs on: "mujoco", "drake" or "dart"."""
+        return "mujoco" if self.engine is None else "drake" if isinstance(self.engine, DrakeSettings) else "dart"
 
 
 def parse_model(value: Any) -> BipedParams:
@@ -326,6 +335,78 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
     return settings_from(preset, **over), steps
 
 
+DRAKE_KEYS = ("name", "timestep", "solver", "stiffness", "dissipation", "relaxation_time", "friction", "foot_radius")
+DART_KEYS = ("name", "timestep", "solver", "restitution", "split_impulse", "friction", "foot_radius")
+ENGINE_KEYS = {"mujoco": ("name",), "drake": DRAKE_KEYS, "dart": DART_KEYS}
+"""The ``engine`` section's keys for each engine (MuJoCo's own settings are the ``mujoco`` section)."""
+
+
+def parse_engine(value: Any, mujoco: MujocoSettings) -> EngineSettings | None:
+    """The ``engine`` section: which engine walks the biped, and that engine's settings (SI).
+
+    ``{"name": "mujoco"}`` (or no section) is MuJoCo with the ``mujoco`` section's settings;
+    ``{"name": "drake", ...}`` and ``{"name": "dart", ...}`` take ``DrakeSettings`` and
+    ``DartSettings`` fields, each range checked by those classes. The friction and the foot
+    radius default to the ``mujoco`` section's, so that every engine walks the same biped on
+    the same floor; the control period is the run's (``mujoco.control_dt``), a whole number of
+    the engine's timesteps.
+
+    Args:
+      value: the decoded section (an object); mujoco: the run's MuJoCo settings.
+    Returns:
+      The engine's settings, or None for MuJoCo.
+    """
+    every = tuple(dict.fromkeys(k for keys in ENGINE_KEYS.values() for k in keys))
+    name = Section(value, "engine", every).string("name", "", ENGINES)
+    if not name:
+        raise SpecError(f"engine.name: missing; one of {', '.join(ENGINES)}")
+    for key in value:
+        if key not in ENGINE_KEYS[name]:
+            owners = [e for e in ENGINES if key in ENGINE_KEYS[e]]
+            settings_of = "MuJoCo's are the mujoco section's" if name == "mujoco" else f"{name}'s keys: {', '.join(ENGINE_KEYS[name][1:])}"
+            raise SpecError(f"engine.{key}: a setting of {' and '.join(owners)}, not of {name} ({settings_of})")
+    sec = Section(value, "engine", ENGINE_KEYS[name])
+    if name == "mujoco":
+        return None
+    over: dict[str, Any] = {"friction": mujoco.friction, "foot_radius": mujoco.foot_radius}
+    for key in ("timestep", "friction", "foot_radius"):
+        if sec.has(key):
+            over[key] = sec.number(key, positive=True)
+    if sec.has("solver"):
+        over["solver"] = sec.string("solver", "", DRAKE_SOLVERS if name == "drake" else DART_SOLVERS)
+    if name == "drake":
+        for key in ("stiffness", "dissipation", "relaxation_time"):
+            if sec.has(key) and sec.value[key] is not None:  # null: Drake's default
+                over[key] = sec.number(key, positive=key != "relaxation_time")
+    else:
+        if sec.has("restitution"):
+            over["restitution"] = sec.number("restitution")
+        if sec.has("split_impulse"):
+            flag = sec.value["split_impulse"]
+            if not isinstance(flag, bool):
+                raise SpecError(f"engine.split_impulse: expected true or false, got {kind_of(flag)}")
+            over["split_impulse"] = flag
+    try:
+        settings: EngineSettings = DrakeSettings(**over) if name == "drake" else DartSettings(**over)
+        walk_settings(mujoco, settings)  # the control period is a whole number of its timesteps
+    except SpecError as err:  # the settings name themselves "drake.X": in the gait file they are "engine.X"
+        raise SpecError(re.sub(rf"^{name}\.", "engine.", str(err))) from None
+    return settings
+
+
+def engine_override(spec: "RunSpec", name: str) -> "RunSpec":
+    """``spec`` walked on engine ``name`` (``--engine``): the file's own settings when its
+    ``engine`` section names the same engine, else that engine's defaults (with the run's
+    friction and foot radius)."""
+    from dataclasses import replace
+
+    if name not in ENGINES:
+        raise SpecError(f"--engine: one of {', '.join(ENGINES)}, got {name!r}")
+    if name == spec.engine_name:
+        return spec
+    return replace(spec, engine=parse_engine({"name": name}, spec.mujoco))
+
+
 RENDER_KEYS = ("width", "height", "fps", "duration_s", "preset", "slowmo", "slowmo_factor", "slowmo_strike", "ghost", "forces")
 
 
@@ -355,7 +436,7 @@ def parse_render(value: Any) -> RenderSettings:
     )
 
 
-TOP_KEYS = ("$schema", "name", "description", "model", "gait", "controller", "simulation", "mujoco", "render")
+TOP_KEYS = ("$schema", "name", "description", "model", "gait", "controller", "simulation", "mujoco", "engine", "render")
 """Top-level keys; ``$schema`` may point an editor at the gait-file JSON Schema (it is not read)."""
 
 
@@ -387,6 +468,7 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         mujoco_steps=mujoco_steps,
         render=parse_render(raw.get("render", {})),
         raw=raw,
+        engine=parse_engine(raw["engine"], mujoco_settings) if "engine" in raw else None,
     )
     limits.check_sampled_gains(spec.controller.kp, spec.controller.kd, spec.mujoco.control_dt)
     return spec

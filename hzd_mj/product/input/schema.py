@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from ... import limits
-from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS
+from ...engine.settings import ABLATION_SUBSETS, CONES, DART_SOLVERS, DRAKE_SOLVERS, INTEGRATORS, PRESETS
 from ...jsonfile import NAME_PATTERN
 from ...study.plan import AXES, KINDS
 from . import gait_file as gf, sweep_file as sf
@@ -118,6 +118,28 @@ def _mujoco() -> dict:
     }, doc="the MuJoCo twin: a preset and any setting overridden beside it")
 
 
+def _engine() -> dict:
+    """The ``engine`` section: one form per engine, told apart by ``name``."""
+    common = {"timestep": _doc(POSITIVE, "physics timestep [s]; the control period is a whole number of them"),
+              "friction": _doc(POSITIVE, "Coulomb coefficient of a foot on the floor (default: mujoco.friction)"),
+              "foot_radius": _doc(POSITIVE, "sphere foot radius [m] (default: mujoco.foot_radius)")}
+    nullable = {"oneOf": [POSITIVE, {"type": "null"}]}
+    forms = [
+        _section(gf.ENGINE_KEYS["mujoco"], {"name": {"const": "mujoco"}}, required=("name",),
+                 doc="MuJoCo, with the mujoco section's settings"),
+        _section(gf.DRAKE_KEYS, {"name": {"const": "drake"}, **common, "solver": {"enum": list(DRAKE_SOLVERS)},
+                                 "stiffness": _doc(nullable, "point-contact stiffness [N/m] (null: Drake's default)"),
+                                 "dissipation": _doc(nullable, "Hunt-Crossley dissipation [s/m] (null: Drake's default)"),
+                                 "relaxation_time": _doc({"oneOf": [NONNEG, {"type": "null"}]}, "SAP's relaxation time [s]")},
+                 required=("name",), doc="Drake: compliant point contact (pip install -e '.[drake]')"),
+        _section(gf.DART_KEYS, {"name": {"const": "dart"}, **common, "solver": {"enum": list(DART_SOLVERS)},
+                                "restitution": {"type": "number", "minimum": 0, "maximum": 1},
+                                "split_impulse": {"type": "boolean"}},
+                 required=("name",), doc="DART: rigid contact as a boxed LCP (pip install -e '.[dart]')"),
+    ]
+    return {"oneOf": forms, "description": "the engine of the physical walk (docs/engines.md); default MuJoCo"}
+
+
 def gait_schema() -> dict:
     """The JSON Schema of a gait file (built from ``gait_file``'s key lists and choices)."""
     gains = {"oneOf": [NONNEG, _numbers(2, item=NONNEG)]}
@@ -136,6 +158,7 @@ def gait_schema() -> dict:
             "mu": POSITIVE, "max_step_time": POSITIVE, "sample_dt": POSITIVE,
         }, doc="the analytic full-order walk"),
         "mujoco": _mujoco(),
+        "engine": _engine(),
         "render": _section(gf.RENDER_KEYS, {
             "width": _int(64, 1280), "height": _int(64, 720), "fps": _int(1, 120), "duration_s": POSITIVE,
             "preset": {"enum": list(gf.RENDER_PRESETS)}, "slowmo": {"type": "boolean"},

@@ -37,7 +37,7 @@ from ...errors import SpecError
 from ...tolerances import IMPACT_TOLERANCE
 from .. import cli
 from . import document as dm, verdicts as vd
-from .reader import RunFolder, load_run
+from .reader import RunFolder, engine_label, engine_of, load_run, walk_section_raw
 from ..outdir import OutputFolder, interrupted_line, writing
 
 __all__ = [
@@ -278,10 +278,10 @@ def budget_rows(runs: list[RunFolder]) -> list[list[str]]:
     def convergence(b) -> str:
         return vd.convergence_text(b) if "converged" in b else f"converged after {dm.num(b.get('steps_to_converge'))} footstrikes"
 
-    rows = [["MuJoCo limit cycle: period gap vs HZD orbit (converged)"] + [converged_gap_text(r) for r in runs],
-            ["MuJoCo limit cycle: period (converged)"] + [available(period)(r) for r in runs],
-            ["MuJoCo limit cycle: speed gap (converged)"] + [available(lambda b: _points(b.get("speed_gap_measured")) + " %")(r) for r in runs],
-            ["MuJoCo limit cycle: convergence"] + [available(convergence)(r) for r in runs]]
+    rows = [["limit cycle: period gap vs HZD orbit (converged)"] + [converged_gap_text(r) for r in runs],
+            ["limit cycle: period (converged)"] + [available(period)(r) for r in runs],
+            ["limit cycle: speed gap (converged)"] + [available(lambda b: _points(b.get("speed_gap_measured")) + " %")(r) for r in runs],
+            ["limit cycle: convergence"] + [available(convergence)(r) for r in runs]]
     for key, name in vd.BUDGET_SHORT.items():
         rows.append([f"gait budget: {name} [points]"] + [available(lambda b, k=key: _points((b.get("contributions") or {}).get(k)))(r)
                                                          for r in runs])
@@ -302,11 +302,13 @@ def _table(runs: list[RunFolder], labels: list[str]) -> tuple[list[str], list[li
         return f"{'stable' if zd.get('stable') else 'unstable'}, delta_zero² = {dm.num(zd.get('poincare_eigenvalue'))}"
 
     def preset(r):
-        mj = r.metrics.get("mujoco")
+        mj = walk_section_raw(r.metrics)
         if mj is None:
             return "not run"
         if isinstance(mj, dict) and "skipped" in mj:
             return "skipped"
+        if engine_of(r.metrics) != "mujoco":
+            return str(dm.get(r.metrics, "engine", "version", default=engine_of(r.metrics)))
         return str(dm.get(mj, "preset", default="n/a"))
 
     def failed(r):
@@ -321,10 +323,11 @@ def _table(runs: list[RunFolder], labels: list[str]) -> tuple[list[str], list[li
         row("MuJoCo version", env("mujoco")),
         row("hzd_mj / numpy / scipy", lambda r: " / ".join(env(k)(r) for k in ("hzd_mj", "numpy", "scipy"))),
         row("gait form", lambda r: str(r.metrics.get("gait_form", "n/a"))),
-        row("MuJoCo preset", preset),
+        row("physical walk: engine", lambda r: engine_label(r.metrics)),
+        row("MuJoCo preset (another engine: its version)", preset),
         row("guard", lambda r: str(dm.get(r.metrics, "analytic", "guard", default="n/a"))),
         row("analytic walk", lambda r: _walk(vd.analytic_walk_verdict(r.metrics))),
-        row("MuJoCo walk", lambda r: _walk(vd.mujoco_walk_verdict(r.metrics))),
+        row("physical walk", lambda r: _walk(vd.mujoco_walk_verdict(r.metrics))),
         row("analytic steps", lambda r: f"{dm.num(dm.get(r.metrics, 'analytic', 'steps_completed'))} of {dm.num(r.steps_requested)}"),
         row("MuJoCo footstrikes", lambda r: f"{dm.num(dm.get(r.mujoco, 'steps_completed'))} of {dm.num(dm.get(r.mujoco, 'steps_requested'))}" if r.mujoco else "n/a"),
         row("zero dynamics", zd_text),

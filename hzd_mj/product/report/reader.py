@@ -14,12 +14,33 @@ from ...errors import SpecError
 from .captions import FIGURE_CAPTIONS, VIDEO_CAPTIONS
 from .document import get, read_regular_file
 
-__all__ = ["RunFolder", "load_run", "mujoco_section"]
+__all__ = ["ENGINE_LABELS", "RunFolder", "engine_label", "engine_of", "load_run", "walk_section", "walk_section_raw"]
+
+ENGINE_LABELS = {"mujoco": "MuJoCo", "drake": "Drake", "dart": "DART"}
+"""Each engine's name as the report writes it."""
 
 
-def mujoco_section(metrics: dict) -> dict | None:
-    """metrics.json's ``mujoco`` section when the twin ran; None when it was skipped or not run."""
-    mj = metrics.get("mujoco")
+def engine_of(metrics: dict) -> str:
+    """The engine of the run's physical walk: metrics.json's ``engine.name`` ("mujoco", "drake",
+    "dart"); "mujoco" in a folder written before the key existed (MuJoCo was the only one)."""
+    name = get(metrics, "engine", "name")
+    return name if name in ENGINE_LABELS else "mujoco"
+
+
+def engine_label(metrics: dict) -> str:
+    """The physical walk's engine as the report writes it ("MuJoCo", "Drake", "DART")."""
+    return ENGINE_LABELS[engine_of(metrics)]
+
+
+def walk_section_raw(metrics: dict) -> Any:
+    """The physical walk's section as stored: under the engine's name (``mujoco``, ``drake``,
+    ``dart``), with the same keys whatever the engine; None when no walk stage ran."""
+    return metrics.get(engine_of(metrics))
+
+
+def walk_section(metrics: dict) -> dict | None:
+    """The physical walk's section when it ran; None when it was skipped or not run."""
+    mj = walk_section_raw(metrics)
     return mj if isinstance(mj, dict) and "skipped" not in mj else None
 
 
@@ -44,8 +65,9 @@ class RunFolder:
 
     @property
     def mujoco(self) -> dict | None:
-        """The MuJoCo section when the twin ran; None when it was skipped or not run."""
-        return mujoco_section(self.metrics)
+        """The physical walk's section (MuJoCo's, or another engine's: ``walk_section``) when it
+        ran; None when it was skipped or not run."""
+        return walk_section(self.metrics)
 
     @property
     def steps_requested(self) -> int | None:

@@ -24,7 +24,7 @@ from ...errors import SpecError
 from .document import Doc, get, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
 from .ablation import ABLATION_FIGURE, section_ablation
 from .captions import FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS
-from .reader import RunFolder, load_run
+from .reader import RunFolder, engine_label, engine_of, load_run, walk_section_raw
 from .verdicts import budget_available, convergence_text, verdicts
 
 __all__ = [
@@ -106,12 +106,23 @@ def section_what_was_run(doc: Doc, run: RunFolder) -> None:
             ("message", "message", _text),
         ]))
 
-    doc.h(3, "MuJoCo")
-    mj = m.get("mujoco")
+    label = engine_label(m)
+    doc.h(3, label)
+    mj = walk_section_raw(m)
     if mj is None:
         doc.p("Not run (--no-mujoco).")
     elif isinstance(mj, dict) and "skipped" in mj:
         doc.p(f"Skipped: {mj['skipped']}.")
+    elif isinstance(mj, dict) and engine_of(m) != "mujoco":
+        eng = m.get("engine") or {}
+        rows = [("engine", _text(eng.get("version")))]
+        rows += [(k.replace("_", " "), _text(v)) for k, v in (eng.get("settings") or {}).items()]
+        st = mj.get("settings") or {}
+        rows.append(("controller period", num(st.get("control_dt"), "s")))
+        rows.append(("the walk's bookkeeping", "the run's MuJoCo model at the engine's timestep, friction and foot radius "
+                     "(biped3_run.xml): indices, foot switches, energies and the video's scene; the physics is the engine's"))
+        rows += _consistency_and_cost(mj)
+        doc.kv(rows)
     elif isinstance(mj, dict):
         st = mj.get("settings") or {}
         rows = [("preset", _text(mj.get("preset") or st.get("preset")))]
@@ -126,14 +137,7 @@ def section_what_was_run(doc: Doc, run: RunFolder) -> None:
         if eff:
             rows.append(("effective contact (read back from MuJoCo)",
                          f"solref {vec(eff.get('solref'))}, solimp {vec(eff.get('solimp'))}, friction {num(eff.get('friction'))}, condim {num(eff.get('condim'))}"))
-        cons = mj.get("model_consistency") or {}
-        if cons:
-            rows.append(("model consistency (max relative error)",
-                         f"mass matrix {num(cons.get('mass_matrix'), sig=3)}, bias {num(cons.get('bias'), sig=3)}, foot Jacobian {num(cons.get('foot_jacobian'), sig=3)} over {num(cons.get('samples'))} states"))
-        rows += _rows(mj, [
-            ("steps_requested", "footstrikes requested", _text),
-            ("simulated_s", "simulated time", _u("s")), ("physics_steps", "physics steps", _text),
-        ])
+        rows += _consistency_and_cost(mj)
         w = mj.get("warnings")
         rows.append(("MuJoCo warnings", ", ".join(f"{k} x{v}" for k, v in w.items()) if isinstance(w, dict) and w else ("none" if not w else str(w))))
         doc.kv(rows)
@@ -144,6 +148,21 @@ def section_what_was_run(doc: Doc, run: RunFolder) -> None:
     if "hzd_mj" not in env and m.get("hzd_mj_version"):
         rows.insert(0, ("hzd_mj", str(m["hzd_mj_version"])))
     doc.kv(rows or [("environment", "n/a")])
+
+
+def _consistency_and_cost(mj: dict) -> list[tuple[str, str]]:
+    """The walk section's model-consistency row (the foot Jacobian where the engine's check has
+    one: MuJoCo's) and its footstrikes, simulated time and physics steps."""
+    rows = []
+    cons = mj.get("model_consistency") or {}
+    if cons:
+        jac = f", foot Jacobian {num(cons.get('foot_jacobian'), sig=3)}" if "foot_jacobian" in cons else ""
+        rows.append(("model consistency (max relative error)",
+                     f"mass matrix {num(cons.get('mass_matrix'), sig=3)}, bias {num(cons.get('bias'), sig=3)}{jac} over {num(cons.get('samples'))} states"))
+    return rows + _rows(mj, [
+        ("steps_requested", "footstrikes requested", _text),
+        ("simulated_s", "simulated time", _u("s")), ("physics_steps", "physics steps", _text),
+    ])
 
 
 def section_gait(doc: Doc, run: RunFolder) -> None:
@@ -240,10 +259,11 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
         doc.table(["#", "contact violation"], [[str(i + 1), str(v)] for i, v in enumerate(viol[:20])],
                   f"{len(viol)} violations; the first 20 are listed." if len(viol) > 20 else None)
 
-    doc.h(3, "MuJoCo summary")
-    mj = m.get("mujoco")
+    label = engine_label(m)
+    doc.h(3, f"{label} summary")
+    mj = walk_section_raw(m)
     if run.mujoco is None:
-        doc.p("No MuJoCo walk: " + ("not run (--no-mujoco)." if mj is None else f"skipped ({get(mj, 'skipped', default='?')})."))
+        doc.p(f"No {label} walk: " + ("not run (--no-mujoco)." if mj is None else f"skipped ({get(mj, 'skipped', default='?')})."))
         return
     mj = run.mujoco
     s = mj.get("summary") or {}
@@ -252,25 +272,25 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
         ("fell", f"{num(mj.get('fell'))}" + (f" ({mj.get('fall_reason')})" if mj.get("fell") else "")),
         ("velocity error, median / worst", f"{pct(s.get('median_velocity_error'))} / {pct(s.get('worst_velocity_error'))} (tolerance {pct(mj.get('impact_tolerance'))})"),
         ("velocity error vs two-contact reference, median", pct(s.get("median_velocity_error_two_contact"))),
-        ("energy loss MuJoCo / ideal, median", num(s.get("energy_loss_ratio"))),
+        (f"energy loss {label} / ideal, median", num(s.get("energy_loss_ratio"))),
         ("restitution, median", num(s.get("median_restitution"), sig=3)),
         ("impact duration, median", msec(s.get("median_impact_duration_s"))),
         ("max penetration (any foot)", mm(s.get("max_penetration_m"))),
         ("mid-stance penetration (median over s from 1/4 to 3/4, all stances)", mm(s.get("steady_penetration_m"))),
         ("hip drift per step", mm(s.get("hip_drift_per_step_m"))),
-        ("period, MuJoCo / analytic", f"{num(s.get('period_s'), 's')} / {num(s.get('analytic_period_s'), 's')}"),
-        ("step length, MuJoCo / analytic", f"{num(s.get('step_length_m'), 'm')} / {num(s.get('analytic_step_length_m'), 'm')}"),
-        ("speed, MuJoCo / analytic", f"{num(s.get('speed_mps'), 'm/s')} / {num(s.get('analytic_speed_mps'), 'm/s')}"),
+        (f"period, {label} / analytic", f"{num(s.get('period_s'), 's')} / {num(s.get('analytic_period_s'), 's')}"),
+        (f"step length, {label} / analytic", f"{num(s.get('step_length_m'), 'm')} / {num(s.get('analytic_step_length_m'), 'm')}"),
+        (f"speed, {label} / analytic", f"{num(s.get('speed_mps'), 'm/s')} / {num(s.get('analytic_speed_mps'), 'm/s')}"),
         ("rebounds", num(s.get("rebounds"))),
         ("grazes (mid-stance scuffs), max depth", f"{num(s.get('grazes'))}, {mm(s.get('max_graze_depth_m'))}"),
-        ("pre-impact state MuJoCo (q rad, dq rad/s)", vec(s.get("pre_impact_state_mujoco"), sig=4)),
+        (f"pre-impact state {label} (q rad, dq rad/s)", vec(s.get("pre_impact_state_mujoco"), sig=4)),
         ("pre-impact state analytic (q rad, dq rad/s)", vec(s.get("pre_impact_state_analytic"), sig=4)),
         ("pre-impact state error, largest of |Δq| [rad] and |Δdq/dt| [rad/s]", num(s.get("pre_impact_state_error"), sig=3)),
     ]
     doc.kv(rows)
 
     impacts = [i for i in (mj.get("impacts") or []) if isinstance(i, dict)]
-    doc.h(3, "MuJoCo footstrikes")
+    doc.h(3, f"{label} footstrikes")
     if impacts:
         doc.table(
             ["#", "leg", "velocity error", "vs two-contact", "energy loss ratio", "restitution", "impact duration", "peak penetration", "old foot lift-off after"],
@@ -281,7 +301,7 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
                 msec(i.get("impact_duration_s")) + (" (capped)" if i.get("transient_capped") else ""),
                 mm(i.get("peak_penetration_m")), msec(i.get("old_foot_liftoff_after_s")),
             ] for i in impacts],
-            "Velocity errors in the kinetic-energy metric after the contact transient; energy loss ratio = MuJoCo / ideal; "
+            f"Velocity errors in the kinetic-energy metric after the contact transient; energy loss ratio = {label} / ideal; "
             "restitution = separating / approach normal speed of the new foot.",
         )
     else:
@@ -289,12 +309,12 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
 
     stances = [x for x in (mj.get("stances") or []) if isinstance(x, dict)]
     if stances:
-        doc.h(3, "MuJoCo stance phases")
+        doc.h(3, f"{label} stance phases")
         doc.table(
             ["step", "leg", "mid-stance penetration", "max penetration", "normal force RMS error", "tangential force RMS error", "slip"],
             [[num(x.get("step")), _text(x.get("stance_leg")), mm(x.get("steady_penetration_m")), mm(x.get("max_penetration_m")),
               pct(x.get("normal_force_rms_error")), pct(x.get("tangential_force_rms_error")), mm(x.get("slip_m"))] for x in stances],
-            "Force errors: RMS of (MuJoCo - analytic) at the same phase s, relative to M g." + _first_stance_note(stances),
+            f"Force errors: RMS of ({label} - analytic) at the same phase s, relative to M g." + _first_stance_note(stances),
         )
 
 
@@ -322,7 +342,7 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
         _place_figure(doc, run, BUDGET_FIGURE)  # not drawn without a budget; a folder that has one shows it here
         _ladder_section(doc, run)
         return
-    doc.p("MuJoCo's walk starts on the analytic fixed point and converges to its own limit cycle. Its converged "
+    doc.p(f"{engine_label(run.metrics)}'s walk starts on the analytic fixed point and converges to its own limit cycle. Its converged "
           "period is compared with the HZD orbit's, and every per-step departure from the ideal is measured in the "
           "zero dynamics' energy E = sigma²/2 + V_zero(theta) and carried through the zero dynamics' fixed point "
           "(amplified by 1/(1 - delta_zero²)) to a share of the period gap (engine/budget.py, docs/metrics.md).")
@@ -426,7 +446,9 @@ def _ladder_section(doc: Doc, run: RunFolder) -> None:
     ladder = get(run.mujoco, "ladder")
     if isinstance(ladder, dict):
         doc.h(3, "The ladder of control experiments", "ladder")
-        doc.p("Each rung adds one ingredient of the MuJoCo walk, against the analytic zero dynamics: where the error enters.")
+        label = engine_label(run.metrics)
+        on = "" if label == "MuJoCo" else f" Rungs 2 and 3 walk on {label}; rung 1 has no contact and is MuJoCo's pinned chain."
+        doc.p(f"Each rung adds one ingredient of the {label} walk, against the analytic zero dynamics: where the error enters.{on}")
         lrows = []
         p, cs, fs, w = (ladder.get(k) or {} for k in ("pinned", "contact_stance", "footstrike", "walk"))
         lrows.append(["1. pinned chain, no contact (integration, zero-order hold)", pct(p.get("stance_time_gap"), 3), num(p.get("zeta_gain"), sig=3), "–"])
@@ -499,7 +521,7 @@ def section_figures(doc: Doc, run: RunFolder) -> None:
     for title, anchor, names in groups:
         names = [n for n in names if n not in shown]
         if names:
-            doc.h(3, title, anchor)
+            doc.h(3, title.replace("MuJoCo", engine_label(run.metrics)), anchor)
             for name in names:
                 _place_figure(doc, run, name)
 
@@ -533,8 +555,10 @@ def build(run: RunFolder, folder_name: str | None = None) -> Doc:
     doc = Doc(title=f"hzd_mj report: {run.name}")
     doc.h(1, f"hzd_mj run report: {run.name}")
     engine = get(m, "environment", "mujoco")
+    walked = engine_of(m)
     sub = (f"Gait form: {m.get('gait_form', 'n/a')} · run folder: {folder_name} · hzd_mj {m.get('hzd_mj_version', 'n/a')}"
-           f" · MuJoCo {engine or 'n/a'}" + ("" if m.get("mujoco") else " (installed; no MuJoCo stage ran)"))
+           + (f" · MuJoCo {engine or 'n/a'}" + ("" if m.get("mujoco") else " (installed; no MuJoCo stage ran)") if walked == "mujoco"
+              else f" · physical walk on {get(m, 'engine', 'version') or walked} (MuJoCo {engine or 'n/a'} for its bookkeeping and video)"))
     doc.p(sub)
     desc = run.gait_file.get("description")
     if isinstance(desc, str) and desc.strip():

@@ -12,7 +12,7 @@ from ...hzd.gait import IMPACT_INVARIANCE_TOL
 from ...tolerances import BUDGET_CLOSURE_TOL, IMPACT_TOLERANCE, MUJOCO_SINK_TOL_M, SINK_TOL_M
 from .document import Verdict, get, mean, mm, num, pct, real
 from ..run.metrics import GROUND_TOL_M
-from .reader import mujoco_section
+from .reader import engine_label, walk_section, walk_section_raw
 
 __all__ = [
     "BUDGET_SHORT", "ablation_verdict", "analytic_walk_verdict", "budget_available", "budget_unavailable_text", "check_verdicts",
@@ -46,28 +46,42 @@ def analytic_walk_verdict(metrics: dict) -> Verdict:
 
 def mujoco_walk_verdict(metrics: dict) -> Verdict:
     """Whether the MuJoCo walk completed its footstrikes (FAIL if it fell; WARN with a settings
-    warning or MuJoCo warnings; n/a when not run or skipped)."""
-    mj = metrics.get("mujoco")
+    warning or MuJoCo warnings; n/a when not run or skipped). Another engine's walk (Drake,
+    DART) is judged the same way, under its name."""
+    engine = engine_label(metrics)
+    walk = f"{engine} walk"
+    mj = walk_section_raw(metrics)
     if mj is None:
-        return Verdict("na", "MuJoCo walk", "not run (--no-mujoco)")
+        return Verdict("na", walk, "not run (--no-mujoco)")
     if isinstance(mj, dict) and "skipped" in mj:
-        return Verdict("na", "MuJoCo walk", f"skipped: {mj['skipped']}")
+        return Verdict("na", walk, f"skipped: {mj['skipped']}")
     if not isinstance(mj, dict):
-        return Verdict("na", "MuJoCo walk", "no MuJoCo section")
-    of = f"{num(mj.get('steps_completed'))} of {num(mj.get('steps_requested'))} footstrikes on the {mj.get('preset_label') or str(mj.get('preset', 'n/a')) + ' preset'}"
+        return Verdict("na", walk, f"no {engine} section")
+    on = (f"{get(metrics, 'engine', 'version') or engine} ({_engine_settings_text(get(metrics, 'engine', 'settings'))})" if engine != "MuJoCo"
+          else f"the {mj.get('preset_label') or str(mj.get('preset', 'n/a')) + ' preset'}")
+    of = f"{num(mj.get('steps_completed'))} of {num(mj.get('steps_requested'))} footstrikes on {on}"
     if isinstance(mj.get("settings_warning"), str) and not mj.get("fell"):
-        return Verdict("warn", "MuJoCo walk", f"walks {of}; {mj['settings_warning']}. WARN, not FAIL: the walk completed, but "
+        return Verdict("warn", walk, f"walks {of}; {mj['settings_warning']}. WARN, not FAIL: the walk completed, but "
                        "its footstrikes are resolved more coarsely than the preset's")
     warnings = mj.get("warnings") or {}
     wtext = ""
     if warnings:
         wtext = "; MuJoCo warnings: " + ", ".join(f"{k} x{v}" for k, v in warnings.items()) if isinstance(warnings, dict) else f"; MuJoCo warnings: {warnings}"
     if mj.get("fell"):
-        return Verdict("bad", "MuJoCo walk", f"falls after {of}: {mj.get('fall_reason') or 'no reason recorded'}{wtext}")
+        return Verdict("bad", walk, f"falls after {of}: {mj.get('fall_reason') or 'no reason recorded'}{wtext}")
     if warnings:
-        return Verdict("warn", "MuJoCo walk", f"walks {of}{wtext}. WARN, not FAIL: the walk completed; the warnings say where "
+        return Verdict("warn", walk, f"walks {of}{wtext}. WARN, not FAIL: the walk completed; the warnings say where "
                        "MuJoCo had to cap or skip work (see docs/mujoco.md)")
-    return Verdict("ok", "MuJoCo walk", f"walks {of}")
+    return Verdict("ok", walk, f"walks {of}")
+
+
+def _engine_settings_text(settings: Any) -> str:
+    """Another engine's settings on one line ("timestep 0.0001 s, solver sap, ...")."""
+    if not isinstance(settings, dict):
+        return "settings n/a"
+    units = {"timestep": " s", "stiffness": " N/m", "dissipation": " s/m", "relaxation_time": " s", "foot_radius": " m"}
+    return ", ".join(f"{k.replace('_', ' ')} {num(v) if not isinstance(v, str) else v}{units.get(k, '') if v is not None else ''}"
+                     for k, v in settings.items() if v is not None)
 
 
 def invariance_verdict(metrics: dict) -> Verdict:
@@ -179,14 +193,15 @@ def budget_unavailable_text(b: dict) -> str:
 
 
 def gait_level_verdict(metrics: dict) -> Verdict:
-    """How far MuJoCo's limit cycle is from the HZD orbit, and whether the budget explains it. A
-    walk that has not converged is not called a limit cycle and gets no closure verdict."""
-    label = "MuJoCo's limit cycle vs the HZD orbit"
-    b = get(mujoco_section(metrics), "gait_budget")
+    """How far the engine's limit cycle is from the HZD orbit, and whether the budget explains it.
+    A walk that has not converged is not called a limit cycle and gets no closure verdict."""
+    engine = engine_label(metrics)
+    label = f"{engine}'s limit cycle vs the HZD orbit"
+    b = get(walk_section(metrics), "gait_budget")
     if not isinstance(b, dict):
-        return Verdict("na", label, "no converged walk to measure (the MuJoCo walk fell, was too short, or did not run)")
+        return Verdict("na", label, f"no converged walk to measure (the {engine} walk fell, was too short, or did not run)")
     if not budget_available(b):
-        walk_label = "MuJoCo's walk vs the HZD orbit"
+        walk_label = f"{engine}'s walk vs the HZD orbit"
         if not b.get("converged"):
             return Verdict("warn", walk_label, f"{convergence_text(b)}; no limit cycle to measure, so no budget and no closure "
                            "verdict. WARN, not FAIL: the walk is too short for its limit cycle, not wrong (--steps or mujoco.steps)")
@@ -195,11 +210,12 @@ def gait_level_verdict(metrics: dict) -> Verdict:
     speed = real(b.get("speed_gap_measured"))
     if gap is None or speed is None:
         return Verdict("na", label, "the walk did not converge to a limit cycle")
-    parts = ", ".join(f"{BUDGET_SHORT[k]} {100 * v:+.2f}" for k, v in (b.get("contributions") or {}).items()
+    short = {k: v.replace("soft ", "") if engine == "DART" else v for k, v in BUDGET_SHORT.items()}  # DART's contact is rigid
+    parts = ", ".join(f"{short[k]} {100 * v:+.2f}" for k, v in (b.get("contributions") or {}).items()
                       if k in BUDGET_SHORT and real(v) is not None)
     pace = f"{100 * abs(speed):.2f} % {'faster' if speed > 0 else 'slower'}"
     conv = convergence_text(b) if "converged" in b else f"converged after {num(b.get('steps_to_converge'))} steps"
-    text = (f"MuJoCo's limit cycle is {pace} (period {100 * gap:+.2f} % ± "
+    text = (f"{engine}'s limit cycle is {pace} (period {100 * gap:+.2f} % ± "
             f"{100 * (real(b.get('period_gap_measured_uncertainty')) or 0):.2f}), {conv}; budget of the period gap [points]: {parts}")
     closure = real(b.get("closure"))
     if closure is not None and abs(closure) <= BUDGET_CLOSURE_TOL:
@@ -212,12 +228,13 @@ def gait_level_verdict(metrics: dict) -> Verdict:
 
 
 def impact_verdict(metrics: dict) -> Verdict:
-    """Whether MuJoCo's footstrikes reproduce the ideal impact map: the worst post-impact velocity
-    error against the run's impact tolerance (IMPACT_TOLERANCE in a folder without one)."""
-    label = "MuJoCo vs ideal impact"
-    mj = mujoco_section(metrics)
+    """Whether the engine's footstrikes reproduce the ideal impact map: the worst post-impact
+    velocity error against the run's impact tolerance (IMPACT_TOLERANCE in a folder without one)."""
+    engine = engine_label(metrics)
+    label = f"{engine} vs ideal impact"
+    mj = walk_section(metrics)
     if mj is None:
-        return Verdict("na", label, "no MuJoCo walk to compare")
+        return Verdict("na", label, f"no {engine} walk to compare")
     impacts = mj.get("impacts") or []
     summ = mj.get("summary") or {}
     worst, med = summ.get("worst_velocity_error"), summ.get("median_velocity_error")
@@ -256,10 +273,10 @@ def mujoco_sinking_verdict(metrics: dict) -> Verdict | None:
     its growth per step against MUJOCO_SINK_TOL_M. The hip's drift per step is reported beside
     it, and named for what it is when the two disagree: a gait that is still converging, or
     falling, moves the hip without any sinking."""
-    mj = mujoco_section(metrics)
+    mj = walk_section(metrics)
     if mj is None:
         return None
-    label = "MuJoCo stance-foot sinking"
+    label = f"{engine_label(metrics)} stance-foot sinking"
     summ = mj.get("summary") or {}
     growth, end = real(summ.get("end_penetration_growth_per_step_m")), real(summ.get("end_penetration_m"))
     drift = real(summ.get("hip_drift_per_step_m"))
@@ -327,14 +344,14 @@ def check_verdicts(metrics: dict) -> list[Verdict]:
 def ablation_verdict(metrics: dict) -> Verdict | None:
     """What each ingredient does to the gap, by experiment (--ablation), and how many of the
     budget's shares those walks confirm; None when the ladder did not run."""
-    a = get(mujoco_section(metrics), "ablation")
+    a = get(walk_section(metrics), "ablation")
     if not isinstance(a, dict):
         return None
     label = "What each ingredient does, by experiment"
     names = {"rigid_impact": "soft footstrike (tau -> 0)", "small_foot": "rolling foot", "law_through_footstrike": "law's reaction to the impact",
              "fine_timestep": "timestep", "control_every_step": "control sampling"}
     effects = ", ".join(f"{text} {100 * v:+.2f}" for n, text in names.items() if (v := real(get(a, n, "effect"))) is not None)
-    ties = get(mujoco_section(metrics), "ablation_ties") or []
+    ties = get(walk_section(metrics), "ablation_ties") or []
     confirmed = [t["share"] for t in ties if t.get("agrees")]
     ties_text = (f"; of the budget's shares, {len(confirmed)} of {len(ties)} match their ablation"
                  + (f" ({', '.join(confirmed)})" if confirmed else "") + ", the rest are by definition") if ties else ""

@@ -25,19 +25,20 @@ from ...hzd.zero_dynamics import ZeroDynamics
 from ...model import kinematics
 from ...tolerances import IMPACT_TOLERANCE
 from . import metrics
-from ..figures import plots, walk_figures
+from ..figures import engine_label, plots, walk_figures
 from ..input.gait_file import RunSpec, resolve_gait, resolved_gait_file
 from ..interrupts import raise_pending
 from ..figures.render_settings import threaded_gl
 from ..report.verdicts import verdicts
 from .staging import Background, StageClock, video_stage
 from .summary import environment
+from ..report.reader import ENGINE_LABELS
 
 if TYPE_CHECKING:  # the engine imports mujoco: a run without the MuJoCo stages never does
     from ...engine.api import WalkResult
 
 __all__ = [
-    "check_budget", "environment", "mujoco_stage", "MujocoStage", "Options", "Progress",
+    "ENGINE_ABLATION", "check_budget", "engine_metrics", "environment", "mujoco_stage", "MujocoStage", "Options", "Progress",
     "run", "RunOutcome", "write_json",
 ]
 
@@ -249,46 +250,49 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
 
     mujoco_section = None
     video_section = None
-    if options.mujoco:
-        options.enter("MuJoCo")
-        clock.mark("MuJoCo walk")
-        video_checks: list[dict] = []
-        job: list[Background] = []
+    engine_record = None
+    with engine_label.naming(ENGINE_LABELS[spec.engine_name]):  # the figures and videos name the engine that walked
+        if options.mujoco:
+            options.enter(ENGINE_LABELS[spec.engine_name])
+            clock.mark(f"{ENGINE_LABELS[spec.engine_name]} walk")
+            video_checks: list[dict] = []
+            job: list[Background] = []
 
-        def start_video(model, walked) -> None:  # right after the walk: the video overlaps the comparison and figures
-            if options.video and threaded_gl():
-                preload_video_modules()
-                twin = (copy.copy(model), walked)
-                job.append(Background(lambda stop: video_stage(spec, twin, result, out_dir, progress, video_checks,
-                                                               options.video_required, stop)))
+            def start_video(model, walked) -> None:  # right after the walk: the video overlaps the comparison and figures
+                if options.video and threaded_gl():
+                    preload_video_modules()
+                    twin = (copy.copy(model), walked)
+                    job.append(Background(lambda stop: video_stage(spec, twin, result, out_dir, progress, video_checks,
+                                                                   options.video_required, stop)))
 
-        try:
-            mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks, start_video, clock)
-            options.enter("figures")
+            try:
+                mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks, start_video, clock)
+                engine_record = engine_metrics(spec, mujoco_section)
+                options.enter("figures")
+                clock.mark("analytic figures")
+                analytic_figures()  # while the video renders
+                if options.ablation and mujoco_section is not None and twin_run is not None:
+                    options.enter("ablation")
+                    clock.mark("ablation ladder")
+                    footstrikes = ablation_footstrikes(spec, options)
+                    mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
+                                                         out_dir, progress))
+                if job:
+                    clock.mark("video (after the MuJoCo stage)")
+                    options.enter("video")
+                    video_section = job[0].join()
+                elif options.video and twin_run is not None:  # a GL without offscreen threads (GLX): here, after the rest
+                    clock.mark("video")
+                    options.enter("video")
+                    video_section = video_stage(spec, twin_run, result, out_dir, progress, video_checks, options.video_required)
+            except BaseException:
+                for j in job:
+                    j.cancel()  # never leave a thread or a child writing into a folder that is about to be removed
+                raise
+            checks += video_checks
+        else:
             clock.mark("analytic figures")
-            analytic_figures()  # while the video renders
-            if options.ablation and mujoco_section is not None and twin_run is not None:
-                options.enter("ablation")
-                clock.mark("ablation ladder")
-                footstrikes = ablation_footstrikes(spec, options)
-                mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
-                                                     out_dir, progress))
-            if job:
-                clock.mark("video (after the MuJoCo stage)")
-                options.enter("video")
-                video_section = job[0].join()
-            elif options.video and twin_run is not None:  # a GL without offscreen threads (GLX): here, after the rest
-                clock.mark("video")
-                options.enter("video")
-                video_section = video_stage(spec, twin_run, result, out_dir, progress, video_checks, options.video_required)
-        except BaseException:
-            for j in job:
-                j.cancel()  # never leave a thread or a child writing into a folder that is about to be removed
-            raise
-        checks += video_checks
-    else:
-        clock.mark("analytic figures")
-        analytic_figures()
+            analytic_figures()
     clock.mark(None)
 
     out = {
@@ -303,7 +307,9 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         "optimization": opt_metrics,
         "zero_dynamics": zd_metrics,
         "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances, steps_requested=sim.steps),
-        "mujoco": mujoco_section,
+        **({"engine": engine_record} if engine_record is not None else {}),
+        "mujoco": mujoco_section if spec.engine is None else None,
+        **({spec.engine_name: mujoco_section} if spec.engine is not None else {}),
         "video": video_section,
         "checks": checks,
         "stage_wall_time_s": clock.times,
@@ -313,6 +319,24 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     out["checks"] += verdict_checks(out, out["checks"])
     exit_code = 0 if all(c["passed"] for c in out["checks"]) else 1
     return RunOutcome(metrics=out, exit_code=exit_code)
+
+
+ENGINE_ABLATION = ("--ablation: the ablation ladder walks MuJoCo without each of its ingredients (its contact's time constant, "
+                   "the rolling foot, ...), which Drake and DART do not have; run it with engine mujoco, and see "
+                   "sweeps/engines.json for each engine's convergence to the rigid limit")
+"""Why --ablation is refused on another engine (one line)."""
+
+
+def engine_metrics(spec: RunSpec, section: dict | None) -> dict | None:
+    """metrics.json's ``engine`` for a walk on another engine than MuJoCo: its name, version and
+    own settings; None for MuJoCo (whose version is ``environment.mujoco`` and whose settings
+    are the ``mujoco`` section's, as in every folder written before other engines existed)."""
+    if spec.engine is None:
+        return None
+    from dataclasses import asdict
+
+    eff = (section or {}).get("effective_contact") or {}
+    return {"name": spec.engine_name, "version": eff.get("version"), "settings": asdict(spec.engine)}
 
 
 def ablation_footstrikes(spec: RunSpec, options: Options) -> int:
@@ -398,6 +422,8 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
     if not options.mujoco:
         return
     mj = spec.mujoco
+    if options.ablation and spec.engine is not None:
+        raise SpecError(ENGINE_ABLATION)
     if options.ablation:
         from ...engine import api
 
@@ -413,12 +439,13 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
                             f"{cost['estimated_wall_s'] / 3600:.1f} h here, more than the {MAX_ABLATION_WALL_S / 3600:g} h one run may take;"
                             " use --steps to walk fewer footstrikes, a larger mujoco.timestep, or --ablation singles")
     strikes = options.steps or spec.mujoco_steps or sim.steps
-    physics = strikes * per_step * 1.1 / mj.timestep
+    h, h_field = (mj.timestep, "mujoco.timestep") if spec.engine is None else (spec.engine.timestep, "engine.timestep")
+    physics = strikes * per_step * 1.1 / h
     if physics > MAX_PHYSICS_STEPS:
         raise SpecError(
-            f"mujoco.steps: {strikes} footstrikes of about {per_step:.3g} s at timestep {mj.timestep:g} s are about"
+            f"mujoco.steps: {strikes} footstrikes of about {per_step:.3g} s at timestep {h:g} s are about"
             f" {physics:.3g} physics steps, more than the {MAX_PHYSICS_STEPS:.3g} one run may take (about 15 minutes here);"
-            " use fewer steps or a larger mujoco.timestep")
+            f" use fewer steps or a larger {h_field}")
     if options.video:
         r = spec.render
         shown = min(r.duration_s or float("inf"), strikes * per_step * 1.1)
@@ -463,28 +490,31 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
     from ...engine.settings import preset_label, resolution_warning
 
     params, settings = spec.model, spec.mujoco
+    label = ENGINE_LABELS[spec.engine_name]
     steps = spec.mujoco_steps or sim.steps
     if not zd.fixed_point_exists:
-        progress.stage("MuJoCo twin skipped: the gait has no periodic orbit to start from")
+        progress.stage(f"{label} walk skipped: the gait has no periodic orbit to start from")
         return MujocoStage({"skipped": "the gait has no periodic orbit to start from"}, None)
     orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
     q_plus, dq_plus = orb.q[0], orb.dq[0]
     after: dict = {}
 
     def on_model(consistency, effective):
-        progress.stage(f"MuJoCo model ({preset_label(settings)}): consistency check")
-        if (warning := resolution_warning(settings)) is not None:
+        on = preset_label(settings) if spec.engine is None else effective["version"]
+        progress.stage(f"{label} model ({on}): consistency check")
+        if spec.engine is None and (warning := resolution_warning(settings)) is not None:
             progress.stage(f"  warning: {warning}")
-        ok = max(consistency["mass_matrix"], consistency["bias"], consistency["foot_jacobian"]) < 1e-6
-        checks.append({"name": "MuJoCo model matches the analytic model (1e-6)", "passed": ok, "detail": None if ok else str(consistency)})
-        progress.stage(f"MuJoCo walk ({steps} footstrikes, timestep {settings.timestep:g} s, control every {settings.control_dt:g} s)")
+        ok = max(consistency[k] for k in ("mass_matrix", "bias", "foot_jacobian") if k in consistency) < 1e-6
+        checks.append({"name": f"{label} model matches the analytic model (1e-6)", "passed": ok, "detail": None if ok else str(consistency)})
+        h = settings.timestep if spec.engine is None else spec.engine.timestep
+        progress.stage(f"{label} walk ({steps} footstrikes, timestep {h:g} s, control every {settings.control_dt:g} s)")
 
     def on_walk(model, result):
         if result.fell:
             progress.end_loop()
-            progress.stage(f"  MuJoCo walk fell: {result.fall_reason}")
-        checks.append({"name": f"MuJoCo walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
-                       "verdict": "MuJoCo walk"})
+            progress.stage(f"  {label} walk fell: {result.fall_reason}")
+        checks.append({"name": f"{label} walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
+                       "verdict": f"{label} walk"})
         after["strikes"] = [s for s in result.strikes if s.done]
         after["no_figures"] = walk_figures.skip_reason(result.log, after["strikes"], zd, result)
         if after_walk is not None:
@@ -495,7 +525,7 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
         progress.stage("comparison with the ideal impact map")
 
     twin = api.walk_twin(params, settings, gait, spec.controller, zd, q_plus, dq_plus, steps, on_model=on_model, on_walk=on_walk,
-                         on_compare=on_compare, progress=progress.loop("footstrike"))
+                         on_compare=on_compare, progress=progress.loop("footstrike"), engine=spec.engine)
     (out_dir / "biped3_run.xml").write_text(twin.xml)
     model, result, cmp, strikes, no_figures = twin.model, twin.walk, twin.comparison.as_dict(), after["strikes"], after["no_figures"]
     consistency, effective, log, q_seed, dq_seed = twin.consistency, twin.effective_contact, result.log, twin.q_seed, twin.dq_seed
@@ -509,10 +539,10 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
         dq=dq_seed,
         qpos_names=np.array(api.JOINTS),
     )
-    clock.mark("MuJoCo figures")
+    clock.mark(f"{label} figures")
     if no_figures is None:
         walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, twin.indices, analytic, zd, params, effective["friction"], out_dir)
-    section = _compare_and_finish(spec, settings, model, zd, params=params, strikes=strikes, cmp=cmp, result=result, steps=steps,
+    section = _compare_and_finish(spec, twin.settings, model, zd, params=params, strikes=strikes, cmp=cmp, result=result, steps=steps,
                                   consistency=consistency, effective=effective, no_figures=no_figures, out_dir=out_dir,
                                   progress=progress, clock=clock, checks=checks)
     return MujocoStage(section, (model, result))
@@ -532,17 +562,21 @@ def _compare_and_finish(spec, settings, model, zd, *, params, strikes, cmp, resu
         plots.gait_budget(gait_budget, out_dir / "gait_budget.png")
     clock.mark("ladder")
     progress.stage("the ladder of control experiments (pinned chain, one contact stance, one footstrike)")
-    rungs = api.twin_ladder(zd, spec.controller, settings, model, gait_budget)
+    rungs = api.twin_ladder(zd, spec.controller, settings, model, gait_budget, engine=spec.engine)
     summary = cmp["summary"]
     within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
+    engine = ENGINE_LABELS[spec.engine_name]
     if cmp["impacts"]:
-        checks.append({"name": f"MuJoCo footstrikes match the ideal impact within {100 * IMPACT_TOLERANCE:g} %", "passed": within,
+        checks.append({"name": f"{engine} footstrikes match the ideal impact within {100 * IMPACT_TOLERANCE:g} %", "passed": within,
                        "detail": None if within else f"worst post-impact velocity error {100 * summary['worst_velocity_error']:.3g} %",
-                       "verdict": "MuJoCo vs ideal impact"})
-    section = {
+                       "verdict": f"{engine} vs ideal impact"})
+    mujoco_only = {} if spec.engine is not None else {
         "preset": settings.preset,
         **({"preset_label": label} if (label := preset_label(settings)) != f"{settings.preset} preset" else {}),
         **({"settings_warning": warning} if (warning := resolution_warning(settings)) else {}),
+    }
+    section = {
+        **mujoco_only,
         "settings": settings.as_dict(),
         "effective_contact": effective,
         "steps_requested": steps,

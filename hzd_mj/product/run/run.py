@@ -1,7 +1,8 @@
 """Run a gait file through the hzd_mj pipeline and write a self-contained run folder.
 
-usage: python -m hzd_mj.run GAIT.json [--out DIR] [--steps N] [--no-mujoco] [--no-video]
-                                      [--video] [--ablation [singles|all]] [--quiet] [--force]
+usage: python -m hzd_mj.run GAIT.json [--out DIR] [--steps N] [--engine mujoco|drake|dart]
+                                      [--no-mujoco] [--no-video] [--video] [--ablation [singles|all]]
+                                      [--quiet] [--force]
 
 Stages, in order: gait design or optimization, zero dynamics, the full-order analytic
 simulation and its Poincaré analysis, the MuJoCo model check and walk, the footstrike
@@ -13,7 +14,11 @@ trajectory_analytic.npz, trajectory_mujoco.npz, biped3_run.xml, mujoco.mp4,
 impact_slowmo.mp4 and the figures. The folder is written under a temporary name and renamed
 at the end, so a failed or interrupted run leaves nothing half-written.
 
---steps N caps both walks. --ablation walks the ablation ladder as well (engine/ablation.py):
+--steps N caps both walks. --engine walks the biped on Drake (compliant point contact) or DART
+(rigid contact, a boxed LCP) instead of MuJoCo, with the same control law at the same rate and
+every footstrike compared with the same ideal impact map; the walk's section of metrics.json is
+then under the engine's name (docs/engines.md; pip install -e '.[drake]' or '.[dart]').
+--ablation walks the ablation ladder as well (engine/ablation.py):
 counterfactual MuJoCo walks of the same gait, each without one ingredient (control sampling,
 the rolling foot, the soft footstrike's duration, the timestep, the control law's reaction to
 the impact), and all of them together; "all" walks every subset too, for Shapley shares. Its
@@ -22,7 +27,8 @@ cost is printed before it starts (several minutes). Without offscreen rendering 
 
 Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
 "checks" and the report's verdicts say which); 2 bad input (a one-line message names the
-field); 3 the installed MuJoCo is outside the supported range (hzd_mj/engine/versions.py); 4 internal
+field); 3 the installed MuJoCo is outside the supported range (hzd_mj/engine/versions.py), or the
+engine asked for is not installed (the line gives the install command); 4 internal
 error (one line, the traceback saved to a file it names); 5 the output could not be written
 (disk full, read-only); 130, 143, 129 interrupted by SIGINT, SIGTERM, SIGHUP. Nothing
 half-written is ever left, and --force only replaces a folder hzd_mj wrote.
@@ -49,7 +55,9 @@ def parser() -> cli.OneLineParser:
     p.add_argument("gait", help="gait file (JSON), e.g. gaits/optimized.json")
     p.add_argument("--out", help="run folder (default runs/<name>/)")
     p.add_argument("--steps", type=int, help="override simulation.steps (and mujoco.steps)")
-    p.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo stages")
+    p.add_argument("--engine", choices=("mujoco", "drake", "dart"),
+                   help="the engine of the physical walk (default: the gait file's \"engine\", else mujoco); docs/engines.md")
+    p.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo stages (the physical walk, on any engine)")
     p.add_argument("--no-video", action="store_true", help="skip the videos")
     p.add_argument("--video", action="store_true", help="require the videos: a run without offscreen rendering fails a check")
     p.add_argument("--ablation", nargs="?", const="singles", choices=("singles", "all"),
@@ -70,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(args, stage: cli.Stage) -> int:
     from ...engine import versions
-    from ...errors import SpecError
+    from ...errors import SpecError, UnsupportedEngineError
     from ..outdir import OutputFolder, writing
 
     stage("checks")
@@ -87,6 +95,17 @@ def _main(args, stage: cli.Stage) -> int:
 
     text = spec_mod.read_gait_file(args.gait)
     spec = spec_mod.parse_text(text, args.gait)
+    if args.engine is not None:
+        spec = spec_mod.engine_override(spec, args.engine)
+    if not args.no_mujoco and spec.engine is not None:
+        from ...engine import api
+
+        if (why := api.engine_problem(spec.engine_name)) is not None:  # before any work: one line with the install command
+            raise UnsupportedEngineError(why)
+    if args.ablation and spec.engine is not None:
+        from .pipeline import ENGINE_ABLATION
+
+        raise SpecError(ENGINE_ABLATION)
     if args.ablation:
         from ...engine import api
 
@@ -135,7 +154,9 @@ def _main(args, stage: cli.Stage) -> int:
 def _no_video(outcome, message: str | None, required: bool) -> None:
     """Record a video skipped at start-up (``offscreen_problem``) as the video stage records one
     it could not render: the reason in metrics.json, and a failed check if video was required."""
-    mj = outcome.metrics.get("mujoco")
+    from ..report.reader import walk_section_raw
+
+    mj = walk_section_raw(outcome.metrics)
     if message is None or outcome.metrics.get("video") is not None or not isinstance(mj, dict) or "skipped" in mj:
         return
     outcome.metrics["video"] = {"skipped": message}

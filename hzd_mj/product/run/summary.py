@@ -9,7 +9,8 @@ import numpy as np
 
 from ... import __version__
 from ...engine import versions
-from ..report.document import real
+from ..report.document import get, real
+from ..report.reader import engine_label, walk_section_raw
 from ...tolerances import MUJOCO_SINK_TOL_M
 from ..report.verdicts import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
 
@@ -51,11 +52,12 @@ def _micro(v) -> str:
     return f"{v * 1e6:.4g} µm"
 
 
-def _budget_row(b: dict) -> tuple[str, str]:
-    """The summary's line on the gait budget: MuJoCo's limit cycle and its budget, or, for a walk
-    that has not converged (or whose budget cannot be formed), why not and the extrapolation."""
+def _budget_row(b: dict, label: str = "MuJoCo") -> tuple[str, str]:
+    """The summary's line on the gait budget: the engine's (``label``'s) limit cycle and its
+    budget, or, for a walk that has not converged (or whose budget cannot be formed), why not
+    and the extrapolation."""
     if not budget_available(b):
-        return ("MuJoCo convergence", budget_unavailable_text(b))
+        return (f"{label} convergence", budget_unavailable_text(b))
 
     def points(v) -> str:
         x = real(v)
@@ -64,7 +66,7 @@ def _budget_row(b: dict) -> tuple[str, str]:
     parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {points(v)}" for k, v in b["contributions"].items())
     unc = real(b.get("period_gap_measured_uncertainty"))
     conv = convergence_text(b) if "converged" in b else "converged"
-    return ("MuJoCo limit cycle", f"period {points(b.get('period_gap_measured'))}" + (f" ± {100 * unc:.2f}" if unc is not None else "")
+    return (f"{label} limit cycle", f"period {points(b.get('period_gap_measured'))}" + (f" ± {100 * unc:.2f}" if unc is not None else "")
             + f" %, speed {points(b.get('speed_gap_measured'))} %, {conv}; budget [points]: {parts}")
 
 
@@ -101,23 +103,25 @@ def summary_table(m: dict) -> str:
         ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an["poincare_eigenvalues"]) if an["poincare_eigenvalues"] else "n/a"),
         ("stance-foot drop per step", _micro(np.mean(an["stance_foot_drop_per_step_m"]) if an["stance_foot_drop_per_step_m"] else None)),
     ]
-    mj = m.get("mujoco")
+    mj = walk_section_raw(m)
+    label = engine_label(m)
     if mj and "summary" in mj:
         s = mj["summary"]
-        rows.append(("MuJoCo walk", f"{mj.get('preset_label') or mj['preset'] + ' preset'}: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
+        on = mj.get("preset_label") or f"{mj['preset']} preset" if label == "MuJoCo" else str(get(m, "engine", "version") or label)
+        rows.append((f"{label} walk", f"{on}: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
         if s["median_velocity_error"] is not None:
-            rows.append(("MuJoCo vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
+            rows.append((f"{label} vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
         b = mj.get("gait_budget")
-        where = rows.index(next(r for r in rows if r[0] == "MuJoCo walk")) + 1
+        where = rows.index(next(r for r in rows if r[0] == f"{label} walk")) + 1
         if isinstance(b, dict):
-            rows.insert(where, _budget_row(b))
+            rows.insert(where, _budget_row(b, label))
             where += 1
         a = mj.get("ablation")
         if isinstance(a, dict):
             rows.insert(where, _ablation_row(a))
         growth = s.get("end_penetration_growth_per_step_m")
         sinks = "n/a" if growth is None else ("sinks" if growth > MUJOCO_SINK_TOL_M else "no sinking")
-        rows.append(("MuJoCo penetration", f"peak {_micro(s['max_penetration_m'])} (footstrike), mid-stance {_micro(s['steady_penetration_m'])}, "
+        rows.append((f"{label} penetration", f"peak {_micro(s['max_penetration_m'])} (footstrike), mid-stance {_micro(s['steady_penetration_m'])}, "
                                            f"end of stance {_micro(s.get('end_penetration_m'))} growing {_micro(growth)} per step ({sinks}); "
                                            f"hip drift {_micro(s['hip_drift_per_step_m'])} per step"))
     video = m.get("video")
