@@ -1,157 +1,210 @@
-"""The walks of docs/engines.md: the optimized gait walked in each contact family by the same
-control law (hzd_mj.engine.contact_walk), from the zero dynamics' post-impact state.
+"""The walks of docs/engines.md, from the engines sweep: the optimized gait walked in each contact
+family by the same control law through the same walk loop (``python -m hzd_mj.sweep
+sweeps/engines.json``), each footstrike against the same rigid impact map, each walk's converged
+period gap and its budget, and each family's approach to its rigid limit.
 
-    python scripts/engine_walks.py [--steps N] [--json PATH] [--figure PATH]     (about 3 min on 2 cores at N = 16)
+    python -m hzd_mj.sweep sweeps/engines.json                     (about 10 min on 2 cores; needs .[drake,dart])
+    python scripts/engine_walks.py [--results runs/sweeps/engines/results.csv] [--json PATH] [--figure PATH]
 
-Needs the Drake and DART extras for those engines (pip install -e ".[test,drake,dart]"); an
-engine that is not installed is left out. For each setting: the footstrikes walked (and how
-the walk ended), the median footstrike error against the rigid impact carried by the pinned
-model, the footstrike's duration, and the converged period gap against the HZD orbit's period
-(hzd.convergence.converged: its value and uncertainty, or the extrapolation of a walk that has
-not converged), with the cost (wall time per simulated second on this machine).
+Prints the tables docs/engines.md quotes; ``--json`` writes the rows and the extrapolations
+(docs/numbers/engine_walks.json), ``--figure`` the accuracy-against-cost figure
+(docs/img/engine_walks.png).
+
+The rigid limit of each family is extrapolated linearly in its own parameter to 0 from the two
+points nearest it (MuJoCo's time constant at h/tau = 1/40, DART's timestep); the spread between
+that and the line through the three nearest is its uncertainty. Drake's stiffness saturates
+(below), so its limit is read at the largest stiffness against its timestep instead.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import csv
 import json
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-
-from hzd_mj.engine import api  # noqa: E402
-from hzd_mj.engine.settings import PRESETS, DartSettings, DrakeSettings  # noqa: E402
-
-MU = 0.6
-
-
-def settings_list():
-    """(label, settings) of each engine's walk."""
-    v = dataclasses.replace(PRESETS["validation"], friction=MU)
-    return [
-        ("MuJoCo validation (solref 1 ms / 10, h 25 us)", v),
-        ("DART, h 1 ms", DartSettings(friction=MU, timestep=1e-3)),
-        ("DART, h 100 us", DartSettings(friction=MU)),
-        ("DART, h 50 us", DartSettings(friction=MU, timestep=5e-5)),
-        ("DART, h 25 us", DartSettings(friction=MU, timestep=2.5e-5)),
-        ("Drake SAP, default stiffness, h 100 us", DrakeSettings(friction=MU)),
-        ("Drake SAP, stiffness 1e9 N/m, h 100 us", DrakeSettings(friction=MU, stiffness=1e9)),
-        ("Drake TAMSI, default stiffness, h 100 us", DrakeSettings(friction=MU, solver="tamsi")),
-    ]
+DEFAULT_RESULTS = ROOT / "runs" / "sweeps" / "engines" / "results.csv"
+FAMILY = {"mujoco": "MuJoCo: soft convex constraint", "drake": "Drake: compliant point contact", "dart": "DART: rigid boxed LCP"}
+COLORS = {"mujoco": "tab:blue", "drake": "tab:orange", "dart": "tab:green"}
+SETTLED = 0.005
+"""A converged gap whose uncertainty is under half a point is plotted and extrapolated; a walk that
+converged by the budget's test but wanders more (DART at 1 ms) is in the table only."""
 
 
-def run(steps: int) -> dict:
-    """Every setting's walk: {"rows": [...], "missing": {...}, "hzd_period_s": ...}."""
-    from hzd_mj.hzd import convergence, zero_dynamics
-    from hzd_mj.product.input.gait_file import load_spec, resolve_gait
-
-    spec = load_spec(ROOT / "gaits" / "optimized.json")
-    p = spec.model
-    gait = resolve_gait(spec.gait, p).gait
-    zd = zero_dynamics.analyze(gait, p)
-    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
-    missing = {e: why for e in ("drake", "dart") if (why := api.engine_problem(e)) is not None}
-    rows = []
-    for label, st in settings_list():
-        engine = {"MujocoSettings": "mujoco", "DrakeSettings": "drake", "DartSettings": "dart"}[type(st).__name__]
-        if engine in missing:
-            continue
-        sim = api.contact_sim(p, st)
-        try:
-            w = api.walk_engine(sim, gait, spec.controller, p, orb.q[0], orb.dq[0], steps, control_dt=1e-3, period_s=zd.period_s)
-        except RuntimeError as err:  # an engine's own solver failure ends its walk
-            rows.append({"label": label, "family": engine, "version": sim.version, "error": str(err).splitlines()[0]})
-            continue
-        periods = w.periods()
-        conv = convergence.converged(periods, zd.poincare_eigenvalue) if len(periods) >= 3 else None
-        rows.append({
-            "label": label, "family": engine, "version": w.version, "footstrikes": len(w.strikes), "fell": w.fell, "reason": w.reason,
-            "median_velocity_error": float(np.median([s.velocity_error for s in w.strikes])) if w.strikes else None,
-            "median_duration_s": float(np.median([s.t_end - s.t_contact for s in w.strikes])) if w.strikes else None,
-            "period_gaps": [float((x - zd.period_s) / zd.period_s) for x in periods],
-            "converged": None if conv is None else {k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
-                                                    for k, v in conv.items() if not isinstance(v, (list, np.ndarray))},
-            "wall_s_per_simulated_s": w.wall_s / max(w.sim_time_s, 1e-9), "physics_steps": w.physics_steps,
-        })
-    return {"rows": rows, "missing": missing, "hzd_period_s": zd.period_s, "steps": steps, "mu": MU}
+def _num(v: str) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
 
 
-def table(out: dict) -> str:
-    """The rows as a Markdown table."""
-    T = out["hzd_period_s"]
-    lines = ["| engine and setting | footstrikes | footstrike error (median) | footstrike duration | converged period gap | cost |",
-             "|---|---|---|---|---|---|"]
-    for r in out["rows"]:
-        if "error" in r:
-            lines.append(f"| {r['label']} | stopped: {r['error'][:90]} | | | | |")
-            continue
-        walked = f"{r['footstrikes']}" + (f" (fell: {r['reason']})" if r["fell"] else "")
-        c = r["converged"]
-        if c is None:
-            gap = "n/a (fewer than 4 footstrikes)"
-        elif c.get("converged"):
-            gap = f"{100 * (c['value'] - T) / T:+.2f} % ± {100 * c['uncertainty'] / T:.2f}"
+def read(path: Path) -> list[dict]:
+    """The sweep's rows, each with its engine, its own parameter and the numbers the doc quotes."""
+    out = []
+    for r in csv.DictReader(path.open(encoding="utf-8")):
+        engine = r.get("engine") or "mujoco"
+        es = json.loads(r["engine_settings"]) if r.get("engine_settings") else {}
+        if engine == "mujoco":
+            label = f"MuJoCo, tau {1e3 * float(r['solref_0']):g} ms, h {1e6 * float(r['timestep_s']):g} us"
+        elif engine == "drake":
+            k = es.get("stiffness")
+            label = f"Drake {es['solver'].upper()}, " + ("default stiffness" if k is None else f"stiffness {k:.0e} N/m") + \
+                f", h {1e6 * es['timestep']:g} us"
         else:
-            gap = f"not converged: {100 * (c['value'] - T) / T:+.2f} % ± {100 * c['uncertainty'] / T:.2f} extrapolated"
-        err = "n/a" if r["median_velocity_error"] is None else f"{100 * r['median_velocity_error']:.3f} %"
-        dur = "n/a" if r["median_duration_s"] is None else f"{1e3 * r['median_duration_s']:.2f} ms"
-        lines.append(f"| {r['label']} | {walked} | {err} | {dur} | {gap} | {r['wall_s_per_simulated_s']:.2f} s/s |")
+            label = f"DART, h {1e6 * es['timestep']:g} us"
+        unc = _num(r.get("period_gap_measured_uncertainty"))
+        out.append({
+            "point_id": int(r["point_id"]), "engine": engine, "label": label, "version": r.get("engine_version") or f"mujoco {r['mujoco_version']}",
+            "timestep_s": float(r["timestep_s"]), "timeconst_s": float(r["solref_0"]) if engine == "mujoco" else None,
+            "stiffness": es.get("stiffness"), "solver": es.get("solver"),
+            "walked": r["walked"] == "true", "steps_completed": int(r["steps_completed"]), "failure": r["failure"],
+            "median_velocity_error": _num(r["median_velocity_error"]), "worst_velocity_error": _num(r["worst_velocity_error"]),
+            "median_impact_duration_s": _num(r["median_impact_duration_s"]), "max_penetration_m": _num(r["max_penetration_m"]),
+            "period_gap": _num(r["period_gap_measured"]), "period_gap_uncertainty": unc,
+            "converged": unc is not None and _num(r["period_gap_measured"]) is not None,
+            "settled": unc is not None and unc < SETTLED and _num(r["period_gap_measured"]) is not None,
+            "budget_closure": _num(r.get("budget_closure")),
+            "budget": {k: _num(r.get(f"gap_{k}")) for k in ("impact_transient", "impact_ratio", "stance_contact", "control_sampling", "residual")},
+            "head_start_s": _num(r.get("head_start_s")),
+            "cost_s_per_sim_s": _num(r["cost_s_per_sim_s"]), "physics_steps": int(float(r["physics_steps"])),
+        })
+    return out
+
+
+def rigid_limit(rows: list[dict], key: str) -> dict | None:
+    """The converged gap extrapolated linearly in ``key`` to 0: from the two points nearest 0, and
+    from the three nearest (their difference is the uncertainty)."""
+    pts = sorted(((r[key], r["period_gap"]) for r in rows if r["settled"] and r[key] is not None), key=lambda p: p[0])
+    if len(pts) < 2:
+        return None
+    x, y = np.array(pts).T
+    two = float(np.polyfit(x[:2], y[:2], 1)[1])
+    three = float(np.polyfit(x[:3], y[:3], 1)[1]) if len(pts) >= 3 else two
+    return {"parameter": key, "points": [[float(a), float(b)] for a, b in pts[:3]], "limit": two, "uncertainty": abs(two - three)}
+
+
+def summarize(rows: list[dict]) -> dict:
+    """The rows with each family's rigid-limit extrapolation."""
+    mj = [r for r in rows if r["engine"] == "mujoco"]
+    dart = [r for r in rows if r["engine"] == "dart"]
+    stiff = [r for r in rows if r["engine"] == "drake" and r["solver"] == "sap" and r["stiffness"] is not None]
+    k_max = max((r["stiffness"] for r in stiff), default=None)
+    drake_h = [r for r in stiff if r["stiffness"] == k_max]
+    return {"rows": rows, "rigid_limits": {"mujoco_timeconst": rigid_limit(mj, "timeconst_s"), "dart_timestep": rigid_limit(dart, "timestep_s"),
+                                           "drake_timestep_at_max_stiffness": rigid_limit(drake_h, "timestep_s")}}
+
+
+def _pct(v: float | None, digits: int = 2) -> str:
+    return "n/a" if v is None else f"{100 * v:+.{digits}f} %"
+
+
+def tables(out: dict) -> str:
+    """The walks and the rigid limits as Markdown tables."""
+    lines = ["| engine and setting | footstrikes | footstrike error, median / worst | footstrike duration | converged period gap | budget closes to | cost |",
+             "|---|---|---|---|---|---|---|"]
+    for r in out["rows"]:
+        walked = f"{r['steps_completed']}" + ("" if r["walked"] else f" (fell: {r['failure']})")
+        err = "n/a" if r["median_velocity_error"] is None else f"{100 * r['median_velocity_error']:.2f} / {100 * r['worst_velocity_error']:.2f} %"
+        dur = "n/a" if r["median_impact_duration_s"] is None else f"{1e3 * r['median_impact_duration_s']:.2f} ms"
+        gap = f"{_pct(r['period_gap'])} ± {100 * r['period_gap_uncertainty']:.2f}" if r["converged"] else "not converged"
+        clo = "n/a" if r["budget_closure"] is None else f"{100 * r['budget_closure']:+.2f} points"
+        cost = "n/a" if r["cost_s_per_sim_s"] is None else f"{r['cost_s_per_sim_s']:.2f} s/s"
+        lines.append(f"| {r['label']} | {walked} | {err} | {dur} | {gap} | {clo} | {cost} |")
+    lines += ["", "| family, toward its rigid limit | the nearest points (parameter, gap) | extrapolated to 0 |", "|---|---|---|"]
+    names = {"mujoco_timeconst": ("MuJoCo, tau -> 0 (h/tau = 1/40)", 1e3, "ms"), "dart_timestep": ("DART, h -> 0", 1e6, "us"),
+             "drake_timestep_at_max_stiffness": ("Drake SAP at its largest stiffness, h -> 0", 1e6, "us")}
+    for key, (name, scale, unit) in names.items():
+        lim = out["rigid_limits"].get(key)
+        if lim is None:
+            lines.append(f"| {name} | fewer than two converged points | n/a |")
+            continue
+        pts = ", ".join(f"({scale * a:g} {unit}, {100 * b:+.2f} %)" for a, b in lim["points"])
+        lines.append(f"| {name} | {pts} | {100 * lim['limit']:+.2f} % ± {100 * lim['uncertainty']:.2f} |")
     return "\n".join(lines)
 
 
 def figure(out: dict, path: Path) -> None:
-    """The converged period gap of each converged walk against its cost, one colour per family,
-    with the HZD orbit (0) and MuJoCo's rigid-limit ablation marked."""
+    """Accuracy against cost, the three families on one pair of axes: the converged period gap
+    against the HZD orbit (left) and the footstrike's error against the rigid impact map (right),
+    each against the wall time per simulated second, with each family's rigid limit marked."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    T = out["hzd_period_s"]
-    colors = {"mujoco": "tab:blue", "drake": "tab:orange", "dart": "tab:green"}
-    names = {"mujoco": "MuJoCo: soft convex constraint", "drake": "Drake: compliant point contact", "dart": "DART: rigid boxed LCP"}
-    fig, ax = plt.subplots(figsize=(9, 5), layout="constrained")
-    seen = set()
-    for r in out["rows"]:
-        c = r.get("converged")
-        if not c or not c.get("converged"):
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 6.2), layout="constrained")
+    placed: list[tuple[float, float]] = []
+    for fam in FAMILY:
+        rows = sorted((r for r in out["rows"] if r["engine"] == fam and r["cost_s_per_sim_s"]), key=lambda r: r["cost_s_per_sim_s"])
+        if not rows:
             continue
-        gap, dgap = 100 * (c["value"] - T) / T, 100 * c["uncertainty"] / T
-        label = None if r["family"] in seen else f"{names[r['family']]} ({r['version']})"
-        seen.add(r["family"])
-        ax.errorbar(r["wall_s_per_simulated_s"], gap, yerr=dgap, fmt="o", color=colors[r["family"]], capsize=3, label=label, zorder=3)
-        short = r["label"].replace("MuJoCo ", "").replace("Drake ", "").replace("DART, ", "").replace(", default stiffness", "")
-        ax.annotate(short.replace(", h 100 us", "").replace("stiffness ", ""), (r["wall_s_per_simulated_s"], gap), fontsize=7,
-                    xytext=(6, -3), textcoords="offset points")
-    ax.axhline(0.0, color="k", lw=1, label="the HZD orbit")
-    ax.set_xlim(0.0, 1.15 * max((r["wall_s_per_simulated_s"] for r in out["rows"] if "wall_s_per_simulated_s" in r), default=1.0))
-    ax.set_ylim(top=0.6)
-    ax.set_xlabel("cost: wall time per simulated second [s/s] (this machine, stepped one step at a time from Python)")
-    ax.set_ylabel("converged step period against the HZD orbit's [%]")
-    ax.set_title(f"The optimized gait walked {out['steps']} footstrikes in three contact families by the same control law", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
+        version = rows[0]["version"]
+        conv = [r for r in rows if r["settled"]]
+        ax1.errorbar([r["cost_s_per_sim_s"] for r in conv], [100 * r["period_gap"] for r in conv],
+                     yerr=[100 * r["period_gap_uncertainty"] for r in conv], fmt="o", color=COLORS[fam], capsize=3,
+                     label=f"{FAMILY[fam]} ({version})", zorder=3)
+        for r in conv:
+            short = r["label"].split(" ", 1)[1] if fam == "drake" else r["label"].split(", ", 1)[1]
+            short = short.replace("default stiffness", "default k").replace("stiffness ", "k ").replace(" N/m", "")
+            xy = (r["cost_s_per_sim_s"], 100 * r["period_gap"])
+            near = sum(1 for p in placed if abs(math.log(p[0] / xy[0])) < 0.15 and abs(p[1] - xy[1]) < 0.15)  # stack the labels of coinciding points
+            placed.append(xy)
+            ax1.annotate(short, xy, fontsize=6.5, xytext=(5, 3 - 8 * near), textcoords="offset points", color=COLORS[fam])
+        ax2.plot([r["cost_s_per_sim_s"] for r in rows], [100 * (r["median_velocity_error"] or math.nan) for r in rows], "o",
+                 color=COLORS[fam], label=FAMILY[fam])
+    styles = {"mujoco_timeconst": ("tab:blue", "MuJoCo tau -> 0"), "dart_timestep": ("tab:green", "DART h -> 0"),
+              "drake_timestep_at_max_stiffness": ("tab:orange", "Drake SAP h -> 0 at its largest k")}
+    for key, (color, name) in styles.items():
+        lim = out["rigid_limits"].get(key)
+        if lim is not None:
+            ax1.axhspan(100 * (lim["limit"] - lim["uncertainty"]), 100 * (lim["limit"] + lim["uncertainty"]), color=color, alpha=0.12)
+            ax1.axhline(100 * lim["limit"], color=color, lw=0.8, ls="--", label=f"{name}: {100 * lim['limit']:+.2f} % (extrapolated)")
+    ax1.axhline(0.0, color="k", lw=1, label="the HZD orbit")
+    ax1.set_xlabel("cost: wall time per simulated second [s/s] (this machine)")
+    ax1.set_ylabel("converged step period against the HZD orbit's [%]")
+    ax1.set_title("The limit cycle: how far from the HZD orbit, at what cost", fontsize=10)
+    ax1.grid(True, which="both", alpha=0.3)
+    ax1.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7)
+    from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter
+
+    for ax in (ax1, ax2):  # a log axis over under two decades: label 0.2, 0.5, 1, 2, 5 (not every minor tick)
+        ax.set_xscale("log")
+        ax.xaxis.set_major_locator(FixedLocator([0.1, 0.2, 0.5, 1, 2, 5, 10, 20]))
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax2.axhline(1.0, color="r", ls=":", lw=1, label="the run's tolerance (1 %)")
+    ax2.set_yscale("log")
+    ax2.set_xlabel("cost: wall time per simulated second [s/s] (this machine)")
+    ax2.set_ylabel("footstrike velocity error against the rigid impact map, median [%]")
+    ax2.set_title("The footstrike: how far from the ideal impact map", fontsize=10)
+    ax2.grid(True, which="both", alpha=0.3)
+    ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7)
+    n = out["rows"][0]["steps_completed"] if out["rows"] else 0
+    fig.suptitle(f"The optimized gait walked {n} footstrikes on three contact families by the same control law (sweeps/engines.json)", fontsize=11)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=16, help="footstrikes per walk (default 16)")
-    parser.add_argument("--json", type=Path, help="write the rows here")
-    parser.add_argument("--figure", type=Path, help="draw the converged gaps against cost here (PNG)")
-    args = parser.parse_args(argv)
-    out = run(args.steps)
-    for why in out["missing"].values():
-        print(f"left out: {why}", file=sys.stderr)
-    print(f"HZD orbit period {out['hzd_period_s']:.6f} s; {args.steps} footstrikes per walk")
-    print(table(out))
+    """Print the tables; write the JSON and the figure when asked."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--results", type=Path, default=DEFAULT_RESULTS, help="the engines sweep's results.csv")
+    ap.add_argument("--json", type=Path, help="write the rows and the rigid limits here")
+    ap.add_argument("--figure", type=Path, help="write the accuracy-against-cost figure here")
+    args = ap.parse_args(argv)
+    if not args.results.is_file():
+        print(f"error: {args.results}: no such file; run python -m hzd_mj.sweep sweeps/engines.json first", file=sys.stderr)
+        return 2
+    out = summarize(read(args.results))
+    print(tables(out))
     if args.json:
-        args.json.write_text(json.dumps(out, indent=1) + "\n")
+        args.json.write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
     if args.figure:
         figure(out, args.figure)
     return 0

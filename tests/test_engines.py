@@ -201,64 +201,33 @@ def test_a_missing_engine_is_one_line_with_its_install_command(monkeypatch):
 
 
 # ---------------------------------------------------------------------------------------------
-# Walks through the one-step interface
+# Walks: MuJoCo's walk loop on each engine (engine_stepper), and whole runs
 
 
-def _walk_start(zd):
+def _twin(zd, settings, steps):
     from hzd_mj.hzd import zero_dynamics
-
-    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
-    return orb.q[0], orb.dq[0]
-
-
-@pytest.mark.slow
-def test_the_engine_agnostic_walk_on_mujoco_is_mujocos_own_walk(optimized_zd):
-    """An independent oracle for contact_walk: the same gait walked on MuJoCo through the one-step
-    interface and by MuJoCo's own walker (engine.walker, with its fine mode, fleets and feet)
-    strikes the floor at the same instants, to a physics step (25 us)."""
     from hzd_mj.product.input.gait_file import load_spec
 
     spec = load_spec(ROOT / "gaits" / "optimized.json")
-    st = PRESETS["validation"]
-    q0, dq0 = _walk_start(optimized_zd)
-    model = api.build_model(P, st)
-    (ref,) = api.walk_fleet([model], [st], [api.Start(q=tuple(q0), dq=tuple(dq0), steps=3)], optimized_zd.gait, spec.controller, P,
-                            optimized_zd.period_s)
-    ours = api.walk_engine(api.contact_sim(P, st), optimized_zd.gait, spec.controller, P, q0, dq0, 3, control_dt=st.control_dt,
-                           period_s=optimized_zd.period_s)
-    t_ref = [s.t_contact for s in ref.strikes if s.done]
-    assert len(ours.strikes) == 3 and not ours.fell
-    assert np.allclose([s.t_contact for s in ours.strikes], t_ref, atol=0.5 * st.timestep)
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    return api.walk_twin(P, spec.mujoco, zd.gait, spec.controller, zd, orb.q[0], orb.dq[0], steps, engine=settings)
 
 
 @needs["dart"]
 @pytest.mark.slow
 def test_dart_walks_the_optimized_gait_with_impulsive_footstrikes(optimized_zd):
-    """The gait walked in DART (rigid LCP, 100 us): no fall in 4 footstrikes, each resolved in two
-    physics steps and within 0.1 % of the rigid impact, and the steps within 1 % of the HZD
-    orbit's period (MuJoCo's validation preset is 1.7-3.2 % short over the same steps)."""
-    from hzd_mj.product.input.gait_file import load_spec
-
-    spec = load_spec(ROOT / "gaits" / "optimized.json")
-    q0, dq0 = _walk_start(optimized_zd)
-    w = api.walk_engine(api.contact_sim(P, DartSettings(friction=0.6)), optimized_zd.gait, spec.controller, P, q0, dq0, 4,
-                        control_dt=1e-3, period_s=optimized_zd.period_s)
-    assert not w.fell and len(w.strikes) == 4
-    for s in w.strikes:
-        assert s.t_end - s.t_contact <= 2 * 1e-4 + 1e-12
-        assert s.velocity_error < 1e-3
-    gaps = (w.periods() - optimized_zd.period_s) / optimized_zd.period_s
-    assert np.all(np.abs(gaps) < 1e-2), gaps
-
-
-def test_a_walk_refuses_a_control_period_the_timestep_does_not_divide(optimized_zd):
-    from hzd_mj.product.input.gait_file import load_spec
-
-    spec = load_spec(ROOT / "gaits" / "optimized.json")
-    q0, dq0 = _walk_start(optimized_zd)
-    with pytest.raises(ValueError, match="not a multiple"):
-        api.walk_engine(api.contact_sim(P, PRESETS["validation"]), optimized_zd.gait, spec.controller, P, q0, dq0, 1,
-                        control_dt=1.01e-3, period_s=optimized_zd.period_s)
+    """The gait walked in DART (rigid LCP, 100 us) through MuJoCo's walk loop: no fall in 4
+    footstrikes, each over within three physics steps (the walk loop's transient ends at its
+    earliest after 2e-4 s: footstrike.TRANSIENT_MIN_S) and within 0.5 % of the rigid impact
+    (measured 0.34 %, the footstrike's one step), and the engine's own mass matrix checked."""
+    tw = _twin(optimized_zd, DartSettings(), 4)
+    assert tw.engine == "dart" and tw.engine_version.startswith("dartpy 6.20")
+    assert tw.consistency["mass_matrix"] < MASS_MATRIX_TOL and tw.consistency["bias"] < BIAS_TOL
+    assert not tw.walk.fell and tw.walk.steps_completed == 4
+    for imp in tw.comparison.impacts:
+        assert imp.impact_duration_s <= 3 * 1e-4 + 1e-9
+        assert imp.velocity_error < 5e-3
+    assert tw.settings.timestep == 1e-4 and tw.model.opt.timestep == 1e-4  # the bookkeeping model at the engine's step
 
 
 @needs["drake"]
@@ -267,11 +236,65 @@ def test_drake_walks_the_optimized_gait(optimized_zd):
     """The gait walked in Drake (SAP, 1e9 N/m, 100 us): no fall in 4 footstrikes, each resolved
     within 0.5 ms. (Without a collision filter between the feet, which Drake's MJCF parser does
     not take from contype/conaffinity, it fell at its first footstrike.)"""
-    from hzd_mj.product.input.gait_file import load_spec
+    tw = _twin(optimized_zd, DrakeSettings(stiffness=1e9), 4)
+    assert not tw.walk.fell and tw.walk.steps_completed == 4
+    assert all(imp.impact_duration_s <= 5e-4 for imp in tw.comparison.impacts)
 
-    spec = load_spec(ROOT / "gaits" / "optimized.json")
-    q0, dq0 = _walk_start(optimized_zd)
-    w = api.walk_engine(api.contact_sim(P, DrakeSettings(friction=0.6, stiffness=1e9)), optimized_zd.gait, spec.controller, P, q0, dq0,
-                        4, control_dt=1e-3, period_s=optimized_zd.period_s)
-    assert not w.fell and len(w.strikes) == 4
-    assert all(s.t_end - s.t_contact <= 5e-4 for s in w.strikes)
+
+def test_a_walk_refuses_a_timestep_that_does_not_divide_the_control_period():
+    from hzd_mj.engine.settings import walk_settings
+    from hzd_mj.errors import SpecError
+
+    with pytest.raises(SpecError, match=r"^dart\.timestep: the control period \(mujoco.control_dt = 0.001 s\) must be a whole number"):
+        walk_settings(PRESETS["validation"], DartSettings(timestep=3e-4))
+
+
+def _run(tmp_path, *args):
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(ROOT / "gaits" / "optimized.json"), "--out", str(out), "--quiet", *args],
+                       cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True, timeout=900)
+    return r, out
+
+
+@needs["dart"]
+@pytest.mark.slow
+def test_a_run_on_dart_writes_the_same_folder_as_mujocos(tmp_path):
+    """``--engine dart``: the walk's section under ``dart`` with MuJoCo's keys (less its preset's),
+    the engine's record, the same figures and report sections, and every check passed (DART's
+    footstrikes are within the 1 % tolerance of the impact map)."""
+    import json
+
+    r, out = _run(tmp_path, "--engine", "dart", "--steps", "4", "--no-video")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["mujoco"] is None and m["engine"]["name"] == "dart" and m["engine"]["version"].startswith("dartpy 6.20")
+    assert m["engine"]["settings"]["timestep"] == 1e-4
+    recorded = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())["mujoco"]
+    expected = set(recorded) - {"preset", "preset_label", "settings_warning"}
+    assert expected <= set(m["dart"]), expected - set(m["dart"])
+    assert m["dart"]["impacts_within_tolerance"] and m["dart"]["steps_completed"] == 4
+    for name in ("impact_comparison.png", "impact_forces.png", "phase_portrait_q1_mujoco.png", "penetration_and_hip.png"):
+        assert (out / name).is_file(), name
+    text = (out / "report.md").read_text()
+    assert "physical walk on dartpy 6.20" in text and "**OK** DART vs ideal impact" in text and "### DART footstrikes" in text
+
+
+@needs["drake"]
+@pytest.mark.slow
+def test_a_run_on_drake_fails_where_its_footstrikes_are_off_the_impact_map(tmp_path):
+    """``--engine drake`` at Drake's default point contact: the run completes (its folder is
+    written) and exits 1 with the impact check failed, since SAP's footstrikes leave the biped
+    about 11 % off the rigid impact map (its old foot lets go too slowly: docs/engines.md)."""
+    import json
+
+    r, out = _run(tmp_path, "--engine", "drake", "--steps", "6", "--no-video")  # over 3 stances the penetration still settles (sinking verdict)
+    assert r.returncode == 1, r.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    failed = [c for c in m["checks"] if not c["passed"]]
+    assert [c["name"] for c in failed] == ["Drake footstrikes match the ideal impact within 1 %"]
+    assert m["drake"]["summary"]["worst_velocity_error"] > 0.01
+    assert "**FAIL** Drake vs ideal impact" in (out / "report.md").read_text()

@@ -29,6 +29,13 @@ records, and nothing above the engine knows more of them):
   walk, the walk in seed coordinates and its ``WalkComparison``), returned as one
   ``TwinRun``, and ``twin_ladder(...)``, the ladder of control experiments on that model.
 
+**Drake and DART** are behind this door already: ``contact_sim(params, settings)`` builds the
+biped in any of the three engines as a ``ContactSim`` (one physics step at a time), and
+``walk_twin``, ``twin_ladder`` and ``walk_fleet`` take an ``engine`` (``DrakeSettings``,
+``DartSettings``) whose physics then walks through the same walk loop (``engine_stepper``), so
+every record above is the same on every engine. ``engine_problem``, ``engine_consistency``,
+``contact_engine_version``, ``drop_case`` and ``drop_test`` are the rest of their part.
+
 **MuJoCo's own**, which a second engine replaces by its equivalents or leaves out:
 
 * the contact model's formulas: ``steady_penetration``, ``recovery_time`` (``contact_theory``),
@@ -71,14 +78,13 @@ from .analysis import contact_work, forget_costs, stance_contact_terms, step_cos
 from .budget import BudgetUnavailable, FootstrikeTerms, GaitBudget
 from .comparison import StrikeComparison, WalkComparison, WalkSummary
 from .contact_sim import ContactSim, MujocoSim
-from .contact_walk import ContactWalk, EngineStrike, walk_engine
 from .contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
 from .coordinates import mujoco_state, seed_state, tip_state
 from .footstrike import FootStrike
 from .ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
 from .mjcf import JOINTS, Indices, build_model as _build
 from .drop import CASES, DropCase, DropResult, drop as _drop, single_contact_case, two_contact_case
-from .settings import ENGINES, DartSettings, DrakeSettings, MujocoSettings, walk_settings
+from .settings import ENGINES, DartSettings, DrakeSettings, MujocoSettings, engine_name, walk_settings
 from .walker import Start, WalkResult, run_fleet, walk
 
 __all__ = [
@@ -91,7 +97,7 @@ __all__ = [
     "steady_penetration", "step_cost", "walk_fleet", "warp_problem",
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
-    "ContactWalk", "EngineStrike", "walk_engine",
+    "contact_engine_version",
 ]
 
 
@@ -159,7 +165,8 @@ def copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
 
 def walk_fleet(models: list[mujoco.MjModel], settings: list[MujocoSettings], starts: list[Start], gait: BezierGait,
                gains: ControllerParams, params: BipedParams, period_s: float, executor: str = "batch", nthread: int = 2, *,
-               progress: Callable[[int, int, int], None] | None = None) -> list[WalkResult]:
+               progress: Callable[[int, int, int], None] | None = None,
+               engines: list[DrakeSettings | DartSettings | None] | None = None) -> list[WalkResult]:
     """Walk every simulation of a fleet to its end under the control law (``walker.run_fleet``).
 
     Args:
@@ -173,10 +180,38 @@ def walk_fleet(models: list[mujoco.MjModel], settings: list[MujocoSettings], sta
       executor: "batch" (mujoco.batch), "serial" (one MjData each, the reference) or "warp".
       nthread: the batch's threads.
       progress: ``progress(i, done, steps)`` whenever simulation i completes a footstrike.
+      engines: simulation i's engine (``DrakeSettings``, ``DartSettings``; its model and
+        settings are then the walk's bookkeeping, ``settings.walk_settings``) or None (MuJoCo);
+        None: all MuJoCo. The MuJoCo simulations walk as one fleet, each other one on its own.
     Returns:
       One ``WalkResult`` per simulation, in order.
     """
-    return run_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread, progress=progress)
+    if engines is None or all(e is None for e in engines):
+        return run_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread, progress=progress)
+    out: dict[int, WalkResult] = {}
+    native = [i for i, e in enumerate(engines) if e is None]
+    if native:
+        sub = None if progress is None else (lambda j, done, n: progress(native[j], done, n))
+        for i, r in zip(native, run_fleet([models[i] for i in native], [settings[i] for i in native], [starts[i] for i in native],
+                                          gait, gains, params, period_s, executor, nthread, progress=sub)):
+            out[i] = r
+    for i, e in enumerate(engines):
+        if e is not None:
+            one = None if progress is None else (lambda _j, done, n, i=i: progress(i, done, n))
+            (out[i],) = run_fleet([models[i]], [settings[i]], [starts[i]], gait, gains, params, period_s, "serial", 1, progress=one,
+                                  engines=[contact_sim(params, e)])
+    return [out[i] for i in range(len(models))]
+
+
+def contact_engine_version(settings: DrakeSettings | DartSettings) -> str:
+    """The name and version of the engine ``settings`` are for ("drake 1.51.1", "dartpy 6.20.0")."""
+    if (why := engine_problem(engine_name(settings))) is not None:
+        raise UnsupportedEngineError(why)
+    if isinstance(settings, DrakeSettings):
+        from .drake_sim import version
+    else:
+        from .dart_sim import version
+    return version()
 
 
 ABLATIONS = ablation.ABLATIONS

@@ -4,8 +4,8 @@ contact family implements (``ContactSim``), and MuJoCo's implementation of it.
 The state is always in MuJoCo's coordinates, whatever the engine: qpos = (root_x, root_z,
 root_pitch, hip_a, hip_b) [m, m, rad, rad, rad] with the hip at (root_x, root_z + r) and
 qvel their rates (the Drake and DART builds use the same joints in the same order, so the
-seed-coordinate maps of ``coordinates`` serve all three). Used by the drop tests (``drop``);
-the walk of a second engine will step the same interface.
+seed-coordinate maps of ``coordinates`` serve all three). Used by the drop tests (``drop``)
+and by MuJoCo's walk loop on another engine (``engine_stepper``).
 """
 
 from __future__ import annotations
@@ -117,9 +117,10 @@ class MujocoSim:
         self.model.geom_conaffinity[g] = self._conaff0[g] if enabled else 0
 
     def step(self) -> None:
-        self._last = self._contacts_now()  # the forces mj_step applies over this step: those of the state before it
         mujoco.mj_step(self.model, self.data)
-        mujoco.mj_forward(self.model, self.data)  # contacts and forces of the new state
+        # mjData's contacts and constraint forces are still those mj_step computed at the step's start
+        # state with this step's controls: the forces that acted over the step
+        self._last = self._contacts_now()
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.data.qpos[list(self.idx.qpos)].copy(), self.data.qvel[list(self.idx.dof)].copy()

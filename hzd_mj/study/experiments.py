@@ -30,6 +30,7 @@ executor runs it and however the points are chunked.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -158,7 +159,21 @@ def settings_columns(p: Point) -> dict:
         "control_dt_s": s.control_dt,
         "old_foot_frictionless": s.old_foot_frictionless,
         "coarse_timestep_s": s.coarse_timestep if s.coarse_timestep is not None else "",
+        **(_engine_columns(p) if "engine" in p.values else {}),
     }
+
+
+def _engine_columns(p: Point) -> dict:
+    """A point of a sweep with an engine axis: its engine and that engine's own settings
+    (``engine_settings``, as JSON); "mujoco" and "" for a MuJoCo point."""
+    if p.engine is None:
+        return {"engine": "mujoco", "engine_settings": ""}
+    import dataclasses
+    import json
+
+    from ..engine.settings import engine_name
+
+    return {"engine": engine_name(p.engine), "engine_settings": json.dumps(dataclasses.asdict(p.engine), sort_keys=True)}
 
 
 def _stance_unforced_acceleration(zd, params: BipedParams) -> float:
@@ -234,10 +249,26 @@ def _footstrike_row(imp: dict) -> dict:
 _heartbeat: Heartbeat | None = None
 
 
-def _walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread):
-    """api.walk_fleet, reporting progress to the chunk's heartbeat (if any)."""
+def _walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread, engines=None):
+    """api.walk_fleet, reporting progress to the chunk's heartbeat (if any); ``engines``: each
+    simulation's engine settings (None: MuJoCo), or None for a MuJoCo fleet."""
     report = _heartbeat.for_fleet(starts) if _heartbeat is not None else None
-    return api.walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread, progress=report)
+    return api.walk_fleet(models, settings, starts, gait, gains, params, period_s, executor, nthread, progress=report, engines=engines)
+
+
+def _engines(points: list[Point], per_point: list[int]) -> list | None:
+    """Each simulation's engine settings (None: MuJoCo), or None when every point walks on MuJoCo."""
+    if all(p.engine is None for p in points):
+        return None
+    return [p.engine for p, n in zip(points, per_point) for _ in range(n)]
+
+
+def _walk_cost(model, start, params, p: Point, result) -> float:
+    """Wall time per simulated second of the point's walk: MuJoCo's ``step_cost`` (timed apart),
+    or another engine's walk itself (its share of the wall time over its simulated time)."""
+    if p.engine is None:
+        return api.step_cost(model, start, params)
+    return result.wall_time_s / result.simulated_s if result.simulated_s > 0 else math.nan
 
 
 def evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, ctx: Context, progress=None) -> list[dict]:
@@ -339,6 +370,8 @@ def _finish_rows(rows, points, results, owner, executor):
         warn = sorted({k for r in mine for k in r.warnings})
         row["mujoco_warnings"] = " ".join(warn)
         row["mujoco_version"] = api.engine_version(executor)  # the engine that computed this row (a Ray worker's own)
+        if p.engine is not None:  # the walk's physics was another engine's: its version too
+            row["engine_version"] = api.contact_engine_version(p.engine)
     return rows
 
 
@@ -348,9 +381,11 @@ def _footstrikes(spec, ctx, points, executor, nthread):
     per = [len(states)] * len(points)
     models, settings, owner = _models(points, params, per)
     starts = [api.Start(tuple(q), tuple(dq), 1, swing_enabled=True) for _ in points for (q, dq) in states]
-    for k in range(0, len(models), len(states)):  # timed before the batch's threads exist
-        api.step_cost(models[k], starts[k], params)
-    results = _walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
+    for k, p in zip(range(0, len(models), len(states)), points):  # timed before the batch's threads exist
+        if p.engine is None:
+            api.step_cost(models[k], starts[k], params)
+    results = _walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread,
+                          _engines(points, per))
     rows = []
     k = 0
     for p in points:
@@ -374,7 +409,7 @@ def _footstrikes(spec, ctx, points, executor, nthread):
         row["random_completed"] = len(errs)
         row["random_velocity_error_median"] = float(np.median(errs)) if errs else None
         row["random_velocity_error_max"] = float(np.max(errs)) if errs else None
-        row["cost_s_per_sim_s"] = api.step_cost(model, api.Start(tuple(states[0][0]), tuple(states[0][1]), 1), params)
+        row["cost_s_per_sim_s"] = _walk_cost(model, api.Start(tuple(states[0][0]), tuple(states[0][1]), 1), params, p, mine[0])
         rows.append(row)
     return _finish_rows(rows, points, results, owner, executor)
 
@@ -407,9 +442,11 @@ def _walks(spec, ctx, points, executor, nthread):
             phase, dur, force = p.push
             push = (float(ctx.zd.time(np.array([phase]))[0]), dur, force)
         starts.append(api.Start(tuple(q_plus), tuple(dq_plus), steps, push))
-    for model, start in zip(models, starts):  # timed before the batch's threads exist
-        api.step_cost(model, start, params)
-    results = _walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread)
+    for model, start, p in zip(models, starts, points):  # timed before the batch's threads exist
+        if p.engine is None:
+            api.step_cost(model, start, params)
+    results = _walk_fleet(models, settings, starts, ctx.gait, ctx.gains, params, ctx.zd.period_s, executor, nthread,
+                          _engines(points, [1] * len(points)))
     a_u = ctx.stance_unforced_acceleration
     rows = []
     for p, r, model, (q, dq), start in zip(points, results, models, pre, starts):
@@ -426,8 +463,9 @@ def _walks(spec, ctx, points, executor, nthread):
         slips = [abs(x["slip_m"]) for x in cmp["stances"] if x.get("slip_m") is not None]
         row["stance_slip_median_m"] = float(np.median(slips)) if slips else None
         row["stance_slip_max_m"] = float(np.max(slips)) if slips else None
-        row["steady_penetration_formula_m"] = api.steady_penetration(p.settings, a_u)
-        row["recovery_time_s"] = api.recovery_time(p.settings)
+        mujoco_contact = p.engine is None  # MuJoCo's contact formulas: none for another engine's contact
+        row["steady_penetration_formula_m"] = api.steady_penetration(p.settings, a_u) if mujoco_contact else None
+        row["recovery_time_s"] = api.recovery_time(p.settings) if mujoco_contact else None
         row.update(api.stance_contact_terms(model, r.log, ctx.gait, params, p.settings.foot_radius))
         row.update(api.contact_work(model, r, params, ctx.q_minus, ctx.dq_minus))
         row.update(budget_columns(cmp.get("gait_budget")))
@@ -438,7 +476,7 @@ def _walks(spec, ctx, points, executor, nthread):
             row["analytic_walked"] = not a.fell
             row["analytic_steps_completed"] = a.steps_completed
             row["analytic_failure"] = a.fall_reason or ""
-        row["cost_s_per_sim_s"] = api.step_cost(model, start, params)
+        row["cost_s_per_sim_s"] = _walk_cost(model, start, params, p, r)
         rows.append(row)
     return _finish_rows(rows, points, results, [p.id for p in points], executor)
 

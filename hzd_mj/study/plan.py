@@ -7,7 +7,9 @@ direct form, ``solimp``, or ``solimp_d`` for d0 = dwidth), a base ``preset`` per
 the start perturbations ``start_dq_scale`` (the pre-impact velocity of the fixed point times
 this), ``start_torso_offset`` [rad] (added to the torso angle before the impact),
 ``push_force`` [N] on the torso, starting at phase ``push_phase`` of the first step for
-``push_duration`` [s]. The experiments are ``study.experiments``'.
+``push_duration`` [s]. ``engine`` walks the point on Drake or DART (``ENGINE_AXES``: their own
+settings; the point's MuJoCo settings are then its walk's bookkeeping, ``walk_settings``). The
+experiments are ``study.experiments``'.
 """
 
 from __future__ import annotations
@@ -17,10 +19,10 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..engine.settings import MujocoSettings
+from ..engine.settings import EngineSettings, MujocoSettings
 
 __all__ = [
-    "AXES", "DEFAULT_PUSH_DURATION_S", "EXECUTORS", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
+    "AXES", "DEFAULT_PUSH_DURATION_S", "ENGINE_AXES", "EXECUTORS", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
     "SweepSpec",
 ]
 
@@ -45,7 +47,11 @@ SETTING_AXES = (
     "fine_after_s",
 )
 START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
-AXES = SETTING_AXES + START_AXES
+ENGINE_AXES = ("engine", "drake_solver", "drake_stiffness", "drake_dissipation", "drake_relaxation_time", "dart_restitution",
+               "dart_split_impulse")
+"""The engine of a point's walk (``engine``: mujoco, drake, dart) and each other engine's own
+contact settings; ``timestep``, ``friction`` and ``foot_radius`` are every engine's."""
+AXES = SETTING_AXES + START_AXES + ENGINE_AXES
 KINDS = ("footstrike", "walk", "poincare", "ladder", "ablation")
 EXECUTORS = ("local", "serial", "ray", "warp")
 """Where a sweep's chunks run (``study.runner``): the batch here, one simulation at a time, a Ray
@@ -82,6 +88,7 @@ class Point:
     start_dq_scale: float = 1.0  # the fixed point's pre-impact velocity times this (dimensionless)
     start_torso_offset: float = 0.0  # added to the pre-impact torso angle q3 [rad]
     push: tuple[float, float, float] | None = None  # (phase, duration [s], force [N]), phase of the first step
+    engine: EngineSettings | None = None  # the engine of its walk (Drake, DART; ``settings`` is then its bookkeeping), or None: MuJoCo
 
     @property
     def key(self) -> str:

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from ... import limits
-from ...engine.settings import ABLATION_SUBSETS, CONES, DART_SOLVERS, DRAKE_SOLVERS, INTEGRATORS, PRESETS
+from ...engine.settings import ABLATION_SUBSETS, CONES, DART_SOLVERS, DRAKE_SOLVERS, ENGINES, INTEGRATORS, PRESETS
 from ...jsonfile import NAME_PATTERN
 from ...study.plan import AXES, KINDS
 from . import gait_file as gf, sweep_file as sf
@@ -179,6 +179,8 @@ AXIS_SCHEMAS = {
     "push_duration": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
     "push_phase": {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
     "fine_before_s": {"type": "number", "minimum": 0, "maximum": 1}, "fine_after_s": {"type": "number", "minimum": 0, "maximum": 1},
+    "engine": {"enum": list(ENGINES)}, "drake_solver": {"enum": list(DRAKE_SOLVERS)}, "dart_split_impulse": {"type": "boolean"},
+    "drake_relaxation_time": NONNEG, "dart_restitution": {"type": "number", "minimum": 0, "maximum": 1},
 }
 """Sweep axes whose values are not simply positive numbers."""
 

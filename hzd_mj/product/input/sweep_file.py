@@ -56,7 +56,8 @@ from pathlib import Path
 from typing import Any
 
 from ... import limits
-from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS, MujocoSettings, settings_from
+from ...engine.settings import (ABLATION_SUBSETS, CONES, DRAKE_SOLVERS, ENGINES, INTEGRATORS, PRESETS, EngineSettings, MujocoSettings,
+                               settings_from, walk_settings)
 from ...errors import SpecError
 from ...jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
 from ...study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
@@ -70,23 +71,24 @@ EXPERIMENT_KEYS = ("kind", "steps", "analytic", "random_states", "seed", "dq_spr
                    "subsets")
 
 
+CHOICE_AXES: dict[str, tuple[str, ...]] = {"engine": ENGINES, "drake_solver": DRAKE_SOLVERS, "preset": tuple(PRESETS),
+                                           "integrator": INTEGRATORS, "cone": CONES}
+"""The axes whose values are names, and the names each takes."""
+FLAG_AXES = ("old_foot_frictionless", "dart_split_impulse")
+"""The axes whose values are true or false."""
+
+
 def _axis_value(axis: str, value: Any, path: str) -> Any:
-    if axis == "preset":
-        if value not in PRESETS:
-            raise SpecError(f"{path}: must be one of {', '.join(PRESETS)}, got {kind_of(value)}")
+    if axis in CHOICE_AXES:
+        if value not in CHOICE_AXES[axis]:
+            raise SpecError(f"{path}: must be one of {', '.join(CHOICE_AXES[axis])}, got {kind_of(value)}")
         return value
-    if axis == "integrator":
-        if value not in INTEGRATORS:
-            raise SpecError(f"{path}: must be one of {', '.join(INTEGRATORS)}, got {kind_of(value)}")
-        return value
-    if axis == "cone":
-        if value not in CONES:
-            raise SpecError(f"{path}: must be one of {', '.join(CONES)}, got {kind_of(value)}")
-        return value
-    if axis == "old_foot_frictionless":
+    if axis in FLAG_AXES:
         if not isinstance(value, bool):
             raise SpecError(f"{path}: expected true or false, got {kind_of(value)}")
         return value
+    if axis in ("drake_relaxation_time", "dart_restitution"):
+        return number(value, path)  # their ranges are DrakeSettings' and DartSettings'
     if axis == "solimp":
         return list(numbers(value, path, length=5))
     if axis == "start_torso_offset":
@@ -156,6 +158,32 @@ def _settings(values: dict, base: MujocoSettings, path: str) -> MujocoSettings:
         return replace(s, **over)
     except SpecError as err:
         raise SpecError(f"{path}: {err}") from None
+
+
+def _engine(values: dict, settings: MujocoSettings, path: str) -> tuple[MujocoSettings, EngineSettings | None]:
+    """A point's engine (None: MuJoCo) and its MuJoCo settings (the walk's bookkeeping on another engine)."""
+    name = values.get("engine", "mujoco")
+    prefix = {"drake": "drake_", "dart": "dart_"}
+    for axis in values:
+        for other, pre in prefix.items():
+            if axis.startswith(pre) and name != other:
+                raise SpecError(f"{path}: {axis} is a setting of {other}, and this point walks on {name}")
+    if name == "mujoco":
+        return settings, None
+    from .gait_file import parse_engine
+
+    section: dict[str, Any] = {"name": name, "friction": settings.friction, "foot_radius": settings.foot_radius}
+    if "timestep" in values:
+        section["timestep"] = values["timestep"]
+    for axis, v in values.items():
+        if axis.startswith(prefix[name]):
+            section["solver" if axis == "drake_solver" else axis[len(prefix[name]):]] = v
+    try:
+        engine = parse_engine(section, settings)
+    except SpecError as err:
+        raise SpecError(f"{path}: {err}") from None
+    assert engine is not None  # the section names drake or dart
+    return walk_settings(settings, engine), engine
 
 
 def _describe(values: dict) -> str:
@@ -254,13 +282,18 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
     points = []
     for k, values in enumerate(combos):
         where = f"point {k} ({_describe(values)})"
-        settings = _settings(values, base, where)
+        settings, engine = _engine(values, _settings(values, base, where), where)
         push = None
         if "push_force" in values:
             push = (values.get("push_phase", 0.5), values.get("push_duration", DEFAULT_PUSH_DURATION_S), values["push_force"])
         elif "push_phase" in values or "push_duration" in values:
             raise SpecError(f"{where}: push_phase and push_duration need push_force")
-        points.append(Point(k, values, settings, values.get("start_dq_scale", 1.0), values.get("start_torso_offset", 0.0), push))
+        points.append(Point(k, values, settings, values.get("start_dq_scale", 1.0), values.get("start_torso_offset", 0.0), push, engine))
+    if kind not in ("walk", "footstrike") and any(p.engine is not None for p in points):
+        raise SpecError(f"grid: the engine axis applies to walk and footstrike experiments; {kind} is MuJoCo's (its walks use "
+                        "MuJoCo's own settings)")
+    if any(p.engine is not None and p.push is not None for p in points):
+        raise SpecError("grid: a push on the torso is implemented on MuJoCo only, not on Drake or DART")
     if kind == "footstrike" and any(p.push is not None or p.start_dq_scale != 1.0 or p.start_torso_offset != 0.0 for p in points):
         raise SpecError("grid: start perturbations and pushes apply to walk and poincare experiments; footstrike uses random_states")
     step_s = _step_duration(gait_spec)

@@ -97,15 +97,15 @@ def _main(args, stage: cli.Stage) -> int:
     spec = spec_mod.parse_text(text, args.gait)
     if args.engine is not None:
         spec = spec_mod.engine_override(spec, args.engine)
+    if args.ablation and spec.engine is not None:
+        from .pipeline import ENGINE_ABLATION
+
+        raise SpecError(ENGINE_ABLATION)
     if not args.no_mujoco and spec.engine is not None:
         from ...engine import api
 
         if (why := api.engine_problem(spec.engine_name)) is not None:  # before any work: one line with the install command
             raise UnsupportedEngineError(why)
-    if args.ablation and spec.engine is not None:
-        from .pipeline import ENGINE_ABLATION
-
-        raise SpecError(ENGINE_ABLATION)
     if args.ablation:
         from ...engine import api
 
