@@ -214,3 +214,44 @@ def test_a_bad_engine_point_is_one_line(points, kind, message):
     with pytest.raises(SpecError) as err:
         parse_sweep(_sweep(points, kind), ROOT / "sweeps" / "t.json")
     assert message in str(err.value), str(err.value)
+
+
+def test_the_old_foot_released_counterfactual_takes_the_floor_off_the_old_foot(optimized_zd):
+    """``mujoco.old_foot_released``: from the new foot's first contact the floor exerts nothing on
+    the old stance foot (its impulse from then on is exactly 0), where without the switch it
+    carries part of the footstrike (MuJoCo's second footstrike: about 0.03 N s). The rest of the
+    walk is the walk loop's own."""
+    import dataclasses
+
+    zd, spec = optimized_zd
+    from hzd_mj.hzd import zero_dynamics
+
+    orb = zero_dynamics.orbit_at(zd, np.array([0.0]))
+    impulses = {}
+    for released in (False, True):
+        settings = dataclasses.replace(PRESETS["validation"], old_foot_released=released)
+        assert settings.as_dict().get("old_foot_released", False) is released  # recorded only when on
+        model = api.build_model(spec.model, settings)
+        walk = walker.walk(model, zd.gait, spec.controller, spec.model, settings, orb.q[0], orb.dq[0], 2, zd.period_s)
+        strike = walk.strikes[1]
+        fine = strike.fine.arrays()
+        after = fine["t"] >= strike.t_contact - 0.5 * settings.timestep  # the force logged at a state acts over the step after it
+        impulses[released] = np.abs(fine["force"][after, 1 - strike.new_leg, :]).sum(axis=0) * settings.timestep
+    assert np.all(impulses[True] == 0.0)
+    assert np.linalg.norm(impulses[False]) > 1e-2, impulses  # [N s]
+
+
+def test_the_engines_page_shows_the_sweeps_own_tables():
+    """docs/engines.md's walk and rigid-limit tables are scripts/engine_walks.py's rendering of
+    docs/numbers/engine_walks.json (what the engines sweep measured): a number edited by hand, or
+    a table left behind by a new sweep, fails here."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("engine_walks", ROOT / "scripts" / "engine_walks.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = json.loads((ROOT / "docs" / "numbers" / "engine_walks.json").read_text())
+    page = (ROOT / "docs" / "engines.md").read_text()
+    for table in mod.tables(out).split("\n\n"):
+        assert table in page
+    assert len(out["rows"]) == len(json.loads((ROOT / "sweeps" / "engines.json").read_text())["points"])

@@ -298,3 +298,26 @@ def test_a_run_on_drake_fails_where_its_footstrikes_are_off_the_impact_map(tmp_p
     assert [c["name"] for c in failed] == ["Drake footstrikes match the ideal impact within 1 %"]
     assert m["drake"]["summary"]["worst_velocity_error"] > 0.01
     assert "**FAIL** Drake vs ideal impact" in (out / "report.md").read_text()
+
+
+@needs["drake"]
+@pytest.mark.slow
+def test_drakes_footstrike_error_is_the_old_foots_contact(optimized_zd):
+    """The counterfactual of docs/engines.md on the walk: SAP at 1e9 N/m with the old stance
+    foot's contact through the footstrike is about 11 % off the rigid impact map; with that
+    contact switched off at the new foot's first contact (``old_foot_released``, the rigid map's
+    own assumption) the same contact is about 0.5 % off. Measured on 16 footstrikes: 10.89 %
+    and 0.51 %; here 3, held to > 5 % and < 1 %."""
+    from hzd_mj.hzd import zero_dynamics
+    from hzd_mj.product.input.gait_file import load_spec
+
+    spec = load_spec(ROOT / "gaits" / "optimized.json")
+    orb = zero_dynamics.orbit_at(optimized_zd, np.array([0.0]))
+    errors = {}
+    for released in (False, True):
+        mujoco = dataclasses.replace(spec.mujoco, old_foot_released=released)
+        tw = api.walk_twin(P, mujoco, optimized_zd.gait, spec.controller, optimized_zd, orb.q[0], orb.dq[0], 3,
+                           engine=DrakeSettings(stiffness=1e9))
+        assert not tw.walk.fell and tw.walk.steps_completed == 3
+        errors[released] = max(imp.velocity_error for imp in tw.comparison.impacts)
+    assert errors[False] > 0.05 and errors[True] < 0.01, errors

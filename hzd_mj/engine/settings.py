@@ -64,6 +64,9 @@ class MujocoSettings:
       footstrike's transient has ended and the old foot has left [s].
     old_foot_frictionless: diagnostic switch: the old stance foot has no friction from the new
       foot's first contact until it leaves the ground.
+    old_foot_released: counterfactual switch, on every engine: the old stance foot's contact is
+      switched off at the new foot's first contact, so the floor cannot push on it during the
+      footstrike (the rigid impact map's own assumption: the old foot leaves without an impulse).
     hold_torque_through_footstrike: ablation switch (``engine.ablation``): from the swing foot's
       first contact until the footstrike's transient ends, the hip motors keep the torque of the
       last control update before the contact instead of the control law's response to the soft
@@ -82,6 +85,7 @@ class MujocoSettings:
     control_dt: float = 1e-3
     old_foot_frictionless: bool = False
     hold_torque_through_footstrike: bool = False
+    old_foot_released: bool = False
     coarse_timestep: float | None = None
     fine_before_s: float = 0.003
     fine_after_s: float = 0.0
@@ -163,8 +167,9 @@ class MujocoSettings:
         """The settings as JSON-ready data; ``coarse_timestep`` only when multi-rate is on (so a
         fixed-step run's records are what they were before multi-rate existed)."""
         d = asdict(self)
-        if not d["hold_torque_through_footstrike"]:  # off: the records of runs from before the switch existed
-            del d["hold_torque_through_footstrike"]
+        for switch in ("hold_torque_through_footstrike", "old_foot_released"):
+            if not d[switch]:  # off: the records of runs from before the switch existed
+                del d[switch]
         if d["coarse_timestep"] is None:
             for key in ("coarse_timestep", "fine_before_s", "fine_after_s"):
                 del d[key]
@@ -324,7 +329,8 @@ def engine_name(settings: MujocoSettings | DrakeSettings | DartSettings) -> str:
 def walk_settings(mujoco: MujocoSettings, engine: EngineSettings) -> MujocoSettings:
     """The MuJoCo settings of a walk whose physics is ``engine`` (``engine_stepper``): the run's
     control period, the engine's timestep, friction and foot radius; MuJoCo's own switches
-    (multi-rate, the old foot's friction, the held torque) off. Its model is the walk's
+    (multi-rate, the old foot's friction, the held torque) off; ``old_foot_released``, a switch
+    of the walk loop and so every engine's, as the run has it. Its model is the walk's
     bookkeeping (indices, foot switches, sensors, energies), not its physics.
 
     Raises:

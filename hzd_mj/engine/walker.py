@@ -319,6 +319,8 @@ class Sim:
         self.stance_contact_seen = True
         if self.settings.old_foot_frictionless:
             self.feet.frictionless(self.releasing, True)
+        if self.settings.old_foot_released:  # the counterfactual: no ground force on the old foot from the footstrike on
+            self.feet.enable(self.releasing, False)
         return True
 
     def after_fine_step(self, sample: dict, sensordata, energy, t_now: float) -> None:

@@ -160,6 +160,7 @@ def settings_columns(p: Point) -> dict:
         "old_foot_frictionless": s.old_foot_frictionless,
         "coarse_timestep_s": s.coarse_timestep if s.coarse_timestep is not None else "",
         **(_engine_columns(p) if "engine" in p.values else {}),
+        **({"old_foot_released": True} if s.old_foot_released else {}),
     }
 
 

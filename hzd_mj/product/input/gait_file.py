@@ -288,7 +288,7 @@ def parse_simulation(value: Any) -> SimulationParams:
 
 MUJOCO_KEYS = (
     "preset", "steps", "timestep", "integrator", "solref", "solimp", "cone", "impratio", "friction",
-    "foot_radius", "control_dt", "old_foot_frictionless", "hold_torque_through_footstrike", "coarse_timestep", "fine_before_s", "fine_after_s",
+    "foot_radius", "control_dt", "old_foot_frictionless", "hold_torque_through_footstrike", "old_foot_released", "coarse_timestep", "fine_before_s", "fine_after_s",
 )
 
 
@@ -325,7 +325,7 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
         over["solref"] = sec.numbers("solref", length=2)
     if sec.has("solimp"):
         over["solimp"] = sec.numbers("solimp", length=5)
-    for key in ("old_foot_frictionless", "hold_torque_through_footstrike"):
+    for key in ("old_foot_frictionless", "hold_torque_through_footstrike", "old_foot_released"):
         if sec.has(key):
             flag = sec.value[key]
             if not isinstance(flag, bool):

@@ -110,6 +110,7 @@ def _mujoco() -> dict:
         "foot_radius": _doc(POSITIVE, "sphere foot radius [m]"),
         "control_dt": _doc(POSITIVE, "control period [s], a whole number of timesteps"),
         "old_foot_frictionless": {"type": "boolean"},
+        "old_foot_released": {"type": "boolean", "description": "counterfactual: the old stance foot's contact off from the new foot's first contact (any engine)"},
         "hold_torque_through_footstrike": _doc({"type": "boolean"}, "ablation: keep the pre-contact torque through the footstrike's transient"),
         "coarse_timestep": _doc({"oneOf": [POSITIVE, {"type": "null"}]},
                                 "multi-rate: the physics step between footstrikes [s] (null: timestep throughout)"),
@@ -173,7 +174,7 @@ def gait_schema() -> dict:
 
 AXIS_SCHEMAS = {
     "preset": {"enum": list(PRESETS)}, "integrator": {"enum": list(INTEGRATORS)}, "cone": {"enum": list(CONES)},
-    "old_foot_frictionless": {"type": "boolean"}, "solimp": _numbers(5),
+    "old_foot_frictionless": {"type": "boolean"}, "old_foot_released": {"type": "boolean"}, "solimp": _numbers(5),
     "start_torso_offset": {"type": "number", "minimum": -1, "maximum": 1}, "push_force": {"type": "number", "minimum": -1e5, "maximum": 1e5},
     "start_dq_scale": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
     "push_duration": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},

@@ -74,7 +74,7 @@ EXPERIMENT_KEYS = ("kind", "steps", "analytic", "random_states", "seed", "dq_spr
 CHOICE_AXES: dict[str, tuple[str, ...]] = {"engine": ENGINES, "drake_solver": DRAKE_SOLVERS, "preset": tuple(PRESETS),
                                            "integrator": INTEGRATORS, "cone": CONES}
 """The axes whose values are names, and the names each takes."""
-FLAG_AXES = ("old_foot_frictionless", "dart_split_impulse")
+FLAG_AXES = ("old_foot_frictionless", "old_foot_released", "dart_split_impulse")
 """The axes whose values are true or false."""
 
 
@@ -127,7 +127,7 @@ def _axis_value(axis: str, value: Any, path: str) -> Any:
 def _settings(values: dict, base: MujocoSettings, path: str) -> MujocoSettings:
     s = settings_from(values["preset"]) if "preset" in values else base
     over: dict[str, Any] = {}
-    for axis in ("timestep", "integrator", "cone", "impratio", "friction", "foot_radius", "control_dt", "old_foot_frictionless",
+    for axis in ("timestep", "integrator", "cone", "impratio", "friction", "foot_radius", "control_dt", "old_foot_frictionless", "old_foot_released",
                  "coarse_timestep", "fine_before_s", "fine_after_s"):
         if axis in values:
             over[axis] = values[axis]

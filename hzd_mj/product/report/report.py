@@ -132,6 +132,7 @@ def section_what_was_run(doc: Doc, run: RunFolder) -> None:
             ("cone", "friction cone", _text), ("impratio", "impratio", _u("")), ("friction", "foot friction", _u("")),
             ("foot_radius", "foot radius", lambda v: mm(v)), ("control_dt", "controller period", _u("s")),
             ("old_foot_frictionless", "old foot frictionless (diagnostic)", _text),
+            ("old_foot_released", "old foot released at the footstrike (counterfactual)", _text),
         ])
         eff = mj.get("effective_contact") or {}
         if eff:

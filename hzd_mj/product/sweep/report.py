@@ -634,7 +634,9 @@ def build(folder: Path) -> Doc:
     doc = Doc(f"hzd_mj sweep: {sweep.get('name', folder.name)}")
     doc.h(1, f"hzd_mj sweep: {sweep.get('name', folder.name)}")
     engines = sorted({r.get("mujoco_version") or "unknown" for r in rows})
-    doc.p(f"MuJoCo {', '.join(engines) or 'n/a'} · {len(rows)} points · sweep folder: {folder.name}")
+    others = sorted({str(r["engine_version"]) for r in rows if r.get("engine_version")})  # points walked on Drake or DART
+    doc.p(f"MuJoCo {', '.join(engines) or 'n/a'}" + (f" (and the points' other engines: {', '.join(others)})" if others else "")
+          + f" · {len(rows)} points · sweep folder: {folder.name}")
     doc.p(sweep.get("description", ""))
     total = meta.get("points", len(rows))
     verdicts = []
@@ -658,7 +660,7 @@ def build(folder: Path) -> Doc:
         groups = {None: rows} if "preset" not in axes else {p: [r for r in rows if r.get("preset") == p] for p in dict.fromkeys(r.get("preset") for r in rows)}
         for preset, rs in groups.items():
             walked = sum(1 for r in rs if r.get("walked"))
-            label = "MuJoCo walks" + ("" if preset is None else f" ({preset})")
+            label = ("walks" if others else "MuJoCo walks") + ("" if preset is None else f" ({preset})")
             verdicts.append(Verdict("ok" if walked == len(rs) else "warn", label, f"{walked} of {len(rs)} points walked all steps"))
         if any(r.get("analytic_walked") is not None for r in rows):
             rs = groups[next(iter(groups))]  # the analytic model does not depend on MuJoCo's settings
