@@ -206,7 +206,7 @@ def fig_budget_by_point(rows: list[dict], label, path: Path) -> Path:
     ax.set_title("The gait-level budget of each point")
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7, ncol=2)
-    return save_figure(fig, path)
+    return save_figure(fig, path, tight_box=True)  # long point labels below the axes: crop to what is drawn, never clip them
 
 
 def budget_figures(rows: list[dict], folder: Path, label) -> tuple[list[tuple[Path, str]], list[Verdict]]:

@@ -106,10 +106,11 @@ def _varied(rows: list[dict]) -> list[str]:
 
 
 def _label(values: dict, axes: list[str]) -> str:
-    """``axis value, ...`` with floats to 6 significant digits (no round-off tails)."""
+    """``axis value, ...`` with floats to 6 significant digits (no round-off tails); an axis the
+    point does not set (a ``points`` entry that leaves it at the base) is left out."""
     def fmt(v):
         return f"{v:.6g}" if isinstance(v, float) else str(v)
-    return ", ".join(f"{a} {fmt(values.get(a))}" for a in axes) or "all points"
+    return ", ".join(f"{a} {fmt(values[a])}" for a in axes if values.get(a) is not None) or "all points"
 
 
 def _groups(rows: list[dict], x_axis: str, axes: list[str]) -> dict[str, list[dict]]:
