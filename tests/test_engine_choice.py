@@ -246,12 +246,9 @@ def test_the_engines_page_shows_the_sweeps_own_tables():
     scripts/engine_walks.py's rendering of the engines sweep's rows as scripts/regenerate_docs.py
     keeps them (docs/numbers/sweeps/engines.csv): a number edited by hand, or a table left behind
     by a new sweep, fails here."""
-    import importlib.util
+    from hzd_mj.product.sweep import engines as mod
 
-    spec = importlib.util.spec_from_file_location("engine_walks", ROOT / "scripts" / "engine_walks.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    out = mod.summarize(mod.read(ROOT / "docs" / "numbers" / "sweeps" / "engines.csv"))  # the sweep's rows, as regenerate_docs keeps them
+    out = mod.summarize(mod.walk_rows(mod.read_csv(ROOT / "docs" / "numbers" / "sweeps" / "engines.csv")))  # the sweep's rows, as regenerate_docs keeps them
     assert json.loads(json.dumps(out)) == json.loads((ROOT / "docs" / "numbers" / "engine_walks.json").read_text())
     page = (ROOT / "docs" / "engines.md").read_text()
     for table in mod.tables(out).split("\n\n"):

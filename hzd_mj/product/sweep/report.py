@@ -509,6 +509,14 @@ WORST_WORDS = {
 }
 """What the cost figure's error is, by experiment (``_worst``)."""
 FIGURE_CAPTIONS = {
+    "engines.png": (
+        "Left: each walk's converged step period against the HZD orbit's [%] (1 sigma error bars), against its cost, the wall "
+        "time per simulated second on this machine (log scale); one colour per contact family, each point labelled with its "
+        "settings; the dashed lines are each family's rigid limit extrapolated in its own parameter (MuJoCo's time constant at a "
+        "fixed h/tau, DART's timestep, Drake SAP's timestep at its largest stiffness), the band its uncertainty. Right: the "
+        "median footstrike velocity error against the rigid impact map [%] against the same cost, with the 1 % tolerance. Walks "
+        "that do not settle (uncertainty over half a point) are in the table only. Read: the closer to 0 on the left and the "
+        "lower on the right, the nearer the theory; the further right, the dearer."),
     "error_vs_timeconst.png": (
         "Y: {error}, log scale; x: the solref time constant [s], log scale; one line per value of the other varied settings "
         "(legend), a panel per value of one of them when two or more others vary. The dashed line is the 1 % tolerance; the "
@@ -673,15 +681,26 @@ def build(folder: Path) -> Doc:
     doc.kv([("sweep file", str(meta.get("sweep_file"))), ("gait file", str(meta.get("gait_path"))),
             ("experiment", json.dumps(ex)), ("varied", ", ".join(axes) or "nothing"), ("base settings", json.dumps(sweep.get("base", "the gait file's")))],
            note="Rerun: python -m hzd_mj.sweep " + str(meta.get("sweep_file")))
-    figs = []
+    figs: list[tuple[Path | None, str]] = []
+    if kind == "walk" and "engine" in axes:  # the contact families side by side: their own figure and tables first
+        from . import engines as families
+
+        fam = families.summarize(families.walk_rows(rows))
+        figs.append((families.figure(fam, folder / "engines.png"), "Three contact families: accuracy against cost"))
+        for headers, body in families.table_rows(fam):
+            doc.table(headers, body)
     if kind in ("footstrike", "walk"):
+        # MuJoCo's contact parameters (solref, its stiffness formula) are a MuJoCo point's only: a point walked on
+        # Drake or DART keeps its bookkeeping's solref, which its contact never used
+        mujoco_rows = [r for r in rows if (r.get("engine") or "mujoco") == "mujoco"]
         for axis in ("timeconst", "timestep"):
-            if axis in axes:
-                figs.append((fig_error_vs(rows, axes, kind, axis, folder / f"error_vs_{axis}.png"), f"Velocity error vs {axis}"))
-        if "dampratio" in axes:
-            figs.append((fig_restitution(rows, axes, kind, folder / "restitution_vs_dampratio.png"), "Restitution vs damping ratio"))
-        if kind == "walk":
-            figs.append((fig_penetration(rows, folder / "penetration_vs_stiffness.png"), "Penetration vs stiffness"))
+            if axis in axes and (axis == "timestep" and "engine" not in axes or axis == "timeconst" and mujoco_rows):
+                figs.append((fig_error_vs(rows if axis == "timestep" else mujoco_rows, axes, kind, axis, folder / f"error_vs_{axis}.png"),
+                             f"Velocity error vs {axis}"))
+        if "dampratio" in axes and mujoco_rows:
+            figs.append((fig_restitution(mujoco_rows, axes, kind, folder / "restitution_vs_dampratio.png"), "Restitution vs damping ratio"))
+        if kind == "walk" and mujoco_rows:
+            figs.append((fig_penetration(mujoco_rows, folder / "penetration_vs_stiffness.png"), "Penetration vs stiffness"))
             figs.append((fig_survival(rows, axes, int(ex.get("steps", 10)), folder / "survival.png"), "Survival map"))
         if "friction" in axes:
             figs.append((fig_slip(rows, axes, kind, folder / "slip_vs_friction.png"), "Slip vs friction"))

@@ -1,0 +1,218 @@
+"""The engines sweep's own tables and figure: each point's walk on its contact family (MuJoCo,
+Drake, DART) with its footstrike error, converged period gap, budget closure and cost, and each
+family's rigid limit, extrapolated in its own parameter (MuJoCo's time constant at a fixed h/tau,
+DART's timestep, Drake SAP's timestep at its largest stiffness). A walk sweep with an ``engine``
+axis shows them in its report (``report``); ``scripts/engine_walks.py`` writes them for
+docs/engines.md. Each family's limit is extrapolated linearly to 0 from the two points nearest
+it; the spread to the line through the three nearest is its uncertainty.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["COLORS", "FAMILY", "SETTLED", "figure", "read_csv", "rigid_limit", "summarize", "table_rows", "tables", "walk_rows"]
+
+FAMILY = {"mujoco": "MuJoCo: soft convex constraint", "drake": "Drake: compliant point contact", "dart": "DART: rigid boxed LCP"}
+"""Each family's contact model, as the figure's legend names it."""
+COLORS = {"mujoco": "tab:blue", "drake": "tab:orange", "dart": "tab:green"}
+SETTLED = 0.005
+"""A converged gap whose uncertainty is under half a point is plotted and extrapolated; a walk that
+converged by the budget's test but wanders more (DART at 1 ms) is in the table only."""
+
+
+def _num(v) -> float | None:
+    if isinstance(v, bool) or v is None or v == "":
+        return None
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _flag(v) -> bool:
+    return v is True or v == "true"
+
+
+def read_csv(path: Path) -> list[dict]:
+    """A sweep's results.csv as ``walk_rows`` reads it (one dict of strings per point)."""
+    with path.open(encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def walk_rows(results) -> list[dict]:
+    """A walk sweep's points (results.csv's dicts of strings, or the store's typed rows), each
+    with its engine, its own parameter and the numbers the tables and the figure show."""
+    out = []
+    for r in results:
+        engine = r.get("engine") or "mujoco"
+        es = r["engine_settings"] if isinstance(r.get("engine_settings"), dict) else (
+            json.loads(r["engine_settings"]) if r.get("engine_settings") else {})
+        if engine == "mujoco":
+            label = f"MuJoCo, tau {1e3 * float(r['solref_0']):g} ms, h {1e6 * float(r['timestep_s']):g} us"
+        elif engine == "drake":
+            k = es.get("stiffness")
+            label = f"Drake {es['solver'].upper()}, " + ("default stiffness" if k is None else f"stiffness {k:.0e} N/m") + \
+                f", h {1e6 * es['timestep']:g} us"
+        else:
+            label = f"DART, h {1e6 * es['timestep']:g} us"
+        unc = _num(r.get("period_gap_measured_uncertainty"))
+        out.append({
+            "point_id": int(r["point_id"]), "engine": engine, "label": label, "version": r.get("engine_version") or f"mujoco {r.get('mujoco_version')}",
+            "timestep_s": float(r["timestep_s"]), "timeconst_s": float(r["solref_0"]) if engine == "mujoco" else None,
+            "stiffness": es.get("stiffness"), "solver": es.get("solver"),
+            "walked": _flag(r["walked"]), "steps_completed": int(float(r["steps_completed"])), "failure": r.get("failure") or "",
+            "old_foot_released": _flag(r.get("old_foot_released")),
+            "median_velocity_error": _num(r["median_velocity_error"]), "worst_velocity_error": _num(r["worst_velocity_error"]),
+            "median_impact_duration_s": _num(r["median_impact_duration_s"]), "max_penetration_m": _num(r["max_penetration_m"]),
+            "period_gap": _num(r["period_gap_measured"]), "period_gap_uncertainty": unc,
+            "converged": unc is not None and _num(r["period_gap_measured"]) is not None,
+            "settled": unc is not None and unc < SETTLED and _num(r["period_gap_measured"]) is not None,
+            "budget_closure": _num(r.get("budget_closure")),
+            "budget": {k: _num(r.get(f"gap_{k}")) for k in ("impact_transient", "impact_ratio", "stance_contact", "control_sampling", "residual")},
+            "head_start_s": _num(r.get("head_start_s")),
+            "cost_s_per_sim_s": _num(r["cost_s_per_sim_s"]), "physics_steps": int(float(r["physics_steps"])),
+        })
+    return out
+
+
+def rigid_limit(rows: list[dict], key: str) -> dict | None:
+    """The converged gap extrapolated linearly in ``key`` to 0: from the two points nearest 0, and
+    from the three nearest (their difference is the uncertainty)."""
+    pts = sorted(((r[key], r["period_gap"]) for r in rows if r["settled"] and r[key] is not None), key=lambda p: p[0])
+    if len(pts) < 2:
+        return None
+    x, y = np.array(pts).T
+    two = float(np.polyfit(x[:2], y[:2], 1)[1])
+    three = float(np.polyfit(x[:3], y[:3], 1)[1]) if len(pts) >= 3 else two
+    return {"parameter": key, "points": [[float(a), float(b)] for a, b in pts[:3]], "limit": two, "uncertainty": abs(two - three)}
+
+
+def summarize(rows: list[dict]) -> dict:
+    """The rows with each family's rigid-limit extrapolation (from its walks as they are, not the
+    counterfactual ones with the old foot released)."""
+    plain = [r for r in rows if not r["old_foot_released"]]
+    mj = [r for r in plain if r["engine"] == "mujoco"]
+    dart = [r for r in plain if r["engine"] == "dart"]
+    stiff = [r for r in plain if r["engine"] == "drake" and r["solver"] == "sap" and r["stiffness"] is not None]
+    k_max = max((r["stiffness"] for r in stiff), default=None)
+    drake_h = [r for r in stiff if r["stiffness"] == k_max]
+    return {"rows": rows, "rigid_limits": {"mujoco_timeconst": rigid_limit(mj, "timeconst_s"), "dart_timestep": rigid_limit(dart, "timestep_s"),
+                                           "drake_timestep_at_max_stiffness": rigid_limit(drake_h, "timestep_s")}}
+
+
+def _pct(v: float | None, digits: int = 2) -> str:
+    return "n/a" if v is None else f"{100 * v:+.{digits}f} %"
+
+
+def tables(out: dict) -> str:
+    """The walks and the rigid limits as Markdown tables (``table_rows``' two tables)."""
+    blocks = []
+    for headers, body in table_rows(out):
+        lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)] + ["| " + " | ".join(row) + " |" for row in body]
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)
+
+
+def table_rows(out: dict) -> list[tuple[list[str], list[list[str]]]]:
+    """(headers, rows) of the walks' table and of the rigid limits' table."""
+    walks: list[list[str]] = []
+    for r in out["rows"]:
+        walked = f"{r['steps_completed']}" + ("" if r["walked"] else f" (fell: {r['failure']})")
+        err = "n/a" if r["median_velocity_error"] is None else f"{100 * r['median_velocity_error']:.2f} / {100 * r['worst_velocity_error']:.2f} %"
+        dur = "n/a" if r["median_impact_duration_s"] is None else f"{1e3 * r['median_impact_duration_s']:.2f} ms"
+        gap = f"{_pct(r['period_gap'])} ± {100 * r['period_gap_uncertainty']:.2f}" if r["converged"] else "not converged"
+        clo = "n/a" if r["budget_closure"] is None else f"{100 * r['budget_closure']:+.2f} points"
+        cost = "n/a" if r["cost_s_per_sim_s"] is None else f"{r['cost_s_per_sim_s']:.2f} s/s"
+        walks.append([r["label"], walked, err, dur, gap, clo, cost])
+    limits: list[list[str]] = []
+    names = {"mujoco_timeconst": ("MuJoCo, tau -> 0 (h/tau = 1/40)", 1e3, "ms"), "dart_timestep": ("DART, h -> 0", 1e6, "us"),
+             "drake_timestep_at_max_stiffness": ("Drake SAP at its largest stiffness, h -> 0", 1e6, "us")}
+    for key, (name, scale, unit) in names.items():
+        lim = out["rigid_limits"].get(key)
+        if lim is None:
+            limits.append([name, "fewer than two converged points", "n/a"])
+            continue
+        pts = ", ".join(f"({scale * a:g} {unit}, {100 * b:+.2f} %)" for a, b in lim["points"])
+        limits.append([name, pts, f"{100 * lim['limit']:+.2f} % ± {100 * lim['uncertainty']:.2f}"])
+    return [(["engine and setting", "footstrikes", "footstrike error, median / worst", "footstrike duration", "converged period gap",
+              "budget closes to", "cost"], walks),
+            (["family, toward its rigid limit", "the nearest points (parameter, gap)", "extrapolated to 0"], limits)]
+
+
+def figure(out: dict, path: Path) -> Path:
+    """Accuracy against cost, the three families on one pair of axes: the converged period gap
+    against the HZD orbit (left) and the footstrike's error against the rigid impact map (right),
+    each against the wall time per simulated second, with each family's rigid limit marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..figures.plots import save_figure
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 6.2), layout="constrained")
+    placed: list[tuple[float, float]] = []
+    for fam in FAMILY:
+        rows = sorted((r for r in out["rows"] if r["engine"] == fam and r["cost_s_per_sim_s"]), key=lambda r: r["cost_s_per_sim_s"])
+        if not rows:
+            continue
+        version = rows[0]["version"]
+        conv = [r for r in rows if r["settled"]]
+        for released in (False, True):  # the counterfactual walks (old foot released) as open markers
+            pts = [r for r in conv if r["old_foot_released"] == released]
+            if pts:
+                ax1.errorbar([r["cost_s_per_sim_s"] for r in pts], [100 * r["period_gap"] for r in pts],
+                             yerr=[100 * r["period_gap_uncertainty"] for r in pts], fmt="o", color=COLORS[fam], capsize=3,
+                             mfc="white" if released else COLORS[fam], label=None if released else f"{FAMILY[fam]} ({version})", zorder=3)
+        for r in conv:
+            short = r["label"].split(" ", 1)[1] if fam == "drake" else r["label"].split(", ", 1)[1]
+            short = short.replace("default stiffness", "default k").replace("stiffness ", "k ").replace(" N/m", "")
+            short += ", old foot released" if r["old_foot_released"] else ""
+            xy = (r["cost_s_per_sim_s"], 100 * r["period_gap"])
+            near = sum(1 for p in placed if abs(math.log(p[0] / xy[0])) < 0.15 and abs(p[1] - xy[1]) < 0.15)  # stack the labels of coinciding points
+            placed.append(xy)
+            ax1.annotate(short, xy, fontsize=6.5, xytext=(5, 3 - 8 * near), textcoords="offset points", color=COLORS[fam])
+        for released in (False, True):
+            pts = [r for r in rows if r["old_foot_released"] == released]
+            ax2.plot([r["cost_s_per_sim_s"] for r in pts], [100 * (r["median_velocity_error"] or math.nan) for r in pts], "o",
+                     color=COLORS[fam], mfc="white" if released else COLORS[fam], label=None if released else FAMILY[fam])
+    styles = {"mujoco_timeconst": ("tab:blue", "MuJoCo tau -> 0"), "dart_timestep": ("tab:green", "DART h -> 0"),
+              "drake_timestep_at_max_stiffness": ("tab:orange", "Drake SAP h -> 0 at its largest k")}
+    for key, (color, name) in styles.items():
+        lim = out["rigid_limits"].get(key)
+        if lim is not None:
+            ax1.axhspan(100 * (lim["limit"] - lim["uncertainty"]), 100 * (lim["limit"] + lim["uncertainty"]), color=color, alpha=0.12)
+            ax1.axhline(100 * lim["limit"], color=color, lw=0.8, ls="--", label=f"{name}: {100 * lim['limit']:+.2f} % (extrapolated)")
+    ax1.axhline(0.0, color="k", lw=1, label="the HZD orbit")
+    if any(r["old_foot_released"] for r in out["rows"]):
+        for ax in (ax1, ax2):
+            ax.plot([], [], "o", color="0.4", mfc="white", label="open: old foot released (counterfactual)")
+    ax1.set_xlabel("cost: wall time per simulated second [s/s] (this machine)")
+    ax1.set_ylabel("converged step period against the HZD orbit's [%]")
+    ax1.set_title("The limit cycle: how far from the HZD orbit, at what cost", fontsize=10)
+    ax1.grid(True, which="both", alpha=0.3)
+    ax1.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7)
+    from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter
+
+    for ax in (ax1, ax2):  # a log axis over under two decades: label 0.2, 0.5, 1, 2, 5 (not every minor tick)
+        ax.set_xscale("log")
+        ax.xaxis.set_major_locator(FixedLocator([0.1, 0.2, 0.5, 1, 2, 5, 10, 20]))
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax2.axhline(1.0, color="r", ls=":", lw=1, label="the run's tolerance (1 %)")
+    ax2.set_yscale("log")
+    ax2.set_xlabel("cost: wall time per simulated second [s/s] (this machine)")
+    ax2.set_ylabel("footstrike velocity error against the rigid impact map, median [%]")
+    ax2.set_title("The footstrike: how far from the ideal impact map", fontsize=10)
+    ax2.grid(True, which="both", alpha=0.3)
+    ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, fontsize=7)
+    n = out["rows"][0]["steps_completed"] if out["rows"] else 0
+    fig.suptitle(f"The optimized gait walked {n} footstrikes on three contact families by the same control law (sweeps/engines.json)", fontsize=11)
+    return save_figure(fig, path)
