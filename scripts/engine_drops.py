@@ -41,6 +41,8 @@ def settings_list():
         ("Drake SAP, stiffness 1e9 N/m, h 10 us", "SAP 1e9 N/m, 10 us", DrakeSettings(friction=MU, stiffness=1e9, timestep=1e-5)),
         ("Drake TAMSI, default stiffness, h 100 us", "TAMSI", DrakeSettings(friction=MU, solver="tamsi")),
         ("Drake TAMSI, stiffness 1e9 N/m, h 100 us", "TAMSI 1e9 N/m", DrakeSettings(friction=MU, solver="tamsi", stiffness=1e9)),
+        ("Drake continuous (Radau3, accuracy 1e-3), default stiffness, sampled every 100 us", "continuous",
+         DrakeSettings(friction=MU, solver="continuous", accuracy=1e-3)),
         ("DART, h 1 ms", "1 ms", DartSettings(friction=MU, timestep=1e-3)),
         ("DART, h 100 us", "100 us", DartSettings(friction=MU)),
         ("DART, h 10 us", "10 us", DartSettings(friction=MU, timestep=1e-5)),
@@ -55,6 +57,9 @@ COUNTERFACTUALS = [
     ("MuJoCo validation, foot 0.1 mm (not 2 mm)", lambda v: dataclasses.replace(v, foot_radius=1e-4)),
     ("MuJoCo validation, h 6.25 us (not 25)", lambda v: dataclasses.replace(v, timestep=6.25e-6)),
     ("MuJoCo validation, h 100 us (not 25)", lambda v: dataclasses.replace(v, timestep=1e-4)),
+    ("Drake continuous, dissipation 500 s/m (not 50)", lambda k: dataclasses.replace(k, solver="continuous", accuracy=1e-3, dissipation=500.0)),
+    ("Drake SAP, dissipation 500 s/m (not 50)", lambda k: dataclasses.replace(k, dissipation=500.0)),
+    ("Drake TAMSI, dissipation 500 s/m (not 50)", lambda k: dataclasses.replace(k, solver="tamsi", dissipation=500.0)),
     ("DART, h 100 us, foot 0.1 mm (not 2 mm)", lambda d: dataclasses.replace(d, foot_radius=1e-4)),
     ("DART, h 100 us, mu 1 (not 0.6)", lambda d: dataclasses.replace(d, friction=1.0)),
 ]
@@ -63,8 +68,9 @@ COUNTERFACTUALS = [
 
 def counterfactual_list():
     """(label, None, settings) of each counterfactual."""
-    v, d = dataclasses.replace(PRESETS["validation"], friction=MU), DartSettings(friction=MU)
-    return [(label, None, change(v if label.startswith("MuJoCo") else d)) for label, change in COUNTERFACTUALS]
+    base = {"MuJoCo": dataclasses.replace(PRESETS["validation"], friction=MU), "Drake": DrakeSettings(friction=MU),
+            "DART": DartSettings(friction=MU)}
+    return [(label, None, change(base[label.split(" ", 1)[0].rstrip(",")])) for label, change in COUNTERFACTUALS]
 
 
 def run() -> dict:

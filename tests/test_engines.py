@@ -321,3 +321,17 @@ def test_drakes_footstrike_error_is_the_old_foots_contact(optimized_zd):
         assert not tw.walk.fell and tw.walk.steps_completed == 3
         errors[released] = max(imp.velocity_error for imp in tw.comparison.impacts)
     assert errors[False] > 0.05 and errors[True] < 0.01, errors
+
+
+@needs["drake"]
+def test_the_old_foots_release_is_saps_not_compliant_point_contacts(optimized_zd):
+    """The gait's two-contact footstrike on the same point contact: SAP sends the old foot off
+    wrong (5.85 % at mu = 0.6 in docs/engines.md), the continuous-time plant integrating the
+    same Hunt-Crossley contact with error control does not (0.59 % at 500 s/m; 1.03 % at the
+    default 50 s/m, which is a soft, bouncy contact). Held to > 4 % and < 1 %."""
+    case = api.drop_case("two_contact", P, 0.002, optimized_zd, mu=0.6)
+    sap = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6, dissipation=500.0)), case, P)
+    continuous = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6, dissipation=500.0, solver="continuous", accuracy=1e-3)),
+                               case, P)
+    assert sap.velocity_error > 0.04 and continuous.velocity_error < 0.01, (sap.velocity_error, continuous.velocity_error)
+    assert abs(continuous.old_foot_velocity[0] - continuous.reference_old_foot_velocity[0]) < 0.05  # [m/s]: SAP's is 0.27 m/s short

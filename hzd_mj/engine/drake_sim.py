@@ -78,7 +78,9 @@ class DrakeSim:
         self.timestep = settings.timestep
         self.foot_radius = settings.foot_radius
         builder = DiagramBuilder()
-        config = MultibodyPlantConfig(time_step=settings.timestep, discrete_contact_approximation=settings.solver, contact_model="point")
+        continuous = settings.solver == "continuous"
+        config = (MultibodyPlantConfig(time_step=0.0, contact_model="point") if continuous else
+                  MultibodyPlantConfig(time_step=settings.timestep, discrete_contact_approximation=settings.solver, contact_model="point"))
         plant, scene_graph = AddMultibodyPlant(config, builder)
         Parser(plant).AddModelsFromString(run_xml(params, settings), "xml")
         inspector = scene_graph.model_inspector()
@@ -104,6 +106,11 @@ class DrakeSim:
         self.diagram = builder.Build()
         self.plant = plant
         self.simulator = Simulator(self.diagram)
+        if continuous:  # error-controlled and implicit (the point contact is stiff), never a step longer than the caller's
+            from pydrake.systems.analysis import ResetIntegratorFromFlags
+
+            ResetIntegratorFromFlags(self.simulator, "radau3", settings.timestep)
+            self.simulator.get_mutable_integrator().set_target_accuracy(settings.accuracy)
         self.context = self.simulator.get_mutable_context()
         self._plant_context = plant.GetMyMutableContextFromRoot(self.context)
         self._tau = np.zeros(2)
@@ -136,7 +143,8 @@ class DrakeSim:
         self._scene_graph.collision_filter_manager(self._sg_context).Apply(decl)
 
     def step(self) -> None:
-        self._last = self._contacts_now()  # the discrete update's forces are those of the state it starts from
+        # the discrete update's forces are those of the state it starts from; the continuous plant's, sampled there
+        self._last = self._contacts_now()
         self.simulator.AdvanceTo(self.context.get_time() + self.timestep)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:

@@ -242,8 +242,10 @@ def resolution_warning(settings: MujocoSettings) -> str | None:
 ENGINES = ("mujoco", "drake", "dart")
 """The physics engines the biped can be built in, one per contact family: MuJoCo's soft convex
 constraint, Drake's compliant point contact (Hunt-Crossley), DART's rigid boxed LCP."""
-DRAKE_SOLVERS = ("sap", "tamsi", "lagged", "similar")
-"""Drake's discrete contact approximations (``MultibodyPlantConfig.discrete_contact_approximation``)."""
+DRAKE_SOLVERS = ("sap", "tamsi", "lagged", "similar", "continuous")
+"""Drake's discrete contact approximations (``MultibodyPlantConfig.discrete_contact_approximation``),
+and ``continuous``: the continuous-time plant (``time_step = 0``), its compliant point contact
+integrated with error control (Radau3 at ``DrakeSettings.accuracy``)."""
 DART_SOLVERS = ("dantzig",)
 """DART's boxed LCP solvers reachable from Python (``PgsBoxedLcpSolver`` has no constructor there)."""
 
@@ -257,7 +259,9 @@ def _check_positive(value, path: str) -> None:
 class DrakeSettings:
     """The biped in Drake (pydrake's MultibodyPlant loaded from the run's MJCF; SI units).
 
-    timestep: the discrete plant's step [s]. solver: one of ``DRAKE_SOLVERS``.
+    timestep: the discrete plant's step [s]; with ``solver = "continuous"``, the interval the
+      caller steps by (and the integrator's largest step). solver: one of ``DRAKE_SOLVERS``.
+    accuracy: ``continuous`` only: the error-controlled integrator's target accuracy.
     stiffness: point-contact stiffness [N/m] of each foot and of the floor (Drake combines the
       two in series), or None for the parser's default. dissipation: Hunt-Crossley dissipation
       [s/m], or None for the default. relaxation_time: SAP's [s] (None: the default; 0 bounces).
@@ -272,9 +276,13 @@ class DrakeSettings:
     relaxation_time: float | None = None
     friction: float = 1.0
     foot_radius: float = 0.002
+    accuracy: float = 1e-4
 
     def __post_init__(self) -> None:
         _check_positive(self.timestep, "drake.timestep")
+        _check_positive(self.accuracy, "drake.accuracy")
+        if self.accuracy >= 1:
+            raise SpecError(f"drake.accuracy: a relative accuracy below 1, got {self.accuracy!r}")
         _check_positive(self.friction, "drake.friction")
         _check_positive(self.foot_radius, "drake.foot_radius")
         if self.solver not in DRAKE_SOLVERS:

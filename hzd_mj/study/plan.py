@@ -47,7 +47,7 @@ SETTING_AXES = (
     "fine_after_s",
 )
 START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
-ENGINE_AXES = ("engine", "drake_solver", "drake_stiffness", "drake_dissipation", "drake_relaxation_time", "dart_restitution",
+ENGINE_AXES = ("engine", "drake_solver", "drake_stiffness", "drake_dissipation", "drake_relaxation_time", "drake_accuracy", "dart_restitution",
                "dart_split_impulse", "old_foot_released")
 """The engine of a point's walk (``engine``: mujoco, drake, dart) and each other engine's own
 contact settings; ``timestep``, ``friction`` and ``foot_radius`` are every engine's, and so is the

@@ -335,7 +335,7 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
     return settings_from(preset, **over), steps
 
 
-DRAKE_KEYS = ("name", "timestep", "solver", "stiffness", "dissipation", "relaxation_time", "friction", "foot_radius")
+DRAKE_KEYS = ("name", "timestep", "solver", "stiffness", "dissipation", "relaxation_time", "accuracy", "friction", "foot_radius")
 DART_KEYS = ("name", "timestep", "solver", "restitution", "split_impulse", "friction", "foot_radius")
 ENGINE_KEYS = {"mujoco": ("name",), "drake": DRAKE_KEYS, "dart": DART_KEYS}
 """The ``engine`` section's keys for each engine (MuJoCo's own settings are the ``mujoco`` section)."""
@@ -375,6 +375,8 @@ def parse_engine(value: Any, mujoco: MujocoSettings) -> EngineSettings | None:
     if sec.has("solver"):
         over["solver"] = sec.string("solver", "", DRAKE_SOLVERS if name == "drake" else DART_SOLVERS)
     if name == "drake":
+        if sec.has("accuracy"):
+            over["accuracy"] = sec.number("accuracy", positive=True)
         for key in ("stiffness", "dissipation", "relaxation_time"):
             if sec.has(key) and sec.value[key] is not None:  # null: Drake's default
                 over[key] = sec.number(key, positive=key != "relaxation_time")
