@@ -115,8 +115,8 @@ class EngineStepper:
 
     def _energy(self, i: int) -> None:
         data, idx = self._datas[i], self.idx[i]
-        data.qpos[list(idx.qpos)] = self.sims[i].state()[0]
-        data.qvel[list(idx.dof)] = self.sims[i].state()[1]
+        qpos, qvel = self.sims[i].state()  # one read per step: the engine copies its state out
+        data.qpos[list(idx.qpos)], data.qvel[list(idx.dof)] = qpos, qvel
         mujoco.mj_forward(self.models[i], data)  # energy is on in the run's MJCF (<flag energy="enable"/>)
         self.energy[i] = data.energy
 
