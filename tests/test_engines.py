@@ -246,7 +246,7 @@ def test_a_walk_refuses_a_timestep_that_does_not_divide_the_control_period():
     from hzd_mj.errors import SpecError
 
     with pytest.raises(SpecError, match=r"^dart\.timestep: the control period \(mujoco.control_dt = 0.001 s\) must be a whole number"):
-        walk_settings(PRESETS["validation"], DartSettings(timestep=3e-4))
+        walk_settings(PRESETS["validation"], DartSettings(timestep=3e-4), "dart")
 
 
 def _run(tmp_path, *args):

@@ -158,10 +158,10 @@ def test_every_module_names_its_public_api():
     assert not missing, missing
 
 
-SEAM = {"study": ("hzd_mj.engine.api", "hzd_mj.engine.settings"),
-        "product": ("hzd_mj.engine.api", "hzd_mj.engine.settings", "hzd_mj.engine.versions")}
+SEAM = {"study": ("hzd_mj.engine.api", "hzd_mj.engine.settings", "hzd_mj.engine.registry"),
+        "product": ("hzd_mj.engine.api", "hzd_mj.engine.settings", "hzd_mj.engine.registry", "hzd_mj.engine.versions")}
 """What each layer above the engine may import of it: its one door (``engine.api``), the pure
-data of its settings, and (the product) its supported versions."""
+data of its settings and of its registry of engines, and (the product) its supported versions."""
 
 
 def test_the_engine_seam():

@@ -72,19 +72,18 @@ from ..hzd.controller import ControllerParams
 from ..hzd.gait import BezierGait
 from ..hzd.zero_dynamics import ZeroDynamics
 from ..model.params import BipedParams
-from ..errors import UnsupportedEngineError
-from . import ablation, comparison, model_check
+from . import ablation, comparison, model_check, registry
 from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
 from .budget import BudgetUnavailable, FootstrikeTerms, GaitBudget
 from .comparison import StrikeComparison, WalkComparison, WalkSummary
-from .contact_sim import ContactSim, MujocoSim
+from .contact_sim import ContactSim
 from .contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
 from .coordinates import mujoco_state, seed_state, tip_state
 from .footstrike import FootStrike
 from .ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
 from .mjcf import JOINTS, Indices, build_model as _build
 from .drop import CASES, DropCase, DropResult, drop as _drop, single_contact_case, two_contact_case
-from .settings import ENGINES, DartSettings, DrakeSettings, MujocoSettings, engine_name, walk_settings
+from .settings import EngineSettings, MujocoSettings, walk_settings
 from .walker import Start, WalkResult, run_fleet, walk
 
 __all__ = [
@@ -166,7 +165,7 @@ def copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
 def walk_fleet(models: list[mujoco.MjModel], settings: list[MujocoSettings], starts: list[Start], gait: BezierGait,
                gains: ControllerParams, params: BipedParams, period_s: float, executor: str = "batch", nthread: int = 2, *,
                progress: Callable[[int, int, int], None] | None = None,
-               engines: list[DrakeSettings | DartSettings | None] | None = None) -> list[WalkResult]:
+               engines: list[EngineSettings | None] | None = None) -> list[WalkResult]:
     """Walk every simulation of a fleet to its end under the control law (``walker.run_fleet``).
 
     Args:
@@ -203,15 +202,10 @@ def walk_fleet(models: list[mujoco.MjModel], settings: list[MujocoSettings], sta
     return [out[i] for i in range(len(models))]
 
 
-def contact_engine_version(settings: DrakeSettings | DartSettings) -> str:
-    """The name and version of the engine ``settings`` are for ("drake 1.51.1", "dartpy 6.20.0")."""
-    if (why := engine_problem(engine_name(settings))) is not None:
-        raise UnsupportedEngineError(why)
-    if isinstance(settings, DrakeSettings):
-        from .drake_sim import version
-    else:
-        from .dart_sim import version
-    return version()
+def contact_engine_version(settings: EngineSettings) -> str:
+    """The name and version of the engine ``settings`` are for ("drake 1.51.1", "dartpy 6.20.0"),
+    from the registry (``registry.Engine.engine_version``)."""
+    return registry.engine_of(settings).engine_version()
 
 
 ABLATIONS = ablation.ABLATIONS
@@ -408,7 +402,7 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
               on_walk: Callable[[mujoco.MjModel, WalkResult], None] | None = None,
               on_compare: Callable[[], None] | None = None,
               progress: Callable[[int, int], None] | None = None,
-              engine: DrakeSettings | DartSettings | None = None) -> TwinRun:
+              engine: EngineSettings | None = None) -> TwinRun:
     """Build the run's MuJoCo model at the post-impact state of the orbit, check it against the
     analytic model, walk ``steps`` footstrikes under the control law, and compare every
     footstrike with the rigid impact map.
@@ -440,7 +434,7 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
 
     sim = None
     if engine is not None:
-        settings = walk_settings(settings, engine)
+        settings = walk_settings(settings, engine, registry.engine_of(engine).name)
         sim = contact_sim(params, engine)
     spec_model = mjcf.build_spec(params, settings)
     model = spec_model.compile()
@@ -456,7 +450,7 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
     else:
         assert engine is not None  # sim is built from it
         consistency = engine_consistency(sim, params)
-        effective = {"engine": sim.engine, "version": sim.version, **dataclasses.asdict(engine)}
+        effective = {"engine": registry.engine_of(engine).name, "version": sim.version, **dataclasses.asdict(engine)}
     if on_model is not None:
         on_model(consistency, effective)
     result = walker.walk(model, gait, gains, params, settings, q_plus, dq_plus, steps, zd.period_s, progress=progress, engine=sim)
@@ -469,11 +463,11 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
     cmp = comparison.compare(result, zd, gains, settings, idx, model.opt.timestep)
     return TwinRun(model=model, xml=xml, indices=idx, consistency=consistency, effective_contact=effective, walk=result,
                    q_seed=q_seed, dq_seed=dq_seed, comparison=cmp, settings=settings,
-                   engine="mujoco" if sim is None else sim.engine, engine_version=f"mujoco {mujoco.__version__}" if sim is None else sim.version)
+                   engine=registry.engine_of(engine).name, engine_version=f"mujoco {mujoco.__version__}" if sim is None else sim.version)
 
 
 def twin_ladder(zd: ZeroDynamics, gains: ControllerParams, settings: MujocoSettings, model: mujoco.MjModel,
-                gait_budget: Mapping[str, Any] | None, engine: DrakeSettings | DartSettings | None = None) -> dict[str, dict]:
+                gait_budget: Mapping[str, Any] | None, engine: EngineSettings | None = None) -> dict[str, dict]:
     """The ladder of control experiments on the run's model (``ladder.ladder``).
 
     Args:
@@ -511,49 +505,30 @@ def warp_device() -> str:
 
 def engine_problem(name: str) -> str | None:
     """Why engine ``name`` cannot run in this process (one line with its install command), or
-    None. MuJoCo is always there (hzd_mj needs it).
+    None (``registry.Engine.problem``).
 
     Args:
-      name: one of ``settings.ENGINES`` ("mujoco", "drake", "dart").
+      name: a registered engine's name (``registry.names()``: "mujoco", "drake", "dart", ...).
     Returns:
       One line, or None.
     """
-    if name == "mujoco":
-        return None
-    if name == "drake":
-        from . import drake_sim
-
-        return drake_sim.available()
-    if name == "dart":
-        from . import dart_sim
-
-        return dart_sim.available()
-    raise ValueError(f"unknown engine {name!r}; one of {', '.join(ENGINES)}")
+    return registry.get(name).problem()
 
 
-def contact_sim(params: BipedParams, settings: MujocoSettings | DrakeSettings | DartSettings) -> ContactSim:
-    """The biped in the engine its settings are for, stepped by the caller.
+def contact_sim(params: BipedParams, settings: MujocoSettings | EngineSettings) -> ContactSim:
+    """The biped in the engine its settings are for, stepped by the caller (the registry's
+    ``Engine.build``).
 
     Args:
       params: the biped.
-      settings: ``MujocoSettings`` (the run's MuJoCo model), ``DrakeSettings`` or ``DartSettings``.
+      settings: ``MujocoSettings`` (the run's MuJoCo model), or a registered engine's settings
+        record (``DrakeSettings``, ``DartSettings``, ...).
     Returns:
       A ``ContactSim``: state in MuJoCo's coordinates (root_x, root_z, root_pitch, hip_a, hip_b).
     Raises:
       ``UnsupportedEngineError`` when the engine is not installed (the line says how to install it).
     """
-    if isinstance(settings, MujocoSettings):
-        return MujocoSim(params, settings)
-    name = "drake" if isinstance(settings, DrakeSettings) else "dart"
-    if (why := engine_problem(name)) is not None:
-        raise UnsupportedEngineError(why)
-    if isinstance(settings, DrakeSettings):
-        from .drake_sim import DrakeSim
-
-        return DrakeSim(params, settings)
-    from .dart_sim import DartSim
-
-    return DartSim(params, settings)
+    return registry.engine_of(settings).build(params, settings)
 
 
 def engine_consistency(sim: ContactSim, params: BipedParams) -> dict:

@@ -29,12 +29,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
+from typing import Any, ClassVar, Protocol
 
 from .. import limits
 from ..errors import SpecError
 
-__all__ = ["ABLATION_SUBSETS", "CONES", "DART_SOLVERS", "DRAKE_SOLVERS", "ENGINES", "INTEGRATORS", "PRESETS", "DartSettings",
-           "DrakeSettings", "EngineSettings", "MujocoSettings", "engine_name", "overridden", "preset_label", "resolution_warning",
+__all__ = ["ABLATION_SUBSETS", "CONES", "DART_SOLVERS", "DRAKE_SOLVERS", "INTEGRATORS", "PRESETS", "DartSettings",
+           "DrakeSettings", "EngineSettings", "MujocoSettings", "overridden", "preset_label", "resolution_warning",
            "settings_from", "walk_settings"]
 
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
@@ -237,11 +238,9 @@ def resolution_warning(settings: MujocoSettings) -> str | None:
 
 
 # ---------------------------------------------------------------------------------------------
-# The other contact families: Drake (compliant point contact) and DART (rigid LCP)
+# The other contact families: Drake (compliant point contact) and DART (rigid LCP); the
+# engines themselves are entries of ``engine.registry``
 
-ENGINES = ("mujoco", "drake", "dart")
-"""The physics engines the biped can be built in, one per contact family: MuJoCo's soft convex
-constraint, Drake's compliant point contact (Hunt-Crossley), DART's rigid boxed LCP."""
 DRAKE_SOLVERS = ("sap", "tamsi", "lagged", "similar", "continuous")
 """Drake's discrete contact approximations (``MultibodyPlantConfig.discrete_contact_approximation``),
 and ``continuous``: the continuous-time plant (``time_step = 0``), its compliant point contact
@@ -325,27 +324,41 @@ class DartSettings:
             raise SpecError(f"dart.split_impulse: must be true or false, got {self.split_impulse!r}")
 
 
-EngineSettings = DrakeSettings | DartSettings
-"""The settings of a walk on another engine than MuJoCo."""
+class EngineSettings(Protocol):
+    """The settings of a walk on another engine than MuJoCo (``DrakeSettings``, ``DartSettings``,
+    or any registered engine's record, ``engine.registry``): what the walk loop's bookkeeping
+    model is built at (``walk_settings``). A frozen dataclass (``registry.Engine`` checks it)."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+    @property
+    def timestep(self) -> float:
+        """The physics step [s]."""
+
+    @property
+    def friction(self) -> float:
+        """The Coulomb coefficient of a foot on the floor."""
+
+    @property
+    def foot_radius(self) -> float:
+        """The feet's spheres [m]."""
 
 
-def engine_name(settings: MujocoSettings | DrakeSettings | DartSettings) -> str:
-    """The engine a settings object is for: "mujoco", "drake" or "dart"."""
-    return "mujoco" if isinstance(settings, MujocoSettings) else "drake" if isinstance(settings, DrakeSettings) else "dart"
-
-
-def walk_settings(mujoco: MujocoSettings, engine: EngineSettings) -> MujocoSettings:
+def walk_settings(mujoco: MujocoSettings, engine: EngineSettings, name: str = "engine") -> MujocoSettings:
     """The MuJoCo settings of a walk whose physics is ``engine`` (``engine_stepper``): the run's
     control period, the engine's timestep, friction and foot radius; MuJoCo's own switches
     (multi-rate, the old foot's friction, the held torque) off; ``old_foot_released``, a switch
     of the walk loop and so every engine's, as the run has it. Its model is the walk's
     bookkeeping (indices, foot switches, sensors, energies), not its physics.
 
+    Args:
+      mujoco: the run's MuJoCo settings; engine: the engine's settings record.
+      name: the section the engine's settings are read from, for the messages (``engine`` in a
+        gait file, the engine's name elsewhere).
     Raises:
       SpecError: the run's control period is not a whole number of the engine's timesteps
-        (the message names ``<engine>.timestep``).
+        (the message names ``<name>.timestep``).
     """
-    name = engine_name(engine)
     ratio = mujoco.control_dt / engine.timestep
     if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
         raise SpecError(f"{name}.timestep: the control period (mujoco.control_dt = {mujoco.control_dt:g} s) must be a whole "

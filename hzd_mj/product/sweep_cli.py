@@ -103,15 +103,16 @@ def main(argv: list[str] | None = None) -> int:
 
         path = Path(args.sweep)
         spec = load_sweep(path)
+        from ..engine import registry
         from ..engine.api import engine_problem
-        from ..engine.settings import engine_name
         from ..errors import UnsupportedEngineError
 
-        for name in sorted({engine_name(p.engine) for p in spec.points if p.engine is not None}):
+        engines = {registry.engine_of(p.engine).name: registry.engine_of(p.engine) for p in spec.points}
+        for name in sorted(n for n in engines if n != "mujoco"):
             if (why := engine_problem(name)) is not None:  # before any point: one line with the install command
                 raise UnsupportedEngineError(f"{path.name}: its points walk on {name}: {why}")
-        if args.executor == "warp" and any(p.engine is not None for p in spec.points):
-            raise SpecError("--executor warp: the sweep has points on Drake or DART; use the local or serial executor")
+        if args.executor == "warp" and (no := [e.label for e in engines.values() if not e.capabilities.warp]):
+            raise SpecError(f"--executor warp: the sweep has points on {' and '.join(no)}; use the local or serial executor")
         out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
         stage("points")
         run_sweep(spec, lambda: sweep_context(spec), path, out, args.executor, args.threads, args.address, args.chunk,

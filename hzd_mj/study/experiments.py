@@ -172,9 +172,10 @@ def _engine_columns(p: Point) -> dict:
     import dataclasses
     import json
 
-    from ..engine.settings import engine_name
+    from ..engine import registry
 
-    return {"engine": engine_name(p.engine), "engine_settings": json.dumps(dataclasses.asdict(p.engine), sort_keys=True)}
+    return {"engine": registry.engine_of(p.engine).name,
+            "engine_settings": json.dumps(dataclasses.asdict(p.engine), sort_keys=True)}
 
 
 def _stance_unforced_acceleration(zd, params: BipedParams) -> float:

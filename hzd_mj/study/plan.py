@@ -1,14 +1,15 @@
 """A sweep's plan: its experiment and its points, each with its MuJoCo settings and start
 perturbation (pure data; ``product.sweep_file`` parses sweep files into it).
 
-Axes (``AXES``): the contact and integration settings of ``engine.settings.MujocoSettings``
+Axes (``axes()``): the contact and integration settings of ``engine.settings.MujocoSettings``
 (``timeconst``/``dampratio`` for solref's standard form, ``stiffness``/``damping`` for its
 direct form, ``solimp``, or ``solimp_d`` for d0 = dwidth), a base ``preset`` per point, and
 the start perturbations ``start_dq_scale`` (the pre-impact velocity of the fixed point times
 this), ``start_torso_offset`` [rad] (added to the torso angle before the impact),
 ``push_force`` [N] on the torso, starting at phase ``push_phase`` of the first step for
-``push_duration`` [s]. ``engine`` walks the point on Drake or DART (``ENGINE_AXES``: their own
-settings; the point's MuJoCo settings are then its walk's bookkeeping, ``walk_settings``). The
+``push_duration`` [s]. ``engine`` walks the point on another registered engine
+(``engine_axes()``: each engine's own settings as ``<engine>_<key>``, from ``engine.registry``;
+the point's MuJoCo settings are then its walk's bookkeeping, ``walk_settings``). The
 experiments are ``study.experiments``'.
 """
 
@@ -19,10 +20,11 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..engine import registry
 from ..engine.settings import EngineSettings, MujocoSettings
 
 __all__ = [
-    "AXES", "DEFAULT_PUSH_DURATION_S", "ENGINE_AXES", "EXECUTORS", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
+    "DEFAULT_PUSH_DURATION_S", "EXECUTORS", "axes", "engine_axes", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
     "SweepSpec",
 ]
 
@@ -47,12 +49,21 @@ SETTING_AXES = (
     "fine_after_s",
 )
 START_AXES = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration")
-ENGINE_AXES = ("engine", "drake_solver", "drake_stiffness", "drake_dissipation", "drake_relaxation_time", "drake_accuracy", "dart_restitution",
-               "dart_split_impulse", "old_foot_released")
-"""The engine of a point's walk (``engine``: mujoco, drake, dart) and each other engine's own
-contact settings; ``timestep``, ``friction`` and ``foot_radius`` are every engine's, and so is the
-counterfactual ``old_foot_released`` (``MujocoSettings.old_foot_released``)."""
-AXES = SETTING_AXES + START_AXES + ENGINE_AXES
+
+
+def engine_axes() -> tuple[str, ...]:
+    """The engine of a point's walk (``engine``: a registered engine's name) and each registered
+    engine's own settings (``<engine>_<key>``, ``registry.sweep_axes``); ``timestep``,
+    ``friction`` and ``foot_radius`` are every engine's, and so is the counterfactual
+    ``old_foot_released`` (``MujocoSettings.old_foot_released``)."""
+    return ("engine", *registry.sweep_axes(), "old_foot_released")
+
+
+def axes() -> tuple[str, ...]:
+    """Every sweep axis, in the order a sweep report lists them: the MuJoCo settings, the start
+    perturbations, the engines' (``engine_axes``)."""
+    return SETTING_AXES + START_AXES + engine_axes()
+
 KINDS = ("footstrike", "walk", "poincare", "ladder", "ablation")
 EXECUTORS = ("local", "serial", "ray", "warp")
 """Where a sweep's chunks run (``study.runner``): the batch here, one simulation at a time, a Ray
@@ -121,9 +132,9 @@ class SweepSpec:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def varied(self) -> list[str]:
-        """Axes (names of AXES, in its order) that take more than one value across the points."""
+        """Axes (names of ``axes()``, in its order) that take more than one value across the points."""
         out = []
-        for axis in AXES:
+        for axis in axes():
             vals = {json.dumps(p.values.get(axis)) for p in self.points}
             if len(vals) > 1:
                 out.append(axis)

@@ -1,8 +1,10 @@
 """Which engine the figures and videos of the physical walk name ("MuJoCo", "Drake", "DART").
 
-A run walks one engine; its figure titles, legends and video banners say which. The run sets it
-for the duration of its figure and video stages (``naming(label)``); outside a run it is MuJoCo,
-the walk every folder written before other engines existed shows.
+A run walks one engine; its figure titles, legends and video banners say which, and a rigid
+contact's figures do not call its footstrike "soft". The run sets the engine (its registry
+entry, ``engine.registry``) for the duration of its figure and video stages
+(``naming(engine)``); outside a run it is MuJoCo, the walk every folder written before other
+engines existed shows.
 """
 
 from __future__ import annotations
@@ -11,24 +13,31 @@ import contextlib
 import threading
 from collections.abc import Iterator
 
-__all__ = ["current", "naming"]
+from ...engine import registry
+
+__all__ = ["current", "current_engine", "naming"]
 
 _LOCK = threading.Lock()
-_LABEL = ["MuJoCo"]
+_ENGINE = [registry.MUJOCO]
 
 
 def current() -> str:
-    """The engine the physical walk's figures name now."""
-    return _LABEL[0]
+    """The label of the engine the physical walk's figures name now ("MuJoCo")."""
+    return _ENGINE[0].label
+
+
+def current_engine() -> registry.Engine:
+    """The registry entry of the engine the physical walk's figures name now."""
+    return _ENGINE[0]
 
 
 @contextlib.contextmanager
-def naming(label: str) -> Iterator[None]:
-    """Name ``label`` in every figure and video drawn meanwhile (from any thread), then MuJoCo again."""
+def naming(engine: registry.Engine) -> Iterator[None]:
+    """Name ``engine`` in every figure and video drawn meanwhile (from any thread), then MuJoCo again."""
     with _LOCK:
-        previous, _LABEL[0] = _LABEL[0], label
+        previous, _ENGINE[0] = _ENGINE[0], engine
     try:
         yield
     finally:
         with _LOCK:
-            _LABEL[0] = previous
+            _ENGINE[0] = previous

@@ -774,7 +774,7 @@ def gait_budget(budget: dict, path: Path) -> Path | None:
             va="top" if measured < 0 else "bottom", fontsize=9, fontweight="bold")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xticks(range(k + 1))
-    rigid = engine_label.current() == "DART"  # a rigid contact: its footstrike and stance are not "soft"
+    rigid = engine_label.current_engine().capabilities.rigid  # a rigid contact: its footstrike and stance are not "soft"
     ax.set_xticklabels([BUDGET_LABELS[n].replace("soft ", "") if rigid else BUDGET_LABELS[n] for n in names]
                        + ["measured\n(converged)"], fontsize=8)
     ax.set_ylabel(f"period gap, {engine_label.current()} vs HZD orbit [%]")

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from ... import __version__, limits
-from ...engine.settings import (CONES, DART_SOLVERS, DRAKE_SOLVERS, ENGINES, INTEGRATORS, PRESETS, DartSettings, DrakeSettings,
-                                EngineSettings, MujocoSettings, settings_from, walk_settings)
+from ...engine import registry
+from ...engine.settings import CONES, INTEGRATORS, PRESETS, EngineSettings, MujocoSettings, settings_from, walk_settings
 from ...errors import ParameterError, SpecError
 from ...hzd.controller import ControllerParams
 from ...hzd.gait import BezierGait, from_seed_f, from_step_length
@@ -33,8 +33,8 @@ from ..figures.render_settings import RenderSettings
 
 __all__ = ["resolved_gait_file", 
     "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
-    "DART_KEYS", "DRAKE_KEYS", "ENGINE_KEYS", "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
-    "at_section", "engine_override", "load_spec", "parse_engine", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
+    "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
+    "at_section", "engine_keys", "engine_override", "load_spec", "parse_engine", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
     "parse_spec", "parse_text", "read_gait_file", "resolve_gait", "ResolvedGait", "RunSpec",
 ]
 
@@ -101,8 +101,9 @@ class RunSpec:
       mujoco_steps: footstrikes to walk in MuJoCo (``mujoco.steps``), or None for ``simulation.steps``.
       render: the videos' settings (``render``).
       raw: the decoded file, as read.
-      engine: the engine of the physical walk (``engine``): ``DrakeSettings`` or
-        ``DartSettings``, or None for MuJoCo (whose settings are ``mujoco``).
+      engine: the engine of the physical walk (``engine``): a registered engine's settings
+        record (``DrakeSettings``, ``DartSettings``, ...), or None for MuJoCo (whose settings
+        are ``mujoco``).
     """
 
     name: str
@@ -115,12 +116,17 @@ class RunSpec:
     mujoco_steps: int | None = None  # footstrikes to walk in MuJoCo (default: simulation.steps)
     render: RenderSettings = field(default_factory=RenderSettings)
     raw: dict = field(repr=False, default_factory=dict)
-    engine: EngineSettings | None = None  # the walk on Drake or DART (``engine``), or None: MuJoCo
+    engine: EngineSettings | None = None  # the walk on another registered engine (``engine``), or None: MuJoCo
+
+    @property
+    def engine_entry(self) -> registry.Engine:
+        """The registered engine the physical walk runs on (``engine.registry``)."""
+        return registry.engine_of(self.engine)
 
     @property
     def engine_name(self) -> str:
-        """The engine the physical walk runs on: "mujoco", "drake" or "dart"."""
-        return "mujoco" if self.engine is None else "drake" if isinstance(self.engine, DrakeSettings) else "dart"
+        """The engine the physical walk runs on: "mujoco", "drake", "dart", or another registered one."""
+        return self.engine_entry.name
 
 
 def parse_model(value: Any) -> BipedParams:
@@ -335,62 +341,47 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
     return settings_from(preset, **over), steps
 
 
-DRAKE_KEYS = ("name", "timestep", "solver", "stiffness", "dissipation", "relaxation_time", "accuracy", "friction", "foot_radius")
-DART_KEYS = ("name", "timestep", "solver", "restitution", "split_impulse", "friction", "foot_radius")
-ENGINE_KEYS = {"mujoco": ("name",), "drake": DRAKE_KEYS, "dart": DART_KEYS}
-"""The ``engine`` section's keys for each engine (MuJoCo's own settings are the ``mujoco`` section)."""
+def engine_keys() -> dict[str, tuple[str, ...]]:
+    """The ``engine`` section's keys of each registered engine (``name`` first; MuJoCo's own
+    settings are the ``mujoco`` section)."""
+    return {name: registry.get(name).section_keys for name in registry.names()}
 
 
 def parse_engine(value: Any, mujoco: MujocoSettings) -> EngineSettings | None:
     """The ``engine`` section: which engine walks the biped, and that engine's settings (SI).
 
     ``{"name": "mujoco"}`` (or no section) is MuJoCo with the ``mujoco`` section's settings;
-    ``{"name": "drake", ...}`` and ``{"name": "dart", ...}`` take ``DrakeSettings`` and
-    ``DartSettings`` fields, each range checked by those classes. The friction and the foot
-    radius default to the ``mujoco`` section's, so that every engine walks the same biped on
-    the same floor; the control period is the run's (``mujoco.control_dt``), a whole number of
-    the engine's timesteps.
+    ``{"name": "drake", ...}``, ``{"name": "dart", ...}`` or any other registered engine's name
+    take that engine's keys (``registry.Engine.keys``: each checked for its type here, its
+    range by the engine's settings record). The friction and the foot radius default to the
+    ``mujoco`` section's, so that every engine walks the same biped on the same floor; the
+    control period is the run's (``mujoco.control_dt``), a whole number of the engine's timesteps.
 
     Args:
       value: the decoded section (an object); mujoco: the run's MuJoCo settings.
     Returns:
       The engine's settings, or None for MuJoCo.
     """
-    every = tuple(dict.fromkeys(k for keys in ENGINE_KEYS.values() for k in keys))
-    name = Section(value, "engine", every).string("name", "", ENGINES)
+    keys = engine_keys()
+    every = tuple(dict.fromkeys(k for ks in keys.values() for k in ks))
+    name = Section(value, "engine", every).string("name", "", registry.names())
     if not name:
-        raise SpecError(f"engine.name: missing; one of {', '.join(ENGINES)}")
+        raise SpecError(f"engine.name: missing; one of {', '.join(registry.names())}")
     for key in value:
-        if key not in ENGINE_KEYS[name]:
-            owners = [e for e in ENGINES if key in ENGINE_KEYS[e]]
-            settings_of = "MuJoCo's are the mujoco section's" if name == "mujoco" else f"{name}'s keys: {', '.join(ENGINE_KEYS[name][1:])}"
+        if key not in keys[name]:
+            owners = [e for e in keys if key in keys[e]]
+            settings_of = "MuJoCo's are the mujoco section's" if name == "mujoco" else f"{name}'s keys: {', '.join(keys[name][1:])}"
             raise SpecError(f"engine.{key}: a setting of {' and '.join(owners)}, not of {name} ({settings_of})")
-    sec = Section(value, "engine", ENGINE_KEYS[name])
-    if name == "mujoco":
+    entry = registry.get(name)
+    if entry.settings is None:
         return None
     over: dict[str, Any] = {"friction": mujoco.friction, "foot_radius": mujoco.foot_radius}
-    for key in ("timestep", "friction", "foot_radius"):
-        if sec.has(key):
-            over[key] = sec.number(key, positive=True)
-    if sec.has("solver"):
-        over["solver"] = sec.string("solver", "", DRAKE_SOLVERS if name == "drake" else DART_SOLVERS)
-    if name == "drake":
-        if sec.has("accuracy"):
-            over["accuracy"] = sec.number("accuracy", positive=True)
-        for key in ("stiffness", "dissipation", "relaxation_time"):
-            if sec.has(key) and sec.value[key] is not None:  # null: Drake's default
-                over[key] = sec.number(key, positive=key != "relaxation_time")
-    else:
-        if sec.has("restitution"):
-            over["restitution"] = sec.number("restitution")
-        if sec.has("split_impulse"):
-            flag = sec.value["split_impulse"]
-            if not isinstance(flag, bool):
-                raise SpecError(f"engine.split_impulse: expected true or false, got {kind_of(flag)}")
-            over["split_impulse"] = flag
+    for setting in entry.keys:
+        if setting.key in value and not (value[setting.key] is None and setting.nullable):  # null: the engine's default
+            over[setting.key] = setting.parse(value[setting.key], f"engine.{setting.key}")
     try:
-        settings: EngineSettings = DrakeSettings(**over) if name == "drake" else DartSettings(**over)
-        walk_settings(mujoco, settings)  # the control period is a whole number of its timesteps
+        settings: EngineSettings = entry.settings(**over)
+        walk_settings(mujoco, settings, name)  # the control period is a whole number of its timesteps
     except SpecError as err:  # the settings name themselves "drake.X": in the gait file they are "engine.X"
         raise SpecError(re.sub(rf"^{name}\.", "engine.", str(err))) from None
     return settings
@@ -402,8 +393,8 @@ def engine_override(spec: "RunSpec", name: str) -> "RunSpec":
     friction and foot radius)."""
     from dataclasses import replace
 
-    if name not in ENGINES:
-        raise SpecError(f"--engine: one of {', '.join(ENGINES)}, got {name!r}")
+    if name not in registry.names():
+        raise SpecError(f"--engine: one of {', '.join(registry.names())}, got {name!r}")
     if name == spec.engine_name:
         return spec
     return replace(spec, engine=parse_engine({"name": name}, spec.mujoco))
@@ -594,5 +585,6 @@ def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
         },
         "mujoco": {**{k: v for k, v in spec.mujoco.as_dict().items()}, **({"steps": spec.mujoco_steps} if spec.mujoco_steps else {})},
         "render": {k: getattr(spec.render, k) for k in spec.render.__dataclass_fields__ if getattr(spec.render, k) is not None},
+        **({"engine": registry.section_of(spec.engine)} if spec.engine is not None else {}),  # rerun: the same engine
     }
     return out

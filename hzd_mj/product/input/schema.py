@@ -3,7 +3,8 @@
 usage: python -m hzd_mj.product.input.schema [--write]
 
 The schemas are built here from the parsers' own key lists and choices (gait_file.*_KEYS,
-sweep_file.TOP_KEYS and EXPERIMENT_KEYS, study.plan.AXES, engine.settings.PRESETS, ...), so a
+sweep_file.TOP_KEYS and EXPERIMENT_KEYS, study.plan.axes(), engine.settings.PRESETS, and each
+registered engine's keys from engine.registry), so a
 key the parser reads is a key the schema names. What a JSON Schema cannot say (a Bézier q3 as
 long as q2, solref in one form or the other, a gait with a periodic orbit) stays the parser's:
 a file the schema accepts can still be refused with a one-line message, never the other way
@@ -21,9 +22,10 @@ import sys
 from pathlib import Path
 
 from ... import limits
-from ...engine.settings import ABLATION_SUBSETS, CONES, DART_SOLVERS, DRAKE_SOLVERS, ENGINES, INTEGRATORS, PRESETS
+from ...engine import registry
+from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS
 from ...jsonfile import NAME_PATTERN
-from ...study.plan import AXES, KINDS
+from ...study.plan import KINDS, axes
 from . import gait_file as gf, sweep_file as sf
 
 __all__ = ["SCHEMA_DIR", "gait_schema", "main", "schema_text", "sweep_schema"]
@@ -120,26 +122,12 @@ def _mujoco() -> dict:
 
 
 def _engine() -> dict:
-    """The ``engine`` section: one form per engine, told apart by ``name``."""
-    common = {"timestep": _doc(POSITIVE, "physics timestep [s]; the control period is a whole number of them"),
-              "friction": _doc(POSITIVE, "Coulomb coefficient of a foot on the floor (default: mujoco.friction)"),
-              "foot_radius": _doc(POSITIVE, "sphere foot radius [m] (default: mujoco.foot_radius)")}
-    nullable = {"oneOf": [POSITIVE, {"type": "null"}]}
-    forms = [
-        _section(gf.ENGINE_KEYS["mujoco"], {"name": {"const": "mujoco"}}, required=("name",),
-                 doc="MuJoCo, with the mujoco section's settings"),
-        _section(gf.DRAKE_KEYS, {"name": {"const": "drake"}, **common, "solver": {"enum": list(DRAKE_SOLVERS)},
-                                 "stiffness": _doc(nullable, "point-contact stiffness [N/m] (null: Drake's default)"),
-                                 "dissipation": _doc(nullable, "Hunt-Crossley dissipation [s/m] (null: Drake's default)"),
-                                 "relaxation_time": _doc({"oneOf": [NONNEG, {"type": "null"}]}, "SAP's relaxation time [s]"),
-                                 "accuracy": _doc({"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": 1},
-                                                  "solver continuous only: the error-controlled integrator's target accuracy")},
-                 required=("name",), doc="Drake: compliant point contact (pip install -e '.[drake]')"),
-        _section(gf.DART_KEYS, {"name": {"const": "dart"}, **common, "solver": {"enum": list(DART_SOLVERS)},
-                                "restitution": {"type": "number", "minimum": 0, "maximum": 1},
-                                "split_impulse": {"type": "boolean"}},
-                 required=("name",), doc="DART: rigid contact as a boxed LCP (pip install -e '.[dart]')"),
-    ]
+    """The ``engine`` section: one form per registered engine, told apart by ``name``."""
+    forms = []
+    for name in registry.names():
+        e = registry.get(name)
+        forms.append(_section(e.section_keys, {"name": {"const": name}, **{s.key: s.schema() for s in e.keys}},
+                              required=("name",), doc=e.doc or f"{e.label}: {e.family}"))
     return {"oneOf": forms, "description": "the engine of the physical walk (docs/engines.md); default MuJoCo"}
 
 
@@ -174,7 +162,7 @@ def gait_schema() -> dict:
             "$defs": {"gait_start": _gait_forms(False)}, **out}
 
 
-AXIS_SCHEMAS = {
+AXIS_SCHEMAS: dict[str, dict] = {
     "preset": {"enum": list(PRESETS)}, "integrator": {"enum": list(INTEGRATORS)}, "cone": {"enum": list(CONES)},
     "old_foot_frictionless": {"type": "boolean"}, "old_foot_released": {"type": "boolean"}, "solimp": _numbers(5),
     "start_torso_offset": {"type": "number", "minimum": -1, "maximum": 1}, "push_force": {"type": "number", "minimum": -1e5, "maximum": 1e5},
@@ -182,15 +170,23 @@ AXIS_SCHEMAS = {
     "push_duration": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
     "push_phase": {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
     "fine_before_s": {"type": "number", "minimum": 0, "maximum": 1}, "fine_after_s": {"type": "number", "minimum": 0, "maximum": 1},
-    "engine": {"enum": list(ENGINES)}, "drake_solver": {"enum": list(DRAKE_SOLVERS)}, "dart_split_impulse": {"type": "boolean"},
-    "drake_relaxation_time": NONNEG, "dart_restitution": {"type": "number", "minimum": 0, "maximum": 1},
 }
-"""Sweep axes whose values are not simply positive numbers."""
+"""MuJoCo's sweep axes whose values are not simply positive numbers (``engine`` and each
+engine's own axes are the registry's: ``_axis_schema``)."""
+
+
+def _axis_schema(axis: str) -> dict:
+    if axis == "engine":
+        return {"enum": list(registry.names())}
+    if (setting := registry.sweep_axes().get(axis)) is not None:
+        return setting.value_schema()
+    return AXIS_SCHEMAS.get(axis, POSITIVE)
 
 
 def sweep_schema() -> dict:
-    """The JSON Schema of a sweep file (built from ``sweep_file``'s key lists and ``study.plan.AXES``)."""
-    axis = {a: AXIS_SCHEMAS.get(a, POSITIVE) for a in AXES}
+    """The JSON Schema of a sweep file (built from ``sweep_file``'s key lists and ``study.plan.axes()``)."""
+    names = axes()
+    axis = {a: _axis_schema(a) for a in names}
     props = {
         "$schema": {"type": "string"},
         "name": {"type": "string", "pattern": f"^{NAME_PATTERN.pattern}$"},
@@ -203,9 +199,9 @@ def sweep_schema() -> dict:
             "subsets": _doc({"enum": list(ABLATION_SUBSETS)}, "ablation: each ablation alone and all together, or every subset"),
         }, required=("kind",)),
         "base": _mujoco(),
-        "grid": _section(AXES, {a: {"type": "array", "minItems": 1, "items": s} for a, s in axis.items()},
+        "grid": _section(names, {a: {"type": "array", "minItems": 1, "items": s} for a, s in axis.items()},
                          doc="axis: [values]; the sweep is their product"),
-        "points": {"type": "array", "items": _section(AXES, axis)},
+        "points": {"type": "array", "items": _section(names, axis)},
         "chunk": _int(1),
     }
     out = _section(sf.TOP_KEYS, props, required=("gait", "experiment"))

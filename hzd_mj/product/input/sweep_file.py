@@ -14,7 +14,7 @@ A sweep file names a base gait file, an experiment and the settings to vary::
     }
 
 The grid is the Cartesian product of its axes, in the order written (the last varies
-fastest); ``points`` are appended. Axes (``AXES``): the contact and integration settings
+fastest); ``points`` are appended. Axes (``plan.axes()``): the contact and integration settings
 of ``engine.settings.MujocoSettings`` (``timeconst``/``dampratio`` for solref's standard form,
 ``stiffness``/``damping`` for its direct form, ``solimp``, or ``solimp_d`` for d0 = dwidth), a
 base ``preset`` per point, and the start perturbations ``start_dq_scale`` (the pre-impact
@@ -56,11 +56,12 @@ from pathlib import Path
 from typing import Any
 
 from ... import limits
-from ...engine.settings import (ABLATION_SUBSETS, CONES, DRAKE_SOLVERS, ENGINES, INTEGRATORS, PRESETS, EngineSettings, MujocoSettings,
-                               settings_from, walk_settings)
+from ...engine import registry
+from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS, EngineSettings, MujocoSettings, settings_from, walk_settings
 from ...errors import SpecError
 from ...jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
-from ...study.plan import AXES, DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
+from ...study import plan
+from ...study.plan import DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
 
 __all__ = ["EXPERIMENT_KEYS", "FOOTSTRIKE_SPAN_S", "TOP_KEYS", "check_point_work", "load_sweep", "parse_sweep", "point_simulated_s",
            "sweep_context"]
@@ -71,14 +72,22 @@ EXPERIMENT_KEYS = ("kind", "steps", "analytic", "random_states", "seed", "dq_spr
                    "subsets")
 
 
-CHOICE_AXES: dict[str, tuple[str, ...]] = {"engine": ENGINES, "drake_solver": DRAKE_SOLVERS, "preset": tuple(PRESETS),
-                                           "integrator": INTEGRATORS, "cone": CONES}
-"""The axes whose values are names, and the names each takes."""
-FLAG_AXES = ("old_foot_frictionless", "old_foot_released", "dart_split_impulse")
-"""The axes whose values are true or false."""
+CHOICE_AXES: dict[str, tuple[str, ...]] = {"preset": tuple(PRESETS), "integrator": INTEGRATORS, "cone": CONES}
+"""The MuJoCo axes whose values are names, and the names each takes (``engine`` takes the
+registered engines' names; each engine's own axes are typed by its ``registry.Setting``)."""
+FLAG_AXES = ("old_foot_frictionless", "old_foot_released")
+"""The MuJoCo axes whose values are true or false."""
 
 
 def _axis_value(axis: str, value: Any, path: str) -> Any:
+    if axis == "engine":
+        if value not in registry.names():
+            raise SpecError(f"{path}: must be one of {', '.join(registry.names())}, got {kind_of(value)}")
+        return value
+    if (setting := registry.sweep_axes().get(axis)) is not None:  # an engine's own: its type here, its range by its record
+        if setting.nullable and value is None:
+            raise SpecError(f"{path}: a sweep gives every point a value ({setting.key} null is the engine's default: leave the axis out)")
+        return setting.parse(value, path)
     if axis in CHOICE_AXES:
         if value not in CHOICE_AXES[axis]:
             raise SpecError(f"{path}: must be one of {', '.join(CHOICE_AXES[axis])}, got {kind_of(value)}")
@@ -87,8 +96,6 @@ def _axis_value(axis: str, value: Any, path: str) -> Any:
         if not isinstance(value, bool):
             raise SpecError(f"{path}: expected true or false, got {kind_of(value)}")
         return value
-    if axis in ("drake_relaxation_time", "dart_restitution"):
-        return number(value, path)  # their ranges are DrakeSettings' and DartSettings'
     if axis == "solimp":
         return list(numbers(value, path, length=5))
     if axis == "start_torso_offset":
@@ -163,12 +170,12 @@ def _settings(values: dict, base: MujocoSettings, path: str) -> MujocoSettings:
 def _engine(values: dict, settings: MujocoSettings, path: str) -> tuple[MujocoSettings, EngineSettings | None]:
     """A point's engine (None: MuJoCo) and its MuJoCo settings (the walk's bookkeeping on another engine)."""
     name = values.get("engine", "mujoco")
-    prefix = {"drake": "drake_", "dart": "dart_"}
+    own = {axis: (other, key) for other in registry.names() for axis, key in
+           ((a, s.key) for a, s in registry.get(other).axes.items())}
     for axis in values:
-        for other, pre in prefix.items():
-            if axis.startswith(pre) and name != other:
-                raise SpecError(f"{path}: {axis} is a setting of {other}, and this point walks on {name}")
-    if name == "mujoco":
+        if axis in own and own[axis][0] != name:
+            raise SpecError(f"{path}: {axis} is a setting of {own[axis][0]}, and this point walks on {name}")
+    if registry.get(name).settings is None:
         return settings, None
     from .gait_file import parse_engine
 
@@ -176,14 +183,14 @@ def _engine(values: dict, settings: MujocoSettings, path: str) -> tuple[MujocoSe
     if "timestep" in values:
         section["timestep"] = values["timestep"]
     for axis, v in values.items():
-        if axis.startswith(prefix[name]):
-            section["solver" if axis == "drake_solver" else axis[len(prefix[name]):]] = v
+        if axis in own:
+            section[own[axis][1]] = v
     try:
         engine = parse_engine(section, settings)
     except SpecError as err:
         raise SpecError(f"{path}: {err}") from None
-    assert engine is not None  # the section names drake or dart
-    return walk_settings(settings, engine), engine
+    assert engine is not None  # the section names an engine with settings of its own
+    return walk_settings(settings, engine, name), engine
 
 
 def _describe(values: dict) -> str:
@@ -258,7 +265,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
     grid = sec.value.get("grid", {})
     if not isinstance(grid, dict):
         raise SpecError(f"grid: expected an object of axis: [values], got {kind_of(grid)}")
-    gsec = Section(grid, "grid", AXES)
+    gsec = Section(grid, "grid", plan.axes())
     axes = []
     for axis, values in gsec.value.items():
         if not isinstance(values, list) or not values:
@@ -275,7 +282,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
     if not isinstance(extra, list):
         raise SpecError(f"points: expected a list of objects, got {kind_of(extra)}")
     for i, item in enumerate(extra):
-        psec = Section(item, f"points[{i}]", AXES)
+        psec = Section(item, f"points[{i}]", plan.axes())
         combos.append({axis: _axis_value(axis, v, f"points[{i}].{axis}") for axis, v in psec.value.items()})
     if not combos:
         combos = [{}]
@@ -289,11 +296,13 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
         elif "push_phase" in values or "push_duration" in values:
             raise SpecError(f"{where}: push_phase and push_duration need push_force")
         points.append(Point(k, values, settings, values.get("start_dq_scale", 1.0), values.get("start_torso_offset", 0.0), push, engine))
-    if kind not in ("walk", "footstrike") and any(p.engine is not None for p in points):
-        raise SpecError(f"grid: the engine axis applies to walk and footstrike experiments; {kind} is MuJoCo's (its walks use "
-                        "MuJoCo's own settings)")
-    if any(p.engine is not None and p.push is not None for p in points):
-        raise SpecError("grid: a push on the torso is implemented on MuJoCo only, not on Drake or DART")
+    for p in points:
+        entry = registry.engine_of(p.engine)
+        if kind not in entry.capabilities.sweep_kinds:
+            raise SpecError(f"grid: the engine axis applies to {' and '.join(entry.capabilities.sweep_kinds)} experiments on "
+                            f"{entry.name}; {kind} is MuJoCo's (its walks use MuJoCo's own settings)")
+        if p.push is not None and not entry.capabilities.push:
+            raise SpecError(f"grid: a push on the torso is implemented on MuJoCo only, not on {entry.label}")
     if kind == "footstrike" and any(p.push is not None or p.start_dq_scale != 1.0 or p.start_torso_offset != 0.0 for p in points):
         raise SpecError("grid: start perturbations and pushes apply to walk and poincare experiments; footstrike uses random_states")
     step_s = _step_duration(gait_spec)

@@ -10,26 +10,31 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+from ...engine import registry
 from ...errors import SpecError
 from .captions import FIGURE_CAPTIONS, VIDEO_CAPTIONS
 from .document import get, read_regular_file
 
-__all__ = ["ENGINE_LABELS", "RunFolder", "engine_label", "engine_of", "load_run", "walk_section", "walk_section_raw"]
-
-ENGINE_LABELS = {"mujoco": "MuJoCo", "drake": "Drake", "dart": "DART"}
-"""Each engine's name as the report writes it."""
-
+__all__ = ["RunFolder", "engine_label", "engine_of", "load_run", "walk_section", "walk_section_raw"]
 
 def engine_of(metrics: dict) -> str:
     """The engine of the run's physical walk: metrics.json's ``engine.name`` ("mujoco", "drake",
-    "dart"); "mujoco" in a folder written before the key existed (MuJoCo was the only one)."""
+    "dart", or another registered engine's); also the name of an engine not registered in this
+    process whose walk section the folder holds; "mujoco" in a folder written before the key
+    existed (MuJoCo was the only one)."""
     name = get(metrics, "engine", "name")
-    return name if name in ENGINE_LABELS else "mujoco"
+    if not isinstance(name, str):
+        return "mujoco"
+    if name in registry.names() or (name.isidentifier() and isinstance(metrics.get(name), dict)):
+        return name
+    return "mujoco"
 
 
 def engine_label(metrics: dict) -> str:
-    """The physical walk's engine as the report writes it ("MuJoCo", "Drake", "DART")."""
-    return ENGINE_LABELS[engine_of(metrics)]
+    """The physical walk's engine as the report writes it (the registry's label: "MuJoCo",
+    "Drake", "DART"; an engine not registered here by its name)."""
+    name = engine_of(metrics)
+    return registry.get(name).label if name in registry.names() else name
 
 
 def walk_section_raw(metrics: dict) -> Any:

@@ -32,13 +32,12 @@ from ..figures.render_settings import threaded_gl
 from ..report.verdicts import verdicts
 from .staging import Background, StageClock, video_stage
 from .summary import environment
-from ..report.reader import ENGINE_LABELS
 
 if TYPE_CHECKING:  # the engine imports mujoco: a run without the MuJoCo stages never does
     from ...engine.api import WalkResult
 
 __all__ = [
-    "ENGINE_ABLATION", "check_budget", "engine_metrics", "environment", "mujoco_stage", "MujocoStage", "Options", "Progress",
+    "check_budget", "engine_ablation", "engine_metrics", "environment", "mujoco_stage", "MujocoStage", "Options", "Progress",
     "run", "RunOutcome", "write_json",
 ]
 
@@ -251,10 +250,10 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     mujoco_section = None
     video_section = None
     engine_record = None
-    with engine_label.naming(ENGINE_LABELS[spec.engine_name]):  # the figures and videos name the engine that walked
+    with engine_label.naming(spec.engine_entry):  # the figures and videos name the engine that walked
         if options.mujoco:
-            options.enter(ENGINE_LABELS[spec.engine_name])
-            clock.mark(f"{ENGINE_LABELS[spec.engine_name]} walk")
+            options.enter(spec.engine_entry.label)
+            clock.mark(f"{spec.engine_entry.label} walk")
             video_checks: list[dict] = []
             job: list[Background] = []
 
@@ -321,10 +320,12 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     return RunOutcome(metrics=out, exit_code=exit_code)
 
 
-ENGINE_ABLATION = ("--ablation: the ablation ladder walks MuJoCo without each of its ingredients (its contact's time constant, "
-                   "the rolling foot, ...), which Drake and DART do not have; run it with engine mujoco, and see "
-                   "sweeps/engines.json for each engine's convergence to the rigid limit")
-"""Why --ablation is refused on another engine (one line)."""
+def engine_ablation(label: str) -> str:
+    """Why --ablation is refused on an engine without the capability (one line; ``label``: the
+    engine's, "Drake")."""
+    return ("--ablation: the ablation ladder walks MuJoCo without each of its ingredients (its contact's time constant, "
+            f"the rolling foot, ...), which {label} does not have; run it with engine mujoco, and see "
+            "sweeps/engines.json for each engine's convergence to the rigid limit")
 
 
 def engine_metrics(spec: RunSpec, section: dict | None) -> dict | None:
@@ -422,8 +423,8 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
     if not options.mujoco:
         return
     mj = spec.mujoco
-    if options.ablation and spec.engine is not None:
-        raise SpecError(ENGINE_ABLATION)
+    if options.ablation and not spec.engine_entry.capabilities.ablation:
+        raise SpecError(engine_ablation(spec.engine_entry.label))
     if options.ablation:
         from ...engine import api
 
@@ -490,7 +491,7 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
     from ...engine.settings import preset_label, resolution_warning
 
     params, settings = spec.model, spec.mujoco
-    label = ENGINE_LABELS[spec.engine_name]
+    label = spec.engine_entry.label
     steps = spec.mujoco_steps or sim.steps
     if not zd.fixed_point_exists:
         progress.stage(f"{label} walk skipped: the gait has no periodic orbit to start from")
@@ -565,7 +566,7 @@ def _compare_and_finish(spec, settings, model, zd, *, params, strikes, cmp, resu
     rungs = api.twin_ladder(zd, spec.controller, settings, model, gait_budget, engine=spec.engine)
     summary = cmp["summary"]
     within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
-    engine = ENGINE_LABELS[spec.engine_name]
+    engine = spec.engine_entry.label
     if cmp["impacts"]:
         checks.append({"name": f"{engine} footstrikes match the ideal impact within {100 * IMPACT_TOLERANCE:g} %", "passed": within,
                        "detail": None if within else f"worst post-impact velocity error {100 * summary['worst_velocity_error']:.3g} %",

@@ -55,7 +55,9 @@ def parser() -> cli.OneLineParser:
     p.add_argument("gait", help="gait file (JSON), e.g. gaits/optimized.json")
     p.add_argument("--out", help="run folder (default runs/<name>/)")
     p.add_argument("--steps", type=int, help="override simulation.steps (and mujoco.steps)")
-    p.add_argument("--engine", choices=("mujoco", "drake", "dart"),
+    from ...engine import registry  # pure data: the engines' names, no engine imported
+
+    p.add_argument("--engine", choices=registry.names(),
                    help="the engine of the physical walk (default: the gait file's \"engine\", else mujoco); docs/engines.md")
     p.add_argument("--no-mujoco", action="store_true", help="skip the MuJoCo stages (the physical walk, on any engine)")
     p.add_argument("--no-video", action="store_true", help="skip the videos")
@@ -97,10 +99,10 @@ def _main(args, stage: cli.Stage) -> int:
     spec = spec_mod.parse_text(text, args.gait)
     if args.engine is not None:
         spec = spec_mod.engine_override(spec, args.engine)
-    if args.ablation and spec.engine is not None:
-        from .pipeline import ENGINE_ABLATION
+    if args.ablation and not spec.engine_entry.capabilities.ablation:
+        from .pipeline import engine_ablation
 
-        raise SpecError(ENGINE_ABLATION)
+        raise SpecError(engine_ablation(spec.engine_entry.label))
     if not args.no_mujoco and spec.engine is not None:
         from ...engine import api
 

@@ -16,11 +16,29 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["COLORS", "FAMILY", "SETTLED", "figure", "read_csv", "rigid_limit", "summarize", "table_rows", "tables", "walk_rows"]
+from ...engine import registry
 
-FAMILY = {"mujoco": "MuJoCo: soft convex constraint", "drake": "Drake: compliant point contact", "dart": "DART: rigid boxed LCP"}
-"""Each family's contact model, as the figure's legend names it."""
-COLORS = {"mujoco": "tab:blue", "drake": "tab:orange", "dart": "tab:green"}
+__all__ = ["SETTLED", "engine_color", "family", "figure", "read_csv", "rigid_limit", "summarize", "table_rows", "tables", "walk_rows"]
+
+PALETTE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+"""The engines' colours, in the registry's order (MuJoCo blue, Drake orange, DART green)."""
+
+
+def family(name: str) -> str:
+    """An engine's contact model as the figure's legend names it ("DART: rigid boxed LCP"); an
+    engine not registered here by its name."""
+    if name not in registry.names():
+        return name
+    e = registry.get(name)
+    return f"{e.label}: {e.family}"
+
+
+def engine_color(name: str) -> str:
+    """An engine's colour in the figure (by its place in the registry)."""
+    names = registry.names()
+    return PALETTE[(names.index(name) if name in names else len(names)) % len(PALETTE)]
+
+
 SETTLED = 0.005
 """A converged gap whose uncertainty is under half a point is plotted and extrapolated; a walk that
 converged by the budget's test but wanders more (DART at 1 ms) is in the table only."""
@@ -61,7 +79,8 @@ def walk_rows(results) -> list[dict]:
             label = f"Drake {es['solver'].upper()}, " + ("default stiffness" if k is None else f"stiffness {k:.0e} N/m") + \
                 f", h {1e6 * es['timestep']:g} us"
         else:
-            label = f"DART, h {1e6 * es['timestep']:g} us"
+            label = (f"{registry.get(engine).label if engine in registry.names() else engine}, "
+                     f"h {1e6 * float(es.get('timestep', r['timestep_s'])):g} us")
         unc = _num(r.get("period_gap_measured_uncertainty"))
         out.append({
             "point_id": int(r["point_id"]), "engine": engine, "label": label, "version": r.get("engine_version") or f"mujoco {r.get('mujoco_version')}",
@@ -159,7 +178,8 @@ def figure(out: dict, path: Path) -> Path:
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 6.2), layout="constrained")
     placed: list[tuple[float, float]] = []
-    for fam in FAMILY:
+    walked = dict.fromkeys(r["engine"] for r in out["rows"])
+    for fam in [n for n in registry.names() if n in walked] + [n for n in walked if n not in registry.names()]:
         rows = sorted((r for r in out["rows"] if r["engine"] == fam and r["cost_s_per_sim_s"]), key=lambda r: r["cost_s_per_sim_s"])
         if not rows:
             continue
@@ -169,8 +189,8 @@ def figure(out: dict, path: Path) -> Path:
             pts = [r for r in conv if r["old_foot_released"] == released]
             if pts:
                 ax1.errorbar([r["cost_s_per_sim_s"] for r in pts], [100 * r["period_gap"] for r in pts],
-                             yerr=[100 * r["period_gap_uncertainty"] for r in pts], fmt="o", color=COLORS[fam], capsize=3,
-                             mfc="white" if released else COLORS[fam], label=None if released else f"{FAMILY[fam]} ({version})", zorder=3)
+                             yerr=[100 * r["period_gap_uncertainty"] for r in pts], fmt="o", color=engine_color(fam), capsize=3,
+                             mfc="white" if released else engine_color(fam), label=None if released else f"{family(fam)} ({version})", zorder=3)
         for r in conv:
             short = r["label"].split(" ", 1)[1] if fam == "drake" else r["label"].split(", ", 1)[1]
             short = short.replace("default stiffness", "default k").replace("stiffness ", "k ").replace(" N/m", "")
@@ -178,13 +198,13 @@ def figure(out: dict, path: Path) -> Path:
             xy = (r["cost_s_per_sim_s"], 100 * r["period_gap"])
             near = sum(1 for p in placed if abs(math.log(p[0] / xy[0])) < 0.15 and abs(p[1] - xy[1]) < 0.15)  # stack the labels of coinciding points
             placed.append(xy)
-            ax1.annotate(short, xy, fontsize=6.5, xytext=(5, 3 - 8 * near), textcoords="offset points", color=COLORS[fam])
+            ax1.annotate(short, xy, fontsize=6.5, xytext=(5, 3 - 8 * near), textcoords="offset points", color=engine_color(fam))
         for released in (False, True):
             pts = [r for r in rows if r["old_foot_released"] == released]
             ax2.plot([r["cost_s_per_sim_s"] for r in pts], [100 * (r["median_velocity_error"] or math.nan) for r in pts], "o",
-                     color=COLORS[fam], mfc="white" if released else COLORS[fam], label=None if released else FAMILY[fam])
-    styles = {"mujoco_timeconst": ("tab:blue", "MuJoCo tau -> 0"), "dart_timestep": ("tab:green", "DART h -> 0"),
-              "drake_timestep_at_max_stiffness": ("tab:orange", "Drake SAP h -> 0 at its largest k")}
+                     color=engine_color(fam), mfc="white" if released else engine_color(fam), label=None if released else family(fam))
+    styles = {"mujoco_timeconst": (engine_color("mujoco"), "MuJoCo tau -> 0"), "dart_timestep": (engine_color("dart"), "DART h -> 0"),
+              "drake_timestep_at_max_stiffness": (engine_color("drake"), "Drake SAP h -> 0 at its largest k")}
     for key, (color, name) in styles.items():
         lim = out["rigid_limits"].get(key)
         if lim is not None:
