@@ -568,7 +568,7 @@ def bench_multirate(size: Size) -> None:
 
 
 def bench_ablation(size: Size) -> None:
-    """The ablation ladder's cost (engine/ablation.py): each of its walks alone, as a ratio of its
+    """The ablation ladder's cost (engine/experiments/ablation.py): each of its walks alone, as a ratio of its
     wall time to the base walk's in interleaved rounds, beside the cost model that --ablation
     prints before it starts; then the whole ladder (one fleet) against one base walk."""
     from hzd_mj.engine.settings import PRESETS

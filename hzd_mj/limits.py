@@ -69,7 +69,7 @@ MAX_PHYSICS_STEPS = 2.0e8
 """MuJoCo physics steps of one run (estimated from the analytic period before the walk):
 about 15 minutes at this machine's 4-5 us per step."""
 MAX_ABLATION_WALL_S = 4 * 3600.0
-"""The ablation ladder's estimated wall time (``engine.ablation.estimate_cost``) one run may
+"""The ablation ladder's estimated wall time (``engine.experiments.ablation.estimate_cost``) one run may
 ask for [s]: walks that would take longer are refused before any work."""
 MAX_ANALYTIC_SAMPLES = 2.0e6
 """Recorded samples of the analytic walk, as ``product.pipeline.check_budget`` estimates them

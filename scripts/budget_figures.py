@@ -24,8 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the te
 
 import test_budget as tb  # noqa: E402
 
-from hzd_mj.engine import mjcf, walker  # noqa: E402
-from hzd_mj.engine.coordinates import seed_state, stopped_state  # noqa: E402
+from hzd_mj.engine.mujoco import mjcf
+from hzd_mj.engine.walk import walker  # noqa: E402
+from hzd_mj.engine.mujoco.coordinates import seed_state, stopped_state  # noqa: E402
 from hzd_mj.engine.settings import settings_from  # noqa: E402
 from hzd_mj.hzd import zero_dynamics  # noqa: E402
 from hzd_mj.hzd.budget_model import orbit_energy  # noqa: E402

@@ -5,7 +5,7 @@ of the same state, over each engine's own contact parameters, with its cost.
 
 Needs the Drake and DART extras in the same venv (pip install -e ".[test,drake,dart]"); an
 engine that is not installed is left out, and the output says so. Prints one Markdown table
-per case (hzd_mj.engine.drop explains the reference and the comparison instant); --figure
+per case (hzd_mj.engine.contact.drop explains the reference and the comparison instant); --figure
 draws the error of every setting against its cost (wall time per simulated second, this
 machine), one colour per family.
 """

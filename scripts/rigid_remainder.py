@@ -18,9 +18,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from hzd_mj.engine import ablation
-from hzd_mj.engine.mjcf import build_model
-from hzd_mj.engine.walker import Start, run_fleet
+from hzd_mj.engine.experiments import ablation
+from hzd_mj.engine.mujoco.mjcf import build_model
+from hzd_mj.engine.walk.walker import Start, run_fleet
 from hzd_mj.hzd import zero_dynamics
 from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 

@@ -40,7 +40,7 @@ class MirrorSettings:
 
 def MirrorSim(params, settings: MirrorSettings):
     """MuJoCo's ``MujocoSim`` at the mirror's settings (the validation preset's contact otherwise)."""
-    from hzd_mj.engine.contact_sim import MujocoSim
+    from hzd_mj.engine.contact.contact_sim import MujocoSim
     from hzd_mj.engine.settings import settings_from
 
     sim = MujocoSim(params, settings_from("validation", timestep=settings.timestep, friction=settings.friction,

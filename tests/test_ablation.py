@@ -1,4 +1,4 @@
-"""The ablation ladder (engine.ablation): counterfactual walks, each with one ingredient turned
+"""The ablation ladder (engine.experiments.ablation): counterfactual walks, each with one ingredient turned
 toward the HZD ideal, and what it measures.
 
 Oracles: the settings each ablation must change (and nothing else); an exact linear law for
@@ -15,7 +15,9 @@ import math
 import numpy as np
 import pytest
 
-from hzd_mj.engine import ablation, mjcf, walker
+from hzd_mj.engine.experiments import ablation
+from hzd_mj.engine.mujoco import mjcf
+from hzd_mj.engine.walk import walker
 from hzd_mj.engine.settings import settings_from
 from hzd_mj.errors import SpecError
 

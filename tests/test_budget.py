@@ -1,4 +1,4 @@
-"""The gait-level budget (engine.budget, engine.ladder) against independent oracles.
+"""The gait-level budget (engine.experiments.budget, engine.experiments.ladder) against independent oracles.
 
 * the zero dynamics' own identities: E = sigma^2/2 + V_zero is constant on the orbit, and the
   flow time at E = zeta+ is the analytic period;
@@ -21,8 +21,10 @@ import numpy as np
 import pytest
 import soft_impact
 
-from hzd_mj.engine import budget, comparison, ladder, mjcf, walker
-from hzd_mj.engine.coordinates import foot_kinematics, mujoco_state, seed_state, stopped_state, tip_state
+from hzd_mj.engine.experiments import budget, comparison, ladder
+from hzd_mj.engine.mujoco import mjcf
+from hzd_mj.engine.walk import walker
+from hzd_mj.engine.mujoco.coordinates import foot_kinematics, mujoco_state, seed_state, stopped_state, tip_state
 from hzd_mj.engine.settings import settings_from
 from hzd_mj.hzd import budget_model, convergence, poincare, zero_dynamics
 from hzd_mj.model import dynamics

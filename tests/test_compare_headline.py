@@ -21,7 +21,7 @@ from hzd_mj.product.report.reader import RunFolder
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = ROOT / "tests" / "recorded"
 
-BUDGET = {  # the shape engine.budget.gait_budget writes for a converged walk (values of the optimized gait)
+BUDGET = {  # the shape engine.experiments.budget.gait_budget writes for a converged walk (values of the optimized gait)
     "available": True, "converged": True, "steps_to_converge": 12, "convergence_rate": 0.714, "convergence_rate_uncertainty": 0.007,
     "convergence_rate_assumed": None, "footstrikes": 20, "footstrikes_needed": 15,
     "period_gap_measured": -0.046078, "period_gap_measured_uncertainty": 0.000116, "period_gap_predicted": -0.046362,

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj.engine import contact_theory
+from hzd_mj.engine.mujoco import contact_theory
 from hzd_mj.engine.settings import settings_from
 
 # MuJoCo against the linear law: implicit integration at timestep/timeconst = 1/100 and the

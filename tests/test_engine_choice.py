@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hzd_mj.engine import api, walker
-from hzd_mj.engine.contact_sim import MujocoSim
+from hzd_mj.engine import api
+from hzd_mj.engine.walk import walker
+from hzd_mj.engine.contact.contact_sim import MujocoSim
 from hzd_mj.engine.settings import PRESETS, DartSettings, DrakeSettings, MujocoSettings
 from hzd_mj.errors import SpecError
 from hzd_mj.product.input import gait_file
@@ -136,7 +137,7 @@ def optimized_zd():
     return zero_dynamics.analyze(gait_file.resolve_gait(spec.gait, spec.model).gait, spec.model), spec
 
 
-BUDGET = {  # the shape engine.budget.gait_budget writes for a converged walk (DART's, 100 us, optimized gait)
+BUDGET = {  # the shape engine.experiments.budget.gait_budget writes for a converged walk (DART's, 100 us, optimized gait)
     "available": True, "converged": True, "steps_to_converge": 4, "convergence_rate": 0.585, "convergence_rate_uncertainty": 0.1,
     "convergence_rate_assumed": None, "footstrikes": 20, "footstrikes_needed": 8,
     "period_gap_measured": -0.00783, "period_gap_measured_uncertainty": 0.00016, "period_gap_predicted": -0.0081,

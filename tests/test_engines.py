@@ -1,7 +1,7 @@
 """The three contact families on one biped: MuJoCo (soft convex constraint), Drake (compliant
 point contact) and DART (rigid boxed LCP), each built from the same model parameters, checked
 against the analytic model, and dropped onto the floor against the rigid plastic impact the
-model layer computes from the same state (engine/drop.py says how the reference is carried to
+model layer computes from the same state (engine/contact/drop.py says how the reference is carried to
 the comparison instant).
 
 Drake and DART are optional extras: their tests skip here without them (``pip install -e
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from hzd_mj.engine import api
-from hzd_mj.engine.mjcf import POINT_INERTIA
+from hzd_mj.engine.mujoco.mjcf import POINT_INERTIA
 from hzd_mj.engine.settings import PRESETS, DartSettings, DrakeSettings
 from hzd_mj.errors import UnsupportedEngineError
 from hzd_mj.model.params import BipedParams

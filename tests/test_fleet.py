@@ -15,7 +15,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj.engine import coordinates, mjcf, walker
+from hzd_mj.engine.mujoco import coordinates, mjcf
+from hzd_mj.engine.walk import walker
 from hzd_mj.engine.settings import settings_from
 from hzd_mj.hzd import simulate, zero_dynamics
 from hzd_mj.hzd.controller import ControlLaw, ControllerParams, LawOutput
@@ -205,7 +206,7 @@ def test_mujoco_contact_leaves_out_the_jdot_term(opt):
     the contact point's real acceleration (finite difference of its velocity over one physics
     step) exceeds MuJoCo's constraint acceleration J dv/dt by contact_theory.pivot_acceleration,
     and J dv/dt itself obeys the soft-constraint law a1 = aref - R f of the normal row."""
-    from hzd_mj.engine import contact_theory
+    from hzd_mj.engine.mujoco import contact_theory
 
     gait, zd, q0, dq0 = opt
     s = settings_from("validation")

@@ -185,12 +185,12 @@ def test_each_layer_says_what_it_is_and_may_import(pkg):
 
 def test_the_walk_lives_in_one_module():
     """The walk loop (its stepping, contact switching, footstrike and fall logic) is in
-    engine.walker; no other module steps MuJoCo for a walk. (engine.ladder steps the pinned
-    chain of its first rung, a model without contact that cannot walk; engine.contact_sim steps
+    engine.walk.walker; no other module steps MuJoCo for a walk. (engine.experiments.ladder steps the pinned
+    chain of its first rung, a model without contact that cannot walk; engine.contact.contact_sim steps
     MuJoCo one physics step at a time for the drop tests, as Drake and DART are stepped.)"""
     for m, path in MODULES.items():
-        if m in ("hzd_mj.engine.walker", "hzd_mj.engine.steppers", "hzd_mj.engine.analysis", "hzd_mj.engine.model_check",
-                 "hzd_mj.engine.mjcf", "hzd_mj.engine.ladder", "hzd_mj.engine.contact_sim"):
+        if m in ("hzd_mj.engine.walk.walker", "hzd_mj.engine.mujoco.steppers", "hzd_mj.engine.experiments.analysis", "hzd_mj.engine.contact.model_check",
+                 "hzd_mj.engine.mujoco.mjcf", "hzd_mj.engine.experiments.ladder", "hzd_mj.engine.contact.contact_sim"):
             continue
         assert "mj_step(" not in path.read_text(), f"{m} steps MuJoCo itself"
 

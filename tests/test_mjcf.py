@@ -17,7 +17,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hzd_mj.engine import coordinates, mjcf, model_check
+from hzd_mj.engine.mujoco import coordinates, mjcf
+from hzd_mj.engine.contact import model_check
 from hzd_mj.engine.settings import PRESETS
 from hzd_mj.model.params import BipedParams
 

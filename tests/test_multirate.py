@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hzd_mj.engine import mjcf, walker
+from hzd_mj.engine.mujoco import mjcf
+from hzd_mj.engine.walk import walker
 from hzd_mj.engine.settings import settings_from
 from hzd_mj.errors import SpecError
 from hzd_mj.hzd.controller import ControllerParams

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hzd_mj.engine import api, registry, walker
+from hzd_mj.engine import api, registry
+from hzd_mj.engine.walk import walker
 from hzd_mj.engine.settings import PRESETS, DartSettings, DrakeSettings, MujocoSettings
 from hzd_mj.errors import SpecError
 from hzd_mj.product.input import gait_file

@@ -118,7 +118,8 @@ def test_every_frame_of_a_walk_longer_than_the_analytic_one_has_its_ghost():
     20 in gaits/optimized.json): past its end the ghost is its last step again, never missing."""
     from dataclasses import replace
 
-    from hzd_mj.engine import mjcf, walker
+    from hzd_mj.engine.mujoco import mjcf
+    from hzd_mj.engine.walk import walker
     from hzd_mj.hzd import zero_dynamics
     from hzd_mj.hzd.simulate import pre_impact_start, simulate
     from hzd_mj.product.figures.render import _Ghost

@@ -113,7 +113,7 @@ def test_documented_upper_gains_at_a_short_enough_control_dt_finish(tmp_path):
 def test_diverging_pinned_stance_ends_with_a_reason(tmp_path, monkeypatch):
     """The ladder's pinned rung with gains MuJoCo cannot integrate held (its reset sets time back
     to 0): it ends at the first warning, says why, and writes no MUJOCO_LOG.TXT."""
-    from hzd_mj.engine import ladder
+    from hzd_mj.engine.experiments import ladder
     from hzd_mj.hzd import zero_dynamics
     from hzd_mj.hzd.controller import ControllerParams
     from hzd_mj.product.input.gait_file import load_spec, resolve_gait
@@ -129,7 +129,8 @@ def test_diverging_pinned_stance_ends_with_a_reason(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("executor", ["serial", "batch"])
 def test_diverging_walk_ends_with_a_reason(tmp_path, monkeypatch, executor):
-    from hzd_mj.engine import mjcf, walker
+    from hzd_mj.engine.mujoco import mjcf
+    from hzd_mj.engine.walk import walker
     from hzd_mj.hzd import zero_dynamics
     from hzd_mj.hzd.controller import ControllerParams
     from hzd_mj.product.input.gait_file import load_spec, resolve_gait

@@ -71,7 +71,7 @@ def test_mujoco_sinking_has_its_own_tolerance_and_names_a_drifting_hip_for_what_
 
 def test_a_budget_share_whose_sign_is_not_its_energy_gain_says_why():
     """The budget table splits each share into its part through E and its timing at equal E
-    (engine/budget.py adds the two), so a share against its E gain's sign is explained."""
+    (engine/experiments/budget.py adds the two), so a share against its E gain's sign is explained."""
     from hzd_mj.product.report.report import budget_timing_parts
 
     b = {"converged_period_s": 0.705, "period_gap_measured": -0.0461, "head_start_s": 0.00212, "stance_timing_s": -0.000245,

@@ -15,8 +15,9 @@ import math
 import numpy as np
 import pytest
 
-from hzd_mj.engine import coordinates, mjcf, walker
-from hzd_mj.engine.comparison import compare
+from hzd_mj.engine.mujoco import coordinates, mjcf
+from hzd_mj.engine.walk import walker
+from hzd_mj.engine.experiments.comparison import compare
 from hzd_mj.engine.settings import settings_from
 from hzd_mj.hzd import controller
 from hzd_mj.hzd.controller import ControllerParams

@@ -11,7 +11,8 @@ import mujoco
 import pytest
 
 from hzd_mj import run as run_mod, sweep as sweep_mod
-from hzd_mj.engine import mjcf, versions
+from hzd_mj.engine.mujoco import mjcf
+from hzd_mj.engine import versions
 from hzd_mj.engine.settings import PRESETS
 from hzd_mj.errors import UnsupportedEngineError
 from hzd_mj.model.params import BipedParams

@@ -1,4 +1,4 @@
-"""The MuJoCo Warp executor (hzd_mj/engine/warp_stepper.py) against the C fleet.
+"""The MuJoCo Warp executor (hzd_mj/engine/mujoco/warp_stepper.py) against the C fleet.
 
 MuJoCo Warp computes in float32 and C MuJoCo in float64, so the two engines' walks differ: on
 the validation contact (time constant 1 ms at 25 us) the resting stance contact's fast mode is
@@ -24,8 +24,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hzd_mj.engine import comparison, mjcf, walker, warp_stepper
-from hzd_mj.engine.mjcf import Indices
+from hzd_mj.engine.experiments import comparison
+from hzd_mj.engine.mujoco import mjcf, warp_stepper
+from hzd_mj.engine.walk import walker
+from hzd_mj.engine.mujoco.mjcf import Indices
 from hzd_mj.engine.settings import PRESETS
 from hzd_mj.hzd import zero_dynamics
 from hzd_mj.hzd.controller import ControllerParams

@@ -72,19 +72,21 @@ from ..hzd.controller import ControllerParams
 from ..hzd.gait import BezierGait
 from ..hzd.zero_dynamics import ZeroDynamics
 from ..model.params import BipedParams
-from . import ablation, comparison, model_check, registry
-from .analysis import contact_work, forget_costs, stance_contact_terms, step_cost
-from .budget import BudgetUnavailable, FootstrikeTerms, GaitBudget
-from .comparison import StrikeComparison, WalkComparison, WalkSummary
-from .contact_sim import ContactSim
-from .contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
-from .coordinates import mujoco_state, seed_state, tip_state
-from .footstrike import FootStrike
-from .ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
-from .mjcf import JOINTS, Indices, build_model as _build
-from .drop import CASES, DropCase, DropResult, drop as _drop, single_contact_case, two_contact_case
+from .experiments import ablation, comparison
+from .contact import model_check
+from . import registry
+from .experiments.analysis import contact_work, forget_costs, stance_contact_terms, step_cost
+from .experiments.budget import BudgetUnavailable, FootstrikeTerms, GaitBudget
+from .experiments.comparison import StrikeComparison, WalkComparison, WalkSummary
+from .contact.contact_sim import ContactSim
+from .mujoco.contact_theory import recovery_time, restitution, solref_stiffness, steady_penetration
+from .mujoco.coordinates import mujoco_state, seed_state, tip_state
+from .walk.footstrike import FootStrike
+from .experiments.ladder import contact_stance, isolated_footstrike, ladder as _ladder, pinned_stance
+from .mujoco.mjcf import JOINTS, Indices, build_model as _build
+from .contact.drop import CASES, DropCase, DropResult, drop as _drop, single_contact_case, two_contact_case
 from .settings import EngineSettings, MujocoSettings, walk_settings
-from .walker import Start, WalkResult, run_fleet, walk
+from .walk.walker import Start, WalkResult, run_fleet, walk
 
 __all__ = [
     "ABLATION_COST_PER_PHYSICS_STEP_S", "ABLATION_COST_PER_TICK_S", "ablation_variant_settings", "ablation_walks", "walk",
@@ -110,7 +112,7 @@ def warp_problem(models: list[mujoco.MjModel], settings: list[MujocoSettings] | 
       One line (a setting Warp cannot walk, mujoco_warp missing, or the first simulation whose
       model differs from simulation 0's in more than MuJoCo Warp varies per world), or None.
     """
-    from . import warp_stepper
+    from .mujoco import warp_stepper
 
     reason = warp_stepper.settings_problem(settings or [])
     if reason is None:
@@ -133,7 +135,7 @@ def engine_version(executor: str = "batch") -> str:
     """
     if executor != "warp":
         return mujoco.__version__
-    from .warp_stepper import engine_label
+    from .mujoco.warp_stepper import engine_label
 
     return f"{mujoco.__version__} + {engine_label()}"
 
@@ -430,7 +432,8 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
       ``UnsupportedEngineError`` when the engine is not installed; ``SpecError`` when the
       control period is not a whole number of its timesteps.
     """
-    from . import mjcf, walker
+    from .mujoco import mjcf
+    from .walk import walker
 
     sim = None
     if engine is not None:
@@ -487,14 +490,14 @@ def twin_ladder(zd: ZeroDynamics, gains: ControllerParams, settings: MujocoSetti
 
 def warp_unavailable() -> str | None:
     """Why the MuJoCo Warp executor cannot run in this process (one line), or None."""
-    from . import warp_stepper
+    from .mujoco import warp_stepper
 
     return warp_stepper.available()
 
 
 def warp_device() -> str:
     """The device the MuJoCo Warp executor steps on here ("cuda:0", or "cpu" without a GPU)."""
-    from . import warp_stepper
+    from .mujoco import warp_stepper
 
     return warp_stepper.default_device()
 

@@ -24,7 +24,7 @@ MuJoCo's entry has no ``settings`` of its own here: its settings are the gait fi
 section (``settings.MujocoSettings``), so a ``RunSpec`` on MuJoCo carries ``engine=None``.
 
 Adding an engine is one module and one registration: write its ``ContactSim`` (as
-``engine/drake_sim.py`` does) and its settings record (a frozen dataclass with at least
+``engine/contact/drake_sim.py`` does) and its settings record (a frozen dataclass with at least
 ``timestep``, ``friction`` and ``foot_radius``, validating itself and naming its fields
 ``<name>.<field>``), then ``register(Engine(...))`` with them. The gait file, its JSON Schema,
 the sweep's axes, the command line's ``--engine`` choices, the labels of figures and reports,
@@ -340,7 +340,7 @@ def _mujoco_version() -> str:
 
 MUJOCO = register(Engine(
     name="mujoco", label="MuJoCo", family="soft convex constraint",
-    sim="hzd_mj.engine.contact_sim:MujocoSim", probe=_mujoco_problem, version=_mujoco_version,
+    sim="hzd_mj.engine.contact.contact_sim:MujocoSim", probe=_mujoco_problem, version=_mujoco_version,
     capabilities=Capabilities(ablation=True, push=True, warp=True, fleet=True,
                               sweep_kinds=("footstrike", "walk", "poincare", "ladder", "ablation"), model_file=True),
     ladder="pinned chain, one contact stance, one isolated footstrike and the walk, all in MuJoCo",
@@ -355,7 +355,8 @@ DRAKE = register(Engine(
           Setting("relaxation_time", "nonnegative", "SAP's relaxation time [s]", nullable=True),
           Setting("accuracy", "open_fraction", "solver continuous only: the error-controlled integrator's target accuracy"),
           *COMMON_KEYS[1:]),
-    sim="hzd_mj.engine.drake_sim:DrakeSim", probe="hzd_mj.engine.drake_sim:available", version="hzd_mj.engine.drake_sim:version",
+    sim="hzd_mj.engine.contact.drake_sim:DrakeSim", probe="hzd_mj.engine.contact.drake_sim:available",
+    version="hzd_mj.engine.contact.drake_sim:version",
     extra="drake",
     ladder="the pinned rung is MuJoCo's pinned chain (no contact); the contact stance, the footstrike and the walk on Drake",
     doc="Drake: compliant point contact (pip install -e '.[drake]')",
@@ -367,7 +368,8 @@ DART = register(Engine(
           Setting("restitution", "fraction", "the feet's and the floor's restitution (0: a plastic impact)"),
           Setting("split_impulse", "flag", "position correction kept out of the velocities"),
           *COMMON_KEYS[1:]),
-    sim="hzd_mj.engine.dart_sim:DartSim", probe="hzd_mj.engine.dart_sim:available", version="hzd_mj.engine.dart_sim:version",
+    sim="hzd_mj.engine.contact.dart_sim:DartSim", probe="hzd_mj.engine.contact.dart_sim:available",
+    version="hzd_mj.engine.contact.dart_sim:version",
     extra="dart", capabilities=Capabilities(rigid=True),
     ladder="the pinned rung is MuJoCo's pinned chain (no contact); the contact stance, the footstrike and the walk on DART",
     doc="DART: rigid contact as a boxed LCP (pip install -e '.[dart]')",

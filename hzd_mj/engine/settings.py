@@ -15,7 +15,7 @@ Pure data (no mujoco import), so gait files can be validated without the engine.
   penetration small (~10 um by MuJoCo's resting formula; a walking foot rests shallower,
   docs/validation.md section 4), so the old stance foot lets go within a step or two. The foot
   sphere has radius 2 mm. MuJoCo's limit cycle on this preset is about 4.6 % shorter in period
-  than the HZD orbit's. Walked without each ingredient (``engine.ablation``), most of that is
+  than the HZD orbit's. Walked without each ingredient (``engine.experiments.ablation``), most of that is
   the soft footstrike's finite duration (-3.9 points as tau -> 0: it leaves the robot further
   along its stance, which the fixed point amplifies), the rolling foot -0.5, the timestep and
   the control sampling -0.1 each, the control law's reaction to the soft impact +0.4; with all
@@ -40,7 +40,7 @@ __all__ = ["ABLATION_SUBSETS", "CONES", "DART_SOLVERS", "DRAKE_SOLVERS", "INTEGR
 
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
 ABLATION_SUBSETS = ("singles", "all")
-"""The ablation ladder's walks (``engine.ablation``): ``singles``, the base, each ablation alone
+"""The ablation ladder's walks (``engine.experiments.ablation``): ``singles``, the base, each ablation alone
 and all together; ``all``, every subset too (Shapley shares)."""
 CONES = ("pyramidal", "elliptic")
 
@@ -68,7 +68,7 @@ class MujocoSettings:
     old_foot_released: counterfactual switch, on every engine: the old stance foot's contact is
       switched off at the new foot's first contact, so the floor cannot push on it during the
       footstrike (the rigid impact map's own assumption: the old foot leaves without an impulse).
-    hold_torque_through_footstrike: ablation switch (``engine.ablation``): from the swing foot's
+    hold_torque_through_footstrike: ablation switch (``engine.experiments.ablation``): from the swing foot's
       first contact until the footstrike's transient ends, the hip motors keep the torque of the
       last control update before the contact instead of the control law's response to the soft
       impact (the law runs again from the first update after the transient).

@@ -1,5 +1,5 @@
 """The gait budget's model: the zero dynamics' energy, its flow time and its fixed point, fed
-with per-step gains in E (no engine: ``engine.budget`` measures the gains on a MuJoCo walk and
+with per-step gains in E (no engine: ``engine.experiments.budget`` measures the gains on a MuJoCo walk and
 hands them to this model).
 
 For a state with the stance leg at absolute angle ``theta`` (seed q1) and angular momentum

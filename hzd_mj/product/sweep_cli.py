@@ -7,13 +7,13 @@ Usage:
 
 The sweep file (see hzd_mj/product/input/sweep_file.py and docs/validation.md) names a gait
 file, an experiment (footstrike, walk, ladder, poincare or ablation) and a grid of settings.
-Each chunk of points runs as one fleet of simulations on mujoco.batch (hzd_mj/engine/walker.py)
+Each chunk of points runs as one fleet of simulations on mujoco.batch (hzd_mj/engine/walk/walker.py)
 with --threads threads (default: all CPUs). --executor serial runs the same points one
 simulation at a time (the bit-identical reference); --executor ray sends each chunk to a Ray
 cluster as one task (pip install "hzd_mj[ray]"; --address of a running cluster, default: start a
 local one); --executor warp runs each chunk's simulations as the worlds of one MuJoCo Warp
 model, on the GPU when there is one (pip install "hzd_mj[warp]"; float32, and only contact
-settings and the timestep may vary between points: hzd_mj/engine/warp_stepper.py).
+settings and the timestep may vary between points: hzd_mj/engine/mujoco/warp_stepper.py).
 
 The sweep folder (default runs/sweeps/<name>) holds:
   sweep.json     the sweep file as given, with its resolved gait path and digest

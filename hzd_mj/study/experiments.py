@@ -108,16 +108,16 @@ BUDGET_COLUMNS = ("period_gap_measured", "period_gap_measured_uncertainty", "per
                   "gap_control_sampling_alone", "converged_period_s", "converged_speed_mps", "steps_to_converge", "theta_offset_rad", "momentum_ratio",
                   "head_start_s", "zeta_gain_transient_per_step", "zeta_gain_ratio_per_step", "zeta_gain_old_foot_per_step",
                   "zeta_gain_sampling_per_step", "zeta_gain_stance_per_step")
-"""The gait-level budget of a walk point (engine.budget.gait_budget; docs/metrics.md)."""
+"""The gait-level budget of a walk point (engine.experiments.budget.gait_budget; docs/metrics.md)."""
 LADDER_COLUMNS = ("pinned_stance_gap", "pinned_zeta_gain", "contact_stance_gap", "contact_zeta_gain", "footstrike_theta_offset_rad",
                   "footstrike_momentum_ratio", "footstrike_zeta_gain", "footstrike_velocity_error")
-"""The rungs of the ladder experiment (engine.ladder) besides the walk's budget."""
+"""The rungs of the ladder experiment (engine.experiments.ladder) besides the walk's budget."""
 FINISH_COLUMNS = ("simulated_s", "physics_steps", "wall_share_s", "wall_per_sim_s", "mujoco_warnings", "mujoco_version")
 ABLATION_COLUMNS = ("base_gap", "base_gap_uncertainty", "base_converged",
                     *(f"{n}_{k}" for n in (*api.ABLATIONS, "ideal") for k in ("gap", "effect", "effect_uncertainty", "converged")),
                     "rigid_limit", "rigid_limit_uncertainty", "sum_of_single_effects", "interaction", "all_converged",
                     *(f"shapley_{n}" for n in api.ABLATIONS), "ablation_walks", "ablation_wall_s")
-"""The ablation ladder of a point (engine.ablation; gaps and effects as fractions)."""
+"""The ablation ladder of a point (engine.experiments.ablation; gaps and effects as fractions)."""
 COLUMNS = {
     "footstrike": ("point_id", "key", *SETTINGS_COLUMNS, "status", "failure", *FOOTSTRIKE_METRICS, "random_states",
                    "random_completed", "random_velocity_error_median", "random_velocity_error_max", "cost_s_per_sim_s",
@@ -225,7 +225,7 @@ def _random_approach_states(ctx: Context, spec: SweepSpec):
 def budget_columns(b: dict | None) -> dict:
     """BUDGET_COLUMNS of a walk's gait budget (empty when the walk was too short or fell early;
     None but for steps_to_converge when its budget is not available: a walk that has not
-    converged, or bounces or falls off the orbit, engine.budget.unavailable_reason)."""
+    converged, or bounces or falls off the orbit, engine.experiments.budget.unavailable_reason)."""
     if not b:
         return {}
     if not b.get("available", True):

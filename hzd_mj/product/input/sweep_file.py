@@ -32,7 +32,7 @@ Experiments (``experiment.kind``):
 * ``poincare``: the Poincaré map of the MuJoCo walk at the pre-impact section: its fixed
   point and the eigenvalues of its Jacobian by finite differences (``experiments.py``);
 * ``ladder``: the walk of every point with its budget, and the ladder's rungs below it;
-* ``ablation``: the ablation ladder at every point (``engine/ablation.py``): counterfactual
+* ``ablation``: the ablation ladder at every point (``engine/experiments/ablation.py``): counterfactual
   walks of ``steps`` footstrikes each (default 24), each ingredient alone and all together
   (``subsets``: "singles"), or every subset for Shapley shares ("all").
 
@@ -319,7 +319,7 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
 
 FOOTSTRIKE_SPAN_S = 0.1
 """Simulated time of a footstrike experiment's simulation after its ``lead_s`` [s]: the
-footstrike's transient and the old foot's lift-off (``engine.walker.OLD_FOOT_TIMEOUT_S``)."""
+footstrike's transient and the old foot's lift-off (``engine.walk.walker.OLD_FOOT_TIMEOUT_S``)."""
 
 
 def _step_duration(gait_spec) -> float:

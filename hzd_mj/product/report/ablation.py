@@ -49,7 +49,7 @@ def section_ablation(doc: Doc, run: RunFolder) -> None:
     cost = a.get("cost") or {}
     doc.p(f"Each row is a MuJoCo walk of the same gait on the same model with one ingredient turned toward the HZD "
           f"ideal, started from the analytic fixed point and walked {num(a.get('footstrikes_per_walk'))} footstrikes; its "
-          f"converged period gap is fitted as T_inf + A rate^k with the rate free (engine/ablation.py). The effect is "
+          f"converged period gap is fitted as T_inf + A rate^k with the rate free (engine/experiments/ablation.py). The effect is "
           f"the base walk's gap minus the ablated walk's: what the ingredient contributes, by counterfactual. "
           f"{num(cost.get('walks'))} walks, {num(cost.get('physics_steps'), sig=3)} physics steps, "
           f"{num(cost.get('wall_s'), 's', 3)} of wall time ({cost.get('executor', 'batch')}, {num(cost.get('nthread'))} threads).")

@@ -100,7 +100,7 @@ FIGURE_CAPTIONS: dict[str, str] = {
     ),
     "gait_budget.png": (
         "The gait-level budget: the converged period gap of MuJoCo's limit cycle against the HZD orbit [%] "
-        "(black, with its uncertainty), and what each effect contributes to it (engine/budget.py): the soft "
+        "(black, with its uncertainty), and what each effect contributes to it (engine/experiments/budget.py): the soft "
         "impact's finite duration (the head start it leaves), the momentum the footstrike leaves and the "
         "off-manifold motion it excites, the stance on soft contact, the controller's zero-order hold, and the "
         "residual the budget leaves unexplained. Red bars make the walk faster, blue slower."

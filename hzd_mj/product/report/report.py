@@ -346,7 +346,7 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
     doc.p(f"{engine_label(run.metrics)}'s walk starts on the analytic fixed point and converges to its own limit cycle. Its converged "
           "period is compared with the HZD orbit's, and every per-step departure from the ideal is measured in the "
           "zero dynamics' energy E = sigma²/2 + V_zero(theta) and carried through the zero dynamics' fixed point "
-          "(amplified by 1/(1 - delta_zero²)) to a share of the period gap (engine/budget.py, docs/metrics.md).")
+          "(amplified by 1/(1 - delta_zero²)) to a share of the period gap (engine/experiments/budget.py, docs/metrics.md).")
     c = b.get("contributions") or {}
     g = b.get("per_step_zeta_gain") or {}
     gains = dict(g)
@@ -393,7 +393,7 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
 
 def budget_timing_parts(b: dict) -> dict:
     """Each budget share's timing part [fraction of the period]: the time it moves the step by at
-    equal energy (engine/budget.py adds these to the energy shares); its energy part is the rest."""
+    equal energy (engine/experiments/budget.py adds these to the energy shares); its energy part is the rest."""
     t_star = real(b.get("converged_period_s"))
     gap = real(b.get("period_gap_measured"))
     if t_star is None or gap is None:
@@ -438,7 +438,7 @@ def _budget_unavailable(doc: Doc, run: RunFolder, b: dict) -> None:
         ["median over the walk's steps, transient included (for reference)", signed(b.get("transient_median_period_gap"))],
     ]
     doc.table(["convergence", "value"], rows,
-              "The step periods fitted as T∞ + A λᵏ (engine/budget.py converged); the extrapolation is that fit's T∞ "
+              "The step periods fitted as T∞ + A λᵏ (engine/experiments/budget.py converged); the extrapolation is that fit's T∞ "
               "against the HZD orbit's period, with its uncertainty.")
 
 

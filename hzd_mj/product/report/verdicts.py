@@ -153,7 +153,7 @@ BUDGET_SHORT = {"impact_transient": "soft footstrike head start", "impact_ratio"
 
 
 def budget_available(b: Any) -> bool:
-    """A gait budget that was formed (engine.budget.gait_budget: ``available`` true, or a folder
+    """A gait budget that was formed (engine.experiments.budget.gait_budget: ``available`` true, or a folder
     written before the key existed, which only had budgets of converged walks)."""
     return isinstance(b, dict) and b.get("available", True) is not False and isinstance(b.get("contributions"), dict)
 

@@ -350,7 +350,7 @@ def ablation_footstrikes(spec: RunSpec, options: Options) -> int:
 
 def ablation_stage(spec: RunSpec, zd, gait_budget: dict | None, subsets: str, footstrikes: int, out_dir: Path,
                    progress: Progress) -> dict:
-    """The ablation ladder of the run's gait on its settings (``engine.ablation``), ``footstrikes``
+    """The ablation ladder of the run's gait on its settings (``engine.experiments.ablation``), ``footstrikes``
     per walk, each share of the budget beside the effect that tests it, and the figure; the keys
     for metrics.json's ``mujoco`` section (``ablation``, ``ablation_ties``)."""
     from ...engine import api

@@ -18,7 +18,7 @@ at the end, so a failed or interrupted run leaves nothing half-written.
 (rigid contact, a boxed LCP) instead of MuJoCo, with the same control law at the same rate and
 every footstrike compared with the same ideal impact map; the walk's section of metrics.json is
 then under the engine's name (docs/engines.md; pip install -e '.[drake]' or '.[dart]').
---ablation walks the ablation ladder as well (engine/ablation.py):
+--ablation walks the ablation ladder as well (engine/experiments/ablation.py):
 counterfactual MuJoCo walks of the same gait, each without one ingredient (control sampling,
 the rolling foot, the soft footstrike's duration, the timestep, the control law's reaction to
 the impact), and all of them together; "all" walks every subset too, for Shapley shares. Its

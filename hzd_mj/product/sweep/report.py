@@ -532,7 +532,7 @@ FIGURE_CAPTIONS = {
     "restitution_vs_dampratio.png": (
         "Y: the footstrike's restitution, the new stance foot's rebound over its approach speed ({which}); x: the solref "
         "damping ratio, log scale; one line per value of the other varied settings (legend). The black dashed line is the "
-        "linear soft contact's restitution with a force-free exit (engine/contact_theory.py), a function of the damping ratio "
+        "linear soft contact's restitution with a force-free exit (engine/mujoco/contact_theory.py), a function of the damping ratio "
         "alone. Read: 0 is the plastic impact the HZD model assumes; points on the dashed line rebound as the linear "
         "spring-damper does, points above it more."),
     "penetration_vs_stiffness.png": (

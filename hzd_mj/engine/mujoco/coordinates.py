@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model import dynamics
-from ..model.params import BipedParams
+from ...model import dynamics
+from ...model.params import BipedParams
 from .mjcf import Indices
 
 __all__ = [

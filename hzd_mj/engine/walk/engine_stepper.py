@@ -25,9 +25,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .contact_sim import ContactSim
-from .mjcf import Indices
-from .steppers import WARNING_NAMES
+from ..contact.contact_sim import ContactSim
+from ..mujoco.mjcf import Indices
+from ..mujoco.steppers import WARNING_NAMES
 
 __all__ = ["EngineStepper"]
 

@@ -11,12 +11,12 @@ import time
 import mujoco
 import numpy as np
 
-from ..model import impact
-from ..model.params import BipedParams
-from . import contact_theory
-from .coordinates import seed_state, start_state
-from .mjcf import Indices
-from .walker import Start
+from ...model import impact
+from ...model.params import BipedParams
+from ..mujoco import contact_theory
+from ..mujoco.coordinates import seed_state, start_state
+from ..mujoco.mjcf import Indices
+from ..walk.walker import Start
 
 __all__ = [
     "COST_MIN_STEPS", "COST_REPEATS", "COST_WINDOW_S", "contact_work", "forget_costs", "stance_contact_terms",

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import mujoco
 
-from .mjcf import Indices
+from ..mujoco.mjcf import Indices
 
 __all__ = ["Feet"]
 

@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..model.params import BipedParams
-from .mjcf import POINT_INERTIA
-from .settings import DartSettings
+from ...model.params import BipedParams
+from ..mujoco.mjcf import POINT_INERTIA
+from ..settings import DartSettings
 
 __all__ = ["DartSim", "available", "version"]
 

@@ -46,13 +46,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import SpecError
-from ..hzd import convergence, zero_dynamics
-from ..hzd.controller import ControllerParams
-from ..model.params import BipedParams
-from .mjcf import build_model
-from .settings import ABLATION_SUBSETS, MujocoSettings
-from .walker import Start, run_fleet, state3
+from ...errors import SpecError
+from ...hzd import convergence, zero_dynamics
+from ...hzd.controller import ControllerParams
+from ...model.params import BipedParams
+from ..mujoco.mjcf import build_model
+from ..settings import ABLATION_SUBSETS, MujocoSettings
+from ..walk.walker import Start, run_fleet, state3
 
 __all__ = [
     "ABLATIONS", "AGREEMENT_PP", "COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "DEFAULT_FOOTSTRIKES", "FINE_FACTOR",

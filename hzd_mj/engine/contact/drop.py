@@ -36,10 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..model import dynamics, impact
-from ..model.params import BipedParams
+from ...model import dynamics, impact
+from ...model.params import BipedParams
 from .contact_sim import ContactSim, canonical_indices, extended_state
-from .coordinates import mujoco_state
+from ..mujoco.coordinates import mujoco_state
 
 __all__ = ["CASES", "COMPARE_S", "IMPULSE_WINDOW_S", "SETTLE_FRACTION", "WINDOW_S", "DropCase", "DropResult", "drop", "pinned_flow", "pinned_impulse", "single_contact_case",
            "two_contact_case"]

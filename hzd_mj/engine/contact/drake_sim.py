@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from ..model.params import BipedParams
-from .mjcf import build_spec
-from .settings import DrakeSettings, MujocoSettings
+from ...model.params import BipedParams
+from ..mujoco.mjcf import build_spec
+from ..settings import DrakeSettings, MujocoSettings
 
 __all__ = ["DrakeSim", "available", "version"]
 

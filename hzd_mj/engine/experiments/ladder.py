@@ -27,18 +27,18 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..hzd import zero_dynamics
-from ..hzd.budget_model import orbit_energy
-from ..hzd.controller import ControlLaw, ControllerParams
-from ..model import dynamics, kinematics
+from ...hzd import zero_dynamics
+from ...hzd.budget_model import orbit_energy
+from ...hzd.controller import ControlLaw, ControllerParams
+from ...model import dynamics, kinematics
 from . import budget
 from .comparison import compare_strike
-from .contact_sim import ContactSim
-from .coordinates import seed_state
-from .mjcf import PINNED_JOINTS, Indices, build_pinned_model
-from .settings import MujocoSettings
-from .steppers import WARNING_NAMES
-from .walker import Start, run_fleet, walk
+from ..contact.contact_sim import ContactSim
+from ..mujoco.coordinates import seed_state
+from ..mujoco.mjcf import PINNED_JOINTS, Indices, build_pinned_model
+from ..settings import MujocoSettings
+from ..mujoco.steppers import WARNING_NAMES
+from ..walk.walker import Start, run_fleet, walk
 
 __all__ = [
     "PINNED_MAX_PERIODS", "captured_warnings", "contact_stance", "isolated_footstrike", "ladder", "pinned_stance", "step_failure",

@@ -3,7 +3,7 @@
 The XML file is written for ``BipedParams()``; ``build_model`` loads it and sets every mass,
 length, contact and integration setting from a BipedParams and MujocoSettings. So one source of
 truth, the gait file, gives matching analytic and MuJoCo models (checked by
-``tests/test_mjcf.py`` and, in every run, by ``engine.model_check.model_consistency``).
+``tests/test_mjcf.py`` and, in every run, by ``engine.contact.model_check.model_consistency``).
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..model.params import BipedParams
-from .settings import MujocoSettings
+from ...model.params import BipedParams
+from ..settings import MujocoSettings
 
 __all__ = [
     "PINNED_JOINTS", "build_pinned_model",
@@ -38,7 +38,7 @@ JOINTS = ("root_x", "root_z", "root_pitch", "hip_a", "hip_b")
 
 def mjcf_path() -> Path:
     """The shipped ``mjcf/biped3.xml`` (source checkout or installed data)."""
-    here = Path(__file__).resolve().parents[2] / "mjcf" / "biped3.xml"
+    here = Path(__file__).resolve().parents[3] / "mjcf" / "biped3.xml"  # hzd_mj/engine/mujoco/ -> the checkout
     if here.is_file():
         return here
     return Path(sys.prefix) / "share" / "hzd_mj" / "mjcf" / "biped3.xml"
@@ -132,7 +132,7 @@ def build_pinned_model(params: BipedParams, settings: MujocoSettings) -> mujoco.
     contact at all: the same point masses, the seed's coordinates as its joints (q1 absolute
     stance leg, q2 swing leg and q3 torso relative to it, every hinge about -y) and motors on
     q2 and q3 that apply (u_q2, u_q3) directly (``dynamics.B``). Same timestep, integrator and
-    solver as the walking model: the first rung of the ladder (``engine.ladder``), which
+    solver as the walking model: the first rung of the ladder (``engine.experiments.ladder``), which
     measures MuJoCo's integration and the controller's zero-order hold alone."""
     r, l, m, mh, mt = params.r, params.l, params.m, params.Mh, params.Mt
     tiny = f"{POINT_INERTIA:g} {POINT_INERTIA:g} {POINT_INERTIA:g}"

@@ -8,10 +8,10 @@ import math
 import mujoco
 import numpy as np
 
-from ..model import dynamics
-from ..model.params import BipedParams
-from .coordinates import coordinate_jacobian, mujoco_state
-from .mjcf import Indices
+from ...model import dynamics
+from ...model.params import BipedParams
+from ..mujoco.coordinates import coordinate_jacobian, mujoco_state
+from ..mujoco.mjcf import Indices
 
 __all__ = ["dynamics_consistency", "model_consistency"]
 

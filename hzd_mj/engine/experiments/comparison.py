@@ -29,21 +29,21 @@ from typing import Any, cast, ClassVar
 
 import numpy as np
 
-from ..errors import InfeasibleImpactError
-from ..hzd import controller, zero_dynamics
-from ..hzd.controller import ControlLaw
-from ..hzd.gait import BezierGait
-from ..hzd.budget_model import control_sampling_gain, orbit_energy
-from ..hzd.simulate import propagate_zoh
-from ..model import dynamics, impact
-from ..model.params import BipedParams
+from ...errors import InfeasibleImpactError
+from ...hzd import controller, zero_dynamics
+from ...hzd.controller import ControlLaw
+from ...hzd.gait import BezierGait
+from ...hzd.budget_model import control_sampling_gain, orbit_energy
+from ...hzd.simulate import propagate_zoh
+from ...model import dynamics, impact
+from ...model.params import BipedParams
 from . import budget
 from .budget import BudgetStep, BudgetUnavailable, FootstrikeTerms, GaitBudget
-from .coordinates import coordinate_jacobian, mujoco_state, seed_state, stopped_state, tip_state
-from .footstrike import FootStrike
-from .mjcf import Indices
-from .settings import MujocoSettings
-from .walker import WalkResult
+from ..mujoco.coordinates import coordinate_jacobian, mujoco_state, seed_state, stopped_state, tip_state
+from ..walk.footstrike import FootStrike
+from ..mujoco.mjcf import Indices
+from ..settings import MujocoSettings
+from ..walk.walker import WalkResult
 
 __all__ = ["StrikeComparison", "WalkComparison", "WalkSummary", "compare", "compare_strike"]
 
@@ -274,7 +274,7 @@ def compare_strike(
     slip_transient = float(np.sum(cv[in_window, 0]) * h)
     y, dy = controller.outputs(gait, q_mj, dq_mj)
     terms = None
-    if zd is not None:  # the footstrike in zero-dynamics coordinates (engine.budget), no velocity dropped
+    if zd is not None:  # the footstrike in zero-dynamics coordinates (engine.experiments.budget), no velocity dropped
         _, v_old = tip_state(strike.qpos_pre, strike.qvel_pre, idx, params, old)
         det_u = impact.impact_details(q_pre, dq_pre, params, foot_velocity=v_old)
         ideal_u = propagate_zoh(law, det_u.q_plus, det_u.dq_plus, strike.t_pre, t_end, ticks, u0, u_ticks)
@@ -383,7 +383,7 @@ def compare(
                 entry["tangential_force_rms_error"] = float(np.sqrt(np.mean(diff[:, 0] ** 2)))
         stances.append(entry)
     # stance-foot slip over each step: integral of its contact point's tangential velocity while in contact
-    from .coordinates import foot_kinematics
+    from ..mujoco.coordinates import foot_kinematics
 
     rho = settings.foot_radius
     fk = foot_kinematics(log["qpos"], log["qvel"], idx, params, rho)

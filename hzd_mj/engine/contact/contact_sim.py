@@ -15,10 +15,10 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from ..model.params import BipedParams
-from .coordinates import coordinate_jacobian, seed_state
-from .mjcf import Indices, build_model
-from .settings import MujocoSettings
+from ...model.params import BipedParams
+from ..mujoco.coordinates import coordinate_jacobian, seed_state
+from ..mujoco.mjcf import Indices, build_model
+from ..settings import MujocoSettings
 
 __all__ = ["ContactSim", "MujocoSim", "canonical_indices", "extended_state"]
 

@@ -52,16 +52,16 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..hzd import zero_dynamics
-from ..hzd.budget_model import (
+from ...hzd import zero_dynamics
+from ...hzd.budget_model import (
     energy_amplification, orbit_energy, period_gap, shapley_shares, stance_end_energy, stance_energy_time, stance_time,
     unavailable_reason,
 )
-from ..hzd.controller import ControllerParams
-from ..hzd.convergence import converged
-from ..model import dynamics, impact
-from ..model.params import BipedParams
-from .mjcf import Indices
+from ...hzd.controller import ControllerParams
+from ...hzd.convergence import converged
+from ...model import dynamics, impact
+from ...model.params import BipedParams
+from ..mujoco.mjcf import Indices
 
 __all__ = [
     "NOT_FINITE_CHECKED", "BudgetStep", "BudgetUnavailable", "Convergence", "FootstrikeTerms", "GaitBudget", "contact_point",

@@ -48,21 +48,21 @@ from typing import Any, NamedTuple
 import mujoco
 import numpy as np
 
-from ..hzd.controller import ControlLaw, ControllerParams, LawOutput
-from ..hzd.gait import BezierGait
-from ..hzd.simulate import HIP_MIN_HEIGHT_FRACTION, TORSO_TILT_MAX
-from ..model import dynamics
-from ..model.params import BipedParams
+from ...hzd.controller import ControlLaw, ControllerParams, LawOutput
+from ...hzd.gait import BezierGait
+from ...hzd.simulate import HIP_MIN_HEIGHT_FRACTION, TORSO_TILT_MAX
+from ...model import dynamics
+from ...model.params import BipedParams
 from . import footstrike
-from .contact_sim import ContactSim
-from .coordinates import foot_kinematics, mujoco_state, seed_tuple, start_state
+from ..contact.contact_sim import ContactSim
+from ..mujoco.coordinates import foot_kinematics, mujoco_state, seed_tuple, start_state
 from .engine_stepper import EngineStepper
 from .feet import Feet
 from .footstrike import TRANSIENT_MAX_TIMECONSTS, FootStrike, Recorder
-from .mjcf import Indices
-from .settings import MujocoSettings
-from .steppers import WARNING_NAMES, layout, open_stepper
-from .warp_stepper import settings_problem as warp_settings_problem
+from ..mujoco.mjcf import Indices
+from ..settings import MujocoSettings
+from ..mujoco.steppers import WARNING_NAMES, layout, open_stepper
+from ..mujoco.warp_stepper import settings_problem as warp_settings_problem
 
 __all__ = [
     "APPROACH_HEIGHT", "EXECUTORS", "FLIGHT_MAX_S", "LOOKAHEAD_S", "OLD_FOOT_TIMEOUT_S",
