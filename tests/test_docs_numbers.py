@@ -20,7 +20,10 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import regenerate_docs as rd  # noqa: E402
 
+from hzd_mj.product.run.summary import BIT_KEYS  # noqa: E402  (what the last bits depend on: held to the bit only where all agree)
+
 ENVIRONMENT = ("mujoco", "numpy", "scipy", "python", "cpu")
+"""What every stored run names (folders written before ``cpu_flags`` and ``blas`` existed lack them)."""
 
 
 def _stored() -> dict[str, dict | list]:
@@ -81,7 +84,7 @@ def test_a_fresh_run_gives_the_quoted_numbers(name, tmp_path):
     assert proc.returncode in (0, 1), proc.stderr
     fresh = json.loads((tmp_path / name / "metrics.json").read_text())
     stored = rd.stored_metrics(name)
-    same = all(fresh["environment"].get(k) == stored["environment"].get(k) for k in ENVIRONMENT)
+    same = all(fresh["environment"].get(k) == stored["environment"].get(k) for k in BIT_KEYS)
     checked = 0
     for q in rd.manifest()["quotes"]:
         for field, source in q["values"].items():

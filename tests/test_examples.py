@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from hzd_mj.product.run.summary import BIT_KEYS
+
 pytestmark = pytest.mark.slow  # end-to-end runs of the command (the fast subset leaves them out)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,10 +27,11 @@ MIN_FIGURES = 4
 TIMEOUT_S = 600
 RECORDED = ROOT / "tests" / "recorded"
 """metrics.json of every shipped gait as this module runs it (scripts/record_metrics.py writes them)."""
-VERSIONS = ("mujoco", "numpy", "scipy", "python", "cpu")
-"""What the last bits depend on: another CPU model rounds differently too (numpy's BLAS and MuJoCo
-choose kernels by CPU; measured: an AMD EPYC against the recording's machine, the analytic model
-agrees to 1e-14, the optimized gait to 1e-7, the MuJoCo walk's converged period gap to 0.05 points)."""
+VERSIONS = BIT_KEYS
+"""What the last bits depend on: the versions, the CPU model, its kernel-choosing flags and the BLAS
+kernel (numpy's BLAS and MuJoCo choose kernels by CPU, and OPENBLAS_CORETYPE can force another
+kernel on the same CPU). A recording that lacks one of them was made on a machine that cannot be
+told apart from this one, and is not held to the bit."""
 
 
 def _cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
@@ -86,6 +89,15 @@ def test_example_runs_end_to_end(path: Path, example_runs):
     if path.name == "optimized.json":
         assert proc.returncode == 0, [c for c in m["checks"] if not c["passed"]]
         assert m["mujoco"]["steps_requested"] == STEPS
+
+
+@pytest.mark.parametrize("path", GAIT_FILES, ids=[p.stem for p in GAIT_FILES])
+def test_every_fresh_metrics_json_fits_its_schema(path: Path, example_runs):
+    """What a run writes is what hzd_mj/schemas/metrics.schema.json (from the records) says."""
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((ROOT / "hzd_mj" / "schemas" / "metrics.schema.json").read_text())
+    _, out = example_runs[path.stem]
+    jsonschema.Draft202012Validator(schema).validate(json.loads((out / "metrics.json").read_text()))
 
 
 def test_seed_phase_guard_run_is_deterministic(tmp_path):

@@ -10,8 +10,9 @@ long as q2, solref in one form or the other, a gait with a periodic orbit) stays
 a file the schema accepts can still be refused with a one-line message, never the other way
 round (tests/test_truth.py checks both on the shipped files and the bad-input catalogs).
 
-The shipped copies are hzd_mj/schemas/gait.schema.json and sweep.schema.json; --write
-regenerates them. Point a file at one with "$schema", e.g. in gaits/:
+The shipped copies are hzd_mj/schemas/gait.schema.json and sweep.schema.json, and the schema
+of what a run writes, metrics.schema.json (from its records, hzd_mj/records/metrics.py);
+--write regenerates them. Point a file at one with "$schema", e.g. in gaits/:
   {"$schema": "../hzd_mj/schemas/gait.schema.json", "name": ..., "gait": ...}
 """
 
@@ -28,7 +29,7 @@ from ...jsonfile import NAME_PATTERN
 from ...study.plan import KINDS, axes
 from . import gait_file as gf, sweep_file as sf
 
-__all__ = ["SCHEMA_DIR", "gait_schema", "main", "schema_text", "sweep_schema"]
+__all__ = ["SCHEMA_DIR", "gait_schema", "main", "metrics_schema", "schema_text", "sweep_schema"]
 
 SCHEMA_DIR = Path(__file__).resolve().parents[2] / "schemas"
 DRAFT = "https://json-schema.org/draft/2020-12/schema"
@@ -208,20 +209,30 @@ def sweep_schema() -> dict:
     return {"$schema": DRAFT, "$id": "hzd_mj/sweep.schema.json", "title": "hzd_mj sweep file", **out}
 
 
+def metrics_schema() -> dict:
+    """The JSON Schema of a run folder's metrics.json, generated from its records
+    (``records.metrics``), the walk of each registered engine other than MuJoCo under its name."""
+    from ...records.metrics import metrics_schema as from_records
+
+    return from_records(tuple(n for n in registry.names() if registry.get(n).settings is not None))
+
+
 def schema_text(schema: dict) -> str:
     """``schema`` as the text of a shipped schema file: JSON indented by one, UTF-8 as is, a final newline."""
     return json.dumps(schema, indent=1, ensure_ascii=False) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The command line: print the gait-file schema, or with ``--write`` regenerate both shipped
-    schema files (``SCHEMA_DIR``); returns the exit status (2 for any other argument).
+    """The command line: print the gait-file schema, or with ``--write`` regenerate the shipped
+    schema files (``SCHEMA_DIR``: gait, sweep and metrics.json); returns the exit status (2 for
+    any other argument).
 
     Args:
       argv: the arguments, or None for ``sys.argv[1:]``.
     """
     argv = sys.argv[1:] if argv is None else argv
-    texts = {"gait.schema.json": schema_text(gait_schema()), "sweep.schema.json": schema_text(sweep_schema())}
+    texts = {"gait.schema.json": schema_text(gait_schema()), "sweep.schema.json": schema_text(sweep_schema()),
+             "metrics.schema.json": schema_text(metrics_schema())}
     if argv == ["--write"]:
         SCHEMA_DIR.mkdir(exist_ok=True)
         for name, text in texts.items():

@@ -317,7 +317,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     out = metrics.json_safe(out)
     out["checks"] += verdict_checks(out, out["checks"])
     exit_code = 0 if all(c["passed"] for c in out["checks"]) else 1
-    return RunOutcome(metrics=out, exit_code=exit_code)
+    return RunOutcome(metrics=metrics.recorded(out), exit_code=exit_code)
 
 
 def engine_ablation(label: str) -> str:

@@ -138,7 +138,9 @@ def _main(args, stage: cli.Stage) -> int:
         (tmp / "gait.json").write_text(text, encoding="utf-8")
         outcome = pipeline.run(spec, tmp, options, progress)
         _no_video(outcome, no_video, options.video_required)
-        pipeline.write_json(tmp / "metrics.json", outcome.metrics)
+        from .metrics import recorded
+
+        pipeline.write_json(tmp / "metrics.json", recorded(outcome.metrics))
         from ..report import report
 
         stage("report")

@@ -14,7 +14,15 @@ from ..report.reader import engine_label, walk_section_raw
 from ...tolerances import MUJOCO_SINK_TOL_M
 from ..report.verdicts import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
 
-__all__ = ["cpu_model", "environment", "summary_table"]
+__all__ = ["BIT_KEYS", "CPU_FLAGS", "blas_kernel", "cpu_flags", "cpu_model", "environment", "summary_table"]
+
+CPU_FLAGS = ("avx2", "avx512f", "fma")
+"""The processor features that change which kernels numpy's BLAS and MuJoCo run (and so the last
+bits of a run): two machines with the same model name can differ in them."""
+BIT_KEYS = ("mujoco", "numpy", "scipy", "python", "cpu", "cpu_flags", "blas")
+"""The environment's keys that determine a run's last bits: the versions, the CPU model and
+flags, and the BLAS kernel in use. Two runs agree to the bit only where all of them agree (a
+folder written before ``cpu_flags`` and ``blas`` existed cannot be said to)."""
 
 
 def cpu_model() -> str:
@@ -30,12 +38,53 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def cpu_flags() -> str:
+    """The ``CPU_FLAGS`` this processor has, space-separated ("avx2 avx512f fma"), or "" when
+    /proc/cpuinfo cannot be read."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    have = set(line.split(":", 1)[1].split())
+                    return " ".join(flag for flag in CPU_FLAGS if flag in have)
+    except OSError:
+        pass
+    return ""
+
+
+def blas_kernel() -> str | None:
+    """The BLAS numpy runs, as the library itself says (OpenBLAS's ``get_config``: its version,
+    build options and the core it chose, which ``OPENBLAS_CORETYPE`` can force), or None when no
+    OpenBLAS is loaded or it cannot be asked (another BLAS, another platform). Read from the
+    library numpy has loaded (/proc/self/maps), with ctypes; nothing is installed for it."""
+    import ctypes
+
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as f:
+            libs = sorted({line.split()[-1] for line in f if "openblas" in line.lower() and line.split()[-1].startswith("/")})
+    except OSError:
+        return None
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("scipy_openblas_get_config64_", "scipy_openblas_get_config", "openblas_get_config64_", "openblas_get_config"):
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn.restype = ctypes.c_char_p
+                text = fn()
+                return " ".join(text.decode("utf-8", "replace").split()) if text else None
+    return None
+
+
 def environment() -> dict:
-    """Versions and platform, so a run can be reproduced."""
+    """Versions and platform, so a run can be reproduced: and what decides its last bits
+    (``BIT_KEYS``): the CPU's model and flags and the BLAS kernel besides the versions."""
     import scipy
 
-    env = {"python": platform.python_version(), "platform": platform.platform(), "cpu": cpu_model(), "numpy": np.__version__,
-           "scipy": scipy.__version__, "hzd_mj": __version__}
+    env = {"python": platform.python_version(), "platform": platform.platform(), "cpu": cpu_model(), "cpu_flags": cpu_flags(),
+           "blas": blas_kernel(), "numpy": np.__version__, "scipy": scipy.__version__, "hzd_mj": __version__}
     mj = sys.modules.get("mujoco")  # the engine this process ran, else the installed one
     env["mujoco"] = getattr(mj, "__version__", None) or versions.installed_mujoco()
     return env
