@@ -318,7 +318,7 @@ def compare_walk(result: WalkResult, zd: ZeroDynamics, gains: ControllerParams, 
       footstrikes on a gait with an orbit the gait budget (``GaitBudget`` or
       ``BudgetUnavailable``). ``as_dict()`` is the form metrics.json stores.
     """
-    return comparison.compare(result, zd, gains, settings, Indices.of(model), model.opt.timestep)
+    return comparison.compare(result, zd, gains, settings, Indices.of(model), settings.timestep)
 
 
 def compare_footstrike(strike: FootStrike, gait: BezierGait, gains: ControllerParams, params: BipedParams,
@@ -333,7 +333,7 @@ def compare_footstrike(strike: FootStrike, gait: BezierGait, gains: ControllerPa
       A ``StrikeComparison`` (velocity errors, energies [J], impulses (2,) [N s], durations [s],
       penetrations [m]; no ``terms``). Raises ``ValueError`` if its transient has not ended.
     """
-    return comparison.compare_strike(strike, gait, gains, params, settings, Indices.of(model), model.opt.timestep)
+    return comparison.compare_strike(strike, gait, gains, params, settings, Indices.of(model), settings.timestep)
 
 
 def guard_state(model: mujoco.MjModel, strike: FootStrike) -> tuple[np.ndarray, np.ndarray]:
@@ -463,7 +463,7 @@ def walk_twin(params: BipedParams, settings: MujocoSettings, gait: BezierGait, g
         on_walk(model, result)
     if on_compare is not None:
         on_compare()
-    cmp = comparison.compare(result, zd, gains, settings, idx, model.opt.timestep)
+    cmp = comparison.compare(result, zd, gains, settings, idx, settings.timestep)
     return TwinRun(model=model, xml=xml, indices=idx, consistency=consistency, effective_contact=effective, walk=result,
                    q_seed=q_seed, dq_seed=dq_seed, comparison=cmp, settings=settings,
                    engine=registry.engine_of(engine).name, engine_version=f"mujoco {mujoco.__version__}" if sim is None else sim.version)

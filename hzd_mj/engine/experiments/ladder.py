@@ -155,7 +155,7 @@ def isolated_footstrike(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams,
     strikes = [s for s in result.strikes if s.done]
     if not strikes:
         return {"fell": result.fall_reason}
-    imp = compare_strike(strikes[0], zd.gait, gains, params, settings, Indices.of(model), model.opt.timestep, zd).as_dict()
+    imp = compare_strike(strikes[0], zd.gait, gains, params, settings, Indices.of(model), settings.timestep, zd).as_dict()
     keys = ("velocity_error", "theta_offset_rad", "momentum_ratio", "zeta_gain", "zeta_gain_transient", "zeta_gain_ratio",
             "head_start_s", "impact_duration_s", "peak_penetration_m")
     return {k: imp[k] for k in keys}

@@ -222,14 +222,17 @@ class Sim:
         self.i, self.model, self.settings, self.start = i, model, settings, start
         self.idx = Indices.of(model)
         self.params, self.period_s, self.rho, self.n_sub = params, period_s, settings.foot_radius, settings.substeps
-        self.h_fine = self.h_now = model.opt.timestep
+        if abs(model.opt.timestep - settings.timestep) > 1e-12 * settings.timestep:  # one truth: the settings
+            raise ValueError(f"walk: simulation {i}'s model steps at {model.opt.timestep:g} s, its settings at {settings.timestep:g} s;"
+                             " build the model from the settings it walks with")
+        self.h_fine = self.h_now = settings.timestep
         self.h_coarse = settings.coarse_timestep or self.h_fine
         self.n_sub_coarse = settings.coarse_substeps
         multirate = settings.coarse_timestep is not None
         self.lookahead = max(LOOKAHEAD_S, settings.fine_before_s) if multirate else LOOKAHEAD_S
         self.fine_after = settings.fine_after_s if multirate else 0.0
         self.fine_until = -math.inf  # multi-rate: fine steps until then after a footstrike
-        self.transient_max = transient_cap(settings, model.opt.timestep)
+        self.transient_max = transient_cap(settings, settings.timestep)
         self.torso = model.body("torso").id
         self.sens = [model.sensor(f"grf_{leg}").adr[0] for leg in "ab"]
         self.feet = Feet(model, self.idx, start.swing_enabled)

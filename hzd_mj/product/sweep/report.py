@@ -442,7 +442,11 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
     ax.set_ylabel("worst footstrike velocity error [%]" if kind == "walk" else "velocity error, worst of nominal and random states [%]")
     ax.set_title("Cost vs accuracy (filled: within 1 %; labels: point id, settings in the table)")
     ax.grid(alpha=0.3, which="both")
-    ax.margins(x=0.25)  # room for the labels right of the last column
+    for values, set_lim, margin in (([c for c, _, _ in pts], ax.set_xlim, "x"), ([100 * e for _, e, _ in pts], ax.set_ylim, "y")):
+        if max(values) <= min(values) * (1 + 1e-6):  # every point at one cost (or one error; its sums may differ in the
+            set_lim(min(values) / 3.0, max(values) * 3.0)  # last bits): a decade around it, not a singular log axis
+        elif margin == "x":
+            ax.margins(x=0.25)  # room for the labels right of the last column
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
     return save_figure(fig, path, tight_box=True)
 
