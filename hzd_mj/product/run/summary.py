@@ -8,9 +8,10 @@ import sys
 import numpy as np
 
 from ... import __version__
-from ...engine import versions
-from ..report.document import get, real
-from ..report.reader import engine_label, walk_section_raw
+from ...engine import registry, versions
+from ...records.base import ABSENT
+from ...records.metrics import Ablation, GaitBudget, Metrics, Skipped, Video, WalkSection
+from ..report.document import real
 from ...tolerances import MUJOCO_SINK_TOL_M
 from ..report.verdicts import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
 
@@ -101,35 +102,36 @@ def _micro(v) -> str:
     return f"{v * 1e6:.4g} µm"
 
 
-def _budget_row(b: dict, label: str = "MuJoCo") -> tuple[str, str]:
+def _budget_row(b: GaitBudget, label: str = "MuJoCo") -> tuple[str, str]:
     """The summary's line on the gait budget: the engine's (``label``'s) limit cycle and its
     budget, or, for a walk that has not converged (or whose budget cannot be formed), why not
     and the extrapolation."""
-    if not budget_available(b):
-        return (f"{label} convergence", budget_unavailable_text(b))
+    if not budget_available(b.as_dict()):
+        return (f"{label} convergence", budget_unavailable_text(b.as_dict()))
 
     def points(v) -> str:
         x = real(v)
         return "n/a" if x is None else f"{100 * x:+.2f}"
 
-    parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {points(v)}" for k, v in b["contributions"].items())
-    unc = real(b.get("period_gap_measured_uncertainty"))
-    conv = convergence_text(b) if "converged" in b else "converged"
-    return (f"{label} limit cycle", f"period {points(b.get('period_gap_measured'))}" + (f" ± {100 * unc:.2f}" if unc is not None else "")
-            + f" %, speed {points(b.get('speed_gap_measured'))} %, {conv}; budget [points]: {parts}")
+    contributions = b.contributions.as_dict() if b.contributions is not ABSENT else {}
+    parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {points(v)}" for k, v in contributions.items())
+    unc = real(b.period_gap_measured_uncertainty or None)
+    conv = convergence_text(b.as_dict()) if b.converged is not ABSENT else "converged"
+    return (f"{label} limit cycle", f"period {points(b.period_gap_measured or None)}" + (f" ± {100 * unc:.2f}" if unc is not None else "")
+            + f" %, speed {points(b.speed_gap_measured or None)} %, {conv}; budget [points]: {parts}")
 
 
-def _ablation_row(a: dict) -> tuple[str, str]:
+def _ablation_row(a: Ablation) -> tuple[str, str]:
     """The summary's line on the ablation ladder: each ingredient's measured effect on the gap."""
     def pp(v) -> str:
         x = real(v)
         return "n/a" if x is None else f"{100 * x:+.2f}"
 
-    effects = ", ".join(f"{ABLATION_SHORT[n]} {pp((a.get(n) or {}).get('effect'))}" for n in ABLATION_SHORT)
-    note = "" if a.get("all_converged") else " (some walks did not converge: see the report)"
-    limit, d_limit = real(a.get("rigid_limit")), real(a.get("rigid_limit_uncertainty"))
+    effects = ", ".join(f"{ABLATION_SHORT[n]} {pp(getattr(a, n).effect or None)}" for n in ABLATION_SHORT)
+    note = "" if a.all_converged else " (some walks did not converge: see the report)"
+    limit, d_limit = real(a.rigid_limit), real(a.rigid_limit_uncertainty)
     limit_text = "n/a" if limit is None else f"{100 * limit:+.3f}" + ("" if d_limit is None else f" ± {100 * d_limit:.3f}") + " %"
-    return ("by experiment [points]", f"{effects}; interaction {pp(a.get('interaction'))}; rigid limit {limit_text}{note}")
+    return ("by experiment [points]", f"{effects}; interaction {pp(a.interaction)}; rigid limit {limit_text}{note}")
 
 
 ABLATION_SHORT = {"rigid_impact": "soft footstrike (tau -> 0)", "small_foot": "rolling foot", "law_through_footstrike": "law's reaction to the impact",
@@ -137,46 +139,59 @@ ABLATION_SHORT = {"rigid_impact": "soft footstrike (tau -> 0)", "small_foot": "r
 """The ablations as the summary names what each takes out (largest effect first on the shipped gaits)."""
 
 
-def summary_table(m: dict) -> str:
-    """A short human-readable table of the main results."""
-    zd, an = m["zero_dynamics"], m["analytic"]
+def summary_table(m: dict | Metrics) -> str:
+    """A short human-readable table of the main results.
+
+    Args:
+      m: metrics.json's content, or its record (``records.metrics.Metrics``); a dict that does
+        not fit the records is a ``RecordError`` naming the key.
+    """
+    r = m if isinstance(m, Metrics) else Metrics.from_dict(m, "metrics.json: ")
+    zd, an, gait = r.zero_dynamics, r.analytic, r.gait
 
     def fmt(v, spec=".4g"):
         return "n/a" if v is None else format(v, spec) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
 
+    drops = an.stance_foot_drop_per_step_m
     rows = [
-        ("zero-dynamics fixed point", f"{zd['fixed_point_exists']} (stable: {zd['stable']}, delta_zero^2 = {fmt(zd['poincare_eigenvalue'])})"),
-        ("period / step / speed", f"{fmt(zd['period_s'])} s / {fmt(zd['step_length_m'])} m / {fmt(zd['speed_mps'])} m/s"),
-        ("swing foot at s = 1", f"{fmt(m['gait']['swing_foot_at_s1_m'][0])} m ahead, {fmt(m['gait']['swing_foot_at_s1_m'][1])} m high"),
-        ("analytic walk", f"{an['steps_completed']} steps, fell: {an['fell']}" + (f" ({an['fall_reason']})" if an["fell"] else "")),
-        ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an["poincare_eigenvalues"]) if an["poincare_eigenvalues"] else "n/a"),
-        ("stance-foot drop per step", _micro(np.mean(an["stance_foot_drop_per_step_m"]) if an["stance_foot_drop_per_step_m"] else None)),
+        ("zero-dynamics fixed point", f"{zd.fixed_point_exists} (stable: {zd.stable}, delta_zero^2 = {fmt(zd.poincare_eigenvalue)})"),
+        ("period / step / speed", f"{fmt(zd.period_s)} s / {fmt(zd.step_length_m)} m / {fmt(zd.speed_mps)} m/s"),
+        ("swing foot at s = 1", f"{fmt(gait.swing_foot_at_s1_m[0])} m ahead, {fmt(gait.swing_foot_at_s1_m[1])} m high"),
+        ("analytic walk", f"{an.steps_completed} steps, fell: {an.fell}" + (f" ({an.fall_reason})" if an.fell else "")),
+        ("Poincaré |eigenvalues|", ", ".join(fmt(v, ".3g") for v in an.poincare_eigenvalues) if an.poincare_eigenvalues else "n/a"),
+        ("stance-foot drop per step", _micro(float(np.mean(np.asarray(drops, dtype=float))) if drops else None)),
     ]
-    mj = walk_section_raw(m)
-    label = engine_label(m)
-    if mj and "summary" in mj:
-        s = mj["summary"]
-        on = mj.get("preset_label") or f"{mj['preset']} preset" if label == "MuJoCo" else str(get(m, "engine", "version") or label)
-        rows.append((f"{label} walk", f"{on}: {mj['steps_completed']} footstrikes, fell: {mj['fell']}" + (f" ({mj['fall_reason']})" if mj["fell"] else "")))
-        if s["median_velocity_error"] is not None:
-            rows.append((f"{label} vs impact map", f"velocity error median {100 * s['median_velocity_error']:.2f} %, worst {100 * s['worst_velocity_error']:.2f} %, energy loss ratio {fmt(s['energy_loss_ratio'])}"))
-        b = mj.get("gait_budget")
-        where = rows.index(next(r for r in rows if r[0] == f"{label} walk")) + 1
-        if isinstance(b, dict):
-            rows.insert(where, _budget_row(b, label))
+    walk = r.walk
+    engine = registry.get(r.engine.name) if r.engine is not ABSENT and r.engine.name in registry.names() else None
+    label = engine.label if engine is not None else r.engine.name if r.engine is not ABSENT else registry.MUJOCO.label
+    if isinstance(walk, WalkSection):
+        s = walk.summary
+        if r.engine is ABSENT:  # MuJoCo's walk: its preset, and what the gait file overrides
+            on = walk.preset_label or f"{walk.preset or 'n/a'} preset"
+        else:
+            on = r.engine.version or label
+        rows.append((f"{label} walk", f"{on}: {walk.steps_completed} footstrikes, fell: {walk.fell}" + (f" ({walk.fall_reason})" if walk.fell else "")))
+        if s.median_velocity_error is not None:
+            rows.append((f"{label} vs impact map", f"velocity error median {100 * s.median_velocity_error:.2f} %, "
+                                                   f"worst {100 * (s.worst_velocity_error or 0.0):.2f} %, energy loss ratio {fmt(s.energy_loss_ratio)}"))
+        where = rows.index(next(row for row in rows if row[0] == f"{label} walk")) + 1
+        if isinstance(walk.gait_budget, GaitBudget):
+            rows.insert(where, _budget_row(walk.gait_budget, label))
             where += 1
-        a = mj.get("ablation")
-        if isinstance(a, dict):
-            rows.insert(where, _ablation_row(a))
-        growth = s.get("end_penetration_growth_per_step_m")
+        if isinstance(walk.ablation, Ablation):
+            rows.insert(where, _ablation_row(walk.ablation))
+        growth = s.end_penetration_growth_per_step_m
         sinks = "n/a" if growth is None else ("sinks" if growth > MUJOCO_SINK_TOL_M else "no sinking")
-        rows.append((f"{label} penetration", f"peak {_micro(s['max_penetration_m'])} (footstrike), mid-stance {_micro(s['steady_penetration_m'])}, "
-                                           f"end of stance {_micro(s.get('end_penetration_m'))} growing {_micro(growth)} per step ({sinks}); "
-                                           f"hip drift {_micro(s['hip_drift_per_step_m'])} per step"))
-    video = m.get("video")
-    if video:
-        rows.append(("video", video.get("skipped") or f"mujoco.mp4 ({video['mujoco_mp4']['frames']} frames)" + (", impact_slowmo.mp4" if "impact_slowmo_mp4" in video else "")))
-    failed = [c["name"] for c in m["checks"] if not c["passed"]]
+        rows.append((f"{label} penetration", f"peak {_micro(s.max_penetration_m)} (footstrike), mid-stance {_micro(s.steady_penetration_m)}, "
+                                           f"end of stance {_micro(s.end_penetration_m)} growing {_micro(growth)} per step ({sinks}); "
+                                           f"hip drift {_micro(s.hip_drift_per_step_m)} per step"))
+    video = r.video
+    if isinstance(video, Skipped):
+        rows.append(("video", video.skipped))
+    elif isinstance(video, Video):
+        frames = video.mujoco_mp4.frames if video.mujoco_mp4 is not ABSENT else "no"
+        rows.append(("video", f"mujoco.mp4 ({frames} frames)" + (", impact_slowmo.mp4" if video.impact_slowmo_mp4 is not ABSENT else "")))
+    failed = [c.name for c in r.checks if not c.passed]
     rows.append(("checks", "all passed" if not failed else "FAILED: " + "; ".join(failed)))
-    width = max(len(r[0]) for r in rows)
+    width = max(len(row[0]) for row in rows)
     return "\n".join(f"  {k.ljust(width)}  {v}" for k, v in rows)
