@@ -420,7 +420,7 @@ def test_a_video_that_ffmpeg_cannot_write(case, tmp_path, monkeypatch):
     monkeypatch.setenv("IMAGEIO_FFMPEG_EXE", str(_fake_ffmpeg(tmp_path, said)))
     spec = load_spec(GAIT)
 
-    def render_walk(model, result, analytic, params, settings, out_dir, progress=None, slow_progress=None):
+    def render_walk(model, result, analytic, params, settings, out_dir, progress=None, slow_progress=None, *, engine=None):
         with render._encoder(out_dir / "mujoco.mp4", settings) as writer:
             for _ in range(3):
                 writer.add_image(np.zeros((settings.height, settings.width, 3), np.uint8))

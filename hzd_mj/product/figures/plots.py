@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from ...hzd import zero_dynamics
 from ...hzd.poincare import SECTION_NAMES
 from ...model.params import COORDINATES
-from . import engine_label
+from ...engine.registry import MUJOCO, Engine
 
 __all__ = [
     "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "TITLE_WIDTH",
@@ -182,7 +182,7 @@ def _steps_coincide(q1: np.ndarray, dq1: np.ndarray, step_index: np.ndarray, n: 
     return True
 
 
-def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
+def phase_portrait(t, q, dq, step_index, zd, path: Path, others=(), *, engine: Engine = MUJOCO) -> Path:
     """q1 vs dq1 of the full-order run over the zero-dynamics orbit.
 
     The analytic walk is one line when its steps coincide (``_steps_coincide``: a walk from the
@@ -232,7 +232,7 @@ def phase_portrait(t, q, dq, step_index, zd, path: Path, others=()) -> Path:
     if indexed:
         sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
         bar = fig.colorbar(sm, ax=ax, pad=0.02)
-        bar.set_label(f"{engine_label.current()} step")
+        bar.set_label(f"{engine.label} step")
     ax.set_xlabel(r"$q_1$ [rad]")
     ax.set_ylabel(r"$\dot q_1$ [rad/s]")
     ax.set_title("Phase portrait of the stance-leg angle")
@@ -482,7 +482,7 @@ DECAY_FIT_MS = (0.05, 0.6)
 first contact (the velocity-damping mode, before the force levels off at the stance force)."""
 
 
-def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Path:
+def impact_forces(strikes: list, impacts: list[dict], params, path: Path, *, engine: Engine = MUJOCO) -> Path:
     """Normal contact force of the new stance foot around each footstrike (left) and its running
     impulse against the ideal impulse plus the weight carried since (right); colour: footstrike.
     The control ticks inside the window (where the hold's torque steps, hence the kinks) are dots.
@@ -537,7 +537,7 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
     ax1.grid(alpha=0.3)
     ax2.set_xlabel("time after first contact [ms]")
     ax2.set_ylabel("running normal impulse [N s]")
-    ax2.set_title(f"Impulse: {engine_label.current()} (solid), ideal + M g t (dotted)")
+    ax2.set_title(f"Impulse: {engine.label} (solid), ideal + M g t (dotted)")
     ax2.grid(alpha=0.3)
     if ticks_drawn:
         ax1.legend(fontsize=8, loc="upper right")
@@ -547,7 +547,7 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path) -> Pat
     return save_figure(fig, path)
 
 
-def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) -> Path:
+def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01, *, engine: Engine = MUJOCO) -> Path:
     """Per footstrike: velocity error (kinetic-energy metric) against both ideal references, which
     the tolerance applies to (left); in closed loop, which has no tolerance (middle: its own axis,
     so a passing run does not look failed); and the kinetic-energy loss ratio MuJoCo / ideal as a
@@ -576,7 +576,7 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
     ax1.plot(k, lcp, "x--", label="vs two-contact rigid impact (LCP)")
     ax1.axhline(100 * tolerance, color="r", lw=0.8, ls=":", label=f"tolerance {100 * tolerance:g} %")
     ax1.set_ylabel("post-impact velocity error [%]")
-    ax1.set_title(f"{engine_label.current()} vs the ideal impact, after the contact transient")
+    ax1.set_title(f"{engine.label} vs the ideal impact, after the contact transient")
     ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     ax3.plot(k, closed, "s:", ms=4, color="C2", label="closed loop")
     ax3.set_ylabel("closed-loop velocity error [%]")
@@ -598,7 +598,7 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01) 
     ax2.axhline(0.0, color="k", lw=0.8)
     ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax2.set_xlabel("footstrike")
-    ax2.set_ylabel(f"kinetic energy lost, {engine_label.current()} / ideal - 1 [%]")
+    ax2.set_ylabel(f"kinetic energy lost, {engine.label} / ideal - 1 [%]")
     ax2.set_title("Energy lost in each footstrike (0: as the ideal impact)")
     ax2.grid(alpha=0.3)
     return save_figure(fig, path, tight_box=True)
@@ -631,7 +631,7 @@ def _scale_to_stance(ax, steps, key, col, ref) -> bool:
 
 
 def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, colour_by_step: bool = True, *,
-                 note: str | None = None) -> Path:
+                 note: str | None = None, engine: Engine = MUJOCO) -> Path:
     """Joints, hip torques and the stance normal force of every MuJoCo step against the time since
     the footstrike that began it, over one analytic step (black dashed), so that steps of different
     periods stay in phase. ``steps``: dicts with t [s since the footstrike], q (n, 3), torque
@@ -659,7 +659,7 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
             th = _thin(len(st["t"]) * max(len(steps), 1))
             color = STEP_COLORS(norm(st["index"])) if colour_by_step else "C0"
             ax.plot(st["t"][th], st[key][th, col], color=color, lw=1.0 if colour_by_step else 1.6,
-                    label=f"{engine_label.current()} step {st['index']}" if not colour_by_step else None)
+                    label=f"{engine.label} step {st['index']}" if not colour_by_step else None)
         if ref is not None:
             ax.plot(ref["t"], ref[key][:, col], "k--", lw=1.2, label=ref.get("label", "analytic"))
         if key == "force" and col == 1:
@@ -678,7 +678,7 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
         axes[0, 0].legend(fontsize=8, loc="best")
     if colour_by_step:
         sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
-        fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02).set_label(f"{engine_label.current()} step")
+        fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02).set_label(f"{engine.label} step")
     text = ""
     if clipped:
         text = (f"\n{', '.join(clipped)}: scaled to the stance, footstrike spikes at t = 0 clipped "
@@ -689,7 +689,7 @@ def step_overlay(steps: list[dict], ref: dict | None, path: Path, title: str, co
     return save_figure(fig, path)
 
 
-def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path:
+def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path, *, engine: Engine = MUJOCO) -> Path:
     """Stance-foot penetration after each footstrike (the impact's, recovering) and hip height, step
     by step against the time since the footstrike, over the analytic step (dashed). ``steps``:
     dicts with t, pen [m], hip [m], index and an optional label (a legend entry for that step: the
@@ -724,7 +724,7 @@ def penetration_and_hip(steps: list[dict], ref: dict | None, path: Path) -> Path
     ax2.set_title("Hip height")
     ax2.grid(alpha=0.3)
     sm = plt.cm.ScalarMappable(cmap=STEP_COLORS, norm=norm)
-    fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label(f"{engine_label.current()} step")
+    fig.colorbar(sm, ax=[ax1, ax2], pad=0.01, fraction=0.03).set_label(f"{engine.label} step")
     return save_figure(fig, path)
 
 
@@ -737,7 +737,7 @@ BUDGET_LABELS = {
 }
 
 
-def gait_budget(budget: dict, path: Path) -> Path | None:
+def gait_budget(budget: dict, path: Path, *, engine: Engine = MUJOCO) -> Path | None:
     """The gait-level budget as a waterfall: each contribution to the converged period gap
     [%], from 0 (the HZD orbit) to the measured gap of MuJoCo's limit cycle. A budget that was
     not formed (``available`` false: the walk has not converged, or bounces or falls off the
@@ -774,10 +774,10 @@ def gait_budget(budget: dict, path: Path) -> Path | None:
             va="top" if measured < 0 else "bottom", fontsize=9, fontweight="bold")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xticks(range(k + 1))
-    rigid = engine_label.current_engine().capabilities.rigid  # a rigid contact: its footstrike and stance are not "soft"
+    rigid = engine.capabilities.rigid  # a rigid contact: its footstrike and stance are not "soft"
     ax.set_xticklabels([BUDGET_LABELS[n].replace("soft ", "") if rigid else BUDGET_LABELS[n] for n in names]
                        + ["measured\n(converged)"], fontsize=8)
-    ax.set_ylabel(f"period gap, {engine_label.current()} vs HZD orbit [%]")
+    ax.set_ylabel(f"period gap, {engine.label} vs HZD orbit [%]")
     lo = min([0.0, measured - unc] + list(np.cumsum(values)))
     hi = max([0.0, measured + unc] + list(np.cumsum(values)))
     pad = 0.15 * (hi - lo or 1.0)
@@ -785,6 +785,6 @@ def gait_budget(budget: dict, path: Path) -> Path | None:
     predicted, closure = finite_value(budget.get("period_gap_predicted")), finite_value(budget.get("closure"))
     explained = (f"predicted {100 * predicted:+.2f} %, closes to {100 * closure:+.2f} points" if predicted is not None and closure is not None
                  else "the budget's prediction is n/a")
-    ax.set_title(f"Why {engine_label.current()}'s limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: {explained}", fontsize=10)
+    ax.set_title(f"Why {engine.label}'s limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: {explained}", fontsize=10)
     ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)

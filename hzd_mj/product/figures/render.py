@@ -32,7 +32,7 @@ import numpy as np
 
 from ...engine.api import Indices, WalkResult, mujoco_state
 from ...model.params import BipedParams
-from . import engine_label
+from ...engine.registry import MUJOCO, Engine
 from .render_settings import RenderSettings, threaded_gl
 
 __all__ = [
@@ -374,6 +374,8 @@ def render_walk(
     out_dir: Path,
     progress=None,
     slow_progress=None,
+    *,
+    engine: Engine = MUJOCO,
 ) -> dict:
     """Write ``mujoco.mp4`` (and ``impact_slowmo.mp4``); return what was written, frame counts.
     ``progress(k, n)`` and ``slow_progress(k, n)``: after each tenth frame of each video.
@@ -417,9 +419,9 @@ def render_walk(
         thread = threading.Thread(target=body, name="hzd_mj-slowmo", daemon=True)
         thread.start()
     try:
-        out["mujoco_mp4"] = _walk_video(model, result, analytic, params, settings, out_dir, progress)
+        out["mujoco_mp4"] = _walk_video(model, result, analytic, params, settings, out_dir, progress, engine)
         if done and settings.ghost:
-            out["ghost_lag_png"] = _ghost_lag_still(model, result, done[-1], analytic, params, settings, out_dir)
+            out["ghost_lag_png"] = _ghost_lag_still(model, result, done[-1], analytic, params, settings, out_dir, engine)
     finally:
         if thread is not None:
             thread.join()
@@ -430,14 +432,15 @@ def render_walk(
     return out
 
 
-def _walk_video(model, result: WalkResult, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path, progress) -> dict:
+def _walk_video(model, result: WalkResult, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path, progress,
+                engine: Engine = MUJOCO) -> dict:
     log = result.log
     end = float(log["t"][-1])
     duration = min(end, settings.duration_s) if settings.duration_s else end
     times = np.arange(0.0, duration, 1.0 / settings.fps)
     with VideoRenderer(model, settings) as video:
         ghost = _Ghost(analytic, result, video.idx, params) if settings.ghost else None
-        label = (f"{engine_label.current()} (solid); the analytic walk (ghost) at the same time into the step, on its stance foot\n"
+        label = (f"{engine.label} (solid); the analytic walk (ghost) at the same time into the step, on its stance foot\n"
                  f"orange {FORCE_LEGEND}")
         fell = result.fell and duration >= end - 1e-9
         if fell and (not len(times) or times[-1] < end - 1e-9):
@@ -453,7 +456,8 @@ GHOST_LAG_CAMERA = (1.9, 0.5)
 the walk's, so the legs fill the frame, feet and hip included."""
 
 
-def _ghost_lag_still(model, result: WalkResult, strike, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path) -> dict:
+def _ghost_lag_still(model, result: WalkResult, strike, analytic, params: BipedParams, settings: RenderSettings, out_dir: Path,
+                     engine: Engine = MUJOCO) -> dict:
     """``ghost_lag.png``: the frame at MuJoCo's footstrike ``strike`` (the walk's last), closer in,
     where the ghost's lag is largest: MuJoCo's step is over, the analytic one is not. Its banner
     and the returned dict say by how much (time left in the analytic step, its swing-foot height)."""
@@ -471,7 +475,7 @@ def _ghost_lag_still(model, result: WalkResult, strike, analytic, params: BipedP
             return {"skipped": "no analytic walk to draw"}
         swing_z = float(_tip(ghost_q, video.idx, 1 - stance, params)[1])
         left = ghost.step_duration(k + 1) - t_into
-        label = (f"{engine_label.current()}'s footstrike {strike.index} (solid): its step took {1e3 * t_into:.0f} ms. The analytic walk (ghost) at the same "
+        label = (f"{engine.label}'s footstrike {strike.index} (solid): its step took {1e3 * t_into:.0f} ms. The analytic walk (ghost) at the same "
                  f"time into its step\nhas {1e3 * left:.0f} ms ({100 * left / ghost.step_duration(k + 1):.1f} %) of it left, "
                  f"its swing foot {1e3 * swing_z:.0f} mm above the ground")
         frames = _frames_from(np.array([t]), result.log, video, ghost, params, label)

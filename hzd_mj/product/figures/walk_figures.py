@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import engine_label, plots
+from ...engine.registry import MUJOCO, Engine
+from . import plots
 
 __all__ = ["EDGE_RUN_TICKS", "MUJOCO_FIGURES", "analytic_step", "contact_dropouts", "dropout_note", "mujoco_figures", "skip_reason", "steps_title"]
 
@@ -37,7 +38,7 @@ def analytic_step(analytic, params) -> dict | None:
             "force": analytic.ground_force[sel], "hip": hip, "label": f"analytic step {k}"}
 
 
-def skip_reason(log, strikes, zd, result) -> str | None:
+def skip_reason(log, strikes, zd, result, *, engine: Engine = MUJOCO) -> str | None:
     """Why a walk gets no figures (it fell before its first footstrike: the report shows this
     line instead), or None.
 
@@ -50,7 +51,7 @@ def skip_reason(log, strikes, zd, result) -> str | None:
     """
     t = log["t"]
     if not strikes and (len(t) < 2 or t[-1] < 0.25 * zd.period_s):
-        return (f"No figures of the {engine_label.current()} walk: it fell after {1e3 * float(t[-1]) if len(t) else 0.0:.0f} ms, before its first "
+        return (f"No figures of the {engine.label} walk: it fell after {1e3 * float(t[-1]) if len(t) else 0.0:.0f} ms, before its first "
                 f"footstrike ({result.fall_reason}).")
     return None
 
@@ -114,7 +115,7 @@ def dropout_note(drops: list[tuple[int, np.ndarray, np.ndarray]]) -> str | None:
     return " ".join(parts) or None
 
 
-def steps_title(steps: list[dict], strikes: list, ref: dict | None) -> str:
+def steps_title(steps: list[dict], strikes: list, ref: dict | None, *, engine: Engine = MUJOCO) -> str:
     """The per-step figure's title: how many steps and footstrikes, and which step the walk's end cuts.
 
     Args:
@@ -123,10 +124,10 @@ def steps_title(steps: list[dict], strikes: list, ref: dict | None) -> str:
       ref: the analytic step (``analytic_step``), or None.
     """
     if not steps:
-        return f"{engine_label.current()}: no step"
+        return f"{engine.label}: no step"
     first, last = steps[0]["index"], steps[-1]["index"]
     span = f"step {first}" if first == last else f"steps {first}-{last}"
-    text = f"{engine_label.current()}, {span} (colour: step): step 1 from the analytic fixed point"
+    text = f"{engine.label}, {span} (colour: step): step 1 from the analytic fixed point"
     if strikes:
         text += f", one more after each of the {len(strikes)} footstrikes"
     cut = steps[-1]["t"][-1]
@@ -135,7 +136,7 @@ def steps_title(steps: list[dict], strikes: list, ref: dict | None) -> str:
     return text + ", over the analytic walk's converged step (black dashed)"
 
 
-def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu, out_dir: Path) -> None:
+def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu, out_dir: Path, *, engine: Engine = MUJOCO) -> None:
     """The MuJoCo walk's figures: step by step against the time since each footstrike, over the
     analytic walk's converged step, so that steps of a different period stay in phase. ``mu``: the
     friction coefficient of the model walked (the foot on the floor, as MuJoCo mixes them).
@@ -178,18 +179,18 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
     ref = analytic_step(analytic, params)
     note = dropout_note(contact_dropouts(steps))
     plots.phase_portrait(analytic.t, analytic.q, analytic.dq, analytic.step_index, zd, out_dir / "phase_portrait_q1_mujoco.png",
-                         others=[(f"{engine_label.current()} (colour: step; line breaks: footstrikes)", segments)])
-    plots.step_overlay(steps, ref, out_dir / "joints_and_torques_mujoco.png", steps_title(steps, strikes, ref),
-                       note=note)
+                         others=[(f"{engine.label} (colour: step; line breaks: footstrikes)", segments)], engine=engine)
+    plots.step_overlay(steps, ref, out_dir / "joints_and_torques_mujoco.png", steps_title(steps, strikes, ref, engine=engine),
+                       note=note, engine=engine)
     if steps:
         last = steps[-2] if len(steps) >= 2 else steps[0]  # the last complete step (the final one is cut by the walk's end)
         gap = (last["t"][-1] / ref["t"][-1] - 1.0) * 100 if ref is not None and len(steps) >= 2 and ref["t"][-1] > 0 else None
         gap = plots.finite_value(gap)  # no NaN in a title
         plots.step_overlay([last], ref, out_dir / "converged_step.png",
-                           f"The converged step: {engine_label.current()} step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
+                           f"The converged step: {engine.label} step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
                            + (f"; duration {gap:+.2f} % against the analytic step" if gap is not None else ""), colour_by_step=False,
-                           note=dropout_note(contact_dropouts([last])))
-    plots.penetration_and_hip(steps, ref, out_dir / "penetration_and_hip.png")
+                           note=dropout_note(contact_dropouts([last])), engine=engine)
+    plots.penetration_and_hip(steps, ref, out_dir / "penetration_and_hip.png", engine=engine)
     in_strike = np.zeros(len(t), bool)
     for s in strikes:
         in_strike |= (t >= s.t_contact - 1e-9) & (t <= (s.t_transient_end or s.t_contact) + 2e-3)
@@ -202,6 +203,6 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
             pieces_f += [ref["force"][keep], [[np.nan, np.nan]]]
         overlay = {"t": np.concatenate(pieces_t), "force": np.concatenate(pieces_f), "label": "analytic step"}
     plots.ground_force(t, force, mu, out_dir / "ground_force_mujoco.png",
-                       title=f"{engine_label.current()} stance-foot contact force (dashed: the analytic converged step, from each footstrike)",
+                       title=f"{engine.label} stance-foot contact force (dashed: the analytic converged step, from each footstrike)",
                        overlay=overlay, clip=in_strike, mu_label="the friction of the model walked", zero_force=zero_force & ~in_strike,
                        note=note)

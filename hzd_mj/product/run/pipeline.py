@@ -25,7 +25,7 @@ from ...hzd.zero_dynamics import ZeroDynamics
 from ...model import kinematics
 from ...tolerances import IMPACT_TOLERANCE
 from . import metrics
-from ..figures import engine_label, plots, walk_figures
+from ..figures import plots, walk_figures
 from ..input.gait_file import RunSpec, resolve_gait, resolved_gait_file
 from ..interrupts import raise_pending
 from ..figures.render_settings import threaded_gl
@@ -250,48 +250,47 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     mujoco_section = None
     video_section = None
     engine_record = None
-    with engine_label.naming(spec.engine_entry):  # the figures and videos name the engine that walked
-        if options.mujoco:
-            options.enter(spec.engine_entry.label)
-            clock.mark(f"{spec.engine_entry.label} walk")
-            video_checks: list[dict] = []
-            job: list[Background] = []
+    if options.mujoco:
+        options.enter(spec.engine_entry.label)
+        clock.mark(f"{spec.engine_entry.label} walk")
+        video_checks: list[dict] = []
+        job: list[Background] = []
 
-            def start_video(model, walked) -> None:  # right after the walk: the video overlaps the comparison and figures
-                if options.video and threaded_gl():
-                    preload_video_modules()
-                    twin = (copy.copy(model), walked)
-                    job.append(Background(lambda stop: video_stage(spec, twin, result, out_dir, progress, video_checks,
-                                                                   options.video_required, stop)))
+        def start_video(model, walked) -> None:  # right after the walk: the video overlaps the comparison and figures
+            if options.video and threaded_gl():
+                preload_video_modules()
+                twin = (copy.copy(model), walked)
+                job.append(Background(lambda stop: video_stage(spec, twin, result, out_dir, progress, video_checks,
+                                                               options.video_required, stop)))
 
-            try:
-                mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks, start_video, clock)
-                engine_record = engine_metrics(spec, mujoco_section)
-                options.enter("figures")
-                clock.mark("analytic figures")
-                analytic_figures()  # while the video renders
-                if options.ablation and mujoco_section is not None and twin_run is not None:
-                    options.enter("ablation")
-                    clock.mark("ablation ladder")
-                    footstrikes = ablation_footstrikes(spec, options)
-                    mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
-                                                         out_dir, progress))
-                if job:
-                    clock.mark("video (after the MuJoCo stage)")
-                    options.enter("video")
-                    video_section = job[0].join()
-                elif options.video and twin_run is not None:  # a GL without offscreen threads (GLX): here, after the rest
-                    clock.mark("video")
-                    options.enter("video")
-                    video_section = video_stage(spec, twin_run, result, out_dir, progress, video_checks, options.video_required)
-            except BaseException:
-                for j in job:
-                    j.cancel()  # never leave a thread or a child writing into a folder that is about to be removed
-                raise
-            checks += video_checks
-        else:
+        try:
+            mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks, start_video, clock)
+            engine_record = engine_metrics(spec, mujoco_section)
+            options.enter("figures")
             clock.mark("analytic figures")
-            analytic_figures()
+            analytic_figures()  # while the video renders
+            if options.ablation and mujoco_section is not None and twin_run is not None:
+                options.enter("ablation")
+                clock.mark("ablation ladder")
+                footstrikes = ablation_footstrikes(spec, options)
+                mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
+                                                     out_dir, progress))
+            if job:
+                clock.mark("video (after the MuJoCo stage)")
+                options.enter("video")
+                video_section = job[0].join()
+            elif options.video and twin_run is not None:  # a GL without offscreen threads (GLX): here, after the rest
+                clock.mark("video")
+                options.enter("video")
+                video_section = video_stage(spec, twin_run, result, out_dir, progress, video_checks, options.video_required)
+        except BaseException:
+            for j in job:
+                j.cancel()  # never leave a thread or a child writing into a folder that is about to be removed
+            raise
+        checks += video_checks
+    else:
+        clock.mark("analytic figures")
+        analytic_figures()
     clock.mark(None)
 
     out = {
@@ -517,7 +516,7 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
         checks.append({"name": f"{label} walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
                        "verdict": f"{label} walk"})
         after["strikes"] = [s for s in result.strikes if s.done]
-        after["no_figures"] = walk_figures.skip_reason(result.log, after["strikes"], zd, result)
+        after["no_figures"] = walk_figures.skip_reason(result.log, after["strikes"], zd, result, engine=spec.engine_entry)
         if after_walk is not None:
             after_walk(model, result)
 
@@ -542,7 +541,8 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
     )
     clock.mark(f"{label} figures")
     if no_figures is None:
-        walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, twin.indices, analytic, zd, params, effective["friction"], out_dir)
+        walk_figures.mujoco_figures(log, strikes, q_seed, dq_seed, twin.indices, analytic, zd, params, effective["friction"], out_dir,
+                                    engine=spec.engine_entry)
     section = _compare_and_finish(spec, twin.settings, model, zd, params=params, strikes=strikes, cmp=cmp, result=result, steps=steps,
                                   consistency=consistency, effective=effective, no_figures=no_figures, out_dir=out_dir,
                                   progress=progress, clock=clock, checks=checks)
@@ -556,11 +556,11 @@ def _compare_and_finish(spec, settings, model, zd, *, params, strikes, cmp, resu
     from ...engine.settings import preset_label, resolution_warning
 
     if cmp["impacts"]:
-        plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png")
-        plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png", IMPACT_TOLERANCE)
+        plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png", engine=spec.engine_entry)
+        plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png", IMPACT_TOLERANCE, engine=spec.engine_entry)
     gait_budget = cmp.get("gait_budget")
     if gait_budget is not None:
-        plots.gait_budget(gait_budget, out_dir / "gait_budget.png")
+        plots.gait_budget(gait_budget, out_dir / "gait_budget.png", engine=spec.engine_entry)
     clock.mark("ladder")
     progress.stage("the ladder of control experiments (pinned chain, one contact stance, one footstrike)")
     rungs = api.twin_ladder(zd, spec.controller, settings, model, gait_budget, engine=spec.engine)

@@ -111,7 +111,7 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, chec
 
     try:
         out = render.render_walk(model, result, analytic, spec.model, settings, out_dir, progress=reporter("video frame"),
-                                 slow_progress=reporter("slow-motion frame"))
+                                 slow_progress=reporter("slow-motion frame"), engine=spec.engine_entry)
     except render.UNAVAILABLE as err:  # no EGL, display or ffmpeg: the run goes on without video
         code = disk_errno_in(err)  # but a full disk is the disk's error, also in ffmpeg's words (exit 5)
         if code is not None:
