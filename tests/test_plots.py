@@ -275,8 +275,9 @@ def test_the_footstrike_figure_marks_the_control_ticks_and_fits_the_decay(captur
 
 def _run_folder(tmp_path) -> Path:
     metrics = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
-    metrics["mujoco"]["gait_budget"] = {"available": True, "contributions": {"impact_transient": -0.033, "residual": 0.0003},
-                                        "period_gap_measured": -0.046, "converged": True}
+    metrics["mujoco"]["gait_budget"] = {"available": True, "period_gap_measured": -0.046, "converged": True,  # the five shares a budget has
+                                        "contributions": {"impact_transient": -0.033, "impact_ratio": -0.0102, "stance_contact": -0.0005,
+                                                          "control_sampling": -0.0026, "residual": 0.0003}}
     (tmp_path / "metrics.json").write_text(json.dumps(metrics))
     import matplotlib.pyplot as plt
 

@@ -142,10 +142,12 @@ def test_report_without_mujoco_skipped_and_minimal(runs, tmp_path):
     skipped = _copy_run(runs["optimized"], tmp_path / "skipped", {**m, "mujoco": {"skipped": "the gait has no periodic orbit to start from"}})
     assert "skipped: the gait has no periodic orbit to start from" in report.write_report(skipped)[0].read_text()
 
-    # only a name: every optional section is missing
+    # only a name: not a metrics.json any run writes (records/metrics.py), refused in one line naming the first key
+    # it lacks, and nothing written
     minimal = _copy_run(runs["optimized"], tmp_path / "minimal", {"name": "bare"}, figures=0)
-    html_path, md_path = report.write_report(minimal)
-    assert "bare" in html_path.read_text() and "<img " not in html_path.read_text()
+    with pytest.raises(SpecError, match=r"minimal/metrics.json: hzd_mj_version: missing$"):
+        report.write_report(minimal)
+    assert not (minimal / "report.html").exists() and not (minimal / "report.md").exists()
 
 
 def test_report_links_videos(runs, tmp_path):

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import math
 
+from ...records.base import ABSENT
+from ...records.metrics import Ablation, AblationWalk, WalkSection
 from ..figures.ablation import ABLATION_LABELS
-from .document import Doc, get, num
+from .document import Doc, num
 from .reader import RunFolder
 
 __all__ = ["ABLATION_FIGURE", "section_ablation"]
@@ -36,40 +38,41 @@ def _pp(value, sigma=None) -> str:
 
 
 def section_ablation(doc: Doc, run: RunFolder) -> None:
-    """The measured effects first, then each share of the budget beside the effect that tests it.
+    """The measured effects first, then each share of the budget beside the effect that tests it
+    (read from the run's record, ``RunFolder.record``).
 
     Args:
       doc: the report, appended to.
-      run: the run folder (nothing is added without an ``ablation`` in its MuJoCo section).
+      run: the run folder (nothing is added without an ``ablation`` in its walk's section).
     """
-    a = get(run.mujoco, "ablation")
-    if not isinstance(a, dict):
+    walk = run.record.walk
+    a = walk.ablation if isinstance(walk, WalkSection) else ABSENT
+    if not isinstance(a, Ablation):
         return
     doc.h(2, "What each ingredient does, by experiment", "ablation")
-    cost = a.get("cost") or {}
+    cost = a.cost
     doc.p(f"Each row is a MuJoCo walk of the same gait on the same model with one ingredient turned toward the HZD "
-          f"ideal, started from the analytic fixed point and walked {num(a.get('footstrikes_per_walk'))} footstrikes; its "
+          f"ideal, started from the analytic fixed point and walked {num(a.footstrikes_per_walk)} footstrikes; its "
           f"converged period gap is fitted as T_inf + A rate^k with the rate free (engine/experiments/ablation.py). The effect is "
           f"the base walk's gap minus the ablated walk's: what the ingredient contributes, by counterfactual. "
-          f"{num(cost.get('walks'))} walks, {num(cost.get('physics_steps'), sig=3)} physics steps, "
-          f"{num(cost.get('wall_s'), 's', 3)} of wall time ({cost.get('executor', 'batch')}, {num(cost.get('nthread'))} threads).")
+          f"{num(cost.walks)} walks, {num(cost.physics_steps, sig=3)} physics steps, "
+          f"{num(cost.wall_s, 's', 3)} of wall time ({cost.executor}, {num(cost.nthread)} threads).")
     rows = []
     for name in ("base", *ABLATION_LABELS, "ideal"):
-        e = a.get(name)
-        if not isinstance(e, dict):
+        e = getattr(a, name, None)
+        if not isinstance(e, AblationWalk):
             continue
-        conv = "yes" if e.get("converged") else "NO"
-        rows.append([name, WHAT.get(name, "the run's settings"), _pp(e.get("gap"), e.get("gap_uncertainty")),
-                     "–" if name == "base" else _pp(e.get("effect"), e.get("effect_uncertainty")), conv])
+        conv = "yes" if e.converged else "NO"
+        rows.append([name, WHAT.get(name, "the run's settings"), _pp(e.gap, e.gap_uncertainty),
+                     "–" if name == "base" else _pp(_given(e.effect), _given(e.effect_uncertainty)), conv])
     doc.table(["walk", "what it changes", "converged period gap", "effect", "converged"], rows,
-              f"Sum of the single effects {_pp(a.get('sum_of_single_effects'))} against the whole (base - ideal) "
-              f"{_pp(get(a, 'ideal', 'effect'))}: the ingredients interact by {_pp(a.get('interaction'))}. "
-              f"The rigid limit (every ablation on, tau -> 0) is {_pp(a.get('rigid_limit'), a.get('rigid_limit_uncertainty'))}"
-              + ("." if a.get("all_converged", True) is not False else "; some walks did not converge (see the walks below)."))
-    shapley = a.get("shapley")
-    if isinstance(shapley, dict):
+              f"Sum of the single effects {_pp(a.sum_of_single_effects)} against the whole (base - ideal) "
+              f"{_pp(_given(a.ideal.effect))}: the ingredients interact by {_pp(a.interaction)}. "
+              f"The rigid limit (every ablation on, tau -> 0) is {_pp(a.rigid_limit, a.rigid_limit_uncertainty)}"
+              + ("." if a.all_converged is not False else "; some walks did not converge (see the walks below)."))
+    if isinstance(a.shapley, dict):
         doc.table(["ablation", "Shapley share of (base - ideal)"],
-                  [[n, _pp(v)] for n, v in shapley.items()],
+                  [[n, _pp(v)] for n, v in a.shapley.items()],
                   "Each ablation's change of the gap averaged over every order of ablating (all 2^5 subsets walked); "
                   "the shares add up to the whole.")
     doc.figure(run.path / ABLATION_FIGURE, ABLATION_FIGURE,
@@ -78,18 +81,20 @@ def section_ablation(doc: Doc, run: RunFolder) -> None:
                "cross: the share is the model's definition, not what that walk shows). Right: the converged gap against "
                "solref's time constant at a fixed timestep/time constant, extrapolated to a rigid contact.",
                "What each ingredient does, by experiment")
-    ties = get(run.mujoco, "ablation_ties")
-    if isinstance(ties, list) and ties:
+    ties = walk.ablation_ties if isinstance(walk, WalkSection) else ABSENT
+    if ties:
         doc.h(3, "The budget's shares against the experiments", "ablation-ties")
         doc.p("The gait-level budget below splits the gap by a model (per-step gains in the zero dynamics' energy carried "
               "through its fixed point). A share that its ablation reproduces is an effect; one that it does not is the "
               "model's bookkeeping, shown here as 'by definition' beside what the walk without that ingredient gives.")
         doc.table(["budget share", "share", "tested by", "measured effect", "verdict"],
-                  [[t.get("what", t.get("share")), _pp(t.get("share_value")), t.get("ablation"),
-                    _pp(t.get("effect"), t.get("effect_uncertainty")), t.get("status")] for t in ties])
-    walks = a.get("walks")
-    if isinstance(walks, list):
-        doc.table(["walk", "converged period gap", "converged", "steps to converge", "rate", "physics steps"],
-                  [[w.get("walk"), _pp(w.get("gap"), w.get("gap_uncertainty")), "yes" if w.get("converged") else "NO",
-                    num(w.get("steps_to_converge")), num(w.get("convergence_rate"), sig=3), num(w.get("physics_steps"), sig=3)]
-                   for w in walks], "Every walk of the ladder.")
+                  [[t.what, _pp(t.share_value), t.ablation, _pp(t.effect, t.effect_uncertainty), t.status] for t in ties])
+    doc.table(["walk", "converged period gap", "converged", "steps to converge", "rate", "physics steps"],
+              [[_given(w.walk), _pp(w.gap, w.gap_uncertainty), "yes" if w.converged else "NO",
+                num(_given(w.steps_to_converge)), num(_given(w.convergence_rate), sig=3), num(_given(w.physics_steps), sig=3)]
+               for w in a.walks], "Every walk of the ladder.")
+
+
+def _given(value):
+    """A record's value, or None where the folder does not have the key (``ABSENT``)."""
+    return None if value is ABSENT else value

@@ -509,6 +509,8 @@ def _main(args, stage: cli.Stage) -> int:
     folder = OutputFolder.claim(out_dir, "compare", args.force)
     stage("figures")
     with writing(folder) as tmp:
+        for r in runs:  # each folder read as its record before anything is drawn: one line naming the key that does not fit
+            r.record  # noqa: B018
         labels = _labels(runs)
         _velocity_figure(runs, labels, tmp / "velocity_errors.png")
         _sinking_figure(runs, labels, tmp / "penetration_sinking.png")

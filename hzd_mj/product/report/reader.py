@@ -7,11 +7,13 @@ import json
 import os
 import stat
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Iterable
 
 from ...engine import registry
 from ...errors import SpecError
+from ...records.metrics import Metrics
 from .captions import FIGURE_CAPTIONS, VIDEO_CAPTIONS
 from .document import get, read_regular_file
 
@@ -62,6 +64,12 @@ class RunFolder:
     resolved: dict  # gait_resolved.json, {} if absent or unreadable
     figures: list[str]  # PNG file names, known ones first in the run stage's order
     videos: list[str]  # MP4 file names, known ones first
+
+    @cached_property
+    def record(self) -> Metrics:
+        """metrics.json as its record (``records.metrics.Metrics``), read on first use: a folder
+        that does not fit is one ``RecordError`` (exit 2) naming the file and the key."""
+        return Metrics.from_dict(self.metrics, f"{self.path / 'metrics.json'}: ")
 
     @property
     def name(self) -> str:
