@@ -204,13 +204,6 @@ class Engine:
         """The ``engine`` section's keys for this engine: ``name`` and its own."""
         return ("name", *(s.key for s in self.keys))
 
-    def setting(self, key: str) -> Setting:
-        """The ``Setting`` of ``key``; KeyError if the engine has none."""
-        for s in self.keys:
-            if s.key == key:
-                return s
-        raise KeyError(key)
-
     @property
     def axes(self) -> dict[str, Setting]:
         """The sweep axes of this engine's own settings: ``<name>_<key>`` -> its ``Setting``."""
