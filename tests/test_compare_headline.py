@@ -17,6 +17,7 @@ import pytest
 from hzd_mj.product.report import compare
 from hzd_mj.product.report import verdicts as vd
 from hzd_mj.product.report.reader import RunFolder
+from hzd_mj.records.metrics import GaitBudget
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = ROOT / "tests" / "recorded"
@@ -62,10 +63,10 @@ def test_the_table_shows_the_converged_gap_and_budget_and_names_the_transient_me
     gap = _row(md, "limit cycle: period gap vs HZD orbit (converged)")
     assert gap[0] == "-4.61 ± 0.01 %"
     # the walk that has not converged: n/a, why, and what to do (the run's own words, verdicts.budget_unavailable_text)
-    assert gap[1] == "n/a: " + vd.budget_unavailable_text(NOT_CONVERGED)
+    assert gap[1] == "n/a: " + vd.budget_unavailable_text(GaitBudget.from_dict(NOT_CONVERGED))
     assert "not converged after 6 footstrikes" in gap[1] and "walk at least 16 footstrikes" in gap[1]
     assert _row(md, "limit cycle: speed gap (converged)") == ["+4.51 %", "n/a"]
-    assert _row(md, "limit cycle: convergence")[0] == vd.convergence_text(BUDGET)
+    assert _row(md, "limit cycle: convergence")[0] == vd.convergence_text(GaitBudget.from_dict(BUDGET))
     assert _row(md, "limit cycle: period (converged)")[0] == "0.705013 s ± 0.086 ms"
     for key, name in vd.BUDGET_SHORT.items():
         cells = _row(md, f"gait budget: {name} [points]")
@@ -80,7 +81,7 @@ def test_the_table_shows_the_converged_gap_and_budget_and_names_the_transient_me
 def test_a_run_without_a_budget_says_why(tmp_path):
     """A recorded folder with no gait_budget at all (a walk that fell or was too short)."""
     a = RunFolder(tmp_path, _metrics(None), {}, {}, [], [])
-    assert compare.converged_gap_text(a) == "n/a: " + vd.gait_level_verdict(a.metrics).text
+    assert compare.converged_gap_text(a) == "n/a: " + vd.gait_level_verdict(a.record).text
     assert "no converged walk" in compare.converged_gap_text(a)
     rows = compare.budget_rows([a])
     assert all(r[1] == "n/a" for r in rows[1:])

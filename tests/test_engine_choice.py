@@ -28,6 +28,7 @@ from hzd_mj.product.input import gait_file
 from hzd_mj.product.input.sweep_file import parse_sweep
 from hzd_mj.product.report import reader, report
 from hzd_mj.product.report.verdicts import verdicts
+from hzd_mj.records.metrics import Metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = ROOT / "tests" / "recorded"
@@ -163,14 +164,16 @@ def _as_engine_run(name: str, version: str) -> dict:
 
 def test_the_verdicts_and_the_report_name_the_engine_that_walked(tmp_path):
     m = _as_engine_run("dart", "dartpy 6.20.0")
-    assert reader.engine_of(m) == "dart" and reader.walk_section(m) is m["dart"]
-    labels = [v.label for v in verdicts(m)]
+    rec = Metrics.from_dict(m)
+    assert reader.engine_of(rec) == "dart" and reader.walk_section(rec) is rec.engine_walk
+    assert reader.walk_section(rec).as_dict() == m["dart"]
+    labels = [v.label for v in verdicts(Metrics.from_dict(m))]
     assert "DART walk" in labels and "DART vs ideal impact" in labels and "DART's limit cycle vs the HZD orbit" in labels
     assert not any("MuJoCo" in label for label in labels)
-    walk = next(v for v in verdicts(m) if v.label == "DART walk")
+    walk = next(v for v in verdicts(Metrics.from_dict(m)) if v.label == "DART walk")
     n = m["dart"]["steps_completed"]
     assert walk.text.startswith(f"walks {n} of {n} footstrikes on dartpy 6.20.0 (timestep 0.0001 s)")
-    budget = next(v for v in verdicts(m) if v.label == "DART's limit cycle vs the HZD orbit")
+    budget = next(v for v in verdicts(Metrics.from_dict(m)) if v.label == "DART's limit cycle vs the HZD orbit")
     assert budget.status == "ok" and "footstrike head start -0.70" in budget.text
     assert "soft" not in budget.text  # a rigid contact's footstrike is not soft
     folder = tmp_path / "run"
@@ -184,8 +187,9 @@ def test_the_verdicts_and_the_report_name_the_engine_that_walked(tmp_path):
 def test_a_folder_from_before_other_engines_is_mujocos():
     m = json.loads((RECORDED / "optimized.metrics.json").read_text())
     assert "engine" not in m
-    assert reader.engine_of(m) == "mujoco" and reader.walk_section(m) is m["mujoco"]
-    assert "MuJoCo walk" in [v.label for v in verdicts(m)]
+    rec = Metrics.from_dict(m)
+    assert reader.engine_of(rec) == "mujoco" and reader.walk_section(rec) is rec.mujoco and rec.mujoco.as_dict() == m["mujoco"]
+    assert "MuJoCo walk" in [v.label for v in verdicts(Metrics.from_dict(m))]
 
 
 def _sweep(points: list[dict], kind: str = "walk") -> dict:

@@ -251,7 +251,7 @@ def test_compare_shows_the_engine_version_and_what_moved(runs, tmp_path):
     summary = next(line for line in md.splitlines() if line.startswith("| mujoco.summary |"))
     assert "mujoco.summary.period_s" in summary and "0.001 relative" in summary
     same = compare.metric_changes(m, json.loads(json.dumps(m)))
-    assert same["compared"] == same["identical"] > 100
+    assert same.compared == same.identical > 100
 
 
 def test_compare_bad_input_writes_nothing(runs, tmp_path, capsys):

@@ -20,6 +20,7 @@ from hzd_mj.product.figures import plots
 from hzd_mj.product.input.gait_file import load_spec, parse_spec
 from hzd_mj.product.report import document, verdicts
 from hzd_mj.product.report.reader import RunFolder, load_run
+from hzd_mj.records.metrics import GaitBudget, Metrics
 from hzd_mj.tolerances import MUJOCO_SINK_TOL_M
 from hzd_mj.product.run import pipeline
 
@@ -36,7 +37,7 @@ def test_every_fail_verdict_is_a_failed_check(path):
     """On every shipped gait's recorded metrics: a FAIL verdict has a failed check behind it
     (so exit 1), and every WARN says why it is not a FAIL."""
     m = json.loads(path.read_text())
-    found = verdicts.verdicts(m)
+    found = verdicts.verdicts(Metrics.from_dict(m))
     failed = [c for c in m["checks"] if not c["passed"]]
     backed = {c.get("verdict") for c in failed}
     for v in found:
@@ -57,16 +58,16 @@ def test_mujoco_sinking_has_its_own_tolerance_and_names_a_drifting_hip_for_what_
     """A stance foot that ends each stance deeper sinks (FAIL); a hip that drifts while the
     penetration does not grow is a gait still changing (WARN); the shipped walk is OK."""
     tol = MUJOCO_SINK_TOL_M
-    ok = verdicts.mujoco_sinking_verdict(_with_summary())
+    ok = verdicts.mujoco_sinking_verdict(Metrics.from_dict(_with_summary()))
     assert ok.status == "ok" and "no sinking" in ok.text
-    sinks = verdicts.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=5 * tol))
+    sinks = verdicts.mujoco_sinking_verdict(Metrics.from_dict(_with_summary(end_penetration_growth_per_step_m=5 * tol)))
     assert sinks.status == "bad" and sinks.text.startswith("sinks")
-    drifts = verdicts.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=0.0, hip_drift_per_step_m=-79.4e-6))
+    drifts = verdicts.mujoco_sinking_verdict(Metrics.from_dict(_with_summary(end_penetration_growth_per_step_m=0.0, hip_drift_per_step_m=-79.4e-6)))
     assert drifts.status == "warn" and "WARN, not FAIL" in drifts.text and "still converging" in drifts.text
-    none = verdicts.mujoco_sinking_verdict(_with_summary(end_penetration_growth_per_step_m=None))
+    none = verdicts.mujoco_sinking_verdict(Metrics.from_dict(_with_summary(end_penetration_growth_per_step_m=None)))
     assert none.status == "na"
     default = json.loads((ROOT / "tests" / "recorded" / "optimized_mujoco_default.metrics.json").read_text())
-    assert verdicts.mujoco_sinking_verdict(default).status == "warn"  # its hip moves 79 µm per step before it falls
+    assert verdicts.mujoco_sinking_verdict(Metrics.from_dict(default)).status == "warn"  # its hip moves 79 µm per step before it falls
 
 
 def test_a_budget_share_whose_sign_is_not_its_energy_gain_says_why():
@@ -74,14 +75,14 @@ def test_a_budget_share_whose_sign_is_not_its_energy_gain_says_why():
     (engine/experiments/budget.py adds the two), so a share against its E gain's sign is explained."""
     from hzd_mj.product.report.report import budget_timing_parts
 
-    b = {"converged_period_s": 0.705, "period_gap_measured": -0.0461, "head_start_s": 0.00212, "stance_timing_s": -0.000245,
-         "sampling_time_s": -4.9e-5}
+    b = GaitBudget(available=True, converged_period_s=0.705, period_gap_measured=-0.0461, head_start_s=0.00212,
+                   stance_timing_s=-0.000245, sampling_time_s=-4.9e-5)
     parts = budget_timing_parts(b)
     t_star = 0.705 / (1 - 0.0461)
     assert parts["impact_transient"] == pytest.approx(-0.00212 / t_star)
     assert parts["stance_contact"] == pytest.approx(-0.000245 / t_star)
     assert parts["impact_ratio"] == 0.0
-    assert budget_timing_parts({}) == {}
+    assert budget_timing_parts(GaitBudget(available=False)) == {}
 
 
 def test_verdict_checks_add_a_failed_check_for_an_unbacked_fail():
@@ -108,7 +109,7 @@ def test_non_invariant_bezier_gait_fails_and_its_zero_dynamics_are_not_verdicts(
     m = outcome.metrics
     assert m["gait"]["impact_invariance_residual"] > IMPACT_INVARIANCE_TOL
     assert outcome.exit_code == 1
-    by_label = {v.label: v for v in verdicts.verdicts(m)}
+    by_label = {v.label: v for v in verdicts.verdicts(Metrics.from_dict(m))}
     assert by_label["Impact invariance"].status == "bad"
     assert by_label["Zero-dynamics fixed point"].status == "na"
     assert by_label["Physical gait"].status == "na"
@@ -137,10 +138,10 @@ def test_the_physical_verdict_quotes_the_reasons_the_run_stored():
     """The verdict reads metrics.json's stored reasons (zero_dynamics.physical_reasons), word for
     word; it does not recompute them."""
     m = json.loads((ROOT / "tests" / "recorded" / "seed_phase_guard.metrics.json").read_text())
-    v = verdicts.physical_verdict(m)
+    v = verdicts.physical_verdict(Metrics.from_dict(m))
     assert v.status == "bad" and v.text == "no: " + "; ".join(m["zero_dynamics"]["physical_reasons"])
     m["zero_dynamics"]["physical_reasons"] = ["a stored reason"]
-    assert verdicts.physical_verdict(m).text == "no: a stored reason"
+    assert verdicts.physical_verdict(Metrics.from_dict(m)).text == "no: a stored reason"
 
 
 def test_optimized_gait_meets_its_physical_constraints_on_a_dense_grid():
@@ -419,7 +420,7 @@ def test_a_walk_without_a_budget_says_why_and_is_never_called_the_limit_cycle(tm
     from hzd_mj.product.run import summary
 
     m = _with_budget(budget)
-    v = verdicts.gait_level_verdict(m)
+    v = verdicts.gait_level_verdict(Metrics.from_dict(m))
     assert "limit cycle" not in v.label and "closure" not in v.text.replace("no closure verdict", "")
     if budget["converged"]:
         assert v.status == "na" and "budget n/a" in v.text and "bounces" in v.text
@@ -447,7 +448,7 @@ def test_a_converged_budget_says_after_how_many_footstrikes_and_at_what_rate():
          "contributions": {"impact_transient": -0.0331, "impact_ratio": -0.0103, "stance_contact": -0.0005,
                            "control_sampling": -0.0026, "residual": 0.0001}}
     m = _with_budget(b)
-    v = verdicts.gait_level_verdict(m)
+    v = verdicts.gait_level_verdict(Metrics.from_dict(m))
     assert v.status == "ok" and "converged after 12 footstrikes (rate 0.691 ± 0.0042)" in v.text
     assert "converged after 12 footstrikes (rate 0.691 ± 0.0042)" in summary.summary_table(m)
 
@@ -557,7 +558,7 @@ def test_a_short_walk_is_reported_not_converged_with_its_extrapolation(tmp_path,
     assert "not converged after 5 footstrikes" in table and "extrapolated" in table and "MuJoCo limit cycle" not in table
     md = (out / "report.md").read_text()
     assert "not converged after 5 footstrikes" in md and "n/a: " in md
-    v = verdicts.gait_level_verdict(load_run(out).metrics)
+    v = verdicts.gait_level_verdict(load_run(out).record)
     assert v.status == "warn" and "not converged" in v.text
     _no_nan(md)
 

@@ -30,7 +30,7 @@ from typing import Any, ClassVar, get_args, get_origin, get_type_hints
 
 from ..errors import SpecError
 
-__all__ = ["ABSENT", "Record", "RecordError", "doc", "json_type_name"]
+__all__ = ["ABSENT", "Record", "RecordError", "doc", "given", "json_type_name"]
 
 
 class _Absent:
@@ -52,6 +52,11 @@ class _Absent:
 
 ABSENT: Any = _Absent()
 """A field the folder does not have (the key is missing from its JSON)."""
+
+
+def given(value: Any, default: Any = None) -> Any:
+    """``value``, or ``default`` where it is ``ABSENT`` (a key the folder does not have)."""
+    return default if value is ABSENT else value
 
 
 class RecordError(SpecError):

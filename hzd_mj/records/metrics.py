@@ -28,7 +28,7 @@ from .base import ABSENT, Record, RecordError, doc
 __all__ = [
     "Ablation", "AblationCost", "AblationEstimate", "AblationExtrapolation", "AblationTie", "AblationWalk", "Analytic",
     "Check", "Controller", "EngineRecord", "Environment", "Gait", "GaitBudget", "GhostLagStill", "Graze", "Impact", "Ladder",
-    "LadderFootstrike", "LadderStance", "LadderWalk", "Metrics", "Model", "ModelConsistency", "Optimization", "PoincareFixedPoint",
+    "LadderFootstrike", "LadderStance", "LadderWalk", "Metrics", "Model", "ModelConsistency", "MujocoContact", "Optimization", "PoincareFixedPoint",
     "SlowmoVideo", "Skipped", "Simulation", "Stance", "Start", "TwoContactModes", "Video", "WalkSection", "WalkSettings",
     "WalkSummary", "WalkVideo", "ZeroDynamics", "HipTorques", "BudgetContributions", "BudgetGains", "ImpactRatioSplit",
     "metrics_schema",
@@ -246,6 +246,16 @@ class WalkSettings(Record):
     coarse_timestep: float = doc("multi-rate: the physics step between footstrikes", "s", optional=True)
     fine_before_s: float = doc("multi-rate: fine steps from this long before contact", "s", optional=True)
     fine_after_s: float = doc("multi-rate: and this long after the footstrike", "s", optional=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MujocoContact(Record):
+    """The foot contact as MuJoCo compiled it (read back from the model)."""
+
+    solref: tuple[float, ...] = doc("(timeconst s, dampratio) or (-stiffness, -damping)")
+    solimp: tuple[float, ...] = doc("(d0, dwidth, width m, midpoint, power)")
+    friction: float = doc("sliding friction of the foot pair")
+    condim: int = doc("contact dimensionality")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -619,7 +629,7 @@ class WalkSection(Record):
     preset_label: str = doc("the preset and what the gait file overrides", optional=True)
     settings_warning: str = doc("the timestep resolves solref more coarsely than the preset", optional=True)
     settings: WalkSettings = doc("every setting in effect")
-    effective_contact: dict[str, Any] = doc("the contact read back from the engine (MuJoCo: solref, solimp, friction, condim)")
+    effective_contact: MujocoContact | dict[str, Any] = doc("the contact read back from the engine (MuJoCo's compiled pair; another engine's settings in effect)")
     steps_requested: int = doc("footstrikes to walk")
     model_consistency: ModelConsistency = doc("the engine's dynamics against the analytic model")
     steps_completed: int = doc("footstrikes whose transient finished")

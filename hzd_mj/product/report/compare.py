@@ -31,9 +31,12 @@ from __future__ import annotations
 import os
 import re
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ...errors import SpecError
+from ...records.base import ABSENT, given
+from ...records.metrics import Environment, Skipped, WalkSection
 from ...tolerances import IMPACT_TOLERANCE
 from .. import cli
 from . import document as dm, verdicts as vd
@@ -41,9 +44,9 @@ from .reader import RunFolder, engine_label, engine_of, load_run, walk_section_r
 from ..outdir import OutputFolder, interrupted_line, writing
 
 __all__ = [
-    "ENVIRONMENT_KEYS", "FIGURES", "MAX_NAME", "METRIC_GROUPS", "NOT_COMPARED", "RUNS_DIR", "TIMING_WORDS", "TRANSIENT",
-    "budget_rows", "build", "converged_gap_text", "default_out", "environment_changes", "failing", "flatten", "input_changes", "main", "metric_changes",
-    "section_what_moved",
+    "ENVIRONMENT_KEYS", "FIGURES", "GroupChanges", "MAX_NAME", "MetricChanges", "NOT_COMPARED", "RUNS_DIR", "TIMING_WORDS", "TRANSIENT",
+    "budget_rows", "build", "converged_gap_text", "default_out", "environment_changes", "failing", "flatten", "input_changes", "main",
+    "metric_changes", "metric_groups", "section_what_moved",
 ]
 
 RUNS_DIR = Path("runs")
@@ -85,15 +88,46 @@ def _labels(runs: list[RunFolder]) -> list[str]:
 
 
 ENVIRONMENT_KEYS = ("mujoco", "numpy", "scipy", "python", "platform", "cpu", "hzd_mj")
-"""Versions a comparison shows as fields of their own (metrics.json ``environment``)."""
+"""Versions a comparison shows as fields of their own (``records.metrics.Environment``'s fields)."""
 NOT_COMPARED = ("environment", "name")
 """metrics.json keys left out of the moved-metrics count: the versions are shown as fields of
 their own, and a run's name is not a result."""
 TIMING_WORDS = ("wall",)
 """A metric whose key holds one of these words is a timing: it moves between any two runs."""
-METRIC_GROUPS = ("gait", "optimization", "zero_dynamics", "analytic", "mujoco.summary", "mujoco.impacts",
-                 "mujoco.stances", "mujoco.grazes", "mujoco", "video")
-"""Groups of metrics.json numbers reported apart, most specific prefix first."""
+_WALK_GROUPS = ("summary", "impacts", "stances", "grazes")
+"""The walk section's fields whose numbers are reported apart (``WalkSection``'s)."""
+assert set(_WALK_GROUPS) <= set(WalkSection.keys()) and set(ENVIRONMENT_KEYS) <= set(Environment.keys())
+
+
+def metric_groups(walk: str = "mujoco") -> tuple[str, ...]:
+    """Groups of metrics.json numbers reported apart, as path prefixes, most specific first:
+    the analytic sections, then the physical walk's (under ``walk``, its engine's name: a
+    section of its own, its summary, footstrikes, stances and grazes) and the video."""
+    return ("gait", "optimization", "zero_dynamics", "analytic", *(f"{walk}.{g}" for g in _WALK_GROUPS), walk, "video")
+
+
+@dataclass
+class GroupChanges:
+    """How many numbers of one group (``metric_groups``) two runs share, and how many moved."""
+
+    compared: int = 0
+    identical: int = 0
+    moved: int = 0
+    largest: tuple | None = None
+    """(relative change or None, key, the reference's value, the other's) of the largest move."""
+
+
+@dataclass
+class MetricChanges:
+    """Which numbers of two metrics.json moved (``metric_changes``)."""
+
+    groups: dict[str, GroupChanges] = field(default_factory=dict)
+    only_in_one: list[str] = field(default_factory=list)
+    """Keys one run has and the other does not."""
+    compared: int = 0
+    identical: int = 0
+    timings: int = 0
+    """Timings (``TIMING_WORDS``), counted apart."""
 
 
 def flatten(obj, prefix: str = "") -> dict[str, object]:
@@ -123,50 +157,47 @@ def _relative(a, b) -> float | None:
     return abs(a - b) / scale if scale > 0 else 0.0
 
 
-def _group(key: str) -> str:
-    for g in sorted(METRIC_GROUPS, key=len, reverse=True):
+def _group(key: str, groups: tuple[str, ...]) -> str:
+    for g in sorted(groups, key=len, reverse=True):
         if key == g or key.startswith(g + ".") or key.startswith(g + "["):
             return g
     return "inputs and checks"
 
 
-def metric_changes(ref: dict, other: dict) -> dict:
-    """Which numbers of two metrics.json moved, group by group (``METRIC_GROUPS``).
-
-    Returns ``{"groups": {group: {"compared", "identical", "moved", "largest": (rel, key, a, b)}},
-    "only_in_one": [keys], "compared", "identical", "timings"}``. Identical means equal to the
+def metric_changes(ref: dict, other: dict, groups: tuple[str, ...] = metric_groups()) -> MetricChanges:
+    """Which numbers of two metrics.json moved, group by group. Identical means equal to the
     last bit (JSON round-trips floats exactly); timings (``TIMING_WORDS``) are counted apart.
 
     Args:
-      ref: the reference run's metrics.json.
-      other: the other run's; ``largest`` is (relative change or None, key, ref's value, other's).
+      ref: the reference run's metrics.json (its record's ``as_dict()``).
+      other: the other run's.
+      groups: the groups (``metric_groups`` of the walk's engine).
     """
     fa = {k: v for k, v in flatten(ref).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
     fb = {k: v for k, v in flatten(other).items() if k.split(".")[0].split("[")[0] not in NOT_COMPARED}
-    groups: dict[str, dict] = {}
+    found: dict[str, GroupChanges] = {}
     timings = 0
     for key in [k for k in fa if k in fb]:
         if any(w in key for w in TIMING_WORDS):
             timings += 1
             continue
-        g = groups.setdefault(_group(key), {"compared": 0, "identical": 0, "moved": 0, "largest": None})
-        g["compared"] += 1
+        g = found.setdefault(_group(key, groups), GroupChanges())
+        g.compared += 1
         a, b = fa[key], fb[key]
         if a == b or (a != a and b != b):  # NaN written as null: equal as None
-            g["identical"] += 1
+            g.identical += 1
             continue
-        g["moved"] += 1
+        g.moved += 1
         rel = _relative(a, b)
-        if g["largest"] is None or (rel if rel is not None else float("inf")) > (g["largest"][0] if g["largest"][0] is not None else float("inf")):
-            g["largest"] = (rel, key, a, b)
-    only = sorted(set(fa) ^ set(fb))
-    return {
-        "groups": dict(sorted(groups.items(), key=lambda kv: METRIC_GROUPS.index(kv[0]) if kv[0] in METRIC_GROUPS else -1)),
-        "only_in_one": only,
-        "compared": sum(g["compared"] for g in groups.values()),
-        "identical": sum(g["identical"] for g in groups.values()),
-        "timings": timings,
-    }
+        if g.largest is None or (rel if rel is not None else float("inf")) > (g.largest[0] if g.largest[0] is not None else float("inf")):
+            g.largest = (rel, key, a, b)
+    return MetricChanges(
+        groups=dict(sorted(found.items(), key=lambda kv: groups.index(kv[0]) if kv[0] in groups else -1)),
+        only_in_one=sorted(set(fa) ^ set(fb)),
+        compared=sum(g.compared for g in found.values()),
+        identical=sum(g.identical for g in found.values()),
+        timings=timings,
+    )
 
 
 def input_changes(ref: RunFolder, other: RunFolder) -> list[str]:
@@ -193,8 +224,9 @@ def environment_changes(ref: RunFolder, other: RunFolder) -> list[tuple[str, str
       ref: the reference run.
       other: the run compared with it.
     """
-    ea, eb = ref.metrics.get("environment") or {}, other.metrics.get("environment") or {}
-    return [(k, str(ea.get(k, "n/a")), str(eb.get(k, "n/a"))) for k in ENVIRONMENT_KEYS if ea.get(k) != eb.get(k)]
+    ea, eb = ref.record.environment, other.record.environment
+    return [(k, str(given(getattr(ea, k), "n/a")), str(given(getattr(eb, k), "n/a"))) for k in ENVIRONMENT_KEYS
+            if given(getattr(ea, k)) != given(getattr(eb, k))]
 
 
 def _change_text(largest) -> str:
@@ -218,18 +250,27 @@ def section_what_moved(doc: dm.Doc, runs: list[RunFolder], labels: list[str]) ->
     for run, label in zip(runs[1:], labels[1:]):
         inputs = input_changes(ref, run)
         env = environment_changes(ref, run)
-        ch = metric_changes(ref.metrics, run.metrics)
-        moved = ch["compared"] - ch["identical"]
+        walks = dict.fromkeys(("mujoco", engine_of(ref.record), engine_of(run.record)))  # mujoco: its null section too
+        groups = tuple(dict.fromkeys(g for w in walks for g in metric_groups(w)))
+        ch = metric_changes(ref.record.as_dict(), run.record.as_dict(), groups)
+        moved = ch.compared - ch.identical
         env_text = "; ".join(f"{k} {a} → {b}" for k, a, b in env) or "none"
         input_text = "identical" if not inputs else f"{len(inputs)} fields differ: " + ", ".join(inputs[:12]) + (" ..." if len(inputs) > 12 else "")
-        verdict = (f"no metric moved: all {ch['compared']} numbers are identical to the last bit"
-                   if moved == 0 else f"{moved} of {ch['compared']} numbers moved")
+        verdict = (f"no metric moved: all {ch.compared} numbers are identical to the last bit"
+                   if moved == 0 else f"{moved} of {ch.compared} numbers moved")
         doc.p(f"{label} against {ref_label}. Inputs (gait_resolved.json): {input_text}. Versions: {env_text}. "
               f"Metrics (metrics.json, timings aside): {verdict}.")
-        rows = [[g, str(v["compared"]), str(v["identical"]), str(v["moved"]), _change_text(v["largest"])]
-                for g, v in ch["groups"].items()]
+        rows = [[g, str(v.compared), str(v.identical), str(v.moved), _change_text(v.largest)]
+                for g, v in ch.groups.items()]
         doc.table(["metrics", "numbers", "identical", "moved", "largest change"], rows,
-                  note=f"{ch['timings']} timings not compared; {len(ch['only_in_one'])} numbers in one run only.")
+                  note=f"{ch.timings} timings not compared; {len(ch.only_in_one)} numbers in one run only.")
+
+
+def _walk_label(runs: list[RunFolder]) -> str:
+    """The physical walks' engine as rows and figures name it: its label when every run walked
+    on the same engine ("MuJoCo", "DART"), else "engine"."""
+    labels = {engine_label(r.record) for r in runs}
+    return labels.pop() if len(labels) == 1 else "engine"
 
 
 def _walk(v: dm.Verdict) -> str:
@@ -250,13 +291,13 @@ def _points(v) -> str:
 def converged_gap_text(run: RunFolder) -> str:
     """MuJoCo's converged period gap against the HZD orbit with its uncertainty, "-4.61 ± 0.01 %",
     or "n/a: <why>" (the verdicts' text of a walk with no budget, or none formed)."""
-    b = dm.get(run.mujoco, "gait_budget")
-    if not isinstance(b, dict):
-        return "n/a: " + vd.gait_level_verdict(run.metrics).text
+    b = vd.budget_of(run.record)
+    if b is None:
+        return "n/a: " + vd.gait_level_verdict(run.record).text
     if not vd.budget_available(b):
         return "n/a: " + vd.budget_unavailable_text(b)
-    unc = dm.real(b.get("period_gap_measured_uncertainty"))
-    return _points(b.get("period_gap_measured")) + (f" ± {100 * unc:.2f}" if unc is not None else " (uncertainty n/a)") + " %"
+    unc = dm.real(b.period_gap_measured_uncertainty)
+    return _points(b.period_gap_measured) + (f" ± {100 * unc:.2f}" if unc is not None else " (uncertainty n/a)") + " %"
 
 
 def budget_rows(runs: list[RunFolder]) -> list[list[str]]:
@@ -267,84 +308,90 @@ def budget_rows(runs: list[RunFolder]) -> list[list[str]]:
     without a budget gets "n/a: <why>" in the first row and "n/a" below it."""
     def available(fn):
         def cell(r) -> str:
-            b = dm.get(r.mujoco, "gait_budget")
+            b = vd.budget_of(r.record)
             return fn(b) if vd.budget_available(b) else "n/a"
         return cell
 
     def period(b) -> str:
-        unc = dm.real(b.get("converged_period_uncertainty_s"))
-        return dm.num(b.get("converged_period_s"), "s", 6) + (f" ± {dm.msec(unc, 2)}" if unc is not None else "")
+        unc = dm.real(b.converged_period_uncertainty_s)
+        return dm.num(b.converged_period_s, "s", 6) + (f" ± {dm.msec(unc, 2)}" if unc is not None else "")
 
     def convergence(b) -> str:
-        return vd.convergence_text(b) if "converged" in b else f"converged after {dm.num(b.get('steps_to_converge'))} footstrikes"
+        return vd.convergence_text(b) if b.converged is not ABSENT else f"converged after {dm.num(given(b.steps_to_converge))} footstrikes"
 
     rows = [["limit cycle: period gap vs HZD orbit (converged)"] + [converged_gap_text(r) for r in runs],
             ["limit cycle: period (converged)"] + [available(period)(r) for r in runs],
-            ["limit cycle: speed gap (converged)"] + [available(lambda b: _points(b.get("speed_gap_measured")) + " %")(r) for r in runs],
+            ["limit cycle: speed gap (converged)"] + [available(lambda b: _points(b.speed_gap_measured) + " %")(r) for r in runs],
             ["limit cycle: convergence"] + [available(convergence)(r) for r in runs]]
     for key, name in vd.BUDGET_SHORT.items():
-        rows.append([f"gait budget: {name} [points]"] + [available(lambda b, k=key: _points((b.get("contributions") or {}).get(k)))(r)
+        rows.append([f"gait budget: {name} [points]"] + [available(lambda b, k=key: _points(getattr(b.contributions, k)))(r)
                                                          for r in runs])
     return rows
 
 
 def _table(runs: list[RunFolder], labels: list[str]) -> tuple[list[str], list[list[str]]]:
-    def s(run, *keys):
-        return dm.get(run.mujoco, "summary", *keys)
+    def s(run):
+        """The walk's summary (``WalkSummary``); None without a walk."""
+        return run.walk.summary if run.walk is not None else None
+
+    def sv(run, name):
+        return getattr(s(run), name) if run.walk is not None else None
 
     def row(label, fn):
         return [label] + [fn(r) for r in runs]
 
     def zd_text(r):
-        zd = r.metrics.get("zero_dynamics") or {}
-        if not zd.get("fixed_point_exists"):
+        zd = r.record.zero_dynamics
+        if not zd.fixed_point_exists:
             return "no fixed point"
-        return f"{'stable' if zd.get('stable') else 'unstable'}, delta_zero² = {dm.num(zd.get('poincare_eigenvalue'))}"
+        return f"{'stable' if zd.stable else 'unstable'}, delta_zero² = {dm.num(zd.poincare_eigenvalue)}"
 
     def preset(r):
-        mj = walk_section_raw(r.metrics)
+        mj = walk_section_raw(r.record)
         if mj is None:
             return "not run"
-        if isinstance(mj, dict) and "skipped" in mj:
+        if isinstance(mj, Skipped):
             return "skipped"
-        if engine_of(r.metrics) != "mujoco":
-            return str(dm.get(r.metrics, "engine", "version", default=engine_of(r.metrics)))
-        return str(dm.get(mj, "preset", default="n/a"))
+        if engine_of(r.record) != "mujoco":
+            return str(given(r.record.engine).version or engine_of(r.record))
+        return str(given(mj.preset, "n/a"))
 
     def failed(r):
-        bad = [c.get("name", "?") for c in (r.metrics.get("checks") or []) if isinstance(c, dict) and not c.get("passed")]
+        bad = [c.name for c in r.record.checks if not c.passed]
         return "all passed" if not bad else f"{len(bad)} failed: " + "; ".join(bad)
 
     def env(key):
-        return lambda r: str(dm.get(r.metrics, "environment", key, default="n/a"))
+        return lambda r: str(v if (v := given(getattr(r.record.environment, key))) is not None else "n/a")
+
+    walk = _walk_label(runs)
 
     rows = [
         row("run folder", lambda r: str(r.path)),
         row("MuJoCo version", env("mujoco")),
         row("hzd_mj / numpy / scipy", lambda r: " / ".join(env(k)(r) for k in ("hzd_mj", "numpy", "scipy"))),
-        row("gait form", lambda r: str(r.metrics.get("gait_form", "n/a"))),
-        row("physical walk: engine", lambda r: engine_label(r.metrics)),
+        row("gait form", lambda r: r.record.gait_form),
+        row("physical walk: engine", lambda r: engine_label(r.record)),
         row("MuJoCo preset (another engine: its version)", preset),
-        row("guard", lambda r: str(dm.get(r.metrics, "analytic", "guard", default="n/a"))),
-        row("analytic walk", lambda r: _walk(vd.analytic_walk_verdict(r.metrics))),
-        row("physical walk", lambda r: _walk(vd.mujoco_walk_verdict(r.metrics))),
-        row("analytic steps", lambda r: f"{dm.num(dm.get(r.metrics, 'analytic', 'steps_completed'))} of {dm.num(r.steps_requested)}"),
-        row("MuJoCo footstrikes", lambda r: f"{dm.num(dm.get(r.mujoco, 'steps_completed'))} of {dm.num(dm.get(r.mujoco, 'steps_requested'))}" if r.mujoco else "n/a"),
+        row("guard", lambda r: r.record.analytic.guard),
+        row("analytic walk", lambda r: _walk(vd.analytic_walk_verdict(r.record))),
+        row("physical walk", lambda r: _walk(vd.mujoco_walk_verdict(r.record))),
+        row("analytic steps", lambda r: f"{dm.num(r.record.analytic.steps_completed)} of {dm.num(r.steps_requested)}"),
+        row(f"{walk} footstrikes", lambda r: f"{dm.num(r.walk.steps_completed)} of {dm.num(r.walk.steps_requested)}" if r.walk else "n/a"),
         row("zero dynamics", zd_text),
-        row("full-order Poincaré, largest |eigenvalue|", lambda r: dm.num(vd.largest_eigenvalue(r.metrics))),
-        row("physical gait", lambda r: dm.num(dm.get(r.metrics, "zero_dynamics", "physical"))),
-        row(f"period, analytic / MuJoCo {TRANSIENT}", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'period_s'), 's')} / {dm.num(s(r, 'period_s'), 's')}"),
-        row(f"speed, analytic / MuJoCo {TRANSIENT}", lambda r: f"{dm.num(dm.get(r.metrics, 'zero_dynamics', 'speed_mps'), 'm/s')} / {dm.num(s(r, 'speed_mps'), 'm/s')}"),
+        row("full-order Poincaré, largest |eigenvalue|", lambda r: dm.num(vd.largest_eigenvalue(r.record))),
+        row("physical gait", lambda r: dm.num(given(r.record.zero_dynamics.physical))),
+        row(f"period, analytic / {walk} {TRANSIENT}", lambda r: f"{dm.num(r.record.zero_dynamics.period_s, 's')} / {dm.num(sv(r, 'period_s'), 's')}"),
+        row(f"speed, analytic / {walk} {TRANSIENT}", lambda r: f"{dm.num(r.record.zero_dynamics.speed_mps, 'm/s')} / {dm.num(sv(r, 'speed_mps'), 'm/s')}"),
         *budget_rows(runs),
-        row("velocity error, median / worst", lambda r: f"{dm.pct(s(r, 'median_velocity_error'))} / {dm.pct(s(r, 'worst_velocity_error'))}"),
-        row("impacts within tolerance", lambda r: f"{dm.num(dm.get(r.mujoco, 'impacts_within_tolerance'))} ({dm.pct(dm.get(r.mujoco, 'impact_tolerance'))})" if r.mujoco else "n/a"),
-        row("energy loss MuJoCo / ideal", lambda r: dm.num(s(r, "energy_loss_ratio"))),
-        row("restitution, median", lambda r: dm.num(s(r, "median_restitution"), sig=3)),
-        row("impact duration, median", lambda r: dm.msec(s(r, "median_impact_duration_s"))),
-        row("max penetration", lambda r: dm.mm(s(r, "max_penetration_m"))),
-        row("mid-stance penetration", lambda r: dm.mm(s(r, "steady_penetration_m"))),
-        row("hip drift per step", lambda r: dm.mm(s(r, "hip_drift_per_step_m"))),
-        row("sinking per step (analytic, mean)", lambda r: dm.mm(dm.mean(dm.get(r.metrics, "analytic", "stance_foot_drop_per_step_m")), 4)),
+        row("velocity error, median / worst", lambda r: f"{dm.pct(sv(r, 'median_velocity_error'))} / {dm.pct(sv(r, 'worst_velocity_error'))}"),
+        row("impacts within tolerance", lambda r: f"{dm.num(r.walk.impacts_within_tolerance)} ({dm.pct(r.walk.impact_tolerance)})" if r.walk else "n/a"),
+        row(f"energy loss {walk} / ideal", lambda r: dm.num(sv(r, "energy_loss_ratio"))),
+        row("restitution, median", lambda r: dm.num(sv(r, "median_restitution"), sig=3)),
+        row("impact duration, median", lambda r: dm.msec(sv(r, "median_impact_duration_s"))),
+        row("max penetration", lambda r: dm.mm(sv(r, "max_penetration_m"))),
+        row("mid-stance penetration", lambda r: dm.mm(sv(r, "steady_penetration_m"))),
+        row("hip drift per step", lambda r: dm.mm(sv(r, "hip_drift_per_step_m"))),
+        row("sinking per step (analytic, mean)", lambda r: dm.mm(dm.mean(r.record.analytic.stance_foot_drop_per_step_m), 4)),
         row("checks", failed),
     ]
     return ["quantity"] + labels, rows
@@ -357,15 +404,16 @@ def _velocity_figure(runs: list[RunFolder], labels: list[str], path: Path) -> No
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
+    walk = _walk_label(runs)
     fig, ax = plt.subplots(figsize=(10, 4.5))
     tols, plotted = set(), False
     markers = "osd^v<>PX*"
     for k, (run, label) in enumerate(zip(runs, labels)):
-        impacts = [i for i in (dm.get(run.mujoco, "impacts", default=[]) or []) if isinstance(i, dict)]
-        raw = [(i.get("index"), i.get("velocity_error")) for i in impacts]
+        impacts = run.walk.impacts if run.walk is not None else ()
+        raw = [(i.index, i.velocity_error) for i in impacts]
         pts = [(x, 100 * y) for xi, yi in raw if (x := dm.real(xi)) is not None and (y := dm.real(yi)) is not None and y > 0]
-        if run.mujoco is not None and dm.real(run.mujoco.get("impact_tolerance")):
-            tols.add(run.mujoco["impact_tolerance"])
+        if run.walk is not None and dm.real(run.walk.impact_tolerance):
+            tols.add(run.walk.impact_tolerance)
         if pts:
             ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=markers[k % len(markers)], ls="-", lw=1, ms=5, label=label)
             plotted = True
@@ -376,11 +424,11 @@ def _velocity_figure(runs: list[RunFolder], labels: list[str], path: Path) -> No
     ax.set_yscale("log")
     if not plotted:
         ax.set_ylim(0.1, 100)
-        ax.text(0.5, 0.5, "no MuJoCo footstrike in any run", ha="center", va="center", transform=ax.transAxes)
+        ax.text(0.5, 0.5, f"no {walk} footstrike in any run", ha="center", va="center", transform=ax.transAxes)
     ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.set_xlabel("footstrike")
     ax.set_ylabel("post-impact velocity error [%]")
-    ax.set_title("MuJoCo vs ideal impact map, every footstrike")
+    ax.set_title(f"{walk} vs ideal impact map, every footstrike")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -395,10 +443,11 @@ def _sinking_figure(runs: list[RunFolder], labels: list[str], path: Path) -> Non
     import matplotlib.pyplot as plt
     import numpy as np
 
+    walk = _walk_label(runs)
     series = [
-        ("MuJoCo max penetration", lambda r: dm.get(r.mujoco, "summary", "max_penetration_m")),
-        ("MuJoCo mid-stance penetration (median)", lambda r: dm.get(r.mujoco, "summary", "steady_penetration_m")),
-        ("analytic sinking per step", lambda r: dm.mean(dm.get(r.metrics, "analytic", "stance_foot_drop_per_step_m"))),
+        (f"{walk} max penetration", lambda r: r.walk.summary.max_penetration_m if r.walk is not None else None),
+        (f"{walk} mid-stance penetration (median)", lambda r: r.walk.summary.steady_penetration_m if r.walk is not None else None),
+        ("analytic sinking per step", lambda r: dm.mean(r.record.analytic.stance_foot_drop_per_step_m)),
     ]
     fig, ax = plt.subplots(figsize=(max(6.0, 1.9 * len(runs) + 3), 4.5))
     x = np.arange(len(runs))
@@ -426,7 +475,7 @@ def _sinking_figure(runs: list[RunFolder], labels: list[str], path: Path) -> Non
     ax.set_xticks(x)
     ax.set_xticklabels(labels, rotation=15 if len(runs) > 3 else 0, ha="right" if len(runs) > 3 else "center", fontsize=8)
     ax.set_ylabel("depth [mm]")
-    ax.set_title("Penetration (MuJoCo) and sinking per step (analytic)")
+    ax.set_title(f"Penetration ({walk}) and sinking per step (analytic)")
     ax.grid(alpha=0.3, which="both", axis="y")
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -445,18 +494,20 @@ def build(runs: list[RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
     labels = _labels(runs)
     doc = dm.Doc(title="hzd_mj comparison: " + ", ".join(labels))
     doc.h(1, "hzd_mj comparison: " + ", ".join(labels))
-    engines = ", ".join(dict.fromkeys(str(dm.get(r.metrics, "environment", "mujoco", default="n/a")) for r in runs))
+    engines = ", ".join(dict.fromkeys(str(r.record.environment.mujoco or "n/a") for r in runs))
+    walk = _walk_label(runs)
     doc.p(f"{len(runs)} runs side by side · MuJoCo {engines}. Velocity errors are post-impact errors in the kinetic-energy "
           "metric; lengths in mm.")
     doc.h(2, "Verdicts", "verdicts")
     items = []
     for label, run in zip(labels, runs):
-        vs = vd.verdicts(run.metrics)
+        vs = vd.verdicts(run.record)
         worst = "bad" if any(v.status == "bad" for v in vs) else "warn" if any(v.status == "warn" for v in vs) else "ok"
         bad = [v.label for v in vs if v.status == "bad"]
-        text = "; ".join([_walk(vd.analytic_walk_verdict(run.metrics)).replace("walks", "analytic walks").replace("falls", "analytic falls", 1),
-                          _walk(vd.mujoco_walk_verdict(run.metrics)).replace("walks", "MuJoCo walks", 1).replace("falls", "MuJoCo falls", 1)])
-        text += "; MuJoCo's converged period gap vs the HZD orbit: " + converged_gap_text(run)
+        engine = engine_label(run.record)
+        text = "; ".join([_walk(vd.analytic_walk_verdict(run.record)).replace("walks", "analytic walks").replace("falls", "analytic falls", 1),
+                          _walk(vd.mujoco_walk_verdict(run.record)).replace("walks", f"{engine} walks", 1).replace("falls", f"{engine} falls", 1)])
+        text += f"; {engine}'s converged period gap vs the HZD orbit: " + converged_gap_text(run)
         if bad:
             text += "; failing: " + ", ".join(dict.fromkeys(bad))
         items.append(dm.Verdict(worst, label, text))
@@ -467,7 +518,7 @@ def build(runs: list[RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
     doc.table(headers, rows)
     doc.h(2, "Figures", "figures")
     for name, (title, caption) in FIGURES.items():
-        doc.figure(fig_dir / name, name, caption, title)
+        doc.figure(fig_dir / name, name, caption.replace("MuJoCo", walk), title.replace("MuJoCo", walk))
     doc.h(2, "Run reports", "runs")
     for label, run in zip(labels, runs):
         target = run.path / ("report.html" if (run.path / "report.html").exists() else "metrics.json")
@@ -480,8 +531,7 @@ def failing(run: RunFolder) -> bool:
     """Whether a compared run makes the comparison exit 1: a failed check in its metrics.json, or a
     FAIL verdict as the comparison's Verdicts draw it (the run's own exit 1, for a folder of
     this hzd_mj; also for an older folder whose checks do not yet back every verdict)."""
-    checks = [c for c in (run.metrics.get("checks") or []) if isinstance(c, dict)]
-    return any(not c.get("passed", True) for c in checks) or any(v.status == "bad" for v in vd.verdicts(run.metrics))
+    return any(not c.passed for c in run.record.checks) or any(v.status == "bad" for v in vd.verdicts(run.record))
 
 
 def main(argv: list[str] | None = None) -> int:

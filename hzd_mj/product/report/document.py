@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ...errors import SpecError
+from ...records.base import ABSENT
 
 __all__ = [
     "BADGE", "CSS", "MAX_FIGURE_BYTES", "TINY_M", "TITLE_SCRIPT", "Doc", "get", "maxabs", "mean", "mm", "msec",
@@ -60,12 +61,12 @@ def num(v: Any, unit: str = "", sig: int = 4) -> str:
     """A number with ``sig`` significant digits and its unit; None: 'n/a'; bool: yes/no.
 
     Args:
-      v: the value (an int as it is, a float to ``sig`` digits, not finite: 'n/a', anything else
+      v: the value (an int as it is, a float to ``sig`` digits, not finite, None or ABSENT: 'n/a', anything else
         as ``str``).
       unit: appended after a space ("" for none).
       sig: significant digits of a float.
     """
-    if v is None:
+    if v is None or v is ABSENT:
         return "n/a"
     if isinstance(v, bool):
         return "yes" if v else "no"
@@ -132,14 +133,14 @@ def vec(v: Any, unit: str = "", sig: int = 4) -> str:
 
 
 def mean(values: Any) -> float | None:
-    """The mean of a list's finite numbers; None for no such number, or not a list."""
-    xs = [x for x in (values or []) if real(x) is not None] if isinstance(values, list) else []
+    """The mean of a list's (or tuple's) finite numbers; None for no such number, or not a sequence."""
+    xs = [x for x in values if real(x) is not None] if isinstance(values, (list, tuple)) else []
     return sum(xs) / len(xs) if xs else None
 
 
 def maxabs(values: Any) -> float | None:
-    """The largest magnitude among a list's finite numbers; None for no such number, or not a list."""
-    xs = [abs(x) for x in (values or []) if real(x) is not None] if isinstance(values, list) else []
+    """The largest magnitude among a list's (or tuple's) finite numbers; None for no such number, or not a sequence."""
+    xs = [abs(x) for x in values if real(x) is not None] if isinstance(values, (list, tuple)) else []
     return max(xs) if xs else None
 
 

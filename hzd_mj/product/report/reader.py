@@ -13,44 +13,38 @@ from typing import Any, Iterable
 
 from ...engine import registry
 from ...errors import SpecError
-from ...records.metrics import Metrics
+from ...records.base import ABSENT
+from ...records.metrics import Metrics, Skipped, WalkSection
 from .captions import FIGURE_CAPTIONS, VIDEO_CAPTIONS
 from .document import get, read_regular_file
 
 __all__ = ["RunFolder", "engine_label", "engine_of", "load_run", "walk_section", "walk_section_raw"]
 
-def engine_of(metrics: dict) -> str:
-    """The engine of the run's physical walk: metrics.json's ``engine.name`` ("mujoco", "drake",
-    "dart", or another registered engine's); also the name of an engine not registered in this
-    process whose walk section the folder holds; "mujoco" in a folder written before the key
-    existed (MuJoCo was the only one)."""
-    name = get(metrics, "engine", "name")
-    if not isinstance(name, str):
-        return "mujoco"
-    if name in registry.names() or (name.isidentifier() and isinstance(metrics.get(name), dict)):
-        return name
-    return "mujoco"
+def engine_of(metrics: Metrics) -> str:
+    """The engine of the run's physical walk: metrics.json's ``engine.name`` ("drake", "dart", or
+    another engine's, registered in this process or not), else "mujoco" (a MuJoCo run, or a
+    folder written before the key existed, when MuJoCo was the only one)."""
+    return metrics.engine.name if metrics.engine is not ABSENT else "mujoco"
 
 
-def engine_label(metrics: dict) -> str:
+def engine_label(metrics: Metrics) -> str:
     """The physical walk's engine as the report writes it (the registry's label: "MuJoCo",
     "Drake", "DART"; an engine not registered here by its name)."""
     name = engine_of(metrics)
     return registry.get(name).label if name in registry.names() else name
 
 
-def walk_section_raw(metrics: dict) -> Any:
-    """The physical walk's section as stored: under the engine's name (``mujoco``, ``drake``,
-    ``dart``), with the same keys whatever the engine; None when no walk stage ran."""
-    return metrics.get(engine_of(metrics))
+def walk_section_raw(metrics: Metrics) -> WalkSection | Skipped | None:
+    """The physical walk's section as stored (under the engine's name: ``mujoco``, ``drake``,
+    ``dart``), whichever engine walked; ``Skipped`` when it was skipped, None when no walk stage ran."""
+    walk = metrics.walk
+    return None if walk is ABSENT else walk
 
 
-def walk_section(metrics: dict) -> dict | None:
+def walk_section(metrics: Metrics) -> WalkSection | None:
     """The physical walk's section when it ran; None when it was skipped or not run."""
-    mj = walk_section_raw(metrics)
-    return mj if isinstance(mj, dict) and "skipped" not in mj else None
-
-
+    walk = walk_section_raw(metrics)
+    return walk if isinstance(walk, WalkSection) else None
 
 
 @dataclass
@@ -74,20 +68,20 @@ class RunFolder:
     @property
     def name(self) -> str:
         """The run's name: metrics.json's ``name``, else the folder's."""
-        return str(self.metrics.get("name") or self.path.name)
+        return self.record.name or self.path.name
 
     @property
-    def mujoco(self) -> dict | None:
+    def walk(self) -> WalkSection | None:
         """The physical walk's section (MuJoCo's, or another engine's: ``walk_section``) when it
         ran; None when it was skipped or not run."""
-        return walk_section(self.metrics)
+        return walk_section(self.record)
 
     @property
     def steps_requested(self) -> int | None:
         """Analytic steps the run asked for: metrics.json's ``analytic.steps_requested``, else (a
         folder written before the key) gait_resolved.json's simulation.steps, which --steps sets."""
-        steps = get(self.metrics, "analytic", "steps_requested")
-        if steps is None:
+        steps = self.record.analytic.steps_requested
+        if steps is ABSENT:
             steps = get(self.resolved, "simulation", "steps")
         return steps if isinstance(steps, int) and not isinstance(steps, bool) else None
 

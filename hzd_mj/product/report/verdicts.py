@@ -1,6 +1,7 @@
 """The verdicts on a run, from its metrics.json alone: the run stage turns each FAIL into a
-failed check, the report and compare show them. Each takes the metrics dict (as written, or read
-back), never a run folder; the words for a budget and a walk's convergence are here too.
+failed check, the report and compare show them. Each takes the metrics record
+(``records.metrics.Metrics``, as the run writes it or as a folder reads back), never a run
+folder; the words for a budget and a walk's convergence are here too.
 """
 
 from __future__ import annotations
@@ -10,7 +11,9 @@ from typing import Any
 
 from ...hzd.gait import IMPACT_INVARIANCE_TOL
 from ...tolerances import BUDGET_CLOSURE_TOL, IMPACT_TOLERANCE, MUJOCO_SINK_TOL_M, SINK_TOL_M
-from .document import Verdict, get, mean, mm, num, pct, real
+from ...records.base import ABSENT, given
+from ...records.metrics import Ablation, GaitBudget, Metrics, Skipped
+from .document import Verdict, mean, mm, num, pct, real
 from ..run.metrics import GROUND_TOL_M
 from .reader import engine_label, walk_section, walk_section_raw
 
@@ -24,19 +27,17 @@ __all__ = [
 
 
 
-def analytic_walk_verdict(metrics: dict) -> Verdict:
+def analytic_walk_verdict(metrics: Metrics) -> Verdict:
     """Whether the analytic full-order walk completed its steps (FAIL if it fell; WARN with
     contact violations recorded)."""
-    an = metrics.get("analytic") or {}
-    if not an:
-        return Verdict("na", "Analytic walk", "not in metrics.json")
-    req = get(metrics, "analytic", "steps_requested")
-    done = an.get("steps_completed")
+    an = metrics.analytic
+    req = given(an.steps_requested)
+    done = an.steps_completed
     of = f"{num(done)} of {num(req)}" if req is not None else num(done)
-    violations = an.get("contact_violations") or []
-    if an.get("fell"):
-        return Verdict("bad", "Analytic walk", f"falls after {of} steps: {an.get('fall_reason') or 'no reason recorded'}")
-    text = f"walks {of} steps (guard {an.get('guard', 'n/a')})"
+    violations = an.contact_violations
+    if an.fell:
+        return Verdict("bad", "Analytic walk", f"falls after {of} steps: {an.fall_reason or 'no reason recorded'}")
+    text = f"walks {of} steps (guard {an.guard})"
     if violations:
         return Verdict("warn", "Analytic walk", f"{text}, but with {len(violations)} contact violation(s) recorded; first: {violations[0]}. "
                        "WARN, not FAIL: the analytic model holds the stance foot bilaterally, so the walk itself is valid; "
@@ -44,7 +45,7 @@ def analytic_walk_verdict(metrics: dict) -> Verdict:
     return Verdict("ok", "Analytic walk", text)
 
 
-def mujoco_walk_verdict(metrics: dict) -> Verdict:
+def mujoco_walk_verdict(metrics: Metrics) -> Verdict:
     """Whether the MuJoCo walk completed its footstrikes (FAIL if it fell; WARN with a settings
     warning or MuJoCo warnings; n/a when not run or skipped). Another engine's walk (Drake,
     DART) is judged the same way, under its name."""
@@ -53,22 +54,21 @@ def mujoco_walk_verdict(metrics: dict) -> Verdict:
     mj = walk_section_raw(metrics)
     if mj is None:
         return Verdict("na", walk, "not run (--no-mujoco)")
-    if isinstance(mj, dict) and "skipped" in mj:
-        return Verdict("na", walk, f"skipped: {mj['skipped']}")
-    if not isinstance(mj, dict):
-        return Verdict("na", walk, f"no {engine} section")
-    on = (f"{get(metrics, 'engine', 'version') or engine} ({_engine_settings_text(get(metrics, 'engine', 'settings'))})" if engine != "MuJoCo"
-          else f"the {mj.get('preset_label') or str(mj.get('preset', 'n/a')) + ' preset'}")
-    of = f"{num(mj.get('steps_completed'))} of {num(mj.get('steps_requested'))} footstrikes on {on}"
-    if isinstance(mj.get("settings_warning"), str) and not mj.get("fell"):
-        return Verdict("warn", walk, f"walks {of}; {mj['settings_warning']}. WARN, not FAIL: the walk completed, but "
+    if isinstance(mj, Skipped):
+        return Verdict("na", walk, f"skipped: {mj.skipped}")
+    eng = given(metrics.engine)
+    on = (f"{(eng.version if eng else None) or engine} ({_engine_settings_text(eng.settings if eng else None)})" if engine != "MuJoCo"
+          else f"the {given(mj.preset_label) or given(mj.preset, 'n/a') + ' preset'}")
+    of = f"{num(mj.steps_completed)} of {num(mj.steps_requested)} footstrikes on {on}"
+    if isinstance(mj.settings_warning, str) and not mj.fell:
+        return Verdict("warn", walk, f"walks {of}; {mj.settings_warning}. WARN, not FAIL: the walk completed, but "
                        "its footstrikes are resolved more coarsely than the preset's")
-    warnings = mj.get("warnings") or {}
+    warnings = mj.warnings
     wtext = ""
     if warnings:
-        wtext = "; MuJoCo warnings: " + ", ".join(f"{k} x{v}" for k, v in warnings.items()) if isinstance(warnings, dict) else f"; MuJoCo warnings: {warnings}"
-    if mj.get("fell"):
-        return Verdict("bad", walk, f"falls after {of}: {mj.get('fall_reason') or 'no reason recorded'}{wtext}")
+        wtext = "; MuJoCo warnings: " + ", ".join(f"{k} x{v}" for k, v in warnings.items())
+    if mj.fell:
+        return Verdict("bad", walk, f"falls after {of}: {mj.fall_reason or 'no reason recorded'}{wtext}")
     if warnings:
         return Verdict("warn", walk, f"walks {of}{wtext}. WARN, not FAIL: the walk completed; the warnings say where "
                        "MuJoCo had to cap or skip work (see docs/mujoco.md)")
@@ -84,61 +84,59 @@ def _engine_settings_text(settings: Any) -> str:
                      for k, v in settings.items() if v is not None)
 
 
-def invariance_verdict(metrics: dict) -> Verdict:
+def invariance_verdict(metrics: Metrics) -> Verdict:
     """Impact invariance: the impact maps the zero-dynamics manifold into itself. Without it the
     zero dynamics do not describe the closed loop (delta_zero² and the fixed point mean nothing)."""
-    g = metrics.get("gait") or {}
-    res = real(g.get("impact_invariance_residual"))
+    g = metrics.gait
+    res = real(g.impact_invariance_residual)
     if res is None:
         return Verdict("na", "Impact invariance", "not in metrics.json")
-    if g.get("impact_invariant"):
+    if g.impact_invariant:
         return Verdict("ok", "Impact invariance", f"yes: the impact maps the zero-dynamics manifold into itself (residual {num(res)} < {num(IMPACT_INVARIANCE_TOL)})")
     return Verdict("bad", "Impact invariance", f"no: residual {num(res)} ≥ {num(IMPACT_INVARIANCE_TOL)}; the impact throws the state off the "
                    "zero-dynamics manifold, so the zero dynamics do not describe the walk and their fixed point and δ² are not verdicts")
 
 
-def invariant(metrics: dict) -> bool:
+def invariant(metrics: Metrics) -> bool:
     """False only when the gait is known not to be impact invariant."""
-    return get(metrics, "gait", "impact_invariant", default=True) is not False
+    return metrics.gait.impact_invariant is not False
 
 
-def zero_dynamics_verdict(metrics: dict) -> Verdict:
+def zero_dynamics_verdict(metrics: Metrics) -> Verdict:
     """Whether the zero dynamics have a fixed point and it is stable (delta_zero² < 1); n/a for a
     gait that is not impact invariant."""
-    zd = metrics.get("zero_dynamics") or {}
-    if not zd:
-        return Verdict("na", "Zero-dynamics fixed point", "not in metrics.json")
+    zd = metrics.zero_dynamics
     if not invariant(metrics):
         return Verdict("na", "Zero-dynamics fixed point", "not a verdict: the gait is not impact invariant (see Impact invariance)")
-    d2 = num(zd.get("poincare_eigenvalue"))
-    if not zd.get("fixed_point_exists"):
-        return Verdict("bad", "Zero-dynamics fixed point", f"none: no periodic orbit (delta_zero² = {d2}, V_zero⁻ = {num(zd.get('V_zero_minus'))}, K = {num(zd.get('K'))})")
-    orbit = f"period {num(zd.get('period_s'), 's')}, step {num(zd.get('step_length_m'), 'm')}, speed {num(zd.get('speed_mps'), 'm/s')}"
-    if not zd.get("stable"):
+    d2 = num(zd.poincare_eigenvalue)
+    if not zd.fixed_point_exists:
+        return Verdict("bad", "Zero-dynamics fixed point", f"none: no periodic orbit (delta_zero² = {d2}, V_zero⁻ = {num(zd.V_zero_minus)}, K = {num(zd.K)})")
+    orbit = f"period {num(zd.period_s, 's')}, step {num(zd.step_length_m, 'm')}, speed {num(zd.speed_mps, 'm/s')}"
+    if not zd.stable:
         return Verdict("bad", "Zero-dynamics fixed point", f"exists but unstable: delta_zero² = {d2} ≥ 1 ({orbit})")
     return Verdict("ok", "Zero-dynamics fixed point", f"exists and is stable: delta_zero² = {d2} < 1 ({orbit})")
 
 
-def largest_eigenvalue(metrics: dict) -> float | None:
+def largest_eigenvalue(metrics: Metrics) -> float | None:
     """The largest |eigenvalue| of the analytic full-order Poincaré map, or None (not computed)."""
-    eig = [abs(x) for x in (get(metrics, "analytic", "poincare_eigenvalues", default=[]) or []) if real(x) is not None]
+    eig = [abs(x) for x in (metrics.analytic.poincare_eigenvalues or ()) if x is not None and real(x) is not None]
     return max(eig) if eig else None
 
 
-def poincare_verdict(metrics: dict) -> Verdict:
+def poincare_verdict(metrics: Metrics) -> Verdict:
     """Whether the full-order Poincaré map is stable (largest |eigenvalue| < 1); n/a, with why,
     when it was not computed."""
     lam = largest_eigenvalue(metrics)
     if lam is None:
         why = "not computed"
-        for c in metrics.get("checks") or []:
-            if "Poincaré" in str(get(c, "name", default="")) and not get(c, "passed", default=True):
-                why += f": {get(c, 'detail', default=c.get('name'))}"
+        for c in metrics.checks:
+            if "Poincaré" in c.name and not c.passed:
+                why += f": {given(c.detail) or c.name}"
                 break
         else:
-            if get(metrics, "analytic", "fell"):
+            if metrics.analytic.fell:
                 why += " (the analytic walk fell)"
-            elif not get(metrics, "zero_dynamics", "fixed_point_exists"):
+            elif not metrics.zero_dynamics.fixed_point_exists:
                 why += " (no zero-dynamics fixed point)"
         return Verdict("na", "Full-order Poincaré map", why)
     if lam < 1.0:
@@ -152,72 +150,77 @@ BUDGET_SHORT = {"impact_transient": "soft footstrike head start", "impact_ratio"
 """The budget's contributions by name, on one line (plots.BUDGET_LABELS are the figure's)."""
 
 
-def budget_available(b: Any) -> bool:
-    """A gait budget that was formed (engine.experiments.budget.gait_budget: ``available`` true, or a folder
-    written before the key existed, which only had budgets of converged walks)."""
-    return isinstance(b, dict) and b.get("available", True) is not False and isinstance(b.get("contributions"), dict)
+def budget_available(b: GaitBudget | None) -> bool:
+    """A gait budget that was formed (engine.experiments.budget.gait_budget: ``available`` true)."""
+    return isinstance(b, GaitBudget) and b.available is not False and b.contributions is not ABSENT
 
 
-def convergence_text(b: dict) -> str:
+def convergence_text(b: GaitBudget) -> str:
     """How the walk's step periods converge, on one line: "converged after K footstrikes (rate
     R ± dR)", or "not converged after N footstrikes: period gap extrapolated X ± Y %; walk at
     least M footstrikes" (hzd.convergence.converged)."""
-    rate, d_rate = real(b.get("convergence_rate")), real(b.get("convergence_rate_uncertainty"))
-    assumed = real(b.get("convergence_rate_assumed"))
+    rate, d_rate = real(b.convergence_rate), real(b.convergence_rate_uncertainty)
+    assumed = real(b.convergence_rate_assumed)
     if rate is not None:
         rate_text = f"rate {rate:.3g}" + (f" ± {d_rate:.2g}" if d_rate is not None else "")
     elif assumed is not None:
         rate_text = f"rate {assumed:.3g} assumed, too few steps to fit it"
     else:
         rate_text = "rate n/a"
-    if b.get("converged"):
-        k = b.get("steps_to_converge")
+    if b.converged:
+        k = given(b.steps_to_converge)
         return f"converged after {num(k)} footstrikes ({rate_text})"
-    n = b.get("footstrikes")
-    x, dx = real(b.get("period_gap_extrapolated")), real(b.get("period_gap_extrapolated_uncertainty"))
+    n = given(b.footstrikes)
+    x, dx = real(b.period_gap_extrapolated), real(b.period_gap_extrapolated_uncertainty)
     if x is None:
         extra = "no extrapolation (too few steps)"
     else:
         extra = f"period gap extrapolated {100 * x:+.2f}" + (f" ± {100 * dx:.2f} %" if dx is not None else " % (uncertainty n/a)")
-    need = b.get("footstrikes_needed")
+    need = b.footstrikes_needed
     walk = f"; walk at least {need} footstrikes" if isinstance(need, int) and not isinstance(need, bool) else "; walk longer"
     return f"not converged after {num(n)} footstrikes: {extra} ({rate_text}){walk}"
 
 
-def budget_unavailable_text(b: dict) -> str:
+def budget_unavailable_text(b: GaitBudget) -> str:
     """Why a walk has no gait budget, on one line: the convergence text of a walk that has not
     converged, else the budget's reason (a walk that bounces or falls off the orbit)."""
-    if not b.get("converged"):
+    if not b.converged:
         return convergence_text(b)
-    return f"{convergence_text(b)}, but the budget is n/a: {b.get('reason') or 'no reason recorded'}"
+    return f"{convergence_text(b)}, but the budget is n/a: {given(b.reason) or 'no reason recorded'}"
 
 
-def gait_level_verdict(metrics: dict) -> Verdict:
+def budget_of(metrics: Metrics) -> GaitBudget | None:
+    """The physical walk's gait budget; None when there is no walk or no budget (under 4 footstrikes)."""
+    walk = walk_section(metrics)
+    return walk.gait_budget if walk is not None else None
+
+
+def gait_level_verdict(metrics: Metrics) -> Verdict:
     """How far the engine's limit cycle is from the HZD orbit, and whether the budget explains it.
     A walk that has not converged is not called a limit cycle and gets no closure verdict."""
     engine = engine_label(metrics)
     label = f"{engine}'s limit cycle vs the HZD orbit"
-    b = get(walk_section(metrics), "gait_budget")
-    if not isinstance(b, dict):
+    b = budget_of(metrics)
+    if b is None:
         return Verdict("na", label, f"no converged walk to measure (the {engine} walk fell, was too short, or did not run)")
     if not budget_available(b):
         walk_label = f"{engine}'s walk vs the HZD orbit"
-        if not b.get("converged"):
+        if not b.converged:
             return Verdict("warn", walk_label, f"{convergence_text(b)}; no limit cycle to measure, so no budget and no closure "
                            "verdict. WARN, not FAIL: the walk is too short for its limit cycle, not wrong (--steps or mujoco.steps)")
-        return Verdict("na", walk_label, f"budget n/a: {b.get('reason') or 'no reason recorded'} ({convergence_text(b)})")
-    gap = real(b.get("period_gap_measured"))
-    speed = real(b.get("speed_gap_measured"))
+        return Verdict("na", walk_label, f"budget n/a: {given(b.reason) or 'no reason recorded'} ({convergence_text(b)})")
+    gap = real(b.period_gap_measured)
+    speed = real(b.speed_gap_measured)
     if gap is None or speed is None:
         return Verdict("na", label, "the walk did not converge to a limit cycle")
     short = {k: v.replace("soft ", "") if engine == "DART" else v for k, v in BUDGET_SHORT.items()}  # DART's contact is rigid
-    parts = ", ".join(f"{short[k]} {100 * v:+.2f}" for k, v in (b.get("contributions") or {}).items()
+    parts = ", ".join(f"{short[k]} {100 * v:+.2f}" for k, v in b.contributions.as_dict().items()
                       if k in BUDGET_SHORT and real(v) is not None)
     pace = f"{100 * abs(speed):.2f} % {'faster' if speed > 0 else 'slower'}"
-    conv = convergence_text(b) if "converged" in b else f"converged after {num(b.get('steps_to_converge'))} steps"
+    conv = convergence_text(b) if b.converged is not ABSENT else f"converged after {num(given(b.steps_to_converge))} steps"
     text = (f"{engine}'s limit cycle is {pace} (period {100 * gap:+.2f} % ± "
-            f"{100 * (real(b.get('period_gap_measured_uncertainty')) or 0):.2f}), {conv}; budget of the period gap [points]: {parts}")
-    closure = real(b.get("closure"))
+            f"{100 * (real(b.period_gap_measured_uncertainty) or 0):.2f}), {conv}; budget of the period gap [points]: {parts}")
+    closure = real(b.closure)
     if closure is not None and abs(closure) <= BUDGET_CLOSURE_TOL:
         return Verdict("ok", label, f"{text}; explained to {100 * abs(closure):.2f} points")
     if closure is None:
@@ -227,7 +230,7 @@ def gait_level_verdict(metrics: dict) -> Verdict:
                    "measured; it is its explanation that is incomplete")
 
 
-def impact_verdict(metrics: dict) -> Verdict:
+def impact_verdict(metrics: Metrics) -> Verdict:
     """Whether the engine's footstrikes reproduce the ideal impact map: the worst post-impact
     velocity error against the run's impact tolerance (IMPACT_TOLERANCE in a folder without one)."""
     engine = engine_label(metrics)
@@ -235,17 +238,15 @@ def impact_verdict(metrics: dict) -> Verdict:
     mj = walk_section(metrics)
     if mj is None:
         return Verdict("na", label, f"no {engine} walk to compare")
-    impacts = mj.get("impacts") or []
-    summ = mj.get("summary") or {}
-    worst, med = summ.get("worst_velocity_error"), summ.get("median_velocity_error")
+    impacts = mj.impacts
+    summ = mj.summary
+    worst, med = summ.worst_velocity_error, summ.median_velocity_error
     if not impacts or worst is None:
         return Verdict("na", label, "no completed footstrike to compare")
-    tol = real(mj.get("impact_tolerance")) or IMPACT_TOLERANCE
-    within = mj.get("impacts_within_tolerance")
-    if within is None:
-        within = worst <= tol
+    tol = real(mj.impact_tolerance) or IMPACT_TOLERANCE
+    within = mj.impacts_within_tolerance
     text = f"post-impact velocity error worst {pct(worst)}, median {pct(med)} over {len(impacts)} footstrike(s)"
-    two = summ.get("median_velocity_error_two_contact")
+    two = summ.median_velocity_error_two_contact
     if two is not None:
         text += f" (two-contact reference: median {pct(two)})"
     if within:
@@ -253,9 +254,9 @@ def impact_verdict(metrics: dict) -> Verdict:
     return Verdict("bad", label, f"outside tolerance: {text} > {pct(tol)}")
 
 
-def sinking_verdict(metrics: dict) -> Verdict:
+def sinking_verdict(metrics: Metrics) -> Verdict:
     """The seed's sinking, on the analytic walk: each new stance foot lower than the old one."""
-    drops = get(metrics, "analytic", "stance_foot_drop_per_step_m", default=[])
+    drops = metrics.analytic.stance_foot_drop_per_step_m
     drop = mean(drops)
     label = "Sinking per step (analytic)"
     text = f"analytic stance foot {mm(drop, 4)} lower per step (mean; tolerance {mm(SINK_TOL_M)})"
@@ -266,7 +267,7 @@ def sinking_verdict(metrics: dict) -> Verdict:
     return Verdict("ok", label, f"no sinking: {text}")
 
 
-def mujoco_sinking_verdict(metrics: dict) -> Verdict | None:
+def mujoco_sinking_verdict(metrics: Metrics) -> Verdict | None:
     """MuJoCo's own sinking: a stance foot that sinks ends each stance deeper than the last.
 
     The penetration at the end of each stance (just before the next footstrike) is the measure:
@@ -277,27 +278,27 @@ def mujoco_sinking_verdict(metrics: dict) -> Verdict | None:
     if mj is None:
         return None
     label = f"{engine_label(metrics)} stance-foot sinking"
-    summ = mj.get("summary") or {}
-    growth, end = real(summ.get("end_penetration_growth_per_step_m")), real(summ.get("end_penetration_m"))
-    drift = real(summ.get("hip_drift_per_step_m"))
+    summ = mj.summary
+    growth, end = real(summ.end_penetration_growth_per_step_m), real(summ.end_penetration_m)
+    drift = real(summ.hip_drift_per_step_m)
     if growth is None:
         return Verdict("na", label, "fewer than two stances ended by a footstrike")
     text = (f"end-of-stance penetration {mm(end)} (median), growing {mm(growth)} per step (tolerance {mm(MUJOCO_SINK_TOL_M)}); "
-            f"hip drift {mm(drift)} per step; mid-stance penetration {mm(real(summ.get('steady_penetration_m')))}")
+            f"hip drift {mm(drift)} per step; mid-stance penetration {mm(real(summ.steady_penetration_m))}")
     if growth > MUJOCO_SINK_TOL_M:
         return Verdict("bad", label, f"sinks: {text}")
     if drift is not None and abs(drift) > MUJOCO_SINK_TOL_M:
-        why = "the walk falls" if mj.get("fell") else "the gait is still converging"
+        why = "the walk falls" if mj.fell else "the gait is still converging"
         return Verdict("warn", label, f"{text}. WARN, not FAIL: no sinking (the foot's penetration does not grow), but the hip height "
                                       f"changes {mm(drift)} per step: {why}")
     return Verdict("ok", label, f"no sinking: {text}")
 
 
-def clearance_verdict(metrics: dict) -> Verdict:
+def clearance_verdict(metrics: Metrics) -> Verdict:
     """The swing foot against the ground along the zero-dynamics orbit (dense grid)."""
-    zd = metrics.get("zero_dynamics") or {}
-    before = real(zd.get("max_swing_penetration_before_midstance_m"))
-    after = real(zd.get("min_swing_height_after_midstance_m"))
+    zd = metrics.zero_dynamics
+    before = real(zd.max_swing_penetration_before_midstance_m)
+    after = real(zd.min_swing_height_after_midstance_m)
     if before is None and after is None:
         return Verdict("na", "Swing-foot clearance", "not evaluated (no zero-dynamics fixed point)")
     if after is not None and after < -GROUND_TOL_M:
@@ -309,61 +310,62 @@ def clearance_verdict(metrics: dict) -> Verdict:
     return Verdict("ok", "Swing-foot clearance", f"above the ground all along the step, to {mm(GROUND_TOL_M, 4)}")
 
 
-def physical_verdict(metrics: dict) -> Verdict:
+def physical_verdict(metrics: Metrics) -> Verdict:
     """Whether the zero-dynamics orbit is physical (``zero_dynamics.physical``), quoting the
     reasons the run stored when it is not; n/a for a gait that is not impact invariant."""
     if not invariant(metrics):
         return Verdict("na", "Physical gait", "not a verdict: the gait is not impact invariant, so its zero-dynamics orbit is not the walk")
-    phys = get(metrics, "zero_dynamics", "physical")
+    phys = given(metrics.zero_dynamics.physical)
     if phys is None:
         return Verdict("na", "Physical gait", "not evaluated (no zero-dynamics fixed point)")
     if phys:
         return Verdict("ok", "Physical gait", "yes: normal force positive and inside the friction cone, impulse pushing and inside the cone, trailing foot lifts off, foot on the ground at s = 1")
-    reasons = get(metrics, "zero_dynamics", "physical_reasons")  # written with the verdict (run.metrics.zero_dynamics_metrics)
-    if not isinstance(reasons, list) or not reasons:
+    reasons = given(metrics.zero_dynamics.physical_reasons)  # written with the verdict (run.metrics.zero_dynamics_metrics)
+    if not reasons:
         return Verdict("bad", "Physical gait", "no: see the zero-dynamics table")
     return Verdict("bad", "Physical gait", "no: " + "; ".join(str(r) for r in reasons))
 
 
-def check_verdicts(metrics: dict) -> list[Verdict]:
+def check_verdicts(metrics: Metrics) -> list[Verdict]:
     """One "Check failed" verdict per failed check of metrics.json, else one "Checks" verdict
     (all passed, or none recorded)."""
-    checks = [c for c in (metrics.get("checks") or []) if isinstance(c, dict)]
-    failed = [c for c in checks if not c.get("passed")]
+    checks = metrics.checks
+    failed = [c for c in checks if not c.passed]
     if not checks:
         return [Verdict("na", "Checks", "none recorded")]
     if not failed:
         return [Verdict("ok", "Checks", f"all {len(checks)} passed")]
     out = []
     for c in failed:
-        detail = c.get("detail")
-        out.append(Verdict("bad", "Check failed", f"{c.get('name', '?')}" + (f" ({detail})" if detail else "")))
+        detail = given(c.detail)
+        out.append(Verdict("bad", "Check failed", c.name + (f" ({detail})" if detail else "")))
     return out
 
 
-def ablation_verdict(metrics: dict) -> Verdict | None:
+def ablation_verdict(metrics: Metrics) -> Verdict | None:
     """What each ingredient does to the gap, by experiment (--ablation), and how many of the
     budget's shares those walks confirm; None when the ladder did not run."""
-    a = get(walk_section(metrics), "ablation")
-    if not isinstance(a, dict):
+    walk = walk_section(metrics)
+    a = walk.ablation if walk is not None else None
+    if walk is None or not isinstance(a, Ablation):
         return None
     label = "What each ingredient does, by experiment"
     names = {"rigid_impact": "soft footstrike (tau -> 0)", "small_foot": "rolling foot", "law_through_footstrike": "law's reaction to the impact",
              "fine_timestep": "timestep", "control_every_step": "control sampling"}
-    effects = ", ".join(f"{text} {100 * v:+.2f}" for n, text in names.items() if (v := real(get(a, n, "effect"))) is not None)
-    ties = get(walk_section(metrics), "ablation_ties") or []
-    confirmed = [t["share"] for t in ties if t.get("agrees")]
+    effects = ", ".join(f"{text} {100 * v:+.2f}" for n, text in names.items() if (v := real(getattr(a, n).effect)) is not None)
+    ties = given(walk.ablation_ties, ())
+    confirmed = [t.share for t in ties if t.agrees]
     ties_text = (f"; of the budget's shares, {len(confirmed)} of {len(ties)} match their ablation"
                  + (f" ({', '.join(confirmed)})" if confirmed else "") + ", the rest are by definition") if ties else ""
-    limit, d_limit = real(a.get("rigid_limit")), real(a.get("rigid_limit_uncertainty"))
-    text = (f"effects on the period gap [points]: {effects}; interaction {100 * (real(a.get('interaction')) or math.nan):+.2f}; "
+    limit, d_limit = real(a.rigid_limit), real(a.rigid_limit_uncertainty)
+    text = (f"effects on the period gap [points]: {effects}; interaction {100 * (real(a.interaction) or math.nan):+.2f}; "
             f"rigid limit (all ablated) {100 * (limit if limit is not None else math.nan):+.3f} ± {100 * (d_limit or math.nan):.3f} %{ties_text}")
-    if not a.get("all_converged"):
+    if not a.all_converged:
         return Verdict("warn", label, f"{text}. WARN, not FAIL: some walks of the ladder did not converge (--steps)")
     return Verdict("ok", label, text)
 
 
-def verdicts(metrics: dict) -> list[Verdict]:
+def verdicts(metrics: Metrics) -> list[Verdict]:
     """Every verdict on a run, in the report's order (the headline first, the checks last)."""
     return [
         gait_level_verdict(metrics),

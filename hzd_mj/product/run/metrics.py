@@ -15,7 +15,7 @@ from ...model.params import BipedParams
 
 __all__ = [
     "DENSE_GRID", "FOOT_AT_S1_TOL_M", "FRICTION_TOL", "GROUND_TOL_M", "NORMAL_FORCE_TOL_N",
-    "analytic_metrics", "gait_metrics", "json_safe", "recorded", "zero_dynamics_metrics"]
+    "analytic_metrics", "as_record", "gait_metrics", "json_safe", "recorded", "zero_dynamics_metrics"]
 
 
 def json_safe(value: Any) -> Any:
@@ -38,25 +38,34 @@ def json_safe(value: Any) -> Any:
     return value
 
 
-def recorded(out: dict) -> dict:
-    """metrics.json's content (JSON-safe) through its records (``records.metrics.Metrics``):
-    the same JSON, written by the records, so that no key leaves a run that the contract (and
-    hzd_mj/schemas/metrics.schema.json) does not have. A key that does not fit is this
-    program's bug, not the user's: a RuntimeError naming it (an internal error, its traceback
-    saved), never a half-written metrics.json.
+def as_record(out: dict):
+    """The run's metrics (JSON-safe) as their record (``records.metrics.Metrics``). A key that
+    does not fit is this program's bug, not the user's: a RuntimeError naming it (an internal
+    error, its traceback saved), never a half-written metrics.json.
 
     Args:
       out: the run's metrics as JSON-safe data (``json_safe``).
-    Returns:
-      ``Metrics.from_dict(out).as_dict()``, equal to ``out``.
     """
     from ...records.base import RecordError
     from ...records.metrics import Metrics
 
     try:
-        return Metrics.from_dict(out, "metrics.json as the run made it: ").as_dict()
+        return Metrics.from_dict(out, "metrics.json as the run made it: ")
     except RecordError as err:
         raise RuntimeError(f"{err} (records/metrics.py does not describe what the run writes)") from None
+
+
+def recorded(out: dict) -> dict:
+    """metrics.json's content (JSON-safe) through its records (``as_record``): the same JSON,
+    written by the records, so that no key leaves a run that the contract (and
+    hzd_mj/schemas/metrics.schema.json) does not have.
+
+    Args:
+      out: the run's metrics as JSON-safe data (``json_safe``).
+    Returns:
+      ``as_record(out).as_dict()``, equal to ``out``.
+    """
+    return as_record(out).as_dict()
 
 
 def gait_metrics(gait: BezierGait, params: BipedParams) -> dict:

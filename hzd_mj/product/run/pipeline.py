@@ -388,7 +388,7 @@ def verdict_checks(out: dict, checks: list[dict]) -> list[dict]:
     the report shows is a failed check and exit code 1 (README: "Verdicts and exit codes")."""
     backed = {c.get("verdict") for c in checks if not c["passed"]}
     added = []
-    for v in verdicts({**out, "checks": checks}):
+    for v in verdicts(metrics.as_record({**out, "checks": checks})):
         if v.status == "bad" and v.label != "Check failed" and v.label not in backed:
             added.append({"name": v.label, "passed": False, "detail": v.text, "verdict": v.label})
             backed.add(v.label)

@@ -158,10 +158,12 @@ def _main(args, stage: cli.Stage) -> int:
 def _no_video(outcome, message: str | None, required: bool) -> None:
     """Record a video skipped at start-up (``offscreen_problem``) as the video stage records one
     it could not render: the reason in metrics.json, and a failed check if video was required."""
-    from ..report.reader import walk_section_raw
+    from ...records.metrics import WalkSection
+    from .metrics import as_record
 
-    mj = walk_section_raw(outcome.metrics)
-    if message is None or outcome.metrics.get("video") is not None or not isinstance(mj, dict) or "skipped" in mj:
+    if message is None or outcome.metrics.get("video") is not None:
+        return
+    if not isinstance(as_record(outcome.metrics).walk, WalkSection):
         return
     outcome.metrics["video"] = {"skipped": message}
     if required:

@@ -106,8 +106,8 @@ def _budget_row(b: GaitBudget, label: str = "MuJoCo") -> tuple[str, str]:
     """The summary's line on the gait budget: the engine's (``label``'s) limit cycle and its
     budget, or, for a walk that has not converged (or whose budget cannot be formed), why not
     and the extrapolation."""
-    if not budget_available(b.as_dict()):
-        return (f"{label} convergence", budget_unavailable_text(b.as_dict()))
+    if not budget_available(b):
+        return (f"{label} convergence", budget_unavailable_text(b))
 
     def points(v) -> str:
         x = real(v)
@@ -116,7 +116,7 @@ def _budget_row(b: GaitBudget, label: str = "MuJoCo") -> tuple[str, str]:
     contributions = b.contributions.as_dict() if b.contributions is not ABSENT else {}
     parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {points(v)}" for k, v in contributions.items())
     unc = real(b.period_gap_measured_uncertainty or None)
-    conv = convergence_text(b.as_dict()) if b.converged is not ABSENT else "converged"
+    conv = convergence_text(b) if b.converged is not ABSENT else "converged"
     return (f"{label} limit cycle", f"period {points(b.period_gap_measured or None)}" + (f" ± {100 * unc:.2f}" if unc is not None else "")
             + f" %, speed {points(b.speed_gap_measured or None)} %, {conv}; budget [points]: {parts}")
 
