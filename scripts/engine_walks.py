@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     out = engines.summarize(engines.walk_rows(engines.read_csv(args.results)))
     print(engines.tables(out))
     if args.json:
-        args.json.write_text(json.dumps(out, indent=1) + "\n", encoding="utf-8")
+        args.json.write_text(json.dumps(out.as_dict(), indent=1) + "\n", encoding="utf-8")
     if args.figure:
         if args.figure.exists():
             args.figure.unlink()  # the figure is written as a new file (folders.write_new)

@@ -254,8 +254,8 @@ def test_the_engines_page_shows_the_sweeps_own_tables():
     from hzd_mj.product.sweep import engines as mod
 
     out = mod.summarize(mod.walk_rows(mod.read_csv(ROOT / "docs" / "numbers" / "sweeps" / "engines.csv")))  # the sweep's rows, as regenerate_docs keeps them
-    assert json.loads(json.dumps(out)) == json.loads((ROOT / "docs" / "numbers" / "engine_walks.json").read_text())
+    assert json.loads(json.dumps(out.as_dict())) == json.loads((ROOT / "docs" / "numbers" / "engine_walks.json").read_text())
     page = (ROOT / "docs" / "engines.md").read_text()
     for table in mod.tables(out).split("\n\n"):
         assert table in page
-    assert len(out["rows"]) == len(json.loads((ROOT / "sweeps" / "engines.json").read_text())["points"])
+    assert len(out.rows) == len(json.loads((ROOT / "sweeps" / "engines.json").read_text())["points"])

@@ -4,6 +4,7 @@ report's document blocks, never the PNG's pixels."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -16,6 +17,7 @@ import pytest
 from hzd_mj.product.figures import plots, walk_figures
 from hzd_mj.product.input.gait_file import load_spec, resolve_gait
 from hzd_mj.product.report import report, captions, reader
+from hzd_mj.records.metrics import Metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -49,16 +51,22 @@ def _hlines(ax) -> list:
 
 def _impacts(n=20, closed=0.138):
     rng = np.random.default_rng(0)
-    return [{"index": k, "velocity_error": 0.007 + 0.001 * rng.random(), "velocity_error_two_contact": 0.007,
-             "velocity_error_closed_loop": closed * rng.random() if k > 1 else 0.003, "energy_loss_ratio": 0.9968}
+    return [_impact(index=k, velocity_error=0.007 + 0.001 * rng.random(), velocity_error_two_contact=0.007,
+                    velocity_error_closed_loop=closed * rng.random() if k > 1 else 0.003, energy_loss_ratio=0.9968)
             for k in range(1, n + 1)]
+
+
+def _impact(**fields):
+    """A recorded footstrike's record (the optimized gait's first) with ``fields`` changed."""
+    m = Metrics.from_dict(json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text()))
+    return dataclasses.replace(m.mujoco.impacts[0], **fields)
 
 
 def test_the_closed_loop_error_has_its_own_axis_without_the_tolerance(captured, tmp_path):
     impacts = _impacts()
     plots.impact_comparison(impacts, tmp_path / "i.png", tolerance=0.01)
     fig = captured[0]
-    closed = 100 * np.array([i["velocity_error_closed_loop"] for i in impacts])
+    closed = 100 * np.array([i.velocity_error_closed_loop for i in impacts])
     tolerance_axes = [ax for ax in fig.axes if any(abs(ln.get_ydata()[0] - 1.0) < 1e-12 for ln in _hlines(ax))]
     closed_axes = [ax for ax in fig.axes if any(np.allclose(ln.get_ydata(), closed) for ln in ax.get_lines() if len(ln.get_ydata()) == 20)]
     assert len(tolerance_axes) == 1 and len(closed_axes) == 1
@@ -251,7 +259,7 @@ def _strike(k, tick_ms, tau_ms=0.5):
     force = np.zeros((len(t), 2, 2))
     force[:, 1, 1] = f
     fine = SimpleNamespace(arrays=lambda: {"t": t, "force": force, "ctrl": ctrl})
-    rec = {"index": k, "impulse_ideal_Ns": [0.0, 14.6], "impact_duration_s": 3.4e-3}
+    rec = _impact(index=k, impulse_ideal_Ns=(0.0, 14.6), impact_duration_s=3.4e-3)
     return SimpleNamespace(fine=fine, t_contact=0.0, t_pre=-25e-6, new_leg=1), rec
 
 

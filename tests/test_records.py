@@ -171,3 +171,50 @@ def test_docs_metrics_tables_are_the_records_fields():
         assert not keys - fields, f"docs/metrics.md documents keys {record.__name__} does not have: {sorted(keys - fields)}"
         missing = fields - keys - OWN_SECTIONS.get(record, set())
         assert not missing, f"docs/metrics.md does not document {record.__name__}'s {sorted(missing)}"
+
+
+# ---------------------------------------------------------------------------------------------
+# A sweep's rows (``records.sweep.SweepRow``)
+
+SWEEP_EXTRAS = {"engine", "engine_settings", "engine_version", "old_foot_released"}
+"""Columns a row carries beside its experiment's declared ones: an engine axis's, and the
+counterfactual's flag (``study.experiments.settings_columns``)."""
+
+
+def test_a_sweep_row_has_every_column_the_experiments_declare():
+    from hzd_mj.records.sweep import SweepRow
+    from hzd_mj.study.experiments import COLUMNS
+
+    declared = {c for cols in COLUMNS.values() for c in cols}
+    assert set(SweepRow.keys()) - {"values"} == declared | SWEEP_EXTRAS
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "docs" / "numbers" / "sweeps").glob("*.csv")), ids=lambda p: p.stem)
+def test_every_shipped_sweep_reads_as_rows_of_its_types(path):
+    import csv
+
+    from hzd_mj.records.sweep import SweepRow
+
+    with path.open(encoding="utf-8") as f:
+        cells = list(csv.DictReader(f))
+    rows = [SweepRow.from_cells(c, f"{path.name}: ") for c in cells]
+    for c, r in zip(cells, rows):
+        assert r.values == json.loads(c["key"]) and r.point == int(c["point_id"])
+        for name, text in c.items():  # each cell as its type: empty is None, a flag a bool, a number a float, text as written
+            v = getattr(r, name)
+            assert (v is None) if text == "" else (v == (text == "true") if text in ("true", "false") else
+                                                    (v == float(text) or v != v) if isinstance(v, float) else v == text), (name, text)
+
+
+def test_a_sweep_cell_that_does_not_fit_is_one_line_naming_the_column():
+    from hzd_mj.records.sweep import SweepRow
+
+    assert SweepRow.from_cells({"point_id": "3", "walked": "", "failure": "fell"}).walked is None
+    with pytest.raises(RecordError, match=r"^p3: walked: expected true or false, got 'yes'$"):
+        SweepRow.from_cells({"point_id": "3", "walked": "yes"}, "p3: ")
+    with pytest.raises(RecordError, match=r"^p3: period_gap_measured: expected a number, got 'big'$"):
+        SweepRow.from_cells({"period_gap_measured": "big"}, "p3: ")
+    with pytest.raises(RecordError, match=r"^p3: flux: a column SweepRow does not have"):
+        SweepRow.from_cells({"flux": "1"}, "p3: ")
+    with pytest.raises(RecordError, match=r"^p3: key: expected a JSON object"):
+        SweepRow.from_cells({"key": "[1, 2]"}, "p3: ")

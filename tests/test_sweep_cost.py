@@ -9,6 +9,7 @@ step, and the same pick under any rewriting of the wall-time column.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -18,6 +19,7 @@ import pytest
 
 from hzd_mj import sweep
 from hzd_mj.product.sweep import report as sr
+from hzd_mj.records.sweep import SweepRow
 from hzd_mj.tolerances import IMPACT_TOLERANCE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,26 +58,26 @@ SAME_TIMESTEP = [{"dampratio": 10.0, "timestep": 2.5e-5, "error": 0.0071, "wall"
 def test_same_timestep_is_the_same_cost_and_the_more_accurate_wins(tmp_path):
     _, rows = sr.load(_folder(tmp_path, SAME_TIMESTEP))
     for r in rows:
-        assert sr.steps_per_sim_s(r) == pytest.approx(1.0 / r["timestep_s"], rel=1e-12)
+        assert sr.steps_per_sim_s(r) == pytest.approx(1.0 / r.timestep_s, rel=1e-12)
     best = sr.best_within(rows, "footstrike")
-    assert best["values"] == {"dampratio": 10.0, "timestep": 2.5e-5}  # not 20, the faster one by the wall clock
+    assert best.values == {"dampratio": 10.0, "timestep": 2.5e-5}  # not 20, the faster one by the wall clock
     rng = np.random.default_rng(0)
     for _ in range(20):  # any wall times: the same pick
-        noisy = [{**r, "cost_s_per_sim_s": float(rng.uniform(0.01, 10.0))} for r in rows]
-        assert sr.best_within(noisy, "footstrike")["point_id"] == best["point_id"]
+        noisy = [dataclasses.replace(r, cost_s_per_sim_s=float(rng.uniform(0.01, 10.0))) for r in rows]
+        assert sr.best_within(noisy, "footstrike").point_id == best.point_id
 
 
 def test_fewer_steps_win_within_tolerance_whatever_the_wall_time(tmp_path):
     points = [{"dampratio": 10.0, "timestep": 2.5e-5, "error": 0.004, "wall": 0.1},
               {"dampratio": 10.0, "timestep": 1e-4, "error": 0.009, "wall": 0.9}]  # 4x fewer steps, slower on the wall clock
     _, rows = sr.load(_folder(tmp_path, points))
-    assert sr.best_within(rows, "footstrike")["values"]["timestep"] == 1e-4
+    assert sr.best_within(rows, "footstrike").values["timestep"] == 1e-4
 
 
 def test_old_rows_without_a_step_count_use_the_timestep():
-    assert sr.steps_per_sim_s({"timestep_s": 2e-3}) == pytest.approx(500.0)
-    assert sr.steps_per_sim_s({"timestep_s": 2e-3, "physics_steps": 100.0, "simulated_s": 0.5}) == pytest.approx(200.0)  # a coarse step
-    assert sr.steps_per_sim_s({}) is None
+    assert sr.steps_per_sim_s(SweepRow(timestep_s=2e-3)) == pytest.approx(500.0)
+    assert sr.steps_per_sim_s(SweepRow(timestep_s=2e-3, physics_steps=100.0, simulated_s=0.5)) == pytest.approx(200.0)  # a coarse step
+    assert sr.steps_per_sim_s(SweepRow()) is None
 
 
 def _figures(md: str) -> list[tuple[str, str, str]]:
@@ -125,17 +127,17 @@ def test_a_real_sweep_picks_by_steps_and_accuracy(tmp_path):
     assert sweep.main([str(path), "--out", str(out), "--quiet"]) == 0
     _, rows = sr.load(out)
     for r in rows:  # the recorded step count is the timestep's
-        assert sr.steps_per_sim_s(r) == pytest.approx(1.0 / r["timestep_s"], rel=1e-3)
-    ok = [r for r in rows if max(r["velocity_error"], r["random_velocity_error_max"]) <= IMPACT_TOLERANCE]
+        assert sr.steps_per_sim_s(r) == pytest.approx(1.0 / r.timestep_s, rel=1e-3)
+    ok = [r for r in rows if max(r.velocity_error, r.random_velocity_error_max) <= IMPACT_TOLERANCE]
     assert ok, rows
     fewest = min(1.0 / r["timestep_s"] for r in ok)
-    expect = min((r for r in ok if 1.0 / r["timestep_s"] <= 1.001 * fewest), key=lambda r: max(r["velocity_error"], r["random_velocity_error_max"]))
+    expect = min((r for r in ok if 1.0 / r.timestep_s <= 1.001 * fewest), key=lambda r: max(r["velocity_error"], r["random_velocity_error_max"]))
     best = sr.best_within(rows, "footstrike")
-    assert best["point_id"] == expect["point_id"]
+    assert best.point_id == expect.point_id
     rng = np.random.default_rng(0)
     for _ in range(20):
-        noisy = [{**r, "cost_s_per_sim_s": r["cost_s_per_sim_s"] * float(rng.uniform(0.5, 2.0))} for r in rows]
-        assert sr.best_within(noisy, "footstrike")["point_id"] == best["point_id"]
+        noisy = [dataclasses.replace(r, cost_s_per_sim_s=r.cost_s_per_sim_s * float(rng.uniform(0.5, 2.0))) for r in rows]
+        assert sr.best_within(noisy, "footstrike").point_id == best.point_id
     md = (out / "report.md").read_text()
-    label = ", ".join(f"{a} {v:.6g}" for a, v in best["values"].items())
+    label = ", ".join(f"{a} {v:.6g}" for a, v in best.values.items())
     assert f"cheapest setting within 1 %: {label}: error" in md

@@ -5,6 +5,8 @@ loads and steps, and the report has a table of contents and relative video links
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import shutil
 import subprocess
@@ -20,12 +22,18 @@ from hzd_mj.product.figures import plots
 from hzd_mj.product.input.gait_file import load_spec, parse_spec
 from hzd_mj.product.report import document, verdicts
 from hzd_mj.product.report.reader import RunFolder, load_run
-from hzd_mj.records.metrics import GaitBudget, Metrics
+from hzd_mj.records.metrics import BudgetContributions, GaitBudget, Metrics
 from hzd_mj.tolerances import MUJOCO_SINK_TOL_M
 from hzd_mj.product.run import pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDED = sorted((ROOT / "tests" / "recorded").glob("*.metrics.json"))
+
+
+def _impact(**fields):
+    """A recorded footstrike's record (the optimized gait's first) with ``fields`` changed."""
+    m = Metrics.from_dict(json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text()))
+    return dataclasses.replace(m.mujoco.impacts[0], **fields)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -201,8 +209,8 @@ def test_phase_portrait_breaks_at_footstrikes(captured, tmp_path):
 
 def test_impact_comparison_legend_covers_no_point_and_ticks_are_whole(captured, tmp_path):
     rng = np.random.default_rng(0)
-    impacts = [{"index": k, "velocity_error": 0.007 + 0.001 * rng.random(), "velocity_error_two_contact": 0.007,
-                "velocity_error_closed_loop": 0.15, "energy_loss_ratio": 0.9968} for k in range(1, 21)]
+    impacts = [_impact(index=k, velocity_error=0.007 + 0.001 * rng.random(), velocity_error_two_contact=0.007,
+                       velocity_error_closed_loop=0.15, energy_loss_ratio=0.9968) for k in range(1, 21)]
     plots.impact_comparison(impacts, tmp_path / "i.png")
     ax1, ax2 = captured[0].axes[0], captured[0].axes[2]  # the middle panel is the closed loop's (tests/test_plots.py)
     markers = [ln for ln in ax1.get_lines() if ln.get_marker() not in ("None", None, "")]
@@ -454,15 +462,16 @@ def test_a_converged_budget_says_after_how_many_footstrikes_and_at_what_rate():
 
 
 def test_the_budget_figure_is_not_drawn_without_a_budget_and_never_gets_nan_limits(captured, tmp_path):
-    assert plots.gait_budget(NOT_CONVERGED, tmp_path / "b.png") is None and not captured
+    assert plots.gait_budget(GaitBudget.from_dict(NOT_CONVERGED), tmp_path / "b.png") is None and not captured
     nan = float("nan")
-    b = {"available": True, "period_gap_measured": -0.04, "period_gap_measured_uncertainty": nan, "period_gap_predicted": nan,
-         "closure": nan, "contributions": {"impact_transient": -0.03, "impact_ratio": nan, "residual": float("inf")}}
+    b = GaitBudget(available=True, period_gap_measured=-0.04, period_gap_measured_uncertainty=nan, period_gap_predicted=nan, closure=nan,
+                   contributions=BudgetContributions(impact_transient=-0.03, impact_ratio=nan, stance_contact=None, control_sampling=None,
+                                                     residual=float("inf")))
     plots.gait_budget(b, tmp_path / "b.png")
     ax = captured[0].axes[0]
     assert np.all(np.isfinite(ax.get_ylim())) and "n/a" in ax.get_title()
     _no_nan(" ".join(t.get_text() for t in ax.texts) + ax.get_title())
-    assert plots.gait_budget({**b, "period_gap_measured": nan}, tmp_path / "c.png") is None
+    assert plots.gait_budget(dataclasses.replace(b, period_gap_measured=nan), tmp_path / "c.png") is None
 
 
 @pytest.mark.slow
@@ -476,8 +485,8 @@ def test_figures_of_nan_data_keep_finite_axis_limits(captured, tmp_path):
     st = {"index": 1, "t": t, "q": np.full((len(t), 3), np.nan), "torque": np.full((len(t), 2), np.nan), "force": force}
     plots.step_overlay([st], None, tmp_path / "s.png", "nan")
     plots.poincare(np.array([0.69 + 0j]), float("nan"), np.array([np.nan, np.nan]), tmp_path / "p.png")
-    plots.impact_comparison([{"index": 1, "velocity_error": None, "velocity_error_two_contact": None,
-                              "velocity_error_closed_loop": None, "energy_loss_ratio": None}], tmp_path / "i.png")
+    plots.impact_comparison([_impact(index=1, velocity_error=None, velocity_error_two_contact=None,
+                                     velocity_error_closed_loop=None, energy_loss_ratio=None)], tmp_path / "i.png")
     for fig in captured:
         for ax in fig.axes:
             assert np.all(np.isfinite(ax.get_xlim())) and np.all(np.isfinite(ax.get_ylim())), ax

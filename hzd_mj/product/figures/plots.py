@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import matplotlib
 
@@ -14,6 +15,8 @@ from ...hzd import zero_dynamics
 from ...hzd.poincare import SECTION_NAMES
 from ...model.params import COORDINATES
 from ...engine.registry import MUJOCO, Engine
+from ...records.base import ABSENT
+from ...records.metrics import GaitBudget, Impact
 
 __all__ = [
     "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "TITLE_WIDTH",
@@ -482,14 +485,14 @@ DECAY_FIT_MS = (0.05, 0.6)
 first contact (the velocity-damping mode, before the force levels off at the stance force)."""
 
 
-def impact_forces(strikes: list, impacts: list[dict], params, path: Path, *, engine: Engine = MUJOCO) -> Path:
+def impact_forces(strikes: list, impacts: Sequence[Impact], params, path: Path, *, engine: Engine = MUJOCO) -> Path:
     """Normal contact force of the new stance foot around each footstrike (left) and its running
     impulse against the ideal impulse plus the weight carried since (right); colour: footstrike.
     The control ticks inside the window (where the hold's torque steps, hence the kinks) are dots.
 
     Args:
       strikes: the MuJoCo walk's finished ``FootStrike`` records (their per-physics-step samples).
-      impacts: the comparison's per-footstrike dicts, in the same order (index,
+      impacts: the footstrikes' records, in the same order (``records.metrics.Impact``: index,
         impulse_ideal_Ns [N s], impact_duration_s [s]).
       params: the biped (``BipedParams``: the weight M g [N]).
       path: the PNG written.
@@ -497,14 +500,14 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path, *, eng
       ``path``.
     """
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6), layout="constrained")
-    norm = plt.Normalize(min((r["index"] for r in impacts), default=1), max((r["index"] for r in impacts), default=2))
+    norm = plt.Normalize(min((r.index for r in impacts), default=1), max((r.index for r in impacts), default=2))
     ticks_drawn = False
     e_folds: list[float] = []
     for strike, rec in zip(strikes, impacts):
         fine = strike.fine.arrays()
         t = (fine["t"] - strike.t_contact) * 1e3
         f = fine["force"][:, strike.new_leg, 1]
-        color = STEP_COLORS(norm(rec["index"]))
+        color = STEP_COLORS(norm(rec.index))
         ax1.plot(t, f, color=color, lw=1)
         fit = (t > t[int(np.argmax(f))] + DECAY_FIT_MS[0]) & (t < DECAY_FIT_MS[1]) & (f > 0)
         if np.count_nonzero(fit) >= 3:
@@ -522,12 +525,12 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path, *, eng
                 ax2.plot(t[steps_at], impulse[steps_at], ".", color="k", ms=4, label=label)
                 ticks_drawn = True
         weight = params.total_mass * params.g
-        ideal_ns = rec.get("impulse_ideal_Ns")
+        ideal_ns = rec.impulse_ideal_Ns
         if isinstance(ideal_ns, (list, tuple, np.ndarray)) and len(ideal_ns) > 1 and finite_value(ideal_ns[1]) is not None:
             ideal = ideal_ns[1] + weight * np.clip(fine["t"] - strike.t_pre, 0, None)
             ax2.plot(t, np.where(t >= 0, ideal, np.nan), color=color, lw=1, ls=":")
-        if finite_value(rec.get("impact_duration_s")):
-            ax1.axvline(rec["impact_duration_s"] * 1e3, color=color, lw=0.5, ls="--")
+        if (duration := finite_value(rec.impact_duration_s)):
+            ax1.axvline(duration * 1e3, color=color, lw=0.5, ls="--")
     ax1.set_xlabel("time after first contact [ms]")
     ax1.set_ylabel("normal force on the new foot [N]")
     tau = finite_value(float(np.median(e_folds))) if e_folds else None
@@ -547,14 +550,14 @@ def impact_forces(strikes: list, impacts: list[dict], params, path: Path, *, eng
     return save_figure(fig, path)
 
 
-def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01, *, engine: Engine = MUJOCO) -> Path:
+def impact_comparison(impacts: Sequence[Impact], path: Path, tolerance: float = 0.01, *, engine: Engine = MUJOCO) -> Path:
     """Per footstrike: velocity error (kinetic-energy metric) against both ideal references, which
     the tolerance applies to (left); in closed loop, which has no tolerance (middle: its own axis,
     so a passing run does not look failed); and the kinetic-energy loss ratio MuJoCo / ideal as a
     deviation from 1 (right).
 
     Args:
-      impacts: the comparison's per-footstrike dicts: index; velocity_error,
+      impacts: the footstrikes' records (``records.metrics.Impact``): index; velocity_error,
         velocity_error_two_contact and velocity_error_closed_loop, fractions; energy_loss_ratio
         (MuJoCo / ideal). A value not computed leaves its point out.
       path: the PNG written.
@@ -565,9 +568,10 @@ def impact_comparison(impacts: list[dict], path: Path, tolerance: float = 0.01, 
     from matplotlib.ticker import FuncFormatter, MaxNLocator
 
     fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained")
-    k = np.array([i["index"] for i in impacts])
-    def column(key):  # None (not computed) as NaN: matplotlib leaves those points out
-        return np.array([np.nan if finite_value(i.get(key)) is None else float(i[key]) for i in impacts], dtype=float)
+    k = np.array([i.index for i in impacts])
+
+    def column(field):  # None (not computed) as NaN: matplotlib leaves those points out
+        return np.array([np.nan if (v := finite_value(getattr(i, field))) is None else v for i in impacts], dtype=float)
 
     err = column("velocity_error") * 100
     lcp = column("velocity_error_two_contact") * 100
@@ -737,7 +741,7 @@ BUDGET_LABELS = {
 }
 
 
-def gait_budget(budget: dict, path: Path, *, engine: Engine = MUJOCO) -> Path | None:
+def gait_budget(budget: GaitBudget, path: Path, *, engine: Engine = MUJOCO) -> Path | None:
     """The gait-level budget as a waterfall: each contribution to the converged period gap
     [%], from 0 (the HZD orbit) to the measured gap of MuJoCo's limit cycle. A budget that was
     not formed (``available`` false: the walk has not converged, or bounces or falls off the
@@ -745,20 +749,20 @@ def gait_budget(budget: dict, path: Path, *, engine: Engine = MUJOCO) -> Path | 
     n/a with the reason instead.
 
     Args:
-      budget: the ``gait_budget`` of metrics.json's ``mujoco`` section (contributions,
+      budget: the walk's gait budget (``records.metrics.GaitBudget``: contributions,
         period_gap_measured and its uncertainty, period_gap_predicted, closure: fractions).
       path: the PNG written.
     Returns:
       ``path``, or None when nothing was drawn.
     """
-    contributions = budget.get("contributions")
-    measured = finite_value(budget.get("period_gap_measured"))
-    if budget.get("available", True) is False or not isinstance(contributions, dict) or measured is None:
+    contributions = budget.contributions
+    measured = finite_value(budget.period_gap_measured)
+    if budget.available is False or contributions is ABSENT or measured is None:
         return None
-    names = [n for n in BUDGET_LABELS if n in contributions and finite_value(contributions[n]) is not None]
-    values = [100.0 * contributions[n] for n in names]
+    names = [n for n in BUDGET_LABELS if finite_value(getattr(contributions, n)) is not None]
+    values = [100.0 * getattr(contributions, n) for n in names]
     measured = 100.0 * measured
-    unc = 100.0 * (finite_value(budget.get("period_gap_measured_uncertainty")) or 0.0)
+    unc = 100.0 * (finite_value(budget.period_gap_measured_uncertainty) or 0.0)
     fig, ax = plt.subplots(figsize=(9.5, 4.6))
     level = 0.0
     colors = {True: "#c0392b", False: "#2e86c1"}
@@ -782,7 +786,7 @@ def gait_budget(budget: dict, path: Path, *, engine: Engine = MUJOCO) -> Path | 
     hi = max([0.0, measured + unc] + list(np.cumsum(values)))
     pad = 0.15 * (hi - lo or 1.0)
     set_limits(ax, "y", lo - pad, hi + pad)
-    predicted, closure = finite_value(budget.get("period_gap_predicted")), finite_value(budget.get("closure"))
+    predicted, closure = finite_value(budget.period_gap_predicted), finite_value(budget.closure)
     explained = (f"predicted {100 * predicted:+.2f} %, closes to {100 * closure:+.2f} points" if predicted is not None and closure is not None
                  else "the budget's prediction is n/a")
     ax.set_title(f"Why {engine.label}'s limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: {explained}", fontsize=10)

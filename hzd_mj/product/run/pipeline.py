@@ -363,9 +363,13 @@ def ablation_stage(spec: RunSpec, zd, gait_budget: dict | None, subsets: str, fo
     out["cost"]["estimated"] = cost
     progress.end_loop()
     ties = api.ablation_ties(out, gait_budget)
+    from ...records.metrics import Ablation, AblationTie
     from ..figures.ablation import ablation_effects
 
-    ablation_effects(out, ties, out_dir / "ablation.png")
+    where = "metrics.json as the run made it: "
+    ablation_effects(Ablation.from_dict(metrics.json_safe(out), where, "ablation"),
+                     tuple(AblationTie.from_dict(t, where, f"ablation_ties[{k}]") for k, t in enumerate(metrics.json_safe(ties))),
+                     out_dir / "ablation.png")
     return {"ablation": out, "ablation_ties": ties}
 
 
@@ -555,12 +559,17 @@ def _compare_and_finish(spec, settings, model, zd, *, params, strikes, cmp, resu
     from ...engine import api
     from ...engine.settings import preset_label, resolution_warning
 
+    from ...records.metrics import GaitBudget, Impact
+
+    where = "metrics.json as the run made it: "
     if cmp["impacts"]:
-        plots.impact_forces(strikes, cmp["impacts"], params, out_dir / "impact_forces.png", engine=spec.engine_entry)
-        plots.impact_comparison(cmp["impacts"], out_dir / "impact_comparison.png", IMPACT_TOLERANCE, engine=spec.engine_entry)
+        impacts = tuple(Impact.from_dict(i, where, f"impacts[{k}]") for k, i in enumerate(metrics.json_safe(cmp["impacts"])))
+        plots.impact_forces(strikes, impacts, params, out_dir / "impact_forces.png", engine=spec.engine_entry)
+        plots.impact_comparison(impacts, out_dir / "impact_comparison.png", IMPACT_TOLERANCE, engine=spec.engine_entry)
     gait_budget = cmp.get("gait_budget")
     if gait_budget is not None:
-        plots.gait_budget(gait_budget, out_dir / "gait_budget.png", engine=spec.engine_entry)
+        plots.gait_budget(GaitBudget.from_dict(metrics.json_safe(gait_budget), where, "gait_budget"), out_dir / "gait_budget.png",
+                          engine=spec.engine_entry)
     clock.mark("ladder")
     progress.stage("the ladder of control experiments (pinned chain, one contact stance, one footstrike)")
     rungs = api.twin_ladder(zd, spec.controller, settings, model, gait_budget, engine=spec.engine)

@@ -29,6 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ...errors import SpecError
+from ...records.sweep import SweepRow
 from ...tolerances import IMPACT_TOLERANCE
 from ..report.document import Doc, Verdict, render_html, render_md, write_text_atomic
 from ..figures.plots import save_figure
@@ -56,21 +57,19 @@ AXIS_COLUMNS = {
 }
 
 
-def _num(v):
-    if v is None or v == "":
-        return None
-    if v in ("true", "false"):
-        return v == "true"
-    try:
-        x = float(v)
-    except ValueError:
-        return v
-    return x
+_COLUMNS = frozenset(SweepRow.keys())
 
 
-def load(folder: Path) -> tuple[dict, list[dict]]:
-    """A sweep folder's sweep.json and its result rows (the store's, numbers parsed; ``values``:
-    each point's varied settings, from its ``key``). SpecError for a folder that is not a sweep's."""
+def _column(r: SweepRow, name: str):
+    """A row's column by name (a table's, an axis's: ``TABLE_COLUMNS``, ``AXIS_COLUMNS``); None
+    for a name that is not one of ``SweepRow``'s columns (an axis that is no column, e.g. push)."""
+    return getattr(r, name) if name in _COLUMNS and name != "values" else None
+
+
+def load(folder: Path) -> tuple[dict, list[SweepRow]]:
+    """A sweep folder's sweep.json and its result rows (``records.sweep.SweepRow``: the store's
+    cells read by their columns' types; ``values``: each point's varied settings, from its
+    ``key``). SpecError for a folder that is not a sweep's, or a row that does not fit."""
     from ...study.store import stored_rows
 
     meta_path = folder / "sweep.json"
@@ -81,10 +80,7 @@ def load(folder: Path) -> tuple[dict, list[dict]]:
         meta["sweep"]["experiment"]["kind"]
     except (OSError, ValueError, KeyError, TypeError):
         raise SpecError(f"{meta_path}: unreadable or not a sweep folder's sweep.json; rerun the sweep into a new --out") from None
-    rows = [{k: _num(v) for k, v in r.items()} for r in stored_rows(folder)]
-    for r in rows:
-        r["values"] = json.loads(r["key"]) if isinstance(r.get("key"), str) else {}
-    return meta, rows
+    return meta, [SweepRow.from_cells(r, f"{folder}: point {r.get('point_id', '?')}: ") for r in stored_rows(folder)]
 
 
 def kind_of(meta) -> str:
@@ -96,13 +92,13 @@ def _err_col(kind: str) -> str:
     return "velocity_error" if kind == "footstrike" else "median_velocity_error"
 
 
-def _varied(rows: list[dict]) -> list[str]:
+def _varied(rows: list[SweepRow]) -> list[str]:
     axes = []
     for r in rows:
-        for a in r["values"]:
+        for a in r.values:
             if a not in axes:
                 axes.append(a)
-    return [a for a in axes if len({json.dumps(r["values"].get(a)) for r in rows}) > 1]
+    return [a for a in axes if len({json.dumps(r.values.get(a)) for r in rows}) > 1]
 
 
 def _label(values: dict, axes: list[str]) -> str:
@@ -113,13 +109,13 @@ def _label(values: dict, axes: list[str]) -> str:
     return ", ".join(f"{a} {fmt(values[a])}" for a in axes if values.get(a) is not None) or "all points"
 
 
-def _groups(rows: list[dict], x_axis: str, axes: list[str]) -> dict[str, list[dict]]:
+def _groups(rows: list[SweepRow], x_axis: str, axes: list[str]) -> dict[str, list[SweepRow]]:
     others = [a for a in axes if a != x_axis]
-    out: dict[str, list[dict]] = {}
+    out: dict[str, list[SweepRow]] = {}
     for r in rows:
-        out.setdefault(_label(r["values"], others), []).append(r)
+        out.setdefault(_label(r.values, others), []).append(r)
     for g in out.values():
-        g.sort(key=lambda r: r[AXIS_COLUMNS.get(x_axis, x_axis)] if isinstance(r.get(AXIS_COLUMNS.get(x_axis, x_axis)), float) else 0)
+        g.sort(key=lambda r: v if isinstance(v := _column(r, AXIS_COLUMNS.get(x_axis, x_axis)), float) else 0)
     return out
 
 
@@ -133,12 +129,12 @@ def _panels(rows, axes, x_axis):
     others = [a for a in axes if a != x_axis]
     if len(others) < 2:
         return [(None, rows, others)]
-    key = min(others, key=lambda a: len({json.dumps(r["values"].get(a)) for r in rows}))
+    key = min(others, key=lambda a: len({json.dumps(r.values.get(a)) for r in rows}))
     vals = []
     for r in rows:
-        if r["values"].get(key) not in vals:
-            vals.append(r["values"].get(key))
-    return [(f"{key} {v}", [r for r in rows if r["values"].get(key) == v], [a for a in others if a != key]) for v in vals]
+        if r.values.get(key) not in vals:
+            vals.append(r.values.get(key))
+    return [(f"{key} {v}", [r for r in rows if r.values.get(key) == v], [a for a in others if a != key]) for v in vals]
 
 
 def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
@@ -163,20 +159,21 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
         groups = _groups(prow, x_axis, [x_axis] + others)
         colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(groups), 1)))
         for color, (label, g) in zip(colors, groups.items()):
-            pts = [(r[col], 100 * _positive(r.get(err)), r) for r in g if _positive(r.get(err)) and _positive(r.get(col))]
+            pts = [(_column(r, col), 100 * _positive(_column(r, err)), r) for r in g
+                   if _positive(_column(r, err)) and _positive(_column(r, col))]
             if not pts:  # (the direct form of solref has no time constant)
                 continue
             x, y, rs = zip(*pts)
             ax.loglog(x, y, "o-", label=label, ms=4, color=color)
             drawn = True
             for xi, yi, r in pts:  # ring where timeconst = 2 timestep
-                ratio = r["solref_0"] / r["timestep_s"] if r.get("solref_0", 0) > 0 else None
+                ratio = r.solref_0 / r.timestep_s if r.solref_0 is not None and r.solref_0 > 0 and r.timestep_s else None
                 if ratio is not None and abs(math.log(ratio / 2.0)) < 0.2:
                     ax.plot([xi], [yi], "o", ms=11, mfc="none", mec=color, mew=1.5)
             if x_axis == "timeconst":
-                ax.axvline(2 * rs[0]["timestep_s"], color=color, ls=":", lw=1)
-            elif rs[0].get("solref_0", 0) > 0:
-                ax.axvline(rs[0]["solref_0"] / 2, color=color, ls=":", lw=1)
+                ax.axvline(2 * rs[0].timestep_s, color=color, ls=":", lw=1)
+            elif (rs[0].solref_0 or 0) > 0:
+                ax.axvline(rs[0].solref_0 / 2, color=color, ls=":", lw=1)
         ax.axhline(100 * IMPACT_TOLERANCE, color="k", ls="--", lw=1, label="1 %")
         ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
         if title:
@@ -212,7 +209,7 @@ def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     drawn = False
     for label, g in _groups(rows, "dampratio", axes).items():
-        pts = [(r["solref_1"], r.get(col)) for r in g if isinstance(r.get(col), float)]
+        pts = [(r.solref_1, _column(r, col)) for r in g if isinstance(_column(r, col), float)]
         if pts:
             x, y = zip(*pts)
             ax.semilogx(x, y, "o-", label=label, ms=4)
@@ -222,7 +219,7 @@ def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
         return None
     from ...engine.api import restitution
 
-    zs = np.geomspace(min(r["solref_1"] for r in rows), max(r["solref_1"] for r in rows), 60)
+    zs = np.geomspace(min(r.solref_1 for r in rows), max(r.solref_1 for r in rows), 60)
     ax.semilogx(zs, [restitution(z) for z in zs], "k--", lw=1, label="linear soft contact, force-free exit (contact_theory)")
     ax.set_xlabel("solref damping ratio")
     ax.set_ylabel("restitution (rebound / approach speed)")
@@ -233,7 +230,7 @@ def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
 
 
 def _effective_stiffness(r) -> float | None:
-    a, b = r.get("solref_0"), r.get("solref_1")
+    a, b = r.solref_0, r.solref_1
     if not isinstance(a, float) or not isinstance(b, float):
         return None
     from ...engine.api import solref_stiffness
@@ -251,7 +248,7 @@ def fig_penetration(rows, path: Path) -> Path | None:
     Returns:
       ``path``, or None when the stiffness does not vary.
     """
-    found = [(_effective_stiffness(r), r.get("steady_penetration_m"), r.get("steady_penetration_formula_m"), r) for r in rows]
+    found = [(_effective_stiffness(r), r.steady_penetration_m, r.steady_penetration_formula_m, r) for r in rows]
     pts = [(k, m, f, r) for k, m, f, r in found if k and _positive(m)]
     if len({p[0] for p in pts}) < 2:  # the stiffness does not vary
         return None
@@ -285,10 +282,10 @@ def fig_slip(rows, axes, kind, path: Path) -> Path | None:
     drawn = False
     for label, g in _groups(rows, "friction", axes).items():
         if kind == "footstrike":
-            pts = [(r["friction"], abs(r["slip_transient_m"])) for r in g if isinstance(r.get("slip_transient_m"), float)]
+            pts = [(r.friction, abs(r.slip_transient_m)) for r in g if isinstance(r.slip_transient_m, float)]
             name = "|slip| during the impact transient"
         else:
-            pts = [(r["friction"], r["stance_slip_max_m"]) for r in g if isinstance(r.get("stance_slip_max_m"), float)]
+            pts = [(r.friction, r.stance_slip_max_m) for r in g if isinstance(r.stance_slip_max_m, float)]
             name = "largest |stance-foot slip| over a step"
         if pts:
             x, y = zip(*pts)
@@ -325,23 +322,23 @@ def fig_survival(rows, axes, steps: int, path: Path) -> Path | None:
     if len(grid_axes) != 2:
         return None
     ax_x, ax_y = grid_axes
-    if not all(ax_x in r["values"] and ax_y in r["values"] for r in rows):
+    if not all(ax_x in r.values and ax_y in r.values for r in rows):
         return None  # not a grid over these two axes (extra points beside it)
-    presets = list(dict.fromkeys(r["values"].get("preset", r.get("preset")) for r in rows))  # in sweep order
+    presets = list(dict.fromkeys(r.values.get("preset", r.preset) for r in rows))  # in sweep order
     panels = [("MuJoCo " + str(p), "steps_completed", p) for p in presets]
-    if any("analytic_steps_completed" in r and r["analytic_steps_completed"] is not None for r in rows):
+    if any(r.analytic_steps_completed is not None for r in rows):
         panels.insert(0, ("analytic model", "analytic_steps_completed", None))
-    xs = sorted({r["values"][ax_x] for r in rows})
-    ys = sorted({r["values"][ax_y] for r in rows})
+    xs = sorted({r.values[ax_x] for r in rows})
+    ys = sorted({r.values[ax_y] for r in rows})
     fig, axs = plt.subplots(1, len(panels), figsize=(4.0 * len(panels) + 1.0, 4.2), squeeze=False, layout="constrained")
     for ax, (title, col, preset) in zip(axs[0], panels):
         img = np.full((len(ys), len(xs)), np.nan)
         for r in rows:
-            if preset is not None and r["values"].get("preset", r.get("preset")) != preset:
+            if preset is not None and r.values.get("preset", r.preset) != preset:
                 continue
-            v = r.get(col)
+            v = _column(r, col)
             if isinstance(v, float):
-                img[ys.index(r["values"][ax_y]), xs.index(r["values"][ax_x])] = v
+                img[ys.index(r.values[ax_y]), xs.index(r.values[ax_x])] = v
         im = ax.imshow(img, origin="lower", cmap="RdYlGn", vmin=0, vmax=steps, aspect="auto")
         ax.set_xticks(range(len(xs)), [_tick(v) for v in xs], rotation=45, fontsize=7)
         ax.set_yticks(range(len(ys)), [_tick(v) for v in ys], fontsize=7)
@@ -356,9 +353,9 @@ def _worst(r, kind):
     """The error a setting is judged by: the worst footstrike of a walk, or the worse of the
     nominal footstrike and the random pre-impact states."""
     if kind == "walk":
-        return r.get("worst_velocity_error") if isinstance(r.get("worst_velocity_error"), float) else None
-    vals = [v for v in (r.get("velocity_error"), r.get("random_velocity_error_max")) if isinstance(v, float)]
-    return max(vals) if isinstance(r.get("velocity_error"), float) else None
+        return r.worst_velocity_error if isinstance(r.worst_velocity_error, float) else None
+    vals = [v for v in (r.velocity_error, r.random_velocity_error_max) if isinstance(v, float)]
+    return max(vals) if isinstance(r.velocity_error, float) else None
 
 
 COST_TIE = 1.01
@@ -377,14 +374,14 @@ def steps_per_sim_s(r) -> float | None:
     recorded ``physics_steps`` over its ``simulated_s`` (1/timestep for a fixed step, fewer with
     a coarse one), else 1/``timestep_s`` (a folder from before the count). The same on any
     machine and in any run, unlike ``cost_s_per_sim_s`` (wall time)."""
-    steps, sim = r.get("physics_steps"), r.get("simulated_s")
+    steps, sim = r.physics_steps, r.simulated_s
     if _positive(steps) and _positive(sim):
         return steps / sim
-    h = _positive(r.get("timestep_s"))
+    h = _positive(r.timestep_s)
     return 1.0 / h if h else None
 
 
-def best_within(rows, kind) -> dict | None:
+def best_within(rows: list[SweepRow], kind: str) -> SweepRow | None:
     """The cheapest point (``steps_per_sim_s``) whose error (``_worst``) is within IMPACT_TOLERANCE
     (and, for walks, that walked); among points of equal cost (COST_TIE) the most accurate, then
     the lowest point id. Wall time plays no part.
@@ -396,12 +393,12 @@ def best_within(rows, kind) -> dict | None:
       The point's row, or None when no point is within the tolerance.
     """
     ok = [(r, worst, cost) for r in rows if (worst := _worst(r, kind)) is not None and worst <= IMPACT_TOLERANCE
-          and (cost := steps_per_sim_s(r)) is not None and (kind != "walk" or r.get("walked"))]
+          and (cost := steps_per_sim_s(r)) is not None and (kind != "walk" or r.walked)]
     if not ok:
         return None
     cheapest = min(cost for _, _, cost in ok)
     return min(((r, worst) for r, worst, cost in ok if cost <= COST_TIE * cheapest),
-               key=lambda rw: (rw[1], rw[0].get("point_id", 0)))[0]
+               key=lambda rw: (rw[1], rw[0].point_id or 0))[0]
 
 
 LABEL_IDS = 8
@@ -427,16 +424,16 @@ def fig_cost(rows, kind, path: Path) -> Path | None:
     axes = _varied(rows)
     near: dict[tuple, list] = {}  # points that would print their ids on top of each other share one label
     for c, e, r in pts:
-        ok = e <= IMPACT_TOLERANCE and (kind != "walk" or r.get("walked"))
+        ok = e <= IMPACT_TOLERANCE and (kind != "walk" or r.walked)
         ax.loglog(c, 100 * e, "o", color="tab:green" if ok else "tab:gray", mfc="tab:green" if ok else "none", zorder=3)
         near.setdefault((round(math.log10(c) / 0.15), round(math.log10(e) / 0.15)), []).append((c, e, r))
     for group in near.values():
-        ids = [str(int(r["point_id"])) for _, _, r in group if "point_id" in r]
+        ids = [str(r.point) for _, _, r in group if r.point_id is not None]
         text = ",".join(ids) if len(ids) <= LABEL_IDS else ",".join(ids[:LABEL_IDS - 1]) + f",… ({len(ids)} points)"
         ax.annotate(text, (group[0][0], 100 * group[0][1]), xytext=(4, 3), textcoords="offset points", fontsize=7)
     if best is not None:  # a ring around the point, so the point itself stays visible
         ax.loglog(steps_per_sim_s(best), 100 * _worst(best, kind), "o", ms=16, mfc="none", mec="tab:red", mew=2, zorder=4,
-                  label=f"cheapest within 1 %: point {int(best['point_id']) if 'point_id' in best else '?'} ({_label(best['values'], axes or list(best['values']))})")
+                  label=f"cheapest within 1 %: point {best.point} ({_label(best.values, axes or list(best.values))})")
     ax.axhline(100 * IMPACT_TOLERANCE, color="k", ls="--", lw=1, label="tolerance 1 %")
     ax.set_xlabel("cost: physics steps (mj_step calls) per simulated second")
     ax.set_ylabel("worst footstrike velocity error [%]" if kind == "walk" else "velocity error, worst of nominal and random states [%]")
@@ -461,22 +458,22 @@ def fig_eigenvalues(rows, path: Path) -> Path | None:
     Returns:
       ``path``, or None without any row.
     """
-    ok = [r for r in rows if isinstance(r.get("eig1_abs"), float)]
+    ok = [r for r in rows if isinstance(r.eig1_abs, float)]
     if not ok and not rows:
         return None
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     n = len(rows)
     width = 0.8 / (n + 1)
     x = np.arange(5)
-    an = [rows[0].get(f"analytic_eig{i + 1}_abs") for i in range(5)]
+    an = [_column(rows[0], f"analytic_eig{i + 1}_abs") for i in range(5)]
     ax.bar(x - 0.4 + width / 2, an, width, label="analytic full-order map", color="k")
     for k, r in enumerate(rows):
-        vals = [r.get(f"eig{i + 1}_abs") or 0.0 for i in range(5)]
-        half = [(r.get(f"eig{i + 1}_spread") or 0.0) / 2 for i in range(5)]  # the spread is max - min: bars of +- half of it
+        vals = [_column(r, f"eig{i + 1}_abs") or 0.0 for i in range(5)]
+        half = [(_column(r, f"eig{i + 1}_spread") or 0.0) / 2 for i in range(5)]  # the spread is max - min: bars of +- half of it
         err = [[min(h, 0.9 * v) for h, v in zip(half, vals)], half]  # the lower bar kept above 0 on the log axis
-        label = f"MuJoCo {_label(r['values'], list(r['values']))}"
-        if r.get("status") != "ok":
-            label += f": no map ({r.get('settle_failure') or r.get('failure')})"
+        label = f"MuJoCo {_label(r.values, list(r.values))}"
+        if r.status != "ok":
+            label += f": no map ({r.settle_failure or r.failure})"
         ax.bar(x - 0.4 + width * (k + 1.5), vals, width, yerr=err, label=label)
     ax.set_yscale("log")
     ax.set_xticks(x, [f"|lambda_{i + 1}|" for i in range(5)])
@@ -646,38 +643,38 @@ def build(folder: Path) -> Doc:
     axes = _varied(rows)
     doc = Doc(f"hzd_mj sweep: {sweep.get('name', folder.name)}")
     doc.h(1, f"hzd_mj sweep: {sweep.get('name', folder.name)}")
-    engines = sorted({r.get("mujoco_version") or "unknown" for r in rows})
-    others = sorted({str(r["engine_version"]) for r in rows if r.get("engine_version")})  # points walked on Drake or DART
+    engines = sorted({r.mujoco_version or "unknown" for r in rows})
+    others = sorted({str(r.engine_version) for r in rows if r.engine_version})  # points walked on Drake or DART
     doc.p(f"MuJoCo {', '.join(engines) or 'n/a'}" + (f" (and the points' other engines: {', '.join(others)})" if others else "")
           + f" · {len(rows)} points · sweep folder: {folder.name}")
     doc.p(sweep.get("description", ""))
     total = meta.get("points", len(rows))
     verdicts = []
     verdicts.append(Verdict("ok" if len(rows) == total else "warn", "points", f"{len(rows)} of {total} points finished"))
-    failed = [r for r in rows if r.get("status") != "ok"]
+    failed = [r for r in rows if r.status != "ok"]
     if failed:
         verdicts.append(Verdict("warn", "failures", f"{len(failed)} points failed: " + "; ".join(
-            f"point {int(r['point_id'])}: {r.get('failure')}" for r in failed[:5])))
+            f"point {r.point}: {r.failure}" for r in failed[:5])))
     from ...study.plan import SETTING_AXES
 
     settings_vary = any(a in SETTING_AXES for a in axes)
     if kind in ("footstrike", "walk") and settings_vary:
         best = best_within(rows, kind)
         if best is not None:
-            verdicts.append(Verdict("ok", "cheapest setting within 1 %", f"{_label(best['values'], list(best['values']))}: error "
+            verdicts.append(Verdict("ok", "cheapest setting within 1 %", f"{_label(best.values, list(best.values))}: error "
                                     f"{_cell('velocity_error', _worst(best, kind))} (worst), cost {_steps(steps_per_sim_s(best))} physics "
-                                    f"steps per simulated second (wall {_fmt(best.get('cost_s_per_sim_s'))} s per simulated s); {COST_RULE}"))
+                                    f"steps per simulated second (wall {_fmt(best.cost_s_per_sim_s)} s per simulated s); {COST_RULE}"))
         else:
             verdicts.append(Verdict("bad", "within 1 %", "no point reproduces the impact map within 1 %"))
     if kind == "walk":
-        groups = {None: rows} if "preset" not in axes else {p: [r for r in rows if r.get("preset") == p] for p in dict.fromkeys(r.get("preset") for r in rows)}
+        groups: dict[str | None, list[SweepRow]] = {None: rows} if "preset" not in axes else {p: [r for r in rows if r.preset == p] for p in dict.fromkeys(r.preset for r in rows)}
         for preset, rs in groups.items():
-            walked = sum(1 for r in rs if r.get("walked"))
+            walked = sum(1 for r in rs if r.walked)
             label = ("walks" if others else "MuJoCo walks") + ("" if preset is None else f" ({preset})")
             verdicts.append(Verdict("ok" if walked == len(rs) else "warn", label, f"{walked} of {len(rs)} points walked all steps"))
-        if any(r.get("analytic_walked") is not None for r in rows):
+        if any(r.analytic_walked is not None for r in rows):
             rs = groups[next(iter(groups))]  # the analytic model does not depend on MuJoCo's settings
-            aw = sum(1 for r in rs if r.get("analytic_walked"))
+            aw = sum(1 for r in rs if r.analytic_walked)
             verdicts.append(Verdict("na", "analytic walks", f"{aw} of {len(rs)} starts walked all steps in the analytic model"))
     doc.verdicts(verdicts)  # the list is drawn when the document is rendered: verdicts added below appear too
     doc.h(2, "What was run")
@@ -696,7 +693,7 @@ def build(folder: Path) -> Doc:
     if kind in ("footstrike", "walk"):
         # MuJoCo's contact parameters (solref, its stiffness formula) are a MuJoCo point's only: a point walked on
         # Drake or DART keeps its bookkeeping's solref, which its contact never used
-        mujoco_rows = [r for r in rows if (r.get("engine") or "mujoco") == "mujoco"]
+        mujoco_rows = [r for r in rows if (r.engine or "mujoco") == "mujoco"]
         for axis in ("timeconst", "timestep"):
             if axis in axes and (axis == "timestep" and "engine" not in axes or axis == "timeconst" and mujoco_rows):
                 figs.append((fig_error_vs(rows if axis == "timestep" else mujoco_rows, axes, kind, axis, folder / f"error_vs_{axis}.png"),
@@ -713,15 +710,15 @@ def build(folder: Path) -> Doc:
     elif kind == "ablation":
         from ..figures.ablation import sweep_effects
 
-        figs.append((sweep_effects(rows, [_label(r["values"], axes) if axes else "base" for r in rows], folder / "ablation_effects.png"),
+        figs.append((sweep_effects(rows, [_label(r.values, axes) if axes else "base" for r in rows], folder / "ablation_effects.png"),
                      "Ablation effects at every point"))
-        unconverged = [r for r in rows if r.get("status") == "ok" and not r.get("all_converged")]
+        unconverged = [r for r in rows if r.status == "ok" and not r.all_converged]
         verdicts.append(Verdict("ok" if not unconverged else "warn", "ablation walks converged",
                                 f"{len(rows) - len(unconverged)} of {len(rows)} points: every walk of their ladder converged"))
     else:
         figs.append((fig_eigenvalues(rows, folder / "eigenvalues.png"), "Poincaré eigenvalues"))
     if kind == "walk" and has_budget(rows):
-        b_figs, b_verdicts = budget_figures(rows, folder, lambda r: _label(r["values"], axes) if axes else "base")
+        b_figs, b_verdicts = budget_figures(rows, folder, lambda r: _label(r.values, axes) if axes else "base")
         figs[:0] = b_figs
         verdicts.extend(b_verdicts)
     doc.h(2, "Figures")
@@ -732,8 +729,8 @@ def build(folder: Path) -> Doc:
     cols = TABLE_COLUMNS[kind] + (BUDGET_TABLE if has_budget(rows) else []) + (LADDER_TABLE if ladder else [])
     table = []
     for r in rows:
-        r[STEPS_COLUMN] = steps_per_sim_s(r)
-        table.append([str(int(r["point_id"])), _label(r["values"], axes) if axes else "base"] + [_cell(c, r.get(c)) for c, _ in cols] + [_fmt(r.get("failure") or "")])
+        cells = [_cell(c, steps_per_sim_s(r) if c == STEPS_COLUMN else _column(r, c)) for c, _ in cols]
+        table.append([str(r.point), _label(r.values, axes) if axes else "base"] + cells + [_fmt(r.failure or "")])
     cost_note = (" Cost [steps/s]: physics steps per simulated second; wall [s/s]: wall seconds of bare mj_step per simulated "
                  "second on one thread (the load of the machine moves it)." if any(c == STEPS_COLUMN for c, _ in cols) else "")
     doc.table(["point", "settings"] + [h for _, h in cols] + ["failure"], table,
