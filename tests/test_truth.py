@@ -97,9 +97,10 @@ def test_verdict_checks_add_a_failed_check_for_an_unbacked_fail():
     m = json.loads((ROOT / "tests" / "recorded" / "optimized.metrics.json").read_text())
     m["mujoco"]["summary"]["worst_velocity_error"] = 0.5  # as if a footstrike were 50 % off
     m["mujoco"]["impacts_within_tolerance"] = False
-    checks = [c for c in m["checks"] if c.get("verdict") != "MuJoCo vs ideal impact"]
+    checks = [c for c in Metrics.from_dict(m).checks if c.verdict != "MuJoCo vs ideal impact"]
     added = pipeline.verdict_checks(m, checks)
-    assert [c["verdict"] for c in added] == ["MuJoCo vs ideal impact"] and not added[0]["passed"]
+    assert [c.verdict for c in added] == ["MuJoCo vs ideal impact"] and not added[0].passed
+    assert added[0].detail.startswith("outside tolerance: post-impact velocity error worst 50 %")
     assert pipeline.verdict_checks(m, checks + added) == []
 
 

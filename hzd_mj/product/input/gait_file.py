@@ -9,6 +9,7 @@ by its path in the file (``simulation.steps``, ``gait.bezier.q2``).
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import re
 from collections.abc import Iterator
@@ -127,6 +128,18 @@ class RunSpec:
     def engine_name(self) -> str:
         """The engine the physical walk runs on: "mujoco", "drake", "dart", or another registered one."""
         return self.engine_entry.name
+
+    @property
+    def footstrikes(self) -> int:
+        """Footstrikes the physical walk is asked for: ``mujoco.steps``, else ``simulation.steps``
+        (the one place this default is resolved)."""
+        return self.mujoco_steps or self.simulation.steps
+
+    def with_steps(self, steps: int | None) -> RunSpec:
+        """The spec with ``--steps`` applied: both walks capped at ``steps`` (None: unchanged)."""
+        if steps is None:
+            return self
+        return dataclasses.replace(self, simulation=dataclasses.replace(self.simulation, steps=steps), mujoco_steps=steps)
 
 
 def parse_model(value: Any) -> BipedParams:

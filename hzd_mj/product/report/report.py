@@ -340,11 +340,14 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
           "period is compared with the HZD orbit's, and every per-step departure from the ideal is measured in the "
           "zero dynamics' energy E = sigma²/2 + V_zero(theta) and carried through the zero dynamics' fixed point "
           "(amplified by 1/(1 - delta_zero²)) to a share of the period gap (engine/experiments/budget.py, docs/metrics.md).")
-    gains = b.per_step_zeta_gain.as_dict() if b.per_step_zeta_gain is not ABSENT else {}
-    if "stance_contact" in gains:  # its period share includes what the stance leaves the next impact map
-        gains["stance_contact"] = gains["stance_contact"] + gains.pop("impact_map", 0.0)
-    if "control_sampling" in gains:  # the hold's gain in the stance and through the footstrikes
-        gains["control_sampling"] = gains["control_sampling"] + gains.pop("control_sampling_footstrike", 0.0)
+    def plus(x: float | None, y: float | None) -> float | None:
+        return None if x is None or y is None else x + y
+
+    g = b.per_step_zeta_gain
+    gains = {} if g is ABSENT else {  # the per-step gains in E of BUDGET_ROWS' shares
+        "impact_transient": g.impact_transient, "impact_ratio": g.impact_ratio,
+        "stance_contact": plus(g.stance_contact, g.impact_map),  # its period share includes what the stance leaves the next impact map
+        "control_sampling": plus(g.control_sampling, g.control_sampling_footstrike)}  # the hold's gain in the stance and through the footstrikes
 
     def signed(v) -> str:
         v = real(v)
@@ -365,7 +368,7 @@ def section_budget(doc: Doc, run: RunFolder) -> None:
                       f"({'shorter' if t_part < 0 else 'longer'}), and that wins")
         rows.append([label, signed(total), signed(e_part) if k in timing else "–", signed(t_part) if k in timing else "–",
                      num(gain, sig=3) if k in gains else "–"])
-    rows.append(["predicted (the four effects together)", signed(b.period_gap_predicted), "–", "–", num(sum(gains.values()) if gains else None, sig=3)])
+    rows.append(["predicted (the four effects together)", signed(b.period_gap_predicted), "–", "–", num(sum(v for v in gains.values() if v is not None) if gains else None, sig=3)])
     rows.append(["measured, converged", f"{signed(b.period_gap_measured)} ± {pct(b.period_gap_measured_uncertainty, 2)}", "–", "–", "–"])
     rows.append(["median over the walk's steps, transient included (for reference)", signed(b.transient_median_period_gap), "–", "–", "–"])
     doc.table(["contribution", "period gap", "of it, through E (the fixed point)", "of it, timing at equal E", "E gain per step [kg² m⁴/s²]"], rows,

@@ -8,7 +8,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, NamedTuple, cast
 
@@ -23,6 +23,8 @@ from ...hzd.gait import IMPACT_INVARIANCE_TOL, BezierGait
 from ...hzd.simulate import HybridResult, SimulationParams, pre_impact_start, simulate
 from ...hzd.zero_dynamics import ZeroDynamics
 from ...model import kinematics
+from ...records.base import ABSENT
+from ...records.metrics import Check
 from ...tolerances import IMPACT_TOLERANCE
 from . import metrics
 from ..figures import plots, walk_figures
@@ -120,7 +122,10 @@ class RunOutcome:
 
 
 def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | None = None) -> RunOutcome:
-    """Run every stage for ``spec`` and write the run folder's files into ``out_dir``.
+    """Run every stage for ``spec`` and write the run folder's files into ``out_dir``: the gait
+    design (``design_stage``), the analytic walk and its Poincaré analysis (``analytic_stage``),
+    the physical walk with its figures, ablation and video (``physical_stage``), then
+    metrics.json's record (``records.metrics.Metrics``) with a failed check for every FAIL verdict.
 
     Args:
       spec: the parsed gait file.
@@ -133,24 +138,65 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
       (``check_budget``), ``NoFixedPointError`` for a fixed-point start without a fixed point.
     """
     progress = progress or Progress(quiet=True)
-    params = spec.model
-    if options.steps is not None:  # --steps caps both walks
-        spec = replace(spec, simulation=replace(spec.simulation, steps=options.steps), mujoco_steps=options.steps)
-    sim = spec.simulation
-    checks: list[dict] = []
+    spec = spec.with_steps(options.steps)  # --steps caps both walks
+    checks: list[Check] = []
     clock = StageClock()
-    clock.mark("gait design")
+    design = design_stage(spec, out_dir, options, progress, clock)
+    analytic = analytic_stage(spec, design, out_dir, options, progress, clock, checks)
+    physical = physical_stage(spec, analytic, out_dir, options, progress, clock, checks)
+    clock.mark(None)
+    sim = spec.simulation
+    out = metrics.json_safe({
+        "hzd_mj_version": __version__,
+        "name": spec.name,
+        "gait_form": spec.gait.form,
+        "model": spec.model.as_dict(),
+        "controller": {"kp": spec.controller.kp, "kd": spec.controller.kd},
+        "start": {"dq1_minus": analytic.dq1_minus, "from": "fixed_point" if sim.start == "fixed_point" else "file"},
+        "simulation": design.resolved_file["simulation"],
+        "gait": {**analytic.gait, "dq1_minus_nominal": design.resolved.dq1_minus_nominal},
+        "optimization": design.optimization,
+        "zero_dynamics": analytic.zero_dynamics,
+        "analytic": metrics.analytic_metrics(analytic.result, sim.guard, analytic.fixed_point, analytic.distances,
+                                             steps_requested=sim.steps),
+        **({"engine": physical.engine} if physical.engine is not None else {}),
+        "mujoco": physical.walk if spec.engine is None else None,
+        **({spec.engine_name: physical.walk} if spec.engine is not None else {}),
+        "video": physical.video,
+        "checks": [],
+        "stage_wall_time_s": clock.times,
+        "environment": environment(),
+    })
+    checks += verdict_checks(out, checks)
+    record = metrics.as_record({**out, "checks": [c.as_dict() for c in checks]})
+    return RunOutcome(metrics=record.as_dict(), exit_code=0 if all(c.passed for c in record.checks) else 1)
 
+
+@dataclass
+class Design:
+    """The gait design stage's result (``design_stage``)."""
+
+    resolved: Any
+    """The explicit gait (``gait_file.ResolvedGait``)."""
+    resolved_file: dict
+    """gait_resolved.json's content."""
+    optimization: dict | None
+    """metrics.json's ``optimization`` (an optimize gait's), else None."""
+
+
+def design_stage(spec: RunSpec, out_dir: Path, options: Options, progress: Progress, clock: StageClock) -> Design:
+    """The gait: resolved (optimized when the form asks), written as gait_resolved.json (and
+    gait_optimized.json for an optimize gait)."""
+    clock.mark("gait design")
     options.enter("gait design")
     progress.stage(f"gait design ({spec.gait.form})")
-    resolved = resolve_gait(spec.gait, params)
-    gait = resolved.gait
-    resolved_file = resolved_gait_file(spec, gait, resolved.dq1_minus_nominal)
+    resolved = resolve_gait(spec.gait, spec.model)
+    resolved_file = resolved_gait_file(spec, resolved.gait, resolved.dq1_minus_nominal)
     write_json(out_dir / "gait_resolved.json", resolved_file)
-    opt_metrics = None
+    opt = None
     if resolved.optimization is not None:
         r = resolved.optimization
-        opt_metrics = {
+        opt = {
             "cost_u2": r.cost_u2,
             "start_cost_u2": r.start_cost_u2,
             "start_violation": r.start_violation,
@@ -163,7 +209,34 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         }
         write_json(out_dir / "gait_optimized.json", resolved_file)
         progress.stage(f"  optimized in {r.wall_time_s:.2f} s ({r.iterations} iterations): J = {r.cost_u2:.1f} N^2 m^2 s")
+    return Design(resolved, resolved_file, opt)
 
+
+@dataclass
+class AnalyticStage:
+    """The analytic stage's result (``analytic_stage``): the zero dynamics, the full-order walk
+    and its Poincaré analysis, and their metrics.json sections."""
+
+    gait_curve: BezierGait
+    zd: ZeroDynamics
+    gait: dict
+    """metrics.json's ``gait`` (without the pipeline's dq1_minus_nominal)."""
+    zero_dynamics: dict
+    """metrics.json's ``zero_dynamics``."""
+    dq1_minus: float
+    """The pre-impact stance-leg rate the walks start from [rad/s]."""
+    result: HybridResult
+    fixed_point: Any
+    """The full-order Poincaré fixed point (``poincare.fixed_point``), or None."""
+    distances: Any
+    """The perturbed start's distances to it, or None."""
+
+
+def analytic_stage(spec: RunSpec, design: Design, out_dir: Path, options: Options, progress: Progress, clock: StageClock,
+                   checks: list[Check]) -> AnalyticStage:
+    """The zero dynamics, the full-order analytic walk from the start, its Poincaré analysis, and
+    trajectory_analytic.npz; each verdict it backs a check appended to ``checks``."""
+    params, sim, gait = spec.model, spec.simulation, design.resolved.gait
     options.enter("zero dynamics")
     clock.mark("zero dynamics")
     progress.stage("zero dynamics")
@@ -171,13 +244,13 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     check_budget(spec, zd.period_s if zd.fixed_point_exists else None, options)
     zd_metrics = metrics.zero_dynamics_metrics(zd, sim.mu)
     g_metrics = metrics.gait_metrics(gait, params)
-    checks.append({"name": f"gait impact invariant (residual < {IMPACT_INVARIANCE_TOL:g})", "passed": g_metrics["impact_invariant"],
-                   "verdict": "Impact invariance"})
-    checks.append({"name": "zero-dynamics fixed point exists", "passed": zd.fixed_point_exists, "verdict": "Zero-dynamics fixed point"})
-    checks.append({"name": "zero-dynamics fixed point stable", "passed": zd.stable, "verdict": "Zero-dynamics fixed point"})
+    checks.append(check(f"gait impact invariant (residual < {IMPACT_INVARIANCE_TOL:g})", g_metrics["impact_invariant"],
+                        verdict="Impact invariance"))
+    checks.append(check("zero-dynamics fixed point exists", zd.fixed_point_exists, verdict="Zero-dynamics fixed point"))
+    checks.append(check("zero-dynamics fixed point stable", zd.stable, verdict="Zero-dynamics fixed point"))
     if zd.fixed_point_exists:
-        checks.append({"name": "physical gait (contact, impulse, lift-off, foot on ground at s = 1)", "passed": zd_metrics["physical"],
-                       "verdict": "Physical gait"})
+        checks.append(check("physical gait (contact, impulse, lift-off, foot on ground at s = 1)", zd_metrics["physical"],
+                            verdict="Physical gait"))
 
     if sim.start == "fixed_point":
         if not zd.fixed_point_exists:
@@ -197,8 +270,7 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
     if result.fell:
         progress.end_loop()
         progress.stage(f"  fell: {result.fall_reason}")
-    checks.append({"name": f"analytic walk completes {sim.steps} steps", "passed": not result.fell, "detail": result.fall_reason,
-                   "verdict": "Analytic walk"})
+    checks.append(check(f"analytic walk completes {sim.steps} steps", not result.fell, result.fall_reason, verdict="Analytic walk"))
 
     fp = None
     distances = None
@@ -212,15 +284,13 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
             fp = poincare.fixed_point(gait, spec.controller, params, sim, start.q_minus, start.dq_minus)
             delta = np.array([0.0, 0.05, 0.1 * abs(fp.z[2]), 0.0, 0.0])  # torso +0.05 rad, dq1 10% slower
             distances = poincare.perturbation_test(gait, spec.controller, params, sim, fp, delta, steps=10)
-            checks.append({"name": "full-order Poincaré map stable", "passed": fp.stable, "verdict": "Full-order Poincaré map"})
+            checks.append(check("full-order Poincaré map stable", fp.stable, verdict="Full-order Poincaré map"))
         except NoFixedPointError as err:
-            checks.append({"name": "full-order Poincaré fixed point", "passed": False, "detail": str(err), "verdict": "Full-order Poincaré map"})
+            checks.append(check("full-order Poincaré fixed point", False, str(err), verdict="Full-order Poincaré map"))
 
     options.enter("figures")
     clock.mark("analytic trajectory")
     progress.stage("figures")
-    world_y = result.stance_foot_world[:, 1]
-    swing_height = kinematics.swing_foot(result.q, params)[:, 1]
     hip_world = result.stance_foot_world + kinematics.points(result.q, params)["hip"]
     np.savez_compressed(
         out_dir / "trajectory_analytic.npz",
@@ -236,87 +306,86 @@ def run(spec: RunSpec, out_dir: Path, options: Options, progress: Progress | Non
         hip_world=hip_world,
         step_index=result.step_index,
     )
+    return AnalyticStage(gait, zd, g_metrics, zd_metrics, dq1_minus, result, fp, distances)
 
-    def analytic_figures() -> None:
-        plots.zero_dynamics_cycle(zd, out_dir / "zero_dynamics_limit_cycle.png")
-        plots.phase_portrait(result.t, result.q, result.dq, result.step_index, zd, out_dir / "phase_portrait_q1.png")
-        plots.joints_and_torques(result.t, result.q, result.motor_torque, result.step_index, out_dir / "joints_and_torques.png")
-        plots.ground_force(result.t, result.ground_force, sim.mu, out_dir / "ground_force_analytic.png")
-        plots.foot_height_and_drop(result.t, swing_height, world_y, out_dir / "feet_heights_analytic.png")
-        if fp is not None:
-            assert distances is not None  # set right after fp (perturbation_test stops early, it does not raise)
-            plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, distances, out_dir / "poincare.png", jacobian=fp.jacobian)
 
-    mujoco_section = None
-    video_section = None
-    engine_record = None
-    if options.mujoco:
-        options.enter(spec.engine_entry.label)
-        clock.mark(f"{spec.engine_entry.label} walk")
-        video_checks: list[dict] = []
-        job: list[Background] = []
+def analytic_figures(spec: RunSpec, analytic: AnalyticStage, out_dir: Path) -> None:
+    """The analytic walk's figures (the zero dynamics' limit cycle, the phase portrait, joints
+    and torques, ground force, feet heights, and the Poincaré map's when it was found)."""
+    result, zd, fp = analytic.result, analytic.zd, analytic.fixed_point
+    plots.zero_dynamics_cycle(zd, out_dir / "zero_dynamics_limit_cycle.png")
+    plots.phase_portrait(result.t, result.q, result.dq, result.step_index, zd, out_dir / "phase_portrait_q1.png")
+    plots.joints_and_torques(result.t, result.q, result.motor_torque, result.step_index, out_dir / "joints_and_torques.png")
+    plots.ground_force(result.t, result.ground_force, spec.simulation.mu, out_dir / "ground_force_analytic.png")
+    swing_height = kinematics.swing_foot(result.q, spec.model)[:, 1]
+    plots.foot_height_and_drop(result.t, swing_height, result.stance_foot_world[:, 1], out_dir / "feet_heights_analytic.png")
+    if fp is not None:
+        assert analytic.distances is not None  # set right after fp (perturbation_test stops early, it does not raise)
+        plots.poincare(fp.eigenvalues, zd.poincare_eigenvalue, analytic.distances, out_dir / "poincare.png", jacobian=fp.jacobian)
 
-        def start_video(model, walked) -> None:  # right after the walk: the video overlaps the comparison and figures
-            if options.video and threaded_gl():
-                preload_video_modules()
-                twin = (copy.copy(model), walked)
-                job.append(Background(lambda stop: video_stage(spec, twin, result, out_dir, progress, video_checks,
-                                                               options.video_required, stop)))
 
-        try:
-            mujoco_section, twin_run = mujoco_stage(spec, sim, gait, zd, result, out_dir, progress, checks, start_video, clock)
-            engine_record = engine_metrics(spec, mujoco_section)
-            options.enter("figures")
-            clock.mark("analytic figures")
-            analytic_figures()  # while the video renders
-            if options.ablation and mujoco_section is not None and twin_run is not None:
-                options.enter("ablation")
-                clock.mark("ablation ladder")
-                footstrikes = ablation_footstrikes(spec, options)
-                mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
-                                                     out_dir, progress))
-            if job:
-                clock.mark("video (after the MuJoCo stage)")
-                options.enter("video")
-                video_section = job[0].join()
-            elif options.video and twin_run is not None:  # a GL without offscreen threads (GLX): here, after the rest
-                clock.mark("video")
-                options.enter("video")
-                video_section = video_stage(spec, twin_run, result, out_dir, progress, video_checks, options.video_required)
-        except BaseException:
-            for j in job:
-                j.cancel()  # never leave a thread or a child writing into a folder that is about to be removed
-            raise
-        checks += video_checks
-    else:
+@dataclass
+class PhysicalStage:
+    """The physical walk's stage result (``physical_stage``): its metrics.json sections."""
+
+    walk: dict | None
+    """The walk's section (under the engine's name), None when no walk ran (--no-mujoco)."""
+    video: dict | None
+    """metrics.json's ``video``."""
+    engine: dict | None
+    """metrics.json's ``engine`` (another engine than MuJoCo), else None."""
+
+
+def physical_stage(spec: RunSpec, analytic: AnalyticStage, out_dir: Path, options: Options, progress: Progress, clock: StageClock,
+                   checks: list[Check]) -> PhysicalStage:
+    """The walk on the run's engine (``mujoco_stage``), the analytic figures while its video
+    renders, the ablation ladder when asked, and the video; the analytic figures alone with
+    --no-mujoco."""
+    if not options.mujoco:
         clock.mark("analytic figures")
-        analytic_figures()
-    clock.mark(None)
+        analytic_figures(spec, analytic, out_dir)
+        return PhysicalStage(None, None, None)
+    zd, result = analytic.zd, analytic.result
+    video_section = None
+    options.enter(spec.engine_entry.label)
+    clock.mark(f"{spec.engine_entry.label} walk")
+    video_checks: list[Check] = []
+    job: list[Background] = []
 
-    out = {
-        "hzd_mj_version": __version__,
-        "name": spec.name,
-        "gait_form": spec.gait.form,
-        "model": params.as_dict(),
-        "controller": {"kp": spec.controller.kp, "kd": spec.controller.kd},
-        "start": {"dq1_minus": dq1_minus, "from": "fixed_point" if sim.start == "fixed_point" else "file"},
-        "simulation": resolved_file["simulation"],
-        "gait": {**g_metrics, "dq1_minus_nominal": resolved.dq1_minus_nominal},
-        "optimization": opt_metrics,
-        "zero_dynamics": zd_metrics,
-        "analytic": metrics.analytic_metrics(result, sim.guard, fp, distances, steps_requested=sim.steps),
-        **({"engine": engine_record} if engine_record is not None else {}),
-        "mujoco": mujoco_section if spec.engine is None else None,
-        **({spec.engine_name: mujoco_section} if spec.engine is not None else {}),
-        "video": video_section,
-        "checks": checks,
-        "stage_wall_time_s": clock.times,
-        "environment": environment(),
-    }
-    out = metrics.json_safe(out)
-    out["checks"] += verdict_checks(out, out["checks"])
-    exit_code = 0 if all(c["passed"] for c in out["checks"]) else 1
-    return RunOutcome(metrics=metrics.recorded(out), exit_code=exit_code)
+    def start_video(model, walked) -> None:  # right after the walk: the video overlaps the comparison and figures
+        if options.video and threaded_gl():
+            preload_video_modules()
+            twin = (copy.copy(model), walked)
+            job.append(Background(lambda stop: video_stage(spec, twin, result, out_dir, progress, video_checks,
+                                                           options.video_required, stop)))
+
+    try:
+        mujoco_section, twin_run = mujoco_stage(spec, spec.simulation, analytic.gait_curve, zd, result, out_dir, progress, checks,
+                                                start_video, clock)
+        engine_record = engine_metrics(spec, mujoco_section)
+        options.enter("figures")
+        clock.mark("analytic figures")
+        analytic_figures(spec, analytic, out_dir)  # while the video renders
+        if options.ablation and mujoco_section is not None and twin_run is not None:
+            options.enter("ablation")
+            clock.mark("ablation ladder")
+            footstrikes = ablation_footstrikes(spec, options)
+            mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
+                                                 out_dir, progress))
+        if job:
+            clock.mark("video (after the MuJoCo stage)")
+            options.enter("video")
+            video_section = job[0].join()
+        elif options.video and twin_run is not None:  # a GL without offscreen threads (GLX): here, after the rest
+            clock.mark("video")
+            options.enter("video")
+            video_section = video_stage(spec, twin_run, result, out_dir, progress, video_checks, options.video_required)
+    except BaseException:
+        for j in job:
+            j.cancel()  # never leave a thread or a child writing into a folder that is about to be removed
+        raise
+    checks += video_checks
+    return PhysicalStage(mujoco_section, video_section, engine_record)
 
 
 def engine_ablation(label: str) -> str:
@@ -387,14 +456,26 @@ def preload_video_modules() -> None:
         pass
 
 
-def verdict_checks(out: dict, checks: list[dict]) -> list[dict]:
+def check(name: str, passed, detail: str | None | Any = ABSENT, *, verdict: str | Any = ABSENT) -> Check:
+    """A check of the run (``records.metrics.Check``): ``passed`` as a bool (a numpy bool too);
+    ``detail`` why it failed (None: no reason; left out: the check has no detail), ``verdict``
+    the report verdict it backs."""
+    return Check(name=name, passed=bool(passed), detail=detail, verdict=verdict)
+
+
+def verdict_checks(out: dict, checks: list[Check]) -> list[Check]:
     """A failed check for every FAIL verdict that no failed check backs yet, so that every FAIL
-    the report shows is a failed check and exit code 1 (README: "Verdicts and exit codes")."""
-    backed = {c.get("verdict") for c in checks if not c["passed"]}
+    the report shows is a failed check and exit code 1 (README: "Verdicts and exit codes").
+
+    Args:
+      out: metrics.json as the run has made it so far (JSON-safe; its checks are ``checks``).
+      checks: the run's checks.
+    """
+    backed = {c.verdict for c in checks if not c.passed}
     added = []
-    for v in verdicts(metrics.as_record({**out, "checks": checks})):
+    for v in verdicts(metrics.as_record({**out, "checks": [c.as_dict() for c in checks]})):
         if v.status == "bad" and v.label != "Check failed" and v.label not in backed:
-            added.append({"name": v.label, "passed": False, "detail": v.text, "verdict": v.label})
+            added.append(check(v.label, False, v.text, verdict=v.label))
             backed.add(v.label)
     return added
 
@@ -415,7 +496,7 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
     from ...limits import MAX_ANALYTIC_SAMPLES, MAX_PHYSICS_STEPS, MAX_VIDEO_FRAMES
 
     sim = spec.simulation
-    steps = options.steps or sim.steps
+    steps = sim.steps  # --steps is applied already (RunSpec.with_steps)
     per_step = period_s if period_s is not None and period_s > 0 else sim.max_step_time
     samples = steps * min(per_step * 1.5, sim.max_step_time) / sim.sample_dt
     if samples > MAX_ANALYTIC_SAMPLES:
@@ -442,7 +523,7 @@ def check_budget(spec: RunSpec, period_s: float | None, options: Options) -> Non
             raise SpecError(f"--ablation: {cost['walks']} walks of {footstrikes} footstrikes at timestep {mj.timestep:g} s would take about "
                             f"{cost['estimated_wall_s'] / 3600:.1f} h here, more than the {MAX_ABLATION_WALL_S / 3600:g} h one run may take;"
                             " use --steps to walk fewer footstrikes, a larger mujoco.timestep, or --ablation singles")
-    strikes = options.steps or spec.mujoco_steps or sim.steps
+    strikes = spec.footstrikes
     h, h_field = (mj.timestep, "mujoco.timestep") if spec.engine is None else (spec.engine.timestep, "engine.timestep")
     physics = strikes * per_step * 1.1 / h
     if physics > MAX_PHYSICS_STEPS:
@@ -470,7 +551,7 @@ class MujocoStage(NamedTuple):
 
 
 def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: ZeroDynamics, analytic: HybridResult, out_dir: Path,
-                 progress: Progress, checks: list[dict], after_walk: Callable[[Any, WalkResult], None] | None = None,
+                 progress: Progress, checks: list[Check], after_walk: Callable[[Any, WalkResult], None] | None = None,
                  clock: StageClock | None = None) -> MujocoStage:
     """Build the MuJoCo model, check it, walk it, and compare every footstrike with the ideal.
     ``after_walk(model, walk)`` is called as soon as the walk is over (the video starts there).
@@ -495,7 +576,7 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
 
     params, settings = spec.model, spec.mujoco
     label = spec.engine_entry.label
-    steps = spec.mujoco_steps or sim.steps
+    steps = spec.footstrikes
     if not zd.fixed_point_exists:
         progress.stage(f"{label} walk skipped: the gait has no periodic orbit to start from")
         return MujocoStage({"skipped": "the gait has no periodic orbit to start from"}, None)
@@ -509,7 +590,7 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
         if spec.engine is None and (warning := resolution_warning(settings)) is not None:
             progress.stage(f"  warning: {warning}")
         ok = max(consistency[k] for k in ("mass_matrix", "bias", "foot_jacobian") if k in consistency) < 1e-6
-        checks.append({"name": f"{label} model matches the analytic model (1e-6)", "passed": ok, "detail": None if ok else str(consistency)})
+        checks.append(check(f"{label} model matches the analytic model (1e-6)", ok, None if ok else str(consistency)))
         h = settings.timestep if spec.engine is None else spec.engine.timestep
         progress.stage(f"{label} walk ({steps} footstrikes, timestep {h:g} s, control every {settings.control_dt:g} s)")
 
@@ -517,8 +598,7 @@ def mujoco_stage(spec: RunSpec, sim: SimulationParams, gait: BezierGait, zd: Zer
         if result.fell:
             progress.end_loop()
             progress.stage(f"  {label} walk fell: {result.fall_reason}")
-        checks.append({"name": f"{label} walk completes {steps} steps", "passed": not result.fell, "detail": result.fall_reason,
-                       "verdict": f"{label} walk"})
+        checks.append(check(f"{label} walk completes {steps} steps", not result.fell, result.fall_reason, verdict=f"{label} walk"))
         after["strikes"] = [s for s in result.strikes if s.done]
         after["no_figures"] = walk_figures.skip_reason(result.log, after["strikes"], zd, result, engine=spec.engine_entry)
         if after_walk is not None:
@@ -577,9 +657,9 @@ def _compare_and_finish(spec, settings, model, zd, *, params, strikes, cmp, resu
     within = summary["worst_velocity_error"] is not None and summary["worst_velocity_error"] <= IMPACT_TOLERANCE
     engine = spec.engine_entry.label
     if cmp["impacts"]:
-        checks.append({"name": f"{engine} footstrikes match the ideal impact within {100 * IMPACT_TOLERANCE:g} %", "passed": within,
-                       "detail": None if within else f"worst post-impact velocity error {100 * summary['worst_velocity_error']:.3g} %",
-                       "verdict": f"{engine} vs ideal impact"})
+        checks.append(check(f"{engine} footstrikes match the ideal impact within {100 * IMPACT_TOLERANCE:g} %", within,
+                            None if within else f"worst post-impact velocity error {100 * summary['worst_velocity_error']:.3g} %",
+                            verdict=f"{engine} vs ideal impact"))
     mujoco_only = {} if spec.engine is not None else {
         "preset": settings.preset,
         **({"preset_label": label} if (label := preset_label(settings)) != f"{settings.preset} preset" else {}),

@@ -158,7 +158,7 @@ def _main(args, stage: cli.Stage) -> int:
 def _no_video(outcome, message: str | None, required: bool) -> None:
     """Record a video skipped at start-up (``offscreen_problem``) as the video stage records one
     it could not render: the reason in metrics.json, and a failed check if video was required."""
-    from ...records.metrics import WalkSection
+    from ...records.metrics import Check, WalkSection
     from .metrics import as_record
 
     if message is None or outcome.metrics.get("video") is not None:
@@ -167,7 +167,7 @@ def _no_video(outcome, message: str | None, required: bool) -> None:
         return
     outcome.metrics["video"] = {"skipped": message}
     if required:
-        outcome.metrics.setdefault("checks", []).append({"name": "video rendered", "passed": False, "detail": message})
+        outcome.metrics.setdefault("checks", []).append(Check(name="video rendered", passed=False, detail=message).as_dict())
         outcome.exit_code = max(outcome.exit_code, 1)
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ...records.metrics import Check
 from ..input.gait_file import RunSpec
 
 __all__ = ["Background", "Cancelled", "StageClock", "video_stage"]
@@ -65,7 +66,7 @@ class Cancelled(Exception):
     """The background work was asked to stop (the run is ending with an error or a signal)."""
 
 
-def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, checks: list, required: bool, stop=None):
+def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, checks: list[Check], required: bool, stop=None):
     """Render mujoco.mp4 and impact_slowmo.mp4 offscreen (EGL). Without EGL the run goes on
     without video and says so, unless video was explicitly asked for (--video). ``progress``: the
     run's pipeline.Progress; ``stop``: a threading.Event that cancels the rendering.
@@ -93,7 +94,7 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, chec
         message = f"no video: offscreen rendering is not available here ({str(err).splitlines()[0]})"
         progress.stage(message)
         if required:
-            checks.append({"name": "video rendered", "passed": False, "detail": message})
+            checks.append(Check(name="video rendered", passed=False, detail=message))
         return {"skipped": message}
 
     try:
@@ -124,7 +125,7 @@ def video_stage(spec: RunSpec, twin_run, analytic, out_dir: Path, progress, chec
             raise OSError(code, f"{os.strerror(code)} (ffmpeg, writing the video)", written.group(1) if written else str(out_dir)) from None
         _remove_videos(out_dir)
         return no_video(err)
-    checks.append({"name": "video rendered", "passed": True})
+    checks.append(Check(name="video rendered", passed=True))
     return out
 
 
