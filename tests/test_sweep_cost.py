@@ -130,8 +130,8 @@ def test_a_real_sweep_picks_by_steps_and_accuracy(tmp_path):
         assert sr.steps_per_sim_s(r) == pytest.approx(1.0 / r.timestep_s, rel=1e-3)
     ok = [r for r in rows if max(r.velocity_error, r.random_velocity_error_max) <= IMPACT_TOLERANCE]
     assert ok, rows
-    fewest = min(1.0 / r["timestep_s"] for r in ok)
-    expect = min((r for r in ok if 1.0 / r.timestep_s <= 1.001 * fewest), key=lambda r: max(r["velocity_error"], r["random_velocity_error_max"]))
+    fewest = min(1.0 / r.timestep_s for r in ok)
+    expect = min((r for r in ok if 1.0 / r.timestep_s <= 1.001 * fewest), key=lambda r: max(r.velocity_error, r.random_velocity_error_max))
     best = sr.best_within(rows, "footstrike")
     assert best.point_id == expect.point_id
     rng = np.random.default_rng(0)

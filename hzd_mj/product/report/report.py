@@ -21,9 +21,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ...errors import SpecError
+from ...records.names import get as quantity
 from ...records.base import ABSENT, Record, given
 from ...records.metrics import GaitBudget, HipTorques, LadderWalk, MujocoContact, Optimization, Skipped, Stance, WalkSection
-from .document import Doc, get, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
+from .document import Doc, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
 from .ablation import ABLATION_FIGURE, section_ablation
 from .captions import FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS
 from .reader import RunFolder, engine_label, engine_of, load_run, walk_section_raw
@@ -80,17 +81,17 @@ def section_what_was_run(doc: Doc, run: RunFolder) -> None:
     doc.kv([("kp", _gains(m.controller.kp, "1/s²")), ("kd", _gains(m.controller.kd, "1/s"))])
 
     doc.h(3, "Simulation (analytic)")
-    sim = get(run.resolved, "simulation", default={})
+    sim = m.simulation  # the settings in effect, as gait_resolved.json holds them
     rows = [
-        ("steps requested", num(run.steps_requested)),
-        ("guard", _text(sim.get("guard") or m.analytic.guard)),
+        (quantity("steps_requested").label, num(run.steps_requested)),
+        ("guard", _text(sim.guard or m.analytic.guard)),
         ("start", f"{m.start.from_}, dq1⁻ = {num(m.start.dq1_minus, 'rad/s')}"),
-        ("contact violation", _text(sim.get("contact_violation"))),
-        ("friction mu for the checks", num(sim.get("mu", given(m.zero_dynamics.friction_mu)))),
-        ("max step time", num(sim.get("max_step_time"), "s")),
-        ("sample dt", num(sim.get("sample_dt"), "s")),
+        ("contact violation", _text(sim.contact_violation)),
+        (quantity("mu").label, num(sim.mu)),
+        ("max step time", num(sim.max_step_time, "s")),
+        ("sample dt", num(sim.sample_dt, "s")),
     ]
-    doc.kv(rows, None if sim else "gait_resolved.json is missing or unreadable: only the settings in metrics.json are shown.")
+    doc.kv(rows)
 
     opt = m.optimization
     if isinstance(opt, Optimization):
@@ -232,7 +233,7 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
     viol = an.contact_violations
     rows = [
         ("guard", _text(an.guard)),
-        ("steps completed", f"{num(an.steps_completed)} of {num(run.steps_requested)}"),
+        (quantity("steps_completed").label, f"{num(an.steps_completed)} of {num(run.steps_requested)}"),
         ("fell", _text(an.fell)),
         ("fall reason", _text(an.fall_reason) if an.fall_reason else "none"),
         ("contact violations", f"{len(viol)}" + (f"; first: {viol[0]}" if viol else "")),
@@ -262,7 +263,7 @@ def section_tables(doc: Doc, run: RunFolder) -> None:
         return
     s = mj.summary
     rows = [
-        ("footstrikes completed", f"{num(mj.steps_completed)} of {num(mj.steps_requested)}"),
+        (quantity("footstrikes_completed").label, f"{num(mj.steps_completed)} of {num(mj.steps_requested)}"),
         ("fell", f"{num(mj.fell)}" + (f" ({mj.fall_reason})" if mj.fell else "")),
         ("velocity error, median / worst", f"{pct(s.median_velocity_error)} / {pct(s.worst_velocity_error)} (tolerance {pct(mj.impact_tolerance)})"),
         ("velocity error vs two-contact reference, median", pct(s.median_velocity_error_two_contact)),

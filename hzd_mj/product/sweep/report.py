@@ -29,6 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ...errors import SpecError
+from ...records import names
 from ...records.sweep import SweepRow
 from ...tolerances import IMPACT_TOLERANCE
 from ..report.document import Doc, Verdict, render_html, render_md, write_text_atomic
@@ -42,19 +43,8 @@ __all__ = [
     "kind_of", "load", "write_sweep_report",
 ]
 
-AXIS_COLUMNS = {
-    "timeconst": "solref_0",
-    "dampratio": "solref_1",
-    "timestep": "timestep_s",
-    "integrator": "integrator",
-    "cone": "cone",
-    "impratio": "impratio",
-    "friction": "friction",
-    "foot_radius": "foot_radius_m",
-    "control_dt": "control_dt_s",
-    "preset": "preset",
-    "solimp": "solimp",
-}
+AXIS_COLUMNS = names.axis_columns()
+"""Each setting axis's column in the results (``records.names``: one spelling per layer)."""
 
 
 _COLUMNS = frozenset(SweepRow.keys())
@@ -175,7 +165,7 @@ def fig_error_vs(rows, axes, kind, x_axis, path: Path) -> Path | None:
             elif (rs[0].solref_0 or 0) > 0:
                 ax.axvline(rs[0].solref_0 / 2, color=color, ls=":", lw=1)
         ax.axhline(100 * IMPACT_TOLERANCE, color="k", ls="--", lw=1, label="1 %")
-        ax.set_xlabel({"timeconst": "solref time constant [s]", "timestep": "timestep [s]"}[x_axis])
+        ax.set_xlabel(names.get(x_axis).label)
         if title:
             ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3, which="both")
@@ -221,7 +211,7 @@ def fig_restitution(rows, axes, kind, path: Path) -> Path | None:
 
     zs = np.geomspace(min(r.solref_1 for r in rows), max(r.solref_1 for r in rows), 60)
     ax.semilogx(zs, [restitution(z) for z in zs], "k--", lw=1, label="linear soft contact, force-free exit (contact_theory)")
-    ax.set_xlabel("solref damping ratio")
+    ax.set_xlabel(names.get("dampratio").label)
     ax.set_ylabel("restitution (rebound / approach speed)")
     ax.set_title("Footstrike rebound vs damping ratio")
     ax.grid(alpha=0.3, which="both")
@@ -294,7 +284,7 @@ def fig_slip(rows, axes, kind, path: Path) -> Path | None:
     if not drawn:
         plt.close(fig)
         return None
-    ax.set_xlabel("foot friction coefficient")
+    ax.set_xlabel(names.get("friction").label)
     ax.set_ylabel(f"{name} [m]")
     ax.set_title("Foot slip vs friction")
     ax.grid(alpha=0.3, which="both")
