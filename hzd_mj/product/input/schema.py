@@ -11,8 +11,9 @@ a file the schema accepts can still be refused with a one-line message, never th
 round (tests/test_truth.py checks both on the shipped files and the bad-input catalogs).
 
 The shipped copies are hzd_mj/schemas/gait.schema.json and sweep.schema.json, and the schema
-of what a run writes, metrics.schema.json (from its records, hzd_mj/records/metrics.py);
---write regenerates them. Point a file at one with "$schema", e.g. in gaits/:
+of what a run writes, metrics.schema.json (from its records, hzd_mj/records/metrics.py), and
+robot.schema.json (robot files, robots/*.json: hzd_mj/model/robot.py's keys); --write
+regenerates them. Point a file at one with "$schema", e.g. in gaits/:
   {"$schema": "../hzd_mj/schemas/gait.schema.json", "name": ..., "gait": ...}
 """
 
@@ -26,6 +27,7 @@ from ... import limits
 from ...engine import registry
 from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS
 from ...jsonfile import NAME_PATTERN
+from ...model import robot as rb
 from ...study.plan import KINDS, axes
 from . import gait_file as gf, sweep_file as sf
 
@@ -209,6 +211,42 @@ def sweep_schema() -> dict:
     return {"$schema": DRAFT, "$id": "hzd_mj/sweep.schema.json", "title": "hzd_mj sweep file", **out}
 
 
+def robot_schema() -> dict:
+    """The JSON Schema of a robot file (built from ``model.robot``'s key lists). What a schema
+    cannot say (the tree's parents listed first, the symmetry's pairs alike, the coordinates
+    invertible, one degree of underactuation) stays ``model.robot.parse_robot``'s."""
+    name = {"type": "string", "pattern": f"^{NAME_PATTERN.pattern}$"}
+    joint = _section(rb.JOINT_KEYS, {
+        "name": name, "actuated": {"type": "boolean"}, "armature": _doc(NONNEG, "reflected rotor inertia N^2 J_rotor [kg m^2]"),
+        "torque_limit": _doc(POSITIVE, "peak motor torque [N m]"), "range": _doc(_numbers(2), "joint angle range [rad]"),
+    }, required=("name", "actuated"), doc="the revolute joint to its parent; its angle is theta_link - theta_parent")
+    point = _section(rb.POINT_KEYS, {"name": name, "at": _doc(NUMBER, "[m] along the link"), "mass": _doc(NONNEG, "[kg]")},
+                     required=("name", "at", "mass"))
+    link = _section(rb.LINK_KEYS, {
+        "name": name, "parent": {"anyOf": [name, {"type": "null"}]},
+        "attach": _doc(NUMBER, "where it joins its parent, along the parent's axis [m]"),
+        "length": _doc(POSITIVE, "[m]"), "mass": _doc(NONNEG, "[kg]"),
+        "com": _doc(NUMBER, "centre of mass along its axis from its proximal point [m]"),
+        "inertia": _doc(NONNEG, "about its centre of mass [kg m^2]"), "points": {"type": "array", "items": point}, "joint": joint,
+    }, required=("name", "parent", "length", "mass", "com", "inertia"))
+    foot = _section(rb.FOOT_KEYS, {"name": name, "link": name, "at": _doc(NUMBER, "[m] along the link (default: its length)"),
+                                   "radius": _doc(POSITIVE, "sphere foot radius [m]")}, required=("name", "link", "radius"))
+    coordinate = _section(rb.COORDINATE_KEYS, {
+        "name": name, "angle": _doc({"type": "object", "additionalProperties": NUMBER}, "{link: coefficient}: sum of link angles"),
+        "offset": _doc(NUMBER, "[rad]"),
+    }, required=("name", "angle"))
+    props = {
+        "$schema": {"type": "string"}, "name": name, "description": {"type": "string"}, "gravity": _doc(POSITIVE, "[m/s^2]"),
+        "links": {"type": "array", "minItems": 1, "maxItems": rb.MAX_LINKS, "items": link},
+        "feet": {"type": "array", "minItems": 2, "maxItems": 2, "items": foot},
+        "stance": _doc(name, "the foot in stance in the description's labelling"),
+        "symmetry": {"type": "array", "minItems": 1, "items": {"type": "array", "minItems": 2, "maxItems": 2, "items": name}},
+        "coordinates": {"type": "array", "minItems": 1, "items": coordinate},
+    }
+    out = _section(rb.TOP_KEYS, props, required=("name", "links", "feet", "stance", "symmetry", "coordinates"))
+    return {"$schema": DRAFT, "$id": "hzd_mj/robot.schema.json", "title": "hzd_mj robot file", **out}
+
+
 def metrics_schema() -> dict:
     """The JSON Schema of a run folder's metrics.json, generated from its records
     (``records.metrics``), the walk of each registered engine other than MuJoCo under its name."""
@@ -232,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     argv = sys.argv[1:] if argv is None else argv
     texts = {"gait.schema.json": schema_text(gait_schema()), "sweep.schema.json": schema_text(sweep_schema()),
-             "metrics.schema.json": schema_text(metrics_schema())}
+             "metrics.schema.json": schema_text(metrics_schema()), "robot.schema.json": schema_text(robot_schema())}
     if argv == ["--write"]:
         SCHEMA_DIR.mkdir(exist_ok=True)
         for name, text in texts.items():
