@@ -13,7 +13,7 @@
 <mujoco model="rabbit">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.000025" integrator="implicitfast" cone="elliptic" impratio="1" gravity="0 0 -9.81">
+  <option timestep="0.000025" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10" iterations="200" gravity="0 0 -9.81">
     <flag energy="enable"/>
   </option>
 

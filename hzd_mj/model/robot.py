@@ -22,6 +22,8 @@ Conventions (the seed's, section 1.1, for every robot):
   of ``radius`` [m] whose lowest point is the foot point when the link is vertical.
 * ``symmetry`` pairs the links that swap roles at a footstrike (leg a <-> leg b). The
   description is written in the labelling in which the ``stance`` foot's side is in stance.
+* ``phase``: the gait's phase variable, a linear combination of the coordinates (default: the
+  unactuated coordinate); the virtual constraints make every other coordinate a function of it.
 * ``coordinates``: the pinned model's generalized coordinates, each ``sum_k c_k theta_k +
   offset`` over link angles (the seed's q1 = theta of the stance leg, q2 = theta_swing -
   theta_stance, q3 = theta_torso - theta_stance). There are as many as links, and they must
@@ -50,7 +52,7 @@ __all__ = ["Coordinate", "Foot", "Joint", "Link", "PointMass", "ROBOTS_DIR", "Ro
 ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
 """The shipped robot files (``robots/biped3.json``, ``robots/rabbit.json``)."""
 
-TOP_KEYS = ("$schema", "name", "description", "gravity", "links", "feet", "stance", "symmetry", "coordinates")
+TOP_KEYS = ("$schema", "name", "description", "gravity", "links", "feet", "stance", "symmetry", "coordinates", "phase")
 LINK_KEYS = ("name", "parent", "attach", "length", "mass", "com", "inertia", "points", "joint")
 JOINT_KEYS = ("name", "actuated", "armature", "torque_limit", "range")
 POINT_KEYS = ("name", "at", "mass")
@@ -144,6 +146,10 @@ class Robot:
     """The stance foot of the description's labelling."""
     symmetry: tuple[tuple[str, str], ...]
     coordinates: tuple[Coordinate, ...]
+    phase: tuple[tuple[str, float], ...] = ()
+    """The gait's phase variable ``theta = sum_i c_i q_i`` over coordinate names, monotonic along
+    a step (RABBIT: q1 + q3/2 + q5, the stance leg's mean angle); () for the unactuated
+    coordinate itself (the seed's q1)."""
 
     @property
     def link_names(self) -> tuple[str, ...]:
@@ -217,6 +223,7 @@ class Robot:
             "stance": self.stance, "symmetry": [list(p) for p in self.symmetry],
             "coordinates": [{"name": c.name, "angle": dict(c.angle), **({"offset": c.offset} if c.offset else {})}
                             for c in self.coordinates],
+            **({"phase": dict(self.phase)} if self.phase else {}),
         }
 
 
@@ -372,7 +379,13 @@ def _parse(sec: Section) -> Robot:
         raise SpecError("symmetry: a link is in two pairs")
     coords = tuple(_coordinate(v, f"coordinates[{i}]", links)
                    for i, v in enumerate(_list(sec.require("coordinates", "the generalized coordinates"), "coordinates", "coordinates")))
-    robot = Robot(name, desc, gravity, tuple(links.values()), feet, stance, tuple(pairs), coords)
+    phase: tuple[tuple[str, float], ...] = ()
+    if sec.has("phase"):
+        ph = Section(sec.value["phase"], "phase", tuple(c.name for c in coords))
+        phase = tuple((k, number(v, f"phase.{k}", nonzero=True)) for k, v in ph.value.items())
+        if not phase:
+            raise SpecError("phase: give at least one coordinate's coefficient, e.g. {\"q1\": 1}")
+    robot = Robot(name, desc, gravity, tuple(links.values()), feet, stance, tuple(pairs), coords, phase)
     _check_whole(robot)
     return robot
 

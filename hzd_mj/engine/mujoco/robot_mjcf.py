@@ -82,8 +82,8 @@ def robot_xml(robot: Robot) -> str:
            f'<mujoco model={quoteattr(robot.name)}>',
            '  <compiler angle="radian" autolimits="true"/>',
            '',
-           '  <option timestep="0.000025" integrator="implicitfast" cone="elliptic" impratio="1" gravity="0 0 '
-           f'{_fmt(-robot.gravity)}">',
+           '  <option timestep="0.000025" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10" iterations="200" '
+           f'gravity="0 0 {_fmt(-robot.gravity)}">',
            '    <flag energy="enable"/>',
            '  </option>',
            '',

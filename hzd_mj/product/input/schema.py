@@ -242,6 +242,7 @@ def robot_schema() -> dict:
         "stance": _doc(name, "the foot in stance in the description's labelling"),
         "symmetry": {"type": "array", "minItems": 1, "items": {"type": "array", "minItems": 2, "maxItems": 2, "items": name}},
         "coordinates": {"type": "array", "minItems": 1, "items": coordinate},
+        "phase": _doc({"type": "object", "additionalProperties": NUMBER}, "{coordinate: coefficient}: the gait's phase variable"),
     }
     out = _section(rb.TOP_KEYS, props, required=("name", "links", "feet", "stance", "symmetry", "coordinates"))
     return {"$schema": DRAFT, "$id": "hzd_mj/robot.schema.json", "title": "hzd_mj robot file", **out}
