@@ -65,6 +65,8 @@ class DesignTarget:
 
 @dataclass(frozen=True, eq=False)
 class DesignResult:
+    """The designed gait, its zero dynamics and orbit, and how the solver ended."""
+
     gait: RobotGait
     zero_dynamics: RobotZeroDynamics
     orbit: OrbitSamples

@@ -75,6 +75,8 @@ class RobotStep:
 
 @dataclass(frozen=True, eq=False)
 class RobotWalk:
+    """A closed-loop walk of several steps, and whether (and why) it fell."""
+
     steps: tuple[RobotStep, ...]
     fell: bool
     fall_reason: str | None

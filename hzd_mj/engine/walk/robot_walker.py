@@ -67,6 +67,8 @@ class RobotFootstrike:
 
 @dataclass(frozen=True, eq=False)
 class RobotMujocoWalk:
+    """A described robot's MuJoCo walk: its footstrikes, how it ended, its steps' periods."""
+
     footstrikes: tuple[RobotFootstrike, ...]
     fell: bool
     fall_reason: str | None
