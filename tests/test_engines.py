@@ -335,3 +335,28 @@ def test_the_old_foots_release_is_saps_not_compliant_point_contacts(optimized_zd
                                case, P)
     assert sap.velocity_error > 0.04 and continuous.velocity_error < 0.01, (sap.velocity_error, continuous.velocity_error)
     assert abs(continuous.old_foot_velocity[0] - continuous.reference_old_foot_velocity[0]) < 0.05  # [m/s]: SAP's is 0.27 m/s short
+
+
+@pytest.mark.parametrize("robot_name", ["biped3", "rabbit"])
+@pytest.mark.parametrize("engine", ENGINE_PARAMS)
+def test_every_engine_builds_every_described_robot(engine, robot_name):
+    """Each engine's build of a robot from its description (engine.contact.robot_builds): its
+    mass matrix and bias forces against the analytic model derived from the same description
+    (model.planar, itself held to Pinocchio), over 20 random states on either stance side. DART
+    (dartpy 6.20) binds no joint armature: RABBIT is refused there, and its geometry and masses
+    are checked without the armature."""
+    from hzd_mj.engine.contact import robot_builds
+    from hzd_mj.model.planar import model_of
+    from hzd_mj.model.robot import load_robot
+
+    robot = load_robot(robot_name)
+    build = {"mujoco": robot_builds.mujoco_dynamics, "drake": robot_builds.drake_dynamics, "dart": robot_builds.dart_dynamics}[engine]
+    if engine == "dart" and any(j.armature for j in robot.joints):
+        with pytest.raises(ValueError, match="binds no joint armature"):
+            build(robot)
+        robot = robot_builds.without_armature(robot)
+    err = robot_builds.consistency(model_of(robot), build(robot))
+    # each body without rotational inertia carries POINT_INERTIA, on entries no smaller than the total mass's
+    bodies = len(robot.links) + sum(len(k.points) for k in robot.links)
+    assert err["mass_matrix"] < 2 * POINT_INERTIA * bodies / robot.total_mass, err
+    assert err["bias"] < BIAS_TOL, err
