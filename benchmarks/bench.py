@@ -241,6 +241,40 @@ def bench_simulation(size: Size) -> None:
           f" vs {record(sec, 'control_numpy_us', t_vec / n * 1e6):.1f} us (numpy)")
 
 
+def bench_robot_model(size: Size) -> None:
+    """The analytic model derived from a robot's description (model/planar.py) against the seed
+    biped's hand-derived closed form (model/dynamics.py, model/impact.py) on the same states: D
+    with C dq + G (what the control law needs every tick) and the impact matrices; RABBIT's
+    five-link model for scale. Interleaved rounds; each ratio is planar / closed form."""
+    from hzd_mj.model import impact
+    from hzd_mj.model import robot as rb
+    from hzd_mj.model.planar import PlanarModel
+
+    p = BipedParams()
+    three, rabbit = PlanarModel(rb.biped3(p)), PlanarModel(rb.load_robot("rabbit"))
+    n = 500 if size.repeat > 1 or size.rounds > 1 else 10
+    rng = np.random.default_rng(0)
+    s3 = [(rng.uniform(-1.0, 1.0, 3), rng.normal(size=3)) for _ in range(n)]
+    s5 = [(rng.uniform(-1.0, 1.0, 5), rng.normal(size=5)) for _ in range(n)]
+    times = interleaved({
+        "closed": lambda: [(dynamics.mass_matrix(q, p), dynamics.bias(q, dq, p)) for q, dq in s3],
+        "planar": lambda: [(three.mass_matrix(q), three.bias(q, dq)) for q, dq in s3],
+        "rabbit": lambda: [(rabbit.mass_matrix(q), rabbit.bias(q, dq)) for q, dq in s5],
+        "closed_impact": lambda: [impact.impact_matrices(q, p) for q, _ in s3],
+        "planar_impact": lambda: [three.impact_matrices(q) for q, _ in s3],
+    }, max(size.rounds, 1))
+    sec = "robot_model"
+    print("analytic model from a description (model/planar.py) against the closed form")
+    for key, label in (("closed", "closed form D + bias, 3 links"), ("planar", "planar D + bias, 3 links"),
+                       ("rabbit", "planar D + bias, RABBIT (5 links)"), ("closed_impact", "closed form impact, 3 links"),
+                       ("planar_impact", "planar impact, 3 links")):
+        print(f"  {label}: {min_median([t / n * 1e6 for t in times[key]], sec, f'{key}_us')} us per state")
+    ratio = [a / b for a, b in zip(times["planar"], times["closed"])]
+    print(f"  planar / closed form, D + bias: {min_median(ratio, sec, 'dynamics_ratio')}")
+    ratio = [a / b for a, b in zip(times["planar_impact"], times["closed_impact"])]
+    print(f"  planar / closed form, impact: {min_median(ratio, sec, 'impact_ratio')}")
+
+
 def interleaved(contenders: dict, rounds: int) -> dict[str, list[float]]:
     """Wall times [s] of each contender over ``rounds`` interleaved rounds (a shared machine's
     load drifts over a run, so contenders alternate instead of running back to back)."""
@@ -736,8 +770,8 @@ def main() -> None:
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="fewer repeats and iterations")
     mode.add_argument("--smoke", action="store_true", help="every benchmark at its smallest size, once (a test that it runs)")
-    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "mujoco", "multirate", "engines", "sweep", "ray", "warp",
-                                                      "render", "end_to_end", "ablation"],
+    parser.add_argument("--only", nargs="+", choices=["optimization", "simulation", "robot_model", "mujoco", "multirate", "engines", "sweep",
+                                                      "ray", "warp", "render", "end_to_end", "ablation"],
                         help="run only these benchmarks")
     parser.add_argument("--other-python", metavar="PATH",
                         help="engines: the python of a venv with another MuJoCo version to time against this one")
@@ -746,6 +780,7 @@ def main() -> None:
     benches = {
         "optimization": bench_optimization,
         "simulation": bench_simulation,
+        "robot_model": bench_robot_model,
         "mujoco": bench_mujoco,
         "multirate": bench_multirate,
         "engines": lambda size: bench_engines(size, args.other_python),

@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SECTIONS = (
     "gait optimization from the seed's vector f",
     "full-order closed-loop simulation",
+    "analytic model from a description",
     "MuJoCo closed loop, validation preset",
     "MuJoCo closed loop, mujoco_default preset",
     "multi-rate stepping, validation preset",
@@ -34,7 +35,7 @@ SECTIONS = (
 )
 
 
-BENCHMARKS = ("optimization", "simulation", "mujoco", "multirate", "engines", "sweep", "ray", "warp", "render", "end_to_end",
+BENCHMARKS = ("optimization", "simulation", "robot_model", "mujoco", "multirate", "engines", "sweep", "ray", "warp", "render", "end_to_end",
               "ablation")
 """The --json record's sections: every benchmark a plain run runs (and "machine")."""
 

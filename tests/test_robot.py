@@ -7,7 +7,7 @@ Oracles, none of which shares the planar model's formula:
   planar floating base there (its own kinematics, CRBA, RNEA and frame Jacobians), for the
   seed's biped and RABBIT: the unpinned mass matrix, the bias forces, the swing foot and its
   Jacobian, the motors' generalized forces (from Pinocchio's body angular velocities) and the
-  rigid impact, to 1e-10;
+  rigid impact (Pinocchio's impulse solver), to 1e-10;
 * finite differences for every Jacobian and dJ/dt dq, and energy conservation of the passive
   pinned model integrated by scipy;
 * RABBIT's published totals (32 kg; standing centre of mass 0.715 m high).
@@ -325,12 +325,11 @@ def test_the_planar_model_is_pinocchios(name):
             w_child = pin.getVelocity(model, data, joint_of[k.name], pin.ReferenceFrame.WORLD).angular[1]
             w_parent = pin.getVelocity(model, data, joint_of[k.parent], pin.ReferenceFrame.WORLD).angular[1]
             assert col @ dq == pytest.approx(-(w_child - w_parent), abs=1e-12)  # hinges about -y
-        # the rigid impact in Pinocchio's coordinates: its M and its foot Jacobian
-        kkt = np.block([[M, -jf.T], [jf, np.zeros((2, 2))]])
-        sol = np.linalg.solve(kkt, np.concatenate([M @ vp, np.zeros(2)]))
+        # the rigid plastic impact by Pinocchio's own impulse solver on the swing foot's contact Jacobian
+        after = pin.impulseDynamics(model, data, qp, vp, jf, 0.0, 0.0)
         res = m.impact(q, dq)
-        _close(res.dqe_plus, np.linalg.solve(L, sol[:n + 2]), PINOCCHIO_TOL, f"{name} impact velocity")
-        _close(res.impulse, sol[n + 2:], PINOCCHIO_TOL, f"{name} impulse")
+        _close(res.dqe_plus, np.linalg.solve(L, after), PINOCCHIO_TOL, f"{name} impact velocity")
+        _close(res.impulse, data.impulse_c, PINOCCHIO_TOL, f"{name} impulse")
 
 
 @pytest.mark.parametrize("name", ROBOTS)
