@@ -6,14 +6,15 @@
 
   Rest pose (qpos = 0): torso upright, every other link hanging straight down, both feet on the
   floor. Hinge angles are relative to that pose, every hinge about -y (anticlockwise as the
-  camera sees it). Contact: the validation preset (solref 0.001 10), the floor frictionless with
-  condim 1, the feet carrying friction 1 and condim 3 (MuJoCo takes the larger of the two).
+  camera sees it). Contact: solref 0.001 10 on floor and feet alike, timestep 2.5e-05 s (the
+  validation preset's unless asked otherwise), the floor frictionless with condim 1, the feet
+  carrying friction 1 and condim 3 (MuJoCo takes the larger of the two).
 -->
 
 <mujoco model="rabbit">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.000025" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10" iterations="200" gravity="0 0 -9.81">
+  <option timestep="2.5e-05" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10" iterations="200" gravity="0 0 -9.81">
     <flag energy="enable"/>
   </option>
 

@@ -3,6 +3,7 @@
 
     python scripts/rabbit.py            # design the gait, walk it, write docs/numbers/rabbit.json and docs/img/rabbit_*.png
     python scripts/rabbit.py --reuse    # walk the stored gait again (no design)
+    python scripts/rabbit.py --reuse --ablation   # and the counterfactual walks (about 10 min here)
 
 1. the gait: the minimum of int ||tau||^2 per metre among impact-invariant Bézier gaits of degree
    5 at the experiments' 0.75 m/s and 0.39 m steps (hzd.robot_optimize; start: a pre-impact
@@ -12,7 +13,12 @@
    orbit back to it, and the full-order Poincaré map's eigenvalues at three gains;
 3. the walk on MuJoCo (mjcf/rabbit.xml, the validation preset, the law every 1 ms): every
    footstrike against the rigid impact map, and the steps' periods against the orbit's;
-4. the cross-check of that walk (engine.walk.robot_walker) on the seed's biped: the shipped
+4. with --ablation, the counterfactual walks: each one ingredient of the MuJoCo walk turned
+   toward the HZD ideal (the law at every physics step; a 0.1 mm foot; the timestep / 4; the
+   contact's time constant halved and quartered at a fixed timestep / time constant, extrapolated
+   linearly to a rigid contact), each walk's converged period (hzd.convergence, the fit's
+   uncertainty) against the baseline's: "without X the converged gap moves by Y";
+5. the cross-check of that walk (engine.walk.robot_walker) on the seed's biped: the shipped
    optimized gait walked from its description (robots/biped3.json's model of it) with the gait
    file's gains, to compare with what the three-link walker gives (docs/numbers/optimized.metrics.json).
 
@@ -23,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import sys
 import time
@@ -76,6 +83,7 @@ def design(model, outputs) -> tuple[rg.RobotGait, dict]:
 def main(argv: list[str] | None = None) -> int:
     args = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     args.add_argument("--reuse", action="store_true", help="walk the gait stored in docs/numbers/rabbit.json")
+    args.add_argument("--ablation", action="store_true", help="also the counterfactual walks (the stored ones are kept without it)")
     opts = args.parse_args(argv)
     robot = load_robot("rabbit")
     model = model_of(robot)
@@ -122,11 +130,106 @@ def main(argv: list[str] | None = None) -> int:
                    "wall_time_s": wall},
         "environment": {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine()},
     }
+    out["mujoco"]["converged_period"] = _converged(walk.periods_s, zd)
+    if opts.ablation:
+        out["ablation"] = ablation(model, zd, gains, out["mujoco"]["converged_period"])
+    elif NUMBERS.exists() and "ablation" in (old := json.loads(NUMBERS.read_text())):
+        out["ablation"] = old["ablation"]  # kept from the last --ablation run (same gait: checked by tests/test_robot_hzd.py)
     out["biped3_cross_check"] = cross_check()
     NUMBERS.write_text(json.dumps(out, indent=1) + "\n")
     figures(model, gait, zd, orbit, walk)
-    print(f"wrote {NUMBERS} and {IMG}/rabbit_step.png, rabbit_mujoco.png", file=sys.stderr)
+    if "ablation" in out:
+        ablation_figure(out["ablation"])
+    print(f"wrote {NUMBERS} and {IMG}/rabbit_step.png, rabbit_mujoco.png, rabbit_ablation.png", file=sys.stderr)
     return 0
+
+
+def _converged(periods, zd) -> dict:
+    """The walk's converged step period (hzd.convergence: v_k = v_inf + A rate^k fitted) and its
+    gap to the orbit, each with the fit's uncertainty."""
+    from hzd_mj.hzd.convergence import converged
+
+    c = converged(list(periods), rate=zd.delta_zero**2)
+    return {"period_s": c["value"], "uncertainty_s": c["uncertainty"], "gap": c["value"] / zd.period_s - 1.0,
+            "gap_uncertainty": c["uncertainty"] / zd.period_s, "rate": c["rate"], "converged": c["converged"],
+            "steps_to_converge": c["steps_to_converge"]}
+
+
+ABLATION_STEPS = FOOTSTRIKES
+
+
+def ablation(model, zd, gains, baseline: dict) -> dict:
+    """The counterfactual walks (module docstring, item 4): each one's converged gap, and its
+    effect (the gap without the ingredient minus the baseline's), with uncertainties."""
+    h, (tau, zeta) = 2.5e-5, (0.001, 10.0)
+    walks = {
+        "control_every_step": {"control_dt": h},
+        "small_foot": {"foot_radius": 1e-4},
+        "fine_timestep": {"timestep": h / 4},
+        "tau_half": {"timestep": h / 2, "solref": (tau / 2, zeta)},
+        "tau_quarter": {"timestep": h / 4, "solref": (tau / 4, zeta)},
+    }
+    out: dict = {"baseline": baseline}
+    for name, kw in walks.items():
+        print(f"ablation walk: {name} {kw}", file=sys.stderr)
+        control_dt = kw.pop("control_dt", CONTROL_DT)
+        w = walk_on_mujoco(model, zd, gains, ABLATION_STEPS, control_dt, **kw)
+        c = _converged(w.periods_s, zd)
+        c["worst_velocity_error"] = float(max(s.velocity_error for s in w.footstrikes)) if w.footstrikes else None
+        c["fell"] = w.fell
+        out[name] = c
+    # the rigid limit: the gap linear in tau at a fixed timestep / tau, fitted through tau, tau/2, tau/4 and taken to 0
+    taus = np.array([tau, tau / 2, tau / 4])
+    gaps = np.array([baseline["gap"], out["tau_half"]["gap"], out["tau_quarter"]["gap"]])
+    errs = np.array([baseline["gap_uncertainty"], out["tau_half"]["gap_uncertainty"], out["tau_quarter"]["gap_uncertainty"]])
+    A = np.column_stack([np.ones(3), taus])
+    w8 = 1.0 / np.maximum(errs, 1e-12)
+    coef, *_ = np.linalg.lstsq(A * w8[:, None], gaps * w8, rcond=None)
+    cov = np.linalg.inv((A * w8[:, None]).T @ (A * w8[:, None]))
+    out["rigid_impact"] = {"gap": float(coef[0]), "gap_uncertainty": float(math.sqrt(cov[0, 0])), "slope_per_s_of_tau": float(coef[1])}
+    effects = {}
+    for name in ("control_every_step", "small_foot", "fine_timestep", "rigid_impact"):
+        e = out[name]
+        effects[name] = {"effect": e["gap"] - baseline["gap"],
+                         "uncertainty": math.hypot(e["gap_uncertainty"], baseline["gap_uncertainty"])}
+    out["effects"] = effects
+    return out
+
+
+ABLATION_LABELS = {
+    "control_every_step": "the law at every physics step\n(not every 1 ms)",
+    "small_foot": "a 0.1 mm foot\n(not 2 mm)",
+    "fine_timestep": "the timestep / 4\n(6.25 us)",
+    "rigid_impact": "a rigid contact\n(tau -> 0 at h/tau = 1/40)",
+}
+
+
+def ablation_figure(ab: dict) -> None:
+    """rabbit_ablation.png: each counterfactual walk's effect on the converged gap, with the fits'
+    uncertainties, and the gap without each ingredient."""
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.2))
+    names = list(ABLATION_LABELS)
+    eff = [100 * ab["effects"][k]["effect"] for k in names]
+    err = [100 * ab["effects"][k]["uncertainty"] for k in names]
+    y = np.arange(len(names))
+    axs[0].barh(y, eff, xerr=err, color=["#2e6fd8" if e < 0 else "#c0392b" for e in eff], capsize=4)
+    axs[0].set_yticks(y, [ABLATION_LABELS[k] for k in names], fontsize=8)
+    axs[0].axvline(0.0, color="k", lw=0.8)
+    axs[0].invert_yaxis()
+    axs[0].set_xlabel("effect on the converged period gap [points]")
+    axs[0].set_title("RABBIT on MuJoCo: each ingredient removed alone")
+    gaps = [100 * ab["baseline"]["gap"]] + [100 * ab[k]["gap"] for k in names]
+    gerr = [100 * ab["baseline"]["gap_uncertainty"]] + [100 * ab[k]["gap_uncertainty"] for k in names]
+    labels = ["the validation walk"] + [ABLATION_LABELS[k].split("\n")[0] for k in names]
+    axs[1].errorbar(gaps, np.arange(len(gaps)), xerr=gerr, fmt="o", color="k", capsize=4)
+    axs[1].set_yticks(np.arange(len(gaps)), labels, fontsize=8)
+    axs[1].invert_yaxis()
+    axs[1].axvline(0.0, color="0.5", lw=0.8, ls="--")
+    axs[1].set_xlabel("converged period, MuJoCo vs HZD orbit [%]")
+    axs[1].set_title("the converged gap of each walk (0: the HZD orbit)")
+    fig.tight_layout()
+    fig.savefig(IMG / "rabbit_ablation.png", dpi=110)
+    plt.close(fig)
 
 
 def cross_check() -> dict:

@@ -201,6 +201,19 @@ def test_docs_robots_quotes_the_stored_numbers():
         f"median error of {100 * x['median_velocity_error']:.3f} % and a worst of {100 * x['worst_velocity_error']:.3f} %",
         f"lasts {x['last_period_s']:.4f} s, {-100 * x['last_period_gap']:.2f} % shorter",
     ]
+    a = RABBIT["ablation"]
+    b, e = a["baseline"], a["effects"]
+    quotes += [f"converges to a period {100 * b['gap']:+.2f} ± {100 * b['gap_uncertainty']:.2f} % from the orbit's"]
+    quotes += [f"{100 * e[k]['effect']:+.3f} ± {100 * e[k]['uncertainty']:.3f} | {100 * a[k]['gap']:+.3f} ± {100 * a[k]['gap_uncertainty']:.3f}"
+               for k in ("control_every_step", "small_foot", "fine_timestep", "rigid_impact")]
+    quotes += [f"contributes {-100 * e['rigid_impact']['effect']:+.2f} points to RABBIT's gap",
+               f"the 2 mm rolling foot {-100 * e['small_foot']['effect']:+.2f}"]
     flat = " ".join(text.split())
     for q in quotes:
         assert " ".join(q.split()) in flat, f"docs/robots.md does not say {q!r} (docs/numbers/rabbit.json); rerun scripts/rabbit.py"
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    for q in (f"its largest torque {max(o['max_abs_torque_Nm']):.1f} N m", f"MuJoCo {m['version']}'s validation contact each within "
+              f"{100 * m['worst_velocity_error']:.2f} % of the rigid impact map", f"a step {100 * m['converged_period_gap']:.1f} % longer",
+              f"the soft footstrike contributes {-100 * RABBIT['ablation']['effects']['rigid_impact']['effect']:+.2f} points of that and the "
+              f"2 mm foot {-100 * RABBIT['ablation']['effects']['small_foot']['effect']:+.2f}"):
+        assert q in readme, f"README.md does not say {q!r} (docs/numbers/rabbit.json)"

@@ -29,7 +29,8 @@ import numpy as np
 from ...model.planar import PlanarModel, model_of
 from ...model.robot import Robot
 
-__all__ = ["POINT_INERTIA", "RobotIndex", "mujoco_state", "rest_angles", "robot_state", "robot_xml"]
+__all__ = ["POINT_INERTIA", "RobotIndex", "VALIDATION_SOLREF", "VALIDATION_TIMESTEP", "mujoco_state", "rest_angles", "robot_state",
+           "robot_xml", "with_foot_radius"]
 
 POINT_INERTIA = 1e-8
 """Rotational inertia [kg m^2] written for a body whose description has none (a point mass, or
@@ -43,10 +44,19 @@ _HEADER = """<!--
 
   Rest pose (qpos = 0): {root} upright, every other link hanging straight down, both feet on the
   floor. Hinge angles are relative to that pose, every hinge about -y (anticlockwise as the
-  camera sees it). Contact: the validation preset (solref 0.001 10), the floor frictionless with
-  condim 1, the feet carrying friction 1 and condim 3 (MuJoCo takes the larger of the two).
+  camera sees it). Contact: solref {solref} on floor and feet alike, timestep {timestep} s (the
+  validation preset's unless asked otherwise), the floor frictionless with condim 1, the feet
+  carrying friction 1 and condim 3 (MuJoCo takes the larger of the two).
 -->
 """
+
+
+def with_foot_radius(robot: Robot, radius: float) -> Robot:
+    """The robot with both feet's spheres of ``radius`` [m] (the foot points stay where they are)."""
+    import dataclasses
+
+    feet = tuple(dataclasses.replace(f, radius=radius) for f in robot.feet)
+    return dataclasses.replace(robot, feet=(feet[0], feet[1]))
 
 
 def rest_angles(robot: Robot) -> np.ndarray:
@@ -67,8 +77,16 @@ def _vec(*v: float) -> str:
     return " ".join(_fmt(x) for x in v)
 
 
-def robot_xml(robot: Robot) -> str:
-    """The MJCF text of ``robot`` (for MuJoCo 4; the validation preset's settings)."""
+VALIDATION_TIMESTEP = 2.5e-5
+"""The validation preset's physics timestep [s] (``engine.settings.MujocoSettings``)."""
+VALIDATION_SOLREF = (0.001, 10.0)
+"""Its solref: a 1 ms time constant, damping ratio 10."""
+
+
+def robot_xml(robot: Robot, timestep: float = VALIDATION_TIMESTEP, solref: tuple[float, float] = VALIDATION_SOLREF) -> str:
+    """The MJCF text of ``robot`` (for MuJoCo 4): the validation preset's contact and timestep,
+    or the ``timestep`` [s] and ``solref`` (time constant [s], damping ratio) given (the feet's
+    radius is the description's: ``with_foot_radius`` for another)."""
     model = model_of(robot)
     rest = rest_angles(robot)
     names = robot.link_names
@@ -78,12 +96,12 @@ def robot_xml(robot: Robot) -> str:
     sides = {a: "side_a" for a, _ in robot.symmetry} | {b: "side_b" for _, b in robot.symmetry}
     feet_of = {f.link: f for f in robot.feet}
     radius = robot.feet[0].radius
-    out = [_HEADER.format(name=robot.name, root=names[0]),
+    out = [_HEADER.format(name=robot.name, root=names[0], timestep=_fmt(timestep), solref=_vec(*solref)),
            f'<mujoco model={quoteattr(robot.name)}>',
            '  <compiler angle="radian" autolimits="true"/>',
            '',
-           '  <option timestep="0.000025" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10" iterations="200" '
-           f'gravity="0 0 {_fmt(-robot.gravity)}">',
+           f'  <option timestep="{_fmt(timestep)}" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10" '
+           f'iterations="200" gravity="0 0 {_fmt(-robot.gravity)}">',
            '    <flag energy="enable"/>',
            '  </option>',
            '',
@@ -97,7 +115,7 @@ def robot_xml(robot: Robot) -> str:
            '      <geom contype="0" conaffinity="0" group="1" mass="0" density="0"/>',
            '    </default>',
            '    <default class="collision">',
-           '      <geom condim="3" group="3" solref="0.001 10" solimp="0.99 0.99 0.001 0.5 2" margin="0"/>',
+           f'      <geom condim="3" group="3" solref="{_vec(*solref)}" solimp="0.99 0.99 0.001 0.5 2" margin="0"/>',
            '      <default class="floor">',
            '        <geom contype="1" conaffinity="2" condim="1" friction="0 0.005 0.0001"/>',
            '      </default>',

@@ -115,15 +115,21 @@ def _carry(model: PlanarModel, q: np.ndarray, dq: np.ndarray, ticks: list[tuple[
 
 
 def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, control_dt: float = 1e-3,
-                   max_step_time: float = 3.0) -> RobotMujocoWalk:
-    """``steps`` footstrikes of the gait ``zd.gait`` on MuJoCo (module docstring)."""
+                   max_step_time: float = 3.0, *, timestep: float = rm.VALIDATION_TIMESTEP,
+                   solref: tuple[float, float] = rm.VALIDATION_SOLREF, foot_radius: float | None = None) -> RobotMujocoWalk:
+    """``steps`` footstrikes of the gait ``zd.gait`` on MuJoCo (module docstring), on the
+    validation preset's contact or the ``timestep`` [s], ``solref`` and ``foot_radius`` [m] given
+    (the control period a whole number of timesteps)."""
     robot, gait = model.robot, zd.gait
-    mj = mujoco.MjModel.from_xml_string(rm.robot_xml(robot))
+    xml_robot = robot if foot_radius is None else rm.with_foot_radius(robot, foot_radius)
+    mj = mujoco.MjModel.from_xml_string(rm.robot_xml(xml_robot, timestep, solref))
     data = mujoco.MjData(mj)
     index = rm.RobotIndex.of(robot)
     addr = index.addresses(mj)
     h = float(mj.opt.timestep)
     per_tick = max(1, int(round(control_dt / h)))
+    if abs(per_tick * h - control_dt) > 1e-9 * control_dt:
+        raise ValueError(f"walk_on_mujoco: the control period {control_dt:g} s is not a whole number of timesteps {h:g} s")
     tau_c = float(mj.geom_solref[mj.geom(robot.feet[0].name).id][0])
     # start: just after the impact of the periodic orbit, foot a (the description's stance side) on the floor
     q_minus, dq_minus = fixed_point_state(zd)
