@@ -30,12 +30,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import sys
 import time
 from pathlib import Path
 
-import matplotlib
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering, before mujoco is imported
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -106,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         eig[str(eps)] = sorted((float(abs(v)) for v in ev), reverse=True)
     print(f"MuJoCo walk: {FOOTSTRIKES} footstrikes", file=sys.stderr)
     t0 = time.perf_counter()
-    walk = walk_on_mujoco(model, zd, gains, FOOTSTRIKES, CONTROL_DT)
+    walk = walk_on_mujoco(model, zd, gains, FOOTSTRIKES, CONTROL_DT, frame_dt=1.0 / 60.0)
     wall = time.perf_counter() - t0
     errors = [s.velocity_error for s in walk.footstrikes]
     out = {
@@ -138,9 +140,10 @@ def main(argv: list[str] | None = None) -> int:
     out["biped3_cross_check"] = cross_check()
     NUMBERS.write_text(json.dumps(out, indent=1) + "\n")
     figures(model, gait, zd, orbit, walk)
+    filmstrip(robot, walk)
     if "ablation" in out:
         ablation_figure(out["ablation"])
-    print(f"wrote {NUMBERS} and {IMG}/rabbit_step.png, rabbit_mujoco.png, rabbit_ablation.png", file=sys.stderr)
+    print(f"wrote {NUMBERS} and {IMG}/rabbit_step.png, rabbit_mujoco.png, rabbit_walk.png, rabbit_ablation.png", file=sys.stderr)
     return 0
 
 
@@ -194,6 +197,38 @@ def ablation(model, zd, gains, baseline: dict) -> dict:
                          "uncertainty": math.hypot(e["gap_uncertainty"], baseline["gap_uncertainty"])}
     out["effects"] = effects
     return out
+
+
+def filmstrip(robot, walk) -> None:
+    """rabbit_walk.png: MuJoCo's RABBIT through its last complete step, five frames from one
+    footstrike to the next (EGL, offscreen), each titled with its time."""
+    from hzd_mj.engine.mujoco.robot_mjcf import robot_xml
+
+    if len(walk.footstrikes) < 2 or not walk.frames:
+        return
+    m = mujoco.MjModel.from_xml_string(robot_xml(robot))
+    d = mujoco.MjData(m)
+    t0, t1 = walk.footstrikes[-2].t_pre, walk.footstrikes[-1].t_pre
+    times = np.array([t for t, _ in walk.frames])
+    picks = [int(np.argmin(np.abs(times - t))) for t in np.linspace(t0, t1, 5)]
+    images = []
+    with mujoco.Renderer(m, 360, 300) as renderer:
+        for i in picks:
+            d.qpos[:] = walk.frames[i][1]
+            mujoco.mj_forward(m, d)
+            renderer.update_scene(d, camera="track")
+            images.append((walk.frames[i][0], renderer.render()))
+    fig, axs = plt.subplots(1, len(images), figsize=(3.0 * len(images), 3.8))
+    for ax, (t, img) in zip(axs, images):
+        ax.imshow(img)
+        ax.set_title(f"t = {t:.3f} s", fontsize=9)
+        ax.axis("off")
+    stance = (len(walk.footstrikes) - 1) % 2  # after footstrike k, side k % 2 stands (side 0, leg a, red, before the first)
+    fig.suptitle(f"RABBIT on MuJoCo {walk.mujoco_version}: footstrike {len(walk.footstrikes) - 1} to {len(walk.footstrikes)}, "
+                 f"the {'red' if stance == 0 else 'blue'} leg in stance", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(IMG / "rabbit_walk.png", dpi=100)
+    plt.close(fig)
 
 
 ABLATION_LABELS = {

@@ -79,6 +79,8 @@ class RobotMujocoWalk:
     """Dips of the disabled swing foot's site below the floor (the straight-legged mid-stance scuff)."""
     max_graze_depth_m: float
     mujoco_version: str
+    frames: tuple[tuple[float, np.ndarray], ...] = ()
+    """(time, MuJoCo qpos) every ``frame_dt`` of the walk, when asked (for rendering)."""
 
 
 @dataclass
@@ -116,10 +118,12 @@ def _carry(model: PlanarModel, q: np.ndarray, dq: np.ndarray, ticks: list[tuple[
 
 def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, control_dt: float = 1e-3,
                    max_step_time: float = 3.0, *, timestep: float = rm.VALIDATION_TIMESTEP,
-                   solref: tuple[float, float] = rm.VALIDATION_SOLREF, foot_radius: float | None = None) -> RobotMujocoWalk:
+                   solref: tuple[float, float] = rm.VALIDATION_SOLREF, foot_radius: float | None = None,
+                   frame_dt: float | None = None) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on MuJoCo (module docstring), on the
     validation preset's contact or the ``timestep`` [s], ``solref`` and ``foot_radius`` [m] given
-    (the control period a whole number of timesteps)."""
+    (the control period a whole number of timesteps); with ``frame_dt`` [s], MuJoCo's qpos every
+    ``frame_dt`` too (``RobotMujocoWalk.frames``)."""
     robot, gait = model.robot, zd.gait
     xml_robot = robot if foot_radius is None else rm.with_foot_radius(robot, foot_radius)
     mj = mujoco.MjModel.from_xml_string(rm.robot_xml(xml_robot, timestep, solref))
@@ -181,6 +185,7 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
         mj.geom_contype[g], mj.geom_conaffinity[g] = (contype0[g], conaff0[g]) if on else (0, 0)
         enabled[side_foot] = on
     k = 0
+    frames: list[tuple[float, np.ndarray]] = []
     fell, reason = False, None
     while len(strikes) < steps:
         if k % per_tick == 0:
@@ -193,6 +198,8 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
         pre = (float(data.time), q_before, dq_before, data.qpos.copy(), data.qvel.copy())
         mujoco.mj_step(mj, data)
         k += 1
+        if frame_dt is not None and float(data.time) >= len(frames) * frame_dt:
+            frames.append((float(data.time), data.qpos.copy()))
         swing = 1 - stance
         if pending is None:
             if enabled[swing]:
@@ -261,4 +268,5 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
             fell, reason = True, f"after {len(strikes)} footstrikes: a step longer than {max_step_time:g} s"
             break
     periods = tuple(float(b - a) for a, b in zip(strike_times, strike_times[1:]))
-    return RobotMujocoWalk(tuple(strikes), fell, reason, float(data.time), periods, grazes, graze_depth, mujoco.__version__)
+    return RobotMujocoWalk(tuple(strikes), fell, reason, float(data.time), periods, grazes, graze_depth, mujoco.__version__,
+                           tuple(frames))
