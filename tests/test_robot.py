@@ -294,9 +294,39 @@ def _entry(robot: rb.Robot, link: str) -> float:
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_the_planar_model_is_pinocchios(name):
+    _against_pinocchio(rb.load_robot(name))
+
+
+def test_a_new_robot_file_needs_no_code(tmp_path):
+    """A biped described in a file of its own (here RABBIT's links with the TAC 2003 design's
+    heavier torso, other centres of mass and inertias, no armature, and the torso's angle as the
+    phase variable) gets its analytic model, Pinocchio's agreement and a MuJoCo build whose
+    dynamics are that model's, by path, with no code written for it."""
+    from hzd_mj.engine.contact import robot_builds
+
+    raw = json.loads((ROOT / "robots" / "rabbit.json").read_text())
+    raw["name"], raw["description"] = "five_link_design", "RABBIT's links with the TAC 2003 design values (a test robot)"
+    links = {k["name"]: k for k in raw["links"]}
+    links["torso"].update(mass=20.0, com=0.2, inertia=2.22)
+    for s in "ab":
+        links[f"femur_{s}"].update(com=0.163, inertia=1.08)
+        links[f"tibia_{s}"].update(com=0.128, inertia=0.93)
+        for k in (f"femur_{s}", f"tibia_{s}"):
+            links[k]["joint"]["armature"] = 0.0
+    raw["phase"] = {"q5": 1.0, "q1": 1.0}
+    path = tmp_path / "five_link_design.json"
+    path.write_text(json.dumps(raw))
+    robot = rb.load_robot(str(path))
+    assert robot.total_mass == pytest.approx(40.0) and robot.name == "five_link_design"
+    _against_pinocchio(robot)
+    err = robot_builds.consistency(model_of(robot), robot_builds.mujoco_dynamics(robot))
+    assert err["mass_matrix"] < 1e-12 and err["bias"] < 1e-12, err
+
+
+def _against_pinocchio(robot: rb.Robot) -> None:
     import pinocchio as pin
 
-    robot = rb.load_robot(name)
+    name = robot.name
     m = model_of(robot)
     model, joint_of, L, c = _pinocchio(robot)
     swing = _pin_foot_offset(robot, model, joint_of, robot.swing_foot)
