@@ -138,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     elif NUMBERS.exists() and "ablation" in (old := json.loads(NUMBERS.read_text())):
         out["ablation"] = old["ablation"]  # kept from the last --ablation run (same gait: checked by tests/test_robot_hzd.py)
     out["biped3_cross_check"] = cross_check()
+    out["old_foot_frictionless"] = old_foot_counterfactual(model, zd, gains)
     NUMBERS.write_text(json.dumps(out, indent=1) + "\n")
     figures(model, gait, zd, orbit, walk)
     filmstrip(robot, walk)
@@ -265,6 +266,38 @@ def ablation_figure(ab: dict) -> None:
     fig.tight_layout()
     fig.savefig(IMG / "rabbit_ablation.png", dpi=110)
     plt.close(fig)
+
+
+OLD_FOOT_STEPS = 8
+
+
+def old_foot_counterfactual(model, zd, gains) -> dict:
+    """Both robots' footstrikes with and without the old stance foot's friction from the new
+    foot's first contact until it lifts (walk_on_mujoco's old_foot_frictionless), 8 each, and
+    how many physics steps of each transient the old foot still touched the floor."""
+    from hzd_mj.model.planar import PlanarModel
+    from hzd_mj.model.robot import biped3
+    from hzd_mj.product.input.gait_file import load_spec, resolve_gait
+
+    spec = load_spec(ROOT / "gaits" / "optimized_resolved.json")
+    g3 = resolve_gait(spec.gait, spec.model).gait
+    m3 = PlanarModel(biped3(spec.model, spec.mujoco.foot_radius))
+    gait3 = rg.RobotGait(rg.outputs_of(m3), g3.theta_plus, g3.theta_minus, g3.alpha)
+    cases = {"rabbit": (model, zd, gains, CONTROL_DT),
+             "biped3": (m3, rz.analyze(m3, gait3), rw.Gains(np.array(spec.controller.kp, float), np.array(spec.controller.kd, float)),
+                        spec.mujoco.control_dt)}
+    out = {}
+    for name, (m, z, k, dt) in cases.items():
+        print(f"old-foot counterfactual: {name}", file=sys.stderr)
+        errs, steps = {}, {}
+        for frictionless in (False, True):
+            w = walk_on_mujoco(m, z, k, OLD_FOOT_STEPS, dt, old_foot_frictionless=frictionless)
+            errs[frictionless] = [s.velocity_error for s in w.footstrikes]
+            steps[frictionless] = [s.old_foot_contact_steps for s in w.footstrikes]
+        out[name] = {"velocity_errors": errs[False], "velocity_errors_frictionless": errs[True],
+                     "identical": errs[False] == errs[True], "old_foot_contact_steps": steps[False],
+                     "largest_change": float(max(abs(a - b) for a, b in zip(errs[False], errs[True])))}
+    return out
 
 
 def cross_check() -> dict:

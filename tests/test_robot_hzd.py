@@ -206,6 +206,10 @@ def test_docs_robots_quotes_the_stored_numbers():
     quotes += [f"converges to a period {100 * b['gap']:+.2f} ± {100 * b['gap_uncertainty']:.2f} % from the orbit's"]
     quotes += [f"{100 * e[k]['effect']:+.3f} ± {100 * e[k]['uncertainty']:.3f} | {100 * a[k]['gap']:+.3f} ± {100 * a[k]['gap_uncertainty']:.3f}"
                for k in ("control_every_step", "small_foot", "fine_timestep", "rigid_impact")]
+    of = RABBIT["old_foot_frictionless"]
+    assert of["rabbit"]["identical"] and of["biped3"]["identical"]  # what the page says of the old foot
+    assert set(of["rabbit"]["old_foot_contact_steps"]) == set(of["biped3"]["old_foot_contact_steps"]) == {0}
+    quotes += ["With it, 8 footstrikes of each robot are unchanged to the last bit"]
     quotes += [f"contributes {-100 * e['rigid_impact']['effect']:+.2f} points to RABBIT's gap",
                f"the 2 mm rolling foot {-100 * e['small_foot']['effect']:+.2f}"]
     flat = " ".join(text.split())

@@ -63,6 +63,8 @@ class RobotFootstrike:
     """[m/s] the new foot's speed at the pre-impact state."""
     peak_penetration_m: float
     transient_capped: bool
+    old_foot_contact_steps: int = 0
+    """Physics steps of the transient in which the old stance foot still touched the floor."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,6 +95,7 @@ class _Open:
     approach: float
     t_contact: float
     peak: float = 0.0
+    old_steps: int = 0
     last: tuple[float, float] | None = None
     """(time, the new foot's speed) at the previous physics step."""
 
@@ -119,11 +122,13 @@ def _carry(model: PlanarModel, q: np.ndarray, dq: np.ndarray, ticks: list[tuple[
 def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, control_dt: float = 1e-3,
                    max_step_time: float = 3.0, *, timestep: float = rm.VALIDATION_TIMESTEP,
                    solref: tuple[float, float] = rm.VALIDATION_SOLREF, foot_radius: float | None = None,
-                   frame_dt: float | None = None) -> RobotMujocoWalk:
+                   frame_dt: float | None = None, old_foot_frictionless: bool = False) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on MuJoCo (module docstring), on the
     validation preset's contact or the ``timestep`` [s], ``solref`` and ``foot_radius`` [m] given
     (the control period a whole number of timesteps); with ``frame_dt`` [s], MuJoCo's qpos every
-    ``frame_dt`` too (``RobotMujocoWalk.frames``)."""
+    ``frame_dt`` too (``RobotMujocoWalk.frames``). ``old_foot_frictionless``: the counterfactual
+    in which the old stance foot's contact is normal-only (condim 1) from the new foot's first
+    contact until it lifts, as the three-link walker's ``mujoco.old_foot_frictionless``."""
     robot, gait = model.robot, zd.gait
     xml_robot = robot if foot_radius is None else rm.with_foot_radius(robot, foot_radius)
     mj = mujoco.MjModel.from_xml_string(rm.robot_xml(xml_robot, timestep, solref))
@@ -175,7 +180,7 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
     strike_times: list[float] = []
     step_start = 0.0
     tau = np.zeros(len(role_links))
-    contype0, conaff0 = mj.geom_contype.copy(), mj.geom_conaffinity.copy()
+    contype0, conaff0, condim0 = mj.geom_contype.copy(), mj.geom_conaffinity.copy(), mj.geom_condim.copy()
     enabled = [True, True]
     armed = False  # the swing foot's contact is back on, past the stance foot: its next contact is a footstrike
     grazes, graze_depth, was_below = 0, 0.0, False
@@ -183,7 +188,9 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
     def enable(side_foot: int, on: bool) -> None:
         g = foot_geom[side_foot]
         mj.geom_contype[g], mj.geom_conaffinity[g] = (contype0[g], conaff0[g]) if on else (0, 0)
+        mj.geom_condim[g] = condim0[g]  # an old foot made frictionless gets its friction back once it lifts
         enabled[side_foot] = on
+
     k = 0
     frames: list[tuple[float, np.ndarray]] = []
     fell, reason = False, None
@@ -228,11 +235,14 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
                 mujoco.mj_forward(mj, data)
                 strike_times.append(t_pre)
                 pending = _Open(t_pre, q_pre, dq_pre, approach, float(data.time))
+                if old_foot_frictionless:
+                    mj.geom_condim[foot_geom[stance]] = 1  # the old stance foot: normal-only until it lifts
                 stance = swing  # the law now walks on the new foot; the old one keeps its contact until it lifts
                 armed = False
         else:
             _, depth = foot_contact(stance)
             pending.peak = max(pending.peak, depth)
+            pending.old_steps += int(foot_contact(1 - stance)[0])
             elapsed = float(data.time) - pending.t_contact
             speed = site_speed(stance)
             prev = pending.last
@@ -257,7 +267,7 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
                 dv = v_mj - v_id
                 err = math.sqrt(max(float(dv @ de @ dv), 0.0) / float(v_id @ de @ v_id))
                 strikes.append(RobotFootstrike(len(strikes) + 1, pending.t_pre, float(data.time), err, pending.approach, pending.peak,
-                                               capped))
+                                               capped, pending.old_steps))
                 pending = None
                 step_start = float(data.time)
         root_z = float(data.qpos[addr[1]]) + hip0
