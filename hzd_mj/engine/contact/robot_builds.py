@@ -3,8 +3,8 @@ mass matrix and bias forces against the analytic model (the model-consistency ch
 robot on any engine).
 
 * Drake parses the robot's MJCF (``robot_mjcf.robot_xml``): its MJCF parser reads the bodies,
-  inertias, hinges and motors but not a joint's ``armature``, which becomes each motor's rotor
-  inertia here (gear ratio 1: reflected inertia = rotor inertia, the description's armature).
+  inertias, hinges and motors, and a joint's ``armature`` as its motor's rotor inertia (gear
+  ratio 1: reflected inertia = rotor inertia, the description's armature; the build checks it).
 * DART is built in code from the description (its MJCF reader builds wrong bodies:
   docs/engines.md): a planar root joint on the root link's proximal point, a revolute joint
   about -y per link, each link's mass, centre of mass and inertia (its point masses folded in
@@ -64,9 +64,11 @@ def drake_dynamics(robot: Robot) -> Dynamics:
     try:
         plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), DiagramBuilder())
         Parser(plant).AddModelsFromString(rm.robot_xml(robot), "xml")
-        for j in robot.joints:
-            if j.actuated and j.armature:
-                plant.GetJointActuatorByName(f"{j.name}_motor").set_default_rotor_inertia(j.armature)
+        for j in robot.joints:  # the armature arrives as each motor's rotor inertia, at gear ratio 1
+            motor = plant.GetJointActuatorByName(f"{j.name}_motor") if j.actuated else None
+            if motor is not None and (motor.default_rotor_inertia() != j.armature or motor.default_gear_ratio() != 1.0):
+                raise RuntimeError(f"drake_dynamics: {j.name}'s motor has rotor inertia {motor.default_rotor_inertia()} at gear "
+                                   f"{motor.default_gear_ratio()}, not the description's armature {j.armature}")
         plant.Finalize()
     finally:
         log.setLevel(level)
