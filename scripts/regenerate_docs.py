@@ -20,7 +20,7 @@ docs/numbers/manifest.json says what is quoted where:
   (``"optimized:mujoco.summary.worst_velocity_error*100"``, or an aggregate over a list,
   ``"optimized:median(mujoco.impacts[*].velocity_error)"``) or a sweep's rows
   (``"dampratio{preset=validation,solref_1=10}:median_velocity_error*100"``: the one row whose
-  columns have those values; ``min(...)``, ``max(...)``, ``median(...)`` and ``count(...)`` over
+  columns have those values; ``min(...)``, ``max(...)``, ``median(...)``, ``sum(...)`` (true counts 1) and ``count(...)`` over
   all the rows that match; ``A / B`` the ratio of two such values);
 - ``summaries``: an indented block of a doc that is a run's summary table, as the run prints it.
 
@@ -84,7 +84,8 @@ def stored() -> dict[str, dict | list]:
     m = manifest()
     sweeps = {n: stored_rows(n) for n in m["sweeps"] if (STORED_SWEEPS / f"{n}.csv").is_file()}
     scripts = {n: json.loads((NUMBERS / f"{n}.json").read_text()) for n in SCRIPTS if n in m and (NUMBERS / f"{n}.json").is_file()}
-    return {**{n: stored_metrics(n) for n in m["runs"]}, **sweeps, **scripts}
+    runs = {n: stored_metrics(n) for n in m["runs"] if (NUMBERS / f"{n}.metrics.json").is_file()}  # a new run: none yet
+    return {**runs, **sweeps, **scripts}
 
 
 def lookup(metrics: dict, path: str):
@@ -134,7 +135,7 @@ def _matching(rows: list[dict[str, str]], filters: str, spec: str) -> list[dict[
     return out
 
 
-AGGREGATES = {"min": min, "max": max, "median": statistics.median, "count": len}
+AGGREGATES = {"min": min, "max": max, "median": statistics.median, "count": len, "sum": math.fsum}
 
 
 def sweep_value(name: str, filters: str, expr: str, rows: list[dict[str, str]], spec: str) -> float | str:

@@ -20,7 +20,8 @@ from hzd_mj.product.run.summary import BIT_KEYS
 pytestmark = pytest.mark.slow  # end-to-end runs of the command (the fast subset leaves them out)
 
 ROOT = Path(__file__).resolve().parents[1]
-GAIT_FILES = sorted((ROOT / "gaits").glob("*.json"))
+GAIT_FILES = sorted(p for p in (ROOT / "gaits").glob("*.json") if "robot" not in json.loads(p.read_text()))
+"""The three-link biped's shipped gait files (a described robot's, gaits/rabbit.json, is tests/test_robot_run.py's)."""
 STEPS = 2
 REQUIRED_FILES = ("gait.json", "gait_resolved.json", "metrics.json", "trajectory_analytic.npz")
 MIN_FIGURES = 4

@@ -27,7 +27,10 @@ from hzd_mj.records import metrics as rm
 from hzd_mj.records.base import ABSENT, Record, RecordError, doc
 
 ROOT = Path(__file__).resolve().parents[1]
-FOLDERS = sorted((ROOT / "tests" / "recorded").glob("*.metrics.json")) + sorted((ROOT / "docs" / "numbers").glob("*.metrics.json"))
+ROBOT_FOLDERS = sorted(p for p in (ROOT / "docs" / "numbers").glob("*.metrics.json") if "robot" in json.loads(p.read_text()))
+"""Described robots' runs (records.robot_metrics)."""
+FOLDERS = sorted((ROOT / "tests" / "recorded").glob("*.metrics.json")) + sorted(
+    p for p in (ROOT / "docs" / "numbers").glob("*.metrics.json") if p not in ROBOT_FOLDERS)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,6 +94,21 @@ def test_every_recorded_and_shipped_run_folder_reads_back_and_validates(path, me
     metrics_validator.validate(data)
     walk = record.walk
     assert walk is record.mujoco or ("engine" in data and walk is record.engine_walk)
+
+
+@pytest.mark.parametrize("path", ROBOT_FOLDERS, ids=[p.name for p in ROBOT_FOLDERS])
+def test_every_shipped_described_robot_run_reads_back_and_validates(path):
+    jsonschema = pytest.importorskip("jsonschema")
+    from hzd_mj.product.input import schema
+    from hzd_mj.records.robot_metrics import RobotMetrics
+
+    shipped = json.loads((schema.SCHEMA_DIR / "robot_metrics.schema.json").read_text())
+    assert shipped == schema.robot_metrics_schema(), "regenerate: python -m hzd_mj.product.input.schema --write"
+    data = json.loads(path.read_text())
+    assert RobotMetrics.from_dict(data, f"{path.name}: ").as_dict() == data
+    jsonschema.Draft202012Validator(shipped).validate(data)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.Draft202012Validator(shipped).validate({**data, "mujoco": {**data["mujoco"], "footstrikes": [{"index": "1"}]}})
 
 
 def test_a_walk_on_another_engine_is_under_its_name():

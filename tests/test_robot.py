@@ -297,14 +297,11 @@ def test_the_planar_model_is_pinocchios(name):
     _against_pinocchio(rb.load_robot(name))
 
 
-def test_a_new_robot_file_needs_no_code(tmp_path):
-    """A biped described in a file of its own (here RABBIT's links with the TAC 2003 design's
-    heavier torso, other centres of mass and inertias, no armature, and the torso's angle as the
-    phase variable) gets its analytic model, Pinocchio's agreement and a MuJoCo build whose
-    dynamics are that model's, by path, with no code written for it."""
-    from hzd_mj.engine.contact import robot_builds
-
+def five_link_design() -> dict:
+    """A robot file no code knows: RABBIT's links with the TAC 2003 design's heavier torso, other
+    centres of mass and inertias, and no armature (tests/test_robot_run.py runs it end to end)."""
     raw = json.loads((ROOT / "robots" / "rabbit.json").read_text())
+    raw.pop("$schema")
     raw["name"], raw["description"] = "five_link_design", "RABBIT's links with the TAC 2003 design values (a test robot)"
     links = {k["name"]: k for k in raw["links"]}
     links["torso"].update(mass=20.0, com=0.2, inertia=2.22)
@@ -313,6 +310,17 @@ def test_a_new_robot_file_needs_no_code(tmp_path):
         links[f"tibia_{s}"].update(com=0.128, inertia=0.93)
         for k in (f"femur_{s}", f"tibia_{s}"):
             links[k]["joint"]["armature"] = 0.0
+    return raw
+
+
+def test_a_new_robot_file_needs_no_code(tmp_path):
+    """A biped described in a file of its own (here RABBIT's links with the TAC 2003 design's
+    heavier torso, other centres of mass and inertias, no armature, and the torso's angle as the
+    phase variable) gets its analytic model, Pinocchio's agreement and a MuJoCo build whose
+    dynamics are that model's, by path, with no code written for it."""
+    from hzd_mj.engine.contact import robot_builds
+
+    raw = five_link_design()
     raw["phase"] = {"q5": 1.0, "q1": 1.0}
     path = tmp_path / "five_link_design.json"
     path.write_text(json.dumps(raw))

@@ -538,7 +538,10 @@ def test_seeded_fuzz_of_the_gait_loader(tmp_path):
     import random
 
     from hzd_mj.errors import HzdError
+    from hzd_mj.model.planar import model_of
     from hzd_mj.product.input import gait_file as spec_mod
+    from hzd_mj.product.input.robot_gait_file import RobotRunSpec, parse_any
+    from hzd_mj.product.run.robot_pipeline import resolve as resolve_robot
 
     rng = random.Random(0)
     sources = [json.loads(p.read_text()) for p in sorted((ROOT / "gaits").glob("*.json"))]
@@ -584,8 +587,11 @@ def test_seeded_fuzz_of_the_gait_loader(tmp_path):
         path.write_text(text)
         signal.alarm(20)
         try:
-            s = spec_mod.load_spec(path)
-            if s.gait.form != "optimize":
+            s = parse_any(spec_mod.read_gait_file(path), path)
+            if isinstance(s, RobotRunSpec):
+                if s.gait.form != "optimize":
+                    resolve_robot(s, model_of(s.robot))
+            elif s.gait.form != "optimize":
                 spec_mod.resolve_gait(s.gait, s.model)
             outcomes["accepted"] += 1
         except HzdError as err:

@@ -301,6 +301,9 @@ def test_gait_schema_accepts_every_shipped_gait_and_every_file_the_parser_accept
     v = _validator("gait.schema.json")
     for path in sorted((ROOT / "gaits").glob("*.json")):
         raw = json.loads(path.read_text())
+        if raw.get("robot", "biped3") != "biped3":  # a described robot's: robot_gait.schema.json (tests/test_robot_run.py)
+            assert list(v.iter_errors(raw)), path.name
+            continue
         assert not list(v.iter_errors(raw)), path.name
         assert not list(v.iter_errors({"$schema": "../hzd_mj/schemas/gait.schema.json", **raw}))
         parse_spec({"$schema": "../hzd_mj/schemas/gait.schema.json", **raw})  # the parser takes $schema too

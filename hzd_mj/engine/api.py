@@ -87,6 +87,7 @@ from .mujoco.mjcf import JOINTS, Indices, build_model as _build
 from .contact.drop import CASES, DropCase, DropResult, drop as _drop, single_contact_case, two_contact_case
 from .settings import EngineSettings, MujocoSettings, walk_settings
 from .walk.walker import Start, WalkResult, run_fleet, walk
+from .walk.robot_walker import RobotFootstrike, RobotMujocoWalk
 
 __all__ = [
     "ABLATION_COST_PER_PHYSICS_STEP_S", "ABLATION_COST_PER_TICK_S", "ablation_variant_settings", "ablation_walks", "walk",
@@ -99,6 +100,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
+    "RobotFootstrike", "RobotMujocoWalk", "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
 
@@ -576,3 +578,56 @@ def drop_case(kind: str, params: BipedParams, foot_radius: float, zd: ZeroDynami
         orb = zero_dynamics.orbit_at(zd, np.array([1.0]))
         return two_contact_case(params, foot_radius, orb.q[-1], orb.dq[-1], mu)
     raise ValueError(f"unknown drop case {kind!r}; one of {', '.join(CASES)}")
+
+
+# ---------------------------------------------------------------------------------------------
+# A described robot (model.robot): its MJCF, its model check and its walk on MuJoCo
+
+
+def robot_mjcf(robot, settings: MujocoSettings) -> str:
+    """The MJCF text of a described robot under a gait file's ``mujoco`` settings
+    (``robot_mjcf.robot_xml``).
+
+    Args:
+      robot: the description (``model.robot.Robot``).
+      settings: the contact, timestep, integrator and the feet's radius and friction.
+    """
+    from .mujoco.robot_mjcf import robot_xml
+
+    return robot_xml(robot, settings=settings)
+
+
+def robot_model_check(model, settings: MujocoSettings) -> dict[str, float]:
+    """MuJoCo's mass matrix and bias forces of the robot's MJCF (feet of ``settings.foot_radius``)
+    against the analytic model on random states: ``{"mass_matrix", "bias", "samples"}``, max
+    relative errors (``robot_builds.consistency``).
+
+    Args:
+      model: the analytic model (``model.planar.PlanarModel``).
+      settings: the run's MuJoCo settings.
+    """
+    from .contact.robot_builds import consistency, mujoco_dynamics
+    from .mujoco.robot_mjcf import with_foot_radius
+
+    return consistency(model, mujoco_dynamics(with_foot_radius(model.robot, settings.foot_radius)))
+
+
+def walk_robot(model, zd, gains, steps: int, settings: MujocoSettings, *, max_step_time: float = 3.0,
+               frame_dt: float | None = None, progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
+    """A described robot's walk on MuJoCo under the HZD law, every footstrike against the rigid
+    impact map (``robot_walker.walk_on_mujoco``).
+
+    Args:
+      model: the analytic model (``model.planar.PlanarModel``).
+      zd: the gait's zero dynamics (``hzd.robot_zero_dynamics.RobotZeroDynamics``), with an orbit.
+      gains: the law's gains (``hzd.robot_walk.Gains``).
+      steps: footstrikes to walk.
+      settings: the gait file's ``mujoco`` section.
+      max_step_time: a step longer than this [s] is a fall.
+      frame_dt: MuJoCo's qpos every this long [s] too (for the video), or None.
+      progress: called ``(k, steps)`` after each footstrike.
+    """
+    from .walk.robot_walker import walk_on_mujoco
+
+    return walk_on_mujoco(model, zd, gains, steps, max_step_time=max_step_time, settings=settings, frame_dt=frame_dt,
+                          progress=progress)

@@ -28,6 +28,7 @@ import numpy as np
 
 from ...model.planar import PlanarModel, model_of
 from ...model.robot import Robot
+from ..settings import MujocoSettings
 
 __all__ = ["POINT_INERTIA", "RobotIndex", "VALIDATION_SOLREF", "VALIDATION_TIMESTEP", "mujoco_state", "rest_angles", "robot_state",
            "robot_xml", "with_foot_radius"]
@@ -83,10 +84,17 @@ VALIDATION_SOLREF = (0.001, 10.0)
 """Its solref: a 1 ms time constant, damping ratio 10."""
 
 
-def robot_xml(robot: Robot, timestep: float = VALIDATION_TIMESTEP, solref: tuple[float, float] = VALIDATION_SOLREF) -> str:
+def robot_xml(robot: Robot, timestep: float = VALIDATION_TIMESTEP, solref: tuple[float, float] = VALIDATION_SOLREF,
+              settings: MujocoSettings | None = None) -> str:
     """The MJCF text of ``robot`` (for MuJoCo 4): the validation preset's contact and timestep,
     or the ``timestep`` [s] and ``solref`` (time constant [s], damping ratio) given (the feet's
-    radius is the description's: ``with_foot_radius`` for another)."""
+    radius is the description's: ``with_foot_radius`` for another); with ``settings`` (a gait
+    file's ``mujoco`` section), its timestep, integrator, cone, impratio, solref, solimp, the feet's
+    friction and radius instead."""
+    opt = settings if settings is not None else MujocoSettings(timestep=timestep, solref=solref, foot_radius=robot.feet[0].radius)
+    if settings is not None:
+        robot = with_foot_radius(robot, settings.foot_radius)
+    timestep, solref = opt.timestep, opt.solref
     model = model_of(robot)
     rest = rest_angles(robot)
     names = robot.link_names
@@ -100,7 +108,7 @@ def robot_xml(robot: Robot, timestep: float = VALIDATION_TIMESTEP, solref: tuple
            f'<mujoco model={quoteattr(robot.name)}>',
            '  <compiler angle="radian" autolimits="true"/>',
            '',
-           f'  <option timestep="{_fmt(timestep)}" integrator="implicitfast" cone="elliptic" impratio="1" tolerance="1e-10" '
+           f'  <option timestep="{_fmt(timestep)}" integrator="{opt.integrator}" cone="{opt.cone}" impratio="{_fmt(opt.impratio)}" tolerance="1e-10" '
            f'iterations="200" gravity="0 0 {_fmt(-robot.gravity)}">',
            '    <flag energy="enable"/>',
            '  </option>',
@@ -115,12 +123,12 @@ def robot_xml(robot: Robot, timestep: float = VALIDATION_TIMESTEP, solref: tuple
            '      <geom contype="0" conaffinity="0" group="1" mass="0" density="0"/>',
            '    </default>',
            '    <default class="collision">',
-           f'      <geom condim="3" group="3" solref="{_vec(*solref)}" solimp="0.99 0.99 0.001 0.5 2" margin="0"/>',
+           f'      <geom condim="3" group="3" solref="{_vec(*solref)}" solimp="{_vec(*opt.solimp)}" margin="0"/>',
            '      <default class="floor">',
            '        <geom contype="1" conaffinity="2" condim="1" friction="0 0.005 0.0001"/>',
            '      </default>',
            '      <default class="foot">',
-           f'        <geom type="sphere" contype="2" conaffinity="1" friction="1 0.005 0.0001" size="{_fmt(radius)}"/>',
+           f'        <geom type="sphere" contype="2" conaffinity="1" friction="{_fmt(opt.friction)} 0.005 0.0001" size="{_fmt(radius)}"/>',
            '      </default>',
            '    </default>',
            '    <joint damping="0" armature="0" frictionloss="0"/>',

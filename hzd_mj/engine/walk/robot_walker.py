@@ -28,6 +28,7 @@ included in dv), which is coordinate-free and so the three-link biped's ``veloci
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -38,6 +39,7 @@ from ...hzd.robot_walk import Gains, fixed_point_state, torque
 from ...hzd.robot_zero_dynamics import RobotZeroDynamics
 from ...model.planar import PlanarModel
 from ..mujoco import robot_mjcf as rm
+from ..settings import MujocoSettings
 from .footstrike import TRANSIENT_MAX_TIMECONSTS, TRANSIENT_MIN_S, TRANSIENT_SPEED_FRACTION
 
 __all__ = ["RobotFootstrike", "RobotMujocoWalk", "walk_on_mujoco"]
@@ -83,6 +85,10 @@ class RobotMujocoWalk:
     mujoco_version: str
     frames: tuple[tuple[float, np.ndarray], ...] = ()
     """(time, MuJoCo qpos) every ``frame_dt`` of the walk, when asked (for rendering)."""
+    log: dict[str, np.ndarray] | None = None
+    """At every control update: ``t`` [s], ``stance`` (0: the description's stance foot, 1: the
+    other), ``q``, ``dq`` in the stance side's coordinates (the analytic model's), ``tau`` [N m]
+    the law's torques in the stance side's roles, and ``theta`` the phase variable."""
 
 
 @dataclass
@@ -122,16 +128,25 @@ def _carry(model: PlanarModel, q: np.ndarray, dq: np.ndarray, ticks: list[tuple[
 def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, control_dt: float = 1e-3,
                    max_step_time: float = 3.0, *, timestep: float = rm.VALIDATION_TIMESTEP,
                    solref: tuple[float, float] = rm.VALIDATION_SOLREF, foot_radius: float | None = None,
-                   frame_dt: float | None = None, old_foot_frictionless: bool = False) -> RobotMujocoWalk:
+                   frame_dt: float | None = None, old_foot_frictionless: bool = False,
+                   settings: MujocoSettings | None = None, progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on MuJoCo (module docstring), on the
     validation preset's contact or the ``timestep`` [s], ``solref`` and ``foot_radius`` [m] given
     (the control period a whole number of timesteps); with ``frame_dt`` [s], MuJoCo's qpos every
     ``frame_dt`` too (``RobotMujocoWalk.frames``). ``old_foot_frictionless``: the counterfactual
     in which the old stance foot's contact is normal-only (condim 1) from the new foot's first
-    contact until it lifts, as the three-link walker's ``mujoco.old_foot_frictionless``."""
+    contact until it lifts, as the three-link walker's ``mujoco.old_foot_frictionless``. With
+    ``settings`` (a gait file's ``mujoco`` section: ``engine.settings.MujocoSettings``), the model
+    is written from it (``robot_mjcf.robot_xml``), and its control period and
+    ``old_foot_frictionless`` are the walk's (the other arguments' values are then not used).
+    ``progress(k, steps)`` is called after each footstrike."""
     robot, gait = model.robot, zd.gait
-    xml_robot = robot if foot_radius is None else rm.with_foot_radius(robot, foot_radius)
-    mj = mujoco.MjModel.from_xml_string(rm.robot_xml(xml_robot, timestep, solref))
+    if settings is not None:
+        control_dt, old_foot_frictionless = settings.control_dt, settings.old_foot_frictionless
+        mj = mujoco.MjModel.from_xml_string(rm.robot_xml(robot, settings=settings))
+    else:
+        xml_robot = robot if foot_radius is None else rm.with_foot_radius(robot, foot_radius)
+        mj = mujoco.MjModel.from_xml_string(rm.robot_xml(xml_robot, timestep, solref))
     data = mujoco.MjData(mj)
     index = rm.RobotIndex.of(robot)
     addr = index.addresses(mj)
@@ -193,11 +208,15 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
 
     k = 0
     frames: list[tuple[float, np.ndarray]] = []
+    log: dict[str, list] = {"t": [], "stance": [], "q": [], "dq": [], "tau": [], "theta": []}
     fell, reason = False, None
     while len(strikes) < steps:
         if k % per_tick == 0:
             q, dq = state(stance)
             tau = torque(model, gait, gains, q, dq)
+            for key, v in (("t", float(data.time)), ("stance", stance), ("q", q), ("dq", dq), ("tau", tau),
+                           ("theta", float(gait.theta_of(q)))):
+                log[key].append(v)
             data.ctrl[:] = 0.0
             data.ctrl[motor[stance]] = tau
             ticks.append((float(data.time), data.ctrl.copy()))  # the physical motors' torques
@@ -270,6 +289,8 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
                                                capped, pending.old_steps))
                 pending = None
                 step_start = float(data.time)
+                if progress is not None:
+                    progress(len(strikes), steps)
         root_z = float(data.qpos[addr[1]]) + hip0
         if root_z < HIP_MIN_FRACTION * hip0:
             fell, reason = True, f"after {len(strikes)} footstrikes: the hip dropped below {HIP_MIN_FRACTION:g} of its standing height"
@@ -279,4 +300,4 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
             break
     periods = tuple(float(b - a) for a, b in zip(strike_times, strike_times[1:]))
     return RobotMujocoWalk(tuple(strikes), fell, reason, float(data.time), periods, grazes, graze_depth, mujoco.__version__,
-                           tuple(frames))
+                           tuple(frames), {key: np.array(v, dtype=float) for key, v in log.items()})

@@ -38,7 +38,7 @@ from .render_settings import RenderSettings, threaded_gl
 __all__ = [
     "ARROW_Y", "BAR_OFFSET_X", "BAR_PER_WEIGHT", "CAMERA_DISTANCE", "CAMERA_ELEVATION", "CAMERA_LOOKAT_Z", "ENCODER_ARGS", "FALL_HOLD_S",
     "FORCE_LEGEND", "GHOST_RGBA", "SLOWMO_FRAME_S", "SLOWMO_MAX_FINE_FRAMES", "SLOWMO_WINDOW_S", "UNAVAILABLE", "bar_length",
-    "render_walk", "slowmo_times", "VideoRenderer",
+    "render_robot_walk", "render_walk", "slowmo_times", "VideoRenderer",
 ]
 
 _GLError: type[Exception] = RuntimeError  # without PyOpenGL, mujoco's own GL platforms raise the errors below
@@ -528,3 +528,25 @@ def _merge(log: dict, fine: dict, strike, t0: float, t1: float) -> dict:
     merged = {k: np.concatenate([log[k][keep], fine_cols[k]]) for k in fine_cols}
     order = np.argsort(merged["t"], kind="stable")
     return {k: v[order] for k, v in merged.items()}
+
+
+def render_robot_walk(robot, mujoco_settings, mj_walk, settings, path: Path, progress=None) -> dict:
+    """mujoco.mp4: the walk's frames (``RobotMujocoWalk.frames``, one per video frame) from the
+    tracking camera; returns metrics.json's ``video`` section. Raises ``render.UNAVAILABLE``'s
+    errors where offscreen rendering or ffmpeg is missing."""
+    from ...engine.api import robot_mjcf
+
+    m = mujoco.MjModel.from_xml_string(robot_mjcf(robot, mujoco_settings))
+    d = mujoco.MjData(m)
+    frames = list(mj_walk.frames)
+    if settings.duration_s is not None:
+        frames = [f for f in frames if f[0] <= settings.duration_s + 1e-9]
+    with mujoco.Renderer(m, settings.height, settings.width) as renderer, _encoder(path, settings) as writer:
+        for i, (_t, qpos) in enumerate(frames):
+            d.qpos[:] = qpos
+            mujoco.mj_forward(m, d)
+            renderer.update_scene(d, camera="track")
+            writer.add_image(renderer.render())
+            if progress is not None:
+                progress(i + 1, len(frames))
+    return {"file": path.name, "frames": len(frames), "width": settings.width, "height": settings.height, "fps": settings.fps}

@@ -442,7 +442,7 @@ def parse_render(value: Any) -> RenderSettings:
     )
 
 
-TOP_KEYS = ("$schema", "name", "description", "model", "gait", "controller", "simulation", "mujoco", "engine", "render")
+TOP_KEYS = ("$schema", "name", "description", "robot", "model", "gait", "controller", "simulation", "mujoco", "engine", "render")
 """Top-level keys; ``$schema`` may point an editor at the gait-file JSON Schema (it is not read)."""
 
 
@@ -457,6 +457,9 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         raise SpecError(f"gait file: the top level must be a JSON object {{...}}, got {kind_of(raw)}")
     sec = Section(raw, "", TOP_KEYS)
     sec.string("$schema", "")  # for editors only: must be a string (a path or URL)
+    if "robot" in raw and raw["robot"] != "biped3":  # a described robot's file: robot_gait_file's (parse_any)
+        raise SpecError(f"robot: {raw['robot']!r}: only python -m hzd_mj.run reads a described robot's gait file in this version "
+                        "(sweeps, compare and the studies take the three-link biped, \"robot\": \"biped3\")")
     name = sec.string("name", default_name)
     if not NAME_PATTERN.fullmatch(name):
         raise SpecError(f"name: use 1-64 letters, digits, '-' or '_' (it names the run folder), got {name[:80]!r}")

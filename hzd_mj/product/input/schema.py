@@ -29,7 +29,7 @@ from ...engine.settings import ABLATION_SUBSETS, CONES, INTEGRATORS, PRESETS
 from ...jsonfile import NAME_PATTERN
 from ...model import robot as rb
 from ...study.plan import KINDS, axes
-from . import gait_file as gf, sweep_file as sf
+from . import gait_file as gf, robot_gait_file as rg, sweep_file as sf
 
 __all__ = ["SCHEMA_DIR", "gait_schema", "main", "metrics_schema", "schema_text", "sweep_schema"]
 
@@ -141,6 +141,8 @@ def gait_schema() -> dict:
         "$schema": {"type": "string"},
         "name": _doc({"type": "string", "pattern": f"^{NAME_PATTERN.pattern}$"}, "names the run folder"),
         "description": {"type": "string"},
+        "robot": _doc({"const": "biped3"}, "the seed's three-link biped (the default); another robot's gait file is "
+                      "robot_gait.schema.json's"),
         "model": _section(gf.MODEL_KEYS, {k: POSITIVE for k in gf.MODEL_KEYS}, doc="the biped's parameters [m, kg, m/s²]"),
         "gait": _gait_forms(True),
         "controller": _section(gf.CONTROLLER_KEYS, {"kp": gains, "kd": gains}, doc="PD gains of the output dynamics"),
@@ -248,12 +250,71 @@ def robot_schema() -> dict:
     return {"$schema": DRAFT, "$id": "hzd_mj/robot.schema.json", "title": "hzd_mj robot file", **out}
 
 
+def robot_gait_schema() -> dict:
+    """The JSON Schema of a described robot's gait file (built from ``robot_gait_file``'s key
+    lists; what depends on the robot, the coordinates' names and the number of outputs, stays
+    ``robot_gait_file.parse_robot_spec``'s)."""
+    gains = {"oneOf": [POSITIVE, _numbers(item=POSITIVE)]}
+    angles = {"type": "object", "additionalProperties": NUMBER}
+    forms = {
+        "bezier": _section(rg.ROBOT_BEZIER_KEYS, {
+            "theta_plus": _doc(NUMBER, "the phase variable at s = 0 [rad]"),
+            "theta_minus": _doc(NUMBER, "the phase variable at s = 1 [rad]"),
+            "alpha": _doc({"type": "array", "minItems": 1, "items": _numbers(min_items=3)},
+                          "one row of Bézier coefficients [rad] per controlled coordinate, in coordinate order"),
+        }, required=rg.ROBOT_BEZIER_KEYS, doc="explicit Bézier coefficients"),
+        "optimize": _section(rg.ROBOT_OPTIMIZE_KEYS, {
+            "start": _section(rg.ROBOT_START_KEYS, {
+                "pose": _doc(angles, "the pre-impact pose guess by coordinate name [rad] (0 where not named)"),
+                "free": _doc({"type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "string"}},
+                             "the two coordinates solved to put the swing foot on the ground"),
+                "mid_step": _doc(angles, "bends added at mid-step by coordinate name [rad]"),
+            }, required=("pose", "free")),
+            "speed_mps": _doc(POSITIVE, "[m/s]"), "step_length_m": _doc(POSITIVE, "[m]"), "mu": POSITIVE,
+            "min_normal_force_N": POSITIVE, "clearance_m": NUMBER, "degree": _int(3), "max_iter": _int(1),
+        }, required=("start", "speed_mps"), doc="minimum int ||tau||^2 dt per metre (hzd.robot_optimize)"),
+    }
+    mujoco = _mujoco()
+    for key in rg.UNSUPPORTED_MUJOCO:
+        mujoco["properties"].pop(key)
+    props = {
+        "$schema": {"type": "string"},
+        "name": _doc({"type": "string", "pattern": f"^{NAME_PATTERN.pattern}$"}, "names the run folder"),
+        "description": {"type": "string"},
+        "robot": _doc({"type": "string", "minLength": 1}, "a shipped robot's name (robots/<name>.json) or a robot file's path"),
+        "gait": {"type": "object", "minProperties": 1, "maxProperties": 1, "additionalProperties": False, "properties": forms},
+        "controller": _section(rg.ROBOT_CONTROLLER_KEYS, {"epsilon": _doc(POSITIVE, "[s] double poles at -1/epsilon"),
+                                                          "kp": gains, "kd": gains}, doc="PD gains of the output dynamics"),
+        "simulation": _section(rg.ROBOT_SIMULATION_KEYS, {
+            "steps": _int(1, limits.MAX_STEPS), "max_step_time": POSITIVE,
+            "poincare_epsilons": _doc(_numbers(min_items=1, item=POSITIVE), "[s] gains of the full-order Poincaré analysis"),
+        }, doc="the analytic full-order walk"),
+        "mujoco": mujoco,
+        "engine": _doc({"not": {}}, "not available for a described robot in this version"),
+        "render": _section(gf.RENDER_KEYS, {
+            "width": _int(64, 1280), "height": _int(64, 720), "fps": _int(1, 120), "duration_s": POSITIVE,
+            "preset": {"enum": list(gf.RENDER_PRESETS)}, "slowmo": {"const": False},
+            "slowmo_factor": {"not": {}}, "slowmo_strike": {"not": {}},
+            "ghost": {"const": False}, "forces": {"const": False},
+        }, doc="the video"),
+    }
+    out = _section(rg.ROBOT_TOP_KEYS, props, required=("robot", "gait"))
+    return {"$schema": DRAFT, "$id": "hzd_mj/robot_gait.schema.json", "title": "hzd_mj gait file of a described robot", **out}
+
+
 def metrics_schema() -> dict:
     """The JSON Schema of a run folder's metrics.json, generated from its records
     (``records.metrics``), the walk of each registered engine other than MuJoCo under its name."""
     from ...records.metrics import metrics_schema as from_records
 
     return from_records(tuple(n for n in registry.names() if registry.get(n).settings is not None))
+
+
+def robot_metrics_schema() -> dict:
+    """The JSON Schema of a described robot's run folder's metrics.json (``records.robot_metrics``)."""
+    from ...records.robot_metrics import robot_metrics_schema as from_records
+
+    return from_records()
 
 
 def schema_text(schema: dict) -> str:
@@ -271,7 +332,9 @@ def main(argv: list[str] | None = None) -> int:
     """
     argv = sys.argv[1:] if argv is None else argv
     texts = {"gait.schema.json": schema_text(gait_schema()), "sweep.schema.json": schema_text(sweep_schema()),
-             "metrics.schema.json": schema_text(metrics_schema()), "robot.schema.json": schema_text(robot_schema())}
+             "metrics.schema.json": schema_text(metrics_schema()), "robot.schema.json": schema_text(robot_schema()),
+             "robot_gait.schema.json": schema_text(robot_gait_schema()),
+             "robot_metrics.schema.json": schema_text(robot_metrics_schema())}
     if argv == ["--write"]:
         SCHEMA_DIR.mkdir(exist_ok=True)
         for name, text in texts.items():

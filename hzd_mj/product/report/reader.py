@@ -145,6 +145,11 @@ def load_run(run_dir: Path | str, what: str = "report") -> RunFolder:
         raise SpecError(f"{what}: {metrics_path} is not valid JSON ({str(err).splitlines()[0]})") from None
     if not isinstance(metrics, dict):
         raise SpecError(f"{what}: {metrics_path} does not hold a JSON object")
+    from ...records.robot_metrics import is_robot_metrics
+
+    if what != "report" and is_robot_metrics(metrics):
+        raise SpecError(f"{what}: {run_dir} is a described robot's run ({metrics['robot'].get('name')}); {what} reads the three-link "
+                        "biped's runs only in this version (docs/robots.md); its report is report.md")
     gait_file = _read_json(run_dir / "gait.json")
     resolved = _read_json(run_dir / "gait_resolved.json")
     files = _own_files(run_dir)

@@ -99,6 +99,9 @@ def load_replay(run_dir: Path | str) -> Replay:
     if kind in NOT_RUN_FOLDERS:
         raise SpecError(f"replay: {run_dir} is not a run folder but {NOT_RUN_FOLDERS[kind]}; replay one of the run folders "
                         f"written by python -m hzd_mj.run instead{OTHER_RUNS.get(kind, '')}")
+    if (run_dir / "robot_run.xml").is_file():
+        raise SpecError(f"replay: {run_dir} is a described robot's run (robot_run.xml); replay reads the three-link biped's runs only "
+                        "in this version (docs/robots.md); its video is mujoco.mp4")
     xml, npz = run_dir / "biped3_run.xml", run_dir / "trajectory_mujoco.npz"
     for path in (xml, npz):
         if not path.is_file():

@@ -583,6 +583,16 @@ def write_report(run_dir: Path | str, folder_name: str | None = None) -> tuple[P
       folder_name: its final name, or None (its current name).
     """
     run = load_run(run_dir)
+    from ...records.robot_metrics import is_robot_metrics
+
+    if is_robot_metrics(run.metrics):  # a described robot's run (robot_report)
+        from . import robot_report
+
+        doc = robot_report.build(run.path, run.metrics, run.gait_file, folder_name or run.path.name)
+        html_path, md_path = run.path / "report.html", run.path / "report.md"
+        write_text_atomic(html_path, render_html(doc))
+        write_text_atomic(md_path, render_md(doc))
+        return html_path, md_path
     run.record  # noqa: B018  (the folder read as its record first: one line naming the key that does not fit)
     doc = build(run, folder_name or run.path.name)
     html_path, md_path = run.path / "report.html", run.path / "report.md"

@@ -39,7 +39,8 @@ def json_safe(value: Any) -> Any:
 
 
 def as_record(out: dict):
-    """The run's metrics (JSON-safe) as their record (``records.metrics.Metrics``). A key that
+    """The run's metrics (JSON-safe) as their record (``records.metrics.Metrics``, or
+    ``records.robot_metrics.RobotMetrics`` for a described robot's run). A key that
     does not fit is this program's bug, not the user's: a RuntimeError naming it (an internal
     error, its traceback saved), never a half-written metrics.json.
 
@@ -48,8 +49,11 @@ def as_record(out: dict):
     """
     from ...records.base import RecordError
     from ...records.metrics import Metrics
+    from ...records.robot_metrics import RobotMetrics, is_robot_metrics
 
     try:
+        if is_robot_metrics(out):  # a described robot's run (records.robot_metrics)
+            return RobotMetrics.from_dict(out, "metrics.json as the run made it: ")
         return Metrics.from_dict(out, "metrics.json as the run made it: ")
     except RecordError as err:
         raise RuntimeError(f"{err} (records/metrics.py does not describe what the run writes)") from None

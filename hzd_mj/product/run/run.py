@@ -96,7 +96,13 @@ def _main(args, stage: cli.Stage) -> int:
     from ..input import gait_file as spec_mod
 
     text = spec_mod.read_gait_file(args.gait)
-    spec = spec_mod.parse_text(text, args.gait)
+    from ..input.robot_gait_file import RobotRunSpec, parse_any
+
+    parsed = parse_any(text, args.gait)
+
+    if isinstance(parsed, RobotRunSpec):
+        return _robot_main(args, stage, text, parsed)
+    spec = parsed
     if args.engine is not None:
         spec = spec_mod.engine_override(spec, args.engine)
     if args.ablation and not spec.engine_entry.capabilities.ablation:
@@ -150,6 +156,54 @@ def _main(args, stage: cli.Stage) -> int:
         try:  # the folder is complete: a reader that has gone does not make the run fail
             progress.stage(f"done: {out_dir}/")
             print(summary_table(outcome.metrics), flush=True)
+        except BrokenPipeError:
+            pass
+    return outcome.exit_code
+
+
+def _robot_main(args, stage: cli.Stage, text: str, spec) -> int:
+    """``python -m hzd_mj.run`` on a described robot's gait file (``robot_pipeline``)."""
+    from ...errors import SpecError
+    from ..outdir import OutputFolder, writing
+
+    if args.engine not in (None, "mujoco"):
+        raise SpecError(f"--engine: {args.engine}: a described robot walks on MuJoCo only in this version (docs/robots.md: 'Engines')")
+    if args.ablation:
+        raise SpecError("--ablation: not available for a described robot in this version (docs/robots.md lists what is)")
+    out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
+    folder = OutputFolder.claim(out_dir, "run", args.force)
+    from . import pipeline, robot_pipeline
+    from ..figures.render_settings import offscreen_problem
+
+    progress = pipeline.Progress(quiet=args.quiet)
+    no_video = None if args.no_video or args.no_mujoco else offscreen_problem()
+    if no_video is not None:
+        no_video = f"no video: offscreen rendering is not available here ({no_video})"
+        progress.stage(no_video)
+    options = pipeline.Options(steps=args.steps, mujoco=not args.no_mujoco, video=not args.no_video and no_video is None,
+                               video_required=args.video or "render" in spec.raw, quiet=args.quiet, stage=stage)
+    with writing(folder) as tmp:
+        (tmp / "gait.json").write_text(text, encoding="utf-8")
+        outcome = robot_pipeline.run(spec, tmp, options, progress)
+        if no_video is not None and outcome.metrics.get("mujoco") is not None:
+            outcome.metrics["video"] = {"skipped": no_video}
+            if options.video_required:
+                outcome.metrics["checks"].append({"name": "video rendered", "passed": False, "detail": no_video})
+                outcome.exit_code = max(outcome.exit_code, 1)
+        from .metrics import recorded
+
+        pipeline.write_json(tmp / "metrics.json", recorded(outcome.metrics))
+        from ..report import report
+
+        stage("report")
+        progress.stage("report")
+        report.write_report(tmp, folder_name=out_dir.name)
+    if not args.quiet:
+        try:
+            progress.stage(f"done: {out_dir}/")
+            failed = [c["name"] for c in outcome.metrics["checks"] if not c["passed"]]
+            print(f"{spec.name} ({spec.robot.name}): {len(outcome.metrics['checks']) - len(failed)} of {len(outcome.metrics['checks'])} checks "
+                  f"passed" + (f"; failed: {', '.join(failed)}" if failed else ""), flush=True)
         except BrokenPipeError:
             pass
     return outcome.exit_code

@@ -1,0 +1,194 @@
+"""The report of a described robot's run folder (metrics.json a ``records.robot_metrics.RobotMetrics``):
+the verdicts first, then what was run, the gait, the zero dynamics and the closed loop, the
+MuJoCo walk's footstrikes against the rigid impact map, the figures and the video, in the same
+document (``document.Doc``) and files (report.html, report.md) as the three-link biped's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...records.metrics import Check, Skipped
+from ...records.robot_metrics import RobotMetrics, RobotWalkSection
+from ...tolerances import IMPACT_TOLERANCE
+from .document import Doc, Verdict, num, pct, vec
+
+__all__ = ["FIGURE_CAPTIONS", "build", "verdicts"]
+
+FIGURE_CAPTIONS = {
+    "robot_phase_portrait.png": "The phase variable's (theta, dtheta/dt): the zero dynamics' periodic orbit (black), the analytic "
+                                "closed loop's steps (green) and MuJoCo's (red, darker later).",
+    "robot_joints.png": "Every coordinate against the phase s: the orbit's Phi(theta) (black) and MuJoCo's steps (red), each in its "
+                        "stance side's coordinates.",
+    "robot_torques.png": "Every motor role's torque against s: the orbit's (black), the analytic closed loop's (green) and MuJoCo's (red).",
+    "robot_footstrikes.png": "Left: each footstrike's velocity error against the rigid impact map (kinetic-energy metric), with the "
+                             "tolerance. Right: each step's period against the orbit's, with the converged period and its uncertainty.",
+}
+
+
+def _unc(u: float | None) -> str:
+    """An uncertainty as a percentage, or why there is none."""
+    return f"{100 * u:.2g}" if u is not None else "n/a (too few steps for the fit)"
+
+
+def _status(checks: tuple[Check, ...], *names: str) -> tuple[str, str]:
+    found = [c for c in checks if c.name in names]
+    if not found:
+        return "na", "not run"
+    bad = [c for c in found if not c.passed]
+    if bad:
+        return "bad", "; ".join(f"{c.name}: {c.detail}" if isinstance(c.detail, str) else c.name for c in bad)
+    return "ok", ""
+
+
+def verdicts(m: RobotMetrics) -> list[Verdict]:
+    """The verdict list, each backed by the run's checks."""
+    zd = m.zero_dynamics
+    out = []
+    st, why = _status(m.checks, "gait impact invariant", "periodic orbit stable")
+    out.append(Verdict(st, "Zero dynamics", why or f"impact invariant, periodic orbit stable: delta^2 = {zd.delta_zero_squared:.4g}, "
+                       f"period {num(zd.period_s, 's')}, speed {num(zd.speed_mps, 'm/s')}"))
+    st, why = _status(m.checks, "orbit torques within limits", "orbit stance foot pushes on the ground", "orbit inside the friction cone")
+    orbit = m.orbit
+    out.append(Verdict(st, "Physical gait", why or (f"peak torques {vec(orbit.max_abs_torque_Nm, 'N m', 3)}, least normal force "
+                                                    f"{num(orbit.min_normal_force_N, 'N', 3)}, max |Fx|/Fy {num(orbit.max_friction_ratio, '', 3)}"
+                                                    if orbit is not None else "")))
+    st, why = _status(m.checks, "analytic walk completed", "closed loop returns to the orbit")
+    a = m.analytic
+    out.append(Verdict(st, "Analytic closed loop", why or (f"{a.steps_completed} steps, one step from the fixed point returns within "
+                                                           f"{a.one_step_return_error:.2g}" if not isinstance(a, Skipped) else "")))
+    st, why = _status(m.checks, "full-order Poincaré map's dominant eigenvalue is delta^2", "full-order map stable")
+    dom = "" if isinstance(a, Skipped) else ", ".join(f"{p.dominant:.6g} at epsilon {p.epsilon:g} s" for p in a.poincare)
+    out.append(Verdict(st, "Full-order Poincaré map", why or f"dominant eigenvalue {dom} (delta^2 = {zd.delta_zero_squared:.6g})"))
+    w = m.mujoco
+    if isinstance(w, RobotWalkSection):
+        st, why = _status(m.checks, "mujoco model matches the analytic model")
+        out.append(Verdict(st, "MuJoCo model", why or f"mass matrix within {w.model_check.mass_matrix:.2g}, bias forces within "
+                           f"{w.model_check.bias:.2g} of the analytic model's"))
+        st, why = _status(m.checks, "mujoco walk completed")
+        out.append(Verdict(st, "MuJoCo walk", why or f"{w.footstrikes_completed} footstrikes, {w.simulated_s:.2f} s walked"))
+        st, why = _status(m.checks, "footstrikes match the impact map")
+        out.append(Verdict(st, "Impact map", why or f"every footstrike within {pct(IMPACT_TOLERANCE)}: median {pct(w.median_velocity_error)}, "
+                           f"worst {pct(w.worst_velocity_error)}"))
+        c = w.converged_period
+        if c.gap is not None:
+            out.append(Verdict("ok" if c.converged else "warn", "Converged gap",
+                               f"MuJoCo's converged period is the orbit's {100 * c.gap:+.3f} ± {_unc(c.gap_uncertainty)} % "
+                               f"(the fit's uncertainty; {'converged' if c.converged else 'not converged within the walk'})"))
+        st, why = _status(m.checks, "mujoco walk torques within limits")
+        if st != "na":
+            out.append(Verdict(st, "MuJoCo torques", why or f"peak {vec(w.max_abs_torque_Nm, 'N m', 3)} outside the footstrikes' "
+                               "transients, within the description's limits"))
+            limits = [t for t in m.robot.torque_limits_Nm]
+            over = [f"{j} {t:.0f} N m" for j, t, lim in zip(m.robot.actuated, w.max_abs_torque_transient_Nm, limits)
+                    if lim is not None and t > lim]
+            if over:
+                out.append(Verdict("warn", "Torques inside footstrikes",
+                                   f"inside the transients of {w.transient_over_limit} of {w.footstrikes_completed} footstrikes the law asks "
+                                   f"for more than the limits (at most {', '.join(over)}): its first tick there sees a velocity the soft "
+                                   "impact has only partly changed; a real motor would saturate (docs/robots.md)"))
+    elif isinstance(w, Skipped):
+        out.append(Verdict("na", "MuJoCo walk", w.skipped))
+    else:
+        out.append(Verdict("na", "MuJoCo walk", "not run (--no-mujoco)"))
+    st, why = _status(m.checks, "video rendered")
+    if st != "na":
+        out.append(Verdict(st, "Video", why or "rendered"))
+    failed = [c for c in m.checks if not c.passed]
+    out.append(Verdict("bad" if failed else "ok", "Checks", f"{len(failed)} of {len(m.checks)} failed: " + ", ".join(c.name for c in failed)
+                       if failed else f"all {len(m.checks)} passed"))
+    return out
+
+
+def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Doc:
+    """The report of a described robot's run folder."""
+    m = RobotMetrics.from_dict(metrics, f"{run_dir / 'metrics.json'}: ")
+    r = m.robot
+    doc = Doc(title=f"hzd_mj report: {m.name}")
+    doc.h(1, f"hzd_mj run report: {m.name}")
+    doc.p(f"Robot: {r.name} ({r.links} links) · gait form: {m.gait_form} · run folder: {folder_name} · hzd_mj {m.hzd_mj_version} · "
+          f"MuJoCo {m.environment.mujoco or 'n/a'}")
+    desc = gait_file.get("description")
+    if isinstance(desc, str) and desc.strip():
+        doc.p(desc.strip())
+    doc.h(2, "Verdicts", "verdicts")
+    doc.verdicts(verdicts(m))
+
+    doc.h(2, "What was run")
+    doc.kv([("robot", f"{r.name} (from {r.source}); {r.total_mass_kg:g} kg"),
+            ("coordinates", ", ".join(r.coordinates) + f" (undriven: {r.undriven})"),
+            ("actuated joints", ", ".join(f"{j} ({num(t, 'N m')} limit, armature {a:g} kg m²)" for j, t, a in
+                                          zip(r.actuated, r.torque_limits_Nm, r.armature_kg_m2))),
+            ("phase variable", " + ".join(f"{c:g} {k}" for k, c in r.phase.items())),
+            ("controller", f"kp {vec(m.controller.kp)} 1/s², kd {vec(m.controller.kd)} 1/s"
+             + (f" (epsilon {m.controller.epsilon:g} s)" if m.controller.epsilon is not None else "")),
+            ("environment", f"Python {m.environment.python}, numpy {m.environment.numpy}, scipy {m.environment.scipy}, "
+                            f"{m.environment.platform}")])
+
+    doc.h(2, "Gait")
+    g = m.gait
+    rows = [[name, vec(list(row), "", 5)] for name, row in zip(g.outputs, g.alpha)]
+    doc.table(["output", f"Bézier coefficients (degree {g.degree}) [rad]"], rows,
+              note=f"theta+ = {g.theta_plus:.6g} rad, theta- = {g.theta_minus:.6g} rad; impact-invariance residual {g.impact_invariance_residual:.2g}")
+    if m.optimization is not None:
+        o = m.optimization
+        doc.kv([("cost", f"{o.cost_per_m:.4g} N² m² s/m (int ||tau||² dt per metre)"),
+                ("solver", f"{'converged' if o.success else 'NOT converged'} after {o.iterations} iterations, {o.wall_time_s:.1f} s ({o.message})"),
+                ("target", ", ".join(f"{k} {v}" for k, v in o.target.items())),
+                ("least slack by family (solver units)", ", ".join(f"{k} {v:.3g}" for k, v in o.constraints.items()))])
+
+    doc.h(2, "Zero dynamics and the closed loop")
+    zd = m.zero_dynamics
+    rows2 = [("delta² (restricted Poincaré map's slope)", f"{zd.delta_zero_squared:.6g}"),
+             ("zeta* = -V_zero(theta-) / (1 - delta²)", f"{num(zd.zeta_minus)} kg² m⁴/s² (V_zero(theta-) {zd.V_zero_minus:.6g}, K {zd.K:.6g})"),
+             ("orbit", f"period {num(zd.period_s, 's')}, step {num(zd.step_length_m, 'm')}, speed {num(zd.speed_mps, 'm/s')}")]
+    if m.orbit is not None:
+        rows2.append(("orbit's peak torques", vec(m.orbit.max_abs_torque_Nm, "N m", 4)))
+        rows2.append(("orbit's ground force", f"least normal {m.orbit.min_normal_force_N:.4g} N, max |Fx|/Fy {num(m.orbit.max_friction_ratio)}, "
+                                              f"swing foot's least mid-step height {1e3 * m.orbit.min_mid_step_clearance_m:.3g} mm"))
+    a = m.analytic
+    if not isinstance(a, Skipped):
+        rows2.append(("analytic closed loop", f"{a.steps_completed} of {a.steps_requested} steps; one step from the fixed point ends "
+                                              f"{a.one_step_return_error:.2g} from it, the last {a.last_step_error:.2g}"))
+    doc.kv(rows2)
+    if not isinstance(a, Skipped):
+        doc.table(["epsilon [s]", "dominant |eigenvalue|", "next three"],
+                  [[f"{p.epsilon:g}", f"{p.dominant:.8g}", ", ".join(f"{v:.3g}" for v in p.eigenvalue_magnitudes[1:4])] for p in a.poincare],
+                  note="The full-order Poincaré map linearized at the fixed point: its dominant eigenvalue approaches delta² as the gains grow.")
+
+    w = m.mujoco
+    doc.h(2, "MuJoCo walk")
+    if isinstance(w, RobotWalkSection):
+        s = w.settings
+        doc.kv([("model", f"robot_run.xml: timestep {s.timestep:g} s ({s.preset} preset), {s.integrator}, {s.cone} cone, solref {vec(s.solref)}, "
+                          f"solimp {vec(s.solimp)}, friction {s.friction:g}, foot radius {1e3 * s.foot_radius:g} mm; the law every {1e3 * s.control_dt:g} ms"),
+                ("walk", f"{w.footstrikes_completed} of {w.footstrikes_requested} footstrikes"
+                         + (f"; fell: {w.fall_reason}" if w.fell else "") + f"; {w.wall_time_s:.1f} s wall time"),
+                ("footstrikes against the impact map", f"median {pct(w.median_velocity_error)}, worst {pct(w.worst_velocity_error)}; "
+                                                       f"peak penetration {1e3 * (w.peak_penetration_m or 0):.3g} mm"),
+                ("converged period", f"{num(w.converged_period.period_s, 's', 6)} ± {num(w.converged_period.uncertainty_s, 's', 2)}: the orbit's "
+                                     + (f"{100 * w.converged_period.gap:+.3f} ± {_unc(w.converged_period.gap_uncertainty)} %"
+                                        if w.converged_period.gap is not None else "n/a")),
+                ("peak torques", f"{vec(w.max_abs_torque_Nm, 'N m', 4)} outside the footstrikes' transients; "
+                                 f"{vec(w.max_abs_torque_transient_Nm, 'N m', 4)} at the {w.transient_ticks} control ticks inside them"),
+                ("swing-foot grazes", f"{w.grazes} (deepest {1e3 * w.max_graze_depth_m:.3g} mm; the contact is off until past mid-step)")])
+        doc.table(["footstrike", "t [s]", "velocity error", "approach [m/s]", "penetration [mm]", "old foot touching [steps]",
+                   "first tick after [ms]", "peak torque in the transient [N m]"],
+                  [[str(f.index), f"{f.t_pre:.4f}", pct(f.velocity_error), f"{f.approach_speed:.3g}", f"{1e3 * f.peak_penetration_m:.3g}",
+                    str(f.old_foot_contact_steps), num(None if f.first_tick_after_s is None else 1e3 * f.first_tick_after_s, "", 3),
+                    f"{max(f.transient_max_abs_torque_Nm):.0f}" if f.transient_max_abs_torque_Nm else "n/a"] for f in w.footstrikes],
+                  note="The first control tick inside a footstrike's transient sees a velocity the soft impact has only partly changed: "
+                       "the sooner after the contact, the larger the law's answer.")
+    else:
+        doc.p(w.skipped if isinstance(w, Skipped) else "Not run (--no-mujoco).")
+
+    doc.h(2, "Figures")
+    for name, caption in FIGURE_CAPTIONS.items():
+        if (run_dir / name).is_file():
+            doc.figure(run_dir / name, name, caption)
+    doc.h(2, "Video")
+    if (run_dir / "mujoco.mp4").is_file():
+        doc.video("mujoco.mp4", f"MuJoCo's {r.name} walking, from the tracking camera.")
+    else:
+        v = m.video
+        doc.p(v.skipped if isinstance(v, Skipped) else "No video (--no-video or --no-mujoco).")
+    return doc

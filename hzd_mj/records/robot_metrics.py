@@ -1,0 +1,252 @@
+"""metrics.json of a described robot's run (``python -m hzd_mj.run`` on a gait file naming a
+robot other than the three-link biped): the same top-level story as ``records.metrics.Metrics``
+(the gait, its zero dynamics, the analytic closed loop, the model check, the MuJoCo walk with
+every footstrike against the rigid impact map, the video, the checks), written for any number of
+links. The three-link run's sections that have no described-robot counterpart yet (the gait
+budget, the stance comparison, the ablation ladder) are not here; docs/robots.md lists them.
+
+Only the standard library (``records.base``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from .base import Record, doc
+from .metrics import Check, Environment, Skipped
+
+__all__ = [
+    "RobotAnalytic", "RobotController", "RobotConverged", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
+    "RobotModelCheck", "RobotOptimization", "RobotOrbit", "RobotPoincare", "RobotVideo", "RobotWalkSection", "RobotWalkSettings",
+    "RobotZeroDynamicsRecord", "is_robot_metrics", "robot_metrics_schema",
+]
+
+
+def is_robot_metrics(data: Any) -> bool:
+    """Whether decoded metrics.json is a described robot's run (it has a ``robot`` section)."""
+    return isinstance(data, dict) and isinstance(data.get("robot"), dict)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotInfo(Record):
+    """The robot walked, as its description gives it."""
+
+    name: str = doc("the description's name")
+    source: str = doc("the gait file's robot key: a shipped robot's name or a path")
+    description: str = doc("")
+    links: int = doc("links in the planar tree")
+    coordinates: tuple[str, ...] = doc("the generalized coordinates, in order")
+    undriven: str = doc("the coordinate no motor drives")
+    actuated: tuple[str, ...] = doc("the actuated joints")
+    torque_limits_Nm: tuple[float | None, ...] = doc("each actuated joint's torque limit (null: none)", "N m")
+    armature_kg_m2: tuple[float, ...] = doc("each actuated joint's armature (reflected rotor inertia)", "kg m^2")
+    total_mass_kg: float = doc("", "kg")
+    phase: dict[str, float] = doc("the phase variable's coefficients by coordinate")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotController(Record):
+    """The PD gains of the outputs' dynamics ``ddy = -kp y - kd dy``."""
+
+    kp: tuple[float, ...] = doc("", "1/s^2")
+    kd: tuple[float, ...] = doc("", "1/s")
+    epsilon: float | None = doc("the double pole at -1/epsilon the gains came from (null: given as kp, kd)", "s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotGaitRecord(Record):
+    """The resolved gait: Bézier polynomials of the phase for every controlled coordinate."""
+
+    theta_plus: float = doc("the phase variable just after the impact", "rad")
+    theta_minus: float = doc("the phase variable just before the impact", "rad")
+    degree: int = doc("the polynomials' degree")
+    outputs: tuple[str, ...] = doc("the controlled coordinates, one row of alpha each")
+    alpha: tuple[tuple[float, ...], ...] = doc("the Bézier coefficients", "rad")
+    impact_invariance_residual: float = doc("max |H0 Delta_q(q-) - y+ desired| and its velocity counterpart", "rad")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotOptimization(Record):
+    """The design (``hzd.robot_optimize``), for an optimize gait."""
+
+    cost_per_m: float = doc("int ||tau||^2 dt per metre walked", "N^2 m^2 s/m")
+    success: bool = doc("the solver converged with every constraint met")
+    message: str = doc("the solver's last word")
+    iterations: int = doc("")
+    wall_time_s: float = doc("", "s")
+    worst_constraint: float = doc("the least inequality slack in solver units (>= 0: all hold)")
+    constraints: dict[str, float] = doc("each inequality family's least slack in solver units")
+    target: dict[str, Any] = doc("what the design asked: speed, step length, mu, normal force, clearance, degree")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotZeroDynamicsRecord(Record):
+    """The two-dimensional zero dynamics and its restricted Poincaré map (``hzd.robot_zero_dynamics``)."""
+
+    delta_zero_squared: float = doc("the restricted Poincaré map's slope", "-")
+    V_zero_minus: float = doc("the zero dynamics' potential at theta-", "kg^2 m^4/s^2")
+    K: float = doc("max of V_zero over the step: zeta- must exceed it", "kg^2 m^4/s^2")
+    fixed_point_exists: bool = doc("")
+    stable: bool = doc("0 < delta^2 < 1 with a fixed point")
+    zeta_minus: float | None = doc("the fixed point zeta* = -V_zero(theta-) / (1 - delta^2)", "kg^2 m^4/s^2")
+    dtheta_minus: float | None = doc("the phase variable's rate before the impact on the orbit", "rad/s")
+    period_s: float | None = doc("the orbit's step period", "s")
+    step_length_m: float = doc("", "m")
+    speed_mps: float | None = doc("step length / period", "m/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotOrbit(Record):
+    """What the periodic orbit asks of the robot and the ground (201 phases)."""
+
+    max_abs_torque_Nm: tuple[float, ...] = doc("each motor's peak torque on the orbit", "N m")
+    min_normal_force_N: float = doc("the stance foot's least normal force", "N")
+    max_friction_ratio: float = doc("max |F_x| / F_y at the stance foot", "-")
+    min_mid_step_clearance_m: float = doc("the swing foot's least height over the middle half of the step", "m")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotPoincare(Record):
+    """The full-order Poincaré map linearized at the fixed point under one gain."""
+
+    epsilon: float = doc("the outputs' double pole at -1/epsilon", "s")
+    eigenvalue_magnitudes: tuple[float, ...] = doc("sorted, largest first", "-")
+    dominant: float = doc("the largest magnitude", "-")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotAnalytic(Record):
+    """The full-order closed loop on the analytic model (``hzd.robot_walk``)."""
+
+    steps_requested: int = doc("")
+    steps_completed: int = doc("")
+    fell: bool = doc("")
+    fall_reason: str | None = doc("")
+    one_step_return_error: float = doc("max |x1- - x*| after one step from the fixed point x*", "rad, rad/s")
+    last_step_error: float = doc("max |x_k- - x*| at the last step", "rad, rad/s")
+    periods_s: tuple[float, ...] = doc("each step's period", "s")
+    max_abs_torque_Nm: tuple[float, ...] = doc("each motor's peak torque over the walk", "N m")
+    poincare: tuple[RobotPoincare, ...] = doc("the full-order map at each gain")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotModelCheck(Record):
+    """MuJoCo's mass matrix and bias forces against the analytic model on random states."""
+
+    mass_matrix: float = doc("max relative error", "-")
+    bias: float = doc("max relative error", "-")
+    samples: float = doc("random states")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotWalkSettings(Record):
+    """The MuJoCo model and control the walk ran."""
+
+    preset: str = doc("")
+    timestep: float = doc("", "s")
+    control_dt: float = doc("", "s")
+    integrator: str = doc("")
+    cone: str = doc("")
+    impratio: float = doc("", "-")
+    solref: tuple[float, ...] = doc("(timeconst, dampratio) or (-stiffness, -damping)")
+    solimp: tuple[float, ...] = doc("")
+    friction: float = doc("", "-")
+    foot_radius: float = doc("", "m")
+    old_foot_frictionless: bool = doc("")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotFootstrikeRecord(Record):
+    """One footstrike against the rigid impact map (``engine.walk.robot_walker``)."""
+
+    index: int = doc("")
+    t_pre: float = doc("the last physics step before the contact", "s")
+    t_end: float = doc("the transient's end", "s")
+    velocity_error: float = doc("kinetic-energy metric of MuJoCo's state against the ideal carried to t_end", "-")
+    approach_speed: float = doc("the new foot's speed before the contact", "m/s")
+    peak_penetration_m: float = doc("", "m")
+    transient_capped: bool = doc("the transient ended at its time cap")
+    old_foot_contact_steps: int = doc("physics steps of the transient in which the old stance foot touched")
+    first_tick_after_s: float | None = doc("the first control tick inside the transient, after t_pre (null: none)", "s")
+    transient_max_abs_torque_Nm: tuple[float, ...] = doc("each motor role's peak torque at the ticks inside the transient", "N m")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotConverged(Record):
+    """The walk's converged step period (``hzd.convergence``) against the orbit's."""
+
+    period_s: float | None = doc("", "s")
+    uncertainty_s: float | None = doc("the fit's uncertainty", "s")
+    gap: float | None = doc("converged period / orbit period - 1", "-")
+    gap_uncertainty: float | None = doc("", "-")
+    rate: float | None = doc("the fitted rate per step", "-")
+    converged: bool = doc("")
+    steps_to_converge: int | None = doc("")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotWalkSection(Record):
+    """The walk on MuJoCo."""
+
+    version: str = doc("MuJoCo's version")
+    settings: RobotWalkSettings = doc("")
+    model_check: RobotModelCheck = doc("")
+    footstrikes_requested: int = doc("")
+    footstrikes_completed: int = doc("")
+    fell: bool = doc("")
+    fall_reason: str | None = doc("")
+    simulated_s: float = doc("", "s")
+    footstrikes: tuple[RobotFootstrikeRecord, ...] = doc("")
+    median_velocity_error: float | None = doc("", "-")
+    worst_velocity_error: float | None = doc("", "-")
+    peak_penetration_m: float | None = doc("", "m")
+    periods_s: tuple[float, ...] = doc("each complete step's period", "s")
+    converged_period: RobotConverged = doc("")
+    grazes: int = doc("dips of the disabled swing foot below the floor")
+    max_graze_depth_m: float = doc("", "m")
+    max_abs_torque_Nm: tuple[float, ...] = doc("each motor's peak torque at the control ticks outside the footstrikes' transients", "N m")
+    max_abs_torque_transient_Nm: tuple[float, ...] = doc("each motor's peak torque at the ticks inside a footstrike's transient "
+                                                         "(the law sees a velocity the soft impact has half changed)", "N m")
+    transient_ticks: int = doc("control ticks inside a footstrike's transient")
+    transient_over_limit: int = doc("footstrikes at whose transient's ticks the law asks for more than a motor's torque limit")
+    wall_time_s: float = doc("", "s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotVideo(Record):
+    """The walk's video."""
+
+    file: str = doc("")
+    frames: int = doc("")
+    width: int = doc("", "px")
+    height: int = doc("", "px")
+    fps: int = doc("", "1/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotMetrics(Record):
+    """A described robot's run folder's metrics.json."""
+
+    hzd_mj_version: str = doc("package version")
+    name: str = doc("run name")
+    robot: RobotInfo = doc("")
+    gait_form: str = doc("bezier or optimize")
+    controller: RobotController = doc("")
+    gait: RobotGaitRecord = doc("")
+    optimization: RobotOptimization | None = doc("only for optimize gaits")
+    zero_dynamics: RobotZeroDynamicsRecord = doc("")
+    orbit: RobotOrbit | None = doc("null without a periodic orbit")
+    analytic: RobotAnalytic | Skipped = doc("")
+    mujoco: RobotWalkSection | Skipped | None = doc("null with --no-mujoco")
+    video: RobotVideo | Skipped | None = doc("")
+    checks: tuple[Check, ...] = doc("")
+    stage_wall_time_s: dict[str, float] = doc("wall time of each stage", "s")
+    environment: Environment = doc("")
+
+
+def robot_metrics_schema() -> dict:
+    """The JSON Schema of a described robot's metrics.json (draft 2020-12), from its records."""
+    defs = {r.__name__: r.schema() for r in RobotMetrics.nested()}
+    top = defs.pop("RobotMetrics")
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": "hzd_mj/robot_metrics.schema.json",
+            "title": "hzd_mj run folder of a described robot: metrics.json", **top, "$defs": defs}

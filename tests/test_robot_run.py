@@ -1,0 +1,274 @@
+"""``python -m hzd_mj.run`` on a described robot's gait file (product/input/robot_gait_file,
+product/run/robot_pipeline, records/robot_metrics, product/report/robot_report,
+product/figures/robot_figures): parsed with one-line errors, run end to end on RABBIT and on a
+robot described in a new file, every section and verdict written.
+
+Oracles: the three-link biped's own pipeline (the seed's biped described in a robot file of its
+own must give the three-link run's zero dynamics and orbit); the HZD identities (zeta* =
+-V_zero(theta-)/(1 - delta^2); the closed loop from the fixed point returns to it, every analytic
+step's period the orbit's); the rigid impact map (every MuJoCo footstrike within
+``IMPACT_TOLERANCE``); and MuJoCo's own mass matrix (the model check).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hzd_mj.errors import SpecError
+from hzd_mj.product.input import gait_file as gf
+from hzd_mj.product.input.robot_gait_file import RobotRunSpec, parse_any, parse_robot_spec
+from hzd_mj.tolerances import IMPACT_TOLERANCE
+
+ROOT = Path(__file__).resolve().parents[1]
+RABBIT_GAIT = json.loads((ROOT / "gaits" / "rabbit.json").read_text())
+STORED = json.loads((ROOT / "docs" / "numbers" / "rabbit.json").read_text())
+
+
+def _bezier_rabbit(**top) -> dict:
+    """RABBIT with docs/numbers/rabbit.json's stored gait as an explicit bezier gait file."""
+    return {"name": "rabbit_bezier", "robot": "rabbit", "gait": {"bezier": STORED["gait"]}, **top}
+
+
+def test_the_shipped_rabbit_gait_file_parses_as_a_described_robots():
+    spec = parse_any((ROOT / "gaits" / "rabbit.json").read_text(), ROOT / "gaits" / "rabbit.json")
+    assert isinstance(spec, RobotRunSpec)
+    assert spec.robot.name == "rabbit" and spec.gait.form == "optimize"
+    o = spec.gait.data
+    assert (o.speed, o.step_length, o.degree) == (0.75, 0.39, 5)
+    assert o.free == (0, 1) and o.mid_step == {3: -0.6}  # q4, the swing knee, is output row 3 (q5 is undriven)
+    assert spec.controller.kp == pytest.approx((400.0,) * 4) and spec.controller.kd == pytest.approx((40.0,) * 4)
+    assert spec.footstrikes == 20 and spec.with_steps(3).footstrikes == 3
+
+
+def test_a_gait_file_without_robot_or_naming_biped3_is_the_three_link_biped():
+    text = (ROOT / "gaits" / "optimized.json").read_text()
+    assert isinstance(parse_any(text, "optimized.json"), gf.RunSpec)
+    raw = {**json.loads(text), "robot": "biped3"}
+    assert isinstance(parse_any(json.dumps(raw), "optimized.json"), gf.RunSpec)
+
+
+BAD = [
+    ({"robot": "rabbot"}, "robot: no shipped robot 'rabbot'"),
+    ({"robot": 3}, "robot: expected a shipped robot's name"),
+    ({"model": {"r": 1.0}}, "model"),
+    ({"gait": {"seed_f": [0] * 8}}, "gait: unknown form 'seed_f' for a described robot"),
+    ({"gait": {"bezier": {**STORED["gait"], "alpha": STORED["gait"]["alpha"][:3]}}}, "gait.bezier.alpha: must be 4 rows"),
+    ({"gait": {"bezier": {**STORED["gait"], "alpha": [[0, 1, 2], [0, 1], [0, 1, 2], [0, 1, 2]]}}}, "gait.bezier.alpha[1]"),
+    ({"gait": {"optimize": {"speed_mps": 0.7, "start": {"pose": {"q9": 0}, "free": ["q1", "q2"]}}}}, "gait.optimize.start.pose.q9"),
+    ({"gait": {"optimize": {"speed_mps": 0.7, "start": {"pose": {}, "free": ["q1", "q1"]}}}}, "gait.optimize.start.free"),
+    ({"gait": {"optimize": {"speed_mps": 0.7, "start": {"pose": {}, "free": ["q1", "q2"], "mid_step": {"q5": 1}}}}},
+     "q5 is the undriven coordinate"),
+    ({"gait": {"optimize": {"start": {"pose": {}, "free": ["q1", "q2"]}}}}, "gait.optimize.speed_mps: missing"),
+    ({"controller": {"epsilon": 0.05, "kp": 100}}, "controller.epsilon: give either"),
+    ({"controller": {"kp": [1, 2]}}, "controller.kp"),
+    ({"controller": {"kp": -1, "kd": 1}}, "controller.kp: gains must be positive"),
+    ({"simulation": {"poincare_epsilons": [0.1, -1]}}, "simulation.poincare_epsilons"),
+    ({"simulation": {"guard": "phase"}}, "simulation.guard: unknown key"),
+    ({"engine": {"name": "drake"}}, "engine: a described robot walks on MuJoCo only"),
+    ({"mujoco": {"coarse_timestep": 1e-4}}, "mujoco.coarse_timestep: not available for a described robot"),
+    ({"mujoco": {"preset": "validaton"}}, "mujoco.preset"),
+    ({"render": {"ghost": True}}, "render.ghost: not available for a described robot"),
+]
+
+
+@pytest.mark.parametrize("edit, message", BAD, ids=[m.split(":")[0] + f"-{i}" for i, (_, m) in enumerate(BAD)])
+def test_bad_described_robot_gait_files_are_one_line_naming_the_field(edit, message):
+    raw = {**_bezier_rabbit(), **edit}
+    with pytest.raises(SpecError) as err:
+        spec = parse_any(json.dumps(raw), "x.json")
+        from hzd_mj.model.planar import model_of
+        from hzd_mj.product.run.robot_pipeline import resolve
+
+        resolve(spec, model_of(spec.robot))
+    text = str(err.value)
+    assert message in text and "\n" not in text, text
+
+
+def test_the_three_link_parser_names_the_command_that_reads_a_described_robot():
+    with pytest.raises(SpecError, match="robot: 'rabbit': only python -m hzd_mj.run reads"):
+        gf.parse_spec(_bezier_rabbit())
+
+
+def test_a_robot_path_is_relative_to_the_gait_file(tmp_path):
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "mine.json").write_text((ROOT / "robots" / "rabbit.json").read_text())
+    raw = {**_bezier_rabbit(), "robot": "robots/mine.json"}
+    spec = parse_robot_spec(raw, base=tmp_path)
+    assert spec.robot_file == tmp_path / "robots" / "mine.json" and spec.robot.name == "rabbit"
+
+
+def test_the_described_robot_gait_schema_is_generated_and_accepts_the_shipped_file():
+    jsonschema = pytest.importorskip("jsonschema")
+    from hzd_mj.product.input import schema
+
+    shipped = json.loads((schema.SCHEMA_DIR / "robot_gait.schema.json").read_text())
+    assert shipped == schema.robot_gait_schema(), "regenerate: python -m hzd_mj.product.input.schema --write"
+    v = jsonschema.Draft202012Validator(shipped)
+    assert not list(v.iter_errors(RABBIT_GAIT))
+    assert not list(v.iter_errors(_bezier_rabbit()))
+    for edit, _ in BAD[:4] + BAD[-4:-1]:  # structural errors: the schema refuses them too
+        if "robot" not in edit:
+            assert list(v.iter_errors({**_bezier_rabbit(), **edit})), edit
+
+
+# ---------------------------------------------------------------------------------------------
+# End to end (slow)
+
+
+def _run(gait: dict, folder: Path, *args: str) -> tuple[subprocess.CompletedProcess, Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{gait['name']}.json"
+    path.write_text(json.dumps(gait, indent=1))
+    out = folder / "run"
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(path), "--out", str(out), "--quiet", *args],
+                          cwd=folder, capture_output=True, text=True, timeout=900)
+    return proc, out
+
+
+@pytest.fixture(scope="module")
+def rabbit_run(tmp_path_factory):
+    gait = _bezier_rabbit(simulation={"steps": 3, "poincare_epsilons": [0.1, 0.05]}, mujoco={"steps": 8})
+    return _run(gait, tmp_path_factory.mktemp("rabbit"))
+
+
+@pytest.mark.slow
+def test_rabbit_runs_end_to_end_with_every_section(rabbit_run):
+    proc, out = rabbit_run
+    assert "Traceback" not in proc.stderr, proc.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    failed = [c for c in m["checks"] if not c["passed"]]
+    assert proc.returncode == (1 if failed else 0), (proc.returncode, failed, proc.stderr)
+    assert not failed, failed
+    for name in ("gait.json", "gait_resolved.json", "robot.json", "robot_run.xml", "metrics.json", "report.md", "report.html",
+                 "trajectory_analytic.npz", "trajectory_mujoco.npz", "robot_phase_portrait.png", "robot_joints.png",
+                 "robot_torques.png", "robot_footstrikes.png"):
+        assert (out / name).is_file(), name
+    from hzd_mj.records.robot_metrics import RobotMetrics
+
+    record = RobotMetrics.from_dict(m)
+    assert record.as_dict() == m
+    zd = m["zero_dynamics"]
+    # the HZD identities, from the metrics alone
+    assert zd["zeta_minus"] == pytest.approx(-zd["V_zero_minus"] / (1 - zd["delta_zero_squared"]), rel=1e-9)
+    assert np.allclose(m["analytic"]["periods_s"], zd["period_s"], rtol=1e-6)
+    assert m["analytic"]["poincare"][-1]["dominant"] == pytest.approx(zd["delta_zero_squared"], abs=1e-4)
+    w = m["mujoco"]
+    assert w["footstrikes_completed"] == 8 and all(f["velocity_error"] < IMPACT_TOLERANCE for f in w["footstrikes"])
+    assert w["model_check"]["mass_matrix"] < 1e-12
+    assert w["version"] == m["environment"]["mujoco"]
+    report = (out / "report.md").read_text()
+    for heading in ("## Verdicts", "## Gait", "## Zero dynamics and the closed loop", "## MuJoCo walk", "## Figures", "## Video"):
+        assert heading in report, heading
+    # the resolved gait file runs on its own, from the run folder (its robot copied beside it)
+    spec = parse_any((out / "gait_resolved.json").read_text(), out / "gait_resolved.json")
+    assert isinstance(spec, RobotRunSpec) and spec.robot_file == out / "robot.json"
+    assert np.array_equal(spec.gait.data[2], np.array(STORED["gait"]["alpha"]))
+
+
+@pytest.mark.slow
+def test_the_report_command_rewrites_a_described_robots_report(rabbit_run):
+    _, out = rabbit_run
+    before = (out / "report.md").read_text()
+    (out / "report.md").unlink()
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.report", str(out)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "report.md").read_text() == before
+
+
+@pytest.mark.slow
+def test_the_seed_biped_described_in_a_new_file_runs_like_the_three_link_pipeline(tmp_path):
+    """The seed's biped as a robot file of its own (robots/biped3.json renamed: no code knows it)
+    with the shipped optimized gait: its zero dynamics and orbit must be the three-link run's
+    (``hzd.zero_dynamics`` on the hand-derived closed-form model) to round-off."""
+    raw = json.loads((ROOT / "robots" / "biped3.json").read_text())
+    raw["name"] = "my_biped"
+    raw.pop("$schema", None)
+    (tmp_path / "my_biped.json").write_text(json.dumps(raw))
+    resolved = json.loads((ROOT / "gaits" / "optimized_resolved.json").read_text())
+    b = resolved["gait"]["bezier"]
+    from hzd_mj.hzd import zero_dynamics as zd3
+
+    spec3 = gf.load_spec(ROOT / "gaits" / "optimized_resolved.json")
+    z3 = zd3.analyze(gf.resolve_gait(spec3.gait, spec3.model).gait, spec3.model)  # the hand-derived closed-form model's
+    gait = {"name": "my_biped_run", "robot": "my_biped.json",
+            "gait": {"bezier": {"theta_plus": b["theta_plus"], "theta_minus": b["theta_minus"], "alpha": [b["q2"], b["q3"]]}},
+            "controller": {"kp": resolved["controller"]["kp"], "kd": resolved["controller"]["kd"]},
+            "simulation": {"steps": 2, "poincare_epsilons": [0.05]}, "mujoco": {"steps": 4}}
+    proc, out = _run(gait, tmp_path, "--no-video")
+    assert "Traceback" not in proc.stderr, proc.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["robot"]["name"] == "my_biped" and m["robot"]["links"] == 3
+    assert m["zero_dynamics"]["delta_zero_squared"] == pytest.approx(z3.delta_zero**2, rel=1e-9)
+    assert m["zero_dynamics"]["period_s"] == pytest.approx(z3.period_s, rel=1e-8)
+    assert m["mujoco"]["footstrikes_completed"] == 4
+    assert all(f["velocity_error"] < IMPACT_TOLERANCE for f in m["mujoco"]["footstrikes"])
+
+
+@pytest.mark.slow
+def test_a_robot_described_in_a_new_file_is_designed_walked_and_reported(tmp_path):
+    """A five-link biped no code knows (RABBIT's links with the TAC 2003 design's heavier torso,
+    other centres of mass and inertias, no armature), by path, with gaits/rabbit.json's design
+    target: designed, walked and reported with every check passing."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_robot import five_link_design
+
+    raw = five_link_design()
+    (tmp_path / "five_link_design.json").write_text(json.dumps(raw))
+    gait = {**{k: v for k, v in RABBIT_GAIT.items() if k != "$schema"}, "name": "five_link_run", "robot": "five_link_design.json",
+            "simulation": {"steps": 3, "poincare_epsilons": [0.05]}, "mujoco": {"steps": 6}}
+    proc, out = _run(gait, tmp_path, "--no-video")
+    assert proc.returncode == 0, proc.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["robot"]["name"] == "five_link_design" and m["robot"]["total_mass_kg"] == pytest.approx(40.0)
+    assert m["optimization"]["success"]
+    assert m["zero_dynamics"]["speed_mps"] == pytest.approx(0.75, rel=1e-6)
+    assert m["zero_dynamics"]["step_length_m"] == pytest.approx(0.39, rel=1e-6)
+    assert all(f["velocity_error"] < IMPACT_TOLERANCE for f in m["mujoco"]["footstrikes"])
+    assert (out / "robot.json").read_text() == (tmp_path / "five_link_design.json").read_text()
+
+
+@pytest.mark.slow
+def test_compare_and_replay_refuse_a_described_robots_run_in_one_line(rabbit_run):
+    _, out = rabbit_run
+    for command, args in (("hzd_mj.compare", [str(out), str(out), "--out", str(out.parent / "cmp")]), ("hzd_mj.replay", [str(out), "--check"])):
+        proc = subprocess.run([sys.executable, "-m", command, *args], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, (command, proc.returncode, proc.stderr)
+        assert "is a described robot's run" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not (out.parent / "cmp").exists()
+
+
+@pytest.mark.slow
+def test_engines_and_ablation_are_refused_for_a_described_robot_before_any_work(tmp_path):
+    gait = tmp_path / "g.json"
+    gait.write_text(json.dumps(_bezier_rabbit()))
+    for extra, message in ((["--engine", "drake"], "--engine: drake: a described robot walks on MuJoCo only"),
+                           (["--ablation"], "--ablation: not available for a described robot")):
+        proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(tmp_path / "run"), *extra],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+        assert not (tmp_path / "run").exists()
+
+
+def test_the_shipped_gait_file_asks_for_scripts_rabbits_design():
+    """gaits/rabbit.json and scripts/rabbit.py (docs/numbers/rabbit.json) design the same gait:
+    the same target, start and gains (the run's metrics, docs/numbers/rabbit.metrics.json, then
+    have the stored gait's coefficients: tests/test_docs_numbers.py holds the page to both)."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import rabbit as script
+
+    spec = parse_any((ROOT / "gaits" / "rabbit.json").read_text(), ROOT / "gaits" / "rabbit.json")
+    o = spec.gait.data
+    t = script.TARGET
+    assert (o.speed, o.step_length, o.mu, o.min_normal_force, o.clearance) == (t.speed, t.step_length, t.mu, t.min_normal_force,
+                                                                              t.clearance)
+    assert o.pose == script.START_POSE and o.mid_step == {3: script.SWING_KNEE_BUMP} and o.degree == 5
+    assert spec.controller.epsilon == script.GAINS_EPS and spec.footstrikes == script.FOOTSTRIKES
+    assert spec.mujoco.control_dt == script.CONTROL_DT
+    stored = json.loads((ROOT / "docs" / "numbers" / "rabbit.metrics.json").read_text())
+    assert np.allclose(stored["gait"]["alpha"], STORED["gait"]["alpha"], atol=1e-9, rtol=0)
