@@ -225,7 +225,7 @@ def filmstrip(robot, walk) -> None:
         ax.set_title(f"t = {t:.3f} s", fontsize=9)
         ax.axis("off")
     stance = (len(walk.footstrikes) - 1) % 2  # after footstrike k, side k % 2 stands (side 0, leg a, red, before the first)
-    fig.suptitle(f"RABBIT on MuJoCo {walk.mujoco_version}: footstrike {len(walk.footstrikes) - 1} to {len(walk.footstrikes)}, "
+    fig.suptitle(f"RABBIT on MuJoCo {walk.engine_version}: footstrike {len(walk.footstrikes) - 1} to {len(walk.footstrikes)}, "
                  f"the {'red' if stance == 0 else 'blue'} leg in stance", fontsize=10)
     fig.tight_layout()
     fig.savefig(IMG / "rabbit_walk.png", dpi=100)

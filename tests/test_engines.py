@@ -360,3 +360,104 @@ def test_every_engine_builds_every_described_robot(engine, robot_name):
     bodies = len(robot.links) + sum(len(k.points) for k in robot.links)
     assert err["mass_matrix"] < 2 * POINT_INERTIA * bodies / robot.total_mass, err
     assert err["bias"] < BIAS_TOL, err
+
+
+# ---------------------------------------------------------------------------------------------
+# A described robot's walk on Drake and DART (engine.contact.robot_sims, engine.walk.robot_walker)
+
+
+def _described(name: str):
+    import json
+
+    from hzd_mj.hzd import robot_gait as rg, robot_zero_dynamics as rz
+    from hzd_mj.model import robot as rb
+    from hzd_mj.model.planar import model_of
+
+    robot = rb.load_robot(name)
+    model = model_of(robot)
+    g = json.loads((ROOT / "docs" / "numbers" / "rabbit.json").read_text())["gait"]
+    gait = rg.RobotGait(rg.outputs_of(model), g["theta_plus"], g["theta_minus"], np.array(g["alpha"]))
+    return model, rz.analyze(model, gait)
+
+
+def test_the_analytic_foot_tips_are_mujocos_sites():
+    """Drake's and DART's walks read the feet from the analytic model at the engine's state:
+    at random states they are MuJoCo's foot sites and site velocities."""
+    from hzd_mj.engine.contact.robot_sims import MujocoRobotSim, analytic_tips
+    from hzd_mj.engine.mujoco.robot_mjcf import RobotIndex
+    from hzd_mj.model import robot as rb
+    from hzd_mj.model.planar import model_of
+
+    for name in ("rabbit", "biped3"):
+        robot = rb.load_robot(name)
+        model, sim = model_of(robot), MujocoRobotSim(robot, PRESETS["validation"])
+        rng = np.random.default_rng(3)
+        for _ in range(10):
+            n = len(robot.links) + 2
+            qpos, qvel = rng.normal(size=n) * 0.5, rng.normal(size=n)
+            sim.set_state(qpos, qvel)
+            pos, vel = analytic_tips(model, RobotIndex.of(robot), qpos, qvel)
+            assert np.max(np.abs(pos - sim.tips())) < 1e-12
+            for side in (0, 1):
+                assert abs(np.hypot(*vel[side]) - sim.tip_speed(side)) < 1e-11
+
+
+@pytest.mark.slow
+@needs["drake"]
+def test_drake_walks_rabbit_with_every_footstrike_on_the_impact_map():
+    """RABBIT (its armature as Drake's rotor inertia) on Drake's SAP at its defaults: 4 footstrikes,
+    each within the impact map's tolerance (measured with drake 1.51.1: 0.27 % each)."""
+    from hzd_mj.hzd.robot_walk import Gains
+    from hzd_mj.tolerances import IMPACT_TOLERANCE
+
+    model, zd = _described("rabbit")
+    w = api.walk_robot(model, zd, Gains.critically_damped(4, 0.05), 4, PRESETS["validation"], engine=DrakeSettings())
+    assert not w.fell and len(w.footstrikes) == 4 and w.engine == "drake"
+    assert all(f.velocity_error < IMPACT_TOLERANCE for f in w.footstrikes), [f.velocity_error for f in w.footstrikes]
+    assert api.robot_model_check(model, PRESETS["validation"], DrakeSettings())["mass_matrix"] < 1e-12
+
+
+@pytest.mark.slow
+@needs["dart"]
+def test_dart_walks_a_robot_without_armature_closer_to_the_impact_map_than_mujoco(tmp_path):
+    """RABBIT's links without armature (DART binds none) with RABBIT's gait: on DART's rigid LCP
+    every footstrike is nearer the rigid impact map than on MuJoCo's soft contact (measured:
+    0.06-0.11 % against 0.17 %, dartpy 6.20.0 and MuJoCo 4.2.0)."""
+    from hzd_mj.engine.contact.robot_builds import without_armature
+    from hzd_mj.hzd import robot_gait as rg, robot_zero_dynamics as rz
+    from hzd_mj.hzd.robot_walk import Gains
+    from hzd_mj.model.planar import model_of
+
+    rabbit, zd0 = _described("rabbit")
+    model = model_of(without_armature(rabbit.robot))
+    g = zd0.gait
+    zd = rz.analyze(model, rg.complete_impact_invariant(model, rg.outputs_of(model), g.theta_minus, g.alpha[:, 2:]))
+    assert zd.stable
+    gains = Gains.critically_damped(4, 0.05)
+    dart = api.walk_robot(model, zd, gains, 4, PRESETS["validation"], engine=DartSettings())
+    mj = api.walk_robot(model, zd, gains, 4, PRESETS["validation"])
+    assert len(dart.footstrikes) == len(mj.footstrikes) == 4
+    assert max(f.velocity_error for f in dart.footstrikes) < min(f.velocity_error for f in mj.footstrikes)
+    with pytest.raises(ValueError, match="binds no joint armature"):
+        api.robot_model_check(rabbit, PRESETS["validation"], DartSettings())
+
+
+@pytest.mark.slow
+@needs["drake"]
+def test_a_described_robots_run_on_drake_has_the_same_sections_under_drakes_name(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    gait = {"name": "rabbit_drake", "robot": "rabbit", "gait": {"bezier": json.loads((ROOT / "docs" / "numbers" / "rabbit.json").read_text())["gait"]},
+            "simulation": {"steps": 2, "poincare_epsilons": [0.05]}, "mujoco": {"steps": 3}}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(gait))
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(path), "--engine", "drake", "--out", str(tmp_path / "run"), "--quiet",
+                           "--no-video"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["mujoco"] is None and m["engine"]["name"] == "drake" and m["drake"]["footstrikes_completed"] == 3
+    assert {c["name"] for c in m["checks"]} >= {"drake walk completed", "drake model matches the analytic model", "footstrikes match the impact map"}
+    report = (tmp_path / "run" / "report.md").read_text()
+    assert "## Drake walk" in report and "physical walk on drake" in report

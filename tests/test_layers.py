@@ -189,11 +189,12 @@ def test_the_walk_lives_in_one_module():
     chain of its first rung, a model without contact that cannot walk; engine.contact.contact_sim steps
     MuJoCo one physics step at a time for the drop tests, as Drake and DART are stepped;
     engine.walk.robot_walker is a described robot's walk, the second walk loop until the walker
-    takes any robot: docs/architecture.md names it so, and docs/robots.md says what it lacks.)"""
+    takes any robot, and engine.contact.robot_sims steps it on MuJoCo one physics step at a time,
+    as on Drake and DART: docs/architecture.md names them so, and docs/robots.md says what they lack.)"""
     for m, path in MODULES.items():
         if m in ("hzd_mj.engine.walk.walker", "hzd_mj.engine.mujoco.steppers", "hzd_mj.engine.experiments.analysis", "hzd_mj.engine.contact.model_check",
                  "hzd_mj.engine.mujoco.mjcf", "hzd_mj.engine.experiments.ladder", "hzd_mj.engine.contact.contact_sim",
-                 "hzd_mj.engine.walk.robot_walker"):
+                 "hzd_mj.engine.walk.robot_walker", "hzd_mj.engine.contact.robot_sims"):
             continue
         assert "mj_step(" not in path.read_text(), f"{m} steps MuJoCo itself"
 

@@ -105,10 +105,13 @@ def test_every_shipped_described_robot_run_reads_back_and_validates(path):
     shipped = json.loads((schema.SCHEMA_DIR / "robot_metrics.schema.json").read_text())
     assert shipped == schema.robot_metrics_schema(), "regenerate: python -m hzd_mj.product.input.schema --write"
     data = json.loads(path.read_text())
-    assert RobotMetrics.from_dict(data, f"{path.name}: ").as_dict() == data
+    record = RobotMetrics.from_dict(data, f"{path.name}: ")
+    assert record.as_dict() == data
     jsonschema.Draft202012Validator(shipped).validate(data)
+    key = "mujoco" if data["mujoco"] is not None else data["engine"]["name"]  # the walk, under its engine's name
+    assert record.walk is (record.mujoco if key == "mujoco" else record.engine_walk)
     with pytest.raises(jsonschema.ValidationError):
-        jsonschema.Draft202012Validator(shipped).validate({**data, "mujoco": {**data["mujoco"], "footstrikes": [{"index": "1"}]}})
+        jsonschema.Draft202012Validator(shipped).validate({**data, key: {**data[key], "footstrikes": [{"index": "1"}]}})
 
 
 def test_a_walk_on_another_engine_is_under_its_name():

@@ -70,7 +70,9 @@ BAD = [
     ({"controller": {"kp": -1, "kd": 1}}, "controller.kp: gains must be positive"),
     ({"simulation": {"poincare_epsilons": [0.1, -1]}}, "simulation.poincare_epsilons"),
     ({"simulation": {"guard": "phase"}}, "simulation.guard: unknown key"),
-    ({"engine": {"name": "drake"}}, "engine: a described robot walks on MuJoCo only"),
+    ({"engine": {"name": "dart"}}, "engine: DART (dartpy 6.20) binds no joint armature, and rabbit's joints have one"),
+    ({"engine": {"name": "drake", "solver": "continuous"}}, "engine: a described robot walks on Drake's discrete plant"),
+    ({"engine": {"name": "drake"}, "mujoco": {"old_foot_frictionless": True}}, "mujoco.old_foot_frictionless: MuJoCo's switch, not Drake's"),
     ({"mujoco": {"coarse_timestep": 1e-4}}, "mujoco.coarse_timestep: not available for a described robot"),
     ({"mujoco": {"preset": "validaton"}}, "mujoco.preset"),
     ({"render": {"ghost": True}}, "render.ghost: not available for a described robot"),
@@ -112,9 +114,11 @@ def test_the_described_robot_gait_schema_is_generated_and_accepts_the_shipped_fi
     v = jsonschema.Draft202012Validator(shipped)
     assert not list(v.iter_errors(RABBIT_GAIT))
     assert not list(v.iter_errors(_bezier_rabbit()))
-    for edit, _ in BAD[:4] + BAD[-4:-1]:  # structural errors: the schema refuses them too
-        if "robot" not in edit:
-            assert list(v.iter_errors({**_bezier_rabbit(), **edit})), edit
+    structural = [e for e, m in BAD if m.split(":")[0] in ("model", "gait", "simulation.guard", "mujoco.coarse_timestep", "mujoco.preset",
+                                                          "render.ghost") and "bezier" not in str(e) and "optimize" not in str(e)]
+    assert len(structural) >= 5
+    for edit in structural:  # structural errors: the schema refuses them too
+        assert list(v.iter_errors({**_bezier_rabbit(), **edit})), edit
 
 
 # ---------------------------------------------------------------------------------------------
@@ -244,10 +248,10 @@ def test_compare_and_replay_refuse_a_described_robots_run_in_one_line(rabbit_run
 
 
 @pytest.mark.slow
-def test_engines_and_ablation_are_refused_for_a_described_robot_before_any_work(tmp_path):
+def test_dart_on_rabbit_and_ablation_are_refused_before_any_work(tmp_path):
     gait = tmp_path / "g.json"
     gait.write_text(json.dumps(_bezier_rabbit()))
-    for extra, message in ((["--engine", "drake"], "--engine: drake: a described robot walks on MuJoCo only"),
+    for extra, message in ((["--engine", "dart"], "--engine dart: DART (dartpy 6.20) binds no joint armature"),
                            (["--ablation"], "--ablation: not available for a described robot")):
         proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(tmp_path / "run"), *extra],
                               capture_output=True, text=True, timeout=120)

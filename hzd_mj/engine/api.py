@@ -597,25 +597,33 @@ def robot_mjcf(robot, settings: MujocoSettings) -> str:
     return robot_xml(robot, settings=settings)
 
 
-def robot_model_check(model, settings: MujocoSettings) -> dict[str, float]:
-    """MuJoCo's mass matrix and bias forces of the robot's MJCF (feet of ``settings.foot_radius``)
-    against the analytic model on random states: ``{"mass_matrix", "bias", "samples"}``, max
-    relative errors (``robot_builds.consistency``).
+def robot_model_check(model, settings: MujocoSettings, engine: EngineSettings | None = None) -> dict[str, float]:
+    """The walking engine's mass matrix and bias forces of the robot (MuJoCo's MJCF with feet of
+    ``settings.foot_radius``, or ``engine``'s build: Drake's, DART's) against the analytic model on
+    random states: ``{"mass_matrix", "bias", "samples"}``, max relative errors
+    (``robot_builds.consistency``).
 
     Args:
       model: the analytic model (``model.planar.PlanarModel``).
       settings: the run's MuJoCo settings.
+      engine: ``DrakeSettings`` or ``DartSettings`` for a walk on that engine, or None (MuJoCo).
     """
-    from .contact.robot_builds import consistency, mujoco_dynamics
+    from .contact import robot_builds
     from .mujoco.robot_mjcf import with_foot_radius
 
-    return consistency(model, mujoco_dynamics(with_foot_radius(model.robot, settings.foot_radius)))
+    name = "mujoco" if engine is None else registry.engine_of(engine).name
+    robot = with_foot_radius(model.robot, settings.foot_radius if engine is None else engine.foot_radius)
+    dynamics = {"mujoco": robot_builds.mujoco_dynamics, "drake": robot_builds.drake_dynamics, "dart": robot_builds.dart_dynamics}[name]
+    return robot_builds.consistency(model, dynamics(robot))
 
 
 def walk_robot(model, zd, gains, steps: int, settings: MujocoSettings, *, max_step_time: float = 3.0,
-               frame_dt: float | None = None, progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
-    """A described robot's walk on MuJoCo under the HZD law, every footstrike against the rigid
-    impact map (``robot_walker.walk_on_mujoco``).
+               frame_dt: float | None = None, progress: Callable[[int, int], None] | None = None,
+               engine: EngineSettings | None = None) -> RobotMujocoWalk:
+    """A described robot's walk under the HZD law, every footstrike against the rigid impact map
+    (``robot_walker.walk_robot``): on MuJoCo (``settings``), or on ``engine`` (Drake, DART) at the
+    run's control period (``walk_settings``), a footstrike's transient capped as the three-link
+    walk caps it (``walker.transient_cap``).
 
     Args:
       model: the analytic model (``model.planar.PlanarModel``).
@@ -626,8 +634,15 @@ def walk_robot(model, zd, gains, steps: int, settings: MujocoSettings, *, max_st
       max_step_time: a step longer than this [s] is a fall.
       frame_dt: MuJoCo's qpos every this long [s] too (for the video), or None.
       progress: called ``(k, steps)`` after each footstrike.
+      engine: ``DrakeSettings`` or ``DartSettings``, or None (MuJoCo).
     """
-    from .walk.robot_walker import walk_on_mujoco
+    from .contact.robot_sims import robot_sim
+    from .walk.robot_walker import walk_on_mujoco, walk_robot as _walk
+    from .walk.walker import transient_cap
 
-    return walk_on_mujoco(model, zd, gains, steps, max_step_time=max_step_time, settings=settings, frame_dt=frame_dt,
-                          progress=progress)
+    if engine is None:
+        return walk_on_mujoco(model, zd, gains, steps, max_step_time=max_step_time, settings=settings, frame_dt=frame_dt,
+                              progress=progress)
+    run = walk_settings(settings, engine, registry.engine_of(engine).name)
+    return _walk(model, zd, gains, steps, robot_sim(model, run, engine), run.control_dt, transient_cap(run, engine.timestep),
+                 max_step_time, frame_dt=frame_dt, progress=progress)

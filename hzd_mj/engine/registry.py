@@ -43,7 +43,7 @@ from ..errors import SpecError
 from ..jsonfile import kind_of, number
 from .settings import DART_SOLVERS, DRAKE_SOLVERS, DartSettings, DrakeSettings, MujocoSettings
 
-__all__ = ["COMMON_KEYS", "MUJOCO", "Capabilities", "Engine", "Setting", "engine_of", "get", "names", "register", "registered",
+__all__ = ["COMMON_KEYS", "MUJOCO", "Capabilities", "Engine", "Setting", "described_robot_problem", "engine_of", "get", "names", "register", "registered",
            "section_of", "sweep_axes"]
 
 SETTING_KINDS = ("positive", "nonnegative", "fraction", "open_fraction", "flag", "choice")
@@ -367,3 +367,20 @@ DART = register(Engine(
     ladder="the pinned rung is MuJoCo's pinned chain (no contact); the contact stance, the footstrike and the walk on DART",
     doc="DART: rigid contact as a boxed LCP (pip install -e '.[dart]')",
 ))
+
+
+def described_robot_problem(robot: Any, engine: Any) -> str | None:
+    """Why the engine of ``engine`` (its settings record; None: MuJoCo) cannot walk the described
+    robot ``robot`` (``model.robot.Robot``), in one line, or None."""
+    if engine is None:
+        return None
+    name = engine_of(engine).name
+    if name not in ("drake", "dart"):
+        return f"a described robot walks on MuJoCo, Drake or DART, not on {name}"
+    if name == "dart" and any(j.armature for j in robot.joints):
+        heavy = next(j for j in robot.joints if j.armature)
+        return (f"DART (dartpy 6.20) binds no joint armature, and {robot.name}'s joints have one ({heavy.name}: {heavy.armature:g} kg m^2, "
+                "the motors' reflected rotor inertia); DART cannot build this robot (docs/robots.md: 'Engines')")
+    if name == "drake" and getattr(engine, "solver", None) == "continuous":
+        return "a described robot walks on Drake's discrete plant (engine.solver sap, tamsi, lagged or similar), not the continuous one"
+    return None

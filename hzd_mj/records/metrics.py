@@ -31,7 +31,7 @@ __all__ = [
     "LadderFootstrike", "LadderStance", "LadderWalk", "Metrics", "Model", "ModelConsistency", "MujocoContact", "Optimization", "PoincareFixedPoint",
     "SlowmoVideo", "Skipped", "Simulation", "Stance", "Start", "TwoContactModes", "Video", "WalkSection", "WalkSettings",
     "WalkSummary", "WalkVideo", "ZeroDynamics", "HipTorques", "BudgetContributions", "BudgetGains", "ImpactRatioSplit",
-    "metrics_schema",
+    "engine_walk_in", "engine_walk_out", "metrics_schema",
 ]
 
 Num = float | None
@@ -753,30 +753,41 @@ class Metrics(Record):
 
     def as_dict(self) -> dict:
         """metrics.json: the engine's walk under its name, in the writer's order."""
-        out = super().as_dict()
-        walk = out.pop("engine_walk", None)
-        if walk is not None:
-            ordered = {}
-            for k, v in out.items():
-                ordered[k] = v
-                if k == "mujoco":
-                    ordered[self.engine.name] = walk
-            out = ordered
-        return out
+        return engine_walk_out(super().as_dict(), self.engine)
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "", path: str = "") -> Metrics:
         """metrics.json read back (the engine's walk from under its name)."""
-        if isinstance(data, dict) and isinstance(data.get("engine"), dict) and isinstance(data["engine"].get("name"), str):
-            name = data["engine"]["name"]
-            if name in ("mujoco", "engine_walk") or name in cls.keys():
-                raise RecordError(f"{where}engine.name: {name!r} cannot name the walk's section")
-            data = dict(data)
-            if name in data:
-                data["engine_walk"] = data.pop(name)
-        elif isinstance(data, dict) and "engine_walk" in data:
-            raise RecordError(f"{where}engine_walk: a key Metrics does not have")
-        return super().from_dict(data, where, path)
+        return super().from_dict(engine_walk_in(cls, data, where), where, path)
+
+
+def engine_walk_out(out: dict, engine: Any) -> dict:
+    """A run record's dict with its ``engine_walk`` under the engine's name, right after
+    ``mujoco`` (where the run writes it): a metrics.json's layout for a walk on another engine."""
+    walk = out.pop("engine_walk", None)
+    if walk is None:
+        return out
+    ordered = {}
+    for k, v in out.items():
+        ordered[k] = v
+        if k == "mujoco":
+            ordered[engine.name] = walk
+    return ordered
+
+
+def engine_walk_in(cls: type[Record], data: Any, where: str) -> Any:
+    """Decoded metrics.json with the walk on another engine (under ``engine.name``) moved to
+    ``engine_walk``, the field of ``cls`` that holds it; a name that cannot name it is one line."""
+    if isinstance(data, dict) and isinstance(data.get("engine"), dict) and isinstance(data["engine"].get("name"), str):
+        name = data["engine"]["name"]
+        if name in ("mujoco", "engine_walk") or name in cls.keys():
+            raise RecordError(f"{where}engine.name: {name!r} cannot name the walk's section")
+        data = dict(data)
+        if name in data:
+            data["engine_walk"] = data.pop(name)
+    elif isinstance(data, dict) and "engine_walk" in data:
+        raise RecordError(f"{where}engine_walk: a key {cls.__name__} does not have")
+    return data
 
 
 def metrics_schema(engine_names: tuple[str, ...] = ()) -> dict:

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from .base import Record, doc
-from .metrics import Check, Environment, Skipped
+from .base import ABSENT
+from .metrics import Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
 
 __all__ = [
     "RobotAnalytic", "RobotController", "RobotConverged", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
@@ -237,16 +238,36 @@ class RobotMetrics(Record):
     zero_dynamics: RobotZeroDynamicsRecord = doc("")
     orbit: RobotOrbit | None = doc("null without a periodic orbit")
     analytic: RobotAnalytic | Skipped = doc("")
-    mujoco: RobotWalkSection | Skipped | None = doc("null with --no-mujoco")
+    engine: EngineRecord = doc("only for a walk on another engine than MuJoCo", optional=True)
+    mujoco: RobotWalkSection | Skipped | None = doc("the walk on MuJoCo; null with --no-mujoco or on another engine")
+    engine_walk: RobotWalkSection | Skipped = doc("the walk on another engine: the key is engine.name", optional=True)
     video: RobotVideo | Skipped | None = doc("")
     checks: tuple[Check, ...] = doc("")
     stage_wall_time_s: dict[str, float] = doc("wall time of each stage", "s")
     environment: Environment = doc("")
 
+    @property
+    def walk(self) -> RobotWalkSection | Skipped | None:
+        """The physical walk's section, whichever engine walked."""
+        return self.engine_walk if self.engine_walk is not ABSENT else self.mujoco
 
-def robot_metrics_schema() -> dict:
-    """The JSON Schema of a described robot's metrics.json (draft 2020-12), from its records."""
+    def as_dict(self) -> dict:
+        """metrics.json: the engine's walk under its name, in the writer's order."""
+        return engine_walk_out(super().as_dict(), self.engine)
+
+    @classmethod
+    def from_dict(cls, data: Any, where: str = "", path: str = "") -> RobotMetrics:
+        """metrics.json read back (the engine's walk from under its name)."""
+        return super().from_dict(engine_walk_in(cls, data, where), where, path)
+
+
+def robot_metrics_schema(engine_names: tuple[str, ...] = ()) -> dict:
+    """The JSON Schema of a described robot's metrics.json (draft 2020-12), from its records; the
+    walk of each of ``engine_names`` (the registered engines other than MuJoCo) under its name."""
     defs = {r.__name__: r.schema() for r in RobotMetrics.nested()}
     top = defs.pop("RobotMetrics")
+    walk = top["properties"].pop("engine_walk")
+    for name in engine_names:
+        top["properties"][name] = {**walk, "description": f"the walk on {name} (engine.name)"}
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": "hzd_mj/robot_metrics.schema.json",
             "title": "hzd_mj run folder of a described robot: metrics.json", **top, "$defs": defs}

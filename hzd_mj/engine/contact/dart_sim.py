@@ -22,7 +22,7 @@ from ...model.params import BipedParams
 from ..mujoco.mjcf import POINT_INERTIA
 from ..settings import DartSettings
 
-__all__ = ["DartSim", "available", "version"]
+__all__ = ["DartSim", "available", "floor", "place_shape", "version"]
 
 INSTALL = "pip install -e '.[dart]' (dartpy 6.20)"
 
@@ -43,6 +43,27 @@ def version() -> str:
     return f"dartpy {dist_version('dartpy')}"
 
 
+def place_shape(shape_node, z: float, settings: DartSettings) -> None:
+    """A collision shape ``z`` [m] along its body's z axis, with the settings' friction and restitution."""
+    import dartpy as dart
+
+    tf = dart.math.Isometry3()
+    tf.set_translation([0.0, 0.0, z])
+    shape_node.setRelativeTransform(tf)
+    shape_node.createCollisionAspect()
+    shape_node.createDynamicsAspect()
+    shape_node.getDynamicsAspect().setFrictionCoeff(settings.friction)
+    shape_node.getDynamicsAspect().setRestitutionCoeff(settings.restitution)
+
+
+def floor(dart, settings: DartSettings):
+    """The floor: a welded 1 m thick box with its top at z = 0, in a skeleton of its own."""
+    ground = dart.dynamics.Skeleton("ground")
+    _, body = ground.createWeldJointAndBodyNodePair(None)
+    place_shape(body.createShapeNode(dart.dynamics.BoxShape([100.0, 100.0, 1.0])), -0.5, settings)
+    return ground
+
+
 class DartSim:
     """``ContactSim`` on DART (Dantzig boxed LCP, restitution and split impulse as set)."""
 
@@ -61,13 +82,7 @@ class DartSim:
         world.getConstraintSolver().setSplitImpulseEnabled(settings.split_impulse)
 
         def placed(shape_node, z: float) -> None:
-            tf = dart.math.Isometry3()
-            tf.set_translation([0.0, 0.0, z])
-            shape_node.setRelativeTransform(tf)
-            shape_node.createCollisionAspect()
-            shape_node.createDynamicsAspect()
-            shape_node.getDynamicsAspect().setFrictionCoeff(settings.friction)
-            shape_node.getDynamicsAspect().setRestitutionCoeff(settings.restitution)
+            place_shape(shape_node, z, settings)
 
         sk = dart.dynamics.Skeleton("biped")
         jp = dart.dynamics.PlanarJointProperties()
@@ -95,10 +110,7 @@ class DartSim:
             placed(foot, -(params.r - settings.foot_radius))
             self._feet.append(foot)
         world.addSkeleton(sk)
-        ground = dart.dynamics.Skeleton("ground")
-        _, floor = ground.createWeldJointAndBodyNodePair(None)
-        placed(floor.createShapeNode(dart.dynamics.BoxShape([100.0, 100.0, 1.0])), -0.5)
-        world.addSkeleton(ground)
+        world.addSkeleton(floor(dart, settings))
         self.world, self.skeleton = world, sk
         self._tau = np.zeros(2)
         self._enabled = [True, True]

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import logging
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -24,7 +26,7 @@ from ...model.params import BipedParams
 from ..mujoco.mjcf import build_spec
 from ..settings import DrakeSettings, MujocoSettings
 
-__all__ = ["DrakeSim", "available", "version"]
+__all__ = ["DrakeSim", "available", "contact_materials", "quiet_drake", "version"]
 
 INSTALL = "pip install -e '.[drake]' (drake 1.51.1, the last release for Python 3.11)"
 
@@ -55,24 +57,45 @@ def run_xml(params: BipedParams, settings: DrakeSettings) -> str:
     return re.sub(r'(<default class="foot">\s*<geom )', rf'\1friction="{mu}" ', xml)  # the feet's class
 
 
+@contextmanager
+def quiet_drake() -> Iterator[None]:
+    """Drake's log at errors only while a plant is built: its one warning, that a half space takes
+    no part in deformable contact (none is used), says nothing about these walks."""
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        drake_log.setLevel(level)
+
+
+def contact_materials(plant, scene_graph, settings: DrakeSettings) -> None:
+    """Give every proximity geometry of a plant (not finalized) the settings' point-contact
+    stiffness, dissipation, friction and SAP relaxation time (None: Drake's defaults)."""
+    from pydrake.all import CoulombFriction, ProximityProperties, Role, RoleAssign
+    from pydrake.geometry import AddContactMaterial
+
+    for gid in scene_graph.model_inspector().GetAllGeometryIds(Role.kProximity):
+        props = ProximityProperties()
+        AddContactMaterial(dissipation=settings.dissipation, point_stiffness=settings.stiffness,
+                           friction=CoulombFriction(settings.friction, settings.friction), properties=props)
+        if settings.relaxation_time is not None:
+            props.AddProperty("material", "relaxation_time", float(settings.relaxation_time))
+        scene_graph.AssignRole(plant.get_source_id(), gid, props, RoleAssign.kReplace)
+
+
 class DrakeSim:
     """``ContactSim`` on Drake: a discrete MultibodyPlant (``settings.solver``, point contact)."""
 
     engine = "drake"
 
     def __init__(self, params: BipedParams, settings: DrakeSettings) -> None:
-        drake_log = logging.getLogger("drake")
-        level = drake_log.level
-        drake_log.setLevel(logging.ERROR)  # its one warning: a half space takes no part in deformable contact (none is used)
-        try:
+        with quiet_drake():
             self._build(params, settings)
-        finally:
-            drake_log.setLevel(level)
 
     def _build(self, params: BipedParams, settings: DrakeSettings) -> None:
-        from pydrake.all import (AddMultibodyPlant, CoulombFriction, DiagramBuilder, MultibodyPlantConfig, Parser, ProximityProperties,
-                                 Role, RoleAssign, Simulator)
-        from pydrake.geometry import AddContactMaterial
+        from pydrake.all import AddMultibodyPlant, DiagramBuilder, MultibodyPlantConfig, Parser, Simulator
 
         self.version = version()
         self.timestep = settings.timestep
@@ -83,19 +106,12 @@ class DrakeSim:
                   MultibodyPlantConfig(time_step=settings.timestep, discrete_contact_approximation=settings.solver, contact_model="point"))
         plant, scene_graph = AddMultibodyPlant(config, builder)
         Parser(plant).AddModelsFromString(run_xml(params, settings), "xml")
-        inspector = scene_graph.model_inspector()
         self._feet = []
         for leg in ("a", "b"):
             body = plant.GetBodyByName(f"leg_{leg}")
             self._feet.append(body.index())
         self._scene_graph = scene_graph
-        for gid in inspector.GetAllGeometryIds(Role.kProximity):
-            props = ProximityProperties()
-            AddContactMaterial(dissipation=settings.dissipation, point_stiffness=settings.stiffness,
-                               friction=CoulombFriction(settings.friction, settings.friction), properties=props)
-            if settings.relaxation_time is not None:
-                props.AddProperty("material", "relaxation_time", float(settings.relaxation_time))
-            scene_graph.AssignRole(plant.get_source_id(), gid, props, RoleAssign.kReplace)
+        contact_materials(plant, scene_graph, settings)
         plant.Finalize()
         from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 

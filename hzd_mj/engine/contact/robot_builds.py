@@ -29,7 +29,8 @@ from ...model.planar import PlanarModel
 from ...model.robot import Robot
 from ..mujoco import robot_mjcf as rm
 
-__all__ = ["Dynamics", "consistency", "dart_dynamics", "drake_dynamics", "mujoco_dynamics", "without_armature"]
+__all__ = ["Dynamics", "consistency", "dart_dynamics", "dart_skeleton", "drake_dynamics", "drake_order", "drake_parse", "mujoco_dynamics",
+           "without_armature"]
 
 Dynamics = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 """(qpos, qvel) -> (M, C dq + G), all in ``RobotIndex.names``'s order."""
@@ -54,27 +55,40 @@ def mujoco_dynamics(robot: Robot) -> Dynamics:
     return dyn
 
 
-def drake_dynamics(robot: Robot) -> Dynamics:
-    """Drake's MultibodyPlant of the robot's MJCF (module docstring)."""
-    from pydrake.all import AddMultibodyPlant, DiagramBuilder, MultibodyPlantConfig, Parser
+def drake_parse(plant, robot: Robot, xml: str) -> None:
+    """Add the robot's MJCF ``xml`` to a Drake ``plant`` (not finalized), its parser's notes on
+    the elements Drake does not read silenced, and check that each motor's rotor inertia is the
+    description's armature (module docstring)."""
+    from pydrake.all import Parser
 
     log = logging.getLogger("drake")
     level = log.level
     log.setLevel(logging.ERROR)  # the parser's notes on the MJCF elements Drake does not read (sites, sensors, visuals)
     try:
-        plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), DiagramBuilder())
-        Parser(plant).AddModelsFromString(rm.robot_xml(robot), "xml")
-        for j in robot.joints:  # the armature arrives as each motor's rotor inertia, at gear ratio 1
-            motor = plant.GetJointActuatorByName(f"{j.name}_motor") if j.actuated else None
-            if motor is not None and (motor.default_rotor_inertia() != j.armature or motor.default_gear_ratio() != 1.0):
-                raise RuntimeError(f"drake_dynamics: {j.name}'s motor has rotor inertia {motor.default_rotor_inertia()} at gear "
-                                   f"{motor.default_gear_ratio()}, not the description's armature {j.armature}")
-        plant.Finalize()
+        Parser(plant).AddModelsFromString(xml, "xml")
     finally:
         log.setLevel(level)
-    index = rm.RobotIndex.of(robot)
-    order = [plant.GetJointByName(name).position_start() for name in index.names]
-    vorder = [plant.GetJointByName(name).velocity_start() for name in index.names]
+    for j in robot.joints:  # the armature arrives as each motor's rotor inertia, at gear ratio 1
+        motor = plant.GetJointActuatorByName(f"{j.name}_motor") if j.actuated else None
+        if motor is not None and (motor.default_rotor_inertia() != j.armature or motor.default_gear_ratio() != 1.0):
+            raise RuntimeError(f"drake: {j.name}'s motor has rotor inertia {motor.default_rotor_inertia()} at gear "
+                               f"{motor.default_gear_ratio()}, not the description's armature {j.armature}")
+
+
+def drake_order(plant, robot: Robot) -> tuple[list[int], list[int]]:
+    """Where a Drake plant keeps ``RobotIndex.names``'s positions and velocities."""
+    names = rm.RobotIndex.of(robot).names
+    return ([plant.GetJointByName(n).position_start() for n in names], [plant.GetJointByName(n).velocity_start() for n in names])
+
+
+def drake_dynamics(robot: Robot) -> Dynamics:
+    """Drake's MultibodyPlant of the robot's MJCF (module docstring)."""
+    from pydrake.all import AddMultibodyPlant, DiagramBuilder, MultibodyPlantConfig
+
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), DiagramBuilder())
+    drake_parse(plant, robot, rm.robot_xml(robot))
+    plant.Finalize()
+    order, vorder = drake_order(plant, robot)
     ctx = plant.CreateDefaultContext()
 
     def dyn(qpos, qvel):
@@ -89,8 +103,10 @@ def drake_dynamics(robot: Robot) -> Dynamics:
     return dyn
 
 
-def dart_dynamics(robot: Robot) -> Dynamics:
-    """DART's skeleton built from the description (module docstring)."""
+def dart_skeleton(robot: Robot):
+    """DART's world and skeleton of the robot, built from its description (module docstring):
+    ``(world, skeleton, bodies by link name, order)``, ``order`` where the skeleton keeps
+    ``RobotIndex.names``'s coordinates. Raises ``ValueError`` for a robot with armature."""
     import dartpy as dart
 
     if any(j.armature for j in robot.joints):
@@ -135,6 +151,12 @@ def dart_dynamics(robot: Robot) -> Dynamics:
     names = [sk.getDof(i).getName() for i in range(sk.getNumDofs())]
     # the planar root's three coordinates first (x, z, pitch), then each link's joint in link order
     order = [0, 1, 2] + [names.index(next(n for n in names if n.startswith(j))) for j in index.names[3:]]
+    return world, sk, bodies, order
+
+
+def dart_dynamics(robot: Robot) -> Dynamics:
+    """DART's skeleton built from the description (module docstring)."""
+    _world, sk, _bodies, order = dart_skeleton(robot)
 
     def dyn(qpos, qvel):
         q, v = np.zeros(sk.getNumDofs()), np.zeros(sk.getNumDofs())

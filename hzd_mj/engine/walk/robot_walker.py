@@ -31,18 +31,18 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from ...hzd.robot_walk import Gains, fixed_point_state, torque
 from ...hzd.robot_zero_dynamics import RobotZeroDynamics
 from ...model.planar import PlanarModel
+from ..contact.robot_sims import MujocoRobotSim, RobotSim
 from ..mujoco import robot_mjcf as rm
 from ..settings import MujocoSettings
 from .footstrike import TRANSIENT_MAX_TIMECONSTS, TRANSIENT_MIN_S, TRANSIENT_SPEED_FRACTION
 
-__all__ = ["RobotFootstrike", "RobotMujocoWalk", "walk_on_mujoco"]
+__all__ = ["RobotFootstrike", "RobotMujocoWalk", "walk_on_mujoco", "walk_robot"]
 
 GUARD_PHASE = 0.5
 """The swing foot's contact comes back on past this phase."""
@@ -82,13 +82,16 @@ class RobotMujocoWalk:
     grazes: int
     """Dips of the disabled swing foot's site below the floor (the straight-legged mid-stance scuff)."""
     max_graze_depth_m: float
-    mujoco_version: str
+    engine_version: str
+    """The version of the engine that walked (``engine``)."""
     frames: tuple[tuple[float, np.ndarray], ...] = ()
     """(time, MuJoCo qpos) every ``frame_dt`` of the walk, when asked (for rendering)."""
     log: dict[str, np.ndarray] | None = None
     """At every control update: ``t`` [s], ``stance`` (0: the description's stance foot, 1: the
     other), ``q``, ``dq`` in the stance side's coordinates (the analytic model's), ``tau`` [N m]
     the law's torques in the stance side's roles, and ``theta`` the phase variable."""
+    engine: str = "mujoco"
+    """The engine that walked: "mujoco", "drake" or "dart"."""
 
 
 @dataclass
@@ -140,54 +143,47 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
     is written from it (``robot_mjcf.robot_xml``), and its control period and
     ``old_foot_frictionless`` are the walk's (the other arguments' values are then not used).
     ``progress(k, steps)`` is called after each footstrike."""
-    robot, gait = model.robot, zd.gait
+    robot = model.robot
     if settings is not None:
         control_dt, old_foot_frictionless = settings.control_dt, settings.old_foot_frictionless
-        mj = mujoco.MjModel.from_xml_string(rm.robot_xml(robot, settings=settings))
+        sim = MujocoRobotSim(robot, settings)
     else:
         xml_robot = robot if foot_radius is None else rm.with_foot_radius(robot, foot_radius)
-        mj = mujoco.MjModel.from_xml_string(rm.robot_xml(xml_robot, timestep, solref))
-    data = mujoco.MjData(mj)
+        sim = MujocoRobotSim(robot, xml=rm.robot_xml(xml_robot, timestep, solref))
+    return walk_robot(model, zd, gains, steps, sim, control_dt, TRANSIENT_MAX_TIMECONSTS * sim.solref_timeconst, max_step_time,
+                      frame_dt=frame_dt, old_foot_frictionless=old_foot_frictionless, progress=progress)
+
+
+def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, sim: RobotSim, control_dt: float,
+               transient_max_s: float, max_step_time: float = 3.0, *, frame_dt: float | None = None,
+               old_foot_frictionless: bool = False, progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
+    """``steps`` footstrikes of the gait ``zd.gait`` on any engine's ``sim``
+    (``engine.contact.robot_sims``; module docstring): the law every ``control_dt`` [s] (a whole
+    number of the sim's timesteps), a footstrike's transient at most ``transient_max_s`` [s]
+    after the first contact, a step longer than ``max_step_time`` [s] a fall; ``frame_dt``,
+    ``old_foot_frictionless`` and ``progress`` as ``walk_on_mujoco``'s."""
+    robot, gait = model.robot, zd.gait
     index = rm.RobotIndex.of(robot)
-    addr = index.addresses(mj)
-    h = float(mj.opt.timestep)
+    h = float(sim.timestep)
     per_tick = max(1, int(round(control_dt / h)))
     if abs(per_tick * h - control_dt) > 1e-9 * control_dt:
         raise ValueError(f"walk_on_mujoco: the control period {control_dt:g} s is not a whole number of timesteps {h:g} s")
-    tau_c = float(mj.geom_solref[mj.geom(robot.feet[0].name).id][0])
     # start: just after the impact of the periodic orbit, foot a (the description's stance side) on the floor
     q_minus, dq_minus = fixed_point_state(zd)
     imp = model.impact(q_minus, dq_minus)
     stance = 0
     qpos, qvel, _ = rm.mujoco_state(model, index, imp.q_plus, imp.dq_plus, stance)
-    data.qpos[addr], data.qvel[addr] = qpos, qvel
-    mujoco.mj_forward(mj, data)
-    feet = [robot.feet[0].name, robot.feet[1].name] if robot.feet[0].name == robot.stance else [robot.feet[1].name, robot.feet[0].name]
-    foot_geom = [mj.geom(f).id for f in feet]
-    foot_site = [mj.site(f"{f}_tip").id for f in feet]
-    floor = mj.geom("floor").id
-    # each role's actuator on each stance side: the role's link, or its swapped link
+    sim.set_state(qpos, qvel)
+    # each role's motor on each stance side (its index among robot.actuated): the role's link, or its swapped link
     role_links = [k.name for k in robot.links if k.joint is not None and k.joint.actuated]
-    motor = [[mj.actuator(f"{robot.link(name if side == 0 else robot.swapped(name)).joint.name}_motor").id  # type: ignore[union-attr]
+    joints = [j.name for j in robot.actuated]
+    motor = [[joints.index(robot.link(name if side == 0 else robot.swapped(name)).joint.name)  # type: ignore[union-attr]
               for name in role_links] for side in (0, 1)]
     hip0 = index.root_height
-    vel6 = np.zeros(6)
 
     def state(side: int):
-        return rm.robot_state(model, index, data.qpos[addr], data.qvel[addr], side)
-
-    def foot_contact(side_foot: int) -> tuple[bool, float]:
-        deepest = 0.0
-        found = False
-        for i in range(data.ncon):
-            c = data.contact[i]
-            if {c.geom1, c.geom2} == {foot_geom[side_foot], floor}:
-                found, deepest = True, max(deepest, -float(c.dist))
-        return found, deepest
-
-    def site_speed(side_foot: int) -> float:
-        mujoco.mj_objectVelocity(mj, data, mujoco.mjtObj.mjOBJ_SITE, foot_site[side_foot], vel6, 0)
-        return float(math.hypot(vel6[3], vel6[5]))
+        qp, qv = sim.state()
+        return rm.robot_state(model, index, qp, qv, side)
 
     strikes: list[RobotFootstrike] = []
     ticks: list[tuple[float, np.ndarray]] = []
@@ -195,15 +191,12 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
     strike_times: list[float] = []
     step_start = 0.0
     tau = np.zeros(len(role_links))
-    contype0, conaff0, condim0 = mj.geom_contype.copy(), mj.geom_conaffinity.copy(), mj.geom_condim.copy()
     enabled = [True, True]
     armed = False  # the swing foot's contact is back on, past the stance foot: its next contact is a footstrike
     grazes, graze_depth, was_below = 0, 0.0, False
 
     def enable(side_foot: int, on: bool) -> None:
-        g = foot_geom[side_foot]
-        mj.geom_contype[g], mj.geom_conaffinity[g] = (contype0[g], conaff0[g]) if on else (0, 0)
-        mj.geom_condim[g] = condim0[g]  # an old foot made frictionless gets its friction back once it lifts
+        sim.set_foot_enabled(side_foot, on)
         enabled[side_foot] = on
 
     k = 0
@@ -214,90 +207,92 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
         if k % per_tick == 0:
             q, dq = state(stance)
             tau = torque(model, gait, gains, q, dq)
-            for key, v in (("t", float(data.time)), ("stance", stance), ("q", q), ("dq", dq), ("tau", tau),
+            for key, v in (("t", sim.time), ("stance", stance), ("q", q), ("dq", dq), ("tau", tau),
                            ("theta", float(gait.theta_of(q)))):
                 log[key].append(v)
-            data.ctrl[:] = 0.0
-            data.ctrl[motor[stance]] = tau
-            ticks.append((float(data.time), data.ctrl.copy()))  # the physical motors' torques
+            physical = np.zeros(len(joints))
+            physical[motor[stance]] = tau
+            sim.set_torques(physical)
+            ticks.append((sim.time, physical))  # the physical motors' torques
         q_before, dq_before = state(stance)
-        pre = (float(data.time), q_before, dq_before, data.qpos.copy(), data.qvel.copy())
-        mujoco.mj_step(mj, data)
+        pre = (sim.time, q_before, dq_before, sim.snapshot())
+        sim.step()
         k += 1
-        if frame_dt is not None and float(data.time) >= len(frames) * frame_dt:
-            frames.append((float(data.time), data.qpos.copy()))
+        now = sim.time
+        if frame_dt is not None and now >= len(frames) * frame_dt:
+            frames.append((now, sim.frame()))
         swing = 1 - stance
         if pending is None:
             if enabled[swing]:
-                touching, _ = foot_contact(swing)
+                touching, _ = sim.foot_contact(swing)
                 if not touching and not armed:  # the old stance foot has let go: off until it is past the stance foot
                     enable(swing, False)
             else:
-                site, base = data.site_xpos[foot_site[swing]], data.site_xpos[foot_site[stance]]
-                below = bool(site[2] < 0.0)
+                tips = sim.tips()
+                site, base = tips[swing], tips[stance]
+                below = bool(site[1] < 0.0)
                 if below:
-                    graze_depth = max(graze_depth, -float(site[2]))
+                    graze_depth = max(graze_depth, -float(site[1]))
                 grazes += int(below and not was_below)
                 was_below = below
-                if gait.phase(gait.theta_of(state(stance)[0])) >= GUARD_PHASE and site[2] > 0.0 and site[0] > base[0]:
+                if gait.phase(gait.theta_of(state(stance)[0])) >= GUARD_PHASE and site[1] > 0.0 and site[0] > base[0]:
                     enable(swing, True)
                     armed = True
                 touching = False
             if enabled[swing] and armed and touching:
                 # the pre-impact state: the physics state before this step, in the old stance side's coordinates
-                t_pre, q_pre, dq_pre, qpos_pre, qvel_pre = pre
-                d_save = data.qpos.copy(), data.qvel.copy(), float(data.time)
-                data.qpos[:], data.qvel[:] = qpos_pre, qvel_pre
-                mujoco.mj_forward(mj, data)
-                approach = site_speed(swing)
-                data.qpos[:], data.qvel[:], data.time = d_save
-                mujoco.mj_forward(mj, data)
+                t_pre, q_pre, dq_pre, snap = pre
+                approach = sim.tip_speed_at(snap, swing)
                 strike_times.append(t_pre)
-                pending = _Open(t_pre, q_pre, dq_pre, approach, float(data.time))
+                pending = _Open(t_pre, q_pre, dq_pre, approach, now)
                 if old_foot_frictionless:
-                    mj.geom_condim[foot_geom[stance]] = 1  # the old stance foot: normal-only until it lifts
+                    sim.set_foot_frictionless(stance)  # the old stance foot: normal-only until it lifts
                 stance = swing  # the law now walks on the new foot; the old one keeps its contact until it lifts
                 armed = False
         else:
-            _, depth = foot_contact(stance)
+            _, depth = sim.foot_contact(stance)
             pending.peak = max(pending.peak, depth)
-            pending.old_steps += int(foot_contact(1 - stance)[0])
-            elapsed = float(data.time) - pending.t_contact
-            speed = site_speed(stance)
+            pending.old_steps += int(sim.foot_contact(1 - stance)[0])
+            elapsed = now - pending.t_contact
+            speed = sim.tip_speed(stance)
             prev = pending.last
-            pending.last = (float(data.time), speed)
+            pending.last = (now, speed)
             end, capped = None, False
             if elapsed >= TRANSIENT_MIN_S:
                 if prev is not None and speed > prev[1]:
                     end = prev[0]
                 elif speed <= TRANSIENT_SPEED_FRACTION * max(pending.approach, 1e-6):
-                    end = float(data.time)
-                elif elapsed >= TRANSIENT_MAX_TIMECONSTS * tau_c:
-                    end, capped = float(data.time), True
+                    end = now
+                elif elapsed >= transient_max_s:
+                    end, capped = now, True
             if end is not None:
                 ideal = model.impact(pending.q_pre, pending.dq_pre)
                 roles = [(t, ctrl[motor[stance]]) for t, ctrl in ticks]  # each tick's torques in the new stance side's roles
-                q_id, dq_id = _carry(model, ideal.q_plus, ideal.dq_plus, roles, pending.t_pre, float(data.time))
+                q_id, dq_id = _carry(model, ideal.q_plus, ideal.dq_plus, roles, pending.t_pre, now)
                 q_mj, _dq = state(stance)
                 _, _qv, T = rm.mujoco_state(model, index, q_mj, np.zeros(model.n), stance)
-                v_mj = np.linalg.solve(T, data.qvel[addr])  # (dq, stance foot velocity)
+                v_mj = np.linalg.solve(T, sim.state()[1])  # (dq, stance foot velocity)
                 v_id = np.concatenate([dq_id, [0.0, 0.0]])
                 de = model.extended_mass_matrix(q_mj)
                 dv = v_mj - v_id
                 err = math.sqrt(max(float(dv @ de @ dv), 0.0) / float(v_id @ de @ v_id))
-                strikes.append(RobotFootstrike(len(strikes) + 1, pending.t_pre, float(data.time), err, pending.approach, pending.peak,
+                strikes.append(RobotFootstrike(len(strikes) + 1, pending.t_pre, now, err, pending.approach, pending.peak,
                                                capped, pending.old_steps))
                 pending = None
-                step_start = float(data.time)
+                step_start = now
                 if progress is not None:
                     progress(len(strikes), steps)
-        root_z = float(data.qpos[addr[1]]) + hip0
+        qp, qv = sim.state()
+        if not (np.all(np.isfinite(qp)) and np.all(np.isfinite(qv))):
+            fell, reason = True, f"after {len(strikes)} footstrikes: the engine's state is not finite"
+            break
+        root_z = float(qp[1]) + hip0
         if root_z < HIP_MIN_FRACTION * hip0:
             fell, reason = True, f"after {len(strikes)} footstrikes: the hip dropped below {HIP_MIN_FRACTION:g} of its standing height"
             break
-        if float(data.time) - step_start > max_step_time and pending is None:
+        if now - step_start > max_step_time and pending is None:
             fell, reason = True, f"after {len(strikes)} footstrikes: a step longer than {max_step_time:g} s"
             break
     periods = tuple(float(b - a) for a, b in zip(strike_times, strike_times[1:]))
-    return RobotMujocoWalk(tuple(strikes), fell, reason, float(data.time), periods, grazes, graze_depth, mujoco.__version__,
-                           tuple(frames), {key: np.array(v, dtype=float) for key, v in log.items()})
+    return RobotMujocoWalk(tuple(strikes), fell, reason, sim.time, periods, grazes, graze_depth, sim.version.split(" ")[-1],
+                           tuple(frames), {key: np.array(v, dtype=float) for key, v in log.items()}, sim.engine)

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ...engine import registry
+
 __all__ = ["ROBOT_FIGURES", "transient_mask", "write_all"]
 
 ROBOT_FIGURES = ("robot_phase_portrait.png", "robot_joints.png", "robot_torques.png", "robot_footstrikes.png")
@@ -195,7 +197,7 @@ def write_all(out_dir: Path, model, zd, orbit, walk, mj_walk, footstrikes_reques
         a2.set_ylabel("period [ms]")
         a2.grid(alpha=0.3)
         a2.legend(fontsize=8)
-        fig.suptitle(f"{robot.name} on MuJoCo {mj_walk.mujoco_version}: footstrikes against the rigid impact map, periods against the orbit",
+        fig.suptitle(f"{robot.name} on {registry.get(mj_walk.engine).label} {mj_walk.engine_version}: footstrikes against the rigid impact map, periods against the orbit",
                      fontsize=10)
         fig.tight_layout()
         fig.savefig(out_dir / "robot_footstrikes.png", dpi=100)

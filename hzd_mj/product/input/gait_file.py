@@ -32,7 +32,7 @@ from ...jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers,
 from ...model.params import BipedParams
 from ..figures.render_settings import RenderSettings
 
-__all__ = ["resolved_gait_file", 
+__all__ = ["resolved_gait_file", "EngineChoice", 
     "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
     "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
     "at_section", "engine_keys", "engine_override", "load_spec", "parse_engine", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
@@ -87,8 +87,26 @@ class GaitSource:
     data: Any  # BezierGait | tuple (seed_f) | dict (step_length) | (GaitSource, OptimizeSpec)
 
 
+class EngineChoice:
+    """The engine a parsed gait file's physical walk runs on, from its ``engine`` field (the
+    engine's settings record, or None for MuJoCo): the three-link biped's ``RunSpec`` and a
+    described robot's ``robot_gait_file.RobotRunSpec`` alike."""
+
+    engine: EngineSettings | None
+
+    @property
+    def engine_entry(self) -> registry.Engine:
+        """The registered engine the physical walk runs on (``engine.registry``)."""
+        return registry.engine_of(self.engine)
+
+    @property
+    def engine_name(self) -> str:
+        """The engine the physical walk runs on: "mujoco", "drake", "dart", or another registered one."""
+        return self.engine_entry.name
+
+
 @dataclass(frozen=True)
-class RunSpec:
+class RunSpec(EngineChoice):
     """A whole gait file, validated (``parse_spec``).
 
     Attributes:
@@ -118,16 +136,6 @@ class RunSpec:
     render: RenderSettings = field(default_factory=RenderSettings)
     raw: dict = field(repr=False, default_factory=dict)
     engine: EngineSettings | None = None  # the walk on another registered engine (``engine``), or None: MuJoCo
-
-    @property
-    def engine_entry(self) -> registry.Engine:
-        """The registered engine the physical walk runs on (``engine.registry``)."""
-        return registry.engine_of(self.engine)
-
-    @property
-    def engine_name(self) -> str:
-        """The engine the physical walk runs on: "mujoco", "drake", "dart", or another registered one."""
-        return self.engine_entry.name
 
     @property
     def footstrikes(self) -> int:

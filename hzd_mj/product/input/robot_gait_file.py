@@ -17,9 +17,10 @@ robot file is the model):
   -1/epsilon), or ``kp`` [1/s^2] and ``kd`` [1/s], each one number or one per output;
 * ``simulation``: the analytic walk's ``steps``, ``max_step_time`` [s], and the gains
   ``poincare_epsilons`` [s] at which the full-order Poincaré map is linearized;
-* ``mujoco``, ``render``: as the three-link file's (``gait_file.parse_mujoco``), less the
-  settings the described robot's walker does not have (``UNSUPPORTED_MUJOCO``: named in a
-  one-line error).
+* ``mujoco``, ``engine``, ``render``: as the three-link file's (``gait_file.parse_mujoco``,
+  ``parse_engine``), less the settings the described robot's walker does not have
+  (``UNSUPPORTED_MUJOCO``: named in a one-line error); the engine Drake (its discrete plant) or
+  DART (for a robot without armature: dartpy binds none).
 
 Every failure is a one-line ``SpecError`` naming the field and the fix.
 """
@@ -33,18 +34,19 @@ from typing import Any
 
 import numpy as np
 
-from ...engine.settings import MujocoSettings
+from ...engine import registry
+from ...engine.settings import EngineSettings, MujocoSettings
 from ...errors import SpecError
 from ...jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers
 from ...model.robot import Robot, find_robot, load_robot
 from ..figures.render_settings import RenderSettings
-from .gait_file import RunSpec, parse_mujoco, parse_render, parse_text
+from .gait_file import EngineChoice, RunSpec, parse_engine, parse_mujoco, parse_render, parse_text
 
 __all__ = [
     "DEFAULT_EPSILON", "DEFAULT_POINCARE_EPSILONS", "ROBOT_BEZIER_KEYS", "ROBOT_CONTROLLER_KEYS", "ROBOT_GAIT_FORMS",
     "ROBOT_OPTIMIZE_KEYS", "ROBOT_SIMULATION_KEYS", "ROBOT_START_KEYS", "ROBOT_TOP_KEYS", "UNSUPPORTED_MUJOCO",
     "RobotControllerSpec", "RobotGaitSource", "RobotOptimizeSpec", "RobotRunSpec", "RobotSimulationSpec",
-    "is_described_robot", "parse_any", "parse_robot_spec",
+    "check_engine", "engine_override", "is_described_robot", "parse_any", "parse_robot_spec",
 ]
 
 ROBOT_TOP_KEYS = ("$schema", "name", "description", "robot", "gait", "controller", "simulation", "mujoco", "engine", "render")
@@ -118,7 +120,7 @@ class RobotSimulationSpec:
 
 
 @dataclass(frozen=True)
-class RobotRunSpec:
+class RobotRunSpec(EngineChoice):
     """A described robot's gait file, validated (``parse_robot_spec``); ``robot_source`` is the
     ``robot`` key as written (a shipped name or a path), ``robot_file`` the file it names."""
 
@@ -134,9 +136,8 @@ class RobotRunSpec:
     mujoco_steps: int | None = None
     render: RenderSettings = field(default_factory=RenderSettings)
     raw: dict = field(repr=False, default_factory=dict)
-    engine: Any = None
-    """Always None: a described robot walks on MuJoCo (docs/robots.md says why not yet Drake, DART)."""
-    engine_name: str = "mujoco"
+    engine: EngineSettings | None = None
+    """The engine of the physical walk (``engine``: ``DrakeSettings``, ``DartSettings``), or None for MuJoCo."""
 
     @property
     def footstrikes(self) -> int:
@@ -283,12 +284,12 @@ def parse_robot_spec(raw: dict, default_name: str = "run", base: Path | None = N
     robot = load_robot(source, base)
     if "gait" not in raw:
         raise SpecError('gait: missing; add e.g. "gait": {"bezier": {...}} (forms: ' + ", ".join(ROBOT_GAIT_FORMS) + ")")
-    if "engine" in raw:
-        raise SpecError("engine: a described robot walks on MuJoCo only in this version (docs/robots.md: 'Engines'); remove 'engine'")
     for key in UNSUPPORTED_MUJOCO:
         if isinstance(raw.get("mujoco"), dict) and key in raw["mujoco"]:
             raise SpecError(f"mujoco.{key}: not available for a described robot (its walker has no such setting); remove it")
     mujoco_settings, mujoco_steps = parse_mujoco(raw.get("mujoco", {}))
+    engine = parse_engine(raw["engine"], mujoco_settings) if "engine" in raw else None
+    check_engine(robot, engine, mujoco_settings, "engine")
     render = parse_render(raw.get("render", {}))
     for key in ("slowmo", "ghost", "forces", "slowmo_factor", "slowmo_strike"):
         if isinstance(raw.get("render"), dict) and raw["render"].get(key, False) not in (False, None):
@@ -297,7 +298,29 @@ def parse_robot_spec(raw: dict, default_name: str = "run", base: Path | None = N
         name=name, description=sec.string("description", ""), robot=robot, robot_source=source, robot_file=path,
         gait=parse_gait(raw["gait"], robot), controller=parse_controller(raw.get("controller", {}), robot),
         simulation=parse_simulation(raw.get("simulation", {})), mujoco=mujoco_settings, mujoco_steps=mujoco_steps,
-        render=render, raw=raw)
+        render=render, raw=raw, engine=engine)
+
+
+def check_engine(robot: Robot, engine: EngineSettings | None, mujoco: MujocoSettings, where: str) -> None:
+    """A ``SpecError`` (one line, naming ``where``) when ``engine`` cannot walk ``robot``: an
+    engine without a described-robot build, DART for a robot with armature, the MuJoCo-only
+    switches of the ``mujoco`` section with another engine."""
+    why = registry.described_robot_problem(robot, engine)
+    if why is not None:
+        raise SpecError(f"{where}: {why}")
+    if engine is not None and mujoco.old_foot_frictionless:
+        raise SpecError(f"mujoco.old_foot_frictionless: MuJoCo's switch, not {registry.engine_of(engine).label}'s; remove it or walk on MuJoCo")
+
+
+def engine_override(spec: RobotRunSpec, name: str) -> RobotRunSpec:
+    """``spec`` walked on engine ``name`` (``--engine``): the file's own settings when its
+    ``engine`` section names it, else that engine's defaults (with the run's friction and foot
+    radius). A ``SpecError`` naming ``--engine`` when that engine cannot walk the robot."""
+    if name == spec.engine_name:
+        return spec
+    engine = parse_engine({"name": name}, spec.mujoco)
+    check_engine(spec.robot, engine, spec.mujoco, f"--engine {name}")
+    return dataclasses.replace(spec, engine=engine)
 
 
 def parse_any(text: str, path: str | Path) -> RunSpec | RobotRunSpec:

@@ -290,7 +290,7 @@ def robot_gait_schema() -> dict:
             "poincare_epsilons": _doc(_numbers(min_items=1, item=POSITIVE), "[s] gains of the full-order Poincaré analysis"),
         }, doc="the analytic full-order walk"),
         "mujoco": mujoco,
-        "engine": _doc({"not": {}}, "not available for a described robot in this version"),
+        "engine": _doc(_engine(), "the engine of the physical walk: MuJoCo, Drake (its discrete plant) or DART (a robot without armature)"),
         "render": _section(gf.RENDER_KEYS, {
             "width": _int(64, 1280), "height": _int(64, 720), "fps": _int(1, 120), "duration_s": POSITIVE,
             "preset": {"enum": list(gf.RENDER_PRESETS)}, "slowmo": {"const": False},
@@ -314,7 +314,7 @@ def robot_metrics_schema() -> dict:
     """The JSON Schema of a described robot's run folder's metrics.json (``records.robot_metrics``)."""
     from ...records.robot_metrics import robot_metrics_schema as from_records
 
-    return from_records()
+    return from_records(tuple(n for n in registry.names() if registry.get(n).settings is not None))
 
 
 def schema_text(schema: dict) -> str:

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ...engine import registry
+from ...records.base import ABSENT
 from ...records.metrics import Check, Skipped
 from ...records.robot_metrics import RobotMetrics, RobotWalkSection
 from ...tolerances import IMPACT_TOLERANCE
@@ -23,6 +25,12 @@ FIGURE_CAPTIONS = {
     "robot_footstrikes.png": "Left: each footstrike's velocity error against the rigid impact map (kinetic-energy metric), with the "
                              "tolerance. Right: each step's period against the orbit's, with the converged period and its uncertainty.",
 }
+
+
+def _engine(m: RobotMetrics) -> tuple[str, str]:
+    """The walking engine's name and label ("mujoco", "MuJoCo")."""
+    name = "mujoco" if m.engine is ABSENT else m.engine.name
+    return name, registry.get(name).label if name in registry.names() else name
 
 
 def _unc(u: float | None) -> str:
@@ -59,24 +67,25 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
     st, why = _status(m.checks, "full-order Poincaré map's dominant eigenvalue is delta^2", "full-order map stable")
     dom = "" if isinstance(a, Skipped) else ", ".join(f"{p.dominant:.6g} at epsilon {p.epsilon:g} s" for p in a.poincare)
     out.append(Verdict(st, "Full-order Poincaré map", why or f"dominant eigenvalue {dom} (delta^2 = {zd.delta_zero_squared:.6g})"))
-    w = m.mujoco
+    w = m.walk
+    name, label = _engine(m)
     if isinstance(w, RobotWalkSection):
-        st, why = _status(m.checks, "mujoco model matches the analytic model")
-        out.append(Verdict(st, "MuJoCo model", why or f"mass matrix within {w.model_check.mass_matrix:.2g}, bias forces within "
+        st, why = _status(m.checks, f"{name} model matches the analytic model")
+        out.append(Verdict(st, f"{label} model", why or f"mass matrix within {w.model_check.mass_matrix:.2g}, bias forces within "
                            f"{w.model_check.bias:.2g} of the analytic model's"))
-        st, why = _status(m.checks, "mujoco walk completed")
-        out.append(Verdict(st, "MuJoCo walk", why or f"{w.footstrikes_completed} footstrikes, {w.simulated_s:.2f} s walked"))
+        st, why = _status(m.checks, f"{name} walk completed")
+        out.append(Verdict(st, f"{label} walk", why or f"{w.footstrikes_completed} footstrikes, {w.simulated_s:.2f} s walked"))
         st, why = _status(m.checks, "footstrikes match the impact map")
         out.append(Verdict(st, "Impact map", why or f"every footstrike within {pct(IMPACT_TOLERANCE)}: median {pct(w.median_velocity_error)}, "
                            f"worst {pct(w.worst_velocity_error)}"))
         c = w.converged_period
         if c.gap is not None:
             out.append(Verdict("ok" if c.converged else "warn", "Converged gap",
-                               f"MuJoCo's converged period is the orbit's {100 * c.gap:+.3f} ± {_unc(c.gap_uncertainty)} % "
+                               f"{label}'s converged period is the orbit's {100 * c.gap:+.3f} ± {_unc(c.gap_uncertainty)} % "
                                f"(the fit's uncertainty; {'converged' if c.converged else 'not converged within the walk'})"))
-        st, why = _status(m.checks, "mujoco walk torques within limits")
+        st, why = _status(m.checks, f"{name} walk torques within limits")
         if st != "na":
-            out.append(Verdict(st, "MuJoCo torques", why or f"peak {vec(w.max_abs_torque_Nm, 'N m', 3)} outside the footstrikes' "
+            out.append(Verdict(st, f"{label} torques", why or f"peak {vec(w.max_abs_torque_Nm, 'N m', 3)} outside the footstrikes' "
                                "transients, within the description's limits"))
             limits = [t for t in m.robot.torque_limits_Nm]
             over = [f"{j} {t:.0f} N m" for j, t, lim in zip(m.robot.actuated, w.max_abs_torque_transient_Nm, limits)
@@ -87,9 +96,9 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
                                    f"for more than the limits (at most {', '.join(over)}): its first tick there sees a velocity the soft "
                                    "impact has only partly changed; a real motor would saturate (docs/robots.md)"))
     elif isinstance(w, Skipped):
-        out.append(Verdict("na", "MuJoCo walk", w.skipped))
+        out.append(Verdict("na", f"{label} walk", w.skipped))
     else:
-        out.append(Verdict("na", "MuJoCo walk", "not run (--no-mujoco)"))
+        out.append(Verdict("na", f"{label} walk", "not run (--no-mujoco)"))
     st, why = _status(m.checks, "video rendered")
     if st != "na":
         out.append(Verdict(st, "Video", why or "rendered"))
@@ -105,8 +114,9 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
     r = m.robot
     doc = Doc(title=f"hzd_mj report: {m.name}")
     doc.h(1, f"hzd_mj run report: {m.name}")
+    walked = "" if m.engine is ABSENT else f" · physical walk on {m.engine.version}"
     doc.p(f"Robot: {r.name} ({r.links} links) · gait form: {m.gait_form} · run folder: {folder_name} · hzd_mj {m.hzd_mj_version} · "
-          f"MuJoCo {m.environment.mujoco or 'n/a'}")
+          f"MuJoCo {m.environment.mujoco or 'n/a'}{walked}")
     desc = gait_file.get("description")
     if isinstance(desc, str) and desc.strip():
         doc.p(desc.strip())
@@ -155,11 +165,15 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
                   [[f"{p.epsilon:g}", f"{p.dominant:.8g}", ", ".join(f"{v:.3g}" for v in p.eigenvalue_magnitudes[1:4])] for p in a.poincare],
                   note="The full-order Poincaré map linearized at the fixed point: its dominant eigenvalue approaches delta² as the gains grow.")
 
-    w = m.mujoco
-    doc.h(2, "MuJoCo walk")
+    w = m.walk
+    name, label = _engine(m)
+    doc.h(2, f"{label} walk")
     if isinstance(w, RobotWalkSection):
         s = w.settings
-        doc.kv([("model", f"robot_run.xml: timestep {s.timestep:g} s ({s.preset} preset), {s.integrator}, {s.cone} cone, solref {vec(s.solref)}, "
+        engine_rows = [] if m.engine is ABSENT else [
+            ("engine", f"{m.engine.version}: " + ", ".join(f"{k} {v}" for k, v in m.engine.settings.items())
+             + "; robot_run.xml (MuJoCo) keeps the walk's books and renders its video")]
+        doc.kv(engine_rows + [("model", f"robot_run.xml: timestep {s.timestep:g} s ({s.preset} preset), {s.integrator}, {s.cone} cone, solref {vec(s.solref)}, "
                           f"solimp {vec(s.solimp)}, friction {s.friction:g}, foot radius {1e3 * s.foot_radius:g} mm; the law every {1e3 * s.control_dt:g} ms"),
                 ("walk", f"{w.footstrikes_completed} of {w.footstrikes_requested} footstrikes"
                          + (f"; fell: {w.fall_reason}" if w.fell else "") + f"; {w.wall_time_s:.1f} s wall time"),
@@ -187,7 +201,7 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
             doc.figure(run_dir / name, name, caption)
     doc.h(2, "Video")
     if (run_dir / "mujoco.mp4").is_file():
-        doc.video("mujoco.mp4", f"MuJoCo's {r.name} walking, from the tracking camera.")
+        doc.video("mujoco.mp4", f"{label}'s {r.name} walking, from the tracking camera (drawn by MuJoCo).")
     else:
         v = m.video
         doc.p(v.skipped if isinstance(v, Skipped) else "No video (--no-video or --no-mujoco).")

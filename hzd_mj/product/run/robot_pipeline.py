@@ -30,6 +30,7 @@ from ...hzd.gait import IMPACT_INVARIANCE_TOL
 from ...model.planar import PlanarModel, model_of
 from ...records.metrics import Check
 from ...tolerances import IMPACT_TOLERANCE
+from ...engine.settings import walk_settings
 from ..input.robot_gait_file import RobotRunSpec
 from . import metrics
 from .staging import StageClock
@@ -203,11 +204,11 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
         "tau": np.concatenate([s.torque for s in walk.steps]), "coordinates": np.array([c.name for c in robot.coordinates])}
     np.savez_compressed(out_dir / "trajectory_analytic.npz", **analytic_log)
 
-    mujoco_sec: Any = None
+    walk_sec: Any = None
     video: Any = None
     mj_walk = None
     if options.mujoco:
-        mujoco_sec, mj_walk = _physical(spec, model, zd, gains, out_dir, options, progress, clock, checks)
+        walk_sec, mj_walk = _physical(spec, model, zd, gains, out_dir, options, progress, clock, checks)
     clock.mark("figures")
     options.enter("figures")
     progress.stage("figures")
@@ -236,7 +237,9 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
         "zero_dynamics": _zero_dynamics_section(zd),
         "orbit": orbit_sec,
         "analytic": analytic,
-        "mujoco": mujoco_sec,
+        **({"engine": _engine_record(spec)} if spec.engine is not None else {}),
+        "mujoco": walk_sec if spec.engine is None else None,
+        **({spec.engine_name: walk_sec} if spec.engine is not None else {}),
         "video": video,
         "checks": [c.as_dict() for c in checks],
         "stage_wall_time_s": clock.times,
@@ -287,24 +290,26 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
     from ...engine import api, versions
     from ...hzd.convergence import converged
 
-    clock.mark("mujoco model check")
-    options.enter("mujoco model check")
+    name, label = spec.engine_name, spec.engine_entry.label
+    clock.mark(f"{name} model check")
+    options.enter(f"{name} model check")
     versions.check_mujoco()
-    progress.stage("MuJoCo model check: mass matrix and bias forces against the analytic model")
-    (out_dir / "robot_run.xml").write_text(api.robot_mjcf(spec.robot, spec.mujoco), encoding="utf-8")
-    check = api.robot_model_check(model, spec.mujoco)
+    progress.stage(f"{label} model check: mass matrix and bias forces against the analytic model")
+    run_settings = spec.mujoco if spec.engine is None else walk_settings(spec.mujoco, spec.engine, "engine")
+    (out_dir / "robot_run.xml").write_text(api.robot_mjcf(spec.robot, run_settings), encoding="utf-8")
+    check = api.robot_model_check(model, spec.mujoco, spec.engine)
     ok = check["mass_matrix"] < MODEL_CHECK_TOL and check["bias"] < MODEL_CHECK_TOL
-    checks.append(Check(name="mujoco model matches the analytic model", passed=bool(ok),
+    checks.append(Check(name=f"{name} model matches the analytic model", passed=bool(ok),
                         detail=None if ok else f"mass matrix {check['mass_matrix']:.3g}, bias {check['bias']:.3g} (tolerance {MODEL_CHECK_TOL:g})"))
-    clock.mark("mujoco walk")
-    options.enter("mujoco walk")
+    clock.mark(f"{name} walk")
+    options.enter(f"{name} walk")
     n = spec.footstrikes
-    progress.stage(f"MuJoCo walk: {n} footstrikes (timestep {spec.mujoco.timestep:g} s, control every {spec.mujoco.control_dt:g} s)")
+    progress.stage(f"{label} walk: {n} footstrikes (timestep {run_settings.timestep:g} s, control every {run_settings.control_dt:g} s)")
     loop = progress.loop("footstrike")
     t0 = time.perf_counter()
     try:
         w = api.walk_robot(model, zd, gains, n, spec.mujoco, max_step_time=spec.simulation.max_step_time,
-                           frame_dt=1.0 / spec.render.fps, progress=loop)
+                           frame_dt=1.0 / spec.render.fps, progress=loop, engine=spec.engine)
     except ValueError as err:  # the control period not a whole number of timesteps
         raise SpecError(f"mujoco.control_dt: {str(err).splitlines()[0]}") from None
     wall = time.perf_counter() - t0
@@ -327,9 +332,9 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
              "steps_to_converge": c["steps_to_converge"]} if c is not None else
             {"period_s": None, "uncertainty_s": None, "gap": None, "gap_uncertainty": None, "rate": None, "converged": False,
              "steps_to_converge": None})
-    s = spec.mujoco
+    s = run_settings
     section: dict[str, Any] = {
-        "version": w.mujoco_version,
+        "version": w.engine_version,
         "settings": {"preset": s.preset, "timestep": s.timestep, "control_dt": s.control_dt, "integrator": s.integrator,
                      "cone": s.cone, "impratio": s.impratio, "solref": s.solref, "solimp": s.solimp, "friction": s.friction,
                      "foot_radius": s.foot_radius, "old_foot_frictionless": s.old_foot_frictionless},
@@ -349,7 +354,7 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
         "transient_ticks": int(np.sum(inside)),
         "wall_time_s": wall,
     }
-    checks.append(Check(name="mujoco walk completed", passed=not w.fell and len(w.footstrikes) == n,
+    checks.append(Check(name=f"{name} walk completed", passed=not w.fell and len(w.footstrikes) == n,
                         detail=w.fall_reason if w.fell else None))
     bad = [f.index for f in w.footstrikes if f.velocity_error > IMPACT_TOLERANCE]
     if errors:
@@ -361,9 +366,20 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
     peak: list[float] = section["max_abs_torque_Nm"]
     over = [f"{j.name} {t:.1f} N m" for j, t, lim in zip(spec.robot.actuated, peak, limits) if lim is not None and t > lim]
     if any(v is not None for v in limits) and len(peak):
-        checks.append(Check(name="mujoco walk torques within limits", passed=not over,
+        checks.append(Check(name=f"{name} walk torques within limits", passed=not over,
                             detail=("outside the footstrikes' transients: " + "; ".join(over)) if over else None))
     return section, w
+
+
+def _engine_record(spec: RobotRunSpec) -> dict:
+    """metrics.json's ``engine`` for a walk on another engine than MuJoCo: its name, version and settings."""
+    from dataclasses import asdict
+
+    from ...engine import api
+
+    engine = spec.engine
+    assert engine is not None
+    return {"name": spec.engine_name, "version": api.contact_engine_version(engine), "settings": asdict(engine)}
 
 
 def _transient_ticks(log: dict, f) -> dict:
@@ -383,7 +399,8 @@ def _video(spec: RobotRunSpec, w, out_dir: Path, progress, checks: list[Check], 
     st = spec.render
     progress.stage(f"video ({st.width}x{st.height}, {st.fps} fps)")
     try:
-        out = render_robot_walk(spec.robot, spec.mujoco, w, st, out_dir / "mujoco.mp4", progress.loop("video frame"))
+        settings = spec.mujoco if spec.engine is None else walk_settings(spec.mujoco, spec.engine, "engine")
+        out = render_robot_walk(spec.robot, settings, w, st, out_dir / "mujoco.mp4", progress.loop("video frame"))
     except UNAVAILABLE as err:
         (out_dir / "mujoco.mp4").unlink(missing_ok=True)
         message = f"no video: offscreen rendering is not available here ({str(err).splitlines()[0]})"

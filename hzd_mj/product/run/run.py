@@ -166,8 +166,16 @@ def _robot_main(args, stage: cli.Stage, text: str, spec) -> int:
     from ...errors import SpecError
     from ..outdir import OutputFolder, writing
 
-    if args.engine not in (None, "mujoco"):
-        raise SpecError(f"--engine: {args.engine}: a described robot walks on MuJoCo only in this version (docs/robots.md: 'Engines')")
+    if args.engine is not None:
+        from ..input.robot_gait_file import engine_override
+
+        spec = engine_override(spec, args.engine)
+    if not args.no_mujoco and spec.engine is not None:
+        from ...engine import api
+        from ...errors import UnsupportedEngineError
+
+        if (why := api.engine_problem(spec.engine_name)) is not None:  # before any work: one line with the install command
+            raise UnsupportedEngineError(why)
     if args.ablation:
         raise SpecError("--ablation: not available for a described robot in this version (docs/robots.md lists what is)")
     out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
