@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import sys
@@ -149,55 +148,24 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _converged(periods, zd) -> dict:
-    """The walk's converged step period (hzd.convergence: v_k = v_inf + A rate^k fitted) and its
-    gap to the orbit, each with the fit's uncertainty."""
-    from hzd_mj.hzd.convergence import converged
+    """The walk's converged step period and its gap to the orbit, each with the fit's uncertainty
+    (``engine.experiments.robot_ablation.converged_gap``)."""
+    from hzd_mj.engine.experiments.robot_ablation import converged_gap
 
-    c = converged(list(periods), rate=zd.delta_zero**2)
-    return {"period_s": c["value"], "uncertainty_s": c["uncertainty"], "gap": c["value"] / zd.period_s - 1.0,
-            "gap_uncertainty": c["uncertainty"] / zd.period_s, "rate": c["rate"], "converged": c["converged"],
-            "steps_to_converge": c["steps_to_converge"]}
+    return converged_gap(periods, zd)
 
 
 ABLATION_STEPS = FOOTSTRIKES
 
 
 def ablation(model, zd, gains, baseline: dict) -> dict:
-    """The counterfactual walks (module docstring, item 4): each one's converged gap, and its
-    effect (the gap without the ingredient minus the baseline's), with uncertainties."""
-    h, (tau, zeta) = 2.5e-5, (0.001, 10.0)
-    walks = {
-        "control_every_step": {"control_dt": h},
-        "small_foot": {"foot_radius": 1e-4},
-        "fine_timestep": {"timestep": h / 4},
-        "tau_half": {"timestep": h / 2, "solref": (tau / 2, zeta)},
-        "tau_quarter": {"timestep": h / 4, "solref": (tau / 4, zeta)},
-    }
-    out: dict = {"baseline": baseline}
-    for name, kw in walks.items():
-        print(f"ablation walk: {name} {kw}", file=sys.stderr)
-        control_dt = kw.pop("control_dt", CONTROL_DT)
-        w = walk_on_mujoco(model, zd, gains, ABLATION_STEPS, control_dt, **kw)
-        c = _converged(w.periods_s, zd)
-        c["worst_velocity_error"] = float(max(s.velocity_error for s in w.footstrikes)) if w.footstrikes else None
-        c["fell"] = w.fell
-        out[name] = c
-    # the rigid limit: the gap linear in tau at a fixed timestep / tau, fitted through tau, tau/2, tau/4 and taken to 0
-    taus = np.array([tau, tau / 2, tau / 4])
-    gaps = np.array([baseline["gap"], out["tau_half"]["gap"], out["tau_quarter"]["gap"]])
-    errs = np.array([baseline["gap_uncertainty"], out["tau_half"]["gap_uncertainty"], out["tau_quarter"]["gap_uncertainty"]])
-    A = np.column_stack([np.ones(3), taus])
-    w8 = 1.0 / np.maximum(errs, 1e-12)
-    coef, *_ = np.linalg.lstsq(A * w8[:, None], gaps * w8, rcond=None)
-    cov = np.linalg.inv((A * w8[:, None]).T @ (A * w8[:, None]))
-    out["rigid_impact"] = {"gap": float(coef[0]), "gap_uncertainty": float(math.sqrt(cov[0, 0])), "slope_per_s_of_tau": float(coef[1])}
-    effects = {}
-    for name in ("control_every_step", "small_foot", "fine_timestep", "rigid_impact"):
-        e = out[name]
-        effects[name] = {"effect": e["gap"] - baseline["gap"],
-                         "uncertainty": math.hypot(e["gap_uncertainty"], baseline["gap_uncertainty"])}
-    out["effects"] = effects
-    return out
+    """The counterfactual walks (module docstring, item 4; ``engine.experiments.robot_ablation``)
+    on the validation preset, each one's converged gap and its effect against the baseline's."""
+    from hzd_mj.engine.experiments.robot_ablation import robot_ablation
+    from hzd_mj.engine.settings import PRESETS
+
+    return robot_ablation(model, zd, gains, PRESETS["validation"], ABLATION_STEPS, baseline,
+                          progress=lambda name: print(f"ablation walk: {name}", file=sys.stderr))
 
 
 def filmstrip(robot, walk) -> None:
@@ -232,40 +200,13 @@ def filmstrip(robot, walk) -> None:
     plt.close(fig)
 
 
-ABLATION_LABELS = {
-    "control_every_step": "the law at every physics step\n(not every 1 ms)",
-    "small_foot": "a 0.1 mm foot\n(not 2 mm)",
-    "fine_timestep": "the timestep / 4\n(6.25 us)",
-    "rigid_impact": "a rigid contact\n(tau -> 0 at h/tau = 1/40)",
-}
-
-
 def ablation_figure(ab: dict) -> None:
     """rabbit_ablation.png: each counterfactual walk's effect on the converged gap, with the fits'
-    uncertainties, and the gap without each ingredient."""
-    fig, axs = plt.subplots(1, 2, figsize=(12, 4.2))
-    names = list(ABLATION_LABELS)
-    eff = [100 * ab["effects"][k]["effect"] for k in names]
-    err = [100 * ab["effects"][k]["uncertainty"] for k in names]
-    y = np.arange(len(names))
-    axs[0].barh(y, eff, xerr=err, color=["#2e6fd8" if e < 0 else "#c0392b" for e in eff], capsize=4)
-    axs[0].set_yticks(y, [ABLATION_LABELS[k] for k in names], fontsize=8)
-    axs[0].axvline(0.0, color="k", lw=0.8)
-    axs[0].invert_yaxis()
-    axs[0].set_xlabel("effect on the converged period gap [points]")
-    axs[0].set_title("RABBIT on MuJoCo: each ingredient removed alone")
-    gaps = [100 * ab["baseline"]["gap"]] + [100 * ab[k]["gap"] for k in names]
-    gerr = [100 * ab["baseline"]["gap_uncertainty"]] + [100 * ab[k]["gap_uncertainty"] for k in names]
-    labels = ["the validation walk"] + [ABLATION_LABELS[k].split("\n")[0] for k in names]
-    axs[1].errorbar(gaps, np.arange(len(gaps)), xerr=gerr, fmt="o", color="k", capsize=4)
-    axs[1].set_yticks(np.arange(len(gaps)), labels, fontsize=8)
-    axs[1].invert_yaxis()
-    axs[1].axvline(0.0, color="0.5", lw=0.8, ls="--")
-    axs[1].set_xlabel("converged period, MuJoCo vs HZD orbit [%]")
-    axs[1].set_title("the converged gap of each walk (0: the HZD orbit)")
-    fig.tight_layout()
-    fig.savefig(IMG / "rabbit_ablation.png", dpi=110)
-    plt.close(fig)
+    uncertainties, and the gap without each ingredient (``robot_figures.ablation_figure``)."""
+    from hzd_mj.engine.settings import PRESETS
+    from hzd_mj.product.figures.robot_figures import ablation_figure as draw, ablation_labels
+
+    draw(IMG / "rabbit_ablation.png", ab, ablation_labels(PRESETS["validation"]), "RABBIT on MuJoCo")
 
 
 OLD_FOOT_STEPS = 8

@@ -248,11 +248,12 @@ def test_compare_and_replay_refuse_a_described_robots_run_in_one_line(rabbit_run
 
 
 @pytest.mark.slow
-def test_dart_on_rabbit_and_ablation_are_refused_before_any_work(tmp_path):
+def test_dart_on_rabbit_and_what_the_ablation_cannot_do_are_refused_before_any_work(tmp_path):
     gait = tmp_path / "g.json"
     gait.write_text(json.dumps(_bezier_rabbit()))
     for extra, message in ((["--engine", "dart"], "--engine dart: DART (dartpy 6.20) binds no joint armature"),
-                           (["--ablation"], "--ablation: not available for a described robot")):
+                           (["--ablation", "all"], "--ablation all: a described robot has the singles only"),
+                           (["--ablation", "--engine", "drake"], "--ablation: the counterfactual walks are MuJoCo's; Drake does not")):
         proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(tmp_path / "run"), *extra],
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
@@ -276,3 +277,43 @@ def test_the_shipped_gait_file_asks_for_scripts_rabbits_design():
     assert spec.mujoco.control_dt == script.CONTROL_DT
     stored = json.loads((ROOT / "docs" / "numbers" / "rabbit.metrics.json").read_text())
     assert np.allclose(stored["gait"]["alpha"], STORED["gait"]["alpha"], atol=1e-9, rtol=0)
+
+
+def test_each_counterfactual_walk_changes_one_ingredient_toward_the_ideal():
+    from hzd_mj.engine.experiments.robot_ablation import EFFECTS, SMALL_FOOT_M, WALKS, variant
+    from hzd_mj.engine.settings import PRESETS
+
+    base = PRESETS["validation"]
+    got = {name: variant(base, name) for name in WALKS}
+    assert got["control_every_step"] == (base, base.timestep)
+    assert got["small_foot"][0].foot_radius == SMALL_FOOT_M and got["small_foot"][1] == base.control_dt
+    assert got["fine_timestep"][0].timestep == base.timestep / 4 and got["fine_timestep"][0].solref == base.solref
+    for name, k in (("tau_half", 2), ("tau_quarter", 4)):
+        s, dt = got[name]
+        assert s.solref == (base.solref[0] / k, base.solref[1]) and s.timestep / s.solref[0] == base.timestep / base.solref[0]
+        assert dt == base.control_dt
+    for name, (s, _) in got.items():  # nothing else changes
+        assert {f for f in s.__dataclass_fields__ if getattr(s, f) != getattr(base, f)} <= {"foot_radius", "timestep", "solref"}, name
+    assert set(EFFECTS) == {"control_every_step", "small_foot", "fine_timestep", "rigid_impact"}
+
+
+@pytest.mark.slow
+def test_a_described_robots_ablation_walks_each_ingredient_and_reports_it(tmp_path):
+    """--ablation on a coarse contact (a 0.1 ms step, tau 4 ms: the validation preset's h/tau)
+    to keep it short: five counterfactual walks of 6 footstrikes, each effect the walk's gap
+    minus the run's own, the report's section and figure."""
+    gait = _bezier_rabbit(name="rabbit_ablation", simulation={"steps": 1, "poincare_epsilons": [0.05]},
+                          mujoco={"steps": 6, "timestep": 1e-4, "solref": [0.004, 10]})
+    proc, out = _run(gait, tmp_path, "--no-video", "--ablation")
+    assert proc.returncode == 0, proc.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    ab = m["mujoco"]["ablation"]
+    assert set(ab["walks"]) == {"control_every_step", "small_foot", "fine_timestep", "tau_half", "tau_quarter"}
+    assert ab["baseline"] == m["mujoco"]["converged_period"]
+    for name in ("control_every_step", "small_foot", "fine_timestep"):
+        assert ab["effects"][name]["effect"] == pytest.approx(ab["walks"][name]["gap"] - ab["baseline"]["gap"], abs=1e-15)
+        assert not ab["walks"][name]["fell"] and ab["walks"][name]["worst_velocity_error"] < IMPACT_TOLERANCE
+    assert ab["effects"]["rigid_impact"]["effect"] == pytest.approx(ab["rigid_impact"]["gap"] - ab["baseline"]["gap"], abs=1e-15)
+    assert (out / "robot_ablation.png").is_file()
+    report = (out / "report.md").read_text()
+    assert "## What the gap owes to what, by experiment" in report and "By experiment" in report

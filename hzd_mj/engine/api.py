@@ -73,6 +73,7 @@ from ..hzd.gait import BezierGait
 from ..hzd.zero_dynamics import ZeroDynamics
 from ..model.params import BipedParams
 from .experiments import ablation, comparison
+from .experiments import robot_ablation as robot_ablation_module
 from .contact import model_check
 from . import registry
 from .experiments.analysis import contact_work, forget_costs, stance_contact_terms, step_cost
@@ -100,7 +101,8 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "robot_mjcf", "robot_model_check", "walk_robot",
+    "RobotFootstrike", "RobotMujocoWalk", "ROBOT_ABLATION_EFFECTS", "ROBOT_ABLATION_WALKS", "robot_ablation", "robot_converged_gap",
+    "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
 
@@ -646,3 +648,29 @@ def walk_robot(model, zd, gains, steps: int, settings: MujocoSettings, *, max_st
     run = walk_settings(settings, engine, registry.engine_of(engine).name)
     return _walk(model, zd, gains, steps, robot_sim(model, run, engine), run.control_dt, transient_cap(run, engine.timestep),
                  max_step_time, frame_dt=frame_dt, progress=progress)
+
+
+def robot_converged_gap(periods, zd) -> dict:
+    """A described robot's walk's converged period and its gap to the orbit, with the fit's
+    uncertainty (``robot_ablation.converged_gap``)."""
+    return robot_ablation_module.converged_gap(periods, zd)
+
+
+def robot_ablation(model, zd, gains, settings: MujocoSettings, footstrikes: int, baseline: dict,
+                   progress: Callable[[str], None] | None = None, max_step_time: float = 3.0) -> dict:
+    """A described robot's counterfactual walks on MuJoCo and each ingredient's effect on the
+    converged gap (``experiments.robot_ablation``; its docstring says what each walk changes).
+
+    Args:
+      model, zd, gains: the analytic model, the gait's zero dynamics and the law's gains.
+      settings: the run's MuJoCo settings (solref as a time constant and a damping ratio).
+      footstrikes: each walk's length.
+      baseline: the run's own walk's ``robot_converged_gap``.
+      progress: called with each walk's name as it starts.
+      max_step_time: a step longer than this [s] is a fall.
+    """
+    return robot_ablation_module.robot_ablation(model, zd, gains, settings, footstrikes, baseline, progress, max_step_time)
+
+
+ROBOT_ABLATION_WALKS, ROBOT_ABLATION_EFFECTS = robot_ablation_module.WALKS, robot_ablation_module.EFFECTS
+"""A described robot's counterfactual walks, and the ingredients whose effects are reported."""

@@ -17,7 +17,7 @@ from .base import ABSENT
 from .metrics import Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
 
 __all__ = [
-    "RobotAnalytic", "RobotController", "RobotConverged", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
+    "RobotAblation", "RobotAblationWalk", "RobotAnalytic", "RobotController", "RobotEffect", "RobotRigidLimit", "RobotConverged", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
     "RobotModelCheck", "RobotOptimization", "RobotOrbit", "RobotPoincare", "RobotVideo", "RobotWalkSection", "RobotWalkSettings",
     "RobotZeroDynamicsRecord", "is_robot_metrics", "robot_metrics_schema",
 ]
@@ -186,6 +186,43 @@ class RobotConverged(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
+class RobotAblationWalk(RobotConverged):
+    """One counterfactual walk: its converged period and gap, its worst footstrike, whether it fell."""
+
+    worst_velocity_error: float | None = doc("", "-")
+    fell: bool = doc("")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotRigidLimit(Record):
+    """The gap at a rigid contact: the walks at tau, tau/2, tau/4 (a fixed timestep / tau) fitted linearly in tau, at tau = 0."""
+
+    gap: float | None = doc("", "-")
+    gap_uncertainty: float | None = doc("the fit's", "-")
+    slope_per_s_of_tau: float | None = doc("d gap / d tau", "1/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotEffect(Record):
+    """What one ingredient contributes: the converged gap without it minus the run's own."""
+
+    effect: float | None = doc("", "-")
+    uncertainty: float | None = doc("the two fits' uncertainties in quadrature", "-")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotAblation(Record):
+    """The counterfactual walks (``--ablation``; ``engine.experiments.robot_ablation``)."""
+
+    footstrikes: int = doc("each walk's length")
+    baseline: RobotConverged = doc("the run's own walk's converged gap")
+    walks: dict[str, RobotAblationWalk] = doc("each counterfactual walk, by name")
+    rigid_impact: RobotRigidLimit = doc("")
+    effects: dict[str, RobotEffect] = doc("each ingredient's effect on the converged gap, by name")
+    wall_time_s: float = doc("", "s")
+
+
+@dataclass(frozen=True, kw_only=True)
 class RobotWalkSection(Record):
     """The walk on MuJoCo."""
 
@@ -206,6 +243,7 @@ class RobotWalkSection(Record):
     grazes: int = doc("dips of the disabled swing foot below the floor")
     max_graze_depth_m: float = doc("", "m")
     max_abs_torque_Nm: tuple[float, ...] = doc("each motor's peak torque at the control ticks outside the footstrikes' transients", "N m")
+    ablation: RobotAblation = doc("the counterfactual walks (--ablation)", optional=True)
     max_abs_torque_transient_Nm: tuple[float, ...] = doc("each motor's peak torque at the ticks inside a footstrike's transient "
                                                          "(the law sees a velocity the soft impact has half changed)", "N m")
     transient_ticks: int = doc("control ticks inside a footstrike's transient")

@@ -22,6 +22,8 @@ FIGURE_CAPTIONS = {
     "robot_joints.png": "Every coordinate against the phase s: the orbit's Phi(theta) (black) and MuJoCo's steps (red), each in its "
                         "stance side's coordinates.",
     "robot_torques.png": "Every motor role's torque against s: the orbit's (black), the analytic closed loop's (green) and MuJoCo's (red).",
+    "robot_ablation.png": "The counterfactual walks (--ablation): each ingredient's effect on the converged gap, the walk without it "
+                          "against the run's own (left, with the fits' uncertainties), and each walk's gap (right).",
     "robot_footstrikes.png": "Left: each footstrike's velocity error against the rigid impact map (kinetic-energy metric), with the "
                              "tolerance. Right: each step's period against the orbit's, with the converged period and its uncertainty.",
 }
@@ -99,6 +101,11 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
         out.append(Verdict("na", f"{label} walk", w.skipped))
     else:
         out.append(Verdict("na", f"{label} walk", "not run (--no-mujoco)"))
+    if isinstance(w, RobotWalkSection) and w.ablation is not ABSENT:
+        ranked = sorted((e for e in w.ablation.effects.items() if e[1].effect is not None), key=lambda e: -abs(e[1].effect or 0.0))
+        out.append(Verdict("ok", "By experiment", "without each ingredient the converged gap moves by "
+                           + ", ".join(f"{_gap(e.effect, e.uncertainty, points=True)} points ({ABLATION_ROWS[k].split(' (')[0]})"
+                                       for k, e in ranked)))
     st, why = _status(m.checks, "video rendered")
     if st != "na":
         out.append(Verdict(st, "Video", why or "rendered"))
@@ -106,6 +113,40 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
     out.append(Verdict("bad" if failed else "ok", "Checks", f"{len(failed)} of {len(m.checks)} failed: " + ", ".join(c.name for c in failed)
                        if failed else f"all {len(m.checks)} passed"))
     return out
+
+
+ABLATION_ROWS = {
+    "control_every_step": "the law at every physics step",
+    "small_foot": "a 0.1 mm foot",
+    "fine_timestep": "the timestep / 4",
+    "rigid_impact": "a rigid contact (tau, tau/2, tau/4 at a fixed h/tau, extrapolated to 0)",
+}
+
+
+def section_ablation(doc: Doc, w: RobotWalkSection) -> None:
+    """The counterfactual walks: each ingredient's effect on the converged gap, side by side with the gap."""
+    ab = w.ablation
+    doc.h(2, "What the gap owes to what, by experiment")
+    b = ab.baseline
+    doc.p(f"Each walk ({ab.footstrikes} footstrikes) turns one ingredient of the run's walk toward the HZD ideal; its converged "
+          f"period's gap minus the run's own ({_gap(b.gap, b.gap_uncertainty)}) is what that ingredient contributes. The ± is the "
+          "fits' standard errors and no more: the ingredients' interaction and the round-off spread across machines are not measured.")
+    rows = []
+    for name, label in ABLATION_ROWS.items():
+        e = ab.effects.get(name)
+        walk = ab.rigid_impact if name == "rigid_impact" else ab.walks.get(name)
+        if e is None or walk is None:
+            continue
+        rows.append([label, _gap(e.effect, e.uncertainty, points=True), _gap(walk.gap, walk.gap_uncertainty)])
+    doc.table(["the walk with", "its converged gap moves by [points]", "its gap"], rows,
+              note=f"{ab.wall_time_s:.0f} s of walks; worst footstrike of any: "
+                   + pct(max((x.worst_velocity_error or 0.0) for x in ab.walks.values())))
+
+
+def _gap(v: float | None, u: float | None, points: bool = False) -> str:
+    if v is None:
+        return "n/a"
+    return f"{100 * v:+.3f} ± {_unc(u)}" + ("" if points else " %")
 
 
 def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Doc:
@@ -195,6 +236,8 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
     else:
         doc.p(w.skipped if isinstance(w, Skipped) else "Not run (--no-mujoco).")
 
+    if isinstance(w, RobotWalkSection) and w.ablation is not ABSENT:
+        section_ablation(doc, w)
     doc.h(2, "Figures")
     for name, caption in FIGURE_CAPTIONS.items():
         if (run_dir / name).is_file():

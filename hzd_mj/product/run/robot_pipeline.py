@@ -215,6 +215,10 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
     from ..figures import robot_figures
 
     robot_figures.write_all(out_dir, model, zd, orbit, walk, mj_walk, spec.footstrikes, IMPACT_TOLERANCE)
+    if isinstance(walk_sec, dict) and "ablation" in walk_sec:
+        ab = walk_sec["ablation"]
+        robot_figures.ablation_figure(out_dir / "robot_ablation.png", {**ab["walks"], **ab}, robot_figures.ablation_labels(spec.mujoco),
+                                      f"{spec.robot.name} on MuJoCo")
     if mj_walk is not None and options.video:
         clock.mark("video")
         options.enter("video")
@@ -288,7 +292,6 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
               checks: list[Check]):
     """The MuJoCo stage: the model check, the walk, its section of metrics.json."""
     from ...engine import api, versions
-    from ...hzd.convergence import converged
 
     name, label = spec.engine_name, spec.engine_entry.label
     clock.mark(f"{name} model check")
@@ -326,12 +329,7 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
     def peak_of(mask) -> list[float]:
         return [float(v) for v in np.max(np.abs(tau[mask]), axis=0)] if np.any(mask) else [0.0] * tau.shape[1]
 
-    c = converged(list(w.periods_s), rate=zd.delta_zero**2) if len(w.periods_s) >= 3 else None
-    conv = ({"period_s": c["value"], "uncertainty_s": c["uncertainty"], "gap": c["value"] / zd.period_s - 1.0,
-             "gap_uncertainty": c["uncertainty"] / zd.period_s, "rate": c["rate"], "converged": bool(c["converged"]),
-             "steps_to_converge": c["steps_to_converge"]} if c is not None else
-            {"period_s": None, "uncertainty_s": None, "gap": None, "gap_uncertainty": None, "rate": None, "converged": False,
-             "steps_to_converge": None})
+    conv = api.robot_converged_gap(w.periods_s, zd)
     s = run_settings
     section: dict[str, Any] = {
         "version": w.engine_version,
@@ -368,7 +366,25 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
     if any(v is not None for v in limits) and len(peak):
         checks.append(Check(name=f"{name} walk torques within limits", passed=not over,
                             detail=("outside the footstrikes' transients: " + "; ".join(over)) if over else None))
+    if options.ablation:
+        section["ablation"] = _ablation(spec, model, zd, gains, section["converged_period"], progress, clock, options)
     return section, w
+
+
+def _ablation(spec: RobotRunSpec, model: PlanarModel, zd, gains, baseline: dict, progress, clock: StageClock, options) -> dict:
+    """The counterfactual walks (``engine.experiments.robot_ablation``), as metrics.json's ``mujoco.ablation``."""
+    from ...engine import api
+
+    clock.mark("ablation")
+    options.enter("ablation")
+    n = spec.footstrikes
+    progress.stage(f"ablation: {len(api.ROBOT_ABLATION_WALKS)} counterfactual walks of {n} footstrikes "
+                   "(the finest at a quarter of the timestep: several minutes)")
+    t0 = time.perf_counter()
+    out = api.robot_ablation(model, zd, gains, spec.mujoco, n, baseline, lambda name: progress.stage(f"ablation walk: {name}"),
+                             spec.simulation.max_step_time)
+    return {"footstrikes": n, "baseline": baseline, "walks": {k: out[k] for k in api.ROBOT_ABLATION_WALKS},
+            "rigid_impact": out["rigid_impact"], "effects": out["effects"], "wall_time_s": time.perf_counter() - t0}
 
 
 def _engine_record(spec: RobotRunSpec) -> dict:

@@ -170,14 +170,18 @@ def _robot_main(args, stage: cli.Stage, text: str, spec) -> int:
         from ..input.robot_gait_file import engine_override
 
         spec = engine_override(spec, args.engine)
+    if args.ablation == "all":
+        raise SpecError("--ablation all: a described robot has the singles only (each ingredient alone; docs/robots.md)")
+    if args.ablation and spec.engine is not None:
+        raise SpecError(f"--ablation: the counterfactual walks are MuJoCo's; {spec.engine_entry.label} does not have them (walk on MuJoCo)")
+    if args.ablation and spec.mujoco.solref[0] <= 0:
+        raise SpecError("--ablation: needs mujoco.solref as (time constant, damping ratio), to shorten the footstrike's time constant")
     if not args.no_mujoco and spec.engine is not None:
         from ...engine import api
         from ...errors import UnsupportedEngineError
 
         if (why := api.engine_problem(spec.engine_name)) is not None:  # before any work: one line with the install command
             raise UnsupportedEngineError(why)
-    if args.ablation:
-        raise SpecError("--ablation: not available for a described robot in this version (docs/robots.md lists what is)")
     out_dir = Path(args.out) if args.out is not None else RUNS_DIR / spec.name
     folder = OutputFolder.claim(out_dir, "run", args.force)
     from . import pipeline, robot_pipeline
@@ -189,7 +193,7 @@ def _robot_main(args, stage: cli.Stage, text: str, spec) -> int:
         no_video = f"no video: offscreen rendering is not available here ({no_video})"
         progress.stage(no_video)
     options = pipeline.Options(steps=args.steps, mujoco=not args.no_mujoco, video=not args.no_video and no_video is None,
-                               video_required=args.video or "render" in spec.raw, quiet=args.quiet, stage=stage)
+                               video_required=args.video or "render" in spec.raw, quiet=args.quiet, stage=stage, ablation=args.ablation)
     with writing(folder) as tmp:
         (tmp / "gait.json").write_text(text, encoding="utf-8")
         outcome = robot_pipeline.run(spec, tmp, options, progress)
