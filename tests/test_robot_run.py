@@ -238,13 +238,36 @@ def test_a_robot_described_in_a_new_file_is_designed_walked_and_reported(tmp_pat
 
 
 @pytest.mark.slow
-def test_compare_and_replay_refuse_a_described_robots_run_in_one_line(rabbit_run):
+def test_compare_puts_described_robots_runs_side_by_side_and_refuses_a_mix(rabbit_run, tmp_path):
     _, out = rabbit_run
-    for command, args in (("hzd_mj.compare", [str(out), str(out), "--out", str(out.parent / "cmp")]), ("hzd_mj.replay", [str(out), "--check"])):
-        proc = subprocess.run([sys.executable, "-m", command, *args], capture_output=True, text=True, timeout=120)
-        assert proc.returncode == 2, (command, proc.returncode, proc.stderr)
-        assert "is a described robot's run" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert not (out.parent / "cmp").exists()
+    twin = tmp_path / "twin"
+    import shutil
+
+    shutil.copytree(out, twin)
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.compare", str(out), str(twin), "--out", str(tmp_path / "cmp")],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    text = (tmp_path / "cmp" / "compare.md").read_text()
+    m = json.loads((out / "metrics.json").read_text())
+    assert "## Side by side" in text and (tmp_path / "cmp" / "robot_compare.png").is_file()
+    w = m["mujoco"]
+    assert f"| velocity error: median, worst | {100 * w['median_velocity_error']:.3g} %, {100 * w['worst_velocity_error']:.3g} %" in text
+    three = tmp_path / "three"
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(ROOT / "gaits" / "optimized_resolved.json"), "--no-mujoco", "--steps", "1",
+                           "--out", str(three), "--quiet"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode in (0, 1), proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.compare", str(out), str(three), "--out", str(tmp_path / "mixed")],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "compare runs of one kind" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "mixed").exists()
+
+
+@pytest.mark.slow
+def test_replay_refuses_a_described_robots_run_in_one_line(rabbit_run):
+    _, out = rabbit_run
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(out), "--check"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "is a described robot's run" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
 @pytest.mark.slow

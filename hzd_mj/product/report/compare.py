@@ -14,6 +14,10 @@ uncertainty, its speed gap and how the walk converged, and the gait budget of th
 per contribution (n/a with the reason where the budget could not be formed), then velocity
 errors, energy loss, restitution, penetration, hip drift and sinking per step.
 
+When every RUN_DIR is a described robot's run (a gait file naming "robot", docs/robots.md),
+the table is theirs (robot_compare: the engine, the footstrikes, the converged gap, the torques,
+the checks) and the figure robot_compare.png; a mix of the two kinds is refused.
+
 The folder is written under a temporary name and renamed at the end. An existing output
 folder is refused unless --force.
 
@@ -550,13 +554,21 @@ def _main(args, stage: cli.Stage) -> int:
     stage("run folders")
     if len(args.runs) < 2:
         raise SpecError(f"compare: give at least two run folders, got {len(args.runs)}")
-    runs = [load_run(Path(d), what="compare") for d in args.runs]
+    runs = [load_run(Path(d), what="compare", robots=True) for d in args.runs]
+    from ...records.robot_metrics import is_robot_metrics
+
+    kinds = [is_robot_metrics(r.metrics) for r in runs]
+    if any(kinds) and not all(kinds):
+        mixed = ", ".join(str(r.path) for r, k in zip(runs, kinds) if k)
+        raise SpecError(f"compare: {mixed} is a described robot's run and the others are the three-link biped's; compare runs of one kind")
     out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
     for r in runs:
         real, out_real = r.path.resolve(), out_dir.resolve()
         if out_real == real or real in out_real.parents or out_real in real.parents:
             raise SpecError(f"--out: {out_dir} is, holds or lies inside the run folder {r.path}; choose another folder")
     folder = OutputFolder.claim(out_dir, "compare", args.force)
+    if all(kinds):
+        return _robots(runs, out_dir, folder, stage)
     stage("figures")
     with writing(folder) as tmp:
         for r in runs:  # each folder read as its record before anything is drawn: one line naming the key that does not fit
@@ -572,6 +584,23 @@ def _main(args, stage: cli.Stage) -> int:
     failed = [r.name for r in runs if failing(r)]
     if failed:
         print(f"compared runs with a failed check or FAIL verdict: {', '.join(failed)}", file=sys.stderr)
+        return cli.EXIT_CHECK_FAILED
+    return 0
+
+
+def _robots(runs: list[RunFolder], out_dir: Path, folder, stage: cli.Stage) -> int:
+    """Described robots' runs side by side (``robot_compare``), with the same files and exit codes."""
+    from . import robot_compare
+
+    stage("report")
+    with writing(folder) as tmp:
+        doc = robot_compare.build(runs, out_dir, tmp)
+        (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
+        (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
+    print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
+    failed = [r.name for r, m in zip(runs, robot_compare.records(runs)) if robot_compare.failing(m)]
+    if failed:
+        print(f"compared runs with a failed check: {', '.join(failed)}", file=sys.stderr)
         return cli.EXIT_CHECK_FAILED
     return 0
 

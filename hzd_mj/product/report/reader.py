@@ -124,12 +124,13 @@ def _ordered(names: Iterable[str], known: dict[str, str]) -> list[str]:
     return [n for n in known if n in names] + sorted(n for n in names if n not in known)
 
 
-def load_run(run_dir: Path | str, what: str = "report") -> RunFolder:
+def load_run(run_dir: Path | str, what: str = "report", robots: bool = False) -> RunFolder:
     """Read a run folder. A missing folder or metrics.json raises SpecError naming the path.
 
     Args:
       run_dir: the run folder.
       what: the command the messages name ("report", "compare").
+      robots: a described robot's run is read too (the report and compare read both kinds).
     """
     run_dir = Path(run_dir)
     if not run_dir.exists():
@@ -147,7 +148,7 @@ def load_run(run_dir: Path | str, what: str = "report") -> RunFolder:
         raise SpecError(f"{what}: {metrics_path} does not hold a JSON object")
     from ...records.robot_metrics import is_robot_metrics
 
-    if what != "report" and is_robot_metrics(metrics):
+    if what != "report" and not robots and is_robot_metrics(metrics):
         raise SpecError(f"{what}: {run_dir} is a described robot's run ({metrics['robot'].get('name')}); {what} reads the three-link "
                         "biped's runs only in this version (docs/robots.md); its report is report.md")
     gait_file = _read_json(run_dir / "gait.json")

@@ -14,7 +14,7 @@ from ...records.robot_metrics import RobotMetrics, RobotWalkSection
 from ...tolerances import IMPACT_TOLERANCE
 from .document import Doc, Verdict, num, pct, vec
 
-__all__ = ["FIGURE_CAPTIONS", "build", "verdicts"]
+__all__ = ["ABLATION_ROWS", "FIGURE_CAPTIONS", "build", "engine_of_run", "gap_text", "section_ablation", "verdicts"]
 
 FIGURE_CAPTIONS = {
     "robot_phase_portrait.png": "The phase variable's (theta, dtheta/dt): the zero dynamics' periodic orbit (black), the analytic "
@@ -29,7 +29,7 @@ FIGURE_CAPTIONS = {
 }
 
 
-def _engine(m: RobotMetrics) -> tuple[str, str]:
+def engine_of_run(m: RobotMetrics) -> tuple[str, str]:
     """The walking engine's name and label ("mujoco", "MuJoCo")."""
     name = "mujoco" if m.engine is ABSENT else m.engine.name
     return name, registry.get(name).label if name in registry.names() else name
@@ -70,7 +70,7 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
     dom = "" if isinstance(a, Skipped) else ", ".join(f"{p.dominant:.6g} at epsilon {p.epsilon:g} s" for p in a.poincare)
     out.append(Verdict(st, "Full-order Poincaré map", why or f"dominant eigenvalue {dom} (delta^2 = {zd.delta_zero_squared:.6g})"))
     w = m.walk
-    name, label = _engine(m)
+    name, label = engine_of_run(m)
     if isinstance(w, RobotWalkSection):
         st, why = _status(m.checks, f"{name} model matches the analytic model")
         out.append(Verdict(st, f"{label} model", why or f"mass matrix within {w.model_check.mass_matrix:.2g}, bias forces within "
@@ -104,7 +104,7 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
     if isinstance(w, RobotWalkSection) and w.ablation is not ABSENT:
         ranked = sorted((e for e in w.ablation.effects.items() if e[1].effect is not None), key=lambda e: -abs(e[1].effect or 0.0))
         out.append(Verdict("ok", "By experiment", "without each ingredient the converged gap moves by "
-                           + ", ".join(f"{_gap(e.effect, e.uncertainty, points=True)} points ({ABLATION_ROWS[k].split(' (')[0]})"
+                           + ", ".join(f"{gap_text(e.effect, e.uncertainty, points=True)} points ({ABLATION_ROWS[k].split(' (')[0]})"
                                        for k, e in ranked)))
     st, why = _status(m.checks, "video rendered")
     if st != "na":
@@ -129,7 +129,7 @@ def section_ablation(doc: Doc, w: RobotWalkSection) -> None:
     doc.h(2, "What the gap owes to what, by experiment")
     b = ab.baseline
     doc.p(f"Each walk ({ab.footstrikes} footstrikes) turns one ingredient of the run's walk toward the HZD ideal; its converged "
-          f"period's gap minus the run's own ({_gap(b.gap, b.gap_uncertainty)}) is what that ingredient contributes. The ± is the "
+          f"period's gap minus the run's own ({gap_text(b.gap, b.gap_uncertainty)}) is what that ingredient contributes. The ± is the "
           "fits' standard errors and no more: the ingredients' interaction and the round-off spread across machines are not measured.")
     rows = []
     for name, label in ABLATION_ROWS.items():
@@ -137,13 +137,13 @@ def section_ablation(doc: Doc, w: RobotWalkSection) -> None:
         walk = ab.rigid_impact if name == "rigid_impact" else ab.walks.get(name)
         if e is None or walk is None:
             continue
-        rows.append([label, _gap(e.effect, e.uncertainty, points=True), _gap(walk.gap, walk.gap_uncertainty)])
+        rows.append([label, gap_text(e.effect, e.uncertainty, points=True), gap_text(walk.gap, walk.gap_uncertainty)])
     doc.table(["the walk with", "its converged gap moves by [points]", "its gap"], rows,
               note=f"{ab.wall_time_s:.0f} s of walks; worst footstrike of any: "
                    + pct(max((x.worst_velocity_error or 0.0) for x in ab.walks.values())))
 
 
-def _gap(v: float | None, u: float | None, points: bool = False) -> str:
+def gap_text(v: float | None, u: float | None, points: bool = False) -> str:
     if v is None:
         return "n/a"
     return f"{100 * v:+.3f} ± {_unc(u)}" + ("" if points else " %")
@@ -207,7 +207,7 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
                   note="The full-order Poincaré map linearized at the fixed point: its dominant eigenvalue approaches delta² as the gains grow.")
 
     w = m.walk
-    name, label = _engine(m)
+    name, label = engine_of_run(m)
     doc.h(2, f"{label} walk")
     if isinstance(w, RobotWalkSection):
         s = w.settings
