@@ -263,11 +263,14 @@ def test_compare_puts_described_robots_runs_side_by_side_and_refuses_a_mix(rabbi
 
 
 @pytest.mark.slow
-def test_replay_refuses_a_described_robots_run_in_one_line(rabbit_run):
+def test_replay_plays_a_described_robots_walk_from_its_own_mjcf(rabbit_run):
+    """replay --check loads robot_run.xml and the walk's MuJoCo states at every control tick and
+    steps every frame headless: as many footstrikes as the run recorded."""
     _, out = rabbit_run
+    m = json.loads((out / "metrics.json").read_text())
     proc = subprocess.run([sys.executable, "-m", "hzd_mj.replay", str(out), "--check"], capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2, proc.stderr
-    assert "is a described robot's run" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert proc.returncode == 0, proc.stderr
+    assert f"{m['mujoco']['footstrikes_completed']} footstrikes: model and trajectory load and step" in proc.stdout, proc.stdout
 
 
 @pytest.mark.slow

@@ -71,6 +71,9 @@ class RobotSim(Protocol):
     def frame(self) -> np.ndarray:
         """MuJoCo's full qpos of the state now, for rendering with the robot's MJCF."""
 
+    def frame_velocity(self) -> np.ndarray:
+        """MuJoCo's full qvel of the state now (its model has slides and hinges only: nv = nq)."""
+
     def foot_contact(self, side: int) -> tuple[bool, float]:
         """Whether foot ``side`` touches the floor now, and its deepest penetration [m]."""
 
@@ -137,6 +140,9 @@ class MujocoRobotSim:
 
     def frame(self) -> np.ndarray:
         return self.data.qpos.copy()
+
+    def frame_velocity(self) -> np.ndarray:
+        return self.data.qvel.copy()
 
     def foot_contact(self, side: int) -> tuple[bool, float]:
         deepest, found = 0.0, False
@@ -211,6 +217,11 @@ class _AnalyticTips:
     def frame(self) -> np.ndarray:
         out = np.zeros(self._nq_full)
         out[self._frame_addr] = self.state()[0]  # type: ignore[attr-defined]
+        return out
+
+    def frame_velocity(self) -> np.ndarray:
+        out = np.zeros(self._nq_full)
+        out[self._frame_addr] = self.state()[1]  # type: ignore[attr-defined]
         return out
 
     def tips(self) -> np.ndarray:

@@ -89,7 +89,8 @@ class RobotMujocoWalk:
     log: dict[str, np.ndarray] | None = None
     """At every control update: ``t`` [s], ``stance`` (0: the description's stance foot, 1: the
     other), ``q``, ``dq`` in the stance side's coordinates (the analytic model's), ``tau`` [N m]
-    the law's torques in the stance side's roles, and ``theta`` the phase variable."""
+    the law's torques in the stance side's roles, ``theta`` the phase variable, and ``qpos``,
+    ``qvel`` MuJoCo's full state vectors of the robot's MJCF (for replay, whatever the engine)."""
     engine: str = "mujoco"
     """The engine that walked: "mujoco", "drake" or "dart"."""
 
@@ -201,14 +202,14 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
 
     k = 0
     frames: list[tuple[float, np.ndarray]] = []
-    log: dict[str, list] = {"t": [], "stance": [], "q": [], "dq": [], "tau": [], "theta": []}
+    log: dict[str, list] = {"t": [], "stance": [], "q": [], "dq": [], "tau": [], "theta": [], "qpos": [], "qvel": []}
     fell, reason = False, None
     while len(strikes) < steps:
         if k % per_tick == 0:
             q, dq = state(stance)
             tau = torque(model, gait, gains, q, dq)
             for key, v in (("t", sim.time), ("stance", stance), ("q", q), ("dq", dq), ("tau", tau),
-                           ("theta", float(gait.theta_of(q)))):
+                           ("theta", float(gait.theta_of(q))), ("qpos", sim.frame()), ("qvel", sim.frame_velocity())):
                 log[key].append(v)
             physical = np.zeros(len(joints))
             physical[motor[stance]] = tau

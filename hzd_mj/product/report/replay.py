@@ -2,8 +2,9 @@
 
 usage: python -m hzd_mj.replay RUN_DIR [--web] [--port N] [--speed X] [--loop] [--check]
 
-Reads RUN_DIR/biped3_run.xml (the model the run walked) and RUN_DIR/trajectory_mujoco.npz (its
-states at every control tick) and plays them back at --speed times real time (default 1; 0.05
+Reads RUN_DIR/biped3_run.xml (the model the run walked; robot_run.xml for a described robot's
+run) and RUN_DIR/trajectory_mujoco.npz (its states at every control tick, in MuJoCo's
+coordinates whatever the engine) and plays them back at --speed times real time (default 1; 0.05
 is twenty times slower). Nothing is simulated again: every frame is a recorded state, so what
 you see is what the run measured.
 
@@ -99,10 +100,8 @@ def load_replay(run_dir: Path | str) -> Replay:
     if kind in NOT_RUN_FOLDERS:
         raise SpecError(f"replay: {run_dir} is not a run folder but {NOT_RUN_FOLDERS[kind]}; replay one of the run folders "
                         f"written by python -m hzd_mj.run instead{OTHER_RUNS.get(kind, '')}")
-    if (run_dir / "robot_run.xml").is_file():
-        raise SpecError(f"replay: {run_dir} is a described robot's run (robot_run.xml); replay reads the three-link biped's runs only "
-                        "in this version (docs/robots.md); its video is mujoco.mp4")
-    xml, npz = run_dir / "biped3_run.xml", run_dir / "trajectory_mujoco.npz"
+    robot = (run_dir / "robot_run.xml").is_file()  # a described robot's run: its MJCF, its walk's MuJoCo states at every tick
+    xml, npz = run_dir / ("robot_run.xml" if robot else "biped3_run.xml"), run_dir / "trajectory_mujoco.npz"
     for path in (xml, npz):
         if not path.is_file():
             raise SpecError(f"replay: {path} not found; the run did not walk in MuJoCo (run it without --no-mujoco)")
