@@ -75,7 +75,7 @@ BAD = [
     ({"engine": {"name": "drake"}, "mujoco": {"old_foot_frictionless": True}}, "mujoco.old_foot_frictionless: MuJoCo's switch, not Drake's"),
     ({"mujoco": {"coarse_timestep": 1e-4}}, "mujoco.coarse_timestep: not available for a described robot"),
     ({"mujoco": {"preset": "validaton"}}, "mujoco.preset"),
-    ({"render": {"ghost": True}}, "render.ghost: not available for a described robot"),
+    ({"render": {"slowmo": True}}, "render.slowmo: not available for a described robot"),
 ]
 
 
@@ -115,7 +115,7 @@ def test_the_described_robot_gait_schema_is_generated_and_accepts_the_shipped_fi
     assert not list(v.iter_errors(RABBIT_GAIT))
     assert not list(v.iter_errors(_bezier_rabbit()))
     structural = [e for e, m in BAD if m.split(":")[0] in ("model", "gait", "simulation.guard", "mujoco.coarse_timestep", "mujoco.preset",
-                                                          "render.ghost") and "bezier" not in str(e) and "optimize" not in str(e)]
+                                                          "render.slowmo") and "bezier" not in str(e) and "optimize" not in str(e)]
     assert len(structural) >= 5
     for edit in structural:  # structural errors: the schema refuses them too
         assert list(v.iter_errors({**_bezier_rabbit(), **edit})), edit
@@ -343,3 +343,33 @@ def test_a_described_robots_ablation_walks_each_ingredient_and_reports_it(tmp_pa
     assert (out / "robot_ablation.png").is_file()
     report = (out / "report.md").read_text()
     assert "## What the gap owes to what, by experiment" in report and "By experiment" in report
+
+
+@pytest.mark.slow
+def test_the_videos_ghost_is_the_orbit_on_the_walks_stance_foot():
+    """The ghost (engine.api.RobotGhost) at the walk's start is the walk's own first state, the
+    orbit just after its impact: same qpos to round-off; later it is the orbit at the same time
+    into the step, on the stance side the walk's log has."""
+    import mujoco
+
+    from hzd_mj.engine import api
+    from hzd_mj.engine.settings import PRESETS
+    from hzd_mj.hzd import robot_gait as rg, robot_walk as rw, robot_zero_dynamics as rz
+    from hzd_mj.model import robot as rb
+    from hzd_mj.model.planar import model_of
+
+    robot = rb.load_robot("rabbit")
+    model = model_of(robot)
+    g = STORED["gait"]
+    zd = rz.analyze(model, rg.RobotGait(rg.outputs_of(model), g["theta_plus"], g["theta_minus"], np.array(g["alpha"])))
+    w = api.walk_robot(model, zd, rw.Gains.critically_damped(4, 0.05), 2, PRESETS["validation"], frame_dt=1 / 30)
+    m = mujoco.MjModel.from_xml_string(api.robot_mjcf(robot, PRESETS["validation"]))
+    ghost = api.RobotGhost(model, zd, w, m)
+    first = w.log["qpos"][0]
+    d = mujoco.MjData(m)
+    d.qpos[:] = first
+    mujoco.mj_forward(m, d)
+    x = float(d.site_xpos[m.site(ghost.foot_sites[0]).id][0])
+    assert np.max(np.abs(ghost.qpos(0.0, x) - first)) < 1e-9
+    t_after = w.footstrikes[0].t_end + 0.05
+    assert ghost.side_at(t_after) == 1 and ghost.side_at(0.01) == 0

@@ -101,7 +101,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "ROBOT_ABLATION_EFFECTS", "ROBOT_ABLATION_WALKS", "robot_ablation", "robot_converged_gap",
+    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "ROBOT_ABLATION_EFFECTS", "ROBOT_ABLATION_WALKS", "robot_ablation", "robot_converged_gap",
     "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
@@ -674,3 +674,52 @@ def robot_ablation(model, zd, gains, settings: MujocoSettings, footstrikes: int,
 
 ROBOT_ABLATION_WALKS, ROBOT_ABLATION_EFFECTS = robot_ablation_module.WALKS, robot_ablation_module.EFFECTS
 """A described robot's counterfactual walks, and the ingredients whose effects are reported."""
+
+
+class RobotGhost:
+    """The HZD orbit of a described robot's gait as a ghost for its walk's video: at a walk's time
+    ``t``, the orbit at the same time into the current step (the time since that step's first
+    contact, held at the orbit's end when the walk's step is longer), its stance foot where the
+    walk's stance foot is, in MuJoCo's full qpos of the robot's MJCF.
+
+    Args:
+      model: the analytic model; zd: the gait's zero dynamics (with an orbit).
+      walk: the walk (``RobotMujocoWalk``: its footstrikes and its log's stance sides).
+      mjmodel: the compiled MJCF the video renders.
+    """
+
+    def __init__(self, model, zd, walk: RobotMujocoWalk, mjmodel: mujoco.MjModel) -> None:
+        from .mujoco import robot_mjcf as rm
+
+        from .contact.robot_sims import side_feet
+
+        self._rm, self.model, self.zd = rm, model, zd
+        self.index = rm.RobotIndex.of(model.robot)
+        self.foot_sites = [f"{name}_tip" for name in side_feet(model.robot)]
+        """The MJCF's foot sites by side (0: the description's stance foot)."""
+        self.addr = self.index.addresses(mjmodel)
+        self.nq = mjmodel.nq
+        s = np.linspace(0.0, 1.0, 401)
+        self._s, self._t = s, np.asarray(zd.time_series(s), dtype=float)  # t(s) on the orbit, increasing
+        self._contacts = np.array([f.t_pre for f in walk.footstrikes])
+        log = walk.log or {}
+        self._tick_t, self._tick_side = np.asarray(log.get("t", [0.0])), np.asarray(log.get("stance", [0.0]))
+
+    def side_at(self, t: float) -> int:
+        """The walk's stance side (0: the description's stance foot, 1: the other) at time ``t``."""
+        i = max(0, int(np.searchsorted(self._tick_t, t, side="right")) - 1)
+        return int(self._tick_side[i])
+
+    def qpos(self, t: float, stance_foot_x: float) -> np.ndarray:
+        """The ghost's full qpos at walk time ``t``, standing on the walk's stance side with its
+        stance foot at world x ``stance_foot_x`` on the floor."""
+        k = int(np.searchsorted(self._contacts, t, side="right"))
+        start = float(self._contacts[k - 1]) if k else 0.0
+        side = self.side_at(t)
+        s = float(np.interp(t - start, self._t, self._s))
+        gait = self.zd.gait
+        q = gait.configuration(np.asarray(gait.theta(s)))
+        qpos, _, _ = self._rm.mujoco_state(self.model, self.index, q, np.zeros(self.model.n), side, foot=(stance_foot_x, 0.0))
+        out = np.zeros(self.nq)
+        out[self.addr] = qpos
+        return out

@@ -530,23 +530,41 @@ def _merge(log: dict, fine: dict, strike, t0: float, t1: float) -> dict:
     return {k: v[order] for k, v in merged.items()}
 
 
-def render_robot_walk(robot, mujoco_settings, mj_walk, settings, path: Path, progress=None) -> dict:
+def render_robot_walk(robot, mujoco_settings, mj_walk, settings, path: Path, progress=None, *, model=None, zd=None,
+                      engine_label: str = "MuJoCo") -> dict:
     """mujoco.mp4: the walk's frames (``RobotMujocoWalk.frames``, one per video frame) from the
-    tracking camera; returns metrics.json's ``video`` section. Raises ``render.UNAVAILABLE``'s
-    errors where offscreen rendering or ffmpeg is missing."""
-    from ...engine.api import robot_mjcf
+    tracking camera, with the HZD orbit as a translucent ghost at the same time into the step on
+    the walk's stance foot (``engine.api.RobotGhost``; with ``model`` and ``zd``, unless
+    ``settings.ghost`` is off) and a banner saying so; returns metrics.json's ``video`` section.
+    Raises ``render.UNAVAILABLE``'s errors where offscreen rendering or ffmpeg is missing."""
+    from ...engine.api import RobotGhost, robot_mjcf
 
     m = mujoco.MjModel.from_xml_string(robot_mjcf(robot, mujoco_settings))
-    d = mujoco.MjData(m)
+    d, gd = mujoco.MjData(m), mujoco.MjData(m)
     frames = list(mj_walk.frames)
     if settings.duration_s is not None:
         frames = [f for f in frames if f[0] <= settings.duration_s + 1e-9]
+    ghost = RobotGhost(model, zd, mj_walk, m) if model is not None and zd is not None and settings.ghost else None
+    sites = [m.site(name).id for name in ghost.foot_sites] if ghost is not None else []
+    option, perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
+    label = (f"{engine_label} (solid); the HZD orbit (ghost) at the same time into the step, on its stance foot" if ghost is not None
+             else f"{engine_label}")
     with mujoco.Renderer(m, settings.height, settings.width) as renderer, _encoder(path, settings) as writer:
-        for i, (_t, qpos) in enumerate(frames):
+        scn = renderer.scene
+        for i, (t, qpos) in enumerate(frames):
             d.qpos[:] = qpos
             mujoco.mj_forward(m, d)
             renderer.update_scene(d, camera="track")
-            writer.add_image(renderer.render())
+            step = int(np.searchsorted([f.t_pre for f in mj_walk.footstrikes], t, side="right")) + 1
+            if ghost is not None:
+                gd.qpos[:] = ghost.qpos(t, float(d.site_xpos[sites[ghost.side_at(t)]][0]))
+                mujoco.mj_kinematics(m, gd)
+                first = scn.ngeom
+                mujoco.mjv_addGeoms(m, gd, option, perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scn)
+                for g in range(first, scn.ngeom):
+                    scn.geoms[g].rgba[:] = GHOST_RGBA
+                    scn.geoms[g].matid = -1
+            writer.add_image(_draw_text(renderer.render(), f"{label}\nt = {t:.3f} s, step {step}"))
             if progress is not None:
                 progress(i + 1, len(frames))
     return {"file": path.name, "frames": len(frames), "width": settings.width, "height": settings.height, "fps": settings.fps}

@@ -295,8 +295,8 @@ def robot_gait_schema() -> dict:
             "width": _int(64, 1280), "height": _int(64, 720), "fps": _int(1, 120), "duration_s": POSITIVE,
             "preset": {"enum": list(gf.RENDER_PRESETS)}, "slowmo": {"const": False},
             "slowmo_factor": {"not": {}}, "slowmo_strike": {"not": {}},
-            "ghost": {"const": False}, "forces": {"const": False},
-        }, doc="the video"),
+            "ghost": {"type": "boolean"}, "forces": {"const": False},
+        }, doc="the video (the ghost: the HZD orbit at the same time into the step)"),
     }
     out = _section(rg.ROBOT_TOP_KEYS, props, required=("robot", "gait"))
     return {"$schema": DRAFT, "$id": "hzd_mj/robot_gait.schema.json", "title": "hzd_mj gait file of a described robot", **out}

@@ -222,7 +222,7 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
     if mj_walk is not None and options.video:
         clock.mark("video")
         options.enter("video")
-        video = _video(spec, mj_walk, out_dir, progress, checks, options.video_required)
+        video = _video(spec, model, zd, mj_walk, out_dir, progress, checks, options.video_required)
     clock.mark(None)
     out = metrics.json_safe({
         "hzd_mj_version": __version__,
@@ -409,14 +409,15 @@ def _transient_ticks(log: dict, f) -> dict:
             "transient_max_abs_torque_Nm": [float(v) for v in np.max(np.abs(log["tau"][sel]), axis=0)]}
 
 
-def _video(spec: RobotRunSpec, w, out_dir: Path, progress, checks: list[Check], required: bool):
+def _video(spec: RobotRunSpec, model: PlanarModel, zd, w, out_dir: Path, progress, checks: list[Check], required: bool):
     from ..figures.render import UNAVAILABLE, render_robot_walk
 
     st = spec.render
     progress.stage(f"video ({st.width}x{st.height}, {st.fps} fps)")
     try:
         settings = spec.mujoco if spec.engine is None else walk_settings(spec.mujoco, spec.engine, "engine")
-        out = render_robot_walk(spec.robot, settings, w, st, out_dir / "mujoco.mp4", progress.loop("video frame"))
+        out = render_robot_walk(spec.robot, settings, w, st, out_dir / "mujoco.mp4", progress.loop("video frame"), model=model, zd=zd,
+                                engine_label=spec.engine_entry.label)
     except UNAVAILABLE as err:
         (out_dir / "mujoco.mp4").unlink(missing_ok=True)
         message = f"no video: offscreen rendering is not available here ({str(err).splitlines()[0]})"
