@@ -325,11 +325,11 @@ def test_each_counterfactual_walk_changes_one_ingredient_toward_the_ideal():
 
 @pytest.mark.slow
 def test_a_described_robots_ablation_walks_each_ingredient_and_reports_it(tmp_path):
-    """--ablation on a coarse contact (a 0.1 ms step, tau 4 ms: the validation preset's h/tau)
+    """--ablation on a coarse contact (a 0.2 ms step, tau 8 ms: the validation preset's h/tau; the law every 2 ms)
     to keep it short: five counterfactual walks of 6 footstrikes, each effect the walk's gap
     minus the run's own, the report's section and figure."""
     gait = _bezier_rabbit(name="rabbit_ablation", simulation={"steps": 1, "poincare_epsilons": [0.05]},
-                          mujoco={"steps": 6, "timestep": 1e-4, "solref": [0.004, 10]})
+                          mujoco={"steps": 6, "timestep": 2e-4, "solref": [0.008, 10], "control_dt": 2e-3})
     proc, out = _run(gait, tmp_path, "--no-video", "--ablation")
     assert proc.returncode == 0, proc.stderr
     m = json.loads((out / "metrics.json").read_text())

@@ -144,6 +144,8 @@ def section_ablation(doc: Doc, w: RobotWalkSection) -> None:
 
 
 def gap_text(v: float | None, u: float | None, points: bool = False) -> str:
+    """A gap (a ratio) and its uncertainty as "+2.784 ± 0.0096 %" (``points``: without the %, in
+    percentage points), "n/a" where there is none."""
     if v is None:
         return "n/a"
     return f"{100 * v:+.3f} ± {_unc(u)}" + ("" if points else " %")
