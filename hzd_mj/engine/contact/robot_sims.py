@@ -154,7 +154,7 @@ class MujocoRobotSim:
         return found, deepest
 
     def tips(self) -> np.ndarray:
-        return np.array([self.data.site_xpos[s][[0, 2]] for s in self._site])
+        return self.data.site_xpos[self._site][:, [0, 2]]
 
     def tip_speed(self, side: int) -> float:
         self._mujoco.mj_objectVelocity(self.model, self.data, self._mujoco.mjtObj.mjOBJ_SITE, self._site[side], self._vel6, 0)

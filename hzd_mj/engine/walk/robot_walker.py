@@ -182,9 +182,13 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
               for name in role_links] for side in (0, 1)]
     hip0 = index.root_height
 
+    now_state = list(sim.state())  # the engine's (qpos, qvel) now, read once after each physics step
+    mapped: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # ... and in each stance side's coordinates, as asked
+
     def state(side: int):
-        qp, qv = sim.state()
-        return rm.robot_state(model, index, qp, qv, side)
+        if side not in mapped:
+            mapped[side] = rm.robot_state(model, index, now_state[0], now_state[1], side)
+        return mapped[side]
 
     strikes: list[RobotFootstrike] = []
     ticks: list[tuple[float, np.ndarray]] = []
@@ -219,6 +223,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
         pre = (sim.time, q_before, dq_before, sim.snapshot())
         sim.step()
         k += 1
+        now_state[:] = sim.state()
+        mapped.clear()
         now = sim.time
         if frame_dt is not None and now >= len(frames) * frame_dt:
             frames.append((now, sim.frame()))
@@ -272,7 +278,7 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 q_id, dq_id = _carry(model, ideal.q_plus, ideal.dq_plus, roles, pending.t_pre, now)
                 q_mj, _dq = state(stance)
                 _, _qv, T = rm.mujoco_state(model, index, q_mj, np.zeros(model.n), stance)
-                v_mj = np.linalg.solve(T, sim.state()[1])  # (dq, stance foot velocity)
+                v_mj = np.linalg.solve(T, now_state[1])  # (dq, stance foot velocity)
                 v_id = np.concatenate([dq_id, [0.0, 0.0]])
                 de = model.extended_mass_matrix(q_mj)
                 dv = v_mj - v_id
@@ -283,8 +289,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 step_start = now
                 if progress is not None:
                     progress(len(strikes), steps)
-        qp, qv = sim.state()
-        if not (np.all(np.isfinite(qp)) and np.all(np.isfinite(qv))):
+        qp, qv = now_state
+        if k % per_tick == 0 and not math.isfinite(float(np.sum(qp)) + float(np.sum(qv))):  # at each control update
             fell, reason = True, f"after {len(strikes)} footstrikes: the engine's state is not finite"
             break
         root_z = float(qp[1]) + hip0
