@@ -3,7 +3,7 @@
 
     python scripts/rabbit.py            # design the gait, walk it, write docs/numbers/rabbit.json and docs/img/rabbit_*.png
     python scripts/rabbit.py --reuse    # walk the stored gait again (no design)
-    python scripts/rabbit.py --reuse --ablation   # and the counterfactual walks (about 10 min here)
+    python scripts/rabbit.py --reuse --ablation   # and the ablation ladder (about 15 min here)
 
 1. the gait: the minimum of int ||tau||^2 per metre among impact-invariant Bézier gaits of degree
    5 at the experiments' 0.75 m/s and 0.39 m steps (hzd.robot_optimize; start: a pre-impact
@@ -13,11 +13,12 @@
    orbit back to it, and the full-order Poincaré map's eigenvalues at three gains;
 3. the walk on MuJoCo (mjcf/rabbit.xml, the validation preset, the law every 1 ms): every
    footstrike against the rigid impact map, and the steps' periods against the orbit's;
-4. with --ablation, the counterfactual walks: each one ingredient of the MuJoCo walk turned
-   toward the HZD ideal (the law at every physics step; a 0.1 mm foot; the timestep / 4; the
-   contact's time constant halved and quartered at a fixed timestep / time constant, extrapolated
-   linearly to a rigid contact), each walk's converged period (hzd.convergence, the fit's
-   uncertainty) against the baseline's: "without X the converged gap moves by Y";
+4. with --ablation, the ablation ladder (engine.experiments.robot_ablation, the three-link
+   run's ladder): each ingredient of the MuJoCo walk turned toward the HZD ideal alone (the law
+   at every physics step; a 0.1 mm foot; the timestep / 4; the torques held through the
+   footstrike; the contact's time constant halved and quartered at a fixed timestep / time
+   constant, extrapolated linearly to a rigid contact) and all together, each walk's converged
+   period (hzd.convergence, the fit's uncertainty) against the base walk's;
 5. the cross-check of that walk (engine.walk.robot_walker) on the seed's biped: the shipped
    optimized gait walked from its description (robots/biped3.json's model of it) with the gait
    file's gains, to compare with what the three-link walker gives (docs/numbers/optimized.metrics.json).
@@ -133,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     out["mujoco"]["converged_period"] = _converged(walk.periods_s, zd)
     if opts.ablation:
-        out["ablation"] = ablation(model, zd, gains, out["mujoco"]["converged_period"])
+        out["ablation"] = ablation(model, zd, gains, walk, wall)
     elif NUMBERS.exists() and "ablation" in (old := json.loads(NUMBERS.read_text())):
         out["ablation"] = old["ablation"]  # kept from the last --ablation run (same gait: checked by tests/test_robot_hzd.py)
     out["biped3_cross_check"] = cross_check()
@@ -158,14 +159,17 @@ def _converged(periods, zd) -> dict:
 ABLATION_STEPS = FOOTSTRIKES
 
 
-def ablation(model, zd, gains, baseline: dict) -> dict:
-    """The counterfactual walks (module docstring, item 4; ``engine.experiments.robot_ablation``)
-    on the validation preset, each one's converged gap and its effect against the baseline's."""
-    from hzd_mj.engine.experiments.robot_ablation import robot_ablation
+def ablation(model, zd, gains, walk, wall: float) -> dict:
+    """The ablation ladder (module docstring, item 4; ``engine.experiments.robot_ablation``) on
+    the validation preset, ``walk`` (of ``wall`` seconds) its base."""
+    from hzd_mj.engine.experiments.robot_ablation import robot_ablation, walk_record
     from hzd_mj.engine.settings import PRESETS
+    from hzd_mj.product.run.metrics import json_safe
 
-    return robot_ablation(model, zd, gains, PRESETS["validation"], ABLATION_STEPS, baseline,
-                          progress=lambda name: print(f"ablation walk: {name}", file=sys.stderr))
+    preset = PRESETS["validation"]
+    return json_safe(robot_ablation(model, zd, gains, preset, ABLATION_STEPS, "singles",
+                                    progress=lambda line: print(line, file=sys.stderr),
+                                    base_walk=walk_record(walk, preset.timestep, wall)))
 
 
 def filmstrip(robot, walk) -> None:
@@ -201,12 +205,10 @@ def filmstrip(robot, walk) -> None:
 
 
 def ablation_figure(ab: dict) -> None:
-    """rabbit_ablation.png: each counterfactual walk's effect on the converged gap, with the fits'
-    uncertainties, and the gap without each ingredient (``robot_figures.ablation_figure``)."""
-    from hzd_mj.engine.settings import PRESETS
-    from hzd_mj.product.figures.robot_figures import ablation_figure as draw, ablation_labels
+    """rabbit_ablation.png: the ladder's figure, the three-link run's (``figures.ablation.ladder_figure``)."""
+    from hzd_mj.product.figures.ablation import ladder_figure
 
-    draw(IMG / "rabbit_ablation.png", ab, ablation_labels(PRESETS["validation"]), "RABBIT on MuJoCo")
+    ladder_figure(ab, IMG / "rabbit_ablation.png")
 
 
 OLD_FOOT_STEPS = 8

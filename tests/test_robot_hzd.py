@@ -202,22 +202,34 @@ def test_docs_robots_quotes_the_stored_numbers():
         f"lasts {x['last_period_s']:.4f} s, {-100 * x['last_period_gap']:.2f} % shorter",
     ]
     a = RABBIT["ablation"]
-    b, e = a["baseline"], a["effects"]
-    quotes += [f"converges to a period {100 * b['gap']:+.2f} ± {100 * b['gap_uncertainty']:.2f} % from the orbit's"]
-    quotes += [f"{100 * e[k]['effect']:+.3f} ± {100 * e[k]['uncertainty']:.3f} | {100 * a[k]['gap']:+.3f} ± {100 * a[k]['gap_uncertainty']:.3f}"
-               for k in ("control_every_step", "small_foot", "fine_timestep", "rigid_impact")]
+    b = a["base"]
+    quotes += [f"converges to a period {100 * b['gap']:+.2f} ± {100 * b['gap_uncertainty']:.2f} % from the orbit's (after "
+               f"{b['steps_to_converge']} footstrikes, at a rate of {b['convergence_rate']:.3f} a step"]
+    quotes += [f"{100 * a[k]['effect']:+.3f} ± {100 * a[k]['effect_uncertainty']:.3f} | {100 * a[k]['gap']:+.3f} ± {100 * a[k]['gap_uncertainty']:.3f}"
+               for k in ("control_every_step", "small_foot", "fine_timestep", "law_through_footstrike", "rigid_impact", "ideal")]
+    rigid, ideal = a["rigid_impact"]["extrapolation"], a["ideal"]["extrapolation"]
+    quotes += [f"contributes {100 * a['rigid_impact']['effect']:+.2f} points to RABBIT's gap ({100 * rigid['slope_per_tau_scale']:.2f} points\n"
+               f"per ms of τ; the three walks miss their line by up to {100 * rigid['max_residual']:.3f} points",
+               f"the 2 mm rolling foot {100 * a['small_foot']['effect']:+.2f}",
+               f"add up to {100 * a['sum_of_single_effects']:+.3f} points against the whole's {100 * a['ideal']['effect']:+.3f}: they "
+               f"interact by {100 * a['interaction']:+.3f}",
+               f"MuJoCo is {100 * a['rigid_limit']:+.3f} ± {100 * a['rigid_limit_uncertainty']:.3f} % from the HZD orbit",
+               f"lying on their line within {100 * ideal['max_residual']:.4f} points",
+               f"at most {100 * max(w['worst_velocity_error'] for w in a['walks']):.3f} % off the impact map.\n\n![RABBIT's ablation ladder"]
+    assert RABBIT["mujoco"]["control_dt_s"] == 1e-3 and a["footstrikes_per_walk"] == 20 and a["all_converged"]
+    ratio = [100 * rigid["max_residual"] / (100 * w["gap_uncertainty"]) for w in a["walks"] if w["ablations"] == []]
+    assert 4 <= min(ratio) and max(ratio) <= 8, ratio  # "four to seven times their own ±"
     of = RABBIT["old_foot_frictionless"]
     assert of["rabbit"]["identical"] and of["biped3"]["identical"]  # what the page says of the old foot
     assert set(of["rabbit"]["old_foot_contact_steps"]) == set(of["biped3"]["old_foot_contact_steps"]) == {0}
     quotes += ["With it, 8 footstrikes of each robot are unchanged to the last bit"]
-    quotes += [f"contributes {-100 * e['rigid_impact']['effect']:+.2f} points to RABBIT's gap",
-               f"the 2 mm rolling foot {-100 * e['small_foot']['effect']:+.2f}"]
     flat = " ".join(text.split())
     for q in quotes:
         assert " ".join(q.split()) in flat, f"docs/robots.md does not say {q!r} (docs/numbers/rabbit.json); rerun scripts/rabbit.py"
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
     for q in (f"its largest torque {max(o['max_abs_torque_Nm']):.1f} N m", f"MuJoCo {m['version']}'s validation contact each within "
               f"{100 * m['worst_velocity_error']:.2f} % of the rigid impact map", f"a step {100 * m['converged_period_gap']:.1f} % longer",
-              f"the soft footstrike contributes {-100 * RABBIT['ablation']['effects']['rigid_impact']['effect']:+.2f} points of that and the "
-              f"2 mm foot {-100 * RABBIT['ablation']['effects']['small_foot']['effect']:+.2f}"):
+              f"the soft footstrike contributes {100 * RABBIT['ablation']['rigid_impact']['effect']:+.2f} points of that and the "
+              f"2 mm foot {100 * RABBIT['ablation']['small_foot']['effect']:+.2f}, and with every ingredient removed at once the limit "
+              f"cycle is {100 * RABBIT['ablation']['rigid_limit']:+.3f} ± {100 * RABBIT['ablation']['rigid_limit_uncertainty']:.3f} % from the orbit"):
         assert q in readme, f"README.md does not say {q!r} (docs/numbers/rabbit.json)"

@@ -30,6 +30,22 @@ RABBIT_GAIT = json.loads((ROOT / "gaits" / "rabbit.json").read_text())
 STORED = json.loads((ROOT / "docs" / "numbers" / "rabbit.json").read_text())
 
 
+def _rabbit():
+    """RABBIT's analytic model, the stored gait and its zero dynamics."""
+    from hzd_mj.hzd import robot_gait as rg, robot_zero_dynamics as rz
+    from hzd_mj.model.planar import model_of
+    from hzd_mj.model.robot import load_robot
+
+    model = model_of(load_robot("rabbit"))
+    g = STORED["gait"]
+    gait = rg.RobotGait(rg.outputs_of(model), g["theta_plus"], g["theta_minus"], np.array(g["alpha"]))
+    return model, gait, rz.analyze(model, gait)
+
+
+def _zd():
+    return _rabbit()[2]
+
+
 def _bezier_rabbit(**top) -> dict:
     """RABBIT with docs/numbers/rabbit.json's stored gait as an explicit bezier gait file."""
     return {"name": "rabbit_bezier", "robot": "rabbit", "gait": {"bezier": STORED["gait"]}, **top}
@@ -274,12 +290,13 @@ def test_replay_plays_a_described_robots_walk_from_its_own_mjcf(rabbit_run):
 
 
 @pytest.mark.slow
-def test_dart_on_rabbit_and_what_the_ablation_cannot_do_are_refused_before_any_work(tmp_path):
+def test_dart_on_rabbit_and_a_ladder_that_cannot_finish_are_refused_before_any_work(tmp_path):
     gait = tmp_path / "g.json"
     gait.write_text(json.dumps(_bezier_rabbit()))
     for extra, message in ((["--engine", "dart"], "--engine dart: DART (dartpy 6.20) binds no joint armature"),
-                           (["--ablation", "all"], "--ablation all: a described robot has the singles only"),
-                           (["--ablation", "--engine", "drake"], "--ablation: the counterfactual walks are MuJoCo's; Drake does not")):
+                           (["--ablation", "--engine", "drake"], "--ablation: the ablation ladder is MuJoCo's; Drake does not have it"),
+                           (["--ablation", "all", "--steps", "1000"], "--ablation: 48 walks of 1000 footstrikes at timestep 2.5e-05 s"
+                                                                       " would take about")):
         proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(gait), "--out", str(tmp_path / "run"), *extra],
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
@@ -305,44 +322,87 @@ def test_the_shipped_gait_file_asks_for_scripts_rabbits_design():
     assert np.allclose(stored["gait"]["alpha"], STORED["gait"]["alpha"], atol=1e-9, rtol=0)
 
 
-def test_each_counterfactual_walk_changes_one_ingredient_toward_the_ideal():
-    from hzd_mj.engine.experiments.robot_ablation import EFFECTS, SMALL_FOOT_M, WALKS, variant
+def test_holding_the_torques_through_the_footstrike_holds_every_motor_until_the_transient_ends():
+    """The ladder's law_through_footstrike on the described-robot walker: at every control tick
+    from the new foot's first contact to the transient's end the motors keep the torques of the
+    last tick before the contact (checked in the walk's log against its footstrikes' times),
+    and the ticks outside the transients are the law's own (the same walk without the hold gives
+    the same torques there up to the first footstrike)."""
+    import dataclasses
+
+    from hzd_mj.engine.walk.robot_walker import walk_on_mujoco
+    from hzd_mj.engine.settings import PRESETS
+    from hzd_mj.hzd import robot_walk as rw
+
+    model, _gait, zd = _rabbit()
+    gains = rw.Gains.critically_damped(4, 0.05)
+    coarse = dataclasses.replace(PRESETS["validation"], timestep=2e-4, solref=(0.008, 10.0), control_dt=2e-3)
+    held = walk_on_mujoco(model, zd, gains, 2, settings=dataclasses.replace(coarse, hold_torque_through_footstrike=True))
+    free = walk_on_mujoco(model, zd, gains, 2, settings=coarse)
+    assert not held.fell and len(held.footstrikes) == 2
+    assert [j.name for j in model.robot.actuated] == ["hip_a", "hip_b", "knee_a", "knee_b"]
+    t, tau_roles, stance = held.log["t"], held.log["tau"], held.log["stance"].astype(int)
+    # each tick's torques per physical motor (role k of stance side s is motor k on side 0, its swapped motor on side 1)
+    physical = np.where(stance[:, None] == 0, tau_roles, tau_roles[:, [1, 0, 3, 2]])
+    for f in held.footstrikes:
+        before = np.flatnonzero(t <= f.t_pre)[-1]
+        inside = (t > f.t_pre) & (t < f.t_end)
+        assert np.any(inside), "a 2 ms control period and an 8 ms contact: ticks fall inside every transient"
+        assert np.array_equal(physical[inside], np.broadcast_to(physical[before], physical[inside].shape))
+    first = held.footstrikes[0]
+    assert free.footstrikes[0].t_pre == first.t_pre  # the same walk up to the first contact
+    n = int(np.sum(t <= first.t_pre))
+    assert np.array_equal(held.log["tau"][:n], free.log["tau"][:n])
+    inside = np.flatnonzero((t > first.t_pre) & (t < first.t_end))
+    assert not np.array_equal(held.log["tau"][inside], free.log["tau"][inside])  # the law's own reaction differs
+
+
+def test_a_described_robots_ladder_is_the_three_link_ladder():
+    """The described robot's ladder walks ablation.ablation_walks' walks at ablation.variant_settings'
+    settings, and its cost estimate counts their physics steps and control updates."""
+    from hzd_mj.engine.experiments import ablation, robot_ablation
     from hzd_mj.engine.settings import PRESETS
 
+    zd = _zd()
     base = PRESETS["validation"]
-    got = {name: variant(base, name) for name in WALKS}
-    assert got["control_every_step"] == (base, base.timestep)
-    assert got["small_foot"][0].foot_radius == SMALL_FOOT_M and got["small_foot"][1] == base.control_dt
-    assert got["fine_timestep"][0].timestep == base.timestep / 4 and got["fine_timestep"][0].solref == base.solref
-    for name, k in (("tau_half", 2), ("tau_quarter", 4)):
-        s, dt = got[name]
-        assert s.solref == (base.solref[0] / k, base.solref[1]) and s.timestep / s.solref[0] == base.timestep / base.solref[0]
-        assert dt == base.control_dt
-    for name, (s, _) in got.items():  # nothing else changes
-        assert {f for f in s.__dataclass_fields__ if getattr(s, f) != getattr(base, f)} <= {"foot_radius", "timestep", "solref"}, name
-    assert set(EFFECTS) == {"control_every_step", "small_foot", "fine_timestep", "rigid_impact"}
+    for subsets, walks in (("singles", 10), ("all", 48)):
+        est = robot_ablation.estimate(base, zd, 20, subsets)
+        assert est["walks"] == len(ablation.ablation_walks(subsets)) == walks
+        steps = sum(20 * zd.period_s / ablation.variant_settings(base, w).timestep for w in ablation.ablation_walks(subsets))
+        assert est["physics_steps"] == pytest.approx(steps, rel=1e-12)
 
 
 @pytest.mark.slow
-def test_a_described_robots_ablation_walks_each_ingredient_and_reports_it(tmp_path):
-    """--ablation on a coarse contact (a 0.2 ms step, tau 8 ms: the validation preset's h/tau; the law every 2 ms)
-    to keep it short: five counterfactual walks of 6 footstrikes, each effect the walk's gap
-    minus the run's own, the report's section and figure."""
+def test_a_described_robots_ablation_ladder_runs_and_reports_it(tmp_path):
+    """--ablation on a coarse contact (a 0.2 ms step, tau 8 ms: the validation preset's h/tau; the
+    law every 2 ms) to keep it short: the ladder's ten walks of 6 footstrikes (the run's own walk
+    its base), each effect the base gap minus the walk's, the rigid limit the line through the
+    three time constants at tau = 0, the interaction the whole less the single effects, and the
+    report's section and figure."""
+    from hzd_mj.engine.experiments import ablation
+
     gait = _bezier_rabbit(name="rabbit_ablation", simulation={"steps": 1, "poincare_epsilons": [0.05]},
                           mujoco={"steps": 6, "timestep": 2e-4, "solref": [0.008, 10], "control_dt": 2e-3})
     proc, out = _run(gait, tmp_path, "--no-video", "--ablation")
     assert proc.returncode == 0, proc.stderr
     m = json.loads((out / "metrics.json").read_text())
     ab = m["mujoco"]["ablation"]
-    assert set(ab["walks"]) == {"control_every_step", "small_foot", "fine_timestep", "tau_half", "tau_quarter"}
-    assert ab["baseline"] == m["mujoco"]["converged_period"]
-    for name in ("control_every_step", "small_foot", "fine_timestep"):
-        assert ab["effects"][name]["effect"] == pytest.approx(ab["walks"][name]["gap"] - ab["baseline"]["gap"], abs=1e-15)
-        assert not ab["walks"][name]["fell"] and ab["walks"][name]["worst_velocity_error"] < IMPACT_TOLERANCE
-    assert ab["effects"]["rigid_impact"]["effect"] == pytest.approx(ab["rigid_impact"]["gap"] - ab["baseline"]["gap"], abs=1e-15)
+    assert ab["cost"]["estimated"]["walks"] == 10 and ab["cost"]["estimated"]["footstrikes"] == 6  # printed before it started
+    assert [w["walk"] for w in ab["walks"]] == [w.label for w in ablation.ablation_walks("singles")]
+    assert ab["base"]["gap"] == ablation.walk_gap(np.array(m["mujoco"]["periods_s"]), _zd())["gap"]  # the run's walk is the base
+    by = {w["walk"]: w for w in ab["walks"]}
+    for name in ("control_every_step", "small_foot", "fine_timestep", "law_through_footstrike"):
+        assert ab[name]["effect"] == pytest.approx(ab["base"]["gap"] - by[name]["gap"], abs=1e-15)
+        assert not by[name]["fell"] and by[name]["worst_velocity_error"] < IMPACT_TOLERANCE
+    rigid = [by["base"], by["base @ tau x 0.5"], by["base @ tau x 0.25"]]
+    line = ablation.extrapolate([1.0, 0.5, 0.25], [w["gap"] for w in rigid], [w["gap_uncertainty"] for w in rigid])
+    assert ab["rigid_impact"]["gap"] == pytest.approx(line["value"], abs=1e-15)
+    singles = sum(ab[n]["effect"] for n in ablation.ABLATIONS)
+    assert ab["interaction"] == pytest.approx(ab["ideal"]["effect"] - singles, abs=1e-15)
+    assert ab["rigid_limit"] == ab["ideal"]["gap"] and ab["cost"]["walks"] == 9
     assert (out / "robot_ablation.png").is_file()
     report = (out / "report.md").read_text()
-    assert "## What the gap owes to what, by experiment" in report and "By experiment" in report
+    assert "## What each ingredient does, by experiment" in report and "By experiment" in report
 
 
 @pytest.mark.slow

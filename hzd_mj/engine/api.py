@@ -101,7 +101,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "ROBOT_ABLATION_EFFECTS", "ROBOT_ABLATION_WALKS", "robot_ablation", "robot_converged_gap",
+    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_converged_gap", "robot_walk_record",
     "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
@@ -656,24 +656,33 @@ def robot_converged_gap(periods, zd) -> dict:
     return robot_ablation_module.converged_gap(periods, zd)
 
 
-def robot_ablation(model, zd, gains, settings: MujocoSettings, footstrikes: int, baseline: dict,
-                   progress: Callable[[str], None] | None = None, max_step_time: float = 3.0) -> dict:
-    """A described robot's counterfactual walks on MuJoCo and each ingredient's effect on the
-    converged gap (``experiments.robot_ablation``; its docstring says what each walk changes).
+def robot_ablation(model, zd, gains, settings: MujocoSettings, footstrikes: int, subsets: str = "singles",
+                   progress: Callable[[str], None] | None = None, max_step_time: float = 3.0, base_walk: dict | None = None) -> dict:
+    """A described robot's ablation ladder on MuJoCo (``experiments.robot_ablation``: the
+    three-link biped's ladder walked by the described-robot walker; its docstring says what each
+    walk changes), as ``records.metrics.Ablation``'s keys.
 
     Args:
       model, zd, gains: the analytic model, the gait's zero dynamics and the law's gains.
       settings: the run's MuJoCo settings (solref as a time constant and a damping ratio).
       footstrikes: each walk's length.
-      baseline: the run's own walk's ``robot_converged_gap``.
-      progress: called with each walk's name as it starts.
+      subsets: ``"singles"`` or ``"all"`` (every subset, for the Shapley shares).
+      progress: called with a line as each walk ends.
       max_step_time: a step longer than this [s] is a fall.
+      base_walk: the run's own walk (``robot_walk_record``), not walked again; None walks it.
     """
-    return robot_ablation_module.robot_ablation(model, zd, gains, settings, footstrikes, baseline, progress, max_step_time)
+    return robot_ablation_module.robot_ablation(model, zd, gains, settings, footstrikes, subsets, progress, max_step_time,
+                                                base_walk)
 
 
-ROBOT_ABLATION_WALKS, ROBOT_ABLATION_EFFECTS = robot_ablation_module.WALKS, robot_ablation_module.EFFECTS
-"""A described robot's counterfactual walks, and the ingredients whose effects are reported."""
+def robot_ablation_estimate(settings: MujocoSettings, zd, footstrikes: int, subsets: str = "singles") -> dict:
+    """What a described robot's ladder will cost, before it starts (``robot_ablation.estimate``)."""
+    return robot_ablation_module.estimate(settings, zd, footstrikes, subsets)
+
+
+def robot_walk_record(walk, timestep: float, wall_s: float) -> dict:
+    """What a described robot's ladder keeps of the run's own walk (``robot_ablation.walk_record``)."""
+    return robot_ablation_module.walk_record(walk, timestep, wall_s)
 
 
 class RobotGhost:

@@ -556,6 +556,7 @@ class AblationWalk(Record):
     settings: dict[str, Any] = doc("what it changed", optional=True)
     effect: Num = doc("the base gap minus this one", "-", optional=True)
     effect_uncertainty: Num = doc("", "-", optional=True)
+    worst_velocity_error: Num = doc("its worst footstrike against the impact map (a described robot's ladder)", "-", optional=True)
 
 
 @dataclass(frozen=True, kw_only=True)

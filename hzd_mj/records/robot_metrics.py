@@ -2,8 +2,9 @@
 robot other than the three-link biped): the same top-level story as ``records.metrics.Metrics``
 (the gait, its zero dynamics, the analytic closed loop, the model check, the MuJoCo walk with
 every footstrike against the rigid impact map, the video, the checks), written for any number of
-links. The three-link run's sections that have no described-robot counterpart yet (the gait
-budget, the stance comparison, the ablation ladder) are not here; docs/robots.md lists them.
+links; ``--ablation``'s ladder is the three-link run's record (``records.metrics.Ablation``). The
+three-link run's sections that have no described-robot counterpart yet (the gait budget, the
+stance comparison) are not here; docs/robots.md lists them.
 
 Only the standard library (``records.base``)."""
 
@@ -14,10 +15,10 @@ from typing import Any
 
 from .base import Record, doc
 from .base import ABSENT
-from .metrics import Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
+from .metrics import Ablation, Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
 
 __all__ = [
-    "RobotAblation", "RobotAblationWalk", "RobotAnalytic", "RobotController", "RobotEffect", "RobotRigidLimit", "RobotConverged", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
+    "RobotAnalytic", "RobotController", "RobotConverged", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
     "RobotModelCheck", "RobotOptimization", "RobotOrbit", "RobotPoincare", "RobotVideo", "RobotWalkSection", "RobotWalkSettings",
     "RobotZeroDynamicsRecord", "is_robot_metrics", "robot_metrics_schema",
 ]
@@ -186,43 +187,6 @@ class RobotConverged(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class RobotAblationWalk(RobotConverged):
-    """One counterfactual walk: its converged period and gap, its worst footstrike, whether it fell."""
-
-    worst_velocity_error: float | None = doc("", "-")
-    fell: bool = doc("")
-
-
-@dataclass(frozen=True, kw_only=True)
-class RobotRigidLimit(Record):
-    """The gap at a rigid contact: the walks at tau, tau/2, tau/4 (a fixed timestep / tau) fitted linearly in tau, at tau = 0."""
-
-    gap: float | None = doc("", "-")
-    gap_uncertainty: float | None = doc("the fit's", "-")
-    slope_per_s_of_tau: float | None = doc("d gap / d tau", "1/s")
-
-
-@dataclass(frozen=True, kw_only=True)
-class RobotEffect(Record):
-    """What one ingredient contributes: the converged gap without it minus the run's own."""
-
-    effect: float | None = doc("", "-")
-    uncertainty: float | None = doc("the two fits' uncertainties in quadrature", "-")
-
-
-@dataclass(frozen=True, kw_only=True)
-class RobotAblation(Record):
-    """The counterfactual walks (``--ablation``; ``engine.experiments.robot_ablation``)."""
-
-    footstrikes: int = doc("each walk's length")
-    baseline: RobotConverged = doc("the run's own walk's converged gap")
-    walks: dict[str, RobotAblationWalk] = doc("each counterfactual walk, by name")
-    rigid_impact: RobotRigidLimit = doc("")
-    effects: dict[str, RobotEffect] = doc("each ingredient's effect on the converged gap, by name")
-    wall_time_s: float = doc("", "s")
-
-
-@dataclass(frozen=True, kw_only=True)
 class RobotWalkSection(Record):
     """The walk on MuJoCo."""
 
@@ -243,7 +207,7 @@ class RobotWalkSection(Record):
     grazes: int = doc("dips of the disabled swing foot below the floor")
     max_graze_depth_m: float = doc("", "m")
     max_abs_torque_Nm: tuple[float, ...] = doc("each motor's peak torque at the control ticks outside the footstrikes' transients", "N m")
-    ablation: RobotAblation = doc("the counterfactual walks (--ablation)", optional=True)
+    ablation: Ablation = doc("the ablation ladder (--ablation; the three-link run's record)", optional=True)
     max_abs_torque_transient_Nm: tuple[float, ...] = doc("each motor's peak torque at the ticks inside a footstrike's transient "
                                                          "(the law sees a velocity the soft impact has half changed)", "N m")
     transient_ticks: int = doc("control ticks inside a footstrike's transient")

@@ -44,7 +44,7 @@ from ..hzd.simulate import SimulationParams, simulate
 from ..model import dynamics, impact
 from ..model.params import BipedParams
 from .heartbeat import Heartbeat
-from .plan import Point, SweepSpec
+from .plan import Point, SweepSpec, settings_columns
 
 __all__ = [
     "COLUMNS", "FINISH_COLUMNS", "FOOTSTRIKE_METRICS", "SETTINGS_COLUMNS", "WALK_SUMMARY", "Context",
@@ -139,43 +139,6 @@ COLUMNS = {
 }
 """results.csv's declared schema: every column each experiment writes, in the order written
 (a row may leave some out; tests/test_sweep.py keeps the rows to this declaration)."""
-
-
-def settings_columns(p: Point) -> dict:
-    """SETTINGS_COLUMNS of a point: its resolved MuJoCo settings (timestep_s, coarse_timestep_s
-    ("" when none), control_dt_s [s], foot_radius_m [m], solref, solimp as text, ...)."""
-    s = p.settings
-    return {
-        "preset": s.preset,
-        "timestep_s": s.timestep,
-        "integrator": s.integrator,
-        "solref_0": s.solref[0],
-        "solref_1": s.solref[1],
-        "solimp": " ".join(f"{v:g}" for v in s.solimp),
-        "cone": s.cone,
-        "impratio": s.impratio,
-        "friction": s.friction,
-        "foot_radius_m": s.foot_radius,
-        "control_dt_s": s.control_dt,
-        "old_foot_frictionless": s.old_foot_frictionless,
-        "coarse_timestep_s": s.coarse_timestep if s.coarse_timestep is not None else "",
-        **(_engine_columns(p) if "engine" in p.values else {}),
-        **({"old_foot_released": True} if s.old_foot_released else {}),
-    }
-
-
-def _engine_columns(p: Point) -> dict:
-    """A point of a sweep with an engine axis: its engine and that engine's own settings
-    (``engine_settings``, as JSON); "mujoco" and "" for a MuJoCo point."""
-    if p.engine is None:
-        return {"engine": "mujoco", "engine_settings": ""}
-    import dataclasses
-    import json
-
-    from ..engine import registry
-
-    return {"engine": registry.engine_of(p.engine).name,
-            "engine_settings": json.dumps(dataclasses.asdict(p.engine), sort_keys=True)}
 
 
 def _stance_unforced_acceleration(zd, params: BipedParams) -> float:
@@ -302,6 +265,10 @@ def evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, 
 
 
 def _evaluate(spec: SweepSpec, points: list[Point], executor: str, nthread: int, ctx: Context) -> list[dict]:
+    from .robot_experiments import RobotContext, robot_walks
+
+    if isinstance(ctx, RobotContext):  # a described robot's sweep: its walks (the parse allows walk only)
+        return robot_walks(spec, ctx, points)
     kind = spec.experiment.kind
     if kind == "footstrike":
         return _footstrikes(spec, ctx, points, executor, nthread)

@@ -25,7 +25,7 @@ from ..engine.settings import EngineSettings, MujocoSettings
 
 __all__ = [
     "DEFAULT_PUSH_DURATION_S", "EXECUTORS", "axes", "engine_axes", "KINDS", "SETTING_AXES", "START_AXES", "Experiment", "Point",
-    "SweepSpec",
+    "SweepSpec", "settings_columns",
 ]
 
 SETTING_AXES = (
@@ -120,6 +120,7 @@ class SweepSpec:
     points: tuple[Point, ...]
     chunk: int  # points per chunk (one fleet, one Ray task)
     raw: dict  # the sweep file's JSON
+    robot: str | None = None  # the described robot the gait file names (None: the three-link biped)
 
     @property
     def digest(self) -> str:
@@ -139,3 +140,38 @@ class SweepSpec:
             if len(vals) > 1:
                 out.append(axis)
         return out
+
+
+def settings_columns(p: Point) -> dict:
+    """SETTINGS_COLUMNS of a point: its resolved MuJoCo settings (timestep_s, coarse_timestep_s
+    ("" when none), control_dt_s [s], foot_radius_m [m], solref, solimp as text, ...)."""
+    s = p.settings
+    return {
+        "preset": s.preset,
+        "timestep_s": s.timestep,
+        "integrator": s.integrator,
+        "solref_0": s.solref[0],
+        "solref_1": s.solref[1],
+        "solimp": " ".join(f"{v:g}" for v in s.solimp),
+        "cone": s.cone,
+        "impratio": s.impratio,
+        "friction": s.friction,
+        "foot_radius_m": s.foot_radius,
+        "control_dt_s": s.control_dt,
+        "old_foot_frictionless": s.old_foot_frictionless,
+        "coarse_timestep_s": s.coarse_timestep if s.coarse_timestep is not None else "",
+        **(_engine_columns(p) if "engine" in p.values else {}),
+        **({"old_foot_released": True} if s.old_foot_released else {}),
+    }
+
+
+def _engine_columns(p: Point) -> dict:
+    """A point of a sweep with an engine axis: its engine and that engine's own settings
+    (``engine_settings``, as JSON); "mujoco" and "" for a MuJoCo point."""
+    if p.engine is None:
+        return {"engine": "mujoco", "engine_settings": ""}
+    import dataclasses
+    import json
+
+    return {"engine": registry.engine_of(p.engine).name,
+            "engine_settings": json.dumps(dataclasses.asdict(p.engine), sort_keys=True)}

@@ -38,7 +38,7 @@ def _open_folder(spec: SweepSpec, sweep_file: Path, out: Path, progress, executo
     from .store import SweepFolder, cell
 
     record = {"sweep_file": str(sweep_file), "gait_path": str(spec.gait_path), "digest": spec.digest,
-              "points": len(spec.points), "sweep": spec.raw}
+              "points": len(spec.points), "sweep": spec.raw, **({"robot": spec.robot} if spec.robot is not None else {})}
     points = {p.id: p.key for p in spec.points}
     settings = {p.id: {k: cell(v) for k, v in settings_columns(p).items()} for p in spec.points}
     folder = SweepFolder.open(out, record, spec.experiment.kind, points, settings, engine=api.engine_version({"warp": "warp"}.get(executor, "batch")))
@@ -155,6 +155,11 @@ def _executor_detail(executor: str, threads: int) -> str:
 
 def _check_warp(points, ctx) -> None:
     """Refuse, before any point runs, a sweep that the MuJoCo Warp executor cannot run."""
+    from .robot_experiments import RobotContext
+
+    if isinstance(ctx, RobotContext):
+        raise SpecError("--executor warp: a described robot's sweep walks on MuJoCo's C engine (or the point's engine); "
+                        "use --executor local")
     settings = [p.settings for p in points]
     reason = api.warp_problem([api.build_model(ctx.params, st) for st in settings], settings)
     if reason is not None:

@@ -57,6 +57,7 @@ from ..walk.walker import Start, run_fleet, state3
 __all__ = [
     "ABLATIONS", "AGREEMENT_PP", "COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "DEFAULT_FOOTSTRIKES", "FINE_FACTOR",
     "RIGID_TAU_SCALES", "SMALL_FOOT_RADIUS", "SUBSETS", "Walk", "ablation_walks", "changed", "estimate_cost", "extrapolate", "problem", "run_ablation",
+    "summarize",
     "tie_to_budget", "variant_settings", "walk_gap",
 ]
 
@@ -146,11 +147,12 @@ def ablation_walks(subsets: str = "singles") -> list[Walk]:
 
 
 def estimate_cost(settings: MujocoSettings, period_s: float, footstrikes: int = DEFAULT_FOOTSTRIKES,
-                  subsets: str = "singles") -> dict:
+                  subsets: str = "singles", per_step_s: float = COST_PER_PHYSICS_STEP_S, per_tick_s: float = COST_PER_TICK_S) -> dict:
     """What a ladder will cost before it starts: walks, physics steps, control updates and an
-    estimate of its wall time [s] (``COST_PER_*``, measured with the fleet on this project's
+    estimate of its wall time [s] at ``per_step_s`` a physics step and ``per_tick_s`` a control
+    update (by default ``COST_PER_*``, measured with the three-link fleet on this project's
     2-core machines: 406-414 s estimated against 329-536 s measured for the singles, 2588 s
-    against 2277 s for every subset, MuJoCo 4.1.0)."""
+    against 2277 s for every subset, MuJoCo 4.1.0; a described robot's walker passes its own)."""
     steps = ticks = 0.0
     walks = ablation_walks(subsets)
     simulated = footstrikes * period_s
@@ -159,7 +161,7 @@ def estimate_cost(settings: MujocoSettings, period_s: float, footstrikes: int = 
         steps += simulated / v.timestep
         ticks += simulated / v.control_dt
     return {"walks": len(walks), "footstrikes": footstrikes, "physics_steps": steps, "control_updates": ticks,
-            "estimated_wall_s": steps * COST_PER_PHYSICS_STEP_S + ticks * COST_PER_TICK_S}
+            "estimated_wall_s": steps * per_step_s + ticks * per_tick_s}
 
 
 def walk_gap(periods: np.ndarray, zd) -> dict:
@@ -223,7 +225,6 @@ def run_ablation(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, params
                         progress=report)
     wall = time.perf_counter() - t0
     measured: dict[Walk, dict] = {}
-    rows = []
     for w, v, r in zip(walks, variants, results):
         t_contact = np.array([s.t_contact for s in r.strikes if s.done])
         m = walk_gap(np.diff(t_contact), zd) if not r.fell else {"gap": math.nan, "gap_uncertainty": math.nan, "converged": False,
@@ -232,7 +233,23 @@ def run_ablation(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, params
         m.update(footstrikes=r.steps_completed, fell=r.fell, fall_reason=r.fall_reason, physics_steps=r.physics_steps,
                  wall_share_s=r.wall_time_s, settings=changed(settings, v))
         measured[w] = m
-        rows.append({"walk": w.label, "ablations": sorted(w.on), "tau_scale": w.tau_scale, **m})
+    out = summarize(measured, footstrikes, subsets)
+    out["cost"] = {"walks": len(walks), "wall_s": wall, "physics_steps": int(sum(r.physics_steps for r in results)),
+                   "simulated_s": float(sum(r.simulated_s for r in results)), "executor": executor, "nthread": nthread}
+    return out
+
+
+def summarize(measured: Mapping[Walk, dict], footstrikes: int, subsets: str) -> dict:
+    """The ladder's result from its walks (``run_ablation``'s, less ``cost``), whatever walked them.
+
+    Args:
+      measured: each walk of ``ablation_walks(subsets)`` -> its record: ``walk_gap``'s keys with
+        ``footstrikes``, ``converged`` and ``settings`` (what it changed), and whatever else it
+        carries (``fell``, ``physics_steps``, ...), kept under ``walks``.
+      footstrikes: each walk's length as asked.
+      subsets: ``"singles"`` or ``"all"`` (the Shapley shares).
+    """
+    rows = [{"walk": w.label, "ablations": sorted(w.on), "tau_scale": w.tau_scale, **m} for w, m in measured.items()]
 
     def value(on: frozenset) -> tuple[float, float, dict | None]:
         """The converged gap (and its uncertainty) of the walk with ``on`` ablated; rigid_impact extrapolated."""
@@ -275,8 +292,6 @@ def run_ablation(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, params
     out["shapley"] = _shapley(value) if subsets == "all" else None
     out["walks"] = rows
     out["all_converged"] = all(m["converged"] for m in measured.values())
-    out["cost"] = {"walks": len(walks), "wall_s": wall, "physics_steps": int(sum(r.physics_steps for r in results)),
-                   "simulated_s": float(sum(r.simulated_s for r in results)), "executor": executor, "nthread": nthread}
     return out
 
 

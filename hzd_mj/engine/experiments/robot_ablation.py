@@ -1,30 +1,42 @@
-"""A described robot's counterfactual walks on MuJoCo: each one ingredient of the walk turned
-toward the HZD ideal, and what that does to the converged gap ("without X the converged gap
-moves by Y", the walk without X beside the walk with it).
+"""A described robot's ablation ladder on MuJoCo: the three-link biped's ladder
+(``engine.experiments.ablation``: the same walks, the same variants of the settings, the same
+extrapolation to a rigid contact, the same effects, interaction and Shapley shares), walked by
+the described-robot walker (``engine.walk.robot_walker``).
 
-The ingredients, relative to the run's own settings (``MujocoSettings``, solref in its standard
-form: a time constant and a damping ratio):
+The ingredients, each turned toward the HZD ideal by one counterfactual walk, relative to the
+run's own settings (``MujocoSettings``, solref in its standard form: a time constant and a
+damping ratio; ``ablation.variant_settings``):
 
 * ``control_every_step``: the law at every physics step, not every ``control_dt``;
 * ``small_foot``: a 0.1 mm sphere foot, not the run's (the rolling foot's lever);
+* ``rigid_impact``: the soft footstrike's duration taken to 0: the walks at the time constant
+  tau x 1, 1/2, 1/4 at a fixed timestep / tau, the gap fitted linearly in tau (weighted by each
+  walk's fit uncertainty, inflated by the residual) and extrapolated to tau = 0;
 * ``fine_timestep``: the timestep / 4 (the integration);
-* ``rigid_impact``: a rigid contact, the soft footstrike's duration taken to 0: the walks at the
-  time constant tau, tau / 2 and tau / 4 at a fixed timestep / tau (``tau_half``,
-  ``tau_quarter``), the gap fitted linearly in tau (weighted by each fit's uncertainty) and
-  extrapolated to tau = 0.
+* ``law_through_footstrike``: every motor's torque held at its last pre-contact value from the
+  new foot's first contact until the footstrike's transient ends (the law's reaction to the soft
+  impact taken out).
 
-Each walk's converged period is ``hzd.convergence.converged``'s fit of its step periods, with
-the fit's uncertainty (none for a walk too short to fit it: fewer than six footstrikes); an
-effect's uncertainty combines the two walks' in quadrature. What
-no walk here measures: the ingredients' interaction (no walk removes them all at once), and
-the round-off spread across machines (no ensemble).
+``ideal`` is all of them together, its gap the testbed's rigid limit for this robot. An effect
+is the run's gap minus the ablated walk's ("what the ingredient contributes": without it the gap
+moves by minus the effect), its uncertainty the two fits' in quadrature. With
+``subsets="all"`` every subset is walked and each ingredient gets its Shapley share of (base -
+ideal).
+
+Each walk's converged period gap is ``ablation.walk_gap``'s fit of its step periods (the rate
+fitted freely); its uncertainty is the fit's, not a round-off spread across machines (no
+ensemble here). The walks run in parallel processes, one a core (``workers``), the most
+expensive first.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
+import os
+import time
 from collections.abc import Callable
+from typing import Any
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -33,16 +45,17 @@ from ...hzd.robot_walk import Gains
 from ...hzd.robot_zero_dynamics import RobotZeroDynamics
 from ...model.planar import PlanarModel
 from ..settings import MujocoSettings
-from ..walk.robot_walker import walk_on_mujoco
+from ..walk.robot_walker import RobotMujocoWalk, walk_on_mujoco
+from .ablation import Walk, ablation_walks, changed, estimate_cost, problem, summarize, variant_settings, walk_gap
 
-__all__ = ["EFFECTS", "SMALL_FOOT_M", "WALKS", "converged_gap", "robot_ablation", "variant"]
+__all__ = ["COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "converged_gap", "estimate", "robot_ablation", "walk_record"]
 
-SMALL_FOOT_M = 1e-4
-"""The counterfactual's foot radius [m]."""
-WALKS = ("control_every_step", "small_foot", "fine_timestep", "tau_half", "tau_quarter")
-"""The counterfactual walks, in the order they run."""
-EFFECTS = ("control_every_step", "small_foot", "fine_timestep", "rigid_impact")
-"""The ingredients whose effects are reported (``rigid_impact`` from ``tau_*``'s extrapolation)."""
+COST_PER_PHYSICS_STEP_S = 40e-6
+COST_PER_TICK_S = 700e-6
+"""``estimate``'s cost model [s]: one physics step of RABBIT in the described-robot walker (the
+Python around mj_step included), and one control update (the law on the planar model), one
+walk a core; measured here (MuJoCo 4.2.0, this project's 2-core machine): 63,157 steps and 1,579
+updates of RABBIT's walk in about 3.5 s, the law 0.6 ms an update."""
 
 
 def converged_gap(periods, zd: RobotZeroDynamics) -> dict:
@@ -58,68 +71,110 @@ def converged_gap(periods, zd: RobotZeroDynamics) -> dict:
             "steps_to_converge": c["steps_to_converge"]}
 
 
-def variant(settings: MujocoSettings, name: str) -> tuple[MujocoSettings, float]:
-    """The settings and the control period [s] of counterfactual walk ``name`` (``WALKS``)."""
-    h = settings.timestep
-    tau, zeta = settings.solref
-    if name == "control_every_step":
-        return settings, h
-    if name == "small_foot":
-        return dataclasses.replace(settings, foot_radius=SMALL_FOOT_M), settings.control_dt
-    if name == "fine_timestep":
-        return dataclasses.replace(settings, timestep=h / 4), settings.control_dt
-    if name in ("tau_half", "tau_quarter"):
-        k = 2.0 if name == "tau_half" else 4.0
-        return dataclasses.replace(settings, timestep=h / k, solref=(tau / k, zeta)), settings.control_dt
-    raise ValueError(f"robot_ablation: no counterfactual walk {name!r} (one of {', '.join(WALKS)})")
+def estimate(settings: MujocoSettings, zd: RobotZeroDynamics, footstrikes: int, subsets: str = "singles") -> dict:
+    """What the ladder will cost before it starts (``ablation.estimate_cost`` at this walker's
+    ``COST_PER_*``, the walks shared over the workers)."""
+    cost = estimate_cost(settings, zd.period_s, footstrikes, subsets, COST_PER_PHYSICS_STEP_S, COST_PER_TICK_S)
+    cost["estimated_wall_s"] /= max(1, min(_workers(), cost["walks"]))
+    return cost
+
+
+def _workers() -> int:
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def _walk(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, settings: MujocoSettings, footstrikes: int,
+          max_step_time: float) -> dict:
+    """One counterfactual walk: its step periods, footstrikes and how it ended (a worker's job)."""
+    t0 = time.perf_counter()
+    w = walk_on_mujoco(model, zd, gains, footstrikes, settings.control_dt, max_step_time, settings=settings)
+    return walk_record(w, settings.timestep, time.perf_counter() - t0)
+
+
+def walk_record(w: RobotMujocoWalk, timestep: float, wall_s: float) -> dict:
+    """What the ladder keeps of a walk (``robot_ablation``'s ``base_walk``): its step periods,
+    footstrikes, how it ended, its physics steps at ``timestep`` [s] and its wall time [s]."""
+    return {"periods": list(w.periods_s), "footstrikes": len(w.footstrikes), "fell": w.fell, "fall_reason": w.fall_reason,
+            "simulated_s": w.simulated_s, "physics_steps": int(round(w.simulated_s / timestep)),
+            "worst_velocity_error": max((f.velocity_error for f in w.footstrikes), default=None), "wall_s": wall_s}
+
+
+def _measured(walk: dict, zd: RobotZeroDynamics, base: MujocoSettings, variant: MujocoSettings) -> dict:
+    """A walk's record for ``ablation.summarize``: ``walk_gap``'s keys (NaN for a walk that fell
+    or is too short to fit), how it ended, what it changed."""
+    periods = np.array(walk["periods"], dtype=float)
+    m: dict[str, Any]
+    if walk["fell"] or len(periods) < 3:
+        m = {"gap": math.nan, "gap_uncertainty": math.nan, "converged": False, "steps_to_converge": None,
+             "convergence_rate": None, "footstrikes_needed": None}
+    else:
+        m = walk_gap(periods, zd)
+    m.update(footstrikes=walk["footstrikes"], fell=walk["fell"], fall_reason=walk["fall_reason"],
+             physics_steps=walk["physics_steps"], wall_share_s=walk["wall_s"], settings=changed(base, variant),
+             worst_velocity_error=walk["worst_velocity_error"])
+    return m
 
 
 def robot_ablation(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, settings: MujocoSettings, footstrikes: int,
-                   baseline: dict, progress: Callable[[str], None] | None = None, max_step_time: float = 3.0) -> dict:
-    """The counterfactual walks (module docstring) of ``footstrikes`` each, and each ingredient's
-    effect on the converged gap against ``baseline`` (``converged_gap`` of the run's own walk).
+                   subsets: str = "singles", progress: Callable[[str], None] | None = None, max_step_time: float = 3.0,
+                   base_walk: dict | None = None, workers: int | None = None) -> dict:
+    """The ladder (module docstring) of ``footstrikes`` each.
 
+    Args:
+      model, zd, gains: the robot, its gait's zero dynamics and the law's gains.
+      settings: the run's MuJoCo settings (the base walk's).
+      footstrikes: each walk's length.
+      subsets: ``"singles"`` (each ingredient alone and all together) or ``"all"`` (every subset:
+        the Shapley shares).
+      progress: ``progress(line)`` as each walk ends, or None.
+      max_step_time: a step longer than this [s] is a fall.
+      base_walk: the run's own walk at ``settings`` (``walk_record``'s), not walked again; None
+        walks it.
+      workers: processes (one walk each at a time); None: one a core, at most two.
     Returns:
-      ``{"baseline", each walk of WALKS: its converged_gap, worst velocity error and fall,
-      "rigid_impact": the extrapolated gap and its uncertainty and slope, "effects": for each of
-      EFFECTS its effect (gap without it minus the baseline's) and uncertainty}``. Raises
-      ``ValueError`` for solref in the direct (negative) form.
+      ``ablation.summarize``'s record (``records.metrics.Ablation``'s keys) with ``cost`` (walks,
+      wall time, physics steps, the estimate made before it started).
+    Raises:
+      ``SpecError`` for settings a ladder cannot start from (``ablation.problem``).
     """
-    if settings.solref[0] <= 0:
-        raise ValueError("robot_ablation: solref must be (time constant, damping ratio) to halve its time constant")
-    out: dict = {"baseline": baseline}
-    for name in WALKS:
-        s, control_dt = variant(settings, name)
+    from ...errors import SpecError
+
+    why = problem(settings)
+    if why is not None:
+        raise SpecError(why)
+    walks = ablation_walks(subsets)
+    variants = {w: variant_settings(settings, w) for w in walks}
+    est = estimate(settings, zd, footstrikes, subsets)
+    todo = [w for w in walks if not (base_walk is not None and w == Walk(frozenset()))]
+    # the most expensive first (physics steps and control updates), so that the last to end is short
+    todo.sort(key=lambda w: -(COST_PER_PHYSICS_STEP_S / variants[w].timestep + COST_PER_TICK_S / variants[w].control_dt))
+    results: dict[Walk, dict] = {}
+    if base_walk is not None:
+        results[Walk(frozenset())] = base_walk
+    t0 = time.perf_counter()
+    n = workers if workers is not None else _workers()
+
+    def done(w: Walk, r: dict) -> None:
+        results[w] = r
         if progress is not None:
-            progress(name)
-        w = walk_on_mujoco(model, zd, gains, footstrikes, control_dt, max_step_time,
-                           settings=dataclasses.replace(s, control_dt=control_dt) if control_dt != s.control_dt else s)
-        c = converged_gap(w.periods_s, zd)
-        c["worst_velocity_error"] = float(max(f.velocity_error for f in w.footstrikes)) if w.footstrikes else None
-        c["fell"] = w.fell
-        out[name] = c
-    tau = settings.solref[0]
-    taus = np.array([tau, tau / 2, tau / 4])
-    runs = [baseline, out["tau_half"], out["tau_quarter"]]
-    if any(r["gap"] is None for r in runs):
-        out["rigid_impact"] = {"gap": None, "gap_uncertainty": None, "slope_per_s_of_tau": None}
-    else:  # weighted by the fits' uncertainties where every walk has one, else an unweighted line without one
-        gaps = np.array([r["gap"] for r in runs])
-        known = all(r["gap_uncertainty"] is not None for r in runs)
-        w8 = 1.0 / np.maximum(np.array([r["gap_uncertainty"] for r in runs]), 1e-12) if known else np.ones(3)
-        A = np.column_stack([np.ones(3), taus])
-        coef, *_ = np.linalg.lstsq(A * w8[:, None], gaps * w8, rcond=None)
-        cov = np.linalg.inv((A * w8[:, None]).T @ (A * w8[:, None]))
-        out["rigid_impact"] = {"gap": float(coef[0]), "gap_uncertainty": float(math.sqrt(cov[0, 0])) if known else None,
-                               "slope_per_s_of_tau": float(coef[1])}
-    effects: dict[str, dict[str, float | None]] = {}
-    for name in EFFECTS:
-        e = out[name]
-        if e["gap"] is None or baseline["gap"] is None:
-            effects[name] = {"effect": None, "uncertainty": None}
-            continue
-        u = (math.hypot(e["gap_uncertainty"], baseline["gap_uncertainty"])
-             if e["gap_uncertainty"] is not None and baseline["gap_uncertainty"] is not None else None)
-        effects[name] = {"effect": e["gap"] - baseline["gap"], "uncertainty": u}
-    out["effects"] = effects
+            gap = walk_gap(np.array(r["periods"]), zd)["gap"] if not r["fell"] and len(r["periods"]) >= 3 else math.nan
+            progress(f"ablation walk {len(results)}/{len(walks)}: {w.label}: gap {100 * gap:+.3f} % "
+                     f"({r['wall_s']:.0f} s, {time.perf_counter() - t0:.0f} s of an estimated {est['estimated_wall_s']:.0f} s)")
+
+    if n <= 1 or len(todo) <= 1:
+        for w in todo:
+            done(w, _walk(model, zd, gains, variants[w], footstrikes, max_step_time))
+    else:
+        import multiprocessing
+
+        with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_walk, model, zd, gains, variants[w], footstrikes, max_step_time): w for w in todo}
+            for f in as_completed(futures):
+                done(futures[f], f.result())
+    wall = time.perf_counter() - t0
+    measured = {w: _measured(results[w], zd, settings, variants[w]) for w in walks}
+    out = summarize(measured, footstrikes, subsets)
+    out["cost"] = {"walks": len(todo), "wall_s": wall, "physics_steps": int(sum(results[w]["physics_steps"] for w in todo)),
+                   "simulated_s": float(sum(results[w]["simulated_s"] for w in todo)), "executor": "processes",
+                   "nthread": min(n, max(1, len(todo))), "estimated": est}
     return out

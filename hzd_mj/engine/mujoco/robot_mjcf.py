@@ -213,6 +213,10 @@ class RobotIndex:
     """World z of the root's proximal point at qpos = 0 [m]."""
     K: np.ndarray
     """(n, n) MuJoCo's angles (pitch, joints) -> the physical links' absolute angles."""
+    rest: np.ndarray
+    """Each link's absolute angle at MuJoCo's rest pose (``rest_angles``), read-only."""
+    permutations: tuple[np.ndarray, np.ndarray]
+    """``roles(0)`` and ``roles(1)``, computed once (read-only)."""
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -237,21 +241,22 @@ class RobotIndex:
         rest = rest_angles(robot)
         c, o = robot.angle_matrix()
         root_height = float(model.point(c @ rest + o, f"{robot.link_names[0]}_proximal")[1])
-        return RobotIndex(robot, root_height, K)
+        names = robot.link_names
+        perms = (np.eye(n), np.eye(n)[[names.index(robot.swapped(k)) for k in names]])
+        for a in (rest, *perms):
+            a.flags.writeable = False
+        return RobotIndex(robot, root_height, K, rest, perms)
 
     def roles(self, stance: int) -> np.ndarray:
         """(n, n) physical link angles -> the angles of the roles (the description's labelling)
-        with side ``stance`` (0: the description's stance side, 1: the other) in stance."""
-        n = len(self.robot.links)
-        if stance == 0:
-            return np.eye(n)
-        names = self.robot.link_names
-        return np.eye(n)[[names.index(self.robot.swapped(k)) for k in names]]
+        with side ``stance`` (0: the description's stance side, 1: the other) in stance
+        (read-only: computed once by ``of``)."""
+        return self.permutations[0 if stance == 0 else 1]
 
 
 def robot_state(model: PlanarModel, index: RobotIndex, qpos: np.ndarray, qvel: np.ndarray, stance: int) -> tuple[np.ndarray, np.ndarray]:
     """The robot's (q, dq) of MuJoCo's (qpos, qvel) (each (n + 2,)) with side ``stance`` in stance."""
-    rest = rest_angles(index.robot)
+    rest = index.rest
     p = index.roles(stance)
     theta = p @ (index.K @ qpos[2:] + rest)
     return model.C @ theta + model.o, model.C @ p @ index.K @ qvel[2:]
@@ -262,7 +267,7 @@ def mujoco_state(model: PlanarModel, index: RobotIndex, q: np.ndarray, dq: np.nd
     """MuJoCo's (qpos, qvel) of the robot's (q, dq) with side ``stance`` in stance and its foot at
     world ``foot`` (x, z) moving at ``foot_velocity``, and ``T = d qvel / d qe`` ((n + 2, n + 2),
     ``qe = (q, x_e, y_e)``) with which MuJoCo's M and bias map to the unpinned model's."""
-    rest = rest_angles(index.robot)
+    rest = index.rest
     p = index.roles(stance)  # a permutation made of swaps: its own inverse
     k_inv = np.linalg.inv(index.K)
     root_name = f"{index.robot.link_names[0]}_proximal"

@@ -141,28 +141,37 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
     in which the old stance foot's contact is normal-only (condim 1) from the new foot's first
     contact until it lifts, as the three-link walker's ``mujoco.old_foot_frictionless``. With
     ``settings`` (a gait file's ``mujoco`` section: ``engine.settings.MujocoSettings``), the model
-    is written from it (``robot_mjcf.robot_xml``), and its control period and
-    ``old_foot_frictionless`` are the walk's (the other arguments' values are then not used).
+    is written from it (``robot_mjcf.robot_xml``), and its control period,
+    ``old_foot_frictionless`` and ``hold_torque_through_footstrike`` are the walk's (the other
+    arguments' values are then not used).
     ``progress(k, steps)`` is called after each footstrike."""
     robot = model.robot
+    hold = False
     if settings is not None:
         control_dt, old_foot_frictionless = settings.control_dt, settings.old_foot_frictionless
+        hold = settings.hold_torque_through_footstrike
         sim = MujocoRobotSim(robot, settings)
     else:
         xml_robot = robot if foot_radius is None else rm.with_foot_radius(robot, foot_radius)
         sim = MujocoRobotSim(robot, xml=rm.robot_xml(xml_robot, timestep, solref))
     return walk_robot(model, zd, gains, steps, sim, control_dt, TRANSIENT_MAX_TIMECONSTS * sim.solref_timeconst, max_step_time,
-                      frame_dt=frame_dt, old_foot_frictionless=old_foot_frictionless, progress=progress)
+                      frame_dt=frame_dt, old_foot_frictionless=old_foot_frictionless, hold_through_footstrike=hold,
+                      progress=progress)
 
 
 def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, sim: RobotSim, control_dt: float,
                transient_max_s: float, max_step_time: float = 3.0, *, frame_dt: float | None = None,
-               old_foot_frictionless: bool = False, progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
+               old_foot_frictionless: bool = False, hold_through_footstrike: bool = False,
+               progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on any engine's ``sim``
     (``engine.contact.robot_sims``; module docstring): the law every ``control_dt`` [s] (a whole
     number of the sim's timesteps), a footstrike's transient at most ``transient_max_s`` [s]
     after the first contact, a step longer than ``max_step_time`` [s] a fall; ``frame_dt``,
-    ``old_foot_frictionless`` and ``progress`` as ``walk_on_mujoco``'s."""
+    ``old_foot_frictionless`` and ``progress`` as ``walk_on_mujoco``'s. With
+    ``hold_through_footstrike`` (the ablation ``law_through_footstrike``), every motor keeps its
+    last pre-contact torque from the new foot's first contact until the footstrike's transient
+    ends: the law's reaction to the soft impact taken out (the three-link walker's
+    ``mujoco.hold_torque_through_footstrike``)."""
     robot, gait = model.robot, zd.gait
     index = rm.RobotIndex.of(robot)
     h = float(sim.timestep)
@@ -196,6 +205,7 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
     strike_times: list[float] = []
     step_start = 0.0
     tau = np.zeros(len(role_links))
+    physical = np.zeros(len(joints))
     enabled = [True, True]
     armed = False  # the swing foot's contact is back on, past the stance foot: its next contact is a footstrike
     grazes, graze_depth, was_below = 0, 0.0, False
@@ -211,16 +221,19 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
     while len(strikes) < steps:
         if k % per_tick == 0:
             q, dq = state(stance)
-            tau = torque(model, gait, gains, q, dq)
+            held = hold_through_footstrike and pending is not None
+            if held:  # the motors keep their pre-contact torques, in the new stance side's roles
+                tau = physical[motor[stance]]
+            else:
+                tau = torque(model, gait, gains, q, dq)
+                physical = np.zeros(len(joints))
+                physical[motor[stance]] = tau
+                sim.set_torques(physical)
             for key, v in (("t", sim.time), ("stance", stance), ("q", q), ("dq", dq), ("tau", tau),
                            ("theta", float(gait.theta_of(q))), ("qpos", sim.frame()), ("qvel", sim.frame_velocity())):
                 log[key].append(v)
-            physical = np.zeros(len(joints))
-            physical[motor[stance]] = tau
-            sim.set_torques(physical)
             ticks.append((sim.time, physical))  # the physical motors' torques
-        q_before, dq_before = state(stance)
-        pre = (sim.time, q_before, dq_before, sim.snapshot())
+        pre = (sim.time, stance, now_state[0], now_state[1], sim.snapshot())  # mapped only if a footstrike follows
         sim.step()
         k += 1
         now_state[:] = sim.state()
@@ -242,13 +255,14 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                     graze_depth = max(graze_depth, -float(site[1]))
                 grazes += int(below and not was_below)
                 was_below = below
-                if gait.phase(gait.theta_of(state(stance)[0])) >= GUARD_PHASE and site[1] > 0.0 and site[0] > base[0]:
+                if site[1] > 0.0 and site[0] > base[0] and gait.phase(gait.theta_of(state(stance)[0])) >= GUARD_PHASE:
                     enable(swing, True)
                     armed = True
                 touching = False
             if enabled[swing] and armed and touching:
                 # the pre-impact state: the physics state before this step, in the old stance side's coordinates
-                t_pre, q_pre, dq_pre, snap = pre
+                t_pre, side_pre, qpos_pre, qvel_pre, snap = pre
+                q_pre, dq_pre = rm.robot_state(model, index, qpos_pre, qvel_pre, side_pre)
                 approach = sim.tip_speed_at(snap, swing)
                 strike_times.append(t_pre)
                 pending = _Open(t_pre, q_pre, dq_pre, approach, now)

@@ -14,7 +14,7 @@ from ...records.metrics import Ablation, AblationTie
 from ...records.sweep import SweepRow
 from . import plots
 
-__all__ = ["ABLATION_LABELS", "ablation_effects", "sweep_effects"]
+__all__ = ["ABLATION_LABELS", "ablation_effects", "ladder_figure", "sweep_effects"]
 
 plt = plots.plt
 
@@ -136,6 +136,12 @@ def ablation_effects(ablation: Ablation, ties: tuple[AblationTie, ...], path: Pa
     bx.set_title("The soft footstrike's duration, extrapolated to a rigid contact", fontsize=9)
     bx.grid(alpha=0.3)
     return plots.save_figure(fig, path)
+
+
+def ladder_figure(record: dict, path: Path) -> Path:
+    """``ablation_effects`` of a ladder's record as metrics.json holds it (``mujoco.ablation``, a
+    dict: parsed as ``records.metrics.Ablation``), with no budget shares beside it."""
+    return ablation_effects(Ablation.from_dict(record, f"{path.name}: "), (), path)
 
 
 def sweep_effects(rows: list[SweepRow], labels: list[str], path: Path) -> Path:

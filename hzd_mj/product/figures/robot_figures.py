@@ -20,7 +20,7 @@ import numpy as np
 
 from ...engine import registry
 
-__all__ = ["ROBOT_FIGURES", "ablation_figure", "ablation_labels", "transient_mask", "write_all"]
+__all__ = ["ROBOT_FIGURES", "transient_mask", "write_all"]
 
 ROBOT_FIGURES = ("robot_phase_portrait.png", "robot_joints.png", "robot_torques.png", "robot_footstrikes.png", "robot_ablation.png")
 ORBIT = dict(color="black", lw=2.2, label="periodic orbit (zero dynamics)")
@@ -204,44 +204,3 @@ def write_all(out_dir: Path, model, zd, orbit, walk, mj_walk, footstrikes_reques
         plt.close(fig)
         written.append("robot_footstrikes.png")
     return written
-
-
-def ablation_labels(settings) -> dict[str, str]:
-    """Each counterfactual ingredient's label, in the run's own numbers (``MujocoSettings``)."""
-    h, tau = settings.timestep, settings.solref[0]
-    return {
-        "control_every_step": f"the law at every physics step\n(not every {1e3 * settings.control_dt:g} ms)",
-        "small_foot": f"a 0.1 mm foot\n(not {1e3 * settings.foot_radius:g} mm)",
-        "fine_timestep": f"the timestep / 4\n({1e6 * h / 4:g} us)",
-        "rigid_impact": f"a rigid contact\n(tau -> 0 at h/tau = {h / tau:g})",
-    }
-
-
-def ablation_figure(path: Path, ab: dict, labels: dict[str, str], title: str) -> None:
-    """Each counterfactual walk's effect on the converged gap with the fits' uncertainties (left),
-    and the gap of each walk (right). ``ab``: ``engine.experiments.robot_ablation``'s result."""
-    plt = _plt()
-    fig, axs = plt.subplots(1, 2, figsize=(12, 4.2))
-    names = [k for k in labels if ab["effects"][k]["effect"] is not None]
-    eff = [100 * ab["effects"][k]["effect"] for k in names]
-    err = [100 * (ab["effects"][k]["uncertainty"] or 0.0) for k in names]  # none: a walk too short for the fit's uncertainty
-    y = np.arange(len(names))
-    axs[0].barh(y, eff, xerr=err, color=["#2e6fd8" if e < 0 else "#c0392b" for e in eff], capsize=4)
-    axs[0].set_yticks(y, [labels[k] for k in names], fontsize=8)
-    axs[0].axvline(0.0, color="k", lw=0.8)
-    axs[0].invert_yaxis()
-    axs[0].set_xlabel("effect on the converged period gap [points]")
-    unknown = ab["baseline"]["gap_uncertainty"] is None or any(ab["effects"][k]["uncertainty"] is None for k in names)
-    axs[0].set_title(f"{title}: each ingredient removed alone" + ("\n(no error bar: a walk too short to fit one)" if unknown else ""))
-    gaps = [100 * ab["baseline"]["gap"]] + [100 * ab[k]["gap"] for k in names]
-    gerr = [100 * (ab["baseline"]["gap_uncertainty"] or 0.0)] + [100 * (ab[k]["gap_uncertainty"] or 0.0) for k in names]
-    ticks = ["the run's own walk"] + [labels[k].split("\n")[0] for k in names]
-    axs[1].errorbar(gaps, np.arange(len(gaps)), xerr=gerr, fmt="o", color="k", capsize=4)
-    axs[1].set_yticks(np.arange(len(gaps)), ticks, fontsize=8)
-    axs[1].invert_yaxis()
-    axs[1].axvline(0.0, color="0.5", lw=0.8, ls="--")
-    axs[1].set_xlabel("converged period against the HZD orbit's [%]")
-    axs[1].set_title("the converged gap of each walk (0: the HZD orbit)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)

@@ -46,7 +46,7 @@ __all__ = [
     "DEFAULT_EPSILON", "DEFAULT_POINCARE_EPSILONS", "ROBOT_BEZIER_KEYS", "ROBOT_CONTROLLER_KEYS", "ROBOT_GAIT_FORMS",
     "ROBOT_OPTIMIZE_KEYS", "ROBOT_SIMULATION_KEYS", "ROBOT_START_KEYS", "ROBOT_TOP_KEYS", "UNSUPPORTED_MUJOCO",
     "RobotControllerSpec", "RobotGaitSource", "RobotOptimizeSpec", "RobotRunSpec", "RobotSimulationSpec",
-    "check_engine", "engine_override", "is_described_robot", "parse_any", "parse_robot_spec",
+    "check_engine", "engine_override", "is_described_robot", "parse_any", "parse_robot_spec", "resolve_robot_gait",
 ]
 
 ROBOT_TOP_KEYS = ("$schema", "name", "description", "robot", "gait", "controller", "simulation", "mujoco", "engine", "render")
@@ -339,3 +339,36 @@ def parse_any(text: str, path: str | Path) -> RunSpec | RobotRunSpec:
         stem = re.sub(r"[^A-Za-z0-9_-]", "_", Path(path).stem)[:64] or "run"
         return parse_robot_spec(raw, default_name=stem, base=Path(path).parent)
     return parse_text(text, path)
+
+
+def resolve_robot_gait(spec: RobotRunSpec, model, progress=None) -> tuple[Any, dict | None]:
+    """The explicit gait of ``spec`` (designed for an optimize gait) and metrics.json's
+    ``optimization`` (None for a bezier gait). Raises ``SpecError`` naming the gait section's
+    field when the values have no gait (a degree below 3, a pose with no foot on the ground, no
+    periodic orbit near the start)."""
+    from ...hzd import robot_gait as rg, robot_optimize as ro
+    from .gait_file import at_section
+
+    outputs = rg.outputs_of(model)
+    with at_section("gait"):
+        if spec.gait.form == "bezier":
+            tp, tm, alpha = spec.gait.data
+            return rg.RobotGait(outputs, tp, tm, alpha), None
+        o = spec.gait.data
+        try:
+            q_minus = ro.pose_on_ground(model, np.array(o.pose), o.step_length or 0.4, o.free)
+            start = ro.initial_gait(model, outputs, q_minus, o.degree, o.mid_step)
+            target = ro.DesignTarget(speed=o.speed, step_length=o.step_length, mu=o.mu, min_normal_force=o.min_normal_force,
+                                     clearance=o.clearance, maxiter=o.max_iter)
+            if progress is not None:
+                progress.stage(f"design: min int ||tau||^2 dt per metre at {o.speed:g} m/s (SLSQP, at most {o.max_iter} iterations)")
+            res = ro.design(model, outputs, start, target)
+        except SpecError:
+            raise
+        except (ValueError, np.linalg.LinAlgError) as err:
+            raise SpecError(f"gait.optimize: {str(err).splitlines()[0]}") from None
+    opt = {"cost_per_m": res.cost_per_m, "success": res.success, "message": res.message, "iterations": res.iterations,
+           "wall_time_s": res.wall_time_s, "worst_constraint": res.worst_constraint, "constraints": res.constraints,
+           "target": {"speed_mps": o.speed, "step_length_m": o.step_length, "mu": o.mu,
+                      "min_normal_force_N": o.min_normal_force, "clearance_m": o.clearance, "degree": o.degree}}
+    return res.gait, opt

@@ -63,7 +63,7 @@ from ...jsonfile import NAME_PATTERN, Section, kind_of, number, numbers
 from ...study import plan
 from ...study.plan import DEFAULT_PUSH_DURATION_S, KINDS, Experiment, Point, SweepSpec
 
-__all__ = ["EXPERIMENT_KEYS", "FOOTSTRIKE_SPAN_S", "TOP_KEYS", "check_point_work", "load_sweep", "parse_sweep", "point_simulated_s",
+__all__ = ["EXPERIMENT_KEYS", "FOOTSTRIKE_SPAN_S", "ROBOT_AXES_REFUSED", "ROBOT_KINDS", "TOP_KEYS", "check_point_work", "load_sweep", "parse_sweep", "point_simulated_s",
            "sweep_context"]
 
 TOP_KEYS = ("$schema", "name", "description", "gait", "experiment", "base", "grid", "points", "chunk")
@@ -207,7 +207,8 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
       raw: the decoded JSON (an object).
       sweep_path: the sweep file (its stem is the default name; ``gait`` is relative to its folder).
     """
-    from .gait_file import load_spec
+    from .gait_file import read_gait_file
+    from .robot_gait_file import RobotRunSpec, parse_any
 
     sec = Section(raw, "", TOP_KEYS)
     sec.string("$schema", "")  # for editors only: must be a string (a path or URL)
@@ -220,13 +221,21 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
         raise SpecError(f"gait: expected a path (string), got {kind_of(gait_rel)}")
     gait_path = (sweep_path.parent / gait_rel).resolve()
     try:
-        gait_spec = load_spec(gait_path)
+        gait_spec = parse_any(read_gait_file(gait_path), gait_path)
     except SpecError as err:
         raise SpecError(f"gait: {err}") from None
+    robot_name = gait_spec.robot.name if isinstance(gait_spec, RobotRunSpec) else None
+    robot = robot_name is not None
     ex = Section(sec.require("experiment", f"an object with kind: one of {', '.join(KINDS)}"), "experiment", EXPERIMENT_KEYS)
     kind = ex.string("kind", "", KINDS)
     if not kind:
         raise SpecError(f"experiment.kind: missing; one of {', '.join(KINDS)}")
+    if robot and kind not in ROBOT_KINDS:
+        raise SpecError(f"experiment.kind: a described robot's sweep ({robot_name}) has {', '.join(ROBOT_KINDS)} only; "
+                        f"{kind} is the three-link biped's (docs/robots.md)")
+    if robot and ex.value.get("analytic", False) is True:
+        raise SpecError("experiment.analytic: a described robot's sweep walks the engine only (the analytic walk is the run's: "
+                        "python -m hzd_mj.run)")
     analytic = ex.value.get("analytic", False)
     if not isinstance(analytic, bool):
         raise SpecError(f"experiment.analytic: expected true or false, got {kind_of(analytic)}")
@@ -305,21 +314,45 @@ def parse_sweep(raw: Any, sweep_path: Path) -> SweepSpec:
             raise SpecError(f"grid: a push on the torso is implemented on MuJoCo only, not on {entry.label}")
     if kind == "footstrike" and any(p.push is not None or p.start_dq_scale != 1.0 or p.start_torso_offset != 0.0 for p in points):
         raise SpecError("grid: start perturbations and pushes apply to walk and poincare experiments; footstrike uses random_states")
+    if isinstance(gait_spec, RobotRunSpec):
+        _check_robot_points(gait_spec, points)
     step_s = _step_duration(gait_spec)
     check_point_work(points, experiment, step_s, gait_spec.controller)
-    if experiment.kind == "walk" and experiment.analytic:  # the analytic walk of every point: run's sample bound
+    if experiment.kind == "walk" and experiment.analytic and not isinstance(gait_spec, RobotRunSpec):  # the run's sample bound
         sim = gait_spec.simulation
         samples = experiment.steps * min(1.5 * step_s, sim.max_step_time) / sim.sample_dt
         if samples > limits.MAX_ANALYTIC_SAMPLES:
             raise SpecError(f"experiment.analytic: {experiment.steps} analytic steps of about {step_s:.3g} s at the gait file's"
                             f" simulation.sample_dt {sim.sample_dt:g} s are about {samples:.3g} samples a point, more than the"
                             f" {limits.MAX_ANALYTIC_SAMPLES:.3g} of a run; use fewer experiment.steps or a larger sample_dt")
-    return SweepSpec(name, description, gait_path, experiment, base.as_dict(), tuple(points), chunk, raw)
+    return SweepSpec(name, description, gait_path, experiment, base.as_dict(), tuple(points), chunk, raw, robot_name)
 
 
 FOOTSTRIKE_SPAN_S = 0.1
 """Simulated time of a footstrike experiment's simulation after its ``lead_s`` [s]: the
 footstrike's transient and the old foot's lift-off (``engine.walk.walker.OLD_FOOT_TIMEOUT_S``)."""
+
+
+ROBOT_KINDS = ("walk",)
+"""The experiments a described robot's sweep has (``study.robot_experiments``)."""
+ROBOT_AXES_REFUSED = ("start_dq_scale", "start_torso_offset", "push_force", "push_phase", "push_duration", "coarse_timestep",
+                      "fine_before_s", "fine_after_s", "old_foot_released")
+"""Sweep axes the described-robot walker does not have (its walk starts on the orbit, unpushed,
+at one timestep, the old foot's contact as the run's)."""
+
+
+def _check_robot_points(gait_spec, points) -> None:
+    """Refuse a described robot's point that asks for what its walker lacks, or an engine that
+    cannot hold the robot (``robot_gait_file.check_engine``)."""
+    from .robot_gait_file import check_engine
+
+    for p in points:
+        where = f"point {p.id} ({_describe(p.values)})"
+        for axis in ROBOT_AXES_REFUSED:
+            if axis in p.values:
+                raise SpecError(f"{where}: {axis} is the three-link biped's; a described robot's walk has no such setting "
+                                "(docs/robots.md)")
+        check_engine(gait_spec.robot, p.engine, p.settings, where)
 
 
 def _step_duration(gait_spec) -> float:
@@ -329,6 +362,15 @@ def _step_duration(gait_spec) -> float:
     without a periodic orbit."""
     if gait_spec.gait.form == "optimize":
         return gait_spec.simulation.max_step_time
+    from .robot_gait_file import RobotRunSpec, resolve_robot_gait
+
+    if isinstance(gait_spec, RobotRunSpec):
+        from ...hzd import robot_zero_dynamics as rz
+        from ...model.planar import model_of
+
+        model = model_of(gait_spec.robot)
+        rzd = rz.analyze(model, resolve_robot_gait(gait_spec, model)[0])
+        return rzd.period_s if rzd.fixed_point_exists and rzd.period_s > 0 else gait_spec.simulation.max_step_time
     from ...hzd import zero_dynamics
     from .gait_file import resolve_gait
 
@@ -372,9 +414,21 @@ def check_point_work(points, experiment: Experiment, step_s: float, gains) -> No
 @lru_cache(maxsize=4)
 def _context(gait_path: str, need_poincare: bool):
     from ...study.experiments import make_context
-    from .gait_file import load_spec, resolve_gait
+    from .gait_file import read_gait_file, resolve_gait
+    from .robot_gait_file import RobotRunSpec, parse_any
 
-    run = load_spec(gait_path)
+    run = parse_any(read_gait_file(gait_path), gait_path)
+    if isinstance(run, RobotRunSpec):
+        from ...model.planar import model_of
+        from ...study.robot_experiments import robot_context
+        from .robot_gait_file import resolve_robot_gait
+
+        model = model_of(run.robot)
+        try:
+            return robot_context(model, resolve_robot_gait(run, model)[0], run.controller.kp, run.controller.kd,
+                                 run.simulation.max_step_time)
+        except SpecError as err:
+            raise SpecError(f"gait: {gait_path}: {str(err).split(': ', 1)[-1]}") from None
     gait = resolve_gait(run.gait, run.model).gait
     try:
         return make_context(run.model, run.controller, run.simulation, gait, need_poincare)

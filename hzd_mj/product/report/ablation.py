@@ -5,6 +5,7 @@ budget those experiments confirm."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from ...records.base import ABSENT
 from ...records.metrics import Ablation, AblationWalk, WalkSection
@@ -12,7 +13,7 @@ from ..figures.ablation import ABLATION_LABELS
 from .document import Doc, num
 from .reader import RunFolder
 
-__all__ = ["ABLATION_FIGURE", "section_ablation"]
+__all__ = ["ABLATION_FIGURE", "section_ablation", "write_ablation"]
 
 ABLATION_FIGURE = "ablation.png"
 
@@ -21,7 +22,7 @@ WHAT = {
     "small_foot": "foot radius 0.1 mm instead of the preset's (the rolling foot)",
     "rigid_impact": "solref's time constant and the timestep both x 1, 0.5, 0.25, extrapolated linearly to 0 (the soft footstrike's duration)",
     "fine_timestep": "the timestep / 4 at the same time constant (integration)",
-    "law_through_footstrike": "the hip torque held at its pre-contact value until the footstrike's transient ends (the law's reaction to the soft impact)",
+    "law_through_footstrike": "the motors' torques held at their pre-contact values until the footstrike's transient ends (the law's reaction to the soft impact)",
     "ideal": "all five together: the rigid limit",
 }
 
@@ -49,6 +50,14 @@ def section_ablation(doc: Doc, run: RunFolder) -> None:
     a = walk.ablation if isinstance(walk, WalkSection) else ABSENT
     if not isinstance(a, Ablation):
         return
+    ties = walk.ablation_ties if isinstance(walk, WalkSection) else ABSENT
+    write_ablation(doc, a, run.path / ABLATION_FIGURE, ties if ties is not ABSENT else ())
+
+
+def write_ablation(doc: Doc, a: Ablation, figure: Path, ties: tuple = ()) -> None:
+    """The ladder's section (``section_ablation``'s, for any robot's run): the walks, their
+    effects, the interaction, the rigid limit, the Shapley shares where every subset was walked,
+    ``figure`` (the ladder's PNG), and each budget share in ``ties`` beside its ablation."""
     doc.h(2, "What each ingredient does, by experiment", "ablation")
     cost = a.cost
     doc.p(f"Each row is a MuJoCo walk of the same gait on the same model with one ingredient turned toward the HZD "
@@ -56,7 +65,7 @@ def section_ablation(doc: Doc, run: RunFolder) -> None:
           f"converged period gap is fitted as T_inf + A rate^k with the rate free (engine/experiments/ablation.py). The effect is "
           f"the base walk's gap minus the ablated walk's: what the ingredient contributes, by counterfactual. "
           f"{num(cost.walks)} walks, {num(cost.physics_steps, sig=3)} physics steps, "
-          f"{num(cost.wall_s, 's', 3)} of wall time ({cost.executor}, {num(cost.nthread)} threads).")
+          f"{num(cost.wall_s, 's', 3)} of wall time ({cost.executor}, {num(cost.nthread)} {'processes' if cost.executor == 'processes' else 'threads'}).")
     rows = []
     for name in ("base", *ABLATION_LABELS, "ideal"):
         e = getattr(a, name, None)
@@ -75,13 +84,12 @@ def section_ablation(doc: Doc, run: RunFolder) -> None:
                   [[n, _pp(v)] for n, v in a.shapley.items()],
                   "Each ablation's change of the gap averaged over every order of ablating (all 2^5 subsets walked); "
                   "the shares add up to the whole.")
-    doc.figure(run.path / ABLATION_FIGURE, ABLATION_FIGURE,
+    doc.figure(figure, figure.name,
                "Left: each ablation's measured effect with its 1 sigma uncertainty, the sum of the single effects and the "
-               "whole; the budget's share beside the effect that tests it (open diamond: within max(0.05 points, 2 sigma); "
-               "cross: the share is the model's definition, not what that walk shows). Right: the converged gap against "
+               "whole" + ("; the budget's share beside the effect that tests it (open diamond: within max(0.05 points, 2 sigma); "
+                          "cross: the share is the model's definition, not what that walk shows)" if ties else "") + ". Right: the converged gap against "
                "solref's time constant at a fixed timestep/time constant, extrapolated to a rigid contact.",
                "What each ingredient does, by experiment")
-    ties = walk.ablation_ties if isinstance(walk, WalkSection) else ABSENT
     if ties:
         doc.h(3, "The budget's shares against the experiments", "ablation-ties")
         doc.p("The gait-level budget below splits the gap by a model (per-step gains in the zero dynamics' energy carried "

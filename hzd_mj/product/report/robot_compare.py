@@ -10,12 +10,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...records.base import ABSENT
-from ...records.metrics import Skipped
+from ...records.metrics import AblationWalk, Skipped
 from ...records.robot_metrics import RobotMetrics, RobotWalkSection
 from ...tolerances import IMPACT_TOLERANCE
 from .document import Doc, Verdict, num, pct, vec
 from .reader import RunFolder
-from .robot_report import engine_of_run, gap_text
+from ..figures.ablation import ABLATION_LABELS
+from .robot_report import engine_of_run, finite_or_none as _number, gap_text
 
 __all__ = ["FIGURE", "build", "failing", "records"]
 
@@ -92,7 +93,11 @@ def _column(m: RobotMetrics) -> dict[str, str]:
                                                             f"{max(w.max_abs_torque_transient_Nm, default=0):.0f} N m",
         }
         if w.ablation is not ABSENT:
-            col["by experiment (points)"] = "; ".join(f"{k} {gap_text(e.effect, e.uncertainty, points=True)}" for k, e in w.ablation.effects.items())
+            a = w.ablation
+            col["by experiment (points)"] = "; ".join(
+                f"{k} {gap_text(_number(e.effect), _number(e.effect_uncertainty), points=True)}"
+                for k in (*ABLATION_LABELS, "ideal") if isinstance(e := getattr(a, k, None), AblationWalk)) + (
+                f"; rigid limit {gap_text(_number(a.rigid_limit), _number(a.rigid_limit_uncertainty))}")
     else:
         col["footstrikes"] = w.skipped if isinstance(w, Skipped) else "no walk (--no-mujoco)"
     failed = [c.name for c in m.checks if not c.passed]

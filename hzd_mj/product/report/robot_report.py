@@ -5,6 +5,7 @@ document (``document.Doc``) and files (report.html, report.md) as the three-link
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from ...engine import registry
@@ -12,9 +13,11 @@ from ...records.base import ABSENT
 from ...records.metrics import Check, Skipped
 from ...records.robot_metrics import RobotMetrics, RobotWalkSection
 from ...tolerances import IMPACT_TOLERANCE
+from ..figures.ablation import ABLATION_LABELS
+from .ablation import write_ablation
 from .document import Doc, Verdict, num, pct, vec
 
-__all__ = ["ABLATION_ROWS", "FIGURE_CAPTIONS", "build", "engine_of_run", "gap_text", "section_ablation", "verdicts"]
+__all__ = ["FIGURE_CAPTIONS", "finite_or_none", "build", "engine_of_run", "gap_text", "section_ablation", "verdicts"]
 
 FIGURE_CAPTIONS = {
     "robot_phase_portrait.png": "The phase variable's (theta, dtheta/dt): the zero dynamics' periodic orbit (black), the analytic "
@@ -22,8 +25,6 @@ FIGURE_CAPTIONS = {
     "robot_joints.png": "Every coordinate against the phase s: the orbit's Phi(theta) (black) and MuJoCo's steps (red), each in its "
                         "stance side's coordinates.",
     "robot_torques.png": "Every motor role's torque against s: the orbit's (black), the analytic closed loop's (green) and MuJoCo's (red).",
-    "robot_ablation.png": "The counterfactual walks (--ablation): each ingredient's effect on the converged gap, the walk without it "
-                          "against the run's own (left, with the fits' uncertainties), and each walk's gap (right).",
     "robot_footstrikes.png": "Left: each footstrike's velocity error against the rigid impact map (kinetic-energy metric), with the "
                              "tolerance. Right: each step's period against the orbit's, with the converged period and its uncertainty.",
 }
@@ -102,10 +103,18 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
     else:
         out.append(Verdict("na", f"{label} walk", "not run (--no-mujoco)"))
     if isinstance(w, RobotWalkSection) and w.ablation is not ABSENT:
-        ranked = sorted((e for e in w.ablation.effects.items() if e[1].effect is not None), key=lambda e: -abs(e[1].effect or 0.0))
-        out.append(Verdict("ok", "By experiment", "without each ingredient the converged gap moves by "
-                           + ", ".join(f"{gap_text(e.effect, e.uncertainty, points=True)} points ({ABLATION_ROWS[k].split(' (')[0]})"
-                                       for k, e in ranked)))
+        ab = w.ablation
+        effects = [(k, getattr(ab, k)) for k in ABLATION_LABELS]
+        ranked = sorted((e for e in effects if _finite(e[1].effect)), key=lambda e: -abs(e[1].effect))
+        single = ", ".join(f"{gap_text(e.effect, finite_or_none(e.effect_uncertainty), points=True)} points "
+                           f"({' '.join(ABLATION_LABELS[k].split())})" for k, e in ranked)
+        together = gap_text(finite_or_none(ab.ideal.effect), finite_or_none(ab.ideal.effect_uncertainty), points=True)
+        interaction = f" (their interaction {100 * (ab.interaction or 0.0):+.3f})" if _finite(ab.interaction) else ""
+        limit = gap_text(finite_or_none(ab.rigid_limit), finite_or_none(ab.rigid_limit_uncertainty))
+        out.append(Verdict("ok" if ab.all_converged else "warn", "By experiment",
+                           f"each ingredient's effect (the base walk's gap minus the gap of the walk without it): {single}; "
+                           f"all together {together} points{interaction}; the rigid limit (every ingredient gone) {limit}"
+                           + ("" if ab.all_converged else " (some walks did not converge: see the ladder's section)")))
     st, why = _status(m.checks, "video rendered")
     if st != "na":
         out.append(Verdict(st, "Video", why or "rendered"))
@@ -115,32 +124,9 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
     return out
 
 
-ABLATION_ROWS = {
-    "control_every_step": "the law at every physics step",
-    "small_foot": "a 0.1 mm foot",
-    "fine_timestep": "the timestep / 4",
-    "rigid_impact": "a rigid contact (tau, tau/2, tau/4 at a fixed h/tau, extrapolated to 0)",
-}
-
-
-def section_ablation(doc: Doc, w: RobotWalkSection) -> None:
-    """The counterfactual walks: each ingredient's effect on the converged gap, side by side with the gap."""
-    ab = w.ablation
-    doc.h(2, "What the gap owes to what, by experiment")
-    b = ab.baseline
-    doc.p(f"Each walk ({ab.footstrikes} footstrikes) turns one ingredient of the run's walk toward the HZD ideal; its converged "
-          f"period's gap minus the run's own ({gap_text(b.gap, b.gap_uncertainty)}) is what that ingredient contributes. The ± is the "
-          "fits' standard errors and no more: the ingredients' interaction and the round-off spread across machines are not measured.")
-    rows = []
-    for name, label in ABLATION_ROWS.items():
-        e = ab.effects.get(name)
-        walk = ab.rigid_impact if name == "rigid_impact" else ab.walks.get(name)
-        if e is None or walk is None:
-            continue
-        rows.append([label, gap_text(e.effect, e.uncertainty, points=True), gap_text(walk.gap, walk.gap_uncertainty)])
-    doc.table(["the walk with", "its converged gap moves by [points]", "its gap"], rows,
-              note=f"{ab.wall_time_s:.0f} s of walks; worst footstrike of any: "
-                   + pct(max((x.worst_velocity_error or 0.0) for x in ab.walks.values())))
+def section_ablation(doc: Doc, w: RobotWalkSection, run_dir: Path) -> None:
+    """The ablation ladder: the three-link run's section (``report.ablation.write_ablation``), no budget to tie."""
+    write_ablation(doc, w.ablation, run_dir / "robot_ablation.png")
 
 
 def gap_text(v: float | None, u: float | None, points: bool = False) -> str:
@@ -239,7 +225,7 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
         doc.p(w.skipped if isinstance(w, Skipped) else "Not run (--no-mujoco).")
 
     if isinstance(w, RobotWalkSection) and w.ablation is not ABSENT:
-        section_ablation(doc, w)
+        section_ablation(doc, w, run_dir)
     doc.h(2, "Figures")
     for name, caption in FIGURE_CAPTIONS.items():
         if (run_dir / name).is_file():
@@ -251,3 +237,12 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
         v = m.video
         doc.p(v.skipped if isinstance(v, Skipped) else "No video (--no-video or --no-mujoco).")
     return doc
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and math.isfinite(v)
+
+
+def finite_or_none(v):
+    """A record's number, or None where it is absent, null or not finite."""
+    return v if _finite(v) else None

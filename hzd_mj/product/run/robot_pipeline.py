@@ -25,13 +25,13 @@ import numpy as np
 
 from ... import __version__
 from ...errors import NoFixedPointError, SpecError
-from ...hzd import robot_gait as rg, robot_optimize as ro, robot_walk as rw, robot_zero_dynamics as rz
+from ...hzd import robot_gait as rg, robot_walk as rw, robot_zero_dynamics as rz
 from ...hzd.gait import IMPACT_INVARIANCE_TOL
 from ...model.planar import PlanarModel, model_of
 from ...records.metrics import Check
 from ...tolerances import IMPACT_TOLERANCE
 from ...engine.settings import walk_settings
-from ..input.robot_gait_file import RobotRunSpec
+from ..input.robot_gait_file import RobotRunSpec, resolve_robot_gait as resolve
 from . import metrics
 from .staging import StageClock
 from .summary import environment
@@ -73,38 +73,6 @@ def _resolved_file(spec: RobotRunSpec, gait: rg.RobotGait) -> dict:
     if spec.mujoco_steps:
         out["mujoco"]["steps"] = spec.mujoco_steps
     return out
-
-
-def resolve(spec: RobotRunSpec, model: PlanarModel, progress=None) -> tuple[rg.RobotGait, dict | None]:
-    """The explicit gait of ``spec`` (designed for an optimize gait) and metrics.json's
-    ``optimization`` (None for a bezier gait). Raises ``SpecError`` naming the gait section's
-    field when the values have no gait (a degree below 3, a pose with no foot on the ground, no
-    periodic orbit near the start)."""
-    from ..input.gait_file import at_section
-
-    outputs = rg.outputs_of(model)
-    with at_section("gait"):
-        if spec.gait.form == "bezier":
-            tp, tm, alpha = spec.gait.data
-            return rg.RobotGait(outputs, tp, tm, alpha), None
-        o = spec.gait.data
-        try:
-            q_minus = ro.pose_on_ground(model, np.array(o.pose), o.step_length or 0.4, o.free)
-            start = ro.initial_gait(model, outputs, q_minus, o.degree, o.mid_step)
-            target = ro.DesignTarget(speed=o.speed, step_length=o.step_length, mu=o.mu, min_normal_force=o.min_normal_force,
-                                     clearance=o.clearance, maxiter=o.max_iter)
-            if progress is not None:
-                progress.stage(f"design: min int ||tau||^2 dt per metre at {o.speed:g} m/s (SLSQP, at most {o.max_iter} iterations)")
-            res = ro.design(model, outputs, start, target)
-        except SpecError:
-            raise
-        except (ValueError, np.linalg.LinAlgError) as err:
-            raise SpecError(f"gait.optimize: {str(err).splitlines()[0]}") from None
-    opt = {"cost_per_m": res.cost_per_m, "success": res.success, "message": res.message, "iterations": res.iterations,
-           "wall_time_s": res.wall_time_s, "worst_constraint": res.worst_constraint, "constraints": res.constraints,
-           "target": {"speed_mps": o.speed, "step_length_m": o.step_length, "mu": o.mu,
-                      "min_normal_force_N": o.min_normal_force, "clearance_m": o.clearance, "degree": o.degree}}
-    return res.gait, opt
 
 
 def design_stage(spec: RobotRunSpec, out_dir: Path, progress, clock: StageClock) -> RobotDesign:
@@ -169,6 +137,8 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
         raise NoFixedPointError(f"gait: the zero dynamics of this gait on {robot.name} have no periodic orbit "
                                 f"(delta^2 = {zd.delta_zero**2:.4g}, V_zero(theta-) = {zd.V_zero_minus:.4g}, K = {zd.K:.4g}); "
                                 "change the gait or its design target")
+    if options.mujoco:
+        _check_budget(spec, zd, options)
     orbit = rz.orbit(zd, np.linspace(0.0, 1.0, 201))
     orbit_sec = _orbit_section(orbit)
     _orbit_checks(robot, spec, orbit_sec, zd, checks)
@@ -216,9 +186,9 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
 
     robot_figures.write_all(out_dir, model, zd, orbit, walk, mj_walk, spec.footstrikes, IMPACT_TOLERANCE)
     if isinstance(walk_sec, dict) and "ablation" in walk_sec:
-        ab = walk_sec["ablation"]
-        robot_figures.ablation_figure(out_dir / "robot_ablation.png", {**ab["walks"], **ab}, robot_figures.ablation_labels(spec.mujoco),
-                                      f"{spec.robot.name} on MuJoCo")
+        from ..figures.ablation import ladder_figure
+
+        ladder_figure(metrics.json_safe(walk_sec["ablation"]), out_dir / "robot_ablation.png")
     if mj_walk is not None and options.video:
         clock.mark("video")
         options.enter("video")
@@ -251,6 +221,27 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
     })
     record = metrics.as_record(out)
     return RunOutcome(metrics=record.as_dict(), exit_code=0 if all(c.passed for c in record.checks) else 1)
+
+
+def _check_budget(spec: RobotRunSpec, zd: rz.RobotZeroDynamics, options) -> None:
+    """Refuse, before the walks, a walk or a ladder that cannot finish here: the physics steps
+    against ``limits.MAX_PHYSICS_STEPS`` and the ladder's estimate against
+    ``limits.MAX_ABLATION_WALL_S``, from the orbit's period; the message names what to change."""
+    from ...engine import api
+    from ...limits import MAX_ABLATION_WALL_S, MAX_PHYSICS_STEPS
+
+    n = spec.footstrikes
+    h, field = (spec.mujoco.timestep, "mujoco.timestep") if spec.engine is None else (spec.engine.timestep, "engine.timestep")
+    physics = n * zd.period_s * 1.1 / h
+    if physics > MAX_PHYSICS_STEPS:
+        raise SpecError(f"mujoco.steps: {n} footstrikes of about {zd.period_s:.3g} s at timestep {h:g} s are about {physics:.3g} "
+                        f"physics steps, more than the {MAX_PHYSICS_STEPS:.3g} one run may take; use fewer steps or a larger {field}")
+    if options.ablation:
+        cost = api.robot_ablation_estimate(spec.mujoco, zd, n, options.ablation)
+        if cost["estimated_wall_s"] > MAX_ABLATION_WALL_S:
+            raise SpecError(f"--ablation: {cost['walks']} walks of {n} footstrikes at timestep {spec.mujoco.timestep:g} s would take about "
+                            f"{cost['estimated_wall_s'] / 3600:.1f} h here, more than the {MAX_ABLATION_WALL_S / 3600:g} h one run may take;"
+                            " use --steps to walk fewer footstrikes, a larger mujoco.timestep, or --ablation singles")
 
 
 def _orbit_checks(robot, spec: RobotRunSpec, orbit_sec: dict, zd: rz.RobotZeroDynamics, checks: list[Check]) -> None:
@@ -367,24 +358,25 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
         checks.append(Check(name=f"{name} walk torques within limits", passed=not over,
                             detail=("outside the footstrikes' transients: " + "; ".join(over)) if over else None))
     if options.ablation:
-        section["ablation"] = _ablation(spec, model, zd, gains, section["converged_period"], progress, clock, options)
+        section["ablation"] = _ablation(spec, model, zd, gains, api.robot_walk_record(w, run_settings.timestep, wall), progress,
+                                        clock, options)
     return section, w
 
 
-def _ablation(spec: RobotRunSpec, model: PlanarModel, zd, gains, baseline: dict, progress, clock: StageClock, options) -> dict:
-    """The counterfactual walks (``engine.experiments.robot_ablation``), as metrics.json's ``mujoco.ablation``."""
+def _ablation(spec: RobotRunSpec, model: PlanarModel, zd, gains, base_walk: dict, progress, clock: StageClock, options) -> dict:
+    """The ablation ladder (``engine.experiments.robot_ablation``, the three-link ladder walked
+    by the described-robot walker), as metrics.json's ``mujoco.ablation``; the run's own walk is
+    its base."""
     from ...engine import api
 
     clock.mark("ablation")
     options.enter("ablation")
-    n = spec.footstrikes
-    progress.stage(f"ablation: {len(api.ROBOT_ABLATION_WALKS)} counterfactual walks of {n} footstrikes "
-                   "(the finest at a quarter of the timestep: several minutes)")
-    t0 = time.perf_counter()
-    out = api.robot_ablation(model, zd, gains, spec.mujoco, n, baseline, lambda name: progress.stage(f"ablation walk: {name}"),
-                             spec.simulation.max_step_time)
-    return {"footstrikes": n, "baseline": baseline, "walks": {k: out[k] for k in api.ROBOT_ABLATION_WALKS},
-            "rigid_impact": out["rigid_impact"], "effects": out["effects"], "wall_time_s": time.perf_counter() - t0}
+    n, subsets = spec.footstrikes, options.ablation
+    est = api.robot_ablation_estimate(spec.mujoco, zd, n, subsets)
+    progress.stage(f"ablation ladder ({subsets}): {est['walks'] - 1} more MuJoCo walks of {n} footstrikes, "
+                   f"{est['physics_steps']:.3g} physics steps, about {est['estimated_wall_s'] / 60:.0f} min")
+    return api.robot_ablation(model, zd, gains, spec.mujoco, n, subsets, progress.stage, spec.simulation.max_step_time,
+                              base_walk)
 
 
 def _engine_record(spec: RobotRunSpec) -> dict:

@@ -170,12 +170,14 @@ def _robot_main(args, stage: cli.Stage, text: str, spec) -> int:
         from ..input.robot_gait_file import engine_override
 
         spec = engine_override(spec, args.engine)
-    if args.ablation == "all":
-        raise SpecError("--ablation all: a described robot has the singles only (each ingredient alone; docs/robots.md)")
     if args.ablation and spec.engine is not None:
-        raise SpecError(f"--ablation: the counterfactual walks are MuJoCo's; {spec.engine_entry.label} does not have them (walk on MuJoCo)")
-    if args.ablation and spec.mujoco.solref[0] <= 0:
-        raise SpecError("--ablation: needs mujoco.solref as (time constant, damping ratio), to shorten the footstrike's time constant")
+        raise SpecError(f"--ablation: the ablation ladder is MuJoCo's; {spec.engine_entry.label} does not have it (walk on MuJoCo)")
+    if args.ablation:
+        from ...engine import api
+
+        why = api.ablation_problem(spec.mujoco)  # before any work: the settings alone decide it
+        if why is not None:
+            raise SpecError(f"{why} (asked for by --ablation)")
     if not args.no_mujoco and spec.engine is not None:
         from ...engine import api
         from ...errors import UnsupportedEngineError

@@ -19,7 +19,7 @@ from ..figures.plots import BUDGET_LABELS, save_figure
 from ...records.sweep import SweepRow
 from ...tolerances import BUDGET_CLOSURE_TOL
 
-__all__ = ["budget_figures", "CONTRIBUTIONS", "FIGURE_CAPTIONS", "fig_multirate", "MULTIRATE_TARGET", "multirate_against_fixed", "multirate_verdict", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget", "MOVED", "MultirateMove", "RigidLimitFit"]
+__all__ = ["budget_figures", "CONTRIBUTIONS", "FIGURE_CAPTIONS", "fig_multirate", "MULTIRATE_TARGET", "multirate_against_fixed", "multirate_verdict", "FIT_TAU_MAX_S", "fig_budget_by_point", "fig_gap_by_point", "fig_rigid_limit", "fit_rigid_limit", "has_budget", "MOVED", "MultirateMove", "RigidLimitFit"]
 
 CONTRIBUTIONS = ("impact_transient", "impact_ratio", "stance_contact", "control_sampling", "residual")
 
@@ -51,6 +51,10 @@ FIGURE_CAPTIONS = {
         "contact, the controller's zero-order hold, and the residual the budget leaves unexplained). Read: the bars add up to "
         "the dot; a negative gap is a shorter (faster) step than the HZD orbit's, and a small grey bar is a budget that "
         "explains the gap."),
+    "gap_by_point.png": (
+        "Each point (x: its settings): its converged period gap [%], MuJoCo's (or the point's engine's) limit cycle against the "
+        "HZD orbit, with the fit's 1 sigma uncertainty (a walk too short for the fit has no bar). A described robot's sweep has "
+        "no gait-level budget to split it by. Read: 0 is the orbit's period; a negative gap is a shorter (faster) step."),
     "multirate.png": (
         "Multi-rate stepping against the sweep's fixed-step point, one panel each for the converged period gap and the median "
         "and worst footstrike velocity errors. Y: how far the number moved from the fixed step's [percentage points], log "
@@ -223,14 +227,35 @@ def fig_budget_by_point(rows: list[SweepRow], label, path: Path) -> Path:
         ax.bar(x, v, bottom=bottom, color=colors[name], width=0.7, label=BUDGET_LABELS[name].replace("\n", " "))
         pos, neg = pos + np.maximum(v, 0), neg + np.minimum(v, 0)
     ax.plot(x, [100 * (_real(r.period_gap_measured) or math.nan) for r in pts], "ko", ms=5, label="measured (converged)")
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_xticks(x)
-    ax.set_xticklabels([label(r) for r in pts], rotation=60, ha="right", rotation_mode="anchor", fontsize=7)
-    ax.set_ylabel("period gap [%]")
-    ax.set_title("The gait-level budget of each point")
-    ax.grid(alpha=0.3, axis="y")
+    _by_point(ax, pts, label, "period gap [%]", "The gait-level budget of each point")
     ax.legend(fontsize=7, ncol=2)
     return save_figure(fig, path, tight_box=True)  # long point labels below the axes: crop to what is drawn, never clip them
+
+
+def _by_point(ax, pts: list[SweepRow], label, ylabel: str, title: str) -> None:
+    """A by-point figure's axes: the zero line, each point's label below it, the title."""
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xticks(np.arange(len(pts)))
+    ax.set_xticklabels([label(r) for r in pts], rotation=60, ha="right", rotation_mode="anchor", fontsize=7)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, axis="y")
+
+
+def fig_gap_by_point(rows: list[SweepRow], label, path: Path) -> Path:
+    """Each point's measured converged period gap with the fit's uncertainty (points without a
+    measured gap are left out): the budget figure of a sweep whose rows have no budget."""
+    pts = [r for r in rows if _real(r.period_gap_measured) is not None]
+    fig, ax = plt.subplots(figsize=(max(7.0, 0.42 * len(pts) + 3), 5.6))
+    x = np.arange(len(pts))
+    ax.errorbar(x, [100 * (_real(r.period_gap_measured) or math.nan) for r in pts],
+                yerr=[100 * (_real(r.period_gap_measured_uncertainty) or 0.0) for r in pts], fmt="ko", ms=5, capsize=3)
+    _by_point(ax, pts, label, "converged period gap against the HZD orbit [%]", "The converged period gap of each point")
+    return save_figure(fig, path, tight_box=True)
+
+
+def _has_contributions(rows: list[SweepRow]) -> bool:
+    return any(_real(getattr(r, f"gap_{name}", None)) is not None for r in rows for name in CONTRIBUTIONS)
 
 
 def budget_figures(rows: list[SweepRow], folder: Path, label) -> tuple[list[tuple[Path, str]], list[Verdict]]:
@@ -258,7 +283,10 @@ def budget_figures(rows: list[SweepRow], folder: Path, label) -> tuple[list[tupl
             text += f" (the zero-order hold alone: {100 * floor:+.2f} %)"
         verdicts.append(Verdict("ok", "rigid limit", text + f"; fit over the {fit.points} points with tau <= "
                                 f"{1e3 * fit.tau_max_fitted_s:g} ms, rms residual {100 * fit.rms_residual:.3f} points"))
-    figs.append((fig_budget_by_point(rows, label, folder / "gait_budget_by_point.png"), "The gait-level budget of each point"))
+    if _has_contributions(rows):
+        figs.append((fig_budget_by_point(rows, label, folder / "gait_budget_by_point.png"), "The gait-level budget of each point"))
+    else:  # a described robot's walks: the measured gaps, no budget to split them by
+        figs.append((fig_gap_by_point(rows, label, folder / "gap_by_point.png"), "The converged period gap of each point"))
     multi = multirate_against_fixed(rows)
     if multi is not None:
         figs.append((fig_multirate(multi, folder / "multirate.png"), "Multi-rate stepping against the fixed step"))

@@ -670,6 +670,8 @@ def build(folder: Path) -> Doc:
     doc.h(2, "What was run")
     ex = sweep["experiment"]
     doc.kv([("sweep file", str(meta.get("sweep_file"))), ("gait file", str(meta.get("gait_path"))),
+            *([("robot", f"{meta['robot']} (a described robot: the walk experiment, by engine.walk.robot_walker)")]
+              if isinstance(meta.get("robot"), str) else []),
             ("experiment", json.dumps(ex)), ("varied", ", ".join(axes) or "nothing"), ("base settings", json.dumps(sweep.get("base", "the gait file's")))],
            note="Rerun: python -m hzd_mj.sweep " + str(meta.get("sweep_file")))
     figs: list[tuple[Path | None, str]] = []
