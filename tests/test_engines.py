@@ -415,6 +415,28 @@ def test_drake_walks_rabbit_with_every_footstrike_on_the_impact_map():
     assert not w.fell and len(w.footstrikes) == 4 and w.engine == "drake"
     assert all(f.velocity_error < IMPACT_TOLERANCE for f in w.footstrikes), [f.velocity_error for f in w.footstrikes]
     assert api.robot_model_check(model, PRESETS["validation"], DrakeSettings())["mass_matrix"] < 1e-12
+    _assert_stance_force_is_the_orbits(model, zd, w)
+
+
+def _assert_stance_force_is_the_orbits(model, zd, w) -> None:
+    """The engine's floor force on the stance foot (``RobotSim.foot_force``: its sign and frame)
+    against the orbit's ground reaction at the same phase (``hzd.robot_zero_dynamics.orbit``), at
+    the mid-stance ticks of every stance after the first: their mean (the impulse over the ticks'
+    time, which a contact that lets go and catches the foot again keeps) within 2 % of M g,
+    normal and tangential."""
+    from hzd_mj.hzd.robot_zero_dynamics import orbit
+
+    log, mg = w.log, model.robot.total_mass * model.robot.gravity
+    t, s = np.asarray(log["t"]), zd.gait.phase(np.asarray(log["theta"]))
+    force = np.asarray(log["force"])
+    sel = (t > w.footstrikes[0].t_end) & (s > 0.25) & (s < 0.75)
+    stance_end = np.zeros(len(t), bool)
+    for a, b in zip([f.t_end for f in w.footstrikes], [f.t_pre for f in w.footstrikes[1:]] + [t[-1]]):
+        stance_end |= (t >= a) & (t <= b)
+    sel &= stance_end
+    assert np.count_nonzero(sel) > 100
+    err = np.abs(np.mean(force[sel] - orbit(zd, s[sel]).ground_force, axis=0)) / mg
+    assert np.all(err < 0.02), err
 
 
 @pytest.mark.slow
@@ -438,6 +460,8 @@ def test_dart_walks_a_robot_without_armature_closer_to_the_impact_map_than_mujoc
     mj = api.walk_robot(model, zd, gains, 4, PRESETS["validation"])
     assert len(dart.footstrikes) == len(mj.footstrikes) == 4
     assert max(f.velocity_error for f in dart.footstrikes) < min(f.velocity_error for f in mj.footstrikes)
+    _assert_stance_force_is_the_orbits(model, zd, dart)
+    _assert_stance_force_is_the_orbits(model, zd, mj)
     with pytest.raises(ValueError, match="binds no joint armature"):
         api.robot_model_check(rabbit, PRESETS["validation"], DartSettings())
 

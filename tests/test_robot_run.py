@@ -433,3 +433,37 @@ def test_the_videos_ghost_is_the_orbit_on_the_walks_stance_foot():
     assert np.max(np.abs(ghost.qpos(0.0, x) - first)) < 1e-9
     t_after = w.footstrikes[0].t_end + 0.05
     assert ghost.side_at(t_after) == 1 and ghost.side_at(0.01) == 0
+
+
+@pytest.mark.slow
+def test_a_described_robots_stances_are_the_three_link_walkers_on_the_seed_biped():
+    """The stance comparison (engine.experiments.robot_stances) against an independent one: the
+    seed biped described as a robot, its shipped optimized gait walked by the described-robot
+    walker, against the three-link walker's stances of the same gait (docs/numbers/
+    optimized.metrics.json, engine.experiments.comparison: MuJoCo's own penetration and force
+    logs, every physics step). Stances 2-5: the mid-stance penetration within 5 µm, the deepest
+    within 30 µm, the slip under 30 µm on both; the cleanest stance's force error within 0.5
+    points of M g of the other's."""
+    from hzd_mj.engine import api
+    from hzd_mj.hzd import robot_gait as rg, robot_walk as rw, robot_zero_dynamics as rz
+    from hzd_mj.model.planar import PlanarModel
+    from hzd_mj.model.robot import biped3
+
+    spec = gf.load_spec(ROOT / "gaits" / "optimized_resolved.json")
+    g3 = gf.resolve_gait(spec.gait, spec.model).gait
+    model = PlanarModel(biped3(spec.model, spec.mujoco.foot_radius))
+    gait = rg.RobotGait(rg.outputs_of(model), g3.theta_plus, g3.theta_minus, g3.alpha)
+    zd = rz.analyze(model, gait)
+    gains = rw.Gains(np.array(spec.controller.kp, float), np.array(spec.controller.kd, float))
+    w = api.walk_robot(model, zd, gains, 5, spec.mujoco)
+    mine = api.robot_stances(model, zd, w, spec.mujoco.foot_radius)[1:5]
+    three = json.loads((ROOT / "docs" / "numbers" / "optimized.metrics.json").read_text())["mujoco"]["stances"][1:5]
+    assert [x["step"] for x in mine] == [x["step"] for x in three] == [2, 3, 4, 5]
+    for a, b in zip(mine, three):
+        assert abs(a["steady_penetration_m"] - b["steady_penetration_m"]) < 5e-6
+        assert abs(a["max_penetration_m"] - b["max_penetration_m"]) < 3e-5
+        assert abs(a["slip_m"]) < 3e-5 and abs(b["slip_m"]) < 3e-5
+    # a stance's force error counts the ticks at which the contact lets go (chaotic: which stances have them differs
+    # between the two walkers); the cleanest stance of each agrees
+    clean = min(x["normal_force_rms_error"] for x in mine)
+    assert abs(clean - min(x["normal_force_rms_error"] for x in three)) < 5e-3 and clean < 0.01

@@ -101,7 +101,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_converged_gap", "robot_walk_record",
+    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_converged_gap", "robot_stances", "robot_walk_record",
     "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
@@ -673,6 +673,15 @@ def robot_ablation(model, zd, gains, settings: MujocoSettings, footstrikes: int,
     """
     return robot_ablation_module.robot_ablation(model, zd, gains, settings, footstrikes, subsets, progress, max_step_time,
                                                 base_walk)
+
+
+def robot_stances(model, zd, walk, foot_radius: float) -> list[dict]:
+    """A described robot's walk stance by stance against the HZD orbit: penetration, force
+    errors, slip and contact drops (``experiments.robot_stances``; ``walk`` a ``RobotMujocoWalk``
+    with its log, on any engine)."""
+    from .experiments.robot_stances import stances
+
+    return stances(model, zd, walk.log or {}, walk.footstrikes, foot_radius)
 
 
 def robot_ablation_estimate(settings: MujocoSettings, zd, footstrikes: int, subsets: str = "singles") -> dict:

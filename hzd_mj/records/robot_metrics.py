@@ -4,7 +4,7 @@ robot other than the three-link biped): the same top-level story as ``records.me
 every footstrike against the rigid impact map, the video, the checks), written for any number of
 links; ``--ablation``'s ladder is the three-link run's record (``records.metrics.Ablation``). The
 three-link run's sections that have no described-robot counterpart yet (the gait budget, the
-stance comparison) are not here; docs/robots.md lists them.
+ladder of control experiments) are not here; docs/robots.md lists them.
 
 Only the standard library (``records.base``)."""
 
@@ -18,7 +18,7 @@ from .base import ABSENT
 from .metrics import Ablation, Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
 
 __all__ = [
-    "RobotAnalytic", "RobotController", "RobotConverged", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
+    "RobotAnalytic", "RobotController", "RobotConverged", "RobotStance", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
     "RobotModelCheck", "RobotOptimization", "RobotOrbit", "RobotPoincare", "RobotVideo", "RobotWalkSection", "RobotWalkSettings",
     "RobotZeroDynamicsRecord", "is_robot_metrics", "robot_metrics_schema",
 ]
@@ -174,6 +174,21 @@ class RobotFootstrikeRecord(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
+class RobotStance(Record):
+    """One stance against the HZD orbit (``engine.experiments.robot_stances``)."""
+
+    step: int = doc("the stance's number in the walk (1 for the first)")
+    stance_side: int = doc("0: the description's stance foot, 1: the other")
+    steady_penetration_m: float | None = doc("the engine's contact depth, median over s in [0.25, 0.75]", "m")
+    max_penetration_m: float = doc("", "m")
+    end_penetration_m: float = doc("at the stance's last control tick", "m")
+    normal_force_rms_error: float | None = doc("RMS of (the engine's floor force - the orbit's ground reaction at the same s) / (M g)", "-")
+    tangential_force_rms_error: float | None = doc("the same, tangential", "-")
+    contact_drops: int = doc("control ticks of the stance at which the engine had no contact on the stance foot")
+    slip_m: float = doc("the stance foot's material contact point's x displacement while the floor pushes on it", "m")
+
+
+@dataclass(frozen=True, kw_only=True)
 class RobotConverged(Record):
     """The walk's converged step period (``hzd.convergence``) against the orbit's."""
 
@@ -199,6 +214,7 @@ class RobotWalkSection(Record):
     fall_reason: str | None = doc("")
     simulated_s: float = doc("", "s")
     footstrikes: tuple[RobotFootstrikeRecord, ...] = doc("")
+    stances: tuple[RobotStance, ...] = doc("each stance against the orbit (engine.experiments.robot_stances)", optional=True)
     median_velocity_error: float | None = doc("", "-")
     worst_velocity_error: float | None = doc("", "-")
     peak_penetration_m: float | None = doc("", "m")

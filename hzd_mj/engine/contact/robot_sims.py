@@ -77,6 +77,9 @@ class RobotSim(Protocol):
     def foot_contact(self, side: int) -> tuple[bool, float]:
         """Whether foot ``side`` touches the floor now, and its deepest penetration [m]."""
 
+    def foot_force(self, side: int) -> np.ndarray:
+        """(2,): the floor's force on foot ``side`` now, (x, z) in the world [N] (0 off the floor)."""
+
     def tips(self) -> np.ndarray:
         """(2, 2): each side's foot point (x, z) in the world now [m]."""
 
@@ -152,6 +155,18 @@ class MujocoRobotSim:
             if {c.geom1, c.geom2} == pair:
                 found, deepest = True, max(deepest, -float(c.dist))
         return found, deepest
+
+    def foot_force(self, side: int) -> np.ndarray:
+        total, f6 = np.zeros(3), np.zeros(6)
+        g = self._geom[side]
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            if {c.geom1, c.geom2} != {g, self._floor}:
+                continue
+            self._mujoco.mj_contactForce(self.model, self.data, i, f6)  # in the contact frame: geom1's force on geom2
+            world = c.frame.reshape(3, 3).T @ f6[:3]
+            total += world if c.geom2 == g else -world
+        return total[[0, 2]]
 
     def tips(self) -> np.ndarray:
         return self.data.site_xpos[self._site][:, [0, 2]]
@@ -327,6 +342,18 @@ class DrakeRobotSim(_AnalyticTips):
                 found, deepest = True, max(deepest, float(info.point_pair().depth))
         return found, deepest
 
+    def foot_force(self, side: int) -> np.ndarray:
+        results = self.plant.get_contact_results_output_port().Eval(self._plant_context)
+        body, total = self._foot_body[side], np.zeros(3)
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            f = np.asarray(info.contact_force(), dtype=float)  # on body B, in the world
+            if info.bodyB_index() == body:
+                total += f
+            elif info.bodyA_index() == body:
+                total -= f
+        return total[[0, 2]]
+
     def set_foot_enabled(self, side: int, enabled: bool) -> None:
         from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 
@@ -400,6 +427,16 @@ class DartRobotSim(_AnalyticTips):
             if name in (c.collisionObject1.getShapeFrame().getName(), c.collisionObject2.getShapeFrame().getName()):
                 found, deepest = True, max(deepest, float(c.penetrationDepth))
         return found, deepest
+
+    def foot_force(self, side: int) -> np.ndarray:
+        name, total = self._feet[side].getName(), np.zeros(3)
+        for c in self.world.getLastCollisionResult().getContacts():
+            f = np.asarray(c.force, dtype=float)  # on collision object 1, in the world
+            if c.collisionObject1.getShapeFrame().getName() == name:
+                total += f
+            elif c.collisionObject2.getShapeFrame().getName() == name:
+                total -= f
+        return total[[0, 2]]
 
     def set_foot_enabled(self, side: int, enabled: bool) -> None:
         if enabled == self._enabled[side]:

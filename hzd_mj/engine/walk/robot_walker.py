@@ -89,8 +89,11 @@ class RobotMujocoWalk:
     log: dict[str, np.ndarray] | None = None
     """At every control update: ``t`` [s], ``stance`` (0: the description's stance foot, 1: the
     other), ``q``, ``dq`` in the stance side's coordinates (the analytic model's), ``tau`` [N m]
-    the law's torques in the stance side's roles, ``theta`` the phase variable, and ``qpos``,
-    ``qvel`` MuJoCo's full state vectors of the robot's MJCF (for replay, whatever the engine)."""
+    the law's torques in the stance side's roles, ``theta`` the phase variable, ``qpos``,
+    ``qvel`` MuJoCo's full state vectors of the robot's MJCF (for replay, whatever the engine),
+    ``force`` the floor's force on the stance foot (x, z) in the world [N], ``depth`` its
+    deepest penetration as the engine reports it [m] (0 off the floor), and ``v`` the engine's
+    velocities in ``robot_mjcf.RobotIndex``'s order (root x, z, pitch, the joints)."""
     engine: str = "mujoco"
     """The engine that walked: "mujoco", "drake" or "dart"."""
 
@@ -216,7 +219,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
 
     k = 0
     frames: list[tuple[float, np.ndarray]] = []
-    log: dict[str, list] = {"t": [], "stance": [], "q": [], "dq": [], "tau": [], "theta": [], "qpos": [], "qvel": []}
+    log: dict[str, list] = {"t": [], "stance": [], "q": [], "dq": [], "tau": [], "theta": [], "qpos": [], "qvel": [], "force": [],
+                            "depth": [], "v": []}
     fell, reason = False, None
     while len(strikes) < steps:
         if k % per_tick == 0:
@@ -230,7 +234,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 physical[motor[stance]] = tau
                 sim.set_torques(physical)
             for key, v in (("t", sim.time), ("stance", stance), ("q", q), ("dq", dq), ("tau", tau),
-                           ("theta", float(gait.theta_of(q))), ("qpos", sim.frame()), ("qvel", sim.frame_velocity())):
+                           ("theta", float(gait.theta_of(q))), ("qpos", sim.frame()), ("qvel", sim.frame_velocity()),
+                           ("force", sim.foot_force(stance)), ("depth", sim.foot_contact(stance)[1]), ("v", now_state[1])):
                 log[key].append(v)
             ticks.append((sim.time, physical))  # the physical motors' torques
         pre = (sim.time, stance, now_state[0], now_state[1], sim.snapshot())  # mapped only if a footstrike follows

@@ -17,7 +17,7 @@ from ..figures.ablation import ABLATION_LABELS
 from .ablation import write_ablation
 from .document import Doc, Verdict, num, pct, vec
 
-__all__ = ["FIGURE_CAPTIONS", "finite_or_none", "build", "engine_of_run", "gap_text", "section_ablation", "verdicts"]
+__all__ = ["FIGURE_CAPTIONS", "finite_or_none", "section_stances", "stance_verdict", "build", "engine_of_run", "gap_text", "section_ablation", "verdicts"]
 
 FIGURE_CAPTIONS = {
     "robot_phase_portrait.png": "The phase variable's (theta, dtheta/dt): the zero dynamics' periodic orbit (black), the analytic "
@@ -98,6 +98,8 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
                                    f"inside the transients of {w.transient_over_limit} of {w.footstrikes_completed} footstrikes the law asks "
                                    f"for more than the limits (at most {', '.join(over)}): its first tick there sees a velocity the soft "
                                    "impact has only partly changed; a real motor would saturate (docs/robots.md)"))
+        if w.stances is not ABSENT and w.stances:
+            out.append(stance_verdict(label, w.stances))
     elif isinstance(w, Skipped):
         out.append(Verdict("na", f"{label} walk", w.skipped))
     else:
@@ -122,6 +124,38 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
     out.append(Verdict("bad" if failed else "ok", "Checks", f"{len(failed)} of {len(m.checks)} failed: " + ", ".join(c.name for c in failed)
                        if failed else f"all {len(m.checks)} passed"))
     return out
+
+
+def stance_verdict(label: str, stances) -> Verdict:
+    """The stances against the orbit: penetration, slip, force error, and whether the engine ever
+    let go of the stance foot (a warning: the rigid model's stance foot never leaves the floor)."""
+    import numpy as np
+
+    pen = [x.steady_penetration_m for x in stances if x.steady_penetration_m is not None]
+    slip = max(abs(x.slip_m) for x in stances)
+    force = [x.normal_force_rms_error for x in stances if x.normal_force_rms_error is not None]
+    drops = sum(x.contact_drops for x in stances)
+    text = (f"{len(stances)} stances: mid-stance penetration {1e6 * float(np.median(pen)):.3g} µm (median), slip at most "
+            f"{1e6 * slip:.3g} µm, normal force against the orbit's {pct(float(np.median(force)))} of M g RMS (median)"
+            if pen and force else f"{len(stances)} stances")
+    if drops:
+        return Verdict("warn", "Stances", text + f"; {label} let go of the stance foot at {drops} control ticks "
+                       f"(in {sum(x.contact_drops > 0 for x in stances)} of the {len(stances)} stances; the force is 0 there, "
+                       "which dominates the RMS): the rigid model's stance foot never leaves the floor")
+    return Verdict("ok", "Stances", text)
+
+
+def section_stances(doc: Doc, label: str, stances) -> None:
+    """The stances' table (``engine.experiments.robot_stances``)."""
+    doc.table(["stance", "side", "mid-stance penetration [µm]", "max [µm]", "end [µm]", "normal force error (RMS / M g)",
+               "tangential", "contact drops [ticks]", "slip [µm]"],
+              [[str(x.step), str(x.stance_side), num(None if x.steady_penetration_m is None else 1e6 * x.steady_penetration_m, "", 3),
+                f"{1e6 * x.max_penetration_m:.3g}", f"{1e6 * x.end_penetration_m:.3g}", pct(x.normal_force_rms_error),
+                pct(x.tangential_force_rms_error), str(x.contact_drops), f"{1e6 * x.slip_m:.3g}"] for x in stances],
+              note=f"Each stance from its footstrike's transient's end to the next footstrike, at every control tick: {label}'s "
+                   "contact depth, its floor force against the orbit's ground reaction at the same phase s, the ticks at which "
+                   "it had no contact on the stance foot, and the slip of the foot's material contact point "
+                   "(engine/experiments/robot_stances.py).")
 
 
 def section_ablation(doc: Doc, w: RobotWalkSection, run_dir: Path) -> None:
@@ -221,6 +255,8 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
                     f"{max(f.transient_max_abs_torque_Nm):.0f}" if f.transient_max_abs_torque_Nm else "n/a"] for f in w.footstrikes],
                   note="The first control tick inside a footstrike's transient sees a velocity the soft impact has only partly changed: "
                        "the sooner after the contact, the larger the law's answer.")
+        if w.stances is not ABSENT and w.stances:
+            section_stances(doc, label, w.stances)
     else:
         doc.p(w.skipped if isinstance(w, Skipped) else "Not run (--no-mujoco).")
 
