@@ -91,7 +91,6 @@ BAD = [
     ({"engine": {"name": "drake"}, "mujoco": {"old_foot_frictionless": True}}, "mujoco.old_foot_frictionless: MuJoCo's switch, not Drake's"),
     ({"mujoco": {"coarse_timestep": 1e-4}}, "mujoco.coarse_timestep: not available for a described robot"),
     ({"mujoco": {"preset": "validaton"}}, "mujoco.preset"),
-    ({"render": {"slowmo": True}}, "render.slowmo: not available for a described robot"),
 ]
 
 
@@ -185,6 +184,10 @@ def test_rabbit_runs_end_to_end_with_every_section(rabbit_run):
     report = (out / "report.md").read_text()
     for heading in ("## Verdicts", "## Gait", "## Zero dynamics and the closed loop", "## MuJoCo walk", "## Figures", "## Video"):
         assert heading in report, heading
+    # the videos: the walk's, and the middle footstrike slowed down; the stances' table and verdict
+    assert (out / "mujoco.mp4").is_file() and (out / "impact_slowmo.mp4").is_file()
+    assert m["video"]["slowmo"]["footstrike"] == 5 and m["video"]["slowmo"]["frames"] > 100
+    assert len(w["stances"]) == 8 and "Stances: 8 stances" in report and "| stance | side |" in report
     # the resolved gait file runs on its own, from the run folder (its robot copied beside it)
     spec = parse_any((out / "gait_resolved.json").read_text(), out / "gait_resolved.json")
     assert isinstance(spec, RobotRunSpec) and spec.robot_file == out / "robot.json"
@@ -467,3 +470,31 @@ def test_a_described_robots_stances_are_the_three_link_walkers_on_the_seed_biped
     # between the two walkers); the cleanest stance of each agrees
     clean = min(x["normal_force_rms_error"] for x in mine)
     assert abs(clean - min(x["normal_force_rms_error"] for x in three)) < 5e-3 and clean < 0.01
+
+
+@pytest.mark.slow
+def test_the_slow_motion_footstrikes_forces_integrate_to_the_impact_maps_impulse():
+    """The physics steps the walker keeps for the slow-motion video (``RobotMujocoWalk.fine``):
+    the window around the footstrike's first contact, and the floor's force on the new foot over
+    the contact transient, integrated, is the rigid impact map's impulse at the orbit's
+    pre-impact state (the walk is near its fixed point) within 5 % plus the weight's impulse over
+    the transient; the old foot carries none of it (it leaves the floor at the first contact)."""
+    from hzd_mj.engine import api
+    from hzd_mj.engine.settings import PRESETS
+    from hzd_mj.engine.walk.robot_walker import FINE_WINDOW_S
+    from hzd_mj.hzd import robot_walk as rw
+
+    model, _gait, zd = _rabbit()
+    w = api.walk_robot(model, zd, rw.Gains.critically_damped(4, 0.05), 3, PRESETS["validation"], fine_strike=2)
+    f = w.fine
+    assert f["index"] == 2 and f["t_contact"] - f["t"][0] >= FINE_WINDOW_S[0] - 1e-9
+    assert f["t"][-1] >= f["t_contact"] + FINE_WINDOW_S[1] - 1e-9 and f["t_end"] == w.footstrikes[1].t_end
+    t, h = f["t"], PRESETS["validation"].timestep
+    after = t > f["t_contact"] + 1e-12
+    new = int(f["stance"][np.flatnonzero(after)[0]])
+    inside = (t >= f["t_contact"] - 1e-12) & (t <= f["t_end"] + 1e-12)
+    impulse = f["force"][inside, new].sum(axis=0) * h
+    rigid = model.impact(*rw.fixed_point_state(zd)).impulse
+    weight = model.robot.total_mass * model.robot.gravity * (f["t_end"] - f["t_contact"])
+    assert np.linalg.norm(impulse - rigid) < 0.05 * np.linalg.norm(rigid) + weight, (impulse, rigid)
+    assert not np.any(f["force"][inside & after, 1 - new])

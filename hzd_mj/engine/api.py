@@ -101,7 +101,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_converged_gap", "robot_stances", "robot_walk_record",
+    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_converged_gap", "robot_side_feet", "robot_stances", "robot_walk_record",
     "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
@@ -621,7 +621,7 @@ def robot_model_check(model, settings: MujocoSettings, engine: EngineSettings | 
 
 def walk_robot(model, zd, gains, steps: int, settings: MujocoSettings, *, max_step_time: float = 3.0,
                frame_dt: float | None = None, progress: Callable[[int, int], None] | None = None,
-               engine: EngineSettings | None = None) -> RobotMujocoWalk:
+               engine: EngineSettings | None = None, fine_strike: int | None = None) -> RobotMujocoWalk:
     """A described robot's walk under the HZD law, every footstrike against the rigid impact map
     (``robot_walker.walk_robot``): on MuJoCo (``settings``), or on ``engine`` (Drake, DART) at the
     run's control period (``walk_settings``), a footstrike's transient capped as the three-link
@@ -637,6 +637,8 @@ def walk_robot(model, zd, gains, steps: int, settings: MujocoSettings, *, max_st
       frame_dt: MuJoCo's qpos every this long [s] too (for the video), or None.
       progress: called ``(k, steps)`` after each footstrike.
       engine: ``DrakeSettings`` or ``DartSettings``, or None (MuJoCo).
+      fine_strike: keep this footstrike's physics steps (``RobotMujocoWalk.fine``: the slow-motion
+        video's), or None.
     """
     from .contact.robot_sims import robot_sim
     from .walk.robot_walker import walk_on_mujoco, walk_robot as _walk
@@ -644,10 +646,17 @@ def walk_robot(model, zd, gains, steps: int, settings: MujocoSettings, *, max_st
 
     if engine is None:
         return walk_on_mujoco(model, zd, gains, steps, max_step_time=max_step_time, settings=settings, frame_dt=frame_dt,
-                              progress=progress)
+                              progress=progress, fine_strike=fine_strike)
     run = walk_settings(settings, engine, registry.engine_of(engine).name)
     return _walk(model, zd, gains, steps, robot_sim(model, run, engine), run.control_dt, transient_cap(run, engine.timestep),
-                 max_step_time, frame_dt=frame_dt, progress=progress)
+                 max_step_time, frame_dt=frame_dt, progress=progress, fine_strike=fine_strike)
+
+
+def robot_side_feet(robot) -> list[str]:
+    """A described robot's feet by side: the description's stance foot first (``robot_sims.side_feet``)."""
+    from .contact.robot_sims import side_feet
+
+    return side_feet(robot)
 
 
 def robot_converged_gap(periods, zd) -> dict:

@@ -18,7 +18,7 @@ from .base import ABSENT
 from .metrics import Ablation, Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
 
 __all__ = [
-    "RobotAnalytic", "RobotController", "RobotConverged", "RobotStance", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
+    "RobotAnalytic", "RobotController", "RobotConverged", "RobotSlowmo", "RobotStance", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
     "RobotModelCheck", "RobotOptimization", "RobotOrbit", "RobotPoincare", "RobotVideo", "RobotWalkSection", "RobotWalkSettings",
     "RobotZeroDynamicsRecord", "is_robot_metrics", "robot_metrics_schema",
 ]
@@ -232,6 +232,17 @@ class RobotWalkSection(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
+class RobotSlowmo(Record):
+    """The slow-motion footstrike (impact_slowmo.mp4)."""
+
+    file: str = doc("")
+    frames: int = doc("")
+    footstrike: int = doc("the footstrike shown")
+    factor: float = doc("times slower than real time around the contact", "-")
+    transient_factor: float = doc("times slower over the contact transient", "-")
+
+
+@dataclass(frozen=True, kw_only=True)
 class RobotVideo(Record):
     """The walk's video."""
 
@@ -240,6 +251,7 @@ class RobotVideo(Record):
     width: int = doc("", "px")
     height: int = doc("", "px")
     fps: int = doc("", "1/s")
+    slowmo: RobotSlowmo = doc("the slow-motion footstrike (render.slowmo)", optional=True)
 
 
 @dataclass(frozen=True, kw_only=True)

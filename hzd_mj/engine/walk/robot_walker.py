@@ -46,6 +46,9 @@ __all__ = ["RobotFootstrike", "RobotMujocoWalk", "walk_on_mujoco", "walk_robot"]
 
 GUARD_PHASE = 0.5
 """The swing foot's contact comes back on past this phase."""
+FINE_WINDOW_S = (0.03, 0.07)
+"""``fine_strike``'s physics steps are kept this long before and after its first contact [s]
+(a slow-motion video's window)."""
 HIP_MIN_FRACTION = 0.4
 """A fall: the hip below this fraction of its standing height."""
 
@@ -91,11 +94,18 @@ class RobotMujocoWalk:
     other), ``q``, ``dq`` in the stance side's coordinates (the analytic model's), ``tau`` [N m]
     the law's torques in the stance side's roles, ``theta`` the phase variable, ``qpos``,
     ``qvel`` MuJoCo's full state vectors of the robot's MJCF (for replay, whatever the engine),
-    ``force`` the floor's force on the stance foot (x, z) in the world [N], ``depth`` its
+    ``force`` the floor's force on the stance foot (x, z) in the world [N] (``force_other``: on
+    the other foot), ``depth`` its
     deepest penetration as the engine reports it [m] (0 off the floor), and ``v`` the engine's
     velocities in ``robot_mjcf.RobotIndex``'s order (root x, z, pitch, the joints)."""
     engine: str = "mujoco"
     """The engine that walked: "mujoco", "drake" or "dart"."""
+    fine: dict | None = None
+    """With ``fine_strike``: that footstrike's physics steps from ``FINE_WINDOW_S[0]`` before its
+    first contact to ``FINE_WINDOW_S[1]`` after it (or the walk's end): ``t`` [s], ``qpos``
+    (MuJoCo's full qpos), ``force`` (steps, 2, 2): the floor's force on each side's foot (x, z)
+    [N], ``stance`` (the side in stance at each step), and the footstrike's ``index``,
+    ``t_contact`` and ``t_end`` [s]; None when not asked or the walk did not reach it."""
 
 
 @dataclass
@@ -136,7 +146,8 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
                    max_step_time: float = 3.0, *, timestep: float = rm.VALIDATION_TIMESTEP,
                    solref: tuple[float, float] = rm.VALIDATION_SOLREF, foot_radius: float | None = None,
                    frame_dt: float | None = None, old_foot_frictionless: bool = False,
-                   settings: MujocoSettings | None = None, progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
+                   settings: MujocoSettings | None = None, progress: Callable[[int, int], None] | None = None,
+                   fine_strike: int | None = None) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on MuJoCo (module docstring), on the
     validation preset's contact or the ``timestep`` [s], ``solref`` and ``foot_radius`` [m] given
     (the control period a whole number of timesteps); with ``frame_dt`` [s], MuJoCo's qpos every
@@ -147,7 +158,7 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
     is written from it (``robot_mjcf.robot_xml``), and its control period,
     ``old_foot_frictionless`` and ``hold_torque_through_footstrike`` are the walk's (the other
     arguments' values are then not used).
-    ``progress(k, steps)`` is called after each footstrike."""
+    ``progress(k, steps)`` is called after each footstrike; ``fine_strike`` as ``walk_robot``'s."""
     robot = model.robot
     hold = False
     if settings is not None:
@@ -159,13 +170,13 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
         sim = MujocoRobotSim(robot, xml=rm.robot_xml(xml_robot, timestep, solref))
     return walk_robot(model, zd, gains, steps, sim, control_dt, TRANSIENT_MAX_TIMECONSTS * sim.solref_timeconst, max_step_time,
                       frame_dt=frame_dt, old_foot_frictionless=old_foot_frictionless, hold_through_footstrike=hold,
-                      progress=progress)
+                      progress=progress, fine_strike=fine_strike)
 
 
 def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, sim: RobotSim, control_dt: float,
                transient_max_s: float, max_step_time: float = 3.0, *, frame_dt: float | None = None,
                old_foot_frictionless: bool = False, hold_through_footstrike: bool = False,
-               progress: Callable[[int, int], None] | None = None) -> RobotMujocoWalk:
+               progress: Callable[[int, int], None] | None = None, fine_strike: int | None = None) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on any engine's ``sim``
     (``engine.contact.robot_sims``; module docstring): the law every ``control_dt`` [s] (a whole
     number of the sim's timesteps), a footstrike's transient at most ``transient_max_s`` [s]
@@ -174,7 +185,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
     ``hold_through_footstrike`` (the ablation ``law_through_footstrike``), every motor keeps its
     last pre-contact torque from the new foot's first contact until the footstrike's transient
     ends: the law's reaction to the soft impact taken out (the three-link walker's
-    ``mujoco.hold_torque_through_footstrike``)."""
+    ``mujoco.hold_torque_through_footstrike``). With ``fine_strike`` (a footstrike's number,
+    1 for the first), that footstrike's physics steps are kept (``RobotMujocoWalk.fine``)."""
     robot, gait = model.robot, zd.gait
     index = rm.RobotIndex.of(robot)
     h = float(sim.timestep)
@@ -219,8 +231,10 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
 
     k = 0
     frames: list[tuple[float, np.ndarray]] = []
+    fine: dict[str, list] | None = None  # fine_strike's physics steps, from its swing foot's contact coming back on
+    fine_done: dict | None = None
     log: dict[str, list] = {"t": [], "stance": [], "q": [], "dq": [], "tau": [], "theta": [], "qpos": [], "qvel": [], "force": [],
-                            "depth": [], "v": []}
+                            "force_other": [], "depth": [], "v": []}
     fell, reason = False, None
     while len(strikes) < steps:
         if k % per_tick == 0:
@@ -235,7 +249,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 sim.set_torques(physical)
             for key, v in (("t", sim.time), ("stance", stance), ("q", q), ("dq", dq), ("tau", tau),
                            ("theta", float(gait.theta_of(q))), ("qpos", sim.frame()), ("qvel", sim.frame_velocity()),
-                           ("force", sim.foot_force(stance)), ("depth", sim.foot_contact(stance)[1]), ("v", now_state[1])):
+                           ("force", sim.foot_force(stance)), ("force_other", sim.foot_force(1 - stance)),
+                           ("depth", sim.foot_contact(stance)[1]), ("v", now_state[1])):
                 log[key].append(v)
             ticks.append((sim.time, physical))  # the physical motors' torques
         pre = (sim.time, stance, now_state[0], now_state[1], sim.snapshot())  # mapped only if a footstrike follows
@@ -246,6 +261,13 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
         now = sim.time
         if frame_dt is not None and now >= len(frames) * frame_dt:
             frames.append((now, sim.frame()))
+        if fine is not None:
+            fine["t"].append(now)
+            fine["qpos"].append(sim.frame())
+            fine["force"].append(np.array([sim.foot_force(0), sim.foot_force(1)]))
+            fine["stance"].append(stance)
+            if "t_contact" in fine and now > fine["t_contact"][0] + FINE_WINDOW_S[1]:
+                fine_done, fine = _fine_record(fine), None
         swing = 1 - stance
         if pending is None:
             if enabled[swing]:
@@ -263,6 +285,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 if site[1] > 0.0 and site[0] > base[0] and gait.phase(gait.theta_of(state(stance)[0])) >= GUARD_PHASE:
                     enable(swing, True)
                     armed = True
+                    if fine_strike is not None and len(strikes) + 1 == fine_strike and fine_done is None:
+                        fine = {"t": [], "qpos": [], "force": [], "stance": []}
                 touching = False
             if enabled[swing] and armed and touching:
                 # the pre-impact state: the physics state before this step, in the old stance side's coordinates
@@ -275,6 +299,9 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                     sim.set_foot_frictionless(stance)  # the old stance foot: normal-only until it lifts
                 stance = swing  # the law now walks on the new foot; the old one keeps its contact until it lifts
                 armed = False
+                if fine is not None:
+                    fine["t_contact"] = [now]
+                    fine["index"] = [len(strikes) + 1]
         else:
             _, depth = sim.foot_contact(stance)
             pending.peak = max(pending.peak, depth)
@@ -304,6 +331,8 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 err = math.sqrt(max(float(dv @ de @ dv), 0.0) / float(v_id @ de @ v_id))
                 strikes.append(RobotFootstrike(len(strikes) + 1, pending.t_pre, now, err, pending.approach, pending.peak,
                                                capped, pending.old_steps))
+                if fine is not None:
+                    fine["t_end"] = [now]
                 pending = None
                 step_start = now
                 if progress is not None:
@@ -320,5 +349,18 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
             fell, reason = True, f"after {len(strikes)} footstrikes: a step longer than {max_step_time:g} s"
             break
     periods = tuple(float(b - a) for a, b in zip(strike_times, strike_times[1:]))
+    if fine is not None and "t_contact" in fine:  # the walk ended inside the window
+        fine_done = _fine_record(fine)
     return RobotMujocoWalk(tuple(strikes), fell, reason, sim.time, periods, grazes, graze_depth, sim.version.split(" ")[-1],
-                           tuple(frames), {key: np.array(v, dtype=float) for key, v in log.items()}, sim.engine)
+                           tuple(frames), {key: np.array(v, dtype=float) for key, v in log.items()}, sim.engine, fine_done)
+
+
+def _fine_record(fine: dict[str, list]) -> dict:
+    """``RobotMujocoWalk.fine`` from the steps kept since the swing foot's contact came back on:
+    the window ``FINE_WINDOW_S`` around the first contact."""
+    t = np.array(fine["t"])
+    t_contact = float(fine["t_contact"][0])
+    keep = t >= t_contact - FINE_WINDOW_S[0]
+    return {"t": t[keep], "qpos": np.array(fine["qpos"])[keep], "force": np.array(fine["force"])[keep],
+            "stance": np.array(fine["stance"])[keep], "index": int(fine["index"][0]), "t_contact": t_contact,
+            "t_end": float(fine["t_end"][0]) if "t_end" in fine else float(t[-1])}

@@ -93,6 +93,25 @@ def bar_length(force_n: float, weight_n: float) -> float:
     return BAR_PER_WEIGHT * (w if w <= 1.0 else 1.0 + math.log10(w))
 
 
+def add_force_bars(scn, forces, weight: float) -> None:
+    """Add a force bar per foot to the scene ``scn``: (contact point (x, z) [m], force (fx, fz)
+    [N], side) each, side +1 beside the point ahead, -1 behind; its length ``bar_length`` of the
+    force against the weight ``weight`` [N]."""
+    for point, force, side in forces:
+        norm = float(np.hypot(*force))
+        if scn.ngeom >= scn.maxgeom or norm < 1e-6:
+            continue
+        g = scn.geoms[scn.ngeom]
+        # a capsule beside the contact point along the force: MuJoCo 4 draws arrow geoms at
+        # about a quarter of the length mjv_connector gives them, capsules at the true length
+        bar = mujoco.mjtGeom.mjGEOM_CAPSULE
+        mujoco.mjv_initGeom(g, bar, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.45, 0.0, 1.0], dtype=np.float32))
+        start = np.array([point[0] + side * BAR_OFFSET_X, ARROW_Y, point[1]])
+        end = start + bar_length(norm, weight) / norm * np.array([force[0], 0.0, force[1]])
+        mujoco.mjv_connector(g, bar, 0.02, start, end)
+        scn.ngeom += 1
+
+
 class VideoRenderer:
     """An offscreen renderer for the twin's model (a resource: use it in a ``with`` block)."""
 
@@ -156,19 +175,7 @@ class VideoRenderer:
                 scn.geoms[i].rgba[:] = GHOST_RGBA
                 scn.geoms[i].matid = -1
         if self.settings.forces:
-            for point, force, side in forces:
-                norm = float(np.hypot(*force))
-                if scn.ngeom >= scn.maxgeom or norm < 1e-6:
-                    continue
-                g = scn.geoms[scn.ngeom]
-                # a capsule beside the contact point along the force: MuJoCo 4 draws arrow geoms at
-                # about a quarter of the length mjv_connector gives them, capsules at the true length
-                bar = mujoco.mjtGeom.mjGEOM_CAPSULE
-                mujoco.mjv_initGeom(g, bar, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array([1.0, 0.45, 0.0, 1.0], dtype=np.float32))
-                start = np.array([point[0] + side * BAR_OFFSET_X, ARROW_Y, point[1]])
-                end = start + bar_length(norm, self.weight) / norm * np.array([force[0], 0.0, force[1]])
-                mujoco.mjv_connector(g, bar, 0.02, start, end)
-                scn.ngeom += 1
+            add_force_bars(scn, forces, self.weight)
         pixels = self.renderer.render()
         return _draw_text(pixels, text) if text else pixels
 
@@ -530,41 +537,106 @@ def _merge(log: dict, fine: dict, strike, t0: float, t1: float) -> dict:
     return {k: v[order] for k, v in merged.items()}
 
 
+def _robot_forces(m, d, sites, stance: int, force, force_other) -> list:
+    """The force bars of a described robot's frame: each foot's site (``sites``, by side) with
+    the floor's force on it (``force`` on side ``stance``, ``force_other`` on the other), the bar
+    ahead of the front foot and behind the back one."""
+    x = [float(d.site_xpos[sites[k]][0]) for k in (0, 1)]
+    out = []
+    for side, f in ((stance, force), (1 - stance, force_other)):
+        point = (x[side], float(d.site_xpos[sites[side]][2]))
+        out.append((point, np.asarray(f, dtype=float), 1.0 if x[side] >= x[1 - side] else -1.0))
+    return out
+
+
+class _RobotScene:
+    """What a described robot's two videos share: the model written from the robot, the ghost,
+    the feet's sites, the weight, and one frame's drawing."""
+
+    def __init__(self, robot, mujoco_settings, mj_walk, settings, model, zd, engine_label: str):
+        from ...engine.api import RobotGhost, robot_mjcf, robot_side_feet
+
+        self.m = mujoco.MjModel.from_xml_string(robot_mjcf(robot, mujoco_settings))
+        self.d, self.gd = mujoco.MjData(self.m), mujoco.MjData(self.m)
+        self.settings = settings
+        self.ghost = RobotGhost(model, zd, mj_walk, self.m) if model is not None and zd is not None and settings.ghost else None
+        self.ghost_sites = [self.m.site(name).id for name in self.ghost.foot_sites] if self.ghost is not None else []
+        self.sites = [self.m.site(f"{name}_tip").id for name in robot_side_feet(robot)]
+        self.weight = float(mujoco.mj_getTotalmass(self.m) * np.linalg.norm(self.m.opt.gravity))
+        self.option, self.perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
+        self.label = (f"{engine_label} (solid); the HZD orbit (ghost) at the same time into the step, on its stance foot"
+                      if self.ghost is not None else f"{engine_label}")
+        if settings.forces:
+            self.label += f"\norange {FORCE_LEGEND}"
+
+    def frame(self, renderer, t: float, qpos, forces: tuple | None, text: str) -> np.ndarray:
+        """The frame at time ``t`` of MuJoCo's ``qpos``, with the ghost, and the force bars
+        ``forces`` = (stance side, force on it, force on the other) when given."""
+        m, d, scn = self.m, self.d, renderer.scene
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
+        renderer.update_scene(d, camera="track")
+        if self.ghost is not None:
+            self.gd.qpos[:] = self.ghost.qpos(t, float(d.site_xpos[self.ghost_sites[self.ghost.side_at(t)]][0]))
+            mujoco.mj_kinematics(m, self.gd)
+            first = scn.ngeom
+            mujoco.mjv_addGeoms(m, self.gd, self.option, self.perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scn)
+            for g in range(first, scn.ngeom):
+                scn.geoms[g].rgba[:] = GHOST_RGBA
+                scn.geoms[g].matid = -1
+        if forces is not None and self.settings.forces:
+            add_force_bars(scn, _robot_forces(m, d, self.sites, *forces), self.weight)
+        return _draw_text(renderer.render(), f"{self.label}\n{text}")
+
+
 def render_robot_walk(robot, mujoco_settings, mj_walk, settings, path: Path, progress=None, *, model=None, zd=None,
                       engine_label: str = "MuJoCo") -> dict:
     """mujoco.mp4: the walk's frames (``RobotMujocoWalk.frames``, one per video frame) from the
     tracking camera, with the HZD orbit as a translucent ghost at the same time into the step on
     the walk's stance foot (``engine.api.RobotGhost``; with ``model`` and ``zd``, unless
-    ``settings.ghost`` is off) and a banner saying so; returns metrics.json's ``video`` section.
-    Raises ``render.UNAVAILABLE``'s errors where offscreen rendering or ffmpeg is missing."""
-    from ...engine.api import RobotGhost, robot_mjcf
-
-    m = mujoco.MjModel.from_xml_string(robot_mjcf(robot, mujoco_settings))
-    d, gd = mujoco.MjData(m), mujoco.MjData(m)
+    ``settings.ghost`` is off), the floor's force on each foot as a bar at the last control tick
+    (unless ``settings.forces`` is off) and a banner saying so; and, with ``settings.slowmo`` and
+    the walk's ``fine`` record, impact_slowmo.mp4 beside it (``render_robot_slowmo``). Returns
+    metrics.json's ``video`` section. Raises ``render.UNAVAILABLE``'s errors where offscreen
+    rendering or ffmpeg is missing."""
+    scene = _RobotScene(robot, mujoco_settings, mj_walk, settings, model, zd, engine_label)
     frames = list(mj_walk.frames)
     if settings.duration_s is not None:
         frames = [f for f in frames if f[0] <= settings.duration_s + 1e-9]
-    ghost = RobotGhost(model, zd, mj_walk, m) if model is not None and zd is not None and settings.ghost else None
-    sites = [m.site(name).id for name in ghost.foot_sites] if ghost is not None else []
-    option, perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
-    label = (f"{engine_label} (solid); the HZD orbit (ghost) at the same time into the step, on its stance foot" if ghost is not None
-             else f"{engine_label}")
-    with mujoco.Renderer(m, settings.height, settings.width) as renderer, _encoder(path, settings) as writer:
-        scn = renderer.scene
+    log = mj_walk.log or {}
+    ticks = np.asarray(log.get("t", []), dtype=float)
+    starts = [f.t_pre for f in mj_walk.footstrikes]
+    with mujoco.Renderer(scene.m, settings.height, settings.width) as renderer, _encoder(path, settings) as writer:
         for i, (t, qpos) in enumerate(frames):
-            d.qpos[:] = qpos
-            mujoco.mj_forward(m, d)
-            renderer.update_scene(d, camera="track")
-            step = int(np.searchsorted([f.t_pre for f in mj_walk.footstrikes], t, side="right")) + 1
-            if ghost is not None:
-                gd.qpos[:] = ghost.qpos(t, float(d.site_xpos[sites[ghost.side_at(t)]][0]))
-                mujoco.mj_kinematics(m, gd)
-                first = scn.ngeom
-                mujoco.mjv_addGeoms(m, gd, option, perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scn)
-                for g in range(first, scn.ngeom):
-                    scn.geoms[g].rgba[:] = GHOST_RGBA
-                    scn.geoms[g].matid = -1
-            writer.add_image(_draw_text(renderer.render(), f"{label}\nt = {t:.3f} s, step {step}"))
+            j = int(np.searchsorted(ticks, t, side="right")) - 1
+            forces = (int(log["stance"][j]), log["force"][j], log["force_other"][j]) if j >= 0 and "force_other" in log else None
+            step = int(np.searchsorted(starts, t, side="right")) + 1
+            writer.add_image(scene.frame(renderer, t, qpos, forces, f"t = {t:.3f} s, step {step}"))
             if progress is not None:
                 progress(i + 1, len(frames))
-    return {"file": path.name, "frames": len(frames), "width": settings.width, "height": settings.height, "fps": settings.fps}
+    out = {"file": path.name, "frames": len(frames), "width": settings.width, "height": settings.height, "fps": settings.fps}
+    if settings.slowmo and mj_walk.fine is not None:
+        out["slowmo"] = render_robot_slowmo(scene, mj_walk, settings, path.with_name("impact_slowmo.mp4"))
+    return out
+
+
+def render_robot_slowmo(scene: _RobotScene, mj_walk, settings, path: Path) -> dict:
+    """impact_slowmo.mp4: the walk's recorded footstrike (``RobotMujocoWalk.fine``, every physics
+    step) at ``slowmo_times``: ``settings.slowmo_factor`` slower around the first contact and one
+    frame per SLOWMO_FRAME_S over the contact transient, with the ghost and each foot's force bar
+    at every frame. Returns its ``video.slowmo`` record."""
+    fine = mj_walk.fine
+    t = np.asarray(fine["t"], dtype=float)
+    times = slowmo_times(fine["t_contact"], fine["t_end"], settings.slowmo_factor, settings.fps, t_last=float(t[-1]))
+    times = times[times >= t[0]]
+    slow = 1.0 / (SLOWMO_FRAME_S * settings.fps)
+    text = (f"footstrike {fine['index']}: {settings.slowmo_factor:g}x slower, and {slow:.0f}x over the contact transient "
+            f"({1e3 * SLOWMO_FRAME_S:g} ms per frame)")
+    with mujoco.Renderer(scene.m, settings.height, settings.width) as renderer, _encoder(path, settings) as writer:
+        for tt in times:
+            j = max(0, int(np.searchsorted(t, tt, side="right")) - 1)
+            stance = int(fine["stance"][j])
+            forces = (stance, fine["force"][j][stance], fine["force"][j][1 - stance])
+            writer.add_image(scene.frame(renderer, float(t[j]), fine["qpos"][j], forces, f"{text}\nt = {t[j]:.5f} s"))
+    return {"file": path.name, "frames": int(len(times)), "footstrike": int(fine["index"]), "factor": settings.slowmo_factor,
+            "transient_factor": slow}

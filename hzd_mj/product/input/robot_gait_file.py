@@ -291,9 +291,6 @@ def parse_robot_spec(raw: dict, default_name: str = "run", base: Path | None = N
     engine = parse_engine(raw["engine"], mujoco_settings) if "engine" in raw else None
     check_engine(robot, engine, mujoco_settings, "engine")
     render = parse_render(raw.get("render", {}))
-    for key in ("slowmo", "forces", "slowmo_factor", "slowmo_strike"):
-        if isinstance(raw.get("render"), dict) and raw["render"].get(key, False) not in (False, None):
-            raise SpecError(f"render.{key}: not available for a described robot's video in this version; remove it")
     return RobotRunSpec(
         name=name, description=sec.string("description", ""), robot=robot, robot_source=source, robot_file=path,
         gait=parse_gait(raw["gait"], robot), controller=parse_controller(raw.get("controller", {}), robot),

@@ -11,7 +11,7 @@ from pathlib import Path
 from ...engine import registry
 from ...records.base import ABSENT
 from ...records.metrics import Check, Skipped
-from ...records.robot_metrics import RobotMetrics, RobotWalkSection
+from ...records.robot_metrics import RobotMetrics, RobotVideo, RobotWalkSection
 from ...tolerances import IMPACT_TOLERANCE
 from ..figures.ablation import ABLATION_LABELS
 from .ablation import write_ablation
@@ -268,7 +268,12 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
             doc.figure(run_dir / name, name, caption)
     doc.h(2, "Video")
     if (run_dir / "mujoco.mp4").is_file():
-        doc.video("mujoco.mp4", f"{label}'s {r.name} walking, from the tracking camera (drawn by MuJoCo).")
+        doc.video("mujoco.mp4", f"{label}'s {r.name} walking, from the tracking camera (drawn by MuJoCo), the floor's force on "
+                  "each foot as an orange bar.")
+    if (run_dir / "impact_slowmo.mp4").is_file() and isinstance(m.video, RobotVideo) and m.video.slowmo is not ABSENT:
+        sm = m.video.slowmo
+        doc.video("impact_slowmo.mp4", f"Footstrike {sm.footstrike} slowed {sm.factor:g} times around its first contact and "
+                  f"{sm.transient_factor:.0f} times over its contact transient, every physics step recorded.")
     else:
         v = m.video
         doc.p(v.skipped if isinstance(v, Skipped) else "No video (--no-video or --no-mujoco).")

@@ -303,7 +303,8 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
     t0 = time.perf_counter()
     try:
         w = api.walk_robot(model, zd, gains, n, spec.mujoco, max_step_time=spec.simulation.max_step_time,
-                           frame_dt=1.0 / spec.render.fps, progress=loop, engine=spec.engine)
+                           frame_dt=1.0 / spec.render.fps, progress=loop, engine=spec.engine,
+                           fine_strike=(spec.render.slowmo_strike or n // 2 + 1) if options.video and spec.render.slowmo else None)
     except ValueError as err:  # the control period not a whole number of timesteps
         raise SpecError(f"mujoco.control_dt: {str(err).splitlines()[0]}") from None
     wall = time.perf_counter() - t0
