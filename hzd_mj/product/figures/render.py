@@ -93,6 +93,17 @@ def bar_length(force_n: float, weight_n: float) -> float:
     return BAR_PER_WEIGHT * (w if w <= 1.0 else 1.0 + math.log10(w))
 
 
+def add_ghost(m, data, qpos, option, perturb, scn) -> None:
+    """Add the model at ``qpos`` (posed in ``data``) to the scene ``scn`` as a translucent ghost (``GHOST_RGBA``)."""
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(m, data)
+    first = scn.ngeom
+    mujoco.mjv_addGeoms(m, data, option, perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scn)
+    for i in range(first, scn.ngeom):
+        scn.geoms[i].rgba[:] = GHOST_RGBA
+        scn.geoms[i].matid = -1
+
+
 def add_force_bars(scn, forces, weight: float) -> None:
     """Add a force bar per foot to the scene ``scn``: (contact point (x, z) [m], force (fx, fz)
     [N], side) each, side +1 beside the point ahead, -1 behind; its length ``bar_length`` of the
@@ -167,13 +178,7 @@ class VideoRenderer:
         scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = not fast
         scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = not fast
         if ghost_qpos is not None and self.settings.ghost:
-            self.ghost.qpos[:] = ghost_qpos
-            mujoco.mj_kinematics(m, self.ghost)
-            first = scn.ngeom
-            mujoco.mjv_addGeoms(m, self.ghost, self.option, self.perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scn)
-            for i in range(first, scn.ngeom):
-                scn.geoms[i].rgba[:] = GHOST_RGBA
-                scn.geoms[i].matid = -1
+            add_ghost(m, self.ghost, ghost_qpos, self.option, self.perturb, scn)
         if self.settings.forces:
             add_force_bars(scn, forces, self.weight)
         pixels = self.renderer.render()
@@ -577,13 +582,8 @@ class _RobotScene:
         mujoco.mj_forward(m, d)
         renderer.update_scene(d, camera="track")
         if self.ghost is not None:
-            self.gd.qpos[:] = self.ghost.qpos(t, float(d.site_xpos[self.ghost_sites[self.ghost.side_at(t)]][0]))
-            mujoco.mj_kinematics(m, self.gd)
-            first = scn.ngeom
-            mujoco.mjv_addGeoms(m, self.gd, self.option, self.perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scn)
-            for g in range(first, scn.ngeom):
-                scn.geoms[g].rgba[:] = GHOST_RGBA
-                scn.geoms[g].matid = -1
+            ghost_qpos = self.ghost.qpos(t, float(d.site_xpos[self.ghost_sites[self.ghost.side_at(t)]][0]))
+            add_ghost(m, self.gd, ghost_qpos, self.option, self.perturb, scn)
         if forces is not None and self.settings.forces:
             add_force_bars(scn, _robot_forces(m, d, self.sites, *forces), self.weight)
         return _draw_text(renderer.render(), f"{self.label}\n{text}")
