@@ -95,9 +95,9 @@ class RobotMujocoWalk:
     the law's torques in the stance side's roles, ``theta`` the phase variable, ``qpos``,
     ``qvel`` MuJoCo's full state vectors of the robot's MJCF (for replay, whatever the engine),
     ``force`` the floor's force on the stance foot (x, z) in the world [N] (``force_other``: on
-    the other foot), ``depth`` its
-    deepest penetration as the engine reports it [m] (0 off the floor), and ``v`` the engine's
-    velocities in ``robot_mjcf.RobotIndex``'s order (root x, z, pitch, the joints)."""
+    the other foot), ``depth`` its deepest penetration as the engine reports it [m] (0 off the
+    floor), and ``v`` the engine's velocities in ``robot_mjcf.RobotIndex``'s order (root x, z,
+    pitch, the joints)."""
     engine: str = "mujoco"
     """The engine that walked: "mujoco", "drake" or "dart"."""
     fine: dict | None = None
