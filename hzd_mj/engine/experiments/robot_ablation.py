@@ -48,8 +48,10 @@ from ..settings import MujocoSettings
 from ..walk.robot_walker import RobotMujocoWalk, walk_on_mujoco
 from .ablation import Walk, ablation_walks, changed, estimate_cost, problem, summarize, variant_settings, walk_gap
 
-__all__ = ["COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "converged_gap", "estimate", "robot_ablation", "walk_record"]
+__all__ = ["COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "HEARTBEAT_S", "converged_gap", "estimate", "robot_ablation", "walk_record"]
 
+HEARTBEAT_S = 30.0
+"""While the walks run in processes, a progress line at least this often [s]."""
 COST_PER_PHYSICS_STEP_S = 40e-6
 COST_PER_TICK_S = 700e-6
 """``estimate``'s cost model [s]: one physics step of RABBIT in the described-robot walker (the
@@ -166,11 +168,25 @@ def robot_ablation(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, sett
             done(w, _walk(model, zd, gains, variants[w], footstrikes, max_step_time))
     else:
         import multiprocessing
+        import threading
 
-        with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(_walk, model, zd, gains, variants[w], footstrikes, max_step_time): w for w in todo}
-            for f in as_completed(futures):
-                done(futures[f], f.result())
+        quiet = threading.Event()
+
+        def heartbeat() -> None:  # the first walk to end is the longest: a line every HEARTBEAT_S until then and after
+            while progress is not None and not quiet.wait(HEARTBEAT_S):
+                progress(f"ablation: {len(results)}/{len(walks)} walks done, {time.perf_counter() - t0:.0f} s of an estimated "
+                         f"{est['estimated_wall_s']:.0f} s")
+
+        beat = threading.Thread(target=heartbeat, name="hzd_mj-ablation-heartbeat", daemon=True)
+        beat.start()
+        try:
+            with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=multiprocessing.get_context("spawn")) as pool:
+                futures = {pool.submit(_walk, model, zd, gains, variants[w], footstrikes, max_step_time): w for w in todo}
+                for f in as_completed(futures):
+                    done(futures[f], f.result())
+        finally:
+            quiet.set()
+            beat.join()
     wall = time.perf_counter() - t0
     measured = {w: _measured(results[w], zd, settings, variants[w]) for w in walks}
     out = summarize(measured, footstrikes, subsets)
