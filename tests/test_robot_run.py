@@ -188,6 +188,10 @@ def test_rabbit_runs_end_to_end_with_every_section(rabbit_run):
     assert (out / "mujoco.mp4").is_file() and (out / "impact_slowmo.mp4").is_file()
     assert m["video"]["slowmo"]["footstrike"] == 5 and m["video"]["slowmo"]["frames"] > 100
     assert len(w["stances"]) == 8 and "Stances: 8 stances" in report and "| stance | side |" in report
+    # the gait budget: every footstrike's four energies, its section and figure, available or saying why not
+    b = w["budget"]
+    assert len(b["e_pre"]) == 8 and (out / "robot_budget.png").is_file() and "## Gait budget" in report
+    assert b["available"] or (b["reason"] and f"No budget: {b['reason']}." in report)
     # the resolved gait file runs on its own, from the run folder (its robot copied beside it)
     spec = parse_any((out / "gait_resolved.json").read_text(), out / "gait_resolved.json")
     assert isinstance(spec, RobotRunSpec) and spec.robot_file == out / "robot.json"

@@ -101,7 +101,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_converged_gap", "robot_side_feet", "robot_stances", "robot_walk_record",
+    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_budget", "robot_converged_gap", "robot_side_feet", "robot_stances", "robot_walk_record",
     "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
@@ -682,6 +682,15 @@ def robot_ablation(model, zd, gains, settings: MujocoSettings, footstrikes: int,
     """
     return robot_ablation_module.robot_ablation(model, zd, gains, settings, footstrikes, subsets, progress, max_step_time,
                                                 base_walk)
+
+
+def robot_budget(zd, walk) -> dict:
+    """A described robot's gait budget: the walk's zero-dynamics energy footstrike by footstrike,
+    the per-step gains, and the converged period gap they predict against the measured one
+    (``experiments.robot_budget``; ``walk`` a ``RobotMujocoWalk`` on any engine)."""
+    from .experiments.robot_budget import robot_gait_budget
+
+    return robot_gait_budget(zd, walk.footstrikes, walk.periods_s)
 
 
 def robot_stances(model, zd, walk, foot_radius: float) -> list[dict]:

@@ -30,7 +30,8 @@ from numpy.polynomial import Chebyshev
 from ..model.planar import PlanarModel
 from .robot_gait import RobotGait
 
-__all__ = ["CHEB_DEGREE", "OrbitSamples", "RobotZeroDynamics", "analyze", "delta_zero", "orbit", "theta_acceleration"]
+__all__ = ["CHEB_DEGREE", "OrbitSamples", "RobotZeroDynamics", "analyze", "delta_zero", "energy", "flow_time", "momentum", "orbit",
+           "theta_acceleration"]
 
 CHEB_DEGREE = 48
 """Chebyshev interpolants in s of this degree integrate the (entire) integrands to round-off."""
@@ -150,6 +151,42 @@ def analyze(model: PlanarModel, gait: RobotGait, degree: int = CHEB_DEGREE) -> R
     time = Chebyshev.interpolate(dt_ds, degree, domain=[0.0, 1.0]).integ(lbnd=0.0)
     return RobotZeroDynamics(model, gait, delta, v_minus, K, sign_constant, True, bool(delta**2 < 1.0), zeta, dtheta_minus,
                              dtheta_plus, float(time(1.0)), step, v, time)
+
+
+def momentum(model: PlanarModel, gait: RobotGait, q: np.ndarray, v: np.ndarray) -> float:
+    """sigma [kg m^2/s], the generalized momentum of the undriven coordinate: ``(D dq)[N]`` for a
+    pinned state (``v = dq``, n values), or ``(D_e v_e)[N]`` for an unpinned one (``v = (dq,
+    stance foot velocity)``, n + 2 values): the angular momentum about the stance foot's point
+    with the foot's own velocity counted, so a slipping foot is measured as it moves."""
+    v = np.asarray(v, dtype=float)
+    d = model.mass_matrix(q) if v.shape[-1] == model.n else model.extended_mass_matrix(q)
+    return float(d[gait.outputs.unactuated] @ v)
+
+
+def energy(zd: RobotZeroDynamics, q: np.ndarray, sigma: float) -> float:
+    """E = sigma^2 / 2 + V_zero(theta(q)) [kg^2 m^4/s^2], the zero dynamics' conserved energy,
+    for any state (on the manifold it is constant through the stance and equals zeta+ on the
+    orbit; off it, it moves with the outputs). V_zero is its interpolant in s, evaluated a little
+    beyond [0, 1] where a state lies past theta+ or theta-."""
+    return 0.5 * float(sigma) ** 2 + float(zd.V_series(float(zd.gait.phase(zd.gait.theta_of(np.asarray(q, dtype=float))))))
+
+
+def flow_time(zd: RobotZeroDynamics, e_start: float, e_end: float | None = None, degree: int = CHEB_DEGREE) -> float:
+    """The zero dynamics' time from theta+ to theta- [s] when E goes from ``e_start`` at theta+
+    to ``e_end`` (default: the same) at theta-, linearly in s (the stance's energy gain spread
+    over the step). ``flow_time(zd, zd.zeta_plus)`` is the orbit's period; ``inf`` when zeta =
+    E - V_zero reaches 0 (the robot stops and falls back)."""
+    e_end = e_start if e_end is None else e_end
+    gait, model = zd.gait, zd.model
+    grid = np.linspace(0.0, 1.0, 401)
+    if np.min(e_start + (e_end - e_start) * grid - zd.V_series(grid)) <= ZETA_MARGIN:
+        return math.inf
+
+    def dt_ds(s):
+        zeta = e_start + (e_end - e_start) * s - zd.V_series(s)
+        return abs(gait.delta_theta) * np.abs(inertia(model, gait, gait.theta(s))) / np.sqrt(2.0 * zeta)
+
+    return float(Chebyshev.interpolate(dt_ds, degree, domain=[0.0, 1.0]).integ(lbnd=0.0)(1.0))
 
 
 @dataclass(frozen=True, eq=False)

@@ -2,9 +2,10 @@
 robot other than the three-link biped): the same top-level story as ``records.metrics.Metrics``
 (the gait, its zero dynamics, the analytic closed loop, the model check, the MuJoCo walk with
 every footstrike against the rigid impact map, the video, the checks), written for any number of
-links; ``--ablation``'s ladder is the three-link run's record (``records.metrics.Ablation``). The
-three-link run's sections that have no described-robot counterpart yet (the gait budget, the
-ladder of control experiments) are not here; docs/robots.md lists them.
+links; ``--ablation``'s ladder is the three-link run's record (``records.metrics.Ablation``); the
+gait budget is the described robot's own (``RobotBudget``, ``engine.experiments.robot_budget``).
+The three-link run's ladder of control experiments has no described-robot counterpart yet;
+docs/robots.md says so.
 
 Only the standard library (``records.base``)."""
 
@@ -18,7 +19,7 @@ from .base import ABSENT
 from .metrics import Ablation, Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
 
 __all__ = [
-    "RobotAnalytic", "RobotController", "RobotConverged", "RobotSlowmo", "RobotStance", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
+    "RobotAnalytic", "RobotBudget", "RobotBudgetGains", "RobotController", "RobotConverged", "RobotSlowmo", "RobotStance", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
     "RobotModelCheck", "RobotOptimization", "RobotOrbit", "RobotPoincare", "RobotVideo", "RobotWalkSection", "RobotWalkSettings",
     "RobotZeroDynamicsRecord", "is_robot_metrics", "robot_metrics_schema",
 ]
@@ -202,6 +203,53 @@ class RobotConverged(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
+class RobotBudgetGains(Record):
+    """One value per budget gain (``engine.experiments.robot_budget``), in the step's order."""
+
+    map: float = doc("the rigid impact of the engine's pre-impact state against the ideal's linear map")
+    carry: float = doc("the analytic closed loop's own change of E through the transient")
+    footstrike: float = doc("the engine's footstrike against the rigid one at the transient's end")
+    stance: float = doc("the engine's stance (the zero dynamics keeps E)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotBudget(Record):
+    """Where the walk's zero-dynamics energy E goes, step by step, and the converged period gap
+    it predicts (``engine.experiments.robot_budget``). E in kg^2 m^4/s^2."""
+
+    available: bool = doc("false: the walk has not converged or has too few footstrikes (reason)")
+    reason: str | None = doc("why no budget (null when available)")
+    zeta_plus: float = doc("the orbit's E", "kg^2 m^4/s^2")
+    delta_squared: float = doc("the zero dynamics' Poincaré slope", "-")
+    V_zero_minus: float = doc("", "kg^2 m^4/s^2")
+    e_pre: tuple[float, ...] = doc("each footstrike's E at the engine's pre-impact state", "kg^2 m^4/s^2")
+    e_plus_rigid: tuple[float, ...] = doc("... after the rigid impact map of that state", "kg^2 m^4/s^2")
+    e_end_ideal: tuple[float, ...] = doc("... of that rigid state carried to the transient's end", "kg^2 m^4/s^2")
+    e_end: tuple[float, ...] = doc("... of the engine's state at the transient's end", "kg^2 m^4/s^2")
+    s_end: tuple[float, ...] = doc("each footstrike's phase at the transient's end, the engine's", "-")
+    s_end_ideal: tuple[float, ...] = doc("... the ideal's", "-")
+    gains: RobotBudgetGains | None = doc("mean per-step E gains over the converged half", "kg^2 m^4/s^2", optional=True)
+    gain_uncertainties: RobotBudgetGains | None = doc("their standard errors", "kg^2 m^4/s^2", optional=True)
+    alone: RobotBudgetGains | None = doc("the period gap each gain predicts on its own (an energy-equivalent, not a cause)", "-",
+                                         optional=True)
+    interaction: float | None = doc("the energy part of the prediction less the sum of alone", "-", optional=True)
+    head_start_s: float | None = doc("mean time the engine's state is ahead of the ideal's at the transient's end", "s", optional=True)
+    head_start_gap: float | None = doc("-head_start_s / the orbit's period", "-", optional=True)
+    energy_gap: float | None = doc("the period gap the gains predict", "-", optional=True)
+    fixed_point_energy: float | None = doc("E at the transient's end at the fixed point of the gains' map", "kg^2 m^4/s^2",
+                                           optional=True)
+    period_gap_measured: float | None = doc("the converged period's gap (converged_period.gap)", "-", optional=True)
+    period_gap_measured_uncertainty: float | None = doc("", "-", optional=True)
+    period_gap_predicted: float | None = doc("energy_gap + head_start_gap", "-", optional=True)
+    period_gap_predicted_uncertainty: float | None = doc("the gains' and head start's standard errors propagated", "-",
+                                                         optional=True)
+    closure: float | None = doc("measured - predicted: the timing neither E nor the head start accounts for", "-", optional=True)
+    closure_sigmas: float | None = doc("|closure| in units of the measured's and the predicted's uncertainties combined", "-",
+                                       optional=True)
+    steps_used: int | None = doc("footstrikes in the converged half", optional=True)
+
+
+@dataclass(frozen=True, kw_only=True)
 class RobotWalkSection(Record):
     """The walk on MuJoCo."""
 
@@ -224,6 +272,7 @@ class RobotWalkSection(Record):
     max_graze_depth_m: float = doc("", "m")
     max_abs_torque_Nm: tuple[float, ...] = doc("each motor's peak torque at the control ticks outside the footstrikes' transients", "N m")
     ablation: Ablation = doc("the ablation ladder (--ablation; the three-link run's record)", optional=True)
+    budget: RobotBudget = doc("the gait budget (engine.experiments.robot_budget)", optional=True)
     max_abs_torque_transient_Nm: tuple[float, ...] = doc("each motor's peak torque at the ticks inside a footstrike's transient "
                                                          "(the law sees a velocity the soft impact has half changed)", "N m")
     transient_ticks: int = doc("control ticks inside a footstrike's transient")

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ...hzd.robot_walk import Gains, fixed_point_state, torque
+from ...hzd import robot_zero_dynamics as rz
 from ...hzd.robot_zero_dynamics import RobotZeroDynamics
 from ...model.planar import PlanarModel
 from ..contact.robot_sims import MujocoRobotSim, RobotSim
@@ -70,6 +71,21 @@ class RobotFootstrike:
     transient_capped: bool
     old_foot_contact_steps: int = 0
     """Physics steps of the transient in which the old stance foot still touched the floor."""
+    e_pre: float = math.nan
+    """The zero dynamics' energy E (``robot_zero_dynamics.energy``) of the engine's pre-impact
+    state, sigma about the old stance foot with its own velocity counted [kg^2 m^4/s^2]."""
+    e_plus_rigid: float = math.nan
+    """E just after the rigid impact map of that state."""
+    e_end_ideal: float = math.nan
+    """E of that rigid impact's state carried by the analytic closed loop to ``t_end`` under the
+    walk's own torques (the state ``velocity_error`` compares with)."""
+    e_end: float = math.nan
+    """E of the engine's state at ``t_end``, sigma about the new stance foot with its own velocity
+    counted."""
+    s_end: float = math.nan
+    """The phase s of the engine's state at ``t_end``."""
+    s_end_ideal: float = math.nan
+    """The phase s of the ideal's state at ``t_end`` (the engine's is ahead when larger)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,6 +135,8 @@ class _Open:
     t_contact: float
     peak: float = 0.0
     old_steps: int = 0
+    v_pre: np.ndarray | None = None
+    """The pre-impact velocities (dq, the old stance foot's velocity), unpinned."""
     last: tuple[float, float] | None = None
     """(time, the new foot's speed) at the previous physics step."""
 
@@ -292,9 +310,10 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 # the pre-impact state: the physics state before this step, in the old stance side's coordinates
                 t_pre, side_pre, qpos_pre, qvel_pre, snap = pre
                 q_pre, dq_pre = rm.robot_state(model, index, qpos_pre, qvel_pre, side_pre)
+                _, _qv, T_pre = rm.mujoco_state(model, index, q_pre, np.zeros(model.n), side_pre)
                 approach = sim.tip_speed_at(snap, swing)
                 strike_times.append(t_pre)
-                pending = _Open(t_pre, q_pre, dq_pre, approach, now)
+                pending = _Open(t_pre, q_pre, dq_pre, approach, now, v_pre=np.linalg.solve(T_pre, qvel_pre))
                 if old_foot_frictionless:
                     sim.set_foot_frictionless(stance)  # the old stance foot: normal-only until it lifts
                 stance = swing  # the law now walks on the new foot; the old one keeps its contact until it lifts
@@ -329,8 +348,16 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
                 de = model.extended_mass_matrix(q_mj)
                 dv = v_mj - v_id
                 err = math.sqrt(max(float(dv @ de @ dv), 0.0) / float(v_id @ de @ v_id))
+                assert pending.v_pre is not None
+                energies = {
+                    "e_pre": rz.energy(zd, pending.q_pre, rz.momentum(model, gait, pending.q_pre, pending.v_pre)),
+                    "e_plus_rigid": rz.energy(zd, ideal.q_plus, rz.momentum(model, gait, ideal.q_plus, ideal.dq_plus)),
+                    "e_end_ideal": rz.energy(zd, q_id, rz.momentum(model, gait, q_id, dq_id)),
+                    "e_end": rz.energy(zd, q_mj, rz.momentum(model, gait, q_mj, v_mj)),
+                    "s_end": float(gait.phase(gait.theta_of(q_mj))), "s_end_ideal": float(gait.phase(gait.theta_of(q_id))),
+                }
                 strikes.append(RobotFootstrike(len(strikes) + 1, pending.t_pre, now, err, pending.approach, pending.peak,
-                                               capped, pending.old_steps))
+                                               capped, pending.old_steps, **energies))
                 if fine is not None:
                     fine["t_end"] = [now]
                 pending = None

@@ -9,6 +9,9 @@ links: every coordinate and every motor gets its panel.
   MuJoCo's, with the description's limits;
 * robot_footstrikes.png: each footstrike's velocity error against the impact map with the
   tolerance, and each step's period against the orbit's with the converged value's band;
+* robot_budget.png: the zero dynamics' energy E at each footstrike's four states (the engine's
+  pre-impact state, its rigid impact, the ideal and the engine at the transient's end) against the
+  orbit's zeta+ and the budget's fixed point (``budget_figure``);
 (mujoco.mp4, MuJoCo's walk from the tracking camera, is ``render.render_robot_walk``'s.)
 """
 
@@ -20,9 +23,10 @@ import numpy as np
 
 from ...engine import registry
 
-__all__ = ["ROBOT_FIGURES", "transient_mask", "write_all"]
+__all__ = ["ROBOT_FIGURES", "budget_figure", "transient_mask", "write_all"]
 
-ROBOT_FIGURES = ("robot_phase_portrait.png", "robot_joints.png", "robot_torques.png", "robot_footstrikes.png", "robot_ablation.png")
+ROBOT_FIGURES = ("robot_phase_portrait.png", "robot_joints.png", "robot_torques.png", "robot_footstrikes.png", "robot_budget.png",
+                 "robot_ablation.png")
 ORBIT = dict(color="black", lw=2.2, label="periodic orbit (zero dynamics)")
 
 
@@ -204,3 +208,47 @@ def write_all(out_dir: Path, model, zd, orbit, walk, mj_walk, footstrikes_reques
         plt.close(fig)
         written.append("robot_footstrikes.png")
     return written
+
+
+def budget_figure(budget: dict, label: str, path: Path) -> Path | None:
+    """robot_budget.png from metrics.json's ``budget`` section (module docstring); None when
+    the walk has no footstrikes to show."""
+    n = len(budget.get("e_pre") or [])
+    if n == 0:
+        return None
+    plt = _plt()
+    k = np.arange(1, n + 1)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 4.4), gridspec_kw={"width_ratios": [3, 2]})
+    series = (("e_pre", "pre-impact (engine)", "tab:blue", "o"), ("e_plus_rigid", "its rigid impact", "tab:gray", "s"),
+              ("e_end_ideal", "transient's end, ideal", "tab:green", "^"), ("e_end", "transient's end, engine", "tab:red", "v"))
+    for key, text, color, marker in series:
+        ax.plot(k, budget[key], marker=marker, ms=4, lw=1.0, color=color, label=text)
+    ax.axhline(budget["zeta_plus"], color="black", lw=1.5, label="the orbit's E (zeta+)")
+    if budget.get("available"):
+        ax.axhline(budget["fixed_point_energy"], color="tab:red", ls="--", lw=1.0, label="the gains' fixed point (transient's end)")
+        ax.axvspan(n - budget["steps_used"] + 0.5, n + 0.5, color="tab:orange", alpha=0.08, label="converged half (the gains' mean)")
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.set_xlabel("footstrike")
+    ax.set_ylabel("E = sigma^2/2 + V_zero(theta) [kg^2 m^4/s^2]")
+    ax.set_title(f"{label}: the zero dynamics' energy at each footstrike")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    if budget.get("available"):
+        names = ["map", "carry", "footstrike", "stance"]
+        vals = [100 * budget["alone"][g] for g in names] + [100 * budget["interaction"], 100 * budget["head_start_gap"]]
+        labels = names + ["interaction", "head start"]
+        bx.barh(labels[::-1], vals[::-1], color=["tab:purple", "tab:olive", "tab:red", "tab:green", "tab:gray", "tab:blue"][::-1])
+        pred, meas = 100 * budget["period_gap_predicted"], 100 * budget["period_gap_measured"]
+        bx.axvline(pred, color="black", ls="--", lw=1.0, label=f"predicted {pred:+.3f} %")
+        bx.axvline(meas, color="tab:red", lw=1.5, label=f"measured {meas:+.3f} %")
+        bx.set_xlabel("period gap each predicts alone [points]")
+        bx.set_title("energy-equivalents (not causes: see the ablation ladder)", fontsize=9)
+        bx.grid(alpha=0.3, axis="x")
+        bx.legend(fontsize=7, loc="lower right")
+    else:
+        bx.axis("off")
+        bx.text(0.5, 0.5, f"no budget: {budget.get('reason')}", ha="center", va="center", wrap=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -17,7 +17,7 @@ from ..figures.ablation import ABLATION_LABELS
 from .ablation import write_ablation
 from .document import Doc, Verdict, num, pct, vec
 
-__all__ = ["FIGURE_CAPTIONS", "finite_or_none", "section_stances", "stance_verdict", "build", "engine_of_run", "gap_text", "section_ablation", "verdicts"]
+__all__ = ["FIGURE_CAPTIONS", "finite_or_none", "section_stances", "stance_verdict", "budget_verdict", "build", "engine_of_run", "gap_text", "section_budget", "section_ablation", "verdicts"]
 
 FIGURE_CAPTIONS = {
     "robot_phase_portrait.png": "The phase variable's (theta, dtheta/dt): the zero dynamics' periodic orbit (black), the analytic "
@@ -25,6 +25,9 @@ FIGURE_CAPTIONS = {
     "robot_joints.png": "Every coordinate against the phase s: the orbit's Phi(theta) (black) and MuJoCo's steps (red), each in its "
                         "stance side's coordinates.",
     "robot_torques.png": "Every motor role's torque against s: the orbit's (black), the analytic closed loop's (green) and MuJoCo's (red).",
+    "robot_budget.png": "Left: the zero dynamics' energy E at each footstrike's four states against the orbit's and the gains' "
+                        "fixed point. Right: the period gap each per-step gain predicts on its own, against the predicted and the "
+                        "measured gap (the gait budget's section).",
     "robot_footstrikes.png": "Left: each footstrike's velocity error against the rigid impact map (kinetic-energy metric), with the "
                              "tolerance. Right: each step's period against the orbit's, with the converged period and its uncertainty.",
 }
@@ -100,6 +103,8 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
                                    "impact has only partly changed; a real motor would saturate (docs/robots.md)"))
         if w.stances is not ABSENT and w.stances:
             out.append(stance_verdict(label, w.stances))
+        if w.budget is not ABSENT:
+            out.append(budget_verdict(w.budget))
     elif isinstance(w, Skipped):
         out.append(Verdict("na", f"{label} walk", w.skipped))
     else:
@@ -143,6 +148,50 @@ def stance_verdict(label: str, stances) -> Verdict:
                        f"(in {sum(x.contact_drops > 0 for x in stances)} of the {len(stances)} stances; the force is 0 there, "
                        "which dominates the RMS): the rigid model's stance foot never leaves the floor")
     return Verdict("ok", "Stances", text)
+
+
+BUDGET_LABELS = {"map": "the impact of its own pre-impact state", "carry": "the analytic loop through the transient",
+                 "footstrike": "the soft footstrike", "stance": "the stance"}
+
+
+def budget_verdict(b) -> Verdict:
+    """The gait budget: the gap its energy predicts against the measured one, the closure in
+    units of their combined uncertainty (``engine.experiments.robot_budget``)."""
+    if not b.available:
+        return Verdict("na", "Gait budget", b.reason or "not available")
+    sigmas = b.closure_sigmas
+    text = (f"measured {gap_text(b.period_gap_measured, b.period_gap_measured_uncertainty)}, predicted from the walk's energy and "
+            f"head start {gap_text(b.period_gap_predicted, b.period_gap_predicted_uncertainty)}: closure "
+            f"{100 * b.closure:+.3f} points ({sigmas:.1f} σ)")
+    if sigmas <= 2.0:
+        return Verdict("ok", "Gait budget", text + ", within 2 σ")
+    return Verdict("warn", "Gait budget", text + ": beyond 2 σ, so part of the gap is timing the energy and the head start do not "
+                   "account for (docs/robots.md)")
+
+
+def section_budget(doc: Doc, b) -> None:
+    """The gait budget's table (``engine.experiments.robot_budget``)."""
+    doc.h(2, "Gait budget", "budget")
+    if not b.available:
+        doc.p(f"No budget: {b.reason}.")
+        return
+    g, u, alone = b.gains, b.gain_uncertainties, b.alone
+    rows = [[f"{k}: {BUDGET_LABELS[k]}", f"{getattr(g, k):+.4f} ± {getattr(u, k):.4f}", f"{100 * getattr(alone, k):+.3f}"]
+            for k in ("map", "carry", "footstrike", "stance")]
+    rows.append(["interaction of the four (the model is not linear)", "", f"{100 * b.interaction:+.3f}"])
+    rows.append([f"the transient's head start ({1e3 * b.head_start_s:+.3f} ms; negative: behind the ideal)", "",
+                 f"{100 * b.head_start_gap:+.3f}"])
+    rows.append(["predicted", "", gap_text(b.period_gap_predicted, b.period_gap_predicted_uncertainty, points=True)])
+    rows.append(["measured (the converged period)", "", gap_text(b.period_gap_measured, b.period_gap_measured_uncertainty, points=True)])
+    rows.append(["closure (measured - predicted)", "", f"{100 * b.closure:+.3f}"])
+    doc.table(["per-step gain in E", "E [kg² m⁴/s²]", "period gap [points]"], rows,
+              note=f"E = sigma²/2 + V_zero(theta), the zero dynamics' energy (zeta+ = {b.zeta_plus:.6g} on the orbit; the walk's fixed "
+                   f"point {b.fixed_point_energy:.6g}), measured at each footstrike's pre-impact state, after the rigid impact of it, at "
+                   f"the transient's end for the ideal and for the engine; the gains are means over the converged half ({b.steps_used} "
+                   "footstrikes) with their standard errors. Each gain's period gap is what it predicts on its own through delta² and "
+                   "the flow time: an energy-equivalent, not a cause (the ablation ladder walks without each ingredient). The chain "
+                   "closes on E by construction; the closure is the timing that neither E nor the head start accounts for "
+                   "(engine/experiments/robot_budget.py).")
 
 
 def section_stances(doc: Doc, label: str, stances) -> None:
@@ -260,6 +309,8 @@ def build(run_dir: Path, metrics: dict, gait_file: dict, folder_name: str) -> Do
     else:
         doc.p(w.skipped if isinstance(w, Skipped) else "Not run (--no-mujoco).")
 
+    if isinstance(w, RobotWalkSection) and w.budget is not ABSENT:
+        section_budget(doc, w.budget)
     if isinstance(w, RobotWalkSection) and w.ablation is not ABSENT:
         section_ablation(doc, w, run_dir)
     doc.h(2, "Figures")

@@ -185,6 +185,9 @@ def run(spec: RobotRunSpec, out_dir: Path, options, progress=None):
     from ..figures import robot_figures
 
     robot_figures.write_all(out_dir, model, zd, orbit, walk, mj_walk, spec.footstrikes, IMPACT_TOLERANCE)
+    if isinstance(walk_sec, dict) and "budget" in walk_sec:
+        robot_figures.budget_figure(metrics.json_safe(walk_sec["budget"]), f"{robot.name} on {spec.engine_entry.label}",
+                                    out_dir / "robot_budget.png")
     if isinstance(walk_sec, dict) and "ablation" in walk_sec:
         from ..figures.ablation import ladder_figure
 
@@ -339,7 +342,7 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
         "worst_velocity_error": float(np.max(errors)) if errors else None,
         "peak_penetration_m": float(max(f.peak_penetration_m for f in w.footstrikes)) if errors else None,
         "stances": api.robot_stances(model, zd, w, s.foot_radius),
-        "periods_s": list(w.periods_s), "converged_period": conv, "grazes": w.grazes, "max_graze_depth_m": w.max_graze_depth_m,
+        "periods_s": list(w.periods_s), "converged_period": conv, "budget": api.robot_budget(zd, w), "grazes": w.grazes, "max_graze_depth_m": w.max_graze_depth_m,
         "max_abs_torque_Nm": peak_of(~inside),
         "max_abs_torque_transient_Nm": peak_of(inside),
         "transient_ticks": int(np.sum(inside)),
