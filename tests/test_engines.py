@@ -485,3 +485,10 @@ def test_a_described_robots_run_on_drake_has_the_same_sections_under_drakes_name
     assert {c["name"] for c in m["checks"]} >= {"drake walk completed", "drake model matches the analytic model", "footstrikes match the impact map"}
     report = (tmp_path / "run" / "report.md").read_text()
     assert "## Drake walk" in report and "physical walk on drake" in report
+    # the resolved gait file reruns on Drake at the same settings, not on MuJoCo
+    resolved = json.loads((tmp_path / "run" / "gait_resolved.json").read_text())
+    assert resolved["engine"]["name"] == "drake" and resolved["engine"]["timestep"] == m["engine"]["settings"]["timestep"]
+    from hzd_mj.product.input.robot_gait_file import parse_any
+
+    again = parse_any(json.dumps(resolved), tmp_path / "run" / "gait_resolved.json")
+    assert again.engine is not None and again.engine == parse_any(json.dumps({**gait, "engine": resolved["engine"]}), path).engine

@@ -30,6 +30,7 @@ from ...hzd.gait import IMPACT_INVARIANCE_TOL
 from ...model.planar import PlanarModel, model_of
 from ...records.metrics import Check
 from ...tolerances import IMPACT_TOLERANCE
+from ...engine import registry
 from ...engine.settings import walk_settings
 from ..input.robot_gait_file import RobotRunSpec, resolve_robot_gait as resolve
 from . import metrics
@@ -72,6 +73,8 @@ def _resolved_file(spec: RobotRunSpec, gait: rg.RobotGait) -> dict:
     }
     if spec.mujoco_steps:
         out["mujoco"]["steps"] = spec.mujoco_steps
+    if spec.engine is not None:  # rerun: the same engine, at the same settings
+        out["engine"] = registry.section_of(spec.engine)
     return out
 
 
