@@ -716,6 +716,7 @@ class Environment(Record):
     python: str = doc("")
     platform: str = doc("")
     cpu: str = doc("the processor's model name", optional=True)
+    cpu_id: str = doc("its family, model, stepping and microcode (/proc/cpuinfo; a model name covers generations)", optional=True)
     cpu_flags: str = doc("which of avx2, avx512f, fma it has (they choose kernels)", optional=True)
     blas: str | None = doc("the BLAS numpy runs and the core it chose (OpenBLAS's get_config)", optional=True)
     numpy: str = doc("")

@@ -91,7 +91,7 @@ def _labels(runs: list[RunFolder]) -> list[str]:
     return [f"{n} ({r.path.name})" if names.count(n) > 1 else n for n, r in zip(names, runs)]
 
 
-ENVIRONMENT_KEYS = ("mujoco", "numpy", "scipy", "python", "platform", "cpu", "hzd_mj")
+ENVIRONMENT_KEYS = ("mujoco", "numpy", "scipy", "python", "platform", "cpu", "cpu_id", "cpu_flags", "blas", "hzd_mj")
 """Versions a comparison shows as fields of their own (``records.metrics.Environment``'s fields)."""
 NOT_COMPARED = ("environment", "name")
 """metrics.json keys left out of the moved-metrics count: the versions are shown as fields of

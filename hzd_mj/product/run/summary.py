@@ -15,7 +15,7 @@ from ..report.document import real
 from ...tolerances import MUJOCO_SINK_TOL_M
 from ..report.verdicts import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
 
-__all__ = ["BIT_KEYS", "CPU_FLAGS", "blas_kernel", "cpu_flags", "cpu_model", "environment", "summary_table"]
+__all__ = ["BIT_KEYS", "CPU_FLAGS", "blas_kernel", "cpu_flags", "cpu_id", "cpu_model", "environment", "summary_table"]
 
 CPU_FLAGS = ("avx2", "avx512f", "fma")
 """The processor features that change which kernels numpy's BLAS and MuJoCo run (and so the last
@@ -37,6 +37,26 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def cpu_id() -> str:
+    """The processor's family, model, stepping and microcode as /proc/cpuinfo gives them ("family
+    25 model 1 stepping 1 microcode 0x1000065"), or "" when it cannot be read: a model name like
+    "AMD EPYC" covers several generations, whose kernels differ."""
+    keys = {"cpu family": "family", "model": "model", "stepping": "stepping", "microcode": "microcode"}
+    found: dict[str, str] = {}
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key in keys and keys[key] not in found:
+                    found[keys[key]] = value.strip()
+                if not line.strip() and found:  # the first processor's block is enough
+                    break
+    except OSError:
+        return ""
+    return " ".join(f"{name} {found[name]}" for name in keys.values() if name in found)
 
 
 def cpu_flags() -> str:
@@ -84,7 +104,8 @@ def environment() -> dict:
     (``BIT_KEYS``): the CPU's model and flags and the BLAS kernel besides the versions."""
     import scipy
 
-    env = {"python": platform.python_version(), "platform": platform.platform(), "cpu": cpu_model(), "cpu_flags": cpu_flags(),
+    env = {"python": platform.python_version(), "platform": platform.platform(), "cpu": cpu_model(), "cpu_id": cpu_id(),
+           "cpu_flags": cpu_flags(),
            "blas": blas_kernel(), "numpy": np.__version__, "scipy": scipy.__version__, "hzd_mj": __version__}
     mj = sys.modules.get("mujoco")  # the engine this process ran, else the installed one
     env["mujoco"] = getattr(mj, "__version__", None) or versions.installed_mujoco()
