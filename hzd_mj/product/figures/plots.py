@@ -789,6 +789,8 @@ def gait_budget(budget: GaitBudget, path: Path, *, engine: Engine = MUJOCO) -> P
     predicted, closure = finite_value(budget.period_gap_predicted), finite_value(budget.closure)
     explained = (f"predicted {100 * predicted:+.2f} %, closes to {100 * closure:+.2f} points" if predicted is not None and closure is not None
                  else "the budget's prediction is n/a")
-    ax.set_title(f"Why {engine.label}'s limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: {explained}", fontsize=10)
+    ax.set_title(f"{engine.label}'s limit cycle is {abs(measured):.2f} % {'shorter' if measured < 0 else 'longer'}: the budget model's "
+                 f"bookkeeping of it ({explained})\nshares, not causes: the ablation ladder (--ablation) walks without each one",
+                 fontsize=9.5)
     ax.grid(alpha=0.3, axis="y")
     return save_figure(fig, path)

@@ -221,13 +221,18 @@ def gait_level_verdict(metrics: Metrics) -> Verdict:
     text = (f"{engine}'s limit cycle is {pace} (period {100 * gap:+.2f} % ± "
             f"{100 * (real(b.period_gap_measured_uncertainty) or 0):.2f}), {conv}; budget of the period gap [points]: {parts}")
     closure = real(b.closure)
+    walk = walk_section(metrics)
+    measured_by = ("the shares are the budget model's bookkeeping, not causes; the ablation verdict says which of them the "
+                   "counterfactual walks confirm" if walk is not None and isinstance(walk.ablation, Ablation) else
+                   "the shares are the budget model's bookkeeping, not causes: --ablation walks without each ingredient to "
+                   "measure what it contributes")
     if closure is not None and abs(closure) <= BUDGET_CLOSURE_TOL:
-        return Verdict("ok", label, f"{text}; explained to {100 * abs(closure):.2f} points")
+        return Verdict("ok", label, f"{text}; the model closes to {100 * abs(closure):.2f} points; {measured_by}")
     if closure is None:
-        return Verdict("na", label, f"{text}; the budget's closure is n/a")
+        return Verdict("na", label, f"{text}; the budget's closure is n/a; {measured_by}")
     return Verdict("warn", label, f"{text}; the budget leaves {100 * closure:+.2f} "
                    f"points unexplained (more than {100 * BUDGET_CLOSURE_TOL:.1f}). WARN, not FAIL: the gap itself is "
-                   "measured; it is its explanation that is incomplete")
+                   f"measured; it is its explanation that is incomplete; {measured_by}")
 
 
 def impact_verdict(metrics: Metrics) -> Verdict:
