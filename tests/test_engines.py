@@ -97,11 +97,19 @@ def test_a_biped_at_rest_on_one_foot_is_held_by_its_weight(engine):
 # ---------------------------------------------------------------------------------------------
 # Drop tests against the rigid impact
 
+LAGGED_SINGLE, LAGGED_SINGLE_TOL = 4.05e-3, 8e-3
+SAP_SINGLE, SAP_SINGLE_TOL = 4.2e-4, 1e-3
+TAMSI_TWO, TAMSI_TWO_TOL = 1.82e-3, 5e-3
+LAGGED_TWO, LAGGED_TWO_TOL = 1.83e-3, 5e-3
+"""Drake's drops at 1e8 N/m and 500 s/m set on every geometry, as measured with drake 1.51.1
+(scripts/engine_drops.py; docs/engines.md), and the tolerances they are held to."""
+
 SINGLE = {
     # name: (engine, settings, tolerance on the velocity error, measured)
     "mujoco validation": ("mujoco", PRESETS["validation"], 6e-3, 3.0e-3),
-    "drake SAP default": ("drake", DrakeSettings(), 1.2e-2, 6.3e-3),
-    "drake SAP stiff": ("drake", DrakeSettings(stiffness=1e9), 1e-3, 4.2e-4),
+    "drake kLagged (the default)": ("drake", DrakeSettings(), LAGGED_SINGLE_TOL, LAGGED_SINGLE),
+    "drake SAP 1e8": ("drake", DrakeSettings(solver="sap"), SAP_SINGLE_TOL, SAP_SINGLE),
+    "drake SAP stiff": ("drake", DrakeSettings(solver="sap", stiffness=1e9), 1e-3, 4.2e-4),
     "dart 1e-4": ("dart", DartSettings(), 1e-3, 4.7e-4),
     "dart 1e-4 small foot": ("dart", DartSettings(foot_radius=1e-4), 2e-4, 7.4e-5),
 }
@@ -149,7 +157,8 @@ def test_dart_without_split_impulse_leaves_an_error():
 TWO = {
     "mujoco validation": ("mujoco", dataclasses.replace(PRESETS["validation"], friction=0.6), 1.2e-2, 5.8e-3),
     "dart 1e-4": ("dart", DartSettings(friction=0.6), 5e-3, 2.3e-3),
-    "drake TAMSI": ("drake", DrakeSettings(friction=0.6, solver="tamsi"), 2.5e-2, 1.2e-2),
+    "drake TAMSI": ("drake", DrakeSettings(friction=0.6, solver="tamsi"), TAMSI_TWO_TOL, TAMSI_TWO),
+    "drake kLagged (the default)": ("drake", DrakeSettings(friction=0.6), LAGGED_TWO_TOL, LAGGED_TWO),
 }
 
 
@@ -169,13 +178,14 @@ def test_two_contact_footstrike_matches_the_rigid_two_contact_impact(name, optim
 
 @needs["drake"]
 def test_drake_sap_lifts_the_old_foot_too_fast_on_the_two_contact_footstrike(optimized_zd):
-    """Measured, not explained: Drake's SAP, at any stiffness or timestep tried, sends the
-    releasing old foot off at over twice the reference's normal speed 5 ms after touchdown, with
-    less forward speed, 5.9-7.4 % off in the kinetic-energy norm, where TAMSI is 1.1-2 % off and
-    MuJoCo and DART under 1 %. docs/engines.md gives the numbers; this test holds the
-    finding to what it is, so a Drake that changes it is noticed."""
+    """Measured: Drake's SAP, at any stiffness or timestep tried, sends the releasing old foot off
+    at over twice the reference's normal speed 5 ms after touchdown, with less forward speed,
+    7.4 % off in the kinetic-energy norm (kSimilar 6.6 %), where kLagged and TAMSI at the same
+    1e8 N/m and 500 s/m are 0.18 % off and MuJoCo and DART under 1 %. Drake's documentation says
+    kSap and kSimilar glide in sliding contact and kLagged does not; docs/engines.md gives the
+    numbers; this test holds the finding to what it is, so a Drake that changes it is noticed."""
     case = api.drop_case("two_contact", P, 0.002, optimized_zd, mu=0.6)
-    sap = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6)), case, P)
+    sap = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6, solver="sap")), case, P)
     tamsi = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6, solver="tamsi")), case, P)
     assert sap.velocity_error > 3 * tamsi.velocity_error
     assert sap.old_foot_velocity[1] > 1.5 * sap.reference_old_foot_velocity[1]
@@ -236,7 +246,7 @@ def test_drake_walks_the_optimized_gait(optimized_zd):
     """The gait walked in Drake (SAP, 1e9 N/m, 100 us): no fall in 4 footstrikes, each resolved
     within 0.5 ms. (Without a collision filter between the feet, which Drake's MJCF parser does
     not take from contype/conaffinity, it fell at its first footstrike.)"""
-    tw = _twin(optimized_zd, DrakeSettings(stiffness=1e9), 4)
+    tw = _twin(optimized_zd, DrakeSettings(solver="sap", stiffness=1e9), 4)
     assert not tw.walk.fell and tw.walk.steps_completed == 4
     assert all(imp.impact_duration_s <= 5e-4 for imp in tw.comparison.impacts)
 
@@ -285,19 +295,37 @@ def test_a_run_on_dart_writes_the_same_folder_as_mujocos(tmp_path):
 
 @needs["drake"]
 @pytest.mark.slow
-def test_a_run_on_drake_fails_where_its_footstrikes_are_off_the_impact_map(tmp_path):
-    """``--engine drake`` at Drake's default point contact: the run completes (its folder is
-    written) and exits 1 with the impact check failed, since SAP's footstrikes leave the biped
-    about 11 % off the rigid impact map (its old foot lets go too slowly: docs/engines.md)."""
+def test_a_run_on_drake_passes_at_its_default_and_fails_on_sap(tmp_path):
+    """``--engine drake`` at the project's Drake defaults (kLagged, 1e8 N/m, 500 s/m): the run
+    passes every check over 6 footstrikes (each 0.65-0.75 % off in the sweep) and records the
+    settings it walked; the same run with ``"engine": {"name": "drake", "solver": "sap"}`` in the
+    gait file completes (its folder is written) and exits 1 with the impact check failed, since
+    SAP's footstrikes leave the biped about 11 % off the rigid impact map (its old foot lets go
+    wrong: docs/engines.md)."""
     import json
+    import os
+    import subprocess
+    import sys
 
-    r, out = _run(tmp_path, "--engine", "drake", "--steps", "6", "--no-video")  # over 3 stances the penetration still settles (sinking verdict)
-    assert r.returncode == 1, r.stderr
+    r, out = _run(tmp_path, "--engine", "drake", "--steps", "6", "--no-video")
+    assert r.returncode == 0, r.stderr
     m = json.loads((out / "metrics.json").read_text())
+    assert all(c["passed"] for c in m["checks"]), [c for c in m["checks"] if not c["passed"]]
+    assert m["engine"]["settings"]["solver"] == "lagged" and m["engine"]["settings"]["stiffness"] == 1e8
+    assert m["engine"]["settings"]["dissipation"] == 500.0 and m["drake"]["summary"]["worst_velocity_error"] < 0.01
+    gait = json.loads((ROOT / "gaits" / "optimized.json").read_text())
+    gait["engine"] = {"name": "drake", "solver": "sap"}
+    path = tmp_path / "sap.json"
+    path.write_text(json.dumps(gait))
+    sap_out = tmp_path / "sap_run"
+    r = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(path), "--out", str(sap_out), "--quiet", "--steps", "6", "--no-video"],
+                       cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 1, r.stderr
+    m = json.loads((sap_out / "metrics.json").read_text())
     failed = [c for c in m["checks"] if not c["passed"]]
     assert [c["name"] for c in failed] == ["Drake footstrikes match the ideal impact within 1 %"]
-    assert m["drake"]["summary"]["worst_velocity_error"] > 0.01
-    assert "**FAIL** Drake vs ideal impact" in (out / "report.md").read_text()
+    assert m["drake"]["summary"]["worst_velocity_error"] > 0.05
+    assert "**FAIL** Drake vs ideal impact" in (sap_out / "report.md").read_text()
 
 
 @needs["drake"]
@@ -317,7 +345,7 @@ def test_drakes_footstrike_error_is_the_old_foots_contact(optimized_zd):
     for released in (False, True):
         mujoco = dataclasses.replace(spec.mujoco, old_foot_released=released)
         tw = api.walk_twin(P, mujoco, optimized_zd.gait, spec.controller, optimized_zd, orb.q[0], orb.dq[0], 3,
-                           engine=DrakeSettings(stiffness=1e9))
+                           engine=DrakeSettings(solver="sap", stiffness=1e9))
         assert not tw.walk.fell and tw.walk.steps_completed == 3
         errors[released] = max(imp.velocity_error for imp in tw.comparison.impacts)
     assert errors[False] > 0.05 and errors[True] < 0.01, errors
@@ -325,15 +353,18 @@ def test_drakes_footstrike_error_is_the_old_foots_contact(optimized_zd):
 
 @needs["drake"]
 def test_the_old_foots_release_is_saps_not_compliant_point_contacts(optimized_zd):
-    """The gait's two-contact footstrike on the same point contact: SAP sends the old foot off
-    wrong (5.85 % at mu = 0.6 in docs/engines.md), the continuous-time plant integrating the
-    same Hunt-Crossley contact with error control does not (0.59 % at 500 s/m; 1.03 % at the
-    default 50 s/m, which is a soft, bouncy contact). Held to > 4 % and < 1 %."""
+    """The gait's two-contact footstrike on the same point contact (1e8 N/m, 500 s/m): SAP sends
+    the old foot off wrong (7.42 % at mu = 0.6 in docs/engines.md), the continuous-time plant
+    integrating the same Hunt-Crossley contact with error control does not (0.59 %; 1.76 % at
+    50 s/m, a soft, bouncy contact), nor does kLagged, Drake's default (0.18 %). Held to > 4 %
+    and < 1 %."""
     case = api.drop_case("two_contact", P, 0.002, optimized_zd, mu=0.6)
-    sap = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6, dissipation=500.0)), case, P)
+    sap = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6, solver="sap", dissipation=500.0)), case, P)
     continuous = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6, dissipation=500.0, solver="continuous", accuracy=1e-3)),
                                case, P)
+    lagged = api.drop_test(api.contact_sim(P, DrakeSettings(friction=0.6)), case, P)
     assert sap.velocity_error > 0.04 and continuous.velocity_error < 0.01, (sap.velocity_error, continuous.velocity_error)
+    assert lagged.velocity_error < 0.01, lagged.velocity_error
     assert abs(continuous.old_foot_velocity[0] - continuous.reference_old_foot_velocity[0]) < 0.05  # [m/s]: SAP's is 0.27 m/s short
 
 
@@ -405,8 +436,9 @@ def test_the_analytic_foot_tips_are_mujocos_sites():
 @pytest.mark.slow
 @needs["drake"]
 def test_drake_walks_rabbit_with_every_footstrike_on_the_impact_map():
-    """RABBIT (its armature as Drake's rotor inertia) on Drake's SAP at its defaults: 4 footstrikes,
-    each within the impact map's tolerance (measured with drake 1.51.1: 0.27 % each)."""
+    """RABBIT (its armature as Drake's rotor inertia) on Drake at the project's defaults (kLagged,
+    1e8 N/m, 500 s/m, 100 us): 4 footstrikes, each within the impact map's tolerance (measured
+    with drake 1.51.1: 0.20-0.27 %)."""
     from hzd_mj.hzd.robot_walk import Gains
     from hzd_mj.tolerances import IMPACT_TOLERANCE
 

@@ -343,9 +343,14 @@ DRAKE = register(Engine(
     name="drake", label="Drake", family="compliant point contact", settings=DrakeSettings,
     keys=(COMMON_KEYS[0],
           Setting("solver", "choice", "discrete contact approximation, or continuous (docs/engines.md)", choices=DRAKE_SOLVERS),
-          Setting("stiffness", "positive", "point-contact stiffness [N/m] (null: Drake's default)", nullable=True),
-          Setting("dissipation", "positive", "Hunt-Crossley dissipation [s/m] (null: Drake's default)", nullable=True),
-          Setting("relaxation_time", "nonnegative", "SAP's relaxation time [s]", nullable=True),
+          Setting("stiffness", "positive", "point-contact stiffness [N/m] of each foot and of the floor (in series)"),
+          Setting("dissipation", "positive", "Hunt-Crossley dissipation [s/m] (lagged, similar, tamsi, continuous; SAP ignores it)"),
+          Setting("relaxation_time", "nonnegative", "SAP's relaxation time [s] (null: Drake's default; the others ignore it)",
+                  nullable=True),
+          Setting("near_rigid_threshold", "nonnegative", "MultibodyPlantConfig.sap_near_rigid_threshold (SAP, similar, lagged; "
+                  "0: no near-rigid softening)"),
+          Setting("stiction_tolerance", "positive", "MultibodyPlantConfig.stiction_tolerance [m/s] (tamsi, similar, lagged, "
+                  "continuous)"),
           Setting("accuracy", "open_fraction", "solver continuous only: the error-controlled integrator's target accuracy"),
           *COMMON_KEYS[1:]),
     sim="hzd_mj.engine.contact.drake_sim:DrakeSim", probe="hzd_mj.engine.contact.drake_sim:available",

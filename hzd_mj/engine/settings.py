@@ -34,7 +34,7 @@ from typing import Any, ClassVar, Protocol
 from .. import limits
 from ..errors import SpecError
 
-__all__ = ["ABLATION_SUBSETS", "CONES", "DART_SOLVERS", "DRAKE_SOLVERS", "INTEGRATORS", "PRESETS", "DartSettings",
+__all__ = ["ABLATION_SUBSETS", "CONES", "DART_SOLVERS", "DRAKE_DEFAULT_DISSIPATION", "DRAKE_DEFAULT_STIFFNESS", "DRAKE_SOLVERS", "INTEGRATORS", "PRESETS", "DartSettings",
            "DrakeSettings", "EngineSettings", "MujocoSettings", "overridden", "preset_label", "resolution_warning",
            "settings_from", "walk_settings"]
 
@@ -254,25 +254,48 @@ def _check_positive(value, path: str) -> None:
         raise SpecError(f"{path}: must be a positive number, got {value!r}")
 
 
+DRAKE_DEFAULT_STIFFNESS = 1e8
+"""[N/m] The point-contact stiffness every Drake geometry gets unless a setting says otherwise
+(set on the feet and the floor, combined by Drake in series: 5e7 N/m foot to floor). Drake's
+own fallback for a geometry without one is a heuristic from the plant's penetration allowance,
+which no published row uses."""
+DRAKE_DEFAULT_DISSIPATION = 500.0
+"""[s/m] The Hunt-Crossley dissipation every Drake geometry gets (kLagged, kSimilar, TAMSI and the
+continuous plant use it; SAP ignores it and uses ``relaxation_time``)."""
+
+
 @dataclass(frozen=True)
 class DrakeSettings:
     """The biped in Drake (pydrake's MultibodyPlant loaded from the run's MJCF; SI units).
+
+    The defaults are the configuration Drake documents as preferred (``DiscreteContactApproximation``:
+    "kLagged is the preferred approximation when strong transients are not expected or don't need
+    to be accurately resolved"; kSap and kSimilar "introduce a spurious effect of 'gliding' in
+    sliding contact"), at Drake's own ``MultibodyPlantConfig`` values for the SAP threshold and the
+    stiction tolerance, with the contact's stiffness and dissipation set explicitly (docs/engines.md).
 
     timestep: the discrete plant's step [s]; with ``solver = "continuous"``, the interval the
       caller steps by (and the integrator's largest step). solver: one of ``DRAKE_SOLVERS``.
     accuracy: ``continuous`` only: the error-controlled integrator's target accuracy.
     stiffness: point-contact stiffness [N/m] of each foot and of the floor (Drake combines the
-      two in series), or None for the parser's default. dissipation: Hunt-Crossley dissipation
-      [s/m], or None for the default. relaxation_time: SAP's [s] (None: the default; 0 bounces).
+      two in series). dissipation: Hunt-Crossley dissipation [s/m] (not SAP's).
+      relaxation_time: SAP's [s] (None: Drake's default; 0 bounces; the other approximations
+      ignore it). near_rigid_threshold: ``MultibodyPlantConfig.sap_near_rigid_threshold`` (the
+      SAP solver's, which kSap, kSimilar and kLagged all run on; above it stiffness saturates; 0
+      removes the softening). stiction_tolerance: ``MultibodyPlantConfig.stiction_tolerance``
+      [m/s], the regularized friction's slip at the stiction limit (kTamsi, kSimilar, kLagged and
+      the continuous plant; SAP sets its own).
     friction: the Coulomb coefficient of a foot on the floor (both given it, so Drake's
       combination 2 mu1 mu2 / (mu1 + mu2) is mu). foot_radius: the feet's spheres [m].
     """
 
     timestep: float = 1e-4
-    solver: str = "sap"
-    stiffness: float | None = None
-    dissipation: float | None = None
+    solver: str = "lagged"
+    stiffness: float = DRAKE_DEFAULT_STIFFNESS
+    dissipation: float = DRAKE_DEFAULT_DISSIPATION
     relaxation_time: float | None = None
+    near_rigid_threshold: float = 1.0
+    stiction_tolerance: float = 1e-4
     friction: float = 1.0
     foot_radius: float = 0.002
     accuracy: float = 1e-4
@@ -287,11 +310,17 @@ class DrakeSettings:
         if self.solver not in DRAKE_SOLVERS:
             raise SpecError(f"drake.solver: must be one of {', '.join(DRAKE_SOLVERS)}, got {self.solver!r}")
         for name in ("stiffness", "dissipation"):
-            if getattr(self, name) is not None:
-                _check_positive(getattr(self, name), f"drake.{name}")
-        rt = self.relaxation_time
-        if rt is not None and (isinstance(rt, bool) or not isinstance(rt, (int, float)) or not math.isfinite(rt) or rt < 0):
-            raise SpecError(f"drake.relaxation_time: must be a non-negative number, got {rt!r}")
+            if getattr(self, name) is None:
+                raise SpecError(f"drake.{name}: a number is needed (Drake's penetration-allowance heuristic is not used: "
+                                f"docs/engines.md); the default is {getattr(DrakeSettings, name)!r}")
+            _check_positive(getattr(self, name), f"drake.{name}")
+        _check_positive(self.stiction_tolerance, "drake.stiction_tolerance")
+        for name in ("relaxation_time", "near_rigid_threshold"):
+            v = getattr(self, name)
+            if v is None and name == "relaxation_time":
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise SpecError(f"drake.{name}: must be a non-negative number, got {v!r}")
 
 
 @dataclass(frozen=True)

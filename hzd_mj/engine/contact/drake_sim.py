@@ -26,7 +26,7 @@ from ...model.params import BipedParams
 from ..mujoco.mjcf import build_spec
 from ..settings import DrakeSettings, MujocoSettings
 
-__all__ = ["DrakeSim", "available", "contact_materials", "quiet_drake", "version"]
+__all__ = ["DrakeSim", "available", "contact_materials", "plant_config", "quiet_drake", "version"]
 
 INSTALL = "pip install -e '.[drake]' (drake 1.51.1, the last release for Python 3.11)"
 
@@ -70,9 +70,18 @@ def quiet_drake() -> Iterator[None]:
         drake_log.setLevel(level)
 
 
+def plant_config(settings: DrakeSettings):
+    """The discrete plant's ``MultibodyPlantConfig``: the settings' approximation, step, SAP
+    near-rigid threshold and stiction tolerance, point contact."""
+    from pydrake.all import MultibodyPlantConfig
+
+    return MultibodyPlantConfig(time_step=settings.timestep, discrete_contact_approximation=settings.solver, contact_model="point",
+                                sap_near_rigid_threshold=settings.near_rigid_threshold, stiction_tolerance=settings.stiction_tolerance)
+
+
 def contact_materials(plant, scene_graph, settings: DrakeSettings) -> None:
     """Give every proximity geometry of a plant (not finalized) the settings' point-contact
-    stiffness, dissipation, friction and SAP relaxation time (None: Drake's defaults)."""
+    stiffness, dissipation and friction, and SAP's relaxation time where set (None: Drake's default)."""
     from pydrake.all import CoulombFriction, ProximityProperties, Role, RoleAssign
     from pydrake.geometry import AddContactMaterial
 
@@ -102,8 +111,8 @@ class DrakeSim:
         self.foot_radius = settings.foot_radius
         builder = DiagramBuilder()
         continuous = settings.solver == "continuous"
-        config = (MultibodyPlantConfig(time_step=0.0, contact_model="point") if continuous else
-                  MultibodyPlantConfig(time_step=settings.timestep, discrete_contact_approximation=settings.solver, contact_model="point"))
+        config = (MultibodyPlantConfig(time_step=0.0, contact_model="point", stiction_tolerance=settings.stiction_tolerance) if continuous else
+                  plant_config(settings))
         plant, scene_graph = AddMultibodyPlant(config, builder)
         Parser(plant).AddModelsFromString(run_xml(params, settings), "xml")
         self._feet = []

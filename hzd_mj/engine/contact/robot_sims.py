@@ -269,10 +269,10 @@ class DrakeRobotSim(_AnalyticTips):
             self._build(model, settings)
 
     def _build(self, model: PlanarModel, settings: DrakeSettings) -> None:
-        from pydrake.all import AddMultibodyPlant, DiagramBuilder, MultibodyPlantConfig, Simulator
+        from pydrake.all import AddMultibodyPlant, DiagramBuilder, Simulator
         from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 
-        from .drake_sim import contact_materials, version
+        from .drake_sim import contact_materials, plant_config, version
         from .robot_builds import drake_order, drake_parse
 
         if settings.solver == "continuous":
@@ -282,7 +282,7 @@ class DrakeRobotSim(_AnalyticTips):
         self.version = version()
         self.timestep = settings.timestep
         builder = DiagramBuilder()
-        config = MultibodyPlantConfig(time_step=settings.timestep, discrete_contact_approximation=settings.solver, contact_model="point")
+        config = plant_config(settings)
         plant, scene_graph = AddMultibodyPlant(config, builder)
         mu = repr(float(settings.friction))
         xml = rm.robot_xml(rm.with_foot_radius(robot, settings.foot_radius))

@@ -23,7 +23,7 @@ from ...records.metrics import BudgetContributions
 from ...records.sweep import SweepRow
 
 __all__ = ["SETTLED", "EngineSummary", "EngineWalk", "RigidLimit", "engine_color", "family", "figure", "read_csv", "rigid_limit",
-           "summarize", "table_rows", "tables", "walk_rows"]
+           "summarize", "table_rows", "tables", "walk_rows", "drake_label", "DRAKE_NAMES"]
 
 PALETTE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 """The engines' colours, in the registry's order (MuJoCo blue, Drake orange, DART green)."""
@@ -72,7 +72,10 @@ class EngineWalk(Record):
     version: str = doc("the engine's name and version")
     timestep_s: float = doc("physics timestep", "s")
     timeconst_s: float | None = doc("MuJoCo's solref time constant (None on another engine)", "s")
-    stiffness: float | None = doc("Drake's point stiffness (None: its default)", "N/m")
+    stiffness: float | None = doc("Drake's point stiffness (None on another engine)", "N/m")
+    dissipation: float | None = doc("Drake's Hunt-Crossley dissipation (SAP ignores it)", "s/m")
+    near_rigid_threshold: float | None = doc("Drake's sap_near_rigid_threshold", "-")
+    relaxation_time: float | None = doc("Drake SAP's relaxation time (None: Drake's default)", "s")
     solver: str | None = doc("the engine's solver, where it has a choice")
     walked: bool = doc("the walk completed its footstrikes")
     steps_completed: int = doc("footstrikes completed")
@@ -121,9 +124,7 @@ def walk_rows(results: list[SweepRow]) -> list[EngineWalk]:
         if engine == "mujoco":
             label = f"MuJoCo, tau {1e3 * float(r.solref_0 or math.nan):g} ms, h {1e6 * float(r.timestep_s or math.nan):g} us"
         elif engine == "drake":
-            k = es.get("stiffness")
-            label = f"Drake {es['solver'].upper()}, " + ("default stiffness" if k is None else f"stiffness {k:.0e} N/m") + \
-                f", h {1e6 * es['timestep']:g} us"
+            label = drake_label(es)
         else:
             label = (f"{registry.get(engine).label if engine in registry.names() else engine}, "
                      f"h {1e6 * float(es.get('timestep', r.timestep_s or math.nan)):g} us")
@@ -132,7 +133,8 @@ def walk_rows(results: list[SweepRow]) -> list[EngineWalk]:
         out.append(EngineWalk(
             point_id=r.point, engine=engine, label=label, version=r.engine_version or f"mujoco {r.mujoco_version}",
             timestep_s=float(r.timestep_s or math.nan), timeconst_s=float(r.solref_0 or math.nan) if engine == "mujoco" else None,
-            stiffness=es.get("stiffness"), solver=es.get("solver"),
+            stiffness=es.get("stiffness"), dissipation=es.get("dissipation"), near_rigid_threshold=es.get("near_rigid_threshold"),
+            relaxation_time=es.get("relaxation_time"), solver=es.get("solver"),
             walked=r.walked is True, steps_completed=int(r.steps_completed or 0), failure=r.failure or "",
             old_foot_released=r.old_foot_released is True,
             median_velocity_error=_num(r.median_velocity_error), worst_velocity_error=_num(r.worst_velocity_error),
@@ -148,6 +150,28 @@ def walk_rows(results: list[SweepRow]) -> list[EngineWalk]:
             cost_s_per_sim_s=_num(r.cost_s_per_sim_s), physics_steps=int(r.physics_steps or 0),
         ))
     return out
+
+
+DRAKE_NAMES = {"sap": "SAP", "lagged": "kLagged", "similar": "kSimilar", "tamsi": "TAMSI", "continuous": "continuous"}
+"""Drake's approximations as its documentation names them."""
+
+
+def drake_label(es: dict) -> str:
+    """A Drake walk's row label from its engine settings: the approximation, the stiffness, the
+    dissipation where the approximation uses it (SAP: its relaxation time where set), the
+    near-rigid threshold where it is not Drake's default 1, the timestep."""
+    solver = str(es.get("solver"))
+    k = es.get("stiffness")
+    parts = [f"Drake {DRAKE_NAMES.get(solver, solver)}", "default stiffness" if k is None else f"k {k:.0e} N/m"]
+    if solver == "sap":
+        if es.get("relaxation_time") is not None:
+            parts.append(f"relaxation {1e3 * es['relaxation_time']:g} ms")
+    elif es.get("dissipation") is not None:
+        parts.append(f"d {es['dissipation']:g} s/m")
+    if solver in ("sap", "similar", "lagged") and es.get("near_rigid_threshold", 1.0) != 1.0:
+        parts.append(f"threshold {es['near_rigid_threshold']:g}")
+    parts.append(f"h {1e6 * es['timestep']:g} us")
+    return ", ".join(parts)
 
 
 def rigid_limit(rows: list[EngineWalk], key: str) -> RigidLimit | None:
@@ -170,7 +194,8 @@ def summarize(rows: list[EngineWalk]) -> EngineSummary:
     plain = [r for r in rows if not r.old_foot_released]
     mj = [r for r in plain if r.engine == "mujoco"]
     dart = [r for r in plain if r.engine == "dart"]
-    stiff = [r for r in plain if r.engine == "drake" and r.solver == "sap" and r.stiffness is not None]
+    stiff = [r for r in plain if r.engine == "drake" and r.solver == "sap" and r.stiffness is not None
+             and r.near_rigid_threshold in (None, 1.0) and r.relaxation_time is None]  # SAP as Drake configures it, but its stiffness
     k_max = max((r.stiffness for r in stiff if r.stiffness is not None), default=None)
     drake_h = [r for r in stiff if r.stiffness == k_max]
     return EngineSummary(rows=tuple(rows), rigid_limits={"mujoco_timeconst": rigid_limit(mj, "timeconst_s"),
@@ -218,6 +243,22 @@ def table_rows(out: EngineSummary) -> list[tuple[list[str], list[list[str]]]]:
             (["family, toward its rigid limit", "the nearest points (parameter, gap)", "extrapolated to 0"], limits)]
 
 
+MARKERS = {"lagged": "o", "similar": "s", "sap": "^", "tamsi": "D", "continuous": "v"}
+"""Drake's approximations' markers in the figure (every other engine: a circle)."""
+CLUSTERED = ("sap", "similar")
+"""Drake's approximations whose walks the figure labels as one cluster."""
+
+
+def _group(r: EngineWalk) -> str:
+    return r.solver if r.engine == "drake" and r.solver else ""
+
+
+def _marker_groups(rows: list[EngineWalk]) -> list[tuple[str, str]]:
+    """(marker, group) for each approximation among ``rows`` (one group, a circle, off Drake)."""
+    groups = list(dict.fromkeys(_group(r) for r in rows))
+    return [(MARKERS.get(g, "o"), g) for g in groups]
+
+
 def figure(out: EngineSummary, path: Path) -> Path:
     """Accuracy against cost, the three families on one pair of axes: the converged period gap
     against the HZD orbit (left) and the footstrike's error against the rigid impact map (right),
@@ -238,24 +279,35 @@ def figure(out: EngineSummary, path: Path) -> Path:
             continue
         version = rows[0].version
         conv = [r for r in rows if r.settled]
-        for released in (False, True):  # the counterfactual walks (old foot released) as open markers
-            pts = [r for r in conv if r.old_foot_released == released]
-            if pts:
-                ax1.errorbar([r.cost_s_per_sim_s for r in pts], [100 * (r.period_gap or math.nan) for r in pts],
-                             yerr=[100 * (r.period_gap_uncertainty or math.nan) for r in pts], fmt="o", color=engine_color(fam), capsize=3,
-                             mfc="white" if released else engine_color(fam), label=None if released else f"{family(fam)} ({version})", zorder=3)
+        for marker, group in _marker_groups(rows):  # Drake: one marker per approximation
+            tag = f" {DRAKE_NAMES.get(group, group)}" if fam == "drake" else ""
+            for released in (False, True):  # the counterfactual walks (old foot released) as open markers
+                pts = [r for r in conv if r.old_foot_released == released and _group(r) == group]
+                if pts:
+                    ax1.errorbar([r.cost_s_per_sim_s for r in pts], [100 * (r.period_gap or math.nan) for r in pts],
+                                 yerr=[100 * (r.period_gap_uncertainty or math.nan) for r in pts], fmt=marker, color=engine_color(fam),
+                                 capsize=3, mfc="white" if released else engine_color(fam),
+                                 label=None if released else f"{family(fam)}{tag} ({version})", zorder=3)
+                pts = [r for r in rows if r.old_foot_released == released and _group(r) == group]
+                ax2.plot([r.cost_s_per_sim_s for r in pts], [100 * (r.median_velocity_error or math.nan) for r in pts], marker,
+                         color=engine_color(fam), mfc="white" if released else engine_color(fam),
+                         label=None if released or not pts else f"{family(fam)}{tag}")
         for r in conv:
+            if fam == "drake" and (r.old_foot_released or r.solver in CLUSTERED):
+                continue  # SAP's and kSimilar's walks sit together (one label for the cluster, below); released: the open markers
             short = r.label.split(" ", 1)[1] if fam == "drake" else r.label.split(", ", 1)[1]
-            short = short.replace("default stiffness", "default k").replace("stiffness ", "k ").replace(" N/m", "")
+            short = short.replace("default stiffness", "default k").replace(" N/m", "").replace(" s/m", "")
             short += ", old foot released" if r.old_foot_released else ""
             xy = (r.cost_s_per_sim_s or math.nan, 100 * (r.period_gap or math.nan))
             near = sum(1 for p in placed if abs(math.log(p[0] / xy[0])) < 0.15 and abs(p[1] - xy[1]) < 0.15)  # stack the labels of coinciding points
             placed.append(xy)
             ax1.annotate(short, xy, fontsize=6.5, xytext=(5, 3 - 8 * near), textcoords="offset points", color=engine_color(fam))
-        for released in (False, True):
-            pts = [r for r in rows if r.old_foot_released == released]
-            ax2.plot([r.cost_s_per_sim_s for r in pts], [100 * (r.median_velocity_error or math.nan) for r in pts], "o",
-                     color=engine_color(fam), mfc="white" if released else engine_color(fam), label=None if released else family(fam))
+        cluster = [r for r in conv if fam == "drake" and r.solver in CLUSTERED and not r.old_foot_released]
+        if cluster:
+            x = max(r.cost_s_per_sim_s or 0.0 for r in cluster)
+            y = min(100 * (r.period_gap or 0.0) for r in cluster)
+            ax1.annotate(f"Drake SAP and kSimilar: {len(cluster)} walks (every stiffness, timestep, threshold, relaxation time)",
+                         (x, y), fontsize=6.5, xytext=(-5, -12), textcoords="offset points", ha="right", color=engine_color(fam))
     styles = {"mujoco_timeconst": (engine_color("mujoco"), "MuJoCo tau -> 0"), "dart_timestep": (engine_color("dart"), "DART h -> 0"),
               "drake_timestep_at_max_stiffness": (engine_color("drake"), "Drake SAP h -> 0 at its largest k")}
     for key, (color, name) in styles.items():
