@@ -10,12 +10,16 @@ from __future__ import annotations
 
 __all__ = [
     "BOUNDS", "MAX_ANALYTIC_SAMPLES", "MAX_BEZIER_DEGREE", "MAX_FILE_BYTES", "MAX_INT_DIGITS", "MAX_JSON_DEPTH",
-    "MAX_ABLATION_WALL_S", "MAX_KD_DT", "MAX_KP_DT", "MAX_PHYSICS_STEPS", "MAX_STEPS", "MAX_SUBSTEPS", "MAX_SWEEP_POINTS",
+    "MAX_ABLATION_WALL_S", "MAX_KD_DT", "MAX_KP_DT", "MAX_PHYSICS_STEPS", "MAX_ROUNDOFF_WALKS", "MAX_STEPS", "MIN_ROUNDOFF_WALKS", "MAX_SUBSTEPS", "MAX_SWEEP_POINTS",
     "MAX_VIDEO_FRAMES", "check", "check_sampled_gains", "describe",
 ]
 
 MAX_STEPS = 1000
 """Steps of one walk (analytic or MuJoCo): about 12 simulated minutes of the example gait."""
+MAX_ROUNDOFF_WALKS = 64
+"""The most walks a round-off ensemble may ask for (``mujoco.roundoff_walks``)."""
+MIN_ROUNDOFF_WALKS = 3
+"""The fewest walks whose spread a round-off ensemble reports."""
 
 BOUNDS: dict[str, tuple[float | None, float | None, str]] = {
     # the biped (SI units)

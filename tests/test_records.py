@@ -157,11 +157,11 @@ DOC_SECTIONS = {
     "Top level": rm.Metrics, "`gait`": rm.Gait, "`optimization`": rm.Optimization, "`zero_dynamics`": rm.ZeroDynamics,
     "`analytic`": rm.Analytic, "`mujoco`": rm.WalkSection, "`mujoco.impacts`": rm.Impact, "`mujoco.stances`": rm.Stance,
     "`mujoco.gait_budget`": rm.GaitBudget, "`mujoco.ladder`": rm.Ladder, "`mujoco.ablation`": rm.Ablation,
-    "`mujoco.summary`": rm.WalkSummary,
+    "`mujoco.summary`": rm.WalkSummary, "`mujoco.roundoff`": rm.RoundoffEnsemble,
 }
 """docs/metrics.md's sections with a key table, by the start of their heading, and their records."""
 OWN_SECTIONS = {rm.Metrics: {"gait", "optimization", "zero_dynamics", "analytic", "mujoco"},
-                rm.WalkSection: {"impacts", "stances", "gait_budget", "ladder", "ablation", "ablation_ties", "summary"}}
+                rm.WalkSection: {"impacts", "stances", "gait_budget", "ladder", "ablation", "ablation_ties", "summary", "roundoff"}}
 """Fields documented by a section of their own rather than a row."""
 AS_DOCUMENTED = {rm.Metrics: {"engine_walk": {"drake", "dart"}}}
 """Fields the page names otherwise: the engine's walk is documented under the engines' names."""

@@ -101,7 +101,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_budget", "robot_converged_gap", "robot_side_feet", "robot_stances", "robot_walk_record",
+    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_budget", "roundoff_ensemble", "combined_uncertainty", "robot_converged_gap", "robot_side_feet", "robot_stances", "robot_walk_record",
     "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
@@ -682,6 +682,24 @@ def robot_ablation(model, zd, gains, settings: MujocoSettings, footstrikes: int,
     """
     return robot_ablation_module.robot_ablation(model, zd, gains, settings, footstrikes, subsets, progress, max_step_time,
                                                 base_walk)
+
+
+def roundoff_ensemble(zd: ZeroDynamics, gains: ControllerParams, params: BipedParams, settings: MujocoSettings, walks: int,
+                      footstrikes: int, progress: Callable[[int, int], None] | None = None) -> dict:
+    """The round-off ensemble (``experiments.roundoff``): ``walks`` MuJoCo walks of the gait from
+    the orbit, their starting velocities perturbed at 1e-12, as one fleet; each walk's converged
+    gap and their spread."""
+    from .experiments.roundoff import roundoff_ensemble as _ensemble
+
+    return _ensemble(zd, gains, params, settings, walks, footstrikes, progress=progress)
+
+
+def combined_uncertainty(fit: float | None, spread: float | None) -> tuple[float | None, str]:
+    """The larger of a fit's uncertainty and a round-off ensemble's spread, and which it is
+    (``experiments.roundoff.combined_uncertainty``)."""
+    from .experiments.roundoff import combined_uncertainty as _combined
+
+    return _combined(fit, spread)
 
 
 def robot_budget(zd, walk) -> dict:

@@ -28,7 +28,7 @@ from .base import ABSENT, Record, RecordError, doc
 __all__ = [
     "Ablation", "AblationCost", "AblationEstimate", "AblationExtrapolation", "AblationTie", "AblationWalk", "Analytic",
     "Check", "Controller", "EngineRecord", "Environment", "Gait", "GaitBudget", "GhostLagStill", "Graze", "Impact", "Ladder",
-    "LadderFootstrike", "LadderStance", "LadderWalk", "Metrics", "Model", "ModelConsistency", "MujocoContact", "Optimization", "PoincareFixedPoint",
+    "LadderFootstrike", "LadderStance", "LadderWalk", "Metrics", "Model", "ModelConsistency", "MujocoContact", "Optimization", "PoincareFixedPoint", "RoundoffEnsemble",
     "SlowmoVideo", "Skipped", "Simulation", "Stance", "Start", "TwoContactModes", "Video", "WalkSection", "WalkSettings",
     "WalkSummary", "WalkVideo", "ZeroDynamics", "HipTorques", "BudgetContributions", "BudgetGains", "ImpactRatioSplit",
     "engine_walk_in", "engine_walk_out", "metrics_schema",
@@ -650,6 +650,27 @@ class WalkSection(Record):
     summary: WalkSummary = doc("")
     ablation: Ablation = doc("the ablation ladder (--ablation)", optional=True)
     ablation_ties: tuple[AblationTie, ...] = doc("each share beside the ablation that tests it (--ablation)", optional=True)
+    roundoff: RoundoffEnsemble | Skipped = doc("the round-off ensemble (mujoco.roundoff_walks)", optional=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RoundoffEnsemble(Record):
+    """The round-off ensemble (``engine.experiments.roundoff``): the same walk from starts
+    perturbed at ``level``, its converged gaps' spread beside the fit's uncertainty."""
+
+    walks: int = doc("the ensemble's walks (the first unperturbed)")
+    level: float = doc("each start's relative velocity perturbation, per walk number", "-")
+    scales: tuple[float, ...] = doc("each walk's velocity scale", "-")
+    gaps: tuple[float | None, ...] = doc("each walk's converged period gap (null: it fell)", "-")
+    gap_uncertainties: tuple[float | None, ...] = doc("each one's fit uncertainty", "-")
+    converged: tuple[bool, ...] = doc("each walk's periods converged")
+    mean: float | None = doc("the finished walks' mean gap", "-")
+    spread: float | None = doc("their sample standard deviation (null: fewer than two)", "-")
+    range: float | None = doc("their max - min", "-")
+    wall_s: float = doc("the fleet's wall time", "s")
+    fit_uncertainty: float | None = doc("the run's own walk's fit uncertainty (gait_budget)", "-")
+    uncertainty: float | None = doc("the run's gap's uncertainty: the larger of the two", "-")
+    uncertainty_source: str = doc("which: fit or round-off ensemble")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -35,7 +35,7 @@ from ..figures.render_settings import RenderSettings
 __all__ = ["resolved_gait_file", "EngineChoice", 
     "BEZIER_KEYS", "CONTACT_VIOLATIONS", "CONTROLLER_KEYS", "GAIT_FORMS", "GUARDS", "MODEL_KEYS",
     "MUJOCO_KEYS", "OPTIMIZE_KEYS", "RENDER_KEYS", "RENDER_PRESETS", "SEED_F", "SIMULATION_KEYS", "STEP_LENGTH_KEYS", "TOP_KEYS", "GaitSource",
-    "at_section", "engine_keys", "engine_override", "load_spec", "parse_engine", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_simulation",
+    "at_section", "engine_keys", "engine_override", "load_spec", "parse_engine", "parse_controller", "parse_gait", "parse_model", "parse_mujoco", "parse_render", "parse_roundoff", "parse_simulation",
     "parse_spec", "parse_text", "read_gait_file", "resolve_gait", "ResolvedGait", "RunSpec",
 ]
 
@@ -118,6 +118,8 @@ class RunSpec(EngineChoice):
       simulation: the analytic walk's settings (``simulation``).
       mujoco: the MuJoCo twin's settings (``mujoco``, a preset and its overrides).
       mujoco_steps: footstrikes to walk in MuJoCo (``mujoco.steps``), or None for ``simulation.steps``.
+      roundoff_walks: the round-off ensemble's size (``mujoco.roundoff_walks``,
+        ``engine.experiments.roundoff``); 0 for none.
       render: the videos' settings (``render``).
       raw: the decoded file, as read.
       engine: the engine of the physical walk (``engine``): a registered engine's settings
@@ -133,6 +135,7 @@ class RunSpec(EngineChoice):
     simulation: SimulationParams
     mujoco: MujocoSettings = field(default_factory=MujocoSettings)
     mujoco_steps: int | None = None  # footstrikes to walk in MuJoCo (default: simulation.steps)
+    roundoff_walks: int = 0  # the round-off ensemble's walks (mujoco.roundoff_walks; 0: none)
     render: RenderSettings = field(default_factory=RenderSettings)
     raw: dict = field(repr=False, default_factory=dict)
     engine: EngineSettings | None = None  # the walk on another registered engine (``engine``), or None: MuJoCo
@@ -316,6 +319,7 @@ def parse_simulation(value: Any) -> SimulationParams:
 MUJOCO_KEYS = (
     "preset", "steps", "timestep", "integrator", "solref", "solimp", "cone", "impratio", "friction",
     "foot_radius", "control_dt", "old_foot_frictionless", "hold_torque_through_footstrike", "old_foot_released", "coarse_timestep", "fine_before_s", "fine_after_s",
+    "roundoff_walks",
 )
 
 
@@ -360,6 +364,19 @@ def parse_mujoco(value: Any) -> tuple[MujocoSettings, int | None]:
             over[key] = flag
     steps = sec.integer("steps", None, 1) if sec.has("steps") else None
     return settings_from(preset, **over), steps
+
+
+def parse_roundoff(value: Any) -> int:
+    """``mujoco.roundoff_walks``: 0 (none, the default) or the round-off ensemble's size, from
+    ``limits.MIN_ROUNDOFF_WALKS`` to ``limits.MAX_ROUNDOFF_WALKS``."""
+    MIN_WALKS = limits.MIN_ROUNDOFF_WALKS
+    if not isinstance(value, dict) or "roundoff_walks" not in value:
+        return 0
+    walks = value["roundoff_walks"]
+    if isinstance(walks, bool) or not isinstance(walks, int) or not (walks == 0 or MIN_WALKS <= walks <= limits.MAX_ROUNDOFF_WALKS):
+        raise SpecError(f"mujoco.roundoff_walks: 0 (no round-off ensemble) or a whole number from {MIN_WALKS} to "
+                        f"{limits.MAX_ROUNDOFF_WALKS}, got {walks!r}")
+    return walks
 
 
 def engine_keys() -> dict[str, tuple[str, ...]]:
@@ -483,6 +500,7 @@ def parse_spec(raw: Any, default_name: str = "run") -> RunSpec:
         simulation=parse_simulation(raw.get("simulation", {})),
         mujoco=mujoco_settings,
         mujoco_steps=mujoco_steps,
+        roundoff_walks=parse_roundoff(raw.get("mujoco", {})),
         render=parse_render(raw.get("render", {})),
         raw=raw,
         engine=parse_engine(raw["engine"], mujoco_settings) if "engine" in raw else None,
@@ -607,7 +625,8 @@ def resolved_gait_file(spec: RunSpec, gait, dq1_minus_nominal) -> dict:
             "max_step_time": sim.max_step_time,
             "sample_dt": sim.sample_dt,
         },
-        "mujoco": {**{k: v for k, v in spec.mujoco.as_dict().items()}, **({"steps": spec.mujoco_steps} if spec.mujoco_steps else {})},
+        "mujoco": {**{k: v for k, v in spec.mujoco.as_dict().items()}, **({"steps": spec.mujoco_steps} if spec.mujoco_steps else {}),
+                   **({"roundoff_walks": spec.roundoff_walks} if spec.roundoff_walks else {})},
         "render": {k: getattr(spec.render, k) for k in spec.render.__dataclass_fields__ if getattr(spec.render, k) is not None},
         **({"engine": registry.section_of(spec.engine)} if spec.engine is not None else {}),  # rerun: the same engine
     }

@@ -288,6 +288,9 @@ def parse_robot_spec(raw: dict, default_name: str = "run", base: Path | None = N
         if isinstance(raw.get("mujoco"), dict) and key in raw["mujoco"]:
             raise SpecError(f"mujoco.{key}: not available for a described robot (its walker has no such setting); remove it")
     mujoco_settings, mujoco_steps = parse_mujoco(raw.get("mujoco", {}))
+    if isinstance(raw.get("mujoco"), dict) and raw["mujoco"].get("roundoff_walks"):
+        raise SpecError("mujoco.roundoff_walks: a described robot's run has no round-off ensemble yet; remove the key "
+                        "(the three-link biped's run has one)")
     engine = parse_engine(raw["engine"], mujoco_settings) if "engine" in raw else None
     check_engine(robot, engine, mujoco_settings, "engine")
     render = parse_render(raw.get("render", {}))

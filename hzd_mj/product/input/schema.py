@@ -105,6 +105,8 @@ def _mujoco() -> dict:
     return _section(gf.MUJOCO_KEYS, {
         "preset": _doc({"enum": list(PRESETS)}, "contact and integration preset (docs/mujoco.md)"),
         "steps": _doc(_int(1, limits.MAX_STEPS), "footstrikes to walk in MuJoCo"),
+        "roundoff_walks": _doc(_int(0, limits.MAX_ROUNDOFF_WALKS), "the round-off ensemble's walks (0: none; at least 3 otherwise): "
+                               "the gap's uncertainty is the larger of the fit's and their spread"),
         "timestep": _doc(POSITIVE, "physics timestep [s]"),
         "integrator": {"enum": list(INTEGRATORS)},
         "solref": _doc(_numbers(2), "(timeconst, dampratio) or (-stiffness, -damping)"),

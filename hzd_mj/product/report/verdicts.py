@@ -12,13 +12,13 @@ from typing import Any
 from ...hzd.gait import IMPACT_INVARIANCE_TOL
 from ...tolerances import BUDGET_CLOSURE_TOL, IMPACT_TOLERANCE, MUJOCO_SINK_TOL_M, SINK_TOL_M
 from ...records.base import ABSENT, given
-from ...records.metrics import Ablation, GaitBudget, Metrics, Skipped
+from ...records.metrics import Ablation, GaitBudget, Metrics, RoundoffEnsemble, Skipped
 from .document import Verdict, mean, mm, num, pct, real
 from ..run.metrics import GROUND_TOL_M
 from .reader import engine_label, walk_section, walk_section_raw
 
 __all__ = [
-    "BUDGET_SHORT", "ablation_verdict", "analytic_walk_verdict", "budget_available", "budget_unavailable_text", "check_verdicts",
+    "BUDGET_SHORT", "ablation_verdict", "roundoff_verdict", "uncertainty_text", "analytic_walk_verdict", "budget_available", "budget_unavailable_text", "check_verdicts",
     "clearance_verdict", "convergence_text", "gait_level_verdict", "impact_verdict", "invariance_verdict", "invariant",
     "largest_eigenvalue", "mujoco_sinking_verdict", "mujoco_walk_verdict", "physical_verdict", "poincare_verdict", "sinking_verdict",
     "verdicts", "zero_dynamics_verdict",
@@ -195,6 +195,19 @@ def budget_of(metrics: Metrics) -> GaitBudget | None:
     return walk.gait_budget if walk is not None else None
 
 
+def uncertainty_text(b: GaitBudget, walk) -> str:
+    """The converged gap's ± and what it covers: the larger of the fit's and the round-off
+    ensemble's spread where the run walked one (``mujoco.roundoff``), else the fit's alone."""
+    fit = real(b.period_gap_measured_uncertainty)
+    ens = getattr(walk, "roundoff", ABSENT) if walk is not None else ABSENT
+    unc = real(ens.uncertainty) if isinstance(ens, RoundoffEnsemble) else None
+    if isinstance(ens, RoundoffEnsemble) and unc is not None:
+        other = (f"the fit's ± {100 * (fit or 0):.2f}" if ens.uncertainty_source != "fit" else
+                 f"the spread of {ens.walks} round-off walks {100 * (real(ens.spread) or 0):.2f}")
+        return f"{100 * unc:.2f}, the {ens.uncertainty_source}'s ({other})"
+    return f"{100 * (fit or 0):.2f}, the fit's only (no round-off ensemble: mujoco.roundoff_walks)"
+
+
 def gait_level_verdict(metrics: Metrics) -> Verdict:
     """How far the engine's limit cycle is from the HZD orbit, and whether the budget explains it.
     A walk that has not converged is not called a limit cycle and gets no closure verdict."""
@@ -218,10 +231,10 @@ def gait_level_verdict(metrics: Metrics) -> Verdict:
                       if k in BUDGET_SHORT and real(v) is not None)
     pace = f"{100 * abs(speed):.2f} % {'faster' if speed > 0 else 'slower'}"
     conv = convergence_text(b) if b.converged is not ABSENT else f"converged after {num(given(b.steps_to_converge))} steps"
-    text = (f"{engine}'s limit cycle is {pace} (period {100 * gap:+.2f} % ± "
-            f"{100 * (real(b.period_gap_measured_uncertainty) or 0):.2f}), {conv}; budget of the period gap [points]: {parts}")
-    closure = real(b.closure)
     walk = walk_section(metrics)
+    text = (f"{engine}'s limit cycle is {pace} (period {100 * gap:+.2f} % ± {uncertainty_text(b, walk)}), {conv}; "
+            f"budget of the period gap [points]: {parts}")
+    closure = real(b.closure)
     measured_by = ("the shares are the budget model's bookkeeping, not causes; the ablation verdict says which of them the "
                    "counterfactual walks confirm" if walk is not None and isinstance(walk.ablation, Ablation) else
                    "the shares are the budget model's bookkeeping, not causes: --ablation walks without each ingredient to "
@@ -347,6 +360,27 @@ def check_verdicts(metrics: Metrics) -> list[Verdict]:
     return out
 
 
+def roundoff_verdict(metrics: Metrics) -> Verdict | None:
+    """The round-off ensemble (``mujoco.roundoff``): how far round-off alone moves the converged
+    gap, against the fit's uncertainty; None when the run walked none."""
+    walk = walk_section(metrics)
+    ens = getattr(walk, "roundoff", ABSENT) if walk is not None else ABSENT
+    label = "Round-off ensemble"
+    if isinstance(ens, Skipped):
+        return Verdict("na", label, ens.skipped)
+    if not isinstance(ens, RoundoffEnsemble):
+        return None
+    gaps = [g for g in ens.gaps if g is not None and math.isfinite(g)]
+    unc, spread, fit = real(ens.uncertainty), real(ens.spread), real(ens.fit_uncertainty)
+    if len(gaps) < 2 or unc is None or spread is None:
+        return Verdict("warn", label, f"{len(gaps)} of {ens.walks} walks finished: no spread to measure")
+    text = (f"{ens.walks} walks from starts perturbed at {ens.level:g}: converged gaps {100 * min(gaps):+.3f} to "
+            f"{100 * max(gaps):+.3f} %, spread {100 * spread:.3f} points against the fit's ± "
+            f"{'n/a' if fit is None else f'{100 * fit:.3f}'}; the gap's uncertainty is the larger, {100 * unc:.3f} "
+            f"(the {ens.uncertainty_source}'s)")
+    return Verdict("ok", label, text)
+
+
 def ablation_verdict(metrics: Metrics) -> Verdict | None:
     """What each ingredient does to the gap, by experiment (--ablation), and how many of the
     budget's shares those walks confirm; None when the ladder did not run."""
@@ -375,6 +409,7 @@ def verdicts(metrics: Metrics) -> list[Verdict]:
     return [
         gait_level_verdict(metrics),
         *([v] if (v := ablation_verdict(metrics)) is not None else []),
+        *([v] if (v := roundoff_verdict(metrics)) is not None else []),
         impact_verdict(metrics),
         analytic_walk_verdict(metrics),
         mujoco_walk_verdict(metrics),

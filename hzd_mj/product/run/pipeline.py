@@ -372,6 +372,10 @@ def physical_stage(spec: RunSpec, analytic: AnalyticStage, out_dir: Path, option
             footstrikes = ablation_footstrikes(spec, options)
             mujoco_section.update(ablation_stage(spec, zd, mujoco_section.get("gait_budget"), options.ablation, footstrikes,
                                                  out_dir, progress))
+        if spec.roundoff_walks and mujoco_section is not None and twin_run is not None:
+            options.enter("round-off ensemble")
+            clock.mark("round-off ensemble")
+            mujoco_section["roundoff"] = roundoff_stage(spec, zd, mujoco_section.get("gait_budget"), progress)
         if job:
             clock.mark("video (after the MuJoCo stage)")
             options.enter("video")
@@ -386,6 +390,26 @@ def physical_stage(spec: RunSpec, analytic: AnalyticStage, out_dir: Path, option
         raise
     checks += video_checks
     return PhysicalStage(mujoco_section, video_section, engine_record)
+
+
+def roundoff_stage(spec: RunSpec, zd, gait_budget: dict | None, progress: Progress) -> dict:
+    """The round-off ensemble (``engine.experiments.roundoff``): ``spec.roundoff_walks`` MuJoCo
+    walks of the run's length from the orbit, their velocities perturbed at 1e-12, as one fleet;
+    metrics.json's ``mujoco.roundoff`` with the run's gap's uncertainty: the larger of the fit's
+    and the ensemble's spread, and which. On another engine: skipped, with why."""
+    from ...engine import api
+
+    if spec.engine is not None:
+        return {"skipped": f"the round-off ensemble walks MuJoCo's fleet; {spec.engine_entry.label} has none here"}
+    walks, n = spec.roundoff_walks, spec.footstrikes
+    progress.stage(f"round-off ensemble: {walks} MuJoCo walks of {n} footstrikes, their starts perturbed at 1e-12")
+    loop = progress.loop("footstrike")
+    out = api.roundoff_ensemble(zd, spec.controller, spec.model, spec.mujoco, walks, n, progress=loop)
+    progress.end_loop()
+    b = gait_budget or {}
+    fit = b.get("period_gap_measured_uncertainty", b.get("period_gap_extrapolated_uncertainty"))  # a walk not converged: its fit's
+    unc, source = api.combined_uncertainty(fit, out["spread"])
+    return {**out, "fit_uncertainty": fit, "uncertainty": unc, "uncertainty_source": source}
 
 
 def engine_ablation(label: str) -> str:
