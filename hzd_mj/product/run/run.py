@@ -2,7 +2,7 @@
 
 usage: python -m hzd_mj.run GAIT.json [--out DIR] [--steps N] [--engine mujoco|drake|dart]
                                       [--no-mujoco] [--no-video] [--video] [--ablation [singles|all]]
-                                      [--quiet] [--force]
+                                      [--roundoff K] [--quiet] [--force]
 
 Stages, in order: gait design or optimization, zero dynamics, the full-order analytic
 simulation and its Poincaré analysis, the MuJoCo model check and walk, the footstrike
@@ -22,7 +22,9 @@ then under the engine's name (docs/engines.md; pip install -e '.[drake]' or '.[d
 counterfactual MuJoCo walks of the same gait, each without one ingredient (control sampling,
 the rolling foot, the soft footstrike's duration, the timestep, the control law's reaction to
 the impact), and all of them together; "all" walks every subset too, for Shapley shares. Its
-cost is printed before it starts (several minutes). Without offscreen rendering the run finishes without video;
+cost is printed before it starts (several minutes). --roundoff K walks the round-off ensemble
+(engine/experiments/roundoff.py): K more MuJoCo walks from starts perturbed at 1e-12, whose spread
+bounds the converged gap's uncertainty from below. Without offscreen rendering the run finishes without video;
 --video (or a "render" section in the gait file) makes that a failed check.
 
 Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
@@ -64,6 +66,9 @@ def parser() -> cli.OneLineParser:
     p.add_argument("--video", action="store_true", help="require the videos: a run without offscreen rendering fails a check")
     p.add_argument("--ablation", nargs="?", const="singles", choices=("singles", "all"),
                    help="walk the ablation ladder too: each ingredient alone and all together (singles, the default), or every subset (all)")
+    p.add_argument("--roundoff", type=int, metavar="K",
+                   help="walk K more MuJoCo walks from starts perturbed at 1e-12 (the round-off ensemble; overrides "
+                        "mujoco.roundoff_walks, 0: none)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--force", action="store_true", help="replace an existing run folder (only one hzd_mj wrote)")
     return p
@@ -90,6 +95,9 @@ def _main(args, stage: cli.Stage) -> int:
         raise SpecError(f"--steps: must be an integer from 1 to {limits.MAX_STEPS}, got {args.steps}")
     if args.ablation and args.no_mujoco:
         raise SpecError("--ablation: cannot be combined with --no-mujoco (the ablations are MuJoCo walks)")
+    if args.roundoff is not None and not (args.roundoff == 0 or limits.MIN_ROUNDOFF_WALKS <= args.roundoff <= limits.MAX_ROUNDOFF_WALKS):
+        raise SpecError(f"--roundoff: 0 or a whole number from {limits.MIN_ROUNDOFF_WALKS} to {limits.MAX_ROUNDOFF_WALKS}, "
+                        f"got {args.roundoff}")
     if args.video and (args.no_video or args.no_mujoco):
         raise SpecError("--video: cannot be combined with --no-video or --no-mujoco (the video shows the MuJoCo walk)")
     stage("gait file")
@@ -105,6 +113,10 @@ def _main(args, stage: cli.Stage) -> int:
     spec = parsed
     if args.engine is not None:
         spec = spec_mod.engine_override(spec, args.engine)
+    if args.roundoff is not None:
+        import dataclasses
+
+        spec = dataclasses.replace(spec, roundoff_walks=args.roundoff)
     if args.ablation and not spec.engine_entry.capabilities.ablation:
         from .pipeline import engine_ablation
 
@@ -166,6 +178,8 @@ def _robot_main(args, stage: cli.Stage, text: str, spec) -> int:
     from ...errors import SpecError
     from ..outdir import OutputFolder, writing
 
+    if args.roundoff:
+        raise SpecError("--roundoff: a described robot's run has no round-off ensemble yet (the three-link biped's run has one)")
     if args.engine is not None:
         from ..input.robot_gait_file import engine_override
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import platform
 import sys
+from typing import Any
 
 import numpy as np
 
 from ... import __version__
 from ...engine import registry, versions
 from ...records.base import ABSENT
-from ...records.metrics import Ablation, GaitBudget, Metrics, Skipped, Video, WalkSection
+from ...records.metrics import Ablation, GaitBudget, Metrics, RoundoffEnsemble, Skipped, Video, WalkSection
 from ..report.document import real
 from ...tolerances import MUJOCO_SINK_TOL_M
 from ..report.verdicts import BUDGET_SHORT, budget_available, budget_unavailable_text, convergence_text
@@ -123,10 +124,11 @@ def _micro(v) -> str:
     return f"{v * 1e6:.4g} µm"
 
 
-def _budget_row(b: GaitBudget, label: str = "MuJoCo") -> tuple[str, str]:
+def _budget_row(b: GaitBudget, label: str = "MuJoCo", roundoff: Any = None) -> tuple[str, str]:
     """The summary's line on the gait budget: the engine's (``label``'s) limit cycle and its
     budget, or, for a walk that has not converged (or whose budget cannot be formed), why not
-    and the extrapolation."""
+    and the extrapolation. With a round-off ensemble (``roundoff``, a ``RoundoffEnsemble``) the
+    gap's ± is the larger of the fit's and the ensemble's spread, named."""
     if not budget_available(b):
         return (f"{label} convergence", budget_unavailable_text(b))
 
@@ -137,9 +139,12 @@ def _budget_row(b: GaitBudget, label: str = "MuJoCo") -> tuple[str, str]:
     contributions = b.contributions.as_dict() if b.contributions is not ABSENT else {}
     parts = ", ".join(f"{BUDGET_SHORT.get(k, k)} {points(v)}" for k, v in contributions.items())
     unc = real(b.period_gap_measured_uncertainty or None)
+    source = ""
+    if isinstance(roundoff, RoundoffEnsemble) and real(roundoff.uncertainty) is not None:
+        unc, source = real(roundoff.uncertainty), f" ({roundoff.uncertainty_source}, {roundoff.walks} walks)"
     conv = convergence_text(b) if b.converged is not ABSENT else "converged"
     return (f"{label} limit cycle", f"period {points(b.period_gap_measured or None)}" + (f" ± {100 * unc:.2f}" if unc is not None else "")
-            + f" %, speed {points(b.speed_gap_measured or None)} %, {conv}; budget [points]: {parts}")
+            + f" %{source}, speed {points(b.speed_gap_measured or None)} %, {conv}; budget [points]: {parts}")
 
 
 def _ablation_row(a: Ablation) -> tuple[str, str]:
@@ -197,7 +202,7 @@ def summary_table(m: dict | Metrics) -> str:
                                                    f"worst {100 * (s.worst_velocity_error or 0.0):.2f} %, energy loss ratio {fmt(s.energy_loss_ratio)}"))
         where = rows.index(next(row for row in rows if row[0] == f"{label} walk")) + 1
         if isinstance(walk.gait_budget, GaitBudget):
-            rows.insert(where, _budget_row(walk.gait_budget, label))
+            rows.insert(where, _budget_row(walk.gait_budget, label, walk.roundoff))
             where += 1
         if isinstance(walk.ablation, Ablation):
             rows.insert(where, _ablation_row(walk.ablation))
