@@ -300,7 +300,8 @@ def test_compare_cli_default_folder_and_browser(runs, tmp_path):
         cwd=tmp_path, capture_output=True, text=True, timeout=120,
     )
     assert proc.returncode == 1, proc.stderr  # written, and one of the runs has failed checks
-    out = tmp_path / "runs" / "compare_optimized_optimized_mujoco_default"
+    out = tmp_path / "runs" / "compare_optimized_mujoco_default"  # the folders' names, not the gaits'
+    assert str(runs["mujoco_default"]) in proc.stderr  # the failing run named by its folder
     assert (out / "compare.html").is_file() and (out / "compare.md").is_file()
     assert [p.name for p in (tmp_path / "runs").iterdir()] == [out.name]
     title = _browser_title(out / "compare.html", tmp_path)

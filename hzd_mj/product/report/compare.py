@@ -73,8 +73,8 @@ FIGURES = {
 
 
 def default_out(names: list[str]) -> Path:
-    """runs/compare_<name1>_<name2>...: each name cut to 24 characters; names that would make it
-    longer than MAX_NAME characters are replaced by _and_<k>_more."""
+    """runs/compare_<name1>_<name2>...: each name (the runs' folder names) cut to 24 characters;
+    names that would make it longer than MAX_NAME characters are replaced by _and_<k>_more."""
     clean = [re.sub(r"[^A-Za-z0-9_-]+", "_", n)[:24].strip("_") or "run" for n in names]
     parts: list[str] = []
     for k, n in enumerate(clean):
@@ -561,7 +561,7 @@ def _main(args, stage: cli.Stage) -> int:
     if any(kinds) and not all(kinds):
         mixed = ", ".join(str(r.path) for r, k in zip(runs, kinds) if k)
         raise SpecError(f"compare: {mixed} is a described robot's run and the others are the three-link biped's; compare runs of one kind")
-    out_dir = Path(args.out) if args.out else default_out([r.name for r in runs])
+    out_dir = Path(args.out) if args.out else default_out([r.path.name for r in runs])  # by folder: two runs of one gait differ
     for r in runs:
         real, out_real = r.path.resolve(), out_dir.resolve()
         if out_real == real or real in out_real.parents or out_real in real.parents:
@@ -581,7 +581,7 @@ def _main(args, stage: cli.Stage) -> int:
         (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
     print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
-    failed = [r.name for r in runs if failing(r)]
+    failed = [str(r.path) for r in runs if failing(r)]
     if failed:
         print(f"compared runs with a failed check or FAIL verdict: {', '.join(failed)}", file=sys.stderr)
         return cli.EXIT_CHECK_FAILED
@@ -598,7 +598,7 @@ def _robots(runs: list[RunFolder], out_dir: Path, folder, stage: cli.Stage) -> i
         (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
     print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
-    failed = [r.name for r, m in zip(runs, robot_compare.records(runs)) if robot_compare.failing(m)]
+    failed = [str(r.path) for r, m in zip(runs, robot_compare.records(runs)) if robot_compare.failing(m)]
     if failed:
         print(f"compared runs with a failed check: {', '.join(failed)}", file=sys.stderr)
         return cli.EXIT_CHECK_FAILED
