@@ -19,7 +19,7 @@ from ...records.base import ABSENT
 from ...records.metrics import GaitBudget, Impact
 
 __all__ = [
-    "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "TITLE_WIDTH",
+    "ANALYTIC_SAME_RADPS", "BUDGET_LABELS", "DECAY_FIT_MIN_SAMPLES", "DECAY_FIT_MS", "DPI", "gait_budget", "MAX_POINTS", "NEIGHBOURS", "NOTE_WIDTH", "TITLE_WIDTH",
     "SETTLE_S", "STEP_COLORS", "STEP_PANELS", "foot_height_and_drop",
     "ground_force", "impact_comparison", "impact_forces", "joints_and_torques", "penetration_and_hip", "phase_portrait", "poincare",
     "finite_value", "save_figure", "set_limits", "step_overlay", "wrap_note",
@@ -483,6 +483,8 @@ def foot_height_and_drop(t, swing_height, stance_world_y, path: Path) -> Path:
 DECAY_FIT_MS = (0.05, 0.6)
 """Window of the footstrike force's exponential fit [ms]: from this after its peak to this after
 first contact (the velocity-damping mode, before the force levels off at the stance force)."""
+DECAY_FIT_MIN_SAMPLES = 5
+"""Physics steps the decay fit needs inside its window (fewer: the title gives no time constant)."""
 
 
 def impact_forces(strikes: list, impacts: Sequence[Impact], params, path: Path, *, engine: Engine = MUJOCO) -> Path:
@@ -510,7 +512,7 @@ def impact_forces(strikes: list, impacts: Sequence[Impact], params, path: Path, 
         color = STEP_COLORS(norm(rec.index))
         ax1.plot(t, f, color=color, lw=1)
         fit = (t > t[int(np.argmax(f))] + DECAY_FIT_MS[0]) & (t < DECAY_FIT_MS[1]) & (f > 0)
-        if np.count_nonzero(fit) >= 3:
+        if np.count_nonzero(fit) >= DECAY_FIT_MIN_SAMPLES and not engine.capabilities.rigid:  # a rigid impulse has no decay to fit
             e_folds.append(-1.0 / np.polyfit(t[fit], np.log(f[fit]), 1)[0])
         dt = np.diff(fine["t"], prepend=fine["t"][0])
         impulse = np.cumsum(f * dt)

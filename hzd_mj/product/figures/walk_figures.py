@@ -187,7 +187,7 @@ def mujoco_figures(log, strikes, q_seed, dq_seed, idx, analytic, zd, params, mu,
         gap = (last["t"][-1] / ref["t"][-1] - 1.0) * 100 if ref is not None and len(steps) >= 2 and ref["t"][-1] > 0 else None
         gap = plots.finite_value(gap)  # no NaN in a title
         plots.step_overlay([last], ref, out_dir / "converged_step.png",
-                           f"The converged step: {engine.label} step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
+                           f"The last complete step: {engine.label} step {last['index']} (blue) over the analytic walk's converged step (black dashed)"
                            + (f"; duration {gap:+.2f} % against the analytic step" if gap is not None else ""), colour_by_step=False,
                            note=dropout_note(contact_dropouts([last])), engine=engine)
     plots.penetration_and_hip(steps, ref, out_dir / "penetration_and_hip.png", engine=engine)

@@ -3,7 +3,7 @@ words for each) and short titles, in the run stage's order."""
 
 from __future__ import annotations
 
-__all__ = ["FIGURE_CAPTIONS", "FIGURE_TITLES", "VIDEO_CAPTIONS"]
+__all__ = ["FIGURE_CAPTIONS", "FIGURE_TITLES", "VIDEO_CAPTIONS", "caption_for"]
 
 
 FIGURE_CAPTIONS: dict[str, str] = {
@@ -106,9 +106,9 @@ FIGURE_CAPTIONS: dict[str, str] = {
         "residual the budget leaves unexplained. Red bars make the walk faster, blue slower."
     ),
     "converged_step.png": (
-        "The converged step: the last complete MuJoCo step (blue) over the analytic walk's converged step "
-        "(black dashed), against the time since the footstrike: joint angles [rad], hip torques [N m] and "
-        "the stance normal force [N]. Where the two part is the gait-level gap of the budget."
+        "The last complete MuJoCo step (blue) over the analytic walk's converged step (black dashed), against the "
+        "time since the footstrike: joint angles [rad], hip torques [N m] and the stance normal force [N]. Where the "
+        "two part is the gait-level gap, once the walk has converged (the verdicts say whether it has)."
     ),
     "impact_comparison.png": (
         "MuJoCo against the ideal impact, footstrike by footstrike, after the contact transient. Left: post-impact "
@@ -142,7 +142,7 @@ FIGURE_TITLES: dict[str, str] = {
     "poincare.png": "Full-order Poincaré eigenvalues and perturbation decay",
     "impact_forces.png": "Contact force and impulse at each footstrike",
     "gait_budget.png": "The gait-level budget: why MuJoCo's limit cycle differs from the HZD orbit",
-    "converged_step.png": "The converged step, MuJoCo over analytic",
+    "converged_step.png": "The last complete step, MuJoCo over analytic",
     "impact_comparison.png": "MuJoCo vs ideal impact, per footstrike",
     "penetration_and_hip.png": "Penetration after each footstrike and hip height, MuJoCo",
 }
@@ -158,3 +158,22 @@ VIDEO_CAPTIONS: dict[str, str] = {
                           "and the banner says how long it lasts), with the time since the first contact on every frame. Each force bar stands "
                           "on the side of its foot away from that foot's leg, so the contact itself stays in view."),
 }
+
+
+MUJOCO_ONLY = {
+    "impact_forces.png": " The contact's solref",
+}
+"""Where a caption starts describing MuJoCo's own contact model (cut on another engine)."""
+
+
+def caption_for(name: str, engine: str, table: dict[str, str] = FIGURE_CAPTIONS) -> str:
+    """Figure ``name``'s caption for a walk on ``engine`` (its label): the walk's engine named
+    where the caption says MuJoCo's walk, and the sentences about MuJoCo's contact model (its
+    solref) left out on another engine. The files keep their names on every engine."""
+    text = table.get(name, name)
+    if engine == "MuJoCo":
+        return text
+    cut = MUJOCO_ONLY.get(name)
+    if cut is not None and cut in text:
+        text = text[: text.index(cut)] + f" ({engine}'s contact model is not MuJoCo's solref: docs/engines.md.)"
+    return text.replace("MuJoCo", engine)

@@ -26,7 +26,7 @@ from ...records.base import ABSENT, Record, given
 from ...records.metrics import GaitBudget, HipTorques, LadderWalk, MujocoContact, Optimization, Skipped, Stance, WalkSection
 from .document import Doc, maxabs, mean, mm, msec, num, pct, real, render_html, render_md, vec, write_text_atomic
 from .ablation import ABLATION_FIGURE, section_ablation
-from .captions import FIGURE_CAPTIONS, FIGURE_TITLES, VIDEO_CAPTIONS
+from .captions import FIGURE_TITLES, VIDEO_CAPTIONS, caption_for
 from .reader import RunFolder, engine_label, engine_of, load_run, walk_section_raw
 from .verdicts import budget_available, convergence_text, verdicts
 
@@ -494,7 +494,8 @@ def _placed(doc: Doc) -> set[str]:
 def _place_figure(doc: Doc, run: RunFolder, name: str) -> None:
     """Show figure ``name`` here if the run folder has it and the document does not show it yet."""
     if name in run.figures and name not in _placed(doc):
-        doc.figure(run.path / name, name, FIGURE_CAPTIONS.get(name, name), FIGURE_TITLES.get(name, name))
+        label = engine_label(run.record)
+        doc.figure(run.path / name, name, caption_for(name, label), caption_for(name, label, FIGURE_TITLES))
 
 
 def section_figures(doc: Doc, run: RunFolder) -> None:
