@@ -96,7 +96,7 @@ def test_exit_code_is_one_for_a_failed_check_or_a_fail_verdict_and_zero_otherwis
     capsys.readouterr()
     assert compare.main([str(good), str(bad_check), "--out", str(tmp_path / "c1")]) == 1
     assert (tmp_path / "c1" / "compare.html").is_file()
-    assert capsys.readouterr().err.strip().endswith(f": {bad_check}")  # the failing run named on stderr, by its folder
+    assert capsys.readouterr().err.strip().endswith(f": optimized ({bad_check})")  # the failing run named on stderr, with its folder
     # a FAIL verdict that no check of the (older) folder backs: still exit 1, as the docstring and README say
     unstable = _metrics(BUDGET)
     unstable["analytic"]["poincare_eigenvalues"][0] = 1.5

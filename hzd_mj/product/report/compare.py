@@ -581,7 +581,7 @@ def _main(args, stage: cli.Stage) -> int:
         (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
     print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
-    failed = [str(r.path) for r in runs if failing(r)]
+    failed = [f"{r.name} ({r.path})" for r in runs if failing(r)]
     if failed:
         print(f"compared runs with a failed check or FAIL verdict: {', '.join(failed)}", file=sys.stderr)
         return cli.EXIT_CHECK_FAILED
@@ -598,7 +598,7 @@ def _robots(runs: list[RunFolder], out_dir: Path, folder, stage: cli.Stage) -> i
         (tmp / "compare.html").write_text(dm.render_html(doc), encoding="utf-8")
         (tmp / "compare.md").write_text(dm.render_md(doc), encoding="utf-8")
     print(f"{out_dir / 'compare.html'}\n{out_dir / 'compare.md'}")
-    failed = [str(r.path) for r, m in zip(runs, robot_compare.records(runs)) if robot_compare.failing(m)]
+    failed = [f"{r.name} ({r.path})" for r, m in zip(runs, robot_compare.records(runs)) if robot_compare.failing(m)]
     if failed:
         print(f"compared runs with a failed check: {', '.join(failed)}", file=sys.stderr)
         return cli.EXIT_CHECK_FAILED
