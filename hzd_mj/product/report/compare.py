@@ -487,6 +487,16 @@ def _sinking_figure(runs: list[RunFolder], labels: list[str], path: Path) -> Non
     plt.close(fig)
 
 
+def _physics(run: RunFolder) -> str:
+    """What walked a run, with its version: "MuJoCo 4.2.0", or "drake 1.51.1 (MuJoCo 4.2.0 keeps
+    the books)" for another engine."""
+    mj = f"MuJoCo {run.record.environment.mujoco or 'n/a'}"
+    eng = given(run.record.engine)
+    if eng is None:
+        return mj
+    return f"{eng.version or eng.name} ({mj} keeps the books)"
+
+
 def build(runs: list[RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
     """The comparison document; figures are read from ``fig_dir``, links are relative to ``out_dir``.
 
@@ -498,9 +508,9 @@ def build(runs: list[RunFolder], out_dir: Path, fig_dir: Path) -> dm.Doc:
     labels = _labels(runs)
     doc = dm.Doc(title="hzd_mj comparison: " + ", ".join(labels))
     doc.h(1, "hzd_mj comparison: " + ", ".join(labels))
-    engines = ", ".join(dict.fromkeys(str(r.record.environment.mujoco or "n/a") for r in runs))
+    engines = ", ".join(dict.fromkeys(_physics(r) for r in runs))
     walk = _walk_label(runs)
-    doc.p(f"{len(runs)} runs side by side · MuJoCo {engines}. Velocity errors are post-impact errors in the kinetic-energy "
+    doc.p(f"{len(runs)} runs side by side · walked on {engines}. Velocity errors are post-impact errors in the kinetic-energy "
           "metric; lengths in mm.")
     doc.h(2, "Verdicts", "verdicts")
     items = []
