@@ -42,14 +42,16 @@ def test_a_bad_ensemble_size_is_one_line_naming_the_field(value, message):
         gf.parse_spec(raw)
 
 
-def test_the_size_is_read_and_written_back_and_a_described_robot_refuses_it():
+def test_the_size_is_read_for_both_robots():
     raw = json.loads((ROOT / "gaits" / "optimized.json").read_text())
     raw["mujoco"]["roundoff_walks"] = 4
     spec = parse_any(json.dumps(raw), ROOT / "gaits" / "optimized.json")
     assert spec.roundoff_walks == 4
     rabbit = json.loads((ROOT / "gaits" / "rabbit.json").read_text())
     rabbit.setdefault("mujoco", {})["roundoff_walks"] = 4
-    with pytest.raises(SpecError, match=r"^mujoco\.roundoff_walks: a described robot's run has no round-off ensemble"):
+    assert parse_any(json.dumps(rabbit), ROOT / "gaits" / "rabbit.json").roundoff_walks == 4
+    rabbit["mujoco"]["roundoff_walks"] = 2
+    with pytest.raises(SpecError, match=r"^mujoco\.roundoff_walks: 0 \(no round-off ensemble\) or a whole number from 3 to 64"):
         parse_any(json.dumps(rabbit), ROOT / "gaits" / "rabbit.json")
 
 
@@ -77,3 +79,25 @@ def test_a_run_with_an_ensemble_reports_the_larger_uncertainty(tmp_path):
     assert f"the {r['uncertainty_source']}'s" in report
     resolved = json.loads((out / "gait_resolved.json").read_text())
     assert resolved["mujoco"]["roundoff_walks"] == 3
+
+
+@pytest.mark.slow
+def test_a_described_robots_ensemble_starts_from_its_own_walk(tmp_path):
+    """RABBIT's run with three walks of 8 footstrikes: the first is the run's own walk (its gap is
+    the run's converged gap to the bit), the others move it by round-off alone, and the verdict
+    gives the ± it took."""
+    stored = json.loads((ROOT / "docs" / "numbers" / "rabbit.json").read_text())
+    gait = {"name": "rabbit_roundoff", "robot": "rabbit", "gait": {"bezier": stored["gait"]},
+            "simulation": {"steps": 2, "poincare_epsilons": [0.05]}, "mujoco": {"steps": 8, "roundoff_walks": 3}}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(gait))
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "hzd_mj.run", str(path), "--out", str(out), "--quiet", "--no-video"],
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode in (0, 1), proc.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    r, c = m["mujoco"]["roundoff"], m["mujoco"]["converged_period"]
+    assert r["walks"] == 3 and r["gaps"][0] == c["gap"] and r["scales"][0] == 1.0
+    assert 0.0 < r["spread"] < 5e-3
+    assert "Round-off ensemble: 3 walks" in (out / "report.md").read_text()
+    assert json.loads((out / "gait_resolved.json").read_text())["mujoco"]["roundoff_walks"] == 3

@@ -101,7 +101,7 @@ __all__ = [
     "BudgetUnavailable", "FootstrikeTerms", "GaitBudget", "StrikeComparison", "WalkComparison", "WalkSummary",
     "ContactSim", "DropCase", "DropResult", "contact_sim", "drop_case", "drop_test", "engine_consistency", "engine_problem",
     "contact_engine_version",
-    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_budget", "roundoff_ensemble", "combined_uncertainty", "robot_converged_gap", "robot_side_feet", "robot_stances", "robot_walk_record",
+    "RobotFootstrike", "RobotMujocoWalk", "RobotGhost", "robot_ablation", "robot_ablation_estimate", "robot_budget", "roundoff_ensemble", "robot_roundoff", "combined_uncertainty", "robot_converged_gap", "robot_side_feet", "robot_stances", "robot_walk_record",
     "robot_mjcf", "robot_model_check", "walk_robot",
 ]
 
@@ -692,6 +692,17 @@ def roundoff_ensemble(zd: ZeroDynamics, gains: ControllerParams, params: BipedPa
     from .experiments.roundoff import roundoff_ensemble as _ensemble
 
     return _ensemble(zd, gains, params, settings, walks, footstrikes, progress=progress)
+
+
+def robot_roundoff(model, zd, gains, settings: MujocoSettings, walks: int, footstrikes: int, *, max_step_time: float = 3.0,
+                   base_walk: dict | None = None, progress: Callable[[str], None] | None = None) -> dict:
+    """A described robot's round-off ensemble (``experiments.roundoff.robot_roundoff_ensemble``):
+    ``walks`` MuJoCo walks from starts perturbed at 1e-12 (the first the run's own, ``base_walk``),
+    one a process; each walk's converged gap and their spread."""
+    from .experiments.roundoff import robot_roundoff_ensemble
+
+    return robot_roundoff_ensemble(model, zd, gains, settings, walks, footstrikes, max_step_time=max_step_time, base_walk=base_walk,
+                                   progress=progress)
 
 
 def combined_uncertainty(fit: float | None, spread: float | None) -> tuple[float | None, str]:

@@ -16,7 +16,7 @@ from typing import Any
 
 from .base import Record, doc
 from .base import ABSENT
-from .metrics import Ablation, Check, EngineRecord, Environment, Skipped, engine_walk_in, engine_walk_out
+from .metrics import Ablation, Check, EngineRecord, Environment, RoundoffEnsemble, Skipped, engine_walk_in, engine_walk_out
 
 __all__ = [
     "RobotAnalytic", "RobotBudget", "RobotBudgetGains", "RobotController", "RobotConverged", "RobotSlowmo", "RobotStance", "RobotFootstrikeRecord", "RobotGaitRecord", "RobotInfo", "RobotMetrics",
@@ -273,6 +273,8 @@ class RobotWalkSection(Record):
     max_abs_torque_Nm: tuple[float, ...] = doc("each motor's peak torque at the control ticks outside the footstrikes' transients", "N m")
     ablation: Ablation = doc("the ablation ladder (--ablation; the three-link run's record)", optional=True)
     budget: RobotBudget = doc("the gait budget (engine.experiments.robot_budget)", optional=True)
+    roundoff: RoundoffEnsemble | Skipped = doc("the round-off ensemble (mujoco.roundoff_walks; the three-link run's record)",
+                                               optional=True)
     max_abs_torque_transient_Nm: tuple[float, ...] = doc("each motor's peak torque at the ticks inside a footstrike's transient "
                                                          "(the law sees a velocity the soft impact has half changed)", "N m")
     transient_ticks: int = doc("control ticks inside a footstrike's transient")

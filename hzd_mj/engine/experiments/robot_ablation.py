@@ -48,7 +48,7 @@ from ..settings import MujocoSettings
 from ..walk.robot_walker import RobotMujocoWalk, walk_on_mujoco
 from .ablation import Walk, ablation_walks, changed, estimate_cost, problem, summarize, variant_settings, walk_gap
 
-__all__ = ["COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "HEARTBEAT_S", "converged_gap", "estimate", "robot_ablation", "walk_record"]
+__all__ = ["COST_PER_PHYSICS_STEP_S", "COST_PER_TICK_S", "HEARTBEAT_S", "converged_gap", "estimate", "robot_ablation", "walk_once", "walk_record"]
 
 HEARTBEAT_S = 30.0
 """While the walks run in processes, a progress line at least this often [s]."""
@@ -85,11 +85,13 @@ def _workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
 
-def _walk(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, settings: MujocoSettings, footstrikes: int,
-          max_step_time: float) -> dict:
-    """One counterfactual walk: its step periods, footstrikes and how it ended (a worker's job)."""
+def walk_once(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, settings: MujocoSettings, footstrikes: int,
+              max_step_time: float, start_dq_scale: float = 1.0) -> dict:
+    """One walk of the ladder or of the round-off ensemble (a worker's job): ``walk_record``'s
+    step periods, footstrikes and how it ended; ``start_dq_scale`` as ``walk_on_mujoco``'s."""
     t0 = time.perf_counter()
-    w = walk_on_mujoco(model, zd, gains, footstrikes, settings.control_dt, max_step_time, settings=settings)
+    w = walk_on_mujoco(model, zd, gains, footstrikes, settings.control_dt, max_step_time, settings=settings,
+                       start_dq_scale=start_dq_scale)
     return walk_record(w, settings.timestep, time.perf_counter() - t0)
 
 
@@ -165,7 +167,7 @@ def robot_ablation(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, sett
 
     if n <= 1 or len(todo) <= 1:
         for w in todo:
-            done(w, _walk(model, zd, gains, variants[w], footstrikes, max_step_time))
+            done(w, walk_once(model, zd, gains, variants[w], footstrikes, max_step_time))
     else:
         import multiprocessing
         import threading
@@ -181,7 +183,7 @@ def robot_ablation(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, sett
         beat.start()
         try:
             with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=multiprocessing.get_context("spawn")) as pool:
-                futures = {pool.submit(_walk, model, zd, gains, variants[w], footstrikes, max_step_time): w for w in todo}
+                futures = {pool.submit(walk_once, model, zd, gains, variants[w], footstrikes, max_step_time): w for w in todo}
                 for f in as_completed(futures):
                     done(futures[f], f.result())
         finally:

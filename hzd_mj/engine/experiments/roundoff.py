@@ -30,7 +30,7 @@ from ..settings import MujocoSettings
 from ..walk.walker import Start, run_fleet, state3
 from .ablation import walk_gap
 
-__all__ = ["LEVEL", "MIN_WALKS", "combined_uncertainty", "roundoff_ensemble"]
+__all__ = ["LEVEL", "MIN_WALKS", "combined_uncertainty", "robot_roundoff_ensemble", "roundoff_ensemble"]
 
 LEVEL = 1e-12
 """The relative size of each walk's perturbation of the starting velocities."""
@@ -109,3 +109,41 @@ def combined_uncertainty(fit: float | None, spread: float | None) -> tuple[float
     if f is None or s > f:
         return s, "round-off ensemble"
     return f, "fit"
+
+
+def robot_roundoff_ensemble(model, zd, gains, settings: MujocoSettings, walks: int, footstrikes: int, *,
+                            max_step_time: float = 3.0, base_walk: dict | None = None, workers: int = 2,
+                            progress: Callable[[str], None] | None = None) -> dict:
+    """The round-off ensemble of a described robot's MuJoCo walk (module docstring): ``walks``
+    walks (the first, unperturbed, is ``base_walk`` when given: the run's own), one a process;
+    ``roundoff_ensemble``'s keys."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .robot_ablation import converged_gap, walk_once
+
+    if walks < MIN_WALKS:
+        raise ValueError(f"robot_roundoff_ensemble: at least {MIN_WALKS} walks, got {walks}")
+    scales = [_scale(k) for k in range(walks)]
+    t0 = time.perf_counter()
+    records: list[dict | None] = [base_walk] + [None] * (walks - 1) if base_walk is not None else [None] * walks
+    todo = [k for k, r in enumerate(records) if r is None]
+    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(todo))), mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {k: pool.submit(walk_once, model, zd, gains, settings, footstrikes, max_step_time, scales[k]) for k in todo}
+        for n, (k, f) in enumerate(futures.items(), 1):
+            records[k] = f.result()
+            if progress is not None:
+                progress(f"round-off walk {n}/{len(todo)} done ({time.perf_counter() - t0:.0f} s)")
+    gaps, uncs, conv = [], [], []
+    for r in records:
+        assert r is not None
+        c = converged_gap(r["periods"], zd) if not r["fell"] else {}
+        gap, unc = c.get("gap"), c.get("gap_uncertainty")
+        gaps.append(float(gap) if gap is not None else math.nan)
+        uncs.append(float(unc) if gap is not None and unc is not None else math.nan)
+        conv.append(bool(gap is not None and c.get("converged")))
+    good = [g for g in gaps if math.isfinite(g)]
+    return {"walks": walks, "level": LEVEL, "scales": scales, "gaps": gaps, "gap_uncertainties": uncs, "converged": conv,
+            "mean": float(np.mean(good)) if good else math.nan,
+            "spread": float(np.std(good, ddof=1)) if len(good) >= 2 else math.nan,
+            "range": float(max(good) - min(good)) if len(good) >= 2 else math.nan, "wall_s": time.perf_counter() - t0}

@@ -165,7 +165,7 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
                    solref: tuple[float, float] = rm.VALIDATION_SOLREF, foot_radius: float | None = None,
                    frame_dt: float | None = None, old_foot_frictionless: bool = False,
                    settings: MujocoSettings | None = None, progress: Callable[[int, int], None] | None = None,
-                   fine_strike: int | None = None) -> RobotMujocoWalk:
+                   fine_strike: int | None = None, start_dq_scale: float = 1.0) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on MuJoCo (module docstring), on the
     validation preset's contact or the ``timestep`` [s], ``solref`` and ``foot_radius`` [m] given
     (the control period a whole number of timesteps); with ``frame_dt`` [s], MuJoCo's qpos every
@@ -176,7 +176,8 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
     is written from it (``robot_mjcf.robot_xml``), and its control period,
     ``old_foot_frictionless`` and ``hold_torque_through_footstrike`` are the walk's (the other
     arguments' values are then not used).
-    ``progress(k, steps)`` is called after each footstrike; ``fine_strike`` as ``walk_robot``'s."""
+    ``progress(k, steps)`` is called after each footstrike; ``fine_strike`` and ``start_dq_scale``
+    as ``walk_robot``'s."""
     robot = model.robot
     hold = False
     if settings is not None:
@@ -188,13 +189,14 @@ def walk_on_mujoco(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, step
         sim = MujocoRobotSim(robot, xml=rm.robot_xml(xml_robot, timestep, solref))
     return walk_robot(model, zd, gains, steps, sim, control_dt, TRANSIENT_MAX_TIMECONSTS * sim.solref_timeconst, max_step_time,
                       frame_dt=frame_dt, old_foot_frictionless=old_foot_frictionless, hold_through_footstrike=hold,
-                      progress=progress, fine_strike=fine_strike)
+                      progress=progress, fine_strike=fine_strike, start_dq_scale=start_dq_scale)
 
 
 def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: int, sim: RobotSim, control_dt: float,
                transient_max_s: float, max_step_time: float = 3.0, *, frame_dt: float | None = None,
                old_foot_frictionless: bool = False, hold_through_footstrike: bool = False,
-               progress: Callable[[int, int], None] | None = None, fine_strike: int | None = None) -> RobotMujocoWalk:
+               progress: Callable[[int, int], None] | None = None, fine_strike: int | None = None,
+               start_dq_scale: float = 1.0) -> RobotMujocoWalk:
     """``steps`` footstrikes of the gait ``zd.gait`` on any engine's ``sim``
     (``engine.contact.robot_sims``; module docstring): the law every ``control_dt`` [s] (a whole
     number of the sim's timesteps), a footstrike's transient at most ``transient_max_s`` [s]
@@ -204,7 +206,9 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
     last pre-contact torque from the new foot's first contact until the footstrike's transient
     ends: the law's reaction to the soft impact taken out (the three-link walker's
     ``mujoco.hold_torque_through_footstrike``). With ``fine_strike`` (a footstrike's number,
-    1 for the first), that footstrike's physics steps are kept (``RobotMujocoWalk.fine``)."""
+    1 for the first), that footstrike's physics steps are kept (``RobotMujocoWalk.fine``).
+    ``start_dq_scale`` scales the starting post-impact velocities (the round-off ensemble's
+    perturbation; 1: the orbit's own)."""
     robot, gait = model.robot, zd.gait
     index = rm.RobotIndex.of(robot)
     h = float(sim.timestep)
@@ -215,7 +219,7 @@ def walk_robot(model: PlanarModel, zd: RobotZeroDynamics, gains: Gains, steps: i
     q_minus, dq_minus = fixed_point_state(zd)
     imp = model.impact(q_minus, dq_minus)
     stance = 0
-    qpos, qvel, _ = rm.mujoco_state(model, index, imp.q_plus, imp.dq_plus, stance)
+    qpos, qvel, _ = rm.mujoco_state(model, index, imp.q_plus, imp.dq_plus * start_dq_scale, stance)
     sim.set_state(qpos, qvel)
     # each role's motor on each stance side (its index among robot.actuated): the role's link, or its swapped link
     role_links = [k.name for k in robot.links if k.joint is not None and k.joint.actuated]

@@ -40,7 +40,7 @@ from ...errors import SpecError
 from ...jsonfile import NAME_PATTERN, Section, decode, kind_of, number, numbers
 from ...model.robot import Robot, find_robot, load_robot
 from ..figures.render_settings import RenderSettings
-from .gait_file import EngineChoice, RunSpec, parse_engine, parse_mujoco, parse_render, parse_text
+from .gait_file import EngineChoice, RunSpec, parse_engine, parse_mujoco, parse_render, parse_roundoff, parse_text
 
 __all__ = [
     "DEFAULT_EPSILON", "DEFAULT_POINCARE_EPSILONS", "ROBOT_BEZIER_KEYS", "ROBOT_CONTROLLER_KEYS", "ROBOT_GAIT_FORMS",
@@ -134,6 +134,7 @@ class RobotRunSpec(EngineChoice):
     simulation: RobotSimulationSpec
     mujoco: MujocoSettings = field(default_factory=MujocoSettings)
     mujoco_steps: int | None = None
+    roundoff_walks: int = 0  # the round-off ensemble's walks (mujoco.roundoff_walks; 0: none)
     render: RenderSettings = field(default_factory=RenderSettings)
     raw: dict = field(repr=False, default_factory=dict)
     engine: EngineSettings | None = None
@@ -288,9 +289,6 @@ def parse_robot_spec(raw: dict, default_name: str = "run", base: Path | None = N
         if isinstance(raw.get("mujoco"), dict) and key in raw["mujoco"]:
             raise SpecError(f"mujoco.{key}: not available for a described robot (its walker has no such setting); remove it")
     mujoco_settings, mujoco_steps = parse_mujoco(raw.get("mujoco", {}))
-    if isinstance(raw.get("mujoco"), dict) and raw["mujoco"].get("roundoff_walks"):
-        raise SpecError("mujoco.roundoff_walks: a described robot's run has no round-off ensemble yet; remove the key "
-                        "(the three-link biped's run has one)")
     engine = parse_engine(raw["engine"], mujoco_settings) if "engine" in raw else None
     check_engine(robot, engine, mujoco_settings, "engine")
     render = parse_render(raw.get("render", {}))
@@ -298,6 +296,7 @@ def parse_robot_spec(raw: dict, default_name: str = "run", base: Path | None = N
         name=name, description=sec.string("description", ""), robot=robot, robot_source=source, robot_file=path,
         gait=parse_gait(raw["gait"], robot), controller=parse_controller(raw.get("controller", {}), robot),
         simulation=parse_simulation(raw.get("simulation", {})), mujoco=mujoco_settings, mujoco_steps=mujoco_steps,
+        roundoff_walks=parse_roundoff(raw.get("mujoco", {})),
         render=render, raw=raw, engine=engine)
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ...engine import registry
 from ...records.base import ABSENT
-from ...records.metrics import Check, Skipped
+from ...records.metrics import Check, RoundoffEnsemble, Skipped
 from ...records.robot_metrics import RobotMetrics, RobotVideo, RobotWalkSection
 from ...tolerances import IMPACT_TOLERANCE
 from ..figures.ablation import ABLATION_LABELS
@@ -85,10 +85,22 @@ def verdicts(m: RobotMetrics) -> list[Verdict]:
         out.append(Verdict(st, "Impact map", why or f"every footstrike within {pct(IMPACT_TOLERANCE)}: median {pct(w.median_velocity_error)}, "
                            f"worst {pct(w.worst_velocity_error)}"))
         c = w.converged_period
+        ens = w.roundoff if isinstance(w.roundoff, RoundoffEnsemble) else None
         if c.gap is not None:
+            unc, which = c.gap_uncertainty, "the fit's uncertainty"
+            if ens is not None and ens.uncertainty is not None:
+                unc, which = ens.uncertainty, f"the {ens.uncertainty_source}'s, of {ens.walks} walks; the fit's ± {_unc(c.gap_uncertainty)}"
             out.append(Verdict("ok" if c.converged else "warn", "Converged gap",
-                               f"{label}'s converged period is the orbit's {100 * c.gap:+.3f} ± {_unc(c.gap_uncertainty)} % "
-                               f"(the fit's uncertainty; {'converged' if c.converged else 'not converged within the walk'})"))
+                               f"{label}'s converged period is the orbit's {100 * c.gap:+.3f} ± {_unc(unc)} % "
+                               f"({which}; {'converged' if c.converged else 'not converged within the walk'})"))
+        if isinstance(w.roundoff, Skipped):
+            out.append(Verdict("na", "Round-off ensemble", w.roundoff.skipped))
+        elif ens is not None:
+            gaps = [g for g in ens.gaps if g is not None and math.isfinite(g)]
+            out.append(Verdict("ok" if len(gaps) >= 2 else "warn", "Round-off ensemble",
+                               f"{ens.walks} walks from starts perturbed at {ens.level:g}: converged gaps "
+                               + (f"{100 * min(gaps):+.3f} to {100 * max(gaps):+.3f} %, spread {100 * (ens.spread or 0):.3f} points"
+                                  if len(gaps) >= 2 else f"{len(gaps)} finished, no spread")))
         st, why = _status(m.checks, f"{name} walk torques within limits")
         if st != "na":
             out.append(Verdict(st, f"{label} torques", why or f"peak {vec(w.max_abs_torque_Nm, 'N m', 3)} outside the footstrikes' "

@@ -73,6 +73,8 @@ def _resolved_file(spec: RobotRunSpec, gait: rg.RobotGait) -> dict:
     }
     if spec.mujoco_steps:
         out["mujoco"]["steps"] = spec.mujoco_steps
+    if spec.roundoff_walks:
+        out["mujoco"]["roundoff_walks"] = spec.roundoff_walks
     if spec.engine is not None:  # rerun: the same engine, at the same settings
         out["engine"] = registry.section_of(spec.engine)
     return out
@@ -365,10 +367,33 @@ def _physical(spec: RobotRunSpec, model: PlanarModel, zd, gains, out_dir: Path, 
     if any(v is not None for v in limits) and len(peak):
         checks.append(Check(name=f"{name} walk torques within limits", passed=not over,
                             detail=("outside the footstrikes' transients: " + "; ".join(over)) if over else None))
+    if spec.roundoff_walks:
+        section["roundoff"] = _roundoff(spec, model, zd, gains, conv, api.robot_walk_record(w, run_settings.timestep, wall), progress,
+                                        clock, options)
     if options.ablation:
         section["ablation"] = _ablation(spec, model, zd, gains, api.robot_walk_record(w, run_settings.timestep, wall), progress,
                                         clock, options)
     return section, w
+
+
+def _roundoff(spec: RobotRunSpec, model: PlanarModel, zd, gains, conv: dict, base_walk: dict, progress, clock: StageClock,
+              options) -> dict:
+    """The round-off ensemble (``engine.experiments.roundoff.robot_roundoff_ensemble``): the
+    run's own walk and ``spec.roundoff_walks - 1`` more from starts perturbed at 1e-12, as
+    metrics.json's ``roundoff`` with the gap's uncertainty (the larger of the fit's and the
+    spread, and which); on another engine skipped, with why."""
+    from ...engine import api
+
+    if spec.engine is not None:
+        return {"skipped": f"the round-off ensemble walks MuJoCo; {spec.engine_entry.label} has none here"}
+    clock.mark("round-off ensemble")
+    options.enter("round-off ensemble")
+    n = spec.footstrikes
+    progress.stage(f"round-off ensemble: {spec.roundoff_walks - 1} more MuJoCo walks of {n} footstrikes, their starts perturbed at 1e-12")
+    out = api.robot_roundoff(model, zd, gains, spec.mujoco, spec.roundoff_walks, n, max_step_time=spec.simulation.max_step_time,
+                             base_walk=base_walk, progress=progress.stage)
+    unc, source = api.combined_uncertainty(conv.get("gap_uncertainty"), out["spread"])
+    return {**out, "fit_uncertainty": conv.get("gap_uncertainty"), "uncertainty": unc, "uncertainty_source": source}
 
 
 def _ablation(spec: RobotRunSpec, model: PlanarModel, zd, gains, base_walk: dict, progress, clock: StageClock, options) -> dict:

@@ -178,8 +178,10 @@ def _robot_main(args, stage: cli.Stage, text: str, spec) -> int:
     from ...errors import SpecError
     from ..outdir import OutputFolder, writing
 
-    if args.roundoff:
-        raise SpecError("--roundoff: a described robot's run has no round-off ensemble yet (the three-link biped's run has one)")
+    if args.roundoff is not None:
+        import dataclasses
+
+        spec = dataclasses.replace(spec, roundoff_walks=args.roundoff)
     if args.engine is not None:
         from ..input.robot_gait_file import engine_override
 
