@@ -23,8 +23,8 @@ counterfactual MuJoCo walks of the same gait, each without one ingredient (contr
 the rolling foot, the soft footstrike's duration, the timestep, the control law's reaction to
 the impact), and all of them together; "all" walks every subset too, for Shapley shares. Its
 cost is printed before it starts (several minutes). --roundoff K walks the round-off ensemble
-(engine/experiments/roundoff.py): K more MuJoCo walks from starts perturbed at 1e-12, whose spread
-bounds the converged gap's uncertainty from below. Without offscreen rendering the run finishes without video;
+(engine/experiments/roundoff.py): K MuJoCo walks, the first unperturbed and the others from starts
+perturbed at 1e-12, whose spread bounds the converged gap's uncertainty from below. Without offscreen rendering the run finishes without video;
 --video (or a "render" section in the gait file) makes that a failed check.
 
 Exit codes: 0 success; 1 the run completed but the biped fell or a check failed (metrics.json
@@ -67,8 +67,8 @@ def parser() -> cli.OneLineParser:
     p.add_argument("--ablation", nargs="?", const="singles", choices=("singles", "all"),
                    help="walk the ablation ladder too: each ingredient alone and all together (singles, the default), or every subset (all)")
     p.add_argument("--roundoff", type=int, metavar="K",
-                   help="walk K more MuJoCo walks from starts perturbed at 1e-12 (the round-off ensemble; overrides "
-                        "mujoco.roundoff_walks, 0: none)")
+                   help="the round-off ensemble: K MuJoCo walks, the first unperturbed, the others from starts perturbed "
+                        "at 1e-12 (overrides mujoco.roundoff_walks; 0: none)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--force", action="store_true", help="replace an existing run folder (only one hzd_mj wrote)")
     return p
