@@ -92,11 +92,17 @@ def roundoff_ensemble(zd: zero_dynamics.ZeroDynamics, gains: ControllerParams, p
         gaps.append(float(g["gap"]))
         uncs.append(float(g["gap_uncertainty"]))
         conv.append(bool(g["converged"]))
-    good = [g for g in gaps if math.isfinite(g)]  # every walk that finished (``converged`` says whether its periods had settled)
-    return {"walks": walks, "level": LEVEL, "scales": scales, "gaps": gaps, "gap_uncertainties": uncs, "converged": conv,
+    return _ensemble(scales, gaps, uncs, conv, wall)
+
+
+def _ensemble(scales: list[float], gaps: list[float], uncs: list[float], conv: list[bool], wall_s: float) -> dict:
+    """The ensemble's record from each walk's gap: the mean, spread and range over every walk that
+    finished (``converged`` says whether its periods had settled)."""
+    good = [g for g in gaps if math.isfinite(g)]
+    return {"walks": len(scales), "level": LEVEL, "scales": scales, "gaps": gaps, "gap_uncertainties": uncs, "converged": conv,
             "mean": float(np.mean(good)) if good else math.nan,
             "spread": float(np.std(good, ddof=1)) if len(good) >= 2 else math.nan,
-            "range": float(max(good) - min(good)) if len(good) >= 2 else math.nan, "wall_s": wall}
+            "range": float(max(good) - min(good)) if len(good) >= 2 else math.nan, "wall_s": wall_s}
 
 
 def combined_uncertainty(fit: float | None, spread: float | None) -> tuple[float | None, str]:
@@ -142,8 +148,4 @@ def robot_roundoff_ensemble(model, zd, gains, settings: MujocoSettings, walks: i
         gaps.append(float(gap) if gap is not None else math.nan)
         uncs.append(float(unc) if gap is not None and unc is not None else math.nan)
         conv.append(bool(gap is not None and c.get("converged")))
-    good = [g for g in gaps if math.isfinite(g)]
-    return {"walks": walks, "level": LEVEL, "scales": scales, "gaps": gaps, "gap_uncertainties": uncs, "converged": conv,
-            "mean": float(np.mean(good)) if good else math.nan,
-            "spread": float(np.std(good, ddof=1)) if len(good) >= 2 else math.nan,
-            "range": float(max(good) - min(good)) if len(good) >= 2 else math.nan, "wall_s": time.perf_counter() - t0}
+    return _ensemble(scales, gaps, uncs, conv, time.perf_counter() - t0)
